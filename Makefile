@@ -1,0 +1,68 @@
+# zero2robot: two commands for everyone (`make book`, `make test`), a few for learners and authors.
+# Every target that needs Python first makes sure .venv exists and matches requirements.lock.
+
+SHELL := /bin/bash
+.DEFAULT_GOAL := help
+
+VENV   := .venv
+PY     := $(VENV)/bin/python
+# The install stamp is keyed on the lock's content: edit the lock and the next make reinstalls.
+LOCK_HASH := $(shell sha256sum requirements.lock 2>/dev/null | cut -c1-16)
+STAMP  := $(VENV)/.installed-$(LOCK_HASH)
+
+# Tests and builds never write outside the repo or a temp dir.
+export HF_HUB_OFFLINE := 1
+export MUJOCO_GL ?= osmesa
+export PYOPENGL_PLATFORM ?= osmesa
+
+# A Python 3.12 interpreter that really runs (a pyenv shim may exist and be broken).
+define find_python312
+for c in "$$PYTHON312" python3.12 $$(ls -d $${PYENV_ROOT:-$$HOME/.pyenv}/versions/3.12.*/bin/python3.12 2>/dev/null | sort -V -r) /usr/local/bin/python3.12 /usr/bin/python3.12; do \
+  [ -n "$$c" ] && "$$c" -c 'import sys, venv; assert sys.version_info[:2] == (3, 12)' >/dev/null 2>&1 && { command -v "$$c" || echo "$$c"; } && exit 0; \
+done; exit 1
+endef
+
+.PHONY: help venv book test tangle check demos results bench clean
+
+help:
+	@echo "make book     build the site into _build/html (offline)"
+	@echo "make test     run the whole test suite"
+	@echo "make demos    write 500 scripted-expert demos to outputs/pusht-demos"
+	@echo "make tangle   regenerate the tangled files from the chapters"
+	@echo "make check    drift checker: chapters, tangled files, built pages, results agree"
+	@echo "make results  rerun the chapters' reference runs into results/"
+	@echo "make bench    speed and memory benchmarks (ratios measured in one run)"
+
+venv: $(STAMP)
+
+$(STAMP): requirements.lock
+	@py=$$( $(find_python312) ) || { echo "error: no working Python 3.12 found (tried \$$PYTHON312, python3.12, pyenv versions/3.12.*, /usr/bin); install one or set PYTHON312=/path/to/python3.12" >&2; exit 1; }; \
+	 if [ ! -x $(PY) ]; then echo "creating $(VENV) with $$py"; "$$py" -m venv $(VENV); fi
+	$(PY) -m pip install --quiet --disable-pip-version-check -r requirements.lock
+	$(PY) -m pip check
+	@rm -f $(VENV)/.installed-*; touch $@
+
+book: $(STAMP)
+	$(VENV)/bin/jupyter-book build --path-output . -W -n --keep-going book
+	@echo "site: _build/html/index.html"
+
+test: $(STAMP)
+	$(PY) -m pytest
+
+demos: $(STAMP)
+	$(PY) curriculum/common/envs/pusht/gen_demos.py --episodes 500 --seed 0 --out outputs/pusht-demos --no-video
+
+tangle: $(STAMP)
+	$(PY) -m tools tangle
+
+check: $(STAMP)
+	$(PY) -m tools check --html _build/html
+
+results: $(STAMP)
+	$(PY) -m tools results
+
+bench: $(STAMP)
+	$(PY) -m pytest benchmarks -s -p no:cacheprovider
+
+clean:
+	rm -rf _build
