@@ -43,7 +43,7 @@ $(STAMP): requirements.lock
 	@rm -f $(VENV)/.installed-*; touch $@
 
 book: $(STAMP)
-	$(VENV)/bin/jupyter-book build --path-output . -W -n --keep-going book
+	$(VENV)/bin/jupyter-book build . --config book/_config.yml --toc book/_toc.yml --path-output . -W -n --keep-going
 	@echo "site: _build/html/index.html"
 
 test: $(STAMP)
@@ -56,6 +56,7 @@ tangle: $(STAMP)
 	$(PY) -m tools tangle
 
 check: $(STAMP)
+	$(PY) -m tools tangle --check
 	$(PY) -m tools check --html _build/html
 
 results: $(STAMP)

@@ -1,7 +1,26 @@
+# Built from the repo root so chapters/ (the sources) need no copy or link:
+#   jupyter-book build . --config book/_config.yml --toc book/_toc.yml --path-output .
+# Only the toc's pages are read; the excludes keep Sphinx from even walking the big folders.
 title: zero2robot
 author: the zero2robot authors
 copyright: "2026"
 only_build_toc_files: true
+exclude_patterns:
+  - ".*"
+  - "**/.*"
+  - .venv
+  - _build
+  - outputs
+  - node_modules
+  - web
+  - notebooks
+  - results
+  - curriculum
+  - tests
+  - tools
+  - benchmarks
+  - "**/.ipynb_checkpoints"
+  - README.md
 execute:
   execute_notebooks: "off"  # pages render committed run results; they are never executed at build time
 parse:
@@ -11,6 +30,10 @@ parse:
     - dollarmath
     - substitution
 sphinx:
+  local_extensions:
+    zero2robot_book: _ext  # relative to this file
   config:
+    include_patterns: ["book/**", "chapters/**"]  # Sphinx reads nothing else in the repo
     html_show_copyright: false
     html_last_updated_fmt: ""
+    zero2robot_tiers: [cpu-laptop, t4]

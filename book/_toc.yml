@@ -1,2 +1,7 @@
+# Paths are relative to the repo root (the book is built from there; see _config.yml).
 format: jb-book
-root: intro
+root: book/intro
+parts:
+  - caption: "Phase 1 · Imitation"
+    chapters:
+      - file: chapters/phase1_imitation/ch1.1_bc

@@ -1,0 +1,343 @@
+"""Sphinx extension for zero2robot pages (SPEC §6). Loaded by book/_config.yml.
+
+- region panels: every myst-nb `{code-cell}` with `:region: FILE#NAME` becomes a panel with
+  the header `FILE#NAME`, its fingerprint, the optional `:lead:` sentence, highlighted code;
+- ```{colophon}```: every region of the page with its fingerprint;
+- {result}`RUN/KEY[:FORMAT]` and :::{results-table}: values from results/ (missing = build error);
+- :::{wallclock}: per tier, measured minutes or "not yet measured — pending";
+- :::{exercise-card} and ::::{predict} (predict-then-commit; a <details> with JS off).
+
+Fingerprints come from tools.fingerprint, the same function tangle and the checker use.
+"""
+
+import html
+import re
+import sys
+from pathlib import Path
+
+from docutils import nodes
+from docutils.parsers.rst import directives
+from sphinx.transforms import SphinxTransform
+from sphinx.util import logging
+from sphinx.util.docutils import SphinxDirective
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
+if str(REPO_ROOT) not in sys.path:
+    sys.path.insert(0, str(REPO_ROOT))  # the toolchain lives in tools/, next to book/
+
+from tools import results_store  # noqa: E402
+from tools.chapter import parse_chapter  # noqa: E402
+from tools.errors import UserError  # noqa: E402
+from tools.fingerprint import fingerprint, normalize, short  # noqa: E402
+
+logger = logging.getLogger(__name__)
+STATIC = Path(__file__).resolve().parents[1] / "_static"
+LANGUAGES = {".py": "python", ".sh": "bash", ".js": "javascript", ".json": "json", ".yml": "yaml", ".yaml": "yaml"}
+
+
+def _root(env) -> Path:
+    return Path(env.config.zero2robot_root or env.srcdir).resolve()
+
+
+def _slug(env, docname: str) -> str | None:
+    """The page's `zero2robot.slug` (parsed with the toolchain's own parser, cached per build)."""
+    cache = env.app.__dict__.setdefault("_z2r_slugs", {})
+    if docname not in cache:
+        try:
+            cache[docname] = parse_chapter(Path(env.doc2path(docname)), _root(env)).slug
+        except UserError as error:
+            logger.error(str(error), location=docname)
+            cache[docname] = None
+    return cache[docname]
+
+
+def _build_error(env, message: str, lineno: int | None = None) -> None:
+    """A problem the page cannot hide: logged as an error, and the build exits non-zero."""
+    env.app.__dict__["_z2r_failed"] = True
+    logger.error(message, location=(env.docname, lineno))
+
+
+def _inline_markup(text: str) -> list[nodes.Node]:
+    """`code` spans in a lead sentence become literals; the rest stays text."""
+    parts = re.split(r"`([^`]+)`", text)
+    return [nodes.literal(p, p) if i % 2 else nodes.Text(p) for i, p in enumerate(parts) if p]
+
+
+class colophon_placeholder(nodes.General, nodes.Element):
+    """Filled in by RegionPanels once the page's panels are known."""
+
+
+class RegionPanels(SphinxTransform):
+    default_priority = 700
+
+    def apply(self):
+        regions = []
+        for cell in list(self.document.findall(nodes.container)):
+            metadata = cell.get("cell_metadata") or {}
+            if cell.get("nb_element") != "cell_code" or "region" not in metadata:
+                continue
+            region_id = str(metadata["region"])
+            code = next(iter(cell.findall(nodes.literal_block)), None)
+            text = normalize(code.astext() if code else "")
+            digest = fingerprint(text)
+            anchor = "region-" + re.sub(r"[^a-z0-9]+", "-", region_id.lower()).strip("-")
+            panel = nodes.container(classes=["z2r-region"], ids=[anchor])
+            header = nodes.container(classes=["z2r-region-header"])
+            header += nodes.inline(region_id, region_id, classes=["z2r-region-name"])
+            header += nodes.inline(short(digest), short(digest), classes=["z2r-fingerprint"])
+            panel += header
+            if metadata.get("lead"):
+                panel += nodes.paragraph("", "", *_inline_markup(str(metadata["lead"])), classes=["z2r-lead"])
+            language = LANGUAGES.get(Path(region_id.split("#")[0]).suffix, "none")
+            code_text = text.rstrip("\n")
+            block = nodes.literal_block(code_text, code_text, language=language)  # rawsource == text: highlight it
+            block.source, block.line = cell.source, cell.line
+            panel += block
+            panel.source, panel.line = cell.source, cell.line
+            cell.parent.replace(cell, panel)  # not replace_self: that would copy the cell's classes
+            regions.append((region_id, digest, anchor))
+        for placeholder in list(self.document.findall(colophon_placeholder)):
+            placeholder.replace_self(_colophon(regions))
+
+
+def _colophon(regions) -> nodes.Node:
+    box = nodes.container(classes=["z2r-colophon"])
+    box += nodes.paragraph("", "Colophon · every code panel on this page is a region of a tangled file; "
+                           "these are their sha256 fingerprints, re-checked by the drift checker.")
+    entries = nodes.bullet_list()
+    for region_id, digest, anchor in regions:
+        item = nodes.list_item(classes=["z2r-colophon-entry"])
+        line = nodes.paragraph()
+        link = nodes.reference("", "", internal=True, refid=anchor)
+        link += nodes.inline(region_id, region_id, classes=["z2r-region-name"])
+        line += link
+        line += nodes.Text(" ")
+        line += nodes.inline(short(digest), short(digest), classes=["z2r-fingerprint"])
+        item += line
+        entries += item
+    box += entries
+    return box
+
+
+class Colophon(SphinxDirective):
+    def run(self):
+        return [colophon_placeholder()]
+
+
+def _value(env, ref_text: str, lineno: int | None) -> tuple[str, bool] | None:
+    """(rendered value, is_stale) or None after reporting a build error."""
+    root, slug = _root(env), _slug(env, env.docname)
+    try:
+        ref = results_store.Ref.parse(ref_text)
+        value = results_store.render(results_store.lookup(root, slug, ref), ref.fmt)
+    except results_store.MissingResult as error:
+        _build_error(env, f"missing result {ref_text!r}: {error}", lineno)
+        return None
+    env.note_dependency(str(results_store.metrics_path(root, slug, ref.run)))
+    return value, _is_stale(env, root, slug, ref.run)
+
+
+def _is_stale(env, root: Path, slug: str, run: str) -> bool:
+    cache = env.app.__dict__.setdefault("_z2r_stale", {})
+    if (slug, run) not in cache:
+        path = root / "results" / slug / run / "provenance.json"
+        stale = True
+        if path.is_file():
+            import json
+
+            env.note_dependency(str(path))
+            stale = bool(results_store.stale_code(root, json.loads(path.read_text(encoding="utf-8"))))
+        cache[(slug, run)] = stale
+    return cache[(slug, run)]
+
+
+def _value_nodes(env, ref_text: str, lineno: int | None) -> list[nodes.Node]:
+    found = _value(env, ref_text, lineno)
+    if found is None:
+        return [nodes.inline("", "⚠ missing result", classes=["z2r-missing"])]
+    value, stale = found
+    out = [nodes.inline(value, value, classes=["z2r-result"])]
+    if stale:
+        out.append(nodes.inline("", " (stale: the code changed since this run)", classes=["z2r-stale"]))
+    return out
+
+
+def result_role(name, rawtext, text, lineno, inliner, options=None, content=None):
+    env = inliner.document.settings.env
+    return _value_nodes(env, text, lineno), []
+
+
+def _table(header: list[str], rows: list[list[list[nodes.Node]]]) -> nodes.table:
+    table = nodes.table(classes=["z2r-results-table"])
+    group = nodes.tgroup(cols=len(header))
+    table += group
+    for _ in header:
+        group += nodes.colspec(colwidth=1)
+    head = nodes.thead()
+    group += head
+    head += _row([[nodes.Text(h)] for h in header])
+    body = nodes.tbody()
+    group += body
+    for cells in rows:
+        body += _row(cells)
+    return table
+
+
+def _row(cells) -> nodes.row:
+    row = nodes.row()
+    for content in cells:
+        entry = nodes.entry()
+        entry += nodes.paragraph("", "", *content)
+        row += entry
+    return row
+
+
+class ResultsTable(SphinxDirective):
+    """One column per run, one row per `LABEL = KEY[:FORMAT]` content line."""
+
+    has_content = True
+    option_spec = {"runs": directives.unchanged_required, "header": directives.unchanged}
+
+    def run(self):
+        runs = self.options.get("runs", "").split()
+        header = [h.strip() for h in self.options.get("header", "").split(",")] if "header" in self.options else runs
+        if not runs or len(header) != len(runs):
+            _build_error(self.env, "results-table: give `:runs:` and, optionally, one `:header:` label per run", self.lineno)
+            return []
+        rows = []
+        for offset, line in enumerate(self.content):
+            if not line.strip():
+                continue
+            if "=" not in line:
+                _build_error(self.env, f"results-table: row {line!r} must be `LABEL = KEY[:FORMAT]`",
+                             self.lineno + offset + 1)
+                continue
+            label, key = (part.strip() for part in line.split("=", 1))
+            rows.append([[nodes.Text(label)]] + [_value_nodes(self.env, f"{run}/{key}", self.lineno + offset + 1)
+                                                  for run in runs])
+        return [_table([""] + header, rows)]
+
+
+class Wallclock(SphinxDirective):
+    option_spec = {"run": directives.unchanged, "tiers": directives.unchanged}
+
+    def run(self):
+        env, root = self.env, _root(self.env)
+        slug = _slug(env, env.docname)
+        run = self.options.get("run", "default")
+        tiers = self.options.get("tiers", "").split() or list(env.config.zero2robot_tiers)
+        env.note_dependency(str(root / "results" / "wallclock.csv"))
+        try:
+            rows = results_store.read_wallclock(root)
+        except UserError as error:
+            _build_error(env, str(error), self.lineno)
+            return []
+        box = nodes.container(classes=["z2r-wallclock"])
+        box += nodes.paragraph("", "wall-clock · rendered from results/wallclock.csv", classes=["z2r-caption"])
+        entries = nodes.bullet_list()
+        for tier in tiers:
+            text, status = results_store.wallclock_entry(rows, slug or "", run, tier)
+            item = nodes.list_item(classes=["z2r-wallclock-tier", f"z2r-{status}"])
+            item += nodes.paragraph("", "", nodes.strong(tier, tier), nodes.Text(f": {text}"))
+            entries += item
+        box += entries
+        return [box]
+
+
+class ExerciseCard(SphinxDirective):
+    has_content = True
+    required = ("kind", "objective", "run", "check", "time")
+    option_spec = {"kind": directives.unchanged_required, "title": directives.unchanged,
+                   "objective": directives.unchanged_required, "run": directives.unchanged_required,
+                   "check": directives.unchanged_required, "time": directives.unchanged_required}
+
+    def run(self):
+        missing = [key for key in self.required if not self.options.get(key)]
+        if missing:
+            _build_error(self.env, f"exercise-card: missing {', '.join(missing)}", self.lineno)
+            return []
+        card = nodes.container(classes=["z2r-exercise"])
+        head = nodes.paragraph(classes=["z2r-exercise-head"])
+        head += nodes.inline(self.options["kind"], self.options["kind"], classes=["z2r-kind"])
+        if self.options.get("title"):
+            head += nodes.Text(" ")
+            head += nodes.strong(self.options["title"], self.options["title"])
+        card += head
+        card += nodes.paragraph("", "", nodes.strong("Objective: ", "Objective: "), nodes.Text(self.options["objective"]))
+        card += self.parse_content_to_nodes()
+        for label, key in (("Run", "run"), ("Check", "check")):
+            card += nodes.paragraph("", "", nodes.strong(f"{label}:", f"{label}:"))
+            card += nodes.literal_block(self.options[key], self.options[key], language="bash")
+        card += nodes.paragraph("", "", nodes.strong("Learner time: ", "Learner time: "), nodes.Text(self.options["time"]),
+                                classes=["z2r-time"])
+        return [card]
+
+
+class Predict(SphinxDirective):
+    """Options (a bullet list) `+++` the reveal. The answer is a label or comes from results."""
+
+    has_content = True
+    option_spec = {"answer": directives.unchanged, "answer-from": directives.unchanged}
+
+    def run(self):
+        lines = list(self.content)
+        split = next((i for i, line in enumerate(lines) if line.strip() == "+++"), len(lines))
+        options_nodes = self.parse_text_to_nodes("\n".join(lines[:split]), offset=self.content_offset)
+        choices = next((n for n in options_nodes if isinstance(n, nodes.bullet_list)), None)
+        if choices is None or not len(choices):
+            _build_error(self.env, "predict: list the options as a bullet list before `+++`", self.lineno)
+            return []
+        labels = [chr(ord("A") + i) for i in range(len(choices))]
+        if "answer-from" in self.options:
+            found = _value(self.env, self.options["answer-from"], self.lineno)
+            answer = found[0] if found else None
+        else:
+            answer = self.options.get("answer")
+        if answer is not None and answer not in labels:
+            _build_error(self.env, f"predict: answer {answer!r} is not one of {', '.join(labels)}", self.lineno)
+            answer = None
+        if answer is None:
+            if "answer-from" not in self.options and "answer" not in self.options:
+                _build_error(self.env, "predict: give `:answer:` or `:answer-from: RUN/KEY`", self.lineno)
+            return []
+        box = nodes.container(classes=["z2r-predict"])
+        box["ids"].append(f"predict-{self.env.new_serialno('z2r-predict')}")
+        box += nodes.paragraph("", "Predict, then commit: pick the outcome you expect before you reveal "
+                               "the measured answer.", classes=["z2r-predict-prompt"])
+        listing = nodes.enumerated_list(enumtype="upperalpha", prefix="", suffix=")", classes=["z2r-predict-options"])
+        listing.extend(choices.children)
+        box += listing
+        box += nodes.raw("", f'<details class="z2r-predict-reveal" data-answer="{html.escape(answer)}">'
+                         "<summary>Reveal the measured answer</summary>", format="html")
+        box += nodes.paragraph("", "", nodes.strong("Measured answer: ", "Measured answer: "), nodes.Text(answer),
+                               classes=["z2r-predict-answer"])
+        box += self.parse_text_to_nodes("\n".join(lines[split + 1:]), offset=self.content_offset + split + 1)
+        box += nodes.raw("", "</details>", format="html")
+        return [box]
+
+
+def _add_static(app):
+    app.config.html_static_path.append(str(STATIC))
+
+
+def _fail_on_missing(app, exception):
+    if exception is None and app.__dict__.get("_z2r_failed"):
+        app.statuscode = 1
+
+
+def setup(app):
+    app.add_config_value("zero2robot_root", None, "env")  # default: the Sphinx source dir (the repo root)
+    app.add_config_value("zero2robot_tiers", ["cpu-laptop", "t4"], "env")
+    app.add_node(colophon_placeholder)
+    app.add_transform(RegionPanels)
+    app.add_directive("colophon", Colophon)
+    app.add_directive("results-table", ResultsTable)
+    app.add_directive("wallclock", Wallclock)
+    app.add_directive("exercise-card", ExerciseCard)
+    app.add_directive("predict", Predict)
+    app.add_role("result", result_role)
+    app.connect("builder-inited", _add_static)
+    app.connect("build-finished", _fail_on_missing)
+    app.add_css_file("zero2robot.css")
+    app.add_js_file("zero2robot.js")
+    return {"version": "1", "parallel_read_safe": True, "parallel_write_safe": True}

@@ -1,0 +1,180 @@
+"""A real jupyter-book build of the fixture chapter, read back from its HTML (SPEC §5.2, §6).
+
+One build per session (a few seconds), made exactly as `make book` builds the real site:
+the repo's own book/_config.yml, book/_ext and book/_static, from the (copied) repo root.
+"""
+
+import html
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from tools.chapter import parse_chapter
+from tools.check import check, page_path
+from tools.fingerprint import fingerprint, short
+from tools.html_panels import read_page
+
+REPO = Path(__file__).parents[1]
+FIXTURE = Path(__file__).parent / "fixtures" / "minirepo"
+JUPYTER_BOOK = Path(sys.executable).parent / "jupyter-book"
+
+
+def make_site(tmp: Path) -> Path:
+    """Copy the fixture repo next to the real book config and toolchain; return its root."""
+    root = tmp / "repo"
+    shutil.copytree(FIXTURE, root)
+    for part in ("_config.yml", "_ext", "_static"):
+        source = REPO / "book" / part
+        (shutil.copytree if source.is_dir() else shutil.copy)(source, root / "book" / part)
+    shutil.copytree(REPO / "tools", root / "tools", ignore=shutil.ignore_patterns("__pycache__"))
+    return root
+
+
+def build(root: Path) -> subprocess.CompletedProcess:
+    return subprocess.run([str(JUPYTER_BOOK), "build", ".", "--config", "book/_config.yml", "--toc", "book/_toc.yml",
+                           "--path-output", ".", "-W", "-n", "--keep-going"],
+                          cwd=root, capture_output=True, text=True, timeout=300)
+
+
+@pytest.fixture(scope="session")
+def site(tmp_path_factory) -> Path:
+    root = make_site(tmp_path_factory.mktemp("book"))
+    done = build(root)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    return root
+
+
+@pytest.fixture(scope="session")
+def chapter(site):
+    return parse_chapter(site / "chapters" / "demo.md", site)
+
+
+@pytest.fixture(scope="session")
+def page_html(site, chapter) -> str:
+    return page_path(site / "_build" / "html", chapter).read_text()
+
+
+def test_the_site_builds_with_warnings_as_errors(site):
+    assert (site / "_build" / "html" / "index.html").is_file()
+
+
+def test_every_region_is_shown_with_its_fingerprint_read_back_from_the_html(page_html, chapter):
+    panels = {p.region: p for p in read_page(page_html)[0]}
+    assert list(panels) == list(chapter.regions)
+    for region_id, region in chapter.regions.items():
+        assert fingerprint(panels[region_id].code) == region.digest
+        assert panels[region_id].shown == short(region.digest)
+
+
+def test_panel_header_shows_the_region_id_and_the_short_fingerprint(page_html, chapter):
+    digest = chapter.regions["hello.py#model"].digest
+    assert re.search(r'<span class="z2r-region-name">hello.py#model</span>'
+                     rf'<span class="z2r-fingerprint">sha256:{digest[:10]}…</span>', page_html)
+
+
+def test_the_lead_sentence_sits_in_its_panel(page_html):
+    assert '<p class="z2r-lead">One thing to look for: the seed flag flows everywhere.</p>' in page_html
+
+
+def test_region_code_is_highlighted_and_escaped(page_html):
+    panel = page_html[page_html.index('id="region-hello-py-model"'):]
+    assert '<div class="highlight-python notranslate">' in panel[:600]
+    assert "&lt; 2 &amp;&amp; 3 &gt; 2" in panel
+
+
+def test_the_colophon_lists_every_region_with_its_fingerprint(page_html, chapter):
+    colophon = read_page(page_html)[1]
+    assert colophon == [(r.id, short(r.digest)) for r in chapter.regions.values()]
+
+
+def test_results_render_from_metrics_json(page_html):
+    assert 'success rate of <span class="z2r-result">60%</span>' in page_html
+    assert '<span class="z2r-result">0.0123</span>' in page_html  # the table, formatted .4f
+
+
+def test_wallclock_shows_measured_and_pending_tiers(page_html):
+    text = html.unescape(re.sub(r"<[^>]+>", "", page_html))
+    assert "cpu-laptop: ~0.1 min (measured)" in text
+    assert "t4: not yet measured — pending" in text
+
+
+def test_exercise_card_shows_kind_objective_commands_and_time(page_html):
+    card = page_html[page_html.index('class="z2r-exercise'):]
+    card = html.unescape(re.sub(r"<[^>]+>", "", card[:card.index("</div>\n</div>\n</div>") + 1]))
+    for expected in ("bug-hunt", "Objective: notice that the model was changed",
+                     "python curriculum/demo/exercises/ex1_replace_model.py --seed 0",
+                     "pytest curriculum/demo/exercises/checks.py -k ex1", "Learner time: 5 min"):
+        assert expected in card
+
+
+def test_predict_reveal_is_a_details_after_the_options_with_the_answer_from_results(page_html):
+    box = page_html[page_html.index('class="z2r-predict'):]
+    options, reveal = box.index("z2r-predict-options"), box.index("<details")
+    assert options < reveal
+    assert '<details class="z2r-predict-reveal" data-answer="B">' in box
+    assert "Measured answer: </strong>B" in box
+
+
+def test_the_clean_site_passes_the_drift_checker(site):
+    failures, _ = check(site, site / "_build" / "html")
+    assert failures == []
+
+
+def flip_in_panel(page: str, region_id: str) -> str:
+    """Flip one letter of the region's code as the HTML holds it (outside tags and entities)."""
+    anchor = "region-" + re.sub(r"[^a-z0-9]+", "-", region_id.lower()).strip("-")
+    start = page.index("<pre>", page.index(f'id="{anchor}"'))
+    end = page.index("</pre>", start)
+    in_tag = in_entity = False
+    for i in range(start + len("<pre>"), end):
+        ch = page[i]
+        in_tag = (in_tag or ch == "<") and ch != ">"
+        in_entity = (in_entity or ch == "&") and ch != ";"
+        if not in_tag and not in_entity and ch.isalpha() and ch not in "<>;":
+            return page[:i] + ("b" if ch == "a" else "a") + page[i + 1:]
+    raise AssertionError("nothing to flip")
+
+
+@pytest.mark.parametrize("region_id", [r.id for r in parse_chapter(FIXTURE / "chapters" / "demo.md",
+                                                                     FIXTURE).regions.values()])
+def test_one_character_flipped_in_the_built_html_is_caught(site, chapter, tmp_path, region_id):
+    html_dir = tmp_path / "html"
+    page = page_path(html_dir, chapter)
+    page.parent.mkdir(parents=True)
+    page.write_text(flip_in_panel(page_path(site / "_build" / "html", chapter).read_text(), region_id))
+    failures, _ = check(site, html_dir)
+    assert failures and all(region_id in f for f in failures)
+    assert any("panel code hashes to" in f for f in failures)
+
+
+def test_a_flipped_fingerprint_in_the_html_is_caught(site, chapter, tmp_path, page_html):
+    html_dir = tmp_path / "html"
+    page = page_path(html_dir, chapter)
+    page.parent.mkdir(parents=True)
+    digest = chapter.regions["hello.py#main"].digest[:10]
+    page.write_text(page_html.replace(f'fingerprint">sha256:{digest}', 'fingerprint">sha256:0000000000', 1))
+    failures, _ = check(site, html_dir)
+    assert len(failures) == 1 and "hello.py#main" in failures[0] and "sha256:0000000000" in failures[0]
+
+
+def test_a_page_missing_a_region_or_its_colophon_is_caught(site, chapter, tmp_path, page_html):
+    html_dir = tmp_path / "html"
+    page = page_path(html_dir, chapter)
+    page.parent.mkdir(parents=True)
+    start = page_html.index('<div class="z2r-colophon')
+    page.write_text(page_html[:start])
+    failures, _ = check(site, html_dir)
+    assert len(failures) == len(chapter.regions) and all("colophon does not list" in f for f in failures)
+
+
+def test_a_missing_result_key_fails_the_build(tmp_path):
+    root = make_site(tmp_path)
+    chapter = root / "chapters" / "demo.md"
+    chapter.write_text(chapter.read_text().replace("{result}`default/eval_episodes`", "{result}`default/no_such_key`"))
+    done = build(root)
+    assert done.returncode != 0
+    assert "no key 'no_such_key'" in done.stdout + done.stderr

@@ -1,0 +1,159 @@
+"""The drift checker without a build (SPEC §5 checks 1, 3, 4): clean trees pass, every mutation fails."""
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from tools import tangled
+from tools.chapter import parse_chapter
+from tools.check import check
+
+FIXTURE = Path(__file__).parent / "fixtures" / "minirepo"
+CHAPTER = "chapters/demo.md"
+TANGLED = ["curriculum/demo/hello.py", "curriculum/demo/exercises/ex1_replace_model.py",
+           "curriculum/demo/exercises/ex2_add_report.py"]
+REGIONS = [r.id for r in parse_chapter(FIXTURE / CHAPTER, FIXTURE).regions.values()]
+
+
+@pytest.fixture
+def repo(tmp_path) -> Path:
+    shutil.copytree(FIXTURE, tmp_path / "repo")
+    return tmp_path / "repo"
+
+
+def flip(text: str, start: int, end: int) -> str:
+    """Change one letter or digit in text[start:end] (first one found) to a different one."""
+    for i in range(start, end):
+        if text[i].isalnum():
+            return text[:i] + ("b" if text[i] == "a" else "a") + text[i + 1:]
+    raise AssertionError("nothing to flip")
+
+
+def test_untouched_fixture_passes():
+    failures, _ = check(FIXTURE)
+    assert failures == []
+
+
+def test_script_entry_point_gives_the_same_verdict():
+    script = Path(__file__).parents[1] / "tools" / "check_prose_code_drift.py"
+    done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+
+
+@pytest.mark.parametrize("region_id", REGIONS)
+def test_one_character_flipped_in_a_chapter_region_is_caught(repo, region_id):
+    path = repo / CHAPTER
+    region = parse_chapter(path, repo).regions[region_id]
+    lines = path.read_text().splitlines(keepends=True)
+    start = sum(map(len, lines[:region.body_start]))
+    end = sum(map(len, lines[:region.body_end]))
+    path.write_text(flip(path.read_text(), start, end))
+    failures, _ = check(repo)
+    assert failures and all(region_id in f for f in failures)
+    assert "python -m tools tangle" in failures[0] and "python -m tools stitch" in failures[0]
+    assert failures[0].count("sha256:") == 2  # both hashes
+
+
+@pytest.mark.parametrize("file_rel, region_id", [(f, r.id) for f in TANGLED for r in
+                                                  tangled.parse((FIXTURE / f).read_text(), f).regions])
+def test_one_character_flipped_in_a_tangled_region_is_caught(repo, file_rel, region_id):
+    path = repo / file_rel
+    text = path.read_text()
+    marker = text.index(f"# %% {region_id} ")
+    body = text.index("\n", marker) + 1
+    end = text.find("\n# %%", body)
+    path.write_text(flip(text, body, end if end > 0 else len(text)))
+    failures, _ = check(repo)
+    about_the_file = [f for f in failures if f.startswith(f"{file_rel}:")]
+    assert len(about_the_file) == 1 and region_id in about_the_file[0]
+    assert about_the_file[0].count("sha256:") == 2
+    # hello.py is the script of the fixture's run: editing it also stales that result.
+    assert len(failures) == (2 if file_rel == TANGLED[0] else 1)
+
+
+def test_a_missing_tangled_file_is_caught(repo):
+    (repo / TANGLED[1]).unlink()
+    failures, _ = check(repo)
+    assert failures == [f"{TANGLED[1]}: missing (declared as ex1.py in {CHAPTER}:13); fix: `python -m tools tangle`"]
+
+
+def test_a_damaged_header_is_caught(repo):
+    path = repo / TANGLED[0]
+    path.write_text(path.read_text().replace("`python -m tools tangle`", "tangle", 1))
+    failures, _ = check(repo)
+    assert failures and failures[0].startswith(f"{TANGLED[0]}:1: not a tangled file")
+
+
+# --- results <-> code ------------------------------------------------------------------------
+
+def test_a_comment_edit_leaves_the_result_fresh(repo):
+    path = repo / TANGLED[0]
+    # Edit the chapter and the tangled file alike (as tangle would), adding only a comment.
+    for rel in (CHAPTER, TANGLED[0]):
+        p = repo / rel
+        p.write_text(p.read_text().replace("    return 2 * x if 1 < 2 else x", "    # why: the demo\n    return 2 * x if 1 < 2 else x"))
+    from tools.cli import main
+
+    assert main(["--root", str(repo), "tangle", "--force"]) == 0
+    assert "# why: the demo" in path.read_text()
+    failures, _ = check(repo)
+    assert failures == []
+
+
+def test_a_logic_edit_makes_the_result_stale(repo):
+    chapter = repo / CHAPTER
+    chapter.write_text(chapter.read_text().replace("return 2 * x if 1 < 2 else x", "return 2 * x if 1 > 2 else x"))
+    from tools.cli import main
+
+    assert main(["--root", str(repo), "tangle"]) == 0
+    failures, _ = check(repo)
+    assert len(failures) == 1
+    assert failures[0].startswith("results/ch0-demo/default/provenance.json: stale: curriculum/demo/hello.py")
+    assert failures[0].count("ast-sha256:") == 2 and "make results" in failures[0]
+
+
+def test_a_result_that_records_no_code_fails(repo):
+    path = repo / "results/ch0-demo/default/provenance.json"
+    provenance = json.loads(path.read_text())
+    del provenance["code"]
+    path.write_text(json.dumps(provenance))
+    failures, _ = check(repo)
+    assert "results/ch0-demo/default/provenance.json: records no code fingerprints; fix: `make results`" in failures
+
+
+def test_a_chapter_without_results_says_so(tmp_path):
+    shutil.copytree(FIXTURE, tmp_path / "repo")
+    repo = tmp_path / "repo"
+    shutil.rmtree(repo / "results")
+    chapter = repo / CHAPTER
+    text = chapter.read_text()
+    text = text[:text.index("The run measured")] + text[text.index("## Exercises"):]
+    text = text[:text.index("::::{predict}")] + text[text.index("```{colophon}"):]
+    chapter.write_text(text.replace('  runs:\n    default: {script: hello.py, flags: "--seed 0"}\n', ""))
+    failures, notes = check(repo)
+    assert failures == [] and f"{CHAPTER}: no results declared" in notes
+
+
+# --- page <-> results ------------------------------------------------------------------------
+
+@pytest.mark.parametrize("old, new, key", [
+    ("{result}`default/success_rate:.0%` over", "{result}`default/succes_rate:.0%` over", "succes_rate"),
+    ("final loss = final_loss:.4f", "final loss = final_los:.4f", "final_los"),
+    (":answer-from: default/best_option", ":answer-from: default/best", "best"),
+])
+def test_a_page_reference_to_a_missing_key_is_caught(repo, old, new, key):
+    chapter = repo / CHAPTER
+    chapter.write_text(chapter.read_text().replace(old, new))
+    failures, _ = check(repo)
+    assert len(failures) == 1 and failures[0].startswith(f"{CHAPTER}:") and f"no key {key!r}" in failures[0]
+
+
+def test_a_measured_wallclock_row_without_its_machine_is_refused(repo):
+    path = repo / "results" / "wallclock.csv"
+    path.write_text(path.read_text().replace("fixture runner (2-core x86_64)", ""))
+    failures, _ = check(repo)
+    assert failures == ["results/wallclock.csv:2: a measured row needs minutes > 0, the machine and the date"]

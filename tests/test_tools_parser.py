@@ -1,0 +1,199 @@
+"""The region parser and the fingerprint (SPEC §4): what a chapter declares, and every bad input."""
+
+import hashlib
+import shutil
+import textwrap
+from pathlib import Path
+
+import pytest
+
+from tools.chapter import parse_chapter
+from tools.cli import main
+from tools.errors import UserError
+from tools.fingerprint import fingerprint, normalize, semantic_fingerprint, short
+
+FIXTURE = Path(__file__).parent / "fixtures" / "minirepo"
+
+FRONT = """\
+---
+zero2robot:
+  slug: t
+  files:
+    a.py: out/a.py
+    ex.py:
+      path: out/ex.py
+      from: a.py
+---
+"""
+
+
+def write_chapter(root: Path, body: str, front: str = FRONT) -> Path:
+    path = root / "chapters" / "t.md"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(front + textwrap.dedent(body), encoding="utf-8")
+    return path
+
+
+def cell(region: str, code: str = "x = 1", extra: str = "") -> str:
+    return f"```{{code-cell}} python\n:region: {region}\n{extra}{code}\n```\n\n"
+
+
+# --- fingerprint ---------------------------------------------------------------------------
+
+def test_fingerprint_is_sha256_of_the_normalized_text():
+    assert fingerprint("x = 1\n") == hashlib.sha256(b"x = 1\n").hexdigest()
+
+
+def test_normalization_ignores_line_ends_trailing_space_and_outer_blank_lines():
+    assert normalize("\n\r\nx = 1   \r\n\n  y = 2\t\n\n\n") == "x = 1\n\n  y = 2\n"
+    assert fingerprint("\n\nx = 1  \r\n\n") == fingerprint("x = 1")
+
+
+def test_normalization_keeps_inner_blank_lines_and_indentation():
+    assert fingerprint("a\n\nb\n") != fingerprint("a\nb\n")
+    assert fingerprint(" a\n") != fingerprint("a\n")
+
+
+def test_short_form_is_ten_hex_digits_and_an_ellipsis():
+    assert short("16c89e5949abcdef") == "sha256:16c89e5949…"
+
+
+def test_semantic_fingerprint_ignores_comments_and_docstrings_but_not_logic():
+    base = semantic_fingerprint('"""doc"""\ndef f(x):\n    """doc"""\n    return x + 1\n')
+    assert semantic_fingerprint('def f(x):  # why\n    return x + 1\n') == base
+    assert semantic_fingerprint('def f(x):\n    return x + 2\n') != base
+
+
+def test_fingerprint_module_does_not_import_sphinx():
+    source = (Path(__file__).parents[1] / "tools" / "fingerprint.py").read_text()
+    assert "sphinx" not in source.lower().replace("no sphinx import", "").replace("sphinx extension", "")
+
+
+# --- parsing good input --------------------------------------------------------------------
+
+def test_fixture_chapter_declares_files_and_regions_in_chapter_order():
+    chapter = parse_chapter(FIXTURE / "chapters" / "demo.md", FIXTURE)
+    assert chapter.slug == "ch0-demo"
+    assert chapter.files["hello.py"].path == "curriculum/demo/hello.py"
+    assert list(chapter.regions) == ["hello.py#setup", "hello.py#model", "hello.py#main",
+                                     "ex1.py#model", "ex2.py#report"]
+    assert chapter.regions["hello.py#setup"].lead == "One thing to look for: the seed flag flows everywhere."
+
+
+def test_region_text_excludes_options_and_the_blank_line_after_them():
+    chapter = parse_chapter(FIXTURE / "chapters" / "demo.md", FIXTURE)
+    assert chapter.regions["hello.py#setup"].text.startswith("import argparse\n\nparser = ")
+
+
+def test_derived_file_replaces_the_base_region_of_the_same_name():
+    chapter = parse_chapter(FIXTURE / "chapters" / "demo.md", FIXTURE)
+    assert [r.id for r in chapter.file_plan("ex1.py")] == ["hello.py#setup", "ex1.py#model", "hello.py#main"]
+
+
+def test_derived_file_with_a_regions_list_adds_a_region_where_listed():
+    chapter = parse_chapter(FIXTURE / "chapters" / "demo.md", FIXTURE)
+    assert [r.id for r in chapter.file_plan("ex2.py")] == ["hello.py#setup", "hello.py#model",
+                                                           "ex2.py#report", "hello.py#main"]
+
+
+def test_cell_without_region_option_is_not_a_region(tmp_path):
+    path = write_chapter(tmp_path, "```{code-cell} python\nprint(1)\n```\n\n" + cell("a.py#one"))
+    assert list(parse_chapter(path, tmp_path).regions) == ["a.py#one"]
+
+
+def test_longer_fence_may_contain_a_shorter_one(tmp_path):
+    body = "````{code-cell} python\n:region: a.py#one\ns = '''\n```\n'''\n````\n"
+    chapter = parse_chapter(write_chapter(tmp_path, body), tmp_path)
+    assert chapter.regions["a.py#one"].text == "s = '''\n```\n'''\n"
+
+
+def test_yaml_block_options_are_accepted(tmp_path):
+    body = "```{code-cell} python\n---\nregion: a.py#one\nlead: 'Look: here.'\n---\nx = 1\n```\n"
+    chapter = parse_chapter(write_chapter(tmp_path, body), tmp_path)
+    assert chapter.regions["a.py#one"].lead == "Look: here."
+
+
+# --- every bad input: file:LINE: message ---------------------------------------------------
+
+def error_of(tmp_path, body: str, front: str = FRONT) -> UserError:
+    path = write_chapter(tmp_path, body, front)
+    with pytest.raises(UserError) as caught:
+        parse_chapter(path, tmp_path)
+    return caught.value
+
+
+def test_unterminated_fence_names_the_opening_line(tmp_path):
+    error = error_of(tmp_path, cell("a.py#one") + "```{code-cell} python\n:region: a.py#two\nx = 2\n")
+    assert (error.path, error.line) == ("chapters/t.md", 15)
+    assert "unterminated fence" in error.message
+
+
+def test_unterminated_colon_fence_is_an_error(tmp_path):
+    error = error_of(tmp_path, cell("a.py#one") + ":::{note}\ntext\n")
+    assert "unterminated fence" in error.message and error.line == 15
+
+
+def test_duplicate_region_names_both_lines(tmp_path):
+    error = error_of(tmp_path, cell("a.py#one") + cell("a.py#one"))
+    assert error.line == 15 and "duplicate region a.py#one" in error.message and "line 10" in error.message
+
+
+def test_region_of_an_undeclared_file(tmp_path):
+    error = error_of(tmp_path, cell("a.py#one") + cell("zz.py#one"))
+    assert error.line == 15 and "undeclared file 'zz.py'" in error.message
+
+
+def test_reference_to_a_missing_region(tmp_path):
+    front = FRONT.replace("      from: a.py\n", "      from: a.py\n      regions: [one, nope]\n")
+    error = error_of(tmp_path, cell("a.py#one"), front)
+    assert error.line == 9 and "missing region nope" in error.message
+
+
+def test_explicit_reference_to_a_missing_region(tmp_path):
+    front = FRONT.replace("      from: a.py\n", "      from: a.py\n      regions: [one, a.py#gone]\n")
+    error = error_of(tmp_path, cell("a.py#one"), front)
+    assert "missing region a.py#gone" in error.message
+
+
+def test_added_region_without_a_regions_list_is_refused(tmp_path):
+    error = error_of(tmp_path, cell("a.py#one") + cell("ex.py#extra"))
+    assert error.line == 15 and "replaces no region of a.py" in error.message
+
+
+@pytest.mark.parametrize("target", ["../outside.py", "/etc/passwd", "chapters/x.py"])
+def test_target_path_outside_the_repo(tmp_path, target):
+    error = error_of(tmp_path, cell("a.py#one"), FRONT.replace("a.py: out/a.py", f"a.py: {target}"))
+    assert error.line == 5 and ("outside the repo" in error.message or "inside chapters/" in error.message)
+
+
+def test_bad_region_id(tmp_path):
+    error = error_of(tmp_path, cell("a.py-one"))
+    assert error.line == 10 and "expected FILE#NAME" in error.message
+
+
+def test_unquoted_lead_with_a_colon_is_explained(tmp_path):
+    error = error_of(tmp_path, cell("a.py#one", extra=":lead: Look: here.\n"))
+    assert error.line == 12 and "quote a value" in error.message
+
+
+def test_region_cell_nested_in_a_directive_is_refused(tmp_path):
+    error = error_of(tmp_path, ":::{note}\n" + cell("a.py#one") + ":::\n")
+    assert error.line == 10 and "top level" in error.message
+
+
+def test_declared_file_without_regions(tmp_path):
+    error = error_of(tmp_path, "No code.\n")
+    assert error.line == 5 and "has no regions" in error.message
+
+
+def test_cli_reports_bad_input_as_one_line_and_exits_nonzero_writing_nothing(tmp_path, capsys):
+    shutil.copytree(FIXTURE, tmp_path / "repo")
+    root = tmp_path / "repo"
+    chapter = root / "chapters" / "demo.md"
+    chapter.write_text(chapter.read_text().replace(":region: hello.py#main", ":region: hello.py#model"))
+    target = root / "curriculum" / "demo" / "hello.py"
+    target.unlink()
+    assert main(["--root", str(root), "tangle"]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("error: chapters/demo.md:49: duplicate region hello.py#model")
+    assert "Traceback" not in err and not target.exists()

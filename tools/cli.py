@@ -1,0 +1,89 @@
+"""One command line: `python -m tools {tangle,stitch,check,notebooks}` (see tools/README.md)."""
+
+import argparse
+import sys
+from pathlib import Path
+
+from tools.errors import UserError, UserErrors
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m tools", description=__doc__)
+    parser.add_argument("--root", type=Path, default=REPO_ROOT, help="repo root (default: the one holding tools/)")
+    commands = parser.add_subparsers(dest="command", required=True)
+    tangle = commands.add_parser("tangle", help="write the tangled files from the chapters")
+    tangle.add_argument("--check", action="store_true", help="change nothing; exit 1 naming each file that would change")
+    tangle.add_argument("--force", action="store_true", help="overwrite unstitched edits and foreign files")
+    stitch = commands.add_parser("stitch", help="carry edits in a tangled file back into its chapter")
+    stitch.add_argument("path", type=Path)
+    check = commands.add_parser("check", help="the drift checker (SPEC §5)")
+    check.add_argument("--html", type=Path, help="built site to check too (e.g. _build/html)")
+    notebooks = commands.add_parser("notebooks", help="generate notebooks/<slug>.ipynb from the chapters")
+    notebooks.add_argument("--check", action="store_true", help="change nothing; exit 1 naming each stale notebook")
+    args = parser.parse_args(argv)
+    root = args.root.resolve()
+    try:
+        return COMMANDS[args.command](root, args)
+    except UserErrors as errors:
+        for error in errors.errors:
+            print(f"error: {error}", file=sys.stderr)
+    except UserError as error:
+        print(f"error: {error}", file=sys.stderr)
+    return 1
+
+
+def run_tangle(root: Path, args) -> int:
+    from tools import tangle
+
+    transaction = tangle.plan(root, force=args.force)
+    changed = transaction.changes()
+    if args.check:
+        for path in changed:
+            print(f"would change: {path.relative_to(root).as_posix()}", file=sys.stderr)
+        if changed:
+            print(f"tangle --check: {len(changed)} file(s) out of date; fix: python -m tools tangle", file=sys.stderr)
+            return 1
+        print(f"tangle --check: {len(transaction.planned)} file(s) up to date")
+        return 0
+    for path in transaction.commit():
+        print(f"tangled: {path.relative_to(root).as_posix()}")
+    return 0
+
+
+def run_stitch(root: Path, args) -> int:
+    from tools.stitch import stitch
+
+    taken = stitch(root, args.path)
+    print(f"stitched: {', '.join(taken)}" if taken else f"stitch: {args.path} has no edits to carry back")
+    return 0
+
+
+def run_check(root: Path, args) -> int:
+    from tools.check import check
+
+    html = None
+    if args.html is not None:
+        html = args.html if args.html.is_absolute() else Path.cwd() / args.html
+        if not html.is_dir():
+            raise UserError(args.html, None, "no built site here; fix: make book")
+    failures, notes = check(root, html)
+    for note in notes:
+        print(f"note: {note}")
+    for failure in failures:
+        print(f"DRIFT: {failure}", file=sys.stderr)
+    if failures:
+        print(f"drift check: {len(failures)} problem(s)", file=sys.stderr)
+        return 1
+    print("drift check: chapters, tangled files" + (", pages" if html else "") + " and results agree")
+    return 0
+
+
+def run_notebooks(root: Path, args) -> int:
+    from tools.notebooks import notebooks
+
+    return notebooks(root, check=args.check)
+
+
+COMMANDS = {"tangle": run_tangle, "stitch": run_stitch, "check": run_check, "notebooks": run_notebooks}

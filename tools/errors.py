@@ -1,0 +1,23 @@
+"""User errors (bad input, reported plainly as `file:LINE: message`) versus bugs (tracebacks)."""
+
+from pathlib import Path
+
+
+class UserError(Exception):
+    """Bad input. The CLI prints it as one line and exits 1; it never shows a traceback."""
+
+    def __init__(self, path: Path | str, line: int | None, message: str):
+        self.path, self.line, self.message = str(path), line, message
+        super().__init__(str(self))
+
+    def __str__(self) -> str:
+        where = f"{self.path}:{self.line}" if self.line else self.path
+        return f"{where}: {self.message}"
+
+
+class UserErrors(Exception):
+    """Several independent user errors found in one pass (e.g. one per chapter)."""
+
+    def __init__(self, errors: list[UserError]):
+        self.errors = errors
+        super().__init__("\n".join(map(str, errors)))

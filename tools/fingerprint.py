@@ -1,0 +1,45 @@
+"""Fingerprints of code (SPEC §4): one function, used by every tool and the Sphinx extension.
+
+No Sphinx import here: tangle, stitch and the checker must stay fast and standalone.
+"""
+
+import ast
+import hashlib
+
+SHORT_HEX = 10  # digits shown on the page and in tangled-file markers
+
+
+def normalize(text: str) -> str:
+    """LF line ends, trailing whitespace stripped, no leading/trailing blank lines, one final newline."""
+    lines = [line.rstrip() for line in text.replace("\r\n", "\n").replace("\r", "\n").split("\n")]
+    while lines and not lines[0]:
+        lines.pop(0)
+    while lines and not lines[-1]:
+        lines.pop()
+    return "\n".join(lines) + "\n" if lines else ""
+
+
+def fingerprint(text: str) -> str:
+    """The full sha256 hex digest of a region's normalized text."""
+    return hashlib.sha256(normalize(text).encode("utf-8")).hexdigest()
+
+
+def short(digest: str) -> str:
+    """The form a reader sees: `sha256:` + 10 hex digits + an ellipsis."""
+    return f"sha256:{digest[:SHORT_HEX]}…"
+
+
+def semantic_fingerprint(source: str) -> str:
+    """sha256 of a Python module's AST with docstrings (and, by parsing, comments) removed.
+
+    Results record this for the code that produced them (SPEC §5.3): editing a comment or a
+    docstring leaves a result fresh, changing logic makes it stale. Raises SyntaxError.
+    """
+    tree = ast.parse(source)
+    for node in ast.walk(tree):
+        body = getattr(node, "body", None)
+        if (isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef))
+                and body and isinstance(body[0], ast.Expr)
+                and isinstance(body[0].value, ast.Constant) and isinstance(body[0].value.value, str)):
+            node.body = body[1:] or [ast.Pass()]
+    return "ast-sha256:" + hashlib.sha256(ast.dump(tree, annotate_fields=False).encode()).hexdigest()

@@ -1,0 +1,165 @@
+"""Reading committed run results (SPEC §5.3-4, §7): values, provenance freshness, wall-clock rows.
+
+Layout: results/<slug>/<run>/metrics.json and provenance.json; results/wallclock.csv.
+provenance.json's "code" maps each repo-relative file that produced the run (the tangled
+script and every curriculum/common module it imported) to semantic_fingerprint(file).
+"""
+
+import csv
+import json
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+from tools.errors import UserError
+from tools.fingerprint import semantic_fingerprint
+
+REF = re.compile(r"^(?P<run>[A-Za-z0-9_.\-]+)/(?P<key>[A-Za-z0-9_.\-]+)(?::(?P<fmt>[^:]*))?$")
+ROLE = re.compile(r"\{result\}`(?P<ref>[^`]+)`")
+WALLCLOCK_COLUMNS = ["chapter", "run", "tier", "status", "minutes", "machine", "date"]
+
+
+class MissingResult(Exception):
+    """A reference that does not resolve; the message says what is missing and how to fix it."""
+
+
+@dataclass
+class Ref:
+    run: str
+    key: str
+    fmt: str | None
+
+    @classmethod
+    def parse(cls, text: str) -> "Ref":
+        match = REF.match(text.strip())
+        if not match:
+            raise MissingResult(f"bad result reference {text!r}: expected RUN/KEY or RUN/KEY:FORMAT")
+        return cls(match["run"], match["key"], match["fmt"] or None)
+
+
+def metrics_path(root: Path, slug: str, run: str) -> Path:
+    return root / "results" / slug / run / "metrics.json"
+
+
+def lookup(root: Path, slug: str | None, ref: Ref):
+    if not slug:
+        raise MissingResult("the chapter declares no zero2robot.slug, so it has no results/")
+    path = metrics_path(root, slug, ref.run)
+    if not path.is_file():
+        raise MissingResult(f"results/{slug}/{ref.run}/metrics.json does not exist (fix: make results)")
+    value = json.loads(path.read_text(encoding="utf-8"))
+    for part in ref.key.split("."):
+        if not isinstance(value, dict) or part not in value:
+            raise MissingResult(f"results/{slug}/{ref.run}/metrics.json has no key {ref.key!r} "
+                                "(fix: correct the key, or make results)")
+        value = value[part]
+    return value
+
+
+def render(value, fmt: str | None) -> str:
+    if fmt:
+        try:
+            return format(value, fmt)
+        except (ValueError, TypeError) as error:
+            raise MissingResult(f"cannot format {value!r} with {fmt!r}: {error}")
+    return str(value)
+
+
+def code_fingerprints(root: Path, files: list[str]) -> dict[str, str]:
+    """What a results runner records in provenance.json["code"] (repo-relative path -> fingerprint)."""
+    return {rel: semantic_fingerprint((root / rel).read_text(encoding="utf-8")) for rel in sorted(files)}
+
+
+def stale_code(root: Path, provenance: dict) -> list[tuple[str, str, str]]:
+    """(file, recorded, now) for every recorded file whose code changed since the run."""
+    stale = []
+    for rel, recorded in (provenance.get("code") or {}).items():
+        path = root / rel
+        try:
+            now = semantic_fingerprint(path.read_text(encoding="utf-8")) if path.is_file() else "missing"
+        except SyntaxError:
+            now = "unparseable"
+        if now != recorded:
+            stale.append((rel, recorded, now))
+    return stale
+
+
+def read_wallclock(root: Path) -> list[dict]:
+    """Rows of results/wallclock.csv, validated; [] when the file does not exist yet."""
+    path = root / "results" / "wallclock.csv"
+    if not path.is_file():
+        return []
+    rel = "results/wallclock.csv"
+    with path.open(newline="", encoding="utf-8") as handle:
+        reader = csv.DictReader(handle)
+        if reader.fieldnames != WALLCLOCK_COLUMNS:
+            raise UserError(rel, 1, f"header must be {','.join(WALLCLOCK_COLUMNS)}")
+        rows = []
+        for number, row in enumerate(reader, start=2):
+            if row["status"] == "measured":
+                try:
+                    minutes = float(row["minutes"])
+                except ValueError:
+                    minutes = 0.0
+                if minutes <= 0 or not row["machine"] or not row["date"]:
+                    raise UserError(rel, number, "a measured row needs minutes > 0, the machine and the date")
+            elif row["status"] != "pending":
+                raise UserError(rel, number, f"status must be measured or pending, not {row['status']!r}")
+            rows.append(row)
+    return rows
+
+
+def wallclock_entry(rows: list[dict], slug: str, run: str, tier: str) -> tuple[str, str]:
+    """(text, status) for one tier: '~3.1 min (measured)' or 'not yet measured — pending'."""
+    for row in rows:
+        if (row["chapter"], row["run"], row["tier"]) == (slug, run, tier) and row["status"] == "measured":
+            return f"~{float(row['minutes']):.1f} min (measured)", "measured"
+    return "not yet measured — pending", "pending"
+
+
+def references(chapter) -> list[tuple[int, Ref | str]]:
+    """Every results reference a chapter's source makes: (line, Ref), or (line, bad text)."""
+    found, lines = [], [line.rstrip("\n") for line in chapter.lines]
+    for number, line in enumerate(lines, start=1):
+        for match in ROLE.finditer(line):
+            found.append((number, _ref_or_text(match["ref"])))
+    for start, name, options, body in _directive_blocks(lines):
+        if name == "results-table":
+            runs = options.get("runs", "").split()
+            for offset, row in body:
+                if "=" in row:
+                    key_fmt = row.split("=", 1)[1].strip()
+                    for run in runs:
+                        found.append((start + offset, _ref_or_text(f"{run}/{key_fmt}")))
+        elif name == "predict" and "answer-from" in options:
+            found.append((start, _ref_or_text(options["answer-from"])))
+    return found
+
+
+def _ref_or_text(text: str):
+    try:
+        return Ref.parse(text)
+    except MissingResult:
+        return text
+
+
+def _directive_blocks(lines: list[str]):
+    """(1-based line, name, {option: value}, [(offset, content line)]) for each ::: / ``` directive."""
+    opener = re.compile(r"^(?P<fence>:{3,}|`{3,})\{(?P<name>[a-z\-]+)\}")
+    index = 0
+    while index < len(lines):
+        match = opener.match(lines[index])
+        if not match:
+            index += 1
+            continue
+        fence, options, body = match["fence"], {}, []
+        end = index + 1
+        while end < len(lines) and lines[end].strip() != fence:
+            option = re.match(r"^:(?P<key>[a-z\-]+):\s*(?P<value>.*)$", lines[end])
+            if option and not body:
+                options[option["key"]] = option["value"]
+            elif lines[end].strip():
+                body.append((end - index, lines[end].strip()))
+            end += 1
+        yield index + 1, match["name"], options, body
+        index = end + 1
