@@ -62,8 +62,9 @@ check: $(STAMP)
 results: $(STAMP)
 	$(PY) -m tools results
 
+# Each benchmark is a script that prints what it measured, with the ratio to its target.
 bench: $(STAMP)
-	$(PY) -m pytest benchmarks -s -p no:cacheprovider
+	@for b in benchmarks/bench_*.py; do echo "== $$b"; $(PY) $$b || exit 1; done
 
 clean:
 	rm -rf _build

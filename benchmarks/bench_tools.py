@@ -3,7 +3,7 @@
     python benchmarks/bench_tools.py
 
 Targets: `tangle --check` + the drift checker over the whole book < 1 s; a cold book build
-< 60 s; a rebuild with no change < 10 s. Each figure is the median of several runs of the real
+< 60 s; a rebuild with no change < 10 s; `notebooks --check` (jupytext, every chapter) < 2 s. Each figure is the median of several runs of the real
 command line (interpreter start-up included), next to its target as a ratio. The book builds
 go to a temp dir, so the checkout's own _build is left alone.
 """
@@ -34,7 +34,7 @@ def median_of(runs: int, command_list: list[list[str]]) -> float:
 
 
 def report(name: str, seconds: float, target: float) -> None:
-    print(f"{name:<48} {seconds:8.2f} s   target < {target:>4.0f} s   ratio {seconds / target:5.2f}")
+    print(f"{name:<56} {seconds:8.2f} s   target < {target:>4.0f} s   ratio {seconds / target:5.2f}")
 
 
 def main() -> None:
@@ -44,6 +44,9 @@ def main() -> None:
     fixture = ["--root", str(ROOT / "tests" / "fixtures" / "minirepo")]
     report("same over the test fixture (5 regions, results)", median_of(5, [
         [PY, "-m", "tools", *fixture, "tangle", "--check"], [PY, "-m", "tools", *fixture, "check"]]), 1)
+    report("notebooks --check over the test fixture, median of 5",
+           median_of(5, [[PY, "-m", "tools", *fixture, "notebooks", "--check"]]), 2)
+    report("notebooks --check over the repo, median of 5", median_of(5, [[PY, "-m", "tools", "notebooks", "--check"]]), 2)
     with tempfile.TemporaryDirectory(prefix="bench-book-") as out:
         build = [JUPYTER_BOOK, "build", ".", "--config", "book/_config.yml", "--toc", "book/_toc.yml",
                  "--path-output", out, "-W", "-n", "--keep-going"]

@@ -37,3 +37,7 @@ sphinx:
     html_show_copyright: false
     html_last_updated_fmt: ""
     zero2robot_tiers: [cpu-laptop, t4]
+    # "Open in Colab" (tools/README.md): OWNER/NAME of the published GitHub repository and its branch.
+    # Unset (null) until the course is published: the button then says "soon" and links nowhere.
+    zero2robot_published_repo: null
+    zero2robot_published_branch: main

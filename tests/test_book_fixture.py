@@ -171,10 +171,69 @@ def test_a_page_missing_a_region_or_its_colophon_is_caught(site, chapter, tmp_pa
     assert len(failures) == len(chapter.regions) and all("colophon does not list" in f for f in failures)
 
 
-def test_a_missing_result_key_fails_the_build(tmp_path):
+def test_a_missing_result_key_fails_the_build_naming_its_line(tmp_path):
     root = make_site(tmp_path)
     chapter = root / "chapters" / "demo.md"
-    chapter.write_text(chapter.read_text().replace("{result}`default/eval_episodes`", "{result}`default/no_such_key`"))
+    text = (chapter.read_text().replace("{result}`default/eval_episodes` episodes.", "{result}`default/no_such_key` episodes.")
+            .replace("final loss = final_loss:.4f", "final loss = no_such_row:.4f"))
+    chapter.write_text(text)
     done = build(root)
     assert done.returncode != 0
-    assert "no key 'no_such_key'" in done.stdout + done.stderr
+    lines = text.splitlines()
+    role_line = next(i for i, l in enumerate(lines, 1) if "default/no_such_key" in l)
+    row_line = lines.index("final loss = no_such_row:.4f") + 1
+    log = done.stdout + done.stderr
+    assert f"demo.md:{role_line}: ERROR: missing result 'default/no_such_key'" in log
+    assert f"demo.md:{row_line}: ERROR: missing result 'default/no_such_row:.4f'" in log
+
+
+# --- "Open in Colab" (SPEC §6) -----------------------------------------------------------------
+
+COLAB_PREFIX = "https://colab.research.google.com/"
+
+
+def colab_box(page: str) -> str:
+    start = page.index('<div class="z2r-colab')
+    return page[start:page.index("</div>", start)]
+
+
+def publish(root: Path, repo: str, branch: str = "main") -> None:
+    config = root / "book" / "_config.yml"
+    text = config.read_text()
+    assert "zero2robot_published_repo: null" in text
+    config.write_text(text.replace("zero2robot_published_repo: null", f"zero2robot_published_repo: {repo}")
+                      .replace("zero2robot_published_branch: main", f"zero2robot_published_branch: {branch}"))
+
+
+def test_unpublished_the_colab_button_says_soon_and_links_nowhere(page_html):
+    box = colab_box(page_html)
+    assert '<span class="z2r-colab-button z2r-colab-off">Open in Colab</span>' in box
+    assert '<span class="z2r-soon">soon</span>' in box
+    assert "<a " not in box and COLAB_PREFIX not in page_html
+
+
+def test_published_the_colab_button_links_to_the_chapters_notebook(tmp_path):
+    root = make_site(tmp_path)
+    publish(root, "octo-org/zero2robot", "v1")
+    done = build(root)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    box = colab_box((root / "_build" / "html" / "chapters" / "demo.html").read_text())
+    url = COLAB_PREFIX + "github/octo-org/zero2robot/blob/v1/notebooks/ch0-demo.ipynb"
+    assert f'href="{url}"' in box and ">Open in Colab</a>" in box and "soon" not in box
+
+
+def test_a_published_repo_that_is_not_owner_slash_name_fails_the_build(tmp_path):
+    root = make_site(tmp_path)
+    publish(root, "'https://github.com/octo-org/zero2robot'")
+    done = build(root)
+    assert done.returncode != 0
+    assert "zero2robot_published_repo must be OWNER/NAME" in done.stdout + done.stderr
+
+
+def test_published_a_chapter_whose_notebook_is_missing_fails_the_build(tmp_path):
+    root = make_site(tmp_path)
+    publish(root, "octo-org/zero2robot")
+    (root / "notebooks" / "ch0-demo.ipynb").unlink()
+    done = build(root)
+    assert done.returncode != 0
+    assert "notebooks/ch0-demo.ipynb does not exist; fix: python -m tools notebooks" in done.stdout + done.stderr

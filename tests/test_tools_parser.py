@@ -195,5 +195,6 @@ def test_cli_reports_bad_input_as_one_line_and_exits_nonzero_writing_nothing(tmp
     target.unlink()
     assert main(["--root", str(root), "tangle"]) == 1
     err = capsys.readouterr().err
-    assert err.startswith("error: chapters/demo.md:49: duplicate region hello.py#model")
+    line = parse_chapter(FIXTURE / "chapters" / "demo.md", FIXTURE).regions["hello.py#main"].fence_line
+    assert err.startswith(f"error: chapters/demo.md:{line}: duplicate region hello.py#model")
     assert "Traceback" not in err and not target.exists()

@@ -189,7 +189,8 @@ def test_stitch_refuses_conflicting_edits_on_both_sides(repo, capsys):
     snapshot = {p: (repo / p).read_text() for p in (HELLO, "chapters/demo.md")}
     assert run(repo, "stitch", str(repo / HELLO)) == 1
     err = capsys.readouterr().err
-    assert "conflict in hello.py#model" in err and "chapters/demo.md:42" in err
+    line = parse_chapter(repo / "chapters" / "demo.md", repo).regions["hello.py#model"].fence_line
+    assert "conflict in hello.py#model" in err and f"chapters/demo.md:{line}" in err
     assert {p: (repo / p).read_text() for p in snapshot} == snapshot
 
 
@@ -216,7 +217,8 @@ code_line = st.one_of(
 region_text = st.lists(code_line, min_size=1, max_size=6).map(lambda ls: "\n".join(ls))
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=60, deadline=None, database=None,  # nothing written into the checkout
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(new_model=region_text, new_main=region_text)
 def test_tangle_of_stitch_reproduces_the_edited_file(repo, new_model, new_main):
     """Edit two regions of a tangled file arbitrarily; stitch; tangling again gives the same code."""

@@ -14,11 +14,16 @@ from markdown_it import MarkdownIt
 from mdit_py_plugins.colon_fence import colon_fence_plugin
 from mdit_py_plugins.front_matter import front_matter_plugin
 
-from tools.errors import UserError
+from tools.errors import UserError, read_text
 from tools.fingerprint import fingerprint, normalize
 
 REGION_ID = re.compile(r"^(?P<file>[A-Za-z0-9_.\-]+)#(?P<name>[A-Za-z0-9_\-]+)$")
-_MARKDOWN = MarkdownIt("commonmark").use(front_matter_plugin).use(colon_fence_plugin)
+SHORT_NAME = re.compile(r"^[A-Za-z0-9_.\-]+$")  # the FILE part of a region id
+SLUG = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._\-]*$")  # it names a folder and a file: no slashes
+# Line ends exactly as markdown-it counts them (\r\n, \r or \n). str.splitlines() would also
+# split at form feeds and U+2028, and every line number after one would be off.
+_LINE = re.compile(r"[^\r\n]*(?:\r\n|\r|\n)|[^\r\n]+\Z")
+MARKDOWN = MarkdownIt("commonmark").use(front_matter_plugin).use(colon_fence_plugin)
 
 
 @dataclass
@@ -77,9 +82,9 @@ def parse_chapter(path: Path, root: Path, text: str | None = None) -> Chapter:
     path = path.resolve()
     rel = _rel(path, root)
     if text is None:
-        text = path.read_text(encoding="utf-8")
-    lines = text.splitlines(keepends=True)
-    tokens = _MARKDOWN.parse(text)
+        text = read_text(path, rel)
+    lines = split_lines(text)
+    tokens = MARKDOWN.parse(text)
 
     front = {}
     front_nodes = None
@@ -94,6 +99,7 @@ def parse_chapter(path: Path, root: Path, text: str | None = None) -> Chapter:
             if not isinstance(front, dict):
                 raise UserError(rel, 1, "front matter must be a mapping")
             break
+    _check_notebook_keys(front, front_nodes, rel)
     meta = front.get("zero2robot") or {}
     if not isinstance(meta, dict):
         raise UserError(rel, _key_line(front_nodes, ["zero2robot"]), "`zero2robot` must be a mapping")
@@ -121,13 +127,31 @@ def parse_chapter(path: Path, root: Path, text: str | None = None) -> Chapter:
             raise UserError(rel, region.fence_line, f"duplicate region {region.id} (first defined at line {first})")
         regions[region.id] = region
 
-    runs = meta.get("runs") or {}
-    if not isinstance(runs, dict):
-        raise UserError(rel, _key_line(front_nodes, ["zero2robot", "runs"]), "`runs` must be a mapping")
-    chapter = Chapter(path, rel, meta.get("slug"), files, regions, runs, lines)
+    runs = _parse_runs(meta.get("runs") or {}, front_nodes, rel, files)
+    slug = meta.get("slug")
+    if slug is not None and not (isinstance(slug, str) and SLUG.match(slug)):
+        raise UserError(rel, _key_line(front_nodes, ["zero2robot", "slug"]), f"slug {slug!r} must be a name made "
+                        "of letters, digits, '.', '_' and '-' (it names results/<slug>/ and notebooks/<slug>.ipynb)")
+    chapter = Chapter(path, rel, slug, files, regions, runs, lines)
     for decl in files.values():
         _resolve_plan(chapter, decl)  # validates every reference now, before anything is written
     return chapter
+
+
+def _check_notebook_keys(front: dict, nodes, rel: str) -> None:
+    """The front matter's notebook keys, as jupytext, myst-nb and nbformat need them."""
+    for key in ("jupytext", "kernelspec"):
+        if key in front and not isinstance(front[key], dict):
+            raise UserError(rel, _key_line(nodes, [key]), f"`{key}` must be a mapping")
+    kernelspec = front.get("kernelspec")
+    if kernelspec is not None and not all(isinstance(kernelspec.get(k), str) for k in ("name", "display_name")):
+        raise UserError(rel, _key_line(nodes, ["kernelspec"]), "`kernelspec` needs `name` and `display_name` "
+                        "(e.g. python3 and Python 3)")
+
+
+def split_lines(text: str) -> list[str]:
+    """The text's lines with their line ends kept, numbered the way the markdown parser numbers them."""
+    return _LINE.findall(text)
 
 
 def _rel(path: Path, root: Path) -> str:
@@ -233,11 +257,20 @@ def _parse_files(raw, nodes, rel: str, root: Path) -> dict[str, FileDecl]:
             raise UserError(rel, line, f"file {name}: give a repo path, or a mapping with `path:`")
         unknown = set(spec) - {"path", "from", "regions"}
         if unknown:
-            raise UserError(rel, line, f"file {name}: unknown key(s) {', '.join(sorted(unknown))}")
+            raise UserError(rel, line, f"file {name}: unknown key(s) {', '.join(sorted(map(str, unknown)))}")
+        if not (isinstance(name, str) and SHORT_NAME.match(name)):
+            raise UserError(rel, line, f"file name {name!r}: use letters, digits, '.', '_' and '-' (e.g. bc.py)")
         path = spec["path"]
+        if "\0" in path or not path.strip():
+            raise UserError(rel, line, f"file {name}: {path!r} is not a usable path")
         target = (root / path).resolve()
         if Path(path).is_absolute() or not target.is_relative_to(root.resolve()):
             raise UserError(rel, line, f"file {name}: target path {path} is outside the repo")
+        if target == root.resolve() or target.is_dir() or ".git" in target.relative_to(root.resolve()).parts:
+            raise UserError(rel, line, f"file {name}: target path {path} must name a file of the repo "
+                            "(not a folder, not inside .git)")
+        if spec.get("from") is not None and not isinstance(spec["from"], str):
+            raise UserError(rel, line, f"file {name}: `from:` must name one declared file, e.g. `from: bc.py`")
         if target.is_relative_to((root / "chapters").resolve()):
             raise UserError(rel, line, f"file {name}: target path {path} is inside chapters/ (the sources)")
         posix = target.relative_to(root.resolve()).as_posix()
@@ -259,6 +292,25 @@ def _parse_files(raw, nodes, rel: str, root: Path) -> dict[str, FileDecl]:
         elif decl.order is not None:
             raise UserError(rel, decl.line, f"file {decl.name}: `regions` is only for derived files (with `from:`)")
     return files
+
+
+def _parse_runs(raw, nodes, rel: str, files: dict[str, FileDecl]) -> dict:
+    """`runs: {NAME: {script: FILE, flags: "..."}}`: each run names a declared file and a flag string."""
+    if not isinstance(raw, dict):
+        raise UserError(rel, _key_line(nodes, ["zero2robot", "runs"]), "`runs` must map run names to "
+                        "{script: FILE, flags: \"...\"}")
+    for name, spec in raw.items():
+        line = _key_line(nodes, ["zero2robot", "runs", name])
+        if not (isinstance(name, str) and SLUG.match(name)):
+            raise UserError(rel, line, f"run name {name!r}: use letters, digits, '.', '_' and '-' (it names a folder)")
+        if not isinstance(spec, dict) or set(spec) - {"script", "flags"}:
+            raise UserError(rel, line, f"run {name}: give {{script: FILE, flags: \"...\"}}")
+        if not isinstance(spec.get("script"), str) or spec["script"] not in files:
+            raise UserError(rel, line, f"run {name}: script {spec.get('script')!r} is not a file declared under "
+                            "zero2robot.files")
+        if not isinstance(spec.get("flags", ""), str):
+            raise UserError(rel, line, f"run {name}: `flags` must be one string, e.g. \"--seed 0\"")
+    return raw
 
 
 def _resolve_plan(chapter: Chapter, decl: FileDecl) -> list[Region]:

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from tools import html_panels, results_store, tangled
 from tools.chapter import Chapter
-from tools.errors import UserError, UserErrors
+from tools.errors import UserError, UserErrors, read_text
 from tools.fingerprint import fingerprint, short
 from tools.tangle import load_chapters, planned_files
 
@@ -51,8 +51,8 @@ def check_tangled(root: Path, chapter: Chapter) -> list[str]:
         if not target.is_file():
             failures.append(f"{decl.path}: missing (declared as {name} in {chapter.rel}:{decl.line}); fix: `{TANGLE}`")
             continue
-        current = target.read_text(encoding="utf-8")
         try:
+            current = read_text(target, decl.path)
             parsed = tangled.parse(current, decl.path)
         except UserError as error:
             failures.append(f"{error}; fix: repair it, or `{TANGLE} --force`")
@@ -137,9 +137,15 @@ def check_results(root: Path, chapter: Chapter) -> tuple[list[str], list[str]]:
         rel = path.relative_to(root).as_posix()
         run = path.parent.name
         try:
-            provenance = json.loads(path.read_text(encoding="utf-8"))
+            provenance = json.loads(read_text(path, rel))
+        except UserError as error:
+            failures.append(str(error))
+            continue
         except json.JSONDecodeError as error:
             failures.append(f"{rel}:{error.lineno}: not valid JSON ({error.msg})")
+            continue
+        if not isinstance(provenance, dict):
+            failures.append(f"{rel}:1: must be a JSON object")
             continue
         if not provenance.get("code"):
             failures.append(f"{rel}: records no code fingerprints; fix: `make results`")

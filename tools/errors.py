@@ -21,3 +21,14 @@ class UserErrors(Exception):
     def __init__(self, errors: list[UserError]):
         self.errors = errors
         super().__init__("\n".join(map(str, errors)))
+
+
+def read_text(path: Path, rel: str) -> str:
+    """A user's file as text; bytes that are not UTF-8 are a user error naming their line."""
+    data = path.read_bytes()
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as error:
+        line = data[:error.start].count(b"\n") + 1
+        raise UserError(rel, line, f"not UTF-8 text (byte {data[error.start]:#04x} at offset {error.start}); "
+                        "save the file as UTF-8") from None

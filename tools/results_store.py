@@ -11,11 +11,11 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from tools.errors import UserError
+from tools.errors import UserError, read_text
 from tools.fingerprint import semantic_fingerprint
 
 REF = re.compile(r"^(?P<run>[A-Za-z0-9_.\-]+)/(?P<key>[A-Za-z0-9_.\-]+)(?::(?P<fmt>[^:]*))?$")
-ROLE = re.compile(r"\{result\}`(?P<ref>[^`]+)`")
+ROLE = re.compile(r"(?<!`)\{result\}`(?P<ref>[^`]+)`")  # not `{result}` written as inline code
 WALLCLOCK_COLUMNS = ["chapter", "run", "tier", "status", "minutes", "machine", "date"]
 
 
@@ -47,7 +47,13 @@ def lookup(root: Path, slug: str | None, ref: Ref):
     path = metrics_path(root, slug, ref.run)
     if not path.is_file():
         raise MissingResult(f"results/{slug}/{ref.run}/metrics.json does not exist (fix: make results)")
-    value = json.loads(path.read_text(encoding="utf-8"))
+    rel = f"results/{slug}/{ref.run}/metrics.json"
+    try:
+        value = json.loads(read_text(path, rel))
+    except UserError as error:
+        raise MissingResult(str(error))
+    except json.JSONDecodeError as error:
+        raise MissingResult(f"{rel}:{error.lineno}: not valid JSON ({error.msg}); fix: make results")
     for part in ref.key.split("."):
         if not isinstance(value, dict) or part not in value:
             raise MissingResult(f"results/{slug}/{ref.run}/metrics.json has no key {ref.key!r} "
@@ -72,16 +78,37 @@ def code_fingerprints(root: Path, files: list[str]) -> dict[str, str]:
 
 def stale_code(root: Path, provenance: dict) -> list[tuple[str, str, str]]:
     """(file, recorded, now) for every recorded file whose code changed since the run."""
-    stale = []
-    for rel, recorded in (provenance.get("code") or {}).items():
-        path = root / rel
+    code = provenance.get("code") or {}
+    if not isinstance(code, dict):
+        return [("provenance.json", str(code), "a mapping of repo path -> fingerprint")]
+    stale, root = [], root.resolve()
+    for rel, recorded in code.items():
+        path = (root / str(rel)).resolve()
+        if not path.is_relative_to(root):
+            stale.append((str(rel), str(recorded), "outside the repo"))
+            continue
         try:
             now = semantic_fingerprint(path.read_text(encoding="utf-8")) if path.is_file() else "missing"
-        except SyntaxError:
+        except (SyntaxError, ValueError):  # ValueError: undecodable bytes or a NUL byte
             now = "unparseable"
         if now != recorded:
-            stale.append((rel, recorded, now))
+            stale.append((str(rel), str(recorded), now))
     return stale
+
+
+def run_is_stale(root: Path, slug: str, run: str) -> bool:
+    """True unless the run's provenance.json reads and all the code it records is unchanged.
+
+    A missing or unreadable provenance counts as stale; `python -m tools check` says why.
+    """
+    path = root / "results" / slug / run / "provenance.json"
+    if not path.is_file():
+        return True
+    try:
+        provenance = json.loads(read_text(path, path.name))
+    except (UserError, json.JSONDecodeError):
+        return True
+    return not isinstance(provenance, dict) or bool(stale_code(root, provenance))
 
 
 def read_wallclock(root: Path) -> list[dict]:

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from tools import tangle, tangled
 from tools.chapter import parse_chapter
-from tools.errors import UserError
+from tools.errors import UserError, read_text
 from tools.fingerprint import SHORT_HEX, fingerprint
 from tools.writer import Transaction
 
@@ -23,7 +23,7 @@ def stitch(root: Path, file_path: Path) -> list[str]:
     file_rel = target.relative_to(root).as_posix()
     if not target.is_file():
         raise UserError(file_rel, None, "no such file")
-    parsed = tangled.parse(target.read_text(encoding="utf-8"), file_rel)
+    parsed = tangled.parse(read_text(target, file_rel), file_rel)
     chapter_path = root / parsed.chapter_rel
     if not chapter_path.is_file():
         raise UserError(file_rel, 1, f"its header names chapter {parsed.chapter_rel}, which does not exist")

@@ -4,7 +4,7 @@ from pathlib import Path
 
 from tools import tangled
 from tools.chapter import Chapter, find_chapters, parse_chapter
-from tools.errors import UserError, UserErrors
+from tools.errors import UserError, UserErrors, read_text
 from tools.fingerprint import SHORT_HEX, fingerprint
 from tools.writer import Transaction
 
@@ -33,7 +33,7 @@ def guard_existing(root: Path, file_rel: str, chapter_rel: str, content: str) ->
     target = root / file_rel
     if not target.is_file():
         return
-    current = target.read_text(encoding="utf-8")
+    current = read_text(target, file_rel)
     if current == content:
         return
     parsed = tangled.parse(current, file_rel)  # raises on a foreign file or damaged markers

@@ -25,7 +25,7 @@ class Transaction:
     def changes(self) -> list[Path]:
         """Planned files whose content differs from what is on disk now (sorted, absolute)."""
         return sorted(p for p, content in self.planned.items()
-                      if not p.is_file() or p.read_text(encoding="utf-8") != content)
+                      if not p.is_file() or p.read_bytes() != content.encode("utf-8"))
 
     def commit(self) -> list[Path]:
         changed = self.changes()

@@ -5,7 +5,11 @@
 - ```{colophon}```: every region of the page with its fingerprint;
 - {result}`RUN/KEY[:FORMAT]` and :::{results-table}: values from results/ (missing = build error);
 - :::{wallclock}: per tier, measured minutes or "not yet measured — pending";
-- :::{exercise-card} and ::::{predict} (predict-then-commit; a <details> with JS off).
+- :::{exercise-card} and ::::{predict} (predict-then-commit; a <details> with JS off);
+- ```{colab}```: "Open in Colab" for notebooks/<slug>.ipynb (or "soon" while unpublished).
+
+What each directive takes (options, content) is in tools/page_directives.py, shared with
+`python -m tools notebooks`, which renders the same directives as notebook Markdown.
 
 Fingerprints come from tools.fingerprint, the same function tangle and the checker use.
 """
@@ -16,7 +20,6 @@ import sys
 from pathlib import Path
 
 from docutils import nodes
-from docutils.parsers.rst import directives
 from sphinx.transforms import SphinxTransform
 from sphinx.util import logging
 from sphinx.util.docutils import SphinxDirective
@@ -25,7 +28,7 @@ REPO_ROOT = Path(__file__).resolve().parents[2]
 if str(REPO_ROOT) not in sys.path:
     sys.path.insert(0, str(REPO_ROOT))  # the toolchain lives in tools/, next to book/
 
-from tools import results_store  # noqa: E402
+from tools import book_config, page_directives, results_store  # noqa: E402
 from tools.chapter import parse_chapter  # noqa: E402
 from tools.errors import UserError  # noqa: E402
 from tools.fingerprint import fingerprint, normalize, short  # noqa: E402
@@ -39,16 +42,22 @@ def _root(env) -> Path:
     return Path(env.config.zero2robot_root or env.srcdir).resolve()
 
 
-def _slug(env, docname: str) -> str | None:
-    """The page's `zero2robot.slug` (parsed with the toolchain's own parser, cached per build)."""
-    cache = env.app.__dict__.setdefault("_z2r_slugs", {})
+def _chapter(env, docname: str):
+    """The page parsed with the toolchain's own parser (cached per build); None if it does not parse."""
+    cache = env.app.__dict__.setdefault("_z2r_chapters", {})
     if docname not in cache:
         try:
-            cache[docname] = parse_chapter(Path(env.doc2path(docname)), _root(env)).slug
+            cache[docname] = parse_chapter(Path(env.doc2path(docname)), _root(env))
         except UserError as error:
             logger.error(str(error), location=docname)
             cache[docname] = None
     return cache[docname]
+
+
+def _slug(env, docname: str) -> str | None:
+    """The page's `zero2robot.slug`."""
+    chapter = _chapter(env, docname)
+    return chapter.slug if chapter else None
 
 
 def _build_error(env, message: str, lineno: int | None = None) -> None:
@@ -140,14 +149,10 @@ def _value(env, ref_text: str, lineno: int | None) -> tuple[str, bool] | None:
 def _is_stale(env, root: Path, slug: str, run: str) -> bool:
     cache = env.app.__dict__.setdefault("_z2r_stale", {})
     if (slug, run) not in cache:
-        path = root / "results" / slug / run / "provenance.json"
-        stale = True
-        if path.is_file():
-            import json
-
-            env.note_dependency(str(path))
-            stale = bool(results_store.stale_code(root, json.loads(path.read_text(encoding="utf-8"))))
-        cache[(slug, run)] = stale
+        provenance = root / "results" / slug / run / "provenance.json"
+        if provenance.is_file():
+            env.note_dependency(str(provenance))
+        cache[(slug, run)] = results_store.run_is_stale(root, slug, run)
     return cache[(slug, run)]
 
 
@@ -164,7 +169,16 @@ def _value_nodes(env, ref_text: str, lineno: int | None) -> list[nodes.Node]:
 
 def result_role(name, rawtext, text, lineno, inliner, options=None, content=None):
     env = inliner.document.settings.env
-    return _value_nodes(env, text, lineno), []
+    return _value_nodes(env, text, _role_line(env, lineno, f"{{{name}}}`{text}`")), []
+
+
+def _role_line(env, lineno: int, source: str) -> int:
+    """myst-parser gives a role the line its paragraph starts on; find the line SOURCE is on."""
+    chapter = _chapter(env, env.docname)
+    if chapter is None or not lineno:
+        return lineno
+    return next((number for number in range(lineno, len(chapter.lines) + 1)
+                 if source in chapter.lines[number - 1]), lineno)
 
 
 def _table(header: list[str], rows: list[list[list[nodes.Node]]]) -> nodes.table:
@@ -196,36 +210,32 @@ class ResultsTable(SphinxDirective):
     """One column per run, one row per `LABEL = KEY[:FORMAT]` content line."""
 
     has_content = True
-    option_spec = {"runs": directives.unchanged_required, "header": directives.unchanged}
+    option_spec = page_directives.RESULTS_TABLE
 
     def run(self):
-        runs = self.options.get("runs", "").split()
-        header = [h.strip() for h in self.options.get("header", "").split(",")] if "header" in self.options else runs
-        if not runs or len(header) != len(runs):
-            _build_error(self.env, "results-table: give `:runs:` and, optionally, one `:header:` label per run", self.lineno)
+        try:
+            runs, header, rows = page_directives.table_plan(self.options, list(self.content))
+        except page_directives.DirectiveProblem as problem:
+            _build_error(self.env, problem.message, self.lineno if problem.offset is None else self._line(problem.offset))
             return []
-        rows = []
-        for offset, line in enumerate(self.content):
-            if not line.strip():
-                continue
-            if "=" not in line:
-                _build_error(self.env, f"results-table: row {line!r} must be `LABEL = KEY[:FORMAT]`",
-                             self.lineno + offset + 1)
-                continue
-            label, key = (part.strip() for part in line.split("=", 1))
-            rows.append([[nodes.Text(label)]] + [_value_nodes(self.env, f"{run}/{key}", self.lineno + offset + 1)
-                                                  for run in runs])
-        return [_table([""] + header, rows)]
+        cells = []
+        for offset, label, key in rows:
+            line = self._line(offset)
+            cells.append([[nodes.Text(label)]] + [_value_nodes(self.env, f"{run}/{key}", line) for run in runs])
+        return [_table([""] + header, cells)]
+
+    def _line(self, offset: int) -> int:
+        """The page line of content line OFFSET (myst-parser's content_offset counts from the directive)."""
+        return self.lineno + 1 + self.content_offset + offset
 
 
 class Wallclock(SphinxDirective):
-    option_spec = {"run": directives.unchanged, "tiers": directives.unchanged}
+    option_spec = page_directives.WALLCLOCK
 
     def run(self):
         env, root = self.env, _root(self.env)
         slug = _slug(env, env.docname)
-        run = self.options.get("run", "default")
-        tiers = self.options.get("tiers", "").split() or list(env.config.zero2robot_tiers)
+        run, tiers = page_directives.wallclock_plan(self.options, env.config.zero2robot_tiers)
         env.note_dependency(str(root / "results" / "wallclock.csv"))
         try:
             rows = results_store.read_wallclock(root)
@@ -246,13 +256,10 @@ class Wallclock(SphinxDirective):
 
 class ExerciseCard(SphinxDirective):
     has_content = True
-    required = ("kind", "objective", "run", "check", "time")
-    option_spec = {"kind": directives.unchanged_required, "title": directives.unchanged,
-                   "objective": directives.unchanged_required, "run": directives.unchanged_required,
-                   "check": directives.unchanged_required, "time": directives.unchanged_required}
+    option_spec = page_directives.EXERCISE_CARD
 
     def run(self):
-        missing = [key for key in self.required if not self.options.get(key)]
+        missing = page_directives.exercise_missing(self.options)
         if missing:
             _build_error(self.env, f"exercise-card: missing {', '.join(missing)}", self.lineno)
             return []
@@ -277,28 +284,26 @@ class Predict(SphinxDirective):
     """Options (a bullet list) `+++` the reveal. The answer is a label or comes from results."""
 
     has_content = True
-    option_spec = {"answer": directives.unchanged, "answer-from": directives.unchanged}
+    option_spec = page_directives.PREDICT
 
     def run(self):
         lines = list(self.content)
-        split = next((i for i, line in enumerate(lines) if line.strip() == "+++"), len(lines))
+        split = page_directives.predict_split(lines)
         options_nodes = self.parse_text_to_nodes("\n".join(lines[:split]), offset=self.content_offset)
         choices = next((n for n in options_nodes if isinstance(n, nodes.bullet_list)), None)
         if choices is None or not len(choices):
             _build_error(self.env, "predict: list the options as a bullet list before `+++`", self.lineno)
             return []
-        labels = [chr(ord("A") + i) for i in range(len(choices))]
+        labels = page_directives.predict_labels(len(choices))
         if "answer-from" in self.options:
             found = _value(self.env, self.options["answer-from"], self.lineno)
             answer = found[0] if found else None
         else:
             answer = self.options.get("answer")
-        if answer is not None and answer not in labels:
-            _build_error(self.env, f"predict: answer {answer!r} is not one of {', '.join(labels)}", self.lineno)
-            answer = None
-        if answer is None:
-            if "answer-from" not in self.options and "answer" not in self.options:
-                _build_error(self.env, "predict: give `:answer:` or `:answer-from: RUN/KEY`", self.lineno)
+        problem = page_directives.predict_problem(self.options, answer, labels)
+        if problem:
+            _build_error(self.env, problem, self.lineno)
+        if problem or answer is None:
             return []
         box = nodes.container(classes=["z2r-predict"])
         box["ids"].append(f"predict-{self.env.new_serialno('z2r-predict')}")
@@ -316,6 +321,45 @@ class Predict(SphinxDirective):
         return [box]
 
 
+class Colab(SphinxDirective):
+    """"Open in Colab" for this chapter's notebooks/<slug>.ipynb: a link once the repository is
+    published (book config `zero2robot_published_repo`), a "soon" badge with no link until then."""
+
+    def run(self):
+        env = self.env
+        config = env.config
+        problem = book_config.published_problem(config.zero2robot_published_repo, config.zero2robot_published_branch)
+        if problem:
+            _build_error(env, f"{book_config.CONFIG}: {problem[1]}", self.lineno)
+            return []
+        slug = _slug(env, env.docname)
+        if not slug:
+            _build_error(env, "colab: this page declares no `zero2robot.slug`, so it has no notebook", self.lineno)
+            return []
+        published = book_config.Published(config.zero2robot_published_repo, config.zero2robot_published_branch)
+        url = book_config.colab_url(published, slug)
+        notebook = f"notebooks/{slug}.ipynb"
+        box = nodes.container(classes=["z2r-colab"])
+        button = nodes.paragraph(classes=["z2r-colab-line"])
+        if url is None:
+            button += nodes.inline("Open in Colab", "Open in Colab", classes=["z2r-colab-button", "z2r-colab-off"])
+            button += nodes.inline("soon", "soon", classes=["z2r-soon"])
+            caption = ("This page as a notebook: the button goes live once the course repository is "
+                       f"published ({notebook}, generated from this page).")
+        else:
+            if not (_root(env) / notebook).is_file():
+                _build_error(env, f"colab: {notebook} does not exist; fix: python -m tools notebooks", self.lineno)
+                return []
+            env.note_dependency(str(_root(env) / notebook))
+            link = nodes.reference("", "", refuri=url, classes=["z2r-colab-button"])
+            link += nodes.Text("Open in Colab")
+            button += link
+            caption = f"This page as a notebook ({notebook} in {published.repo}, branch {published.branch})."
+        box += button
+        box += nodes.paragraph("", caption, classes=["z2r-caption"])
+        return [box]
+
+
 def _add_static(app):
     app.config.html_static_path.append(str(STATIC))
 
@@ -327,7 +371,8 @@ def _fail_on_missing(app, exception):
 
 def setup(app):
     app.add_config_value("zero2robot_root", None, "env")  # default: the Sphinx source dir (the repo root)
-    app.add_config_value("zero2robot_tiers", ["cpu-laptop", "t4"], "env")
+    for key, default in book_config.DEFAULTS.items():  # the settings tools/book_config.py documents
+        app.add_config_value(key, default, "env")
     app.add_node(colophon_placeholder)
     app.add_transform(RegionPanels)
     app.add_directive("colophon", Colophon)
@@ -335,6 +380,7 @@ def setup(app):
     app.add_directive("wallclock", Wallclock)
     app.add_directive("exercise-card", ExerciseCard)
     app.add_directive("predict", Predict)
+    app.add_directive("colab", Colab)
     app.add_role("result", result_role)
     app.connect("builder-inited", _add_static)
     app.connect("build-finished", _fail_on_missing)

@@ -1,0 +1,114 @@
+"""Benchmarks for the PushT env, its scripted expert and gen_demos: printed figures, never assertions.
+
+    python benchmarks/bench_pusht.py              # step and expert cost, gen_demos 500 episodes --no-video
+    python benchmarks/bench_pusht.py --quick      # step and expert cost only
+    python benchmarks/bench_pusht.py --render     # ... plus the cost of one 96x96 frame (needs a GL backend)
+
+Targets (issue 3, on the 2-core CPU machine):
+- one control step of the env (50 physics steps + observation + info): well under 1 ms
+- gen_demos --episodes 500 --no-video, end to end as a learner runs it: <= 90 s
+
+Other work on the machine skews every figure: the load average is printed before and after.
+"""
+
+import argparse
+import os
+import re
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO_ROOT))
+
+from curriculum.common.envs.pusht import PushTEnv, ScriptedExpert  # noqa: E402
+
+STEP_TARGET_MS = 1.0
+GEN_DEMOS_TARGET_S = 90.0
+
+
+def per_call_ms(function, calls):
+    started = time.perf_counter()
+    for _ in range(calls):
+        function()
+    return 1000 * (time.perf_counter() - started) / calls
+
+
+def bench_step(steps=3000):
+    env = PushTEnv()
+    env.reset(seed=0)
+    actions = iter(np.random.default_rng(0).uniform(-1, 1, size=(steps, 2)).astype(np.float32))
+
+    def one_step():
+        if env.step(next(actions))[2]:
+            env.reset(seed=0)
+
+    step_ms = per_call_ms(one_step, steps)
+    import mujoco
+
+    physics_ms = per_call_ms(lambda: mujoco.mj_step(env.model, env.data, nstep=env.substeps), steps)
+    print(f"env.step: {step_ms:.3f} ms/step ({step_ms / STEP_TARGET_MS:.2f}x the {STEP_TARGET_MS:.0f} ms target); "
+          f"of which physics (50 mj_step) {physics_ms:.3f} ms, observation + info {step_ms - physics_ms:.3f} ms")
+
+
+def bench_expert(episodes=20):
+    env, expert = PushTEnv(), ScriptedExpert()
+    observations = []
+    for seed in range(episodes):
+        obs, done = env.reset(seed=seed), False
+        expert.reset()
+        while not done:
+            observations.append(obs)
+            obs, _, done, _ = env.step(expert.act(obs))
+    expert.reset()
+    act_ms = per_call_ms(lambda: [expert.act(o) for o in observations], 1) / len(observations)
+    print(f"expert.act: {act_ms:.3f} ms/call over {len(observations)} observations of {episodes} episodes")
+
+
+def bench_render(frames=50):
+    env = PushTEnv(render_size=96)
+    env.reset(seed=0)
+    started = time.perf_counter()
+    env.render()
+    first_s = time.perf_counter() - started
+    frame_ms = per_call_ms(env.render, frames)
+    print(f"env.render 96x96: first frame {first_s:.2f} s (GL context), then {frame_ms:.1f} ms/frame")
+
+
+def bench_gen_demos(episodes=500):
+    with tempfile.TemporaryDirectory() as scratch:
+        cmd = [sys.executable, "curriculum/common/envs/pusht/gen_demos.py", "--episodes", str(episodes),
+               "--seed", "0", "--out", str(Path(scratch) / "demos"), "--no-video"]
+        started = time.perf_counter()
+        result = subprocess.run(cmd, cwd=REPO_ROOT, capture_output=True, text=True)
+        wall = time.perf_counter() - started
+    if result.returncode != 0:
+        print(f"gen_demos failed (exit {result.returncode}):\n{result.stderr[-2000:]}")
+        return
+    summary = re.search(r"wrote .*", result.stdout)
+    print(f"gen_demos --episodes {episodes} --no-video: {wall:.1f} s end to end, imports included "
+          f"({wall / GEN_DEMOS_TARGET_S:.2f}x the {GEN_DEMOS_TARGET_S:.0f} s target)")
+    print(f"  its own report: {summary.group(0) if summary else result.stdout.strip()}")
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--quick", action="store_true", help="skip the 500-episode gen_demos run")
+    parser.add_argument("--render", action="store_true", help="also time offscreen rendering")
+    args = parser.parse_args()
+    print(f"load average before: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
+    bench_step()
+    bench_expert()
+    if args.render:
+        bench_render()
+    if not args.quick:
+        bench_gen_demos()
+    print(f"load average after: {os.getloadavg()[0]:.2f}")
+
+
+if __name__ == "__main__":
+    main()

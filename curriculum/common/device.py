@@ -1,0 +1,38 @@
+"""Pick the fastest torch device this machine has, and say which one a run really uses.
+
+`detect_device()` tries cuda, then mps (Apple silicon), then falls back to cpu.
+`banner(run_name, device=...)` prints one line naming the device the run ended up on
+(after flags such as --smoke have had their say), the torch version and its CPU threads,
+and refuses a device the machine does not have, before any work starts.
+"""
+
+import torch
+
+DEVICES = ("cuda", "mps", "cpu")
+
+
+def _available(device: str) -> bool:
+    if device == "cuda":
+        return torch.cuda.is_available()
+    if device == "mps":
+        return torch.backends.mps.is_available()
+    return device == "cpu"
+
+
+def detect_device() -> str:
+    """The first of cuda, mps, cpu that works here."""
+    return next(name for name in DEVICES if _available(name))
+
+
+def banner(run_name: str, device: str) -> str:
+    """Print (and return) a one-line banner; exit with a clear message if `device` is absent."""
+    if device not in DEVICES:
+        raise SystemExit(f"error: unknown device {device!r}; choose one of {', '.join(DEVICES)}")
+    if not _available(device):
+        raise SystemExit(f"error: device {device!r} is not available on this machine "
+                         f"(available here: {detect_device()})")
+    detail = f" ({torch.cuda.get_device_name()})" if device == "cuda" else ""
+    line = (f"[{run_name}] device {device}{detail} | torch {torch.__version__} | "
+            f"{torch.get_num_threads()} cpu threads")
+    print(line, flush=True)
+    return line

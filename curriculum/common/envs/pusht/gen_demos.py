@@ -1,0 +1,175 @@
+"""Write scripted-expert PushT demonstrations as a LeRobot (v3.0) dataset.
+
+    python curriculum/common/envs/pusht/gen_demos.py --episodes 500 --seed 0 --out outputs/pusht-demos --no-video
+
+Episode i starts from reset seed (--seed + i). Each frame holds ``observation.state``
+(float32[10], layout in pusht_env.py), ``action`` (float32[2]) and, unless --no-video,
+``observation.image`` (a 96x96 top-down render, stored as video). Only episodes the expert
+finished successfully are kept; the number discarded is printed.
+
+Nothing half-written is ever left at --out: the dataset is written into a temporary sibling
+folder and renamed into place only once complete. An existing non-empty --out is refused
+unless --force, and even then the old dataset is removed only after the new one is complete.
+"""
+
+import argparse
+import os
+import shutil
+import signal
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+if __name__ == "__main__" and __package__ in (None, ""):
+    # Run as a loose script from the repo root: make `curriculum` importable.
+    sys.path.insert(0, str(Path(__file__).resolve().parents[4]))
+
+import numpy as np  # noqa: E402
+from tqdm import tqdm  # noqa: E402
+
+from curriculum.common.envs.pusht.pusht_env import PushTEnv  # noqa: E402
+from curriculum.common.envs.pusht.scripted_expert import ScriptedExpert  # noqa: E402
+
+TASK = "Push the T-shaped block onto the target pose."
+REPO_ID = "local/pusht-demos"
+
+
+def parse_args(argv):
+    parser = argparse.ArgumentParser(prog="gen_demos.py", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--episodes", type=int, required=True, help="number of episodes to roll out")
+    parser.add_argument("--seed", type=int, default=0, help="episode i uses reset seed SEED + i")
+    parser.add_argument("--out", type=Path, required=True, help="dataset folder to create")
+    parser.add_argument("--no-video", dest="video", action="store_false",
+                        help="skip rendering (fast); otherwise add an observation.image video stream")
+    parser.add_argument("--force", action="store_true",
+                        help="replace an existing dataset at --out (only once the new one is complete)")
+    parser.add_argument("--image-size", type=int, default=96, help="rendered frame width and height, pixels")
+    args = parser.parse_args(argv)
+    if args.episodes < 1:
+        parser.error(f"--episodes must be >= 1, got {args.episodes}")
+    if args.seed < 0:
+        parser.error(f"--seed must be >= 0, got {args.seed}")
+    if args.out.exists() and not args.out.is_dir():
+        parser.error(f"--out {args.out} exists and is not a folder")
+    if args.out.is_dir() and any(args.out.iterdir()) and not args.force:
+        parser.error(f"--out {args.out} is not empty; pass --force to replace it")
+    return args
+
+
+def rollout(env, expert, seed, video):
+    """One expert episode: its frames (obs before each action, the action[, the image]) and success."""
+    obs = env.reset(seed=seed)
+    expert.reset()
+    frames, done, info = [], False, {}
+    while not done:
+        action = expert.act(obs)
+        frame = {"observation.state": obs, "action": action}
+        if video:
+            frame["observation.image"] = env.render()
+        frames.append(frame)
+        obs, _, done, info = env.step(action)
+    return frames, bool(info["success"])
+
+
+def features(video, image_size):
+    spec = {
+        "observation.state": {"dtype": "float32", "shape": (PushTEnv.OBS_DIM,), "names": list(PushTEnv.OBS_LAYOUT)},
+        "action": {"dtype": "float32", "shape": (PushTEnv.ACT_DIM,), "names": ["vx", "vy"]},
+    }
+    if video:
+        spec["observation.image"] = {"dtype": "video", "shape": (image_size, image_size, 3),
+                                     "names": ["height", "width", "channels"]}
+    return spec
+
+
+def write_dataset(args, root):
+    """Roll out and write every episode into `root` (which must not exist yet)."""
+    import datasets  # heavy imports after the cheap argument checks
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    datasets.disable_progress_bars()  # one bar of our own instead of a "Map:" bar per episode
+    dataset = LeRobotDataset.create(repo_id=REPO_ID, fps=PushTEnv.CONTROL_HZ, root=root,
+                                    features=features(args.video, args.image_size),
+                                    use_videos=args.video, video_backend="pyav")
+    env, expert = PushTEnv(render_size=args.image_size), ScriptedExpert()
+    kept, discarded, num_frames = 0, 0, 0
+    try:
+        for episode in tqdm(range(args.episodes), desc="expert demos", unit="ep"):
+            frames, success = rollout(env, expert, args.seed + episode, args.video)
+            if not success:
+                discarded += 1
+                continue
+            for frame in frames:
+                dataset.add_frame({**frame, "task": TASK})
+            dataset.save_episode()
+            kept, num_frames = kept + 1, num_frames + len(frames)
+    finally:
+        # Flush lerobot's buffered writers now, even on failure: left to the garbage collector,
+        # they would write into the staging folder after main() has removed it.
+        dataset.finalize()
+        env.close()
+    return kept, discarded, num_frames
+
+
+class _Terminated(Exception):
+    """Raised from the SIGTERM handler so the temporary folder gets cleaned up."""
+
+
+def _raise_terminated(signum, frame):
+    raise _Terminated()
+
+
+def main(argv=None):
+    args = parse_args(argv)
+    out = args.out.resolve()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
+    previous_handler = signal.getsignal(signal.SIGTERM)
+    in_main_thread = _is_main_thread()  # signal handlers can only be set from the main thread
+    if in_main_thread:
+        signal.signal(signal.SIGTERM, _raise_terminated)
+    start = time.perf_counter()
+    try:
+        new_root = staging / "dataset"
+        kept, discarded, num_frames = write_dataset(args, new_root)
+        if kept == 0:
+            raise RuntimeError("the expert solved none of the episodes; nothing to write")
+        _move_into_place(new_root, out, staging / "previous")
+    except (KeyboardInterrupt, _Terminated):
+        shutil.rmtree(staging, ignore_errors=True)
+        sys.exit(f"gen_demos: interrupted; nothing written to {args.out}")
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+    finally:
+        if in_main_thread:
+            signal.signal(signal.SIGTERM, previous_handler)
+    shutil.rmtree(staging, ignore_errors=True)
+    seconds = time.perf_counter() - start
+    print(f"wrote {kept} episodes / {num_frames} frames to {args.out} "
+          f"(discarded {discarded} unsuccessful) in {seconds:.1f} s, {num_frames / seconds:.0f} frames/s")
+    return 0
+
+
+def _move_into_place(new_root, out, parking):
+    """Rename the finished dataset to `out`; an existing `out` is parked first and put back on failure."""
+    if not out.exists():
+        os.rename(new_root, out)
+        return
+    os.rename(out, parking)
+    try:
+        os.rename(new_root, out)
+    except BaseException:
+        os.rename(parking, out)
+        raise
+
+
+def _is_main_thread():
+    import threading
+
+    return threading.current_thread() is threading.main_thread()
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,234 @@
+"""PushT in MuJoCo: push a T-shaped block onto a fixed target pose with a round pusher.
+
+Observation, float32[10] (``PushTEnv.OBS_LAYOUT``)::
+
+    0 pusher_x   1 pusher_y                        pusher centre, m
+    2 block_x    3 block_y                         T's centre of mass, m
+    4 sin(block_yaw)   5 cos(block_yaw)            T's orientation
+    6 target_x   7 target_y                        0, 0 (constant)
+    8 sin(target_yaw)  9 cos(target_yaw)           0, 1 (constant)
+
+Action, float32[2]: the pusher's commanded velocity (vx, vy) as a fraction of
+``MAX_SPEED`` (0.4 m/s), each in [-1, 1]. Out-of-range values are clipped; a
+wrong shape, NaN or inf raises ValueError. One ``step`` lasts 1 / CONTROL_HZ = 0.1 s
+(50 physics steps of 2 ms).
+
+Success: the block's centre of mass is within ``POS_TOL`` (2 cm) of the target's
+AND its yaw is within ``YAW_TOL`` (0.2 rad, about 11 deg) of the target's. The episode
+ends (done=True) on success or after ``MAX_STEPS`` control steps (20 s).
+
+Reward, each step: ``coverage - 1``, minus the fraction of the target T that the block
+does not cover (in [-1, 0]). Finishing sooner and covering more both raise the return,
+and a successful episode stops paying the penalty.
+
+info: ``pos_err`` (m), ``yaw_err`` (rad, wrapped to [0, pi]), ``success`` (bool) and
+``coverage``: area(block T intersected with target T) / area(target T), the same measure
+diffusion_policy's PushT reports (there from shapely polygons; here computed exactly,
+see ``_t_overlap_area``).
+
+Start poses (``reset(seed)``): block centre uniform in [-0.16, 0.16]^2 m and yaw uniform
+in [-pi, pi); pusher uniform over the table, at least 1 cm clear of the block; starts that
+are already (nearly) solved are redrawn. Everything comes from ``numpy.random.default_rng(seed)``,
+so a seed gives the same start, and the same actions the same trajectory, bit for bit, in
+any process.
+"""
+
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+XML_PATH = Path(__file__).with_name("pusht.xml")
+
+# T geometry in the block's body frame (origin = centre of mass), as in pusht.xml:
+# (centre x, centre y, half width, half height) of the bar and of the stem.
+T_RECTS = ((0.0, 0.042857, 0.100, 0.025), (0.0, -0.057143, 0.025, 0.075))
+T_AREA = sum(4 * hw * hh for _, _, hw, hh in T_RECTS)
+T_REACH = 0.13  # farthest point of the T from its centre of mass (bar corners), m
+PUSHER_RADIUS = 0.015
+
+
+def wrap_angle(angle):
+    """Angle wrapped to [-pi, pi)."""
+    return (angle + np.pi) % (2 * np.pi) - np.pi
+
+
+def t_corners(x, y, yaw):
+    """World corners of the T's two rectangles (each 4x2, counter-clockwise) at pose (x, y, yaw)."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    rotation = np.array([[c, -s], [s, c]])
+    rects = []
+    for cx, cy, hw, hh in T_RECTS:
+        local = np.array([[cx - hw, cy - hh], [cx + hw, cy - hh], [cx + hw, cy + hh], [cx - hw, cy + hh]])
+        rects.append(local @ rotation.T + (x, y))
+    return rects
+
+
+def _polygon_area(points):
+    """Shoelace formula for a simple polygon given as a list of (x, y)."""
+    return 0.5 * abs(sum(x0 * y1 - x1 * y0 for (x0, y0), (x1, y1) in zip(points, points[1:] + points[:1])))
+
+
+def _clip_convex(subject, clip):
+    """Sutherland-Hodgman: the part of convex polygon `subject` inside convex CCW polygon `clip`.
+
+    Both are lists of (x, y) tuples. Hand-written (and on plain floats, which beat numpy on
+    4-point polygons) rather than adding shapely to the pinned stack for one area.
+    """
+    output = subject
+    for (ax, ay), (bx, by) in zip(clip, clip[1:] + clip[:1]):
+        ex, ey = bx - ax, by - ay
+        points, output = output, []
+        for j, (px, py) in enumerate(points):
+            qx, qy = points[j - 1]
+            side_p = ex * (py - ay) - ey * (px - ax)  # >= 0: p is on the inner side of the edge
+            side_q = ex * (qy - ay) - ey * (qx - ax)
+            if (side_p >= 0) != (side_q >= 0):  # the segment q -> p crosses the edge
+                t = side_q / (side_q - side_p)
+                output.append((qx + t * (px - qx), qy + t * (py - qy)))
+            if side_p >= 0:
+                output.append((px, py))
+        if not output:
+            break
+    return output
+
+
+def _t_overlap_area(pose_a, pose_b):
+    """Exact overlap area of two T's. Each T is two disjoint rectangles, so the overlap is the
+    sum of four convex-convex intersections: exact, and cheaper than a fine raster."""
+    if np.hypot(pose_a[0] - pose_b[0], pose_a[1] - pose_b[1]) >= 2 * T_REACH:
+        return 0.0  # too far apart to touch
+    area = 0.0
+    for rect_a in t_corners(*pose_a):
+        for rect_b in t_corners(*pose_b):
+            overlap = _clip_convex([tuple(p) for p in rect_a.tolist()], [tuple(p) for p in rect_b.tolist()])
+            if len(overlap) >= 3:
+                area += _polygon_area(overlap)
+    return area
+
+
+def coverage(block_pose, target_pose=(0.0, 0.0, 0.0)):
+    """Fraction of the target T's area covered by the block T, in [0, 1]."""
+    return min(1.0, _t_overlap_area(block_pose, target_pose) / T_AREA)
+
+
+def distance_to_t(point, block_pose):
+    """Distance (m) from a world point to the T's outline; 0 inside the T."""
+    x, y, yaw = block_pose
+    c, s = np.cos(yaw), np.sin(yaw)
+    dx, dy = point[0] - x, point[1] - y
+    local = np.array([c * dx + s * dy, -s * dx + c * dy])
+    gaps = []
+    for cx, cy, hw, hh in T_RECTS:
+        outside = np.maximum(np.abs(local - (cx, cy)) - (hw, hh), 0.0)
+        gaps.append(np.hypot(*outside))
+    return float(min(gaps))
+
+
+class PushTEnv:
+    """PushT with the interface of SPEC section 8: reset(seed) -> obs; step(action) -> (obs, reward, done, info)."""
+
+    OBS_DIM = 10
+    ACT_DIM = 2
+    CONTROL_HZ = 10
+    MAX_STEPS = 200
+    MAX_SPEED = 0.4  # m/s at |action| = 1
+    POS_TOL = 0.02  # m
+    YAW_TOL = 0.20  # rad
+    TARGET_POSE = (0.0, 0.0, 0.0)
+    OBS_LAYOUT = ("pusher_x", "pusher_y", "block_x", "block_y", "block_sin_yaw", "block_cos_yaw",
+                  "target_x", "target_y", "target_sin_yaw", "target_cos_yaw")
+
+    BLOCK_START_HALF_RANGE = 0.16  # m, block centre start in [-h, h]^2
+    PUSHER_START_HALF_RANGE = 0.32  # m, pusher start in [-h, h]^2 (its joints stop at 0.34)
+    START_CLEARANCE = 0.01  # m between the pusher disk and the block at reset
+
+    def __init__(self, render_size=96):
+        self.model = mujoco.MjModel.from_xml_path(str(XML_PATH))
+        self.data = mujoco.MjData(self.model)
+        self.substeps = round(1.0 / (self.CONTROL_HZ * self.model.opt.timestep))
+        self.render_size = render_size
+        self._renderer = None
+        self._steps = 0
+        self._qpos = {name: self.model.joint(name).qposadr[0]
+                      for name in ("pusher_x", "pusher_y", "block_x", "block_y", "block_yaw")}
+
+    # ---- state --------------------------------------------------------------------------
+    def block_pose(self):
+        q = self.data.qpos
+        return (float(q[self._qpos["block_x"]]), float(q[self._qpos["block_y"]]),
+                float(q[self._qpos["block_yaw"]]))
+
+    def pusher_xy(self):
+        q = self.data.qpos
+        return float(q[self._qpos["pusher_x"]]), float(q[self._qpos["pusher_y"]])
+
+    def _obs(self):
+        px, py = self.pusher_xy()
+        bx, by, yaw = self.block_pose()
+        tx, ty, tyaw = self.TARGET_POSE
+        return np.array([px, py, bx, by, np.sin(yaw), np.cos(yaw), tx, ty, np.sin(tyaw), np.cos(tyaw)],
+                        dtype=np.float32)
+
+    def _info(self):
+        bx, by, yaw = self.block_pose()
+        tx, ty, tyaw = self.TARGET_POSE
+        pos_err = float(np.hypot(bx - tx, by - ty))
+        yaw_err = float(abs(wrap_angle(yaw - tyaw)))
+        return {"pos_err": pos_err, "yaw_err": yaw_err,
+                "success": bool(pos_err < self.POS_TOL and yaw_err < self.YAW_TOL),
+                "coverage": coverage((bx, by, yaw), self.TARGET_POSE)}
+
+    # ---- episode ------------------------------------------------------------------------
+    def sample_start(self, rng):
+        """A start (block x, y, yaw, pusher x, y): not overlapping, not already near-solved."""
+        while True:
+            bx, by = rng.uniform(-self.BLOCK_START_HALF_RANGE, self.BLOCK_START_HALF_RANGE, size=2)
+            yaw = rng.uniform(-np.pi, np.pi)
+            px, py = rng.uniform(-self.PUSHER_START_HALF_RANGE, self.PUSHER_START_HALF_RANGE, size=2)
+            # "Nearly solved" = inside twice the success tolerances: such a start teaches nothing.
+            near_solved = np.hypot(bx, by) < 2 * self.POS_TOL and abs(wrap_angle(yaw)) < 2 * self.YAW_TOL
+            clear = distance_to_t((px, py), (bx, by, yaw)) > PUSHER_RADIUS + self.START_CLEARANCE
+            if clear and not near_solved:
+                return float(bx), float(by), float(yaw), float(px), float(py)
+
+    def reset(self, seed=None):
+        """Start a new episode from the start pose drawn with `seed`; returns the observation."""
+        rng = np.random.default_rng(seed)
+        bx, by, yaw, px, py = self.sample_start(rng)
+        mujoco.mj_resetData(self.model, self.data)  # also clears warm-starts: no state leaks across episodes
+        q = self.data.qpos
+        q[self._qpos["block_x"]], q[self._qpos["block_y"]], q[self._qpos["block_yaw"]] = bx, by, yaw
+        q[self._qpos["pusher_x"]], q[self._qpos["pusher_y"]] = px, py
+        mujoco.mj_forward(self.model, self.data)
+        self._steps = 0
+        return self._obs()
+
+    def step(self, action):
+        """Apply a velocity command for 0.1 s; returns (obs, reward, done, info)."""
+        action = np.asarray(action, dtype=np.float64)
+        if action.shape != (self.ACT_DIM,):
+            raise ValueError(f"PushTEnv.step: action must have shape ({self.ACT_DIM},), got shape {action.shape}")
+        if not np.all(np.isfinite(action)):
+            raise ValueError(f"PushTEnv.step: action must be finite, got {action.tolist()}")
+        self.data.ctrl[:] = np.clip(action, -1.0, 1.0) * self.MAX_SPEED
+        mujoco.mj_step(self.model, self.data, nstep=self.substeps)
+        self._steps += 1
+        info = self._info()
+        reward = info["coverage"] - 1.0
+        done = info["success"] or self._steps >= self.MAX_STEPS
+        return self._obs(), reward, done, info
+
+    # ---- drawing ------------------------------------------------------------------------
+    def render(self):
+        """Top-down RGB frame, uint8[render_size, render_size, 3]. Needs a GL backend
+        (MUJOCO_GL=egl or osmesa on a machine without a display)."""
+        if self._renderer is None:
+            self._renderer = mujoco.Renderer(self.model, self.render_size, self.render_size)
+        self._renderer.update_scene(self.data, camera="top")
+        return self._renderer.render()
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None

@@ -1,0 +1,111 @@
+"""assert_parity: torch vs onnxruntime in process, and a CLI that reloads both in a fresh interpreter."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import torch
+from torch import nn
+
+from curriculum.common.assert_parity import ParityError, assert_parity, random_observations
+from curriculum.common.export_onnx import export_policy
+
+CLI = "curriculum/common/assert_parity.py"
+
+
+class NormalizedMLP(nn.Module):
+    """Raw obs in, min/max stats as buffers, clamp, raw action out (the book's policy shape)."""
+
+    def __init__(self, seed):
+        super().__init__()
+        torch.manual_seed(seed)
+        self.net = nn.Sequential(nn.Linear(10, 64), nn.ReLU(), nn.Linear(64, 2))
+        self.register_buffer("obs_min", torch.full((10,), -0.3))
+        self.register_buffer("obs_range", torch.full((10,), 0.6))
+
+    def forward(self, obs):
+        return self.net((2.0 * (obs - self.obs_min) / self.obs_range - 1.0).clamp(-1.0, 1.0))
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory):
+    """One exported policy, its TorchScript twin, and a second, different TorchScript policy."""
+    folder = tmp_path_factory.mktemp("parity")
+    policy, other = NormalizedMLP(seed=0).eval(), NormalizedMLP(seed=1).eval()
+    onnx_path = export_policy(policy, 10, 2, folder / "policy.onnx")
+    torch.jit.script(policy).save(str(folder / "policy.ts.pt"))
+    torch.jit.script(other).save(str(folder / "other.ts.pt"))
+    return {"policy": policy, "other": other, "onnx": onnx_path, "ts": folder / "policy.ts.pt",
+            "other_ts": folder / "other.ts.pt", "folder": folder}
+
+
+def run_cli(*args):
+    return subprocess.run([sys.executable, CLI, *map(str, args)], capture_output=True, text=True)
+
+
+def test_matching_models_give_a_delta_under_the_tolerance(files):
+    delta = assert_parity(files["policy"], files["onnx"], 10)
+    assert 0.0 <= delta < 1e-4
+
+
+def test_a_different_policy_raises_with_the_delta_in_the_message(files):
+    with pytest.raises(ParityError, match=r"disagree by .* \(tolerance 1e-04\) on 1000 random"):
+        assert_parity(files["other"], files["onnx"], 10)
+
+
+def test_a_zero_tolerance_is_a_real_threshold(files):
+    with pytest.raises(ParityError):
+        assert_parity(files["policy"], files["onnx"], 10, tol=0.0)
+
+
+def test_observations_span_and_exceed_the_table():
+    obs = random_observations(10, 1000)
+    assert obs.shape == (1000, 10) and obs.dtype == np.float32
+    row_extent = np.abs(obs).max(axis=1)
+    assert (row_extent <= 0.35).sum() > 200  # on the table
+    assert (row_extent > 1.0).sum() > 200  # beyond the table and the sin/cos range
+    assert obs.min() < -2.5 and obs.max() > 2.5
+
+
+def test_the_check_leaves_the_global_random_state_alone(files):
+    np_state, torch_state = np.random.get_state()[1].copy(), torch.get_rng_state().clone()
+    assert_parity(files["policy"], files["onnx"], 10)
+    assert (np.random.get_state()[1] == np_state).all()
+    assert torch.equal(torch.get_rng_state(), torch_state)
+
+
+def test_cli_passes_matching_files_in_a_fresh_interpreter(files):
+    # The subprocess has never seen NormalizedMLP: TorchScript carries its own code.
+    result = run_cli(files["onnx"], files["ts"])
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.startswith("parity ok: max |torch - onnx| = ")
+    assert "over 1000 observations" in result.stdout
+
+
+def one_line_error(result, *fragments):
+    assert result.returncode == 1
+    assert "Traceback" not in result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), result.stderr
+    for fragment in fragments:
+        assert fragment in lines[0]
+
+
+def test_cli_fails_on_a_mismatch(files):
+    one_line_error(run_cli(files["onnx"], files["other_ts"]), "parity failed", "disagree by")
+
+
+def test_cli_fails_on_a_missing_file(files):
+    one_line_error(run_cli(files["folder"] / "nope.onnx", files["ts"]), "no such file", "nope.onnx")
+    one_line_error(run_cli(files["onnx"], files["folder"] / "nope.ts.pt"), "no such file", "nope.ts.pt")
+
+
+def test_cli_fails_on_a_file_that_is_not_onnx(files):
+    junk = files["folder"] / "junk.onnx"
+    junk.write_bytes(b"not a model")
+    one_line_error(run_cli(junk, files["ts"]), "junk.onnx", "not a loadable ONNX model")
+
+
+def test_cli_fails_on_a_file_that_is_not_torchscript(files):
+    one_line_error(run_cli(files["onnx"], files["onnx"]), "not a loadable TorchScript file")

@@ -1,0 +1,37 @@
+"""detect_device picks cuda, then mps, then cpu; banner names the device a run really uses."""
+
+import pytest
+import torch
+
+from curriculum.common.device import banner, detect_device
+
+
+def expected_device():
+    if torch.cuda.is_available():
+        return "cuda"
+    if torch.backends.mps.is_available():
+        return "mps"
+    return "cpu"
+
+
+def test_detect_device_prefers_cuda_then_mps_then_cpu():
+    assert detect_device() == expected_device()
+
+
+def test_banner_prints_the_device_it_is_given_with_torch_version_and_threads(capsys):
+    line = banner("ch1.1-bc", device="cpu")
+    printed = capsys.readouterr().out.strip()
+    assert printed == line
+    assert "ch1.1-bc" in line and "device cpu" in line
+    assert torch.__version__ in line and f"{torch.get_num_threads()} cpu threads" in line
+
+
+def test_banner_refuses_an_unknown_device():
+    with pytest.raises(SystemExit, match="unknown device 'tpu'"):
+        banner("run", device="tpu")
+
+
+@pytest.mark.skipif(torch.cuda.is_available(), reason="needs a machine without cuda")
+def test_banner_refuses_a_device_this_machine_lacks():
+    with pytest.raises(SystemExit, match="'cuda' is not available"):
+        banner("run", device="cuda")

@@ -1,0 +1,197 @@
+"""PushTEnv: the observation and action contract of SPEC section 8, on real MuJoCo."""
+
+import hashlib
+import subprocess
+import sys
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import gymnasium
+import mujoco
+import numpy as np
+import pytest
+
+from curriculum.common.envs.pusht import PushTEnv
+from curriculum.common.envs.pusht.pusht_env import (PUSHER_RADIUS, T_AREA, XML_PATH, coverage, distance_to_t,
+                                                     t_corners)
+
+
+def put(env, block_pose, pusher_xy=(0.33, 0.33)):
+    """Place block and pusher by hand (pusher far away by default), then recompute the state."""
+    q = env.data.qpos
+    q[env._qpos["block_x"]], q[env._qpos["block_y"]], q[env._qpos["block_yaw"]] = block_pose
+    q[env._qpos["pusher_x"]], q[env._qpos["pusher_y"]] = pusher_xy
+    env.data.qvel[:] = 0.0
+    mujoco.mj_forward(env.model, env.data)
+
+
+def test_observation_layout_and_dtype():
+    env = PushTEnv()
+    obs = env.reset(seed=3)
+    assert obs.dtype == np.float32 and obs.shape == (PushTEnv.OBS_DIM,) == (10,)
+    px, py = env.pusher_xy()
+    bx, by, yaw = env.block_pose()
+    expected = [px, py, bx, by, np.sin(yaw), np.cos(yaw), 0.0, 0.0, 0.0, 1.0]
+    np.testing.assert_array_equal(obs, np.array(expected, dtype=np.float32))
+    assert len(PushTEnv.OBS_LAYOUT) == PushTEnv.OBS_DIM
+    assert PushTEnv.ACT_DIM == 2 and PushTEnv.CONTROL_HZ == 10 and PushTEnv.MAX_STEPS > 0
+
+
+def test_step_returns_obs_reward_done_info():
+    env = PushTEnv()
+    env.reset(seed=3)
+    obs, reward, done, info = env.step(np.zeros(2, dtype=np.float32))
+    assert obs.dtype == np.float32 and obs.shape == (10,)
+    assert isinstance(reward, float) and isinstance(done, bool)
+    assert set(info) >= {"pos_err", "yaw_err", "success", "coverage"}
+    assert env.data.time == pytest.approx(1.0 / PushTEnv.CONTROL_HZ)
+
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+
+ROLLOUT_SCRIPT = """
+import hashlib, sys
+import numpy as np
+sys.path.insert(0, sys.argv[1])
+from curriculum.common.envs.pusht import PushTEnv
+env = PushTEnv()
+actions = np.random.default_rng(0).uniform(-1, 1, size=(60, 2)).astype(np.float32)
+digest = hashlib.sha256(env.reset(seed=11).tobytes())
+for action in actions:
+    obs, reward, done, info = env.step(action)
+    digest.update(obs.tobytes() + np.float64(reward).tobytes())
+print(digest.hexdigest())
+"""
+
+
+def test_same_seed_and_actions_give_bitwise_identical_trajectories_across_processes():
+    digests = [subprocess.run([sys.executable, "-c", ROLLOUT_SCRIPT, str(REPO_ROOT)], capture_output=True,
+                              text=True, check=True).stdout.strip() for _ in range(2)]
+    assert len(digests[0]) == 64 and digests[0] == digests[1]
+
+
+def test_different_seeds_give_different_starts():
+    env = PushTEnv()
+    starts = {env.reset(seed=seed).tobytes() for seed in range(20)}
+    assert len(starts) == 20
+
+
+def test_out_of_range_action_is_clipped():
+    env = PushTEnv()
+    env.reset(seed=5)
+    clipped = env.step(np.array([7.0, -3.0], dtype=np.float32))[0]
+    env.reset(seed=5)
+    at_limit = env.step(np.array([1.0, -1.0], dtype=np.float32))[0]
+    np.testing.assert_array_equal(clipped, at_limit)
+
+
+@pytest.mark.parametrize("action", [np.zeros(3), np.zeros((1, 2)), np.float32(0.5), np.zeros(0)])
+def test_wrong_shaped_action_raises_value_error(action):
+    env = PushTEnv()
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"action must have shape \(2,\)"):
+        env.step(action)
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_non_finite_action_raises_value_error(bad):
+    env = PushTEnv()
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="action must be finite"):
+        env.step(np.array([0.1, bad], dtype=np.float32))
+
+
+def test_start_poses_cover_the_table_never_overlap_and_are_never_solved():
+    env = PushTEnv()
+    blocks, pushers = [], []
+    for seed in range(300):
+        env.reset(seed=seed)
+        block, pusher = env.block_pose(), env.pusher_xy()
+        assert distance_to_t(pusher, block) > PUSHER_RADIUS, f"seed {seed}: pusher starts inside the block"
+        _, _, done, info = env.step(np.zeros(2))
+        assert not info["success"], f"seed {seed}: start already solved"
+        blocks.append(block)
+        pushers.append(pusher)
+    blocks, pushers = np.array(blocks), np.array(pushers)
+    # Spread: block centres reach into every quadrant's far corner, yaw spans the circle, pusher the table.
+    for sign_x in (-1, 1):
+        for sign_y in (-1, 1):
+            assert np.any((sign_x * blocks[:, 0] > 0.12) & (sign_y * blocks[:, 1] > 0.12))
+    assert blocks[:, 2].min() < -2.8 and blocks[:, 2].max() > 2.8
+    assert np.abs(pushers).max() > 0.3
+
+
+def test_coverage_is_exact_for_a_shifted_t():
+    assert coverage((0.0, 0.0, 0.0)) == pytest.approx(1.0)
+    assert coverage((0.5, 0.0, 0.3)) == 0.0
+    shift = 0.01  # sliding the T sideways by d uncovers a strip d wide of the bar (0.05 high) and of the stem (0.15)
+    assert coverage((shift, 0.0, 0.0)) == pytest.approx(1.0 - shift * (0.05 + 0.15) / T_AREA, abs=1e-9)
+
+
+def test_coverage_agrees_with_a_fine_raster():
+    from matplotlib.path import Path as PolygonPath
+
+    xs = np.arange(-0.2, 0.2, 0.001) + 0.0005  # 1 mm cell centres
+    grid = np.stack(np.meshgrid(xs, xs), axis=-1).reshape(-1, 2)
+
+    def inside_t(pose):
+        return np.any([PolygonPath(rect).contains_points(grid) for rect in t_corners(*pose)], axis=0)
+
+    target_cells = inside_t((0.0, 0.0, 0.0))
+    for pose in [(0.03, -0.02, 0.4), (-0.05, 0.01, 2.0), (0.0, 0.04, -1.0)]:
+        raster = np.sum(inside_t(pose) & target_cells) / np.sum(target_cells)
+        assert coverage(pose) == pytest.approx(raster, abs=0.01)
+
+
+def test_success_needs_both_position_and_yaw_within_tolerance():
+    env = PushTEnv()
+    env.reset(seed=0)
+    cases = {(0.015, 0.0, 0.15): True, (0.025, 0.0, 0.0): False, (0.0, 0.0, 0.25): False, (0.0, 0.015, -0.15): True}
+    for pose, should_succeed in cases.items():
+        put(env, pose)
+        _, reward, done, info = env.step(np.zeros(2))  # pusher far away: the block stays put
+        assert info["success"] is should_succeed, pose
+        assert done is should_succeed
+        assert reward == pytest.approx(info["coverage"] - 1.0)
+
+
+def test_episode_ends_after_max_steps():
+    env = PushTEnv()
+    env.reset(seed=1)
+    steps, done = 0, False
+    while not done:
+        _, _, done, info = env.step(np.zeros(2))
+        steps += 1
+    assert steps == PushTEnv.MAX_STEPS and not info["success"]
+
+
+def test_gymnasium_registration_declares_spaces():
+    env = gymnasium.make("zero2robot/PushT-v0")
+    assert env.observation_space.shape == (10,) and env.observation_space.dtype == np.float32
+    assert env.action_space.shape == (2,) and env.action_space.low.min() == -1 and env.action_space.high.max() == 1
+    obs, info = env.reset(seed=4)
+    np.testing.assert_array_equal(obs, PushTEnv().reset(seed=4))
+    obs, reward, terminated, truncated, info = env.step(np.zeros(2, dtype=np.float32))
+    assert env.observation_space.contains(obs) and not terminated and not truncated
+    env.close()
+
+
+def test_render_draws_a_top_down_rgb_frame():
+    env = PushTEnv(render_size=64)
+    env.reset(seed=2)
+    try:
+        frame = env.render()
+    except Exception as error:  # no GL backend on this machine
+        pytest.skip(f"no offscreen GL backend for mujoco.Renderer: {error}")
+    assert frame.shape == (64, 64, 3) and frame.dtype == np.uint8
+    before = hashlib.sha256(frame.tobytes()).hexdigest()
+    put(env, (0.15, -0.15, 1.0), pusher_xy=(-0.2, 0.2))
+    assert hashlib.sha256(env.render().tobytes()).hexdigest() != before  # the picture follows the state
+    env.close()
+
+
+def test_model_is_plain_mjcf_for_the_wasm_build():
+    root = ET.parse(XML_PATH).getroot()
+    tags = {element.tag for element in root.iter()}
+    assert not tags & {"mesh", "hfield", "plugin", "include", "extension", "texture"}
+    assert root.find("option").get("timestep") == "0.002"
