@@ -295,7 +295,8 @@ def _parse_files(raw, nodes, rel: str, root: Path) -> dict[str, FileDecl]:
 
 
 def _parse_runs(raw, nodes, rel: str, files: dict[str, FileDecl]) -> dict:
-    """`runs: {NAME: {script: FILE, flags: "..."}}`: each run names a declared file and a flag string."""
+    """`runs: {NAME: {script: FILE, flags: "...", keep: [FILE, ...]}}`: a declared file, a flag string and
+    (optional) the run's own output files to commit next to metrics.json."""
     if not isinstance(raw, dict):
         raise UserError(rel, _key_line(nodes, ["zero2robot", "runs"]), "`runs` must map run names to "
                         "{script: FILE, flags: \"...\"}")
@@ -303,14 +304,33 @@ def _parse_runs(raw, nodes, rel: str, files: dict[str, FileDecl]) -> dict:
         line = _key_line(nodes, ["zero2robot", "runs", name])
         if not (isinstance(name, str) and SLUG.match(name)):
             raise UserError(rel, line, f"run name {name!r}: use letters, digits, '.', '_' and '-' (it names a folder)")
-        if not isinstance(spec, dict) or set(spec) - {"script", "flags"}:
-            raise UserError(rel, line, f"run {name}: give {{script: FILE, flags: \"...\"}}")
+        if not isinstance(spec, dict) or set(spec) - {"script", "flags", "keep"}:
+            raise UserError(rel, line, f"run {name}: give {{script: FILE, flags: \"...\"}} "
+                            "(and optionally keep: [FILE, ...])")
         if not isinstance(spec.get("script"), str) or spec["script"] not in files:
             raise UserError(rel, line, f"run {name}: script {spec.get('script')!r} is not a file declared under "
                             "zero2robot.files")
         if not isinstance(spec.get("flags", ""), str):
             raise UserError(rel, line, f"run {name}: `flags` must be one string, e.g. \"--seed 0\"")
+        _check_keep(spec.get("keep", []), _key_line(nodes, ["zero2robot", "runs", name, "keep"]), rel, name)
     return raw
+
+
+def _check_keep(keep, line: int, rel: str, run: str) -> None:
+    """`keep:` lists files the run writes under its --out, as relative paths that stay inside it."""
+    if not (isinstance(keep, list) and all(isinstance(k, str) for k in keep)):
+        raise UserError(rel, line, f"run {run}: `keep` must be a list of file names under the run's --out, "
+                        "e.g. [loss.svg]")
+    for item in keep:
+        parts = item.split("/")
+        if (not item or item.startswith("/") or "\\" in item or "\0" in item
+                or any(part in ("", ".", "..") for part in parts)):
+            raise UserError(rel, line, f"run {run}: keep entry {item!r} must be a plain relative path inside the "
+                            "run's --out (no '..', no leading '/')")
+        if item in ("metrics.json", "provenance.json"):
+            raise UserError(rel, line, f"run {run}: keep entry {item!r} is always written; leave it out")
+    if len(set(keep)) != len(keep):
+        raise UserError(rel, line, f"run {run}: `keep` lists a file twice")
 
 
 def _resolve_plan(chapter: Chapter, decl: FileDecl) -> list[Region]:

@@ -1,4 +1,4 @@
-"""One command line: `python -m tools {tangle,stitch,check,notebooks}` (see tools/README.md)."""
+"""One command line: `python -m tools {tangle,stitch,check,notebooks,results}` (see tools/README.md)."""
 
 import argparse
 import sys
@@ -22,6 +22,17 @@ def main(argv: list[str] | None = None) -> int:
     check.add_argument("--html", type=Path, help="built site to check too (e.g. _build/html)")
     notebooks = commands.add_parser("notebooks", help="generate notebooks/<slug>.ipynb from the chapters")
     notebooks.add_argument("--check", action="store_true", help="change nothing; exit 1 naming each stale notebook")
+    results = commands.add_parser(
+        "results", help="rerun the chapters' reference runs into results/ (make results)",
+        description="Run each declared run (zero2robot.runs) as `python SCRIPT FLAGS --out TEMP` from the repo "
+        "root; when all succeed, replace results/<slug>/<run>/ (metrics.json, provenance.json, `keep:` files). "
+        "A failure writes nothing.")
+    results.add_argument("--chapter", metavar="SLUG", help="only this chapter's runs (default: every chapter)")
+    results.add_argument("--run", metavar="NAME", nargs="+", help="only the runs with these names")
+    results.add_argument("--jobs", type=int, metavar="N", help="runs at once (default: one per core; 1 with --tier)")
+    results.add_argument("--tier", metavar="TIER", help="also record each run's wall-clock time in "
+                         "results/wallclock.csv as measured on TIER (e.g. cpu-laptop): give it only on that "
+                         "hardware; without it wallclock.csv is left as it is")
     args = parser.parse_args(argv)
     root = args.root.resolve()
     try:
@@ -86,4 +97,11 @@ def run_notebooks(root: Path, args) -> int:
     return notebooks(root, check=args.check)
 
 
-COMMANDS = {"tangle": run_tangle, "stitch": run_stitch, "check": run_check, "notebooks": run_notebooks}
+def run_results(root: Path, args) -> int:
+    from tools.results import results
+
+    return results(root, args.chapter, args.run, args.jobs, args.tier)
+
+
+COMMANDS = {"tangle": run_tangle, "stitch": run_stitch, "check": run_check, "notebooks": run_notebooks,
+            "results": run_results}

@@ -1,0 +1,265 @@
+"""`python -m tools results` (SPEC §7): reference runs rerun into results/, with provenance the
+checker accepts; a failure of any kind writes nothing.
+
+The fixture repo gets a second, tiny chapter (written here, then really tangled) whose script
+imports a curriculum/common module that itself imports another, and writes metrics.json to --out.
+Its runs are real subprocesses.
+"""
+
+import csv
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+
+from tools import results_store
+from tools.chapter import parse_chapter
+from tools.check import check, check_results
+from tools.cli import main
+from tools.results_imports import local_modules
+
+FIXTURE = Path(__file__).parent / "fixtures" / "minirepo"
+CHAPTER = "chapters/probe.md"
+SCRIPT = "curriculum/demo/probe.py"
+COMMON = {
+    "curriculum/common/__init__.py": "",
+    "curriculum/common/tally.py": "from .weights import WEIGHT\n\n\ndef tally(seed: int) -> int:\n"
+                                  "    return WEIGHT * seed  # scaled\n",
+    "curriculum/common/weights.py": "WEIGHT = 7\n",
+}
+PROBE_CHAPTER = '''---
+jupytext:
+  text_representation:
+    format_name: myst
+kernelspec:
+  name: python3
+  display_name: Python 3
+  language: python
+zero2robot:
+  slug: ch0-probe
+  files:
+    probe.py: curriculum/demo/probe.py
+  runs:
+    default: {script: probe.py, flags: "--seed 3", keep: [notes.txt]}
+    other: {script: probe.py, flags: "--seed 5"}
+    broken: {script: probe.py, flags: "--seed 1 --fail"}
+    silent: {script: probe.py, flags: "--seed 1 --no-metrics"}
+---
+
+# A chapter whose runs the results tests run
+
+```{code-cell} python
+:region: probe.py#setup
+import argparse
+import json
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # the repo root, as the real scripts do
+from curriculum.common.tally import tally
+
+parser = argparse.ArgumentParser()
+parser.add_argument("--seed", type=int, default=0)
+parser.add_argument("--fail", action="store_true")
+parser.add_argument("--no-metrics", action="store_true")
+parser.add_argument("--out", type=Path, required=True)
+args = parser.parse_args()
+```
+
+```{code-cell} python
+:region: probe.py#main
+if args.fail:
+    print("probe: step 1 of 2")
+    sys.exit("probe: failing on purpose")
+args.out.mkdir(parents=True, exist_ok=True)
+if not args.no_metrics:
+    (args.out / "metrics.json").write_text(json.dumps({"seed": args.seed, "total": tally(args.seed)}))
+(args.out / "notes.txt").write_text("a small artifact the run keeps\\n")
+(args.out / "scratch.bin").write_bytes(bytes(64))
+```
+'''
+
+
+@pytest.fixture
+def repo(tmp_path) -> Path:
+    root = tmp_path / "repo"
+    shutil.copytree(FIXTURE, root)
+    for rel, text in COMMON.items():
+        (root / rel).parent.mkdir(parents=True, exist_ok=True)
+        (root / rel).write_text(text)
+    (root / CHAPTER).write_text(PROBE_CHAPTER)
+    assert main(["--root", str(root), "tangle"]) == 0
+    return root
+
+
+def results(repo: Path, *args: str) -> int:
+    """The command on the probe chapter (the fixture's own run, hello.py, takes no --out)."""
+    chapter = [] if "--chapter" in args else ["--chapter", "ch0-probe"]
+    return main(["--root", str(repo), "results", *chapter, *args])
+
+
+def snapshot(repo: Path) -> dict:
+    return {p.relative_to(repo): p.read_bytes() for p in repo.rglob("*") if p.is_file()}
+
+
+def run_folder(repo: Path, run: str) -> Path:
+    return repo / "results" / "ch0-probe" / run
+
+
+def provenance(repo: Path, run: str) -> dict:
+    return json.loads((run_folder(repo, run) / "provenance.json").read_text())
+
+
+def test_a_run_writes_its_metrics_and_provenance_and_the_checker_passes(repo):
+    assert results(repo, "--chapter", "ch0-probe", "--run", "default") == 0
+    assert json.loads((run_folder(repo, "default") / "metrics.json").read_text()) == {"seed": 3, "total": 21}
+    recorded = provenance(repo, "default")
+    assert recorded["command"] == f"python {SCRIPT} --seed 3 --out results/ch0-probe/default"
+    assert recorded["flags"] == ["--seed", "3"]
+    assert recorded["code"] == results_store.code_fingerprints(repo, [SCRIPT, *COMMON])
+    assert set(recorded["packages"]) == {"python", "torch", "numpy", "mujoco", "lerobot", "onnxruntime"}
+    assert recorded["machine"]["cpus"] >= 1 and recorded["wall_time_s"] > 0
+    assert str(repo) not in json.dumps(recorded) and "/tmp" not in json.dumps(recorded)
+    failures, _ = check(repo)
+    assert failures == []
+
+
+def test_the_imports_followed_include_a_module_reached_only_through_a_relative_import(repo):
+    assert local_modules(repo, SCRIPT) == sorted([SCRIPT, *COMMON])
+
+
+def test_keep_commits_the_listed_files_and_no_other_output(repo):
+    assert results(repo, "--run", "default") == 0
+    assert sorted(p.name for p in run_folder(repo, "default").iterdir()) == ["metrics.json", "notes.txt",
+                                                                           "provenance.json"]
+
+
+def test_runs_in_parallel_each_write_their_own_folder(repo):
+    assert results(repo, "--run", "default", "other", "--jobs", "2") == 0
+    assert json.loads((run_folder(repo, "other") / "metrics.json").read_text())["total"] == 35
+    assert provenance(repo, "other")["command"].endswith("--seed 5 --out results/ch0-probe/other")
+
+
+def test_a_rerun_replaces_the_folder_and_leaves_no_staging_behind(repo):
+    assert results(repo, "--run", "default") == 0
+    (run_folder(repo, "default") / "stale-extra.txt").write_text("from an older run")
+    assert results(repo, "--run", "default") == 0
+    assert not (run_folder(repo, "default") / "stale-extra.txt").exists()
+    assert sorted(p.name for p in (repo / "results" / "ch0-probe").iterdir()) == ["default"]
+
+
+def test_a_failing_run_leaves_its_committed_results_untouched(repo, capsys):
+    assert results(repo, "--run", "default") == 0
+    before = snapshot(repo)
+    chapter = repo / CHAPTER
+    chapter.write_text(chapter.read_text().replace('flags: "--seed 3"', 'flags: "--seed 3 --fail"'))
+    before[Path(CHAPTER)] = chapter.read_bytes()
+    capsys.readouterr()
+    assert results(repo, "--run", "default") == 1
+    assert snapshot(repo) == before
+    err = capsys.readouterr().err
+    assert "probe: failing on purpose" in err  # the log's last lines
+    errors = [line for line in err.splitlines() if line.startswith("error:")]
+    assert len(errors) == 1 and "ch0-probe/default" in errors[0] and "exited with status 1" in errors[0]
+
+
+def test_one_failing_run_means_no_run_is_written(repo):
+    before = snapshot(repo)
+    assert results(repo, "--run", "default", "broken", "--jobs", "1") == 1
+    assert snapshot(repo) == before
+
+
+def test_a_run_that_writes_no_metrics_is_an_error_and_writes_nothing(repo, capsys):
+    before = snapshot(repo)
+    assert results(repo, "--run", "silent") == 1
+    assert snapshot(repo) == before
+    err = capsys.readouterr().err
+    assert "error: ch0-probe/silent:" in err and "wrote no metrics.json" in err
+
+
+def test_tier_records_a_measured_row_and_keeps_every_other_row(repo):
+    wallclock = repo / "results" / "wallclock.csv"
+    old_rows = list(csv.DictReader(wallclock.open()))
+    assert results(repo, "--run", "default", "--tier", "cpu-laptop") == 0
+    rows = results_store.read_wallclock(repo)  # still valid
+    assert rows[:len(old_rows)] == old_rows
+    (new,) = rows[len(old_rows):]
+    wall_s = provenance(repo, "default")["wall_time_s"]
+    assert (new["chapter"], new["run"], new["tier"], new["status"]) == ("ch0-probe", "default", "cpu-laptop", "measured")
+    assert float(new["minutes"]) == max(0.01, round(wall_s / 60, 2)) and "cpus" in new["machine"] and new["date"]
+
+
+def test_tier_replaces_the_row_it_measured_again(repo):
+    assert results(repo, "--run", "default", "--tier", "t4") == 0
+    assert results(repo, "--run", "default", "--tier", "t4") == 0
+    keys = [(r["chapter"], r["run"], r["tier"]) for r in results_store.read_wallclock(repo)]
+    assert keys.count(("ch0-probe", "default", "t4")) == 1
+
+
+def test_without_tier_wallclock_is_unchanged(repo):
+    wallclock = repo / "results" / "wallclock.csv"
+    before = wallclock.read_bytes()
+    assert results(repo, "--run", "default") == 0
+    assert wallclock.read_bytes() == before
+
+
+@pytest.mark.parametrize("path, old, new", [
+    (SCRIPT, 'json.dumps({"seed": args.seed,', 'json.dumps({"seed": args.seed + 1,'),
+    ("curriculum/common/weights.py", "WEIGHT = 7", "WEIGHT = 8"),  # reached only through tally.py
+])
+def test_a_logic_edit_afterwards_makes_the_checker_flag_the_result_stale(repo, path, old, new):
+    assert results(repo, "--run", "default") == 0
+    target = repo / path
+    target.write_text(target.read_text().replace(old, new))
+    chapter = parse_chapter(repo / CHAPTER, repo)
+    failures, _ = check_results(repo, chapter)
+    assert len(failures) == 1 and "stale" in failures[0] and path in failures[0]
+
+
+@pytest.mark.parametrize("path, old, new", [
+    (SCRIPT, "if args.fail:", "# a comment a reader asked for\nif args.fail:  # and another"),
+    ("curriculum/common/tally.py", "# scaled", "# scaled by the weight"),
+])
+def test_a_comment_edit_afterwards_leaves_the_result_fresh(repo, path, old, new):
+    assert results(repo, "--run", "default") == 0
+    target = repo / path
+    target.write_text(target.read_text().replace(old, new))
+    assert check_results(repo, parse_chapter(repo / CHAPTER, repo)) == ([], [
+        "chapters/probe.md: run 'other' declared but not yet run (results/ch0-probe/other/)",
+        "chapters/probe.md: run 'broken' declared but not yet run (results/ch0-probe/broken/)",
+        "chapters/probe.md: run 'silent' declared but not yet run (results/ch0-probe/silent/)"])
+
+
+# --- bad input: one error line, non-zero exit, nothing written -----------------------------------
+
+def edit_chapter(repo: Path, old: str, new: str) -> None:
+    chapter = repo / CHAPTER
+    assert old in chapter.read_text()
+    chapter.write_text(chapter.read_text().replace(old, new))
+
+
+@pytest.mark.parametrize("args, edit, message", [
+    (["--chapter", "ch9-nope"], None, "no chapter has slug 'ch9-nope'"),
+    (["--chapter", "ch0-probe", "--run", "nope"], None, "no run named 'nope' in ch0-probe"),
+    (["--run", "default", "--tier", "cpu-laptop", "--jobs", "2"], None, "use --jobs 1"),
+    (["--run", "default", "--tier", "../x"], None, "'../x' is not a tier name"),
+    (["--run", "default", "--jobs", "0"], None, "must be at least 1"),
+    (["--run", "default"], ('script: probe.py, flags: "--seed 3"', 'script: nope.py, flags: "--seed 3"'),
+     "script 'nope.py' is not a file declared"),
+    (["--run", "default"], ('flags: "--seed 3"', 'flags: "--seed 3 --out elsewhere"'), "must not give --out"),
+    (["--run", "default"], ("keep: [notes.txt]", "keep: [../notes.txt]"), "keep entry '../notes.txt'"),
+    (["--run", "default"], ("keep: [notes.txt]", "keep: [missing.txt]"), "declares keep: missing.txt"),
+    (["--run", "default"], ("sys.exit(", "raise SystemExit("), "tangled files differ"),
+])
+def test_bad_input_is_one_error_line_and_writes_nothing(repo, capsys, args, edit, message):
+    if edit:
+        edit_chapter(repo, *edit)
+    before = snapshot(repo)
+    capsys.readouterr()
+    assert results(repo, *args) == 1
+    assert snapshot(repo) == before
+    err = capsys.readouterr().err
+    errors = [line for line in err.splitlines() if line.startswith("error:")]
+    assert len(errors) == 1 and message in errors[0], err
+    assert "Traceback" not in err
