@@ -36,6 +36,7 @@ sphinx:
     include_patterns: ["book/**", "chapters/**"]  # Sphinx reads nothing else in the repo
     html_show_copyright: false
     html_last_updated_fmt: ""
+    smartquotes: false  # a code book: `--seed` must not turn into an en dash
     zero2robot_tiers: [cpu-laptop, t4]
     # "Open in Colab" (tools/README.md): OWNER/NAME of the published GitHub repository and its branch.
     # Unset (null) until the course is published: the button then says "soon" and links nowhere.
