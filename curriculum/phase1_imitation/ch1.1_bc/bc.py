@@ -197,7 +197,8 @@ if args.rerun:
 # Plain minibatch SGD on tensors already in memory: a batch is a slice of a shuffled index.
 # MSE fits the mean action the demos took in each state, which is right when they agree
 # and wrong when they disagree (chapter 1.2 starts there).
-optimizer = torch.optim.Adam(policy.parameters(), lr=args.lr)
+# fused: one kernel for the whole Adam update; unfused, the update took half of each CPU step.
+optimizer = torch.optim.Adam(policy.parameters(), lr=args.lr, fused=device.type in ("cpu", "cuda"))
 steps_per_epoch = math.ceil(len(train_obs) / args.batch_size)
 # Cosine decay to 0 over every step of the run, so the last epochs settle instead of bouncing.
 scheduler = torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, T_max=args.epochs * steps_per_epoch)
