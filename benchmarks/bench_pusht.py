@@ -73,7 +73,11 @@ def bench_render(frames=50):
     env = PushTEnv(render_size=96)
     env.reset(seed=0)
     started = time.perf_counter()
-    env.render()
+    try:
+        env.render()
+    except Exception as error:  # no display and no MUJOCO_GL backend
+        print(f"env.render: skipped, no GL backend ({error}); try MUJOCO_GL=osmesa PYOPENGL_PLATFORM=osmesa")
+        return
     first_s = time.perf_counter() - started
     frame_ms = per_call_ms(env.render, frames)
     print(f"env.render 96x96: first frame {first_s:.2f} s (GL context), then {frame_ms:.1f} ms/frame")

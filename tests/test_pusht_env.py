@@ -173,6 +173,9 @@ def test_gymnasium_registration_declares_spaces():
     np.testing.assert_array_equal(obs, PushTEnv().reset(seed=4))
     obs, reward, terminated, truncated, info = env.step(np.zeros(2, dtype=np.float32))
     assert env.observation_space.contains(obs) and not terminated and not truncated
+    from gymnasium.utils.env_checker import check_env
+
+    check_env(env.unwrapped, skip_render_check=True)  # gymnasium's own API conformance checks
     env.close()
 
 
@@ -195,3 +198,22 @@ def test_model_is_plain_mjcf_for_the_wasm_build():
     tags = {element.tag for element in root.iter()}
     assert not tags & {"mesh", "hfield", "plugin", "include", "extension", "texture"}
     assert root.find("option").get("timestep") == "0.002"
+
+
+def test_a_solved_first_draw_is_redrawn():
+    # Find seeds whose first draw (same order as sample_start) lands inside the success region.
+    solved_first = []
+    for seed in range(20_000):
+        rng = np.random.default_rng(seed)
+        bx, by = rng.uniform(-PushTEnv.BLOCK_START_HALF_RANGE, PushTEnv.BLOCK_START_HALF_RANGE, size=2)
+        yaw = rng.uniform(-np.pi, np.pi)
+        if np.hypot(bx, by) < PushTEnv.POS_TOL and abs(yaw) < PushTEnv.YAW_TOL:
+            solved_first.append((seed, bx, by))
+        if len(solved_first) == 3:
+            break
+    assert solved_first, "no seed with a solved first draw found; widen the search"
+    env = PushTEnv()
+    for seed, bx, by in solved_first:
+        env.reset(seed=seed)
+        assert env.block_pose()[:2] != (bx, by), f"seed {seed}: the solved draw was kept"
+        assert not env.step(np.zeros(2))[3]["success"]

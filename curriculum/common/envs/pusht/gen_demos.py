@@ -50,6 +50,8 @@ def parse_args(argv):
         parser.error(f"--episodes must be >= 1, got {args.episodes}")
     if args.seed < 0:
         parser.error(f"--seed must be >= 0, got {args.seed}")
+    if args.image_size < 8:
+        parser.error(f"--image-size must be >= 8, got {args.image_size}")
     if args.out.exists() and not args.out.is_dir():
         parser.error(f"--out {args.out} exists and is not a folder")
     if args.out.is_dir() and any(args.out.iterdir()) and not args.force:
@@ -120,8 +122,23 @@ def _raise_terminated(signum, frame):
     raise _Terminated()
 
 
+def check_rendering(image_size):
+    """Fail before any writing when video is asked for but no GL backend can render."""
+    env = PushTEnv(render_size=image_size)
+    try:
+        env.reset(seed=0)
+        env.render()
+    except Exception as error:
+        sys.exit(f"gen_demos: error: cannot render video frames ({error}); "
+                 "set MUJOCO_GL=egl or MUJOCO_GL=osmesa, or pass --no-video")
+    finally:
+        env.close()
+
+
 def main(argv=None):
     args = parse_args(argv)
+    if args.video:
+        check_rendering(args.image_size)
     out = args.out.resolve()
     out.parent.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
@@ -134,7 +151,9 @@ def main(argv=None):
         new_root = staging / "dataset"
         kept, discarded, num_frames = write_dataset(args, new_root)
         if kept == 0:
-            raise RuntimeError("the expert solved none of the episodes; nothing to write")
+            shutil.rmtree(staging, ignore_errors=True)
+            sys.exit(f"gen_demos: error: the expert solved none of the {args.episodes} episodes; "
+                     f"nothing written to {args.out}")
         _move_into_place(new_root, out, staging / "previous")
     except (KeyboardInterrupt, _Terminated):
         shutil.rmtree(staging, ignore_errors=True)

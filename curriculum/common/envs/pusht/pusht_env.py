@@ -44,7 +44,7 @@ XML_PATH = Path(__file__).with_name("pusht.xml")
 # (centre x, centre y, half width, half height) of the bar and of the stem.
 T_RECTS = ((0.0, 0.042857, 0.100, 0.025), (0.0, -0.057143, 0.025, 0.075))
 T_AREA = sum(4 * hw * hh for _, _, hw, hh in T_RECTS)
-T_REACH = 0.13  # farthest point of the T from its centre of mass (bar corners), m
+T_REACH = max(np.hypot(abs(cx) + hw, abs(cy) + hh) for cx, cy, hw, hh in T_RECTS)  # 0.1345 m: the stem-end corners
 PUSHER_RADIUS = 0.015
 
 

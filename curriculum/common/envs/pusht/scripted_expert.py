@@ -2,9 +2,9 @@
 
 Two phases, and the phase is the only memory it keeps:
 
-- approach: drive the pusher to the funnel point behind the chosen contact, going around
-  the block on a detour circle (radius ``DETOUR_RADIUS``) whenever the straight path would
-  cut through it;
+- approach: drive the pusher to the funnel entry, where the push line leaves a detour circle
+  (radius ``DETOUR_RADIUS``) around the block, orbiting that circle counter-clockwise whenever
+  the straight path would cut through it;
 - push: move along the push line into the block, by an amount that shrinks as the block
   nears its goal.
 
@@ -17,9 +17,9 @@ The contact is chosen in the block's body frame:
 
 - translate (yaw error small): push through the centre of mass toward the target, shifted
   sideways by a steering offset proportional to the yaw error, so the push also turns the T;
-- rotate (yaw error large, or the block already on the target): push a lever point (a bar
-  tip or the stem's end) at right angles, picking the one whose push also moves the block
-  most toward the target.
+- rotate (yaw error large, or still too large once the block is near the target): push a
+  lever point (a bar tip or the stem's end) at right angles, picking the one whose push also
+  moves the block most toward the target.
 """
 
 import numpy as np
@@ -30,7 +30,7 @@ DT = 1.0 / PushTEnv.CONTROL_HZ
 STEP_REACH = PushTEnv.MAX_SPEED * DT  # how far the pusher gets in one step at |action| = 1
 
 PUSHER_REACH = 0.335  # m: the pusher's joints stop its centre at +-0.34
-DETOUR_RADIUS = T_REACH + PUSHER_RADIUS + 0.012  # circle around the block the approach never enters
+DETOUR_RADIUS = 0.157  # m, circle around the block the approach never enters: T reach 0.1345 + pusher 0.015 + 7.5 mm
 ROTATE_ABOVE = 0.55  # rad of yaw error: above this, rotate at a lever point instead of steering
 ROTATE_NEAR = 0.035  # m: once the block is this close, fix the remaining yaw by rotating ...
 ROTATE_NEAR_ABOVE = 0.75 * PushTEnv.YAW_TOL  # ... if it is more than this (rad)
@@ -163,8 +163,9 @@ class ScriptedExpert:
         entry_rel = funnel_entry - block
         if not _segment_cuts_circle(pusher_rel, entry_rel, DETOUR_RADIUS - 0.002):
             return funnel_entry
-        # Detour: orbit the circle toward the entry, the short way round unless that arc leaves
-        # the table (the pusher would pin itself against its joint limit), and steer back onto it.
+        # Detour: orbit the circle toward the entry (the waypoint lies on the circle, so the pusher
+        # also steers back onto it), but never along an arc that leaves the table: the pusher
+        # would pin itself against its joint limit.
         angle_now = np.arctan2(pusher_rel[1], pusher_rel[0])
         counter_clockwise = (np.arctan2(entry_rel[1], entry_rel[0]) - angle_now) % (2 * np.pi)
         clockwise = counter_clockwise - 2 * np.pi
