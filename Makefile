@@ -59,8 +59,10 @@ check: $(STAMP)
 	$(PY) -m tools tangle --check
 	$(PY) -m tools check --html _build/html
 
+# Reference runs train on freshly generated demos, so a result never rests on a stale dataset.
 results: $(STAMP)
-	$(PY) -m tools results
+	$(PY) curriculum/common/envs/pusht/gen_demos.py --episodes 500 --seed 0 --out outputs/pusht-demos --no-video --force
+	$(PY) -m tools results $(RESULTS_FLAGS)
 
 # Each benchmark is a script that prints what it measured, with the ratio to its target.
 bench: $(STAMP)

@@ -1,5 +1,5 @@
-# DRAFT: this file will be tangled from chapters/phase1_imitation/ch1.1_bc.md; until then it is hand-written.
-# %% bc.py#setup
+# Generated from chapters/phase1_imitation/ch1.1_bc.md by `python -m tools tangle`; edit the chapter, or edit here and run `python -m tools stitch curriculum/phase1_imitation/ch1.1_bc/bc.py`.
+# %% bc.py#setup sha256:df0262115c
 """Chapter 1.1, behavior cloning: fit an MLP from PushT observations to expert actions.
 
 Train on LeRobot-format demos with mean squared error, roll the policy out on start poses
@@ -86,7 +86,7 @@ def write_atomically(path: Path, write) -> None:
     os.replace(tmp, path)
 
 
-# %% bc.py#data
+# %% bc.py#data sha256:ea5b2feef1
 if args.smoke:
     # Hermetic: rebuild the 6 demos from this run's seed every time. A leftover set from
     # another seed would train on the wrong data while metrics.json claims this seed.
@@ -154,7 +154,7 @@ print(f"data: {len(episodes)} episodes, {len(obs)} frames; {len(train_episodes)}
       f"{len(val_episodes)} val episodes; stats from {int(stats_frames.sum())} frames ({args.normalize})")
 
 
-# %% bc.py#model
+# %% bc.py#model sha256:7d054e923e
 class BCPolicy(nn.Module):
     """Raw observation float32[B, 10] in, raw action float32[B, 2] out, through a 3-layer MLP.
 
@@ -186,7 +186,7 @@ class BCPolicy(nn.Module):
 policy = BCPolicy(args.hidden_dim, obs_min, obs_range, act_min, act_range).to(device)
 
 
-# %% bc.py#train
+# %% bc.py#train sha256:e126d3a3b9
 args.out.mkdir(parents=True, exist_ok=True)
 if args.rerun:
     import rerun as rr
@@ -240,7 +240,7 @@ with warnings.catch_warnings():
 write_atomically(args.out / "bc_policy.ts.pt", lambda tmp: scripted.save(str(tmp)))
 
 
-# %% bc.py#eval
+# %% bc.py#eval sha256:0177fe8fcd
 # The loss graded the policy on the expert's states; a rollout lets the policy choose its
 # own states, and small errors compound there (covariate shift). Only rollouts show it.
 env = PushTEnv()
