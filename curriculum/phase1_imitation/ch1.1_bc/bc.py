@@ -240,7 +240,7 @@ with warnings.catch_warnings():
 write_atomically(args.out / "bc_policy.ts.pt", lambda tmp: scripted.save(str(tmp)))
 
 
-# %% bc.py#eval sha256:0177fe8fcd
+# %% bc.py#eval sha256:9a7a266626
 # The loss graded the policy on the expert's states; a rollout lets the policy choose its
 # own states, and small errors compound there (covariate shift). Only rollouts show it.
 env = PushTEnv()
@@ -271,6 +271,12 @@ for episode in range(args.eval_episodes):
 successes = sum(r["success"] for r in rollouts)
 mean_return = float(np.mean([r["episode_return"] for r in rollouts]))
 print(f"eval: {successes}/{args.eval_episodes} held-out starts solved, mean return {mean_return:.3f}")
+# Near/far split for Break it: starts whose block lies within NEAR_M of the target vs the rest.
+NEAR_M = 0.12  # about half of the table's starts fall inside
+near = [r["success"] for r in rollouts if r["start_distance"] < NEAR_M]
+far = [r["success"] for r in rollouts if r["start_distance"] >= NEAR_M]
+near_far = {"near_m": NEAR_M, "near": {"episodes": len(near), "successes": sum(near)},
+            "far": {"episodes": len(far), "successes": sum(far)}}
 
 # Export for the browser, then refuse to call it done unless onnxruntime agrees with torch.
 onnx_path = export_policy(policy, PushTEnv.OBS_DIM, PushTEnv.ACT_DIM, args.out / "bc_policy.onnx")
@@ -290,7 +296,9 @@ metrics = {
     "success_rate": round(successes / args.eval_episodes, 6),
     "hidden_dim": args.hidden_dim,
     "val_episodes": val_episodes.tolist(),
-    "episodes": rollouts,  # per held-out start: where it began and how it ended (near/far split)
+    "episodes": rollouts,  # per held-out start: where it began and how it ended
+    "near_far": near_far,
+    "successes": successes,
 }
 write_atomically(args.out / "metrics.json",
                  lambda tmp: tmp.write_text(json.dumps(metrics, indent=2, sort_keys=True) + "\n"))
