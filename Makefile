@@ -57,6 +57,7 @@ tangle: $(STAMP)
 
 check: $(STAMP)
 	$(PY) -m tools tangle --check
+	$(PY) -m tools notebooks --check
 	$(PY) -m tools check --html _build/html
 
 # Reference runs train on freshly generated demos, so a result never rests on a stale dataset.
