@@ -37,11 +37,15 @@ def test_narrow_stats_lose_rollouts():
     assert metrics("break-narrow")["success_rate"] < metrics("break-full")["success_rate"]
 
 
-def test_narrow_losses_are_higher_but_still_agree_with_each_other():
-    # Break it: "The narrow run's are higher ... its training and validation losses agree".
+def test_narrow_losses_are_higher_but_keep_the_honest_val_to_train_ratio():
+    # Break it: "The narrow run's are higher ... validation loss sits above its training loss
+    # by about the same factor as the honest run's".
     full, narrow = metrics("break-full"), metrics("break-narrow")
     assert narrow["final_train_loss"] > full["final_train_loss"]
-    assert narrow["final_val_loss"] < 3 * narrow["final_train_loss"]
+    assert narrow["final_val_loss"] > full["final_val_loss"]
+    full_gap = full["final_val_loss"] / full["final_train_loss"]
+    narrow_gap = narrow["final_val_loss"] / narrow["final_train_loss"]
+    assert abs(narrow_gap / full_gap - 1) < 0.3
 
 
 def test_most_of_what_narrow_loses_is_far_starts():
