@@ -64,6 +64,7 @@ check: $(STAMP)
 results: $(STAMP)
 	$(PY) curriculum/common/envs/pusht/gen_demos.py --episodes 500 --seed 0 --out outputs/pusht-demos --no-video --force
 	$(PY) -m tools results $(RESULTS_FLAGS)
+	$(PY) -m tools notebooks  # notebooks show result values too
 
 # Each benchmark is a script that prints what it measured, with the ratio to its target.
 bench: $(STAMP)
