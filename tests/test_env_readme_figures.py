@@ -8,6 +8,8 @@ import json
 import re
 from pathlib import Path
 
+from tools.results_store import stale_code
+
 ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "curriculum/common/envs/pusht/README.md").read_text()
 EXPERT = json.loads((ROOT / "results/pusht-expert/metrics.json").read_text())
@@ -39,13 +41,8 @@ def test_readme_names_the_command_that_produced_them():
 
 def test_the_committed_expert_run_is_fresh():
     # The drift checker covers chapter runs; this run belongs to the env, so check it here
-    # with the checker's own staleness function (fix: rerun the README's command).
-    import hashlib
-
-    from tools.results_store import stale_code
-
+    # with the checker's own staleness function, code and pusht.xml alike (fix: rerun the
+    # README's command).
     provenance = json.loads((ROOT / "results/pusht-expert/provenance.json").read_text())
+    assert "curriculum/common/envs/pusht/pusht.xml" in provenance["model_files"]
     assert not stale_code(ROOT, provenance), "results/pusht-expert is stale: rerun evaluate_expert"
-    for rel, recorded in provenance["model_files"].items():
-        now = "sha256:" + hashlib.sha256((ROOT / rel).read_bytes()).hexdigest()
-        assert now == recorded, f"{rel} changed since results/pusht-expert was made"

@@ -263,3 +263,16 @@ def test_bad_input_is_one_error_line_and_writes_nothing(repo, capsys, args, edit
     errors = [line for line in err.splitlines() if line.startswith("error:")]
     assert len(errors) == 1 and message in errors[0], err
     assert "Traceback" not in err
+
+
+def test_stale_code_flags_a_changed_model_file_but_not_an_unchanged_one(tmp_path):
+    # Data files a run loads (provenance "model_files", e.g. pusht.xml) go stale like code.
+    from tools.results_store import file_fingerprint, stale_code
+
+    model = tmp_path / "scene.xml"
+    model.write_text("<mujoco/>\n")
+    provenance = {"code": {}, "model_files": {"scene.xml": file_fingerprint(model)}}
+    assert stale_code(tmp_path, provenance) == []
+    model.write_text('<mujoco model="edited"/>\n')
+    assert [rel for rel, _, _ in stale_code(tmp_path, provenance)] == ["scene.xml"]
+    assert stale_code(tmp_path, {"model_files": ["scene.xml"]})[0][0] == "provenance.json"

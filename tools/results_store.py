@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from tools.errors import UserError, read_text
-from tools.fingerprint import semantic_fingerprint
+from tools.fingerprint import fingerprint, semantic_fingerprint
 
 REF = re.compile(r"^(?P<run>[A-Za-z0-9_.\-]+)/(?P<key>[A-Za-z0-9_.\-]+)(?::(?P<fmt>[^:]*))?$")
 ROLE = re.compile(r"(?<!`)\{result\}`(?P<ref>[^`]+)`")  # not `{result}` written as inline code
@@ -76,23 +76,35 @@ def code_fingerprints(root: Path, files: list[str]) -> dict[str, str]:
     return {rel: semantic_fingerprint((root / rel).read_text(encoding="utf-8")) for rel in sorted(files)}
 
 
+def file_fingerprint(path: Path) -> str:
+    """What provenance records for a data file (e.g. pusht.xml): its normalized text's sha256."""
+    return "sha256:" + fingerprint(path.read_text(encoding="utf-8"))
+
+
 def stale_code(root: Path, provenance: dict) -> list[tuple[str, str, str]]:
-    """(file, recorded, now) for every recorded file whose code changed since the run."""
-    code = provenance.get("code") or {}
-    if not isinstance(code, dict):
-        return [("provenance.json", str(code), "a mapping of repo path -> fingerprint")]
+    """(file, recorded, now) for every recorded file that changed since the run.
+
+    provenance["code"] holds Python files (semantic fingerprints: comments don't count);
+    provenance["model_files"], if present, data files the code loads (text fingerprints).
+    """
     stale, root = [], root.resolve()
-    for rel, recorded in code.items():
-        path = (root / str(rel)).resolve()
-        if not path.is_relative_to(root):
-            stale.append((str(rel), str(recorded), "outside the repo"))
+    for key, fingerprint_of in (("code", lambda p: semantic_fingerprint(p.read_text(encoding="utf-8"))),
+                                ("model_files", file_fingerprint)):
+        recorded_files = provenance.get(key) or {}
+        if not isinstance(recorded_files, dict):
+            stale.append(("provenance.json", str(recorded_files), f"{key}: a mapping of repo path -> fingerprint"))
             continue
-        try:
-            now = semantic_fingerprint(path.read_text(encoding="utf-8")) if path.is_file() else "missing"
-        except (SyntaxError, ValueError):  # ValueError: undecodable bytes or a NUL byte
-            now = "unparseable"
-        if now != recorded:
-            stale.append((str(rel), str(recorded), now))
+        for rel, recorded in recorded_files.items():
+            path = (root / str(rel)).resolve()
+            if not path.is_relative_to(root):
+                stale.append((str(rel), str(recorded), "outside the repo"))
+                continue
+            try:
+                now = fingerprint_of(path) if path.is_file() else "missing"
+            except (SyntaxError, ValueError):  # ValueError: undecodable bytes or a NUL byte
+                now = "unparseable"
+            if now != recorded:
+                stale.append((str(rel), str(recorded), now))
     return stale
 
 

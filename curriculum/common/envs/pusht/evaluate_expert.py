@@ -8,7 +8,6 @@ provenance.json holds the command, the code fingerprints, package versions, date
 """
 
 import argparse
-import hashlib
 import json
 import os
 import platform
@@ -74,10 +73,11 @@ def evaluate(seeds):
 
 def provenance(argv, wall_time_s):
     sys.path.insert(0, str(REPO_ROOT))
-    from tools.fingerprint import fingerprint, semantic_fingerprint  # the repo's one fingerprint function
+    from tools.fingerprint import semantic_fingerprint  # the repo's one fingerprint function
+    from tools.results_store import file_fingerprint
 
     code = {rel: semantic_fingerprint((REPO_ROOT / rel).read_text(encoding="utf-8")) for rel in CODE_FILES}
-    model = {XML_PATH.relative_to(REPO_ROOT).as_posix(): "sha256:" + fingerprint(XML_PATH.read_text(encoding="utf-8"))}
+    model = {XML_PATH.relative_to(REPO_ROOT).as_posix(): file_fingerprint(XML_PATH)}
     return {
         "command": "python -m curriculum.common.envs.pusht.evaluate_expert " + " ".join(argv),
         "flags": argv,
