@@ -12,8 +12,10 @@ STAMP  := $(VENV)/.installed-$(LOCK_HASH)
 
 # Tests and builds never write outside the repo or a temp dir.
 export HF_HUB_OFFLINE := 1
-export MUJOCO_GL ?= osmesa
-export PYOPENGL_PLATFORM ?= osmesa
+
+# The Debian packages the project needs, in one place: OSMesa renders demo videos and
+# env.render() offscreen. `make book` and `make test` install missing ones first.
+SYSTEM_PACKAGES := libosmesa6
 
 # A Python 3.12 interpreter that really runs (a pyenv shim may exist and be broken).
 define find_python312
@@ -22,7 +24,7 @@ for c in "$$PYTHON312" python3.12 $$(ls -d $${PYENV_ROOT:-$$HOME/.pyenv}/version
 done; exit 1
 endef
 
-.PHONY: help venv book test tangle check demos results bench clean
+.PHONY: help system venv book test lint tangle check demos results bench clean
 
 help:
 	@echo "make book     build the site into _build/html (offline)"
@@ -32,22 +34,31 @@ help:
 	@echo "make check    drift checker: chapters, tangled files, built pages, results agree"
 	@echo "make results  rerun the chapters' reference runs into results/"
 	@echo "make bench    speed and memory benchmarks (ratios measured in one run)"
+	@echo "make lint     ruff: lint and format check"
+
+system:
+	@setup/system-packages.sh $(SYSTEM_PACKAGES)
 
 venv: $(STAMP)
 
-$(STAMP): requirements.lock
+$(STAMP): requirements.lock | system
 	@py=$$( $(find_python312) ) || { echo "error: no working Python 3.12 found (tried \$$PYTHON312, python3.12, pyenv versions/3.12.*, /usr/bin); install one or set PYTHON312=/path/to/python3.12" >&2; exit 1; }; \
 	 if [ ! -x $(PY) ]; then echo "creating $(VENV) with $$py"; "$$py" -m venv $(VENV); fi
 	$(PY) -m pip install --quiet --disable-pip-version-check -r requirements.lock
 	$(PY) -m pip check
+	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
 	@rm -f $(VENV)/.installed-*; touch $@
 
-book: $(STAMP)
+book: system $(STAMP)
 	$(VENV)/bin/jupyter-book build . --config book/_config.yml --toc book/_toc.yml --path-output . -W -n --keep-going
 	@echo "site: _build/html/index.html"
 
-test: $(STAMP)
+test: system $(STAMP)
 	$(PY) -m pytest
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
 
 demos: $(STAMP)
 	$(PY) curriculum/common/envs/pusht/gen_demos.py --episodes 500 --seed 0 --out outputs/pusht-demos --no-video
