@@ -5,3 +5,6 @@ parts:
   - caption: "Phase 1 · Imitation"
     chapters:
       - file: chapters/phase1_imitation/ch1.1_bc
+  - caption: "Appendix"
+    chapters:
+      - file: book/how-this-book-is-built
