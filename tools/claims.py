@@ -1,0 +1,114 @@
+"""Claims: a sentence of the chapter bound to a condition over the committed results.
+
+A chapter writes a qualitative claim as a claim block: the sentence, plus a condition such as
+``{break-narrow/lost.far} > {break-narrow/lost.near}``. Each ``{RUN/KEY}`` is a result reference
+(resolved like a ``{result}`` role); the rest is a small arithmetic-and-comparison language,
+evaluated here without ``eval``: numbers, ``+ - * /``, comparisons, ``and``/``or``/``not``,
+and the functions below. The book marks the sentence as checked; the checker fails when the
+condition is false, naming the sentence and the values it saw.
+
+Hand-written because the language is tiny and must never run arbitrary code; Python's own
+``ast`` parses it.
+"""
+
+import ast
+import math
+import operator
+import re
+from collections.abc import Callable
+
+REF_IN_CONDITION = re.compile(r"\{([^{}]+)\}")
+
+
+def wilson_interval(successes: float, trials: float, z: float = 1.959964) -> tuple[float, float]:
+    """The Wilson score interval (95 % by default) of a success rate from independent trials."""
+    if trials <= 0 or not 0 <= successes <= trials:
+        raise ValueError(f"a Wilson interval needs 0 <= successes <= trials and trials > 0, "
+                         f"got {successes}/{trials}")
+    p = successes / trials
+    denominator = 1 + z * z / trials
+    centre = (p + z * z / (2 * trials)) / denominator
+    half = z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / denominator
+    # At 0 or n successes the bound is exactly 0 or 1; rounding would leave 1e-16 off it.
+    low = 0.0 if successes == 0 else max(0.0, centre - half)
+    high = 1.0 if successes == trials else min(1.0, centre + half)
+    return low, high
+
+
+def _overlap(k1, n1, k2, n2) -> bool:
+    low1, high1 = wilson_interval(k1, n1)
+    low2, high2 = wilson_interval(k2, n2)
+    return low1 <= high2 and low2 <= high1
+
+
+FUNCTIONS: dict[str, Callable] = {
+    "abs": abs,
+    "min": min,
+    "max": max,
+    "wilson_low": lambda k, n: wilson_interval(k, n)[0],
+    "wilson_high": lambda k, n: wilson_interval(k, n)[1],
+    "intervals_overlap": _overlap,  # (k1, n1, k2, n2): do the two 95 % Wilson intervals overlap?
+}
+_BINARY = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul,
+           ast.Div: operator.truediv}
+_COMPARE = {ast.Lt: operator.lt, ast.LtE: operator.le, ast.Gt: operator.gt, ast.GtE: operator.ge,
+            ast.Eq: operator.eq, ast.NotEq: operator.ne}
+
+
+class ClaimError(ValueError):
+    """A condition that cannot be read or evaluated; the message says which part."""
+
+
+def references(condition: str) -> list[str]:
+    """The ``RUN/KEY`` references a condition reads, in order of first appearance."""
+    return list(dict.fromkeys(ref.strip() for ref in REF_IN_CONDITION.findall(condition)))
+
+
+def evaluate(condition: str, resolve: Callable[[str], object]) -> tuple[bool, dict[str, object]]:
+    """(does the condition hold, the value of each reference) with ``resolve(ref) -> value``."""
+    refs = references(condition)
+    values = {ref: resolve(ref) for ref in refs}
+    names = {f"_ref{i}": values[ref] for i, ref in enumerate(refs)}
+    expression = REF_IN_CONDITION.sub(lambda m: f"_ref{refs.index(m[1].strip())}", condition)
+    try:
+        tree = ast.parse(expression.strip(), mode="eval")
+    except SyntaxError as error:
+        raise ClaimError(f"condition {condition!r} is not an expression ({error.msg})") from None
+    result = _eval(tree.body, names, condition)
+    if not isinstance(result, bool):
+        raise ClaimError(f"condition {condition!r} gives {result!r}, not true or false")
+    return result, values
+
+
+def _eval(node: ast.AST, names: dict, condition: str):
+    if isinstance(node, ast.Constant) and isinstance(node.value, int | float):
+        return node.value
+    if isinstance(node, ast.Name) and node.id in names:
+        value = names[node.id]
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ClaimError(f"condition {condition!r}: a reference holds {value!r}, not a number")
+        return value
+    if isinstance(node, ast.BinOp) and type(node.op) in _BINARY:
+        return _BINARY[type(node.op)](_eval(node.left, names, condition),
+                                      _eval(node.right, names, condition))
+    if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub):
+        return -_eval(node.operand, names, condition)
+    if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.Not):
+        return not _eval(node.operand, names, condition)
+    if isinstance(node, ast.BoolOp):
+        values = [_eval(v, names, condition) for v in node.values]
+        return all(values) if isinstance(node.op, ast.And) else any(values)
+    if isinstance(node, ast.Compare) and all(type(op) in _COMPARE for op in node.ops):
+        left = _eval(node.left, names, condition)
+        for op, right_node in zip(node.ops, node.comparators, strict=True):
+            right = _eval(right_node, names, condition)
+            if not _COMPARE[type(op)](left, right):
+                return False
+            left = right
+        return True
+    if (isinstance(node, ast.Call) and isinstance(node.func, ast.Name)
+            and node.func.id in FUNCTIONS and not node.keywords):
+        return FUNCTIONS[node.func.id](*(_eval(a, names, condition) for a in node.args))
+    raise ClaimError(f"condition {condition!r}: {ast.unparse(node)!r} is not allowed "
+                     f"(numbers, {{RUN/KEY}}, + - * /, comparisons, and/or/not, "
+                     f"{', '.join(FUNCTIONS)})")

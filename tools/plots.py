@@ -1,0 +1,107 @@
+"""Plots drawn from results at build time: matplotlib, SVG text, the same bytes every build.
+
+Each function takes plain data (the book's `{plot}` directive reads it from results/) and
+returns an SVG document as a string. Nothing here knows about Sphinx or files.
+"""
+
+import io
+
+from matplotlib.figure import Figure
+
+from tools.claims import wilson_interval
+
+COLORS = ["#0969da", "#cf222e", "#1a7f37", "#8250df"]
+STYLE = {
+    "font.size": 9,
+    "axes.spines.top": False,
+    "axes.spines.right": False,
+    "svg.hashsalt": "zero2robot",  # fixed ids: the same data gives the same SVG
+    "svg.fonttype": "none",  # text stays text: searchable, and small
+}
+
+
+def _figure(stale: bool) -> tuple[Figure, object]:
+    import matplotlib
+
+    with matplotlib.rc_context(STYLE):
+        figure = Figure(figsize=(6.4, 3.2), layout="constrained")
+        axes = figure.add_subplot()
+    if stale:
+        figure.text(0.99, 0.99, "stale: results older than the code", ha="right", va="top",
+                    color="#9a6700", fontsize=8)
+    return figure, axes
+
+
+def _svg(figure: Figure) -> str:
+    import matplotlib
+
+    buffer = io.StringIO()
+    with matplotlib.rc_context(STYLE):
+        figure.savefig(buffer, format="svg", metadata={"Date": None, "Creator": None})
+    return buffer.getvalue()
+
+
+def loss_curves(series: list[tuple[str, list[float], list[float]]], stale: bool = False) -> str:
+    """Train (solid) and validation (dashed) loss by epoch, one colour per (label, train, val)."""
+    figure, axes = _figure(stale)
+    for color, (label, train, val) in zip(COLORS, series, strict=False):
+        epochs = range(1, len(train) + 1)
+        axes.plot(epochs, train, color=color, linewidth=1.2, label=f"{label}, train")
+        axes.plot(epochs, val, color=color, linewidth=1.2, linestyle="--", label=f"{label}, val")
+    axes.set_yscale("log")
+    axes.set_xlabel("epoch")
+    axes.set_ylabel("MSE loss (log scale)")
+    axes.legend(frameon=False, fontsize=8)
+    return _svg(figure)
+
+
+def success_by_distance(series: list[tuple[str, list[dict]]], bin_edges: list[float],
+                        stale: bool = False) -> str:
+    """Success rate per start-distance bin with 95 % Wilson intervals, one colour per series.
+
+    Each series is (label, episodes), each episode a dict with `start_distance` and `success`.
+    """
+    figure, axes = _figure(stale)
+    bins = list(zip(bin_edges[:-1], bin_edges[1:], strict=True))
+    width = 0.8 / max(1, len(series))
+    for i, (color, (label, episodes)) in enumerate(zip(COLORS, series, strict=False)):
+        for b, (low, high) in enumerate(bins):
+            outcomes = [e["success"] for e in episodes if low <= e["start_distance"] < high]
+            if not outcomes:
+                continue
+            rate = sum(outcomes) / len(outcomes)
+            ci_low, ci_high = wilson_interval(sum(outcomes), len(outcomes))
+            x = b - 0.4 + width * (i + 0.5)
+            axes.bar(x, rate, width=width * 0.9, color=color, alpha=0.75,
+                     label=label if b == 0 else None)
+            axes.errorbar(x, rate, yerr=[[rate - ci_low], [ci_high - rate]], color="#24292f",
+                          capsize=2, linewidth=0.8)
+            axes.text(x, min(ci_high + 0.02, 0.95), str(len(outcomes)), ha="center", fontsize=7,
+                      color="#57606a")
+    axes.set_xticks(range(len(bins)), [f"{low:.2f}–{high:.2f}" for low, high in bins])
+    axes.set_xlabel("block's start distance from the target (m); the number above a bar counts its episodes")
+    axes.set_ylabel("success rate")
+    axes.set_ylim(0, 1)
+    axes.legend(frameon=False, fontsize=8)
+    return _svg(figure)
+
+
+def success_by_shove(series: list[tuple[str, list[float], list[int], list[int]]],
+                     stale: bool = False) -> str:
+    """Success rate against shove size, with 95 % Wilson intervals.
+
+    Each series is (label, deltas in metres, successes, episodes), one point per delta.
+    """
+    figure, axes = _figure(stale)
+    for color, (label, deltas, successes, episodes) in zip(COLORS, series, strict=False):
+        rates = [k / n for k, n in zip(successes, episodes, strict=True)]
+        bounds = [wilson_interval(k, n) for k, n in zip(successes, episodes, strict=True)]
+        lower = [r - low for r, (low, _) in zip(rates, bounds, strict=True)]
+        upper = [high - r for r, (_, high) in zip(rates, bounds, strict=True)]
+        axes.errorbar(deltas, rates, yerr=[lower, upper], color=color, marker="o", markersize=3,
+                      capsize=2, linewidth=1.2, label=label)
+    axes.set_xlabel("shove at control step 25 (m)")
+    axes.set_ylabel("success rate")
+    axes.set_ylim(0, 1)
+    axes.legend(frameon=False, fontsize=8)
+    return _svg(figure)
