@@ -14,9 +14,8 @@ from pathlib import Path
 import pytest
 
 from tools.chapter import parse_chapter
-from tools.check import check, page_path
+from tools.check import check, page_path, read_page
 from tools.fingerprint import fingerprint, short
-from tools.html_panels import read_page
 
 REPO = Path(__file__).parents[1]
 FIXTURE = Path(__file__).parent / "fixtures" / "minirepo"

@@ -14,10 +14,9 @@ from pathlib import Path
 
 import pytest
 
-from tools.check import page_path
+from tools.chapter import load_chapters
+from tools.check import page_path, read_page
 from tools.fingerprint import fingerprint, short
-from tools.html_panels import read_page
-from tools.tangle import load_chapters
 
 REPO = Path(__file__).parents[1]
 VENV_BIN = Path(sys.executable).parent

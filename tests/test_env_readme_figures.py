@@ -8,7 +8,7 @@ import json
 import re
 from pathlib import Path
 
-from tools.results_store import stale_code
+from tools.results import stale_code
 
 ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "curriculum/common/envs/pusht/README.md").read_text()

@@ -8,9 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from tools import tangled
 from tools.chapter import parse_chapter
 from tools.check import check
+from tools.tangle import parse_tangled
 
 FIXTURE = Path(__file__).parent / "fixtures" / "minirepo"
 CHAPTER = "chapters/demo.md"
@@ -59,7 +59,7 @@ def test_one_character_flipped_in_a_chapter_region_is_caught(repo, region_id):
 
 
 @pytest.mark.parametrize("file_rel, region_id", [(f, r.id) for f in TANGLED for r in
-                                                  tangled.parse((FIXTURE / f).read_text(), f).regions])
+                                                  parse_tangled((FIXTURE / f).read_text(), f).regions])
 def test_one_character_flipped_in_a_tangled_region_is_caught(repo, file_rel, region_id):
     path = repo / file_rel
     text = path.read_text()

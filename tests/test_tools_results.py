@@ -13,11 +13,12 @@ from pathlib import Path
 
 import pytest
 
-from tools import results_store
+from tools import results as results_reader
 from tools.chapter import parse_chapter
 from tools.check import check, check_results
 from tools.cli import main
-from tools.results_imports import local_modules
+from tools.fingerprint import code_fingerprints
+from tools.runs import local_modules
 
 FIXTURE = Path(__file__).parent / "fixtures" / "minirepo"
 CHAPTER = "chapters/probe.md"
@@ -117,7 +118,7 @@ def test_a_run_writes_its_metrics_and_provenance_and_the_checker_passes(repo):
     recorded = provenance(repo, "default")
     assert recorded["command"] == f"python {SCRIPT} --seed 3 --out results/ch0-probe/default"
     assert recorded["flags"] == ["--seed", "3"]
-    assert recorded["code"] == results_store.code_fingerprints(repo, [SCRIPT, *COMMON])
+    assert recorded["code"] == code_fingerprints(repo, [SCRIPT, *COMMON])
     assert set(recorded["packages"]) == {"python", "torch", "numpy", "mujoco", "lerobot", "onnxruntime"}
     assert recorded["machine"]["cpus"] >= 1 and recorded["wall_time_s"] > 0
     assert str(repo) not in json.dumps(recorded) and "/tmp" not in json.dumps(recorded)
@@ -182,7 +183,7 @@ def test_tier_records_a_measured_row_and_keeps_every_other_row(repo):
     wallclock = repo / "results" / "wallclock.csv"
     old_rows = list(csv.DictReader(wallclock.open()))
     assert results(repo, "--run", "default", "--tier", "cpu-laptop") == 0
-    rows = results_store.read_wallclock(repo)  # still valid
+    rows = results_reader.read_wallclock(repo)  # still valid
     assert rows[:len(old_rows)] == old_rows
     (new,) = rows[len(old_rows):]
     wall_s = provenance(repo, "default")["wall_time_s"]
@@ -193,7 +194,7 @@ def test_tier_records_a_measured_row_and_keeps_every_other_row(repo):
 def test_tier_replaces_the_row_it_measured_again(repo):
     assert results(repo, "--run", "default", "--tier", "t4") == 0
     assert results(repo, "--run", "default", "--tier", "t4") == 0
-    keys = [(r["chapter"], r["run"], r["tier"]) for r in results_store.read_wallclock(repo)]
+    keys = [(r["chapter"], r["run"], r["tier"]) for r in results_reader.read_wallclock(repo)]
     assert keys.count(("ch0-probe", "default", "t4")) == 1
 
 
@@ -267,7 +268,8 @@ def test_bad_input_is_one_error_line_and_writes_nothing(repo, capsys, args, edit
 
 def test_stale_code_flags_a_changed_model_file_but_not_an_unchanged_one(tmp_path):
     # Data files a run loads (provenance "model_files", e.g. pusht.xml) go stale like code.
-    from tools.results_store import file_fingerprint, stale_code
+    from tools.fingerprint import file_fingerprint
+    from tools.results import stale_code
 
     model = tmp_path / "scene.xml"
     model.write_text("<mujoco/>\n")

@@ -9,12 +9,10 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from tools import tangled
 from tools.chapter import parse_chapter
 from tools.cli import main
 from tools.errors import UserError
-from tools.stitch import stitch
-from tools.tangle import planned_files
+from tools.tangle import parse_tangled, planned_files, stitch
 
 FIXTURE = Path(__file__).parent / "fixtures" / "minirepo"
 HELLO = "curriculum/demo/hello.py"
@@ -228,7 +226,7 @@ def test_tangle_of_stitch_reproduces_the_edited_file(repo, new_model, new_main):
         return  # an emptied region is not a region
     shutil.rmtree(repo)
     shutil.copytree(FIXTURE, repo)
-    parsed = tangled.parse((repo / HELLO).read_text(), HELLO)
+    parsed = parse_tangled((repo / HELLO).read_text(), HELLO)
     texts = {r.id: r.text for r in parsed.regions}
     texts["hello.py#model"], texts["hello.py#main"] = new_model, new_main
     lines = [(repo / HELLO).read_text().splitlines()[0]]
@@ -241,7 +239,7 @@ def test_tangle_of_stitch_reproduces_the_edited_file(repo, new_model, new_main):
         assert "cannot be stored" in error.message or "marker" in error.message
         assert (repo / "chapters" / "demo.md").read_text() == (FIXTURE / "chapters" / "demo.md").read_text()
         return
-    after = tangled.parse((repo / HELLO).read_text(), HELLO)
+    after = parse_tangled((repo / HELLO).read_text(), HELLO)
     assert {r.id: r.text for r in after.regions} == {k: normalize(v) for k, v in texts.items()}
     assert not any(r.edited for r in after.regions)
     assert planned_files(chapter_of(repo))[HELLO] == (repo / HELLO).read_text()

@@ -14,7 +14,7 @@ from markdown_it import MarkdownIt
 from mdit_py_plugins.colon_fence import colon_fence_plugin
 from mdit_py_plugins.front_matter import front_matter_plugin
 
-from tools.errors import UserError, read_text
+from tools.errors import UserError, UserErrors, read_text
 from tools.fingerprint import fingerprint, normalize
 
 REGION_ID = re.compile(r"^(?P<file>[A-Za-z0-9_.\-]+)#(?P<name>[A-Za-z0-9_\-]+)$")
@@ -370,3 +370,16 @@ def _resolve_plan(chapter: Chapter, decl: FileDecl) -> list[Region]:
         if region.id not in used:
             raise UserError(rel, region.fence_line, f"{region.id} is not in {decl.name}'s `regions:` list")
     return plan
+
+
+def load_chapters(root: Path) -> list[Chapter]:
+    """Parse every chapter; report the errors of all chapters at once."""
+    chapters, errors = [], []
+    for path in find_chapters(root):
+        try:
+            chapters.append(parse_chapter(path, root))
+        except UserError as error:
+            errors.append(error)
+    if errors:
+        raise UserErrors(errors)
+    return chapters

@@ -5,13 +5,15 @@ Regenerates in memory and compares; never trusts a cache, never writes.
 """
 
 import json
+from dataclasses import dataclass
+from html.parser import HTMLParser
 from pathlib import Path
 
-from tools import html_panels, results_store, tangled
-from tools.chapter import Chapter
+from tools import results
+from tools.chapter import Chapter, load_chapters
 from tools.errors import UserError, UserErrors, read_text
 from tools.fingerprint import fingerprint, short
-from tools.tangle import load_chapters, planned_files
+from tools.tangle import parse_tangled, planned_files
 
 TANGLE = "python -m tools tangle"
 BUILD = "make book"
@@ -36,7 +38,7 @@ def check(root: Path, html_dir: Path | None = None) -> tuple[list[str], list[str
     if html_dir is None:
         notes.append("rendered pages not checked (give --html _build/html after `make book`)")
     try:
-        results_store.read_wallclock(root)
+        results.read_wallclock(root)
     except UserError as error:
         failures.append(str(error))
     return failures, notes
@@ -53,7 +55,7 @@ def check_tangled(root: Path, chapter: Chapter) -> list[str]:
             continue
         try:
             current = read_text(target, decl.path)
-            parsed = tangled.parse(current, decl.path)
+            parsed = parse_tangled(current, decl.path)
         except UserError as error:
             failures.append(f"{error}; fix: repair it, or `{TANGLE} --force`")
             continue
@@ -88,7 +90,7 @@ def check_page(root: Path, chapter: Chapter, html_dir: Path) -> list[str]:
     fix = f"fix: `{BUILD}`"
     if not page.is_file():
         return [f"{page}: page of {chapter.rel} not built; {fix}"]
-    panels, colophon = html_panels.read_page(page.read_text(encoding="utf-8"))
+    panels, colophon = read_page(page.read_text(encoding="utf-8"))
     failures, seen = [], set()
     for panel in panels:
         digest = fingerprint(panel.code)
@@ -153,7 +155,7 @@ def check_results(root: Path, chapter: Chapter) -> tuple[list[str], list[str]]:
         if script in chapter.files and chapter.files[script].path not in (provenance.get("code") or {}):
             failures.append(f"{rel}: does not record the fingerprint of its script {chapter.files[script].path}; "
                             "fix: `make results`")
-        for file_rel, recorded, now in results_store.stale_code(root, provenance):
+        for file_rel, recorded, now in results.stale_code(root, provenance):
             failures.append(f"{rel}: stale: {file_rel} recorded {recorded[:22]} but the code is now {now[:22]}; "
                             f"fix: `make results` (reruns {run})")
     return failures, notes
@@ -162,14 +164,87 @@ def check_results(root: Path, chapter: Chapter) -> tuple[list[str], list[str]]:
 def check_references(root: Path, chapter: Chapter) -> list[str]:
     """4. page <-> results: every value the page renders from results/ resolves."""
     failures = []
-    for line, ref in results_store.references(chapter):
+    for line, ref in results.references(chapter):
         where = f"{chapter.rel}:{line}"
         if isinstance(ref, str):
             failures.append(f"{where}: bad result reference {ref!r}: expected RUN/KEY[:FORMAT]")
             continue
         try:
-            results_store.render(results_store.lookup(root, chapter.slug, ref), ref.fmt)
-        except results_store.MissingResult as error:
+            results.render(results.lookup(root, chapter.slug, ref), ref.fmt)
+        except results.MissingResult as error:
             failures.append(f"{where}: {ref.run}/{ref.key}: {error}")
     return failures
 
+
+@dataclass
+class Panel:
+    region: str  # header text, e.g. "bc.py#setup"
+    shown: str  # fingerprint text, e.g. "sha256:16c89e5949…"
+    code: str  # the <pre> text, unescaped
+
+
+class _PageReader(HTMLParser):
+    def __init__(self):
+        super().__init__(convert_charrefs=True)
+        self.panels: list[Panel] = []
+        self.colophon: list[tuple[str, str]] = []
+        self._stack: list[tuple[str, set]] = []  # open elements: (tag, classes)
+        self._panel: dict | None = None
+        self._in_colophon = False
+        self._entry: dict | None = None
+        self._field: str | None = None  # which text we are collecting
+
+    VOID = {"br", "img", "input", "meta", "link", "hr", "wbr", "source", "col", "area", "base", "embed", "param", "track"}
+
+    def handle_starttag(self, tag, attrs):
+        classes = set((dict(attrs).get("class") or "").split())
+        if tag in self.VOID:
+            return
+        self._stack.append((tag, classes))
+        if self._field:
+            return  # inside a field being collected: nested markup (highlight spans) adds only text
+        if "z2r-region" in classes:
+            self._panel = {"region": "", "shown": "", "code": "", "depth": len(self._stack)}
+        elif "z2r-colophon" in classes:
+            self._in_colophon = True
+            self._colophon_depth = len(self._stack)
+        elif "z2r-colophon-entry" in classes and self._in_colophon:
+            self._entry = {"region": "", "shown": ""}
+        elif "z2r-region-name" in classes:
+            self._field = "region"
+        elif "z2r-fingerprint" in classes:
+            self._field = "shown"
+        elif tag == "pre" and self._panel is not None:
+            self._field = "code"
+        self._field_depth = len(self._stack)
+
+    def handle_endtag(self, tag):
+        if not self._stack or tag in self.VOID:
+            return
+        depth = len(self._stack)
+        self._stack.pop()
+        if self._field and depth == self._field_depth:
+            self._field = None
+        if self._panel is not None and depth == self._panel["depth"]:
+            self.panels.append(Panel(self._panel["region"].strip(), self._panel["shown"].strip(), self._panel["code"]))
+            self._panel = None
+        if self._entry is not None and tag == "li":
+            self.colophon.append((self._entry["region"].strip(), self._entry["shown"].strip()))
+            self._entry = None
+        if self._in_colophon and depth == self._colophon_depth:
+            self._in_colophon = False
+
+    def handle_data(self, data):
+        if not self._field:
+            return
+        target = self._entry if self._entry is not None else self._panel
+        if target is not None and self._field in target:
+            target[self._field] += data
+
+
+def read_page(html: str) -> tuple[list[Panel], list[tuple[str, str]]]:
+    """(region panels, colophon entries as (region id, fingerprint text)) of one page."""
+    reader = _PageReader()
+    reader.feed(html)
+    reader.close()
+    return reader.panels, reader.colophon

@@ -98,9 +98,9 @@ def run_notebooks(root: Path, args) -> int:
 
 
 def run_results(root: Path, args) -> int:
-    from tools.results import results
+    from tools.runs import rerun
 
-    return results(root, args.chapter, args.run, args.jobs, args.tier)
+    return rerun(root, args.chapter, args.run, args.jobs, args.tier)
 
 
 COMMANDS = {"tangle": run_tangle, "stitch": run_stitch, "check": run_check, "notebooks": run_notebooks,

@@ -5,6 +5,7 @@ No Sphinx import here: tangle, stitch and the checker must stay fast and standal
 
 import ast
 import hashlib
+from pathlib import Path
 
 SHORT_HEX = 10  # digits shown on the page and in tangled-file markers
 
@@ -43,3 +44,13 @@ def semantic_fingerprint(source: str) -> str:
                 and isinstance(body[0].value, ast.Constant) and isinstance(body[0].value.value, str)):
             node.body = body[1:] or [ast.Pass()]
     return "ast-sha256:" + hashlib.sha256(ast.dump(tree, annotate_fields=False).encode()).hexdigest()
+
+
+def code_fingerprints(root: Path, files: list[str]) -> dict[str, str]:
+    """What a results runner records in provenance.json["code"] (repo-relative path -> fingerprint)."""
+    return {rel: semantic_fingerprint((root / rel).read_text(encoding="utf-8")) for rel in sorted(files)}
+
+
+def file_fingerprint(path: Path) -> str:
+    """What provenance records for a data file (e.g. pusht.xml): its normalized text's sha256."""
+    return "sha256:" + fingerprint(path.read_text(encoding="utf-8"))

@@ -1,30 +1,91 @@
-"""tangle: chapters -> tangled files. Plans everything, refuses to clobber unstitched edits, then writes."""
+"""Tangled files: their format (a header line, then a `# %% FILE#NAME sha256:XXXXXXXXXX` marker per
+region), `tangle` (chapters -> tangled files) and `stitch` (edits in a tangled file -> back into its chapter).
 
+The markers carry everything stitch needs (which region, and its fingerprint as last tangled),
+so there is no side database. Who changed what is read from the marker: the file changed if its
+text no longer matches the marker, the chapter changed if its region no longer matches it. Both
+changed, differently: refused, never merged. Tangle refuses to clobber unstitched edits.
+"""
+
+import re
+from dataclasses import dataclass
 from pathlib import Path
 
-from tools import tangled
-from tools.chapter import Chapter, find_chapters, parse_chapter
+from tools.chapter import Chapter, load_chapters, parse_chapter
 from tools.errors import UserError, UserErrors, read_text
-from tools.fingerprint import SHORT_HEX, fingerprint
+from tools.fingerprint import SHORT_HEX, fingerprint, normalize, short
 from tools.writer import Transaction
 
+HEADER_PREFIX = "# Generated from "
+MARKER_PREFIX = "# %%"
+MARKER = re.compile(r"^# %% (?P<id>[A-Za-z0-9_.\-]+#[A-Za-z0-9_\-]+) sha256:(?P<hex>[0-9a-f]{" + str(SHORT_HEX) + "})$")
+_HEADER = re.compile(r"^# Generated from (?P<chapter>\S+) by `python -m tools tangle`")
 
-def load_chapters(root: Path) -> list[Chapter]:
-    """Parse every chapter; report the errors of all chapters at once."""
-    chapters, errors = [], []
-    for path in find_chapters(root):
-        try:
-            chapters.append(parse_chapter(path, root))
-        except UserError as error:
-            errors.append(error)
-    if errors:
-        raise UserErrors(errors)
-    return chapters
+
+def header(chapter_rel: str, file_rel: str) -> str:
+    return (f"{HEADER_PREFIX}{chapter_rel} by `python -m tools tangle`; edit the chapter, "
+            f"or edit here and run `python -m tools stitch {file_rel}`.")
+
+
+def render_tangled(chapter_rel: str, file_rel: str, regions) -> str:
+    """The full text of a tangled file; `regions` are chapter Regions in file order."""
+    blocks = [f"# %% {r.id} sha256:{r.digest[:SHORT_HEX]}\n{r.text}" for r in regions]
+    return header(chapter_rel, file_rel) + "\n" + "\n\n".join(blocks)
+
+
+@dataclass
+class TangledRegion:
+    id: str
+    marker_hex: str  # fingerprint of the region when it was tangled
+    text: str  # normalized body as it is in the file now
+    line: int  # 1-based line of the marker
+
+    @property
+    def edited(self) -> bool:
+        """True when the body no longer matches the fingerprint in its marker."""
+        return fingerprint(self.text)[:SHORT_HEX] != self.marker_hex
+
+
+@dataclass
+class TangledFile:
+    chapter_rel: str
+    regions: list[TangledRegion]
+
+
+def parse_tangled(text: str, file_rel: str) -> TangledFile:
+    """Read a tangled file back. Raises UserError on a damaged header or marker."""
+    lines = text.replace("\r\n", "\n").split("\n")
+    match = _HEADER.match(lines[0]) if lines else None
+    if not match:
+        raise UserError(file_rel, 1, "not a tangled file: the `# Generated from ...` header line is missing or damaged")
+    regions: list[TangledRegion] = []
+    body: list[str] = []
+    for number, line in enumerate(lines[1:], start=2):
+        if line.startswith(MARKER_PREFIX):
+            marker = MARKER.match(line.rstrip())
+            if not marker:
+                raise UserError(file_rel, number, f"damaged region marker {line.strip()!r}: expected "
+                                f"`# %% FILE#NAME sha256:{'x' * SHORT_HEX}`")
+            if any(r.id == marker["id"] for r in regions):
+                raise UserError(file_rel, number, f"damaged markers: region {marker['id']} appears twice")
+            if regions:
+                regions[-1].text = normalize("\n".join(body))
+            elif any(b.strip() for b in body):
+                raise UserError(file_rel, number - len(body), "code above the first region marker belongs to no "
+                                "region; move it below a marker")
+            regions.append(TangledRegion(marker["id"], marker["hex"], "", number))
+            body = []
+        else:
+            body.append(line)
+    if not regions:
+        raise UserError(file_rel, 2, "damaged markers: no `# %% FILE#NAME sha256:...` region marker found")
+    regions[-1].text = normalize("\n".join(body))
+    return TangledFile(match["chapter"], regions)
 
 
 def planned_files(chapter: Chapter) -> dict[str, str]:
     """repo-relative path -> the tangled file's full text."""
-    return {decl.path: tangled.render(chapter.rel, decl.path, chapter.file_plan(name))
+    return {decl.path: render_tangled(chapter.rel, decl.path, chapter.file_plan(name))
             for name, decl in chapter.files.items()}
 
 
@@ -36,14 +97,14 @@ def guard_existing(root: Path, file_rel: str, chapter_rel: str, content: str) ->
     current = read_text(target, file_rel)
     if current == content:
         return
-    parsed = tangled.parse(current, file_rel)  # raises on a foreign file or damaged markers
+    parsed = parse_tangled(current, file_rel)  # raises on a foreign file or damaged markers
     if parsed.chapter_rel != chapter_rel:
         raise UserError(file_rel, 1, f"was generated from {parsed.chapter_rel}, not {chapter_rel}; "
                         "use `python -m tools tangle --force` to take it over")
     for region in parsed.regions:
         if region.edited:
             raise UserError(file_rel, region.line, f"{region.id} was edited here and never stitched "
-                            f"(now sha256:{fingerprint(region.text)[:SHORT_HEX]}…, tangled as sha256:{region.marker_hex}…); "
+                            f"(now {short(fingerprint(region.text))}, tangled as sha256:{region.marker_hex}…); "
                             f"run `python -m tools stitch {file_rel}`, or `python -m tools tangle --force` to discard the edit")
 
 
@@ -62,3 +123,79 @@ def plan(root: Path, force: bool = False, chapters: list[Chapter] | None = None)
     if errors:
         raise UserErrors(errors)
     return transaction
+
+
+def stitch(root: Path, file_path: Path) -> list[str]:
+    """Carry the file's edits into its chapter and re-tangle; returns the ids of the regions taken."""
+    root = root.resolve()
+    target = (file_path if file_path.is_absolute() else Path.cwd() / file_path).resolve()
+    if not target.is_relative_to(root):
+        raise UserError(file_path, None, "is outside the repo")
+    file_rel = target.relative_to(root).as_posix()
+    if not target.is_file():
+        raise UserError(file_rel, None, "no such file")
+    parsed = parse_tangled(read_text(target, file_rel), file_rel)
+    chapter_path = root / parsed.chapter_rel
+    if not chapter_path.is_file():
+        raise UserError(file_rel, 1, f"its header names chapter {parsed.chapter_rel}, which does not exist")
+    chapter = parse_chapter(chapter_path, root)
+    decl = next((d for d in chapter.files.values() if d.path == file_rel), None)
+    if decl is None:
+        raise UserError(file_rel, 1, f"{parsed.chapter_rel} declares no file with this path")
+
+    expected = [r.id for r in chapter.file_plan(decl.name)]
+    found = [r.id for r in parsed.regions]
+    if found != expected:
+        line = next((r.line for r, e in zip(parsed.regions, expected) if r.id != e), parsed.regions[-1].line)
+        raise UserError(file_rel, line, f"damaged markers: the file has regions {', '.join(found)} but "
+                        f"{chapter.rel} makes it from {', '.join(expected)}; repair the markers, or "
+                        "`python -m tools tangle --force` to discard the file's edits")
+
+    taken: dict[str, str] = {}  # region id -> new text
+    for region in parsed.regions:
+        if not region.edited:
+            continue
+        source = chapter.regions[region.id]
+        file_digest = fingerprint(region.text)
+        chapter_changed = source.digest[:SHORT_HEX] != region.marker_hex
+        if chapter_changed and source.digest != file_digest:
+            raise UserError(file_rel, region.line, f"conflict in {region.id}: edited both here (now "
+                            f"{short(file_digest)}) and in {chapter.rel}:{source.fence_line} (now "
+                            f"{short(source.digest)}) since it was tangled as sha256:{region.marker_hex}…; "
+                            "keep one side by hand, then re-run")
+        if region.id in taken and taken[region.id] != region.text:
+            raise UserError(file_rel, region.line, f"conflict in {region.id}: two different edits in one file")
+        if source.text != region.text:
+            taken[region.id] = region.text
+
+    lines = list(chapter.lines)
+    # Replace bottom-up so earlier line numbers stay valid; keep a blank line after the options.
+    for region_id in sorted(taken, key=lambda i: chapter.regions[i].body_start, reverse=True):
+        source = chapter.regions[region_id]
+        keep_blank = source.body_start < source.body_end and not lines[source.body_start].strip()
+        new_body = (["\n"] if keep_blank else []) + taken[region_id].splitlines(keepends=True)
+        lines[source.body_start:source.body_end] = new_body
+
+    transaction = Transaction(root)
+    new_chapter_text = "".join(lines)
+    transaction.write(Path(chapter.rel), new_chapter_text)
+    # Re-tangle this chapter from the new text (in memory first), so every marker is fresh.
+    try:
+        restitched = parse_chapter(chapter_path, root, text=new_chapter_text)
+    except UserError as error:
+        restitched, broken_by = None, error
+    for region_id, text in taken.items():
+        # Code can change how the chapter parses (a line of ``` closes the fence early, a first
+        # line starting with ':' reads as an option): refuse rather than write a different chapter.
+        if (restitched is None or list(restitched.regions) != list(chapter.regions)
+                or restitched.regions[region_id].text != text):
+            raise UserError(file_rel, next(r.line for r in parsed.regions if r.id == region_id),
+                            f"{region_id}: this code cannot be stored in {chapter.rel} as is (it would end the "
+                            "fence or read as cell options); use a longer fence there, or change the first line"
+                            + (f" ({broken_by})" if restitched is None else ""))
+    for other_rel, content in planned_files(restitched).items():
+        if other_rel != file_rel:
+            guard_existing(root, other_rel, chapter.rel, content)
+        transaction.write(Path(other_rel), content)
+    transaction.commit()
+    return sorted(taken)

@@ -8,7 +8,7 @@
 - :::{exercise-card} and ::::{predict} (predict-then-commit; a <details> with JS off);
 - ```{colab}```: "Open in Colab" for notebooks/<slug>.ipynb (or "soon" while unpublished).
 
-What each directive takes (options, content) is in tools/page_directives.py, shared with
+What each directive takes (options, content) is in tools/directives.py, shared with
 `python -m tools notebooks`, which renders the same directives as notebook Markdown.
 
 Fingerprints come from tools.fingerprint, the same function tangle and the checker use.
@@ -28,7 +28,7 @@ REPO_ROOT = Path(__file__).resolve().parents[2]
 if str(REPO_ROOT) not in sys.path:
     sys.path.insert(0, str(REPO_ROOT))  # the toolchain lives in tools/, next to book/
 
-from tools import book_config, page_directives, results_store  # noqa: E402
+from tools import book_config, directives, results  # noqa: E402
 from tools.chapter import parse_chapter  # noqa: E402
 from tools.errors import UserError  # noqa: E402
 from tools.fingerprint import fingerprint, normalize, short  # noqa: E402
@@ -137,12 +137,12 @@ def _value(env, ref_text: str, lineno: int | None) -> tuple[str, bool] | None:
     """(rendered value, is_stale) or None after reporting a build error."""
     root, slug = _root(env), _slug(env, env.docname)
     try:
-        ref = results_store.Ref.parse(ref_text)
-        value = results_store.render(results_store.lookup(root, slug, ref), ref.fmt)
-    except results_store.MissingResult as error:
+        ref = results.Ref.parse(ref_text)
+        value = results.render(results.lookup(root, slug, ref), ref.fmt)
+    except results.MissingResult as error:
         _build_error(env, f"missing result {ref_text!r}: {error}", lineno)
         return None
-    env.note_dependency(str(results_store.metrics_path(root, slug, ref.run)))
+    env.note_dependency(str(results.metrics_path(root, slug, ref.run)))
     return value, _is_stale(env, root, slug, ref.run)
 
 
@@ -152,7 +152,7 @@ def _is_stale(env, root: Path, slug: str, run: str) -> bool:
         provenance = root / "results" / slug / run / "provenance.json"
         if provenance.is_file():
             env.note_dependency(str(provenance))
-        cache[(slug, run)] = results_store.run_is_stale(root, slug, run)
+        cache[(slug, run)] = results.run_is_stale(root, slug, run)
     return cache[(slug, run)]
 
 
@@ -210,12 +210,12 @@ class ResultsTable(SphinxDirective):
     """One column per run, one row per `LABEL = KEY[:FORMAT]` content line."""
 
     has_content = True
-    option_spec = page_directives.RESULTS_TABLE
+    option_spec = directives.RESULTS_TABLE
 
     def run(self):
         try:
-            runs, header, rows = page_directives.table_plan(self.options, list(self.content))
-        except page_directives.DirectiveProblem as problem:
+            runs, header, rows = directives.table_plan(self.options, list(self.content))
+        except directives.DirectiveProblem as problem:
             _build_error(self.env, problem.message, self.lineno if problem.offset is None else self._line(problem.offset))
             return []
         cells = []
@@ -230,15 +230,15 @@ class ResultsTable(SphinxDirective):
 
 
 class Wallclock(SphinxDirective):
-    option_spec = page_directives.WALLCLOCK
+    option_spec = directives.WALLCLOCK
 
     def run(self):
         env, root = self.env, _root(self.env)
         slug = _slug(env, env.docname)
-        run, tiers = page_directives.wallclock_plan(self.options, env.config.zero2robot_tiers)
+        run, tiers = directives.wallclock_plan(self.options, env.config.zero2robot_tiers)
         env.note_dependency(str(root / "results" / "wallclock.csv"))
         try:
-            rows = results_store.read_wallclock(root)
+            rows = results.read_wallclock(root)
         except UserError as error:
             _build_error(env, str(error), self.lineno)
             return []
@@ -246,7 +246,7 @@ class Wallclock(SphinxDirective):
         box += nodes.paragraph("", "wall-clock · rendered from results/wallclock.csv", classes=["z2r-caption"])
         entries = nodes.bullet_list()
         for tier in tiers:
-            text, status = results_store.wallclock_entry(rows, slug or "", run, tier)
+            text, status = results.wallclock_entry(rows, slug or "", run, tier)
             item = nodes.list_item(classes=["z2r-wallclock-tier", f"z2r-{status}"])
             item += nodes.paragraph("", "", nodes.strong(tier, tier), nodes.Text(f": {text}"))
             entries += item
@@ -256,10 +256,10 @@ class Wallclock(SphinxDirective):
 
 class ExerciseCard(SphinxDirective):
     has_content = True
-    option_spec = page_directives.EXERCISE_CARD
+    option_spec = directives.EXERCISE_CARD
 
     def run(self):
-        missing = page_directives.exercise_missing(self.options)
+        missing = directives.exercise_missing(self.options)
         if missing:
             _build_error(self.env, f"exercise-card: missing {', '.join(missing)}", self.lineno)
             return []
@@ -284,23 +284,23 @@ class Predict(SphinxDirective):
     """Options (a bullet list) `+++` the reveal. The answer is a label or comes from results."""
 
     has_content = True
-    option_spec = page_directives.PREDICT
+    option_spec = directives.PREDICT
 
     def run(self):
         lines = list(self.content)
-        split = page_directives.predict_split(lines)
+        split = directives.predict_split(lines)
         options_nodes = self.parse_text_to_nodes("\n".join(lines[:split]), offset=self.content_offset)
         choices = next((n for n in options_nodes if isinstance(n, nodes.bullet_list)), None)
         if choices is None or not len(choices):
             _build_error(self.env, "predict: list the options as a bullet list before `+++`", self.lineno)
             return []
-        labels = page_directives.predict_labels(len(choices))
+        labels = directives.predict_labels(len(choices))
         if "answer-from" in self.options:
             found = _value(self.env, self.options["answer-from"], self.lineno)
             answer = found[0] if found else None
         else:
             answer = self.options.get("answer")
-        problem = page_directives.predict_problem(self.options, answer, labels)
+        problem = directives.predict_problem(self.options, answer, labels)
         if problem:
             _build_error(self.env, problem, self.lineno)
         if problem or answer is None:
