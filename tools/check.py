@@ -9,7 +9,7 @@ from dataclasses import dataclass
 from html.parser import HTMLParser
 from pathlib import Path
 
-from tools import results
+from tools import directives, results
 from tools.chapter import Chapter, load_chapters
 from tools.errors import UserError, UserErrors, read_text
 from tools.fingerprint import fingerprint, short
@@ -163,16 +163,16 @@ def check_results(root: Path, chapter: Chapter) -> tuple[list[str], list[str]]:
 
 def check_references(root: Path, chapter: Chapter) -> list[str]:
     """4. page <-> results: every value the page renders from results/ resolves."""
-    failures = []
-    for line, ref in results.references(chapter):
-        where = f"{chapter.rel}:{line}"
-        if isinstance(ref, str):
-            failures.append(f"{where}: bad result reference {ref!r}: expected RUN/KEY[:FORMAT]")
-            continue
+    failures, stale_cache = [], {}
+    try:
+        references = list(directives.result_references("".join(chapter.lines), chapter.rel))
+    except UserError as error:
+        return [str(error)]
+    for line, ref_text in references:
         try:
-            results.render(results.lookup(root, chapter.slug, ref), ref.fmt)
+            results.resolve(root, chapter.slug, ref_text, stale_cache)
         except results.MissingResult as error:
-            failures.append(f"{where}: {ref.run}/{ref.key}: {error}")
+            failures.append(f"{chapter.rel}:{line}: {ref_text.strip()}: {error}")
     return failures
 
 

@@ -18,7 +18,7 @@ def main(argv: list[str] | None = None) -> int:
     tangle.add_argument("--force", action="store_true", help="overwrite unstitched edits and foreign files")
     stitch = commands.add_parser("stitch", help="carry edits in a tangled file back into its chapter")
     stitch.add_argument("path", type=Path)
-    check = commands.add_parser("check", help="the drift checker (SPEC §5)")
+    check = commands.add_parser("check", help="the drift checker: chapters, tangled files, pages and results agree")
     check.add_argument("--html", type=Path, help="built site to check too (e.g. _build/html)")
     notebooks = commands.add_parser("notebooks", help="generate notebooks/<slug>.ipynb from the chapters")
     notebooks.add_argument("--check", action="store_true", help="change nothing; exit 1 naming each stale notebook")
@@ -52,14 +52,14 @@ def run_tangle(root: Path, args) -> int:
     changed = transaction.changes()
     if args.check:
         for path in changed:
-            print(f"would change: {path.relative_to(root).as_posix()}", file=sys.stderr)
+            print(f"would change: {rel(root, path)}", file=sys.stderr)
         if changed:
             print(f"tangle --check: {len(changed)} file(s) out of date; fix: python -m tools tangle", file=sys.stderr)
             return 1
         print(f"tangle --check: {len(transaction.planned)} file(s) up to date")
         return 0
     for path in transaction.commit():
-        print(f"tangled: {path.relative_to(root).as_posix()}")
+        print(f"tangled: {rel(root, path)}")
     return 0
 
 
@@ -92,9 +92,31 @@ def run_check(root: Path, args) -> int:
 
 
 def run_notebooks(root: Path, args) -> int:
-    from tools.notebooks import notebooks
+    from tools import notebooks
 
-    return notebooks(root, check=args.check)
+    transaction, orphans, notes = notebooks.plan(root)
+    for note in notes:
+        print(f"note: {note}")
+    if args.check:
+        stale = [f"stale: {rel(root, p)}" for p in transaction.changes()]
+        stale += [f"stale: {rel(root, p)} (no chapter makes it any more)" for p in orphans]
+        for line in stale:
+            print(line, file=sys.stderr)
+        if stale:
+            print(f"notebooks --check: {len(stale)} notebook(s) stale; fix: python -m tools notebooks", file=sys.stderr)
+            return 1
+        print(f"notebooks --check: {len(transaction.planned)} notebook(s) up to date")
+        return 0
+    for path in transaction.commit():
+        print(f"wrote: {rel(root, path)}")
+    for path in orphans:
+        path.unlink()  # only notebooks this tool generated (their metadata says so)
+        print(f"removed: {rel(root, path)} (no chapter makes it any more)")
+    return 0
+
+
+def rel(root: Path, path: Path) -> str:
+    return path.relative_to(root).as_posix()
 
 
 def run_results(root: Path, args) -> int:

@@ -6,7 +6,19 @@ directive's text with myst-parser's own directive parser and these option specs,
 its notebook cannot read the same directive differently. Syntax: tools/README.md.
 """
 
+import re
+from collections.abc import Iterator
+from dataclasses import dataclass
+
 from docutils.parsers.rst import Directive, directives
+from docutils.parsers.rst.directives.misc import TestDirective
+from myst_parser.parsers.directives import MarkupError, parse_directive_text
+
+from tools.chapter import MARKDOWN, split_lines
+from tools.errors import UserError
+
+DIRECTIVE = re.compile(r"^\{(?P<name>[A-Za-z0-9_:.\-]+)\}\s*(?P<argument>.*)$")  # a fence's info string
+ROLE = re.compile(r"(?<!`)\{(?P<name>[A-Za-z][A-Za-z0-9_:+.\-]*)\}`(?P<text>[^`]+)`")  # not inside inline code
 
 RESULTS_TABLE = {"runs": directives.unchanged_required, "header": directives.unchanged}
 WALLCLOCK = {"run": directives.unchanged, "tiers": directives.unchanged}
@@ -88,3 +100,72 @@ def predict_problem(options: dict, answer: str | None, labels: list[str]) -> str
     if answer is not None and answer not in labels:
         return f"predict: answer {answer!r} is not one of {', '.join(labels)}"
     return None
+
+
+@dataclass
+class Found:
+    """One top-level directive of a MyST text, as myst-parser reads it."""
+    name: str
+    argument: str
+    token: object  # the markdown-it fence token
+    line: int  # chapter line of its opening fence
+
+
+def read(name: str, argument: str, content: str, rel: str, number: int, strict: bool):
+    """myst-parser's reading of a directive's text: (parsed, chapter line of its first body line).
+
+    strict: NAME is one of ours (SPECS), so its options are checked; otherwise any option passes.
+    The one directive reader of the toolchain (the book's Sphinx build uses myst-parser too).
+    """
+    spec = directive_class(name) if strict else TestDirective
+    try:
+        parsed = parse_directive_text(spec, argument, content, line=number)
+    except MarkupError as error:
+        raise UserError(rel, number, f"{{{name}}}: {error}") from None
+    if strict and parsed.warnings:
+        raise UserError(rel, parsed.warnings[0].lineno or number, f"{{{name}}}: {parsed.warnings[0].msg}")
+    return parsed, number + 1 + parsed.body_offset
+
+
+def blocks(text: str, first_line: int = 1) -> tuple[list[Found], list[tuple[int, int]]]:
+    """(top-level directives other than code cells, [start, end) line spans of code and front matter)."""
+    found, verbatim = [], []
+    for token in MARKDOWN.parse(text):
+        if token.map is None or token.type not in ("fence", "colon_fence", "code_block", "front_matter"):
+            continue
+        match = DIRECTIVE.match(token.info.strip()) if token.type in ("fence", "colon_fence") else None
+        if match and match["name"] != "code-cell" and token.level == 0:
+            found.append(Found(match["name"], match["argument"], token, first_line + token.map[0]))
+        else:
+            verbatim.append(tuple(token.map))
+    return found, verbatim
+
+
+def result_references(text: str, rel: str, first_line: int = 1) -> Iterator[tuple[int, str]]:
+    """(chapter line, RUN/KEY[:FORMAT] text) for every value a MyST text renders from results/:
+    `{result}` roles in prose, results-table cells, and predict's `:answer-from:`; nested directives too."""
+    found, verbatim = blocks(text, first_line)
+    inside = set()
+    for block in found:
+        inside.update(range(block.token.map[0], block.token.map[1]))
+        strict = block.name in SPECS
+        parsed, body_line = read(block.name, block.argument, block.token.content, rel, block.line, strict)
+        if block.name == "results-table":
+            try:
+                runs, _, rows = table_plan(parsed.options, parsed.body)
+            except DirectiveProblem:
+                runs, rows = [], []
+            for offset, _, key in rows:
+                yield from ((body_line + offset, f"{run}/{key}") for run in runs)
+            continue
+        if block.name == "predict" and "answer-from" in parsed.options:
+            yield block.line, parsed.options["answer-from"]
+        if parsed.body:
+            yield from result_references("\n".join(parsed.body) + "\n", rel, body_line)
+    for start, end in verbatim:
+        inside.update(range(start, end))
+    for index, line in enumerate(split_lines(text)):
+        if index not in inside:
+            for match in ROLE.finditer(line):
+                if match["name"] == "result":
+                    yield first_line + index, match["text"]

@@ -19,7 +19,6 @@ Cell ids are fixed (cell-0, cell-1, ...) so the same chapter always gives the sa
 
 import json
 import re
-import sys
 import tomllib
 import warnings
 from dataclasses import dataclass, field
@@ -27,8 +26,6 @@ from pathlib import Path
 
 import jupytext
 import nbformat
-from docutils.parsers.rst.directives.misc import TestDirective
-from myst_parser.parsers.directives import MarkupError, parse_directive_text
 
 from tools import book_config, directives, results
 from tools.chapter import MARKDOWN, Chapter, load_chapters, split_lines
@@ -164,9 +161,9 @@ def generated_notebooks(root: Path) -> dict[Path, str]:
     return found
 
 
-def notebooks(root: Path, check: bool = False) -> int:
-    """Write (or, with check, compare) every chapter's notebook; a generated notebook no chapter makes
-    any more is an orphan: --check names it, a write removes it."""
+def plan(root: Path) -> tuple[Transaction, list[Path], list[str]]:
+    """(every chapter's notebook as a planned write, generated notebooks no chapter makes any more,
+    notes on what had no notebook form). Writes nothing; the CLI reports, commits and removes orphans."""
     root = root.resolve()
     transaction, errors, notes = Transaction(root), [], []
     for chapter in load_chapters(root):
@@ -178,37 +175,16 @@ def notebooks(root: Path, check: bool = False) -> int:
             errors.append(error)
     if errors:
         raise UserErrors(errors)
-    for note in notes:
-        print(f"note: {note}")
-    changed = transaction.changes()
     orphans = [p for p in generated_notebooks(root) if p not in transaction.planned]
-    if check:
-        for path in changed:
-            print(f"stale: {path.relative_to(root).as_posix()}", file=sys.stderr)
-        for path in orphans:
-            print(f"stale: {path.relative_to(root).as_posix()} (no chapter makes it any more)", file=sys.stderr)
-        if changed or orphans:
-            print(f"notebooks --check: {len(changed) + len(orphans)} notebook(s) stale; "
-                  "fix: python -m tools notebooks", file=sys.stderr)
-            return 1
-        print(f"notebooks --check: {len(transaction.planned)} notebook(s) up to date")
-        return 0
-    for path in transaction.commit():
-        print(f"wrote: {path.relative_to(root).as_posix()}")
-    for path in orphans:
-        path.unlink()
-        print(f"removed: {path.relative_to(root).as_posix()} (no chapter makes it any more)")
-    return 0
+    return transaction, orphans, notes
 
 
-DIRECTIVE = re.compile(r"^\{(?P<name>[A-Za-z0-9_:.\-]+)\}\s*(?P<argument>.*)$")
-ROLE = re.compile(r"(?<!`)\{(?P<name>[A-Za-z][A-Za-z0-9_:+.\-]*)\}`(?P<text>[^`]+)`")
+STALE = f" *({results.STALE_NOTE})*"  # how a notebook marks a stale value
 MYST_ONLY_LINE = re.compile(r"^\s*(\([^()\s]+\)=|%.*)\s*$")  # `(target)=` labels and `% comments`
 ADMONITIONS = {"note", "tip", "hint", "important", "warning", "caution", "attention", "danger", "error",
                "seealso", "admonition", "margin", "sidebar", "topic", "epigraph", "pull-quote"}
 DROPDOWNS = {"dropdown", "toggle", "details"}
 LITERAL_ROLES = {"code", "file", "command", "samp", "literal", "kbd", "program", "envvar", "option"}
-STALE = " *(stale: the code changed since this run)*"
 
 
 @dataclass
@@ -217,23 +193,17 @@ class Context:
     chapter: Chapter
     tiers: list[str]
     notes: list[str] = field(default_factory=list)  # what had no notebook form, for the command's output
+    stale_cache: dict = field(default_factory=dict)  # {(slug, run): stale?} for results.resolve
 
 
 def convert(text: str, context: Context, first_line: int = 1) -> str:
     """MyST text (whose line 1 is chapter line `first_line`) -> notebook Markdown."""
     lines = split_lines(text)
-    tokens = MARKDOWN.parse(text)
-    replaced: dict[int, tuple[int, str]] = {}  # start line -> (end line, replacement)
-    verbatim: list[tuple[int, int]] = []
-    for token in tokens:
-        if token.map is None or token.type not in ("fence", "colon_fence", "code_block", "front_matter"):
-            continue
-        match = DIRECTIVE.match(token.info.strip()) if token.type in ("fence", "colon_fence") else None
-        if match and match["name"] != "code-cell" and token.level == 0:
-            replaced[token.map[0]] = (token.map[1], _directive(match["name"], match["argument"], token, context,
-                                                              first_line + token.map[0]))
-        else:
-            verbatim.append(tuple(token.map))
+    found, verbatim = directives.blocks(text, first_line)
+    replaced: dict[int, tuple[int, str]] = {  # start line -> (end line, replacement)
+        block.token.map[0]: (block.token.map[1], _directive(block.name, block.argument, block.token, context,
+                                                            block.line))
+        for block in found}
     out, index = [], 0
     while index < len(lines):
         if index in replaced:
@@ -273,29 +243,19 @@ def _roles(line: str, context: Context, number: int) -> str:
             return f"`{text}`"
         title = re.match(r"^(?P<title>.+?)\s*<[^<>]+>$", text)  # {ref}`the title <target>`
         return title["title"] if title else text
-    return ROLE.sub(replace, line)
+    return directives.ROLE.sub(replace, line)
 
 
 def _value(ref_text: str, context: Context, number: int) -> str:
-    chapter = context.chapter
     try:
-        ref = results.Ref.parse(ref_text)
-        value = results.render(results.lookup(context.root, chapter.slug, ref), ref.fmt)
+        value, stale = results.resolve(context.root, context.chapter.slug, ref_text, context.stale_cache)
     except results.MissingResult as error:
-        raise UserError(chapter.rel, number, f"missing result {ref_text!r}: {error}")
-    return value + (STALE if results.run_is_stale(context.root, chapter.slug, ref.run) else "")
+        raise UserError(context.chapter.rel, number, f"missing result {ref_text!r}: {error}") from None
+    return value + (STALE if stale else "")
 
 
 def _parse(name: str, argument: str, token, context: Context, number: int, strict: bool):
-    """myst-parser's reading of the directive: (options, body lines, chapter line of the first body line)."""
-    spec = directives.directive_class(name) if strict else TestDirective
-    try:
-        parsed = parse_directive_text(spec, argument, token.content, line=number)
-    except MarkupError as error:
-        raise UserError(context.chapter.rel, number, f"{{{name}}}: {error}")
-    if strict and parsed.warnings:
-        raise UserError(context.chapter.rel, parsed.warnings[0].lineno or number, f"{{{name}}}: {parsed.warnings[0].msg}")
-    return parsed, number + 1 + parsed.body_offset
+    return directives.read(name, argument, token.content, context.chapter.rel, number, strict)
 
 
 def _directive(name: str, argument: str, token, context: Context, number: int) -> str:

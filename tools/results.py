@@ -15,7 +15,6 @@ from tools.errors import UserError, read_text
 from tools.fingerprint import file_fingerprint, semantic_fingerprint
 
 REF = re.compile(r"^(?P<run>[A-Za-z0-9_.\-]+)/(?P<key>[A-Za-z0-9_.\-]+)(?::(?P<fmt>[^:]*))?$")
-ROLE = re.compile(r"(?<!`)\{result\}`(?P<ref>[^`]+)`")  # not `{result}` written as inline code
 WALLCLOCK_COLUMNS = ["chapter", "run", "tier", "status", "minutes", "machine", "date"]
 
 
@@ -60,6 +59,23 @@ def lookup(root: Path, slug: str | None, ref: Ref):
                                 "(fix: correct the key, or make results)")
         value = value[part]
     return value
+
+
+STALE_NOTE = "stale: the code changed since this run"  # the page and the notebook mark a stale value so
+
+
+def resolve(root: Path, slug: str | None, ref_text: str, stale_cache: dict | None = None) -> tuple[str, bool]:
+    """(rendered value, whether its run is stale) for a RUN/KEY[:FORMAT] reference; raises MissingResult.
+
+    The one way the book extension, the notebooks and the checker turn a reference into text.
+    stale_cache (optional, {(slug, run): bool}) saves re-hashing a run's code for each of its values.
+    """
+    ref = Ref.parse(ref_text)
+    text = render(lookup(root, slug, ref), ref.fmt)
+    cache = {} if stale_cache is None else stale_cache
+    if (slug, ref.run) not in cache:
+        cache[(slug, ref.run)] = run_is_stale(root, slug, ref.run)
+    return text, cache[(slug, ref.run)]
 
 
 def render(value, fmt: str | None) -> str:
@@ -144,51 +160,3 @@ def wallclock_entry(rows: list[dict], slug: str, run: str, tier: str) -> tuple[s
         if (row["chapter"], row["run"], row["tier"]) == (slug, run, tier) and row["status"] == "measured":
             return f"~{float(row['minutes']):.1f} min (measured)", "measured"
     return "not yet measured — pending", "pending"
-
-
-def references(chapter) -> list[tuple[int, Ref | str]]:
-    """Every results reference a chapter's source makes: (line, Ref), or (line, bad text)."""
-    found, lines = [], [line.rstrip("\n") for line in chapter.lines]
-    for number, line in enumerate(lines, start=1):
-        for match in ROLE.finditer(line):
-            found.append((number, _ref_or_text(match["ref"])))
-    for start, name, options, body in _directive_blocks(lines):
-        if name == "results-table":
-            runs = options.get("runs", "").split()
-            for offset, row in body:
-                if "=" in row:
-                    key_fmt = row.split("=", 1)[1].strip()
-                    for run in runs:
-                        found.append((start + offset, _ref_or_text(f"{run}/{key_fmt}")))
-        elif name == "predict" and "answer-from" in options:
-            found.append((start, _ref_or_text(options["answer-from"])))
-    return found
-
-
-def _ref_or_text(text: str):
-    try:
-        return Ref.parse(text)
-    except MissingResult:
-        return text
-
-
-def _directive_blocks(lines: list[str]):
-    """(1-based line, name, {option: value}, [(offset, content line)]) for each ::: / ``` directive."""
-    opener = re.compile(r"^(?P<fence>:{3,}|`{3,})\{(?P<name>[a-z\-]+)\}")
-    index = 0
-    while index < len(lines):
-        match = opener.match(lines[index])
-        if not match:
-            index += 1
-            continue
-        fence, options, body = match["fence"], {}, []
-        end = index + 1
-        while end < len(lines) and lines[end].strip() != fence:
-            option = re.match(r"^:(?P<key>[a-z\-]+):\s*(?P<value>.*)$", lines[end])
-            if option and not body:
-                options[option["key"]] = option["value"]
-            elif lines[end].strip():
-                body.append((end - index, lines[end].strip()))
-            end += 1
-        yield index + 1, match["name"], options, body
-        index = end + 1

@@ -137,23 +137,16 @@ def _value(env, ref_text: str, lineno: int | None) -> tuple[str, bool] | None:
     """(rendered value, is_stale) or None after reporting a build error."""
     root, slug = _root(env), _slug(env, env.docname)
     try:
-        ref = results.Ref.parse(ref_text)
-        value = results.render(results.lookup(root, slug, ref), ref.fmt)
+        value, stale = results.resolve(root, slug, ref_text, env.app.__dict__.setdefault("_z2r_stale", {}))
     except results.MissingResult as error:
         _build_error(env, f"missing result {ref_text!r}: {error}", lineno)
         return None
-    env.note_dependency(str(results.metrics_path(root, slug, ref.run)))
-    return value, _is_stale(env, root, slug, ref.run)
-
-
-def _is_stale(env, root: Path, slug: str, run: str) -> bool:
-    cache = env.app.__dict__.setdefault("_z2r_stale", {})
-    if (slug, run) not in cache:
-        provenance = root / "results" / slug / run / "provenance.json"
-        if provenance.is_file():
-            env.note_dependency(str(provenance))
-        cache[(slug, run)] = results.run_is_stale(root, slug, run)
-    return cache[(slug, run)]
+    run = results.Ref.parse(ref_text).run
+    for name in ("metrics.json", "provenance.json"):  # rebuild the page when its run's results change
+        path = root / "results" / slug / run / name
+        if path.is_file():
+            env.note_dependency(str(path))
+    return value, stale
 
 
 def _value_nodes(env, ref_text: str, lineno: int | None) -> list[nodes.Node]:
@@ -163,7 +156,7 @@ def _value_nodes(env, ref_text: str, lineno: int | None) -> list[nodes.Node]:
     value, stale = found
     out = [nodes.inline(value, value, classes=["z2r-result"])]
     if stale:
-        out.append(nodes.inline("", " (stale: the code changed since this run)", classes=["z2r-stale"]))
+        out.append(nodes.inline("", f" ({results.STALE_NOTE})", classes=["z2r-stale"]))
     return out
 
 
