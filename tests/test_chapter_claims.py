@@ -21,7 +21,7 @@ def metrics(run: str) -> dict:
 
 def test_the_clone_works_often_but_clearly_below_the_expert():
     # Run it: "a good part of the competence is lost in the copying"; See it work: it works often.
-    expert = json.loads((RESULTS / "pusht-expert" / "metrics.json").read_text())["success_rate"]
+    expert = metrics("expert-heldout")["success_rate"]
     clone = metrics("default")["success_rate"]
     assert expert >= 0.98
     assert 0.2 <= clone <= expert - 0.2

@@ -67,17 +67,16 @@ def test_reset_returns_the_expert_to_its_approach_phase():
     assert not expert.pushing
 
 
-def test_evaluate_expert_writes_metrics_and_provenance(tmp_path):
+def test_evaluate_expert_writes_per_episode_metrics_and_no_provenance_of_its_own(tmp_path):
     from curriculum.common.envs.pusht import evaluate_expert
 
     evaluate_expert.main(["--seeds", "100000:100003", "--out", str(tmp_path)])
     metrics = json.loads((tmp_path / "metrics.json").read_text())
-    provenance = json.loads((tmp_path / "provenance.json").read_text())
-    assert metrics["episodes"] == 3 and metrics["successes"] == 3 and metrics["success_rate"] == 1.0
+    assert metrics["eval_episodes"] == 3 and metrics["successes"] == 3 and metrics["success_rate"] == 1.0
     assert metrics["pos_tol_m"] == PushTEnv.POS_TOL and metrics["yaw_tol_rad"] == PushTEnv.YAW_TOL
-    assert provenance["command"].endswith(f"--seeds 100000:100003 --out {tmp_path}")
-    assert set(provenance["code"]) == set(evaluate_expert.CODE_FILES)
-    assert {"date", "wall_time_s", "packages", "model_files"} <= set(provenance)
+    assert [e["seed"] for e in metrics["episodes"]] == [100000, 100001, 100002]
+    assert {"seed", "success", "final_pos_err", "final_coverage", "steps"} == set(metrics["episodes"][0])
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["metrics.json"]  # `tools results` writes provenance
 
 
 def test_evaluate_expert_rejects_a_bad_seed_range(tmp_path):
@@ -86,16 +85,3 @@ def test_evaluate_expert_rejects_a_bad_seed_range(tmp_path):
     with pytest.raises(SystemExit) as exit_info:
         evaluate_expert.main(["--seeds", "10:5", "--out", str(tmp_path / "x")])
     assert exit_info.value.code == 2 and not (tmp_path / "x").exists()
-
-
-def test_committed_expert_results_match_the_current_code():
-    from curriculum.common.envs.pusht import evaluate_expert
-    from tools.fingerprint import fingerprint, semantic_fingerprint
-
-    root = evaluate_expert.REPO_ROOT
-    provenance = json.loads((root / "results" / "pusht-expert" / "provenance.json").read_text())
-    for rel, recorded in provenance["code"].items():
-        assert semantic_fingerprint((root / rel).read_text()) == recorded, f"{rel} changed since the run; rerun: " \
-            f"{provenance['command']}"
-    for rel, recorded in provenance["model_files"].items():
-        assert "sha256:" + fingerprint((root / rel).read_text()) == recorded, f"{rel} changed since the run"

@@ -7,6 +7,7 @@ Its runs are real subprocesses.
 """
 
 import csv
+import hashlib
 import json
 import shutil
 from pathlib import Path
@@ -122,6 +123,11 @@ def test_a_run_writes_its_metrics_and_provenance_and_the_checker_passes(repo):
     assert set(recorded["packages"]) == {"python", "torch", "numpy", "mujoco", "lerobot", "onnxruntime"}
     assert recorded["machine"]["cpus"] >= 1 and recorded["wall_time_s"] > 0
     assert str(repo) not in json.dumps(recorded) and "/tmp" not in json.dumps(recorded)
+    written = [p for p in run_folder(repo, "default").iterdir() if p.name != "provenance.json"]
+    assert recorded["artifacts"] == {p.name: "sha256:" + hashlib.sha256(p.read_bytes()).hexdigest() for p in written}
+    assert "metrics.json" in recorded["artifacts"]
+    assert recorded["data_files"] == {}
+    assert main(["--root", str(repo), "notebooks"]) == 0  # as `make results` does: notebooks show results
     failures, _ = check(repo)
     assert failures == []
 
@@ -267,14 +273,69 @@ def test_bad_input_is_one_error_line_and_writes_nothing(repo, capsys, args, edit
 
 
 def test_stale_code_flags_a_changed_model_file_but_not_an_unchanged_one(tmp_path):
-    # Data files a run loads (provenance "model_files", e.g. pusht.xml) go stale like code.
+    # Data files a run loads (provenance "data_files", e.g. pusht.xml) go stale like code.
     from tools.fingerprint import file_fingerprint
     from tools.results import stale_code
 
     model = tmp_path / "scene.xml"
     model.write_text("<mujoco/>\n")
-    provenance = {"code": {}, "model_files": {"scene.xml": file_fingerprint(model)}}
+    provenance = {"code": {}, "data_files": {"scene.xml": file_fingerprint(model)}}
     assert stale_code(tmp_path, provenance) == []
     model.write_text('<mujoco model="edited"/>\n')
     assert [rel for rel, _, _ in stale_code(tmp_path, provenance)] == ["scene.xml"]
-    assert stale_code(tmp_path, {"model_files": ["scene.xml"]})[0][0] == "provenance.json"
+    assert stale_code(tmp_path, {"data_files": ["scene.xml"]})[0][0] == "provenance.json"
+
+
+# --- what provenance binds: uses, data files, artifacts; what the command may replace ----------
+
+def add_run(repo: Path, line: str) -> None:
+    chapter = repo / CHAPTER
+    chapter.write_text(chapter.read_text().replace("    other: {", f"    {line}\n    other: {{", 1))
+
+
+def test_a_script_named_in_uses_is_recorded_with_its_imports_and_its_edit_makes_the_run_stale(repo):
+    (repo / "curriculum/demo/child.py").write_text("from curriculum.common.weights import WEIGHT\n")
+    add_run(repo, 'driver: {script: probe.py, flags: "--seed 2", uses: [curriculum/demo/child.py]}')
+    assert results(repo, "--run", "driver") == 0
+    recorded = provenance(repo, "driver")
+    assert recorded["uses"] == ["curriculum/demo/child.py"]
+    assert {"curriculum/demo/child.py", "curriculum/common/weights.py"} <= set(recorded["code"])
+    (repo / "curriculum/demo/child.py").write_text("from curriculum.common.weights import WEIGHT as W\n")
+    failures, _ = check(repo)
+    assert any(f.startswith("results/ch0-probe/driver/provenance.json: stale: curriculum/demo/child.py")
+               for f in failures)
+
+
+def test_a_data_file_a_module_names_is_recorded_and_its_edit_makes_the_run_stale(repo):
+    (repo / "curriculum/common/scene.xml").write_text("<mujoco/>\n")
+    weights = repo / "curriculum/common/weights.py"
+    weights.write_text('from pathlib import Path\n\nSCENE = Path(__file__).with_name("scene.xml")\nWEIGHT = 7\n')
+    assert results(repo, "--run", "default") == 0
+    assert list(provenance(repo, "default")["data_files"]) == ["curriculum/common/scene.xml"]
+    assert main(["--root", str(repo), "notebooks"]) == 0
+    assert check(repo)[0] == []
+    (repo / "curriculum/common/scene.xml").write_text('<mujoco model="edited"/>\n')
+    failures, _ = check(repo)
+    assert any("default/provenance.json: stale: curriculum/common/scene.xml" in f for f in failures)
+
+
+def test_a_run_whose_script_is_a_repo_path_runs_like_a_declared_one(repo):
+    (repo / "curriculum/demo/plain.py").write_text(
+        "import argparse, json\nfrom pathlib import Path\np = argparse.ArgumentParser()\n"
+        "p.add_argument('--out', type=Path)\nout = p.parse_args().out\nout.mkdir(parents=True, exist_ok=True)\n"
+        "(out / 'metrics.json').write_text(json.dumps({'ok': 1}))\n")
+    add_run(repo, 'plain: {script: curriculum/demo/plain.py}')
+    assert results(repo, "--run", "plain") == 0
+    assert provenance(repo, "plain")["command"] == "python curriculum/demo/plain.py --out results/ch0-probe/plain"
+
+
+def test_results_never_replaces_a_folder_it_did_not_write(repo, capsys):
+    foreign = run_folder(repo, "default")
+    foreign.mkdir(parents=True)
+    (foreign / "mine.txt").write_text("someone's work\n")
+    before = snapshot(repo)
+    assert results(repo, "--run", "default") == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["error: results/ch0-probe/default: exists and was not written by `python -m tools results` "
+                   "(no provenance.json of ours); move it away, nothing was run"]
+    assert snapshot(repo) == before

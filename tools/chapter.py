@@ -65,6 +65,11 @@ class Chapter:
     runs: dict
     lines: list[str]  # the source, split with line ends kept
 
+    @property
+    def root(self) -> Path:
+        """The repo the chapter is in (its path minus its repo-relative path)."""
+        return self.path.parents[len(Path(self.rel).parts) - 1]
+
     def regions_of(self, file: str) -> list[Region]:
         return [r for r in self.regions.values() if r.file == file]
 
@@ -127,7 +132,7 @@ def parse_chapter(path: Path, root: Path, text: str | None = None) -> Chapter:
             raise UserError(rel, region.fence_line, f"duplicate region {region.id} (first defined at line {first})")
         regions[region.id] = region
 
-    runs = _parse_runs(meta.get("runs") or {}, front_nodes, rel, files)
+    runs = _parse_runs(meta.get("runs") or {}, front_nodes, rel, files, root)
     slug = meta.get("slug")
     if slug is not None and not (isinstance(slug, str) and SLUG.match(slug)):
         raise UserError(rel, _key_line(front_nodes, ["zero2robot", "slug"]), f"slug {slug!r} must be a name made "
@@ -294,9 +299,14 @@ def _parse_files(raw, nodes, rel: str, root: Path) -> dict[str, FileDecl]:
     return files
 
 
-def _parse_runs(raw, nodes, rel: str, files: dict[str, FileDecl]) -> dict:
-    """`runs: {NAME: {script: FILE, flags: "...", keep: [FILE, ...]}}`: a declared file, a flag string and
-    (optional) the run's own output files to commit next to metrics.json."""
+def _parse_runs(raw, nodes, rel: str, files: dict[str, FileDecl], root: Path) -> dict:
+    """`runs: {NAME: {script: FILE, flags: "...", keep: [FILE, ...], uses: [FILE, ...]}}`.
+
+    script: a short name declared under `files`, or the repo path of a Python file (a module the
+    chapter does not tangle, e.g. curriculum/common/envs/pusht/evaluate_expert.py); flags: one
+    string; keep: the run's own output files to commit next to metrics.json; uses: scripts the
+    run starts as subprocesses (short names or repo paths), recorded and checked like the script.
+    """
     if not isinstance(raw, dict):
         raise UserError(rel, _key_line(nodes, ["zero2robot", "runs"]), "`runs` must map run names to "
                         "{script: FILE, flags: \"...\"}")
@@ -304,16 +314,41 @@ def _parse_runs(raw, nodes, rel: str, files: dict[str, FileDecl]) -> dict:
         line = _key_line(nodes, ["zero2robot", "runs", name])
         if not (isinstance(name, str) and SLUG.match(name)):
             raise UserError(rel, line, f"run name {name!r}: use letters, digits, '.', '_' and '-' (it names a folder)")
-        if not isinstance(spec, dict) or set(spec) - {"script", "flags", "keep"}:
+        if not isinstance(spec, dict) or set(spec) - {"script", "flags", "keep", "uses"}:
             raise UserError(rel, line, f"run {name}: give {{script: FILE, flags: \"...\"}} "
-                            "(and optionally keep: [FILE, ...])")
-        if not isinstance(spec.get("script"), str) or spec["script"] not in files:
-            raise UserError(rel, line, f"run {name}: script {spec.get('script')!r} is not a file declared under "
-                            "zero2robot.files")
+                            "(and optionally keep: [FILE, ...], uses: [FILE, ...])")
+        _run_file(spec.get("script"), files, root, rel, line, f"run {name}: script")
+        uses = spec.get("uses", [])
+        if not (isinstance(uses, list) and uses):
+            if "uses" in spec:
+                raise UserError(rel, line, f"run {name}: `uses` must be a list of files, e.g. [bc.py]")
+        for item in uses:
+            _run_file(item, files, root, rel, line, f"run {name}: uses entry")
         if not isinstance(spec.get("flags", ""), str):
             raise UserError(rel, line, f"run {name}: `flags` must be one string, e.g. \"--seed 0\"")
         _check_keep(spec.get("keep", []), _key_line(nodes, ["zero2robot", "runs", name, "keep"]), rel, name)
     return raw
+
+
+def _run_file(ref, files: dict[str, FileDecl], root: Path, rel: str, line: int, what: str) -> str:
+    """The repo path a run's `script`/`uses` entry names: a declared short name, or a repo .py path."""
+    if isinstance(ref, str) and ref in files:
+        return files[ref].path
+    if (isinstance(ref, str) and ref.endswith(".py") and "/" in ref and "\\" not in ref and "\0" not in ref
+            and not ref.startswith("/") and not any(part in ("", ".", "..") for part in ref.split("/"))):
+        return ref  # whether it exists is for the runner and the checker to say
+    raise UserError(rel, line, f"{what} {ref!r} is not a file declared under zero2robot.files, nor a "
+                    "repo path of a Python file (e.g. curriculum/common/envs/pusht/evaluate_expert.py)")
+
+
+def run_script(chapter: "Chapter", name: str) -> str:
+    """Repo path of run NAME's script (validated when the chapter was parsed)."""
+    return _run_file(chapter.runs[name]["script"], chapter.files, chapter.root, chapter.rel, 0, "")
+
+
+def run_uses(chapter: "Chapter", name: str) -> list[str]:
+    """Repo paths of the scripts run NAME starts as subprocesses (its `uses:`)."""
+    return [_run_file(u, chapter.files, chapter.root, chapter.rel, 0, "") for u in chapter.runs[name].get("uses", [])]
 
 
 def _check_keep(keep, line: int, rel: str, run: str) -> None:

@@ -4,29 +4,36 @@ Each failure is one line naming the file, the region or key, both hashes and the
 Regenerates in memory and compares; never trusts a cache, never writes.
 """
 
-import json
 from dataclasses import dataclass
 from html.parser import HTMLParser
 from pathlib import Path
 
 from tools import directives, results
-from tools.chapter import Chapter, load_chapters
+from tools.chapter import Chapter, load_chapters, run_script, run_uses
 from tools.errors import UserError, UserErrors, read_text
 from tools.fingerprint import fingerprint, short
-from tools.tangle import parse_tangled, planned_files
+from tools.tangle import HEADER_PREFIX, parse_tangled, planned_files
 
 TANGLE = "python -m tools tangle"
 BUILD = "make book"
 
 
 def check(root: Path, html_dir: Path | None = None) -> tuple[list[str], list[str]]:
-    """(failures, notes). The tree agrees when failures is empty."""
+    """(failures, notes). The tree agrees when failures is empty.
+
+    A root that is not a repo of chapters is an error (UserError), never "agree": with nothing to
+    check, agreement would mean nothing.
+    """
     root = root.resolve()
+    if not root.is_dir():
+        raise UserError(root, None, "no such folder (give --root the repository's root)")
     failures, notes = [], []
     try:
         chapters = load_chapters(root)
     except UserErrors as errors:
         return [str(e) for e in errors.errors], notes
+    if not chapters:
+        raise UserError(root / "chapters", None, "no chapters here (chapters/**/*.md), so there is nothing to check")
     for chapter in chapters:
         failures += check_tangled(root, chapter)
         if html_dir is not None:
@@ -35,6 +42,8 @@ def check(root: Path, html_dir: Path | None = None) -> tuple[list[str], list[str
         failures += stale
         notes += chapter_notes
         failures += check_references(root, chapter)
+    failures += check_orphans(root, chapters)
+    failures += check_notebooks(root)
     if html_dir is None:
         notes.append("rendered pages not checked (give --html _build/html after `make book`)")
     try:
@@ -124,41 +133,93 @@ def check_page(root: Path, chapter: Chapter, html_dir: Path) -> list[str]:
 
 
 def check_results(root: Path, chapter: Chapter) -> tuple[list[str], list[str]]:
-    """3. results <-> code: every recorded code fingerprint still matches the code."""
+    """3. results <-> code: every results folder is a declared run whose provenance reads, records its
+    script's code and data, still matches them, and binds every file in the folder by its sha256."""
     if not chapter.slug:
         return [], []
     folder = root / "results" / chapter.slug
-    provenances = sorted(folder.glob("*/provenance.json")) if folder.is_dir() else []
-    if not provenances and not chapter.runs:
+    entries = sorted(folder.iterdir()) if folder.is_dir() else []
+    if not entries and not chapter.runs:
         return [], [f"{chapter.rel}: no results declared"]
     failures, notes = [], []
     for run in chapter.runs:
-        if not (folder / run / "provenance.json").is_file():
+        if not (folder / run).exists():
             notes.append(f"{chapter.rel}: run {run!r} declared but not yet run (results/{chapter.slug}/{run}/)")
-    for path in provenances:
-        rel = path.relative_to(root).as_posix()
-        run = path.parent.name
+    for entry in entries:
+        rel = entry.relative_to(root).as_posix()
+        run = entry.name
+        if run not in chapter.runs or not entry.is_dir():
+            failures.append(f"{rel}: not a run that {chapter.rel} declares (zero2robot.runs); fix: declare it, "
+                            "or remove it")
+            continue
+        fix = f"fix: `make results` (reruns {run})"
         try:
-            provenance = json.loads(read_text(path, rel))
+            provenance = results.read_provenance(entry, rel)
         except UserError as error:
-            failures.append(str(error))
+            failures.append(f"{error}; {fix}")
             continue
-        except json.JSONDecodeError as error:
-            failures.append(f"{rel}:{error.lineno}: not valid JSON ({error.msg})")
-            continue
-        if not isinstance(provenance, dict):
-            failures.append(f"{rel}:1: must be a JSON object")
-            continue
-        if not provenance.get("code"):
-            failures.append(f"{rel}: records no code fingerprints; fix: `make results`")
-        script = chapter.runs.get(run, {}).get("script") if isinstance(chapter.runs.get(run), dict) else None
-        if script in chapter.files and chapter.files[script].path not in (provenance.get("code") or {}):
-            failures.append(f"{rel}: does not record the fingerprint of its script {chapter.files[script].path}; "
-                            "fix: `make results`")
-        for file_rel, recorded, now in results.stale_code(root, provenance):
-            failures.append(f"{rel}: stale: {file_rel} recorded {recorded[:22]} but the code is now {now[:22]}; "
-                            f"fix: `make results` (reruns {run})")
+        recorded = provenance.get("code") if isinstance(provenance.get("code"), dict) else {}
+        if not recorded:
+            failures.append(f"{rel}/provenance.json: records no code fingerprints; {fix}")
+        for script in [run_script(chapter, run), *run_uses(chapter, run)]:
+            if recorded and script not in recorded:
+                failures.append(f"{rel}/provenance.json: does not record the fingerprint of {script}; {fix}")
+        failures += [f"{rel}/provenance.json: {problem}; {fix}"
+                     for problem in results.provenance_problems(root, entry, provenance)]
     return failures, notes
+
+
+def check_orphans(root: Path, chapters: list[Chapter]) -> list[str]:
+    """Nothing generated outlives its chapter: every results/ set and every tangled file belongs to one."""
+    failures = []
+    slugs = {c.slug for c in chapters if c.slug}
+    results_dir = root / "results"
+    for entry in sorted(results_dir.iterdir()) if results_dir.is_dir() else []:
+        if entry.name != "wallclock.csv" and not (entry.is_dir() and entry.name in slugs):
+            failures.append(f"{entry.relative_to(root).as_posix()}: no chapter has slug {entry.name!r}, so nothing "
+                            "declares these results; fix: remove it, or declare its runs in a chapter")
+    declared = {decl.path for c in chapters for decl in c.files.values()}
+    for path in tangled_files(root):
+        rel = path.relative_to(root).as_posix()
+        if rel not in declared:
+            failures.append(f"{rel}: a tangled file no chapter declares any more (zero2robot.files); fix: remove "
+                            "it, or declare it again")
+    return failures
+
+
+def tangled_files(root: Path) -> list[Path]:
+    """Every .py file under the repo (hidden folders and virtualenvs aside) that starts with tangle's header."""
+    found = []
+    for path in sorted(root.rglob("*.py")):
+        parts = path.relative_to(root).parts
+        if any(part.startswith(".") or part in ("node_modules", "_build", "venv") for part in parts[:-1]):
+            continue
+        if any((root.joinpath(*parts[:depth]) / "chapters").is_dir() for depth in range(1, len(parts))):
+            continue  # inside a nested book of its own (a test fixture), which answers for its files
+        try:
+            with path.open("rb") as handle:
+                first = handle.readline(200)
+        except OSError:
+            continue
+        if first.startswith(HEADER_PREFIX.encode()):
+            found.append(path)
+    return found
+
+
+def check_notebooks(root: Path) -> list[str]:
+    """5. notebooks <-> chapters: each notebook is exactly what `python -m tools notebooks` writes
+    (a hand edit to one of its cells is drift), and none outlives its chapter."""
+    from tools import notebooks  # jupytext and nbformat load only here
+
+    fix = "fix: `python -m tools notebooks`"
+    try:
+        transaction, orphans, _ = notebooks.plan(root)
+    except (UserError, UserErrors) as error:  # what the notebook cannot show (usually reported above too)
+        return [f"{notebooks.FOLDER.as_posix()}/: cannot be regenerated: {line}" for line in str(error).splitlines()]
+    return ([f"{path.relative_to(root).as_posix()}: differs from what its chapter makes (edited by hand, or "
+             f"the chapter or results changed); {fix}" for path in transaction.changes()]
+            + [f"{path.relative_to(root).as_posix()}: a generated notebook no chapter makes any more; {fix}"
+               for path in orphans])
 
 
 def check_references(root: Path, chapter: Chapter) -> list[str]:

@@ -52,5 +52,21 @@ def code_fingerprints(root: Path, files: list[str]) -> dict[str, str]:
 
 
 def file_fingerprint(path: Path) -> str:
-    """What provenance records for a data file (e.g. pusht.xml): its normalized text's sha256."""
-    return "sha256:" + fingerprint(path.read_text(encoding="utf-8"))
+    """What provenance records for a data file (e.g. pusht.xml): its normalized text's sha256
+    (line ends and trailing blanks do not count); a file that is not UTF-8 text: its bytes' sha256."""
+    data = path.read_bytes()
+    try:
+        return "sha256:" + fingerprint(data.decode("utf-8"))
+    except UnicodeDecodeError:
+        return "sha256:" + hashlib.sha256(data).hexdigest()
+
+
+def data_fingerprints(root: Path, files: list[str]) -> dict[str, str]:
+    """What provenance.json["data_files"] records (repo-relative path -> file_fingerprint)."""
+    return {rel: file_fingerprint(root / rel) for rel in sorted(files)}
+
+
+def artifact_fingerprint(path: Path) -> str:
+    """What provenance.json["artifacts"] records for each file of a results folder: sha256 of its exact
+    bytes, so any edit (a hand-changed value, even whitespace) is caught."""
+    return "sha256:" + hashlib.sha256(path.read_bytes()).hexdigest()

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from tools.errors import UserError, read_text
-from tools.fingerprint import file_fingerprint, semantic_fingerprint
+from tools.fingerprint import artifact_fingerprint, file_fingerprint, semantic_fingerprint
 
 REF = re.compile(r"^(?P<run>[A-Za-z0-9_.\-]+)/(?P<key>[A-Za-z0-9_.\-]+)(?::(?P<fmt>[^:]*))?$")
 WALLCLOCK_COLUMNS = ["chapter", "run", "tier", "status", "minutes", "machine", "date"]
@@ -91,11 +91,11 @@ def stale_code(root: Path, provenance: dict) -> list[tuple[str, str, str]]:
     """(file, recorded, now) for every recorded file that changed since the run.
 
     provenance["code"] holds Python files (semantic fingerprints: comments don't count);
-    provenance["model_files"], if present, data files the code loads (text fingerprints).
+    provenance["data_files"] the data files the code reads (text fingerprints).
     """
     stale, root = [], root.resolve()
     for key, fingerprint_of in (("code", lambda p: semantic_fingerprint(p.read_text(encoding="utf-8"))),
-                                ("model_files", file_fingerprint)):
+                                ("data_files", file_fingerprint)):
         recorded_files = provenance.get(key) or {}
         if not isinstance(recorded_files, dict):
             stale.append(("provenance.json", str(recorded_files), f"{key}: a mapping of repo path -> fingerprint"))
@@ -114,19 +114,57 @@ def stale_code(root: Path, provenance: dict) -> list[tuple[str, str, str]]:
     return stale
 
 
-def run_is_stale(root: Path, slug: str, run: str) -> bool:
-    """True unless the run's provenance.json reads and all the code it records is unchanged.
+def artifact_problems(folder: Path, provenance: dict) -> list[str]:
+    """What does not match provenance["artifacts"] (file name -> sha256 of its bytes) in a results folder:
+    a recorded file changed or missing, or a file in the folder that nothing recorded."""
+    artifacts = provenance.get("artifacts")
+    if not isinstance(artifacts, dict) or "metrics.json" not in artifacts:
+        return ["records no artifact fingerprints (artifacts: {FILE: sha256}, metrics.json included)"]
+    problems = []
+    for name, recorded in sorted(artifacts.items()):
+        path = folder / str(name)
+        if not path.is_file() or not path.resolve().is_relative_to(folder.resolve()):
+            problems.append(f"{name} is recorded but missing")
+        elif artifact_fingerprint(path) != recorded:
+            problems.append(f"{name} is {artifact_fingerprint(path)[:17]}…, not the {str(recorded)[:17]}… the run "
+                            "wrote (edited after the run?)")
+    for path in sorted(p for p in folder.rglob("*") if p.is_file()):
+        name = path.relative_to(folder).as_posix()
+        if name != "provenance.json" and name not in artifacts:
+            problems.append(f"{name} is not an artifact of the run (not in provenance.json's artifacts)")
+    return problems
 
-    A missing or unreadable provenance counts as stale; `python -m tools check` says why.
-    """
-    path = root / "results" / slug / run / "provenance.json"
+
+def read_provenance(folder: Path, rel: str) -> dict:
+    """A results folder's provenance.json as a dict; raises UserError naming what is wrong."""
+    path = folder / "provenance.json"
     if not path.is_file():
-        return True
+        raise UserError(f"{rel}/provenance.json", None, "missing, so nothing says what produced these results")
     try:
-        provenance = json.loads(read_text(path, path.name))
-    except (UserError, json.JSONDecodeError):
+        provenance = json.loads(read_text(path, f"{rel}/provenance.json"))
+    except json.JSONDecodeError as error:
+        raise UserError(f"{rel}/provenance.json", error.lineno, f"not valid JSON ({error.msg})") from None
+    if not isinstance(provenance, dict):
+        raise UserError(f"{rel}/provenance.json", 1, "must be a JSON object")
+    return provenance
+
+
+def provenance_problems(root: Path, folder: Path, provenance: dict) -> list[str]:
+    """Every reason the results in FOLDER are not what its provenance says: stale code or data, edited files."""
+    return ([f"stale: {file} recorded {recorded[:22]} but it is now {now[:22]}"
+             for file, recorded, now in stale_code(root, provenance)]
+            + artifact_problems(folder, provenance))
+
+
+def run_is_stale(root: Path, slug: str, run: str) -> bool:
+    """True unless the run's provenance.json reads, all the code and data it records is unchanged,
+    and its files are the ones the run wrote. `python -m tools check` says why."""
+    folder = root / "results" / slug / run
+    try:
+        provenance = read_provenance(folder, f"results/{slug}/{run}")
+    except UserError:
         return True
-    return not isinstance(provenance, dict) or bool(stale_code(root, provenance))
+    return bool(provenance_problems(root, folder, provenance))
 
 
 def read_wallclock(root: Path) -> list[dict]:

@@ -27,10 +27,10 @@ from importlib import metadata
 from pathlib import Path
 
 from tools import results
-from tools.chapter import SLUG, Chapter, load_chapters
+from tools.chapter import SLUG, Chapter, load_chapters, run_script, run_uses
 from tools.check import check_tangled
 from tools.errors import UserError, UserErrors, read_text
-from tools.fingerprint import code_fingerprints
+from tools.fingerprint import artifact_fingerprint, code_fingerprints, data_fingerprints
 from tools.writer import Transaction
 
 PACKAGES = ["torch", "numpy", "mujoco", "lerobot", "onnxruntime"]
@@ -45,12 +45,15 @@ THREADS_PER_RUN = 1
 class Run:
     chapter: Chapter
     name: str
-    script: str  # repo-relative path of the tangled script
+    script: str  # repo path of the script (tangled, or a module the chapter names by path)
     flags: list[str]
     keep: list[str]
+    uses: list[str] = field(default_factory=list)  # repo paths of scripts the run starts itself
     out: Path = None  # the run's --out (a temp dir)
     log: Path = None
     code: dict = field(default_factory=dict)  # fingerprints taken before the run started
+    data: dict = field(default_factory=dict)  # data files the code reads, likewise
+    expected_s: float = 0.0  # last recorded wall time, for the progress estimate
     wall_s: float = 0.0
 
     @property
@@ -94,8 +97,10 @@ def rerun(root: Path, chapter_slug: str | None = None, run_names: list[str] | No
     if not runs:
         print("results: no chapter declares a run (zero2robot.runs)")
         return 0
+    refuse_foreign(root, runs)
     for run in runs:
-        run.code = fingerprints(root, run)
+        run.code, run.data = fingerprints(root, run)
+        run.expected_s = last_wall_time(root, run)
     workdir = Path(tempfile.mkdtemp(prefix="zero2robot-results-"))
     failed = execute(root, runs, workdir, jobs)
     if failed:
@@ -137,7 +142,8 @@ def select_runs(root: Path, chapter_slug: str | None, run_names: list[str] | Non
             if any(flag == "--out" or flag.startswith("--out=") for flag in flags):
                 raise UserError(chapter.rel, None, f"run {name}: flags must not give --out (the results command "
                                 "sets it)")
-            runs.append(Run(chapter, name, chapter.files[spec["script"]].path, flags, list(spec.get("keep", []))))
+            runs.append(Run(chapter, name, run_script(chapter, name), flags, list(spec.get("keep", [])),
+                            run_uses(chapter, name)))
         if any(r.chapter is chapter for r in runs):
             errors += [UserError(chapter.rel, None, f"its code and its tangled files differ, so a run would not "
                                  f"use the chapter's code: {failure}") for failure in check_tangled(root, chapter)]
@@ -146,11 +152,40 @@ def select_runs(root: Path, chapter_slug: str | None, run_names: list[str] | Non
     return runs
 
 
-def fingerprints(root: Path, run: Run) -> dict[str, str]:
+def fingerprints(root: Path, run: Run) -> tuple[dict[str, str], dict[str, str]]:
+    """(code, data files) of a run: its script and `uses:` scripts, every repo module they import,
+    and the data files those modules read (see local_modules and data_files)."""
     try:
-        return code_fingerprints(root, local_modules(root, run.script))
+        modules = sorted({m for script in [run.script, *run.uses] for m in local_modules(root, script)})
+        return code_fingerprints(root, modules), data_fingerprints(root, data_files(root, modules))
     except SyntaxError as error:
-        raise UserError(error.filename or run.script, error.lineno, f"not valid Python ({error.msg})")
+        raise UserError(error.filename or run.script, error.lineno, f"not valid Python ({error.msg})") from None
+
+
+def ours(folder: Path) -> bool:
+    """A results folder this command wrote: it holds a provenance.json naming its command and code."""
+    try:
+        provenance = json.loads((folder / "provenance.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    return isinstance(provenance, dict) and isinstance(provenance.get("command"), str) and "code" in provenance
+
+
+def refuse_foreign(root: Path, runs: list[Run]) -> None:
+    """Replace only what we made: an existing results folder without our provenance.json is refused."""
+    for run in runs:
+        target = root / run.folder
+        if target.exists() and not (target.is_dir() and ours(target)):
+            raise UserError(run.folder, None, "exists and was not written by `python -m tools results` (no "
+                            "provenance.json of ours); move it away, nothing was run")
+
+
+def last_wall_time(root: Path, run: Run) -> float:
+    try:
+        seconds = json.loads((root / run.folder / "provenance.json").read_text(encoding="utf-8"))["wall_time_s"]
+        return float(seconds) if float(seconds) > 0 else 0.0
+    except (OSError, ValueError, KeyError, TypeError):
+        return 0.0
 
 
 def execute(root: Path, runs: list[Run], workdir: Path, jobs: int) -> list[tuple[Run, str]]:
@@ -251,21 +286,22 @@ def stage(root: Path, run: Run) -> Path:
         if not (run.out / kept).is_file():
             raise UserError(run.chapter.rel, None, f"run {run.name} declares keep: {kept}, but the run wrote no "
                             "such file to its --out; nothing written")
-    now = fingerprints(root, run)
-    if now != run.code:
-        changed = sorted(set(now.items()) ^ set(run.code.items()))
+    code, data = fingerprints(root, run)
+    if (code, data) != (run.code, run.data):
+        changed = sorted(set({**code, **data}.items()) ^ set({**run.code, **run.data}.items()))
         raise UserError(changed[0][0], None, f"changed while {run.label} was running, so its results would not "
                         "match any one version of the code; rerun; nothing written")
-    provenance = provenance_of(run)
-    assert not results.stale_code(root, provenance)  # what the checker will read, fresh by construction
     parent = root / "results" / run.chapter.slug
     parent.mkdir(parents=True, exist_ok=True)
     folder = Path(tempfile.mkdtemp(prefix=f".{run.name}.staging-", dir=parent))  # same filesystem: renames work
     (folder / "metrics.json").write_text(metrics_text, encoding="utf-8")
-    (folder / "provenance.json").write_text(json.dumps(provenance, indent=2, sort_keys=True) + "\n", encoding="utf-8")
     for kept in run.keep:
         (folder / kept).parent.mkdir(parents=True, exist_ok=True)
         shutil.copyfile(run.out / kept, folder / kept)
+    artifacts = {name: artifact_fingerprint(folder / name) for name in ["metrics.json", *run.keep]}
+    provenance = provenance_of(run, artifacts)
+    assert not results.provenance_problems(root, folder, provenance)  # what the checker reads: fresh by construction
+    (folder / "provenance.json").write_text(json.dumps(provenance, indent=2, sort_keys=True) + "\n", encoding="utf-8")
     os.chmod(folder, 0o755)  # mkdtemp makes it private
     return folder
 
@@ -282,11 +318,15 @@ def swap_in(staged: Path, target: Path) -> None:
         shutil.rmtree(old)
 
 
-def provenance_of(run: Run) -> dict:
+def provenance_of(run: Run, artifacts: dict[str, str]) -> dict:
+    """The one provenance writer: what produced a results folder, and the sha256 of each file in it."""
     return {
         "command": run.learner_command(),
         "flags": run.flags,
         "code": run.code,
+        "data_files": run.data,
+        "artifacts": artifacts,
+        **({"uses": run.uses} if run.uses else {}),
         "packages": package_versions(),
         "machine": machine(),
         "wall_time_s": round(run.wall_s, 2),
@@ -380,6 +420,29 @@ def local_modules(root: Path, script: str) -> list[str]:
         for name in imported_names(tree, package_of(rel)):
             for path in module_files(root, script_dir, name):
                 todo.append(path.relative_to(root).as_posix())
+    return sorted(found)
+
+
+def data_files(root: Path, modules: list[str]) -> list[str]:
+    """Data files the modules read: a string literal in a module that names a file next to it
+    (`Path(__file__).with_name("pusht.xml")`), other than Python and Markdown. Over-approximates
+    like the import walk: a named file that is never opened still counts."""
+    found = set()
+    for rel in modules:
+        folder = (root / rel).parent
+        for node in ast.walk(ast.parse(read_text(root / rel, rel), filename=rel)):
+            if not (isinstance(node, ast.Constant) and isinstance(node.value, str)):
+                continue
+            name = node.value
+            if (not name or len(name) > 200 or "\n" in name or name.startswith("/") or ".." in name.split("/")
+                    or Path(name).suffix in ("", ".py", ".md")):
+                continue
+            try:
+                path = (folder / name).resolve()
+            except (OSError, ValueError):
+                continue
+            if path.is_file() and path.is_relative_to(root.resolve()):
+                found.add(path.relative_to(root.resolve()).as_posix())
     return sorted(found)
 
 
