@@ -339,3 +339,18 @@ def test_results_never_replaces_a_folder_it_did_not_write(repo, capsys):
     assert err == ["error: results/ch0-probe/default: exists and was not written by `python -m tools results` "
                    "(no provenance.json of ours); move it away, nothing was run"]
     assert snapshot(repo) == before
+
+
+def test_the_time_left_is_estimated_from_each_runs_last_wall_time():
+    from tools.runs import Run, time_left
+
+    runs = [Run(None, name, "s.py", [], [], expected_s=seconds) for name, seconds in (("a", 600), ("b", 300))]
+    assert time_left(runs, runs, {}, jobs=1) == "15.0 min"
+    assert time_left(runs, runs, {}, jobs=2) == "7.5 min"
+    assert time_left([Run(None, "c", "s.py", [], [])], [], {}, jobs=1) is None  # nothing timed yet: no guess
+
+
+def test_jobs_default_to_the_cores_this_process_may_use():
+    from tools.runs import available_cores, default_jobs
+
+    assert default_jobs() == available_cores() >= 1

@@ -26,6 +26,8 @@ from datetime import datetime, timezone
 from importlib import metadata
 from pathlib import Path
 
+from tqdm import tqdm
+
 from tools import results
 from tools.chapter import SLUG, Chapter, load_chapters, run_script, run_uses
 from tools.check import check_tangled
@@ -189,39 +191,69 @@ def last_wall_time(root: Path, run: Run) -> float:
 
 
 def execute(root: Path, runs: list[Run], workdir: Path, jobs: int) -> list[tuple[Run, str]]:
-    """Run up to `jobs` at once, one line per start and finish. After a failure nothing new starts
-    and the runs still going are stopped. Returns (run, message) for each failed run."""
-    print(f"results: {len(runs)} run(s), {min(jobs, len(runs))} at a time; logs under {workdir}", flush=True)
+    """Run up to `jobs` at once, one line per start and finish (with an estimate of the time left),
+    and a progress bar on a terminal. After a failure nothing new starts and the runs still going
+    are stopped. Returns (run, message) for each failed run."""
+    say(f"results: {len(runs)} run(s), {min(jobs, len(runs))} at a time; logs under {workdir}")
     waiting, going, failed, done = list(runs), {}, [], 0
-    try:
-        while waiting or going:
-            while waiting and len(going) < jobs and not failed:
-                run = waiting.pop(0)
-                going[run.label] = (run, start(root, run, workdir), time.monotonic())
-                print(f"[start] {run.label}: {shlex.join(run.argv())}", flush=True)
-            if failed and not going:
-                break
-            time.sleep(0.05)
-            for label, (run, process, started) in list(going.items()):
-                if process.poll() is None:
-                    continue
-                del going[label]
-                run.wall_s = time.monotonic() - started
-                done += 1
-                if process.returncode != 0:
-                    failed.append((run, f"`{shlex.join(run.argv())}` exited with status {process.returncode}"))
-                    print(f"[FAILED {done}/{len(runs)}] {run.label} after {run.wall_s:.1f} s", flush=True)
-                elif not (run.out / "metrics.json").is_file():
-                    failed.append((run, f"`{shlex.join(run.argv())}` wrote no metrics.json to its --out"))
-                    print(f"[FAILED {done}/{len(runs)}] {run.label}: no metrics.json", flush=True)
-                else:
-                    print(f"[done {done}/{len(runs)}] {run.label} in {run.wall_s:.1f} s", flush=True)
-            if failed:
-                stop(going)
-    except KeyboardInterrupt:
-        stop(going)
-        raise UserError("results", None, "interrupted; nothing written")
+    # disable=None: a bar only on a terminal; logs and tests get the lines alone
+    with tqdm(total=len(runs), unit="run", file=sys.stdout, disable=None, dynamic_ncols=True) as bar:
+        try:
+            while waiting or going:
+                while waiting and len(going) < jobs and not failed:
+                    run = waiting.pop(0)
+                    going[run.label] = (run, start(root, run, workdir), time.monotonic())
+                    say(f"[start] {run.label}: {shlex.join(run.argv())}", bar)
+                if failed and not going:
+                    break
+                time.sleep(0.05)
+                for label, (run, process, started) in list(going.items()):
+                    if process.poll() is None:
+                        continue
+                    del going[label]
+                    run.wall_s = time.monotonic() - started
+                    done += 1
+                    bar.update(1)
+                    if process.returncode != 0:
+                        failed.append((run, f"`{shlex.join(run.argv())}` exited with status {process.returncode}"))
+                        say(f"[FAILED {done}/{len(runs)}] {run.label} after {run.wall_s:.1f} s", bar)
+                    elif not (run.out / "metrics.json").is_file():
+                        failed.append((run, f"`{shlex.join(run.argv())}` wrote no metrics.json to its --out"))
+                        say(f"[FAILED {done}/{len(runs)}] {run.label}: no metrics.json", bar)
+                    else:
+                        left = time_left(runs, waiting, going, jobs) if waiting or going else None
+                        say(f"[done {done}/{len(runs)}] {run.label} in {run.wall_s:.1f} s"
+                            + (f"; about {left} left" if left else ""), bar)
+                if going or waiting:
+                    bar.set_postfix_str(f"~{time_left(runs, waiting, going, jobs) or '?'} left", refresh=False)
+                if failed:
+                    stop(going)
+        except KeyboardInterrupt:
+            stop(going)
+            raise UserError("results", None, "interrupted; nothing written") from None
     return failed
+
+
+def say(line: str, bar=None) -> None:
+    """One line of the command's log; above the progress bar when there is one."""
+    if bar is not None and not bar.disable:
+        bar.write(line, file=sys.stdout)
+    else:
+        print(line, flush=True)
+
+
+def time_left(runs: list[Run], waiting: list[Run], going: dict, jobs: int) -> str | None:
+    """About how long the remaining runs take: each run's last recorded wall time (or, for a run never
+    timed, the mean of those known and of the runs done now), spread over the jobs."""
+    known = [r.wall_s for r in runs if r.wall_s] + [r.expected_s for r in runs if r.expected_s and not r.wall_s]
+    if not known:
+        return None
+    typical = sum(known) / len(known)
+    now = time.monotonic()
+    work = sum(r.expected_s or typical for r in waiting)
+    work += sum(max((r.expected_s or typical) - (now - started), 0.0) for r, _, started in going.values())
+    seconds = work / max(1, min(jobs, len(waiting) + len(going)))
+    return f"{seconds / 60:.1f} min" if seconds >= 90 else f"{seconds:.0f} s"
 
 
 def start(root: Path, run: Run, workdir: Path) -> subprocess.Popen:
