@@ -1,4 +1,4 @@
-"""A real jupyter-book build of the fixture chapter, read back from its HTML (SPEC §5.2, §6).
+"""A real jupyter-book build of the fixture chapter, read back from its HTML.
 
 One build per session (a few seconds), made exactly as `make book` builds the real site:
 the repo's own book/_config.yml, book/_ext and book/_static, from the (copied) repo root.
@@ -186,7 +186,7 @@ def test_a_missing_result_key_fails_the_build_naming_its_line(tmp_path):
     assert f"demo.md:{row_line}: ERROR: missing result 'default/no_such_row:.4f'" in log
 
 
-# --- "Open in Colab" (SPEC §6) -----------------------------------------------------------------
+# --- "Open in Colab" -----------------------------------------------------------------
 
 COLAB_PREFIX = "https://colab.research.google.com/"
 

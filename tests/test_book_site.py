@@ -1,4 +1,4 @@
-"""The SPEC §11 gate over the real repo: tangled files and notebooks up to date, a fresh build of
+"""The gate over the real repo: tangled files and notebooks up to date, a fresh build of
 the real book with warnings as errors, and the drift checker over that build.
 
 One build per session, made with the Makefile's own `book:` command line, except that

@@ -1,4 +1,4 @@
-"""PushTEnv: the observation and action contract of SPEC section 8, on real MuJoCo."""
+"""PushTEnv: the observation and action contract (see the env README), on real MuJoCo."""
 
 import hashlib
 import subprocess

@@ -1,4 +1,4 @@
-"""The pinned stack (SPEC §3) is what the venv really holds, and every piece imports."""
+"""The pinned stack is what the venv really holds, and every piece imports."""
 
 import importlib
 import importlib.metadata

@@ -1,5 +1,5 @@
 """Bad input never shows a traceback: whatever a chapter holds, the tools either work or report
-`chapters/...md:LINE: message` (SPEC §4). Checked on the real chapter 1.1 and on the fixture."""
+`chapters/...md:LINE: message`. Checked on the real chapter 1.1 and on the fixture."""
 
 import re
 import shutil

@@ -1,4 +1,4 @@
-"""notebooks: the chapter as a Colab notebook (SPEC §6): exactly the chapter's code, readable prose,
+"""notebooks: the chapter as a Colab notebook: exactly the chapter's code, readable prose,
 results resolved, fixed bytes so `--check` can name each stale notebook, and it runs."""
 
 import json

@@ -1,4 +1,4 @@
-"""The region parser and the fingerprint (SPEC §4): what a chapter declares, and every bad input."""
+"""The region parser and the fingerprint: what a chapter declares, and every bad input."""
 
 import hashlib
 import shutil

@@ -1,4 +1,4 @@
-"""`python -m tools results` (SPEC §7): reference runs rerun into results/, with provenance the
+"""`python -m tools results`: reference runs rerun into results/, with provenance the
 checker accepts; a failure of any kind writes nothing.
 
 The fixture repo gets a second, tiny chapter (written here, then really tangled) whose script

@@ -1,4 +1,4 @@
-"""tangle and stitch (SPEC §4): atomic, only changed files, --check, round trips, conflicts refused."""
+"""tangle and stitch: atomic, only changed files, --check, round trips, conflicts refused."""
 
 import shutil
 import subprocess

@@ -1,6 +1,5 @@
-"""The literate toolchain: chapters (MyST) <-> tangled files <-> built pages <-> results.
+"""The literate toolchain: chapters (MyST) <-> tangled files <-> built pages <-> results <-> notebooks.
 
-One parser (chapter.py), one fingerprint function (fingerprint.py), one writer that plans,
-checks and then writes (writer.py); every command (tangle, stitch, check, notebooks) is a
-thin layer over those. Run as `python -m tools COMMAND`; see tools/README.md.
+Run as `python -m tools COMMAND`. The module map and every syntax are in tools/README.md; why the
+book is built this way is the book's "How this book is built" page (book/how-this-book-is-built.md).
 """

@@ -1,4 +1,4 @@
-"""The drift checker (SPEC §5): chapters, tangled files, built pages and results must agree.
+"""The drift checker: chapters, tangled files, built pages and results must agree.
 
 Each failure is one line naming the file, the region or key, both hashes and the fix.
 Regenerates in memory and compares; never trusts a cache, never writes.

@@ -1,6 +1,6 @@
 """The drift checker as a script: `python tools/check_prose_code_drift.py [--html _build/html]`.
 
-Same check as `python -m tools check` (SPEC §5); exit 0 only when chapters, tangled
+Same check as `python -m tools check`; exit 0 only when chapters, tangled
 files, built pages and results agree.
 """
 

@@ -107,10 +107,11 @@ def run_notebooks(root: Path, args) -> int:
             return 1
         print(f"notebooks --check: {len(transaction.planned)} notebook(s) up to date")
         return 0
+    for path in orphans:
+        transaction.remove(path)  # only notebooks this tool generated (their metadata says so)
     for path in transaction.commit():
         print(f"wrote: {rel(root, path)}")
     for path in orphans:
-        path.unlink()  # only notebooks this tool generated (their metadata says so)
         print(f"removed: {rel(root, path)} (no chapter makes it any more)")
     return 0
 

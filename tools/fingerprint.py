@@ -1,4 +1,4 @@
-"""Fingerprints of code (SPEC §4): one function, used by every tool and the Sphinx extension.
+"""Fingerprints of code: one function, used by every tool and the Sphinx extension.
 
 No Sphinx import here: tangle, stitch and the checker must stay fast and standalone.
 """
@@ -33,7 +33,7 @@ def short(digest: str) -> str:
 def semantic_fingerprint(source: str) -> str:
     """sha256 of a Python module's AST with docstrings (and, by parsing, comments) removed.
 
-    Results record this for the code that produced them (SPEC §5.3): editing a comment or a
+    Results record this for the code that produced them: editing a comment or a
     docstring leaves a result fresh, changing logic makes it stale. Raises SyntaxError.
     """
     tree = ast.parse(source)
@@ -66,7 +66,11 @@ def data_fingerprints(root: Path, files: list[str]) -> dict[str, str]:
     return {rel: file_fingerprint(root / rel) for rel in sorted(files)}
 
 
-def artifact_fingerprint(path: Path) -> str:
+def bytes_fingerprint(data: bytes) -> str:
     """What provenance.json["artifacts"] records for each file of a results folder: sha256 of its exact
     bytes, so any edit (a hand-changed value, even whitespace) is caught."""
-    return "sha256:" + hashlib.sha256(path.read_bytes()).hexdigest()
+    return "sha256:" + hashlib.sha256(data).hexdigest()
+
+
+def artifact_fingerprint(path: Path) -> str:
+    return bytes_fingerprint(path.read_bytes())

@@ -1,4 +1,4 @@
-"""notebooks: chapters -> notebooks/<slug>.ipynb, the chapter as a notebook for Colab (SPEC §6).
+"""notebooks: chapters -> notebooks/<slug>.ipynb, the chapter as a notebook for Colab.
 
 The notebook is a build artifact: regenerate it, never edit it. It is made like this:
 

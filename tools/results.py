@@ -1,4 +1,4 @@
-"""Reading committed run results (SPEC §5.3-4, §7): values, provenance freshness, wall-clock rows.
+"""Reading committed run results: values, provenance freshness, wall-clock rows.
 
 Layout: results/<slug>/<run>/metrics.json and provenance.json; results/wallclock.csv.
 provenance.json's "code" maps each repo-relative file that produced the run (the tangled

@@ -1,4 +1,4 @@
-"""`python -m tools results`: rerun the chapters' reference runs into results/ (SPEC §7).
+"""`python -m tools results`: rerun the chapters' reference runs into results/.
 
 Each declared run is the learner's own command, `python SCRIPT FLAGS --out TEMP`, started from
 the repo root. Only when every selected run succeeded are their folders
@@ -32,7 +32,7 @@ from tools import results
 from tools.chapter import SLUG, Chapter, load_chapters, run_script, run_uses
 from tools.check import check_tangled
 from tools.errors import UserError, UserErrors, read_text
-from tools.fingerprint import artifact_fingerprint, code_fingerprints, data_fingerprints
+from tools.fingerprint import bytes_fingerprint, code_fingerprints, data_fingerprints
 from tools.writer import Transaction
 
 PACKAGES = ["torch", "numpy", "mujoco", "lerobot", "onnxruntime"]
@@ -286,34 +286,28 @@ def print_log_tail(run: Run) -> None:
 
 
 def commit(root: Path, runs: list[Run], tier: str | None) -> None:
-    """Check every run's output, stage every folder, then swap them in and update wallclock.csv."""
-    staged = []
-    try:
-        for run in runs:
-            staged.append(stage(root, run))  # raises UserError on output that cannot be committed
-        wallclock = updated_wallclock(root, runs, tier) if tier else None
-    except BaseException:
-        for folder in staged:
-            shutil.rmtree(folder, ignore_errors=True)
-        raise
-    for run, folder in zip(runs, staged):
-        swap_in(folder, root / run.folder)
-        print(f"wrote: {run.folder}/ ({', '.join(sorted(p.name for p in (root / run.folder).iterdir()))})")
-    if wallclock is not None:
-        transaction = Transaction(root)
-        transaction.write(Path("results/wallclock.csv"), wallclock)
-        transaction.commit()
+    """Check every run's output, then replace every run's folder (and wallclock.csv) in one Transaction."""
+    transaction = Transaction(root)
+    for run in runs:
+        transaction.replace_folder(Path(run.folder), folder_files(root, run))  # raises UserError: nothing written
+    if tier:
+        transaction.write(Path("results/wallclock.csv"), updated_wallclock(root, runs, tier))
+    transaction.commit()
+    for run in runs:
+        print(f"wrote: {run.folder}/ ({', '.join(sorted(transaction.folders[(root / run.folder).resolve()]))})")
+    if tier:
         print(f"wrote: results/wallclock.csv ({len(runs)} measured row(s) for tier {tier})")
 
 
-def stage(root: Path, run: Run) -> Path:
-    """results/<slug>/.<run>.staging-*/ holding what the run's folder will hold; the caller swaps it in."""
-    metrics_text = (run.out / "metrics.json").read_text(encoding="utf-8")
+def folder_files(root: Path, run: Run) -> dict[str, bytes]:
+    """What results/<slug>/<run>/ will hold: metrics.json, the `keep:` files and provenance.json."""
+    metrics = (run.out / "metrics.json").read_bytes()
     try:
-        if not isinstance(json.loads(metrics_text), dict):
+        if not isinstance(json.loads(metrics), dict):
             raise ValueError("not a JSON object")
     except ValueError as error:
-        raise UserError(f"{run.label}", None, f"the run's metrics.json is not a JSON object ({error}); nothing written")
+        raise UserError(f"{run.label}", None, f"the run's metrics.json is not a JSON object ({error}); "
+                        "nothing written") from None
     for kept in run.keep:
         if not (run.out / kept).is_file():
             raise UserError(run.chapter.rel, None, f"run {run.name} declares keep: {kept}, but the run wrote no "
@@ -323,31 +317,11 @@ def stage(root: Path, run: Run) -> Path:
         changed = sorted(set({**code, **data}.items()) ^ set({**run.code, **run.data}.items()))
         raise UserError(changed[0][0], None, f"changed while {run.label} was running, so its results would not "
                         "match any one version of the code; rerun; nothing written")
-    parent = root / "results" / run.chapter.slug
-    parent.mkdir(parents=True, exist_ok=True)
-    folder = Path(tempfile.mkdtemp(prefix=f".{run.name}.staging-", dir=parent))  # same filesystem: renames work
-    (folder / "metrics.json").write_text(metrics_text, encoding="utf-8")
-    for kept in run.keep:
-        (folder / kept).parent.mkdir(parents=True, exist_ok=True)
-        shutil.copyfile(run.out / kept, folder / kept)
-    artifacts = {name: artifact_fingerprint(folder / name) for name in ["metrics.json", *run.keep]}
-    provenance = provenance_of(run, artifacts)
-    assert not results.provenance_problems(root, folder, provenance)  # what the checker reads: fresh by construction
-    (folder / "provenance.json").write_text(json.dumps(provenance, indent=2, sort_keys=True) + "\n", encoding="utf-8")
-    os.chmod(folder, 0o755)  # mkdtemp makes it private
-    return folder
-
-
-def swap_in(staged: Path, target: Path) -> None:
-    """Replace the folder `target` by `staged` with two renames (hand-written: the standard library has
-    no atomic directory exchange). The results are at any moment either the old or the new ones."""
-    old = None
-    if target.exists():
-        old = target.with_name(f".{target.name}.old-{os.getpid()}-{time.time_ns()}")
-        os.replace(target, old)
-    os.replace(staged, target)
-    if old is not None:
-        shutil.rmtree(old)
+    files = {"metrics.json": metrics, **{kept: (run.out / kept).read_bytes() for kept in run.keep}}
+    provenance = provenance_of(run, {name: bytes_fingerprint(data) for name, data in files.items()})
+    assert not results.stale_code(root, provenance)  # what the checker will read: fresh by construction
+    files["provenance.json"] = (json.dumps(provenance, indent=2, sort_keys=True) + "\n").encode("utf-8")
+    return files
 
 
 def provenance_of(run: Run, artifacts: dict[str, str]) -> dict:

@@ -1,11 +1,16 @@
-"""All file writes go through one Transaction: plan every write, check, then write atomically.
+"""All file writes of the tools go through one Transaction: plan every write, check, then write.
 
-Hand-written because it is small: tempfile in the target's folder + os.replace, which is
-atomic per file on POSIX. Nothing is written until every check of every planned file passed.
+Files are written atomically (a temp file in the target's folder, then os.replace, atomic per file
+on POSIX); a folder is replaced whole (staged next to it, then swapped in with two renames), so a
+results folder is at any moment either the old one or the new one. Nothing is written until every
+check of every planned write passed. Hand-written because it is small and the standard library
+has no atomic directory exchange.
 """
 
 import os
+import shutil
 import tempfile
+import time
 from pathlib import Path
 
 from tools.errors import UserError
@@ -14,13 +19,25 @@ from tools.errors import UserError
 class Transaction:
     def __init__(self, root: Path):
         self.root = root.resolve()
-        self.planned: dict[Path, str] = {}
+        self.planned: dict[Path, str] = {}  # file -> its new text
+        self.folders: dict[Path, dict[str, bytes]] = {}  # folder -> {relative name: bytes}: its whole new content
+        self.removals: list[Path] = []  # files to delete
+
+    def _target(self, path: Path) -> Path:
+        target = (self.root / path).resolve()
+        if not target.is_relative_to(self.root) or target == self.root:
+            raise UserError(path, None, "refusing to write outside the repo")
+        return target
 
     def write(self, path: Path, content: str) -> None:
-        target = (self.root / path).resolve()
-        if not target.is_relative_to(self.root):
-            raise UserError(path, None, "refusing to write outside the repo")
-        self.planned[target] = content
+        self.planned[self._target(path)] = content
+
+    def replace_folder(self, path: Path, files: dict[str, bytes]) -> None:
+        """Plan FOLDER to hold exactly FILES (the caller has checked the folder is ours to replace)."""
+        self.folders[self._target(path)] = files
+
+    def remove(self, path: Path) -> None:
+        self.removals.append(self._target(path))
 
     def changes(self) -> list[Path]:
         """Planned files whose content differs from what is on disk now (sorted, absolute)."""
@@ -28,17 +45,57 @@ class Transaction:
                       if not p.is_file() or p.read_bytes() != content.encode("utf-8"))
 
     def commit(self) -> list[Path]:
+        """Stage every folder, write every changed file, swap the folders in, remove what is planned.
+        Returns the files written and the folders replaced."""
+        staged = {}
+        try:
+            for target, files in self.folders.items():
+                staged[target] = _stage(target, files)
+        except BaseException:
+            for folder in staged.values():
+                shutil.rmtree(folder, ignore_errors=True)
+            raise
         changed = self.changes()
         for target in changed:
-            target.parent.mkdir(parents=True, exist_ok=True)
-            mode = target.stat().st_mode & 0o777 if target.exists() else 0o644
-            handle, temp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
-            try:
-                with os.fdopen(handle, "w", encoding="utf-8", newline="\n") as out:
-                    out.write(self.planned[target])
-                os.chmod(temp, mode)
-                os.replace(temp, target)
-            except BaseException:
-                Path(temp).unlink(missing_ok=True)
-                raise
-        return changed
+            _write_file(target, self.planned[target])
+        for target, folder in staged.items():
+            _swap_in(folder, target)
+        for target in self.removals:
+            target.unlink(missing_ok=True)
+        return changed + list(staged)
+
+
+def _write_file(target: Path, content: str) -> None:
+    target.parent.mkdir(parents=True, exist_ok=True)
+    mode = target.stat().st_mode & 0o777 if target.exists() else 0o644
+    handle, temp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(handle, "w", encoding="utf-8", newline="\n") as out:
+            out.write(content)
+        os.chmod(temp, mode)
+        os.replace(temp, target)
+    except BaseException:
+        Path(temp).unlink(missing_ok=True)
+        raise
+
+
+def _stage(target: Path, files: dict[str, bytes]) -> Path:
+    """A hidden folder next to TARGET (same filesystem, so the swap is a rename) holding FILES."""
+    target.parent.mkdir(parents=True, exist_ok=True)
+    folder = Path(tempfile.mkdtemp(prefix=f".{target.name}.staging-", dir=target.parent))
+    for name, data in files.items():
+        (folder / name).parent.mkdir(parents=True, exist_ok=True)
+        (folder / name).write_bytes(data)
+    os.chmod(folder, 0o755)  # mkdtemp makes it private
+    return folder
+
+
+def _swap_in(staged: Path, target: Path) -> None:
+    """Replace the folder TARGET by STAGED with two renames."""
+    old = None
+    if target.exists():
+        old = target.with_name(f".{target.name}.old-{os.getpid()}-{time.time_ns()}")
+        os.replace(target, old)
+    os.replace(staged, target)
+    if old is not None:
+        shutil.rmtree(old)

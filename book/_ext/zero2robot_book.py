@@ -1,4 +1,4 @@
-"""Sphinx extension for zero2robot pages (SPEC §6). Loaded by book/_config.yml.
+"""Sphinx extension for zero2robot pages. Loaded by book/_config.yml.
 
 - region panels: every myst-nb `{code-cell}` with `:region: FILE#NAME` becomes a panel with
   the header `FILE#NAME`, its fingerprint, the optional `:lead:` sentence, highlighted code;
