@@ -2,7 +2,7 @@
 
 The notebook is a build artifact: regenerate it, never edit it. It is made like this:
 
-1. the chapter's MyST prose becomes plain Markdown (tools/myst_markdown.py: results resolved,
+1. the chapter's MyST prose becomes plain Markdown (below in this module: results resolved,
    the page's own directives rendered the way a notebook can show them);
 2. jupytext reads the result as a MyST text notebook: prose cells stay Markdown, each
    `{code-cell}` becomes a code cell with its options as cell metadata;

@@ -6,7 +6,7 @@ results/<slug>/<run>/ replaced (metrics.json, provenance.json and the files the 
 lists) and, with --tier, their rows of results/wallclock.csv. A failure writes nothing.
 
 Which code a run used is found by static import analysis of the script, followed through every
-repo module it reaches (`tools.results_imports`); see there for why.
+repo module it reaches (local_modules, below, says why), and the data files those modules name.
 """
 
 import ast
