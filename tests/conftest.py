@@ -28,6 +28,22 @@ if str(REPO_ROOT) not in sys.path:
     sys.path.insert(0, str(REPO_ROOT))
 
 
+MINIREPO = REPO_ROOT / "tests" / "fixtures" / "minirepo"  # a complete miniature repo: chapter, tangled files, results
+
+
+@pytest.fixture(scope="session")
+def minirepo() -> Path:
+    """The pristine fixture repo (read it; write only to a copy: the `repo` fixture)."""
+    return MINIREPO
+
+
+@pytest.fixture
+def repo(tmp_path) -> Path:
+    """A fresh copy of the fixture repo, for a test to change."""
+    shutil.copytree(MINIREPO, tmp_path / "repo")
+    return tmp_path / "repo"
+
+
 @pytest.fixture(scope="session")
 def repo_root() -> Path:
     """The checkout's root (conftest is not importable under --import-mode=importlib)."""

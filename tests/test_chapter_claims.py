@@ -5,11 +5,29 @@ rewritten to say what was measured.
 """
 
 import json
+import shlex
 from pathlib import Path
 
 import pytest
 
-RESULTS = Path(__file__).resolve().parents[1] / "results"
+from tools.chapter import parse_chapter
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "results"
+CHAPTER = parse_chapter(ROOT / "chapters/phase1_imitation/ch1.1_bc.md", ROOT)
+
+
+def declared_flags(run: str) -> dict[str, str]:
+    """The run's flags as the chapter declares them (zero2robot.runs): {"seed": "0", ...}."""
+    words = shlex.split(CHAPTER.runs[run].get("flags", ""))
+    return {flag.removeprefix("--"): value for flag, value in zip(words[::2], words[1::2], strict=True)}
+
+
+def assert_ran_as_declared(run: str) -> None:
+    """Each flag the chapter gives the run is what its metrics.json says the run used."""
+    m = metrics(run)
+    for key, value in declared_flags(run).items():
+        assert str(m[key]) == value, f"{run}: --{key} {value} declared, but metrics.json says {m[key]!r}"
 
 
 def metrics(run: str) -> dict:
@@ -28,9 +46,10 @@ def test_the_clone_works_often_but_clearly_below_the_expert():
 
 
 def test_the_default_run_is_the_chapter_default():
-    default = metrics("default")
-    assert (default["epochs"], default["hidden_dim"], default["eval_episodes"]) == (600, 512, 50)
-    assert default["normalize"] == "full" and not default["smoke"]
+    # "the default run": only the seed is given, so every other setting is bc.py's own default.
+    assert set(declared_flags("default")) == {"seed"}
+    assert_ran_as_declared("default")
+    assert not metrics("default")["smoke"]
 
 
 def test_narrow_stats_lose_rollouts():
@@ -57,7 +76,14 @@ def test_most_of_what_narrow_loses_is_far_starts():
 
 
 def test_the_break_it_runs_differ_only_in_normalize():
-    full, narrow = metrics("break-full"), metrics("break-narrow")
-    same = ("epochs", "hidden_dim", "seed", "eval_episodes")
-    assert [full[k] for k in same] == [narrow[k] for k in same] == [300, 256, 0, 50]
-    assert (full["normalize"], narrow["normalize"]) == ("full", "narrow")
+    full, narrow = declared_flags("break-full"), declared_flags("break-narrow")
+    assert {k: v for k, v in narrow.items() if k != "normalize"} == full and narrow["normalize"] == "narrow"
+    assert_ran_as_declared("break-full")
+    assert_ran_as_declared("break-narrow")
+    assert metrics("break-full")["normalize"] == "full"  # bc.py's default, which break-full leaves alone
+
+
+def test_the_expert_eval_run_plays_exactly_the_starts_bc_is_graded_on():
+    # BC and the expert compare start by start: the same reset seeds, in the same order.
+    expert, clone = metrics("expert-eval")["episodes"], metrics("default")["episodes"]
+    assert [e["seed"] for e in expert] == [e["seed"] for e in clone]

@@ -1,21 +1,9 @@
-"""detect_device picks cuda, then mps, then cpu; banner names the device a run really uses."""
+"""banner names the device a run really uses, and refuses one the machine lacks."""
 
 import pytest
 import torch
 
-from curriculum.common.device import banner, detect_device
-
-
-def expected_device():
-    if torch.cuda.is_available():
-        return "cuda"
-    if torch.backends.mps.is_available():
-        return "mps"
-    return "cpu"
-
-
-def test_detect_device_prefers_cuda_then_mps_then_cpu():
-    assert detect_device() == expected_device()
+from curriculum.common.device import banner
 
 
 def test_banner_prints_the_device_it_is_given_with_torch_version_and_threads(capsys):

@@ -74,10 +74,9 @@ def test_any_damage_to_a_chapter_is_a_file_line_error_or_nothing(which, operatio
 # --- the command line, on the real chapter's path ------------------------------------------------
 
 @pytest.fixture
-def repo(tmp_path) -> Path:
+def repo(repo) -> Path:
     """The fixture repo with the real chapter 1.1 next to its own chapter, at the real path."""
-    root = tmp_path / "repo"
-    shutil.copytree(FIXTURE, root)
+    root = repo
     (root / REAL).parent.mkdir(parents=True)
     shutil.copy(REPO / REAL, root / REAL)
     return root

@@ -19,12 +19,6 @@ TANGLED = ["curriculum/demo/hello.py", "curriculum/demo/exercises/ex1_replace_mo
 REGIONS = [r.id for r in parse_chapter(FIXTURE / CHAPTER, FIXTURE).regions.values()]
 
 
-@pytest.fixture
-def repo(tmp_path) -> Path:
-    shutil.copytree(FIXTURE, tmp_path / "repo")
-    return tmp_path / "repo"
-
-
 def check_but_notebooks(root: Path) -> tuple[list[str], list[str]]:
     """The checker's verdict less its notebook lines: a chapter or results edit also makes the notebook
     stale, which the notebook tests below check on their own."""
@@ -133,9 +127,7 @@ def test_a_result_that_records_no_code_fails(repo):
                         "fix: `make results` (reruns default)"]
 
 
-def test_a_chapter_without_results_says_so(tmp_path):
-    shutil.copytree(FIXTURE, tmp_path / "repo")
-    repo = tmp_path / "repo"
+def test_a_chapter_without_results_says_so(repo):
     shutil.rmtree(repo / "results")
     chapter = repo / CHAPTER
     text = chapter.read_text()

@@ -6,7 +6,6 @@ import shutil
 from pathlib import Path
 
 import nbformat
-import pytest
 from nbclient import NotebookClient
 
 from tools.chapter import parse_chapter
@@ -17,12 +16,6 @@ from tools.notebooks import runtime_packages
 FIXTURE = Path(__file__).parent / "fixtures" / "minirepo"
 REPO = Path(__file__).parents[1]
 NOTEBOOK = Path("notebooks") / "ch0-demo.ipynb"
-
-
-@pytest.fixture
-def repo(tmp_path) -> Path:
-    shutil.copytree(FIXTURE, tmp_path / "repo")
-    return tmp_path / "repo"
 
 
 def generated(repo: Path):

@@ -9,7 +9,6 @@ Its runs are real subprocesses.
 import csv
 import hashlib
 import json
-import shutil
 from pathlib import Path
 
 import pytest
@@ -84,9 +83,9 @@ if not args.no_metrics:
 
 
 @pytest.fixture
-def repo(tmp_path) -> Path:
-    root = tmp_path / "repo"
-    shutil.copytree(FIXTURE, root)
+def repo(repo) -> Path:
+    """The fixture repo plus the probe chapter, whose runs these tests run."""
+    root = repo
     for rel, text in COMMON.items():
         (root / rel).parent.mkdir(parents=True, exist_ok=True)
         (root / rel).write_text(text)

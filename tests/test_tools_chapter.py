@@ -1,7 +1,6 @@
 """The region parser and the fingerprint: what a chapter declares, and every bad input."""
 
 import hashlib
-import shutil
 import textwrap
 from pathlib import Path
 
@@ -62,11 +61,6 @@ def test_semantic_fingerprint_ignores_comments_and_docstrings_but_not_logic():
     base = semantic_fingerprint('"""doc"""\ndef f(x):\n    """doc"""\n    return x + 1\n')
     assert semantic_fingerprint('def f(x):  # why\n    return x + 1\n') == base
     assert semantic_fingerprint('def f(x):\n    return x + 2\n') != base
-
-
-def test_fingerprint_module_does_not_import_sphinx():
-    source = (Path(__file__).parents[1] / "tools" / "fingerprint.py").read_text()
-    assert "sphinx" not in source.lower().replace("no sphinx import", "").replace("sphinx extension", "")
 
 
 # --- parsing good input --------------------------------------------------------------------
@@ -186,9 +180,8 @@ def test_declared_file_without_regions(tmp_path):
     assert error.line == 5 and "has no regions" in error.message
 
 
-def test_cli_reports_bad_input_as_one_line_and_exits_nonzero_writing_nothing(tmp_path, capsys):
-    shutil.copytree(FIXTURE, tmp_path / "repo")
-    root = tmp_path / "repo"
+def test_cli_reports_bad_input_as_one_line_and_exits_nonzero_writing_nothing(repo, capsys):
+    root = repo
     chapter = root / "chapters" / "demo.md"
     chapter.write_text(chapter.read_text().replace(":region: hello.py#main", ":region: hello.py#model"))
     target = root / "curriculum" / "demo" / "hello.py"

@@ -20,12 +20,6 @@ EX1 = "curriculum/demo/exercises/ex1_replace_model.py"
 EX2 = "curriculum/demo/exercises/ex2_add_report.py"
 
 
-@pytest.fixture
-def repo(tmp_path) -> Path:
-    shutil.copytree(FIXTURE, tmp_path / "repo")
-    return tmp_path / "repo"
-
-
 def run(repo: Path, *args: str) -> int:
     return main(["--root", str(repo), *args])
 
