@@ -10,11 +10,10 @@ from pathlib import Path
 
 from tools import directives, results
 from tools.chapter import Chapter, load_chapters, run_script, run_uses
-from tools.errors import UserError, UserErrors, read_text
+from tools.errors import UserError, UserErrors
 from tools.fingerprint import fingerprint, short
-from tools.tangle import HEADER_PREFIX, parse_tangled, planned_files
+from tools.tangle import HEADER_PREFIX, check_tangled
 
-TANGLE = "python -m tools tangle"
 BUILD = "make book"
 
 
@@ -51,40 +50,6 @@ def check(root: Path, html_dir: Path | None = None) -> tuple[list[str], list[str
     except UserError as error:
         failures.append(str(error))
     return failures, notes
-
-
-def check_tangled(root: Path, chapter: Chapter) -> list[str]:
-    """1. chapter <-> tangled files: every region's fingerprint is equal on both sides."""
-    failures = []
-    for name, decl in chapter.files.items():
-        fix = f"fix: `{TANGLE}` (the chapter wins) or `python -m tools stitch {decl.path}` (the file wins)"
-        target = root / decl.path
-        if not target.is_file():
-            failures.append(f"{decl.path}: missing (declared as {name} in {chapter.rel}:{decl.line}); fix: `{TANGLE}`")
-            continue
-        try:
-            current = read_text(target, decl.path)
-            parsed = parse_tangled(current, decl.path)
-        except UserError as error:
-            failures.append(f"{error}; fix: repair it, or `{TANGLE} --force`")
-            continue
-        before = len(failures)
-        in_file = {r.id: r for r in parsed.regions}
-        plan = chapter.file_plan(name)
-        for region in plan:
-            there = in_file.get(region.id)
-            if there is None:
-                failures.append(f"{decl.path}: {region.id} missing (chapter {short(region.digest)} at "
-                                f"{chapter.rel}:{region.fence_line}); fix: `{TANGLE}`")
-            elif fingerprint(there.text) != region.digest:
-                failures.append(f"{decl.path}:{there.line}: {region.id}: tangled {short(fingerprint(there.text))} "
-                                f"!= chapter {short(region.digest)} ({chapter.rel}:{region.fence_line}); {fix}")
-        for extra in set(in_file) - {r.id for r in plan}:
-            failures.append(f"{decl.path}:{in_file[extra].line}: {extra} is not a region of this file in "
-                            f"{chapter.rel}; fix: `{TANGLE}`")
-        if len(failures) == before and current != planned_files(chapter)[decl.path]:
-            failures.append(f"{decl.path}: header or markers differ from what tangle writes; fix: `{TANGLE}`")
-    return failures
 
 
 def page_path(html_dir: Path, chapter: Chapter) -> Path:

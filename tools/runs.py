@@ -30,9 +30,9 @@ from tqdm import tqdm
 
 from tools import results
 from tools.chapter import SLUG, Chapter, load_chapters, run_script, run_uses
-from tools.check import check_tangled
 from tools.errors import UserError, UserErrors, read_text
 from tools.fingerprint import bytes_fingerprint, code_fingerprints, data_fingerprints
+from tools.tangle import check_tangled
 from tools.writer import Transaction
 
 PACKAGES = ["torch", "numpy", "mujoco", "lerobot", "onnxruntime"]

@@ -89,6 +89,44 @@ def planned_files(chapter: Chapter) -> dict[str, str]:
             for name, decl in chapter.files.items()}
 
 
+TANGLE = "python -m tools tangle"
+
+
+def check_tangled(root: Path, chapter: Chapter) -> list[str]:
+    """What differs between a chapter and its tangled files, one line each (the checker's first check,
+    and the runner's guard that a run uses the chapter's code)."""
+    failures = []
+    for name, decl in chapter.files.items():
+        fix = f"fix: `{TANGLE}` (the chapter wins) or `python -m tools stitch {decl.path}` (the file wins)"
+        target = root / decl.path
+        if not target.is_file():
+            failures.append(f"{decl.path}: missing (declared as {name} in {chapter.rel}:{decl.line}); fix: `{TANGLE}`")
+            continue
+        try:
+            current = read_text(target, decl.path)
+            parsed = parse_tangled(current, decl.path)
+        except UserError as error:
+            failures.append(f"{error}; fix: repair it, or `{TANGLE} --force`")
+            continue
+        before = len(failures)
+        in_file = {r.id: r for r in parsed.regions}
+        plan = chapter.file_plan(name)
+        for region in plan:
+            there = in_file.get(region.id)
+            if there is None:
+                failures.append(f"{decl.path}: {region.id} missing (chapter {short(region.digest)} at "
+                                f"{chapter.rel}:{region.fence_line}); fix: `{TANGLE}`")
+            elif fingerprint(there.text) != region.digest:
+                failures.append(f"{decl.path}:{there.line}: {region.id}: tangled {short(fingerprint(there.text))} "
+                                f"!= chapter {short(region.digest)} ({chapter.rel}:{region.fence_line}); {fix}")
+        for extra in set(in_file) - {r.id for r in plan}:
+            failures.append(f"{decl.path}:{in_file[extra].line}: {extra} is not a region of this file in "
+                            f"{chapter.rel}; fix: `{TANGLE}`")
+        if len(failures) == before and current != planned_files(chapter)[decl.path]:
+            failures.append(f"{decl.path}: header or markers differ from what tangle writes; fix: `{TANGLE}`")
+    return failures
+
+
 def guard_existing(root: Path, file_rel: str, chapter_rel: str, content: str) -> None:
     """Refuse to overwrite what tangle did not write, or edits that were never stitched."""
     target = root / file_rel
