@@ -11,8 +11,6 @@ from tools.cli import main
 from tools.errors import UserError
 from tools.fingerprint import fingerprint, normalize, semantic_fingerprint, short
 
-FIXTURE = Path(__file__).parent / "fixtures" / "minirepo"
-
 FRONT = """\
 ---
 zero2robot:
@@ -65,8 +63,8 @@ def test_semantic_fingerprint_ignores_comments_and_docstrings_but_not_logic():
 
 # --- parsing good input --------------------------------------------------------------------
 
-def test_fixture_chapter_declares_files_and_regions_in_chapter_order():
-    chapter = parse_chapter(FIXTURE / "chapters" / "demo.md", FIXTURE)
+def test_fixture_chapter_declares_files_and_regions_in_chapter_order(minirepo):
+    chapter = parse_chapter(minirepo / "chapters" / "demo.md", minirepo)
     assert chapter.slug == "ch0-demo"
     assert chapter.files["hello.py"].path == "curriculum/demo/hello.py"
     assert list(chapter.regions) == ["hello.py#setup", "hello.py#model", "hello.py#main",
@@ -74,18 +72,18 @@ def test_fixture_chapter_declares_files_and_regions_in_chapter_order():
     assert chapter.regions["hello.py#setup"].lead == "One thing to look for: the seed flag flows everywhere."
 
 
-def test_region_text_excludes_options_and_the_blank_line_after_them():
-    chapter = parse_chapter(FIXTURE / "chapters" / "demo.md", FIXTURE)
+def test_region_text_excludes_options_and_the_blank_line_after_them(minirepo):
+    chapter = parse_chapter(minirepo / "chapters" / "demo.md", minirepo)
     assert chapter.regions["hello.py#setup"].text.startswith("import argparse\n\nparser = ")
 
 
-def test_derived_file_replaces_the_base_region_of_the_same_name():
-    chapter = parse_chapter(FIXTURE / "chapters" / "demo.md", FIXTURE)
+def test_derived_file_replaces_the_base_region_of_the_same_name(minirepo):
+    chapter = parse_chapter(minirepo / "chapters" / "demo.md", minirepo)
     assert [r.id for r in chapter.file_plan("ex1.py")] == ["hello.py#setup", "ex1.py#model", "hello.py#main"]
 
 
-def test_derived_file_with_a_regions_list_adds_a_region_where_listed():
-    chapter = parse_chapter(FIXTURE / "chapters" / "demo.md", FIXTURE)
+def test_derived_file_with_a_regions_list_adds_a_region_where_listed(minirepo):
+    chapter = parse_chapter(minirepo / "chapters" / "demo.md", minirepo)
     assert [r.id for r in chapter.file_plan("ex2.py")] == ["hello.py#setup", "hello.py#model",
                                                            "ex2.py#report", "hello.py#main"]
 
@@ -180,7 +178,7 @@ def test_declared_file_without_regions(tmp_path):
     assert error.line == 5 and "has no regions" in error.message
 
 
-def test_cli_reports_bad_input_as_one_line_and_exits_nonzero_writing_nothing(repo, capsys):
+def test_cli_reports_bad_input_as_one_line_and_exits_nonzero_writing_nothing(repo, capsys, minirepo):
     root = repo
     chapter = root / "chapters" / "demo.md"
     chapter.write_text(chapter.read_text().replace(":region: hello.py#main", ":region: hello.py#model"))
@@ -188,6 +186,6 @@ def test_cli_reports_bad_input_as_one_line_and_exits_nonzero_writing_nothing(rep
     target.unlink()
     assert main(["--root", str(root), "tangle"]) == 1
     err = capsys.readouterr().err
-    line = parse_chapter(FIXTURE / "chapters" / "demo.md", FIXTURE).regions["hello.py#main"].fence_line
+    line = parse_chapter(minirepo / "chapters" / "demo.md", minirepo).regions["hello.py#main"].fence_line
     assert err.startswith(f"error: chapters/demo.md:{line}: duplicate region hello.py#model")
     assert "Traceback" not in err and not target.exists()

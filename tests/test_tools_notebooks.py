@@ -13,7 +13,6 @@ from tools.cli import main
 from tools.fingerprint import fingerprint, short
 from tools.notebooks import runtime_packages
 
-FIXTURE = Path(__file__).parent / "fixtures" / "minirepo"
 REPO = Path(__file__).parents[1]
 NOTEBOOK = Path("notebooks") / "ch0-demo.ipynb"
 
@@ -31,8 +30,8 @@ def region_cells(notebook):
     return [c for c in notebook.cells if c.cell_type == "code" and "region" in c.metadata]
 
 
-def test_the_committed_fixture_notebook_is_up_to_date(capsys):
-    assert main(["--root", str(FIXTURE), "notebooks", "--check"]) == 0, capsys.readouterr().err
+def test_the_committed_fixture_notebook_is_up_to_date(capsys, minirepo):
+    assert main(["--root", str(minirepo), "notebooks", "--check"]) == 0, capsys.readouterr().err
 
 
 def test_region_cells_are_code_cells_of_exactly_the_plain_files_regions(repo):

@@ -20,7 +20,6 @@ from tools.cli import main
 from tools.fingerprint import code_fingerprints
 from tools.runs import local_modules
 
-FIXTURE = Path(__file__).parent / "fixtures" / "minirepo"
 CHAPTER = "chapters/probe.md"
 SCRIPT = "curriculum/demo/probe.py"
 COMMON = {

@@ -14,7 +14,6 @@ from tools.cli import main
 from tools.errors import UserError
 from tools.tangle import parse_tangled, planned_files, stitch
 
-FIXTURE = Path(__file__).parent / "fixtures" / "minirepo"
 HELLO = "curriculum/demo/hello.py"
 EX1 = "curriculum/demo/exercises/ex1_replace_model.py"
 EX2 = "curriculum/demo/exercises/ex2_add_report.py"
@@ -212,14 +211,14 @@ region_text = st.lists(code_line, min_size=1, max_size=6).map(lambda ls: "\n".jo
 @settings(max_examples=60, deadline=None, database=None,  # nothing written into the checkout
           suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(new_model=region_text, new_main=region_text)
-def test_tangle_of_stitch_reproduces_the_edited_file(repo, new_model, new_main):
+def test_tangle_of_stitch_reproduces_the_edited_file(repo, new_model, new_main, minirepo):
     """Edit two regions of a tangled file arbitrarily; stitch; tangling again gives the same code."""
     from tools.fingerprint import normalize
 
     if not normalize(new_model) or not normalize(new_main):
         return  # an emptied region is not a region
     shutil.rmtree(repo)
-    shutil.copytree(FIXTURE, repo)
+    shutil.copytree(minirepo, repo)
     parsed = parse_tangled((repo / HELLO).read_text(), HELLO)
     texts = {r.id: r.text for r in parsed.regions}
     texts["hello.py#model"], texts["hello.py#main"] = new_model, new_main
@@ -231,7 +230,7 @@ def test_tangle_of_stitch_reproduces_the_edited_file(repo, new_model, new_main):
         stitch(repo, repo / HELLO)
     except UserError as error:  # text that would break the chapter's fence is refused, not merged
         assert "cannot be stored" in error.message or "marker" in error.message
-        assert (repo / "chapters" / "demo.md").read_text() == (FIXTURE / "chapters" / "demo.md").read_text()
+        assert (repo / "chapters" / "demo.md").read_text() == (minirepo / "chapters" / "demo.md").read_text()
         return
     after = parse_tangled((repo / HELLO).read_text(), HELLO)
     assert {r.id: r.text for r in after.regions} == {k: normalize(v) for k, v in texts.items()}
