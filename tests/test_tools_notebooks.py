@@ -38,7 +38,7 @@ def test_region_cells_are_code_cells_of_exactly_the_plain_files_regions(repo):
     chapter = parse_chapter(repo / "chapters" / "demo.md", repo)
     cells = region_cells(generated(repo))
     assert [c.metadata["region"] for c in cells] == [r.id for r in chapter.file_plan("hello.py")]
-    for cell, region in zip(cells, chapter.file_plan("hello.py")):
+    for cell, region in zip(cells, chapter.file_plan("hello.py"), strict=False):
         header, code = cell.source.split("\n", 1)
         assert header == f"# {region.id} · {short(region.digest)}"  # the region id is visible in the cell
         assert fingerprint(code) == region.digest

@@ -60,7 +60,7 @@ def read(root: Path) -> dict:
         config = yaml.safe_load(text) or {}
     except yaml.YAMLError as error:
         mark = getattr(error, "problem_mark", None)
-        raise UserError(CONFIG, mark.line + 1 if mark else None, f"not valid YAML: {error}")
+        raise UserError(CONFIG, mark.line + 1 if mark else None, f"not valid YAML: {error}") from None
     sphinx = config.get("sphinx") if isinstance(config, dict) else None
     sphinx_config = sphinx.get("config") if isinstance(sphinx, dict) else None
     settings.update({key: value for key, value in (sphinx_config or {}).items() if key in DEFAULTS}
@@ -71,7 +71,7 @@ def read(root: Path) -> dict:
         problem = "zero2robot_tiers", f"zero2robot_tiers must be a list of tier names, not {tiers!r}"
     if problem:
         key, message = problem
-        line = next((i for i, l in enumerate(text.splitlines(), 1) if l.strip().startswith(key + ":")), None)
+        line = next((i for i, source_line in enumerate(text.splitlines(), 1) if source_line.strip().startswith(key + ":")), None)
         raise UserError(CONFIG, line, message)
     return settings
 

@@ -100,7 +100,7 @@ def parse_chapter(path: Path, root: Path, text: str | None = None) -> Chapter:
                 front_nodes = yaml.compose(token.content)
             except yaml.YAMLError as error:
                 mark = getattr(error, "problem_mark", None)
-                raise UserError(rel, (mark.line + 2) if mark else 1, f"front matter is not valid YAML: {error}")
+                raise UserError(rel, (mark.line + 2) if mark else 1, f"front matter is not valid YAML: {error}") from None
             if not isinstance(front, dict):
                 raise UserError(rel, 1, "front matter must be a mapping")
             break
@@ -217,7 +217,7 @@ def _cell_options(lines: list[str], start: int, end: int, rel: str) -> tuple[dic
         mark = getattr(error, "problem_mark", None)
         line = start + 1 + (mark.line if mark else 0)
         problem = getattr(error, "problem", None) or "invalid YAML"
-        raise UserError(rel, line, f"cell options are YAML and this is not ({problem}); quote a value that contains ': '")
+        raise UserError(rel, line, f"cell options are YAML and this is not ({problem}); quote a value that contains ': '") from None
     if not isinstance(options, dict):
         raise UserError(rel, start + 1, "cell options must be `:key: value` lines")
     return options, index

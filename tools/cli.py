@@ -26,10 +26,10 @@ def main(argv: list[str] | None = None) -> int:
         "results", help="rerun the chapters' reference runs into results/ (make results)",
         description="Run each declared run (zero2robot.runs) as `python SCRIPT FLAGS --out TEMP` from the repo "
         "root; when all succeed, replace results/<slug>/<run>/ (metrics.json, provenance.json, `keep:` files). "
-        "A failure writes nothing.")
+        "A failure writes nothing; a results folder this command did not write is never replaced.")
     results.add_argument("--chapter", metavar="SLUG", help="only this chapter's runs (default: every chapter)")
     results.add_argument("--run", metavar="NAME", nargs="+", help="only the runs with these names")
-    results.add_argument("--jobs", type=int, metavar="N", help="runs at once (default: one per core; 1 with --tier)")
+    results.add_argument("--jobs", type=int, metavar="N", help="runs at once (default: one per core this process may use; 1 with --tier)")
     results.add_argument("--tier", metavar="TIER", help="also record each run's wall-clock time in "
                          "results/wallclock.csv as measured on TIER (e.g. cpu-laptop): give it only on that "
                          "hardware; without it wallclock.csv is left as it is")

@@ -55,7 +55,7 @@ def notebook_text(root: Path, chapter: Chapter, notes: list[str] | None = None) 
         context.notes += [f"{chapter.rel}: jupytext: {w.message}" for w in caught]
     except Exception as error:  # jupytext's own reading of user text; say what it said, no traceback
         raise UserError(chapter.rel, 1, f"jupytext cannot read this chapter as a MyST notebook: "
-                        f"{type(error).__name__}: {str(error).splitlines()[0] if str(error) else ''}")
+                        f"{type(error).__name__}: {str(error).splitlines()[0] if str(error) else ''}") from None
     derived = {name for name, decl in chapter.files.items() if decl.base is not None}
     cells = setup_cells(root, chapter, book_config.published(root))
     for cell in notebook.cells:
@@ -82,7 +82,7 @@ def notebook_text(root: Path, chapter: Chapter, notes: list[str] | None = None) 
     try:
         nbformat.validate(notebook)
     except nbformat.ValidationError as error:
-        raise UserError(chapter.rel, 1, f"the notebook would not be valid: {error.message}")
+        raise UserError(chapter.rel, 1, f"the notebook would not be valid: {error.message}") from None
     return jupytext.writes(notebook, fmt="ipynb")
 
 
@@ -138,7 +138,7 @@ def runtime_packages(root: Path) -> list[str]:
     try:
         project = tomllib.loads(read_text(path, "pyproject.toml")).get("project", {})
     except tomllib.TOMLDecodeError as error:
-        raise UserError("pyproject.toml", None, f"not valid TOML: {error}")
+        raise UserError("pyproject.toml", None, f"not valid TOML: {error}") from None
     return [r for r in project.get("dependencies", []) if _distribution(r) not in BOOK_ONLY]
 
 
@@ -291,7 +291,7 @@ def _results_table(options, body, context, number, body_line) -> str:
         runs, header, rows = directives.table_plan(options, body)
     except directives.DirectiveProblem as problem:
         line = number if problem.offset is None else body_line + problem.offset
-        raise UserError(context.chapter.rel, line, problem.message)
+        raise UserError(context.chapter.rel, line, problem.message) from None
     table = ["| | " + " | ".join(map(_cell, header)) + " |", "|---" * (len(header) + 1) + "|"]
     for offset, label, key in rows:
         values = [_value(f"{run}/{key}", context, body_line + offset) for run in runs]
@@ -304,7 +304,7 @@ def _wallclock(options, body, context, number, body_line) -> str:
     try:
         rows = results.read_wallclock(context.root)
     except UserError as error:
-        raise UserError(context.chapter.rel, number, str(error))
+        raise UserError(context.chapter.rel, number, str(error)) from None
     entries = [f"- **{tier}**: {results.wallclock_entry(rows, context.chapter.slug or '', run, tier)[0]}"
                for tier in tiers]
     return "Wall-clock (from `results/wallclock.csv`):\n\n" + "\n".join(entries)
@@ -339,7 +339,7 @@ def _predict(options, body, context, number, body_line) -> str:
     if problem:
         raise UserError(context.chapter.rel, number, problem)
     choice_lines = split_lines(choices_text)
-    for label, item in zip(labels, items):  # "- text" -> "- **A.** text"
+    for label, item in zip(labels, items, strict=False):  # "- text" -> "- **A.** text"
         first = item.map[0]
         choice_lines[first] = re.sub(r"^(\s*[-*+]\s+)", rf"\g<1>**{label}.** ", choice_lines[first], count=1)
     choices = convert("".join(choice_lines), context, body_line).strip()

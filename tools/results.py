@@ -50,9 +50,9 @@ def lookup(root: Path, slug: str | None, ref: Ref):
     try:
         value = json.loads(read_text(path, rel))
     except UserError as error:
-        raise MissingResult(str(error))
+        raise MissingResult(str(error)) from None
     except json.JSONDecodeError as error:
-        raise MissingResult(f"{rel}:{error.lineno}: not valid JSON ({error.msg}); fix: make results")
+        raise MissingResult(f"{rel}:{error.lineno}: not valid JSON ({error.msg}); fix: make results") from None
     for part in ref.key.split("."):
         if not isinstance(value, dict) or part not in value:
             raise MissingResult(f"results/{slug}/{ref.run}/metrics.json has no key {ref.key!r} "
@@ -83,7 +83,7 @@ def render(value, fmt: str | None) -> str:
         try:
             return format(value, fmt)
         except (ValueError, TypeError) as error:
-            raise MissingResult(f"cannot format {value!r} with {fmt!r}: {error}")
+            raise MissingResult(f"cannot format {value!r} with {fmt!r}: {error}") from None
     return str(value)
 
 

@@ -22,7 +22,7 @@ import sys
 import tempfile
 import time
 from dataclasses import dataclass, field
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from importlib import metadata
 from pathlib import Path
 
@@ -140,7 +140,7 @@ def select_runs(root: Path, chapter_slug: str | None, run_names: list[str] | Non
             try:
                 flags = shlex.split(spec.get("flags", ""))
             except ValueError as error:
-                raise UserError(chapter.rel, None, f"run {name}: flags {spec['flags']!r} do not parse ({error})")
+                raise UserError(chapter.rel, None, f"run {name}: flags {spec['flags']!r} do not parse ({error})") from None
             if any(flag == "--out" or flag.startswith("--out=") for flag in flags):
                 raise UserError(chapter.rel, None, f"run {name}: flags must not give --out (the results command "
                                 "sets it)")
@@ -267,7 +267,7 @@ def start(root: Path, run: Run, workdir: Path) -> subprocess.Popen:
 
 
 def stop(going: dict) -> None:
-    for run, process, _ in going.values():
+    for _run, process, _ in going.values():
         try:
             os.killpg(process.pid, 15)  # SIGTERM to the run and whatever it started
         except (ProcessLookupError, PermissionError):
@@ -336,7 +336,7 @@ def provenance_of(run: Run, artifacts: dict[str, str]) -> dict:
         "packages": package_versions(),
         "machine": machine(),
         "wall_time_s": round(run.wall_s, 2),
-        "date": datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
+        "date": datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
         **({"kept": run.keep} if run.keep else {}),
     }
 
@@ -386,7 +386,7 @@ def short_machine() -> str:
 def updated_wallclock(root: Path, runs: list[Run], tier: str) -> str:
     """wallclock.csv's text with one measured row per run for `tier`; every other row kept as it is."""
     rows = results.read_wallclock(root)  # validates the file as it is
-    date = datetime.now(timezone.utc).strftime("%Y-%m-%d")
+    date = datetime.now(UTC).strftime("%Y-%m-%d")
     for run in runs:
         # Rounded to 0.01 min, but never 0.00: a measured row needs minutes > 0.
         minutes = max(0.01, round(run.wall_s / 60, 2))

@@ -184,7 +184,7 @@ def stitch(root: Path, file_path: Path) -> list[str]:
     expected = [r.id for r in chapter.file_plan(decl.name)]
     found = [r.id for r in parsed.regions]
     if found != expected:
-        line = next((r.line for r, e in zip(parsed.regions, expected) if r.id != e), parsed.regions[-1].line)
+        line = next((r.line for r, e in zip(parsed.regions, expected, strict=False) if r.id != e), parsed.regions[-1].line)
         raise UserError(file_rel, line, f"damaged markers: the file has regions {', '.join(found)} but "
                         f"{chapter.rel} makes it from {', '.join(expected)}; repair the markers, or "
                         "`python -m tools tangle --force` to discard the file's edits")
