@@ -1,30 +1,38 @@
-"""The drift checker (SPEC §5): chapters, tangled files, built pages and results must agree.
+"""The drift checker: chapters, tangled files, built pages and results must agree.
 
 Each failure is one line naming the file, the region or key, both hashes and the fix.
 Regenerates in memory and compares; never trusts a cache, never writes.
 """
 
-import json
+from dataclasses import dataclass
+from html.parser import HTMLParser
 from pathlib import Path
 
-from tools import html_panels, results_store, tangled
-from tools.chapter import Chapter
-from tools.errors import UserError, UserErrors, read_text
+from tools import directives, results
+from tools.chapter import Chapter, load_chapters, run_script, run_uses
+from tools.errors import UserError, UserErrors
 from tools.fingerprint import fingerprint, short
-from tools.tangle import load_chapters, planned_files
+from tools.tangle import HEADER_PREFIX, check_tangled
 
-TANGLE = "python -m tools tangle"
 BUILD = "make book"
 
 
 def check(root: Path, html_dir: Path | None = None) -> tuple[list[str], list[str]]:
-    """(failures, notes). The tree agrees when failures is empty."""
+    """(failures, notes). The tree agrees when failures is empty.
+
+    A root that is not a repo of chapters is an error (UserError), never "agree": with nothing to
+    check, agreement would mean nothing.
+    """
     root = root.resolve()
+    if not root.is_dir():
+        raise UserError(root, None, "no such folder (give --root the repository's root)")
     failures, notes = [], []
     try:
         chapters = load_chapters(root)
     except UserErrors as errors:
         return [str(e) for e in errors.errors], notes
+    if not chapters:
+        raise UserError(root / "chapters", None, "no chapters here (chapters/**/*.md), so there is nothing to check")
     for chapter in chapters:
         failures += check_tangled(root, chapter)
         if html_dir is not None:
@@ -33,47 +41,15 @@ def check(root: Path, html_dir: Path | None = None) -> tuple[list[str], list[str
         failures += stale
         notes += chapter_notes
         failures += check_references(root, chapter)
+    failures += check_orphans(root, chapters)
+    failures += check_notebooks(root)
     if html_dir is None:
         notes.append("rendered pages not checked (give --html _build/html after `make book`)")
     try:
-        results_store.read_wallclock(root)
+        results.read_wallclock(root)
     except UserError as error:
         failures.append(str(error))
     return failures, notes
-
-
-def check_tangled(root: Path, chapter: Chapter) -> list[str]:
-    """1. chapter <-> tangled files: every region's fingerprint is equal on both sides."""
-    failures = []
-    for name, decl in chapter.files.items():
-        fix = f"fix: `{TANGLE}` (the chapter wins) or `python -m tools stitch {decl.path}` (the file wins)"
-        target = root / decl.path
-        if not target.is_file():
-            failures.append(f"{decl.path}: missing (declared as {name} in {chapter.rel}:{decl.line}); fix: `{TANGLE}`")
-            continue
-        try:
-            current = read_text(target, decl.path)
-            parsed = tangled.parse(current, decl.path)
-        except UserError as error:
-            failures.append(f"{error}; fix: repair it, or `{TANGLE} --force`")
-            continue
-        before = len(failures)
-        in_file = {r.id: r for r in parsed.regions}
-        plan = chapter.file_plan(name)
-        for region in plan:
-            there = in_file.get(region.id)
-            if there is None:
-                failures.append(f"{decl.path}: {region.id} missing (chapter {short(region.digest)} at "
-                                f"{chapter.rel}:{region.fence_line}); fix: `{TANGLE}`")
-            elif fingerprint(there.text) != region.digest:
-                failures.append(f"{decl.path}:{there.line}: {region.id}: tangled {short(fingerprint(there.text))} "
-                                f"!= chapter {short(region.digest)} ({chapter.rel}:{region.fence_line}); {fix}")
-        for extra in set(in_file) - {r.id for r in plan}:
-            failures.append(f"{decl.path}:{in_file[extra].line}: {extra} is not a region of this file in "
-                            f"{chapter.rel}; fix: `{TANGLE}`")
-        if len(failures) == before and current != planned_files(chapter)[decl.path]:
-            failures.append(f"{decl.path}: header or markers differ from what tangle writes; fix: `{TANGLE}`")
-    return failures
 
 
 def page_path(html_dir: Path, chapter: Chapter) -> Path:
@@ -88,7 +64,7 @@ def check_page(root: Path, chapter: Chapter, html_dir: Path) -> list[str]:
     fix = f"fix: `{BUILD}`"
     if not page.is_file():
         return [f"{page}: page of {chapter.rel} not built; {fix}"]
-    panels, colophon = html_panels.read_page(page.read_text(encoding="utf-8"))
+    panels, colophon = read_page(page.read_text(encoding="utf-8"))
     failures, seen = [], set()
     for panel in panels:
         digest = fingerprint(panel.code)
@@ -122,54 +98,179 @@ def check_page(root: Path, chapter: Chapter, html_dir: Path) -> list[str]:
 
 
 def check_results(root: Path, chapter: Chapter) -> tuple[list[str], list[str]]:
-    """3. results <-> code: every recorded code fingerprint still matches the code."""
+    """3. results <-> code: every results folder is a declared run whose provenance reads, records its
+    script's code and data, still matches them, and binds every file in the folder by its sha256."""
     if not chapter.slug:
         return [], []
     folder = root / "results" / chapter.slug
-    provenances = sorted(folder.glob("*/provenance.json")) if folder.is_dir() else []
-    if not provenances and not chapter.runs:
+    entries = sorted(folder.iterdir()) if folder.is_dir() else []
+    if not entries and not chapter.runs:
         return [], [f"{chapter.rel}: no results declared"]
     failures, notes = [], []
     for run in chapter.runs:
-        if not (folder / run / "provenance.json").is_file():
+        if not (folder / run).exists():
             notes.append(f"{chapter.rel}: run {run!r} declared but not yet run (results/{chapter.slug}/{run}/)")
-    for path in provenances:
-        rel = path.relative_to(root).as_posix()
-        run = path.parent.name
+    for entry in entries:
+        rel = entry.relative_to(root).as_posix()
+        run = entry.name
+        if run not in chapter.runs or not entry.is_dir():
+            failures.append(f"{rel}: not a run that {chapter.rel} declares (zero2robot.runs); fix: declare it, "
+                            "or remove it")
+            continue
+        fix = f"fix: `make results` (reruns {run})"
         try:
-            provenance = json.loads(read_text(path, rel))
+            provenance = results.read_provenance(entry, rel)
         except UserError as error:
-            failures.append(str(error))
+            failures.append(f"{error}; {fix}")
             continue
-        except json.JSONDecodeError as error:
-            failures.append(f"{rel}:{error.lineno}: not valid JSON ({error.msg})")
-            continue
-        if not isinstance(provenance, dict):
-            failures.append(f"{rel}:1: must be a JSON object")
-            continue
-        if not provenance.get("code"):
-            failures.append(f"{rel}: records no code fingerprints; fix: `make results`")
-        script = chapter.runs.get(run, {}).get("script") if isinstance(chapter.runs.get(run), dict) else None
-        if script in chapter.files and chapter.files[script].path not in (provenance.get("code") or {}):
-            failures.append(f"{rel}: does not record the fingerprint of its script {chapter.files[script].path}; "
-                            "fix: `make results`")
-        for file_rel, recorded, now in results_store.stale_code(root, provenance):
-            failures.append(f"{rel}: stale: {file_rel} recorded {recorded[:22]} but the code is now {now[:22]}; "
-                            f"fix: `make results` (reruns {run})")
+        recorded = provenance.get("code") if isinstance(provenance.get("code"), dict) else {}
+        if not recorded:
+            failures.append(f"{rel}/provenance.json: records no code fingerprints; {fix}")
+        for script in [run_script(chapter, run), *run_uses(chapter, run)]:
+            if recorded and script not in recorded:
+                failures.append(f"{rel}/provenance.json: does not record the fingerprint of {script}; {fix}")
+        failures += [f"{rel}/provenance.json: {problem}; {fix}"
+                     for problem in results.provenance_problems(root, entry, provenance)]
     return failures, notes
+
+
+def check_orphans(root: Path, chapters: list[Chapter]) -> list[str]:
+    """Nothing generated outlives its chapter: every results/ set and every tangled file belongs to one."""
+    failures = []
+    slugs = {c.slug for c in chapters if c.slug}
+    results_dir = root / "results"
+    for entry in sorted(results_dir.iterdir()) if results_dir.is_dir() else []:
+        if entry.name != "wallclock.csv" and not (entry.is_dir() and entry.name in slugs):
+            failures.append(f"{entry.relative_to(root).as_posix()}: no chapter has slug {entry.name!r}, so nothing "
+                            "declares these results; fix: remove it, or declare its runs in a chapter")
+    declared = {decl.path for c in chapters for decl in c.files.values()}
+    for path in tangled_files(root):
+        rel = path.relative_to(root).as_posix()
+        if rel not in declared:
+            failures.append(f"{rel}: a tangled file no chapter declares any more (zero2robot.files); fix: remove "
+                            "it, or declare it again")
+    return failures
+
+
+def tangled_files(root: Path) -> list[Path]:
+    """Every .py file under the repo (hidden folders and virtualenvs aside) that starts with tangle's header."""
+    found = []
+    for path in sorted(root.rglob("*.py")):
+        parts = path.relative_to(root).parts
+        if any(part.startswith(".") or part in ("node_modules", "_build", "venv") for part in parts[:-1]):
+            continue
+        if any((root.joinpath(*parts[:depth]) / "chapters").is_dir() for depth in range(1, len(parts))):
+            continue  # inside a nested book of its own (a test fixture), which answers for its files
+        try:
+            with path.open("rb") as handle:
+                first = handle.readline(200)
+        except OSError:
+            continue
+        if first.startswith(HEADER_PREFIX.encode()):
+            found.append(path)
+    return found
+
+
+def check_notebooks(root: Path) -> list[str]:
+    """5. notebooks <-> chapters: each notebook is exactly what `python -m tools notebooks` writes
+    (a hand edit to one of its cells is drift), and none outlives its chapter."""
+    from tools import notebooks  # jupytext and nbformat load only here
+
+    fix = "fix: `python -m tools notebooks`"
+    try:
+        transaction, orphans, _ = notebooks.plan(root)
+    except (UserError, UserErrors) as error:  # what the notebook cannot show (usually reported above too)
+        return [f"{notebooks.FOLDER.as_posix()}/: cannot be regenerated: {line}" for line in str(error).splitlines()]
+    return ([f"{path.relative_to(root).as_posix()}: differs from what its chapter makes (edited by hand, or "
+             f"the chapter or results changed); {fix}" for path in transaction.changes()]
+            + [f"{path.relative_to(root).as_posix()}: a generated notebook no chapter makes any more; {fix}"
+               for path in orphans])
 
 
 def check_references(root: Path, chapter: Chapter) -> list[str]:
     """4. page <-> results: every value the page renders from results/ resolves."""
-    failures = []
-    for line, ref in results_store.references(chapter):
-        where = f"{chapter.rel}:{line}"
-        if isinstance(ref, str):
-            failures.append(f"{where}: bad result reference {ref!r}: expected RUN/KEY[:FORMAT]")
-            continue
+    failures, stale_cache = [], {}
+    try:
+        references = list(directives.result_references("".join(chapter.lines), chapter.rel))
+    except UserError as error:
+        return [str(error)]
+    for line, ref_text in references:
         try:
-            results_store.render(results_store.lookup(root, chapter.slug, ref), ref.fmt)
-        except results_store.MissingResult as error:
-            failures.append(f"{where}: {ref.run}/{ref.key}: {error}")
+            results.resolve(root, chapter.slug, ref_text, stale_cache)
+        except results.MissingResult as error:
+            failures.append(f"{chapter.rel}:{line}: {ref_text.strip()}: {error}")
     return failures
 
+
+@dataclass
+class Panel:
+    region: str  # header text, e.g. "bc.py#setup"
+    shown: str  # fingerprint text, e.g. "sha256:16c89e5949…"
+    code: str  # the <pre> text, unescaped
+
+
+class _PageReader(HTMLParser):
+    def __init__(self):
+        super().__init__(convert_charrefs=True)
+        self.panels: list[Panel] = []
+        self.colophon: list[tuple[str, str]] = []
+        self._stack: list[tuple[str, set]] = []  # open elements: (tag, classes)
+        self._panel: dict | None = None
+        self._in_colophon = False
+        self._entry: dict | None = None
+        self._field: str | None = None  # which text we are collecting
+
+    VOID = {"br", "img", "input", "meta", "link", "hr", "wbr", "source", "col", "area", "base", "embed", "param", "track"}
+
+    def handle_starttag(self, tag, attrs):
+        classes = set((dict(attrs).get("class") or "").split())
+        if tag in self.VOID:
+            return
+        self._stack.append((tag, classes))
+        if self._field:
+            return  # inside a field being collected: nested markup (highlight spans) adds only text
+        if "z2r-region" in classes:
+            self._panel = {"region": "", "shown": "", "code": "", "depth": len(self._stack)}
+        elif "z2r-colophon" in classes:
+            self._in_colophon = True
+            self._colophon_depth = len(self._stack)
+        elif "z2r-colophon-entry" in classes and self._in_colophon:
+            self._entry = {"region": "", "shown": ""}
+        elif "z2r-region-name" in classes:
+            self._field = "region"
+        elif "z2r-fingerprint" in classes:
+            self._field = "shown"
+        elif tag == "pre" and self._panel is not None:
+            self._field = "code"
+        self._field_depth = len(self._stack)
+
+    def handle_endtag(self, tag):
+        if not self._stack or tag in self.VOID:
+            return
+        depth = len(self._stack)
+        self._stack.pop()
+        if self._field and depth == self._field_depth:
+            self._field = None
+        if self._panel is not None and depth == self._panel["depth"]:
+            self.panels.append(Panel(self._panel["region"].strip(), self._panel["shown"].strip(), self._panel["code"]))
+            self._panel = None
+        if self._entry is not None and tag == "li":
+            self.colophon.append((self._entry["region"].strip(), self._entry["shown"].strip()))
+            self._entry = None
+        if self._in_colophon and depth == self._colophon_depth:
+            self._in_colophon = False
+
+    def handle_data(self, data):
+        if not self._field:
+            return
+        target = self._entry if self._entry is not None else self._panel
+        if target is not None and self._field in target:
+            target[self._field] += data
+
+
+def read_page(html: str) -> tuple[list[Panel], list[tuple[str, str]]]:
+    """(region panels, colophon entries as (region id, fingerprint text)) of one page."""
+    reader = _PageReader()
+    reader.feed(html)
+    reader.close()
+    return reader.panels, reader.colophon

@@ -18,7 +18,7 @@ def main(argv: list[str] | None = None) -> int:
     tangle.add_argument("--force", action="store_true", help="overwrite unstitched edits and foreign files")
     stitch = commands.add_parser("stitch", help="carry edits in a tangled file back into its chapter")
     stitch.add_argument("path", type=Path)
-    check = commands.add_parser("check", help="the drift checker (SPEC §5)")
+    check = commands.add_parser("check", help="the drift checker: chapters, tangled files, pages and results agree")
     check.add_argument("--html", type=Path, help="built site to check too (e.g. _build/html)")
     notebooks = commands.add_parser("notebooks", help="generate notebooks/<slug>.ipynb from the chapters")
     notebooks.add_argument("--check", action="store_true", help="change nothing; exit 1 naming each stale notebook")
@@ -26,10 +26,10 @@ def main(argv: list[str] | None = None) -> int:
         "results", help="rerun the chapters' reference runs into results/ (make results)",
         description="Run each declared run (zero2robot.runs) as `python SCRIPT FLAGS --out TEMP` from the repo "
         "root; when all succeed, replace results/<slug>/<run>/ (metrics.json, provenance.json, `keep:` files). "
-        "A failure writes nothing.")
+        "A failure writes nothing; a results folder this command did not write is never replaced.")
     results.add_argument("--chapter", metavar="SLUG", help="only this chapter's runs (default: every chapter)")
     results.add_argument("--run", metavar="NAME", nargs="+", help="only the runs with these names")
-    results.add_argument("--jobs", type=int, metavar="N", help="runs at once (default: one per core; 1 with --tier)")
+    results.add_argument("--jobs", type=int, metavar="N", help="runs at once (default: one per core this process may use; 1 with --tier)")
     results.add_argument("--tier", metavar="TIER", help="also record each run's wall-clock time in "
                          "results/wallclock.csv as measured on TIER (e.g. cpu-laptop): give it only on that "
                          "hardware; without it wallclock.csv is left as it is")
@@ -52,14 +52,14 @@ def run_tangle(root: Path, args) -> int:
     changed = transaction.changes()
     if args.check:
         for path in changed:
-            print(f"would change: {path.relative_to(root).as_posix()}", file=sys.stderr)
+            print(f"would change: {rel(root, path)}", file=sys.stderr)
         if changed:
             print(f"tangle --check: {len(changed)} file(s) out of date; fix: python -m tools tangle", file=sys.stderr)
             return 1
         print(f"tangle --check: {len(transaction.planned)} file(s) up to date")
         return 0
     for path in transaction.commit():
-        print(f"tangled: {path.relative_to(root).as_posix()}")
+        print(f"tangled: {rel(root, path)}")
     return 0
 
 
@@ -92,15 +92,38 @@ def run_check(root: Path, args) -> int:
 
 
 def run_notebooks(root: Path, args) -> int:
-    from tools.notebooks import notebooks
+    from tools import notebooks
 
-    return notebooks(root, check=args.check)
+    transaction, orphans, notes = notebooks.plan(root)
+    for note in notes:
+        print(f"note: {note}")
+    if args.check:
+        stale = [f"stale: {rel(root, p)}" for p in transaction.changes()]
+        stale += [f"stale: {rel(root, p)} (no chapter makes it any more)" for p in orphans]
+        for line in stale:
+            print(line, file=sys.stderr)
+        if stale:
+            print(f"notebooks --check: {len(stale)} notebook(s) stale; fix: python -m tools notebooks", file=sys.stderr)
+            return 1
+        print(f"notebooks --check: {len(transaction.planned)} notebook(s) up to date")
+        return 0
+    for path in orphans:
+        transaction.remove(path)  # only notebooks this tool generated (their metadata says so)
+    for path in transaction.commit():
+        print(f"wrote: {rel(root, path)}")
+    for path in orphans:
+        print(f"removed: {rel(root, path)} (no chapter makes it any more)")
+    return 0
+
+
+def rel(root: Path, path: Path) -> str:
+    return path.relative_to(root).as_posix()
 
 
 def run_results(root: Path, args) -> int:
-    from tools.results import results
+    from tools.runs import rerun
 
-    return results(root, args.chapter, args.run, args.jobs, args.tier)
+    return rerun(root, args.chapter, args.run, args.jobs, args.tier)
 
 
 COMMANDS = {"tangle": run_tangle, "stitch": run_stitch, "check": run_check, "notebooks": run_notebooks,

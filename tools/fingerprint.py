@@ -1,10 +1,11 @@
-"""Fingerprints of code (SPEC §4): one function, used by every tool and the Sphinx extension.
+"""Fingerprints of code: one function, used by every tool and the Sphinx extension.
 
 No Sphinx import here: tangle, stitch and the checker must stay fast and standalone.
 """
 
 import ast
 import hashlib
+from pathlib import Path
 
 SHORT_HEX = 10  # digits shown on the page and in tangled-file markers
 
@@ -32,7 +33,7 @@ def short(digest: str) -> str:
 def semantic_fingerprint(source: str) -> str:
     """sha256 of a Python module's AST with docstrings (and, by parsing, comments) removed.
 
-    Results record this for the code that produced them (SPEC §5.3): editing a comment or a
+    Results record this for the code that produced them: editing a comment or a
     docstring leaves a result fresh, changing logic makes it stale. Raises SyntaxError.
     """
     tree = ast.parse(source)
@@ -43,3 +44,33 @@ def semantic_fingerprint(source: str) -> str:
                 and isinstance(body[0].value, ast.Constant) and isinstance(body[0].value.value, str)):
             node.body = body[1:] or [ast.Pass()]
     return "ast-sha256:" + hashlib.sha256(ast.dump(tree, annotate_fields=False).encode()).hexdigest()
+
+
+def code_fingerprints(root: Path, files: list[str]) -> dict[str, str]:
+    """What a results runner records in provenance.json["code"] (repo-relative path -> fingerprint)."""
+    return {rel: semantic_fingerprint((root / rel).read_text(encoding="utf-8")) for rel in sorted(files)}
+
+
+def file_fingerprint(path: Path) -> str:
+    """What provenance records for a data file (e.g. pusht.xml): its normalized text's sha256
+    (line ends and trailing blanks do not count); a file that is not UTF-8 text: its bytes' sha256."""
+    data = path.read_bytes()
+    try:
+        return "sha256:" + fingerprint(data.decode("utf-8"))
+    except UnicodeDecodeError:
+        return "sha256:" + hashlib.sha256(data).hexdigest()
+
+
+def data_fingerprints(root: Path, files: list[str]) -> dict[str, str]:
+    """What provenance.json["data_files"] records (repo-relative path -> file_fingerprint)."""
+    return {rel: file_fingerprint(root / rel) for rel in sorted(files)}
+
+
+def bytes_fingerprint(data: bytes) -> str:
+    """What provenance.json["artifacts"] records for each file of a results folder: sha256 of its exact
+    bytes, so any edit (a hand-changed value, even whitespace) is caught."""
+    return "sha256:" + hashlib.sha256(data).hexdigest()
+
+
+def artifact_fingerprint(path: Path) -> str:
+    return bytes_fingerprint(path.read_bytes())

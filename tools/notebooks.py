@@ -1,8 +1,8 @@
-"""notebooks: chapters -> notebooks/<slug>.ipynb, the chapter as a notebook for Colab (SPEC §6).
+"""notebooks: chapters -> notebooks/<slug>.ipynb, the chapter as a notebook for Colab.
 
 The notebook is a build artifact: regenerate it, never edit it. It is made like this:
 
-1. the chapter's MyST prose becomes plain Markdown (tools/myst_markdown.py: results resolved,
+1. the chapter's MyST prose becomes plain Markdown (below in this module: results resolved,
    the page's own directives rendered the way a notebook can show them);
 2. jupytext reads the result as a MyST text notebook: prose cells stay Markdown, each
    `{code-cell}` becomes a code cell with its options as cell metadata;
@@ -19,20 +19,18 @@ Cell ids are fixed (cell-0, cell-1, ...) so the same chapter always gives the sa
 
 import json
 import re
-import sys
 import tomllib
 import warnings
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import jupytext
 import nbformat
 
-from tools import book_config
-from tools.chapter import Chapter
+from tools import book_config, directives, results
+from tools.chapter import MARKDOWN, Chapter, load_chapters, split_lines
 from tools.errors import UserError, UserErrors, read_text
 from tools.fingerprint import short
-from tools.myst_markdown import Context, convert
-from tools.tangle import load_chapters
 from tools.writer import Transaction
 
 FOLDER = Path("notebooks")
@@ -57,7 +55,7 @@ def notebook_text(root: Path, chapter: Chapter, notes: list[str] | None = None) 
         context.notes += [f"{chapter.rel}: jupytext: {w.message}" for w in caught]
     except Exception as error:  # jupytext's own reading of user text; say what it said, no traceback
         raise UserError(chapter.rel, 1, f"jupytext cannot read this chapter as a MyST notebook: "
-                        f"{type(error).__name__}: {str(error).splitlines()[0] if str(error) else ''}")
+                        f"{type(error).__name__}: {str(error).splitlines()[0] if str(error) else ''}") from None
     derived = {name for name, decl in chapter.files.items() if decl.base is not None}
     cells = setup_cells(root, chapter, book_config.published(root))
     for cell in notebook.cells:
@@ -84,7 +82,7 @@ def notebook_text(root: Path, chapter: Chapter, notes: list[str] | None = None) 
     try:
         nbformat.validate(notebook)
     except nbformat.ValidationError as error:
-        raise UserError(chapter.rel, 1, f"the notebook would not be valid: {error.message}")
+        raise UserError(chapter.rel, 1, f"the notebook would not be valid: {error.message}") from None
     return jupytext.writes(notebook, fmt="ipynb")
 
 
@@ -140,7 +138,7 @@ def runtime_packages(root: Path) -> list[str]:
     try:
         project = tomllib.loads(read_text(path, "pyproject.toml")).get("project", {})
     except tomllib.TOMLDecodeError as error:
-        raise UserError("pyproject.toml", None, f"not valid TOML: {error}")
+        raise UserError("pyproject.toml", None, f"not valid TOML: {error}") from None
     return [r for r in project.get("dependencies", []) if _distribution(r) not in BOOK_ONLY]
 
 
@@ -163,9 +161,9 @@ def generated_notebooks(root: Path) -> dict[Path, str]:
     return found
 
 
-def notebooks(root: Path, check: bool = False) -> int:
-    """Write (or, with check, compare) every chapter's notebook; a generated notebook no chapter makes
-    any more is an orphan: --check names it, a write removes it."""
+def plan(root: Path) -> tuple[Transaction, list[Path], list[str]]:
+    """(every chapter's notebook as a planned write, generated notebooks no chapter makes any more,
+    notes on what had no notebook form). Writes nothing; the CLI reports, commits and removes orphans."""
     root = root.resolve()
     transaction, errors, notes = Transaction(root), [], []
     for chapter in load_chapters(root):
@@ -177,24 +175,199 @@ def notebooks(root: Path, check: bool = False) -> int:
             errors.append(error)
     if errors:
         raise UserErrors(errors)
-    for note in notes:
-        print(f"note: {note}")
-    changed = transaction.changes()
     orphans = [p for p in generated_notebooks(root) if p not in transaction.planned]
-    if check:
-        for path in changed:
-            print(f"stale: {path.relative_to(root).as_posix()}", file=sys.stderr)
-        for path in orphans:
-            print(f"stale: {path.relative_to(root).as_posix()} (no chapter makes it any more)", file=sys.stderr)
-        if changed or orphans:
-            print(f"notebooks --check: {len(changed) + len(orphans)} notebook(s) stale; "
-                  "fix: python -m tools notebooks", file=sys.stderr)
-            return 1
-        print(f"notebooks --check: {len(transaction.planned)} notebook(s) up to date")
-        return 0
-    for path in transaction.commit():
-        print(f"wrote: {path.relative_to(root).as_posix()}")
-    for path in orphans:
-        path.unlink()
-        print(f"removed: {path.relative_to(root).as_posix()} (no chapter makes it any more)")
-    return 0
+    return transaction, orphans, notes
+
+
+STALE = f" *({results.STALE_NOTE})*"  # how a notebook marks a stale value
+MYST_ONLY_LINE = re.compile(r"^\s*(\([^()\s]+\)=|%.*)\s*$")  # `(target)=` labels and `% comments`
+ADMONITIONS = {"note", "tip", "hint", "important", "warning", "caution", "attention", "danger", "error",
+               "seealso", "admonition", "margin", "sidebar", "topic", "epigraph", "pull-quote"}
+DROPDOWNS = {"dropdown", "toggle", "details"}
+LITERAL_ROLES = {"code", "file", "command", "samp", "literal", "kbd", "program", "envvar", "option"}
+
+
+@dataclass
+class Context:
+    root: Path
+    chapter: Chapter
+    tiers: list[str]
+    notes: list[str] = field(default_factory=list)  # what had no notebook form, for the command's output
+    stale_cache: dict = field(default_factory=dict)  # {(slug, run): stale?} for results.resolve
+
+
+def convert(text: str, context: Context, first_line: int = 1) -> str:
+    """MyST text (whose line 1 is chapter line `first_line`) -> notebook Markdown."""
+    lines = split_lines(text)
+    found, verbatim = directives.blocks(text, first_line)
+    replaced: dict[int, tuple[int, str]] = {  # start line -> (end line, replacement)
+        block.token.map[0]: (block.token.map[1], _directive(block.name, block.argument, block.token, context,
+                                                            block.line))
+        for block in found}
+    out, index = [], 0
+    while index < len(lines):
+        if index in replaced:
+            end, replacement = replaced[index]
+            if replacement.strip():  # its own block, with one blank line before and after
+                if not _ends_blank(out):
+                    out.append("\n")
+                out.append(replacement.strip() + "\n\n")
+            index = end
+            while _ends_blank(out) and index < len(lines) and not lines[index].strip():
+                index += 1  # the blank line is there already
+            continue
+        span = next(((start, end) for start, end in verbatim if start <= index < end), None)
+        if span:
+            out.extend(lines[index:span[1]])
+            index = span[1]
+            continue
+        line = lines[index]
+        if not MYST_ONLY_LINE.match(line):
+            out.append(_roles(line, context, first_line + index))
+        index += 1
+    return "".join(out)
+
+
+def _ends_blank(out: list[str]) -> bool:
+    return not out or out[-1].endswith("\n\n") or not out[-1].strip()
+
+
+def _roles(line: str, context: Context, number: int) -> str:
+    def replace(match):
+        name, text = match["name"], match["text"]
+        if name == "result":
+            return _value(text, context, number)
+        if name == "math":
+            return f"${text}$"
+        if name in LITERAL_ROLES:
+            return f"`{text}`"
+        title = re.match(r"^(?P<title>.+?)\s*<[^<>]+>$", text)  # {ref}`the title <target>`
+        return title["title"] if title else text
+    return directives.ROLE.sub(replace, line)
+
+
+def _value(ref_text: str, context: Context, number: int) -> str:
+    try:
+        value, stale = results.resolve(context.root, context.chapter.slug, ref_text, context.stale_cache)
+    except results.MissingResult as error:
+        raise UserError(context.chapter.rel, number, f"missing result {ref_text!r}: {error}") from None
+    return value + (STALE if stale else "")
+
+
+def _parse(name: str, argument: str, token, context: Context, number: int, strict: bool):
+    return directives.read(name, argument, token.content, context.chapter.rel, number, strict)
+
+
+def _directive(name: str, argument: str, token, context: Context, number: int) -> str:
+    if name in directives.SPECS:
+        parsed, body_line = _parse(name, argument, token, context, number, strict=True)
+        return RENDERERS[name](parsed.options, parsed.body, context, number, body_line)
+    parsed, body_line = _parse(name, argument, token, context, number, strict=False)
+    body = convert("\n".join(parsed.body) + "\n", context, body_line) if parsed.body else ""
+    title = " ".join(parsed.arguments).strip()
+    if name in ADMONITIONS:
+        heading = f"**{name.capitalize()}**" if name != "admonition" else f"**{title}**"
+        if title and name != "admonition":
+            heading += f" · {title}"
+        return _quote(heading + "\n\n" + body)
+    if name in DROPDOWNS:
+        return f"<details><summary>{title or 'Details'}</summary>\n\n{body.strip()}\n\n</details>"
+    if name == "math":
+        return "$$\n" + "\n".join(parsed.body).strip() + "\n$$"
+    context.notes.append(f"{context.chapter.rel}:{number}: {{{name}}} has no notebook form; the notebook says so")
+    return f"*(On the book's web page a `{name}` element stands here; it has no notebook form.)*"
+
+
+def _quote(markdown: str) -> str:
+    return "".join(f"> {line}".rstrip() + "\n" for line in markdown.strip().split("\n"))
+
+
+def _cell(text: str) -> str:
+    return text.replace("|", "\\|").replace("\n", " ")
+
+
+def _results_table(options, body, context, number, body_line) -> str:
+    try:
+        runs, header, rows = directives.table_plan(options, body)
+    except directives.DirectiveProblem as problem:
+        line = number if problem.offset is None else body_line + problem.offset
+        raise UserError(context.chapter.rel, line, problem.message) from None
+    table = ["| | " + " | ".join(map(_cell, header)) + " |", "|---" * (len(header) + 1) + "|"]
+    for offset, label, key in rows:
+        values = [_value(f"{run}/{key}", context, body_line + offset) for run in runs]
+        table.append(f"| {_cell(label)} | " + " | ".join(map(_cell, values)) + " |")
+    return "\n".join(table)
+
+
+def _wallclock(options, body, context, number, body_line) -> str:
+    run, tiers = directives.wallclock_plan(options, context.tiers)
+    try:
+        rows = results.read_wallclock(context.root)
+    except UserError as error:
+        raise UserError(context.chapter.rel, number, str(error)) from None
+    entries = [f"- **{tier}**: {results.wallclock_entry(rows, context.chapter.slug or '', run, tier)[0]}"
+               for tier in tiers]
+    return "Wall-clock (from `results/wallclock.csv`):\n\n" + "\n".join(entries)
+
+
+def _exercise_card(options, body, context, number, body_line) -> str:
+    missing = directives.exercise_missing(options)
+    if missing:
+        raise UserError(context.chapter.rel, number, f"exercise-card: missing {', '.join(missing)}")
+    head = f"**{options['title']}** · " if options.get("title") else ""
+    parts = [f"{head}*{options['kind']}* · {options['time']}", f"**Objective:** {options['objective']}"]
+    if body:
+        parts.append(convert("\n".join(body) + "\n", context, body_line).strip())
+    for label, key in (("Run", "run"), ("Check", "check")):
+        parts.append(f"**{label}:**\n\n```bash\n{options[key]}\n```")
+    return _quote("\n\n".join(parts))
+
+
+def _predict(options, body, context, number, body_line) -> str:
+    split = directives.predict_split(body)
+    choices_text = "\n".join(body[:split]) + "\n"
+    items = _first_bullet_list_items(choices_text)
+    if not items:
+        raise UserError(context.chapter.rel, number, "predict: list the options as a bullet list before `+++`")
+    labels = directives.predict_labels(len(items))
+    answer = None
+    if "answer-from" in options:
+        answer = _value(options["answer-from"], context, number).removesuffix(STALE)
+    elif "answer" in options:
+        answer = options["answer"]
+    problem = directives.predict_problem(options, answer, labels)
+    if problem:
+        raise UserError(context.chapter.rel, number, problem)
+    choice_lines = split_lines(choices_text)
+    for label, item in zip(labels, items, strict=False):  # "- text" -> "- **A.** text"
+        first = item.map[0]
+        choice_lines[first] = re.sub(r"^(\s*[-*+]\s+)", rf"\g<1>**{label}.** ", choice_lines[first], count=1)
+    choices = convert("".join(choice_lines), context, body_line).strip()
+    reveal = convert("\n".join(body[split + 1:]) + "\n", context, body_line + split + 1).strip()
+    return ("**Predict, then commit:** pick the outcome you expect, then open the measured answer.\n\n"
+            f"{choices}\n\n<details><summary>Reveal the measured answer</summary>\n\n"
+            f"**Measured answer: {answer}**\n\n{reveal}\n\n</details>")
+
+
+def _first_bullet_list_items(text: str) -> list:
+    """The item tokens of the first top-level bullet list (what the page takes as the options)."""
+    tokens = MARKDOWN.parse(text)
+    start = next((i for i, t in enumerate(tokens) if t.type == "bullet_list_open" and t.level == 0), None)
+    if start is None:
+        return []
+    end = next(i for i in range(start, len(tokens)) if tokens[i].type == "bullet_list_close" and tokens[i].level == 0)
+    return [t for t in tokens[start:end] if t.type == "list_item_open" and t.level == 1]
+
+
+def _colophon(options, body, context, number, body_line) -> str:
+    entries = "\n".join(f"- `{region.id}` {short(region.digest)}" for region in context.chapter.regions.values())
+    return ("**Colophon** · each code cell that starts with a region id is that region of a tangled file; "
+            "these are their sha256 fingerprints, as on the page:\n\n" + entries)
+
+
+def _colab(options, body, context, number, body_line) -> str:
+    return ""  # the reader is in the notebook already
+
+
+RENDERERS = {"results-table": _results_table, "wallclock": _wallclock, "exercise-card": _exercise_card,
+             "predict": _predict, "colophon": _colophon, "colab": _colab}

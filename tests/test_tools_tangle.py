@@ -1,4 +1,4 @@
-"""tangle and stitch (SPEC §4): atomic, only changed files, --check, round trips, conflicts refused."""
+"""tangle and stitch: atomic, only changed files, --check, round trips, conflicts refused."""
 
 import shutil
 import subprocess
@@ -9,23 +9,14 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from tools import tangled
 from tools.chapter import parse_chapter
 from tools.cli import main
 from tools.errors import UserError
-from tools.stitch import stitch
-from tools.tangle import planned_files
+from tools.tangle import parse_tangled, planned_files, stitch
 
-FIXTURE = Path(__file__).parent / "fixtures" / "minirepo"
 HELLO = "curriculum/demo/hello.py"
 EX1 = "curriculum/demo/exercises/ex1_replace_model.py"
 EX2 = "curriculum/demo/exercises/ex2_add_report.py"
-
-
-@pytest.fixture
-def repo(tmp_path) -> Path:
-    shutil.copytree(FIXTURE, tmp_path / "repo")
-    return tmp_path / "repo"
 
 
 def run(repo: Path, *args: str) -> int:
@@ -220,15 +211,15 @@ region_text = st.lists(code_line, min_size=1, max_size=6).map(lambda ls: "\n".jo
 @settings(max_examples=60, deadline=None, database=None,  # nothing written into the checkout
           suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(new_model=region_text, new_main=region_text)
-def test_tangle_of_stitch_reproduces_the_edited_file(repo, new_model, new_main):
+def test_tangle_of_stitch_reproduces_the_edited_file(repo, new_model, new_main, minirepo):
     """Edit two regions of a tangled file arbitrarily; stitch; tangling again gives the same code."""
     from tools.fingerprint import normalize
 
     if not normalize(new_model) or not normalize(new_main):
         return  # an emptied region is not a region
     shutil.rmtree(repo)
-    shutil.copytree(FIXTURE, repo)
-    parsed = tangled.parse((repo / HELLO).read_text(), HELLO)
+    shutil.copytree(minirepo, repo)
+    parsed = parse_tangled((repo / HELLO).read_text(), HELLO)
     texts = {r.id: r.text for r in parsed.regions}
     texts["hello.py#model"], texts["hello.py#main"] = new_model, new_main
     lines = [(repo / HELLO).read_text().splitlines()[0]]
@@ -239,9 +230,9 @@ def test_tangle_of_stitch_reproduces_the_edited_file(repo, new_model, new_main):
         stitch(repo, repo / HELLO)
     except UserError as error:  # text that would break the chapter's fence is refused, not merged
         assert "cannot be stored" in error.message or "marker" in error.message
-        assert (repo / "chapters" / "demo.md").read_text() == (FIXTURE / "chapters" / "demo.md").read_text()
+        assert (repo / "chapters" / "demo.md").read_text() == (minirepo / "chapters" / "demo.md").read_text()
         return
-    after = tangled.parse((repo / HELLO).read_text(), HELLO)
+    after = parse_tangled((repo / HELLO).read_text(), HELLO)
     assert {r.id: r.text for r in after.regions} == {k: normalize(v) for k, v in texts.items()}
     assert not any(r.edited for r in after.regions)
     assert planned_files(chapter_of(repo))[HELLO] == (repo / HELLO).read_text()
