@@ -41,6 +41,7 @@ def check(root: Path, html_dir: Path | None = None) -> tuple[list[str], list[str
         failures += stale
         notes += chapter_notes
         failures += check_references(root, chapter)
+        failures += check_claims(root, chapter)
     failures += check_orphans(root, chapters)
     failures += check_notebooks(root)
     if html_dir is None:
@@ -185,6 +186,28 @@ def check_notebooks(root: Path) -> list[str]:
              f"the chapter or results changed); {fix}" for path in transaction.changes()]
             + [f"{path.relative_to(root).as_posix()}: a generated notebook no chapter makes any more; {fix}"
                for path in orphans])
+
+
+def check_claims(root: Path, chapter: Chapter) -> list[str]:
+    """6. claims: every claim block's condition holds over the committed results."""
+    from tools.claims import ClaimError
+
+    failures, stale_cache = [], {}
+    try:
+        found = list(directives.claims("".join(chapter.lines), chapter.rel))
+    except UserError as error:
+        return [str(error)]
+    for line, condition, sentence in found:
+        try:
+            holds, values, _ = results.claim_holds(root, chapter.slug, condition, stale_cache)
+        except (results.MissingResult, ClaimError) as error:
+            failures.append(f"{chapter.rel}:{line}: claim {sentence!r}: {error}")
+            continue
+        if not holds:
+            shown = ", ".join(f"{ref} = {value}" for ref, value in values.items())
+            failures.append(f"{chapter.rel}:{line}: claim does not hold: {sentence!r} needs {condition}, "
+                            f"but {shown}; fix: change the sentence to what the runs measured")
+    return failures
 
 
 def check_references(root: Path, chapter: Chapter) -> list[str]:

@@ -28,9 +28,16 @@ EXERCISE_CARD = {"kind": directives.unchanged_required, "title": directives.unch
 EXERCISE_REQUIRED = ("kind", "objective", "run", "check", "time")
 PREDICT = {"answer": directives.unchanged, "answer-from": directives.unchanged}
 PREDICT_SEPARATOR = "+++"  # options above it, the revealed answer below
+CLAIM = {"holds": directives.unchanged_required}
+PLOT = {"runs": directives.unchanged, "labels": directives.unchanged, "bins": directives.unchanged,
+        "x": directives.unchanged, "series": directives.unchanged, "trials": directives.unchanged,
+        "alt": directives.unchanged_required}
+PLOT_KINDS = ("loss-curves", "success-by-distance", "success-by-shove")
 
-# name -> (option spec, takes content)
+# name -> (option spec, takes content[, required arguments])
 SPECS = {
+    "claim": (CLAIM, True),
+    "plot": (PLOT, True, 1),
     "results-table": (RESULTS_TABLE, True),
     "wallclock": (WALLCLOCK, False),
     "exercise-card": (EXERCISE_CARD, True),
@@ -42,9 +49,10 @@ SPECS = {
 
 def directive_class(name: str) -> type[Directive]:
     """A bare docutils Directive with NAME's option spec: what myst-parser needs to parse NAME's text."""
-    option_spec, has_content = SPECS[name]
+    option_spec, has_content, *arguments = SPECS[name]
     return type(f"Spec_{name.replace('-', '_')}", (Directive,), {"option_spec": option_spec or None,
-                                                                 "has_content": has_content})
+                                                                 "has_content": has_content,
+                                                                 "required_arguments": sum(arguments)})
 
 
 class DirectiveProblem(Exception):
@@ -73,6 +81,52 @@ def table_plan(options: dict, content: list[str]) -> tuple[list[str], list[str],
         label, key = (part.strip() for part in line.split("=", 1))
         rows.append((offset, label, key))
     return runs, header, rows
+
+
+def claim_plan(options: dict, content: list[str]) -> tuple[str, str]:
+    """claim: (condition, sentence). The sentence is the content; the condition `:holds:`."""
+    sentence = " ".join(line.strip() for line in content if line.strip())
+    if not options.get("holds") or not sentence:
+        raise DirectiveProblem("claim: give the condition as `:holds:` and the sentence as content")
+    return options["holds"], sentence
+
+
+@dataclass
+class PlotPlan:
+    kind: str
+    runs: list[str]
+    labels: list[str]
+    options: dict
+
+
+def plot_plan(arguments: list[str], options: dict) -> PlotPlan:
+    """plot: which kind, which runs (one series each), their labels; raises DirectiveProblem."""
+    kind = arguments[0] if arguments else ""
+    if kind not in PLOT_KINDS:
+        raise DirectiveProblem(f"plot: kind {kind!r} is not one of {', '.join(PLOT_KINDS)}")
+    runs = (options.get("runs") or "").split()
+    series = (options.get("series") or "").split()
+    labels = [label.strip() for label in options["labels"].split(",")] if options.get("labels") else None
+    wanted = series if kind == "success-by-shove" else runs
+    if not wanted or (kind == "success-by-shove" and len(runs) != 1):
+        raise DirectiveProblem("plot: give `:runs:` (success-by-shove: one run and its `:series:` keys)")
+    if labels is not None and len(labels) != len(wanted):
+        raise DirectiveProblem(f"plot: {len(wanted)} series but {len(labels)} `:labels:`")
+    return PlotPlan(kind, runs, labels or wanted, options)
+
+
+def claims(text: str, rel: str, first_line: int = 1) -> Iterator[tuple[int, str, str]]:
+    """(chapter line, condition, sentence) of every top-level claim block of a MyST text."""
+    found, _ = blocks(text, first_line)
+    for block in found:
+        if block.name != "claim":
+            continue
+        parsed, _ = read(block.name, block.argument, block.token.content, rel, block.line, True)
+        try:
+            condition, sentence = claim_plan(parsed.options, parsed.body)
+        except DirectiveProblem as problem:
+            raise UserError(rel, block.line, problem.message) from None
+        yield block.line, condition, sentence
 
 
 def wallclock_plan(options: dict, default_tiers: list[str]) -> tuple[str, list[str]]:

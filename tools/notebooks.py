@@ -261,7 +261,8 @@ def _parse(name: str, argument: str, token, context: Context, number: int, stric
 def _directive(name: str, argument: str, token, context: Context, number: int) -> str:
     if name in directives.SPECS:
         parsed, body_line = _parse(name, argument, token, context, number, strict=True)
-        return RENDERERS[name](parsed.options, parsed.body, context, number, body_line)
+        options = {**parsed.options, "_arguments": parsed.arguments}  # plot: its kind
+        return RENDERERS[name](options, parsed.body, context, number, body_line)
     parsed, body_line = _parse(name, argument, token, context, number, strict=False)
     body = convert("\n".join(parsed.body) + "\n", context, body_line) if parsed.body else ""
     title = " ".join(parsed.arguments).strip()
@@ -365,9 +366,39 @@ def _colophon(options, body, context, number, body_line) -> str:
             "these are their sha256 fingerprints, as on the page:\n\n" + entries)
 
 
+def _claim(options, body, context, number, body_line) -> str:
+    try:
+        condition, _ = directives.claim_plan(options, body)
+        holds, _, stale = results.claim_holds(context.root, context.chapter.slug, condition, context.stale_cache)
+    except (directives.DirectiveProblem, results.MissingResult, ValueError) as error:
+        raise UserError(context.chapter.rel, number, f"claim: {error}") from None
+    if not holds:
+        raise UserError(context.chapter.rel, number, f"claim does not hold over the committed results: {condition}")
+    sentence = convert("\n".join(body) + "\n", context, body_line).strip()
+    return f"{sentence} *(✓ checked against the committed runs)*" + (STALE if stale else "")
+
+
+def _plot(options, body, context, number, body_line) -> str:
+    """The same SVG as the page, as an image in the Markdown cell, then its caption."""
+    import base64
+
+    from tools import plots
+
+    try:
+        plan = directives.plot_plan(options.get("_arguments", []), options)
+        svg, stale = plots.from_results(context.root, context.chapter.slug, plan, context.stale_cache)
+    except (directives.DirectiveProblem, results.MissingResult, KeyError, TypeError, ValueError) as error:
+        raise UserError(context.chapter.rel, number, f"plot: {error}") from None
+    data = base64.b64encode(svg.encode()).decode()
+    caption = convert("\n".join(body) + "\n", context, body_line).strip()
+    alt = options["alt"].replace('"', "&quot;")
+    return (f'<img alt="{alt}" src="data:image/svg+xml;base64,{data}"/>\n\n{caption}'
+            + (STALE if stale else ""))
+
+
 def _colab(options, body, context, number, body_line) -> str:
     return ""  # the reader is in the notebook already
 
 
 RENDERERS = {"results-table": _results_table, "wallclock": _wallclock, "exercise-card": _exercise_card,
-             "predict": _predict, "colophon": _colophon, "colab": _colab}
+             "predict": _predict, "colophon": _colophon, "colab": _colab, "claim": _claim, "plot": _plot}

@@ -105,3 +105,37 @@ def success_by_shove(series: list[tuple[str, list[float], list[int], list[int]]]
     axes.set_ylim(0, 1)
     axes.legend(frameon=False, fontsize=8)
     return _svg(figure)
+
+
+def from_results(root, slug: str | None, plan, stale_cache: dict | None = None) -> tuple[str, bool]:
+    """(SVG, is any of its runs stale) for a `{plot}` directive's plan (directives.PlotPlan).
+
+    Raises results.MissingResult naming the first value that does not resolve.
+    """
+    from tools import results
+
+    def get(run: str, key: str):
+        return results.lookup(root, slug, results.Ref.parse(f"{run}/{key}"))
+
+    cache = {} if stale_cache is None else stale_cache
+    stale = False
+    for run in plan.runs:  # a run may be another result set's: SLUG/RUN
+        ref = results.Ref.parse(f"{run}/metrics")
+        where = (ref.slug or slug, ref.run)
+        if where not in cache:
+            cache[where] = results.run_is_stale(root, *where)
+        stale = stale or cache[where]
+    pairs = list(zip(plan.labels, plan.runs, strict=False))
+    if plan.kind == "loss-curves":
+        series = [(label, get(run, "loss_curve.train"), get(run, "loss_curve.val")) for label, run in pairs]
+        return loss_curves(series, stale=stale), stale
+    if plan.kind == "success-by-distance":
+        bins = [float(edge) for edge in (plan.options.get("bins") or "0 0.06 0.12 0.18 0.3").split()]
+        series = [(label, get(run, "episodes")) for label, run in pairs]
+        return success_by_distance(series, bins, stale=stale), stale
+    run = plan.runs[0]  # success-by-shove: one run, one series per key under it
+    deltas = get(run, plan.options.get("x") or "deltas")
+    trials = get(run, plan.options.get("trials") or "eval_episodes")
+    series = [(label, deltas, get(run, f"{key}.successes"), [trials] * len(deltas))
+              for label, key in zip(plan.labels, plan.options["series"].split(), strict=True)]
+    return success_by_shove(series, stale=stale), stale

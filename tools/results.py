@@ -11,10 +11,15 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
+from tools.claims import wilson_interval
 from tools.errors import UserError, read_text
 from tools.fingerprint import artifact_fingerprint, file_fingerprint, semantic_fingerprint
 
-REF = re.compile(r"^(?P<run>[A-Za-z0-9_.\-]+)/(?P<key>[A-Za-z0-9_.\-]+)(?::(?P<fmt>[^:]*))?$")
+# [SLUG/]RUN/KEY[:FORMAT]: SLUG names another chapter's (or result set's) results/<slug>/.
+REF = re.compile(r"^(?:(?P<slug>[A-Za-z0-9_.\-]+)/)?(?P<run>[A-Za-z0-9_.\-]+)/(?P<key>[A-Za-z0-9_.\-]+)"
+                 r"(?::(?P<fmt>[^:]*))?$")
+# FORMAT `wilson(N_KEY)`: the value is a success count out of the run's N_KEY independent trials.
+WILSON = re.compile(r"^wilson\((?P<trials>[A-Za-z0-9_.\-]+)\)$")
 WALLCLOCK_COLUMNS = ["chapter", "run", "tier", "status", "minutes", "machine", "date"]
 
 
@@ -27,13 +32,14 @@ class Ref:
     run: str
     key: str
     fmt: str | None
+    slug: str | None = None  # None: the chapter's own results
 
     @classmethod
     def parse(cls, text: str) -> "Ref":
         match = REF.match(text.strip())
         if not match:
-            raise MissingResult(f"bad result reference {text!r}: expected RUN/KEY or RUN/KEY:FORMAT")
-        return cls(match["run"], match["key"], match["fmt"] or None)
+            raise MissingResult(f"bad result reference {text!r}: expected [SLUG/]RUN/KEY[:FORMAT]")
+        return cls(match["run"], match["key"], match["fmt"] or None, match["slug"])
 
 
 def metrics_path(root: Path, slug: str, run: str) -> Path:
@@ -41,6 +47,7 @@ def metrics_path(root: Path, slug: str, run: str) -> Path:
 
 
 def lookup(root: Path, slug: str | None, ref: Ref):
+    slug = ref.slug or slug
     if not slug:
         raise MissingResult("the chapter declares no zero2robot.slug, so it has no results/")
     path = metrics_path(root, slug, ref.run)
@@ -71,11 +78,28 @@ def resolve(root: Path, slug: str | None, ref_text: str, stale_cache: dict | Non
     stale_cache (optional, {(slug, run): bool}) saves re-hashing a run's code for each of its values.
     """
     ref = Ref.parse(ref_text)
-    text = render(lookup(root, slug, ref), ref.fmt)
+    wilson = WILSON.match(ref.fmt or "")
+    if wilson:
+        trials = lookup(root, slug, Ref(ref.run, wilson["trials"], None, ref.slug))
+        text = render_interval(lookup(root, slug, ref), trials, ref_text)
+    else:
+        text = render(lookup(root, slug, ref), ref.fmt)
     cache = {} if stale_cache is None else stale_cache
-    if (slug, ref.run) not in cache:
-        cache[(slug, ref.run)] = run_is_stale(root, slug, ref.run)
-    return text, cache[(slug, ref.run)]
+    key = (ref.slug or slug, ref.run)
+    if key not in cache:
+        cache[key] = run_is_stale(root, *key)
+    return text, cache[key]
+
+
+def render_interval(successes, trials, ref_text: str) -> str:
+    """`31/50 = 62% (95% CI 48–74%)`: a success count with its Wilson score interval."""
+    if not all(isinstance(v, int) and not isinstance(v, bool) for v in (successes, trials)):
+        raise MissingResult(f"{ref_text}: wilson(...) needs whole counts, got {successes!r} of {trials!r}")
+    try:
+        low, high = wilson_interval(successes, trials)
+    except ValueError as error:
+        raise MissingResult(f"{ref_text}: {error}") from None
+    return f"{successes}/{trials} = {successes / trials:.0%} (95% CI {low:.0%}–{high:.0%})"
 
 
 def render(value, fmt: str | None) -> str:
@@ -198,3 +222,28 @@ def wallclock_entry(rows: list[dict], slug: str, run: str, tier: str) -> tuple[s
         if (row["chapter"], row["run"], row["tier"]) == (slug, run, tier) and row["status"] == "measured":
             return f"~{float(row['minutes']):.1f} min (measured)", "measured"
     return "not yet measured — pending", "pending"
+
+
+def claim_holds(root: Path, slug: str | None, condition: str,
+                stale_cache: dict | None = None) -> tuple[bool, dict, bool]:
+    """(does a claim's condition hold, the values it read, is any of their runs stale).
+
+    Raises MissingResult for a reference that does not resolve, claims.ClaimError for a
+    condition outside the claim language.
+    """
+    from tools import claims
+
+    cache = {} if stale_cache is None else stale_cache
+    stale = False
+
+    def value(ref_text: str):
+        nonlocal stale
+        ref = Ref.parse(ref_text)
+        key = (ref.slug or slug, ref.run)
+        if key not in cache:
+            cache[key] = run_is_stale(root, *key)
+        stale = stale or cache[key]
+        return lookup(root, slug, ref)
+
+    holds, values = claims.evaluate(condition, value)
+    return holds, values, stale

@@ -141,9 +141,9 @@ def _value(env, ref_text: str, lineno: int | None) -> tuple[str, bool] | None:
     except results.MissingResult as error:
         _build_error(env, f"missing result {ref_text!r}: {error}", lineno)
         return None
-    run = results.Ref.parse(ref_text).run
+    ref = results.Ref.parse(ref_text)
     for name in ("metrics.json", "provenance.json"):  # rebuild the page when its run's results change
-        path = root / "results" / slug / run / name
+        path = root / "results" / (ref.slug or slug) / ref.run / name
         if path.is_file():
             env.note_dependency(str(path))
     return value, stale
@@ -314,6 +314,74 @@ class Predict(SphinxDirective):
         return [box]
 
 
+class Claim(SphinxDirective):
+    """A sentence the results must bear out: rendered with a mark saying it is checked, and a
+    build error when its `:holds:` condition is false over the committed results."""
+
+    has_content = True
+    option_spec = directives.CLAIM
+
+    def run(self):
+        try:
+            condition, _ = directives.claim_plan(self.options, list(self.content))
+            holds, values, stale = results.claim_holds(_root(self.env), _slug(self.env, self.env.docname),
+                                                       condition, self.env.app.__dict__.setdefault("_z2r_stale", {}))
+        except (directives.DirectiveProblem, results.MissingResult, ValueError) as error:
+            _build_error(self.env, f"claim: {error}", self.lineno)
+            return []
+        if not holds:
+            _build_error(self.env, f"claim does not hold over the committed results: {condition} with "
+                         f"{values}; change the sentence to what was measured", self.lineno)
+        paragraphs = self.parse_content_to_nodes()
+        shown = ", ".join(f"{ref} = {value}" for ref, value in values.items())
+        mark = nodes.inline("", "✓ checked against the committed runs" if holds else "✗ does not hold",
+                            classes=["z2r-claim-mark"] + ([] if holds else ["z2r-missing"]))
+        mark["title"] = f"{condition} · {shown}"  # hover: what was checked, with the values
+        target = paragraphs[-1] if paragraphs and isinstance(paragraphs[-1], nodes.paragraph) else None
+        if target is None:
+            target = nodes.paragraph()
+            paragraphs.append(target)
+        target += nodes.Text(" ")
+        target += mark
+        if stale:
+            target += nodes.inline("", f" ({results.STALE_NOTE})", classes=["z2r-stale"])
+        box = nodes.container(classes=["z2r-claim"])
+        box += paragraphs
+        return [box]
+
+
+class Plot(SphinxDirective):
+    """A figure drawn from results/ at build time (matplotlib SVG, inline), with its caption."""
+
+    has_content = True
+    required_arguments = 1
+    option_spec = directives.PLOT
+
+    def run(self):
+        from tools import plots  # matplotlib loads only for pages with plots
+
+        root, slug = _root(self.env), _slug(self.env, self.env.docname)
+        try:
+            plan = directives.plot_plan(self.arguments, self.options)
+            svg, stale = plots.from_results(root, slug, plan, self.env.app.__dict__.setdefault("_z2r_stale", {}))
+        except (directives.DirectiveProblem, results.MissingResult, KeyError, TypeError, ValueError) as error:
+            _build_error(self.env, f"plot: {error}", self.lineno)
+            return []
+        for run in plan.runs:
+            ref = results.Ref.parse(f"{run}/metrics")
+            self.env.note_dependency(str(root / "results" / (ref.slug or slug) / ref.run / "metrics.json"))
+        svg = svg[svg.index("<svg"):]  # inline: drop the XML prolog and doctype
+        alt = html.escape(self.options["alt"], quote=True)
+        svg = svg.replace("<svg ", f'<svg role="img" aria-label="{alt}" ', 1)
+        figure = nodes.container(classes=["z2r-plot"] + (["z2r-plot-stale"] if stale else []))
+        figure += nodes.raw("", svg, format="html")
+        caption = self.parse_content_to_nodes()
+        if stale:
+            caption.append(nodes.paragraph("", f"({results.STALE_NOTE})", classes=["z2r-stale"]))
+        figure += nodes.container("", *caption, classes=["z2r-plot-caption"])
+        return [figure]
+
+
 class Colab(SphinxDirective):
     """"Open in Colab" for this chapter's notebooks/<slug>.ipynb: a link once the repository is
     published (book config `zero2robot_published_repo`), a "soon" badge with no link until then."""
@@ -374,6 +442,8 @@ def setup(app):
     app.add_directive("exercise-card", ExerciseCard)
     app.add_directive("predict", Predict)
     app.add_directive("colab", Colab)
+    app.add_directive("claim", Claim)
+    app.add_directive("plot", Plot)
     app.add_role("result", result_role)
     app.connect("builder-inited", _add_static)
     app.connect("build-finished", _fail_on_missing)

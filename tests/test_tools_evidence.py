@@ -1,0 +1,111 @@
+"""Evidence on the page: claim blocks, Wilson intervals, other result sets, and plots.
+
+Run against the real chapter and its committed results, and against a copy of the fixture
+repo built with jupyter-book for the page side.
+"""
+
+import json
+import sys
+from pathlib import Path
+
+import pytest
+
+from tools import check, directives, plots, results
+from tools.chapter import parse_chapter
+from tools.claims import references, wilson_interval
+
+REPO = Path(__file__).resolve().parents[1]
+CHAPTER = REPO / "chapters" / "phase1_imitation" / "ch1.1_bc.md"
+sys.path.insert(0, str(Path(__file__).parent))  # the fixture-site helpers of test_book_fixture
+
+
+def metrics(run: str) -> dict:
+    return json.loads((REPO / "results" / "ch1.1-bc" / run / "metrics.json").read_text())
+
+
+def test_every_claim_of_the_chapter_holds_over_the_committed_results():
+    chapter = parse_chapter(CHAPTER, REPO)
+    assert list(directives.claims("".join(chapter.lines), chapter.rel)), "the chapter makes no claim"
+    assert check.check_claims(REPO, chapter) == []
+
+
+def test_a_falsified_claim_fails_the_check_naming_its_sentence_and_values(tmp_path):
+    chapter = parse_chapter(CHAPTER, REPO)
+    line, condition, sentence = next(directives.claims("".join(chapter.lines), chapter.rel))
+    flipped = condition.replace(">", "<=", 1)
+    assert flipped != condition
+    chapter.lines = [text.replace(condition, flipped) for text in chapter.lines]
+    failures = check.check_claims(REPO, chapter)
+    assert len(failures) == 1
+    assert failures[0].startswith(f"{chapter.rel}:{line}: claim does not hold: {sentence!r}")
+    assert all(f"{ref} = " in failures[0] for ref in references(condition))  # the values it read
+
+
+def test_a_claim_reading_a_missing_key_fails_the_check(tmp_path):
+    chapter = parse_chapter(CHAPTER, REPO)
+    _, condition, _ = next(directives.claims("".join(chapter.lines), chapter.rel))
+    chapter.lines = [text.replace(condition, "{default/no_such_key} > 0") for text in chapter.lines]
+    [failure] = check.check_claims(REPO, chapter)
+    assert "no key 'no_such_key'" in failure
+
+
+def test_a_wilson_format_renders_the_count_the_rate_and_its_interval():
+    m = metrics("break-full")
+    low, high = wilson_interval(m["successes"], m["eval_episodes"])
+    text, stale = results.resolve(REPO, "ch1.1-bc", "break-full/successes:wilson(eval_episodes)")
+    assert text == (f"{m['successes']}/{m['eval_episodes']} = {m['successes'] / m['eval_episodes']:.0%} "
+                    f"(95% CI {low:.0%}–{high:.0%})")
+    assert stale is False
+
+
+@pytest.mark.parametrize("ref, message", [
+    ("break-full/success_rate:wilson(eval_episodes)", "whole counts"),
+    ("break-full/successes:wilson(no_such_key)", "no key 'no_such_key'"),
+])
+def test_a_wilson_format_on_a_non_count_or_missing_trials_is_refused(ref, message):
+    with pytest.raises(results.MissingResult, match=message):
+        results.resolve(REPO, "ch1.1-bc", ref)
+
+
+def test_a_reference_can_name_another_result_set_by_its_slug():
+    own = results.resolve(REPO, "ch1.1-bc", "default/successes")
+    assert results.resolve(REPO, "some-other-chapter", "ch1.1-bc/default/successes") == own
+    with pytest.raises(results.MissingResult, match="results/no-such-slug/default"):
+        results.resolve(REPO, "ch1.1-bc", "no-such-slug/default/successes")
+
+
+def test_a_plot_from_results_is_the_same_svg_as_drawing_the_data_directly():
+    plan = directives.plot_plan(["success-by-distance"], {"runs": "break-full break-narrow",
+                                                          "bins": "0 0.1 0.3"})
+    svg, stale = plots.from_results(REPO, "ch1.1-bc", plan)
+    direct = plots.success_by_distance([("break-full", metrics("break-full")["episodes"]),
+                                        ("break-narrow", metrics("break-narrow")["episodes"])], [0, 0.1, 0.3])
+    assert (svg, stale) == (direct, False)
+
+
+@pytest.mark.parametrize("arguments, options, message", [
+    (["pie"], {"runs": "default"}, "not one of"),
+    (["loss-curves"], {}, "give `:runs:`"),
+    (["loss-curves"], {"runs": "a b", "labels": "only one"}, "2 series but 1"),
+])
+def test_a_plot_directive_used_wrongly_is_refused(arguments, options, message):
+    with pytest.raises(directives.DirectiveProblem, match=message):
+        directives.plot_plan(arguments, options)
+
+
+def test_on_the_page_a_claim_is_marked_checked_and_a_false_one_fails_the_build(tmp_path):
+    from test_book_fixture import build, make_site
+
+    root = make_site(tmp_path)
+    chapter = root / "chapters" / "demo.md"
+    text = chapter.read_text()
+    claim = (":::{claim}\n:holds: {default/success_rate} > 0.5\nThe demo run solves most starts.\n:::\n")
+    chapter.write_text(text + "\n" + claim)
+    done = build(root)
+    assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
+    page = next((root / "_build" / "html").rglob("demo.html")).read_text()
+    assert "The demo run solves most starts." in page and "✓ checked against the committed runs" in page
+    chapter.write_text(text + "\n" + claim.replace("> 0.5", "> 0.9"))
+    done = build(root)
+    assert done.returncode != 0
+    assert "claim does not hold over the committed results: {default/success_rate} > 0.9" in done.stdout + done.stderr
