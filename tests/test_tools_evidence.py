@@ -109,3 +109,22 @@ def test_on_the_page_a_claim_is_marked_checked_and_a_false_one_fails_the_build(t
     done = build(root)
     assert done.returncode != 0
     assert "claim does not hold over the committed results: {default/success_rate} > 0.9" in done.stdout + done.stderr
+
+
+def test_a_summary_over_runs_is_the_mean_and_sample_sd_of_their_values():
+    import statistics
+
+    runs = ["break-full", "break-narrow"]
+    rates = [metrics(r)["successes"] / metrics(r)["eval_episodes"] for r in runs]
+    text = results.across_runs(REPO, "ch1.1-bc", runs, "successes:wilson(eval_episodes)")
+    assert text == f"{statistics.mean(rates):.0%} ± {statistics.stdev(rates):.0%} (2 runs)"
+    losses = [metrics(r)["final_val_loss"] for r in runs]
+    assert results.across_runs(REPO, "ch1.1-bc", runs, "final_val_loss:.4f") == (
+        f"{statistics.mean(losses):.4f} ± {statistics.stdev(losses):.4f} (2 runs)")
+
+
+def test_a_summary_of_text_or_of_one_run_is_refused():
+    with pytest.raises(results.MissingResult, match="only numbers"):
+        results.across_runs(REPO, "ch1.1-bc", ["break-full", "break-narrow"], "normalize")
+    with pytest.raises(results.MissingResult, match="at least two runs"):
+        results.across_runs(REPO, "ch1.1-bc", ["break-full"], "successes")

@@ -20,7 +20,8 @@ from tools.errors import UserError
 DIRECTIVE = re.compile(r"^\{(?P<name>[A-Za-z0-9_:.\-]+)\}\s*(?P<argument>.*)$")  # a fence's info string
 ROLE = re.compile(r"(?<!`)\{(?P<name>[A-Za-z][A-Za-z0-9_:+.\-]*)\}`(?P<text>[^`]+)`")  # not inside inline code
 
-RESULTS_TABLE = {"runs": directives.unchanged_required, "header": directives.unchanged}
+RESULTS_TABLE = {"runs": directives.unchanged_required, "header": directives.unchanged,
+                 "summary": directives.unchanged}  # summary: a last column, mean ± sd over the runs
 WALLCLOCK = {"run": directives.unchanged, "tiers": directives.unchanged}
 EXERCISE_CARD = {"kind": directives.unchanged_required, "title": directives.unchanged,
                  "objective": directives.unchanged_required, "run": directives.unchanged_required,

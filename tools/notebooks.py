@@ -293,9 +293,16 @@ def _results_table(options, body, context, number, body_line) -> str:
     except directives.DirectiveProblem as problem:
         line = number if problem.offset is None else body_line + problem.offset
         raise UserError(context.chapter.rel, line, problem.message) from None
+    summary = options.get("summary")
+    header = header + ([summary] if summary else [])
     table = ["| | " + " | ".join(map(_cell, header)) + " |", "|---" * (len(header) + 1) + "|"]
     for offset, label, key in rows:
         values = [_value(f"{run}/{key}", context, body_line + offset) for run in runs]
+        if summary:
+            try:
+                values.append(results.across_runs(context.root, context.chapter.slug, runs, key))
+            except results.MissingResult as error:
+                raise UserError(context.chapter.rel, body_line + offset, f"results-table summary: {error}") from None
         table.append(f"| {_cell(label)} | " + " | ".join(map(_cell, values)) + " |")
     return "\n".join(table)
 

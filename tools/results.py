@@ -247,3 +247,29 @@ def claim_holds(root: Path, slug: str | None, condition: str,
 
     holds, values = claims.evaluate(condition, value)
     return holds, values, stale
+
+
+def across_runs(root: Path, slug: str | None, runs: list[str], key_fmt: str) -> str:
+    """A results-table summary cell: `mean ± sd (n runs)` of one row over its runs.
+
+    A `wilson(N)` row summarizes the rates; a row of numbers uses the row's own format.
+    Only for rows of numbers: anything else is a MissingResult.
+    """
+    import statistics
+
+    ref = Ref.parse(f"{runs[0]}/{key_fmt}")
+    wilson = WILSON.match(ref.fmt or "")
+    values = []
+    for run in runs:
+        run_ref = Ref.parse(f"{run}/{key_fmt}")
+        value = lookup(root, slug, run_ref)
+        if wilson:
+            value = value / lookup(root, slug, Ref(run_ref.run, wilson["trials"], None, run_ref.slug))
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise MissingResult(f"{run}/{ref.key} is {value!r}: only numbers have a mean")
+        values.append(value)
+    if len(values) < 2:
+        raise MissingResult("a summary over runs needs at least two runs")
+    fmt = ".0%" if wilson else ref.fmt
+    mean, spread = statistics.mean(values), statistics.stdev(values)
+    return f"{render(mean, fmt)} ± {render(spread, fmt)} ({len(values)} runs)"

@@ -212,10 +212,21 @@ class ResultsTable(SphinxDirective):
             _build_error(self.env, problem.message, self.lineno if problem.offset is None else self._line(problem.offset))
             return []
         cells = []
+        summary = self.options.get("summary")
         for offset, label, key in rows:
             line = self._line(offset)
             cells.append([[nodes.Text(label)]] + [_value_nodes(self.env, f"{run}/{key}", line) for run in runs])
-        return [_table([""] + header, cells)]
+            if summary:
+                cells[-1].append(self._summary(runs, key, line))
+        return [_table([""] + header + ([summary] if summary else []), cells)]
+
+    def _summary(self, runs, key, line) -> list[nodes.Node]:
+        try:
+            text = results.across_runs(_root(self.env), _slug(self.env, self.env.docname), runs, key)
+        except results.MissingResult as error:
+            _build_error(self.env, f"results-table summary: {error}", line)
+            return [nodes.inline("", "⚠ missing result", classes=["z2r-missing"])]
+        return [nodes.inline(text, text, classes=["z2r-result"])]
 
     def _line(self, offset: int) -> int:
         """The page line of content line OFFSET (myst-parser's content_offset counts from the directive)."""
