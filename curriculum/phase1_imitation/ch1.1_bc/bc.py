@@ -89,7 +89,7 @@ def write_atomically(path: Path, write) -> None:
     os.replace(tmp, path)
 
 
-# %% bc.py#data sha256:ea5b2feef1
+# %% bc.py#data sha256:747e1e37c8
 if args.smoke:
     # Hermetic: rebuild the 6 demos from this run's seed every time. A leftover set from
     # another seed would train on the wrong data while metrics.json claims this seed.
@@ -136,7 +136,7 @@ in_val = np.isin(episode_ids, val_episodes)
 # fifth of training episodes whose block starts nearest the target (the Break it flag).
 if args.normalize == "narrow":
     start = obs[first_frames[np.searchsorted(episodes, train_episodes)]]
-    start_distance = np.hypot(start[:, 2] - start[:, 6], start[:, 3] - start[:, 7])
+    start_distance = PushTEnv.block_target_distance(start)
     nearest = train_episodes[np.argsort(start_distance, kind="stable")[: max(1, len(train_episodes) // 5)]]
     stats_frames = np.isin(episode_ids, nearest)
 else:
@@ -243,34 +243,58 @@ with warnings.catch_warnings():
 write_atomically(args.out / "bc_policy.ts.pt", lambda tmp: scripted.save(str(tmp)))
 
 
-# %% bc.py#eval sha256:9a7a266626
+# %% bc.py#rollout sha256:25b18b5543
+def rollout(act, env, reset_seed):
+    """Play one episode from `env.reset(seed=reset_seed)` until done; `act` picks the actions.
+
+    `act` maps an observation float32[10] to an action float32[2]. The result says where
+    the episode began and how it ended, plus a per-step `trace` for the recording. Nothing
+    is logged here, so the same act and seed always give the same dict.
+    """
+    obs = env.reset(seed=reset_seed)
+    start_distance = float(PushTEnv.block_target_distance(obs))
+    episode_return, done = 0.0, False
+    trace = {"sim_time": [], "action": [], "pos_err": []}
+    while not done:
+        action = act(obs)
+        obs, reward, done, info = env.step(action)
+        episode_return += reward
+        trace["sim_time"].append(env.data.time)
+        trace["action"].append(action)
+        trace["pos_err"].append(info["pos_err"])
+    return {"seed": reset_seed, "start_distance": round(start_distance, 6),
+            "success": bool(info["success"]), "final_pos_err": round(info["pos_err"], 6),
+            "final_coverage": round(info["coverage"], 6),
+            "episode_return": round(episode_return, 6), "trace": trace}
+
+
+# %% bc.py#eval sha256:016c5b211c
 # The loss graded the policy on the expert's states; a rollout lets the policy choose its
 # own states, and small errors compound there (covariate shift). Only rollouts show it.
 env = PushTEnv()
+
+
+def act(obs_now):  # the policy as rollout() wants it: one raw observation, one raw action
+    with torch.no_grad():
+        return policy(torch.from_numpy(obs_now).to(device)[None])[0].cpu().numpy()
+
+
 if args.rerun:
     rr.reset_time()  # eval entities live on sim_time only, not at the last training step
-episode_seconds = PushTEnv.MAX_STEPS / PushTEnv.CONTROL_HZ  # lays episodes end to end on sim_time
+episode_seconds = PushTEnv.MAX_STEPS / PushTEnv.CONTROL_HZ  # episodes end to end on sim_time
 rollouts = []
 for episode in range(args.eval_episodes):
-    reset_seed = 10_000 + args.seed + episode  # demos used seed + i: these starts are held out
-    obs_now = env.reset(seed=reset_seed)
-    start_distance = float(np.hypot(obs_now[2] - obs_now[6], obs_now[3] - obs_now[7]))
-    episode_return, done = 0.0, False
-    while not done:
-        with torch.no_grad():
-            action = policy(torch.from_numpy(obs_now).to(device)[None])[0].cpu().numpy()
-        obs_now, reward, done, info = env.step(action)
-        episode_return += reward
-        if args.rerun:
-            rr.set_time("sim_time", duration=episode * episode_seconds + env.data.time)
-            rr.log("policy/action", rr.Scalars(action.astype(np.float64)))
-            rr.log("eval/pos_err", rr.Scalars([info["pos_err"]]))
+    # Demo i used reset seed `seed + i`: these starts are held out.
+    result = rollout(act, env, reset_seed=10_000 + args.seed + episode)
+    trace = result.pop("trace")
     if args.rerun:
-        rr.log("eval/success", rr.Scalars([float(info["success"])]))
-        rr.log("eval/episode_return", rr.Scalars([episode_return]))
-    rollouts.append({"seed": reset_seed, "start_distance": round(start_distance, 6),
-                     "success": bool(info["success"]), "final_pos_err": round(info["pos_err"], 6),
-                     "episode_return": round(episode_return, 6)})
+        for sim_time, action, pos_err in zip(*trace.values(), strict=True):
+            rr.set_time("sim_time", duration=episode * episode_seconds + sim_time)
+            rr.log("policy/action", rr.Scalars(action.astype(np.float64)))
+            rr.log("eval/pos_err", rr.Scalars([pos_err]))
+        rr.log("eval/success", rr.Scalars([float(result["success"])]))
+        rr.log("eval/episode_return", rr.Scalars([result["episode_return"]]))
+    rollouts.append(result)
 successes = sum(r["success"] for r in rollouts)
 mean_return = float(np.mean([r["episode_return"] for r in rollouts]))
 print(f"eval: {successes}/{args.eval_episodes} held-out starts solved, mean return {mean_return:.3f}")

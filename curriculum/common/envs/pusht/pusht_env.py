@@ -179,6 +179,16 @@ class PushTEnv:
                 "success": bool(pos_err < self.POS_TOL and yaw_err < self.YAW_TOL),
                 "coverage": coverage((bx, by, yaw), self.TARGET_POSE)}
 
+    @staticmethod
+    def block_target_distance(obs):
+        """Block centre to target centre (m), read from observations float[..., 10].
+
+        Works on one observation or an array of them (the last axis is OBS_LAYOUT), and
+        keeps their dtype. The one place outside ``_obs`` that knows the layout's indices.
+        """
+        obs = np.asarray(obs)
+        return np.hypot(obs[..., 2] - obs[..., 6], obs[..., 3] - obs[..., 7])
+
     # ---- episode ------------------------------------------------------------------------
     def sample_start(self, rng):
         """A start (block x, y, yaw, pusher x, y): not overlapping, not already near-solved."""
