@@ -18,8 +18,9 @@ _SESSION_TMP = Path(tempfile.mkdtemp(prefix="zero2robot-tests-"))
 os.environ["TMPDIR"] = str(_SESSION_TMP)  # torchinductor and tempfile write here
 os.environ["HF_HOME"] = str(_SESSION_TMP / "hf-home")  # datasets' Arrow cache
 os.environ["HF_HUB_OFFLINE"] = "1"  # a local dataset must never fall back to the Hub
-os.environ["MUJOCO_GL"] = "osmesa"  # software GL; the only backend on a GPU-less machine
-os.environ["PYOPENGL_PLATFORM"] = "osmesa"
+# `import mujoco` loads no GL library, with or without libOSMesa on the machine; a test that
+# renders gets OSMesa from PushTEnv.render() (curriculum/common/envs/pusht/offscreen_gl.py).
+os.environ["MUJOCO_GL"] = "disable"
 tempfile.tempdir = str(_SESSION_TMP)
 
 # Tests import project code as `curriculum...` and `tools...` from the repo root

@@ -1,6 +1,8 @@
 """PushTEnv: the observation and action contract of SPEC section 8, on real MuJoCo."""
 
 import hashlib
+import os
+import shutil
 import subprocess
 import sys
 import xml.etree.ElementTree as ET
@@ -145,9 +147,9 @@ def test_coverage_agrees_with_a_fine_raster():
 
 def test_success_needs_both_position_and_yaw_within_tolerance():
     env = PushTEnv()
-    env.reset(seed=0)
     cases = {(0.015, 0.0, 0.15): True, (0.025, 0.0, 0.0): False, (0.0, 0.0, 0.25): False, (0.0, 0.015, -0.15): True}
     for pose, should_succeed in cases.items():
+        env.reset(seed=0)  # a solved case ends its episode
         put(env, pose)
         _, reward, done, info = env.step(np.zeros(2))  # pusher far away: the block stays put
         assert info["success"] is should_succeed, pose
@@ -217,3 +219,109 @@ def test_a_solved_first_draw_is_redrawn():
         env.reset(seed=seed)
         assert env.block_pose()[:2] != (bx, by), f"seed {seed}: the solved draw was kept"
         assert not env.step(np.zeros(2))[3]["success"]
+
+
+def test_step_before_reset_raises():
+    with pytest.raises(RuntimeError, match=r"before reset\(\)"):
+        PushTEnv().step(np.zeros(2))
+
+
+def test_an_episode_that_is_done_stays_over_until_reset():
+    env = PushTEnv()
+    env.reset(seed=0)
+    put(env, (0.0, 0.0, 0.0))
+    assert env.step(np.zeros(2))[2] is True
+    for _ in range(2):  # every further step refuses, and the state stays where it ended
+        with pytest.raises(RuntimeError, match="after done=True"):
+            env.step(np.zeros(2))
+    assert env.data.time == pytest.approx(1.0 / PushTEnv.CONTROL_HZ)
+    env.reset(seed=0)
+    assert env.step(np.zeros(2))[2] is False  # a new episode steps again
+
+
+def test_displace_block_moves_it_in_world_coordinates_and_leaves_it_at_rest():
+    env = PushTEnv()
+    env.reset(seed=4)
+    for _ in range(3):
+        env.step(np.array([0.3, -0.2], dtype=np.float32))
+    env.data.qvel[:] = 0.5  # a block in motion
+    (bx, by, yaw), time_before = env.block_pose(), env.data.time
+    env.displace_block(0.05, -0.03)
+    assert env.block_pose() == pytest.approx((bx + 0.05, by - 0.03, yaw), abs=1e-12)
+    for name in ("block_x", "block_y", "block_yaw"):
+        assert env.data.qvel[env.model.joint(name).dofadr[0]] == 0.0
+    body = env.data.body("block").xpos[:2]  # forward kinematics already follow the new pose
+    np.testing.assert_allclose(body, (bx + 0.05, by - 0.03), atol=1e-9)
+    assert env.data.time == time_before
+    obs = env.step(np.zeros(2))[0]  # the episode goes on from the new place
+    assert obs[2:4] == pytest.approx((bx + 0.05, by - 0.03), abs=2e-3)
+
+
+def test_displace_block_before_reset_raises():
+    with pytest.raises(RuntimeError, match="reset"):
+        PushTEnv().displace_block(0.01, 0.0)
+
+
+def test_block_target_distance_reads_one_observation_or_an_array():
+    env = PushTEnv()
+    obs = np.stack([env.reset(seed=s) for s in range(5)])
+    each = [env.block_target_distance(o) for o in obs]
+    np.testing.assert_array_equal(env.block_target_distance(obs), each)
+    bx, by, _ = env.block_pose()
+    assert each[-1] == pytest.approx(np.hypot(bx, by), abs=1e-6)  # the target is the origin
+    assert env.block_target_distance(obs).dtype == np.float32
+
+
+def test_obs_layout_is_the_state_then_the_environment_state():
+    assert PushTEnv.OBS_LAYOUT == PushTEnv.STATE_LAYOUT + PushTEnv.ENV_STATE_LAYOUT
+    assert (len(PushTEnv.STATE_LAYOUT), len(PushTEnv.ENV_STATE_LAYOUT)) == (2, 8)
+
+
+NO_GL_SCRIPT = """
+import sys
+from curriculum.common.envs.pusht import PushTEnv
+env = PushTEnv()
+env.reset(seed=0)
+for _ in range(5):
+    env.step([0.5, -0.5])
+maps = open("/proc/self/maps").read()
+loaded = [lib for lib in ("libGL", "libEGL", "libOSMesa") if lib in maps]
+print("OpenGL" in sys.modules, loaded)
+"""
+
+
+def test_importing_and_stepping_the_env_loads_no_gl_library(repo_root):
+    env = {**os.environ, "PYTHONPATH": str(repo_root)}
+    env.pop("MUJOCO_GL", None)  # as a learner's shell has it
+    out = subprocess.run([sys.executable, "-c", NO_GL_SCRIPT], env=env, capture_output=True,
+                         text=True, check=True)
+    assert out.stdout.split("\n")[-2] == "False []"
+
+
+HIDE_OSMESA = """
+lib=$(python3 -c 'import ctypes.util, sys; sys.stdout.write(ctypes.util.find_library("OSMesa") or "")')
+[ -n "$lib" ] && for dir in /usr/lib/x86_64-linux-gnu /lib/x86_64-linux-gnu /usr/lib64 /usr/lib; do
+    [ -e "$dir/$lib" ] && mount --bind /dev/null "$(readlink -f "$dir/$lib")"
+done
+exec "$@"
+"""
+
+
+@pytest.mark.skipif(shutil.which("unshare") is None, reason="needs unshare(1) to hide libOSMesa")
+def test_render_without_a_gl_library_fails_with_one_line_naming_the_package(repo_root):
+    # A private mount namespace where libOSMesa cannot load: a real machine without it.
+    probe = subprocess.run(["unshare", "-m", "--propagation", "private", "true"], capture_output=True)
+    if probe.returncode != 0:
+        pytest.skip("unshare -m is not permitted here")
+    script = ("from curriculum.common.envs.pusht import PushTEnv\n"
+              "env = PushTEnv(); env.reset(seed=0); env.step([0, 0])\n"
+              "try:\n    env.render()\nexcept Exception as error:\n"
+              "    print(type(error).__name__, error)\n")
+    env = {**os.environ, "PYTHONPATH": str(repo_root)}
+    env.pop("MUJOCO_GL", None)
+    out = subprocess.run(["unshare", "-m", "--propagation", "private", "sh", "-c", HIDE_OSMESA,
+                          "sh", sys.executable, "-c", script], env=env, capture_output=True,
+                         text=True, timeout=120)
+    lines = out.stdout.strip().splitlines()
+    assert out.returncode == 0 and len(lines) == 1, out.stdout + out.stderr
+    assert lines[0].startswith("NoGLError cannot render") and "libosmesa6" in lines[0]

@@ -42,7 +42,9 @@ def test_expert_actions_are_valid_float32_in_range():
         action = expert.act(obs)
         assert action.dtype == np.float32 and action.shape == (2,)
         assert np.all(np.abs(action) <= 1.0) and np.all(np.isfinite(action))
-        obs = env.step(action)[0]
+        obs, _, done, _ = env.step(action)
+        if done:
+            break
 
 
 def test_expert_depends_only_on_observation_and_its_phase():

@@ -28,6 +28,7 @@ if __name__ == "__main__" and __package__ in (None, ""):
 import numpy as np  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
+from curriculum.common.envs.pusht.offscreen_gl import NoGLError  # noqa: E402
 from curriculum.common.envs.pusht.pusht_env import PushTEnv  # noqa: E402
 from curriculum.common.envs.pusht.scripted_expert import ScriptedExpert  # noqa: E402
 
@@ -128,9 +129,8 @@ def check_rendering(image_size):
     try:
         env.reset(seed=0)
         env.render()
-    except Exception as error:
-        sys.exit(f"gen_demos: error: cannot render video frames ({error}); "
-                 "set MUJOCO_GL=egl or MUJOCO_GL=osmesa, or pass --no-video")
+    except NoGLError as error:
+        sys.exit(f"gen_demos: error: {error}; or pass --no-video")
     finally:
         env.close()
 

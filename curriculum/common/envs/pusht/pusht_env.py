@@ -1,6 +1,8 @@
 """PushT in MuJoCo: push a T-shaped block onto a fixed target pose with a round pusher.
 
-Observation, float32[10] (``PushTEnv.OBS_LAYOUT``)::
+Observation, float32[10] (``PushTEnv.OBS_LAYOUT``): the pusher's own state first
+(``STATE_LAYOUT``, LeRobot's ``observation.state``), then the scene's
+(``ENV_STATE_LAYOUT``, LeRobot's ``observation.environment_state``)::
 
     0 pusher_x   1 pusher_y                        pusher centre, m
     2 block_x    3 block_y                         T's centre of mass, m
@@ -15,7 +17,9 @@ wrong shape, NaN or inf raises ValueError. One ``step`` lasts 1 / CONTROL_HZ = 0
 
 Success: the block's centre of mass is within ``POS_TOL`` (2 cm) of the target's
 AND its yaw is within ``YAW_TOL`` (0.2 rad, about 11 deg) of the target's. The episode
-ends (done=True) on success or after ``MAX_STEPS`` control steps (20 s).
+ends (done=True) on success or after ``MAX_STEPS`` control steps (20 s). ``step`` before
+the first ``reset`` and ``step`` after ``done`` both raise RuntimeError: an episode that
+is over stays over until the next ``reset``.
 
 Reward, each step: ``coverage - 1``, minus the fraction of the target T that the block
 does not cover (in [-1, 0]). Finishing sooner and covering more both raise the return,
@@ -33,10 +37,17 @@ so a seed gives the same start, and the same actions the same trajectory, bit fo
 any process.
 """
 
+import os
 from pathlib import Path
 
-import mujoco
-import numpy as np
+# Physics needs no GL: unless the user chose a backend, `import mujoco` loads none, and the
+# first render() picks one (offscreen_gl.py says how).
+os.environ.setdefault("MUJOCO_GL", "disable")
+
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .offscreen_gl import ensure_gl_context  # noqa: E402
 
 XML_PATH = Path(__file__).with_name("pusht.xml")
 
@@ -136,8 +147,11 @@ class PushTEnv:
     POS_TOL = 0.02  # m
     YAW_TOL = 0.20  # rad
     TARGET_POSE = (0.0, 0.0, 0.0)
-    OBS_LAYOUT = ("pusher_x", "pusher_y", "block_x", "block_y", "block_sin_yaw", "block_cos_yaw",
-                  "target_x", "target_y", "target_sin_yaw", "target_cos_yaw")
+    STATE_LAYOUT = ("pusher_x", "pusher_y")  # the robot's own state
+    ENV_STATE_LAYOUT = ("block_x", "block_y", "block_sin_yaw", "block_cos_yaw",
+                        "target_x", "target_y", "target_sin_yaw", "target_cos_yaw")
+    OBS_LAYOUT = STATE_LAYOUT + ENV_STATE_LAYOUT  # the one owner of the observation's order
+    ACT_LAYOUT = ("pusher_vx", "pusher_vy")
 
     BLOCK_START_HALF_RANGE = 0.16  # m, block centre start in [-h, h]^2
     PUSHER_START_HALF_RANGE = 0.32  # m, pusher start in [-h, h]^2 (its joints stop at 0.34)
@@ -150,6 +164,7 @@ class PushTEnv:
         self.render_size = render_size
         self._renderer = None
         self._steps = 0
+        self._episode = "not started"  # "not started" -> "running" (reset) -> "over" (done)
         self._qpos = {name: self.model.joint(name).qposadr[0]
                       for name in ("pusher_x", "pusher_y", "block_x", "block_y", "block_yaw")}
 
@@ -212,10 +227,18 @@ class PushTEnv:
         q[self._qpos["pusher_x"]], q[self._qpos["pusher_y"]] = px, py
         mujoco.mj_forward(self.model, self.data)
         self._steps = 0
+        self._episode = "running"
         return self._obs()
 
     def step(self, action):
-        """Apply a velocity command for 0.1 s; returns (obs, reward, done, info)."""
+        """Apply a velocity command for 0.1 s; returns (obs, reward, done, info).
+
+        Raises RuntimeError before the first ``reset`` and once an episode is done.
+        """
+        if self._episode != "running":
+            what = "before reset()" if self._episode == "not started" else "after done=True"
+            raise RuntimeError(f"PushTEnv.step: called {what}; call reset(seed) to start "
+                               "an episode")
         action = np.asarray(action, dtype=np.float64)
         if action.shape != (self.ACT_DIM,):
             raise ValueError(f"PushTEnv.step: action must have shape ({self.ACT_DIM},), got shape {action.shape}")
@@ -227,13 +250,36 @@ class PushTEnv:
         info = self._info()
         reward = info["coverage"] - 1.0
         done = info["success"] or self._steps >= self.MAX_STEPS
+        if done:
+            self._episode = "over"
         return self._obs(), reward, done, info
+
+    def displace_block(self, dx, dy):
+        """Move the block by (dx, dy) m in world coordinates and leave it at rest.
+
+        What a reader dragging the block does: its yaw stays, its velocities become zero
+        and the derived state (contacts, positions of geoms) is recomputed, so the next
+        observation and ``step`` see the block where it was put. The episode and its step
+        count go on; nothing checks that the new place is on the table.
+        """
+        if self._episode == "not started":
+            raise RuntimeError("PushTEnv.displace_block: call reset(seed) first")
+        q, v = self.data.qpos, self.data.qvel
+        q[self._qpos["block_x"]] += dx
+        q[self._qpos["block_y"]] += dy
+        for name in ("block_x", "block_y", "block_yaw"):
+            v[self.model.joint(name).dofadr[0]] = 0.0
+        mujoco.mj_forward(self.model, self.data)
 
     # ---- drawing ------------------------------------------------------------------------
     def render(self):
-        """Top-down RGB frame, uint8[render_size, render_size, 3]. Needs a GL backend
-        (MUJOCO_GL=egl or osmesa on a machine without a display)."""
+        """Top-down RGB frame, uint8[render_size, render_size, 3].
+
+        The one method that needs OpenGL: OSMesa (libosmesa6) unless MUJOCO_GL names
+        another backend. Without one it raises ``NoGLError`` with a one-line message.
+        """
         if self._renderer is None:
+            ensure_gl_context()
             self._renderer = mujoco.Renderer(self.model, self.render_size, self.render_size)
         self._renderer.update_scene(self.data, camera="top")
         return self._renderer.render()
