@@ -1,29 +1,30 @@
 """Export a policy to ONNX under tensor contract v1, the file the browser playground runs.
 
 Tensor contract v1 (SPEC §9):
-- input  `obs`    float32[batch, 10], the raw observation in OBS_LAYOUT order;
-- output `action` float32[batch, 2], the raw pusher velocity command in ACT_LAYOUT order;
+- input  `obs`    float32[batch, 10], the raw observation in PushTEnv.OBS_LAYOUT order;
+- output `action` float32[batch, 2], the raw pusher velocity command in PushTEnv.ACT_LAYOUT
+  order;
 - normalization happens inside the graph, so a consumer feeds observations straight
   from the simulator and there is no stats file to lose;
 - one self-contained .onnx file (no external .onnx.data);
 - metadata_props name the contract version and both layouts.
 
-The file is written atomically: a reader sees the old file or the new one, never half of one.
+The file is written atomically (curriculum/common/atomic.py): a reader sees the old file or
+the new one, never half of one.
 """
 
 import copy
-import os
-import tempfile
 import warnings
 from pathlib import Path
 
 import onnx
 import torch
 
+from curriculum.common.atomic import write_atomically
+from curriculum.common.envs.pusht.pusht_env import PushTEnv
+
 CONTRACT_VERSION = "v1"
-OBS_LAYOUT = ("pusher_x", "pusher_y", "block_x", "block_y", "block_sin_yaw", "block_cos_yaw",
-              "target_x", "target_y", "target_sin_yaw", "target_cos_yaw")
-ACT_LAYOUT = ("pusher_vx", "pusher_vy")
+OBS_LAYOUT, ACT_LAYOUT = PushTEnv.OBS_LAYOUT, PushTEnv.ACT_LAYOUT  # the env owns both
 CONTRACT_METADATA = {
     "zero2robot.tensor_contract": CONTRACT_VERSION,
     "zero2robot.obs_layout": ",".join(OBS_LAYOUT),
@@ -61,13 +62,5 @@ def export_policy(policy: torch.nn.Module, obs_dim: int, act_dim: int, path) -> 
     onnx.checker.check_model(model, full_check=True)
 
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
-        onnx.save_model(model, tmp, save_as_external_data=False)
-        os.chmod(tmp, 0o644)  # mkstemp makes it owner-only; a model file is for everyone
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return write_atomically(path, lambda tmp: onnx.save_model(model, tmp,
+                                                              save_as_external_data=False))

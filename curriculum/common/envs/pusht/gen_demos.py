@@ -2,38 +2,38 @@
 
     python curriculum/common/envs/pusht/gen_demos.py --episodes 500 --seed 0 --out outputs/pusht-demos --no-video
 
-Episode i starts from reset seed (--seed + i). Each frame holds ``observation.state``
-(float32[10], layout in pusht_env.py), ``action`` (float32[2]) and, unless --no-video,
-``observation.image`` (a 96x96 top-down render, stored as video). Only episodes the expert
-finished successfully are kept; the number discarded is printed.
+Episode i starts from reset seed (--seed + i). Each frame follows LeRobot's conventions:
+``observation.state`` (float32[2], the pusher's x, y: the robot's own state),
+``observation.environment_state`` (float32[8], the block's x, y, sin and cos of yaw, then
+the target's four), ``action`` (float32[2]) and, unless --no-video, ``observation.image``
+(a 96x96 top-down render, stored as video); the names are in meta/info.json. Only episodes
+the expert finished successfully are kept; the number discarded is printed.
 
-Nothing half-written is ever left at --out: the dataset is written into a temporary sibling
-folder and renamed into place only once complete. An existing non-empty --out is refused
-unless --force, and even then the old dataset is removed only after the new one is complete.
+Nothing half-written is ever left at --out: the dataset is written into a hidden staging
+sibling and renamed into place only once complete (curriculum/common/outputs.py). An
+existing non-empty --out is refused unless --force, and --force replaces only a dataset
+this project wrote (one with meta/info.json and outputs.MARKER), and only after the new
+one is complete.
 """
 
 import argparse
-import os
 import shutil
 import signal
 import sys
-import tempfile
 import time
 from pathlib import Path
 
-if __name__ == "__main__" and __package__ in (None, ""):
-    # Run as a loose script from the repo root: make `curriculum` importable.
-    sys.path.insert(0, str(Path(__file__).resolve().parents[4]))
+from tqdm import tqdm
 
-import numpy as np  # noqa: E402
-from tqdm import tqdm  # noqa: E402
-
-from curriculum.common.envs.pusht.offscreen_gl import NoGLError  # noqa: E402
-from curriculum.common.envs.pusht.pusht_env import PushTEnv  # noqa: E402
-from curriculum.common.envs.pusht.scripted_expert import ScriptedExpert  # noqa: E402
+# demos first: it turns the Hub off before lerobot is imported (demos are local only).
+from curriculum.common import demos, outputs
+from curriculum.common.envs.pusht.offscreen_gl import NoGLError
+from curriculum.common.envs.pusht.pusht_env import PushTEnv
+from curriculum.common.envs.pusht.scripted_expert import ScriptedExpert
 
 TASK = "Push the T-shaped block onto the target pose."
-REPO_ID = "local/pusht-demos"
+KIND = "pusht-demos"  # this project's marker kind for a demo dataset
+HOLDS = ("meta/info.json",)  # and what such a dataset always has
 
 
 def parse_args(argv):
@@ -44,19 +44,21 @@ def parse_args(argv):
     parser.add_argument("--no-video", dest="video", action="store_false",
                         help="skip rendering (fast); otherwise add an observation.image video stream")
     parser.add_argument("--force", action="store_true",
-                        help="replace an existing dataset at --out (only once the new one is complete)")
+                        help="replace an existing dataset this project wrote at --out "
+                             "(only once the new one is complete)")
     parser.add_argument("--image-size", type=int, default=96, help="rendered frame width and height, pixels")
     args = parser.parse_args(argv)
     if args.episodes < 1:
         parser.error(f"--episodes must be >= 1, got {args.episodes}")
-    if args.seed < 0:
-        parser.error(f"--seed must be >= 0, got {args.seed}")
+    if not 0 <= args.seed < 2**63 - args.episodes:
+        parser.error(f"--seed must be in [0, 2**63 - episodes), got {args.seed}")
     if args.image_size < 8:
         parser.error(f"--image-size must be >= 8, got {args.image_size}")
-    if args.out.exists() and not args.out.is_dir():
-        parser.error(f"--out {args.out} exists and is not a folder")
+    problem = outputs.refusal(args.out, KIND, HOLDS)
+    if problem:
+        parser.error(f"--out {problem}")
     if args.out.is_dir() and any(args.out.iterdir()) and not args.force:
-        parser.error(f"--out {args.out} is not empty; pass --force to replace it")
+        parser.error(f"--out {args.out} already holds a dataset; pass --force to replace it")
     return args
 
 
@@ -67,7 +69,9 @@ def rollout(env, expert, seed, video):
     frames, done, info = [], False, {}
     while not done:
         action = expert.act(obs)
-        frame = {"observation.state": obs, "action": action}
+        state, environment_state = PushTEnv.split_obs(obs)
+        frame = {"observation.state": state, "observation.environment_state": environment_state,
+                 "action": action}
         if video:
             frame["observation.image"] = env.render()
         frames.append(frame)
@@ -76,10 +80,8 @@ def rollout(env, expert, seed, video):
 
 
 def features(video, image_size):
-    spec = {
-        "observation.state": {"dtype": "float32", "shape": (PushTEnv.OBS_DIM,), "names": list(PushTEnv.OBS_LAYOUT)},
-        "action": {"dtype": "float32", "shape": (PushTEnv.ACT_DIM,), "names": ["vx", "vy"]},
-    }
+    spec = {key: {"dtype": "float32", "shape": (width,), "names": names}
+            for key, (width, names) in demos.FEATURES.items()}
     if video:
         spec["observation.image"] = {"dtype": "video", "shape": (image_size, image_size, 3),
                                      "names": ["height", "width", "channels"]}
@@ -92,7 +94,7 @@ def write_dataset(args, root):
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     datasets.disable_progress_bars()  # one bar of our own instead of a "Map:" bar per episode
-    dataset = LeRobotDataset.create(repo_id=REPO_ID, fps=PushTEnv.CONTROL_HZ, root=root,
+    dataset = LeRobotDataset.create(repo_id=demos.REPO_ID, fps=PushTEnv.CONTROL_HZ, root=root,
                                     features=features(args.video, args.image_size),
                                     use_videos=args.video, video_backend="pyav")
     env, expert = PushTEnv(render_size=args.image_size), ScriptedExpert()
@@ -139,9 +141,11 @@ def main(argv=None):
     args = parse_args(argv)
     if args.video:
         check_rendering(args.image_size)
-    out = args.out.resolve()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
+    out = args.out.absolute()
+    try:  # also removes staging folders of ours that a killed run left here
+        staging = outputs.make_staging(out, KIND)
+    except OSError as error:
+        sys.exit(f"gen_demos: error: cannot write to --out {args.out} ({error.strerror or error})")
     previous_handler = signal.getsignal(signal.SIGTERM)
     in_main_thread = _is_main_thread()  # signal handlers can only be set from the main thread
     if in_main_thread:
@@ -154,7 +158,8 @@ def main(argv=None):
             shutil.rmtree(staging, ignore_errors=True)
             sys.exit(f"gen_demos: error: the expert solved none of the {args.episodes} episodes; "
                      f"nothing written to {args.out}")
-        _move_into_place(new_root, out, staging / "previous")
+        outputs.write_marker(new_root, KIND)
+        outputs.swap_in(new_root, out)
     except (KeyboardInterrupt, _Terminated):
         shutil.rmtree(staging, ignore_errors=True)
         sys.exit(f"gen_demos: interrupted; nothing written to {args.out}")
@@ -169,19 +174,6 @@ def main(argv=None):
     print(f"wrote {kept} episodes / {num_frames} frames to {args.out} "
           f"(discarded {discarded} unsuccessful) in {seconds:.1f} s, {num_frames / seconds:.0f} frames/s")
     return 0
-
-
-def _move_into_place(new_root, out, parking):
-    """Rename the finished dataset to `out`; an existing `out` is parked first and put back on failure."""
-    if not out.exists():
-        os.rename(new_root, out)
-        return
-    os.rename(out, parking)
-    try:
-        os.rename(new_root, out)
-    except BaseException:
-        os.rename(parking, out)
-        raise
 
 
 def _is_main_thread():

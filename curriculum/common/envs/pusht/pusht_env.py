@@ -194,6 +194,12 @@ class PushTEnv:
                 "success": bool(pos_err < self.POS_TOL and yaw_err < self.YAW_TOL),
                 "coverage": coverage((bx, by, yaw), self.TARGET_POSE)}
 
+    @classmethod
+    def split_obs(cls, obs):
+        """(state, environment_state) of observation(s) float[..., 10]: LeRobot's two features."""
+        obs = np.asarray(obs)
+        return obs[..., : len(cls.STATE_LAYOUT)], obs[..., len(cls.STATE_LAYOUT):]
+
     @staticmethod
     def block_target_distance(obs):
         """Block centre to target centre (m), read from observations float[..., 10].

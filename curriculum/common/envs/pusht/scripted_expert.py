@@ -24,7 +24,7 @@ The contact is chosen in the block's body frame:
 
 import numpy as np
 
-from .pusht_env import PUSHER_RADIUS, T_REACH, T_RECTS, PushTEnv, wrap_angle
+from .pusht_env import PUSHER_RADIUS, T_RECTS, PushTEnv, wrap_angle
 
 DT = 1.0 / PushTEnv.CONTROL_HZ
 STEP_REACH = PushTEnv.MAX_SPEED * DT  # how far the pusher gets in one step at |action| = 1

@@ -1,0 +1,28 @@
+"""Write a file so that a reader sees the old version or the new one, never half of one.
+
+    write_atomically(path, lambda tmp: torch.save(state, tmp))
+
+The writer gets a temporary path in the same folder (so the final rename stays on one
+filesystem, where it is atomic), and the file is renamed over ``path`` only once the writer
+returns. A crash or Ctrl-C leaves ``path`` as it was and removes the temporary file.
+"""
+
+import os
+import tempfile
+from pathlib import Path
+
+
+def write_atomically(path, write) -> Path:
+    """Call ``write(tmp)``, then rename ``tmp`` to ``path``; return ``path``."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    tmp = Path(tmp)
+    try:
+        write(tmp)
+        os.chmod(tmp, 0o644)  # mkstemp makes it owner-only; an output is for everyone
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return path
