@@ -5,9 +5,12 @@ session starts all four configurations at once, in parallel, and the tests share
 """
 
 import json
+import os
 import re
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -15,6 +18,8 @@ import onnx
 import pyarrow.parquet as pq
 import pytest
 import torch
+
+from curriculum.common import outputs
 
 REPO_ROOT = Path(__file__).resolve().parents[1]  # bc.py runs from the repo root, as a learner runs it
 BC = "curriculum/phase1_imitation/ch1.1_bc/bc.py"
@@ -26,6 +31,7 @@ SMOKE_RUNS = {  # name -> extra flags
     "seed0_again": [],
     "seed1": ["--seed", "1", "--no-rerun"],
     "narrow": ["--normalize", "narrow", "--no-rerun"],
+    "constant": ["--lr_schedule", "constant", "--no-rerun"],
 }
 
 
@@ -37,9 +43,12 @@ def bc(*args, **kwargs):
 def smoke(tmp_path_factory):
     """name -> output folder of a finished `bc.py --smoke` run (all four run concurrently)."""
     root = tmp_path_factory.mktemp("bc-smoke")
-    # A stale dataset from some other run: --smoke must rebuild its own, not reuse this.
+    # An earlier run of ours with a stale dataset: --smoke must rebuild its own, and the
+    # new run replaces the old folder whole.
     (root / "seed0" / "smoke-demos").mkdir(parents=True)
+    outputs.write_marker(root / "seed0", "bc-run")
     (root / "seed0" / "smoke-demos" / "stale.txt").write_text("left over from another run\n")
+    (root / "seed0" / "old-run-only.txt").write_text("a file only the old run wrote\n")
     started = {name: subprocess.Popen([sys.executable, BC, "--smoke", "--out", str(root / name), *flags],
                                       stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=REPO_ROOT)
                for name, flags in SMOKE_RUNS.items()}
@@ -73,6 +82,12 @@ def test_smoke_rebuilds_its_dataset_every_run(smoke):
     assert (demos / "meta" / "info.json").is_file()
 
 
+def test_a_run_replaces_an_earlier_run_whole(smoke):
+    assert not (smoke["seed0"] / "old-run-only.txt").exists()  # all new, nothing old mixed in
+    assert outputs.is_ours(smoke["seed0"], "bc-run")
+    assert not [p for p in smoke["seed0"].parent.iterdir() if p.name.startswith(".")]  # no staging
+
+
 # ---- outputs -----------------------------------------------------------------------------
 
 def test_smoke_writes_the_model_files_metrics_and_recording(smoke):
@@ -85,6 +100,7 @@ def test_smoke_writes_the_model_files_metrics_and_recording(smoke):
 def test_metrics_hold_the_spec_keys_and_the_smoke_pins(smoke):
     m = metrics(smoke["seed0"])
     assert SPEC_KEYS <= m.keys()
+    assert m["lr_schedule"] == "cosine"
     assert (m["epochs"], m["eval_episodes"], m["smoke"], m["seed"], m["normalize"]) == (3, 5, True, 0, "full")
     assert 0.0 <= m["parity_delta"] < 1e-4
     assert m["final_train_loss"] > 0 and m["final_val_loss"] > 0
@@ -102,13 +118,37 @@ def test_metrics_record_each_eval_episode_for_the_near_far_split(smoke):
     assert m["mean_episode_return"] == pytest.approx(np.mean([e["episode_return"] for e in episodes]), abs=1e-5)
 
 
+def test_metrics_record_final_coverage_per_episode_and_its_mean(smoke):
+    m = metrics(smoke["seed0"])
+    coverage = [e["final_coverage"] for e in m["episodes"]]
+    assert all(0.0 <= c <= 1.0 for c in coverage)
+    assert m["mean_final_coverage"] == round(float(np.mean(coverage)), 6)
+
+
+def test_loss_curve_holds_one_train_and_one_val_loss_per_epoch(smoke):
+    m = metrics(smoke["seed0"])
+    curve = m["loss_curve"]
+    assert len(curve["train"]) == len(curve["val"]) == m["epochs"] == 3
+    assert curve["train"][-1] == pytest.approx(m["final_train_loss"], rel=1e-5)
+    assert curve["val"][-1] == pytest.approx(m["final_val_loss"], rel=1e-5)
+    assert all(float(f"{x:.6g}") == x for x in curve["train"] + curve["val"])  # 6 significant digits
+
+
+def test_constant_lr_schedule_is_recorded_and_trains_differently(smoke):
+    constant, cosine = metrics(smoke["constant"]), metrics(smoke["seed0"])
+    assert constant["lr_schedule"] == "constant"
+    assert constant["loss_curve"]["train"][0] == cosine["loss_curve"]["train"][0]  # same start
+    assert constant["final_train_loss"] != cosine["final_train_loss"]
+
+
 def test_eval_starts_are_the_envs_starts_for_the_held_out_seeds(smoke):
     from curriculum.common.envs.pusht import PushTEnv
 
     env = PushTEnv()
     for episode in metrics(smoke["seed0"])["episodes"]:
         obs = env.reset(seed=episode["seed"])
-        assert episode["start_distance"] == round(float(np.hypot(obs[2] - obs[6], obs[3] - obs[7])), 6)
+        bx, by, _ = env.block_pose()
+        assert episode["start_distance"] == pytest.approx(np.hypot(bx, by), abs=2e-6)  # target at 0
 
 
 def test_onnx_export_follows_tensor_contract_v1(smoke):
@@ -168,10 +208,12 @@ def test_recording_opens_with_rerun_and_holds_the_spec_entities(smoke):
 # ---- normalization -----------------------------------------------------------------------
 
 def read_demos(folder: Path):
-    """observation.state and episode_index straight from the dataset's parquet files."""
-    table = pq.read_table(sorted((folder / "data").rglob("*.parquet")), columns=["observation.state", "episode_index"])
-    return np.stack(table.column("observation.state").to_pylist()).astype(np.float32), \
-        np.asarray(table.column("episode_index").to_pylist())
+    """The 10-d observations (state, then environment state) and episode_index, straight
+    from the dataset's parquet files."""
+    keys = ["observation.state", "observation.environment_state", "episode_index"]
+    table = pq.read_table(sorted((folder / "data").rglob("*.parquet")), columns=keys)
+    obs = np.concatenate([np.stack(table.column(k).to_pylist()) for k in keys[:2]], axis=1)
+    return obs.astype(np.float32), np.asarray(table.column("episode_index").to_pylist())
 
 
 def expected_obs_stats(obs, episode_ids, episodes):
@@ -255,10 +297,11 @@ def test_wrong_feature_shapes_get_a_clear_error(wrong_shape_dataset, tmp_path):
     assert result.returncode != 0
     assert "Traceback" not in result.stderr
     [line] = result.stderr.strip().splitlines()
-    assert "info.json" in line and "'observation.state' has shape (7,)" in line and "needs (10,)" in line
+    assert "info.json" in line and "'observation.state' has shape (7,)" in line and "need (2,)" in line
 
 
-@pytest.mark.parametrize("flag, value", [("--epochs", "0"), ("--lr", "-1e-3"), ("--normalize", "half")])
+@pytest.mark.parametrize("flag, value", [("--epochs", "0"), ("--lr", "-1e-3"), ("--normalize", "half"),
+                                         ("--seed", str(2**63)), ("--lr_schedule", "step")])
 def test_bad_flag_values_are_refused_before_any_work(flag, value, tmp_path):
     result = bc(flag, value, "--out", tmp_path / "out")
     assert result.returncode == 2 and flag in result.stderr and "Traceback" not in result.stderr
@@ -268,6 +311,111 @@ def test_bad_flag_values_are_refused_before_any_work(flag, value, tmp_path):
 def test_help_lists_every_flag_of_the_chapter():
     result = bc("--help")
     assert result.returncode == 0
-    for flag in ("--data", "--out", "--epochs", "--batch_size", "--lr", "--hidden_dim", "--seed",
+    for flag in ("--data", "--out", "--epochs", "--batch_size", "--lr", "--lr_schedule", "--hidden_dim", "--seed",
                  "--eval_episodes", "--normalize", "--device", "--smoke", "--rerun", "--no-rerun"):
         assert flag in result.stdout, flag
+
+
+def not_a_run_of_ours(tmp_path, what):
+    folder = tmp_path / "victim"
+    if what == "git repository":
+        subprocess.run(["git", "init", "-q", str(folder)], check=True)
+        (folder / "work.txt").write_text("precious")
+    elif what == "notes":
+        folder.mkdir()
+        (folder / "notes.txt").write_text("precious")
+    elif what == "a dataset of ours":
+        folder.mkdir()
+        outputs.write_marker(folder, "pusht-demos")
+    elif what == "a file":
+        folder.write_text("precious")
+    return folder
+
+
+@pytest.mark.parametrize("what", ["git repository", "notes", "a dataset of ours", "a file"])
+def test_out_never_replaces_anything_but_an_earlier_run(tmp_path, what):
+    folder = not_a_run_of_ours(tmp_path, what)
+    before = sorted(str(p) for p in tmp_path.rglob("*"))
+    # --data does not exist either: the --out check comes first, before any data work.
+    result = bc("--data", tmp_path / "nowhere", "--out", folder, "--no-rerun")
+    assert result.returncode == 1 and "Traceback" not in result.stderr
+    [line] = result.stderr.strip().splitlines()
+    assert line.startswith(f"bc.py: error: --out {folder}")
+    assert ("is not a folder" if what == "a file" else "refusing to replace it") in line
+    assert sorted(str(p) for p in tmp_path.rglob("*")) == before
+
+
+def test_a_damaged_dataset_is_one_line_and_never_asks_the_hub(smoke, tmp_path):
+    import shutil
+
+    for damage in ("no meta/episodes", "truncated parquet"):
+        data = tmp_path / damage.replace(" ", "-")
+        shutil.copytree(smoke["seed0"] / "smoke-demos", data)
+        if damage == "no meta/episodes":
+            shutil.rmtree(data / "meta" / "episodes")
+        else:
+            parquet = sorted((data / "data").rglob("*.parquet"))[0]
+            parquet.write_bytes(parquet.read_bytes()[:200])
+        env = {k: v for k, v in os.environ.items() if k != "HF_HUB_OFFLINE"}  # a learner's shell
+        result = bc("--data", data, "--out", tmp_path / "out", "--no-rerun", env=env, timeout=120)
+        assert result.returncode == 1 and "Traceback" not in result.stderr, damage
+        [line] = result.stderr.strip().splitlines()
+        assert line.startswith(f"error: {data} is a damaged LeRobot dataset"), line
+        assert not (tmp_path / "out").exists()
+
+
+def test_a_non_finite_loss_stops_the_run_naming_epoch_and_step_and_saves_nothing(smoke, tmp_path):
+    result = bc("--data", smoke["seed0"] / "smoke-demos", "--out", tmp_path / "out", "--lr", "inf",
+                "--epochs", "3", "--no-rerun", "--device", "cpu", timeout=120)
+    assert result.returncode == 1 and "Traceback" not in result.stderr
+    [line] = result.stderr.strip().splitlines()
+    assert re.fullmatch(r"error: the loss became (nan|inf) at epoch 0, step \d+ .*; nothing saved", line)
+    assert sorted(p.name for p in tmp_path.iterdir()) == []  # no --out, no staging folder
+
+
+def test_ctrl_c_is_one_line_and_leaves_the_old_outputs_untouched(smoke, tmp_path):
+    import shutil
+
+    out = tmp_path / "run"
+    shutil.copytree(smoke["seed1"], out)  # an earlier run of ours
+    before = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
+    process = subprocess.Popen([sys.executable, BC, "--data", str(smoke["seed0"] / "smoke-demos"),
+                                "--out", str(out), "--epochs", "100000", "--device", "cpu"],
+                               cwd=REPO_ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while not list(tmp_path.glob(".run.partial-*/bc.rrd")):  # training has started
+        assert process.poll() is None and time.monotonic() < deadline, process.communicate()
+        time.sleep(0.1)
+    time.sleep(1.0)
+    process.send_signal(signal.SIGINT)
+    _, stderr = process.communicate(timeout=60)
+    assert process.returncode == 1
+    [line] = stderr.strip().splitlines()
+    assert line == f"bc.py: interrupted; {out} left as it was"
+    assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == before
+    assert [p.name for p in tmp_path.iterdir()] == ["run"]  # the staging folder is gone
+
+
+def bc_regions():
+    """bc.py's regions, name -> code, read from the tangled file's region markers."""
+    text = (REPO_ROOT / BC).read_text()
+    parts = re.split(r"^# %% bc\.py#(\w+) sha256:\w+\n", text, flags=re.M)
+    return dict(zip(parts[1::2], parts[2::2], strict=True))
+
+
+def test_rollout_plays_one_episode_and_reports_how_it_ended():
+    from curriculum.common.envs.pusht import PushTEnv, ScriptedExpert
+
+    namespace = {"PushTEnv": PushTEnv}
+    exec(bc_regions()["rollout"], namespace)  # the region alone: a pure function of its arguments
+    rollout, env = namespace["rollout"], PushTEnv()
+    expert = ScriptedExpert()
+    solved = rollout(expert.act, env, reset_seed=0)
+    assert solved["seed"] == 0 and solved["success"] is True
+    assert solved["final_pos_err"] < PushTEnv.POS_TOL and 0.0 < solved["final_coverage"] <= 1.0
+    steps = len(solved["trace"]["action"])
+    assert 0 < steps < PushTEnv.MAX_STEPS and len(solved["trace"]["pos_err"]) == steps
+    assert solved["episode_return"] < 0  # coverage - 1 each step
+    idle = rollout(lambda obs: np.zeros(2, np.float32), env, reset_seed=0)
+    assert idle["success"] is False and len(idle["trace"]["sim_time"]) == PushTEnv.MAX_STEPS
+    assert idle["start_distance"] == solved["start_distance"]  # same seed, same start

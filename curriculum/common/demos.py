@@ -59,8 +59,11 @@ def load_demos(root: Path) -> dict[str, np.ndarray]:
     """Every frame's columns as arrays: the three FEATURES plus ``episode_index``."""
     root = Path(root)
     check_info(root)
+    import datasets
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
+    datasets.logging.set_verbosity(datasets.logging.CRITICAL)  # our one line says it instead
+    datasets.disable_progress_bars()
     try:
         dataset = LeRobotDataset(REPO_ID, root=root, video_backend="pyav")
         # `[:]` reads each column as one array; row by row is far slower.
@@ -68,6 +71,7 @@ def load_demos(root: Path) -> dict[str, np.ndarray]:
         columns = {key: np.asarray(frames[key], dtype=np.float32) for key in FEATURES}
         columns["episode_index"] = np.asarray(frames["episode_index"])
     except Exception as err:  # pyarrow, datasets and lerobot each raise their own types
+        err = err.__cause__ or err  # datasets wraps the real reason (a bad parquet file, say)
         first = str(err).strip().splitlines()[0] if str(err).strip() else ""
         fail(f"{root} is a damaged LeRobot dataset ({type(err).__name__}: {first[:200]}); "
              "regenerate it with gen_demos.py --force")
