@@ -1,5 +1,5 @@
 # Generated from chapters/phase1_imitation/ch1.1_bc.md by `python -m tools tangle`; edit the chapter, or edit here and run `python -m tools stitch curriculum/phase1_imitation/ch1.1_bc/bc.py`.
-# %% bc.py#setup sha256:2bc0eb30c8
+# %% bc.py#setup sha256:1e67bbbd81
 """Chapter 1.1, behavior cloning: fit an MLP from PushT observations to expert actions.
 
 Train on LeRobot-format demos with mean squared error, roll the policy out on start
@@ -27,37 +27,24 @@ from curriculum.common.demos import load_demos
 from curriculum.common.device import banner, detect_device
 from curriculum.common.envs.pusht import PushTEnv, gen_demos
 from curriculum.common.export_onnx import export_policy
+from curriculum.common.flags import positive
 from curriculum.common.outputs import StagedOutput
 from curriculum.common.seeding import set_seed
 from torch import nn
-
-
-def positive(kind):
-    def parse(text):
-        value = kind(text)
-        if not value > 0:
-            raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
-        return value
-    return parse
-
 
 parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
 parser.add_argument("--data", type=Path, default=Path("outputs/pusht-demos"),
                     help="LeRobot v3.0 demos from `make demos` (--smoke makes its own)")
 parser.add_argument("--out", type=Path, default=Path("outputs/ch1.1-bc"),
                     help="this run's folder: new, empty or an earlier run's")
-parser.add_argument("--epochs", type=positive(int), default=600,
-                    help="passes over the training frames")
+parser.add_argument("--epochs", type=positive(int), default=600, help="data passes")
 parser.add_argument("--batch_size", type=positive(int), default=128)
 parser.add_argument("--lr", type=positive(float), default=1e-3, help="Adam's first lr")
 parser.add_argument("--lr_schedule", choices=("cosine", "constant"), default="cosine",
                     help="cosine: decay to 0 over the run; constant: --lr throughout")
-parser.add_argument("--hidden_dim", type=positive(int), default=512,
-                    help="width of both hidden layers")
-parser.add_argument("--seed", type=int, default=0,
-                    help="drives the split, init, batch order and eval starts")
-parser.add_argument("--eval_episodes", type=positive(int), default=50,
-                    help="rollouts on held-out starts")
+parser.add_argument("--hidden_dim", type=positive(int), default=512, help="MLP width")
+parser.add_argument("--seed", type=int, default=0, help="for every random draw below")
+parser.add_argument("--eval_episodes", type=positive(int), default=50, help="rollouts")
 parser.add_argument("--normalize", choices=("full", "narrow"), default="full",
                     help="stats from all training episodes (full) or the 20%% starting "
                          "nearest the target")
@@ -76,9 +63,8 @@ if args.smoke:  # everything the byte-identical metrics.json depends on is pinne
 rng = set_seed(args.seed)  # the one Generator every draw below comes from
 device = torch.device(args.device)
 if device.type == "cpu":
-    # A 512-wide MLP at batch 128 is too little work to split across threads: on a busy
-    # machine the hand-offs cost more than the matmuls (benchmarks/bench_bc.py measures
-    # it). One thread is also the most reproducible choice.
+    # A 512-wide MLP at batch 128 is too little work to split across threads (measured
+    # in benchmarks/bench_bc.py); one thread is also the most reproducible choice.
     torch.set_num_threads(1)
 banner(f"ch1.1-bc seed {args.seed}", device=args.device)  # after --smoke: the real one
 # Every file goes to a staging folder that replaces --out only when the run is complete,
