@@ -146,7 +146,7 @@ def test_eval_starts_are_the_envs_starts_for_the_held_out_seeds(smoke):
 
     env = PushTEnv()
     for episode in metrics(smoke["seed0"])["episodes"]:
-        obs = env.reset(seed=episode["seed"])
+        env.reset(seed=episode["seed"])
         bx, by, _ = env.block_pose()
         assert episode["start_distance"] == pytest.approx(np.hypot(bx, by), abs=2e-6)  # target at 0
 
@@ -192,7 +192,7 @@ def rrd_entities_by_timeline(rrd: Path) -> dict:
         if header := re.match(r"Chunk\(.*\) with \d+ rows .* - (/\S+) - ", line):
             entity = header.group(1)
             timelines.setdefault(entity, set())
-        elif entity and (index := re.search(r"index_name: (\w+)", line)):
+        elif entity and re.search(r"index_name: (\w+)", line):
             timelines[entity].update(re.findall(r"index_name: (\w+)", line))
     return timelines
 
@@ -283,7 +283,7 @@ def wrong_shape_dataset(tmp_path_factory):
                 "action": {"dtype": "float32", "shape": (2,), "names": None}}
     dataset = LeRobotDataset.create(repo_id="local/wrong-shape", fps=10, features=features, root=root,
                                     use_videos=False, video_backend="pyav")
-    for episode in range(2):
+    for _ in range(2):
         for _ in range(3):
             dataset.add_frame({"observation.state": np.zeros(7, np.float32),
                                "action": np.zeros(2, np.float32), "task": "push"})

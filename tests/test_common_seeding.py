@@ -21,7 +21,7 @@ def test_same_seed_gives_the_same_draws_from_every_source():
 
 def test_different_seeds_differ_in_every_source():
     a, b = draws(0), draws(1)
-    assert all(x != y for x, y in zip(a, b))
+    assert all(x != y for x, y in zip(a, b, strict=True))
 
 
 def test_returns_a_numpy_generator_independent_of_the_global_state():

@@ -14,8 +14,14 @@ import numpy as np
 import pytest
 
 from curriculum.common.envs.pusht import PushTEnv
-from curriculum.common.envs.pusht.pusht_env import (PUSHER_RADIUS, T_AREA, XML_PATH, coverage, distance_to_t,
-                                                     t_corners)
+from curriculum.common.envs.pusht.pusht_env import (
+    PUSHER_RADIUS,
+    T_AREA,
+    XML_PATH,
+    coverage,
+    distance_to_t,
+    t_corners,
+)
 
 
 def put(env, block_pose, pusher_xy=(0.33, 0.33)):

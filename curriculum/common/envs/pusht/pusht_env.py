@@ -77,7 +77,7 @@ def t_corners(x, y, yaw):
 
 def _polygon_area(points):
     """Shoelace formula for a simple polygon given as a list of (x, y)."""
-    return 0.5 * abs(sum(x0 * y1 - x1 * y0 for (x0, y0), (x1, y1) in zip(points, points[1:] + points[:1])))
+    return 0.5 * abs(sum(x0 * y1 - x1 * y0 for (x0, y0), (x1, y1) in zip(points, points[1:] + points[:1], strict=True)))
 
 
 def _clip_convex(subject, clip):
@@ -87,7 +87,7 @@ def _clip_convex(subject, clip):
     4-point polygons) rather than adding shapely to the pinned stack for one area.
     """
     output = subject
-    for (ax, ay), (bx, by) in zip(clip, clip[1:] + clip[:1]):
+    for (ax, ay), (bx, by) in zip(clip, clip[1:] + clip[:1], strict=True):
         ex, ey = bx - ax, by - ay
         points, output = output, []
         for j, (px, py) in enumerate(points):
