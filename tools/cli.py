@@ -64,7 +64,7 @@ def run_tangle(root: Path, args) -> int:
 
 
 def run_stitch(root: Path, args) -> int:
-    from tools.stitch import stitch
+    from tools.tangle import stitch
 
     taken = stitch(root, args.path)
     print(f"stitched: {', '.join(taken)}" if taken else f"stitch: {args.path} has no edits to carry back")
