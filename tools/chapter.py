@@ -191,10 +191,24 @@ def _parse_region_cell(token, lines: list[str], rel: str, files: dict[str, FileD
     lead = options.get("lead")
     if lead is not None and not isinstance(lead, str):
         raise UserError(rel, token.map[0] + 1, f"region {region_id}: `:lead:` must be a sentence (quote it if it contains ': ')")
+    _refuse_fence_lines(lines, body_start, end, rel, region_id)
     text = normalize("".join(lines[body_start:end]))
     if not text:
         raise UserError(rel, token.map[0] + 1, f"region {region_id} is empty")
     return Region(match["file"], match["name"], text, lead, token.map[0] + 1, body_start, end)
+
+
+FENCE_LINE = re.compile(r"^[ \t]*(`{3,}|~{3,})")
+
+
+def _refuse_fence_lines(lines: list[str], start: int, end: int, rel: str, region_id: str) -> None:
+    """A region never holds a fence line: one there means a closing fence went missing (deleted, or
+    indented with a tab so it no longer closes), and the prose and fences after it became code."""
+    for index in range(start, end):
+        if FENCE_LINE.match(lines[index]):
+            raise UserError(rel, index + 1, f"region {region_id} contains a fence line ({lines[index].strip()!r}): "
+                            "is the fence that should close it above missing, or indented? (code that needs such "
+                            "a line cannot be a region)")
 
 
 def _cell_options(lines: list[str], start: int, end: int, rel: str) -> tuple[dict, int]:

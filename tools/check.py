@@ -8,9 +8,9 @@ from dataclasses import dataclass
 from html.parser import HTMLParser
 from pathlib import Path
 
-from tools import directives, results
+from tools import directives, results, writer
 from tools.chapter import Chapter, load_chapters, run_script, run_uses
-from tools.errors import UserError, UserErrors
+from tools.errors import UserError, UserErrors, read_text
 from tools.fingerprint import fingerprint, short
 from tools.tangle import HEADER_PREFIX, check_tangled
 
@@ -64,7 +64,10 @@ def check_page(root: Path, chapter: Chapter, html_dir: Path) -> list[str]:
     fix = f"fix: `{BUILD}`"
     if not page.is_file():
         return [f"{page}: page of {chapter.rel} not built; {fix}"]
-    panels, colophon = read_page(page.read_text(encoding="utf-8"))
+    try:
+        panels, colophon = read_page(read_text(page, str(page)))
+    except UserError as error:  # bytes that are not UTF-8: one line, not a traceback
+        return [f"{error}; {fix}"]
     failures, seen = [], set()
     for panel in panels:
         digest = fingerprint(panel.code)
@@ -113,6 +116,11 @@ def check_results(root: Path, chapter: Chapter) -> tuple[list[str], list[str]]:
     for entry in entries:
         rel = entry.relative_to(root).as_posix()
         run = entry.name
+        if writer.leftover(entry):
+            failures.append(f"{rel}: left by an interrupted `python -m tools results` (staged or previous "
+                            "results); fix: the next `python -m tools results` removes a staged one; restore or "
+                            "remove it")
+            continue
         if run not in chapter.runs or not entry.is_dir():
             failures.append(f"{rel}: not a run that {chapter.rel} declares (zero2robot.runs); fix: declare it, "
                             "or remove it")

@@ -12,17 +12,25 @@ REPO_ROOT = Path(__file__).resolve().parents[1]
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m tools", description=__doc__)
     parser.add_argument("--root", type=Path, default=REPO_ROOT, help="repo root (default: the one holding tools/)")
+    # Every subcommand takes --root too (`python -m tools check --root X`); SUPPRESS keeps the value
+    # given before the subcommand when none is given after it.
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("--root", type=Path, default=argparse.SUPPRESS, help="repo root (default: the one holding tools/)")
     commands = parser.add_subparsers(dest="command", required=True)
-    tangle = commands.add_parser("tangle", help="write the tangled files from the chapters")
+
+    def command(name: str, **options) -> argparse.ArgumentParser:
+        return commands.add_parser(name, parents=[common], **options)
+
+    tangle = command("tangle", help="write the tangled files from the chapters")
     tangle.add_argument("--check", action="store_true", help="change nothing; exit 1 naming each file that would change")
     tangle.add_argument("--force", action="store_true", help="overwrite unstitched edits and foreign files")
-    stitch = commands.add_parser("stitch", help="carry edits in a tangled file back into its chapter")
+    stitch = command("stitch", help="carry edits in a tangled file back into its chapter")
     stitch.add_argument("path", type=Path)
-    check = commands.add_parser("check", help="the drift checker: chapters, tangled files, pages and results agree")
+    check = command("check", help="the drift checker: chapters, tangled files, pages and results agree")
     check.add_argument("--html", type=Path, help="built site to check too (e.g. _build/html)")
-    notebooks = commands.add_parser("notebooks", help="generate notebooks/<slug>.ipynb from the chapters")
+    notebooks = command("notebooks", help="generate notebooks/<slug>.ipynb from the chapters")
     notebooks.add_argument("--check", action="store_true", help="change nothing; exit 1 naming each stale notebook")
-    results = commands.add_parser(
+    results = command(
         "results", help="rerun the chapters' reference runs into results/ (make results)",
         description="Run each declared run (zero2robot.runs) as `python SCRIPT FLAGS --out TEMP` from the repo "
         "root; when all succeed, replace results/<slug>/<run>/ (metrics.json, provenance.json, `keep:` files). "

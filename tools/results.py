@@ -6,7 +6,9 @@ script and every curriculum/common module it imported) to semantic_fingerprint(f
 """
 
 import csv
+import io
 import json
+import math
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -173,19 +175,23 @@ def read_wallclock(root: Path) -> list[dict]:
     if not path.is_file():
         return []
     rel = "results/wallclock.csv"
-    with path.open(newline="", encoding="utf-8") as handle:
+    with io.StringIO(read_text(path, rel), newline="") as handle:  # bytes that are not UTF-8: one line
         reader = csv.DictReader(handle)
         if reader.fieldnames != WALLCLOCK_COLUMNS:
             raise UserError(rel, 1, f"header must be {','.join(WALLCLOCK_COLUMNS)}")
         rows = []
         for number, row in enumerate(reader, start=2):
+            if None in row or None in row.values():
+                raise UserError(rel, number, f"a row needs exactly the {len(WALLCLOCK_COLUMNS)} columns "
+                                f"{','.join(WALLCLOCK_COLUMNS)}")
             if row["status"] == "measured":
                 try:
                     minutes = float(row["minutes"])
                 except ValueError:
                     minutes = 0.0
-                if minutes <= 0 or not row["machine"] or not row["date"]:
-                    raise UserError(rel, number, "a measured row needs minutes > 0, the machine and the date")
+                if not (math.isfinite(minutes) and minutes > 0) or not row["machine"] or not row["date"]:
+                    raise UserError(rel, number, "a measured row needs minutes > 0 (a finite number), the "
+                                    f"machine and the date (minutes is {row['minutes']!r})")
             elif row["status"] != "pending":
                 raise UserError(rel, number, f"status must be measured or pending, not {row['status']!r}")
             rows.append(row)

@@ -33,7 +33,7 @@ from tools.chapter import SLUG, Chapter, load_chapters, run_script, run_uses
 from tools.errors import UserError, UserErrors, read_text
 from tools.fingerprint import bytes_fingerprint, code_fingerprints, data_fingerprints
 from tools.tangle import check_tangled
-from tools.writer import Transaction
+from tools.writer import LEFTOVER, Transaction, clean_leftovers
 
 PACKAGES = ["torch", "numpy", "mujoco", "lerobot", "onnxruntime"]
 LOG_TAIL_LINES = 20
@@ -287,6 +287,7 @@ def print_log_tail(run: Run) -> None:
 
 def commit(root: Path, runs: list[Run], tier: str | None) -> None:
     """Check every run's output, then replace every run's folder (and wallclock.csv) in one Transaction."""
+    report_leftovers(root, runs)
     transaction = Transaction(root)
     for run in runs:
         transaction.replace_folder(Path(run.folder), folder_files(root, run))  # raises UserError: nothing written
@@ -297,6 +298,17 @@ def commit(root: Path, runs: list[Run], tier: str | None) -> None:
         print(f"wrote: {run.folder}/ ({', '.join(sorted(transaction.folders[(root / run.folder).resolve()]))})")
     if tier:
         print(f"wrote: results/wallclock.csv ({len(runs)} measured row(s) for tier {tier})")
+
+
+def report_leftovers(root: Path, runs: list[Run]) -> None:
+    """Remove the staging folders an earlier, killed `tools results` left in the runs' results/<slug>/."""
+    for parent in sorted({(root / run.folder).parent for run in runs}):
+        removed, kept = clean_leftovers(parent)
+        for path in removed:
+            print(f"removed: {path.relative_to(root).as_posix()}/ (left by an interrupted `tools results`)")
+        for path in kept:
+            print(f"note: {path.relative_to(root).as_posix()}/ holds the previous results of {LEFTOVER.match(path.name)['target']!r} "
+                  "(an interrupted `tools results` left it); move it back, or remove it", file=sys.stderr)
 
 
 def folder_files(root: Path, run: Run) -> dict[str, bytes]:

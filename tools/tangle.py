@@ -7,7 +7,10 @@ text no longer matches the marker, the chapter changed if its region no longer m
 changed, differently: refused, never merged. Tangle refuses to clobber unstitched edits.
 """
 
+import ast
 import re
+import warnings
+from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -84,9 +87,41 @@ def parse_tangled(text: str, file_rel: str) -> TangledFile:
 
 
 def planned_files(chapter: Chapter) -> dict[str, str]:
-    """repo-relative path -> the tangled file's full text."""
-    return {decl.path: render_tangled(chapter.rel, decl.path, chapter.file_plan(name))
-            for name, decl in chapter.files.items()}
+    """repo-relative path -> the tangled file's full text (every .py file compiles, or UserError)."""
+    planned = {}
+    for name, decl in chapter.files.items():
+        regions = chapter.file_plan(name)
+        planned[decl.path] = render_tangled(chapter.rel, decl.path, regions)
+        if decl.path.endswith(".py"):
+            _refuse_syntax_errors(chapter, decl.path, regions, planned[decl.path])
+    return planned
+
+
+def _refuse_syntax_errors(chapter: Chapter, file_rel: str, regions, text: str) -> None:
+    """A tangled .py file must parse as Python before anything is written; a syntax error is
+    reported at its chapter line (prose swept into a region by a lost fence lands here too)."""
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # SyntaxWarnings are Python's to show when the file runs
+            ast.parse(text, filename=file_rel)
+        return
+    except SyntaxError as error:
+        problem, lineno = error.msg, error.lineno or 1
+    except ValueError as error:  # a NUL byte in the source
+        problem, lineno = str(error), 1
+    # Map the tangled line back: line 1 is the header; each region is a marker, its lines, a blank.
+    start = 2
+    for region in regions:
+        count = region.text.count("\n")
+        if start < lineno <= start + count:
+            body = chapter.lines[region.body_start:region.body_end]
+            blank = next((i for i, line in enumerate(body) if line.strip()), 0)
+            line = region.body_start + blank + (lineno - start - 1) + 1
+            raise UserError(chapter.rel, line, f"{region.id} does not parse as Python ({problem}; line "
+                            f"{lineno} of {file_rel}); nothing was written")
+        start += count + 2
+    raise UserError(chapter.rel, regions[-1].fence_line if regions else None,
+                    f"{file_rel} would not parse as Python ({problem}, its line {lineno}); nothing was written")
 
 
 TANGLE = "python -m tools tangle"
@@ -163,6 +198,12 @@ def plan(root: Path, force: bool = False, chapters: list[Chapter] | None = None)
     return transaction
 
 
+def _line_end(lines: list[str]) -> str:
+    """The line end most of LINES use: "\r\n", "\r" or "\n"."""
+    ends = Counter("\r\n" if line.endswith("\r\n") else line[-1:] for line in lines if line.endswith(("\r", "\n")))
+    return ends.most_common(1)[0][0] if ends else "\n"
+
+
 def stitch(root: Path, file_path: Path) -> list[str]:
     """Carry the file's edits into its chapter and re-tangle; returns the ids of the regions taken."""
     root = root.resolve()
@@ -207,11 +248,13 @@ def stitch(root: Path, file_path: Path) -> list[str]:
             taken[region.id] = region.text
 
     lines = list(chapter.lines)
+    newline = _line_end(lines)  # the chapter keeps its own line ends (CRLF stays CRLF)
     # Replace bottom-up so earlier line numbers stay valid; keep a blank line after the options.
     for region_id in sorted(taken, key=lambda i: chapter.regions[i].body_start, reverse=True):
         source = chapter.regions[region_id]
         keep_blank = source.body_start < source.body_end and not lines[source.body_start].strip()
-        new_body = (["\n"] if keep_blank else []) + taken[region_id].splitlines(keepends=True)
+        new_body = [line.removesuffix("\n") + newline
+                    for line in (["\n"] if keep_blank else []) + taken[region_id].splitlines(keepends=True)]
         lines[source.body_start:source.body_end] = new_body
 
     transaction = Transaction(root)

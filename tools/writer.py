@@ -8,6 +8,7 @@ has no atomic directory exchange.
 """
 
 import os
+import re
 import shutil
 import tempfile
 import time
@@ -82,7 +83,7 @@ def _write_file(target: Path, content: str) -> None:
 def _stage(target: Path, files: dict[str, bytes]) -> Path:
     """A hidden folder next to TARGET (same filesystem, so the swap is a rename) holding FILES."""
     target.parent.mkdir(parents=True, exist_ok=True)
-    folder = Path(tempfile.mkdtemp(prefix=f".{target.name}.staging-", dir=target.parent))
+    folder = Path(tempfile.mkdtemp(prefix=f".{target.name}.staging-{os.getpid()}-", dir=target.parent))
     for name, data in files.items():
         (folder / name).parent.mkdir(parents=True, exist_ok=True)
         (folder / name).write_bytes(data)
@@ -99,3 +100,46 @@ def _swap_in(staged: Path, target: Path) -> None:
     os.replace(staged, target)
     if old is not None:
         shutil.rmtree(old)
+
+
+# The folders _stage and _swap_in leave next to their target when a process dies between steps.
+LEFTOVER = re.compile(r"^\.(?P<target>.+)\.(?P<kind>staging|old)-(?P<pid>\d+)-[A-Za-z0-9_]+$")
+
+
+def leftover(path: Path) -> re.Match | None:
+    """The name's parts if PATH is a staging or old folder that a commit of ours left behind."""
+    return LEFTOVER.match(path.name) if path.is_dir() and not path.is_symlink() else None
+
+
+def clean_leftovers(parent: Path) -> tuple[list[Path], list[Path]]:
+    """(removed, kept): remove PARENT's leftover folders of crashed commits (their process is gone).
+
+    A staging folder is a copy that never went in: removed. An old folder is removed only when its
+    target exists (the swap finished and only the clean-up was lost); otherwise it is the last copy
+    of the target's previous content, so it is kept and named for the user to restore.
+    """
+    removed, kept = [], []
+    for path in sorted(parent.iterdir()) if parent.is_dir() else []:
+        match = leftover(path)
+        if match is None or _alive(int(match["pid"])):
+            continue
+        if match["kind"] == "staging" or (parent / match["target"]).is_dir():
+            shutil.rmtree(path)
+            removed.append(path)
+        else:
+            kept.append(path)
+    return removed, kept
+
+
+def _alive(pid: int) -> bool:
+    if pid == os.getpid():
+        return False  # this process is not mid-commit while it cleans up
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True  # another user's live process
+    except OverflowError:
+        return False  # no process has such a pid
+    return True
