@@ -179,7 +179,7 @@ def test_a_missing_result_key_fails_the_build_naming_its_line(tmp_path):
     done = build(root)
     assert done.returncode != 0
     lines = text.splitlines()
-    role_line = next(i for i, l in enumerate(lines, 1) if "default/no_such_key" in l)
+    role_line = next(i for i, text_line in enumerate(lines, 1) if "default/no_such_key" in text_line)
     row_line = lines.index("final loss = no_such_row:.4f") + 1
     log = done.stdout + done.stderr
     assert f"demo.md:{role_line}: ERROR: missing result 'default/no_such_key'" in log
@@ -236,3 +236,59 @@ def test_published_a_chapter_whose_notebook_is_missing_fails_the_build(tmp_path)
     done = build(root)
     assert done.returncode != 0
     assert "notebooks/ch0-demo.ipynb does not exist; fix: python -m tools notebooks" in done.stdout + done.stderr
+
+
+# --- the values the page shows from results/ are compared too --------------------------------------
+
+VALUE_SPAN = re.compile(r'<span class="z2r-result">([^<]*)</span>')
+
+
+def checked_with(site, chapter, tmp_path, page_text: str) -> list[str]:
+    html_dir = tmp_path / "html"
+    page = page_path(html_dir, chapter)
+    page.parent.mkdir(parents=True)
+    page.write_text(page_text)
+    return check(site, html_dir)[0]
+
+
+def test_the_page_shows_every_result_value_the_chapter_references(page_html):
+    assert len(VALUE_SPAN.findall(page_html)) == 6  # 4 {result} roles and the table's two cells
+
+
+@pytest.mark.parametrize("index", range(6))
+def test_any_result_value_edited_in_the_built_page_is_caught(site, chapter, tmp_path, page_html, index):
+    match = list(VALUE_SPAN.finditer(page_html))[index]
+    edited = page_html[:match.start(1)] + "99%" + page_html[match.end(1):]
+    failures = checked_with(site, chapter, tmp_path, edited)
+    assert len(failures) == 1 and "shows '99%' but renders to" in failures[0], failures
+
+
+def test_a_result_value_removed_from_the_built_page_is_caught(site, chapter, tmp_path, page_html):
+    failures = checked_with(site, chapter, tmp_path, VALUE_SPAN.sub("", page_html, count=1))
+    assert any("shows 5 value(s) from results/ but chapters/demo.md references 6" in f for f in failures), failures
+
+
+def test_a_stale_mark_the_results_do_not_warrant_is_caught(site, chapter, tmp_path, page_html):
+    match = VALUE_SPAN.search(page_html)
+    edited = page_html[:match.end()] + '<span class="z2r-stale"> (stale)</span>' + page_html[match.end():]
+    failures = checked_with(site, chapter, tmp_path, edited)
+    assert len(failures) == 1 and "(marked stale) but renders to '60%' now" in failures[0], failures
+
+
+def test_a_predict_answer_edited_in_the_built_page_is_caught(site, chapter, tmp_path, page_html):
+    edited = re.sub(r'data-answer="[A-Z]"', 'data-answer="Q"', page_html, count=1)
+    assert edited != page_html
+    failures = checked_with(site, chapter, tmp_path, edited)
+    assert len(failures) == 1 and "predict answers shown ['Q']" in failures[0], failures
+
+
+def test_a_built_page_that_is_not_utf8_is_one_drift_line(site, chapter, tmp_path, page_html, capsys):
+    from tools.cli import main
+
+    html_dir = tmp_path / "html"
+    page = page_path(html_dir, chapter)
+    page.parent.mkdir(parents=True)
+    page.write_bytes(page_html.encode() + b"\n\xff\xfe\n")
+    assert main(["--root", str(site), "check", "--html", str(html_dir)]) == 1
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and f"{page}:{page_html.count(chr(10)) + 2}: not UTF-8 text" in err, err

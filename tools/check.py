@@ -65,10 +65,11 @@ def check_page(root: Path, chapter: Chapter, html_dir: Path) -> list[str]:
     if not page.is_file():
         return [f"{page}: page of {chapter.rel} not built; {fix}"]
     try:
-        panels, colophon = read_page(read_text(page, str(page)))
+        html_text = read_text(page, str(page))
+        panels, colophon = read_page(html_text)
     except UserError as error:  # bytes that are not UTF-8: one line, not a traceback
         return [f"{error}; {fix}"]
-    failures, seen = [], set()
+    failures, seen = check_page_values(root, chapter, page, html_text), set()
     for panel in panels:
         digest = fingerprint(panel.code)
         source = chapter.regions.get(panel.region)
@@ -208,6 +209,96 @@ def check_references(root: Path, chapter: Chapter) -> list[str]:
         except results.MissingResult as error:
             failures.append(f"{chapter.rel}:{line}: {ref_text.strip()}: {error}")
     return failures
+
+
+def check_page_values(root: Path, chapter: Chapter, page: Path, html_text: str) -> list[str]:
+    """2b. rendered page <-> results: every value the page shows from results/ ({result} roles and
+    results-table cells, in page order, with their stale marks; predict answers) is what the
+    references render to now. A value edited in the HTML, or a page built from other results, fails."""
+    fix = f"fix: `{BUILD}`"
+    text = "".join(chapter.lines)
+    try:
+        found, _ = directives.blocks(text)
+        answers_from = {}  # chapter line -> RUN/KEY of a top-level predict's `:answer-from:`
+        literal = {}  # chapter line -> a top-level predict's `:answer:`
+        for block in found:
+            if block.name == "predict":
+                parsed, _ = directives.read(block.name, block.argument, block.token.content, chapter.rel,
+                                            block.line, True)
+                if "answer-from" in parsed.options:
+                    answers_from[block.line] = parsed.options["answer-from"]
+                elif "answer" in parsed.options:
+                    literal[block.line] = parsed.options["answer"]
+        references = sorted(directives.result_references(text, chapter.rel), key=lambda ref: ref[0])
+    except UserError as error:
+        return [str(error)]
+    expected, answers, cache = [], {**literal}, {}
+    for line, ref_text in references:
+        try:
+            value, stale = results.resolve(root, chapter.slug, ref_text, cache)
+        except results.MissingResult:
+            return []  # check_references reports it
+        if answers_from.get(line) == ref_text:
+            answers[line] = value
+        else:
+            expected.append((line, ref_text.strip(), value, stale))
+    shown, shown_answers = read_values(html_text)
+    failures = []
+    for (line, ref_text, value, stale), (page_value, page_stale) in zip(expected, shown, strict=False):
+        if page_value != value or page_stale != stale:
+            failures.append(f"{page}: {ref_text} ({chapter.rel}:{line}) shows {_shown(page_value, page_stale)} "
+                            f"but renders to {_shown(value, stale)} now; {fix}")
+    if len(shown) != len(expected):
+        failures.append(f"{page}: shows {len(shown)} value(s) from results/ but {chapter.rel} references "
+                        f"{len(expected)}; {fix}")
+    wanted = [answers[line] for line in sorted(answers)]
+    if shown_answers != wanted:
+        failures.append(f"{page}: predict answers shown {shown_answers} != {wanted} from {chapter.rel}; {fix}")
+    return failures
+
+
+def _shown(value: str, stale: bool) -> str:
+    return repr(value) + (" (marked stale)" if stale else "")
+
+
+class _ValueReader(HTMLParser):
+    """The values a page renders from results/: `z2r-result` spans (a `z2r-stale` span after one marks it
+    stale) and each predict box's `data-answer`."""
+
+    def __init__(self):
+        super().__init__(convert_charrefs=True)
+        self.values: list[list] = []  # [text, stale]
+        self.answers: list[str] = []
+        self._depth = 0  # > 0 while inside a z2r-result span
+
+    def handle_starttag(self, tag, attrs):
+        attributes = dict(attrs)
+        classes = set((attributes.get("class") or "").split())
+        if self._depth:
+            self._depth += tag not in _PageReader.VOID
+        elif "z2r-result" in classes:
+            self.values.append(["", False])
+            self._depth = 1
+        elif "z2r-stale" in classes and self.values:
+            self.values[-1][1] = True
+        if "z2r-predict-reveal" in classes:
+            self.answers.append(attributes.get("data-answer") or "")
+
+    def handle_endtag(self, tag):
+        if self._depth and tag not in _PageReader.VOID:
+            self._depth -= 1
+
+    def handle_data(self, data):
+        if self._depth:
+            self.values[-1][0] += data
+
+
+def read_values(html: str) -> tuple[list[tuple[str, bool]], list[str]]:
+    """([(value text, marked stale)] in page order, [predict answers]) of one built page."""
+    reader = _ValueReader()
+    reader.feed(html)
+    reader.close()
+    return [tuple(value) for value in reader.values], reader.answers
 
 
 @dataclass
