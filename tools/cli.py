@@ -44,6 +44,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     root = args.root.resolve()
     try:
+        require_repo(root)
         return COMMANDS[args.command](root, args)
     except UserErrors as errors:
         for error in errors.errors:
@@ -51,6 +52,16 @@ def main(argv: list[str] | None = None) -> int:
     except UserError as error:
         print(f"error: {error}", file=sys.stderr)
     return 1
+
+
+def require_repo(root: Path) -> None:
+    """A root with no chapters is an error for every command: `--check` passing over nothing proves nothing."""
+    from tools.chapter import find_chapters
+
+    if not root.is_dir():
+        raise UserError(root, None, "no such folder (give --root the repository's root)")
+    if not find_chapters(root):
+        raise UserError(root / "chapters", None, "no chapters here (chapters/**/*.md), so there is nothing to do")
 
 
 def run_tangle(root: Path, args) -> int:

@@ -189,9 +189,10 @@ def read_wallclock(root: Path) -> list[dict]:
                     minutes = float(row["minutes"])
                 except ValueError:
                     minutes = 0.0
-                if not (math.isfinite(minutes) and minutes > 0) or not row["machine"] or not row["date"]:
-                    raise UserError(rel, number, "a measured row needs minutes > 0 (a finite number), the "
-                                    f"machine and the date (minutes is {row['minutes']!r})")
+                finite = math.isfinite(minutes) and minutes > 0
+                if not finite or not row["machine"] or not row["date"]:
+                    raise UserError(rel, number, "a measured row needs minutes > 0, the machine and the date"
+                                    + ("" if finite else f" (minutes is {row['minutes']!r}, not a finite number > 0)"))
             elif row["status"] != "pending":
                 raise UserError(rel, number, f"status must be measured or pending, not {row['status']!r}")
             rows.append(row)

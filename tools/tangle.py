@@ -109,7 +109,7 @@ def _refuse_syntax_errors(chapter: Chapter, file_rel: str, regions, text: str) -
         problem, lineno = error.msg, error.lineno or 1
     except ValueError as error:  # a NUL byte in the source
         problem, lineno = str(error), 1
-    # Map the tangled line back: line 1 is the header; each region is a marker, its lines, a blank.
+    # Map the tangled line back: line 1 is the header; each region is a marker, its lines, two blanks.
     start = 2
     for region in regions:
         count = region.text.count("\n")
@@ -119,7 +119,7 @@ def _refuse_syntax_errors(chapter: Chapter, file_rel: str, regions, text: str) -
             line = region.body_start + blank + (lineno - start - 1) + 1
             raise UserError(chapter.rel, line, f"{region.id} does not parse as Python ({problem}; line "
                             f"{lineno} of {file_rel}); nothing was written")
-        start += count + 2
+        start += count + 3
     raise UserError(chapter.rel, regions[-1].fence_line if regions else None,
                     f"{file_rel} would not parse as Python ({problem}, its line {lineno}); nothing was written")
 
@@ -157,8 +157,13 @@ def check_tangled(root: Path, chapter: Chapter) -> list[str]:
         for extra in set(in_file) - {r.id for r in plan}:
             failures.append(f"{decl.path}:{in_file[extra].line}: {extra} is not a region of this file in "
                             f"{chapter.rel}; fix: `{TANGLE}`")
-        if len(failures) == before and current != planned_files(chapter)[decl.path]:
+        if len(failures) == before and current != render_tangled(chapter.rel, decl.path, plan):
             failures.append(f"{decl.path}: header or markers differ from what tangle writes; fix: `{TANGLE}`")
+        if decl.path.endswith(".py"):
+            try:
+                _refuse_syntax_errors(chapter, decl.path, plan, render_tangled(chapter.rel, decl.path, plan))
+            except UserError as error:
+                failures.append(f"{error}; fix: the chapter's code")
     return failures
 
 
