@@ -152,10 +152,34 @@ def test_a_misused_page_directive_is_a_chapter_line_error(repo, capsys):
     assert capsys.readouterr().err == f"error: chapters/demo.md:{line}: predict: give `:answer:` or `:answer-from: RUN/KEY`\n"
 
 
+def tagged(notebook, tag: str):
+    """The one cell with TAG."""
+    (cell,) = [c for c in notebook.cells if tag in c.metadata.get("tags", [])]
+    return cell
+
+
+def test_a_parameters_cell_before_the_setup_cell_holds_the_scripts_flags(repo):
+    notebook = generated(repo)
+    parameters, setup = tagged(notebook, "parameters"), tagged(notebook, "setup")
+    assert notebook.cells.index(parameters) + 1 == notebook.cells.index(setup)
+    assert parameters.source.splitlines()[-1] == "argv = []"
+
+
+def test_flags_injected_after_the_parameters_cell_reach_the_scripts_argparse(repo):
+    notebook = generated(repo)
+    at = notebook.cells.index(tagged(notebook, "parameters")) + 1
+    notebook.cells.insert(at, nbformat.v4.new_code_cell('argv = ["--seed", "7"]',
+                                                        metadata={"tags": ["injected-parameters"]}))
+    NotebookClient(notebook, kernel_name="python3", timeout=60,
+                   resources={"metadata": {"path": str(repo / "notebooks")}}).execute()
+    main_cell = next(c for c in notebook.cells if c.metadata.get("region") == "hello.py#main")
+    assert [o.get("text") for o in main_cell.outputs] == ["model(7) = 14\n"]
+
+
 def test_unpublished_the_setup_cell_explains_that_colab_cannot_fetch_the_repo(repo):
-    setup = generated(repo).cells[1]
+    setup = tagged(generated(repo), "setup")
     assert setup.metadata["tags"] == ["setup"] and "git" not in setup.source
-    assert "not published yet" in setup.source and 'sys.argv = ["hello.py"]' in setup.source
+    assert "not published yet" in setup.source and 'sys.argv = ["hello.py", *argv]' in setup.source
 
 
 def test_published_the_setup_cell_clones_the_named_repo_and_branch_in_colab(repo):
@@ -163,7 +187,7 @@ def test_published_the_setup_cell_clones_the_named_repo_and_branch_in_colab(repo
     (repo / "book" / "_config.yml").write_text(
         "sphinx:\n  config:\n    zero2robot_published_repo: octo/zero2robot\n    zero2robot_published_branch: v1\n")
     (repo / "pyproject.toml").write_text('[project]\nname = "x"\ndependencies = ["mujoco==3.14.0", "pytest==9.2.0"]\n')
-    setup = generated(repo).cells[1].source
+    setup = tagged(generated(repo), "setup").source
     compile(setup, "setup cell", "exec")
     assert '"--branch", "v1", "https://github.com/octo/zero2robot.git"' in setup
     assert '"mujoco==3.14.0",' in setup and "pytest" not in setup  # the runtime pins, not the test tooling

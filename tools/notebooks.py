@@ -119,10 +119,20 @@ def setup_cells(root: Path, chapter: Chapter, published: book_config.Published) 
               "if root not in sys.path:", "    sys.path.insert(0, root)"]
     if script:  # the code cells below are that script: let them see what it would see
         lines += [f"__file__ = os.path.join(root, {_q(script.path)})",
-                  f"sys.argv = [{_q(script.name)}]  # the command line {script.name}'s argparse reads below: "
-                  'add flags here, e.g. "--smoke"']
-    return [nbformat.v4.new_markdown_cell(intro),
+                  f"sys.argv = [{_q(script.name)}, *argv]  # the command line {script.name}'s argparse reads below"]
+    return [nbformat.v4.new_markdown_cell(intro), *parameters_cells(script),
             nbformat.v4.new_code_cell("\n".join(lines), metadata={"tags": ["setup"]})]
+
+
+def parameters_cells(script) -> list:
+    """The notebook's parameters cell (papermill's `parameters` tag): the flags of the script's command
+    line. A tool that runs the notebook (papermill, or the test that runs it in `make test`) puts a
+    cell after it that sets `argv` again; the setup cell below turns it into sys.argv."""
+    if script is None:
+        return []
+    return [nbformat.v4.new_code_cell(
+        f"# Parameters: the flags for {script.name}'s command line, e.g. argv = [\"--smoke\"]\nargv = []",
+        metadata={"tags": ["parameters"]})]
 
 
 def _q(text: str) -> str:

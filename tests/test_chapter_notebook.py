@@ -1,0 +1,70 @@
+"""The chapter's own notebook, notebooks/ch1.1-bc.ipynb, runs top to bottom in a fresh kernel, as
+papermill would run it: `--smoke` flags injected after its parameters cell. Its output is clean
+(no error, no warning) and its metrics.json is byte for byte what `bc.py --smoke` writes."""
+
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import nbformat
+import pytest
+from nbclient import NotebookClient
+
+REPO = Path(__file__).parents[1]
+NOTEBOOK = REPO / "notebooks" / "ch1.1-bc.ipynb"
+SCRIPT = "curriculum/phase1_imitation/ch1.1_bc/bc.py"
+FLAGS = ["--smoke", "--no-rerun"]
+
+
+def with_flags(notebook, argv: list[str]):
+    """The notebook with a cell setting ARGV right after its parameters cell (what papermill injects)."""
+    at = next(i for i, c in enumerate(notebook.cells) if "parameters" in c.metadata.get("tags", [])) + 1
+    notebook.cells.insert(at, nbformat.v4.new_code_cell(f"argv = {json.dumps(argv)}",
+                                                        metadata={"tags": ["injected-parameters"]}))
+    return notebook
+
+
+def output_texts(notebook) -> list[str]:
+    texts = []
+    for cell in notebook.cells:
+        for output in cell.get("outputs", []):
+            if output.output_type == "stream":
+                texts.append(output.text)
+            elif output.output_type == "error":
+                texts.append(f"{output.ename}: {output.evalue}")
+            else:
+                texts += [str(v) for k, v in output.get("data", {}).items() if k.startswith("text/")]
+    return texts
+
+
+@pytest.fixture(scope="module")
+def executed(tmp_path_factory):
+    out = tmp_path_factory.mktemp("notebook-run")
+    notebook = with_flags(nbformat.read(NOTEBOOK, as_version=4), [*FLAGS, "--out", str(out)])
+    started = time.monotonic()
+    NotebookClient(notebook, kernel_name="python3", timeout=600,
+                   resources={"metadata": {"path": str(NOTEBOOK.parent)}}).execute()  # raises on an error
+    print(f"notebook ran in {time.monotonic() - started:.1f} s")
+    return notebook, out
+
+
+def test_the_chapters_notebook_runs_top_to_bottom_with_its_smoke_flags(executed):
+    notebook, out = executed
+    assert not [c for c in notebook.cells for o in c.get("outputs", []) if o.output_type == "error"]
+    assert (out / "metrics.json").is_file()
+
+
+def test_the_notebooks_output_holds_no_warning(executed):
+    notebook, _ = executed
+    warned = [text for text in output_texts(notebook) if "Warning" in text or "warn(" in text]
+    assert warned == [], warned
+
+
+def test_the_notebooks_metrics_are_byte_for_byte_the_scripts(executed, tmp_path):
+    _, out = executed
+    done = subprocess.run([sys.executable, SCRIPT, *FLAGS, "--out", str(tmp_path / "script")],
+                          cwd=REPO, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert (out / "metrics.json").read_bytes() == (tmp_path / "script" / "metrics.json").read_bytes()
