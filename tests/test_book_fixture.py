@@ -292,3 +292,10 @@ def test_a_built_page_that_is_not_utf8_is_one_drift_line(site, chapter, tmp_path
     assert main(["--root", str(site), "check", "--html", str(html_dir)]) == 1
     err = capsys.readouterr().err
     assert "Traceback" not in err and f"{page}:{page_html.count(chr(10)) + 2}: not UTF-8 text" in err, err
+
+
+def test_a_wallclock_time_edited_in_the_built_page_is_caught(site, chapter, tmp_path, page_html):
+    edited = page_html.replace("~0.1 min (measured)", "~9.9 min (measured)", 1)
+    assert edited != page_html
+    failures = checked_with(site, chapter, tmp_path, edited)
+    assert len(failures) == 1 and "'cpu-laptop: ~9.9 min (measured)'" in failures[0], failures

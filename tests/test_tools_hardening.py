@@ -182,3 +182,32 @@ def test_the_next_results_run_removes_staged_leftovers_and_keeps_a_last_copy(rep
     assert foreign.is_dir()
     assert not live.exists()  # this very process is not mid-commit while it cleans up
     assert f"removed: results/ch0-demo/{staging.name}/" in out.out
+
+
+# --- found by a sweep of bad inputs -----------------------------------------------------------------
+
+def test_a_folder_named_like_a_chapter_is_no_chapter(repo):
+    (repo / "chapters" / "drafts.md").mkdir()
+    assert main(["--root", str(repo), "tangle", "--check"]) == 0
+    assert main(["--root", str(repo), "check"]) == 0
+
+
+@pytest.mark.parametrize("command, blocker", [(["tangle"], "curriculum/demo/exercises"),
+                                              (["notebooks"], "notebooks")])
+def test_a_file_where_a_folder_must_go_is_one_line_per_target_and_nothing_is_written(repo, capsys, command, blocker):
+    shutil.rmtree(repo / blocker)
+    (repo / blocker).write_text("a file in the way\n")
+    (repo / DEMO).write_text((repo / DEMO).read_text().replace("x: float", "value: float").replace(
+        "2 * x if", "2 * value if").replace("else x", "else value"))  # something to write
+    before = snapshot(repo)
+    assert main(["--root", str(repo), *command]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith(f"error: {blocker}: is a file, so ") and "Traceback" not in err, err
+    assert snapshot(repo) == before
+
+
+@pytest.mark.parametrize("command", [["tangle", "--check"], ["notebooks", "--check"], ["results"], ["check"]])
+def test_no_command_passes_over_a_repo_without_chapters(tmp_path, capsys, command):
+    (tmp_path / "chapters").mkdir()
+    assert main(["--root", str(tmp_path), *command]) == 1
+    assert capsys.readouterr().err.startswith(f"error: {tmp_path / 'chapters'}: no chapters here")

@@ -79,7 +79,7 @@ class Chapter:
 
 
 def find_chapters(root: Path) -> list[Path]:
-    return sorted((root / "chapters").rglob("*.md"))
+    return sorted(p for p in (root / "chapters").rglob("*.md") if p.is_file())  # a folder named x.md is no chapter
 
 
 def parse_chapter(path: Path, root: Path, text: str | None = None) -> Chapter:

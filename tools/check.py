@@ -58,7 +58,7 @@ def page_path(html_dir: Path, chapter: Chapter) -> Path:
 
 def check_page(root: Path, chapter: Chapter, html_dir: Path) -> list[str]:
     """2. rendered page <-> source: code read back from the HTML hashes to what the panel and source say."""
-    if not chapter.regions:
+    if not chapter.regions and not _shows_results(chapter):
         return []
     page = page_path(html_dir, chapter)
     fix = f"fix: `{BUILD}`"
@@ -211,6 +211,13 @@ def check_references(root: Path, chapter: Chapter) -> list[str]:
     return failures
 
 
+def _shows_results(chapter: Chapter) -> bool:
+    try:
+        return any(directives.result_references("".join(chapter.lines), chapter.rel))
+    except UserError:
+        return True  # let the page check report it
+
+
 def check_page_values(root: Path, chapter: Chapter, page: Path, html_text: str) -> list[str]:
     """2b. rendered page <-> results: every value the page shows from results/ ({result} roles and
     results-table cells, in page order, with their stale marks; predict answers) is what the
@@ -221,6 +228,7 @@ def check_page_values(root: Path, chapter: Chapter, page: Path, html_text: str) 
         found, _ = directives.blocks(text)
         answers_from = {}  # chapter line -> RUN/KEY of a top-level predict's `:answer-from:`
         literal = {}  # chapter line -> a top-level predict's `:answer:`
+        tiers = expected_wallclock(root, chapter, found)
         for block in found:
             if block.name == "predict":
                 parsed, _ = directives.read(block.name, block.argument, block.token.content, chapter.rel,
@@ -242,8 +250,11 @@ def check_page_values(root: Path, chapter: Chapter, page: Path, html_text: str) 
             answers[line] = value
         else:
             expected.append((line, ref_text.strip(), value, stale))
-    shown, shown_answers = read_values(html_text)
+    shown, shown_answers, shown_tiers = read_values(html_text)
     failures = []
+    if tiers is not None and shown_tiers != tiers:
+        failures.append(f"{page}: the wall-clock tiers show {shown_tiers} but results/wallclock.csv renders "
+                        f"{tiers}; {fix}")
     for (line, ref_text, value, stale), (page_value, page_stale) in zip(expected, shown, strict=False):
         if page_value != value or page_stale != stale:
             failures.append(f"{page}: {ref_text} ({chapter.rel}:{line}) shows {_shown(page_value, page_stale)} "
@@ -255,6 +266,25 @@ def check_page_values(root: Path, chapter: Chapter, page: Path, html_text: str) 
     if shown_answers != wanted:
         failures.append(f"{page}: predict answers shown {shown_answers} != {wanted} from {chapter.rel}; {fix}")
     return failures
+
+
+def expected_wallclock(root: Path, chapter: Chapter, found) -> list[str] | None:
+    """Each top-level wallclock directive's tier lines as the page renders them ("t4: ~3.1 min
+    (measured)"), in page order; None when results/wallclock.csv does not read (reported elsewhere)."""
+    from tools import book_config
+
+    try:
+        rows = results.read_wallclock(root)
+        default_tiers = list(book_config.read(root)["zero2robot_tiers"])
+    except UserError:
+        return None
+    lines = []
+    for block in found:
+        if block.name == "wallclock":
+            parsed, _ = directives.read(block.name, block.argument, block.token.content, chapter.rel, block.line, True)
+            run, tiers = directives.wallclock_plan(parsed.options, default_tiers)
+            lines += [f"{tier}: {results.wallclock_entry(rows, chapter.slug or '', run, tier)[0]}" for tier in tiers]
+    return lines
 
 
 def _shown(value: str, stale: bool) -> str:
@@ -269,7 +299,9 @@ class _ValueReader(HTMLParser):
         super().__init__(convert_charrefs=True)
         self.values: list[list] = []  # [text, stale]
         self.answers: list[str] = []
+        self.tiers: list[str] = []  # each wall-clock tier's text
         self._depth = 0  # > 0 while inside a z2r-result span
+        self._tier_depth = 0  # > 0 while inside a z2r-wallclock-tier item
 
     def handle_starttag(self, tag, attrs):
         attributes = dict(attrs)
@@ -283,22 +315,31 @@ class _ValueReader(HTMLParser):
             self.values[-1][1] = True
         if "z2r-predict-reveal" in classes:
             self.answers.append(attributes.get("data-answer") or "")
+        if self._tier_depth:
+            self._tier_depth += tag not in _PageReader.VOID
+        elif "z2r-wallclock-tier" in classes:
+            self.tiers.append("")
+            self._tier_depth = 1
 
     def handle_endtag(self, tag):
         if self._depth and tag not in _PageReader.VOID:
             self._depth -= 1
+        if self._tier_depth and tag not in _PageReader.VOID:
+            self._tier_depth -= 1
 
     def handle_data(self, data):
         if self._depth:
             self.values[-1][0] += data
+        if self._tier_depth:
+            self.tiers[-1] += data
 
 
-def read_values(html: str) -> tuple[list[tuple[str, bool]], list[str]]:
-    """([(value text, marked stale)] in page order, [predict answers]) of one built page."""
+def read_values(html: str) -> tuple[list[tuple[str, bool]], list[str], list[str]]:
+    """([(value text, marked stale)] in page order, [predict answers], [wall-clock tier lines]) of a page."""
     reader = _ValueReader()
     reader.feed(html)
     reader.close()
-    return [tuple(value) for value in reader.values], reader.answers
+    return [tuple(value) for value in reader.values], reader.answers, [" ".join(t.split()) for t in reader.tiers]
 
 
 @dataclass

@@ -28,6 +28,10 @@ class Transaction:
         target = (self.root / path).resolve()
         if not target.is_relative_to(self.root) or target == self.root:
             raise UserError(path, None, "refusing to write outside the repo")
+        for parent in target.relative_to(self.root).parents:  # planned, so before anything is written
+            if (self.root / parent).exists() and not (self.root / parent).is_dir():
+                raise UserError(parent.as_posix(), None, f"is a file, so {target.relative_to(self.root).as_posix()} "
+                                "cannot be written under it; move the file away")
         return target
 
     def write(self, path: Path, content: str) -> None:
@@ -52,13 +56,21 @@ class Transaction:
         try:
             for target, files in self.folders.items():
                 staged[target] = _stage(target, files)
-        except BaseException:
+        except BaseException as error:
             for folder in staged.values():
                 shutil.rmtree(folder, ignore_errors=True)
+            if isinstance(error, OSError):  # disk full, no permission: one line, nothing written
+                raise UserError(error.filename or target, None, f"cannot write ({error.strerror}); "
+                                "nothing was written") from None
             raise
         changed = self.changes()
         for target in changed:
-            _write_file(target, self.planned[target])
+            try:
+                _write_file(target, self.planned[target])
+            except OSError as error:  # each file is whole or untouched; the ones before it are written
+                written = [p.relative_to(self.root).as_posix() for p in changed[:changed.index(target)]]
+                raise UserError(target.relative_to(self.root).as_posix(), None, f"cannot write ({error.strerror}); "
+                                f"written before it: {', '.join(written) or 'nothing'}") from None
         for target, folder in staged.items():
             _swap_in(folder, target)
         for target in self.removals:
