@@ -211,3 +211,22 @@ def test_no_command_passes_over_a_repo_without_chapters(tmp_path, capsys, comman
     (tmp_path / "chapters").mkdir()
     assert main(["--root", str(tmp_path), *command]) == 1
     assert capsys.readouterr().err.startswith(f"error: {tmp_path / 'chapters'}: no chapters here")
+
+
+def test_a_chapter_that_links_out_of_the_repo_is_refused(repo, tmp_path, capsys):
+    outside = tmp_path / "elsewhere.md"
+    shutil.copy(repo / DEMO, outside)
+    (repo / "chapters" / "linked.md").symlink_to(outside)
+    before = snapshot(repo)
+    assert main(["--root", str(repo), "tangle"]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("error: chapters/linked.md: is a link to a file outside the repo") and str(tmp_path) not in err
+    assert snapshot(repo) == before
+
+
+def test_two_wallclock_rows_for_one_tier_are_refused(repo, capsys):
+    path = repo / "results" / "wallclock.csv"
+    path.write_text(path.read_text() + "ch0-demo,default,cpu-laptop,measured,9.5,other machine,2026-12-14\n")
+    assert main(["--root", str(repo), "check"]) == 1
+    assert "DRIFT: results/wallclock.csv:4: a second row for ch0-demo/default/cpu-laptop (the first is line 2)" in (
+        capsys.readouterr().err)

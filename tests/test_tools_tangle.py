@@ -228,8 +228,8 @@ def test_tangle_of_stitch_reproduces_the_edited_file(repo, new_model, new_main, 
     (repo / HELLO).write_text("\n".join(lines))
     try:
         stitch(repo, repo / HELLO)
-    except UserError as error:  # text that would break the chapter's fence is refused, not merged
-        assert "cannot be stored" in error.message or "marker" in error.message
+    except UserError as error:  # text that would break the chapter's fence, or is not Python, is refused
+        assert any(words in error.message for words in ("cannot be stored", "marker", "does not parse as Python"))
         assert (repo / "chapters" / "demo.md").read_text() == (minirepo / "chapters" / "demo.md").read_text()
         return
     after = parse_tangled((repo / HELLO).read_text(), HELLO)

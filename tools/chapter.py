@@ -84,6 +84,9 @@ def find_chapters(root: Path) -> list[Path]:
 
 def parse_chapter(path: Path, root: Path, text: str | None = None) -> Chapter:
     """Parse one chapter (from disk, or `text` for it). Raises UserError (`file:LINE: message`)."""
+    if not path.resolve().is_relative_to(root.resolve()):  # a link out of the repo: its files name no repo path
+        raise UserError(_unresolved_rel(path, root), None, "is a link to a file outside the repo; "
+                        "a chapter must live in the repo (copy it in)")
     path = path.resolve()
     rel = _rel(path, root)
     if text is None:
@@ -159,6 +162,13 @@ def split_lines(text: str) -> list[str]:
     return _LINE.findall(text)
 
 
+def _unresolved_rel(path: Path, root: Path) -> str:
+    try:
+        return path.absolute().relative_to(root.absolute()).as_posix()
+    except ValueError:
+        return str(path)
+
+
 def _rel(path: Path, root: Path) -> str:
     try:
         return path.resolve().relative_to(root.resolve()).as_posix()
@@ -191,21 +201,20 @@ def _parse_region_cell(token, lines: list[str], rel: str, files: dict[str, FileD
     lead = options.get("lead")
     if lead is not None and not isinstance(lead, str):
         raise UserError(rel, token.map[0] + 1, f"region {region_id}: `:lead:` must be a sentence (quote it if it contains ': ')")
-    _refuse_fence_lines(lines, body_start, end, rel, region_id)
+    _refuse_fence_lines(lines, body_start, end, rel, region_id, token.markup)
     text = normalize("".join(lines[body_start:end]))
     if not text:
         raise UserError(rel, token.map[0] + 1, f"region {region_id} is empty")
     return Region(match["file"], match["name"], text, lead, token.map[0] + 1, body_start, end)
 
 
-FENCE_LINE = re.compile(r"^[ \t]*(`{3,}|~{3,})")
-
-
-def _refuse_fence_lines(lines: list[str], start: int, end: int, rel: str, region_id: str) -> None:
-    """A region never holds a fence line: one there means a closing fence went missing (deleted, or
-    indented with a tab so it no longer closes), and the prose and fences after it became code."""
+def _refuse_fence_lines(lines: list[str], start: int, end: int, rel: str, region_id: str, marker: str) -> None:
+    """A region never holds a line that could be its own fence (MARKER's character, at least as many):
+    one there means its closing fence went missing (deleted, or indented with a tab so it no longer
+    closes), and the prose and fences after it became code. A longer fence may hold a shorter one."""
+    fence_line = re.compile(rf"^[ \t]*{re.escape(marker[0])}{{{len(marker)},}}")
     for index in range(start, end):
-        if FENCE_LINE.match(lines[index]):
+        if fence_line.match(lines[index]):
             raise UserError(rel, index + 1, f"region {region_id} contains a fence line ({lines[index].strip()!r}): "
                             "is the fence that should close it above missing, or indented? (code that needs such "
                             "a line cannot be a region)")

@@ -195,6 +195,11 @@ def read_wallclock(root: Path) -> list[dict]:
                                     + ("" if finite else f" (minutes is {row['minutes']!r}, not a finite number > 0)"))
             elif row["status"] != "pending":
                 raise UserError(rel, number, f"status must be measured or pending, not {row['status']!r}")
+            key = (row["chapter"], row["run"], row["tier"])
+            first = next((n for n, r in enumerate(rows, start=2) if (r["chapter"], r["run"], r["tier"]) == key), None)
+            if first is not None:
+                raise UserError(rel, number, f"a second row for {'/'.join(key)} (the first is line {first}); "
+                                "keep one")
             rows.append(row)
     return rows
 

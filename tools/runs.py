@@ -100,6 +100,8 @@ def rerun(root: Path, chapter_slug: str | None = None, run_names: list[str] | No
         print("results: no chapter declares a run (zero2robot.runs)")
         return 0
     refuse_foreign(root, runs)
+    if tier is not None:
+        results.read_wallclock(root)  # a damaged wallclock.csv is refused now, not after the runs
     for run in runs:
         run.code, run.data = fingerprints(root, run)
         run.expected_s = last_wall_time(root, run)
