@@ -90,8 +90,9 @@ def setup_cells(root: Path, chapter: Chapter, published: book_config.Published) 
     plain = [decl for decl in chapter.files.values() if decl.base is None]
     script = plain[0] if plain else None
     intro = (f"This notebook is generated from the chapter `{chapter.rel}` by `python -m tools notebooks`; "
-             "the chapter is the source, so edits made here are not carried back. Run the setup cell first, "
-             "then the cells in order.")
+             "the chapter is the source, so edits made here are not carried back. "
+             + (f"Set {script.name}'s flags in the parameters cell (`argv`), run it and the setup cell, then the "
+                "cells in order." if script else "Run the setup cell first, then the cells in order."))
     if script:
         intro += (f" The code cells are the regions of `{script.name}`, exactly the code of "
                   f"`{script.path}`, each under a comment naming the region and its fingerprint.")
