@@ -230,3 +230,9 @@ def test_two_wallclock_rows_for_one_tier_are_refused(repo, capsys):
     assert main(["--root", str(repo), "check"]) == 1
     assert "DRIFT: results/wallclock.csv:4: a second row for ch0-demo/default/cpu-laptop (the first is line 2)" in (
         capsys.readouterr().err)
+
+
+def test_stitch_takes_a_repo_path_given_from_outside_the_repo(repo, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert main(["--root", str(repo), "stitch", HELLO]) == 0
+    assert capsys.readouterr().out == f"stitch: {HELLO} has no edits to carry back\n"

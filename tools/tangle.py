@@ -213,6 +213,8 @@ def stitch(root: Path, file_path: Path) -> list[str]:
     """Carry the file's edits into its chapter and re-tangle; returns the ids of the regions taken."""
     root = root.resolve()
     target = (file_path if file_path.is_absolute() else Path.cwd() / file_path).resolve()
+    if not target.exists() and not file_path.is_absolute() and (root / file_path).is_file():
+        target = (root / file_path).resolve()  # a repo path, given from outside the repo with --root
     if not target.is_relative_to(root):
         raise UserError(file_path, None, "is outside the repo")
     file_rel = target.relative_to(root).as_posix()
