@@ -236,3 +236,17 @@ def test_stitch_takes_a_repo_path_given_from_outside_the_repo(repo, tmp_path, mo
     monkeypatch.chdir(tmp_path)
     assert main(["--root", str(repo), "stitch", HELLO]) == 0
     assert capsys.readouterr().out == f"stitch: {HELLO} has no edits to carry back\n"
+
+
+def test_a_folder_named_like_a_notebook_is_left_alone(repo):
+    (repo / "notebooks" / "drafts.ipynb").mkdir()
+    assert main(["--root", str(repo), "notebooks", "--check"]) == 0
+    assert main(["--root", str(repo), "check"]) == 0
+
+
+def test_a_book_config_that_is_not_yaml_is_one_line(repo, capsys):
+    (repo / "book").mkdir(exist_ok=True)
+    (repo / "book" / "_config.yml").write_text("sphinx: [\n")
+    assert main(["--root", str(repo), "notebooks"]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("error: book/_config.yml:2: not valid YAML (") and len(err.splitlines()) == 1, err

@@ -60,7 +60,8 @@ def read(root: Path) -> dict:
         config = yaml.safe_load(text) or {}
     except yaml.YAMLError as error:
         mark = getattr(error, "problem_mark", None)
-        raise UserError(CONFIG, mark.line + 1 if mark else None, f"not valid YAML: {error}") from None
+        problem = getattr(error, "problem", None) or str(error).splitlines()[0]  # one line, not YAML's excerpt
+        raise UserError(CONFIG, mark.line + 1 if mark else None, f"not valid YAML ({problem})") from None
     sphinx = config.get("sphinx") if isinstance(config, dict) else None
     sphinx_config = sphinx.get("config") if isinstance(sphinx, dict) else None
     settings.update({key: value for key, value in (sphinx_config or {}).items() if key in DEFAULTS}

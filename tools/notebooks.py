@@ -164,7 +164,7 @@ def generated_notebooks(root: Path) -> dict[Path, str]:
     for path in sorted((root / FOLDER).glob("*.ipynb")):
         try:
             metadata = json.loads(path.read_text(encoding="utf-8")).get("metadata", {})
-        except (ValueError, AttributeError):
+        except (OSError, ValueError, AttributeError):  # a folder named x.ipynb, bytes that are not JSON
             continue  # not ours to judge
         source = (metadata.get("zero2robot") or {}).get("generated_from") if isinstance(metadata, dict) else None
         if source:
