@@ -250,3 +250,15 @@ def test_a_book_config_that_is_not_yaml_is_one_line(repo, capsys):
     assert main(["--root", str(repo), "notebooks"]) == 1
     err = capsys.readouterr().err
     assert err.startswith("error: book/_config.yml:2: not valid YAML (") and len(err.splitlines()) == 1, err
+
+
+def test_a_run_whose_script_does_not_exist_fails_the_check_and_is_refused_before_running(repo, capsys):
+    chapter = repo / DEMO
+    chapter.write_text(chapter.read_text().replace("  runs:\n", "  runs:\n    other: {script: curriculum/nope.py}\n"))
+    assert main(["--root", str(repo), "check"]) == 1
+    assert "DRIFT: chapters/demo.md: run 'other' names curriculum/nope.py, which does not exist" in capsys.readouterr().err
+    before = snapshot(repo)
+    assert main(["--root", str(repo), "results", "--run", "other"]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("error: curriculum/nope.py: the script of run ch0-demo/other does not exist"), err
+    assert snapshot(repo) == before

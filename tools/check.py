@@ -112,6 +112,10 @@ def check_results(root: Path, chapter: Chapter) -> tuple[list[str], list[str]]:
         return [], [f"{chapter.rel}: no results declared"]
     failures, notes = [], []
     for run in chapter.runs:
+        for script in [run_script(chapter, run), *run_uses(chapter, run)]:
+            if not (root / script).is_file():
+                failures.append(f"{chapter.rel}: run {run!r} names {script}, which does not exist; fix: the "
+                                "chapter's zero2robot.runs")
         if not (folder / run).exists():
             notes.append(f"{chapter.rel}: run {run!r} declared but not yet run (results/{chapter.slug}/{run}/)")
     for entry in entries:

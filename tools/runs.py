@@ -159,6 +159,10 @@ def select_runs(root: Path, chapter_slug: str | None, run_names: list[str] | Non
 def fingerprints(root: Path, run: Run) -> tuple[dict[str, str], dict[str, str]]:
     """(code, data files) of a run: its script and `uses:` scripts, every repo module they import,
     and the data files those modules read (see local_modules and data_files)."""
+    for script in [run.script, *run.uses]:
+        if not (root / script).is_file():
+            raise UserError(script, None, f"the script of run {run.label} does not exist; fix: its chapter's "
+                            "zero2robot.runs, or `python -m tools tangle`")
     try:
         modules = sorted({m for script in [run.script, *run.uses] for m in local_modules(root, script)})
         return code_fingerprints(root, modules), data_fingerprints(root, data_files(root, modules))
