@@ -90,8 +90,9 @@ def setup_cells(root: Path, chapter: Chapter, published: book_config.Published) 
     plain = [decl for decl in chapter.files.values() if decl.base is None]
     script = plain[0] if plain else None
     intro = (f"This notebook is generated from the chapter `{chapter.rel}` by `python -m tools notebooks`; "
-             "the chapter is the source, so edits made here are not carried back. Run the setup cell first, "
-             "then the cells in order.")
+             "the chapter is the source, so edits made here are not carried back. "
+             + (f"Set {script.name}'s flags in the parameters cell (`argv`), run it and the setup cell, then the "
+                "cells in order." if script else "Run the setup cell first, then the cells in order."))
     if script:
         intro += (f" The code cells are the regions of `{script.name}`, exactly the code of "
                   f"`{script.path}`, each under a comment naming the region and its fingerprint.")
@@ -119,10 +120,20 @@ def setup_cells(root: Path, chapter: Chapter, published: book_config.Published) 
               "if root not in sys.path:", "    sys.path.insert(0, root)"]
     if script:  # the code cells below are that script: let them see what it would see
         lines += [f"__file__ = os.path.join(root, {_q(script.path)})",
-                  f"sys.argv = [{_q(script.name)}]  # the command line {script.name}'s argparse reads below: "
-                  'add flags here, e.g. "--smoke"']
-    return [nbformat.v4.new_markdown_cell(intro),
+                  f"sys.argv = [{_q(script.name)}, *argv]  # the command line {script.name}'s argparse reads below"]
+    return [nbformat.v4.new_markdown_cell(intro), *parameters_cells(script),
             nbformat.v4.new_code_cell("\n".join(lines), metadata={"tags": ["setup"]})]
+
+
+def parameters_cells(script) -> list:
+    """The notebook's parameters cell (papermill's `parameters` tag): the flags of the script's command
+    line. A tool that runs the notebook (papermill, or the test that runs it in `make test`) puts a
+    cell after it that sets `argv` again; the setup cell below turns it into sys.argv."""
+    if script is None:
+        return []
+    return [nbformat.v4.new_code_cell(
+        f"# Parameters: the flags for {script.name}'s command line, e.g. argv = [\"--smoke\"]\nargv = []",
+        metadata={"tags": ["parameters"]})]
 
 
 def _q(text: str) -> str:
@@ -153,7 +164,7 @@ def generated_notebooks(root: Path) -> dict[Path, str]:
     for path in sorted((root / FOLDER).glob("*.ipynb")):
         try:
             metadata = json.loads(path.read_text(encoding="utf-8")).get("metadata", {})
-        except (ValueError, AttributeError):
+        except (OSError, ValueError, AttributeError):  # a folder named x.ipynb, bytes that are not JSON
             continue  # not ours to judge
         source = (metadata.get("zero2robot") or {}).get("generated_from") if isinstance(metadata, dict) else None
         if source:

@@ -8,6 +8,7 @@ has no atomic directory exchange.
 """
 
 import os
+import re
 import shutil
 import tempfile
 import time
@@ -27,6 +28,10 @@ class Transaction:
         target = (self.root / path).resolve()
         if not target.is_relative_to(self.root) or target == self.root:
             raise UserError(path, None, "refusing to write outside the repo")
+        for parent in target.relative_to(self.root).parents:  # planned, so before anything is written
+            if (self.root / parent).exists() and not (self.root / parent).is_dir():
+                raise UserError(parent.as_posix(), None, f"is a file, so {target.relative_to(self.root).as_posix()} "
+                                "cannot be written under it; move the file away")
         return target
 
     def write(self, path: Path, content: str) -> None:
@@ -51,13 +56,21 @@ class Transaction:
         try:
             for target, files in self.folders.items():
                 staged[target] = _stage(target, files)
-        except BaseException:
+        except BaseException as error:
             for folder in staged.values():
                 shutil.rmtree(folder, ignore_errors=True)
+            if isinstance(error, OSError):  # disk full, no permission: one line, nothing written
+                raise UserError(error.filename or target, None, f"cannot write ({error.strerror}); "
+                                "nothing was written") from None
             raise
         changed = self.changes()
         for target in changed:
-            _write_file(target, self.planned[target])
+            try:
+                _write_file(target, self.planned[target])
+            except OSError as error:  # each file is whole or untouched; the ones before it are written
+                written = [p.relative_to(self.root).as_posix() for p in changed[:changed.index(target)]]
+                raise UserError(target.relative_to(self.root).as_posix(), None, f"cannot write ({error.strerror}); "
+                                f"written before it: {', '.join(written) or 'nothing'}") from None
         for target, folder in staged.items():
             _swap_in(folder, target)
         for target in self.removals:
@@ -82,7 +95,7 @@ def _write_file(target: Path, content: str) -> None:
 def _stage(target: Path, files: dict[str, bytes]) -> Path:
     """A hidden folder next to TARGET (same filesystem, so the swap is a rename) holding FILES."""
     target.parent.mkdir(parents=True, exist_ok=True)
-    folder = Path(tempfile.mkdtemp(prefix=f".{target.name}.staging-", dir=target.parent))
+    folder = Path(tempfile.mkdtemp(prefix=f".{target.name}.staging-{os.getpid()}-", dir=target.parent))
     for name, data in files.items():
         (folder / name).parent.mkdir(parents=True, exist_ok=True)
         (folder / name).write_bytes(data)
@@ -99,3 +112,46 @@ def _swap_in(staged: Path, target: Path) -> None:
     os.replace(staged, target)
     if old is not None:
         shutil.rmtree(old)
+
+
+# The folders _stage and _swap_in leave next to their target when a process dies between steps.
+LEFTOVER = re.compile(r"^\.(?P<target>.+)\.(?P<kind>staging|old)-(?P<pid>\d+)-[A-Za-z0-9_]+$")
+
+
+def leftover(path: Path) -> re.Match | None:
+    """The name's parts if PATH is a staging or old folder that a commit of ours left behind."""
+    return LEFTOVER.match(path.name) if path.is_dir() and not path.is_symlink() else None
+
+
+def clean_leftovers(parent: Path) -> tuple[list[Path], list[Path]]:
+    """(removed, kept): remove PARENT's leftover folders of crashed commits (their process is gone).
+
+    A staging folder is a copy that never went in: removed. An old folder is removed only when its
+    target exists (the swap finished and only the clean-up was lost); otherwise it is the last copy
+    of the target's previous content, so it is kept and named for the user to restore.
+    """
+    removed, kept = [], []
+    for path in sorted(parent.iterdir()) if parent.is_dir() else []:
+        match = leftover(path)
+        if match is None or _alive(int(match["pid"])):
+            continue
+        if match["kind"] == "staging" or (parent / match["target"]).is_dir():
+            shutil.rmtree(path)
+            removed.append(path)
+        else:
+            kept.append(path)
+    return removed, kept
+
+
+def _alive(pid: int) -> bool:
+    if pid == os.getpid():
+        return False  # this process is not mid-commit while it cleans up
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True  # another user's live process
+    except OverflowError:
+        return False  # no process has such a pid
+    return True
