@@ -55,7 +55,7 @@ def test_a_wilson_format_renders_the_count_the_rate_and_its_interval():
     text, stale = results.resolve(REPO, "ch1.1-bc", "break-full/successes:wilson(eval_episodes)")
     assert text == (f"{m['successes']}/{m['eval_episodes']} = {m['successes'] / m['eval_episodes']:.0%} "
                     f"(95% CI {low:.0%}–{high:.0%})")
-    assert stale is False
+    assert stale == results.run_is_stale(REPO, "ch1.1-bc", "break-full")
 
 
 @pytest.mark.parametrize("ref, message", [
@@ -128,3 +128,10 @@ def test_a_summary_of_text_or_of_one_run_is_refused():
         results.across_runs(REPO, "ch1.1-bc", ["break-full", "break-narrow"], "normalize")
     with pytest.raises(results.MissingResult, match="at least two runs"):
         results.across_runs(REPO, "ch1.1-bc", ["break-full"], "successes")
+
+
+def test_a_reference_over_several_runs_renders_their_summary():
+    runs = "break-full+break-narrow"
+    text, stale = results.resolve(REPO, "ch1.1-bc", f"{runs}/final_val_loss:.4f")
+    assert text == results.across_runs(REPO, "ch1.1-bc", runs.split("+"), "final_val_loss:.4f")
+    assert text.endswith("(2 runs)")

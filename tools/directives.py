@@ -212,6 +212,8 @@ def result_references(text: str, rel: str, first_line: int = 1) -> Iterator[tupl
                 runs, rows = [], []
             for offset, _, key in rows:
                 yield from ((body_line + offset, f"{run}/{key}") for run in runs)
+                if parsed.options.get("summary"):  # the last column: over all the table's runs
+                    yield body_line + offset, f"{'+'.join(runs)}/{key}"
             continue
         if block.name == "predict" and "answer-from" in parsed.options:
             yield block.line, parsed.options["answer-from"]

@@ -309,11 +309,8 @@ def _results_table(options, body, context, number, body_line) -> str:
     table = ["| | " + " | ".join(map(_cell, header)) + " |", "|---" * (len(header) + 1) + "|"]
     for offset, label, key in rows:
         values = [_value(f"{run}/{key}", context, body_line + offset) for run in runs]
-        if summary:
-            try:
-                values.append(results.across_runs(context.root, context.chapter.slug, runs, key))
-            except results.MissingResult as error:
-                raise UserError(context.chapter.rel, body_line + offset, f"results-table summary: {error}") from None
+        if summary:  # mean ± sd over the table's runs
+            values.append(_value(f"{'+'.join(runs)}/{key}", context, body_line + offset))
         table.append(f"| {_cell(label)} | " + " | ".join(map(_cell, values)) + " |")
     return "\n".join(table)
 

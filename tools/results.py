@@ -18,7 +18,8 @@ from tools.errors import UserError, read_text
 from tools.fingerprint import artifact_fingerprint, file_fingerprint, semantic_fingerprint
 
 # [SLUG/]RUN/KEY[:FORMAT]: SLUG names another chapter's (or result set's) results/<slug>/.
-REF = re.compile(r"^(?:(?P<slug>[A-Za-z0-9_.\-]+)/)?(?P<run>[A-Za-z0-9_.\-]+)/(?P<key>[A-Za-z0-9_.\-]+)"
+# RUN may be RUN+RUN+...: the value is then `mean ± sd (n runs)` over those runs.
+REF = re.compile(r"^(?:(?P<slug>[A-Za-z0-9_.\-]+)/)?(?P<run>[A-Za-z0-9_.\-+]+)/(?P<key>[A-Za-z0-9_.\-]+)"
                  r"(?::(?P<fmt>[^:]*))?$")
 # FORMAT `wilson(N_KEY)`: the value is a success count out of the run's N_KEY independent trials.
 WILSON = re.compile(r"^wilson\((?P<trials>[A-Za-z0-9_.\-]+)\)$")
@@ -81,12 +82,21 @@ def resolve(root: Path, slug: str | None, ref_text: str, stale_cache: dict | Non
     """
     ref = Ref.parse(ref_text)
     wilson = WILSON.match(ref.fmt or "")
+    cache = {} if stale_cache is None else stale_cache
+    if "+" in ref.run:  # a summary over runs
+        runs = ref.run.split("+")
+        text = across_runs(root, slug, [f"{ref.slug}/{r}" if ref.slug else r for r in runs],
+                           f"{ref.key}:{ref.fmt}" if ref.fmt else ref.key)
+        for run in runs:
+            key = (ref.slug or slug, run)
+            if key not in cache:
+                cache[key] = run_is_stale(root, *key)
+        return text, any(cache[(ref.slug or slug, run)] for run in runs)
     if wilson:
         trials = lookup(root, slug, Ref(ref.run, wilson["trials"], None, ref.slug))
         text = render_interval(lookup(root, slug, ref), trials, ref_text)
     else:
         text = render(lookup(root, slug, ref), ref.fmt)
-    cache = {} if stale_cache is None else stale_cache
     key = (ref.slug or slug, ref.run)
     if key not in cache:
         cache[key] = run_is_stale(root, *key)

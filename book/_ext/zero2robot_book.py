@@ -142,10 +142,11 @@ def _value(env, ref_text: str, lineno: int | None) -> tuple[str, bool] | None:
         _build_error(env, f"missing result {ref_text!r}: {error}", lineno)
         return None
     ref = results.Ref.parse(ref_text)
-    for name in ("metrics.json", "provenance.json"):  # rebuild the page when its run's results change
-        path = root / "results" / (ref.slug or slug) / ref.run / name
-        if path.is_file():
-            env.note_dependency(str(path))
+    for run in ref.run.split("+"):
+        for name in ("metrics.json", "provenance.json"):  # rebuild the page when its run's results change
+            path = root / "results" / (ref.slug or slug) / run / name
+            if path.is_file():
+                env.note_dependency(str(path))
     return value, stale
 
 
@@ -216,17 +217,9 @@ class ResultsTable(SphinxDirective):
         for offset, label, key in rows:
             line = self._line(offset)
             cells.append([[nodes.Text(label)]] + [_value_nodes(self.env, f"{run}/{key}", line) for run in runs])
-            if summary:
-                cells[-1].append(self._summary(runs, key, line))
+            if summary:  # mean ± sd over the table's runs
+                cells[-1].append(_value_nodes(self.env, f"{'+'.join(runs)}/{key}", line))
         return [_table([""] + header + ([summary] if summary else []), cells)]
-
-    def _summary(self, runs, key, line) -> list[nodes.Node]:
-        try:
-            text = results.across_runs(_root(self.env), _slug(self.env, self.env.docname), runs, key)
-        except results.MissingResult as error:
-            _build_error(self.env, f"results-table summary: {error}", line)
-            return [nodes.inline("", "⚠ missing result", classes=["z2r-missing"])]
-        return [nodes.inline(text, text, classes=["z2r-result"])]
 
     def _line(self, offset: int) -> int:
         """The page line of content line OFFSET (myst-parser's content_offset counts from the directive)."""
