@@ -79,8 +79,10 @@ def test_a_plot_from_results_is_the_same_svg_as_drawing_the_data_directly():
                                                           "bins": "0 0.1 0.3"})
     svg, stale = plots.from_results(REPO, "ch1.1-bc", plan)
     direct = plots.success_by_distance([("break-full", metrics("break-full")["episodes"]),
-                                        ("break-narrow", metrics("break-narrow")["episodes"])], [0, 0.1, 0.3])
-    assert (svg, stale) == (direct, False)
+                                        ("break-narrow", metrics("break-narrow")["episodes"])], [0, 0.1, 0.3],
+                                       stale=stale)
+    assert svg == direct
+    assert stale == any(results.run_is_stale(REPO, "ch1.1-bc", r) for r in ("break-full", "break-narrow"))
 
 
 @pytest.mark.parametrize("arguments, options, message", [
