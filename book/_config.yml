@@ -32,6 +32,8 @@ parse:
 sphinx:
   local_extensions:
     zero2robot_book: _ext  # relative to this file
+    playground: _ext  # the chapter's policy live in the page (web/)
+    page_console: _ext  # no console errors from the theme stack
   config:
     include_patterns: ["book/**", "chapters/**"]  # Sphinx reads nothing else in the repo
     html_show_copyright: false

@@ -36,3 +36,16 @@ def repo_root() -> Path:
 
 def pytest_sessionfinish(session, exitstatus):
     shutil.rmtree(_SESSION_TMP, ignore_errors=True)
+
+
+@pytest.fixture(scope="session")
+def playground_policy() -> Path:
+    """The ONNX policy the chapter's playground runs: chapter 1.1's default run keeps it in
+    results/ (`keep: [bc_policy.onnx]`). ZERO2ROBOT_PLAYGROUND_POLICY points elsewhere for a
+    development build made before the reference runs exist (the book build reads it too)."""
+    override = os.environ.get("ZERO2ROBOT_PLAYGROUND_POLICY")
+    path = Path(override) if override else REPO_ROOT / "results" / "ch1.1-bc" / "default" / "bc_policy.onnx"
+    if not path.is_file():
+        pytest.fail(f"{path} does not exist: the playground's policy comes from the default run "
+                    "(fix: make results, or set ZERO2ROBOT_PLAYGROUND_POLICY to an ONNX export)")
+    return path

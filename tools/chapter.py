@@ -68,6 +68,12 @@ class Chapter:
     def regions_of(self, file: str) -> list[Region]:
         return [r for r in self.regions.values() if r.file == file]
 
+    def run_script(self, run: str) -> str:
+        """The repo-relative path a declared run executes: a declared file's path, or the repo
+        path given as `script:` (a tool of the chapter that is not tangled from it)."""
+        script = self.runs[run]["script"]
+        return self.files[script].path if script in self.files else script
+
     def file_plan(self, file: str) -> list[Region]:
         """The regions a tangled file is made of, in file order (noweb-style reuse resolved)."""
         return _resolve_plan(self, self.files[file])
@@ -295,8 +301,9 @@ def _parse_files(raw, nodes, rel: str, root: Path) -> dict[str, FileDecl]:
 
 
 def _parse_runs(raw, nodes, rel: str, files: dict[str, FileDecl]) -> dict:
-    """`runs: {NAME: {script: FILE, flags: "...", keep: [FILE, ...]}}`: a declared file, a flag string and
-    (optional) the run's own output files to commit next to metrics.json."""
+    """`runs: {NAME: {script: FILE, flags: "...", keep: [FILE, ...]}}`: a declared file (or the repo path
+    of a script the chapter does not tangle, e.g. curriculum/common/...py), a flag string and (optional)
+    the run's own output files to commit next to metrics.json."""
     if not isinstance(raw, dict):
         raise UserError(rel, _key_line(nodes, ["zero2robot", "runs"]), "`runs` must map run names to "
                         "{script: FILE, flags: \"...\"}")
@@ -307,13 +314,21 @@ def _parse_runs(raw, nodes, rel: str, files: dict[str, FileDecl]) -> dict:
         if not isinstance(spec, dict) or set(spec) - {"script", "flags", "keep"}:
             raise UserError(rel, line, f"run {name}: give {{script: FILE, flags: \"...\"}} "
                             "(and optionally keep: [FILE, ...])")
-        if not isinstance(spec.get("script"), str) or spec["script"] not in files:
-            raise UserError(rel, line, f"run {name}: script {spec.get('script')!r} is not a file declared under "
-                            "zero2robot.files")
+        script = spec.get("script")
+        if not isinstance(script, str) or not (script in files or _repo_script(script)):
+            raise UserError(rel, line, f"run {name}: script {script!r} is not a file declared under "
+                            "zero2robot.files, nor a repo path of a .py file (e.g. curriculum/common/x.py)")
         if not isinstance(spec.get("flags", ""), str):
             raise UserError(rel, line, f"run {name}: `flags` must be one string, e.g. \"--seed 0\"")
         _check_keep(spec.get("keep", []), _key_line(nodes, ["zero2robot", "runs", name, "keep"]), rel, name)
     return raw
+
+
+def _repo_script(path: str) -> bool:
+    """A plain repo-relative path of a Python file: inside the repo, no '..', no leading '/'."""
+    parts = path.split("/")
+    return (len(parts) > 1 and path.endswith(".py") and "\\" not in path
+            and not any(part in ("", ".", "..") for part in parts))
 
 
 def _check_keep(keep, line: int, rel: str, run: str) -> None:

@@ -149,9 +149,9 @@ def check_results(root: Path, chapter: Chapter) -> tuple[list[str], list[str]]:
             continue
         if not provenance.get("code"):
             failures.append(f"{rel}: records no code fingerprints; fix: `make results`")
-        script = chapter.runs.get(run, {}).get("script") if isinstance(chapter.runs.get(run), dict) else None
-        if script in chapter.files and chapter.files[script].path not in (provenance.get("code") or {}):
-            failures.append(f"{rel}: does not record the fingerprint of its script {chapter.files[script].path}; "
+        script = chapter.run_script(run) if isinstance(chapter.runs.get(run), dict) else None
+        if script is not None and script not in (provenance.get("code") or {}):
+            failures.append(f"{rel}: does not record the fingerprint of its script {script}; "
                             "fix: `make results`")
         for file_rel, recorded, now in results_store.stale_code(root, provenance):
             failures.append(f"{rel}: stale: {file_rel} recorded {recorded[:22]} but the code is now {now[:22]}; "

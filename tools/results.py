@@ -137,7 +137,7 @@ def select_runs(root: Path, chapter_slug: str | None, run_names: list[str] | Non
             if any(flag == "--out" or flag.startswith("--out=") for flag in flags):
                 raise UserError(chapter.rel, None, f"run {name}: flags must not give --out (the results command "
                                 "sets it)")
-            runs.append(Run(chapter, name, chapter.files[spec["script"]].path, flags, list(spec.get("keep", []))))
+            runs.append(Run(chapter, name, chapter.run_script(name), flags, list(spec.get("keep", []))))
         if any(r.chapter is chapter for r in runs):
             errors += [UserError(chapter.rel, None, f"its code and its tangled files differ, so a run would not "
                                  f"use the chapter's code: {failure}") for failure in check_tangled(root, chapter)]

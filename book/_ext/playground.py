@@ -1,0 +1,255 @@
+"""Sphinx extension: the ```{playground}``` directive, the chapter's policy live in the page.
+
+    ```{playground}
+    :policy: default/bc_policy.onnx
+    :coverage: demo-coverage
+    ```
+
+`:policy:` is RUN/FILE, a file the chapter's run keeps (`keep:` in its front matter), here the
+ONNX export of the default run; `:coverage:` is the run whose metrics.json holds the demonstrated
+region (curriculum/common/envs/pusht/demo_coverage.py). Missing results are a build error.
+
+The page gets the poster (an SVG from a Python rollout of the policy, see playground_poster.py),
+which is all a reader with JS off sees, and the live playground over it once the wasm has loaded:
+web/src/*.js on @mujoco/mujoco (loading curriculum/common/envs/pusht/pusht.xml) and
+onnxruntime-web, from web/node_modules (`npm ci` in web/, which `make book` runs). The build
+copies those files, the model, the policy and a config.json (every PushTEnv constant the
+JavaScript needs, written from PushTEnv itself) into _static/playground/. Nothing is fetched
+from another host.
+
+For a development build before the reference runs exist, ZERO2ROBOT_PLAYGROUND_POLICY=PATH
+points the page at another ONNX file; the page then says so in a visible note.
+"""
+
+import html
+import json
+import os
+import shutil
+import sys
+from pathlib import Path
+
+from docutils import nodes
+from docutils.parsers.rst import directives
+from sphinx.util import logging
+from sphinx.util.docutils import SphinxDirective
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
+if str(REPO_ROOT) not in sys.path:
+    sys.path.insert(0, str(REPO_ROOT))
+
+from curriculum.common.envs.pusht import pusht_env  # noqa: E402
+from curriculum.common.envs.pusht.pusht_env import PushTEnv  # noqa: E402
+from tools.chapter import parse_chapter  # noqa: E402
+from tools.errors import UserError  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).parent))
+import playground_poster  # noqa: E402
+
+logger = logging.getLogger(__name__)
+DEV_POLICY_VAR = "ZERO2ROBOT_PLAYGROUND_POLICY"
+WEB = "web"
+SOURCES = ["playground.js", "pusht.js", "obs.js", "tgeom.js", "policy.js", "playground.css"]
+VENDOR = {  # what the page loads from web/node_modules: the single-threaded builds only
+    "mujoco.js": "@mujoco/mujoco/mujoco.js",
+    "mujoco.wasm": "@mujoco/mujoco/mujoco.wasm",
+    "ort.wasm.min.mjs": "onnxruntime-web/dist/ort.wasm.min.mjs",
+    "ort-wasm-simd-threaded.mjs": "onnxruntime-web/dist/ort-wasm-simd-threaded.mjs",
+    "ort-wasm-simd-threaded.wasm": "onnxruntime-web/dist/ort-wasm-simd-threaded.wasm",
+}
+STATIC_DIR = "_static/playground"
+
+
+def _root(env) -> Path:
+    return Path(getattr(env.config, "zero2robot_root", None) or env.srcdir).resolve()
+
+
+def env_config(model=None) -> dict:
+    """Every number of the task the JavaScript needs, read from PushTEnv and the model."""
+    env = PushTEnv() if model is None else None
+    model = env.model if model is None else model
+    return {
+        "control_hz": PushTEnv.CONTROL_HZ,
+        "max_speed": PushTEnv.MAX_SPEED,
+        "max_steps": PushTEnv.MAX_STEPS,
+        "pos_tol": PushTEnv.POS_TOL,
+        "yaw_tol": PushTEnv.YAW_TOL,
+        "target_pose": list(PushTEnv.TARGET_POSE),
+        "obs_layout": list(PushTEnv.OBS_LAYOUT),
+        "t_rects": [list(rect) for rect in pusht_env.T_RECTS],
+        "t_area": pusht_env.T_AREA,
+        "pusher_radius": pusht_env.PUSHER_RADIUS,
+        "table_half": float(model.geom("table").size[0]),
+    }
+
+
+def start_pose(env: PushTEnv, seed: int) -> list[float]:
+    """The start PushTEnv.reset(seed) draws, as [block x, y, yaw, pusher x, y] (seeding stays in Python)."""
+    env.reset(seed)
+    return [*env.block_pose(), *env.pusher_xy()]
+
+
+def _read_json(path: Path, rel: str):
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, json.JSONDecodeError) as error:
+        raise UserError(rel, None, f"cannot read it ({error}); fix: make results") from None
+
+
+class Playground(SphinxDirective):
+    has_content = False
+    option_spec = {"policy": directives.unchanged_required, "coverage": directives.unchanged_required}
+
+    def run(self):
+        env = self.env
+        try:
+            return self._run()
+        except UserError as error:
+            env.app.__dict__["_z2r_failed"] = True
+            logger.error(str(error), location=(env.docname, self.lineno))
+            return []
+
+    def _run(self):
+        env, root = self.env, _root(self.env)
+        chapter = parse_chapter(Path(env.doc2path(env.docname)), root)
+        if not chapter.slug:
+            raise UserError(chapter.rel, self.lineno, "playground: the chapter declares no zero2robot.slug")
+        policy_ref = self.options.get("policy", "")
+        if policy_ref.count("/") != 1:
+            raise UserError(chapter.rel, self.lineno, f"playground: :policy: {policy_ref!r} must be RUN/FILE, "
+                            "e.g. default/bc_policy.onnx")
+        run, policy_file = policy_ref.split("/")
+        coverage_run = self.options.get("coverage", "")
+        metrics_rel = f"results/{chapter.slug}/{run}/metrics.json"
+        coverage_rel = f"results/{chapter.slug}/{coverage_run}/metrics.json"
+        for rel in (metrics_rel, coverage_rel):
+            if not (root / rel).is_file():
+                raise UserError(chapter.rel, self.lineno, f"playground: {rel} does not exist (fix: make results)")
+        dev_policy = os.environ.get(DEV_POLICY_VAR)
+        policy_rel = f"results/{chapter.slug}/{run}/{policy_file}"
+        policy = Path(dev_policy).resolve() if dev_policy else root / policy_rel
+        if not policy.is_file():
+            raise UserError(chapter.rel, self.lineno, f"playground: {dev_policy or policy_rel} does not exist "
+                            f"(fix: make results; the {run} run keeps it with `keep: [{policy_file}]`)")
+        metrics = _read_json(root / metrics_rel, metrics_rel)
+        region = _read_json(root / coverage_rel, coverage_rel).get("polygon")
+        if not (isinstance(region, list) and len(region) >= 3):
+            raise UserError(coverage_rel, None, "has no `polygon` of at least 3 points; fix: make results")
+        _check_layout(policy, dev_policy or policy_rel)
+        for path in (policy, root / metrics_rel, root / coverage_rel, Path(pusht_env.XML_PATH),
+                     Path(pusht_env.__file__), Path(playground_poster.__file__)):
+            env.note_dependency(str(path))
+
+        sim = PushTEnv()
+        config_env = env_config(sim.model)
+        episodes = metrics.get("episodes") or []
+        starts = [{"seed": e["seed"], "start": start_pose(sim, e["seed"]), "python_success": bool(e["success"])}
+                  for e in episodes]
+        if not starts:
+            raise UserError(metrics_rel, None, "has no `episodes` (the evaluation starts); fix: make results")
+        # The poster's start: the one farthest from the target that the chapter's run solved.
+        solved = [e for e in episodes if e["success"]] or episodes
+        poster_seed = max(solved, key=lambda e: e["start_distance"])["seed"]
+        rollout = playground_poster.rollout(policy, poster_seed)
+        caption = playground_poster.describe(rollout, poster_seed)
+        svg = playground_poster.poster_svg(rollout, region, config_env["table_half"], caption)
+        config = {
+            "env": config_env,
+            "model": "../pusht.xml",
+            "policy": "policy.onnx",
+            "coverage": {"polygon": region, "run": coverage_run},
+            "starts": starts,
+            "first_start": [s["seed"] for s in starts].index(poster_seed),
+            "run": {"name": run, "success_rate": metrics.get("success_rate")},
+        }
+        store = env.__dict__.setdefault("z2r_playgrounds", {})
+        store[env.docname] = {"slug": chapter.slug, "config": config, "policy": str(policy)}
+        return [nodes.raw("", self._html(chapter.slug, run, metrics, caption, svg, dev_policy), format="html")]
+
+    def _html(self, slug, run, metrics, caption, svg, dev_policy):
+        rate = metrics.get("success_rate")
+        rate_text = f"{rate:.0%}" if isinstance(rate, (int, float)) else "?"
+        n = len(metrics.get("episodes") or [])
+        live = (f"Live: the policy of this chapter's `{run}` run (it solved {rate_text} of its {n} held-out "
+                "evaluation starts) drives PushT on MuJoCo in your browser, 10 times a second. Drag the block with "
+                "the mouse or a finger; with the table focused, the arrow keys move it 1 cm and Q / E turn it. "
+                "The dashed outline is where the block ever was in the demonstrations.")
+        shown = Path(dev_policy).resolve() if dev_policy else None
+        if shown is not None and shown.is_relative_to(_root(self.env)):
+            shown = shown.relative_to(_root(self.env))
+        note = (f'<p class="z2r-pg-dev">Development build: the policy is {html.escape(str(shown))}, not the '
+                f"committed run's.</p>" if dev_policy else "")
+        return f"""<div class="z2r-playground" data-slug="{html.escape(slug)}">
+{note}<div class="z2r-pg-poster">{svg}</div>
+<div class="z2r-pg-live" hidden>
+<canvas tabindex="0" aria-label="PushT table seen from above: drag the T-block, or use the arrow keys and Q / E"></canvas>
+<div class="z2r-pg-controls"><button type="button" data-action="reset">Reset</button>
+<button type="button" data-action="pause" aria-pressed="false">Pause</button>
+<button type="button" data-action="next">Next start</button>
+<span class="z2r-pg-start"></span></div>
+<p class="z2r-pg-readout" aria-live="off"></p>
+</div>
+<p class="z2r-pg-status" data-live="{html.escape(live)}">{html.escape(caption)} The live playground replaces
+this poster once it has loaded (it needs JavaScript).</p>
+</div>"""
+
+
+def _check_layout(policy: Path, rel: str) -> None:
+    """The ONNX file says which observation layout it was exported for: it must be PushTEnv's."""
+    import onnx  # noqa: PLC0415 (only pages with a playground need it)
+
+    props = {p.key: p.value for p in onnx.load(str(policy), load_external_data=False).metadata_props}
+    layout = props.get("zero2robot.obs_layout")
+    if layout != ",".join(PushTEnv.OBS_LAYOUT):
+        raise UserError(rel, None, f"its observation layout {layout!r} is not PushTEnv.OBS_LAYOUT; re-export it")
+
+
+def _purge(app, env, docname):
+    env.__dict__.get("z2r_playgrounds", {}).pop(docname, None)
+
+
+def _merge(app, env, docnames, other):
+    env.__dict__.setdefault("z2r_playgrounds", {}).update(other.__dict__.get("z2r_playgrounds", {}))
+
+
+def _page_context(app, pagename, templatename, context, doctree):
+    if pagename in app.env.__dict__.get("z2r_playgrounds", {}):
+        app.add_js_file("playground/playground.js", type="module")
+        app.add_css_file("playground/playground.css")
+
+
+def _copy_assets(app, exception):
+    """Copy the page's code, the wasm builds, the model, each policy and its config into the site."""
+    if exception is not None or app.builder.format != "html":
+        return
+    playgrounds = app.env.__dict__.get("z2r_playgrounds", {})
+    if not playgrounds:
+        return
+    root = _root(app.env)
+    modules = root / WEB / "node_modules"
+    missing = [rel for rel in VENDOR.values() if not (modules / rel).is_file()]
+    if missing:
+        logger.error(f"{WEB}/node_modules lacks {', '.join(missing)}; fix: `make book` (it runs npm ci in {WEB}/), "
+                     f"or `cd {WEB} && npm ci`")
+        app.statuscode = 1
+        return
+    out = Path(app.outdir) / STATIC_DIR
+    (out / "vendor").mkdir(parents=True, exist_ok=True)
+    for name in SOURCES:
+        shutil.copyfile(root / WEB / "src" / name, out / name)
+    for name, rel in VENDOR.items():
+        shutil.copyfile(modules / rel, out / "vendor" / name)
+    shutil.copyfile(pusht_env.XML_PATH, out / "pusht.xml")  # the very file Python loads
+    for info in playgrounds.values():
+        folder = out / info["slug"]
+        folder.mkdir(exist_ok=True)
+        shutil.copyfile(info["policy"], folder / "policy.onnx")
+        (folder / "config.json").write_text(json.dumps(info["config"], indent=1), encoding="utf-8")
+
+
+def setup(app):
+    app.add_directive("playground", Playground)
+    app.connect("env-purge-doc", _purge)
+    app.connect("env-merge-info", _merge)
+    app.connect("html-page-context", _page_context)
+    app.connect("build-finished", _copy_assets)
+    return {"version": "1", "parallel_read_safe": True, "parallel_write_safe": True}

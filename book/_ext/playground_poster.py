@@ -1,0 +1,102 @@
+"""The playground's poster: an SVG drawn at build time from a real Python rollout of the policy.
+
+The rollout is PushTEnv driven by the exported ONNX policy in onnxruntime (one thread), from one
+of the chapter's evaluation starts. The SVG shows what the live canvas shows (table, dashed
+demonstrated region, target outline, T-block, pusher, with the same labels) plus the paths the
+block's centre and the pusher took, so a reader with JS off still sees the policy at work.
+"""
+
+import html
+
+import numpy as np
+
+from curriculum.common.envs.pusht.pusht_env import PUSHER_RADIUS, PushTEnv, t_corners
+
+MM = 1000.0  # SVG user units are millimetres: integers read well and scale cleanly
+COLORS = {"table": "#f4f3ee", "target": "#3c9a48", "block": "#d65a4a", "pusher": "#3f66d6", "region": "#6b6b6b"}
+
+
+def rollout(policy_path, seed):
+    """Run the ONNX policy from reset seed `seed` until PushTEnv says done.
+
+    Returns the block poses and pusher positions at every control step (start included) and
+    the last step's info."""
+    import onnxruntime  # imported here: only pages with a playground pay for it
+
+    options = onnxruntime.SessionOptions()
+    options.intra_op_num_threads = 1
+    session = onnxruntime.InferenceSession(str(policy_path), options, providers=["CPUExecutionProvider"])
+    env = PushTEnv()
+    obs, done, info = env.reset(seed), False, None
+    blocks, pushers = [env.block_pose()], [env.pusher_xy()]
+    while not done:
+        action = session.run(["action"], {"obs": obs[None, :]})[0][0]
+        obs, _, done, info = env.step(action)
+        blocks.append(env.block_pose())
+        pushers.append(env.pusher_xy())
+    return {"blocks": blocks, "pushers": pushers, "info": info, "steps": len(blocks) - 1}
+
+
+def _pt(x, y):
+    return f"{x * MM:.1f},{-y * MM:.1f}"  # SVG's y grows downwards
+
+
+def _polygon(points, **attrs):
+    extra = " ".join(f'{k.replace("_", "-")}="{v}"' for k, v in attrs.items())
+    return f'<polygon points="{" ".join(_pt(x, y) for x, y in points)}" {extra}/>'
+
+
+def _polyline(points, **attrs):
+    extra = " ".join(f'{k.replace("_", "-")}="{v}"' for k, v in attrs.items())
+    return f'<polyline points="{" ".join(_pt(x, y) for x, y in points)}" fill="none" {extra}/>'
+
+
+def _label(text, x, y, color):
+    return (f'<text x="{x * MM:.1f}" y="{-y * MM:.1f}" fill="{color}" font-size="16" text-anchor="middle" '
+            f'font-family="sans-serif">{html.escape(text)}</text>')
+
+
+def poster_svg(run, region, table_half, title):
+    """The SVG markup for rollout `run` over the demonstrated `region` (list of [x, y])."""
+    half = table_half * MM
+    start, end = run["blocks"][0], run["blocks"][-1]
+    target = PushTEnv.TARGET_POSE
+    parts = [
+        f'<svg xmlns="http://www.w3.org/2000/svg" viewBox="{-half:.0f} {-half:.0f} {2 * half:.0f} {2 * half:.0f}" '
+        f'role="img" aria-labelledby="z2r-poster-title" class="z2r-pg-poster-svg">',
+        f'<title id="z2r-poster-title">{html.escape(title)}</title>',
+        f'<rect x="{-half:.0f}" y="{-half:.0f}" width="{2 * half:.0f}" height="{2 * half:.0f}" fill="{COLORS["table"]}"/>',
+        _polygon(region, fill="none", stroke=COLORS["region"], stroke_width=2, stroke_dasharray="10 7"),
+    ]
+    parts += [_polygon(rect.tolist(), fill="none", stroke=COLORS["target"], stroke_width=3)
+              for rect in t_corners(*target)]
+    parts += [_polygon(rect.tolist(), fill=COLORS["block"], fill_opacity=0.25, stroke=COLORS["block"],
+                       stroke_dasharray="6 4") for rect in t_corners(*start)]
+    parts.append(_polyline([b[:2] for b in run["blocks"]], stroke=COLORS["block"], stroke_width=2))
+    parts.append(_polyline(run["pushers"], stroke=COLORS["pusher"], stroke_width=2, stroke_opacity=0.6))
+    parts += [_polygon(rect.tolist(), fill=COLORS["block"]) for rect in t_corners(*end)]
+    px, py = run["pushers"][-1]
+    parts.append(f'<circle cx="{px * MM:.1f}" cy="{-py * MM:.1f}" r="{PUSHER_RADIUS * MM:.1f}" fill="{COLORS["pusher"]}"/>')
+    region_top = max(y for _, y in region)
+    parts += [
+        _label("target", target[0], target[1] - 0.16, COLORS["target"]),
+        _label("T-block at the start", start[0], start[1] + 0.1, COLORS["block"]),
+        _label("T-block at the end", end[0], end[1] - 0.16 if end[1] > -0.1 else end[1] + 0.1, COLORS["block"]),
+        _label("pusher", px, py + 0.03, COLORS["pusher"]),
+        _label("demonstrated region", 0.0, min(region_top + 0.02, table_half - 0.01), COLORS["region"]),
+        "</svg>",
+    ]
+    return "\n".join(parts)
+
+
+def describe(run, seed):
+    """One sentence saying what the poster shows, from the rollout itself."""
+    info, steps = run["info"], run["steps"]
+    seconds = steps / PushTEnv.CONTROL_HZ
+    start = np.hypot(*run["blocks"][0][:2])
+    outcome = (f"it succeeded after {steps} control steps ({seconds:.1f} s)" if info["success"]
+               else f"it had not succeeded when the episode ended after {seconds:.0f} s")
+    return (f"The poster is a rollout of this policy in Python (onnxruntime, on PushTEnv) from evaluation "
+            f"seed {seed}, with the block's centre {start * 100:.0f} cm from the target: {outcome}, "
+            f"{info['pos_err'] * 100:.1f} cm and {info['yaw_err']:.2f} rad from the target. The lines are the "
+            f"paths of the block's centre (red) and of the pusher (blue).")
