@@ -14,8 +14,13 @@ STAMP  := $(VENV)/.installed-$(LOCK_HASH)
 export HF_HUB_OFFLINE := 1
 
 # The Debian packages the project needs, in one place: OSMesa renders demo videos and
-# env.render() offscreen. `make book` and `make test` install missing ones first.
-SYSTEM_PACKAGES := libosmesa6
+# env.render() offscreen; chromium runs the playground's browser test and benchmark.
+# `make book` and `make test` install missing ones first.
+SYSTEM_PACKAGES := libosmesa6 chromium
+
+# The playground's npm packages (web/package-lock.json), installed by `npm ci`; npm writes
+# this file last, so it stamps a complete install.
+WEB_STAMP := web/node_modules/.package-lock.json
 
 # A Python 3.12 interpreter that really runs (a pyenv shim may exist and be broken).
 define find_python312
@@ -24,7 +29,7 @@ for c in "$$PYTHON312" python3.12 $$(ls -d $${PYENV_ROOT:-$$HOME/.pyenv}/version
 done; exit 1
 endef
 
-.PHONY: help system venv book test lint tangle check demos results bench clean
+.PHONY: help system venv web book test lint tangle check demos results bench clean
 
 help:
 	@echo "make book     build the site into _build/html (offline)"
@@ -49,11 +54,18 @@ $(STAMP): requirements.lock | system
 	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
 	@rm -f $(VENV)/.installed-*; touch $@
 
-book: system $(STAMP)
+web: $(WEB_STAMP)
+
+$(WEB_STAMP): web/package.json web/package-lock.json
+	@command -v npm >/dev/null 2>&1 || { echo "error: npm not found; the playground (web/) needs Node 20 and npm: apt-get install -y nodejs npm" >&2; exit 2; }
+	cd web && npm ci --no-audit --no-fund --loglevel=error
+	@touch $@
+
+book: system $(STAMP) $(WEB_STAMP)
 	$(VENV)/bin/jupyter-book build . --config book/_config.yml --toc book/_toc.yml --path-output . -W -n --keep-going
 	@echo "site: _build/html/index.html"
 
-test: system $(STAMP)
+test: system $(STAMP) $(WEB_STAMP)
 	$(PY) -m pytest
 
 lint: $(STAMP)
@@ -78,7 +90,7 @@ results: $(STAMP)
 	$(PY) -m tools notebooks  # notebooks show result values too
 
 # Each benchmark is a script that prints what it measured, with the ratio to its target.
-bench: $(STAMP)
+bench: system $(STAMP) $(WEB_STAMP)
 	@for b in benchmarks/bench_*.py; do echo "== $$b"; $(PY) $$b || exit 1; done
 
 clean:

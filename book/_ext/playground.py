@@ -169,7 +169,7 @@ class Playground(SphinxDirective):
         rate = metrics.get("success_rate")
         rate_text = f"{rate:.0%}" if isinstance(rate, (int, float)) else "?"
         n = len(metrics.get("episodes") or [])
-        live = (f"Live: the policy of this chapter's `{run}` run (it solved {rate_text} of its {n} held-out "
+        live = (f"Live: the policy of this chapter's {run} run (it solved {rate_text} of its {n} held-out "
                 "evaluation starts) drives PushT on MuJoCo in your browser, 10 times a second. Drag the block with "
                 "the mouse or a finger; with the table focused, the arrow keys move it 1 cm and Q / E turn it. "
                 "The dashed outline is where the block ever was in the demonstrations.")
@@ -188,8 +188,9 @@ class Playground(SphinxDirective):
 <span class="z2r-pg-start"></span></div>
 <p class="z2r-pg-readout" aria-live="off"></p>
 </div>
-<p class="z2r-pg-status" data-live="{html.escape(live)}">{html.escape(caption)} The live playground replaces
-this poster once it has loaded (it needs JavaScript).</p>
+<p class="z2r-pg-status" data-live="{html.escape(live)}">{html.escape(caption)} The policy is this chapter's
+{html.escape(run)} run, which solved {rate_text} of its {n} held-out evaluation starts. The live playground
+replaces this poster once it has loaded (it needs JavaScript).</p>
 </div>"""
 
 

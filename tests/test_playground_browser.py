@@ -1,0 +1,139 @@
+"""The built chapter page in headless Chromium (Debian chromium + npm playwright-core).
+
+One fresh build of the real book (the Makefile's command, output in a temp dir), served over
+HTTP on 127.0.0.1, then web/test/browser.mjs drives the page once and reports; each test below
+asserts one behaviour of that report. Screenshots go to _build/test-artifacts/.
+"""
+
+import functools
+import http.server
+import json
+import math
+import os
+import shutil
+import subprocess
+import threading
+from pathlib import Path
+
+import pytest
+
+from tools.book_build import makefile_book_command
+
+ROOT = Path(__file__).resolve().parents[1]
+ARTIFACTS = ROOT / "_build" / "test-artifacts"
+PAGE = "chapters/phase1_imitation/ch1.1_bc.html"
+
+
+class _QuietHandler(http.server.SimpleHTTPRequestHandler):
+    def log_message(self, *args):
+        pass
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory, playground_policy):
+    node = shutil.which("node")
+    if node is None:
+        pytest.fail("node is not installed; the browser test needs Node 20")
+    if shutil.which("chromium") is None:
+        pytest.fail("chromium is not installed; run: apt-get install -y chromium (make test does)")
+    out = tmp_path_factory.mktemp("browser-book")
+    done = subprocess.run(makefile_book_command(ROOT, out), cwd=ROOT, capture_output=True, text=True, timeout=300,
+                          env={**os.environ, "PYTHONDONTWRITEBYTECODE": "1"})
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    handler = functools.partial(_QuietHandler, directory=str(out / "_build" / "html"))
+    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+    ARTIFACTS.mkdir(parents=True, exist_ok=True)
+    try:
+        url = f"http://127.0.0.1:{server.server_address[1]}/{PAGE}"
+        run = subprocess.run([node, str(ROOT / "web" / "test" / "browser.mjs"), url, str(ARTIFACTS)],
+                             cwd=ROOT, capture_output=True, text=True, timeout=240)
+    finally:
+        server.shutdown()
+    assert run.returncode == 0, run.stderr[-3000:]
+    data = json.loads(run.stdout)
+    (ARTIFACTS / "playground-browser.json").write_text(json.dumps(data, indent=1) + "\n")
+    return data
+
+
+def test_no_request_leaves_127_0_0_1(report):
+    assert report["load"]["offHost"] == [] and report["noJs"]["offHost"] == []
+
+
+def test_every_request_of_the_page_succeeds(report):
+    assert report["load"]["failed"] == []
+
+
+def test_the_chapter_page_logs_no_console_errors(report):
+    errors = [m["text"] for m in report["load"]["console"] if m["type"] == "error"]
+    assert errors == [] and report["load"]["pageErrors"] == []
+
+
+def test_the_live_playground_replaces_the_poster_once_loaded(report):
+    assert report["load"]["liveVisible"] and not report["load"]["posterVisible"]
+
+
+def test_the_page_says_which_run_the_live_policy_is(report):
+    assert "the policy of this chapter's default run" in report["load"]["status"]
+    assert "held-out evaluation starts" in report["load"]["status"]
+
+
+def test_the_policy_brings_the_block_closer_to_the_target_over_20_simulated_seconds(report):
+    policy = report["policy"]
+    assert math.isclose(policy["simulated"], 20.0, abs_tol=1e-6)
+    assert policy["endErr"] < 0.5 * policy["startErr"], policy
+
+
+def test_a_scripted_drag_moves_the_block_with_the_pointer(report):
+    drag = report["drag"]
+    dx, dy = (drag["after"][i] - drag["before"][i] for i in (0, 1))
+    expected = [p * drag["metresPerPixel"] for p in drag["pixels"]]
+    assert math.isclose(dx, expected[0], abs_tol=0.004) and math.isclose(dy, -expected[1], abs_tol=0.004), drag
+
+
+def test_the_arrow_keys_and_q_move_and_turn_the_block_without_scrolling_the_page(report):
+    keys = report["keys"]
+    dx, dy, dyaw = (keys["after"][i] - keys["before"][i] for i in range(3))
+    assert math.isclose(dx, 0.02, abs_tol=1e-9) and math.isclose(dy, 0.01, abs_tol=1e-9)
+    assert math.isclose(dyaw, 0.1, abs_tol=1e-9)
+
+
+def test_with_js_disabled_the_poster_shows_with_its_labels(report):
+    no_js = report["noJs"]
+    assert no_js["posterWidth"] > 200 and not no_js["liveVisible"]
+    assert {"pusher", "target", "demonstrated region"} <= set(no_js["labels"])
+    assert any(label.startswith("T-block") for label in no_js["labels"])
+    assert "The poster is a rollout of this policy in Python" in no_js["status"]
+
+
+def test_the_playground_fits_a_390_px_phone(report):
+    phone = report["phone"]
+    assert phone["canvasLeft"] >= 0 and phone["canvasRight"] <= phone["viewport"]
+    assert phone["playgroundRight"] <= phone["viewport"], phone
+
+
+def test_the_chapter_page_does_not_scroll_sideways_on_a_390_px_phone(report):
+    phone = report["phone"]
+    assert phone["pageScrollWidth"] <= phone["viewport"], phone["wide"]
+
+
+def test_every_code_panel_line_is_visible_without_scrolling_at_1280_px(report):
+    panels = report["panels1280"]
+    assert panels, "no code panels found on the page"
+    overflowing = [p for p in panels if p["scrollWidth"] > p["clientWidth"] or p["right"] > p["viewport"]]
+    assert overflowing == [], overflowing
+
+
+def test_no_code_panel_line_wraps_at_1280_px(report):
+    wrapped = [p for p in report["panels1280"] if p["renderedLines"] > p["lines"]]
+    assert wrapped == [], wrapped
+
+
+def test_code_panels_wrap_rather_than_scroll_on_a_390_px_phone(report):
+    overflowing = [p for p in report["panels390"] if p["scrollWidth"] > p["clientWidth"] or p["right"] > p["viewport"]]
+    assert overflowing == [], overflowing
+
+
+def test_screenshots_are_saved_as_test_artifacts(report):
+    for name in ("playground-1280.png", "playground-390.png", "panels-390.png", "poster-no-js.png"):
+        assert (ARTIFACTS / name).stat().st_size > 10_000, name

@@ -1,0 +1,142 @@
+// The built chapter in headless Chromium: what tests/test_playground_browser.py asserts.
+//
+//   node web/test/browser.mjs URL_OF_CHAPTER_PAGE ARTIFACT_DIR > report.json
+//
+// Runs each scenario on a fresh page and prints one JSON report: console messages, requests
+// that tried to leave 127.0.0.1, the policy's run from a fixed start, a scripted drag, the
+// arrow keys, the page with JS disabled, the code panels at 1280 and 390 px, and screenshots.
+import { launch, openPage } from "./chromium.mjs";
+
+const [url, artifacts] = process.argv.slice(2);
+const PHONE = { width: 390, height: 844 };
+const LAPTOP = { width: 1280, height: 900 };
+const report = {};
+
+async function live(browser, viewport = LAPTOP) {
+  const opened = await openPage(browser, { viewport });
+  await opened.page.goto(url, { waitUntil: "load" });
+  await opened.page.evaluate(() => window.z2rPlaygroundReady);
+  return opened;
+}
+
+/** Every code panel (region) of the page: does each line show without horizontal scrolling? */
+async function panels(page) {
+  return page.evaluate(() => [...document.querySelectorAll(".z2r-region pre")].map((pre) => {
+    const style = getComputedStyle(pre);
+    const lineHeight = parseFloat(style.lineHeight) || 1.2 * parseFloat(style.fontSize);
+    const lines = pre.textContent.replace(/\n$/, "").split("\n");
+    const padding = parseFloat(style.paddingTop) + parseFloat(style.paddingBottom);
+    return {
+      region: pre.closest(".z2r-region").querySelector(".z2r-region-name")?.textContent,
+      scrollWidth: pre.scrollWidth,
+      clientWidth: pre.clientWidth,
+      lines: lines.length,
+      longest: Math.max(...lines.map((line) => line.length)),
+      renderedLines: Math.round((pre.clientHeight - padding) / lineHeight),
+      right: pre.getBoundingClientRect().right,
+      viewport: window.innerWidth,
+    };
+  }));
+}
+
+const browser = await launch();
+try {
+  // 1. Load at 1280 px: console, requests, the live playground replacing the poster.
+  {
+    const { page, log, context } = await live(browser);
+    await page.waitForFunction(() => window.z2rPlayground && window.z2rPlayground.snapshot().time > 0.5, null,
+      { timeout: 15000 });
+    report.load = {
+      console: log.console, pageErrors: log.pageErrors, offHost: log.offHost, failed: log.failed,
+      liveVisible: await page.isVisible(".z2r-pg-live canvas"),
+      posterVisible: await page.isVisible(".z2r-pg-poster svg"),
+      status: await page.textContent(".z2r-pg-status"),
+      firstFrameMs: await page.evaluate(() => window.z2rPlayground.firstFrameMs),
+    };
+    await page.locator(".z2r-playground").scrollIntoViewIfNeeded();
+    await page.screenshot({ path: `${artifacts}/playground-1280.png` });
+    report.panels1280 = await panels(page);
+    await context.close();
+  }
+
+  // 2. The policy from a fixed start (the poster's): 200 control steps, 20 s of simulated time.
+  {
+    const { page, context } = await live(browser);
+    report.policy = await page.evaluate(async () => {
+      const pg = window.z2rPlayground;
+      if (!pg.paused) pg.togglePause();
+      while (pg.busy) await new Promise((r) => setTimeout(r, 5));
+      pg.reset(pg.config.first_start);
+      const seed = pg.config.starts[pg.config.first_start].seed;
+      const start = pg.snapshot();
+      const errs = [start.info.pos_err];
+      for (let i = 0; i < 200; i++) { await pg.tick(); errs.push(pg.snapshot().info.pos_err); }
+      const end = pg.snapshot();
+      return { seed, startErr: start.info.pos_err, endErr: end.info.pos_err, minErr: Math.min(...errs),
+        simulated: end.time - start.time, success: end.info.success };
+    });
+    await context.close();
+  }
+
+  // 3. A scripted drag, then 4. the keys, on a paused table.
+  {
+    const { page, context } = await live(browser);
+    await page.evaluate(() => { if (!window.z2rPlayground.paused) window.z2rPlayground.togglePause(); });
+    await page.locator(".z2r-playground canvas").scrollIntoViewIfNeeded();
+    const box = await page.locator(".z2r-playground canvas").boundingBox();
+    const before = await page.evaluate(() => window.z2rPlayground.snapshot());
+    const half = await page.evaluate(() => window.z2rPlayground.config.env.table_half);
+    const toPx = ([x, y]) => [box.x + ((x + half) / (2 * half)) * box.width, box.y + ((half - y) / (2 * half)) * box.height];
+    const [u, v] = toPx(before.block);
+    await page.mouse.move(u, v);
+    await page.mouse.down();
+    await page.mouse.move(u + 40, v + 30, { steps: 8 });
+    await page.mouse.up();
+    const dragged = await page.evaluate(() => window.z2rPlayground.snapshot());
+    report.drag = { before: before.block, after: dragged.block, pixels: [40, 30], metresPerPixel: (2 * half) / box.width };
+    await page.focus(".z2r-playground canvas");
+    for (const key of ["ArrowRight", "ArrowRight", "ArrowUp", "q"]) await page.keyboard.press(key);
+    const keyed = await page.evaluate(() => window.z2rPlayground.snapshot());
+    report.keys = { before: dragged.block, after: keyed.block, scrollY: await page.evaluate(() => window.scrollY) };
+    await context.close();
+  }
+
+  // 5. A phone: the playground and every panel fit 390 px.
+  {
+    const { page, context } = await live(browser, PHONE);
+    await page.locator(".z2r-playground").scrollIntoViewIfNeeded();
+    await page.screenshot({ path: `${artifacts}/playground-390.png` });
+    report.phone = await page.evaluate(() => {
+      const canvas = document.querySelector(".z2r-playground canvas").getBoundingClientRect();
+      const wide = [...document.querySelectorAll("body *")].filter((e) => e.getBoundingClientRect().right > window.innerWidth
+        && !e.closest("pre, .pst-scrollable-table-container")).map((e) => `${e.tagName}.${e.className}: ${e.textContent.slice(0, 60)}`);
+      return { canvasLeft: canvas.left, canvasRight: canvas.right, viewport: window.innerWidth,
+        playgroundRight: document.querySelector(".z2r-playground").getBoundingClientRect().right,
+        pageScrollWidth: document.documentElement.scrollWidth, wide: wide.slice(0, 10) };
+    });
+    report.panels390 = await panels(page);
+    await page.locator(".z2r-region").first().scrollIntoViewIfNeeded();
+    await page.screenshot({ path: `${artifacts}/panels-390.png` });
+    await context.close();
+  }
+
+  // 6. JS disabled: the poster is what the reader sees.
+  {
+    const { page, log, context } = await openPage(browser, { javaScriptEnabled: false });
+    await page.goto(url, { waitUntil: "load" });
+    await page.locator(".z2r-playground").scrollIntoViewIfNeeded();
+    const poster = await page.locator(".z2r-pg-poster svg").boundingBox();
+    report.noJs = {
+      posterWidth: poster ? poster.width : 0,
+      liveVisible: await page.isVisible(".z2r-pg-live canvas"),
+      labels: await page.$$eval(".z2r-pg-poster svg text", (texts) => texts.map((t) => t.textContent)),
+      status: await page.textContent(".z2r-pg-status"),
+      offHost: log.offHost,
+    };
+    await page.screenshot({ path: `${artifacts}/poster-no-js.png` });
+    await context.close();
+  }
+} finally {
+  await browser.close();
+}
+console.log(JSON.stringify(report));
