@@ -57,9 +57,7 @@ $(STAMP): requirements.lock | system
 web: $(WEB_STAMP)
 
 $(WEB_STAMP): web/package.json web/package-lock.json
-	@command -v npm >/dev/null 2>&1 || { echo "error: npm not found; the playground (web/) needs Node 20 and npm: apt-get install -y nodejs npm" >&2; exit 2; }
-	cd web && npm ci --no-audit --no-fund --loglevel=error
-	@touch $@
+	@setup/web-deps.sh
 
 book: system $(STAMP) $(WEB_STAMP)
 	$(VENV)/bin/jupyter-book build . --config book/_config.yml --toc book/_toc.yml --path-output . -W -n --keep-going

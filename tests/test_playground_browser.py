@@ -17,6 +17,7 @@ from pathlib import Path
 
 import pytest
 
+from curriculum.common.envs.pusht.pusht_env import XML_PATH
 from tools.book_build import makefile_book_command
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -30,17 +31,23 @@ class _QuietHandler(http.server.SimpleHTTPRequestHandler):
 
 
 @pytest.fixture(scope="module")
-def report(tmp_path_factory, playground_policy):
+def site(tmp_path_factory, playground_policy) -> Path:
+    """The real book, built with the Makefile's command into a temp dir; its html folder."""
+    out = tmp_path_factory.mktemp("browser-book")
+    done = subprocess.run(makefile_book_command(ROOT, out), cwd=ROOT, capture_output=True, text=True, timeout=300,
+                          env={**os.environ, "PYTHONDONTWRITEBYTECODE": "1"})
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    return out / "_build" / "html"
+
+
+@pytest.fixture(scope="module")
+def report(site):
     node = shutil.which("node")
     if node is None:
         pytest.fail("node is not installed; the browser test needs Node 20")
     if shutil.which("chromium") is None:
         pytest.fail("chromium is not installed; run: apt-get install -y chromium (make test does)")
-    out = tmp_path_factory.mktemp("browser-book")
-    done = subprocess.run(makefile_book_command(ROOT, out), cwd=ROOT, capture_output=True, text=True, timeout=300,
-                          env={**os.environ, "PYTHONDONTWRITEBYTECODE": "1"})
-    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
-    handler = functools.partial(_QuietHandler, directory=str(out / "_build" / "html"))
+    handler = functools.partial(_QuietHandler, directory=str(site))
     server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
     threading.Thread(target=server.serve_forever, daemon=True).start()
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
@@ -54,6 +61,24 @@ def report(tmp_path_factory, playground_policy):
     data = json.loads(run.stdout)
     (ARTIFACTS / "playground-browser.json").write_text(json.dumps(data, indent=1) + "\n")
     return data
+
+
+def test_the_site_serves_the_very_model_file_python_loads(site):
+    assert (site / "_static" / "playground" / "pusht.xml").read_bytes() == XML_PATH.read_bytes()
+
+
+def test_the_site_serves_the_policy_the_chapter_run_kept(site, playground_policy):
+    assert (site / "_static" / "playground" / "ch1.1-bc" / "policy.onnx").read_bytes() == playground_policy.read_bytes()
+
+
+def test_a_missing_policy_fails_the_build_with_one_line_naming_it(tmp_path):
+    missing = tmp_path / "no-such-policy.onnx"
+    done = subprocess.run(makefile_book_command(ROOT, tmp_path / "out"), cwd=ROOT, capture_output=True, text=True,
+                          timeout=300, env={**os.environ, "ZERO2ROBOT_PLAYGROUND_POLICY": str(missing),
+                                            "PYTHONDONTWRITEBYTECODE": "1"})
+    lines = [line for line in (done.stdout + done.stderr).splitlines() if "playground:" in line]
+    assert done.returncode != 0 and len(lines) == 1 and f"{missing} does not exist" in lines[0], lines
+    assert "Traceback" not in done.stdout + done.stderr
 
 
 def test_no_request_leaves_127_0_0_1(report):

@@ -2,17 +2,15 @@
 
     python curriculum/common/envs/pusht/demo_coverage.py --data outputs/pusht-demos --out DIR
 
-Reads every frame of the demo dataset (LeRobot v3.0, as gen_demos.py writes it) and writes
-DIR/metrics.json: the convex hull of the block centre's positions (the dashed outline the
-chapter's playground draws), with the counts it rests on. A block outside that outline is in
-a situation no demonstration showed. Both dataset layouts are read: the block's x, y are
-``observation.environment_state[0:2]`` when the dataset has that feature, otherwise
-``observation.state[2:4]`` (PushTEnv.OBS_LAYOUT).
+Reads every frame of the demo dataset (LeRobot v3.0, as gen_demos.py writes it; the block's
+x, y are in ``observation.environment_state``, PushTEnv.ENV_STATE_LAYOUT) and writes
+DIR/metrics.json: the convex hull of the block centre's positions, the dashed outline the
+chapter's playground draws, with the counts it rests on. A block outside that outline is in a
+situation no demonstration showed.
 """
 
 import argparse
 import json
-import os
 import sys
 from pathlib import Path
 
@@ -21,9 +19,9 @@ if __name__ == "__main__" and __package__ in (None, ""):
 
 import numpy as np  # noqa: E402
 
+from curriculum.common.atomic import write_atomically  # noqa: E402
+from curriculum.common.demos import load_demos  # noqa: E402
 from curriculum.common.envs.pusht.pusht_env import PushTEnv  # noqa: E402
-
-REPO_ID = "local/pusht-demos"
 
 
 def convex_hull(points):
@@ -49,13 +47,10 @@ def convex_hull(points):
     return [list(p) for p in lower[:-1] + upper[:-1]]
 
 
-def block_positions(columns, features):
-    """(frames, 2) block centre positions from the dataset's columns, in either layout."""
-    if "observation.environment_state" in features:
-        return np.asarray(columns["observation.environment_state"], dtype=np.float64)[:, 0:2]
-    state = np.asarray(columns["observation.state"], dtype=np.float64)
-    x = PushTEnv.OBS_LAYOUT.index("block_x")
-    return state[:, x:x + 2]
+def block_positions(columns):
+    """(frames, 2) block centre positions from the dataset's columns."""
+    x = PushTEnv.ENV_STATE_LAYOUT.index("block_x")
+    return np.asarray(columns["observation.environment_state"], dtype=np.float64)[:, x:x + 2]
 
 
 def main(argv=None):
@@ -63,21 +58,9 @@ def main(argv=None):
     parser.add_argument("--data", type=Path, default=Path("outputs/pusht-demos"), help="the demo dataset")
     parser.add_argument("--out", type=Path, required=True, help="folder for metrics.json")
     args = parser.parse_args(argv)
-    info_file = args.data / "meta" / "info.json"
-    if not info_file.is_file():
-        sys.exit(f"error: no dataset at {args.data} (no meta/info.json); make one with `make demos`")
-    try:
-        features = json.loads(info_file.read_text(encoding="utf-8"))["features"]
-    except (json.JSONDecodeError, KeyError, TypeError) as err:
-        sys.exit(f"error: {info_file} is not a LeRobot info.json ({type(err).__name__}: {err})")
-
-    # The slow import (about 6 s), after the cheap checks.
-    from lerobot.datasets.lerobot_dataset import LeRobotDataset
-
-    dataset = LeRobotDataset(REPO_ID, root=args.data, video_backend="pyav")
-    columns = dataset.hf_dataset.with_format("numpy")[:]
-    xy = block_positions(columns, features)
-    episodes = np.asarray(columns["episode_index"])
+    columns = load_demos(args.data)  # one line and exit 1 if there is no usable dataset
+    xy = block_positions(columns)
+    episodes = columns["episode_index"]
     hull = convex_hull(xy)
     metrics = {
         "episodes": int(len(np.unique(episodes))),
@@ -87,9 +70,8 @@ def main(argv=None):
         "y_range": [round(float(xy[:, 1].min()), 6), round(float(xy[:, 1].max()), 6)],
     }
     args.out.mkdir(parents=True, exist_ok=True)
-    tmp = args.out / ".metrics.json.tmp"
-    tmp.write_text(json.dumps(metrics, indent=2, sort_keys=True) + "\n", encoding="utf-8")
-    os.replace(tmp, args.out / "metrics.json")  # never a half-written file
+    text = json.dumps(metrics, indent=2, sort_keys=True) + "\n"
+    write_atomically(args.out / "metrics.json", lambda tmp: tmp.write_text(text, encoding="utf-8"))
     print(f"demo coverage: {metrics['frames']} frames of {metrics['episodes']} episodes; hull of "
           f"{len(hull)} corners, x {metrics['x_range']}, y {metrics['y_range']}; wrote {args.out}/metrics.json")
     return 0

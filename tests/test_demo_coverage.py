@@ -1,0 +1,86 @@
+"""demo_coverage.py: the demonstrated region (the playground's dashed outline) from real demos,
+and a chapter run may name a repo script the chapter does not tangle (it does, for this one)."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from curriculum.common.demos import load_demos
+from curriculum.common.envs.pusht import demo_coverage, gen_demos
+from tools.chapter import parse_chapter
+from tools.errors import UserError
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _inside_or_on(polygon, x, y, tol=1e-9):
+    """Inside a convex counter-clockwise polygon, edges included."""
+    for (ax, ay), (bx, by) in zip(polygon, polygon[1:] + polygon[:1], strict=True):
+        if (bx - ax) * (y - ay) - (by - ay) * (x - ax) < -tol:
+            return False
+    return True
+
+
+def test_the_hull_of_a_square_with_inner_points_is_its_four_corners_counter_clockwise():
+    points = [[0, 0], [1, 0], [1, 1], [0, 1], [0.5, 0.5], [0.2, 0.7], [1, 0.5]]
+    assert demo_coverage.convex_hull(points) == [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]
+
+
+@pytest.fixture(scope="module")
+def demos(tmp_path_factory):
+    out = tmp_path_factory.mktemp("cov") / "demos"
+    assert gen_demos.main(["--episodes", "3", "--seed", "0", "--out", str(out), "--no-video"]) == 0
+    return out
+
+
+def test_the_region_holds_every_block_position_of_the_demos_and_touches_them(demos, tmp_path):
+    assert demo_coverage.main(["--data", str(demos), "--out", str(tmp_path)]) == 0
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    xy = demo_coverage.block_positions(load_demos(demos))
+    polygon = metrics["polygon"]
+    assert metrics["frames"] == len(xy) and metrics["episodes"] == 3
+    assert all(_inside_or_on(polygon, x, y, tol=1e-6) for x, y in xy)
+    corners = np.array(polygon)
+    assert all(np.abs(xy - c).max(axis=1).min() <= 1e-6 for c in corners), "a corner that is no demo position"
+
+
+def test_no_dataset_is_one_line_naming_the_folder(tmp_path):
+    with pytest.raises(SystemExit) as caught:
+        demo_coverage.main(["--data", str(tmp_path / "none"), "--out", str(tmp_path / "out")])
+    assert str(caught.value).startswith("error: no dataset at") and "\n" not in str(caught.value)
+    assert not (tmp_path / "out").exists()
+
+
+def test_the_chapter_declares_the_coverage_run_with_its_repo_script():
+    chapter = parse_chapter(ROOT / "chapters/phase1_imitation/ch1.1_bc.md", ROOT)
+    assert chapter.run_script("demo-coverage") == "curriculum/common/envs/pusht/demo_coverage.py"
+    assert chapter.run_script("default") == "curriculum/phase1_imitation/ch1.1_bc/bc.py"
+    assert chapter.runs["default"]["keep"] == ["bc_policy.onnx"]
+
+
+CHAPTER = """\
+---
+zero2robot:
+  slug: t
+  files:
+    a.py: out/a.py
+  runs:
+    r: {script: SCRIPT}
+---
+```{code-cell} python
+:region: a.py#one
+x = 1
+```
+"""
+
+
+@pytest.mark.parametrize("script", ["../outside.py", "/abs/x.py", "tools/x.txt", "x.py", "a/./b.py"])
+def test_a_run_script_that_is_neither_declared_nor_a_plain_repo_path_is_a_file_line_error(tmp_path, script):
+    path = tmp_path / "chapters" / "t.md"
+    path.parent.mkdir(parents=True)
+    with pytest.raises(UserError) as caught:
+        parse_chapter(path, tmp_path, text=CHAPTER.replace("SCRIPT", script))
+    assert (caught.value.path, caught.value.line) == ("chapters/t.md", 7), str(caught.value)
+    assert "nor a repo path of a .py file" in caught.value.message
