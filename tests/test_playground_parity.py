@@ -31,6 +31,7 @@ ARTIFACTS = ROOT / "_build" / "test-artifacts"
 STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 N_STATES = 2400
 EXACT_SHARE, LOOSE_SHARE, LOOSE = 0.90, 0.05, 1e-6
+FREE_RUNS = 10
 
 
 def _env_config():
@@ -97,19 +98,21 @@ def parity(playground_policy, tmp_path_factory):
     session = onnxruntime.InferenceSession(str(playground_policy), providers=["CPUExecutionProvider"])
     actions_py = session.run(["action"], {"obs": obs_inputs})[0]
 
-    # Free running: the expert's actions of one episode, replayed open loop from its start.
-    env.reset(3)
-    start = [*env.block_pose(), *env.pusher_xy()]
-    free_actions = [c["action"] for c in _expert_cases_for_seed(3)]
-    env.reset(3)
-    free_py = []
-    for action in free_actions:
-        env.step(np.asarray(action))
-        free_py.append(_get_state(env))
+    # Free running: each of FREE_RUNS expert episodes replayed open loop from its start, in both engines.
+    free_runs, free_py = [], []
+    for seed in range(FREE_RUNS):
+        actions = [c["action"] for c in _expert_cases_for_seed(seed)]
+        env.reset(seed)
+        free_runs.append({"start": [*env.block_pose(), *env.pusher_xy()], "actions": actions})
+        states = []
+        for action in actions:
+            env.step(np.asarray(action))
+            states.append(_get_state(env))
+        free_py.append(states)
 
     work = tmp_path_factory.mktemp("parity")
     payload = {"xml": str(XML_PATH), "env": _env_config(), "policy": str(playground_policy), "cases": cases,
-               "obs_inputs": obs_inputs.tolist(), "free_run": {"start": start, "actions": free_actions}}
+               "obs_inputs": obs_inputs.tolist(), "free_runs": free_runs}
     (work / "in.json").write_text(json.dumps(payload))
     done = subprocess.run([node, str(ROOT / "web" / "test" / "parity.mjs"), str(work / "in.json"),
                            str(work / "out.json")], capture_output=True, text=True, timeout=300)
@@ -121,8 +124,11 @@ def parity(playground_policy, tmp_path_factory):
     diff = np.abs(np.array(js["after"]) - np.array(expected))
     full_err, step_err = diff.max(axis=1), diff[:, 1:1 + nq].max(axis=1)  # step_err: positions (qpos)
     vel_err = diff[:, 1 + nq:1 + nq + nv].max(axis=1)
-    free_err = np.abs(np.array(js["free_run"]) - np.array(free_py))[:, 1:1 + nq].max(axis=1)
-    within = np.flatnonzero(free_err > LOOSE)
+    free_within = []  # per episode: control steps before the positions first differ by more than 1e-6
+    for js_run, py_run in zip(js["free_runs"], free_py, strict=True):
+        err = np.abs(np.array(js_run) - np.array(py_run))[:, 1:1 + nq].max(axis=1)
+        beyond = np.flatnonzero(err > LOOSE)
+        free_within.append(int(beyond[0]) if len(beyond) else len(err))
     figures = {
         "states": len(cases),
         "states_with_contact": int(sum(contacts)),
@@ -138,9 +144,9 @@ def parity(playground_policy, tmp_path_factory):
         "obs_worst": float(np.abs(np.array(js["obs"]) - np.array(obs_py, dtype=np.float64)).max()),
         "policy_inputs": len(obs_inputs),
         "policy_worst": float(np.abs(np.array(js["actions"]) - actions_py).max()),
-        "free_run_steps": len(free_actions),
-        "free_run_steps_within_1e-6": int(within[0]) if len(within) else len(free_actions),
-        "free_run_final_err": float(free_err[-1]),
+        "free_run_episode_steps": [len(run["actions"]) for run in free_runs],
+        "free_run_steps_within_1e-6": free_within,
+        "free_run_steps_within_1e-6_median": float(np.median(free_within)),
     }
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
     (ARTIFACTS / "playground-parity.json").write_text(json.dumps(figures, indent=2) + "\n")
