@@ -57,7 +57,9 @@ def _expert_cases():
         expert.reset()
         while not done and len(cases) < N_STATES:
             action = expert.act(obs)
-            cases.append({"state": _get_state(env).tolist(), "action": [float(a) for a in action]})
+            # Every 10th case sends the action tripled: beyond [-1, 1], so both sides must clip it.
+            sent = action * 3 if len(cases) % 10 == 0 else action
+            cases.append({"state": _get_state(env).tolist(), "action": [float(a) for a in sent]})
             obs, _, done, _ = env.step(action)
         seed += 1
     return cases
@@ -110,9 +112,17 @@ def parity(playground_policy, tmp_path_factory):
             states.append(_get_state(env))
         free_py.append(states)
 
+    # Resets: Python draws the start from the seed; JS resets to that start.
+    resets, reset_py = [], []
+    for seed in range(100):
+        env.reset(seed)
+        resets.append([*env.block_pose(), *env.pusher_xy()])
+        reset_py.append(_get_state(env))
+
     work = tmp_path_factory.mktemp("parity")
     payload = {"xml": str(XML_PATH), "env": _env_config(), "policy": str(playground_policy), "cases": cases,
-               "obs_inputs": obs_inputs.tolist(), "free_runs": free_runs}
+               "obs_inputs": obs_inputs.tolist(), "free_runs": free_runs,
+               "resets": resets}
     (work / "in.json").write_text(json.dumps(payload))
     done = subprocess.run([node, str(ROOT / "web" / "test" / "parity.mjs"), str(work / "in.json"),
                            str(work / "out.json")], capture_output=True, text=True, timeout=300)
@@ -148,6 +158,7 @@ def parity(playground_policy, tmp_path_factory):
         "free_run_steps_within_1e-6": free_within,
         "free_run_steps_within_1e-6_median": float(np.median(free_within)),
     }
+    figures["reset_worst"] = float(np.abs(np.array(js["resets"]) - np.array(reset_py)).max())
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
     (ARTIFACTS / "playground-parity.json").write_text(json.dumps(figures, indent=2) + "\n")
     return {"figures": figures, "step_err": step_err, "full_err": full_err, "contacts": np.array(contacts), "js": js,
@@ -184,6 +195,10 @@ def test_few_control_steps_end_more_than_1e_6_from_python_positions(parity):
 def test_every_contact_free_control_step_is_bit_identical_in_the_whole_state(parity):
     differing = parity["full_err"] > 0
     assert not (differing & ~parity["contacts"]).any(), "a contact-free control step differs from Python"
+
+
+def test_a_reset_to_the_start_python_drew_gives_python_s_state_bit_for_bit(parity):
+    assert parity["figures"]["reset_worst"] == 0.0
 
 
 def test_the_observation_matches_python_on_every_state(parity):

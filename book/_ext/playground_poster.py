@@ -53,7 +53,8 @@ def _polyline(points, **attrs):
 
 def _label(text, x, y, color):
     return (f'<text x="{x * MM:.1f}" y="{-y * MM:.1f}" fill="{color}" font-size="16" text-anchor="middle" '
-            f'font-family="sans-serif">{html.escape(text)}</text>')
+            f'font-family="sans-serif" stroke="{COLORS["table"]}" stroke-width="4" paint-order="stroke">'
+            f'{html.escape(text)}</text>')
 
 
 def poster_svg(run, region, table_half, title):
@@ -81,7 +82,9 @@ def poster_svg(run, region, table_half, title):
     parts += [
         _label("target", target[0], target[1] - 0.16, COLORS["target"]),
         _label("T-block at the start", start[0], start[1] + 0.1, COLORS["block"]),
-        _label("T-block at the end", end[0], end[1] - 0.16 if end[1] > -0.1 else end[1] + 0.1, COLORS["block"]),
+        # Below the target the "target" label sits; an end near it is labelled above instead.
+        _label("T-block at the end", end[0], end[1] + 0.12 if np.hypot(*end[:2]) < 0.08 else end[1] - 0.16,
+               COLORS["block"]),
         _label("pusher", px, py + 0.03, COLORS["pusher"]),
         _label("demonstrated region", 0.0, min(region_top + 0.02, table_half - 0.01), COLORS["region"]),
         "</svg>",

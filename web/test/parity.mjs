@@ -4,10 +4,10 @@
 //   node web/test/parity.mjs INPUT.json OUTPUT.json
 //
 // INPUT: {xml, env, policy, cases: [{state, action}], obs_inputs: [[10 floats]],
-//         free_runs: [{start, actions}]} (state: mjSTATE_INTEGRATION numbers; xml, policy: paths).
+//         free_runs: [{start, actions}], resets: [start]} (state: mjSTATE_INTEGRATION numbers; xml, policy: paths).
 // OUTPUT: {after: [state after one control step], obs: [obs of each case's state],
 //          info: [info of each case's state], actions: [policy(obs_inputs[i])],
-//          free_runs: [[state after each step]]}.
+//          free_runs: [[state after each step]], resets: [state after reset(start)]}.
 import fs from "node:fs";
 import loadMujoco from "@mujoco/mujoco";
 import * as ort from "onnxruntime-web";
@@ -33,10 +33,12 @@ const freeRuns = input.free_runs.map(({ start, actions }) => {
   return actions.map((action) => { sim.step(action); return Array.from(sim.getState()); });
 });
 
+const resets = input.resets.map((start) => { sim.reset(start); return Array.from(sim.getState()); });
+
 ort.env.wasm.numThreads = 1;
 const policy = await loadPolicy(ort, fs.readFileSync(input.policy));
 const actions = [];
 for (const o of input.obs_inputs) actions.push(Array.from(await policy.act(Float32Array.from(o))));
 
-fs.writeFileSync(outputPath, JSON.stringify({ after, obs, info, actions, free_runs: freeRuns }));
+fs.writeFileSync(outputPath, JSON.stringify({ after, obs, info, actions, free_runs: freeRuns, resets }));
 sim.delete();
