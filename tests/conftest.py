@@ -50,3 +50,34 @@ def playground_policy() -> Path:
         pytest.fail(f"{path} does not exist: the playground's policy comes from the default run "
                     "(fix: make results, or set ZERO2ROBOT_PLAYGROUND_POLICY to an ONNX export)")
     return path
+
+
+@pytest.fixture(scope="session")
+def built_site(tmp_path_factory, playground_policy) -> Path:
+    """The real book, built once per session with the Makefile's command into a temp dir; its html folder."""
+    import subprocess
+
+    from tools.book_build import makefile_book_command
+
+    out = tmp_path_factory.mktemp("built-book")
+    done = subprocess.run(makefile_book_command(REPO_ROOT, out), cwd=REPO_ROOT, capture_output=True, text=True,
+                          timeout=300, env={**os.environ, "PYTHONDONTWRITEBYTECODE": "1"})
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    return out / "_build" / "html"
+
+
+@pytest.fixture(scope="session")
+def site_url(built_site):
+    """The built site served over HTTP on 127.0.0.1 (a free port) for the browser tests."""
+    import functools
+    import http.server
+    import threading
+
+    class Quiet(http.server.SimpleHTTPRequestHandler):
+        def log_message(self, *args):
+            pass
+
+    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), functools.partial(Quiet, directory=str(built_site)))
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+    yield f"http://127.0.0.1:{server.server_address[1]}"
+    server.shutdown()

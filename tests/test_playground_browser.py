@@ -5,14 +5,11 @@ HTTP on 127.0.0.1, then web/test/browser.mjs drives the page once and reports; e
 asserts one behaviour of that report. Screenshots go to _build/test-artifacts/.
 """
 
-import functools
-import http.server
 import json
 import math
 import os
 import shutil
 import subprocess
-import threading
 from pathlib import Path
 
 import pytest
@@ -25,38 +22,21 @@ ARTIFACTS = ROOT / "_build" / "test-artifacts"
 PAGE = "chapters/phase1_imitation/ch1.1_bc.html"
 
 
-class _QuietHandler(http.server.SimpleHTTPRequestHandler):
-    def log_message(self, *args):
-        pass
+@pytest.fixture(scope="module")
+def site(built_site):
+    return built_site
 
 
 @pytest.fixture(scope="module")
-def site(tmp_path_factory, playground_policy) -> Path:
-    """The real book, built with the Makefile's command into a temp dir; its html folder."""
-    out = tmp_path_factory.mktemp("browser-book")
-    done = subprocess.run(makefile_book_command(ROOT, out), cwd=ROOT, capture_output=True, text=True, timeout=300,
-                          env={**os.environ, "PYTHONDONTWRITEBYTECODE": "1"})
-    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
-    return out / "_build" / "html"
-
-
-@pytest.fixture(scope="module")
-def report(site):
+def report(site_url):
     node = shutil.which("node")
     if node is None:
         pytest.fail("node is not installed; the browser test needs Node 20")
     if shutil.which("chromium") is None:
         pytest.fail("chromium is not installed; run: apt-get install -y chromium (make test does)")
-    handler = functools.partial(_QuietHandler, directory=str(site))
-    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
-    threading.Thread(target=server.serve_forever, daemon=True).start()
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
-    try:
-        url = f"http://127.0.0.1:{server.server_address[1]}/{PAGE}"
-        run = subprocess.run([node, str(ROOT / "web" / "test" / "browser.mjs"), url, str(ARTIFACTS)],
-                             cwd=ROOT, capture_output=True, text=True, timeout=240)
-    finally:
-        server.shutdown()
+    run = subprocess.run([node, str(ROOT / "web" / "test" / "browser.mjs"), f"{site_url}/{PAGE}", str(ARTIFACTS)],
+                         cwd=ROOT, capture_output=True, text=True, timeout=240)
     assert run.returncode == 0, run.stderr[-3000:]
     data = json.loads(run.stdout)
     (ARTIFACTS / "playground-browser.json").write_text(json.dumps(data, indent=1) + "\n")

@@ -37,7 +37,7 @@ REPO_ROOT = Path(__file__).resolve().parents[2]
 if str(REPO_ROOT) not in sys.path:
     sys.path.insert(0, str(REPO_ROOT))
 
-from curriculum.common.envs.pusht import pusht_env  # noqa: E402
+from curriculum.common.envs.pusht import import_demos, pusht_env  # noqa: E402
 from curriculum.common.envs.pusht.pusht_env import PushTEnv  # noqa: E402
 from tools.chapter import parse_chapter  # noqa: E402
 from tools.errors import UserError  # noqa: E402
@@ -48,7 +48,7 @@ import playground_poster  # noqa: E402
 logger = logging.getLogger(__name__)
 DEV_POLICY_VAR = "ZERO2ROBOT_PLAYGROUND_POLICY"
 WEB = "web"
-SOURCES = ["playground.js", "pusht.js", "obs.js", "tgeom.js", "policy.js", "playground.css"]
+SOURCES = ["playground.js", "pusht.js", "obs.js", "tgeom.js", "policy.js", "onnx_meta.js", "playground.css"]
 VENDOR = {  # what the page loads from web/node_modules: the single-threaded builds only
     "mujoco.js": "@mujoco/mujoco/mujoco.js",
     "mujoco.wasm": "@mujoco/mujoco/mujoco.wasm",
@@ -79,6 +79,7 @@ def env_config(model=None) -> dict:
         "t_area": pusht_env.T_AREA,
         "pusher_radius": pusht_env.PUSHER_RADIUS,
         "table_half": float(model.geom("table").size[0]),
+        "act_layout": list(PushTEnv.ACT_LAYOUT),
     }
 
 
@@ -160,6 +161,8 @@ class Playground(SphinxDirective):
             "starts": starts,
             "first_start": [s["seed"] for s in starts].index(poster_seed),
             "run": {"name": run, "success_rate": metrics.get("success_rate")},
+            "record": {"schema": import_demos.SCHEMA, "version": import_demos.VERSION,
+                       "starts": [{"seed": seed, "start": start_pose(sim, seed)} for seed in import_demos.RECORD_SEEDS]},
         }
         store = env.__dict__.setdefault("z2r_playgrounds", {})
         store[env.docname] = {"slug": chapter.slug, "config": config, "policy": str(policy)}
@@ -173,6 +176,7 @@ class Playground(SphinxDirective):
                 "evaluation starts) drives PushT on MuJoCo in your browser, 10 times a second. Drag the block with "
                 "the mouse or a finger; with the table focused, the arrow keys move it 1 cm and Q / E turn it. "
                 "The dashed outline is where the block ever was in the demonstrations.")
+        reference = f"Running the chapter's policy (the {run} run)."
         shown = Path(dev_policy).resolve() if dev_policy else None
         if shown is not None and shown.is_relative_to(_root(self.env)):
             shown = shown.relative_to(_root(self.env))
@@ -185,8 +189,21 @@ class Playground(SphinxDirective):
 <div class="z2r-pg-controls"><button type="button" data-action="reset">Reset</button>
 <button type="button" data-action="pause" aria-pressed="false">Pause</button>
 <button type="button" data-action="next">Next start</button>
+<button type="button" data-action="record">Record demos</button>
 <span class="z2r-pg-start"></span></div>
 <p class="z2r-pg-readout" aria-live="off"></p>
+<div class="z2r-pg-record" hidden>
+<p class="z2r-pg-hint">Recording: you drive the pusher. Hold the pointer (or a finger) where it should go, or hold
+the arrow keys with the table focused. Each episode ends on success, after 20 s, or with "End episode".</p>
+<div class="z2r-pg-controls"><button type="button" data-action="end">End episode</button>
+<button type="button" data-action="keep">Keep</button><button type="button" data-action="discard">Discard</button>
+<button type="button" data-action="download" disabled>Download kept episodes</button></div>
+<p class="z2r-pg-record-status" aria-live="polite"></p>
+</div>
+<div class="z2r-pg-controls"><label class="z2r-pg-load">Run your own policy (.onnx):
+<input type="file" class="z2r-pg-file" accept=".onnx"></label>
+<button type="button" data-action="reference">Back to the chapter's policy</button></div>
+<p class="z2r-pg-policy" data-policy="reference" data-reference="{html.escape(reference)}">{html.escape(reference)}</p>
 </div>
 <p class="z2r-pg-status" data-live="{html.escape(live)}">{html.escape(caption)} The policy is this chapter's
 {html.escape(run)} run, which solved {rate_text} of its {n} held-out evaluation starts. The live playground

@@ -5,6 +5,7 @@
 
 import loadMujoco from "./vendor/mujoco.js";
 import * as ort from "./vendor/ort.wasm.min.mjs";
+import { onnxMetadata } from "./onnx_meta.js";
 import { loadPolicy } from "./policy.js";
 import { PushT } from "./pusht.js";
 import { insidePolygon, insideT, tCorners } from "./tgeom.js";
@@ -12,6 +13,7 @@ import { insidePolygon, insideT, tCorners } from "./tgeom.js";
 const here = (path) => new URL(path, import.meta.url).href;
 const NUDGE_M = 0.01; // arrow keys move the block 1 cm
 const TURN_RAD = 0.1; // Q / E turn it 0.1 rad
+const COMMAND_REACH_M = 0.05; // recording: the pointer this far from the pusher asks for full speed
 const COLORS = { table: "#f4f3ee", target: "#3c9a48", block: "#d65a4a", pusher: "#3f66d6", region: "#6b6b6b", trail: "#3f66d6" };
 
 async function fetchOk(url, as) {
@@ -31,6 +33,16 @@ class Playground {
     this.readout = root.querySelector(".z2r-pg-readout");
     this.startLabel = root.querySelector(".z2r-pg-start");
     this.pauseButton = root.querySelector("[data-action=pause]");
+    this.policyLabel = root.querySelector(".z2r-pg-policy");
+    this.recordPanel = root.querySelector(".z2r-pg-record");
+    this.recordStatus = root.querySelector(".z2r-pg-record-status");
+    this.referencePolicy = policy;
+    this.mode = "policy"; // or "record": the reader drives the pusher
+    this.command = [0, 0]; // recording: the reader's velocity command, in [-1, 1]
+    this.keysDown = new Set();
+    this.episode = null; // recording: the episode under way, or finished and awaiting keep/discard
+    this.kept = [];
+    this.recordIndex = 0;
     this.paused = false;
     this.busy = false;
     this.grab = null;
@@ -63,6 +75,10 @@ class Playground {
     this.busy = true;
     try {
       const t0 = performance.now();
+      if (this.mode === "record") {
+        this.recordStep();
+        return true;
+      }
       const action = await this.policy.act(this.sim.obs());
       this.sim.step(action);
       this.trail.push(this.sim.pusherXY());
@@ -100,10 +116,148 @@ class Playground {
     this.readout.textContent = `The playground stopped: ${error.message}`;
   }
 
+  // ---- recording the reader's own demonstrations ------------------------------------------
+  setMode(mode) {
+    this.mode = mode;
+    this.recordPanel.hidden = mode !== "record";
+    this.root.querySelector("[data-action=record]").textContent = mode === "record" ? "Stop recording" : "Record demos";
+    this.command = [0, 0];
+    if (mode === "record") this.startEpisode();
+    else this.reset(this.startIndex);
+    this.updateRecordStatus();
+  }
+
+  startEpisode() {
+    const starts = this.config.record.starts;
+    const start = starts[this.recordIndex % starts.length];
+    this.sim.reset(start.start);
+    this.trail = [this.sim.pusherXY()];
+    this.episode = { seed: start.seed, start: start.start, observations: [], actions: [], done: false };
+    this.startLabel.textContent = `Recording from start seed ${start.seed}`;
+    this.draw();
+  }
+
+  /** The command as PushTEnv applies it: each component clipped to [-1, 1]. */
+  currentAction() {
+    const keys = this.keysDown;
+    const fromKeys = [(keys.has("ArrowRight") ? 1 : 0) - (keys.has("ArrowLeft") ? 1 : 0),
+      (keys.has("ArrowUp") ? 1 : 0) - (keys.has("ArrowDown") ? 1 : 0)];
+    const raw = keys.size ? fromKeys : this.command;
+    return raw.map((a) => Math.min(1, Math.max(-1, a)));
+  }
+
+  recordStep() {
+    const episode = this.episode;
+    if (!episode || episode.done) return;
+    const action = this.currentAction();
+    episode.observations.push(Array.from(this.sim.obs()));
+    episode.actions.push(action);
+    const { done, info } = this.sim.step(action);
+    this.trail.push(this.sim.pusherXY());
+    if (done) this.endEpisode(info);
+    this.draw();
+    this.updateRecordStatus();
+  }
+
+  endEpisode(info = this.sim.info()) {
+    const episode = this.episode;
+    if (!episode || episode.done) return;
+    episode.done = true;
+    episode.success = info.success;
+    episode.final_coverage = info.coverage;
+    episode.final_pos_err = info.pos_err;
+    this.updateRecordStatus();
+  }
+
+  keepOrDiscard(keep) {
+    const episode = this.episode;
+    if (!episode) return;
+    if (!episode.done) this.endEpisode();
+    if (keep && episode.actions.length > 0) {
+      const { done, ...kept } = episode;
+      this.kept.push(kept);
+    }
+    this.recordIndex += 1;
+    this.startEpisode();
+    this.updateRecordStatus();
+  }
+
+  demosFile() {
+    const { schema, version } = this.config.record;
+    return { schema, version, control_hz: this.config.env.control_hz, obs_layout: this.config.env.obs_layout,
+      act_layout: this.config.env.act_layout, episodes: this.kept };
+  }
+
+  download() {
+    const blob = new Blob([JSON.stringify(this.demosFile())], { type: "application/json" });
+    const link = document.createElement("a");
+    link.href = URL.createObjectURL(blob);
+    link.download = "zero2robot-pusht-demos.json";
+    document.body.appendChild(link);
+    link.click();
+    link.remove();
+    setTimeout(() => URL.revokeObjectURL(link.href), 1000);
+  }
+
+  updateRecordStatus() {
+    if (this.mode !== "record" || !this.episode) return;
+    const e = this.episode;
+    const state = e.done ? `finished (${e.success ? "success" : "no success"}): keep it or discard it` : "recording";
+    this.recordStatus.textContent = `Episode from seed ${e.seed}: ${e.actions.length} steps, ${state}. ` +
+      `Kept so far: ${this.kept.length} episode(s), ${this.kept.reduce((n, k) => n + k.actions.length, 0)} steps.`;
+    this.root.querySelector("[data-action=download]").disabled = this.kept.length === 0;
+  }
+
+  // ---- a policy file of the reader's ------------------------------------------------------
+  async usePolicyFile(file) {
+    const label = this.policyLabel;
+    try {
+      const bytes = await file.arrayBuffer();
+      const meta = onnxMetadata(bytes);
+      if (meta["zero2robot.tensor_contract"] !== "v1") {
+        throw new Error(`it does not declare tensor contract v1 (metadata says ${JSON.stringify(meta["zero2robot.tensor_contract"] ?? "nothing")})`);
+      }
+      const layout = this.config.env.obs_layout.join(",");
+      if (meta["zero2robot.obs_layout"] !== layout) {
+        throw new Error(`its observation layout is ${JSON.stringify(meta["zero2robot.obs_layout"] ?? "not given")}, not ${layout}`);
+      }
+      const policy = await loadPolicy(ort, new Uint8Array(bytes));
+      const probe = await policy.act(this.sim.obs());
+      if (probe.length !== 2 || !Array.from(probe).every(Number.isFinite)) {
+        throw new Error(`for this table's observation it answered ${Array.from(probe)}, not 2 finite numbers`);
+      }
+      this.policy = policy;
+      label.textContent = `Running your policy: ${file.name}.`;
+      label.dataset.policy = "reader";
+    } catch (error) {
+      this.policy = this.policy || this.referencePolicy;
+      label.textContent = `${file.name} is not a policy this page can run: ${error.message}. ` +
+        `${this.policy === this.referencePolicy ? "The chapter's policy" : "The policy before it"} keeps running.`;
+      label.dataset.policy = this.policy === this.referencePolicy ? "reference" : "reader";
+    }
+  }
+
+  useReferencePolicy() {
+    this.policy = this.referencePolicy;
+    this.policyLabel.textContent = this.policyLabel.dataset.reference;
+    this.policyLabel.dataset.policy = "reference";
+  }
+
   // ---- the reader's hand -----------------------------------------------------------------
   bindInput() {
     const c = this.canvas;
+    const steer = (event) => {
+      const [x, y] = this.toWorld(event), [px, py] = this.sim.pusherXY();
+      this.command = [(x - px) / COMMAND_REACH_M, (y - py) / COMMAND_REACH_M];
+    };
     c.addEventListener("pointerdown", (event) => {
+      if (this.mode === "record") {
+        this.grab = { steer: true, id: event.pointerId };
+        c.setPointerCapture(event.pointerId);
+        steer(event);
+        event.preventDefault();
+        return;
+      }
       const [x, y] = this.toWorld(event);
       const pose = this.sim.blockPose();
       if (!insideT(this.config.env.t_rects, pose, x, y, 0.01)) return;
@@ -113,16 +267,27 @@ class Playground {
     });
     c.addEventListener("pointermove", (event) => {
       if (!this.grab || event.pointerId !== this.grab.id) return;
+      if (this.grab.steer) { steer(event); return; }
       const [x, y] = this.toWorld(event);
       this.sim.placeBlock(x + this.grab.dx, y + this.grab.dy, this.sim.blockPose()[2]);
       this.draw();
     });
     const release = (event) => {
       if (this.grab && event.pointerId === this.grab.id) this.grab = null;
+      this.command = [0, 0];
     };
     c.addEventListener("pointerup", release);
     c.addEventListener("pointercancel", release);
+    c.addEventListener("keyup", (event) => this.keysDown.delete(event.key));
+    c.addEventListener("blur", () => this.keysDown.clear());
     c.addEventListener("keydown", (event) => {
+      if (this.mode === "record") {
+        if (event.key.startsWith("Arrow")) {
+          this.keysDown.add(event.key);
+          event.preventDefault();
+        }
+        return;
+      }
       const moves = { ArrowLeft: [-NUDGE_M, 0, 0], ArrowRight: [NUDGE_M, 0, 0], ArrowUp: [0, NUDGE_M, 0],
         ArrowDown: [0, -NUDGE_M, 0], q: [0, 0, TURN_RAD], Q: [0, 0, TURN_RAD], e: [0, 0, -TURN_RAD], E: [0, 0, -TURN_RAD] };
       const move = moves[event.key];
@@ -132,9 +297,22 @@ class Playground {
       this.sim.placeBlock(x + move[0], y + move[1], yaw + move[2]);
       this.draw();
     });
-    this.root.querySelector("[data-action=reset]").addEventListener("click", () => this.reset(this.startIndex));
-    this.root.querySelector("[data-action=next]").addEventListener("click", () => this.reset(this.startIndex + 1));
+    this.root.querySelector("[data-action=reset]").addEventListener("click", () =>
+      (this.mode === "record" ? this.startEpisode() : this.reset(this.startIndex)));
+    this.root.querySelector("[data-action=next]").addEventListener("click", () =>
+      (this.mode === "record" ? this.keepOrDiscard(false) : this.reset(this.startIndex + 1)));
     this.pauseButton.addEventListener("click", () => this.togglePause());
+    const on = (action, handler) => this.root.querySelector(`[data-action=${action}]`).addEventListener("click", handler);
+    on("record", () => this.setMode(this.mode === "record" ? "policy" : "record"));
+    on("end", () => this.endEpisode());
+    on("keep", () => this.keepOrDiscard(true));
+    on("discard", () => this.keepOrDiscard(false));
+    on("download", () => this.download());
+    on("reference", () => this.useReferencePolicy());
+    this.root.querySelector(".z2r-pg-file").addEventListener("change", (event) => {
+      const [file] = event.target.files;
+      if (file) this.usePolicyFile(file);
+    });
   }
 
   // ---- drawing ---------------------------------------------------------------------------
@@ -231,7 +409,8 @@ class Playground {
   snapshot() {
     const pose = this.sim.blockPose();
     return { block: pose, pusher: this.sim.pusherXY(), time: this.sim.data.time, paused: this.paused,
-      info: this.sim.info(), firstFrameMs: this.firstFrameMs, tickTimes: [...this.tickTimes] };
+      info: this.sim.info(), firstFrameMs: this.firstFrameMs, tickTimes: [...this.tickTimes], mode: this.mode,
+      kept: this.kept.length, policy: this.policy === this.referencePolicy ? "reference" : "reader" };
   }
 }
 

@@ -1,0 +1,200 @@
+"""Turn demonstrations recorded in the chapter's playground into a LeRobot (v3.0) dataset.
+
+    python curriculum/common/envs/pusht/import_demos.py my-demos.json --out outputs/my-demos
+    python curriculum/phase1_imitation/ch1.1_bc/bc.py --data outputs/my-demos --out outputs/my-bc
+
+The dataset has gen_demos.py's features (``observation.state``, ``observation.environment_state``,
+``action``; no video) and holds the observations the demonstrator saw and reacted to. Each
+episode is also replayed in Python from its start with its actions; the report says how far
+the replay drifts from the recording. The two engines are one MuJoCo version built twice: they
+agree bit for bit until a contact amplifies a last-bit difference, so drift is information,
+not an error.
+
+The file (what the playground's "Download" saves), schema ``SCHEMA`` version ``VERSION``::
+
+    {"schema": "zero2robot/pusht-demos", "version": 1, "control_hz": 10,
+     "obs_layout": [...PushTEnv.OBS_LAYOUT], "act_layout": [...PushTEnv.ACT_LAYOUT],
+     "episodes": [{"seed": 30000,                  # PushTEnv.reset seed of the start
+                   "start": [bx, by, yaw, px, py], # the start that seed draws
+                   "observations": [[10 numbers], ...],  # what the reader saw before each action
+                   "actions": [[2 numbers], ...],       # what they sent, each in [-1, 1]
+                   "success": true, "final_coverage": 0.93, "final_pos_err": 0.012}, ...]}
+
+A malformed file, another schema or version, an observation or action of the wrong width, an
+action out of [-1, 1] or not finite, or an empty episode list is one line naming the episode
+and the field, and nothing is written. An existing ``--out`` is refused unless ``--force``,
+with gen_demos' rule: only a dataset this project wrote is replaced, once the new one is complete.
+"""
+
+import argparse
+import json
+import math
+import shutil
+import sys
+from pathlib import Path
+
+if __name__ == "__main__" and __package__ in (None, ""):
+    sys.path.insert(0, str(Path(__file__).resolve().parents[4]))  # run as a loose script from the repo root
+
+import numpy as np  # noqa: E402
+
+from curriculum.common import outputs  # noqa: E402
+from curriculum.common.envs.pusht import gen_demos  # noqa: E402
+from curriculum.common.envs.pusht.pusht_env import PushTEnv  # noqa: E402
+
+SCHEMA = "zero2robot/pusht-demos"
+VERSION = 1
+RECORD_SEEDS = range(30_000, 30_050)  # the playground's recording starts: neither demo (0..) nor eval (10_000..) seeds
+TASK = gen_demos.TASK
+
+
+class BadDemos(Exception):
+    """One line: what is wrong, and where in the file."""
+
+
+def _numbers(value, width, where):
+    """A list of `width` finite numbers, or BadDemos naming `where`."""
+    if not isinstance(value, list) or len(value) != width:
+        raise BadDemos(f"{where}: expected {width} numbers, got {json.dumps(value)[:60]}")
+    for item in value:
+        if isinstance(item, bool) or not isinstance(item, (int, float)) or not math.isfinite(item):
+            raise BadDemos(f"{where}: {json.dumps(item)} is not a finite number")
+    return [float(item) for item in value]
+
+
+def parse(text: str, name: str) -> list[dict]:
+    """The file's episodes, checked field by field; BadDemos (one line) on the first problem."""
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as error:
+        raise BadDemos(f"{name}:{error.lineno}: not valid JSON ({error.msg})") from None
+    if not isinstance(data, dict) or data.get("schema") != SCHEMA:
+        raise BadDemos(f"{name}: not a {SCHEMA} file (schema {json.dumps(data.get('schema') if isinstance(data, dict) else None)})")
+    if data.get("version") != VERSION:
+        raise BadDemos(f"{name}: schema version {json.dumps(data.get('version'))}; this importer reads version {VERSION}")
+    for key, expected in (("obs_layout", PushTEnv.OBS_LAYOUT), ("act_layout", PushTEnv.ACT_LAYOUT),
+                          ("control_hz", PushTEnv.CONTROL_HZ)):
+        got = data.get(key)
+        if (list(got) if isinstance(got, list) else got) != (list(expected) if isinstance(expected, tuple) else expected):
+            raise BadDemos(f"{name}: {key} is {json.dumps(got)}, but PushTEnv's is {json.dumps(expected)}")
+    episodes = data.get("episodes")
+    if not isinstance(episodes, list) or not episodes:
+        raise BadDemos(f"{name}: episodes: the file holds no episodes (an empty or missing list)")
+    return [_episode(e, f"{name}: episode {i}") for i, e in enumerate(episodes)]
+
+
+def _episode(episode, where):
+    if not isinstance(episode, dict):
+        raise BadDemos(f"{where}: not an object")
+    seed = episode.get("seed")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise BadDemos(f"{where}: seed: {json.dumps(seed)} is not a reset seed (an integer >= 0)")
+    start = _numbers(episode.get("start"), 5, f"{where}: start")
+    observations, actions = episode.get("observations"), episode.get("actions")
+    for key, value in (("observations", observations), ("actions", actions)):
+        if not isinstance(value, list) or not value:
+            raise BadDemos(f"{where}: {key}: expected a non-empty list")
+    if len(observations) != len(actions):
+        raise BadDemos(f"{where}: {len(observations)} observations but {len(actions)} actions (one each per step)")
+    obs = [_numbers(o, PushTEnv.OBS_DIM, f"{where}: observations[{t}]") for t, o in enumerate(observations)]
+    act = [_numbers(a, PushTEnv.ACT_DIM, f"{where}: actions[{t}]") for t, a in enumerate(actions)]
+    for t, a in enumerate(act):
+        if max(abs(v) for v in a) > 1.0:
+            raise BadDemos(f"{where}: actions[{t}]: {a} is outside [-1, 1] (the playground clips as PushTEnv does)")
+    return {"seed": seed, "start": start, "observations": np.array(obs, dtype=np.float32),
+            "actions": np.array(act, dtype=np.float32), "success": bool(episode.get("success"))}
+
+
+def replay(episode, env=None):
+    """Python's replay of one episode: the start check and how far the observations drift."""
+    env = env or PushTEnv()
+    obs = env.reset(episode["seed"])
+    start = np.array([*env.block_pose(), *env.pusher_xy()])
+    start_err = float(np.abs(start - episode["start"]).max())
+    drift, first_beyond, steps = [], None, 0
+    recorded = episode["observations"]
+    for t, action in enumerate(episode["actions"]):
+        err = float(np.abs(obs - recorded[t]).max())
+        drift.append(err)
+        if first_beyond is None and err > 1e-6:
+            first_beyond = t
+        obs, _, done, _ = env.step(action)
+        steps += 1
+        if done:
+            break
+    return {"start_err": start_err, "max_drift": max(drift), "first_step_beyond_1e-6": first_beyond,
+            "steps_replayed": steps}
+
+
+def write_dataset(episodes, root):
+    """The episodes as a LeRobot dataset at `root` (which must not exist yet), with lerobot's writer."""
+    import datasets  # heavy imports after the cheap checks
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    datasets.disable_progress_bars()
+    dataset = LeRobotDataset.create(repo_id="local/my-demos", fps=PushTEnv.CONTROL_HZ, root=root,
+                                    features=gen_demos.features(False, 96), use_videos=False,
+                                    video_backend="pyav")
+    try:
+        for episode in episodes:
+            state, environment_state = PushTEnv.split_obs(episode["observations"])
+            for t in range(len(episode["actions"])):
+                dataset.add_frame({"observation.state": state[t], "observation.environment_state": environment_state[t],
+                                   "action": episode["actions"][t], "task": TASK})
+            dataset.save_episode()
+    finally:
+        dataset.finalize()  # flush lerobot's writers before the staging folder is swapped or removed
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(prog="import_demos.py", description=__doc__.split("\n\n")[0])
+    parser.add_argument("file", type=Path, help="the JSON file the playground's Download saved")
+    parser.add_argument("--out", type=Path, required=True, help="dataset folder to create")
+    parser.add_argument("--force", action="store_true",
+                        help="replace an existing dataset this project wrote at --out (once the new one is complete)")
+    args = parser.parse_args(argv)
+    problem = outputs.refusal(args.out, gen_demos.KIND, gen_demos.HOLDS)
+    if problem:
+        parser.error(f"--out {problem}")
+    if args.out.is_dir() and any(args.out.iterdir()) and not args.force:
+        parser.error(f"--out {args.out} already holds a dataset; pass --force to replace it")
+    try:
+        text = args.file.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as error:
+        sys.exit(f"import_demos: error: cannot read {args.file} ({getattr(error, 'strerror', None) or error})")
+    try:
+        episodes = parse(text, str(args.file))
+    except BadDemos as error:
+        sys.exit(f"import_demos: error: {error}; nothing written")
+
+    env = PushTEnv()
+    for i, episode in enumerate(episodes):
+        report = replay(episode, env)
+        if report["start_err"] > 1e-9:
+            sys.exit(f"import_demos: error: {args.file}: episode {i}: start: it is not the start reset seed "
+                     f"{episode['seed']} draws (off by {report['start_err']:.2e}); nothing written")
+        beyond = report["first_step_beyond_1e-6"]
+        where = "never beyond 1e-6" if beyond is None else f"first beyond 1e-6 at step {beyond}"
+        print(f"episode {i} (seed {episode['seed']}, {len(episode['actions'])} steps, "
+              f"{'success' if episode['success'] else 'no success'}): Python's replay drifts at most "
+              f"{report['max_drift']:.2e} from the recorded observations ({where})")
+
+    out = args.out.absolute()
+    staging = outputs.make_staging(out, gen_demos.KIND)
+    try:
+        new_root = staging / "dataset"
+        write_dataset(episodes, new_root)
+        outputs.write_marker(new_root, gen_demos.KIND)
+        outputs.swap_in(new_root, out)
+    except KeyboardInterrupt:
+        sys.exit(f"import_demos: interrupted; nothing written to {args.out}")
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+    frames = sum(len(e["actions"]) for e in episodes)
+    print(f"wrote {len(episodes)} episodes / {frames} frames to {args.out}; train on them with "
+          f"bc.py --data {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,68 @@
+// The reader's own demonstrations, in headless Chromium, for tests/test_playground_own_demos.py.
+//
+//   node web/test/own_demos.mjs record URL OUT.json      records 2 episodes with the keyboard, downloads them
+//   node web/test/own_demos.mjs load URL POLICY.onnx BAD  loads the reader's policy, then a wrong file
+//
+// Prints one JSON report.
+import { launch, openPage } from "./chromium.mjs";
+
+const [mode, url, ...files] = process.argv.slice(2);
+const report = {};
+
+async function live(browser) {
+  const opened = await openPage(browser);
+  await opened.page.goto(url, { waitUntil: "load" });
+  await opened.page.evaluate(() => window.z2rPlaygroundReady);
+  await opened.page.locator(".z2r-playground canvas").scrollIntoViewIfNeeded();
+  return opened;
+}
+
+const snapshot = (page) => page.evaluate(() => window.z2rPlayground.snapshot());
+
+const browser = await launch();
+try {
+  const { page, log } = await live(browser);
+  if (mode === "record") {
+    await page.click("[data-action=record]");
+    report.episodes = [];
+    for (const key of ["ArrowRight", "ArrowUp"]) {
+      await page.focus(".z2r-playground canvas");
+      const before = await snapshot(page);
+      await page.keyboard.down(key);
+      await page.waitForTimeout(1200); // about 12 control steps at 10 Hz
+      await page.keyboard.up(key);
+      await page.click("[data-action=end]");
+      const after = await snapshot(page);
+      report.episodes.push({ key, before: before.pusher, after: after.pusher,
+        status: await page.textContent(".z2r-pg-record-status") });
+      await page.click("[data-action=keep]");
+    }
+    const [download] = await Promise.all([page.waitForEvent("download"), page.click("[data-action=download]")]);
+    await download.saveAs(files[0]);
+    report.downloadName = download.suggestedFilename();
+    report.kept = (await snapshot(page)).kept;
+  } else if (mode === "load") {
+    await page.evaluate(() => { if (!window.z2rPlayground.paused) window.z2rPlayground.togglePause(); });
+    const [policyFile, badFile] = files;
+    await page.setInputFiles(".z2r-pg-file", policyFile);
+    await page.waitForFunction(() => window.z2rPlayground.snapshot().policy === "reader", null, { timeout: 15000 });
+    report.loaded = { label: await page.textContent(".z2r-pg-policy"), policy: (await snapshot(page)).policy };
+    const before = await snapshot(page);
+    const moved = await page.evaluate(async () => {
+      for (let i = 0; i < 10; i++) await window.z2rPlayground.tick();
+      return window.z2rPlayground.snapshot();
+    });
+    report.ran = { before: before.pusher, after: moved.pusher, time: moved.time - before.time };
+    await page.setInputFiles(".z2r-pg-file", badFile);
+    await page.waitForFunction(() => document.querySelector(".z2r-pg-policy").textContent.includes("is not a policy"),
+      null, { timeout: 15000 });
+    report.bad = { label: await page.textContent(".z2r-pg-policy"), policy: (await snapshot(page)).policy };
+    await page.click("[data-action=reference]");
+    report.back = { label: await page.textContent(".z2r-pg-policy"), policy: (await snapshot(page)).policy };
+  }
+  report.consoleErrors = log.console.filter((m) => m.type === "error").map((m) => m.text).concat(log.pageErrors);
+  report.offHost = log.offHost;
+} finally {
+  await browser.close();
+}
+console.log(JSON.stringify(report));
