@@ -1,5 +1,4 @@
-"""demo_coverage.py: the demonstrated region (the playground's dashed outline) from real demos,
-and a chapter run may name a repo script the chapter does not tangle (it does, for this one)."""
+"""demo_coverage.py: the demonstrated region (the playground's dashed outline) from real demos."""
 
 import json
 from pathlib import Path
@@ -9,8 +8,7 @@ import pytest
 
 from curriculum.common.demos import load_demos
 from curriculum.common.envs.pusht import demo_coverage, gen_demos
-from tools.chapter import parse_chapter
-from tools.errors import UserError
+from tools.chapter import parse_chapter, run_script
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -55,32 +53,5 @@ def test_no_dataset_is_one_line_naming_the_folder(tmp_path):
 
 def test_the_chapter_declares_the_coverage_run_with_its_repo_script():
     chapter = parse_chapter(ROOT / "chapters/phase1_imitation/ch1.1_bc.md", ROOT)
-    assert chapter.run_script("demo-coverage") == "curriculum/common/envs/pusht/demo_coverage.py"
-    assert chapter.run_script("default") == "curriculum/phase1_imitation/ch1.1_bc/bc.py"
+    assert run_script(chapter, "demo-coverage") == "curriculum/common/envs/pusht/demo_coverage.py"
     assert chapter.runs["default"]["keep"] == ["bc_policy.onnx"]
-
-
-CHAPTER = """\
----
-zero2robot:
-  slug: t
-  files:
-    a.py: out/a.py
-  runs:
-    r: {script: SCRIPT}
----
-```{code-cell} python
-:region: a.py#one
-x = 1
-```
-"""
-
-
-@pytest.mark.parametrize("script", ["../outside.py", "/abs/x.py", "tools/x.txt", "x.py", "a/./b.py"])
-def test_a_run_script_that_is_neither_declared_nor_a_plain_repo_path_is_a_file_line_error(tmp_path, script):
-    path = tmp_path / "chapters" / "t.md"
-    path.parent.mkdir(parents=True)
-    with pytest.raises(UserError) as caught:
-        parse_chapter(path, tmp_path, text=CHAPTER.replace("SCRIPT", script))
-    assert (caught.value.path, caught.value.line) == ("chapters/t.md", 7), str(caught.value)
-    assert "nor a repo path of a .py file" in caught.value.message

@@ -1,4 +1,4 @@
-"""Sphinx extension for zero2robot pages (SPEC §6). Loaded by book/_config.yml.
+"""Sphinx extension for zero2robot pages. Loaded by book/_config.yml.
 
 - region panels: every myst-nb `{code-cell}` with `:region: FILE#NAME` becomes a panel with
   the header `FILE#NAME`, its fingerprint, the optional `:lead:` sentence, highlighted code;
@@ -8,7 +8,7 @@
 - :::{exercise-card} and ::::{predict} (predict-then-commit; a <details> with JS off);
 - ```{colab}```: "Open in Colab" for notebooks/<slug>.ipynb (or "soon" while unpublished).
 
-What each directive takes (options, content) is in tools/page_directives.py, shared with
+What each directive takes (options, content) is in tools/directives.py, shared with
 `python -m tools notebooks`, which renders the same directives as notebook Markdown.
 
 Fingerprints come from tools.fingerprint, the same function tangle and the checker use.
@@ -28,7 +28,7 @@ REPO_ROOT = Path(__file__).resolve().parents[2]
 if str(REPO_ROOT) not in sys.path:
     sys.path.insert(0, str(REPO_ROOT))  # the toolchain lives in tools/, next to book/
 
-from tools import book_config, page_directives, results_store  # noqa: E402
+from tools import book_config, directives, results  # noqa: E402
 from tools.chapter import parse_chapter  # noqa: E402
 from tools.errors import UserError  # noqa: E402
 from tools.fingerprint import fingerprint, normalize, short  # noqa: E402
@@ -137,23 +137,16 @@ def _value(env, ref_text: str, lineno: int | None) -> tuple[str, bool] | None:
     """(rendered value, is_stale) or None after reporting a build error."""
     root, slug = _root(env), _slug(env, env.docname)
     try:
-        ref = results_store.Ref.parse(ref_text)
-        value = results_store.render(results_store.lookup(root, slug, ref), ref.fmt)
-    except results_store.MissingResult as error:
+        value, stale = results.resolve(root, slug, ref_text, env.app.__dict__.setdefault("_z2r_stale", {}))
+    except results.MissingResult as error:
         _build_error(env, f"missing result {ref_text!r}: {error}", lineno)
         return None
-    env.note_dependency(str(results_store.metrics_path(root, slug, ref.run)))
-    return value, _is_stale(env, root, slug, ref.run)
-
-
-def _is_stale(env, root: Path, slug: str, run: str) -> bool:
-    cache = env.app.__dict__.setdefault("_z2r_stale", {})
-    if (slug, run) not in cache:
-        provenance = root / "results" / slug / run / "provenance.json"
-        if provenance.is_file():
-            env.note_dependency(str(provenance))
-        cache[(slug, run)] = results_store.run_is_stale(root, slug, run)
-    return cache[(slug, run)]
+    ref = results.Ref.parse(ref_text)
+    for name in ("metrics.json", "provenance.json"):  # rebuild the page when its run's results change
+        path = root / "results" / (ref.slug or slug) / ref.run / name
+        if path.is_file():
+            env.note_dependency(str(path))
+    return value, stale
 
 
 def _value_nodes(env, ref_text: str, lineno: int | None) -> list[nodes.Node]:
@@ -163,7 +156,7 @@ def _value_nodes(env, ref_text: str, lineno: int | None) -> list[nodes.Node]:
     value, stale = found
     out = [nodes.inline(value, value, classes=["z2r-result"])]
     if stale:
-        out.append(nodes.inline("", " (stale: the code changed since this run)", classes=["z2r-stale"]))
+        out.append(nodes.inline("", f" ({results.STALE_NOTE})", classes=["z2r-stale"]))
     return out
 
 
@@ -210,19 +203,30 @@ class ResultsTable(SphinxDirective):
     """One column per run, one row per `LABEL = KEY[:FORMAT]` content line."""
 
     has_content = True
-    option_spec = page_directives.RESULTS_TABLE
+    option_spec = directives.RESULTS_TABLE
 
     def run(self):
         try:
-            runs, header, rows = page_directives.table_plan(self.options, list(self.content))
-        except page_directives.DirectiveProblem as problem:
+            runs, header, rows = directives.table_plan(self.options, list(self.content))
+        except directives.DirectiveProblem as problem:
             _build_error(self.env, problem.message, self.lineno if problem.offset is None else self._line(problem.offset))
             return []
         cells = []
+        summary = self.options.get("summary")
         for offset, label, key in rows:
             line = self._line(offset)
             cells.append([[nodes.Text(label)]] + [_value_nodes(self.env, f"{run}/{key}", line) for run in runs])
-        return [_table([""] + header, cells)]
+            if summary:
+                cells[-1].append(self._summary(runs, key, line))
+        return [_table([""] + header + ([summary] if summary else []), cells)]
+
+    def _summary(self, runs, key, line) -> list[nodes.Node]:
+        try:
+            text = results.across_runs(_root(self.env), _slug(self.env, self.env.docname), runs, key)
+        except results.MissingResult as error:
+            _build_error(self.env, f"results-table summary: {error}", line)
+            return [nodes.inline("", "⚠ missing result", classes=["z2r-missing"])]
+        return [nodes.inline(text, text, classes=["z2r-result"])]
 
     def _line(self, offset: int) -> int:
         """The page line of content line OFFSET (myst-parser's content_offset counts from the directive)."""
@@ -230,15 +234,15 @@ class ResultsTable(SphinxDirective):
 
 
 class Wallclock(SphinxDirective):
-    option_spec = page_directives.WALLCLOCK
+    option_spec = directives.WALLCLOCK
 
     def run(self):
         env, root = self.env, _root(self.env)
         slug = _slug(env, env.docname)
-        run, tiers = page_directives.wallclock_plan(self.options, env.config.zero2robot_tiers)
+        run, tiers = directives.wallclock_plan(self.options, env.config.zero2robot_tiers)
         env.note_dependency(str(root / "results" / "wallclock.csv"))
         try:
-            rows = results_store.read_wallclock(root)
+            rows = results.read_wallclock(root)
         except UserError as error:
             _build_error(env, str(error), self.lineno)
             return []
@@ -246,7 +250,7 @@ class Wallclock(SphinxDirective):
         box += nodes.paragraph("", "wall-clock · rendered from results/wallclock.csv", classes=["z2r-caption"])
         entries = nodes.bullet_list()
         for tier in tiers:
-            text, status = results_store.wallclock_entry(rows, slug or "", run, tier)
+            text, status = results.wallclock_entry(rows, slug or "", run, tier)
             item = nodes.list_item(classes=["z2r-wallclock-tier", f"z2r-{status}"])
             item += nodes.paragraph("", "", nodes.strong(tier, tier), nodes.Text(f": {text}"))
             entries += item
@@ -256,10 +260,10 @@ class Wallclock(SphinxDirective):
 
 class ExerciseCard(SphinxDirective):
     has_content = True
-    option_spec = page_directives.EXERCISE_CARD
+    option_spec = directives.EXERCISE_CARD
 
     def run(self):
-        missing = page_directives.exercise_missing(self.options)
+        missing = directives.exercise_missing(self.options)
         if missing:
             _build_error(self.env, f"exercise-card: missing {', '.join(missing)}", self.lineno)
             return []
@@ -284,23 +288,23 @@ class Predict(SphinxDirective):
     """Options (a bullet list) `+++` the reveal. The answer is a label or comes from results."""
 
     has_content = True
-    option_spec = page_directives.PREDICT
+    option_spec = directives.PREDICT
 
     def run(self):
         lines = list(self.content)
-        split = page_directives.predict_split(lines)
+        split = directives.predict_split(lines)
         options_nodes = self.parse_text_to_nodes("\n".join(lines[:split]), offset=self.content_offset)
         choices = next((n for n in options_nodes if isinstance(n, nodes.bullet_list)), None)
         if choices is None or not len(choices):
             _build_error(self.env, "predict: list the options as a bullet list before `+++`", self.lineno)
             return []
-        labels = page_directives.predict_labels(len(choices))
+        labels = directives.predict_labels(len(choices))
         if "answer-from" in self.options:
             found = _value(self.env, self.options["answer-from"], self.lineno)
             answer = found[0] if found else None
         else:
             answer = self.options.get("answer")
-        problem = page_directives.predict_problem(self.options, answer, labels)
+        problem = directives.predict_problem(self.options, answer, labels)
         if problem:
             _build_error(self.env, problem, self.lineno)
         if problem or answer is None:
@@ -319,6 +323,74 @@ class Predict(SphinxDirective):
         box += self.parse_text_to_nodes("\n".join(lines[split + 1:]), offset=self.content_offset + split + 1)
         box += nodes.raw("", "</details>", format="html")
         return [box]
+
+
+class Claim(SphinxDirective):
+    """A sentence the results must bear out: rendered with a mark saying it is checked, and a
+    build error when its `:holds:` condition is false over the committed results."""
+
+    has_content = True
+    option_spec = directives.CLAIM
+
+    def run(self):
+        try:
+            condition, _ = directives.claim_plan(self.options, list(self.content))
+            holds, values, stale = results.claim_holds(_root(self.env), _slug(self.env, self.env.docname),
+                                                       condition, self.env.app.__dict__.setdefault("_z2r_stale", {}))
+        except (directives.DirectiveProblem, results.MissingResult, ValueError) as error:
+            _build_error(self.env, f"claim: {error}", self.lineno)
+            return []
+        if not holds:
+            _build_error(self.env, f"claim does not hold over the committed results: {condition} with "
+                         f"{values}; change the sentence to what was measured", self.lineno)
+        paragraphs = self.parse_content_to_nodes()
+        shown = ", ".join(f"{ref} = {value}" for ref, value in values.items())
+        mark = nodes.inline("", "✓ checked against the committed runs" if holds else "✗ does not hold",
+                            classes=["z2r-claim-mark"] + ([] if holds else ["z2r-missing"]))
+        mark["title"] = f"{condition} · {shown}"  # hover: what was checked, with the values
+        target = paragraphs[-1] if paragraphs and isinstance(paragraphs[-1], nodes.paragraph) else None
+        if target is None:
+            target = nodes.paragraph()
+            paragraphs.append(target)
+        target += nodes.Text(" ")
+        target += mark
+        if stale:
+            target += nodes.inline("", f" ({results.STALE_NOTE})", classes=["z2r-stale"])
+        box = nodes.container(classes=["z2r-claim"])
+        box += paragraphs
+        return [box]
+
+
+class Plot(SphinxDirective):
+    """A figure drawn from results/ at build time (matplotlib SVG, inline), with its caption."""
+
+    has_content = True
+    required_arguments = 1
+    option_spec = directives.PLOT
+
+    def run(self):
+        from tools import plots  # matplotlib loads only for pages with plots
+
+        root, slug = _root(self.env), _slug(self.env, self.env.docname)
+        try:
+            plan = directives.plot_plan(self.arguments, self.options)
+            svg, stale = plots.from_results(root, slug, plan, self.env.app.__dict__.setdefault("_z2r_stale", {}))
+        except (directives.DirectiveProblem, results.MissingResult, KeyError, TypeError, ValueError) as error:
+            _build_error(self.env, f"plot: {error}", self.lineno)
+            return []
+        for run in plan.runs:
+            ref = results.Ref.parse(f"{run}/metrics")
+            self.env.note_dependency(str(root / "results" / (ref.slug or slug) / ref.run / "metrics.json"))
+        svg = svg[svg.index("<svg"):]  # inline: drop the XML prolog and doctype
+        alt = html.escape(self.options["alt"], quote=True)
+        svg = svg.replace("<svg ", f'<svg role="img" aria-label="{alt}" ', 1)
+        figure = nodes.container(classes=["z2r-plot"] + (["z2r-plot-stale"] if stale else []))
+        figure += nodes.raw("", svg, format="html")
+        caption = self.parse_content_to_nodes()
+        if stale:
+            caption.append(nodes.paragraph("", f"({results.STALE_NOTE})", classes=["z2r-stale"]))
+        figure += nodes.container("", *caption, classes=["z2r-plot-caption"])
+        return [figure]
 
 
 class Colab(SphinxDirective):
@@ -381,6 +453,8 @@ def setup(app):
     app.add_directive("exercise-card", ExerciseCard)
     app.add_directive("predict", Predict)
     app.add_directive("colab", Colab)
+    app.add_directive("claim", Claim)
+    app.add_directive("plot", Plot)
     app.add_role("result", result_role)
     app.connect("builder-inited", _add_static)
     app.connect("build-finished", _fail_on_missing)

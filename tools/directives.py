@@ -1,0 +1,226 @@
+"""What each zero2robot directive takes, in one place (no Sphinx import here).
+
+Two renderers read these: the Sphinx extension (book/_ext), which turns a directive into
+HTML, and `python -m tools notebooks`, which turns it into notebook Markdown. Both parse a
+directive's text with myst-parser's own directive parser and these option specs, so a page and
+its notebook cannot read the same directive differently. Syntax: tools/README.md.
+"""
+
+import re
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+from docutils.parsers.rst import Directive, directives
+from docutils.parsers.rst.directives.misc import TestDirective
+from myst_parser.parsers.directives import MarkupError, parse_directive_text
+
+from tools.chapter import MARKDOWN, split_lines
+from tools.errors import UserError
+
+DIRECTIVE = re.compile(r"^\{(?P<name>[A-Za-z0-9_:.\-]+)\}\s*(?P<argument>.*)$")  # a fence's info string
+ROLE = re.compile(r"(?<!`)\{(?P<name>[A-Za-z][A-Za-z0-9_:+.\-]*)\}`(?P<text>[^`]+)`")  # not inside inline code
+
+RESULTS_TABLE = {"runs": directives.unchanged_required, "header": directives.unchanged,
+                 "summary": directives.unchanged}  # summary: a last column, mean ± sd over the runs
+WALLCLOCK = {"run": directives.unchanged, "tiers": directives.unchanged}
+EXERCISE_CARD = {"kind": directives.unchanged_required, "title": directives.unchanged,
+                 "objective": directives.unchanged_required, "run": directives.unchanged_required,
+                 "check": directives.unchanged_required, "time": directives.unchanged_required}
+EXERCISE_REQUIRED = ("kind", "objective", "run", "check", "time")
+PREDICT = {"answer": directives.unchanged, "answer-from": directives.unchanged}
+PREDICT_SEPARATOR = "+++"  # options above it, the revealed answer below
+CLAIM = {"holds": directives.unchanged_required}
+PLOT = {"runs": directives.unchanged, "labels": directives.unchanged, "bins": directives.unchanged,
+        "x": directives.unchanged, "series": directives.unchanged, "trials": directives.unchanged,
+        "alt": directives.unchanged_required}
+PLOT_KINDS = ("loss-curves", "success-by-distance", "success-by-shove")
+
+# name -> (option spec, takes content[, required arguments])
+SPECS = {
+    "claim": (CLAIM, True),
+    "plot": (PLOT, True, 1),
+    "results-table": (RESULTS_TABLE, True),
+    "wallclock": (WALLCLOCK, False),
+    "exercise-card": (EXERCISE_CARD, True),
+    "predict": (PREDICT, True),
+    "colophon": ({}, False),
+    "colab": ({}, False),
+}
+
+
+def directive_class(name: str) -> type[Directive]:
+    """A bare docutils Directive with NAME's option spec: what myst-parser needs to parse NAME's text."""
+    option_spec, has_content, *arguments = SPECS[name]
+    return type(f"Spec_{name.replace('-', '_')}", (Directive,), {"option_spec": option_spec or None,
+                                                                 "has_content": has_content,
+                                                                 "required_arguments": sum(arguments)})
+
+
+class DirectiveProblem(Exception):
+    """A directive used wrongly; `offset` is the content line (0-based) it is about, or None."""
+
+    def __init__(self, message: str, offset: int | None = None):
+        self.message, self.offset = message, offset
+        super().__init__(message)
+
+
+def table_plan(options: dict, content: list[str]) -> tuple[list[str], list[str], list[tuple[int, str, str]]]:
+    """results-table: (runs, column labels, [(content offset, row label, KEY[:FORMAT])]).
+
+    Raises DirectiveProblem for the first mistake.
+    """
+    runs = (options.get("runs") or "").split()
+    header = [h.strip() for h in options["header"].split(",")] if options.get("header") else runs
+    if not runs or len(header) != len(runs):
+        raise DirectiveProblem("results-table: give `:runs:` and, optionally, one `:header:` label per run")
+    rows = []
+    for offset, line in enumerate(content):
+        if not line.strip():
+            continue
+        if "=" not in line:
+            raise DirectiveProblem(f"results-table: row {line.strip()!r} must be `LABEL = KEY[:FORMAT]`", offset)
+        label, key = (part.strip() for part in line.split("=", 1))
+        rows.append((offset, label, key))
+    return runs, header, rows
+
+
+def claim_plan(options: dict, content: list[str]) -> tuple[str, str]:
+    """claim: (condition, sentence). The sentence is the content; the condition `:holds:`."""
+    sentence = " ".join(line.strip() for line in content if line.strip())
+    if not options.get("holds") or not sentence:
+        raise DirectiveProblem("claim: give the condition as `:holds:` and the sentence as content")
+    return options["holds"], sentence
+
+
+@dataclass
+class PlotPlan:
+    kind: str
+    runs: list[str]
+    labels: list[str]
+    options: dict
+
+
+def plot_plan(arguments: list[str], options: dict) -> PlotPlan:
+    """plot: which kind, which runs (one series each), their labels; raises DirectiveProblem."""
+    kind = arguments[0] if arguments else ""
+    if kind not in PLOT_KINDS:
+        raise DirectiveProblem(f"plot: kind {kind!r} is not one of {', '.join(PLOT_KINDS)}")
+    runs = (options.get("runs") or "").split()
+    series = (options.get("series") or "").split()
+    labels = [label.strip() for label in options["labels"].split(",")] if options.get("labels") else None
+    wanted = series if kind == "success-by-shove" else runs
+    if not wanted or (kind == "success-by-shove" and len(runs) != 1):
+        raise DirectiveProblem("plot: give `:runs:` (success-by-shove: one run and its `:series:` keys)")
+    if labels is not None and len(labels) != len(wanted):
+        raise DirectiveProblem(f"plot: {len(wanted)} series but {len(labels)} `:labels:`")
+    return PlotPlan(kind, runs, labels or wanted, options)
+
+
+def claims(text: str, rel: str, first_line: int = 1) -> Iterator[tuple[int, str, str]]:
+    """(chapter line, condition, sentence) of every top-level claim block of a MyST text."""
+    found, _ = blocks(text, first_line)
+    for block in found:
+        if block.name != "claim":
+            continue
+        parsed, _ = read(block.name, block.argument, block.token.content, rel, block.line, True)
+        try:
+            condition, sentence = claim_plan(parsed.options, parsed.body)
+        except DirectiveProblem as problem:
+            raise UserError(rel, block.line, problem.message) from None
+        yield block.line, condition, sentence
+
+
+def wallclock_plan(options: dict, default_tiers: list[str]) -> tuple[str, list[str]]:
+    """wallclock: (run, tiers)."""
+    return options.get("run") or "default", (options.get("tiers") or "").split() or list(default_tiers)
+
+
+def exercise_missing(options: dict) -> list[str]:
+    return [key for key in EXERCISE_REQUIRED if not options.get(key)]
+
+
+def predict_split(content: list[str]) -> int:
+    """Index of the `+++` line that separates the options from the reveal (len(content) if none)."""
+    return next((i for i, line in enumerate(content) if line.strip() == PREDICT_SEPARATOR), len(content))
+
+
+def predict_labels(count: int) -> list[str]:
+    return [chr(ord("A") + i) for i in range(count)]
+
+
+def predict_problem(options: dict, answer: str | None, labels: list[str]) -> str | None:
+    """Why a predict box cannot show its answer, or None."""
+    if "answer" not in options and "answer-from" not in options:
+        return "predict: give `:answer:` or `:answer-from: RUN/KEY`"
+    if answer is not None and answer not in labels:
+        return f"predict: answer {answer!r} is not one of {', '.join(labels)}"
+    return None
+
+
+@dataclass
+class Found:
+    """One top-level directive of a MyST text, as myst-parser reads it."""
+    name: str
+    argument: str
+    token: object  # the markdown-it fence token
+    line: int  # chapter line of its opening fence
+
+
+def read(name: str, argument: str, content: str, rel: str, number: int, strict: bool):
+    """myst-parser's reading of a directive's text: (parsed, chapter line of its first body line).
+
+    strict: NAME is one of ours (SPECS), so its options are checked; otherwise any option passes.
+    The one directive reader of the toolchain (the book's Sphinx build uses myst-parser too).
+    """
+    spec = directive_class(name) if strict else TestDirective
+    try:
+        parsed = parse_directive_text(spec, argument, content, line=number)
+    except MarkupError as error:
+        raise UserError(rel, number, f"{{{name}}}: {error}") from None
+    if strict and parsed.warnings:
+        raise UserError(rel, parsed.warnings[0].lineno or number, f"{{{name}}}: {parsed.warnings[0].msg}")
+    return parsed, number + 1 + parsed.body_offset
+
+
+def blocks(text: str, first_line: int = 1) -> tuple[list[Found], list[tuple[int, int]]]:
+    """(top-level directives other than code cells, [start, end) line spans of code and front matter)."""
+    found, verbatim = [], []
+    for token in MARKDOWN.parse(text):
+        if token.map is None or token.type not in ("fence", "colon_fence", "code_block", "front_matter"):
+            continue
+        match = DIRECTIVE.match(token.info.strip()) if token.type in ("fence", "colon_fence") else None
+        if match and match["name"] != "code-cell" and token.level == 0:
+            found.append(Found(match["name"], match["argument"], token, first_line + token.map[0]))
+        else:
+            verbatim.append(tuple(token.map))
+    return found, verbatim
+
+
+def result_references(text: str, rel: str, first_line: int = 1) -> Iterator[tuple[int, str]]:
+    """(chapter line, RUN/KEY[:FORMAT] text) for every value a MyST text renders from results/:
+    `{result}` roles in prose, results-table cells, and predict's `:answer-from:`; nested directives too."""
+    found, verbatim = blocks(text, first_line)
+    inside = set()
+    for block in found:
+        inside.update(range(block.token.map[0], block.token.map[1]))
+        strict = block.name in SPECS
+        parsed, body_line = read(block.name, block.argument, block.token.content, rel, block.line, strict)
+        if block.name == "results-table":
+            try:
+                runs, _, rows = table_plan(parsed.options, parsed.body)
+            except DirectiveProblem:
+                runs, rows = [], []
+            for offset, _, key in rows:
+                yield from ((body_line + offset, f"{run}/{key}") for run in runs)
+            continue
+        if block.name == "predict" and "answer-from" in parsed.options:
+            yield block.line, parsed.options["answer-from"]
+        if parsed.body:
+            yield from result_references("\n".join(parsed.body) + "\n", rel, body_line)
+    for start, end in verbatim:
+        inside.update(range(start, end))
+    for index, line in enumerate(split_lines(text)):
+        if index not in inside:
+            for match in ROLE.finditer(line):
+                if match["name"] == "result":
+                    yield first_line + index, match["text"]

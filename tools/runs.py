@@ -1,0 +1,499 @@
+"""`python -m tools results`: rerun the chapters' reference runs into results/.
+
+Each declared run is the learner's own command, `python SCRIPT FLAGS --out TEMP`, started from
+the repo root. Only when every selected run succeeded are their folders
+results/<slug>/<run>/ replaced (metrics.json, provenance.json and the files the run's `keep:`
+lists) and, with --tier, their rows of results/wallclock.csv. A failure writes nothing.
+
+Which code a run used is found by static import analysis of the script, followed through every
+repo module it reaches (local_modules, below, says why), and the data files those modules name.
+"""
+
+import ast
+import csv
+import io
+import json
+import os
+import platform
+import shlex
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from datetime import UTC, datetime
+from importlib import metadata
+from pathlib import Path
+
+from tqdm import tqdm
+
+from tools import results
+from tools.chapter import SLUG, Chapter, load_chapters, run_script, run_uses
+from tools.errors import UserError, UserErrors, read_text
+from tools.fingerprint import bytes_fingerprint, code_fingerprints, data_fingerprints
+from tools.tangle import check_tangled
+from tools.writer import Transaction
+
+PACKAGES = ["torch", "numpy", "mujoco", "lerobot", "onnxruntime"]
+LOG_TAIL_LINES = 20
+# One run per core. A run may itself use several threads (torch starts one per core), so runs in
+# parallel compete for the CPU: fine for regenerating metrics, wrong for timing. Hence --tier
+# (which records wall-clock) runs one at a time.
+THREADS_PER_RUN = 1
+
+
+@dataclass
+class Run:
+    chapter: Chapter
+    name: str
+    script: str  # repo path of the script (tangled, or a module the chapter names by path)
+    flags: list[str]
+    keep: list[str]
+    uses: list[str] = field(default_factory=list)  # repo paths of scripts the run starts itself
+    out: Path = None  # the run's --out (a temp dir)
+    log: Path = None
+    code: dict = field(default_factory=dict)  # fingerprints taken before the run started
+    data: dict = field(default_factory=dict)  # data files the code reads, likewise
+    expected_s: float = 0.0  # last recorded wall time, for the progress estimate
+    wall_s: float = 0.0
+
+    @property
+    def label(self) -> str:
+        return f"{self.chapter.slug}/{self.name}"
+
+    @property
+    def folder(self) -> str:
+        return f"results/{self.chapter.slug}/{self.name}"
+
+    def argv(self) -> list[str]:
+        return ["python", self.script, *self.flags, "--out", str(self.out)]
+
+    def learner_command(self) -> str:
+        """The command as a learner types it from the repo root (its --out names the results folder)."""
+        return shlex.join(["python", self.script, *self.flags, "--out", self.folder])
+
+
+def available_cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))  # the cores this process may use (containers limit this)
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+def default_jobs() -> int:
+    return max(1, available_cores() // THREADS_PER_RUN)
+
+
+def rerun(root: Path, chapter_slug: str | None = None, run_names: list[str] | None = None,
+            jobs: int | None = None, tier: str | None = None) -> int:
+    if tier is not None and not SLUG.match(tier):
+        raise UserError("--tier", None, f"{tier!r} is not a tier name (e.g. cpu-laptop, t4)")
+    if tier is not None and jobs not in (None, 1):
+        raise UserError("--jobs", None, "--tier records each run's wall-clock time, and runs in parallel slow each "
+                        "other down; use --jobs 1 (the default with --tier)")
+    jobs = 1 if tier is not None else (default_jobs() if jobs is None else jobs)
+    if jobs < 1:
+        raise UserError("--jobs", None, f"must be at least 1, not {jobs}")
+    runs = select_runs(root, chapter_slug, run_names)
+    if not runs:
+        print("results: no chapter declares a run (zero2robot.runs)")
+        return 0
+    refuse_foreign(root, runs)
+    for run in runs:
+        run.code, run.data = fingerprints(root, run)
+        run.expected_s = last_wall_time(root, run)
+    workdir = Path(tempfile.mkdtemp(prefix="zero2robot-results-"))
+    failed = execute(root, runs, workdir, jobs)
+    if failed:
+        for run, message in failed:
+            print_log_tail(run)
+            print(f"error: {run.label}: {message} (full log: {run.log}); nothing written", file=sys.stderr)
+        return 1
+    commit(root, runs, tier)  # raises UserError (nothing written) if a run's output is unusable
+    shutil.rmtree(workdir, ignore_errors=True)
+    return 0
+
+
+def select_runs(root: Path, chapter_slug: str | None, run_names: list[str] | None) -> list[Run]:
+    """The declared runs to do; an unknown slug or run name, or a tangled script out of date, is an error."""
+    every = load_chapters(root)
+    chapters = [c for c in every if c.slug and c.runs]
+    if chapter_slug is not None:
+        known = {c.slug for c in every if c.slug}
+        if chapter_slug not in known:
+            raise UserError("--chapter", None, f"no chapter has slug {chapter_slug!r} (slugs: "
+                            f"{', '.join(sorted(known)) or 'none'})")
+        chapters = [c for c in chapters if c.slug == chapter_slug]
+        if not chapters:
+            raise UserError("--chapter", None, f"chapter {chapter_slug} declares no runs (zero2robot.runs)")
+    declared = {name for c in chapters for name in c.runs}
+    for name in run_names or []:
+        if name not in declared:
+            raise UserError("--run", None, f"no run named {name!r} in {chapter_slug or 'any chapter'} (declared: "
+                            f"{', '.join(sorted(declared)) or 'none'})")
+    runs, errors = [], []
+    for chapter in chapters:
+        for name, spec in chapter.runs.items():
+            if run_names and name not in run_names:
+                continue
+            try:
+                flags = shlex.split(spec.get("flags", ""))
+            except ValueError as error:
+                raise UserError(chapter.rel, None, f"run {name}: flags {spec['flags']!r} do not parse ({error})") from None
+            if any(flag == "--out" or flag.startswith("--out=") for flag in flags):
+                raise UserError(chapter.rel, None, f"run {name}: flags must not give --out (the results command "
+                                "sets it)")
+            runs.append(Run(chapter, name, run_script(chapter, name), flags, list(spec.get("keep", [])),
+                            run_uses(chapter, name)))
+        if any(r.chapter is chapter for r in runs):
+            errors += [UserError(chapter.rel, None, f"its code and its tangled files differ, so a run would not "
+                                 f"use the chapter's code: {failure}") for failure in check_tangled(root, chapter)]
+    if errors:
+        raise UserErrors(errors)
+    return runs
+
+
+def fingerprints(root: Path, run: Run) -> tuple[dict[str, str], dict[str, str]]:
+    """(code, data files) of a run: its script and `uses:` scripts, every repo module they import,
+    and the data files those modules read (see local_modules and data_files)."""
+    try:
+        modules = sorted({m for script in [run.script, *run.uses] for m in local_modules(root, script)})
+        return code_fingerprints(root, modules), data_fingerprints(root, data_files(root, modules))
+    except SyntaxError as error:
+        raise UserError(error.filename or run.script, error.lineno, f"not valid Python ({error.msg})") from None
+
+
+def ours(folder: Path) -> bool:
+    """A results folder this command wrote: it holds a provenance.json naming its command and code."""
+    try:
+        provenance = json.loads((folder / "provenance.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    return isinstance(provenance, dict) and isinstance(provenance.get("command"), str) and "code" in provenance
+
+
+def refuse_foreign(root: Path, runs: list[Run]) -> None:
+    """Replace only what we made: an existing results folder without our provenance.json is refused."""
+    for run in runs:
+        target = root / run.folder
+        if target.exists() and not (target.is_dir() and ours(target)):
+            raise UserError(run.folder, None, "exists and was not written by `python -m tools results` (no "
+                            "provenance.json of ours); move it away, nothing was run")
+
+
+def last_wall_time(root: Path, run: Run) -> float:
+    try:
+        seconds = json.loads((root / run.folder / "provenance.json").read_text(encoding="utf-8"))["wall_time_s"]
+        return float(seconds) if float(seconds) > 0 else 0.0
+    except (OSError, ValueError, KeyError, TypeError):
+        return 0.0
+
+
+def execute(root: Path, runs: list[Run], workdir: Path, jobs: int) -> list[tuple[Run, str]]:
+    """Run up to `jobs` at once, one line per start and finish (with an estimate of the time left),
+    and a progress bar on a terminal. After a failure nothing new starts and the runs still going
+    are stopped. Returns (run, message) for each failed run."""
+    say(f"results: {len(runs)} run(s), {min(jobs, len(runs))} at a time; logs under {workdir}")
+    waiting, going, failed, done = list(runs), {}, [], 0
+    # disable=None: a bar only on a terminal; logs and tests get the lines alone
+    with tqdm(total=len(runs), unit="run", file=sys.stdout, disable=None, dynamic_ncols=True) as bar:
+        try:
+            while waiting or going:
+                while waiting and len(going) < jobs and not failed:
+                    run = waiting.pop(0)
+                    going[run.label] = (run, start(root, run, workdir), time.monotonic())
+                    say(f"[start] {run.label}: {shlex.join(run.argv())}", bar)
+                if failed and not going:
+                    break
+                time.sleep(0.05)
+                for label, (run, process, started) in list(going.items()):
+                    if process.poll() is None:
+                        continue
+                    del going[label]
+                    run.wall_s = time.monotonic() - started
+                    done += 1
+                    bar.update(1)
+                    if process.returncode != 0:
+                        failed.append((run, f"`{shlex.join(run.argv())}` exited with status {process.returncode}"))
+                        say(f"[FAILED {done}/{len(runs)}] {run.label} after {run.wall_s:.1f} s", bar)
+                    elif not (run.out / "metrics.json").is_file():
+                        failed.append((run, f"`{shlex.join(run.argv())}` wrote no metrics.json to its --out"))
+                        say(f"[FAILED {done}/{len(runs)}] {run.label}: no metrics.json", bar)
+                    else:
+                        left = time_left(runs, waiting, going, jobs) if waiting or going else None
+                        say(f"[done {done}/{len(runs)}] {run.label} in {run.wall_s:.1f} s"
+                            + (f"; about {left} left" if left else ""), bar)
+                if going or waiting:
+                    bar.set_postfix_str(f"~{time_left(runs, waiting, going, jobs) or '?'} left", refresh=False)
+                if failed:
+                    stop(going)
+        except KeyboardInterrupt:
+            stop(going)
+            raise UserError("results", None, "interrupted; nothing written") from None
+    return failed
+
+
+def say(line: str, bar=None) -> None:
+    """One line of the command's log; above the progress bar when there is one."""
+    if bar is not None and not bar.disable:
+        bar.write(line, file=sys.stdout)
+    else:
+        print(line, flush=True)
+
+
+def time_left(runs: list[Run], waiting: list[Run], going: dict, jobs: int) -> str | None:
+    """About how long the remaining runs take: each run's last recorded wall time (or, for a run never
+    timed, the mean of those known and of the runs done now), spread over the jobs."""
+    known = [r.wall_s for r in runs if r.wall_s] + [r.expected_s for r in runs if r.expected_s and not r.wall_s]
+    if not known:
+        return None
+    typical = sum(known) / len(known)
+    now = time.monotonic()
+    work = sum(r.expected_s or typical for r in waiting)
+    work += sum(max((r.expected_s or typical) - (now - started), 0.0) for r, _, started in going.values())
+    seconds = work / max(1, min(jobs, len(waiting) + len(going)))
+    return f"{seconds / 60:.1f} min" if seconds >= 90 else f"{seconds:.0f} s"
+
+
+def start(root: Path, run: Run, workdir: Path) -> subprocess.Popen:
+    base = workdir / run.chapter.slug / run.name
+    run.out, run.log = base / "out", base / "run.log"
+    run.out.mkdir(parents=True)
+    with run.log.open("wb") as log:  # the child keeps its own copy of the file descriptor
+        return subprocess.Popen([sys.executable, *run.argv()[1:]], cwd=root,  # `python` is this venv's
+                                stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
+                                start_new_session=True)  # its own process group, so stop() reaches its children
+
+
+def stop(going: dict) -> None:
+    for _run, process, _ in going.values():
+        try:
+            os.killpg(process.pid, 15)  # SIGTERM to the run and whatever it started
+        except (ProcessLookupError, PermissionError):
+            pass
+    for run, process, _ in going.values():
+        process.wait()
+        print(f"[stopped] {run.label}", flush=True)
+    going.clear()
+
+
+def print_log_tail(run: Run) -> None:
+    lines = run.log.read_text(encoding="utf-8", errors="replace").splitlines()[-LOG_TAIL_LINES:]
+    print(f"--- last {len(lines)} line(s) of the log of {run.label} ---", file=sys.stderr)
+    for line in lines:
+        print(f"    {line}", file=sys.stderr)
+
+
+def commit(root: Path, runs: list[Run], tier: str | None) -> None:
+    """Check every run's output, then replace every run's folder (and wallclock.csv) in one Transaction."""
+    transaction = Transaction(root)
+    for run in runs:
+        transaction.replace_folder(Path(run.folder), folder_files(root, run))  # raises UserError: nothing written
+    if tier:
+        transaction.write(Path("results/wallclock.csv"), updated_wallclock(root, runs, tier))
+    transaction.commit()
+    for run in runs:
+        print(f"wrote: {run.folder}/ ({', '.join(sorted(transaction.folders[(root / run.folder).resolve()]))})")
+    if tier:
+        print(f"wrote: results/wallclock.csv ({len(runs)} measured row(s) for tier {tier})")
+
+
+def folder_files(root: Path, run: Run) -> dict[str, bytes]:
+    """What results/<slug>/<run>/ will hold: metrics.json, the `keep:` files and provenance.json."""
+    metrics = (run.out / "metrics.json").read_bytes()
+    try:
+        if not isinstance(json.loads(metrics), dict):
+            raise ValueError("not a JSON object")
+    except ValueError as error:
+        raise UserError(f"{run.label}", None, f"the run's metrics.json is not a JSON object ({error}); "
+                        "nothing written") from None
+    for kept in run.keep:
+        if not (run.out / kept).is_file():
+            raise UserError(run.chapter.rel, None, f"run {run.name} declares keep: {kept}, but the run wrote no "
+                            "such file to its --out; nothing written")
+    code, data = fingerprints(root, run)
+    if (code, data) != (run.code, run.data):
+        changed = sorted(set({**code, **data}.items()) ^ set({**run.code, **run.data}.items()))
+        raise UserError(changed[0][0], None, f"changed while {run.label} was running, so its results would not "
+                        "match any one version of the code; rerun; nothing written")
+    files = {"metrics.json": metrics, **{kept: (run.out / kept).read_bytes() for kept in run.keep}}
+    provenance = provenance_of(run, {name: bytes_fingerprint(data) for name, data in files.items()})
+    assert not results.stale_code(root, provenance)  # what the checker will read: fresh by construction
+    files["provenance.json"] = (json.dumps(provenance, indent=2, sort_keys=True) + "\n").encode("utf-8")
+    return files
+
+
+def provenance_of(run: Run, artifacts: dict[str, str]) -> dict:
+    """The one provenance writer: what produced a results folder, and the sha256 of each file in it."""
+    return {
+        "command": run.learner_command(),
+        "flags": run.flags,
+        "code": run.code,
+        "data_files": run.data,
+        "artifacts": artifacts,
+        **({"uses": run.uses} if run.uses else {}),
+        "packages": package_versions(),
+        "machine": machine(),
+        "wall_time_s": round(run.wall_s, 2),
+        "date": datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
+        **({"kept": run.keep} if run.keep else {}),
+    }
+
+
+def package_versions() -> dict:
+    versions = {"python": platform.python_version()}
+    for name in PACKAGES:
+        try:
+            versions[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            versions[name] = None
+    return versions
+
+
+def machine() -> dict:
+    """What the run ran on, without naming the host."""
+    return {"system": platform.system(), "arch": platform.machine(), "processor": processor(),
+            "cpus": available_cores(), "torch_threads_default": torch_threads()}
+
+
+def processor() -> str:
+    name = platform.processor()
+    if name and name != platform.machine():
+        return name
+    try:  # on Linux platform.processor() is often empty; the CPU model is in /proc/cpuinfo
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return name
+
+
+def torch_threads() -> int | None:
+    """torch's default intra-op thread count here (a script that sets its own is not seen)."""
+    try:
+        import torch
+    except ImportError:
+        return None
+    return torch.get_num_threads()
+
+
+def short_machine() -> str:
+    return f"{platform.machine()}, {available_cores()} cpus"
+
+
+def updated_wallclock(root: Path, runs: list[Run], tier: str) -> str:
+    """wallclock.csv's text with one measured row per run for `tier`; every other row kept as it is."""
+    rows = results.read_wallclock(root)  # validates the file as it is
+    date = datetime.now(UTC).strftime("%Y-%m-%d")
+    for run in runs:
+        # Rounded to 0.01 min, but never 0.00: a measured row needs minutes > 0.
+        minutes = max(0.01, round(run.wall_s / 60, 2))
+        row = {"chapter": run.chapter.slug, "run": run.name, "tier": tier, "status": "measured",
+               "minutes": f"{minutes:.2f}", "machine": short_machine(), "date": date}
+        key = (row["chapter"], row["run"], row["tier"])
+        at = next((i for i, r in enumerate(rows) if (r["chapter"], r["run"], r["tier"]) == key), None)
+        if at is None:
+            rows.append(row)
+        else:
+            rows[at] = row
+    text = io.StringIO()
+    writer = csv.DictWriter(text, fieldnames=results.WALLCLOCK_COLUMNS, lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(rows)
+    return text.getvalue()
+
+
+REPO_PACKAGE = "curriculum"  # the repo's importable package (scripts put the repo root on sys.path)
+
+
+def local_modules(root: Path, script: str) -> list[str]:
+    """The script and every repo module it imports, directly or not (repo-relative POSIX paths, sorted).
+
+    Package `__init__.py` files count: importing `a.b.c` runs `a/__init__.py` and `a/b/__init__.py`.
+    A plain `import helper` of a file next to the script counts too (the script's folder is sys.path[0]).
+    """
+    root = root.resolve()
+    script_dir = (root / script).parent
+    found, todo = set(), [script]
+    while todo:
+        rel = todo.pop()
+        if rel in found:
+            continue
+        found.add(rel)
+        tree = ast.parse(read_text(root / rel, rel), filename=rel)
+        for name in imported_names(tree, package_of(rel)):
+            for path in module_files(root, script_dir, name):
+                todo.append(path.relative_to(root).as_posix())
+    return sorted(found)
+
+
+def data_files(root: Path, modules: list[str]) -> list[str]:
+    """Data files the modules read: a string literal in a module that names a file next to it
+    (`Path(__file__).with_name("pusht.xml")`), other than Python and Markdown. Over-approximates
+    like the import walk: a named file that is never opened still counts."""
+    found = set()
+    for rel in modules:
+        folder = (root / rel).parent
+        for node in ast.walk(ast.parse(read_text(root / rel, rel), filename=rel)):
+            if not (isinstance(node, ast.Constant) and isinstance(node.value, str)):
+                continue
+            name = node.value
+            if (not name or len(name) > 200 or "\n" in name or name.startswith("/") or ".." in name.split("/")
+                    or Path(name).suffix in ("", ".py", ".md")):
+                continue
+            try:
+                path = (folder / name).resolve()
+            except (OSError, ValueError):
+                continue
+            if path.is_file() and path.is_relative_to(root.resolve()):
+                found.add(path.relative_to(root.resolve()).as_posix())
+    return sorted(found)
+
+
+def imported_names(tree: ast.AST, package: str) -> list[str]:
+    """Dotted names an import statement may load: `from a.b import c` may load a.b and a.b.c."""
+    names = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names += [alias.name for alias in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:  # relative: resolved against the importing module's package
+                parts = package.split(".") if package else []
+                parts = parts[:len(parts) - (node.level - 1)] if node.level > 1 else parts
+                base = ".".join(parts + ([node.module] if node.module else []))
+            names += [base] + [f"{base}.{alias.name}" for alias in node.names if alias.name != "*"]
+        elif (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute)
+              and node.func.attr == "import_module" and node.args
+              and isinstance(node.args[0], ast.Constant) and isinstance(node.args[0].value, str)):
+            names.append(node.args[0].value)  # importlib.import_module("a.b") with a literal name
+    return [n for n in names if n]
+
+
+def package_of(rel: str) -> str:
+    """The dotted package a repo file belongs to (for its relative imports)."""
+    return ".".join(Path(rel).parts[:-1])  # a/b/c.py and a/b/__init__.py both belong to a.b
+
+
+def module_files(root: Path, script_dir: Path, name: str) -> list[Path]:
+    """The repo files importing `name` runs: each package's __init__.py on the way, then the module."""
+    parts = name.split(".")
+    bases = [root] if parts[0] == REPO_PACKAGE else []
+    if (script_dir / f"{parts[0]}.py").is_file() or (script_dir / parts[0]).is_dir():
+        bases.insert(0, script_dir)  # sys.path[0] wins over the repo root
+    for base in bases:
+        files = []
+        for depth in range(1, len(parts) + 1):
+            stem = base.joinpath(*parts[:depth])
+            if (stem / "__init__.py").is_file():
+                files.append(stem / "__init__.py")
+            elif stem.with_suffix(".py").is_file():
+                files.append(stem.with_suffix(".py"))
+                break
+            elif not stem.is_dir():  # a name defined inside a module (`from a import function`)
+                break
+        if files:
+            return files
+    return []
