@@ -85,6 +85,14 @@ def test_the_keys_drive_the_pusher_and_are_recorded_as_clipped_commands(recorded
     assert all(-1 <= a <= 1 for e in recorded["data"]["episodes"] for action in e["actions"] for a in action)
 
 
+def test_on_a_390_px_touch_screen_a_held_finger_steers_the_pusher_while_recording(site_url):
+    report = _browser("touch", f"{site_url}/{PAGE}")
+    touch = report["touch"]
+    moved = touch["after"][0] - touch["before"][0]
+    assert touch["steps"] >= 5 and abs(moved) > 0.03 and (moved > 0) == (touch["targetX"] > touch["before"][0]), touch
+    assert report["consoleErrors"] == []
+
+
 def test_the_import_is_a_lerobot_dataset_of_the_observations_the_reader_saw(recorded, imported):
     columns = load_demos(imported["out"])
     episodes = recorded["data"]["episodes"]

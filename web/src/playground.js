@@ -38,7 +38,7 @@ class Playground {
     this.recordStatus = root.querySelector(".z2r-pg-record-status");
     this.referencePolicy = policy;
     this.mode = "policy"; // or "record": the reader drives the pusher
-    this.command = [0, 0]; // recording: the reader's velocity command, in [-1, 1]
+    this.pointerTarget = null; // recording: where the held pointer asks the pusher to go
     this.keysDown = new Set();
     this.episode = null; // recording: the episode under way, or finished and awaiting keep/discard
     this.kept = [];
@@ -119,9 +119,9 @@ class Playground {
   // ---- recording the reader's own demonstrations ------------------------------------------
   setMode(mode) {
     this.mode = mode;
+    this.pointerTarget = null;
     this.recordPanel.hidden = mode !== "record";
     this.root.querySelector("[data-action=record]").textContent = mode === "record" ? "Stop recording" : "Record demos";
-    this.command = [0, 0];
     if (mode === "record") this.startEpisode();
     else this.reset(this.startIndex);
     this.updateRecordStatus();
@@ -142,7 +142,12 @@ class Playground {
     const keys = this.keysDown;
     const fromKeys = [(keys.has("ArrowRight") ? 1 : 0) - (keys.has("ArrowLeft") ? 1 : 0),
       (keys.has("ArrowUp") ? 1 : 0) - (keys.has("ArrowDown") ? 1 : 0)];
-    const raw = keys.size ? fromKeys : this.command;
+    let raw = [0, 0];
+    if (keys.size) raw = fromKeys;
+    else if (this.pointerTarget) {
+      const [x, y] = this.pointerTarget, [px, py] = this.sim.pusherXY();
+      raw = [(x - px) / COMMAND_REACH_M, (y - py) / COMMAND_REACH_M];
+    }
     return raw.map((a) => Math.min(1, Math.max(-1, a)));
   }
 
@@ -246,10 +251,7 @@ class Playground {
   // ---- the reader's hand -----------------------------------------------------------------
   bindInput() {
     const c = this.canvas;
-    const steer = (event) => {
-      const [x, y] = this.toWorld(event), [px, py] = this.sim.pusherXY();
-      this.command = [(x - px) / COMMAND_REACH_M, (y - py) / COMMAND_REACH_M];
-    };
+    const steer = (event) => { this.pointerTarget = this.toWorld(event); }; // read again at every step
     c.addEventListener("pointerdown", (event) => {
       if (this.mode === "record") {
         this.grab = { steer: true, id: event.pointerId };
@@ -274,7 +276,7 @@ class Playground {
     });
     const release = (event) => {
       if (this.grab && event.pointerId === this.grab.id) this.grab = null;
-      this.command = [0, 0];
+      this.pointerTarget = null;
     };
     c.addEventListener("pointerup", release);
     c.addEventListener("pointercancel", release);

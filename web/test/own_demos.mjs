@@ -2,6 +2,7 @@
 //
 //   node web/test/own_demos.mjs record URL OUT.json      records 2 episodes with the keyboard, downloads them
 //   node web/test/own_demos.mjs load URL POLICY.onnx BAD  loads the reader's policy, then a wrong file
+//   node web/test/own_demos.mjs touch URL                 on a 390 px touch screen, a finger steers a recording
 //
 // Prints one JSON report.
 import { launch, openPage } from "./chromium.mjs";
@@ -9,8 +10,8 @@ import { launch, openPage } from "./chromium.mjs";
 const [mode, url, ...files] = process.argv.slice(2);
 const report = {};
 
-async function live(browser) {
-  const opened = await openPage(browser);
+async function live(browser, options = {}) {
+  const opened = await openPage(browser, options);
   await opened.page.goto(url, { waitUntil: "load" });
   await opened.page.evaluate(() => window.z2rPlaygroundReady);
   await opened.page.locator(".z2r-playground canvas").scrollIntoViewIfNeeded();
@@ -21,7 +22,8 @@ const snapshot = (page) => page.evaluate(() => window.z2rPlayground.snapshot());
 
 const browser = await launch();
 try {
-  const { page, log } = await live(browser);
+  const touch = mode === "touch";
+  const { page, log, context } = await live(browser, touch ? { viewport: { width: 390, height: 844 }, hasTouch: true } : {});
   if (mode === "record") {
     await page.click("[data-action=record]");
     report.episodes = [];
@@ -41,6 +43,23 @@ try {
     await download.saveAs(files[0]);
     report.downloadName = download.suggestedFilename();
     report.kept = (await snapshot(page)).kept;
+  } else if (touch) {
+    await page.tap("[data-action=record]");
+    const box = await page.locator(".z2r-playground canvas").boundingBox();
+    const before = await snapshot(page);
+    const half = await page.evaluate(() => window.z2rPlayground.config.env.table_half);
+    // A finger 10 cm to the pusher's right (or left, near the right edge), held for about a second.
+    const targetX = before.pusher[0] < 0.15 ? before.pusher[0] + 0.1 : before.pusher[0] - 0.1;
+    const x = box.x + ((targetX + half) / (2 * half)) * box.width;
+    const y = box.y + ((half - before.pusher[1]) / (2 * half)) * box.height;
+    const cdp = await context.newCDPSession(page);
+    await cdp.send("Input.dispatchTouchEvent", { type: "touchStart", touchPoints: [{ x, y }] });
+    await page.waitForTimeout(1000);
+    await cdp.send("Input.dispatchTouchEvent", { type: "touchEnd", touchPoints: [] });
+    await page.tap("[data-action=end]");
+    const after = await snapshot(page);
+    const steps = await page.evaluate(() => window.z2rPlayground.episode.actions.length);
+    report.touch = { before: before.pusher, after: after.pusher, targetX, steps };
   } else if (mode === "load") {
     await page.evaluate(() => { if (!window.z2rPlayground.paused) window.z2rPlayground.togglePause(); });
     const [policyFile, badFile] = files;
