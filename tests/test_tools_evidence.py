@@ -76,7 +76,7 @@ def test_a_reference_can_name_another_result_set_by_its_slug():
 
 def test_a_plot_from_results_is_the_same_svg_as_drawing_the_data_directly():
     plan = directives.plot_plan(["success-by-distance"], {"runs": "break-full break-narrow",
-                                                          "bins": "0 0.1 0.3"})
+                                                          "bins": "0 0.1 0.3", "alt": "a"})
     svg, stale = plots.from_results(REPO, "ch1.1-bc", plan)
     direct = plots.success_by_distance([("break-full", metrics("break-full")["episodes"]),
                                         ("break-narrow", metrics("break-narrow")["episodes"])], [0, 0.1, 0.3],
@@ -86,9 +86,10 @@ def test_a_plot_from_results_is_the_same_svg_as_drawing_the_data_directly():
 
 
 @pytest.mark.parametrize("arguments, options, message", [
-    (["pie"], {"runs": "default"}, "not one of"),
-    (["loss-curves"], {}, "give `:runs:`"),
-    (["loss-curves"], {"runs": "a b", "labels": "only one"}, "2 series but 1"),
+    (["pie"], {"runs": "default", "alt": "a"}, "not one of"),
+    (["loss-curves"], {"alt": "a"}, "give `:runs:`"),
+    (["loss-curves"], {"runs": "a"}, "give `:alt:`"),
+    (["loss-curves"], {"runs": "a b", "labels": "only one", "alt": "a"}, "2 series but 1"),
 ])
 def test_a_plot_directive_used_wrongly_is_refused(arguments, options, message):
     with pytest.raises(directives.DirectiveProblem, match=message):

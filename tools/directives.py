@@ -111,6 +111,8 @@ def plot_plan(arguments: list[str], options: dict) -> PlotPlan:
     wanted = series if kind == "success-by-shove" else runs
     if not wanted or (kind == "success-by-shove" and len(runs) != 1):
         raise DirectiveProblem("plot: give `:runs:` (success-by-shove: one run and its `:series:` keys)")
+    if not options.get("alt"):
+        raise DirectiveProblem("plot: give `:alt:`, a sentence saying what the figure shows")
     if labels is not None and len(labels) != len(wanted):
         raise DirectiveProblem(f"plot: {len(wanted)} series but {len(labels)} `:labels:`")
     return PlotPlan(kind, runs, labels or wanted, options)
