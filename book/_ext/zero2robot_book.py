@@ -2,6 +2,7 @@
 
 - region panels: every myst-nb `{code-cell}` with `:region: FILE#NAME` becomes a panel with
   the header `FILE#NAME`, its fingerprint, the optional `:lead:` sentence, highlighted code;
+  `:fold: SUMMARY` starts it folded in a <details> (solutions, spoilers);
 - ```{colophon}```: every region of the page with its fingerprint;
 - {result}`RUN/KEY[:FORMAT]` and :::{results-table}: values from results/ (missing = build error);
 - :::{wallclock}: per tier, measured minutes or "not yet measured — pending";
@@ -103,10 +104,23 @@ class RegionPanels(SphinxTransform):
             block.source, block.line = cell.source, cell.line
             panel += block
             panel.source, panel.line = cell.source, cell.line
+            if metadata.get("fold"):  # `:fold: SUMMARY`: the panel starts folded (a solution, a spoiler)
+                panel = _folded(panel, str(metadata["fold"]))
             cell.parent.replace(cell, panel)  # not replace_self: that would copy the cell's classes
             regions.append((region_id, digest, anchor))
         for placeholder in list(self.document.findall(colophon_placeholder)):
             placeholder.replace_self(_colophon(regions))
+
+
+def _folded(panel: nodes.Node, summary: str) -> nodes.Node:
+    """The panel inside a closed <details> whose <summary> is SUMMARY. A region cell must stay at
+    the page's top level (myst-nb only sees top-level cells), so it cannot sit in a dropdown."""
+    box = nodes.container(classes=["z2r-fold"])
+    box += nodes.raw("", f'<details class="z2r-fold-details"><summary>{html.escape(summary)}</summary>',
+                     format="html")
+    box += panel
+    box += nodes.raw("", "</details>", format="html")
+    return box
 
 
 def _colophon(regions) -> nodes.Node:

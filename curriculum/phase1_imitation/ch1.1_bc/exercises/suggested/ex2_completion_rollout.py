@@ -1,0 +1,63 @@
+# Generated from chapters/phase1_imitation/ch1.1_bc.md by `python -m tools tangle`; edit the chapter, or edit here and run `python -m tools stitch curriculum/phase1_imitation/ch1.1_bc/exercises/suggested/ex2_completion_rollout.py`.
+# %% ex2.py#doc sha256:990c6c7a2e
+"""Exercise 2, chapter 1.1: write the episode loop that bc.py's evaluation stands on.
+
+rollout() below has its signature and docstring; the body is yours. Run as a script,
+this file plays the scripted expert through your rollout(), which should solve nearly
+every start; the check compares your loop with the chapter's, episode by episode.
+From the repo root, in curriculum/phase1_imitation/ch1.1_bc/exercises/suggested/:
+
+    python .../ex2_completion_rollout.py
+    pytest .../checks.py -k ex2
+"""
+
+import argparse
+import sys
+from pathlib import Path
+
+# The repo root is the nearest folder above this file with curriculum/ in it (solutions/
+# sits one level deeper than the exercise, so a fixed parents[n] would not do).
+ROOT = next(p for p in Path(__file__).resolve().parents if (p / "curriculum").is_dir())
+sys.path.insert(0, str(ROOT))
+from curriculum.common.envs.pusht import PushTEnv, ScriptedExpert  # noqa: E402
+
+
+# %% ex2.py#rollout sha256:824d0475a1
+def rollout(act, env, reset_seed):
+    """Play one episode from `env.reset(seed=reset_seed)` until done; `act` acts.
+
+    act(obs) maps an observation float32[10] to an action float32[2]; env is a PushTEnv,
+    whose step(action) returns (obs, reward, done, info). Add up every step's reward.
+    Return a dict (floats rounded to 6 decimals, as bc.py's metrics.json keeps them):
+
+        seed            reset_seed
+        start_distance  PushTEnv.block_target_distance(first observation), a float
+        success         info["success"] of the last step, a bool
+        final_pos_err   info["pos_err"] of the last step
+        final_coverage  info["coverage"] of the last step
+        episode_return  the sum of the rewards
+        trace           {"sim_time": [...], "action": [...], "pos_err": [...]},
+                        per step: env.data.time, the action, info["pos_err"]
+    """
+    raise NotImplementedError("exercise 2: the episode loop is yours to write")
+
+
+# %% ex2.py#main sha256:c5085e7297
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--episodes", type=int, default=10, help="episodes to play")
+    parser.add_argument("--seed", type=int, default=0,
+                        help="episode k: reset seed 10_000 + seed + k, as in bc.py")
+    args = parser.parse_args()
+    env, solved = PushTEnv(), 0
+    for episode in range(args.episodes):
+        expert = ScriptedExpert()  # fresh per episode: its phase is all it remembers
+        result = rollout(expert.act, env, reset_seed=10_000 + args.seed + episode)
+        solved += result["success"]
+        print(f"seed {result['seed']}: success {result['success']!s:<5} "
+              f"return {result['episode_return']:9.3f}")
+    print(f"scripted expert through your rollout(): {solved}/{args.episodes} solved")
+
+
+if __name__ == "__main__":
+    main()

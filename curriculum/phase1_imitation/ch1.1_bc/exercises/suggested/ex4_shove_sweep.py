@@ -1,0 +1,256 @@
+# Generated from chapters/phase1_imitation/ch1.1_bc.md by `python -m tools tangle`; edit the chapter, or edit here and run `python -m tools stitch curriculum/phase1_imitation/ch1.1_bc/exercises/suggested/ex4_shove_sweep.py`.
+# %% ex4.py#doc sha256:bf7651a98d
+"""Exercise 4, chapter 1.1: shove the block mid-episode; does demo count buy recovery?
+
+Two policies, trained by the chapter's own bc.py with the same flags except the number
+of demos (50 and 200), are rolled out on the same held-out starts with a shove: after
+control step SHOVE_STEP the block is displaced sideways by delta metres, at rest, as a
+visitor dragging it in the playground would. Sideways means perpendicular to the line
+from the block's centre to the target's centre, turned counter-clockwise: the shove
+takes the block off its path without bringing it nearer the target. Success is
+measured at each delta. Pick A, B, C or D in PREDICTION first, then run it (a few
+minutes on a laptop CPU). From the repo root, in
+curriculum/phase1_imitation/ch1.1_bc/exercises/suggested/:
+
+    python .../ex4_shove_sweep.py
+    pytest .../checks.py -k ex4
+"""
+
+
+# %% ex4.py#imports sha256:aa6204c35e
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+# The repo root is the nearest folder above this file with curriculum/ in it (solutions/
+# sits one level deeper than the exercise, so a fixed parents[n] would not do).
+ROOT = next(p for p in Path(__file__).resolve().parents if (p / "curriculum").is_dir())
+sys.path.insert(0, str(ROOT))
+from curriculum.common.envs.pusht import PushTEnv, gen_demos  # noqa: E402
+
+BC_PY = ROOT / "curriculum" / "phase1_imitation" / "ch1.1_bc" / "bc.py"
+
+
+# %% ex4.py#prediction sha256:4a1efbdd78
+# ---- PREDICTION: before you run, sketch success against delta for both ---------
+# Which statement matches your sketch? (the run records your pick)
+#   A  The shove dominates: once shoved, both fail about equally.
+#   B  Demo count dominates: 200 demos stay above 50 by a steady gap at every delta.
+#   C  The gap widens with delta: more demos buy robustness where shoves lead.
+#   D  The curves converge at large delta: far off the demos, both are lost.
+PREDICTION = None  # "A", "B", "C" or "D"
+
+
+# %% ex4.py#shove sha256:c81bfbb164
+DEMOS = (50, 200)
+DELTAS = (0.0, 0.02, 0.04, 0.06, 0.08, 0.10)  # metres; the T's bar is 0.2 m wide
+SHOVE_STEP = 25  # the shove comes after this many control steps (2.5 s)
+TRAIN_FLAGS = ["--epochs", "300", "--hidden_dim", "256"]  # as in the Break it runs
+TAU = 0.10  # success-rate gap counted as real; about the noise of 50 episodes a point
+
+
+def sideways(obs) -> np.ndarray:
+    """Unit vector perpendicular to block -> target, turned counter-clockwise."""
+    to_target = np.array([obs[6] - obs[2], obs[7] - obs[3]], dtype=np.float64)
+    length = float(np.hypot(*to_target))
+    if length < 1e-9:  # block on the target: any direction is sideways; take +x
+        return np.array([1.0, 0.0])
+    return np.array([-to_target[1], to_target[0]]) / length
+
+
+class ShovedEnv:
+    """A PushTEnv whose block is displaced by `delta` m sideways after SHOVE_STEP steps.
+
+    An episode solved by step SHOVE_STEP ends before it and is never shoved. Everything
+    else, rollout() included, sees an ordinary PushTEnv.
+    """
+
+    def __init__(self, env: PushTEnv, delta: float):
+        self.env, self.delta = env, delta
+        self.steps = 0
+
+    def __getattr__(self, name):  # rollout() reads env.data.time
+        return getattr(self.env, name)
+
+    def reset(self, seed=None):
+        self.steps = 0
+        return self.env.reset(seed=seed)
+
+    def step(self, action):
+        obs, reward, done, info = self.env.step(action)
+        self.steps += 1
+        if self.steps == SHOVE_STEP and not done and self.delta > 0:
+            dx, dy = self.delta * sideways(obs)
+            self.env.displace_block(float(dx), float(dy))
+            obs = self.env._obs()  # the policy sees the block where it was put
+        return obs, reward, done, info
+
+
+# %% bc.py#rollout sha256:25b18b5543
+def rollout(act, env, reset_seed):
+    """Play one episode from `env.reset(seed=reset_seed)` until done; `act` picks the actions.
+
+    `act` maps an observation float32[10] to an action float32[2]. The result says where
+    the episode began and how it ended, plus a per-step `trace` for the recording. Nothing
+    is logged here, so the same act and seed always give the same dict.
+    """
+    obs = env.reset(seed=reset_seed)
+    start_distance = float(PushTEnv.block_target_distance(obs))
+    episode_return, done = 0.0, False
+    trace = {"sim_time": [], "action": [], "pos_err": []}
+    while not done:
+        action = act(obs)
+        obs, reward, done, info = env.step(action)
+        episode_return += reward
+        trace["sim_time"].append(env.data.time)
+        trace["action"].append(action)
+        trace["pos_err"].append(info["pos_err"])
+    return {"seed": reset_seed, "start_distance": round(start_distance, 6),
+            "success": bool(info["success"]), "final_pos_err": round(info["pos_err"], 6),
+            "final_coverage": round(info["coverage"], 6),
+            "episode_return": round(episode_return, 6), "trace": trace}
+
+
+# %% ex4.py#sweep sha256:3f542f7d52
+def answer(success: dict) -> str:
+    """The option the sweep supports, by the rule stated on the chapter page.
+
+    gap(delta) = success of 200 demos - success of 50 demos, at each delta.
+    A if every shoved gap is within TAU of 0; else C if the gap at the largest delta
+    exceeds the unshoved gap by TAU or more; else D if it falls short of it by TAU or
+    more; else B (a gap that neither grows nor shrinks).
+    """
+    gaps = [high - low for low, high in zip(success["50"], success["200"], strict=True)]
+    if all(abs(gap) < TAU for gap in gaps[1:]):
+        return "A"
+    if gaps[-1] - gaps[0] >= TAU:
+        return "C"
+    if gaps[0] - gaps[-1] >= TAU:
+        return "D"
+    return "B"
+
+
+def summary(metrics: dict) -> str:
+    """The table the run prints at the end; summary.txt holds the same text."""
+    policies = [metrics["policies"][str(name)] for name in DEMOS]
+    labels = [f"{policy['demos']} demos" for policy in policies]
+    lines = [f"{'delta':>7} {labels[0]:>10} {labels[1]:>10} {'gap':>7}"]
+    for i, delta in enumerate(metrics["deltas"]):
+        low, high = (policy["success_rate"][i] for policy in policies)
+        lines.append(f"{delta:>6.2f}m {low:>10.0%} {high:>10.0%} {high - low:>+7.0%}")
+    lines.append(f"measured answer: {metrics['answer']}; you predicted: "
+                 f"{metrics['prediction']}")
+    return "\n".join(lines) + "\n"
+
+
+def write_atomically(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def sweep(policy_file: Path, seed: int, episodes: int, progress) -> dict:
+    """Roll the TorchScript policy out at every delta; per delta, who succeeded."""
+    policy = torch.jit.load(str(policy_file)).eval()
+
+    def act(obs):
+        with torch.no_grad():
+            return policy(torch.from_numpy(obs)[None])[0].numpy()
+
+    out = {"success_rate": [], "successes": [], "solved_before_shove": 0}
+    for delta in DELTAS:
+        env = ShovedEnv(PushTEnv(), delta)
+        solved = 0
+        for episode in range(episodes):
+            result = rollout(act, env, reset_seed=10_000 + seed + episode)  # as bc.py
+            solved += result["success"]
+            if delta == 0:  # solved by SHOVE_STEP: the same at every delta, unshoved
+                early = result["success"] and env.steps <= SHOVE_STEP
+                out["solved_before_shove"] += early
+            progress.update()
+        out["successes"].append(solved)
+        out["success_rate"].append(round(solved / episodes, 6))
+    return out
+
+
+# %% ex4.py#main sha256:e1e72a71f8
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--out", type=Path, default=Path("outputs/ch1.1-bc-ex4"),
+                        help="folder for demos, both runs, metrics.json, summary.txt")
+    parser.add_argument("--seed", type=int, default=0, help="demos, training, starts")
+    parser.add_argument("--eval_episodes", type=int, default=50, help="starts a delta")
+    parser.add_argument("--smoke", action="store_true",
+                        help="4 vs 16 demos, 2 epochs, 2 episodes: a CI-sized run")
+    args = parser.parse_args()
+    demos_of = dict(zip(DEMOS, (4, 16) if args.smoke else DEMOS, strict=True))
+    train_flags = ["--epochs", "2"] if args.smoke else TRAIN_FLAGS
+    if args.smoke:
+        args.eval_episodes = 2
+    if PREDICTION is None:
+        print("note: PREDICTION is empty; the check will ask for it (predict first)")
+    print(f"ex4: 2 trainings, then {2 * len(DELTAS) * args.eval_episodes} rollouts; "
+          "expected about 4 min on a 2-core CPU")
+    torch.set_num_threads(1)  # one small MLP per step: threads only add hand-offs
+    args.out.mkdir(parents=True, exist_ok=True)
+    started = time.perf_counter()
+
+    policies = {}
+    for name, demos in demos_of.items():
+        data, run_out = args.out / f"demos-{demos}", args.out / f"policy-{name}"
+        gen_demos.main(["--episodes", str(demos), "--seed", str(args.seed),
+                        "--out", str(data), "--no-video", "--force"])
+        print(f"\ntraining on {demos} demos", flush=True)
+        command = [sys.executable, str(BC_PY), "--data", str(data), *train_flags,
+                   "--seed", str(args.seed), "--eval_episodes", str(args.eval_episodes),
+                   "--no-rerun", "--device", "cpu",  # cpu: repeatable
+                   "--out", str(run_out)]
+        if subprocess.run(command).returncode != 0:  # bc.py's output is the progress
+            sys.exit(f"error: bc.py failed on {demos} demos; its output is above")
+        run = json.loads((run_out / "metrics.json").read_text())
+        info = json.loads((data / "meta" / "info.json").read_text())
+        policies[str(name)] = {"demos": demos, "demos_kept": info["total_episodes"],
+                               "final_val_loss": run["final_val_loss"],
+                               "bc_eval_successes": run["successes"]}
+
+    with tqdm(total=len(demos_of) * len(DELTAS) * args.eval_episodes,
+              desc="shoved rollouts", unit="ep") as progress:
+        for name in policies:
+            found = sweep(args.out / f"policy-{name}" / "bc_policy.ts.pt", args.seed,
+                          args.eval_episodes, progress)
+            policies[name].update(found)
+            # Same starts, same rollout, no shove: it must be bc.py's own eval.
+            unshoved = found["successes"][0]
+            bc_eval = policies[name]["bc_eval_successes"]
+            if unshoved != bc_eval:
+                sys.exit(f"error: unshoved, the {name}-demo policy solved {unshoved}"
+                         f" starts; bc.py's eval of it solved {bc_eval}")
+
+    success = {name: policy["success_rate"] for name, policy in policies.items()}
+    by_delta = {f"{round(100 * delta)}cm": {f"demos_{name}": policy["success_rate"][i]
+                                             for name, policy in policies.items()}
+                for i, delta in enumerate(DELTAS)}  # flat keys for the page's roles
+    metrics = {"deltas": list(DELTAS), "shove_step": SHOVE_STEP, "tau": TAU,
+               "policies": policies, "by_delta": by_delta, "answer": answer(success),
+               "prediction": PREDICTION, "eval_episodes": args.eval_episodes,
+               "seed": args.seed, "smoke": args.smoke,
+               "wall_time_s": round(time.perf_counter() - started, 1)}
+    text = summary(metrics)
+    print("\n" + text, end="")
+    write_atomically(args.out / "summary.txt", text)
+    write_atomically(args.out / "metrics.json",
+                     json.dumps(metrics, indent=2, sort_keys=True) + "\n")
+    print(f"metrics: {args.out / 'metrics.json'}; now run the check: pytest "
+          "curriculum/phase1_imitation/ch1.1_bc/exercises/suggested/checks.py -k ex4")
+
+
+if __name__ == "__main__":
+    main()
