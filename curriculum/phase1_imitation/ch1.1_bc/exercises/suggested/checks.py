@@ -1,5 +1,5 @@
 # Generated from chapters/phase1_imitation/ch1.1_bc.md by `python -m tools tangle`; edit the chapter, or edit here and run `python -m tools stitch curriculum/phase1_imitation/ch1.1_bc/exercises/suggested/checks.py`.
-# %% checks.py#common sha256:73ed8fdc42
+# %% checks.py#common sha256:56ecbc1431
 """Checks for chapter 1.1's exercises, one per exercise:
 
     pytest curriculum/phase1_imitation/ch1.1_bc/exercises/suggested/checks.py -k ex1
@@ -42,9 +42,10 @@ def load(path: Path):
     module = importlib.util.module_from_spec(spec)
     try:
         spec.loader.exec_module(module)
+        return module
     except Exception as error:  # the learner's file: report it, don't crash the check
-        wrong(f"{path.name} does not import: {type(error).__name__}: {error}")
-    return module
+        problem = f"{path.name} does not import: {type(error).__name__}: {error}"
+    wrong(problem)  # outside `except`, so pytest shows no chained traceback
 
 
 # %% checks.py#ex1 sha256:dac85f8d74
@@ -84,7 +85,7 @@ def test_ex1_fixed_file_reproduces_bc_smoke_metrics(tmp_path):
         wrong(f"ex1: metrics.json differs from bc.py's in {', '.join(differ)}")
 
 
-# %% checks.py#ex2 sha256:7c24b35f2d
+# %% checks.py#ex2 sha256:39b4c96837
 def reference_rollout():
     """bc.py's own rollout(), read from its region in the tangled bc.py."""
     text = BC_PY.read_text()
@@ -104,13 +105,16 @@ def play(rollout, policy: str, seeds) -> list:
     for seed in seeds:
         # A fresh expert each episode: its phase is all it remembers.
         act = ScriptedExpert().act if policy == "expert" else do_nothing
+        result, problem = None, None
         try:
             result = rollout(act, PushTEnv(), reset_seed=seed)
         except NotImplementedError:
-            wrong("ex2: rollout() still raises NotImplementedError: write its body")
+            problem = "ex2: rollout() still raises NotImplementedError: write its body"
         except Exception as error:
-            wrong(f"ex2: rollout() with the {policy} on reset seed {seed} raised "
-                  f"{type(error).__name__}: {error}")
+            problem = (f"ex2: rollout() with the {policy} on reset seed {seed} raised "
+                       f"{type(error).__name__}: {error}")
+        if problem:
+            wrong(problem)
         needed = {"success", "episode_return"}
         if not (isinstance(result, dict) and needed <= set(result)):
             wrong("ex2: rollout() must return a dict with success and episode_return, "
@@ -138,7 +142,7 @@ def test_ex2_rollout_reproduces_the_reference_rollout(policy, seeds):
                   "(the sum of every step's reward, rounded to 6 decimals)")
 
 
-# %% checks.py#ex3-ex4 sha256:ba5ea266bb
+# %% checks.py#ex3-ex4 sha256:fc98ba0fa8
 EXERCISE_FILES = {"ex3": "ex3_data_vs_epochs.py", "ex4": "ex4_shove_sweep.py"}
 
 
@@ -152,7 +156,8 @@ def run_outputs(name: str, folder: str) -> tuple[dict, str]:
     try:
         return json.loads(metrics.read_text()), printed.read_text()
     except json.JSONDecodeError as error:
-        wrong(f"{name}: {metrics} is not JSON ({error})")
+        problem = f"{name}: {metrics} is not JSON ({error})"
+    wrong(problem)  # outside `except`: no chained traceback
 
 
 def check_investigation(name: str, folder: str, valid) -> None:
@@ -165,10 +170,13 @@ def check_investigation(name: str, folder: str, valid) -> None:
         wrong(f"{name}: the run in {OUTPUTS / folder} recorded PREDICTION = "
               f"{metrics.get('prediction')!r}, the file says {module.PREDICTION!r}: "
               "predict first, then rerun")
+    expected, problem = None, None
     try:
         expected = module.summary(metrics)
     except (KeyError, TypeError, IndexError) as error:
-        wrong(f"{name}: {OUTPUTS / folder}/metrics.json lacks {error!r}: rerun")
+        problem = f"{name}: {OUTPUTS / folder}/metrics.json lacks {error!r}: rerun"
+    if problem:
+        wrong(problem)
     if printed != expected:
         wrong(f"{name}: {OUTPUTS / folder}/summary.txt (what the run printed) does not "
               "agree with its metrics.json: rerun")

@@ -18,7 +18,7 @@ curriculum/phase1_imitation/ch1.1_bc/exercises/suggested/:
 """
 
 
-# %% ex3.py#imports sha256:7237f4bb5f
+# %% ex3.py#imports sha256:9fadffdbbd
 import argparse
 import json
 import os
@@ -28,8 +28,9 @@ import time
 from pathlib import Path
 
 # The repo root is the nearest folder above this file with curriculum/ in it (solutions/
-# sits one level deeper than the exercise, so a fixed parents[n] would not do).
-ROOT = next(p for p in Path(__file__).resolve().parents if (p / "curriculum").is_dir())
+# sits one level deeper than the exercise); a copy elsewhere runs from the repo root.
+HOME = Path(__file__).resolve().parents
+ROOT = next((p for p in HOME if (p / "curriculum").is_dir()), Path.cwd())
 sys.path.insert(0, str(ROOT))
 from curriculum.common.envs.pusht import gen_demos  # noqa: E402
 
@@ -46,7 +47,7 @@ PREDICTION = {
 }
 
 
-# %% ex3.py#arms sha256:7d8ed450cc
+# %% ex3.py#arms sha256:39a7e826af
 # The page's predict options by (winner, loser's val loss); metrics.json names one.
 ANSWERS = {("data", "higher"): "A", ("data", "lower"): "B",
            ("epochs", "higher"): "C", ("epochs", "lower"): "D"}
@@ -92,7 +93,9 @@ def summary(metrics: dict) -> str:
                      f"{arm['final_val_loss']:>9.5f} {arm['final_train_loss']:>10.5f}")
     lines.append(f"measured: {metrics['winner']} wins on success; the loser's val loss "
                  f"is {metrics['loser_val_loss']} (answer {metrics['answer']})")
-    lines.append(f"you predicted: {metrics['prediction']}")
+    guess = metrics["prediction"]  # JSON sorts its keys: print them in a fixed order
+    lines.append(f"you predicted: {guess['winner']} wins; the loser's val loss is "
+                 f"{guess['loser_val_loss']}")
     return "\n".join(lines) + "\n"
 
 

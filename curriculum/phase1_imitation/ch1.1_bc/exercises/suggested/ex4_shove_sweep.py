@@ -17,7 +17,7 @@ curriculum/phase1_imitation/ch1.1_bc/exercises/suggested/:
 """
 
 
-# %% ex4.py#imports sha256:aa6204c35e
+# %% ex4.py#imports sha256:c1282bbb2b
 import argparse
 import json
 import os
@@ -31,8 +31,9 @@ import torch
 from tqdm import tqdm
 
 # The repo root is the nearest folder above this file with curriculum/ in it (solutions/
-# sits one level deeper than the exercise, so a fixed parents[n] would not do).
-ROOT = next(p for p in Path(__file__).resolve().parents if (p / "curriculum").is_dir())
+# sits one level deeper than the exercise); a copy elsewhere runs from the repo root.
+HOME = Path(__file__).resolve().parents
+ROOT = next((p for p in HOME if (p / "curriculum").is_dir()), Path.cwd())
 sys.path.insert(0, str(ROOT))
 from curriculum.common.envs.pusht import PushTEnv, gen_demos  # noqa: E402
 

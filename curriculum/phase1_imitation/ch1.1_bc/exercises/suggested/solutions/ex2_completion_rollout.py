@@ -1,5 +1,5 @@
 # Generated from chapters/phase1_imitation/ch1.1_bc.md by `python -m tools tangle`; edit the chapter, or edit here and run `python -m tools stitch curriculum/phase1_imitation/ch1.1_bc/exercises/suggested/solutions/ex2_completion_rollout.py`.
-# %% ex2.py#doc sha256:990c6c7a2e
+# %% ex2.py#doc sha256:04ca0cb1d9
 """Exercise 2, chapter 1.1: write the episode loop that bc.py's evaluation stands on.
 
 rollout() below has its signature and docstring; the body is yours. Run as a script,
@@ -16,8 +16,9 @@ import sys
 from pathlib import Path
 
 # The repo root is the nearest folder above this file with curriculum/ in it (solutions/
-# sits one level deeper than the exercise, so a fixed parents[n] would not do).
-ROOT = next(p for p in Path(__file__).resolve().parents if (p / "curriculum").is_dir())
+# sits one level deeper than the exercise); a copy elsewhere runs from the repo root.
+HOME = Path(__file__).resolve().parents
+ROOT = next((p for p in HOME if (p / "curriculum").is_dir()), Path.cwd())
 sys.path.insert(0, str(ROOT))
 from curriculum.common.envs.pusht import PushTEnv, ScriptedExpert  # noqa: E402
 
