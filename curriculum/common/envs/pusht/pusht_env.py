@@ -77,7 +77,7 @@ def t_corners(x, y, yaw):
 
 def _polygon_area(points):
     """Shoelace formula for a simple polygon given as a list of (x, y)."""
-    return 0.5 * abs(sum(x0 * y1 - x1 * y0 for (x0, y0), (x1, y1) in zip(points, points[1:] + points[:1])))
+    return 0.5 * abs(sum(x0 * y1 - x1 * y0 for (x0, y0), (x1, y1) in zip(points, points[1:] + points[:1], strict=True)))
 
 
 def _clip_convex(subject, clip):
@@ -87,7 +87,7 @@ def _clip_convex(subject, clip):
     4-point polygons) rather than adding shapely to the pinned stack for one area.
     """
     output = subject
-    for (ax, ay), (bx, by) in zip(clip, clip[1:] + clip[:1]):
+    for (ax, ay), (bx, by) in zip(clip, clip[1:] + clip[:1], strict=True):
         ex, ey = bx - ax, by - ay
         points, output = output, []
         for j, (px, py) in enumerate(points):
@@ -193,6 +193,12 @@ class PushTEnv:
         return {"pos_err": pos_err, "yaw_err": yaw_err,
                 "success": bool(pos_err < self.POS_TOL and yaw_err < self.YAW_TOL),
                 "coverage": coverage((bx, by, yaw), self.TARGET_POSE)}
+
+    @classmethod
+    def split_obs(cls, obs):
+        """(state, environment_state) of observation(s) float[..., 10]: LeRobot's two features."""
+        obs = np.asarray(obs)
+        return obs[..., : len(cls.STATE_LAYOUT)], obs[..., len(cls.STATE_LAYOUT):]
 
     @staticmethod
     def block_target_distance(obs):
