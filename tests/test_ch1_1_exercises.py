@@ -220,3 +220,28 @@ def test_the_reference_runs_are_the_exercises_as_shipped():
         metrics = reference(run)
         assert metrics["prediction"] in (None, {"winner": None, "loser_val_loss": None})
         assert not metrics["smoke"] and metrics["eval_episodes"] == 50
+
+
+# ---- what the page's reveals say about the reference runs ---------------------------------
+
+def test_ex3_reveal_ten_times_the_epochs_overfits_and_ten_times_the_data_wins():
+    # "the lowest training loss of the three runs and the highest validation loss";
+    # "Ten times the demos ... brought the validation loss down with it, and solved the most"
+    metrics = reference("ex3")
+    arms = metrics["arms"]
+    assert min(arms, key=lambda a: arms[a]["final_train_loss"]) == "epochs"
+    assert max(arms, key=lambda a: arms[a]["final_val_loss"]) == "epochs"
+    assert arms["data"]["final_val_loss"] < arms["baseline"]["final_val_loss"]
+    assert max(arms, key=lambda a: arms[a]["successes"]) == "data" == metrics["winner"]
+    assert metrics["answer"] == "A"
+
+
+def test_ex4_reveal_the_gap_opens_with_the_shove_not_before_it():
+    # "Unshoved, the two policies solve about as many held-out starts"; "at every shoved size
+    # it solved at least as many starts as unshoved"; "the 50-demo policy's success fell".
+    metrics = reference("ex4")
+    low, high = metrics["policies"]["50"]["success_rate"], metrics["policies"]["200"]["success_rate"]
+    assert abs(high[0] - low[0]) < metrics["tau"]
+    assert min(high[1:]) >= high[0]
+    assert low[-1] < low[0]
+    assert metrics["answer"] == "C"
