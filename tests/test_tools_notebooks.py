@@ -1,4 +1,4 @@
-"""notebooks: the chapter as a Colab notebook (SPEC §6): exactly the chapter's code, readable prose,
+"""notebooks: the chapter as a Colab notebook: exactly the chapter's code, readable prose,
 results resolved, fixed bytes so `--check` can name each stale notebook, and it runs."""
 
 import json
@@ -6,7 +6,6 @@ import shutil
 from pathlib import Path
 
 import nbformat
-import pytest
 from nbclient import NotebookClient
 
 from tools.chapter import parse_chapter
@@ -14,15 +13,8 @@ from tools.cli import main
 from tools.fingerprint import fingerprint, short
 from tools.notebooks import runtime_packages
 
-FIXTURE = Path(__file__).parent / "fixtures" / "minirepo"
 REPO = Path(__file__).parents[1]
 NOTEBOOK = Path("notebooks") / "ch0-demo.ipynb"
-
-
-@pytest.fixture
-def repo(tmp_path) -> Path:
-    shutil.copytree(FIXTURE, tmp_path / "repo")
-    return tmp_path / "repo"
 
 
 def generated(repo: Path):
@@ -38,15 +30,15 @@ def region_cells(notebook):
     return [c for c in notebook.cells if c.cell_type == "code" and "region" in c.metadata]
 
 
-def test_the_committed_fixture_notebook_is_up_to_date(capsys):
-    assert main(["--root", str(FIXTURE), "notebooks", "--check"]) == 0, capsys.readouterr().err
+def test_the_committed_fixture_notebook_is_up_to_date(capsys, minirepo):
+    assert main(["--root", str(minirepo), "notebooks", "--check"]) == 0, capsys.readouterr().err
 
 
 def test_region_cells_are_code_cells_of_exactly_the_plain_files_regions(repo):
     chapter = parse_chapter(repo / "chapters" / "demo.md", repo)
     cells = region_cells(generated(repo))
     assert [c.metadata["region"] for c in cells] == [r.id for r in chapter.file_plan("hello.py")]
-    for cell, region in zip(cells, chapter.file_plan("hello.py")):
+    for cell, region in zip(cells, chapter.file_plan("hello.py"), strict=False):
         header, code = cell.source.split("\n", 1)
         assert header == f"# {region.id} · {short(region.digest)}"  # the region id is visible in the cell
         assert fingerprint(code) == region.digest

@@ -17,7 +17,7 @@ curriculum/phase1_imitation/ch1.1_bc/exercises/suggested/:
 """
 
 
-# %% ex4.py#imports sha256:c1282bbb2b
+# %% ex4.py#imports sha256:dfb8f83cd5
 import argparse
 import json
 import os
@@ -32,8 +32,8 @@ from tqdm import tqdm
 
 # The repo root is the nearest folder above this file with curriculum/ in it (solutions/
 # sits one level deeper than the exercise); a copy elsewhere runs from the repo root.
-HOME = Path(__file__).resolve().parents
-ROOT = next((p for p in HOME if (p / "curriculum").is_dir()), Path.cwd())
+ABOVE = Path(__file__).resolve().parents
+ROOT = next((p for p in ABOVE if (p / "curriculum").is_dir()), Path.cwd())
 sys.path.insert(0, str(ROOT))
 from curriculum.common.envs.pusht import PushTEnv, gen_demos  # noqa: E402
 
@@ -95,13 +95,13 @@ class ShovedEnv:
         return obs, reward, done, info
 
 
-# %% bc.py#rollout sha256:25b18b5543
+# %% bc.py#rollout sha256:e67139065e
 def rollout(act, env, reset_seed):
-    """Play one episode from `env.reset(seed=reset_seed)` until done; `act` picks the actions.
+    """Play one episode from `env.reset(seed=reset_seed)` until done; `act` acts.
 
-    `act` maps an observation float32[10] to an action float32[2]. The result says where
-    the episode began and how it ended, plus a per-step `trace` for the recording. Nothing
-    is logged here, so the same act and seed always give the same dict.
+    `act` maps an observation float32[10] to an action float32[2]. The result says
+    where the episode began and how it ended, plus a per-step `trace` for the
+    recording. Nothing is logged here: the same act and seed always give the same dict.
     """
     obs = env.reset(seed=reset_seed)
     start_distance = float(PushTEnv.block_target_distance(obs))
@@ -115,7 +115,8 @@ def rollout(act, env, reset_seed):
         trace["action"].append(action)
         trace["pos_err"].append(info["pos_err"])
     return {"seed": reset_seed, "start_distance": round(start_distance, 6),
-            "success": bool(info["success"]), "final_pos_err": round(info["pos_err"], 6),
+            "success": bool(info["success"]),
+            "final_pos_err": round(info["pos_err"], 6),
             "final_coverage": round(info["coverage"], 6),
             "episode_return": round(episode_return, 6), "trace": trace}
 

@@ -1,5 +1,5 @@
 # Generated from chapters/phase1_imitation/ch1.1_bc.md by `python -m tools tangle`; edit the chapter, or edit here and run `python -m tools stitch curriculum/phase1_imitation/ch1.1_bc/exercises/suggested/solutions/ex2_completion_rollout.py`.
-# %% ex2.py#doc sha256:04ca0cb1d9
+# %% ex2.py#doc sha256:b686aceaca
 """Exercise 2, chapter 1.1: write the episode loop that bc.py's evaluation stands on.
 
 rollout() below has its signature and docstring; the body is yours. Run as a script,
@@ -17,19 +17,19 @@ from pathlib import Path
 
 # The repo root is the nearest folder above this file with curriculum/ in it (solutions/
 # sits one level deeper than the exercise); a copy elsewhere runs from the repo root.
-HOME = Path(__file__).resolve().parents
-ROOT = next((p for p in HOME if (p / "curriculum").is_dir()), Path.cwd())
+ABOVE = Path(__file__).resolve().parents
+ROOT = next((p for p in ABOVE if (p / "curriculum").is_dir()), Path.cwd())
 sys.path.insert(0, str(ROOT))
 from curriculum.common.envs.pusht import PushTEnv, ScriptedExpert  # noqa: E402
 
 
-# %% bc.py#rollout sha256:25b18b5543
+# %% bc.py#rollout sha256:e67139065e
 def rollout(act, env, reset_seed):
-    """Play one episode from `env.reset(seed=reset_seed)` until done; `act` picks the actions.
+    """Play one episode from `env.reset(seed=reset_seed)` until done; `act` acts.
 
-    `act` maps an observation float32[10] to an action float32[2]. The result says where
-    the episode began and how it ended, plus a per-step `trace` for the recording. Nothing
-    is logged here, so the same act and seed always give the same dict.
+    `act` maps an observation float32[10] to an action float32[2]. The result says
+    where the episode began and how it ended, plus a per-step `trace` for the
+    recording. Nothing is logged here: the same act and seed always give the same dict.
     """
     obs = env.reset(seed=reset_seed)
     start_distance = float(PushTEnv.block_target_distance(obs))
@@ -43,7 +43,8 @@ def rollout(act, env, reset_seed):
         trace["action"].append(action)
         trace["pos_err"].append(info["pos_err"])
     return {"seed": reset_seed, "start_distance": round(start_distance, 6),
-            "success": bool(info["success"]), "final_pos_err": round(info["pos_err"], 6),
+            "success": bool(info["success"]),
+            "final_pos_err": round(info["pos_err"], 6),
             "final_coverage": round(info["coverage"], 6),
             "episode_return": round(episode_return, 6), "trace": trace}
 

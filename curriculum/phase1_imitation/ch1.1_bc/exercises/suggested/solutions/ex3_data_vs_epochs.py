@@ -18,7 +18,7 @@ curriculum/phase1_imitation/ch1.1_bc/exercises/suggested/:
 """
 
 
-# %% ex3.py#imports sha256:9fadffdbbd
+# %% ex3.py#imports sha256:e58008c89a
 import argparse
 import json
 import os
@@ -29,8 +29,8 @@ from pathlib import Path
 
 # The repo root is the nearest folder above this file with curriculum/ in it (solutions/
 # sits one level deeper than the exercise); a copy elsewhere runs from the repo root.
-HOME = Path(__file__).resolve().parents
-ROOT = next((p for p in HOME if (p / "curriculum").is_dir()), Path.cwd())
+ABOVE = Path(__file__).resolve().parents
+ROOT = next((p for p in ABOVE if (p / "curriculum").is_dir()), Path.cwd())
 sys.path.insert(0, str(ROOT))
 from curriculum.common.envs.pusht import gen_demos  # noqa: E402
 
