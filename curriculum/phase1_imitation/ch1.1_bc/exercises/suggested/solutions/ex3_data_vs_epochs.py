@@ -105,7 +105,7 @@ def write_atomically(path: Path, text: str) -> None:
     os.replace(tmp, path)
 
 
-# %% ex3.py#main sha256:6102a80150
+# %% ex3.py#main sha256:e2db225210
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", type=Path, default=Path("outputs/ch1.1-bc-ex3"),
@@ -152,7 +152,8 @@ def main():
                                                       "final_val_loss")}}
 
     metrics = {"arms": results, **verdict(results), "prediction": PREDICTION,
-               "seed": args.seed, "smoke": args.smoke,
+               "eval_episodes": args.eval_episodes, "seed": args.seed,
+               "smoke": args.smoke,
                "wall_time_s": round(time.perf_counter() - started, 1)}
     text = summary(metrics)
     print("\n" + text, end="")
