@@ -58,17 +58,18 @@ def page_path(html_dir: Path, chapter: Chapter) -> Path:
 
 def check_page(root: Path, chapter: Chapter, html_dir: Path) -> list[str]:
     """2. rendered page <-> source: code read back from the HTML hashes to what the panel and source say."""
-    if not chapter.regions:
+    if not chapter.regions and not _shows_results(chapter):
         return []
     page = page_path(html_dir, chapter)
     fix = f"fix: `{BUILD}`"
     if not page.is_file():
         return [f"{page}: page of {chapter.rel} not built; {fix}"]
     try:
-        panels, colophon = read_page(read_text(page, str(page)))
+        html_text = read_text(page, str(page))
+        panels, colophon = read_page(html_text)
     except UserError as error:  # bytes that are not UTF-8: one line, not a traceback
         return [f"{error}; {fix}"]
-    failures, seen = [], set()
+    failures, seen = check_page_values(root, chapter, page, html_text), set()
     for panel in panels:
         digest = fingerprint(panel.code)
         source = chapter.regions.get(panel.region)
@@ -208,6 +209,137 @@ def check_references(root: Path, chapter: Chapter) -> list[str]:
         except results.MissingResult as error:
             failures.append(f"{chapter.rel}:{line}: {ref_text.strip()}: {error}")
     return failures
+
+
+def _shows_results(chapter: Chapter) -> bool:
+    try:
+        return any(directives.result_references("".join(chapter.lines), chapter.rel))
+    except UserError:
+        return True  # let the page check report it
+
+
+def check_page_values(root: Path, chapter: Chapter, page: Path, html_text: str) -> list[str]:
+    """2b. rendered page <-> results: every value the page shows from results/ ({result} roles and
+    results-table cells, in page order, with their stale marks; predict answers) is what the
+    references render to now. A value edited in the HTML, or a page built from other results, fails."""
+    fix = f"fix: `{BUILD}`"
+    text = "".join(chapter.lines)
+    try:
+        found, _ = directives.blocks(text)
+        answers_from = {}  # chapter line -> RUN/KEY of a top-level predict's `:answer-from:`
+        literal = {}  # chapter line -> a top-level predict's `:answer:`
+        tiers = expected_wallclock(root, chapter, found)
+        for block in found:
+            if block.name == "predict":
+                parsed, _ = directives.read(block.name, block.argument, block.token.content, chapter.rel,
+                                            block.line, True)
+                if "answer-from" in parsed.options:
+                    answers_from[block.line] = parsed.options["answer-from"]
+                elif "answer" in parsed.options:
+                    literal[block.line] = parsed.options["answer"]
+        references = sorted(directives.result_references(text, chapter.rel), key=lambda ref: ref[0])
+    except UserError as error:
+        return [str(error)]
+    expected, answers, cache = [], {**literal}, {}
+    for line, ref_text in references:
+        try:
+            value, stale = results.resolve(root, chapter.slug, ref_text, cache)
+        except results.MissingResult:
+            return []  # check_references reports it
+        if answers_from.get(line) == ref_text:
+            answers[line] = value
+        else:
+            expected.append((line, ref_text.strip(), value, stale))
+    shown, shown_answers, shown_tiers = read_values(html_text)
+    failures = []
+    if tiers is not None and shown_tiers != tiers:
+        failures.append(f"{page}: the wall-clock tiers show {shown_tiers} but results/wallclock.csv renders "
+                        f"{tiers}; {fix}")
+    for (line, ref_text, value, stale), (page_value, page_stale) in zip(expected, shown, strict=False):
+        if page_value != value or page_stale != stale:
+            failures.append(f"{page}: {ref_text} ({chapter.rel}:{line}) shows {_shown(page_value, page_stale)} "
+                            f"but renders to {_shown(value, stale)} now; {fix}")
+    if len(shown) != len(expected):
+        failures.append(f"{page}: shows {len(shown)} value(s) from results/ but {chapter.rel} references "
+                        f"{len(expected)}; {fix}")
+    wanted = [answers[line] for line in sorted(answers)]
+    if shown_answers != wanted:
+        failures.append(f"{page}: predict answers shown {shown_answers} != {wanted} from {chapter.rel}; {fix}")
+    return failures
+
+
+def expected_wallclock(root: Path, chapter: Chapter, found) -> list[str] | None:
+    """Each top-level wallclock directive's tier lines as the page renders them ("t4: ~3.1 min
+    (measured)"), in page order; None when results/wallclock.csv does not read (reported elsewhere)."""
+    from tools import book_config
+
+    try:
+        rows = results.read_wallclock(root)
+        default_tiers = list(book_config.read(root)["zero2robot_tiers"])
+    except UserError:
+        return None
+    lines = []
+    for block in found:
+        if block.name == "wallclock":
+            parsed, _ = directives.read(block.name, block.argument, block.token.content, chapter.rel, block.line, True)
+            run, tiers = directives.wallclock_plan(parsed.options, default_tiers)
+            lines += [f"{tier}: {results.wallclock_entry(rows, chapter.slug or '', run, tier)[0]}" for tier in tiers]
+    return lines
+
+
+def _shown(value: str, stale: bool) -> str:
+    return repr(value) + (" (marked stale)" if stale else "")
+
+
+class _ValueReader(HTMLParser):
+    """The values a page renders from results/: `z2r-result` spans (a `z2r-stale` span after one marks it
+    stale) and each predict box's `data-answer`."""
+
+    def __init__(self):
+        super().__init__(convert_charrefs=True)
+        self.values: list[list] = []  # [text, stale]
+        self.answers: list[str] = []
+        self.tiers: list[str] = []  # each wall-clock tier's text
+        self._depth = 0  # > 0 while inside a z2r-result span
+        self._tier_depth = 0  # > 0 while inside a z2r-wallclock-tier item
+
+    def handle_starttag(self, tag, attrs):
+        attributes = dict(attrs)
+        classes = set((attributes.get("class") or "").split())
+        if self._depth:
+            self._depth += tag not in _PageReader.VOID
+        elif "z2r-result" in classes:
+            self.values.append(["", False])
+            self._depth = 1
+        elif "z2r-stale" in classes and self.values:
+            self.values[-1][1] = True
+        if "z2r-predict-reveal" in classes:
+            self.answers.append(attributes.get("data-answer") or "")
+        if self._tier_depth:
+            self._tier_depth += tag not in _PageReader.VOID
+        elif "z2r-wallclock-tier" in classes:
+            self.tiers.append("")
+            self._tier_depth = 1
+
+    def handle_endtag(self, tag):
+        if self._depth and tag not in _PageReader.VOID:
+            self._depth -= 1
+        if self._tier_depth and tag not in _PageReader.VOID:
+            self._tier_depth -= 1
+
+    def handle_data(self, data):
+        if self._depth:
+            self.values[-1][0] += data
+        if self._tier_depth:
+            self.tiers[-1] += data
+
+
+def read_values(html: str) -> tuple[list[tuple[str, bool]], list[str], list[str]]:
+    """([(value text, marked stale)] in page order, [predict answers], [wall-clock tier lines]) of a page."""
+    reader = _ValueReader()
+    reader.feed(html)
+    reader.close()
+    return [tuple(value) for value in reader.values], reader.answers, [" ".join(t.split()) for t in reader.tiers]
 
 
 @dataclass
