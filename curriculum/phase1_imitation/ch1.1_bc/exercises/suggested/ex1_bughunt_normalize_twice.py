@@ -1,0 +1,332 @@
+# Generated from chapters/phase1_imitation/ch1.1_bc.md by `python -m tools tangle`; edit the chapter, or edit here and run `python -m tools stitch curriculum/phase1_imitation/ch1.1_bc/exercises/suggested/ex1_bughunt_normalize_twice.py`.
+# %% bc.py#setup sha256:1e67bbbd81
+"""Chapter 1.1, behavior cloning: fit an MLP from PushT observations to expert actions.
+
+Train on LeRobot-format demos with mean squared error, roll the policy out on start
+poses it never trained on, export it to ONNX (tensor contract v1) and check the export.
+Background: Pomerleau 1989 (ALVINN) for cloning a driver; Ross, Gordon and Bagnell 2011
+(DAgger) for covariate shift; Chi et al. 2023 (Diffusion Policy) for PushT and min/max
+normalization to [-1, 1].
+
+    python curriculum/phase1_imitation/ch1.1_bc/bc.py --seed 0
+    python curriculum/phase1_imitation/ch1.1_bc/bc.py --smoke --no-rerun  # tiny, for CI
+"""
+
+import argparse
+import json
+import math
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+import torch
+from curriculum.common.assert_parity import assert_parity
+from curriculum.common.demos import load_demos
+from curriculum.common.device import banner, detect_device
+from curriculum.common.envs.pusht import PushTEnv, gen_demos
+from curriculum.common.export_onnx import export_policy
+from curriculum.common.flags import positive
+from curriculum.common.outputs import StagedOutput
+from curriculum.common.seeding import set_seed
+from torch import nn
+
+parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+parser.add_argument("--data", type=Path, default=Path("outputs/pusht-demos"),
+                    help="LeRobot v3.0 demos from `make demos` (--smoke makes its own)")
+parser.add_argument("--out", type=Path, default=Path("outputs/ch1.1-bc"),
+                    help="this run's folder: new, empty or an earlier run's")
+parser.add_argument("--epochs", type=positive(int), default=600, help="data passes")
+parser.add_argument("--batch_size", type=positive(int), default=128)
+parser.add_argument("--lr", type=positive(float), default=1e-3, help="Adam's first lr")
+parser.add_argument("--lr_schedule", choices=("cosine", "constant"), default="cosine",
+                    help="cosine: decay to 0 over the run; constant: --lr throughout")
+parser.add_argument("--hidden_dim", type=positive(int), default=512, help="MLP width")
+parser.add_argument("--seed", type=int, default=0, help="for every random draw below")
+parser.add_argument("--eval_episodes", type=positive(int), default=50, help="rollouts")
+parser.add_argument("--normalize", choices=("full", "narrow"), default="full",
+                    help="stats from all training episodes (full) or the 20%% starting "
+                         "nearest the target")
+parser.add_argument("--device", choices=("cuda", "mps", "cpu"), default=detect_device(),
+                    help="default: the fastest here; only cpu runs repeat bit for bit")
+parser.add_argument("--smoke", action="store_true",
+                    help="3 epochs, 5 eval episodes, cpu, 6 new demos: for CI")
+parser.add_argument("--rerun", action=argparse.BooleanOptionalAction, default=True,
+                    help="record curves and rollouts to OUT/bc.rrd")
+args = parser.parse_args()
+if not 0 <= args.seed < 2**62:  # eval seeds (10_000 + seed + k) stay below 2**63
+    parser.error(f"argument --seed: must be in [0, 2**62), got {args.seed}")
+
+if args.smoke:  # everything the byte-identical metrics.json depends on is pinned here
+    args.epochs, args.eval_episodes, args.device = 3, 5, "cpu"
+rng = set_seed(args.seed)  # the one Generator every draw below comes from
+device = torch.device(args.device)
+if device.type == "cpu":
+    # A 512-wide MLP at batch 128 is too little work to split across threads (measured
+    # in benchmarks/bench_bc.py); one thread is also the most reproducible choice.
+    torch.set_num_threads(1)
+banner(f"ch1.1-bc seed {args.seed}", device=args.device)  # after --smoke: the real one
+# Every file goes to a staging folder that replaces --out only when the run is complete,
+# so --out holds all of the last run or all of this one. A bad --out stops here.
+out = StagedOutput(args.out, kind="bc-run", program="bc.py")
+
+
+# %% bc.py#data sha256:e3d3e1e3d0
+if args.smoke:
+    # Hermetic: 6 demos from this run's seed, made fresh inside this run's own folder.
+    args.data = out.path / "smoke-demos"
+    gen_demos.main(["--episodes", "6", "--seed", str(args.seed),
+                    "--out", str(args.data), "--no-video"])
+
+demos = load_demos(args.data)  # offline; a missing or damaged dataset: one line, exit
+# LeRobot keeps the robot's own state (pusher x, y) apart from the scene's (block and
+# target pose); the policy sees both, joined in PushTEnv.OBS_LAYOUT order: (frames, 10).
+state, scene = demos["observation.state"], demos["observation.environment_state"]
+obs = np.concatenate([state, scene], axis=1)
+actions = demos["action"]  # (frames, 2), pusher velocity in [-1, 1]
+episode_ids = demos["episode_index"]  # (frames,) the demo each frame belongs to
+
+# Split whole episodes, never frames: neighbouring frames are 0.1 s apart and nearly
+# equal, so a frame split would grade the net on near-copies of its training data.
+episodes, first_frames = np.unique(episode_ids, return_index=True)
+if len(episodes) < 2:
+    sys.exit(f"error: {args.data} holds {len(episodes)} episode(s); the split needs 2")
+shuffled = rng.permutation(episodes)
+val_episodes = np.sort(shuffled[: max(1, len(episodes) // 10)])  # 10 %, at least one
+train_episodes = np.sort(shuffled[len(val_episodes):])
+in_val = np.isin(episode_ids, val_episodes)
+
+# Min/max stats map each input and output dim to [-1, 1]. `narrow` takes them from the
+# fifth of training episodes whose block starts nearest the target (the Break it flag).
+if args.normalize == "narrow":
+    start = obs[first_frames[np.searchsorted(episodes, train_episodes)]]
+    start_distance = PushTEnv.block_target_distance(start)
+    by_distance = np.argsort(start_distance, kind="stable")
+    nearest = train_episodes[by_distance[: max(1, len(train_episodes) // 5)]]
+    stats_frames = np.isin(episode_ids, nearest)
+else:
+    stats_frames = ~in_val
+
+
+def min_and_range(values: np.ndarray):
+    low, high = values.min(axis=0), values.max(axis=0)
+    # A constant dim (the target's 4) has range 0: use 1, so it maps to a constant.
+    return low, np.where(high - low > 1e-6, high - low, 1.0).astype(np.float32)
+
+
+obs_min, obs_range = min_and_range(obs[stats_frames])
+act_min, act_range = min_and_range(actions[stats_frames])
+def to_tensors(rows):
+    return (torch.from_numpy(a[rows]).to(device) for a in (obs, actions))
+
+
+train_obs, train_actions = to_tensors(~in_val)
+val_obs, val_actions = to_tensors(in_val)
+print(f"data: {len(episodes)} episodes, {len(obs)} frames; {len(train_episodes)} train "
+      f"/ {len(val_episodes)} val episodes; stats from {int(stats_frames.sum())} "
+      f"frames ({args.normalize})")
+
+
+# %% bc.py#model sha256:90787ce35e
+class BCPolicy(nn.Module):
+    """Raw observation float32[B, 10] in, raw action float32[B, 2] out: a 3-layer MLP.
+
+    The min/max stats are buffers: they travel inside the checkpoint, the TorchScript
+    file and the ONNX graph, so no consumer (the playground included) can forget them or
+    apply them twice. The MLP is plain on purpose: what limits cloning is the demos.
+    """
+
+    def __init__(self, hidden_dim: int, obs_min, obs_range, act_min, act_range):
+        super().__init__()
+        self.net = nn.Sequential(
+            nn.Linear(PushTEnv.OBS_DIM, hidden_dim), nn.ReLU(),
+            nn.Linear(hidden_dim, hidden_dim), nn.ReLU(),
+            nn.Linear(hidden_dim, PushTEnv.ACT_DIM),
+        )
+        self.register_buffer("obs_min", torch.as_tensor(obs_min))  # saved, not trained
+        self.register_buffer("obs_range", torch.as_tensor(obs_range))
+        self.register_buffer("act_min", torch.as_tensor(act_min))
+        self.register_buffer("act_range", torch.as_tensor(act_range))
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        scaled_obs = 2.0 * (obs - self.obs_min) / self.obs_range - 1.0
+        # Training inputs already lie in [-1, 1], so the clamp only acts on states the
+        # stats never covered: there it pins them to the edge of the known world.
+        scaled_action = self.net(scaled_obs.clamp(-1.0, 1.0))
+        return (scaled_action + 1.0) / 2.0 * self.act_range + self.act_min
+
+
+policy = BCPolicy(args.hidden_dim, obs_min, obs_range, act_min, act_range).to(device)
+
+
+# %% bc.py#train sha256:0fb856d68e
+if args.rerun:
+    import rerun as rr
+
+    rr.init("zero2robot_ch1_1_bc", spawn=False)  # rerun ids: letters, digits, _ and -
+    rr.save(str(out.path / "bc.rrd"))
+if device.type == "cpu":
+    # Late in training Adam's second moments shrink into denormal floats, which x86
+    # CPUs compute far slower; flushing them to zero took 60 epochs from 4.2 to 2.9 ms
+    # a step. Only now: numpy reads its float limits once, and must not read them zero.
+    torch.set_flush_denormal(True)
+
+# Plain minibatch SGD on tensors in memory: a batch is a slice of a shuffled index.
+# MSE fits the mean action the demos took in each state, which is right when they agree
+# and wrong when they disagree (chapter 1.2 starts there).
+# fused: one kernel for the whole Adam update; unfused, it took half of each CPU step.
+fused = device.type in ("cpu", "cuda")
+optimizer = torch.optim.Adam(policy.parameters(), lr=args.lr, fused=fused)
+steps_per_epoch = math.ceil(len(train_obs) / args.batch_size)
+if args.lr_schedule == "cosine":  # decay to 0 over the run: the last epochs settle
+    total_steps = args.epochs * steps_per_epoch
+    scheduler = torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, T_max=total_steps)
+else:
+    scheduler = torch.optim.lr_scheduler.ConstantLR(optimizer, factor=1.0)
+batch_order = torch.Generator().manual_seed(int(rng.integers(2**62)))  # from --seed too
+step, train_started, loss_curve = 0, time.perf_counter(), {"train": [], "val": []}
+for epoch in range(args.epochs):
+    policy.train()
+    step_losses = []
+    shuffled_rows = torch.randperm(len(train_obs), generator=batch_order)
+    for batch in shuffled_rows.split(args.batch_size):
+        loss = nn.functional.mse_loss(policy(train_obs[batch]), train_actions[batch])
+        optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        optimizer.step()
+        scheduler.step()
+        step_losses.append(loss.detach())
+    step_losses = torch.stack(step_losses).cpu().numpy()  # one device sync per epoch
+    if not np.isfinite(step_losses).all():  # diverged: every later number is noise
+        bad = int(np.argmin(np.isfinite(step_losses)))
+        sys.exit(f"error: the loss became {step_losses[bad]} at epoch {epoch}, step "
+                 f"{step + bad} (try a smaller --lr); nothing saved")
+    policy.eval()
+    with torch.no_grad():
+        val_loss = nn.functional.mse_loss(policy(val_obs), val_actions).item()
+    train_loss = float(step_losses.mean())
+    loss_curve["train"].append(float(f"{train_loss:.6g}"))  # 6 significant digits
+    loss_curve["val"].append(float(f"{val_loss:.6g}"))
+    if args.rerun:  # an epoch of losses in one call: logging stays off the hot path
+        epoch_steps = np.arange(step, step + len(step_losses))
+        rr.send_columns("policy/loss/train",
+                        indexes=[rr.TimeColumn("step", sequence=epoch_steps)],
+                        columns=rr.Scalars.columns(scalars=step_losses.astype(float)))
+        rr.set_time("step", sequence=epoch_steps[-1])
+        rr.log("policy/loss/val", rr.Scalars([val_loss]))
+    step += len(step_losses)
+    if epoch % 50 == 0 or epoch == args.epochs - 1:
+        print(f"epoch {epoch:4d}  train_loss {train_loss:.5f}  val_loss {val_loss:.5f}")
+train_seconds = time.perf_counter() - train_started
+print(f"train: {step} steps in {train_seconds:.1f} s "
+      f"({1e3 * train_seconds / step:.2f} ms/step)")
+
+# bc_policy.pt: the state dict (weights and stats), for torch.load(weights_only=True).
+# bc_policy.ts.pt: TorchScript holds its code: assert_parity's CLI needs no BCPolicy.
+torch.save(policy.state_dict(), out.path / "bc_policy.pt")
+with warnings.catch_warnings():
+    warnings.filterwarnings("ignore", message=".*torch.jit.script.* is deprecated")
+    torch.jit.script(policy).save(str(out.path / "bc_policy.ts.pt"))
+
+
+# %% ex1.py#rollout sha256:814890b3e8
+def rollout(act, env, reset_seed):
+    """Play one episode from `env.reset(seed=reset_seed)` until done; `act` acts.
+
+    `act` maps an observation float32[10] to an action float32[2]. The result says
+    where the episode began and how it ended, plus a per-step `trace` for the
+    recording. Nothing is logged here: the same act and seed always give the same dict.
+    """
+    obs = env.reset(seed=reset_seed)
+    start_distance = float(PushTEnv.block_target_distance(obs))
+    episode_return, done = 0.0, False
+    trace = {"sim_time": [], "action": [], "pos_err": []}
+    while not done:
+        # The net was trained on inputs scaled to [-1, 1]: hand it the same scale.
+        action = act(2.0 * (obs - obs_min) / obs_range - 1.0)
+        obs, reward, done, info = env.step(action)
+        episode_return += reward
+        trace["sim_time"].append(env.data.time)
+        trace["action"].append(action)
+        trace["pos_err"].append(info["pos_err"])
+    return {"seed": reset_seed, "start_distance": round(start_distance, 6),
+            "success": bool(info["success"]),
+            "final_pos_err": round(info["pos_err"], 6),
+            "final_coverage": round(info["coverage"], 6),
+            "episode_return": round(episode_return, 6), "trace": trace}
+
+
+# %% bc.py#eval sha256:c063e189d3
+# The loss graded the policy on the expert's states; a rollout lets the policy choose
+# its own states, and small errors compound there (covariate shift). Rollouts show it.
+env = PushTEnv()
+
+
+def act(obs_now):  # the policy as rollout() wants it: one raw obs in, one action out
+    with torch.no_grad():
+        return policy(torch.from_numpy(obs_now).to(device)[None])[0].cpu().numpy()
+
+
+if args.rerun:
+    rr.reset_time()  # eval entities live on sim_time only, not at the last train step
+episode_seconds = PushTEnv.MAX_STEPS / PushTEnv.CONTROL_HZ  # episodes end to end
+rollouts = []
+for episode in range(args.eval_episodes):
+    # Demo i used reset seed `seed + i`: these starts are held out.
+    result = rollout(act, env, reset_seed=10_000 + args.seed + episode)
+    trace = result.pop("trace")
+    if args.rerun:
+        for sim_time, action, pos_err in zip(*trace.values(), strict=True):
+            rr.set_time("sim_time", duration=episode * episode_seconds + sim_time)
+            rr.log("policy/action", rr.Scalars(action.astype(np.float64)))
+            rr.log("eval/pos_err", rr.Scalars([pos_err]))
+        rr.log("eval/success", rr.Scalars([float(result["success"])]))
+        rr.log("eval/episode_return", rr.Scalars([result["episode_return"]]))
+    rollouts.append(result)
+successes = sum(r["success"] for r in rollouts)
+mean_return = float(np.mean([r["episode_return"] for r in rollouts]))
+mean_coverage = float(np.mean([r["final_coverage"] for r in rollouts]))
+print(f"eval: {successes}/{args.eval_episodes} held-out starts solved, mean return "
+      f"{mean_return:.3f}, mean final coverage {mean_coverage:.3f}")
+# Near/far split for Break it: starts whose block lies within NEAR_M of the target.
+NEAR_M = 0.12  # about half of the table's starts fall inside
+near = [r["success"] for r in rollouts if r["start_distance"] < NEAR_M]
+far = [r["success"] for r in rollouts if r["start_distance"] >= NEAR_M]
+near_far = {"near_m": NEAR_M, "near": {"episodes": len(near), "successes": sum(near)},
+            "far": {"episodes": len(far), "successes": sum(far)}}
+
+# Export for the browser, then refuse to call it done unless onnxruntime agrees.
+onnx_path = export_policy(policy, PushTEnv.OBS_DIM, PushTEnv.ACT_DIM,
+                          out.path / "bc_policy.onnx")
+parity_delta = assert_parity(policy, onnx_path, PushTEnv.OBS_DIM, tol=1e-4)
+print(f"onnx: max |torch - onnxruntime| = {parity_delta:.1e}")
+
+metrics = {
+    "epochs": args.epochs,
+    "eval_episodes": args.eval_episodes,
+    "final_train_loss": round(train_loss, 6),
+    "final_val_loss": round(val_loss, 6),
+    "mean_episode_return": round(mean_return, 6),
+    "mean_final_coverage": round(mean_coverage, 6),
+    "normalize": args.normalize,
+    "lr_schedule": args.lr_schedule,
+    "parity_delta": float(f"{parity_delta:.2e}"),  # two significant digits; gate 1e-4
+    "seed": args.seed,
+    "smoke": args.smoke,
+    "success_rate": round(successes / args.eval_episodes, 6),
+    "hidden_dim": args.hidden_dim,
+    "val_episodes": val_episodes.tolist(),
+    "episodes": rollouts,  # per held-out start: where it began and how it ended
+    "near_far": near_far,
+    "successes": successes,
+    "loss_curve": loss_curve,  # per epoch: mean train step loss, val loss
+}
+metrics_text = json.dumps(metrics, indent=2, sort_keys=True) + "\n"
+(out.path / "metrics.json").write_text(metrics_text, encoding="utf-8")
+if args.rerun:
+    rr.disconnect()  # flush the recording before the folder moves into place
+out.commit()  # the swap: --out now holds this run, all of it
+print(f"outputs: {args.out}/ (metrics.json, bc_policy.onnx, .pt, .ts.pt)")
+if args.rerun:
+    print(f"recording: view it with `rerun {args.out / 'bc.rrd'}`")
