@@ -1,5 +1,5 @@
 # Generated from chapters/phase1_imitation/ch1.1_bc.md by `python -m tools tangle`; edit the chapter, or edit here and run `python -m tools stitch curriculum/phase1_imitation/ch1.1_bc/exercises/suggested/solutions/ex1_bughunt_normalize_twice.py`.
-# %% bc.py#setup sha256:1e67bbbd81
+# %% bc.py#setup sha256:39dff2796c
 """Chapter 1.1, behavior cloning: fit an MLP from PushT observations to expert actions.
 
 Train on LeRobot-format demos with mean squared error, roll the policy out on start
@@ -22,6 +22,8 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from torch import nn
+
 from curriculum.common.assert_parity import assert_parity
 from curriculum.common.demos import load_demos
 from curriculum.common.device import banner, detect_device
@@ -30,7 +32,6 @@ from curriculum.common.export_onnx import export_policy
 from curriculum.common.flags import positive
 from curriculum.common.outputs import StagedOutput
 from curriculum.common.seeding import set_seed
-from torch import nn
 
 parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
 parser.add_argument("--data", type=Path, default=Path("outputs/pusht-demos"),
@@ -72,7 +73,7 @@ banner(f"ch1.1-bc seed {args.seed}", device=args.device)  # after --smoke: the r
 out = StagedOutput(args.out, kind="bc-run", program="bc.py")
 
 
-# %% bc.py#data sha256:e3d3e1e3d0
+# %% bc.py#data sha256:47e87d3d9b
 if args.smoke:
     # Hermetic: 6 demos from this run's seed, made fresh inside this run's own folder.
     args.data = out.path / "smoke-demos"
@@ -117,12 +118,10 @@ def min_and_range(values: np.ndarray):
 
 obs_min, obs_range = min_and_range(obs[stats_frames])
 act_min, act_range = min_and_range(actions[stats_frames])
-def to_tensors(rows):
-    return (torch.from_numpy(a[rows]).to(device) for a in (obs, actions))
-
-
-train_obs, train_actions = to_tensors(~in_val)
-val_obs, val_actions = to_tensors(in_val)
+train_obs = torch.from_numpy(obs[~in_val]).to(device)
+train_actions = torch.from_numpy(actions[~in_val]).to(device)
+val_obs = torch.from_numpy(obs[in_val]).to(device)
+val_actions = torch.from_numpy(actions[in_val]).to(device)
 print(f"data: {len(episodes)} episodes, {len(obs)} frames; {len(train_episodes)} train "
       f"/ {len(val_episodes)} val episodes; stats from {int(stats_frames.sum())} "
       f"frames ({args.normalize})")
@@ -160,7 +159,7 @@ class BCPolicy(nn.Module):
 policy = BCPolicy(args.hidden_dim, obs_min, obs_range, act_min, act_range).to(device)
 
 
-# %% bc.py#train sha256:0fb856d68e
+# %% bc.py#train sha256:46d404bc94
 if args.rerun:
     import rerun as rr
 
@@ -176,14 +175,11 @@ if device.type == "cpu":
 # MSE fits the mean action the demos took in each state, which is right when they agree
 # and wrong when they disagree (chapter 1.2 starts there).
 # fused: one kernel for the whole Adam update; unfused, it took half of each CPU step.
-fused = device.type in ("cpu", "cuda")
-optimizer = torch.optim.Adam(policy.parameters(), lr=args.lr, fused=fused)
-steps_per_epoch = math.ceil(len(train_obs) / args.batch_size)
-if args.lr_schedule == "cosine":  # decay to 0 over the run: the last epochs settle
-    total_steps = args.epochs * steps_per_epoch
-    scheduler = torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, T_max=total_steps)
-else:
-    scheduler = torch.optim.lr_scheduler.ConstantLR(optimizer, factor=1.0)
+optimizer = torch.optim.Adam(policy.parameters(), args.lr, fused=device.type != "mps")
+total_steps = args.epochs * math.ceil(len(train_obs) / args.batch_size)
+schedule = torch.optim.lr_scheduler  # cosine: decay to 0 so the last epochs settle
+scheduler = (schedule.CosineAnnealingLR(optimizer, T_max=total_steps)
+             if args.lr_schedule == "cosine" else schedule.ConstantLR(optimizer, 1.0))
 batch_order = torch.Generator().manual_seed(int(rng.integers(2**62)))  # from --seed too
 step, train_started, loss_curve = 0, time.perf_counter(), {"train": [], "val": []}
 for epoch in range(args.epochs):
@@ -256,7 +252,7 @@ def rollout(act, env, reset_seed):
             "episode_return": round(episode_return, 6), "trace": trace}
 
 
-# %% bc.py#eval sha256:c063e189d3
+# %% bc.py#eval sha256:0155294a3e
 # The loss graded the policy on the expert's states; a rollout lets the policy choose
 # its own states, and small errors compound there (covariate shift). Rollouts show it.
 env = PushTEnv()
@@ -301,25 +297,16 @@ onnx_path = export_policy(policy, PushTEnv.OBS_DIM, PushTEnv.ACT_DIM,
 parity_delta = assert_parity(policy, onnx_path, PushTEnv.OBS_DIM, tol=1e-4)
 print(f"onnx: max |torch - onnxruntime| = {parity_delta:.1e}")
 
-metrics = {
-    "epochs": args.epochs,
-    "eval_episodes": args.eval_episodes,
-    "final_train_loss": round(train_loss, 6),
-    "final_val_loss": round(val_loss, 6),
+flags = ("epochs", "eval_episodes", "hidden_dim", "lr_schedule", "normalize", "seed")
+metrics = {name: getattr(args, name) for name in (*flags, "smoke")} | {
+    "final_train_loss": round(train_loss, 6), "final_val_loss": round(val_loss, 6),
+    "loss_curve": loss_curve,  # per epoch: mean train step loss, val loss
     "mean_episode_return": round(mean_return, 6),
     "mean_final_coverage": round(mean_coverage, 6),
-    "normalize": args.normalize,
-    "lr_schedule": args.lr_schedule,
     "parity_delta": float(f"{parity_delta:.2e}"),  # two significant digits; gate 1e-4
-    "seed": args.seed,
-    "smoke": args.smoke,
-    "success_rate": round(successes / args.eval_episodes, 6),
-    "hidden_dim": args.hidden_dim,
-    "val_episodes": val_episodes.tolist(),
+    "success_rate": round(successes / args.eval_episodes, 6), "successes": successes,
     "episodes": rollouts,  # per held-out start: where it began and how it ended
-    "near_far": near_far,
-    "successes": successes,
-    "loss_curve": loss_curve,  # per epoch: mean train step loss, val loss
+    "near_far": near_far, "val_episodes": val_episodes.tolist(),
 }
 metrics_text = json.dumps(metrics, indent=2, sort_keys=True) + "\n"
 (out.path / "metrics.json").write_text(metrics_text, encoding="utf-8")
