@@ -63,7 +63,7 @@ book: system $(STAMP) $(WEB_STAMP)
 	$(VENV)/bin/jupyter-book build . --config book/_config.yml --toc book/_toc.yml --path-output . -W -n --keep-going
 	@echo "site: _build/html/index.html"
 
-test: system $(STAMP) $(WEB_STAMP)
+test: system $(STAMP) $(WEB_STAMP) lint
 	$(PY) -m pytest
 
 lint: $(STAMP)

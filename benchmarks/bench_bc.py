@@ -33,19 +33,27 @@ def run_measured(cmd, log: Path) -> dict:
     """Run `cmd` from the repo root; its wall time, peak RSS (MB) and output."""
     started = time.perf_counter()
     with open(log, "w") as out:
-        process = subprocess.Popen([str(c) for c in cmd], cwd=REPO_ROOT, stdout=out, stderr=subprocess.STDOUT)
+        process = subprocess.Popen(
+            [str(c) for c in cmd], cwd=REPO_ROOT, stdout=out, stderr=subprocess.STDOUT
+        )
         _, status, usage = os.wait4(process.pid, 0)
     process.returncode = os.waitstatus_to_exitcode(status)
     wall = time.perf_counter() - started
     output = log.read_text()
     if process.returncode != 0:
-        sys.exit(f"error: {' '.join(map(str, cmd))} failed (exit {process.returncode}); see {log}:\n{output[-2000:]}")
+        sys.exit(
+            f"error: {' '.join(map(str, cmd))} failed (exit {process.returncode}); see {log}:\n{output[-2000:]}"
+        )
     rss_mb = usage.ru_maxrss / 1024 if sys.platform != "darwin" else usage.ru_maxrss / 2**20
     train = re.search(r"train: (\d+) steps in ([\d.]+) s \(([\d.]+) ms/step\)", output)
-    return {"wall_s": wall, "rss_mb": rss_mb, "output": output,
-            "steps": int(train.group(1)) if train else None,
-            "train_s": float(train.group(2)) if train else None,
-            "ms_per_step": float(train.group(3)) if train else None}
+    return {
+        "wall_s": wall,
+        "rss_mb": rss_mb,
+        "output": output,
+        "steps": int(train.group(1)) if train else None,
+        "train_s": float(train.group(2)) if train else None,
+        "ms_per_step": float(train.group(3)) if train else None,
+    }
 
 
 def big_gemm_gflops(threads: int) -> float:
@@ -69,10 +77,16 @@ def gemm_figures(batch: int, hidden: int, obs_dim: int = 10, act_dim: int = 2, r
     torch.set_num_threads(1)  # bc.py trains on one CPU thread
     b, h, o, a = batch, hidden, obs_dim, act_dim
     # (m, k, n) of each product in forward and backward of 10 -> h -> h -> 2 at batch b.
-    shapes = [(b, o, h), (b, h, h), (b, h, a),          # forward: x W1^T, h1 W2^T, h2 W3^T
-              (b, a, h), (a, b, h),                      # layer 3: grad input, grad weight
-              (b, h, h), (h, b, h),                      # layer 2: grad input, grad weight
-              (h, b, o)]                                 # layer 1: grad weight only
+    shapes = [
+        (b, o, h),
+        (b, h, h),
+        (b, h, a),  # forward: x W1^T, h1 W2^T, h2 W3^T
+        (b, a, h),
+        (a, b, h),  # layer 3: grad input, grad weight
+        (b, h, h),
+        (h, b, h),  # layer 2: grad input, grad weight
+        (h, b, o),
+    ]  # layer 1: grad weight only
     pairs = [(torch.randn(m, k), torch.randn(k, n)) for m, k, n in shapes]
     flops = sum(2 * m * k * n for m, k, n in shapes)
     for left, right in pairs * 20:  # warm up
@@ -82,8 +96,11 @@ def gemm_figures(batch: int, hidden: int, obs_dim: int = 10, act_dim: int = 2, r
         for left, right in pairs:
             torch.mm(left, right)
     step_gemm_s = (time.perf_counter() - started) / repeats
-    return {"flops": flops, "step_gemm_ms": 1e3 * step_gemm_s,
-            "shape_gflops": flops / step_gemm_s / 1e9}
+    return {
+        "flops": flops,
+        "step_gemm_ms": 1e3 * step_gemm_s,
+        "shape_gflops": flops / step_gemm_s / 1e9,
+    }
 
 
 def load() -> str:
@@ -92,9 +109,15 @@ def load() -> str:
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--data", type=Path, default=Path("outputs/pusht-demos"),
-                        help="dataset for the rerun-overhead runs (made in a temp dir if absent)")
-    parser.add_argument("--overhead_epochs", type=int, default=30, help="epochs of each rerun-overhead run")
+    parser.add_argument(
+        "--data",
+        type=Path,
+        default=Path("outputs/pusht-demos"),
+        help="dataset for the rerun-overhead runs (made in a temp dir if absent)",
+    )
+    parser.add_argument(
+        "--overhead_epochs", type=int, default=30, help="epochs of each rerun-overhead run"
+    )
     parser.add_argument("--full", action="store_true", help="also time the default run (minutes)")
     args = parser.parse_args(argv)
     work = Path(tempfile.mkdtemp(prefix="bench-bc-"))
@@ -103,52 +126,93 @@ def main(argv=None):
 
     # 1. --smoke end to end, imports included.
     smoke = run_measured([python, BC, "--smoke", "--out", work / "smoke"], work / "smoke.log")
-    print(f"smoke (with rerun): {smoke['wall_s']:.1f} s wall (target <= 30 s), peak RSS {smoke['rss_mb']:.0f} MB")
-    smoke_quiet = run_measured([python, BC, "--smoke", "--no-rerun", "--out", work / "smoke-quiet"], work / "smoke2.log")
-    print(f"smoke (--no-rerun): {smoke_quiet['wall_s']:.1f} s wall, peak RSS {smoke_quiet['rss_mb']:.0f} MB")
+    print(
+        f"smoke (with rerun): {smoke['wall_s']:.1f} s wall (target <= 30 s), peak RSS {smoke['rss_mb']:.0f} MB"
+    )
+    smoke_quiet = run_measured(
+        [python, BC, "--smoke", "--no-rerun", "--out", work / "smoke-quiet"], work / "smoke2.log"
+    )
+    print(
+        f"smoke (--no-rerun): {smoke_quiet['wall_s']:.1f} s wall, peak RSS {smoke_quiet['rss_mb']:.0f} MB"
+    )
 
     # 2. rerun overhead on a real-size dataset: same run with and without the recording, twice each.
     data = REPO_ROOT / args.data  # an absolute --data stays as it is
     if not (data / "meta" / "info.json").is_file():
         data = work / "demos"
-        made = run_measured([python, GEN_DEMOS, "--episodes", "100", "--seed", "0", "--out", data, "--no-video"],
-                            work / "demos.log")
+        made = run_measured(
+            [python, GEN_DEMOS, "--episodes", "100", "--seed", "0", "--out", data, "--no-video"],
+            work / "demos.log",
+        )
         print(f"made 100 demos for the overhead runs in {made['wall_s']:.1f} s")
-    common = ["--data", data, "--epochs", args.overhead_epochs, "--eval_episodes", "5", "--device", "cpu"]
+    common = [
+        "--data",
+        data,
+        "--epochs",
+        args.overhead_epochs,
+        "--eval_episodes",
+        "5",
+        "--device",
+        "cpu",
+    ]
     with_rr, without_rr = [], []
     for repeat in range(2):  # interleaved, so drifting machine load hits both arms alike
-        without_rr.append(run_measured([python, BC, *common, "--no-rerun", "--out", work / f"quiet{repeat}"],
-                                       work / f"quiet{repeat}.log"))
-        with_rr.append(run_measured([python, BC, *common, "--rerun", "--out", work / f"rr{repeat}"],
-                                    work / f"rr{repeat}.log"))
+        without_rr.append(
+            run_measured(
+                [python, BC, *common, "--no-rerun", "--out", work / f"quiet{repeat}"],
+                work / f"quiet{repeat}.log",
+            )
+        )
+        with_rr.append(
+            run_measured(
+                [python, BC, *common, "--rerun", "--out", work / f"rr{repeat}"],
+                work / f"rr{repeat}.log",
+            )
+        )
     best = lambda runs: min(r["train_s"] for r in runs)  # noqa: E731  least-disturbed of the two
     overhead = best(with_rr) / best(without_rr) - 1
-    print(f"rerun overhead: training {best(with_rr):.2f} s with vs {best(without_rr):.2f} s without "
-          f"({with_rr[0]['steps']} steps, best of 2 each): {100 * overhead:+.1f} % (target < 10 %)")
-    print(f"  all runs, train s: with {[round(r['train_s'], 2) for r in with_rr]}, "
-          f"without {[round(r['train_s'], 2) for r in without_rr]}")
+    print(
+        f"rerun overhead: training {best(with_rr):.2f} s with vs {best(without_rr):.2f} s without "
+        f"({with_rr[0]['steps']} steps, best of 2 each): {100 * overhead:+.1f} % (target < 10 %)"
+    )
+    print(
+        f"  all runs, train s: with {[round(r['train_s'], 2) for r in with_rr]}, "
+        f"without {[round(r['train_s'], 2) for r in without_rr]}"
+    )
 
     # 3. training step vs plain GEMMs of the same shapes (batch 128, hidden 512, bc.py's defaults).
     step_ms = min(r["ms_per_step"] for r in without_rr)
     gemm = gemm_figures(batch=128, hidden=512)
     achieved = gemm["flops"] / (step_ms / 1e3) / 1e9
     big_1, big_all = big_gemm_gflops(1), big_gemm_gflops(os.cpu_count())
-    print(f"train step: {step_ms:.2f} ms (bc.py, --no-rerun, 1 thread) vs {gemm['step_gemm_ms']:.2f} ms for its "
-          f"8 GEMMs alone ({gemm['flops'] / 1e6:.0f} MFLOP): GEMMs are {100 * gemm['step_gemm_ms'] / step_ms:.0f} % of the step")
-    print(f"  step achieves {achieved:.1f} GFLOP/s = {100 * achieved / gemm['shape_gflops']:.0f} % of same-shape "
-          f"GEMM throughput ({gemm['shape_gflops']:.1f} GFLOP/s), {100 * achieved / big_1:.0f} % of a 1024^3 GEMM "
-          f"on 1 thread ({big_1:.1f} GFLOP/s), {100 * achieved / big_all:.0f} % of one on {os.cpu_count()} "
-          f"threads ({big_all:.1f} GFLOP/s)")
+    print(
+        f"train step: {step_ms:.2f} ms (bc.py, --no-rerun, 1 thread) vs {gemm['step_gemm_ms']:.2f} ms for its "
+        f"8 GEMMs alone ({gemm['flops'] / 1e6:.0f} MFLOP): GEMMs are {100 * gemm['step_gemm_ms'] / step_ms:.0f} % of the step"
+    )
+    print(
+        f"  step achieves {achieved:.1f} GFLOP/s = {100 * achieved / gemm['shape_gflops']:.0f} % of same-shape "
+        f"GEMM throughput ({gemm['shape_gflops']:.1f} GFLOP/s), {100 * achieved / big_1:.0f} % of a 1024^3 GEMM "
+        f"on 1 thread ({big_1:.1f} GFLOP/s), {100 * achieved / big_all:.0f} % of one on {os.cpu_count()} "
+        f"threads ({big_all:.1f} GFLOP/s)"
+    )
 
     peak = max(r["rss_mb"] for r in [smoke, smoke_quiet, *with_rr, *without_rr])
     print(f"peak RSS over all runs above: {peak:.0f} MB (target <= 2048 MB)")
 
     # 4. the default run, as the chapter tells a learner to start it.
     if args.full:
-        default = run_measured([python, BC, "--seed", "0", "--out", work / "default"], work / "default.log")
-        summary = [line for line in default["output"].splitlines() if line.startswith(("data:", "train:", "eval:"))]
-        print(f"default run: {default['wall_s'] / 60:.2f} min wall (target <= 10 min), peak RSS "
-              f"{default['rss_mb']:.0f} MB; " + " | ".join(summary))
+        default = run_measured(
+            [python, BC, "--seed", "0", "--out", work / "default"], work / "default.log"
+        )
+        summary = [
+            line
+            for line in default["output"].splitlines()
+            if line.startswith(("data:", "train:", "eval:"))
+        ]
+        print(
+            f"default run: {default['wall_s'] / 60:.2f} min wall (target <= 10 min), peak RSS "
+            f"{default['rss_mb']:.0f} MB; " + " | ".join(summary)
+        )
     print(f"bench_bc done, {load()}")
 
 

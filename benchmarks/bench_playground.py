@@ -50,26 +50,46 @@ def site_weight(static: Path) -> tuple[float, float]:
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--loads", type=int, default=3, help="fresh page loads timed to the first frame")
+    parser.add_argument(
+        "--loads", type=int, default=3, help="fresh page loads timed to the first frame"
+    )
     parser.add_argument("--ticks", type=int, default=300, help="control ticks timed")
     args = parser.parse_args()
     if shutil.which("node") is None or shutil.which("chromium") is None:
-        sys.exit("error: the playground benchmark needs node and chromium (make bench installs chromium)")
+        sys.exit(
+            "error: the playground benchmark needs node and chromium (make bench installs chromium)"
+        )
     print(f"load average before: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     with tempfile.TemporaryDirectory() as scratch:
-        done = subprocess.run(makefile_book_command(REPO_ROOT, Path(scratch)), cwd=REPO_ROOT, capture_output=True,
-                              text=True)
+        done = subprocess.run(
+            makefile_book_command(REPO_ROOT, Path(scratch)),
+            cwd=REPO_ROOT,
+            capture_output=True,
+            text=True,
+        )
         if done.returncode != 0:
             sys.exit(f"error: the book did not build:\n{done.stdout[-2000:]}{done.stderr[-2000:]}")
         html = Path(scratch) / "_build" / "html"
         raw_mb, gzip_mb = site_weight(html / "_static" / "playground")
         server = http.server.ThreadingHTTPServer(
-            ("127.0.0.1", 0), functools.partial(QuietHandler, directory=str(html)))
+            ("127.0.0.1", 0), functools.partial(QuietHandler, directory=str(html))
+        )
         threading.Thread(target=server.serve_forever, daemon=True).start()
         try:
             url = f"http://127.0.0.1:{server.server_address[1]}/{PAGE}"
-            run = subprocess.run(["node", str(REPO_ROOT / "web" / "bench" / "bench.mjs"), url, str(args.loads),
-                                  str(args.ticks)], cwd=REPO_ROOT, capture_output=True, text=True, timeout=600)
+            run = subprocess.run(
+                [
+                    "node",
+                    str(REPO_ROOT / "web" / "bench" / "bench.mjs"),
+                    url,
+                    str(args.loads),
+                    str(args.ticks),
+                ],
+                cwd=REPO_ROOT,
+                capture_output=True,
+                text=True,
+                timeout=600,
+            )
         finally:
             server.shutdown()
     if run.returncode != 0:
@@ -78,12 +98,16 @@ def main():
     first = np.array(result["firstFrames"])
     ticks = np.array(result["tickTimes"])
     median_first, median_tick = float(np.median(first)), float(np.median(ticks))
-    print(f"first frame after navigation start: median {median_first:.0f} ms over {len(first)} cold loads "
-          f"(each: {', '.join(f'{f:.0f}' for f in first)}); {median_first / FIRST_FRAME_TARGET_MS:.2f}x the "
-          f"{FIRST_FRAME_TARGET_MS / 1000:.0f} s target")
-    print(f"control tick (policy + 50 physics steps + draw): median {median_tick:.2f} ms, p95 "
-          f"{np.percentile(ticks, 95):.2f} ms over {len(ticks)} ticks; {median_tick / TICK_TARGET_MS:.2f}x the "
-          f"{TICK_TARGET_MS:.0f} ms target")
+    print(
+        f"first frame after navigation start: median {median_first:.0f} ms over {len(first)} cold loads "
+        f"(each: {', '.join(f'{f:.0f}' for f in first)}); {median_first / FIRST_FRAME_TARGET_MS:.2f}x the "
+        f"{FIRST_FRAME_TARGET_MS / 1000:.0f} s target"
+    )
+    print(
+        f"control tick (policy + 50 physics steps + draw): median {median_tick:.2f} ms, p95 "
+        f"{np.percentile(ticks, 95):.2f} ms over {len(ticks)} ticks; {median_tick / TICK_TARGET_MS:.2f}x the "
+        f"{TICK_TARGET_MS:.0f} ms target"
+    )
     print(f"added site weight (_static/playground): {raw_mb:.1f} MB raw, {gzip_mb:.1f} MB gzipped")
     print(f"load average after: {os.getloadavg()[0]:.2f}")
 

@@ -51,8 +51,10 @@ def bench_step(steps=3000):
     import mujoco
 
     physics_ms = per_call_ms(lambda: mujoco.mj_step(env.model, env.data, nstep=env.substeps), steps)
-    print(f"env.step: {step_ms:.3f} ms/step ({step_ms / STEP_TARGET_MS:.2f}x the {STEP_TARGET_MS:.0f} ms target); "
-          f"of which physics (50 mj_step) {physics_ms:.3f} ms, observation + info {step_ms - physics_ms:.3f} ms")
+    print(
+        f"env.step: {step_ms:.3f} ms/step ({step_ms / STEP_TARGET_MS:.2f}x the {STEP_TARGET_MS:.0f} ms target); "
+        f"of which physics (50 mj_step) {physics_ms:.3f} ms, observation + info {step_ms - physics_ms:.3f} ms"
+    )
 
 
 def bench_expert(episodes=20):
@@ -66,7 +68,9 @@ def bench_expert(episodes=20):
             obs, _, done, _ = env.step(expert.act(obs))
     expert.reset()
     act_ms = per_call_ms(lambda: [expert.act(o) for o in observations], 1) / len(observations)
-    print(f"expert.act: {act_ms:.3f} ms/call over {len(observations)} observations of {episodes} episodes")
+    print(
+        f"expert.act: {act_ms:.3f} ms/call over {len(observations)} observations of {episodes} episodes"
+    )
 
 
 def bench_render(frames=50):
@@ -76,17 +80,30 @@ def bench_render(frames=50):
     try:
         env.render()
     except Exception as error:  # no display and no MUJOCO_GL backend
-        print(f"env.render: skipped, no GL backend ({error}); try MUJOCO_GL=osmesa PYOPENGL_PLATFORM=osmesa")
+        print(
+            f"env.render: skipped, no GL backend ({error}); try MUJOCO_GL=osmesa PYOPENGL_PLATFORM=osmesa"
+        )
         return
     first_s = time.perf_counter() - started
     frame_ms = per_call_ms(env.render, frames)
-    print(f"env.render 96x96: first frame {first_s:.2f} s (GL context), then {frame_ms:.1f} ms/frame")
+    print(
+        f"env.render 96x96: first frame {first_s:.2f} s (GL context), then {frame_ms:.1f} ms/frame"
+    )
 
 
 def bench_gen_demos(episodes=500):
     with tempfile.TemporaryDirectory() as scratch:
-        cmd = [sys.executable, "curriculum/common/envs/pusht/gen_demos.py", "--episodes", str(episodes),
-               "--seed", "0", "--out", str(Path(scratch) / "demos"), "--no-video"]
+        cmd = [
+            sys.executable,
+            "curriculum/common/envs/pusht/gen_demos.py",
+            "--episodes",
+            str(episodes),
+            "--seed",
+            "0",
+            "--out",
+            str(Path(scratch) / "demos"),
+            "--no-video",
+        ]
         started = time.perf_counter()
         result = subprocess.run(cmd, cwd=REPO_ROOT, capture_output=True, text=True)
         wall = time.perf_counter() - started
@@ -94,8 +111,10 @@ def bench_gen_demos(episodes=500):
         print(f"gen_demos failed (exit {result.returncode}):\n{result.stderr[-2000:]}")
         return
     summary = re.search(r"wrote .*", result.stdout)
-    print(f"gen_demos --episodes {episodes} --no-video: {wall:.1f} s end to end, imports included "
-          f"({wall / GEN_DEMOS_TARGET_S:.2f}x the {GEN_DEMOS_TARGET_S:.0f} s target)")
+    print(
+        f"gen_demos --episodes {episodes} --no-video: {wall:.1f} s end to end, imports included "
+        f"({wall / GEN_DEMOS_TARGET_S:.2f}x the {GEN_DEMOS_TARGET_S:.0f} s target)"
+    )
     print(f"  its own report: {summary.group(0) if summary else result.stdout.strip()}")
 
 

@@ -34,7 +34,9 @@ def median_of(runs: int, command_list: list[list[str]]) -> float:
 
 
 def report(name: str, seconds: float, target: float) -> None:
-    print(f"{name:<56} {seconds:8.2f} s   target < {target:>4.0f} s   ratio {seconds / target:5.2f}")
+    print(
+        f"{name:<56} {seconds:8.2f} s   target < {target:>4.0f} s   ratio {seconds / target:5.2f}"
+    )
 
 
 def main() -> None:
@@ -42,19 +44,50 @@ def main() -> None:
     check = [PY, "-m", "tools", "check"]
     report("tangle --check + check (no build), median of 5", median_of(5, [tangle_check, check]), 1)
     fixture = ["--root", str(ROOT / "tests" / "fixtures" / "minirepo")]
-    report("same over the test fixture (5 regions, results)", median_of(5, [
-        [PY, "-m", "tools", *fixture, "tangle", "--check"], [PY, "-m", "tools", *fixture, "check"]]), 1)
-    report("notebooks --check over the test fixture, median of 5",
-           median_of(5, [[PY, "-m", "tools", *fixture, "notebooks", "--check"]]), 2)
-    report("notebooks --check over the repo, median of 5", median_of(5, [[PY, "-m", "tools", "notebooks", "--check"]]), 2)
+    report(
+        "same over the test fixture (5 regions, results)",
+        median_of(
+            5,
+            [
+                [PY, "-m", "tools", *fixture, "tangle", "--check"],
+                [PY, "-m", "tools", *fixture, "check"],
+            ],
+        ),
+        1,
+    )
+    report(
+        "notebooks --check over the test fixture, median of 5",
+        median_of(5, [[PY, "-m", "tools", *fixture, "notebooks", "--check"]]),
+        2,
+    )
+    report(
+        "notebooks --check over the repo, median of 5",
+        median_of(5, [[PY, "-m", "tools", "notebooks", "--check"]]),
+        2,
+    )
     with tempfile.TemporaryDirectory(prefix="bench-book-") as out:
-        build = [JUPYTER_BOOK, "build", ".", "--config", "book/_config.yml", "--toc", "book/_toc.yml",
-                 "--path-output", out, "-W", "-n", "--keep-going"]
+        build = [
+            JUPYTER_BOOK,
+            "build",
+            ".",
+            "--config",
+            "book/_config.yml",
+            "--toc",
+            "book/_toc.yml",
+            "--path-output",
+            out,
+            "-W",
+            "-n",
+            "--keep-going",
+        ]
         report("cold book build", timed(build), 60)
         report("no-change rebuild, median of 3", median_of(3, [build]), 10)
         html = str(Path(out) / "_build" / "html")
-        report("tangle --check + check --html, median of 5",
-               median_of(5, [tangle_check, check + ["--html", html]]), 1)
+        report(
+            "tangle --check + check --html, median of 5",
+            median_of(5, [tangle_check, check + ["--html", html]]),
+            1,
+        )
 
 
 if __name__ == "__main__":

@@ -29,7 +29,9 @@ if str(REPO_ROOT) not in sys.path:
     sys.path.insert(0, str(REPO_ROOT))
 
 
-MINIREPO = REPO_ROOT / "tests" / "fixtures" / "minirepo"  # a complete miniature repo: chapter, tangled files, results
+MINIREPO = (
+    REPO_ROOT / "tests" / "fixtures" / "minirepo"
+)  # a complete miniature repo: chapter, tangled files, results
 
 
 @pytest.fixture(scope="session")
@@ -61,10 +63,16 @@ def playground_policy() -> Path:
     results/ (`keep: [bc_policy.onnx]`). ZERO2ROBOT_PLAYGROUND_POLICY points elsewhere for a
     development build made before the reference runs exist (the book build reads it too)."""
     override = os.environ.get("ZERO2ROBOT_PLAYGROUND_POLICY")
-    path = Path(override) if override else REPO_ROOT / "results" / "ch1.1-bc" / "default" / "bc_policy.onnx"
+    path = (
+        Path(override)
+        if override
+        else REPO_ROOT / "results" / "ch1.1-bc" / "default" / "bc_policy.onnx"
+    )
     if not path.is_file():
-        pytest.fail(f"{path} does not exist: the playground's policy comes from the default run "
-                    "(fix: make results, or set ZERO2ROBOT_PLAYGROUND_POLICY to an ONNX export)")
+        pytest.fail(
+            f"{path} does not exist: the playground's policy comes from the default run "
+            "(fix: make results, or set ZERO2ROBOT_PLAYGROUND_POLICY to an ONNX export)"
+        )
     return path
 
 
@@ -76,8 +84,14 @@ def built_site(tmp_path_factory, playground_policy) -> Path:
     from tools.book_build import makefile_book_command
 
     out = tmp_path_factory.mktemp("built-book")
-    done = subprocess.run(makefile_book_command(REPO_ROOT, out), cwd=REPO_ROOT, capture_output=True, text=True,
-                          timeout=300, env={**os.environ, "PYTHONDONTWRITEBYTECODE": "1"})
+    done = subprocess.run(
+        makefile_book_command(REPO_ROOT, out),
+        cwd=REPO_ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env={**os.environ, "PYTHONDONTWRITEBYTECODE": "1"},
+    )
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     return out / "_build" / "html"
 
@@ -93,7 +107,9 @@ def site_url(built_site):
         def log_message(self, *args):
             pass
 
-    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), functools.partial(Quiet, directory=str(built_site)))
+    server = http.server.ThreadingHTTPServer(
+        ("127.0.0.1", 0), functools.partial(Quiet, directory=str(built_site))
+    )
     threading.Thread(target=server.serve_forever, daemon=True).start()
     yield f"http://127.0.0.1:{server.server_address[1]}"
     server.shutdown()

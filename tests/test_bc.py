@@ -21,11 +21,23 @@ import torch
 
 from curriculum.common import outputs
 
-REPO_ROOT = Path(__file__).resolve().parents[1]  # bc.py runs from the repo root, as a learner runs it
+REPO_ROOT = (
+    Path(__file__).resolve().parents[1]
+)  # bc.py runs from the repo root, as a learner runs it
 BC = "curriculum/phase1_imitation/ch1.1_bc/bc.py"
 PARITY_CLI = "curriculum/common/assert_parity.py"
-SPEC_KEYS = {"epochs", "eval_episodes", "final_train_loss", "final_val_loss", "mean_episode_return",
-             "normalize", "parity_delta", "seed", "smoke", "success_rate"}
+SPEC_KEYS = {
+    "epochs",
+    "eval_episodes",
+    "final_train_loss",
+    "final_val_loss",
+    "mean_episode_return",
+    "normalize",
+    "parity_delta",
+    "seed",
+    "smoke",
+    "success_rate",
+}
 SMOKE_RUNS = {  # name -> extra flags
     "seed0": [],
     "seed0_again": [],
@@ -36,7 +48,13 @@ SMOKE_RUNS = {  # name -> extra flags
 
 
 def bc(*args, **kwargs):
-    return subprocess.run([sys.executable, BC, *map(str, args)], capture_output=True, text=True, cwd=REPO_ROOT, **kwargs)
+    return subprocess.run(
+        [sys.executable, BC, *map(str, args)],
+        capture_output=True,
+        text=True,
+        cwd=REPO_ROOT,
+        **kwargs,
+    )
 
 
 @pytest.fixture(scope="session")
@@ -49,9 +67,16 @@ def smoke(tmp_path_factory):
     outputs.write_marker(root / "seed0", "bc-run")
     (root / "seed0" / "smoke-demos" / "stale.txt").write_text("left over from another run\n")
     (root / "seed0" / "old-run-only.txt").write_text("a file only the old run wrote\n")
-    started = {name: subprocess.Popen([sys.executable, BC, "--smoke", "--out", str(root / name), *flags],
-                                      stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=REPO_ROOT)
-               for name, flags in SMOKE_RUNS.items()}
+    started = {
+        name: subprocess.Popen(
+            [sys.executable, BC, "--smoke", "--out", str(root / name), *flags],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            cwd=REPO_ROOT,
+        )
+        for name, flags in SMOKE_RUNS.items()
+    }
     for name, process in started.items():
         output, _ = process.communicate(timeout=600)
         assert process.returncode == 0, f"bc.py --smoke ({name}) failed:\n{output}"
@@ -65,8 +90,11 @@ def metrics(folder: Path) -> dict:
 
 # ---- determinism -------------------------------------------------------------------------
 
+
 def test_two_smoke_runs_write_byte_identical_metrics(smoke):
-    assert (smoke["seed0"] / "metrics.json").read_bytes() == (smoke["seed0_again"] / "metrics.json").read_bytes()
+    assert (smoke["seed0"] / "metrics.json").read_bytes() == (
+        smoke["seed0_again"] / "metrics.json"
+    ).read_bytes()
 
 
 def test_another_seed_gives_different_metrics(smoke):
@@ -90,6 +118,7 @@ def test_a_run_replaces_an_earlier_run_whole(smoke):
 
 # ---- outputs -----------------------------------------------------------------------------
 
+
 def test_smoke_writes_the_model_files_metrics_and_recording(smoke):
     names = {p.name for p in smoke["seed0"].iterdir()}
     assert {"bc_policy.pt", "bc_policy.ts.pt", "bc_policy.onnx", "metrics.json", "bc.rrd"} <= names
@@ -101,7 +130,13 @@ def test_metrics_hold_the_spec_keys_and_the_smoke_pins(smoke):
     m = metrics(smoke["seed0"])
     assert SPEC_KEYS <= m.keys()
     assert m["lr_schedule"] == "cosine"
-    assert (m["epochs"], m["eval_episodes"], m["smoke"], m["seed"], m["normalize"]) == (3, 5, True, 0, "full")
+    assert (m["epochs"], m["eval_episodes"], m["smoke"], m["seed"], m["normalize"]) == (
+        3,
+        5,
+        True,
+        0,
+        "full",
+    )
     assert 0.0 <= m["parity_delta"] < 1e-4
     assert m["final_train_loss"] > 0 and m["final_val_loss"] > 0
     text = (smoke["seed0"] / "metrics.json").read_text()
@@ -111,11 +146,15 @@ def test_metrics_hold_the_spec_keys_and_the_smoke_pins(smoke):
 def test_metrics_record_each_eval_episode_for_the_near_far_split(smoke):
     m = metrics(smoke["seed0"])
     episodes = m["episodes"]
-    assert [e["seed"] for e in episodes] == [10_000 + i for i in range(5)]  # 10_000 + seed + episode
+    assert [e["seed"] for e in episodes] == [
+        10_000 + i for i in range(5)
+    ]  # 10_000 + seed + episode
     assert all({"seed", "start_distance", "success", "final_pos_err"} <= e.keys() for e in episodes)
     assert all(0.0 < e["start_distance"] < 0.35 for e in episodes)
     assert m["success_rate"] == round(sum(e["success"] for e in episodes) / 5, 6)
-    assert m["mean_episode_return"] == pytest.approx(np.mean([e["episode_return"] for e in episodes]), abs=1e-5)
+    assert m["mean_episode_return"] == pytest.approx(
+        np.mean([e["episode_return"] for e in episodes]), abs=1e-5
+    )
 
 
 def test_metrics_record_final_coverage_per_episode_and_its_mean(smoke):
@@ -131,7 +170,9 @@ def test_loss_curve_holds_one_train_and_one_val_loss_per_epoch(smoke):
     assert len(curve["train"]) == len(curve["val"]) == m["epochs"] == 3
     assert curve["train"][-1] == pytest.approx(m["final_train_loss"], rel=1e-5)
     assert curve["val"][-1] == pytest.approx(m["final_val_loss"], rel=1e-5)
-    assert all(float(f"{x:.6g}") == x for x in curve["train"] + curve["val"])  # 6 significant digits
+    assert all(
+        float(f"{x:.6g}") == x for x in curve["train"] + curve["val"]
+    )  # 6 significant digits
 
 
 def test_constant_lr_schedule_is_recorded_and_trains_differently(smoke):
@@ -161,23 +202,50 @@ def test_onnx_export_follows_tensor_contract_v1(smoke):
     assert dims(obs)[1:] == [10] and dims(action)[1:] == [2] and isinstance(dims(obs)[0], str)
     props = {p.key: p.value for p in model.metadata_props}
     assert props["zero2robot.tensor_contract"] == "v1"
-    assert props["zero2robot.obs_layout"].split(",")[:4] == ["pusher_x", "pusher_y", "block_x", "block_y"]
+    assert props["zero2robot.obs_layout"].split(",")[:4] == [
+        "pusher_x",
+        "pusher_y",
+        "block_x",
+        "block_y",
+    ]
     assert len(props["zero2robot.act_layout"].split(",")) == 2
 
 
 def test_onnx_matches_torchscript_in_a_fresh_process(smoke):
-    result = subprocess.run([sys.executable, PARITY_CLI,
-                             smoke["seed0"] / "bc_policy.onnx", smoke["seed0"] / "bc_policy.ts.pt",
-                             "--n", "1000"], capture_output=True, text=True, cwd=REPO_ROOT)
+    result = subprocess.run(
+        [
+            sys.executable,
+            PARITY_CLI,
+            smoke["seed0"] / "bc_policy.onnx",
+            smoke["seed0"] / "bc_policy.ts.pt",
+            "--n",
+            "1000",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=REPO_ROOT,
+    )
     assert result.returncode == 0, result.stderr
     assert "parity ok" in result.stdout and "over 1000 observations" in result.stdout
 
 
 def test_onnx_of_another_run_fails_the_parity_cli(smoke):
-    result = subprocess.run([sys.executable, PARITY_CLI,
-                             smoke["seed1"] / "bc_policy.onnx", smoke["seed0"] / "bc_policy.ts.pt"],
-                            capture_output=True, text=True, cwd=REPO_ROOT)
-    assert result.returncode == 1 and "parity failed" in result.stderr and "Traceback" not in result.stderr
+    result = subprocess.run(
+        [
+            sys.executable,
+            PARITY_CLI,
+            smoke["seed1"] / "bc_policy.onnx",
+            smoke["seed0"] / "bc_policy.ts.pt",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=REPO_ROOT,
+    )
+    assert (
+        result.returncode == 1
+        and "parity failed" in result.stderr
+        and "Traceback" not in result.stderr
+    )
 
 
 def rrd_entities_by_timeline(rrd: Path) -> dict:
@@ -185,7 +253,9 @@ def rrd_entities_by_timeline(rrd: Path) -> dict:
     rerun_cli = Path(sys.executable).with_name("rerun")
     verified = subprocess.run([rerun_cli, "rrd", "verify", rrd], capture_output=True, text=True)
     assert verified.returncode == 0, verified.stderr
-    printed = subprocess.run([rerun_cli, "rrd", "print", "-vv", rrd], capture_output=True, text=True)
+    printed = subprocess.run(
+        [rerun_cli, "rrd", "print", "-vv", rrd], capture_output=True, text=True
+    )
     assert printed.returncode == 0, printed.stderr
     timelines, entity = {}, None
     for line in printed.stdout.splitlines():
@@ -206,6 +276,7 @@ def test_recording_opens_with_rerun_and_holds_the_spec_entities(smoke):
 
 
 # ---- normalization -----------------------------------------------------------------------
+
 
 def read_demos(folder: Path):
     """The 10-d observations (state, then environment state) and episode_index, straight
@@ -234,7 +305,9 @@ def train_episodes_of(folder: Path, episode_ids):
 def test_full_stats_come_from_every_training_episode(smoke):
     obs, episode_ids = read_demos(smoke["seed0"] / "smoke-demos")
     train = train_episodes_of(smoke["seed0"], episode_ids)
-    assert len(train) == 5 and len(metrics(smoke["seed0"])["val_episodes"]) == 1  # 6 demos: 10 %, at least 1
+    assert (
+        len(train) == 5 and len(metrics(smoke["seed0"])["val_episodes"]) == 1
+    )  # 6 demos: 10 %, at least 1
     obs_min, obs_range = saved_stats(smoke["seed0"])
     want_min, want_range = expected_obs_stats(obs, episode_ids, train)
     np.testing.assert_array_equal(obs_min, want_min)
@@ -265,11 +338,14 @@ def test_narrow_stats_differ_from_full_stats(smoke):
 
 # ---- bad input ---------------------------------------------------------------------------
 
+
 def test_no_dataset_exits_nonzero_with_a_message_and_no_traceback(tmp_path):
     result = bc("--data", tmp_path / "nowhere", "--out", tmp_path / "out")
     assert result.returncode != 0
     assert "Traceback" not in result.stderr
-    assert f"no dataset at {tmp_path / 'nowhere'}" in result.stderr and "make demos" in result.stderr
+    assert (
+        f"no dataset at {tmp_path / 'nowhere'}" in result.stderr and "make demos" in result.stderr
+    )
     assert not (tmp_path / "out").exists()  # nothing written
 
 
@@ -279,14 +355,27 @@ def wrong_shape_dataset(tmp_path_factory):
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     root = tmp_path_factory.mktemp("wrong-shape") / "demos"
-    features = {"observation.state": {"dtype": "float32", "shape": (7,), "names": None},
-                "action": {"dtype": "float32", "shape": (2,), "names": None}}
-    dataset = LeRobotDataset.create(repo_id="local/wrong-shape", fps=10, features=features, root=root,
-                                    use_videos=False, video_backend="pyav")
+    features = {
+        "observation.state": {"dtype": "float32", "shape": (7,), "names": None},
+        "action": {"dtype": "float32", "shape": (2,), "names": None},
+    }
+    dataset = LeRobotDataset.create(
+        repo_id="local/wrong-shape",
+        fps=10,
+        features=features,
+        root=root,
+        use_videos=False,
+        video_backend="pyav",
+    )
     for _ in range(2):
         for _ in range(3):
-            dataset.add_frame({"observation.state": np.zeros(7, np.float32),
-                               "action": np.zeros(2, np.float32), "task": "push"})
+            dataset.add_frame(
+                {
+                    "observation.state": np.zeros(7, np.float32),
+                    "action": np.zeros(2, np.float32),
+                    "task": "push",
+                }
+            )
         dataset.save_episode()
     dataset.finalize()
     return root
@@ -297,11 +386,21 @@ def test_wrong_feature_shapes_get_a_clear_error(wrong_shape_dataset, tmp_path):
     assert result.returncode != 0
     assert "Traceback" not in result.stderr
     [line] = result.stderr.strip().splitlines()
-    assert "info.json" in line and "'observation.state' has shape (7,)" in line and "need (2,)" in line
+    assert (
+        "info.json" in line and "'observation.state' has shape (7,)" in line and "need (2,)" in line
+    )
 
 
-@pytest.mark.parametrize("flag, value", [("--epochs", "0"), ("--lr", "-1e-3"), ("--normalize", "half"),
-                                         ("--seed", str(2**63)), ("--lr_schedule", "step")])
+@pytest.mark.parametrize(
+    "flag, value",
+    [
+        ("--epochs", "0"),
+        ("--lr", "-1e-3"),
+        ("--normalize", "half"),
+        ("--seed", str(2**63)),
+        ("--lr_schedule", "step"),
+    ],
+)
 def test_bad_flag_values_are_refused_before_any_work(flag, value, tmp_path):
     result = bc(flag, value, "--out", tmp_path / "out")
     assert result.returncode == 2 and flag in result.stderr and "Traceback" not in result.stderr
@@ -311,8 +410,22 @@ def test_bad_flag_values_are_refused_before_any_work(flag, value, tmp_path):
 def test_help_lists_every_flag_of_the_chapter():
     result = bc("--help")
     assert result.returncode == 0
-    for flag in ("--data", "--out", "--epochs", "--batch_size", "--lr", "--lr_schedule", "--hidden_dim", "--seed",
-                 "--eval_episodes", "--normalize", "--device", "--smoke", "--rerun", "--no-rerun"):
+    for flag in (
+        "--data",
+        "--out",
+        "--epochs",
+        "--batch_size",
+        "--lr",
+        "--lr_schedule",
+        "--hidden_dim",
+        "--seed",
+        "--eval_episodes",
+        "--normalize",
+        "--device",
+        "--smoke",
+        "--rerun",
+        "--no-rerun",
+    ):
         assert flag in result.stdout, flag
 
 
@@ -365,11 +478,25 @@ def test_a_damaged_dataset_is_one_line_and_never_asks_the_hub(smoke, tmp_path):
 
 
 def test_a_non_finite_loss_stops_the_run_naming_epoch_and_step_and_saves_nothing(smoke, tmp_path):
-    result = bc("--data", smoke["seed0"] / "smoke-demos", "--out", tmp_path / "out", "--lr", "inf",
-                "--epochs", "3", "--no-rerun", "--device", "cpu", timeout=120)
+    result = bc(
+        "--data",
+        smoke["seed0"] / "smoke-demos",
+        "--out",
+        tmp_path / "out",
+        "--lr",
+        "inf",
+        "--epochs",
+        "3",
+        "--no-rerun",
+        "--device",
+        "cpu",
+        timeout=120,
+    )
     assert result.returncode == 1 and "Traceback" not in result.stderr
     [line] = result.stderr.strip().splitlines()
-    assert re.fullmatch(r"error: the loss became (nan|inf) at epoch 0, step \d+ .*; nothing saved", line)
+    assert re.fullmatch(
+        r"error: the loss became (nan|inf) at epoch 0, step \d+ .*; nothing saved", line
+    )
     assert sorted(p.name for p in tmp_path.iterdir()) == []  # no --out, no staging folder
 
 
@@ -379,9 +506,24 @@ def test_ctrl_c_is_one_line_and_leaves_the_old_outputs_untouched(smoke, tmp_path
     out = tmp_path / "run"
     shutil.copytree(smoke["seed1"], out)  # an earlier run of ours
     before = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
-    process = subprocess.Popen([sys.executable, BC, "--data", str(smoke["seed0"] / "smoke-demos"),
-                                "--out", str(out), "--epochs", "100000", "--device", "cpu"],
-                               cwd=REPO_ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    process = subprocess.Popen(
+        [
+            sys.executable,
+            BC,
+            "--data",
+            str(smoke["seed0"] / "smoke-demos"),
+            "--out",
+            str(out),
+            "--epochs",
+            "100000",
+            "--device",
+            "cpu",
+        ],
+        cwd=REPO_ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     deadline = time.monotonic() + 120
     while not list(tmp_path.glob(".run.partial-*/bc.rrd")):  # training has started
         assert process.poll() is None and time.monotonic() < deadline, process.communicate()

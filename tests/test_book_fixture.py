@@ -34,9 +34,26 @@ def make_site(tmp: Path) -> Path:
 
 
 def build(root: Path) -> subprocess.CompletedProcess:
-    return subprocess.run([str(JUPYTER_BOOK), "build", ".", "--config", "book/_config.yml", "--toc", "book/_toc.yml",
-                           "--path-output", ".", "-W", "-n", "--keep-going"],
-                          cwd=root, capture_output=True, text=True, timeout=300)
+    return subprocess.run(
+        [
+            str(JUPYTER_BOOK),
+            "build",
+            ".",
+            "--config",
+            "book/_config.yml",
+            "--toc",
+            "book/_toc.yml",
+            "--path-output",
+            ".",
+            "-W",
+            "-n",
+            "--keep-going",
+        ],
+        cwd=root,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
 
 
 @pytest.fixture(scope="session")
@@ -71,16 +88,22 @@ def test_every_region_is_shown_with_its_fingerprint_read_back_from_the_html(page
 
 def test_panel_header_shows_the_region_id_and_the_short_fingerprint(page_html, chapter):
     digest = chapter.regions["hello.py#model"].digest
-    assert re.search(r'<span class="z2r-region-name">hello.py#model</span>'
-                     rf'<span class="z2r-fingerprint">sha256:{digest[:10]}…</span>', page_html)
+    assert re.search(
+        r'<span class="z2r-region-name">hello.py#model</span>'
+        rf'<span class="z2r-fingerprint">sha256:{digest[:10]}…</span>',
+        page_html,
+    )
 
 
 def test_the_lead_sentence_sits_in_its_panel(page_html):
-    assert '<p class="z2r-lead">One thing to look for: the seed flag flows everywhere.</p>' in page_html
+    assert (
+        '<p class="z2r-lead">One thing to look for: the seed flag flows everywhere.</p>'
+        in page_html
+    )
 
 
 def test_region_code_is_highlighted_and_escaped(page_html):
-    panel = page_html[page_html.index('id="region-hello-py-model"'):]
+    panel = page_html[page_html.index('id="region-hello-py-model"') :]
     assert '<div class="highlight-python notranslate">' in panel[:600]
     assert "&lt; 2 &amp;&amp; 3 &gt; 2" in panel
 
@@ -102,16 +125,20 @@ def test_wallclock_shows_measured_and_pending_tiers(page_html):
 
 
 def test_exercise_card_shows_kind_objective_commands_and_time(page_html):
-    card = page_html[page_html.index('class="z2r-exercise'):]
-    card = html.unescape(re.sub(r"<[^>]+>", "", card[:card.index("</div>\n</div>\n</div>") + 1]))
-    for expected in ("bug-hunt", "Objective: notice that the model was changed",
-                     "python curriculum/demo/exercises/ex1_replace_model.py --seed 0",
-                     "pytest curriculum/demo/exercises/checks.py -k ex1", "Learner time: 5 min"):
+    card = page_html[page_html.index('class="z2r-exercise') :]
+    card = html.unescape(re.sub(r"<[^>]+>", "", card[: card.index("</div>\n</div>\n</div>") + 1]))
+    for expected in (
+        "bug-hunt",
+        "Objective: notice that the model was changed",
+        "python curriculum/demo/exercises/ex1_replace_model.py --seed 0",
+        "pytest curriculum/demo/exercises/checks.py -k ex1",
+        "Learner time: 5 min",
+    ):
         assert expected in card
 
 
 def test_predict_reveal_is_a_details_after_the_options_with_the_answer_from_results(page_html):
-    box = page_html[page_html.index('class="z2r-predict'):]
+    box = page_html[page_html.index('class="z2r-predict') :]
     options, reveal = box.index("z2r-predict-options"), box.index("<details")
     assert options < reveal
     assert '<details class="z2r-predict-reveal" data-answer="B">' in box
@@ -134,17 +161,21 @@ def flip_in_panel(page: str, region_id: str) -> str:
         in_tag = (in_tag or ch == "<") and ch != ">"
         in_entity = (in_entity or ch == "&") and ch != ";"
         if not in_tag and not in_entity and ch.isalpha() and ch not in "<>;":
-            return page[:i] + ("b" if ch == "a" else "a") + page[i + 1:]
+            return page[:i] + ("b" if ch == "a" else "a") + page[i + 1 :]
     raise AssertionError("nothing to flip")
 
 
-@pytest.mark.parametrize("region_id", [r.id for r in parse_chapter(FIXTURE / "chapters" / "demo.md",
-                                                                     FIXTURE).regions.values()])
+@pytest.mark.parametrize(
+    "region_id",
+    [r.id for r in parse_chapter(FIXTURE / "chapters" / "demo.md", FIXTURE).regions.values()],
+)
 def test_one_character_flipped_in_the_built_html_is_caught(site, chapter, tmp_path, region_id):
     html_dir = tmp_path / "html"
     page = page_path(html_dir, chapter)
     page.parent.mkdir(parents=True)
-    page.write_text(flip_in_panel(page_path(site / "_build" / "html", chapter).read_text(), region_id))
+    page.write_text(
+        flip_in_panel(page_path(site / "_build" / "html", chapter).read_text(), region_id)
+    )
     failures, _ = check(site, html_dir)
     assert failures and all(region_id in f for f in failures)
     assert any("panel code hashes to" in f for f in failures)
@@ -155,9 +186,13 @@ def test_a_flipped_fingerprint_in_the_html_is_caught(site, chapter, tmp_path, pa
     page = page_path(html_dir, chapter)
     page.parent.mkdir(parents=True)
     digest = chapter.regions["hello.py#main"].digest[:10]
-    page.write_text(page_html.replace(f'fingerprint">sha256:{digest}', 'fingerprint">sha256:0000000000', 1))
+    page.write_text(
+        page_html.replace(f'fingerprint">sha256:{digest}', 'fingerprint">sha256:0000000000', 1)
+    )
     failures, _ = check(site, html_dir)
-    assert len(failures) == 1 and "hello.py#main" in failures[0] and "sha256:0000000000" in failures[0]
+    assert (
+        len(failures) == 1 and "hello.py#main" in failures[0] and "sha256:0000000000" in failures[0]
+    )
 
 
 def test_a_page_missing_a_region_or_its_colophon_is_caught(site, chapter, tmp_path, page_html):
@@ -167,19 +202,28 @@ def test_a_page_missing_a_region_or_its_colophon_is_caught(site, chapter, tmp_pa
     start = page_html.index('<div class="z2r-colophon')
     page.write_text(page_html[:start])
     failures, _ = check(site, html_dir)
-    assert len(failures) == len(chapter.regions) and all("colophon does not list" in f for f in failures)
+    assert len(failures) == len(chapter.regions) and all(
+        "colophon does not list" in f for f in failures
+    )
 
 
 def test_a_missing_result_key_fails_the_build_naming_its_line(tmp_path):
     root = make_site(tmp_path)
     chapter = root / "chapters" / "demo.md"
-    text = (chapter.read_text().replace("{result}`default/eval_episodes` episodes.", "{result}`default/no_such_key` episodes.")
-            .replace("final loss = final_loss:.4f", "final loss = no_such_row:.4f"))
+    text = (
+        chapter.read_text()
+        .replace(
+            "{result}`default/eval_episodes` episodes.", "{result}`default/no_such_key` episodes."
+        )
+        .replace("final loss = final_loss:.4f", "final loss = no_such_row:.4f")
+    )
     chapter.write_text(text)
     done = build(root)
     assert done.returncode != 0
     lines = text.splitlines()
-    role_line = next(i for i, text_line in enumerate(lines, 1) if "default/no_such_key" in text_line)
+    role_line = next(
+        i for i, text_line in enumerate(lines, 1) if "default/no_such_key" in text_line
+    )
     row_line = lines.index("final loss = no_such_row:.4f") + 1
     log = done.stdout + done.stderr
     assert f"demo.md:{role_line}: ERROR: missing result 'default/no_such_key'" in log
@@ -193,15 +237,18 @@ COLAB_PREFIX = "https://colab.research.google.com/"
 
 def colab_box(page: str) -> str:
     start = page.index('<div class="z2r-colab')
-    return page[start:page.index("</div>", start)]
+    return page[start : page.index("</div>", start)]
 
 
 def publish(root: Path, repo: str, branch: str = "main") -> None:
     config = root / "book" / "_config.yml"
     text = config.read_text()
     assert "zero2robot_published_repo: null" in text
-    config.write_text(text.replace("zero2robot_published_repo: null", f"zero2robot_published_repo: {repo}")
-                      .replace("zero2robot_published_branch: main", f"zero2robot_published_branch: {branch}"))
+    config.write_text(
+        text.replace(
+            "zero2robot_published_repo: null", f"zero2robot_published_repo: {repo}"
+        ).replace("zero2robot_published_branch: main", f"zero2robot_published_branch: {branch}")
+    )
 
 
 def test_unpublished_the_colab_button_says_soon_and_links_nowhere(page_html):
@@ -235,7 +282,10 @@ def test_published_a_chapter_whose_notebook_is_missing_fails_the_build(tmp_path)
     (root / "notebooks" / "ch0-demo.ipynb").unlink()
     done = build(root)
     assert done.returncode != 0
-    assert "notebooks/ch0-demo.ipynb does not exist; fix: python -m tools notebooks" in done.stdout + done.stderr
+    assert (
+        "notebooks/ch0-demo.ipynb does not exist; fix: python -m tools notebooks"
+        in done.stdout + done.stderr
+    )
 
 
 # --- the values the page shows from results/ are compared too --------------------------------------
@@ -256,21 +306,29 @@ def test_the_page_shows_every_result_value_the_chapter_references(page_html):
 
 
 @pytest.mark.parametrize("index", range(6))
-def test_any_result_value_edited_in_the_built_page_is_caught(site, chapter, tmp_path, page_html, index):
+def test_any_result_value_edited_in_the_built_page_is_caught(
+    site, chapter, tmp_path, page_html, index
+):
     match = list(VALUE_SPAN.finditer(page_html))[index]
-    edited = page_html[:match.start(1)] + "99%" + page_html[match.end(1):]
+    edited = page_html[: match.start(1)] + "99%" + page_html[match.end(1) :]
     failures = checked_with(site, chapter, tmp_path, edited)
     assert len(failures) == 1 and "shows '99%' but renders to" in failures[0], failures
 
 
 def test_a_result_value_removed_from_the_built_page_is_caught(site, chapter, tmp_path, page_html):
     failures = checked_with(site, chapter, tmp_path, VALUE_SPAN.sub("", page_html, count=1))
-    assert any("shows 5 value(s) from results/ but chapters/demo.md references 6" in f for f in failures), failures
+    assert any(
+        "shows 5 value(s) from results/ but chapters/demo.md references 6" in f for f in failures
+    ), failures
 
 
 def test_a_stale_mark_the_results_do_not_warrant_is_caught(site, chapter, tmp_path, page_html):
     match = VALUE_SPAN.search(page_html)
-    edited = page_html[:match.end()] + '<span class="z2r-stale"> (stale)</span>' + page_html[match.end():]
+    edited = (
+        page_html[: match.end()]
+        + '<span class="z2r-stale"> (stale)</span>'
+        + page_html[match.end() :]
+    )
     failures = checked_with(site, chapter, tmp_path, edited)
     assert len(failures) == 1 and "(marked stale) but renders to '60%' now" in failures[0], failures
 
@@ -282,7 +340,9 @@ def test_a_predict_answer_edited_in_the_built_page_is_caught(site, chapter, tmp_
     assert len(failures) == 1 and "predict answers shown ['Q']" in failures[0], failures
 
 
-def test_a_built_page_that_is_not_utf8_is_one_drift_line(site, chapter, tmp_path, page_html, capsys):
+def test_a_built_page_that_is_not_utf8_is_one_drift_line(
+    site, chapter, tmp_path, page_html, capsys
+):
     from tools.cli import main
 
     html_dir = tmp_path / "html"
@@ -291,7 +351,9 @@ def test_a_built_page_that_is_not_utf8_is_one_drift_line(site, chapter, tmp_path
     page.write_bytes(page_html.encode() + b"\n\xff\xfe\n")
     assert main(["--root", str(site), "check", "--html", str(html_dir)]) == 1
     err = capsys.readouterr().err
-    assert "Traceback" not in err and f"{page}:{page_html.count(chr(10)) + 2}: not UTF-8 text" in err, err
+    assert (
+        "Traceback" not in err and f"{page}:{page_html.count(chr(10)) + 2}: not UTF-8 text" in err
+    ), err
 
 
 def test_a_wallclock_time_edited_in_the_built_page_is_caught(site, chapter, tmp_path, page_html):

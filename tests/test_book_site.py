@@ -23,14 +23,20 @@ VENV_BIN = Path(sys.executable).parent
 
 
 def tools(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "tools", *args], cwd=REPO, capture_output=True, text=True, timeout=120)
+    return subprocess.run(
+        [sys.executable, "-m", "tools", *args],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
 
 
 def makefile_book_command(output: Path) -> list[str]:
     """The `make book` recipe's jupyter-book command, writing to OUTPUT instead of the checkout."""
     lines = (REPO / "Makefile").read_text().splitlines()
-    recipe = lines[lines.index(next(l for l in lines if l.startswith("book:"))) + 1:]
-    command = shlex.split(next(l for l in recipe if "jupyter-book build" in l))
+    recipe = lines[lines.index(next(entry for entry in lines if entry.startswith("book:"))) + 1 :]
+    command = shlex.split(next(entry for entry in recipe if "jupyter-book build" in entry))
     command[0] = command[0].replace("$(VENV)/bin", str(VENV_BIN))
     assert {"-W", "-n", "--keep-going"} <= set(command), "make book must treat warnings as errors"
     command[command.index("--path-output") + 1] = str(output)
@@ -39,7 +45,9 @@ def makefile_book_command(output: Path) -> list[str]:
 
 def git_status() -> set[str] | None:
     """Every path git reports as changed, untracked or ignored (None outside a git checkout)."""
-    done = subprocess.run(["git", "status", "--porcelain", "--ignored"], cwd=REPO, capture_output=True, text=True)
+    done = subprocess.run(
+        ["git", "status", "--porcelain", "--ignored"], cwd=REPO, capture_output=True, text=True
+    )
     return set(done.stdout.splitlines()) if done.returncode == 0 else None
 
 
@@ -50,8 +58,20 @@ def build(tmp_path_factory):
     # No bytecode from the build's imports of tools/ and book/_ext (a git-ignored cache anyway),
     # so that anything new in `git status --ignored` is something the build itself wrote.
     env = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}
-    done = subprocess.run(makefile_book_command(output), cwd=REPO, env=env, capture_output=True, text=True, timeout=300)
-    return {"done": done, "html": output / "_build" / "html", "before": before, "after": git_status()}
+    done = subprocess.run(
+        makefile_book_command(output),
+        cwd=REPO,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    return {
+        "done": done,
+        "html": output / "_build" / "html",
+        "before": before,
+        "after": git_status(),
+    }
 
 
 @pytest.fixture(scope="session")
@@ -87,12 +107,16 @@ def test_every_chapter_page_shows_every_region_of_its_tangled_files_with_its_fin
         assert page.is_file(), f"{chapter.rel} has no page in the build (is it in book/_toc.yml?)"
         panels, colophon = read_page(page.read_text(encoding="utf-8"))
         shown = {panel.region: panel for panel in panels}
-        expected = {region.id: region for name in chapter.files for region in chapter.file_plan(name)}
+        expected = {
+            region.id: region for name in chapter.files for region in chapter.file_plan(name)
+        }
         assert set(shown) == set(expected) == set(chapter.regions), chapter.rel
         for region_id, region in expected.items():
             assert fingerprint(shown[region_id].code) == region.digest, region_id
             assert shown[region_id].shown == short(region.digest), region_id
-        assert dict(colophon) == {r.id: short(r.digest) for r in chapter.regions.values()}, chapter.rel
+        assert dict(colophon) == {r.id: short(r.digest) for r in chapter.regions.values()}, (
+            chapter.rel
+        )
 
 
 def test_the_build_writes_nothing_into_the_checkout(build):

@@ -24,15 +24,37 @@ BC_PY = ROOT / "curriculum" / "phase1_imitation" / "ch1.1_bc" / "bc.py"
 RESULTS = ROOT / "results" / "ch1.1-bc"
 
 
-def check(name: str, exercise_dir: Path, outputs: Path | None = None) -> subprocess.CompletedProcess:
+def check(
+    name: str, exercise_dir: Path, outputs: Path | None = None
+) -> subprocess.CompletedProcess:
     """`pytest checks.py -k NAME` as a learner runs it, on EXERCISE_DIR's files."""
-    env = {**os.environ, "EXERCISE_DIR": str(exercise_dir),
-           "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
+    env = {
+        **os.environ,
+        "EXERCISE_DIR": str(exercise_dir),
+        "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]),
+    }
     if outputs is not None:
         env["EXERCISE_OUTPUTS"] = str(outputs)
-    return subprocess.run([sys.executable, "-m", "pytest", str(EXERCISES / "checks.py"), "-k", name,
-                           "-q", "-p", "no:cacheprovider", "-p", "no:randomly"],
-                          cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
+    return subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pytest",
+            str(EXERCISES / "checks.py"),
+            "-k",
+            name,
+            "-q",
+            "-p",
+            "no:cacheprovider",
+            "-p",
+            "no:randomly",
+        ],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
 
 
 def passes(result: subprocess.CompletedProcess) -> bool:
@@ -44,13 +66,23 @@ def failed_with(result: subprocess.CompletedProcess, words: str) -> bool:
 
 
 def smoke_run(script: Path, out: Path) -> None:
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
-    run = subprocess.run([sys.executable, str(script), "--smoke", "--seed", "0", "--out", str(out)],
-                         cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
+    env = {
+        **os.environ,
+        "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]),
+    }
+    run = subprocess.run(
+        [sys.executable, str(script), "--smoke", "--seed", "0", "--out", str(out)],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-2000:]
 
 
 # ---- ex1: the bug hunt ---------------------------------------------------------------------
+
 
 def test_ex1_check_passes_on_the_solution():
     result = check("ex1", SOLUTIONS)
@@ -66,7 +98,7 @@ def region(path: Path, region_id: str) -> list[str]:
     text = path.read_text()
     start = text.index(f"# %% {region_id} ")
     end = text.find("\n# %% ", start + 1)
-    return text[start:end if end > 0 else None].splitlines()[1:]
+    return text[start : end if end > 0 else None].splitlines()[1:]
 
 
 def test_ex1_is_bc_py_but_for_what_its_rollout_hands_the_policy():
@@ -83,6 +115,7 @@ def test_ex1_is_bc_py_but_for_what_its_rollout_hands_the_policy():
 
 # ---- ex2: the rollout loop -----------------------------------------------------------------
 
+
 def test_ex2_check_passes_on_the_solution():
     result = check("ex2", SOLUTIONS)
     assert passes(result), result.stdout[-3000:]
@@ -90,14 +123,17 @@ def test_ex2_check_passes_on_the_solution():
 
 def test_ex2_check_fails_on_the_blank_rollout():
     result = check("ex2", EXERCISES)
-    assert failed_with(result, "ex2: rollout() still raises NotImplementedError"), result.stdout[-3000:]
+    assert failed_with(result, "ex2: rollout() still raises NotImplementedError"), result.stdout[
+        -3000:
+    ]
 
 
 def test_ex2_check_fails_on_a_loop_that_drops_the_last_reward(tmp_path):
     # A classic off-by-one: stop adding rewards once done. The returns then differ.
     solution = (SOLUTIONS / "ex2_completion_rollout.py").read_text()
-    broken = solution.replace("        episode_return += reward\n",
-                              "        episode_return += 0.0 if done else reward\n")
+    broken = solution.replace(
+        "        episode_return += reward\n", "        episode_return += 0.0 if done else reward\n"
+    )
     assert broken != solution
     (tmp_path / "ex2_completion_rollout.py").write_text(broken)
     result = check("ex2", tmp_path)
@@ -106,8 +142,10 @@ def test_ex2_check_fails_on_a_loop_that_drops_the_last_reward(tmp_path):
 
 # ---- ex3 and ex4: predict, run, check ------------------------------------------------------
 
-INVESTIGATIONS = {"ex3": ("ex3_data_vs_epochs.py", "ch1.1-bc-ex3"),
-                  "ex4": ("ex4_shove_sweep.py", "ch1.1-bc-ex4")}
+INVESTIGATIONS = {
+    "ex3": ("ex3_data_vs_epochs.py", "ch1.1-bc-ex3"),
+    "ex4": ("ex4_shove_sweep.py", "ch1.1-bc-ex4"),
+}
 
 
 @pytest.fixture(scope="module")
@@ -134,13 +172,15 @@ def test_investigation_check_fails_while_the_prediction_is_blank(name, solution_
 @pytest.mark.parametrize("name", INVESTIGATIONS)
 def test_investigation_check_fails_without_a_run(name, tmp_path):
     result = check(name, SOLUTIONS, tmp_path)
-    assert failed_with(result, f"{name}: no {tmp_path / INVESTIGATIONS[name][1] / 'metrics.json'}"), \
-        result.stdout[-3000:]
+    assert failed_with(
+        result, f"{name}: no {tmp_path / INVESTIGATIONS[name][1] / 'metrics.json'}"
+    ), result.stdout[-3000:]
 
 
 @pytest.mark.parametrize("name", INVESTIGATIONS)
-def test_investigation_check_fails_when_outputs_disagree_with_what_the_run_printed(name, solution_runs,
-                                                                                  tmp_path):
+def test_investigation_check_fails_when_outputs_disagree_with_what_the_run_printed(
+    name, solution_runs, tmp_path
+):
     folder = INVESTIGATIONS[name][1]
     shutil.copytree(solution_runs / folder, tmp_path / folder)
     summary = tmp_path / folder / "summary.txt"
@@ -150,8 +190,9 @@ def test_investigation_check_fails_when_outputs_disagree_with_what_the_run_print
 
 
 @pytest.mark.parametrize("name", INVESTIGATIONS)
-def test_investigation_check_fails_when_the_run_was_made_before_the_prediction(name, solution_runs,
-                                                                              tmp_path):
+def test_investigation_check_fails_when_the_run_was_made_before_the_prediction(
+    name, solution_runs, tmp_path
+):
     folder = INVESTIGATIONS[name][1]
     shutil.copytree(solution_runs / folder, tmp_path / folder)
     metrics_file = tmp_path / folder / "metrics.json"
@@ -164,6 +205,7 @@ def test_investigation_check_fails_when_the_run_was_made_before_the_prediction(n
 
 # ---- the reference runs, against what the page says -----------------------------------------
 
+
 def reference(run: str) -> dict:
     path = RESULTS / run / "metrics.json"
     if not path.is_file():
@@ -173,7 +215,10 @@ def reference(run: str) -> dict:
 
 def shove_answer(metrics: dict) -> str:
     """The page's rule, written again from its prose (not imported from ex4)."""
-    low, high = metrics["policies"]["50"]["success_rate"], metrics["policies"]["200"]["success_rate"]
+    low, high = (
+        metrics["policies"]["50"]["success_rate"],
+        metrics["policies"]["200"]["success_rate"],
+    )
     tau = 0.10
     gaps = [h - lo for lo, h in zip(low, high, strict=True)]
     if max(abs(g) for g in gaps[1:]) < tau:
@@ -193,24 +238,38 @@ def test_ex4_reference_answer_follows_the_rule_the_page_states():
 
 def test_ex3_reference_answer_names_the_winner_and_the_losers_val_loss():
     arms = reference("ex3")["arms"]
-    winner = "data" if (arms["data"]["success_rate"], arms["data"]["mean_episode_return"]) >= (
-        arms["epochs"]["success_rate"], arms["epochs"]["mean_episode_return"]) else "epochs"
+    winner = (
+        "data"
+        if (arms["data"]["success_rate"], arms["data"]["mean_episode_return"])
+        >= (arms["epochs"]["success_rate"], arms["epochs"]["mean_episode_return"])
+        else "epochs"
+    )
     loser = "epochs" if winner == "data" else "data"
     higher = arms[loser]["final_val_loss"] > arms[winner]["final_val_loss"]
-    letter = {("data", True): "A", ("data", False): "B", ("epochs", True): "C", ("epochs", False): "D"}
+    letter = {
+        ("data", True): "A",
+        ("data", False): "B",
+        ("epochs", True): "C",
+        ("epochs", False): "D",
+    }
     assert reference("ex3")["answer"] == letter[(winner, higher)]
 
 
 def literal_prediction(path: Path):
     tree = ast.parse(path.read_text())
-    return next(ast.literal_eval(node.value) for node in tree.body
-                if isinstance(node, ast.Assign) and getattr(node.targets[0], "id", None) == "PREDICTION")
+    return next(
+        ast.literal_eval(node.value)
+        for node in tree.body
+        if isinstance(node, ast.Assign) and getattr(node.targets[0], "id", None) == "PREDICTION"
+    )
 
 
 def test_the_solutions_predict_what_the_reference_runs_measured():
     ex3, ex4 = reference("ex3"), reference("ex4")
     assert literal_prediction(SOLUTIONS / "ex3_data_vs_epochs.py") == {
-        "winner": ex3["winner"], "loser_val_loss": ex3["loser_val_loss"]}
+        "winner": ex3["winner"],
+        "loser_val_loss": ex3["loser_val_loss"],
+    }
     assert literal_prediction(SOLUTIONS / "ex4_shove_sweep.py") == ex4["answer"]
 
 
@@ -223,6 +282,7 @@ def test_the_reference_runs_are_the_exercises_as_shipped():
 
 
 # ---- what the page's reveals say about the reference runs ---------------------------------
+
 
 def test_ex3_reveal_ten_times_the_epochs_overfits_and_ten_times_the_data_wins():
     # "the lowest training loss of the three runs and the highest validation loss";
@@ -240,7 +300,10 @@ def test_ex4_reveal_the_gap_opens_with_the_shove_not_before_it():
     # "Unshoved, the two policies solve about as many held-out starts"; "at every shoved size
     # it solved at least as many starts as unshoved"; "the 50-demo policy's success fell".
     metrics = reference("ex4")
-    low, high = metrics["policies"]["50"]["success_rate"], metrics["policies"]["200"]["success_rate"]
+    low, high = (
+        metrics["policies"]["50"]["success_rate"],
+        metrics["policies"]["200"]["success_rate"],
+    )
     assert abs(high[0] - low[0]) < metrics["tau"]
     assert min(high[1:]) >= high[0]
     assert low[-1] < low[0]

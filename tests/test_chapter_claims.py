@@ -20,14 +20,18 @@ CHAPTER = parse_chapter(ROOT / "chapters/phase1_imitation/ch1.1_bc.md", ROOT)
 def declared_flags(run: str) -> dict[str, str]:
     """The run's flags as the chapter declares them (zero2robot.runs): {"seed": "0", ...}."""
     words = shlex.split(CHAPTER.runs[run].get("flags", ""))
-    return {flag.removeprefix("--"): value for flag, value in zip(words[::2], words[1::2], strict=True)}
+    return {
+        flag.removeprefix("--"): value for flag, value in zip(words[::2], words[1::2], strict=True)
+    }
 
 
 def assert_ran_as_declared(run: str) -> None:
     """Each flag the chapter gives the run is what its metrics.json says the run used."""
     m = metrics(run)
     for key, value in declared_flags(run).items():
-        assert str(m[key]) == value, f"{run}: --{key} {value} declared, but metrics.json says {m[key]!r}"
+        assert str(m[key]) == value, (
+            f"{run}: --{key} {value} declared, but metrics.json says {m[key]!r}"
+        )
 
 
 def metrics(run: str) -> dict:
@@ -77,10 +81,14 @@ def test_most_of_what_narrow_loses_is_far_starts():
 
 def test_the_break_it_runs_differ_only_in_normalize():
     full, narrow = declared_flags("break-full"), declared_flags("break-narrow")
-    assert {k: v for k, v in narrow.items() if k != "normalize"} == full and narrow["normalize"] == "narrow"
+    assert {k: v for k, v in narrow.items() if k != "normalize"} == full and narrow[
+        "normalize"
+    ] == "narrow"
     assert_ran_as_declared("break-full")
     assert_ran_as_declared("break-narrow")
-    assert metrics("break-full")["normalize"] == "full"  # bc.py's default, which break-full leaves alone
+    assert (
+        metrics("break-full")["normalize"] == "full"
+    )  # bc.py's default, which break-full leaves alone
 
 
 def test_the_expert_eval_run_plays_exactly_the_starts_bc_is_graded_on():

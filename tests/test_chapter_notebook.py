@@ -20,9 +20,16 @@ FLAGS = ["--smoke", "--no-rerun"]
 
 def with_flags(notebook, argv: list[str]):
     """The notebook with a cell setting ARGV right after its parameters cell (what papermill injects)."""
-    at = next(i for i, c in enumerate(notebook.cells) if "parameters" in c.metadata.get("tags", [])) + 1
-    notebook.cells.insert(at, nbformat.v4.new_code_cell(f"argv = {json.dumps(argv)}",
-                                                        metadata={"tags": ["injected-parameters"]}))
+    at = (
+        next(i for i, c in enumerate(notebook.cells) if "parameters" in c.metadata.get("tags", []))
+        + 1
+    )
+    notebook.cells.insert(
+        at,
+        nbformat.v4.new_code_cell(
+            f"argv = {json.dumps(argv)}", metadata={"tags": ["injected-parameters"]}
+        ),
+    )
     return notebook
 
 
@@ -35,7 +42,9 @@ def output_texts(notebook) -> list[str]:
             elif output.output_type == "error":
                 texts.append(f"{output.ename}: {output.evalue}")
             else:
-                texts += [str(v) for k, v in output.get("data", {}).items() if k.startswith("text/")]
+                texts += [
+                    str(v) for k, v in output.get("data", {}).items() if k.startswith("text/")
+                ]
     return texts
 
 
@@ -44,8 +53,12 @@ def executed(tmp_path_factory):
     out = tmp_path_factory.mktemp("notebook-run")
     notebook = with_flags(nbformat.read(NOTEBOOK, as_version=4), [*FLAGS, "--out", str(out)])
     started = time.monotonic()
-    NotebookClient(notebook, kernel_name="python3", timeout=600,
-                   resources={"metadata": {"path": str(NOTEBOOK.parent)}}).execute()  # raises on an error
+    NotebookClient(
+        notebook,
+        kernel_name="python3",
+        timeout=600,
+        resources={"metadata": {"path": str(NOTEBOOK.parent)}},
+    ).execute()  # raises on an error
     print(f"notebook ran in {time.monotonic() - started:.1f} s")
     return notebook, out
 
@@ -64,7 +77,14 @@ def test_the_notebooks_output_holds_no_warning(executed):
 
 def test_the_notebooks_metrics_are_byte_for_byte_the_scripts(executed, tmp_path):
     _, out = executed
-    done = subprocess.run([sys.executable, SCRIPT, *FLAGS, "--out", str(tmp_path / "script")],
-                          cwd=REPO, capture_output=True, text=True, timeout=600)
+    done = subprocess.run(
+        [sys.executable, SCRIPT, *FLAGS, "--out", str(tmp_path / "script")],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert done.returncode == 0, done.stderr[-2000:]
-    assert (out / "metrics.json").read_bytes() == (tmp_path / "script" / "metrics.json").read_bytes()
+    assert (out / "metrics.json").read_bytes() == (
+        tmp_path / "script" / "metrics.json"
+    ).read_bytes()

@@ -18,10 +18,12 @@ CHAPTERS = load_chapters(REPO)
 
 def long_lines(chapter) -> list[str]:
     """`chapter.md:LINE: FILE#NAME line is N columns` for each region line too wide."""
-    return [f"{chapter.rel}:{index + 1}: {region.id} line is {len(text)} columns"
-            for region in chapter.regions.values()
-            for index in range(region.body_start, region.body_end)
-            if len(text := chapter.lines[index].rstrip()) > PANEL_COLUMNS]
+    return [
+        f"{chapter.rel}:{index + 1}: {region.id} line is {len(text)} columns"
+        for region in chapter.regions.values()
+        for index in range(region.body_start, region.body_end)
+        if len(text := chapter.lines[index].rstrip()) > PANEL_COLUMNS
+    ]
 
 
 @pytest.mark.parametrize("chapter", CHAPTERS, ids=[c.rel for c in CHAPTERS])
@@ -38,5 +40,6 @@ def test_a_long_line_is_found_and_named():
         problems = long_lines(chapter)
     finally:
         chapter.lines[region.body_start] = kept
-    assert problems == [f"{chapter.rel}:{region.body_start + 1}: {region.id} line is "
-                        f"{PANEL_COLUMNS + 4} columns"]
+    assert problems == [
+        f"{chapter.rel}:{region.body_start + 1}: {region.id} line is {PANEL_COLUMNS + 4} columns"
+    ]

@@ -36,8 +36,14 @@ def files(tmp_path_factory):
     onnx_path = export_policy(policy, 10, 2, folder / "policy.onnx")
     torch.jit.script(policy).save(str(folder / "policy.ts.pt"))
     torch.jit.script(other).save(str(folder / "other.ts.pt"))
-    return {"policy": policy, "other": other, "onnx": onnx_path, "ts": folder / "policy.ts.pt",
-            "other_ts": folder / "other.ts.pt", "folder": folder}
+    return {
+        "policy": policy,
+        "other": other,
+        "onnx": onnx_path,
+        "ts": folder / "policy.ts.pt",
+        "other_ts": folder / "other.ts.pt",
+        "folder": folder,
+    }
 
 
 def run_cli(*args):
@@ -98,7 +104,9 @@ def test_cli_fails_on_a_mismatch(files):
 
 def test_cli_fails_on_a_missing_file(files):
     one_line_error(run_cli(files["folder"] / "nope.onnx", files["ts"]), "no such file", "nope.onnx")
-    one_line_error(run_cli(files["onnx"], files["folder"] / "nope.ts.pt"), "no such file", "nope.ts.pt")
+    one_line_error(
+        run_cli(files["onnx"], files["folder"] / "nope.ts.pt"), "no such file", "nope.ts.pt"
+    )
 
 
 def test_cli_fails_on_a_file_that_is_not_onnx(files):

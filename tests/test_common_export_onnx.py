@@ -35,7 +35,9 @@ def exported(tmp_path_factory):
 def test_returns_the_path_and_writes_one_self_contained_file(exported):
     _, path = exported
     assert path.is_file()
-    assert sorted(p.name for p in path.parent.iterdir()) == ["policy.onnx"]  # no .onnx.data, no temp
+    assert sorted(p.name for p in path.parent.iterdir()) == [
+        "policy.onnx"
+    ]  # no .onnx.data, no temp
     model = onnx.load(str(path), load_external_data=False)
     assert not any(onnx.external_data_helper.uses_external_data(t) for t in model.graph.initializer)
 
@@ -48,8 +50,14 @@ def test_has_the_contract_names_dtypes_and_shapes(exported):
     graph = onnx.load(str(exported[1])).graph
 
     def signature(values):
-        return [(v.name, v.type.tensor_type.elem_type,
-                 [d.dim_param or d.dim_value for d in v.type.tensor_type.shape.dim]) for v in values]
+        return [
+            (
+                v.name,
+                v.type.tensor_type.elem_type,
+                [d.dim_param or d.dim_value for d in v.type.tensor_type.shape.dim],
+            )
+            for v in values
+        ]
 
     [(in_name, in_type, (in_batch, in_width))] = signature(graph.input)
     [(out_name, out_type, (out_batch, out_width))] = signature(graph.output)

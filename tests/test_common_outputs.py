@@ -18,12 +18,15 @@ def test_a_new_or_empty_folder_or_one_of_ours_may_be_replaced(tmp_path):
     assert outputs.refusal(ours, "bc-run") is None
 
 
-@pytest.mark.parametrize("setup, expected", [
-    ("git", "a git repository (.git)"),
-    ("notes", "1 entries (notes.txt)"),
-    ("other kind", "not a bc-run this project wrote"),
-    ("forged marker", "not a bc-run this project wrote"),
-])
+@pytest.mark.parametrize(
+    "setup, expected",
+    [
+        ("git", "a git repository (.git)"),
+        ("notes", "1 entries (notes.txt)"),
+        ("other kind", "not a bc-run this project wrote"),
+        ("forged marker", "not a bc-run this project wrote"),
+    ],
+)
 def test_any_other_folder_is_refused_saying_what_is_there(tmp_path, setup, expected):
     folder = tmp_path / "victim"
     folder.mkdir()

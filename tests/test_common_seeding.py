@@ -11,8 +11,12 @@ from curriculum.common.seeding import set_seed
 
 def draws(seed):
     rng = set_seed(seed)
-    return (random.random(), float(np.random.rand()), torch.rand(3).tolist(),
-            rng.permutation(20).tolist())
+    return (
+        random.random(),
+        float(np.random.rand()),
+        torch.rand(3).tolist(),
+        rng.permutation(20).tolist(),
+    )
 
 
 def test_same_seed_gives_the_same_draws_from_every_source():

@@ -41,7 +41,9 @@ def test_the_region_holds_every_block_position_of_the_demos_and_touches_them(dem
     assert metrics["frames"] == len(xy) and metrics["episodes"] == 3
     assert all(_inside_or_on(polygon, x, y, tol=1e-6) for x, y in xy)
     corners = np.array(polygon)
-    assert all(np.abs(xy - c).max(axis=1).min() <= 1e-6 for c in corners), "a corner that is no demo position"
+    assert all(np.abs(xy - c).max(axis=1).min() <= 1e-6 for c in corners), (
+        "a corner that is no demo position"
+    )
 
 
 def test_no_dataset_is_one_line_naming_the_folder(tmp_path):

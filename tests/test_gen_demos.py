@@ -41,7 +41,9 @@ def leftovers(folder):
 @pytest.fixture(scope="module")
 def dataset_dir(tmp_path_factory):
     out = tmp_path_factory.mktemp("demos") / "pusht-demos"
-    gen_demos.main(["--episodes", str(EPISODES), "--seed", str(SEED), "--out", str(out), "--no-video"])
+    gen_demos.main(
+        ["--episodes", str(EPISODES), "--seed", str(SEED), "--out", str(out), "--no-video"]
+    )
     return out
 
 
@@ -50,9 +52,11 @@ def test_dataset_loads_with_lerobot_and_declares_features(dataset_dir):
     assert dataset.meta.fps == PushTEnv.CONTROL_HZ
     assert dataset.meta.info.codebase_version == "v3.0"
     assert dataset.meta.total_episodes == EPISODES
-    for key, width, names in (("observation.state", 2, PushTEnv.STATE_LAYOUT),
-                              ("observation.environment_state", 8, PushTEnv.ENV_STATE_LAYOUT),
-                              ("action", 2, PushTEnv.ACT_LAYOUT)):
+    for key, width, names in (
+        ("observation.state", 2, PushTEnv.STATE_LAYOUT),
+        ("observation.environment_state", 8, PushTEnv.ENV_STATE_LAYOUT),
+        ("action", 2, PushTEnv.ACT_LAYOUT),
+    ):
         assert columns[key].shape[1:] == (width,) and columns[key].dtype == np.float32, key
         assert dataset.meta.features[key]["names"] == list(names), key  # named in info.json
     assert "observation.image" not in dataset.meta.features
@@ -66,16 +70,22 @@ def test_frames_match_a_fresh_replay_of_the_same_seeds(dataset_dir):
         frames, success = gen_demos.rollout(env, expert, SEED + episode, video=False)
         assert success
         replayed = np.stack([env_obs for env_obs in replay_observations(SEED + episode)])
-        joined = np.concatenate([columns["observation.state"][rows],
-                                 columns["observation.environment_state"][rows]], axis=1)
+        joined = np.concatenate(
+            [columns["observation.state"][rows], columns["observation.environment_state"][rows]],
+            axis=1,
+        )
         np.testing.assert_array_equal(joined, replayed)  # the two features are the env's obs
-        np.testing.assert_array_equal(columns["action"][rows], np.stack([f["action"] for f in frames]))
+        np.testing.assert_array_equal(
+            columns["action"][rows], np.stack([f["action"] for f in frames])
+        )
         np.testing.assert_array_equal(columns["frame_index"][rows], np.arange(len(frames)))
 
 
 def test_same_seed_writes_identical_data(dataset_dir, tmp_path):
     again = tmp_path / "again"
-    gen_demos.main(["--episodes", str(EPISODES), "--seed", str(SEED), "--out", str(again), "--no-video"])
+    gen_demos.main(
+        ["--episodes", str(EPISODES), "--seed", str(SEED), "--out", str(again), "--no-video"]
+    )
     parquet = sorted(p.relative_to(dataset_dir) for p in (dataset_dir / "data").rglob("*.parquet"))
     assert parquet
     for relative in parquet:
@@ -83,8 +93,10 @@ def test_same_seed_writes_identical_data(dataset_dir, tmp_path):
 
 
 def snapshot(folder):
-    return {str(p.relative_to(folder)): p.read_bytes() if p.is_file() else None
-            for p in sorted(folder.rglob("*"))}
+    return {
+        str(p.relative_to(folder)): p.read_bytes() if p.is_file() else None
+        for p in sorted(folder.rglob("*"))
+    }
 
 
 def not_our_dataset(tmp_path, what):
@@ -106,14 +118,23 @@ def not_our_dataset(tmp_path, what):
     return folder
 
 
-@pytest.mark.parametrize("what", ["git repository", "notes", "a LeRobot dataset we did not write",
-                                  "another kind of our outputs"])
+@pytest.mark.parametrize(
+    "what",
+    [
+        "git repository",
+        "notes",
+        "a LeRobot dataset we did not write",
+        "another kind of our outputs",
+    ],
+)
 @pytest.mark.parametrize("force", [False, True])
 def test_force_never_replaces_a_folder_that_is_not_our_dataset(tmp_path, capsys, what, force):
     folder = not_our_dataset(tmp_path, what)
     before = snapshot(folder)
     with pytest.raises(SystemExit) as exit_info:
-        gen_demos.main(["--episodes", "1", "--out", str(folder), "--no-video"] + ["--force"] * force)
+        gen_demos.main(
+            ["--episodes", "1", "--out", str(folder), "--no-video"] + ["--force"] * force
+        )
     assert exit_info.value.code == 2
     [line] = capsys.readouterr().err.strip().splitlines()[-1:]
     assert f"{folder} holds" in line and "refusing to replace it" in line
@@ -147,8 +168,12 @@ def test_an_out_that_cannot_be_written_is_one_line(tmp_path, where):
     if where == "under a file":
         (tmp_path / "a-file").write_text("x")
         where = str(tmp_path / "a-file" / "demos")
-    result = subprocess.run([sys.executable, str(SCRIPT), "--episodes", "1", "--out", where, "--no-video"],
-                            cwd=REPO_ROOT, capture_output=True, text=True)
+    result = subprocess.run(
+        [sys.executable, str(SCRIPT), "--episodes", "1", "--out", where, "--no-video"],
+        cwd=REPO_ROOT,
+        capture_output=True,
+        text=True,
+    )
     assert result.returncode != 0 and "Traceback" not in result.stderr
     [line] = result.stderr.strip().splitlines()
     assert line.startswith("gen_demos: error: cannot write to --out") and where in line
@@ -166,8 +191,14 @@ def test_a_killed_runs_staging_folder_is_removed_by_the_next_run_and_no_other(tm
     assert not ours.exists() and (theirs / "notes.txt").is_file()
 
 
-@pytest.mark.parametrize("bad_flags", [["--episodes", "0"], ["--episodes", "2", "--seed", "-1"],
-                                       ["--episodes", "2", "--seed", str(2**63)]])
+@pytest.mark.parametrize(
+    "bad_flags",
+    [
+        ["--episodes", "0"],
+        ["--episodes", "2", "--seed", "-1"],
+        ["--episodes", "2", "--seed", str(2**63)],
+    ],
+)
 def test_bad_flags_exit_with_a_usage_error(tmp_path, bad_flags):
     with pytest.raises(SystemExit) as exit_info:
         gen_demos.main(bad_flags + ["--out", str(tmp_path / "x"), "--no-video"])
@@ -178,8 +209,13 @@ def test_bad_flags_exit_with_a_usage_error(tmp_path, bad_flags):
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
 def test_interrupted_run_leaves_no_dataset_and_no_staging_folder(tmp_path, signum):
     out = tmp_path / "demos"
-    process = subprocess.Popen([sys.executable, str(SCRIPT), "--episodes", "100000", "--out", str(out), "--no-video"],
-                               cwd=REPO_ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    process = subprocess.Popen(
+        [sys.executable, str(SCRIPT), "--episodes", "100000", "--out", str(out), "--no-video"],
+        cwd=REPO_ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     # Wait until the run is really writing episodes into its staging folder, then interrupt it.
     deadline = time.monotonic() + 120
     while not list(tmp_path.glob(".demos.partial-*/dataset/meta/info.json")):

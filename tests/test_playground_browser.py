@@ -35,8 +35,13 @@ def report(site_url):
     if shutil.which("chromium") is None:
         pytest.fail("chromium is not installed; run: apt-get install -y chromium (make test does)")
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
-    run = subprocess.run([node, str(ROOT / "web" / "test" / "browser.mjs"), f"{site_url}/{PAGE}", str(ARTIFACTS)],
-                         cwd=ROOT, capture_output=True, text=True, timeout=240)
+    run = subprocess.run(
+        [node, str(ROOT / "web" / "test" / "browser.mjs"), f"{site_url}/{PAGE}", str(ARTIFACTS)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=240,
+    )
     assert run.returncode == 0, run.stderr[-3000:]
     data = json.loads(run.stdout)
     (ARTIFACTS / "playground-browser.json").write_text(json.dumps(data, indent=1) + "\n")
@@ -48,16 +53,29 @@ def test_the_site_serves_the_very_model_file_python_loads(site):
 
 
 def test_the_site_serves_the_policy_the_chapter_run_kept(site, playground_policy):
-    assert (site / "_static" / "playground" / "ch1.1-bc" / "policy.onnx").read_bytes() == playground_policy.read_bytes()
+    assert (
+        site / "_static" / "playground" / "ch1.1-bc" / "policy.onnx"
+    ).read_bytes() == playground_policy.read_bytes()
 
 
 def test_a_missing_policy_fails_the_build_with_one_line_naming_it(tmp_path):
     missing = tmp_path / "no-such-policy.onnx"
-    done = subprocess.run(makefile_book_command(ROOT, tmp_path / "out"), cwd=ROOT, capture_output=True, text=True,
-                          timeout=300, env={**os.environ, "ZERO2ROBOT_PLAYGROUND_POLICY": str(missing),
-                                            "PYTHONDONTWRITEBYTECODE": "1"})
+    done = subprocess.run(
+        makefile_book_command(ROOT, tmp_path / "out"),
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env={
+            **os.environ,
+            "ZERO2ROBOT_PLAYGROUND_POLICY": str(missing),
+            "PYTHONDONTWRITEBYTECODE": "1",
+        },
+    )
     lines = [line for line in (done.stdout + done.stderr).splitlines() if "playground:" in line]
-    assert done.returncode != 0 and len(lines) == 1 and f"{missing} does not exist" in lines[0], lines
+    assert done.returncode != 0 and len(lines) == 1 and f"{missing} does not exist" in lines[0], (
+        lines
+    )
     assert "Traceback" not in done.stdout + done.stderr
 
 
@@ -93,7 +111,9 @@ def test_a_scripted_drag_moves_the_block_with_the_pointer(report):
     drag = report["drag"]
     dx, dy = (drag["after"][i] - drag["before"][i] for i in (0, 1))
     expected = [p * drag["metresPerPixel"] for p in drag["pixels"]]
-    assert math.isclose(dx, expected[0], abs_tol=0.004) and math.isclose(dy, -expected[1], abs_tol=0.004), drag
+    assert math.isclose(dx, expected[0], abs_tol=0.004) and math.isclose(
+        dy, -expected[1], abs_tol=0.004
+    ), drag
 
 
 def test_the_arrow_keys_and_q_move_and_turn_the_block_without_scrolling_the_page(report):
@@ -125,7 +145,9 @@ def test_the_chapter_page_does_not_scroll_sideways_on_a_390_px_phone(report):
 def test_every_code_panel_line_is_visible_without_scrolling_at_1280_px(report):
     panels = report["panels1280"]
     assert panels, "no code panels found on the page"
-    overflowing = [p for p in panels if p["scrollWidth"] > p["clientWidth"] or p["right"] > p["viewport"]]
+    overflowing = [
+        p for p in panels if p["scrollWidth"] > p["clientWidth"] or p["right"] > p["viewport"]
+    ]
     assert overflowing == [], overflowing
 
 
@@ -135,7 +157,11 @@ def test_no_code_panel_line_wraps_at_1280_px(report):
 
 
 def test_code_panels_wrap_rather_than_scroll_on_a_390_px_phone(report):
-    overflowing = [p for p in report["panels390"] if p["scrollWidth"] > p["clientWidth"] or p["right"] > p["viewport"]]
+    overflowing = [
+        p
+        for p in report["panels390"]
+        if p["scrollWidth"] > p["clientWidth"] or p["right"] > p["viewport"]
+    ]
     assert overflowing == [], overflowing
 
 

@@ -36,6 +36,7 @@ FREE_RUNS = 10
 
 def _env_config():
     import sys
+
     sys.path.insert(0, str(ROOT / "book" / "_ext"))
     from playground import env_config  # the very config the book build writes for the page
 
@@ -81,7 +82,9 @@ def _python_step(env, state, action):
 def parity(playground_policy, tmp_path_factory):
     node = shutil.which("node")
     if node is None:
-        pytest.fail("node is not installed; the playground's parity test needs Node 20 (apt-get install -y nodejs)")
+        pytest.fail(
+            "node is not installed; the playground's parity test needs Node 20 (apt-get install -y nodejs)"
+        )
     if not (ROOT / "web" / "node_modules" / "@mujoco" / "mujoco").is_dir():
         pytest.fail("web/node_modules is missing; run `cd web && npm ci` (make test does)")
     env = PushTEnv()
@@ -95,9 +98,13 @@ def parity(playground_policy, tmp_path_factory):
         expected.append(after)
         contacts.append(contact)
     rng = np.random.default_rng(0)
-    far = rng.uniform(-1.0, 1.0, size=(100, PushTEnv.OBS_DIM)).astype(np.float32)  # well outside the demos
+    far = rng.uniform(-1.0, 1.0, size=(100, PushTEnv.OBS_DIM)).astype(
+        np.float32
+    )  # well outside the demos
     obs_inputs = np.concatenate([np.array(obs_py[:900]), far])
-    session = onnxruntime.InferenceSession(str(playground_policy), providers=["CPUExecutionProvider"])
+    session = onnxruntime.InferenceSession(
+        str(playground_policy), providers=["CPUExecutionProvider"]
+    )
     actions_py = session.run(["action"], {"obs": obs_inputs})[0]
 
     # Free running: each of FREE_RUNS expert episodes replayed open loop from its start, in both engines.
@@ -120,23 +127,41 @@ def parity(playground_policy, tmp_path_factory):
         reset_py.append(_get_state(env))
 
     work = tmp_path_factory.mktemp("parity")
-    payload = {"xml": str(XML_PATH), "env": _env_config(), "policy": str(playground_policy), "cases": cases,
-               "obs_inputs": obs_inputs.tolist(), "free_runs": free_runs,
-               "resets": resets}
+    payload = {
+        "xml": str(XML_PATH),
+        "env": _env_config(),
+        "policy": str(playground_policy),
+        "cases": cases,
+        "obs_inputs": obs_inputs.tolist(),
+        "free_runs": free_runs,
+        "resets": resets,
+    }
     (work / "in.json").write_text(json.dumps(payload))
-    done = subprocess.run([node, str(ROOT / "web" / "test" / "parity.mjs"), str(work / "in.json"),
-                           str(work / "out.json")], capture_output=True, text=True, timeout=300)
+    done = subprocess.run(
+        [
+            node,
+            str(ROOT / "web" / "test" / "parity.mjs"),
+            str(work / "in.json"),
+            str(work / "out.json"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert done.returncode == 0, done.stderr[-2000:]
     js = json.loads((work / "out.json").read_text())
 
     # The state vector: time, qpos, qvel, (act: none), warm-start accelerations, ctrl, applied forces.
     nq, nv = env.model.nq, env.model.nv
     diff = np.abs(np.array(js["after"]) - np.array(expected))
-    full_err, step_err = diff.max(axis=1), diff[:, 1:1 + nq].max(axis=1)  # step_err: positions (qpos)
-    vel_err = diff[:, 1 + nq:1 + nq + nv].max(axis=1)
+    full_err, step_err = (
+        diff.max(axis=1),
+        diff[:, 1 : 1 + nq].max(axis=1),
+    )  # step_err: positions (qpos)
+    vel_err = diff[:, 1 + nq : 1 + nq + nv].max(axis=1)
     free_within = []  # per episode: control steps before the positions first differ by more than 1e-6
     for js_run, py_run in zip(js["free_runs"], free_py, strict=True):
-        err = np.abs(np.array(js_run) - np.array(py_run))[:, 1:1 + nq].max(axis=1)
+        err = np.abs(np.array(js_run) - np.array(py_run))[:, 1 : 1 + nq].max(axis=1)
         beyond = np.flatnonzero(err > LOOSE)
         free_within.append(int(beyond[0]) if len(beyond) else len(err))
     figures = {
@@ -161,8 +186,15 @@ def parity(playground_policy, tmp_path_factory):
     figures["reset_worst"] = float(np.abs(np.array(js["resets"]) - np.array(reset_py)).max())
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
     (ARTIFACTS / "playground-parity.json").write_text(json.dumps(figures, indent=2) + "\n")
-    return {"figures": figures, "step_err": step_err, "full_err": full_err, "contacts": np.array(contacts), "js": js,
-            "obs_py": obs_py, "info_py": info_py}
+    return {
+        "figures": figures,
+        "step_err": step_err,
+        "full_err": full_err,
+        "contacts": np.array(contacts),
+        "js": js,
+        "obs_py": obs_py,
+        "info_py": info_py,
+    }
 
 
 def _expert_cases_for_seed(seed):
@@ -194,7 +226,9 @@ def test_few_control_steps_end_more_than_1e_6_from_python_positions(parity):
 
 def test_every_contact_free_control_step_is_bit_identical_in_the_whole_state(parity):
     differing = parity["full_err"] > 0
-    assert not (differing & ~parity["contacts"]).any(), "a contact-free control step differs from Python"
+    assert not (differing & ~parity["contacts"]).any(), (
+        "a contact-free control step differs from Python"
+    )
 
 
 def test_a_reset_to_the_start_python_drew_gives_python_s_state_bit_for_bit(parity):
@@ -212,7 +246,9 @@ def test_pos_err_yaw_err_and_coverage_match_python_on_every_state(parity):
 
 
 def test_success_matches_python_on_every_state(parity):
-    assert [js["success"] for js in parity["js"]["info"]] == [py["success"] for py in parity["info_py"]]
+    assert [js["success"] for js in parity["js"]["info"]] == [
+        py["success"] for py in parity["info_py"]
+    ]
 
 
 def test_the_policy_in_onnxruntime_web_matches_python_onnxruntime(parity):
@@ -220,8 +256,19 @@ def test_the_policy_in_onnxruntime_web_matches_python_onnxruntime(parity):
 
 
 def test_an_observation_layout_the_javascript_does_not_know_is_refused():
-    script = ("import('./web/src/obs.js').then(m => { try { m.compileLayout(['pusher_x', 'pusher_z']); "
-              "process.exit(3) } catch (e) { console.log(e.message) } })")
-    done = subprocess.run(["node", "-e", script], cwd=ROOT, capture_output=True, text=True, timeout=60,
-                          env={**os.environ})
-    assert done.returncode == 0 and 'unknown slot "pusher_z"' in done.stdout, (done.stdout, done.stderr)
+    script = (
+        "import('./web/src/obs.js').then(m => { try { m.compileLayout(['pusher_x', 'pusher_z']); "
+        "process.exit(3) } catch (e) { console.log(e.message) } })"
+    )
+    done = subprocess.run(
+        ["node", "-e", script],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env={**os.environ},
+    )
+    assert done.returncode == 0 and 'unknown slot "pusher_z"' in done.stdout, (
+        done.stdout,
+        done.stderr,
+    )

@@ -73,8 +73,15 @@ print(digest.hexdigest())
 
 
 def test_same_seed_and_actions_give_bitwise_identical_trajectories_across_processes():
-    digests = [subprocess.run([sys.executable, "-c", ROLLOUT_SCRIPT, str(REPO_ROOT)], capture_output=True,
-                              text=True, check=True).stdout.strip() for _ in range(2)]
+    digests = [
+        subprocess.run(
+            [sys.executable, "-c", ROLLOUT_SCRIPT, str(REPO_ROOT)],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.strip()
+        for _ in range(2)
+    ]
     assert len(digests[0]) == 64 and digests[0] == digests[1]
 
 
@@ -115,7 +122,9 @@ def test_start_poses_cover_the_table_never_overlap_and_are_never_solved():
     for seed in range(300):
         env.reset(seed=seed)
         block, pusher = env.block_pose(), env.pusher_xy()
-        assert distance_to_t(pusher, block) > PUSHER_RADIUS, f"seed {seed}: pusher starts inside the block"
+        assert distance_to_t(pusher, block) > PUSHER_RADIUS, (
+            f"seed {seed}: pusher starts inside the block"
+        )
         _, _, done, info = env.step(np.zeros(2))
         assert not info["success"], f"seed {seed}: start already solved"
         blocks.append(block)
@@ -133,7 +142,9 @@ def test_coverage_is_exact_for_a_shifted_t():
     assert coverage((0.0, 0.0, 0.0)) == pytest.approx(1.0)
     assert coverage((0.5, 0.0, 0.3)) == 0.0
     shift = 0.01  # sliding the T sideways by d uncovers a strip d wide of the bar (0.05 high) and of the stem (0.15)
-    assert coverage((shift, 0.0, 0.0)) == pytest.approx(1.0 - shift * (0.05 + 0.15) / T_AREA, abs=1e-9)
+    assert coverage((shift, 0.0, 0.0)) == pytest.approx(
+        1.0 - shift * (0.05 + 0.15) / T_AREA, abs=1e-9
+    )
 
 
 def test_coverage_agrees_with_a_fine_raster():
@@ -143,7 +154,9 @@ def test_coverage_agrees_with_a_fine_raster():
     grid = np.stack(np.meshgrid(xs, xs), axis=-1).reshape(-1, 2)
 
     def inside_t(pose):
-        return np.any([PolygonPath(rect).contains_points(grid) for rect in t_corners(*pose)], axis=0)
+        return np.any(
+            [PolygonPath(rect).contains_points(grid) for rect in t_corners(*pose)], axis=0
+        )
 
     target_cells = inside_t((0.0, 0.0, 0.0))
     for pose in [(0.03, -0.02, 0.4), (-0.05, 0.01, 2.0), (0.0, 0.04, -1.0)]:
@@ -153,7 +166,12 @@ def test_coverage_agrees_with_a_fine_raster():
 
 def test_success_needs_both_position_and_yaw_within_tolerance():
     env = PushTEnv()
-    cases = {(0.015, 0.0, 0.15): True, (0.025, 0.0, 0.0): False, (0.0, 0.0, 0.25): False, (0.0, 0.015, -0.15): True}
+    cases = {
+        (0.015, 0.0, 0.15): True,
+        (0.025, 0.0, 0.0): False,
+        (0.0, 0.0, 0.25): False,
+        (0.0, 0.015, -0.15): True,
+    }
     for pose, should_succeed in cases.items():
         env.reset(seed=0)  # a solved case ends its episode
         put(env, pose)
@@ -176,7 +194,11 @@ def test_episode_ends_after_max_steps():
 def test_gymnasium_registration_declares_spaces():
     env = gymnasium.make("zero2robot/PushT-v0")
     assert env.observation_space.shape == (10,) and env.observation_space.dtype == np.float32
-    assert env.action_space.shape == (2,) and env.action_space.low.min() == -1 and env.action_space.high.max() == 1
+    assert (
+        env.action_space.shape == (2,)
+        and env.action_space.low.min() == -1
+        and env.action_space.high.max() == 1
+    )
     obs, info = env.reset(seed=4)
     np.testing.assert_array_equal(obs, PushTEnv().reset(seed=4))
     obs, reward, terminated, truncated, info = env.step(np.zeros(2, dtype=np.float32))
@@ -197,7 +219,9 @@ def test_render_draws_a_top_down_rgb_frame():
     assert frame.shape == (64, 64, 3) and frame.dtype == np.uint8
     before = hashlib.sha256(frame.tobytes()).hexdigest()
     put(env, (0.15, -0.15, 1.0), pusher_xy=(-0.2, 0.2))
-    assert hashlib.sha256(env.render().tobytes()).hexdigest() != before  # the picture follows the state
+    assert (
+        hashlib.sha256(env.render().tobytes()).hexdigest() != before
+    )  # the picture follows the state
     env.close()
 
 
@@ -213,7 +237,9 @@ def test_a_solved_first_draw_is_redrawn():
     solved_first = []
     for seed in range(20_000):
         rng = np.random.default_rng(seed)
-        bx, by = rng.uniform(-PushTEnv.BLOCK_START_HALF_RANGE, PushTEnv.BLOCK_START_HALF_RANGE, size=2)
+        bx, by = rng.uniform(
+            -PushTEnv.BLOCK_START_HALF_RANGE, PushTEnv.BLOCK_START_HALF_RANGE, size=2
+        )
         yaw = rng.uniform(-np.pi, np.pi)
         if np.hypot(bx, by) < PushTEnv.POS_TOL and abs(yaw) < PushTEnv.YAW_TOL:
             solved_first.append((seed, bx, by))
@@ -299,8 +325,9 @@ print("OpenGL" in sys.modules, loaded)
 def test_importing_and_stepping_the_env_loads_no_gl_library(repo_root):
     env = {**os.environ, "PYTHONPATH": str(repo_root)}
     env.pop("MUJOCO_GL", None)  # as a learner's shell has it
-    out = subprocess.run([sys.executable, "-c", NO_GL_SCRIPT], env=env, capture_output=True,
-                         text=True, check=True)
+    out = subprocess.run(
+        [sys.executable, "-c", NO_GL_SCRIPT], env=env, capture_output=True, text=True, check=True
+    )
     assert out.stdout.split("\n")[-2] == "False []"
 
 
@@ -316,18 +343,38 @@ exec "$@"
 @pytest.mark.skipif(shutil.which("unshare") is None, reason="needs unshare(1) to hide libOSMesa")
 def test_render_without_a_gl_library_fails_with_one_line_naming_the_package(repo_root):
     # A private mount namespace where libOSMesa cannot load: a real machine without it.
-    probe = subprocess.run(["unshare", "-m", "--propagation", "private", "true"], capture_output=True)
+    probe = subprocess.run(
+        ["unshare", "-m", "--propagation", "private", "true"], capture_output=True
+    )
     if probe.returncode != 0:
         pytest.skip("unshare -m is not permitted here")
-    script = ("from curriculum.common.envs.pusht import PushTEnv\n"
-              "env = PushTEnv(); env.reset(seed=0); env.step([0, 0])\n"
-              "try:\n    env.render()\nexcept Exception as error:\n"
-              "    print(type(error).__name__, error)\n")
+    script = (
+        "from curriculum.common.envs.pusht import PushTEnv\n"
+        "env = PushTEnv(); env.reset(seed=0); env.step([0, 0])\n"
+        "try:\n    env.render()\nexcept Exception as error:\n"
+        "    print(type(error).__name__, error)\n"
+    )
     env = {**os.environ, "PYTHONPATH": str(repo_root)}
     env.pop("MUJOCO_GL", None)
-    out = subprocess.run(["unshare", "-m", "--propagation", "private", "sh", "-c", HIDE_OSMESA,
-                          "sh", sys.executable, "-c", script], env=env, capture_output=True,
-                         text=True, timeout=120)
+    out = subprocess.run(
+        [
+            "unshare",
+            "-m",
+            "--propagation",
+            "private",
+            "sh",
+            "-c",
+            HIDE_OSMESA,
+            "sh",
+            sys.executable,
+            "-c",
+            script,
+        ],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     lines = out.stdout.strip().splitlines()
     assert out.returncode == 0 and len(lines) == 1, out.stdout + out.stderr
     assert lines[0].startswith("NoGLError cannot render") and "libosmesa6" in lines[0]

@@ -25,7 +25,9 @@ def test_expert_solves_fixed_seed(seed):
     env, expert = PushTEnv(), ScriptedExpert()
     expert.reset()
     info, steps = run_episode(env, expert.act, seed)
-    assert info["success"], f"seed {seed}: pos_err {info['pos_err']:.3f} m, yaw_err {info['yaw_err']:.2f} rad"
+    assert info["success"], (
+        f"seed {seed}: pos_err {info['pos_err']:.3f} m, yaw_err {info['yaw_err']:.2f} rad"
+    )
     assert steps < PushTEnv.MAX_STEPS
 
 
@@ -74,11 +76,19 @@ def test_evaluate_expert_writes_per_episode_metrics_and_no_provenance_of_its_own
 
     evaluate_expert.main(["--seeds", "100000:100003", "--out", str(tmp_path)])
     metrics = json.loads((tmp_path / "metrics.json").read_text())
-    assert metrics["eval_episodes"] == 3 and metrics["successes"] == 3 and metrics["success_rate"] == 1.0
+    assert (
+        metrics["eval_episodes"] == 3
+        and metrics["successes"] == 3
+        and metrics["success_rate"] == 1.0
+    )
     assert metrics["pos_tol_m"] == PushTEnv.POS_TOL and metrics["yaw_tol_rad"] == PushTEnv.YAW_TOL
     assert [e["seed"] for e in metrics["episodes"]] == [100000, 100001, 100002]
-    assert {"seed", "success", "final_pos_err", "final_coverage", "steps"} == set(metrics["episodes"][0])
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["metrics.json"]  # `tools results` writes provenance
+    assert {"seed", "success", "final_pos_err", "final_coverage", "steps"} == set(
+        metrics["episodes"][0]
+    )
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "metrics.json"
+    ]  # `tools results` writes provenance
 
 
 def test_evaluate_expert_rejects_a_bad_seed_range(tmp_path):

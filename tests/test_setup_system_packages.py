@@ -21,7 +21,9 @@ def run(*packages, env=None, user=None):
     command = ["bash", str(SCRIPT), *packages]
     if user is not None:  # drop root for real: no sudo rights, no apt
         command = ["setpriv", f"--reuid={user}", f"--regid={user}", "--clear-groups", *command]
-    return subprocess.run(command, capture_output=True, text=True, env={**os.environ, **(env or {})})
+    return subprocess.run(
+        command, capture_output=True, text=True, env={**os.environ, **(env or {})}
+    )
 
 
 def fake_apt_get(tmp_path: Path, exit_code: int = 0) -> Path:
@@ -59,7 +61,9 @@ def test_an_install_that_fails_is_one_line_and_exit_2(tmp_path):
     )
     # it retried once after refreshing the package lists, as a fresh machine needs
     assert (tmp_path / "apt-get.log").read_text().splitlines() == [
-        f"install -y -qq {MISSING}", "update -qq"]
+        f"install -y -qq {MISSING}",
+        "update -qq",
+    ]
 
 
 @needs_root
@@ -77,6 +81,7 @@ def test_without_root_or_sudo_it_prints_the_command_and_exits_2_before_anything_
 
 def test_book_and_test_run_the_system_step_first():
     for target in ("book", "test"):
-        plan = subprocess.run(["make", "-n", "-B", target], cwd=REPO, capture_output=True,
-                              text=True, check=True).stdout.splitlines()
+        plan = subprocess.run(
+            ["make", "-n", "-B", target], cwd=REPO, capture_output=True, text=True, check=True
+        ).stdout.splitlines()
         assert "system-packages.sh" in plan[0], (target, plan[:3])

@@ -4,7 +4,6 @@ import importlib
 import importlib.metadata
 import re
 import tomllib
-
 from pathlib import Path
 
 import pytest
@@ -39,7 +38,10 @@ def test_pinned_package_imports(dist, version):
 
 
 def test_every_lock_line_is_an_exact_pin():
-    lines = [l for l in (REPO_ROOT / "requirements.lock").read_text().splitlines()
-             if l.strip() and not l.startswith("#")]
-    loose = [l for l in lines if "==" not in l]
+    lines = [
+        entry
+        for entry in (REPO_ROOT / "requirements.lock").read_text().splitlines()
+        if entry.strip() and not entry.startswith("#")
+    ]
+    loose = [entry for entry in lines if "==" not in entry]
     assert lines and not loose, f"unpinned lines in requirements.lock: {loose}"

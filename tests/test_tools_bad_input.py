@@ -21,15 +21,53 @@ REAL = "chapters/phase1_imitation/ch1.1_bc.md"
 CHAPTERS = {"real": (REPO, REAL), "fixture": (FIXTURE, "chapters/demo.md")}
 
 # Pieces a slip of the keyboard (or a bad merge) leaves in a chapter.
-FRAGMENTS = ["```", "````", ":::", "::::{predict}", "```{code-cell} python", ":region: hello.py#x",
-             ":region: bc.py#setup", ":region: nope.py#x", ":lead: a: b", "---", "+++", "{result}`default/no_key`",
-             "{result}`x`", "\x0c", "\u2028", "\r", "\t", "\x00", "  files: 3", "  slug: ../x", "  runs: {a: 1}",
-             "    zz.py: {path: ., from: [1]}", "kernelspec: 3", "zero2robot: 5", ":::{results-table}",
-             ":runs: default nope", "```{colophon}", "```{colab}", ":answer: Z", "- an option", ":::{wallclock}",
-             ":::{exercise-card}", ":kind: x", "```{note}", "{math}`", "(label)=", "% comment", "# %% a#b"]
+FRAGMENTS = [
+    "```",
+    "````",
+    ":::",
+    "::::{predict}",
+    "```{code-cell} python",
+    ":region: hello.py#x",
+    ":region: bc.py#setup",
+    ":region: nope.py#x",
+    ":lead: a: b",
+    "---",
+    "+++",
+    "{result}`default/no_key`",
+    "{result}`x`",
+    "\x0c",
+    "\u2028",
+    "\r",
+    "\t",
+    "\x00",
+    "  files: 3",
+    "  slug: ../x",
+    "  runs: {a: 1}",
+    "    zz.py: {path: ., from: [1]}",
+    "kernelspec: 3",
+    "zero2robot: 5",
+    ":::{results-table}",
+    ":runs: default nope",
+    "```{colophon}",
+    "```{colab}",
+    ":answer: Z",
+    "- an option",
+    ":::{wallclock}",
+    ":::{exercise-card}",
+    ":kind: x",
+    "```{note}",
+    "{math}`",
+    "(label)=",
+    "% comment",
+    "# %% a#b",
+]
 
-operation = st.tuples(st.sampled_from(["delete", "insert", "duplicate", "splice", "swap"]),
-                      st.floats(0, 1, exclude_max=True), st.floats(0, 1, exclude_max=True), st.sampled_from(FRAGMENTS))
+operation = st.tuples(
+    st.sampled_from(["delete", "insert", "duplicate", "splice", "swap"]),
+    st.floats(0, 1, exclude_max=True),
+    st.floats(0, 1, exclude_max=True),
+    st.sampled_from(FRAGMENTS),
+)
 
 
 def mutate(text: str, operations) -> str:
@@ -59,8 +97,13 @@ def run_every_reader(root: Path, rel: str, text: str) -> None:
 
 
 @pytest.mark.parametrize("which", CHAPTERS)
-@settings(max_examples=120, deadline=None, derandomize=True, database=None,
-          suppress_health_check=[HealthCheck.too_slow])
+@settings(
+    max_examples=120,
+    deadline=None,
+    derandomize=True,
+    database=None,
+    suppress_health_check=[HealthCheck.too_slow],
+)
 @given(operations=st.lists(operation, min_size=1, max_size=3))
 def test_any_damage_to_a_chapter_is_a_file_line_error_or_nothing(which, operations):
     root, rel = CHAPTERS[which]
@@ -72,6 +115,7 @@ def test_any_damage_to_a_chapter_is_a_file_line_error_or_nothing(which, operatio
 
 
 # --- the command line, on the real chapter's path ------------------------------------------------
+
 
 @pytest.fixture
 def repo(repo) -> Path:
@@ -95,14 +139,26 @@ def append(root: Path, text: str) -> int:
 UNDECLARED = "```{code-cell} python\n:region: nope.py#x\nx = 1\n```\n"
 
 
-@pytest.mark.parametrize("command", [["tangle"], ["tangle", "--check"], ["notebooks"], ["notebooks", "--check"]])
-@pytest.mark.parametrize("damage, offset, message", [  # offset: the error's line within DAMAGE
-    ("```{code-cell} python\n:region: nope.py#x\nx = 1\n", 0, "unterminated fence"),
-    (UNDECLARED, 0, "belongs to undeclared file 'nope.py'"),
-    ("```{code-cell} python\n:region: nope.py#x\n:lead: a: b\nx = 1\n```\n", 2, "cell options are YAML"),
-    (":::{note}\n```{code-cell} python\n:region: nope.py#x\nx = 1\n```\n:::\n", 0, "top level"),
-], ids=["unterminated-fence", "undeclared-file", "bad-cell-options", "region-in-a-directive"])
-def test_a_damaged_real_chapter_is_one_file_line_error_from_every_command(repo, capsys, command, damage, offset, message):
+@pytest.mark.parametrize(
+    "command", [["tangle"], ["tangle", "--check"], ["notebooks"], ["notebooks", "--check"]]
+)
+@pytest.mark.parametrize(
+    "damage, offset, message",
+    [  # offset: the error's line within DAMAGE
+        ("```{code-cell} python\n:region: nope.py#x\nx = 1\n", 0, "unterminated fence"),
+        (UNDECLARED, 0, "belongs to undeclared file 'nope.py'"),
+        (
+            "```{code-cell} python\n:region: nope.py#x\n:lead: a: b\nx = 1\n```\n",
+            2,
+            "cell options are YAML",
+        ),
+        (":::{note}\n```{code-cell} python\n:region: nope.py#x\nx = 1\n```\n:::\n", 0, "top level"),
+    ],
+    ids=["unterminated-fence", "undeclared-file", "bad-cell-options", "region-in-a-directive"],
+)
+def test_a_damaged_real_chapter_is_one_file_line_error_from_every_command(
+    repo, capsys, command, damage, offset, message
+):
     line = append(repo, damage) + offset
     before = {p: p.read_bytes() for p in repo.rglob("*") if p.is_file()}
     assert main(["--root", str(repo), *command]) == 1
@@ -115,7 +171,9 @@ def test_a_damaged_real_chapter_is_one_file_line_error_from_every_command(repo, 
 def test_the_checker_reports_a_damaged_real_chapter_as_a_file_line_failure(repo, capsys):
     line = append(repo, UNDECLARED)
     assert main(["--root", str(repo), "check"]) == 1
-    assert capsys.readouterr().err.startswith(f"DRIFT: {REAL}:{line}: region nope.py#x belongs to undeclared file")
+    assert capsys.readouterr().err.startswith(
+        f"DRIFT: {REAL}:{line}: region nope.py#x belongs to undeclared file"
+    )
 
 
 def test_bytes_that_are_not_utf8_name_their_line(repo, capsys):
@@ -131,9 +189,14 @@ def test_lines_are_counted_as_the_markdown_parser_counts_them(tmp_path, separato
     """A form feed or U+2028 in prose is no line end for markdown-it (nor for us)."""
     path = tmp_path / "chapters" / "t.md"
     path.parent.mkdir(parents=True)
-    path.write_text(FRONT.replace("```{code-cell}", f"Prose with a {separator} inside.\n\n```{{code-cell}}"))
+    path.write_text(
+        FRONT.replace("```{code-cell}", f"Prose with a {separator} inside.\n\n```{{code-cell}}")
+    )
     chapter = parse_chapter(path, tmp_path)
-    assert chapter.regions["a.py#one"].text == "x = 1\n" and chapter.regions["a.py#one"].fence_line == 9
+    assert (
+        chapter.regions["a.py#one"].text == "x = 1\n"
+        and chapter.regions["a.py#one"].fence_line == 9
+    )
 
 
 # --- front matter the tools used to trip over -----------------------------------------------------
@@ -161,27 +224,57 @@ def error_of(tmp_path: Path, text: str) -> UserError:
     return caught.value
 
 
-@pytest.mark.parametrize("old, new, line, message", [
-    ("slug: t", "slug: ../escape", 3, "slug '../escape' must be a name"),
-    ("slug: t", "slug: 1.1", 3, "slug 1.1 must be a name"),
-    ("a.py: out/a.py", "a.py: .", 5, "must name a file of the repo (not a folder"),
-    ("a.py: out/a.py", "a.py: out", 5, "must name a file of the repo (not a folder"),
-    ("a.py: out/a.py", "a.py: .git/hooks/pre-commit", 5, "not inside .git"),
-    ("a.py: out/a.py", "a.py: {path: out/a.py, from: [b.py]}", 5, "`from:` must name one declared file"),
-    ("a.py: out/a.py", "a.py: {path: out/a.py, 1: x, z: y}", 5, "unknown key(s) 1, z"),
-    ("a.py: out/a.py", "a b: out/a.py", 5, "file name 'a b'"),
-    ("  files:", "  runs: {default: {script: nope.py}}\n  files:", 4, "script 'nope.py' is not a file declared"),
-    ("  files:", "  runs: {default: bc.py --seed 0}\n  files:", 4, "run default: give {script: FILE"),
-    ("  files:", "  runs: {default: {script: [a.py]}}\n  files:", 4, "script ['a.py'] is not a file declared"),
-    ("  files:", "  runs: {'../x': {script: a.py}}\n  files:", 4, "run name '../x'"),
-    ("zero2robot:", "kernelspec: python3\nzero2robot:", 2, "`kernelspec` must be a mapping"),
-    ("zero2robot:", "kernelspec: {name: python3}\nzero2robot:", 2, "`kernelspec` needs `name` and `display_name`"),
-    ("zero2robot:", "jupytext: null\nzero2robot:", 2, "`jupytext` must be a mapping"),
-])
+@pytest.mark.parametrize(
+    "old, new, line, message",
+    [
+        ("slug: t", "slug: ../escape", 3, "slug '../escape' must be a name"),
+        ("slug: t", "slug: 1.1", 3, "slug 1.1 must be a name"),
+        ("a.py: out/a.py", "a.py: .", 5, "must name a file of the repo (not a folder"),
+        ("a.py: out/a.py", "a.py: out", 5, "must name a file of the repo (not a folder"),
+        ("a.py: out/a.py", "a.py: .git/hooks/pre-commit", 5, "not inside .git"),
+        (
+            "a.py: out/a.py",
+            "a.py: {path: out/a.py, from: [b.py]}",
+            5,
+            "`from:` must name one declared file",
+        ),
+        ("a.py: out/a.py", "a.py: {path: out/a.py, 1: x, z: y}", 5, "unknown key(s) 1, z"),
+        ("a.py: out/a.py", "a b: out/a.py", 5, "file name 'a b'"),
+        (
+            "  files:",
+            "  runs: {default: {script: nope.py}}\n  files:",
+            4,
+            "script 'nope.py' is not a file declared",
+        ),
+        (
+            "  files:",
+            "  runs: {default: bc.py --seed 0}\n  files:",
+            4,
+            "run default: give {script: FILE",
+        ),
+        (
+            "  files:",
+            "  runs: {default: {script: [a.py]}}\n  files:",
+            4,
+            "script ['a.py'] is not a file declared",
+        ),
+        ("  files:", "  runs: {'../x': {script: a.py}}\n  files:", 4, "run name '../x'"),
+        ("zero2robot:", "kernelspec: python3\nzero2robot:", 2, "`kernelspec` must be a mapping"),
+        (
+            "zero2robot:",
+            "kernelspec: {name: python3}\nzero2robot:",
+            2,
+            "`kernelspec` needs `name` and `display_name`",
+        ),
+        ("zero2robot:", "jupytext: null\nzero2robot:", 2, "`jupytext` must be a mapping"),
+    ],
+)
 def test_front_matter_mistakes_are_file_line_errors(tmp_path, old, new, line, message):
     (tmp_path / "out").mkdir()
     error = error_of(tmp_path, FRONT.replace(old, new, 1))
-    assert (error.path, error.line) == ("chapters/t.md", line) and message in error.message, str(error)
+    assert (error.path, error.line) == ("chapters/t.md", line) and message in error.message, str(
+        error
+    )
 
 
 def test_a_metrics_file_that_is_not_json_is_a_check_failure_not_a_crash(repo, capsys):
@@ -189,7 +282,9 @@ def test_a_metrics_file_that_is_not_json_is_a_check_failure_not_a_crash(repo, ca
     metrics.write_text("{ not json")
     assert main(["--root", str(repo), "check"]) == 1
     err = capsys.readouterr().err
-    assert "results/ch0-demo/default/metrics.json:1: not valid JSON" in err and "Traceback" not in err
+    assert (
+        "results/ch0-demo/default/metrics.json:1: not valid JSON" in err and "Traceback" not in err
+    )
 
 
 def test_a_provenance_whose_code_is_not_a_mapping_is_a_check_failure_not_a_crash(repo, capsys):

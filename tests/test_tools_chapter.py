@@ -37,6 +37,7 @@ def cell(region: str, code: str = "x = 1", extra: str = "") -> str:
 
 # --- fingerprint ---------------------------------------------------------------------------
 
+
 def test_fingerprint_is_sha256_of_the_normalized_text():
     assert fingerprint("x = 1\n") == hashlib.sha256(b"x = 1\n").hexdigest()
 
@@ -57,19 +58,28 @@ def test_short_form_is_ten_hex_digits_and_an_ellipsis():
 
 def test_semantic_fingerprint_ignores_comments_and_docstrings_but_not_logic():
     base = semantic_fingerprint('"""doc"""\ndef f(x):\n    """doc"""\n    return x + 1\n')
-    assert semantic_fingerprint('def f(x):  # why\n    return x + 1\n') == base
-    assert semantic_fingerprint('def f(x):\n    return x + 2\n') != base
+    assert semantic_fingerprint("def f(x):  # why\n    return x + 1\n") == base
+    assert semantic_fingerprint("def f(x):\n    return x + 2\n") != base
 
 
 # --- parsing good input --------------------------------------------------------------------
+
 
 def test_fixture_chapter_declares_files_and_regions_in_chapter_order(minirepo):
     chapter = parse_chapter(minirepo / "chapters" / "demo.md", minirepo)
     assert chapter.slug == "ch0-demo"
     assert chapter.files["hello.py"].path == "curriculum/demo/hello.py"
-    assert list(chapter.regions) == ["hello.py#setup", "hello.py#model", "hello.py#main",
-                                     "ex1.py#model", "ex2.py#report"]
-    assert chapter.regions["hello.py#setup"].lead == "One thing to look for: the seed flag flows everywhere."
+    assert list(chapter.regions) == [
+        "hello.py#setup",
+        "hello.py#model",
+        "hello.py#main",
+        "ex1.py#model",
+        "ex2.py#report",
+    ]
+    assert (
+        chapter.regions["hello.py#setup"].lead
+        == "One thing to look for: the seed flag flows everywhere."
+    )
 
 
 def test_region_text_excludes_options_and_the_blank_line_after_them(minirepo):
@@ -79,13 +89,21 @@ def test_region_text_excludes_options_and_the_blank_line_after_them(minirepo):
 
 def test_derived_file_replaces_the_base_region_of_the_same_name(minirepo):
     chapter = parse_chapter(minirepo / "chapters" / "demo.md", minirepo)
-    assert [r.id for r in chapter.file_plan("ex1.py")] == ["hello.py#setup", "ex1.py#model", "hello.py#main"]
+    assert [r.id for r in chapter.file_plan("ex1.py")] == [
+        "hello.py#setup",
+        "ex1.py#model",
+        "hello.py#main",
+    ]
 
 
 def test_derived_file_with_a_regions_list_adds_a_region_where_listed(minirepo):
     chapter = parse_chapter(minirepo / "chapters" / "demo.md", minirepo)
-    assert [r.id for r in chapter.file_plan("ex2.py")] == ["hello.py#setup", "hello.py#model",
-                                                           "ex2.py#report", "hello.py#main"]
+    assert [r.id for r in chapter.file_plan("ex2.py")] == [
+        "hello.py#setup",
+        "hello.py#model",
+        "ex2.py#report",
+        "hello.py#main",
+    ]
 
 
 def test_cell_without_region_option_is_not_a_region(tmp_path):
@@ -107,6 +125,7 @@ def test_yaml_block_options_are_accepted(tmp_path):
 
 # --- every bad input: file:LINE: message ---------------------------------------------------
 
+
 def error_of(tmp_path, body: str, front: str = FRONT) -> UserError:
     path = write_chapter(tmp_path, body, front)
     with pytest.raises(UserError) as caught:
@@ -115,7 +134,9 @@ def error_of(tmp_path, body: str, front: str = FRONT) -> UserError:
 
 
 def test_unterminated_fence_names_the_opening_line(tmp_path):
-    error = error_of(tmp_path, cell("a.py#one") + "```{code-cell} python\n:region: a.py#two\nx = 2\n")
+    error = error_of(
+        tmp_path, cell("a.py#one") + "```{code-cell} python\n:region: a.py#two\nx = 2\n"
+    )
     assert (error.path, error.line) == ("chapters/t.md", 15)
     assert "unterminated fence" in error.message
 
@@ -127,7 +148,11 @@ def test_unterminated_colon_fence_is_an_error(tmp_path):
 
 def test_duplicate_region_names_both_lines(tmp_path):
     error = error_of(tmp_path, cell("a.py#one") + cell("a.py#one"))
-    assert error.line == 15 and "duplicate region a.py#one" in error.message and "line 10" in error.message
+    assert (
+        error.line == 15
+        and "duplicate region a.py#one" in error.message
+        and "line 10" in error.message
+    )
 
 
 def test_region_of_an_undeclared_file(tmp_path):
@@ -142,7 +167,9 @@ def test_reference_to_a_missing_region(tmp_path):
 
 
 def test_explicit_reference_to_a_missing_region(tmp_path):
-    front = FRONT.replace("      from: a.py\n", "      from: a.py\n      regions: [one, a.py#gone]\n")
+    front = FRONT.replace(
+        "      from: a.py\n", "      from: a.py\n      regions: [one, a.py#gone]\n"
+    )
     error = error_of(tmp_path, cell("a.py#one"), front)
     assert "missing region a.py#gone" in error.message
 
@@ -155,7 +182,9 @@ def test_added_region_without_a_regions_list_is_refused(tmp_path):
 @pytest.mark.parametrize("target", ["../outside.py", "/etc/passwd", "chapters/x.py"])
 def test_target_path_outside_the_repo(tmp_path, target):
     error = error_of(tmp_path, cell("a.py#one"), FRONT.replace("a.py: out/a.py", f"a.py: {target}"))
-    assert error.line == 5 and ("outside the repo" in error.message or "inside chapters/" in error.message)
+    assert error.line == 5 and (
+        "outside the repo" in error.message or "inside chapters/" in error.message
+    )
 
 
 def test_bad_region_id(tmp_path):
@@ -178,14 +207,22 @@ def test_declared_file_without_regions(tmp_path):
     assert error.line == 5 and "has no regions" in error.message
 
 
-def test_cli_reports_bad_input_as_one_line_and_exits_nonzero_writing_nothing(repo, capsys, minirepo):
+def test_cli_reports_bad_input_as_one_line_and_exits_nonzero_writing_nothing(
+    repo, capsys, minirepo
+):
     root = repo
     chapter = root / "chapters" / "demo.md"
-    chapter.write_text(chapter.read_text().replace(":region: hello.py#main", ":region: hello.py#model"))
+    chapter.write_text(
+        chapter.read_text().replace(":region: hello.py#main", ":region: hello.py#model")
+    )
     target = root / "curriculum" / "demo" / "hello.py"
     target.unlink()
     assert main(["--root", str(root), "tangle"]) == 1
     err = capsys.readouterr().err
-    line = parse_chapter(minirepo / "chapters" / "demo.md", minirepo).regions["hello.py#main"].fence_line
+    line = (
+        parse_chapter(minirepo / "chapters" / "demo.md", minirepo)
+        .regions["hello.py#main"]
+        .fence_line
+    )
     assert err.startswith(f"error: chapters/demo.md:{line}: duplicate region hello.py#model")
     assert "Traceback" not in err and not target.exists()

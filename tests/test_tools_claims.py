@@ -6,8 +6,14 @@ import pytest
 
 from tools.claims import ClaimError, evaluate, references, wilson_interval
 
-RESULTS = {"narrow/lost.far": 8, "narrow/lost.near": 2, "full/successes": 31,
-           "full/eval_episodes": 50, "narrow/successes": 18, "full/normalize": "full"}
+RESULTS = {
+    "narrow/lost.far": 8,
+    "narrow/lost.near": 2,
+    "full/successes": 31,
+    "full/eval_episodes": 50,
+    "narrow/successes": 18,
+    "full/normalize": "full",
+}
 
 
 def resolve(ref):
@@ -26,8 +32,10 @@ def test_wilson_interval_stays_inside_0_and_1_at_the_extremes():
 
 
 def test_wilson_interval_narrows_as_trials_grow():
-    widths = [math.fsum((-wilson_interval(n // 2, n)[0], wilson_interval(n // 2, n)[1]))
-              for n in (10, 50, 500)]
+    widths = [
+        math.fsum((-wilson_interval(n // 2, n)[0], wilson_interval(n // 2, n)[1]))
+        for n in (10, 50, 500)
+    ]
     assert widths == sorted(widths, reverse=True)
 
 
@@ -53,8 +61,10 @@ def test_chained_comparisons_and_boolean_operators():
 
 
 def test_interval_overlap_is_available_to_conditions():
-    condition = ("intervals_overlap({full/successes}, {full/eval_episodes}, "
-                 "{narrow/successes}, {full/eval_episodes})")
+    condition = (
+        "intervals_overlap({full/successes}, {full/eval_episodes}, "
+        "{narrow/successes}, {full/eval_episodes})"
+    )
     # 31/50 is [0.48, 0.74]; 18/50 is [0.24, 0.50]: they overlap.
     assert evaluate(condition, resolve)[0] is True
     assert not evaluate(condition.replace("{narrow/successes}", "5"), resolve)[0]
@@ -64,13 +74,16 @@ def test_references_are_listed_once_in_order():
     assert references("{a/x} + {b/y} > {a/x}") == ["a/x", "b/y"]
 
 
-@pytest.mark.parametrize("condition, message", [
-    ("__import__('os').system('true')", "is not allowed"),
-    ("{narrow/lost.far}.real > 1", "is not allowed"),
-    ("{narrow/lost.far} +", "is not an expression"),
-    ("{narrow/lost.far} + 1", "not true or false"),
-    ("{full/normalize} == 1", "not a number"),
-])
+@pytest.mark.parametrize(
+    "condition, message",
+    [
+        ("__import__('os').system('true')", "is not allowed"),
+        ("{narrow/lost.far}.real > 1", "is not allowed"),
+        ("{narrow/lost.far} +", "is not an expression"),
+        ("{narrow/lost.far} + 1", "not true or false"),
+        ("{full/normalize} == 1", "not a number"),
+    ],
+)
 def test_a_condition_outside_the_language_is_refused_with_its_text(condition, message):
     with pytest.raises(ClaimError, match=message):
         evaluate(condition, resolve)

@@ -25,7 +25,9 @@ def metrics(run: str) -> dict:
 
 def test_every_claim_of_the_chapter_holds_over_the_committed_results():
     chapter = parse_chapter(CHAPTER, REPO)
-    assert list(directives.claims("".join(chapter.lines), chapter.rel)), "the chapter makes no claim"
+    assert list(directives.claims("".join(chapter.lines), chapter.rel)), (
+        "the chapter makes no claim"
+    )
     assert check.check_claims(REPO, chapter) == []
 
 
@@ -53,15 +55,20 @@ def test_a_wilson_format_renders_the_count_the_rate_and_its_interval():
     m = metrics("break-full")
     low, high = wilson_interval(m["successes"], m["eval_episodes"])
     text, stale = results.resolve(REPO, "ch1.1-bc", "break-full/successes:wilson(eval_episodes)")
-    assert text == (f"{m['successes']}/{m['eval_episodes']} = {m['successes'] / m['eval_episodes']:.0%} "
-                    f"(95% CI {low:.0%}–{high:.0%})")
+    assert text == (
+        f"{m['successes']}/{m['eval_episodes']} = {m['successes'] / m['eval_episodes']:.0%} "
+        f"(95% CI {low:.0%}–{high:.0%})"
+    )
     assert stale == results.run_is_stale(REPO, "ch1.1-bc", "break-full")
 
 
-@pytest.mark.parametrize("ref, message", [
-    ("break-full/success_rate:wilson(eval_episodes)", "whole counts"),
-    ("break-full/successes:wilson(no_such_key)", "no key 'no_such_key'"),
-])
+@pytest.mark.parametrize(
+    "ref, message",
+    [
+        ("break-full/success_rate:wilson(eval_episodes)", "whole counts"),
+        ("break-full/successes:wilson(no_such_key)", "no key 'no_such_key'"),
+    ],
+)
 def test_a_wilson_format_on_a_non_count_or_missing_trials_is_refused(ref, message):
     with pytest.raises(results.MissingResult, match=message):
         results.resolve(REPO, "ch1.1-bc", ref)
@@ -75,22 +82,34 @@ def test_a_reference_can_name_another_result_set_by_its_slug():
 
 
 def test_a_plot_from_results_is_the_same_svg_as_drawing_the_data_directly():
-    plan = directives.plot_plan(["success-by-distance"], {"runs": "break-full break-narrow",
-                                                          "bins": "0 0.1 0.3", "alt": "a"})
+    plan = directives.plot_plan(
+        ["success-by-distance"],
+        {"runs": "break-full break-narrow", "bins": "0 0.1 0.3", "alt": "a"},
+    )
     svg, stale = plots.from_results(REPO, "ch1.1-bc", plan)
-    direct = plots.success_by_distance([("break-full", metrics("break-full")["episodes"]),
-                                        ("break-narrow", metrics("break-narrow")["episodes"])], [0, 0.1, 0.3],
-                                       stale=stale)
+    direct = plots.success_by_distance(
+        [
+            ("break-full", metrics("break-full")["episodes"]),
+            ("break-narrow", metrics("break-narrow")["episodes"]),
+        ],
+        [0, 0.1, 0.3],
+        stale=stale,
+    )
     assert svg == direct
-    assert stale == any(results.run_is_stale(REPO, "ch1.1-bc", r) for r in ("break-full", "break-narrow"))
+    assert stale == any(
+        results.run_is_stale(REPO, "ch1.1-bc", r) for r in ("break-full", "break-narrow")
+    )
 
 
-@pytest.mark.parametrize("arguments, options, message", [
-    (["pie"], {"runs": "default", "alt": "a"}, "not one of"),
-    (["loss-curves"], {"alt": "a"}, "give `:runs:`"),
-    (["loss-curves"], {"runs": "a"}, "give `:alt:`"),
-    (["loss-curves"], {"runs": "a b", "labels": "only one", "alt": "a"}, "2 series but 1"),
-])
+@pytest.mark.parametrize(
+    "arguments, options, message",
+    [
+        (["pie"], {"runs": "default", "alt": "a"}, "not one of"),
+        (["loss-curves"], {"alt": "a"}, "give `:runs:`"),
+        (["loss-curves"], {"runs": "a"}, "give `:alt:`"),
+        (["loss-curves"], {"runs": "a b", "labels": "only one", "alt": "a"}, "2 series but 1"),
+    ],
+)
 def test_a_plot_directive_used_wrongly_is_refused(arguments, options, message):
     with pytest.raises(directives.DirectiveProblem, match=message):
         directives.plot_plan(arguments, options)
@@ -102,16 +121,24 @@ def test_on_the_page_a_claim_is_marked_checked_and_a_false_one_fails_the_build(t
     root = make_site(tmp_path)
     chapter = root / "chapters" / "demo.md"
     text = chapter.read_text()
-    claim = (":::{claim}\n:holds: {default/success_rate} > 0.5\nThe demo run solves most starts.\n:::\n")
+    claim = (
+        ":::{claim}\n:holds: {default/success_rate} > 0.5\nThe demo run solves most starts.\n:::\n"
+    )
     chapter.write_text(text + "\n" + claim)
     done = build(root)
     assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
     page = next((root / "_build" / "html").rglob("demo.html")).read_text()
-    assert "The demo run solves most starts." in page and "✓ checked against the committed runs" in page
+    assert (
+        "The demo run solves most starts." in page
+        and "✓ checked against the committed runs" in page
+    )
     chapter.write_text(text + "\n" + claim.replace("> 0.5", "> 0.9"))
     done = build(root)
     assert done.returncode != 0
-    assert "claim does not hold over the committed results: {default/success_rate} > 0.9" in done.stdout + done.stderr
+    assert (
+        "claim does not hold over the committed results: {default/success_rate} > 0.9"
+        in done.stdout + done.stderr
+    )
 
 
 def test_a_summary_over_runs_is_the_mean_and_sample_sd_of_their_values():
@@ -123,7 +150,8 @@ def test_a_summary_over_runs_is_the_mean_and_sample_sd_of_their_values():
     assert text == f"{statistics.mean(rates):.0%} ± {statistics.stdev(rates):.0%} (2 runs)"
     losses = [metrics(r)["final_val_loss"] for r in runs]
     assert results.across_runs(REPO, "ch1.1-bc", runs, "final_val_loss:.4f") == (
-        f"{statistics.mean(losses):.4f} ± {statistics.stdev(losses):.4f} (2 runs)")
+        f"{statistics.mean(losses):.4f} ± {statistics.stdev(losses):.4f} (2 runs)"
+    )
 
 
 def test_a_summary_of_text_or_of_one_run_is_refused():

@@ -40,7 +40,9 @@ def test_region_cells_are_code_cells_of_exactly_the_plain_files_regions(repo):
     assert [c.metadata["region"] for c in cells] == [r.id for r in chapter.file_plan("hello.py")]
     for cell, region in zip(cells, chapter.file_plan("hello.py"), strict=False):
         header, code = cell.source.split("\n", 1)
-        assert header == f"# {region.id} · {short(region.digest)}"  # the region id is visible in the cell
+        assert (
+            header == f"# {region.id} · {short(region.digest)}"
+        )  # the region id is visible in the cell
         assert fingerprint(code) == region.digest
 
 
@@ -60,13 +62,19 @@ def test_the_lead_sentence_is_prose_above_its_region(repo):
 
 def test_page_directives_become_readable_markdown_with_the_results_resolved(repo):
     text = markdown(generated(repo))
-    assert "{" not in text.replace("{value:.3f}", "")  # no directive or role survives (the listing's f-string aside)
+    assert "{" not in text.replace(
+        "{value:.3f}", ""
+    )  # no directive or role survives (the listing's f-string aside)
     assert "success rate of 60% over\n5 episodes" in text  # {result} roles
     assert "| success rate | 60% |\n| final loss | 0.0123 |" in text  # results-table
-    assert "- **cpu-laptop**: ~0.1 min (measured)\n- **t4**: not yet measured — pending" in text  # wallclock
+    assert (
+        "- **cpu-laptop**: ~0.1 min (measured)\n- **t4**: not yet measured — pending" in text
+    )  # wallclock
     assert "> **Objective:** notice that the model was changed" in text  # exercise-card
     assert "> pytest curriculum/demo/exercises/checks.py -k ex1" in text
-    assert "> A note holds MyST too: $y = 2x$ over 5 episodes." in text  # an admonition, roles inside
+    assert (
+        "> A note holds MyST too: $y = 2x$ over 5 episodes." in text
+    )  # an admonition, roles inside
     assert "- `hello.py#model` sha256:" in text  # colophon
 
 
@@ -79,14 +87,20 @@ def test_predict_keeps_the_answer_behind_a_details_after_the_options(repo):
 
 def test_a_stale_result_is_marked_in_the_notebook(repo):
     hello = repo / "curriculum" / "demo" / "hello.py"
-    hello.write_text(hello.read_text().replace("return 2 * x if", "return 5 * x if"))  # logic changed since the run
+    hello.write_text(
+        hello.read_text().replace("return 2 * x if", "return 5 * x if")
+    )  # logic changed since the run
     assert "60% *(stale: the code changed since this run)*" in markdown(generated(repo))
 
 
 def test_the_notebook_runs_top_to_bottom_in_a_fresh_kernel(repo):
     notebook = generated(repo)
-    NotebookClient(notebook, kernel_name="python3", timeout=60,
-                   resources={"metadata": {"path": str(repo / "notebooks")}}).execute()  # as Jupyter opens it
+    NotebookClient(
+        notebook,
+        kernel_name="python3",
+        timeout=60,
+        resources={"metadata": {"path": str(repo / "notebooks")}},
+    ).execute()  # as Jupyter opens it
     main_cell = next(c for c in notebook.cells if c.metadata.get("region") == "hello.py#main")
     assert [o.get("text") for o in main_cell.outputs] == ["model(0) = 0\n"]
 
@@ -115,11 +129,15 @@ def test_check_names_a_notebook_whose_results_changed(repo, capsys):
     assert "stale: notebooks/ch0-demo.ipynb" in capsys.readouterr().err
 
 
-def test_a_generated_notebook_no_chapter_makes_is_named_by_check_and_removed_by_a_write(repo, capsys):
+def test_a_generated_notebook_no_chapter_makes_is_named_by_check_and_removed_by_a_write(
+    repo, capsys
+):
     orphan = repo / "notebooks" / "ch9-gone.ipynb"
     shutil.copy(repo / NOTEBOOK, orphan)
     assert main(["--root", str(repo), "notebooks", "--check"]) == 1
-    assert "stale: notebooks/ch9-gone.ipynb (no chapter makes it any more)" in capsys.readouterr().err
+    assert (
+        "stale: notebooks/ch9-gone.ipynb (no chapter makes it any more)" in capsys.readouterr().err
+    )
     assert main(["--root", str(repo), "notebooks"]) == 0
     assert not orphan.exists() and (repo / NOTEBOOK).exists()
 
@@ -139,7 +157,9 @@ def test_a_missing_result_is_a_chapter_line_error_and_nothing_is_written(repo, c
     assert main(["--root", str(repo), "notebooks"]) == 1
     err = capsys.readouterr().err
     line = text.splitlines().index("final loss = final_lost:.4f") + 1
-    assert err.startswith(f"error: chapters/demo.md:{line}: missing result 'default/final_lost:.4f'")
+    assert err.startswith(
+        f"error: chapters/demo.md:{line}: missing result 'default/final_lost:.4f'"
+    )
     assert "Traceback" not in err and (repo / NOTEBOOK).read_bytes() == before
 
 
@@ -149,7 +169,10 @@ def test_a_misused_page_directive_is_a_chapter_line_error(repo, capsys):
     chapter.write_text(text)
     assert main(["--root", str(repo), "notebooks"]) == 1
     line = text.splitlines().index("::::{predict}") + 1
-    assert capsys.readouterr().err == f"error: chapters/demo.md:{line}: predict: give `:answer:` or `:answer-from: RUN/KEY`\n"
+    assert (
+        capsys.readouterr().err
+        == f"error: chapters/demo.md:{line}: predict: give `:answer:` or `:answer-from: RUN/KEY`\n"
+    )
 
 
 def tagged(notebook, tag: str):
@@ -168,10 +191,18 @@ def test_a_parameters_cell_before_the_setup_cell_holds_the_scripts_flags(repo):
 def test_flags_injected_after_the_parameters_cell_reach_the_scripts_argparse(repo):
     notebook = generated(repo)
     at = notebook.cells.index(tagged(notebook, "parameters")) + 1
-    notebook.cells.insert(at, nbformat.v4.new_code_cell('argv = ["--seed", "7"]',
-                                                        metadata={"tags": ["injected-parameters"]}))
-    NotebookClient(notebook, kernel_name="python3", timeout=60,
-                   resources={"metadata": {"path": str(repo / "notebooks")}}).execute()
+    notebook.cells.insert(
+        at,
+        nbformat.v4.new_code_cell(
+            'argv = ["--seed", "7"]', metadata={"tags": ["injected-parameters"]}
+        ),
+    )
+    NotebookClient(
+        notebook,
+        kernel_name="python3",
+        timeout=60,
+        resources={"metadata": {"path": str(repo / "notebooks")}},
+    ).execute()
     main_cell = next(c for c in notebook.cells if c.metadata.get("region") == "hello.py#main")
     assert [o.get("text") for o in main_cell.outputs] == ["model(7) = 14\n"]
 
@@ -185,19 +216,28 @@ def test_unpublished_the_setup_cell_explains_that_colab_cannot_fetch_the_repo(re
 def test_published_the_setup_cell_clones_the_named_repo_and_branch_in_colab(repo):
     (repo / "book").mkdir(exist_ok=True)
     (repo / "book" / "_config.yml").write_text(
-        "sphinx:\n  config:\n    zero2robot_published_repo: octo/zero2robot\n    zero2robot_published_branch: v1\n")
-    (repo / "pyproject.toml").write_text('[project]\nname = "x"\ndependencies = ["mujoco==3.14.0", "pytest==9.2.0"]\n')
+        "sphinx:\n  config:\n    zero2robot_published_repo: octo/zero2robot\n    zero2robot_published_branch: v1\n"
+    )
+    (repo / "pyproject.toml").write_text(
+        '[project]\nname = "x"\ndependencies = ["mujoco==3.14.0", "pytest==9.2.0"]\n'
+    )
     setup = tagged(generated(repo), "setup").source
     compile(setup, "setup cell", "exec")
     assert '"--branch", "v1", "https://github.com/octo/zero2robot.git"' in setup
-    assert '"mujoco==3.14.0",' in setup and "pytest" not in setup  # the runtime pins, not the test tooling
+    assert (
+        '"mujoco==3.14.0",' in setup and "pytest" not in setup
+    )  # the runtime pins, not the test tooling
 
 
 def test_a_bad_published_repo_setting_names_the_config_line(repo, capsys):
     (repo / "book").mkdir(exist_ok=True)
-    (repo / "book" / "_config.yml").write_text("sphinx:\n  config:\n    zero2robot_published_repo: not a repo\n")
+    (repo / "book" / "_config.yml").write_text(
+        "sphinx:\n  config:\n    zero2robot_published_repo: not a repo\n"
+    )
     assert main(["--root", str(repo), "notebooks"]) == 1
-    assert capsys.readouterr().err.startswith("error: book/_config.yml:3: zero2robot_published_repo must be OWNER/NAME")
+    assert capsys.readouterr().err.startswith(
+        "error: book/_config.yml:3: zero2robot_published_repo must be OWNER/NAME"
+    )
 
 
 def test_runtime_packages_are_the_pyproject_pins_without_the_book_tooling():

@@ -8,19 +8,24 @@ from tools import plots
 
 EPISODES = [{"start_distance": d / 100, "success": d % 3 != 0} for d in range(2, 30)]
 DRAWINGS = {
-    "loss": lambda stale: plots.loss_curves([("full", [0.5, 0.2, 0.1], [0.6, 0.3, 0.2]),
-                                             ("narrow", [0.7, 0.3, 0.2], [0.8, 0.4, 0.3])],
-                                            stale=stale),
+    "loss": lambda stale: plots.loss_curves(
+        [("full", [0.5, 0.2, 0.1], [0.6, 0.3, 0.2]), ("narrow", [0.7, 0.3, 0.2], [0.8, 0.4, 0.3])],
+        stale=stale,
+    ),
     "distance": lambda stale: plots.success_by_distance(
-        [("full", EPISODES), ("narrow", EPISODES[::2])], [0, 0.1, 0.2, 0.3], stale=stale),
+        [("full", EPISODES), ("narrow", EPISODES[::2])], [0, 0.1, 0.2, 0.3], stale=stale
+    ),
     "shove": lambda stale: plots.success_by_shove(
-        [("50 demos", [0, 0.02, 0.04], [30, 20, 5], [50, 50, 50])], stale=stale),
+        [("50 demos", [0, 0.02, 0.04], [30, 20, 5], [50, 50, 50])], stale=stale
+    ),
 }
 
 
-LABELS = {"loss": ["full, train", "narrow, val", "epoch"],
-          "distance": ["full", "narrow", "success rate", "0.10–0.20"],
-          "shove": ["50 demos", "success rate", "shove"]}
+LABELS = {
+    "loss": ["full, train", "narrow, val", "epoch"],
+    "distance": ["full", "narrow", "success rate", "0.10–0.20"],
+    "shove": ["50 demos", "success rate", "shove"],
+}
 
 
 @pytest.mark.parametrize("kind", DRAWINGS)

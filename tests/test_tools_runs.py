@@ -25,10 +25,10 @@ SCRIPT = "curriculum/demo/probe.py"
 COMMON = {
     "curriculum/common/__init__.py": "",
     "curriculum/common/tally.py": "from .weights import WEIGHT\n\n\ndef tally(seed: int) -> int:\n"
-                                  "    return WEIGHT * seed  # scaled\n",
+    "    return WEIGHT * seed  # scaled\n",
     "curriculum/common/weights.py": "WEIGHT = 7\n",
 }
-PROBE_CHAPTER = '''---
+PROBE_CHAPTER = """---
 jupytext:
   text_representation:
     format_name: myst
@@ -78,7 +78,7 @@ if not args.no_metrics:
 (args.out / "notes.txt").write_text("a small artifact the run keeps\\n")
 (args.out / "scratch.bin").write_bytes(bytes(64))
 ```
-'''
+"""
 
 
 @pytest.fixture
@@ -113,19 +113,33 @@ def provenance(repo: Path, run: str) -> dict:
 
 def test_a_run_writes_its_metrics_and_provenance_and_the_checker_passes(repo):
     assert results(repo, "--chapter", "ch0-probe", "--run", "default") == 0
-    assert json.loads((run_folder(repo, "default") / "metrics.json").read_text()) == {"seed": 3, "total": 21}
+    assert json.loads((run_folder(repo, "default") / "metrics.json").read_text()) == {
+        "seed": 3,
+        "total": 21,
+    }
     recorded = provenance(repo, "default")
     assert recorded["command"] == f"python {SCRIPT} --seed 3 --out results/ch0-probe/default"
     assert recorded["flags"] == ["--seed", "3"]
     assert recorded["code"] == code_fingerprints(repo, [SCRIPT, *COMMON])
-    assert set(recorded["packages"]) == {"python", "torch", "numpy", "mujoco", "lerobot", "onnxruntime"}
+    assert set(recorded["packages"]) == {
+        "python",
+        "torch",
+        "numpy",
+        "mujoco",
+        "lerobot",
+        "onnxruntime",
+    }
     assert recorded["machine"]["cpus"] >= 1 and recorded["wall_time_s"] > 0
     assert str(repo) not in json.dumps(recorded) and "/tmp" not in json.dumps(recorded)
     written = [p for p in run_folder(repo, "default").iterdir() if p.name != "provenance.json"]
-    assert recorded["artifacts"] == {p.name: "sha256:" + hashlib.sha256(p.read_bytes()).hexdigest() for p in written}
+    assert recorded["artifacts"] == {
+        p.name: "sha256:" + hashlib.sha256(p.read_bytes()).hexdigest() for p in written
+    }
     assert "metrics.json" in recorded["artifacts"]
     assert recorded["data_files"] == {}
-    assert main(["--root", str(repo), "notebooks"]) == 0  # as `make results` does: notebooks show results
+    assert (
+        main(["--root", str(repo), "notebooks"]) == 0
+    )  # as `make results` does: notebooks show results
     failures, _ = check(repo)
     assert failures == []
 
@@ -136,8 +150,11 @@ def test_the_imports_followed_include_a_module_reached_only_through_a_relative_i
 
 def test_keep_commits_the_listed_files_and_no_other_output(repo):
     assert results(repo, "--run", "default") == 0
-    assert sorted(p.name for p in run_folder(repo, "default").iterdir()) == ["metrics.json", "notes.txt",
-                                                                           "provenance.json"]
+    assert sorted(p.name for p in run_folder(repo, "default").iterdir()) == [
+        "metrics.json",
+        "notes.txt",
+        "provenance.json",
+    ]
 
 
 def test_runs_in_parallel_each_write_their_own_folder(repo):
@@ -166,7 +183,11 @@ def test_a_failing_run_leaves_its_committed_results_untouched(repo, capsys):
     err = capsys.readouterr().err
     assert "probe: failing on purpose" in err  # the log's last lines
     errors = [line for line in err.splitlines() if line.startswith("error:")]
-    assert len(errors) == 1 and "ch0-probe/default" in errors[0] and "exited with status 1" in errors[0]
+    assert (
+        len(errors) == 1
+        and "ch0-probe/default" in errors[0]
+        and "exited with status 1" in errors[0]
+    )
 
 
 def test_one_failing_run_means_no_run_is_written(repo):
@@ -188,11 +209,20 @@ def test_tier_records_a_measured_row_and_keeps_every_other_row(repo):
     old_rows = list(csv.DictReader(wallclock.open()))
     assert results(repo, "--run", "default", "--tier", "cpu-laptop") == 0
     rows = results_reader.read_wallclock(repo)  # still valid
-    assert rows[:len(old_rows)] == old_rows
-    (new,) = rows[len(old_rows):]
+    assert rows[: len(old_rows)] == old_rows
+    (new,) = rows[len(old_rows) :]
     wall_s = provenance(repo, "default")["wall_time_s"]
-    assert (new["chapter"], new["run"], new["tier"], new["status"]) == ("ch0-probe", "default", "cpu-laptop", "measured")
-    assert float(new["minutes"]) == max(0.01, round(wall_s / 60, 2)) and "cpus" in new["machine"] and new["date"]
+    assert (new["chapter"], new["run"], new["tier"], new["status"]) == (
+        "ch0-probe",
+        "default",
+        "cpu-laptop",
+        "measured",
+    )
+    assert (
+        float(new["minutes"]) == max(0.01, round(wall_s / 60, 2))
+        and "cpus" in new["machine"]
+        and new["date"]
+    )
 
 
 def test_tier_replaces_the_row_it_measured_again(repo):
@@ -209,10 +239,17 @@ def test_without_tier_wallclock_is_unchanged(repo):
     assert wallclock.read_bytes() == before
 
 
-@pytest.mark.parametrize("path, old, new", [
-    (SCRIPT, 'json.dumps({"seed": args.seed,', 'json.dumps({"seed": args.seed + 1,'),
-    ("curriculum/common/weights.py", "WEIGHT = 7", "WEIGHT = 8"),  # reached only through tally.py
-])
+@pytest.mark.parametrize(
+    "path, old, new",
+    [
+        (SCRIPT, 'json.dumps({"seed": args.seed,', 'json.dumps({"seed": args.seed + 1,'),
+        (
+            "curriculum/common/weights.py",
+            "WEIGHT = 7",
+            "WEIGHT = 8",
+        ),  # reached only through tally.py
+    ],
+)
 def test_a_logic_edit_afterwards_makes_the_checker_flag_the_result_stale(repo, path, old, new):
     assert results(repo, "--run", "default") == 0
     target = repo / path
@@ -222,21 +259,29 @@ def test_a_logic_edit_afterwards_makes_the_checker_flag_the_result_stale(repo, p
     assert len(failures) == 1 and "stale" in failures[0] and path in failures[0]
 
 
-@pytest.mark.parametrize("path, old, new", [
-    (SCRIPT, "if args.fail:", "# a comment a reader asked for\nif args.fail:  # and another"),
-    ("curriculum/common/tally.py", "# scaled", "# scaled by the weight"),
-])
+@pytest.mark.parametrize(
+    "path, old, new",
+    [
+        (SCRIPT, "if args.fail:", "# a comment a reader asked for\nif args.fail:  # and another"),
+        ("curriculum/common/tally.py", "# scaled", "# scaled by the weight"),
+    ],
+)
 def test_a_comment_edit_afterwards_leaves_the_result_fresh(repo, path, old, new):
     assert results(repo, "--run", "default") == 0
     target = repo / path
     target.write_text(target.read_text().replace(old, new))
-    assert check_results(repo, parse_chapter(repo / CHAPTER, repo)) == ([], [
-        "chapters/probe.md: run 'other' declared but not yet run (results/ch0-probe/other/)",
-        "chapters/probe.md: run 'broken' declared but not yet run (results/ch0-probe/broken/)",
-        "chapters/probe.md: run 'silent' declared but not yet run (results/ch0-probe/silent/)"])
+    assert check_results(repo, parse_chapter(repo / CHAPTER, repo)) == (
+        [],
+        [
+            "chapters/probe.md: run 'other' declared but not yet run (results/ch0-probe/other/)",
+            "chapters/probe.md: run 'broken' declared but not yet run (results/ch0-probe/broken/)",
+            "chapters/probe.md: run 'silent' declared but not yet run (results/ch0-probe/silent/)",
+        ],
+    )
 
 
 # --- bad input: one error line, non-zero exit, nothing written -----------------------------------
+
 
 def edit_chapter(repo: Path, old: str, new: str) -> None:
     chapter = repo / CHAPTER
@@ -244,19 +289,37 @@ def edit_chapter(repo: Path, old: str, new: str) -> None:
     chapter.write_text(chapter.read_text().replace(old, new))
 
 
-@pytest.mark.parametrize("args, edit, message", [
-    (["--chapter", "ch9-nope"], None, "no chapter has slug 'ch9-nope'"),
-    (["--chapter", "ch0-probe", "--run", "nope"], None, "no run named 'nope' in ch0-probe"),
-    (["--run", "default", "--tier", "cpu-laptop", "--jobs", "2"], None, "use --jobs 1"),
-    (["--run", "default", "--tier", "../x"], None, "'../x' is not a tier name"),
-    (["--run", "default", "--jobs", "0"], None, "must be at least 1"),
-    (["--run", "default"], ('script: probe.py, flags: "--seed 3"', 'script: nope.py, flags: "--seed 3"'),
-     "script 'nope.py' is not a file declared"),
-    (["--run", "default"], ('flags: "--seed 3"', 'flags: "--seed 3 --out elsewhere"'), "must not give --out"),
-    (["--run", "default"], ("keep: [notes.txt]", "keep: [../notes.txt]"), "keep entry '../notes.txt'"),
-    (["--run", "default"], ("keep: [notes.txt]", "keep: [missing.txt]"), "declares keep: missing.txt"),
-    (["--run", "default"], ("sys.exit(", "raise SystemExit("), "tangled files differ"),
-])
+@pytest.mark.parametrize(
+    "args, edit, message",
+    [
+        (["--chapter", "ch9-nope"], None, "no chapter has slug 'ch9-nope'"),
+        (["--chapter", "ch0-probe", "--run", "nope"], None, "no run named 'nope' in ch0-probe"),
+        (["--run", "default", "--tier", "cpu-laptop", "--jobs", "2"], None, "use --jobs 1"),
+        (["--run", "default", "--tier", "../x"], None, "'../x' is not a tier name"),
+        (["--run", "default", "--jobs", "0"], None, "must be at least 1"),
+        (
+            ["--run", "default"],
+            ('script: probe.py, flags: "--seed 3"', 'script: nope.py, flags: "--seed 3"'),
+            "script 'nope.py' is not a file declared",
+        ),
+        (
+            ["--run", "default"],
+            ('flags: "--seed 3"', 'flags: "--seed 3 --out elsewhere"'),
+            "must not give --out",
+        ),
+        (
+            ["--run", "default"],
+            ("keep: [notes.txt]", "keep: [../notes.txt]"),
+            "keep entry '../notes.txt'",
+        ),
+        (
+            ["--run", "default"],
+            ("keep: [notes.txt]", "keep: [missing.txt]"),
+            "declares keep: missing.txt",
+        ),
+        (["--run", "default"], ("sys.exit(", "raise SystemExit("), "tangled files differ"),
+    ],
+)
 def test_bad_input_is_one_error_line_and_writes_nothing(repo, capsys, args, edit, message):
     if edit:
         edit_chapter(repo, *edit)
@@ -286,6 +349,7 @@ def test_stale_code_flags_a_changed_model_file_but_not_an_unchanged_one(tmp_path
 
 # --- what provenance binds: uses, data files, artifacts; what the command may replace ----------
 
+
 def add_run(repo: Path, line: str) -> None:
     chapter = repo / CHAPTER
     chapter.write_text(chapter.read_text().replace("    other: {", f"    {line}\n    other: {{", 1))
@@ -298,16 +362,22 @@ def test_a_script_named_in_uses_is_recorded_with_its_imports_and_its_edit_makes_
     recorded = provenance(repo, "driver")
     assert recorded["uses"] == ["curriculum/demo/child.py"]
     assert {"curriculum/demo/child.py", "curriculum/common/weights.py"} <= set(recorded["code"])
-    (repo / "curriculum/demo/child.py").write_text("from curriculum.common.weights import WEIGHT as W\n")
+    (repo / "curriculum/demo/child.py").write_text(
+        "from curriculum.common.weights import WEIGHT as W\n"
+    )
     failures, _ = check(repo)
-    assert any(f.startswith("results/ch0-probe/driver/provenance.json: stale: curriculum/demo/child.py")
-               for f in failures)
+    assert any(
+        f.startswith("results/ch0-probe/driver/provenance.json: stale: curriculum/demo/child.py")
+        for f in failures
+    )
 
 
 def test_a_data_file_a_module_names_is_recorded_and_its_edit_makes_the_run_stale(repo):
     (repo / "curriculum/common/scene.xml").write_text("<mujoco/>\n")
     weights = repo / "curriculum/common/weights.py"
-    weights.write_text('from pathlib import Path\n\nSCENE = Path(__file__).with_name("scene.xml")\nWEIGHT = 7\n')
+    weights.write_text(
+        'from pathlib import Path\n\nSCENE = Path(__file__).with_name("scene.xml")\nWEIGHT = 7\n'
+    )
     assert results(repo, "--run", "default") == 0
     assert list(provenance(repo, "default")["data_files"]) == ["curriculum/common/scene.xml"]
     assert main(["--root", str(repo), "notebooks"]) == 0
@@ -321,10 +391,14 @@ def test_a_run_whose_script_is_a_repo_path_runs_like_a_declared_one(repo):
     (repo / "curriculum/demo/plain.py").write_text(
         "import argparse, json\nfrom pathlib import Path\np = argparse.ArgumentParser()\n"
         "p.add_argument('--out', type=Path)\nout = p.parse_args().out\nout.mkdir(parents=True, exist_ok=True)\n"
-        "(out / 'metrics.json').write_text(json.dumps({'ok': 1}))\n")
-    add_run(repo, 'plain: {script: curriculum/demo/plain.py}')
+        "(out / 'metrics.json').write_text(json.dumps({'ok': 1}))\n"
+    )
+    add_run(repo, "plain: {script: curriculum/demo/plain.py}")
     assert results(repo, "--run", "plain") == 0
-    assert provenance(repo, "plain")["command"] == "python curriculum/demo/plain.py --out results/ch0-probe/plain"
+    assert (
+        provenance(repo, "plain")["command"]
+        == "python curriculum/demo/plain.py --out results/ch0-probe/plain"
+    )
 
 
 def test_results_never_replaces_a_folder_it_did_not_write(repo, capsys):
@@ -334,18 +408,25 @@ def test_results_never_replaces_a_folder_it_did_not_write(repo, capsys):
     before = snapshot(repo)
     assert results(repo, "--run", "default") == 1
     err = capsys.readouterr().err.strip().splitlines()
-    assert err == ["error: results/ch0-probe/default: exists and was not written by `python -m tools results` "
-                   "(no provenance.json of ours); move it away, nothing was run"]
+    assert err == [
+        "error: results/ch0-probe/default: exists and was not written by `python -m tools results` "
+        "(no provenance.json of ours); move it away, nothing was run"
+    ]
     assert snapshot(repo) == before
 
 
 def test_the_time_left_is_estimated_from_each_runs_last_wall_time():
     from tools.runs import Run, time_left
 
-    runs = [Run(None, name, "s.py", [], [], expected_s=seconds) for name, seconds in (("a", 600), ("b", 300))]
+    runs = [
+        Run(None, name, "s.py", [], [], expected_s=seconds)
+        for name, seconds in (("a", 600), ("b", 300))
+    ]
     assert time_left(runs, runs, {}, jobs=1) == "15.0 min"
     assert time_left(runs, runs, {}, jobs=2) == "7.5 min"
-    assert time_left([Run(None, "c", "s.py", [], [])], [], {}, jobs=1) is None  # nothing timed yet: no guess
+    assert (
+        time_left([Run(None, "c", "s.py", [], [])], [], {}, jobs=1) is None
+    )  # nothing timed yet: no guess
 
 
 def test_jobs_default_to_the_cores_this_process_may_use():

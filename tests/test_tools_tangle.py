@@ -35,6 +35,7 @@ def edit(path: Path, old: str, new: str) -> None:
 
 # --- tangle ----------------------------------------------------------------------------------
 
+
 def test_committed_fixture_is_up_to_date(repo, capsys):
     assert run(repo, "tangle", "--check") == 0
 
@@ -110,21 +111,36 @@ def test_tangle_leaves_no_temp_files(repo):
 
 
 def test_user_error_from_the_command_line_has_no_traceback(repo):
-    edit(repo / "chapters" / "demo.md", "hello.py: curriculum/demo/hello.py", "hello.py: ../escape.py")
-    done = subprocess.run([sys.executable, "-m", "tools", "--root", str(repo), "tangle"],
-                          cwd=Path(__file__).parents[1], capture_output=True, text=True)
+    edit(
+        repo / "chapters" / "demo.md",
+        "hello.py: curriculum/demo/hello.py",
+        "hello.py: ../escape.py",
+    )
+    done = subprocess.run(
+        [sys.executable, "-m", "tools", "--root", str(repo), "tangle"],
+        cwd=Path(__file__).parents[1],
+        capture_output=True,
+        text=True,
+    )
     assert done.returncode == 1
-    assert done.stderr.strip() == "error: chapters/demo.md:12: file hello.py: target path ../escape.py is outside the repo"
+    assert (
+        done.stderr.strip()
+        == "error: chapters/demo.md:12: file hello.py: target path ../escape.py is outside the repo"
+    )
     assert not (repo.parent / "escape.py").exists()
 
 
 # --- damaged markers -------------------------------------------------------------------------
 
-@pytest.mark.parametrize("old, new, message", [
-    ("# %% hello.py#model sha256:", "# %% hello.py#model sha:", "damaged region marker"),
-    ("# Generated from", "# Made from", "not a tangled file"),
-    ("# %% hello.py#main", "# %% hello.py#model", "appears twice"),
-])
+
+@pytest.mark.parametrize(
+    "old, new, message",
+    [
+        ("# %% hello.py#model sha256:", "# %% hello.py#model sha:", "damaged region marker"),
+        ("# Generated from", "# Made from", "not a tangled file"),
+        ("# %% hello.py#main", "# %% hello.py#model", "appears twice"),
+    ],
+)
 def test_stitch_refuses_damaged_markers(repo, capsys, old, new, message):
     edit(repo / HELLO, old, new)
     chapter_before = (repo / "chapters" / "demo.md").read_text()
@@ -148,6 +164,7 @@ def test_code_above_the_first_marker_is_refused(repo, capsys):
 
 # --- stitch ----------------------------------------------------------------------------------
 
+
 def test_stitch_carries_an_edit_back_and_leaves_the_prose_untouched(repo):
     chapter_path = repo / "chapters" / "demo.md"
     before = chapter_path.read_text()
@@ -161,7 +178,10 @@ def test_stitch_carries_an_edit_back_and_leaves_the_prose_untouched(repo):
 def test_stitch_from_a_derived_file_updates_the_shared_region_everywhere(repo):
     edit(repo / EX1, "default=0", "default=7")
     assert run(repo, "stitch", str(repo / EX1)) == 0
-    assert 'parser.add_argument("--seed", type=int, default=7)' in (repo / "chapters" / "demo.md").read_text()
+    assert (
+        'parser.add_argument("--seed", type=int, default=7)'
+        in (repo / "chapters" / "demo.md").read_text()
+    )
     for path in (HELLO, EX1, EX2):
         assert "default=7" in (repo / path).read_text()
     assert run(repo, "tangle", "--check") == 0
@@ -203,13 +223,19 @@ def test_stitch_refuses_a_file_outside_the_repo(repo, tmp_path, capsys):
 
 code_line = st.one_of(
     st.text(st.characters(codec="utf-8", categories=["L", "N", "P", "S", "Zs"]), max_size=30),
-    st.sampled_from(["```", ":region: hello.py#x", "---", "    indented", "# %% not a marker?", "\t"]),
+    st.sampled_from(
+        ["```", ":region: hello.py#x", "---", "    indented", "# %% not a marker?", "\t"]
+    ),
 )
 region_text = st.lists(code_line, min_size=1, max_size=6).map(lambda ls: "\n".join(ls))
 
 
-@settings(max_examples=60, deadline=None, database=None,  # nothing written into the checkout
-          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(
+    max_examples=60,
+    deadline=None,
+    database=None,  # nothing written into the checkout
+    suppress_health_check=[HealthCheck.function_scoped_fixture],
+)
 @given(new_model=region_text, new_main=region_text)
 def test_tangle_of_stitch_reproduces_the_edited_file(repo, new_model, new_main, minirepo):
     """Edit two regions of a tangled file arbitrarily; stitch; tangling again gives the same code."""
@@ -228,9 +254,16 @@ def test_tangle_of_stitch_reproduces_the_edited_file(repo, new_model, new_main, 
     (repo / HELLO).write_text("\n".join(lines))
     try:
         stitch(repo, repo / HELLO)
-    except UserError as error:  # text that would break the chapter's fence, or is not Python, is refused
-        assert any(words in error.message for words in ("cannot be stored", "marker", "does not parse as Python"))
-        assert (repo / "chapters" / "demo.md").read_text() == (minirepo / "chapters" / "demo.md").read_text()
+    except (
+        UserError
+    ) as error:  # text that would break the chapter's fence, or is not Python, is refused
+        assert any(
+            words in error.message
+            for words in ("cannot be stored", "marker", "does not parse as Python")
+        )
+        assert (repo / "chapters" / "demo.md").read_text() == (
+            minirepo / "chapters" / "demo.md"
+        ).read_text()
         return
     after = parse_tangled((repo / HELLO).read_text(), HELLO)
     assert {r.id: r.text for r in after.regions} == {k: normalize(v) for k, v in texts.items()}

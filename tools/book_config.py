@@ -19,9 +19,14 @@ import yaml
 from tools.errors import UserError, read_text
 
 CONFIG = "book/_config.yml"
-DEFAULTS = {"zero2robot_published_repo": None, "zero2robot_published_branch": "main",
-            "zero2robot_tiers": ["cpu-laptop", "t4"]}
-_REPO = re.compile(r"^[A-Za-z0-9](?:[A-Za-z0-9-]*[A-Za-z0-9])?/[A-Za-z0-9._-]+$")  # GitHub's own rules, roughly
+DEFAULTS = {
+    "zero2robot_published_repo": None,
+    "zero2robot_published_branch": "main",
+    "zero2robot_tiers": ["cpu-laptop", "t4"],
+}
+_REPO = re.compile(
+    r"^[A-Za-z0-9](?:[A-Za-z0-9-]*[A-Za-z0-9])?/[A-Za-z0-9._-]+$"
+)  # GitHub's own rules, roughly
 _BRANCH = re.compile(r"^[A-Za-z0-9._/-]+$")
 COLAB = "https://colab.research.google.com/github/{repo}/blob/{branch}/notebooks/{slug}.ipynb"
 
@@ -35,10 +40,15 @@ class Published:
 def published_problem(repo, branch) -> tuple[str, str] | None:
     """(setting, why) when these two settings are unusable; None when fine (repo None = unpublished)."""
     if repo is not None and not (isinstance(repo, str) and _REPO.match(repo)):
-        return ("zero2robot_published_repo",
-                f"zero2robot_published_repo must be OWNER/NAME (a GitHub repository) or null, not {repo!r}")
+        return (
+            "zero2robot_published_repo",
+            f"zero2robot_published_repo must be OWNER/NAME (a GitHub repository) or null, not {repo!r}",
+        )
     if not (isinstance(branch, str) and _BRANCH.match(branch)) or ".." in branch:
-        return "zero2robot_published_branch", f"zero2robot_published_branch must be a branch name, not {branch!r}"
+        return (
+            "zero2robot_published_branch",
+            f"zero2robot_published_branch must be a branch name, not {branch!r}",
+        )
     return None
 
 
@@ -60,19 +70,38 @@ def read(root: Path) -> dict:
         config = yaml.safe_load(text) or {}
     except yaml.YAMLError as error:
         mark = getattr(error, "problem_mark", None)
-        problem = getattr(error, "problem", None) or str(error).splitlines()[0]  # one line, not YAML's excerpt
-        raise UserError(CONFIG, mark.line + 1 if mark else None, f"not valid YAML ({problem})") from None
+        problem = (
+            getattr(error, "problem", None) or str(error).splitlines()[0]
+        )  # one line, not YAML's excerpt
+        raise UserError(
+            CONFIG, mark.line + 1 if mark else None, f"not valid YAML ({problem})"
+        ) from None
     sphinx = config.get("sphinx") if isinstance(config, dict) else None
     sphinx_config = sphinx.get("config") if isinstance(sphinx, dict) else None
-    settings.update({key: value for key, value in (sphinx_config or {}).items() if key in DEFAULTS}
-                    if isinstance(sphinx_config, dict) else {})
-    problem = published_problem(settings["zero2robot_published_repo"], settings["zero2robot_published_branch"])
+    settings.update(
+        {key: value for key, value in (sphinx_config or {}).items() if key in DEFAULTS}
+        if isinstance(sphinx_config, dict)
+        else {}
+    )
+    problem = published_problem(
+        settings["zero2robot_published_repo"], settings["zero2robot_published_branch"]
+    )
     tiers = settings["zero2robot_tiers"]
     if problem is None and not (isinstance(tiers, list) and all(isinstance(t, str) for t in tiers)):
-        problem = "zero2robot_tiers", f"zero2robot_tiers must be a list of tier names, not {tiers!r}"
+        problem = (
+            "zero2robot_tiers",
+            f"zero2robot_tiers must be a list of tier names, not {tiers!r}",
+        )
     if problem:
         key, message = problem
-        line = next((i for i, source_line in enumerate(text.splitlines(), 1) if source_line.strip().startswith(key + ":")), None)
+        line = next(
+            (
+                i
+                for i, source_line in enumerate(text.splitlines(), 1)
+                if source_line.strip().startswith(key + ":")
+            ),
+            None,
+        )
         raise UserError(CONFIG, line, message)
     return settings
 

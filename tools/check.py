@@ -32,7 +32,11 @@ def check(root: Path, html_dir: Path | None = None) -> tuple[list[str], list[str
     except UserErrors as errors:
         return [str(e) for e in errors.errors], notes
     if not chapters:
-        raise UserError(root / "chapters", None, "no chapters here (chapters/**/*.md), so there is nothing to check")
+        raise UserError(
+            root / "chapters",
+            None,
+            "no chapters here (chapters/**/*.md), so there is nothing to check",
+        )
     for chapter in chapters:
         failures += check_tangled(root, chapter)
         if html_dir is not None:
@@ -75,30 +79,44 @@ def check_page(root: Path, chapter: Chapter, html_dir: Path) -> list[str]:
         digest = fingerprint(panel.code)
         source = chapter.regions.get(panel.region)
         if source is None:
-            failures.append(f"{page}: panel {panel.region!r} is not a region of {chapter.rel}; {fix}")
+            failures.append(
+                f"{page}: panel {panel.region!r} is not a region of {chapter.rel}; {fix}"
+            )
             continue
         seen.add(panel.region)
         if panel.shown != short(digest):
-            failures.append(f"{page}: {panel.region}: panel code hashes to {short(digest)} but the panel shows "
-                            f"{panel.shown}; {fix}")
+            failures.append(
+                f"{page}: {panel.region}: panel code hashes to {short(digest)} but the panel shows "
+                f"{panel.shown}; {fix}"
+            )
         if digest != source.digest:
-            failures.append(f"{page}: {panel.region}: page code {short(digest)} != source {short(source.digest)} "
-                            f"({chapter.rel}:{source.fence_line}); {fix}")
+            failures.append(
+                f"{page}: {panel.region}: page code {short(digest)} != source {short(source.digest)} "
+                f"({chapter.rel}:{source.fence_line}); {fix}"
+            )
     for region_id, region in chapter.regions.items():
         if region_id not in seen:
-            failures.append(f"{page}: {region_id} ({chapter.rel}:{region.fence_line}) is not shown on the page; {fix}")
+            failures.append(
+                f"{page}: {region_id} ({chapter.rel}:{region.fence_line}) is not shown on the page; {fix}"
+            )
     listed = dict(colophon)
     if colophon and len(listed) != len(colophon):
         failures.append(f"{page}: the colophon lists a region twice; {fix}")
     for region_id, region in chapter.regions.items():
         if region_id not in listed:
-            failures.append(f"{page}: colophon does not list {region_id}; add ```{{colophon}}``` to "
-                            f"{chapter.rel} and `{BUILD}`")
+            failures.append(
+                f"{page}: colophon does not list {region_id}; add ```{{colophon}}``` to "
+                f"{chapter.rel} and `{BUILD}`"
+            )
         elif listed[region_id] != short(region.digest):
-            failures.append(f"{page}: colophon {region_id}: shows {listed[region_id]} != source "
-                            f"{short(region.digest)}; {fix}")
+            failures.append(
+                f"{page}: colophon {region_id}: shows {listed[region_id]} != source "
+                f"{short(region.digest)}; {fix}"
+            )
     for region_id in set(listed) - set(chapter.regions):
-        failures.append(f"{page}: colophon lists {region_id}, which is not a region of {chapter.rel}; {fix}")
+        failures.append(
+            f"{page}: colophon lists {region_id}, which is not a region of {chapter.rel}; {fix}"
+        )
     return failures
 
 
@@ -115,21 +133,29 @@ def check_results(root: Path, chapter: Chapter) -> tuple[list[str], list[str]]:
     for run in chapter.runs:
         for script in [run_script(chapter, run), *run_uses(chapter, run)]:
             if not (root / script).is_file():
-                failures.append(f"{chapter.rel}: run {run!r} names {script}, which does not exist; fix: the "
-                                "chapter's zero2robot.runs")
+                failures.append(
+                    f"{chapter.rel}: run {run!r} names {script}, which does not exist; fix: the "
+                    "chapter's zero2robot.runs"
+                )
         if not (folder / run).exists():
-            notes.append(f"{chapter.rel}: run {run!r} declared but not yet run (results/{chapter.slug}/{run}/)")
+            notes.append(
+                f"{chapter.rel}: run {run!r} declared but not yet run (results/{chapter.slug}/{run}/)"
+            )
     for entry in entries:
         rel = entry.relative_to(root).as_posix()
         run = entry.name
         if writer.leftover(entry):
-            failures.append(f"{rel}: left by an interrupted `python -m tools results` (staged or previous "
-                            "results); fix: the next `python -m tools results` removes a staged one; restore or "
-                            "remove it")
+            failures.append(
+                f"{rel}: left by an interrupted `python -m tools results` (staged or previous "
+                "results); fix: the next `python -m tools results` removes a staged one; restore or "
+                "remove it"
+            )
             continue
         if run not in chapter.runs or not entry.is_dir():
-            failures.append(f"{rel}: not a run that {chapter.rel} declares (zero2robot.runs); fix: declare it, "
-                            "or remove it")
+            failures.append(
+                f"{rel}: not a run that {chapter.rel} declares (zero2robot.runs); fix: declare it, "
+                "or remove it"
+            )
             continue
         fix = f"fix: `make results` (reruns {run})"
         try:
@@ -142,9 +168,13 @@ def check_results(root: Path, chapter: Chapter) -> tuple[list[str], list[str]]:
             failures.append(f"{rel}/provenance.json: records no code fingerprints; {fix}")
         for script in [run_script(chapter, run), *run_uses(chapter, run)]:
             if recorded and script not in recorded:
-                failures.append(f"{rel}/provenance.json: does not record the fingerprint of {script}; {fix}")
-        failures += [f"{rel}/provenance.json: {problem}; {fix}"
-                     for problem in results.provenance_problems(root, entry, provenance)]
+                failures.append(
+                    f"{rel}/provenance.json: does not record the fingerprint of {script}; {fix}"
+                )
+        failures += [
+            f"{rel}/provenance.json: {problem}; {fix}"
+            for problem in results.provenance_problems(root, entry, provenance)
+        ]
     return failures, notes
 
 
@@ -155,14 +185,18 @@ def check_orphans(root: Path, chapters: list[Chapter]) -> list[str]:
     results_dir = root / "results"
     for entry in sorted(results_dir.iterdir()) if results_dir.is_dir() else []:
         if entry.name != "wallclock.csv" and not (entry.is_dir() and entry.name in slugs):
-            failures.append(f"{entry.relative_to(root).as_posix()}: no chapter has slug {entry.name!r}, so nothing "
-                            "declares these results; fix: remove it, or declare its runs in a chapter")
+            failures.append(
+                f"{entry.relative_to(root).as_posix()}: no chapter has slug {entry.name!r}, so nothing "
+                "declares these results; fix: remove it, or declare its runs in a chapter"
+            )
     declared = {decl.path for c in chapters for decl in c.files.values()}
     for path in tangled_files(root):
         rel = path.relative_to(root).as_posix()
         if rel not in declared:
-            failures.append(f"{rel}: a tangled file no chapter declares any more (zero2robot.files); fix: remove "
-                            "it, or declare it again")
+            failures.append(
+                f"{rel}: a tangled file no chapter declares any more (zero2robot.files); fix: remove "
+                "it, or declare it again"
+            )
     return failures
 
 
@@ -171,9 +205,14 @@ def tangled_files(root: Path) -> list[Path]:
     found = []
     for path in sorted(root.rglob("*.py")):
         parts = path.relative_to(root).parts
-        if any(part.startswith(".") or part in ("node_modules", "_build", "venv") for part in parts[:-1]):
+        if any(
+            part.startswith(".") or part in ("node_modules", "_build", "venv")
+            for part in parts[:-1]
+        ):
             continue
-        if any((root.joinpath(*parts[:depth]) / "chapters").is_dir() for depth in range(1, len(parts))):
+        if any(
+            (root.joinpath(*parts[:depth]) / "chapters").is_dir() for depth in range(1, len(parts))
+        ):
             continue  # inside a nested book of its own (a test fixture), which answers for its files
         try:
             with path.open("rb") as handle:
@@ -193,12 +232,22 @@ def check_notebooks(root: Path) -> list[str]:
     fix = "fix: `python -m tools notebooks`"
     try:
         transaction, orphans, _ = notebooks.plan(root)
-    except (UserError, UserErrors) as error:  # what the notebook cannot show (usually reported above too)
-        return [f"{notebooks.FOLDER.as_posix()}/: cannot be regenerated: {line}" for line in str(error).splitlines()]
-    return ([f"{path.relative_to(root).as_posix()}: differs from what its chapter makes (edited by hand, or "
-             f"the chapter or results changed); {fix}" for path in transaction.changes()]
-            + [f"{path.relative_to(root).as_posix()}: a generated notebook no chapter makes any more; {fix}"
-               for path in orphans])
+    except (
+        UserError,
+        UserErrors,
+    ) as error:  # what the notebook cannot show (usually reported above too)
+        return [
+            f"{notebooks.FOLDER.as_posix()}/: cannot be regenerated: {line}"
+            for line in str(error).splitlines()
+        ]
+    return [
+        f"{path.relative_to(root).as_posix()}: differs from what its chapter makes (edited by hand, or "
+        f"the chapter or results changed); {fix}"
+        for path in transaction.changes()
+    ] + [
+        f"{path.relative_to(root).as_posix()}: a generated notebook no chapter makes any more; {fix}"
+        for path in orphans
+    ]
 
 
 def check_claims(root: Path, chapter: Chapter) -> list[str]:
@@ -218,8 +267,10 @@ def check_claims(root: Path, chapter: Chapter) -> list[str]:
             continue
         if not holds:
             shown = ", ".join(f"{ref} = {value}" for ref, value in values.items())
-            failures.append(f"{chapter.rel}:{line}: claim does not hold: {sentence!r} needs {condition}, "
-                            f"but {shown}; fix: change the sentence to what the runs measured")
+            failures.append(
+                f"{chapter.rel}:{line}: claim does not hold: {sentence!r} needs {condition}, "
+                f"but {shown}; fix: change the sentence to what the runs measured"
+            )
     return failures
 
 
@@ -258,8 +309,9 @@ def check_page_values(root: Path, chapter: Chapter, page: Path, html_text: str) 
         tiers = expected_wallclock(root, chapter, found)
         for block in found:
             if block.name == "predict":
-                parsed, _ = directives.read(block.name, block.argument, block.token.content, chapter.rel,
-                                            block.line, True)
+                parsed, _ = directives.read(
+                    block.name, block.argument, block.token.content, chapter.rel, block.line, True
+                )
                 if "answer-from" in parsed.options:
                     answers_from[block.line] = parsed.options["answer-from"]
                 elif "answer" in parsed.options:
@@ -280,18 +332,28 @@ def check_page_values(root: Path, chapter: Chapter, page: Path, html_text: str) 
     shown, shown_answers, shown_tiers = read_values(html_text)
     failures = []
     if tiers is not None and shown_tiers != tiers:
-        failures.append(f"{page}: the wall-clock tiers show {shown_tiers} but results/wallclock.csv renders "
-                        f"{tiers}; {fix}")
-    for (line, ref_text, value, stale), (page_value, page_stale) in zip(expected, shown, strict=False):
+        failures.append(
+            f"{page}: the wall-clock tiers show {shown_tiers} but results/wallclock.csv renders "
+            f"{tiers}; {fix}"
+        )
+    for (line, ref_text, value, stale), (page_value, page_stale) in zip(
+        expected, shown, strict=False
+    ):
         if page_value != value or page_stale != stale:
-            failures.append(f"{page}: {ref_text} ({chapter.rel}:{line}) shows {_shown(page_value, page_stale)} "
-                            f"but renders to {_shown(value, stale)} now; {fix}")
+            failures.append(
+                f"{page}: {ref_text} ({chapter.rel}:{line}) shows {_shown(page_value, page_stale)} "
+                f"but renders to {_shown(value, stale)} now; {fix}"
+            )
     if len(shown) != len(expected):
-        failures.append(f"{page}: shows {len(shown)} value(s) from results/ but {chapter.rel} references "
-                        f"{len(expected)}; {fix}")
+        failures.append(
+            f"{page}: shows {len(shown)} value(s) from results/ but {chapter.rel} references "
+            f"{len(expected)}; {fix}"
+        )
     wanted = [answers[line] for line in sorted(answers)]
     if shown_answers != wanted:
-        failures.append(f"{page}: predict answers shown {shown_answers} != {wanted} from {chapter.rel}; {fix}")
+        failures.append(
+            f"{page}: predict answers shown {shown_answers} != {wanted} from {chapter.rel}; {fix}"
+        )
     return failures
 
 
@@ -308,9 +370,14 @@ def expected_wallclock(root: Path, chapter: Chapter, found) -> list[str] | None:
     lines = []
     for block in found:
         if block.name == "wallclock":
-            parsed, _ = directives.read(block.name, block.argument, block.token.content, chapter.rel, block.line, True)
+            parsed, _ = directives.read(
+                block.name, block.argument, block.token.content, chapter.rel, block.line, True
+            )
             run, tiers = directives.wallclock_plan(parsed.options, default_tiers)
-            lines += [f"{tier}: {results.wallclock_entry(rows, chapter.slug or '', run, tier)[0]}" for tier in tiers]
+            lines += [
+                f"{tier}: {results.wallclock_entry(rows, chapter.slug or '', run, tier)[0]}"
+                for tier in tiers
+            ]
     return lines
 
 
@@ -366,7 +433,11 @@ def read_values(html: str) -> tuple[list[tuple[str, bool]], list[str], list[str]
     reader = _ValueReader()
     reader.feed(html)
     reader.close()
-    return [tuple(value) for value in reader.values], reader.answers, [" ".join(t.split()) for t in reader.tiers]
+    return (
+        [tuple(value) for value in reader.values],
+        reader.answers,
+        [" ".join(t.split()) for t in reader.tiers],
+    )
 
 
 @dataclass
@@ -387,7 +458,22 @@ class _PageReader(HTMLParser):
         self._entry: dict | None = None
         self._field: str | None = None  # which text we are collecting
 
-    VOID = {"br", "img", "input", "meta", "link", "hr", "wbr", "source", "col", "area", "base", "embed", "param", "track"}
+    VOID = {
+        "br",
+        "img",
+        "input",
+        "meta",
+        "link",
+        "hr",
+        "wbr",
+        "source",
+        "col",
+        "area",
+        "base",
+        "embed",
+        "param",
+        "track",
+    }
 
     def handle_starttag(self, tag, attrs):
         classes = set((dict(attrs).get("class") or "").split())
@@ -419,7 +505,11 @@ class _PageReader(HTMLParser):
         if self._field and depth == self._field_depth:
             self._field = None
         if self._panel is not None and depth == self._panel["depth"]:
-            self.panels.append(Panel(self._panel["region"].strip(), self._panel["shown"].strip(), self._panel["code"]))
+            self.panels.append(
+                Panel(
+                    self._panel["region"].strip(), self._panel["shown"].strip(), self._panel["code"]
+                )
+            )
             self._panel = None
         if self._entry is not None and tag == "li":
             self.colophon.append((self._entry["region"].strip(), self._entry["shown"].strip()))

@@ -23,8 +23,10 @@ REF_IN_CONDITION = re.compile(r"\{([^{}]+)\}")
 def wilson_interval(successes: float, trials: float, z: float = 1.959964) -> tuple[float, float]:
     """The Wilson score interval (95 % by default) of a success rate from independent trials."""
     if trials <= 0 or not 0 <= successes <= trials:
-        raise ValueError(f"a Wilson interval needs 0 <= successes <= trials and trials > 0, "
-                         f"got {successes}/{trials}")
+        raise ValueError(
+            f"a Wilson interval needs 0 <= successes <= trials and trials > 0, "
+            f"got {successes}/{trials}"
+        )
     p = successes / trials
     denominator = 1 + z * z / trials
     centre = (p + z * z / (2 * trials)) / denominator
@@ -49,10 +51,20 @@ FUNCTIONS: dict[str, Callable] = {
     "wilson_high": lambda k, n: wilson_interval(k, n)[1],
     "intervals_overlap": _overlap,  # (k1, n1, k2, n2): do the two 95 % Wilson intervals overlap?
 }
-_BINARY = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul,
-           ast.Div: operator.truediv}
-_COMPARE = {ast.Lt: operator.lt, ast.LtE: operator.le, ast.Gt: operator.gt, ast.GtE: operator.ge,
-            ast.Eq: operator.eq, ast.NotEq: operator.ne}
+_BINARY = {
+    ast.Add: operator.add,
+    ast.Sub: operator.sub,
+    ast.Mult: operator.mul,
+    ast.Div: operator.truediv,
+}
+_COMPARE = {
+    ast.Lt: operator.lt,
+    ast.LtE: operator.le,
+    ast.Gt: operator.gt,
+    ast.GtE: operator.ge,
+    ast.Eq: operator.eq,
+    ast.NotEq: operator.ne,
+}
 
 
 class ClaimError(ValueError):
@@ -89,8 +101,9 @@ def _eval(node: ast.AST, names: dict, condition: str):
             raise ClaimError(f"condition {condition!r}: a reference holds {value!r}, not a number")
         return value
     if isinstance(node, ast.BinOp) and type(node.op) in _BINARY:
-        return _BINARY[type(node.op)](_eval(node.left, names, condition),
-                                      _eval(node.right, names, condition))
+        return _BINARY[type(node.op)](
+            _eval(node.left, names, condition), _eval(node.right, names, condition)
+        )
     if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub):
         return -_eval(node.operand, names, condition)
     if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.Not):
@@ -106,9 +119,15 @@ def _eval(node: ast.AST, names: dict, condition: str):
                 return False
             left = right
         return True
-    if (isinstance(node, ast.Call) and isinstance(node.func, ast.Name)
-            and node.func.id in FUNCTIONS and not node.keywords):
+    if (
+        isinstance(node, ast.Call)
+        and isinstance(node.func, ast.Name)
+        and node.func.id in FUNCTIONS
+        and not node.keywords
+    ):
         return FUNCTIONS[node.func.id](*(_eval(a, names, condition) for a in node.args))
-    raise ClaimError(f"condition {condition!r}: {ast.unparse(node)!r} is not allowed "
-                     f"(numbers, {{RUN/KEY}}, + - * /, comparisons, and/or/not, "
-                     f"{', '.join(FUNCTIONS)})")
+    raise ClaimError(
+        f"condition {condition!r}: {ast.unparse(node)!r} is not allowed "
+        f"(numbers, {{RUN/KEY}}, + - * /, comparisons, and/or/not, "
+        f"{', '.join(FUNCTIONS)})"
+    )

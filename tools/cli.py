@@ -11,36 +11,66 @@ REPO_ROOT = Path(__file__).resolve().parents[1]
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m tools", description=__doc__)
-    parser.add_argument("--root", type=Path, default=REPO_ROOT, help="repo root (default: the one holding tools/)")
+    parser.add_argument(
+        "--root", type=Path, default=REPO_ROOT, help="repo root (default: the one holding tools/)"
+    )
     # Every subcommand takes --root too (`python -m tools check --root X`); SUPPRESS keeps the value
     # given before the subcommand when none is given after it.
     common = argparse.ArgumentParser(add_help=False)
-    common.add_argument("--root", type=Path, default=argparse.SUPPRESS, help="repo root (default: the one holding tools/)")
+    common.add_argument(
+        "--root",
+        type=Path,
+        default=argparse.SUPPRESS,
+        help="repo root (default: the one holding tools/)",
+    )
     commands = parser.add_subparsers(dest="command", required=True)
 
     def command(name: str, **options) -> argparse.ArgumentParser:
         return commands.add_parser(name, parents=[common], **options)
 
     tangle = command("tangle", help="write the tangled files from the chapters")
-    tangle.add_argument("--check", action="store_true", help="change nothing; exit 1 naming each file that would change")
-    tangle.add_argument("--force", action="store_true", help="overwrite unstitched edits and foreign files")
+    tangle.add_argument(
+        "--check",
+        action="store_true",
+        help="change nothing; exit 1 naming each file that would change",
+    )
+    tangle.add_argument(
+        "--force", action="store_true", help="overwrite unstitched edits and foreign files"
+    )
     stitch = command("stitch", help="carry edits in a tangled file back into its chapter")
     stitch.add_argument("path", type=Path)
-    check = command("check", help="the drift checker: chapters, tangled files, pages and results agree")
+    check = command(
+        "check", help="the drift checker: chapters, tangled files, pages and results agree"
+    )
     check.add_argument("--html", type=Path, help="built site to check too (e.g. _build/html)")
     notebooks = command("notebooks", help="generate notebooks/<slug>.ipynb from the chapters")
-    notebooks.add_argument("--check", action="store_true", help="change nothing; exit 1 naming each stale notebook")
+    notebooks.add_argument(
+        "--check", action="store_true", help="change nothing; exit 1 naming each stale notebook"
+    )
     results = command(
-        "results", help="rerun the chapters' reference runs into results/ (make results)",
+        "results",
+        help="rerun the chapters' reference runs into results/ (make results)",
         description="Run each declared run (zero2robot.runs) as `python SCRIPT FLAGS --out TEMP` from the repo "
         "root; when all succeed, replace results/<slug>/<run>/ (metrics.json, provenance.json, `keep:` files). "
-        "A failure writes nothing; a results folder this command did not write is never replaced.")
-    results.add_argument("--chapter", metavar="SLUG", help="only this chapter's runs (default: every chapter)")
+        "A failure writes nothing; a results folder this command did not write is never replaced.",
+    )
+    results.add_argument(
+        "--chapter", metavar="SLUG", help="only this chapter's runs (default: every chapter)"
+    )
     results.add_argument("--run", metavar="NAME", nargs="+", help="only the runs with these names")
-    results.add_argument("--jobs", type=int, metavar="N", help="runs at once (default: one per core this process may use; 1 with --tier)")
-    results.add_argument("--tier", metavar="TIER", help="also record each run's wall-clock time in "
-                         "results/wallclock.csv as measured on TIER (e.g. cpu-laptop): give it only on that "
-                         "hardware; without it wallclock.csv is left as it is")
+    results.add_argument(
+        "--jobs",
+        type=int,
+        metavar="N",
+        help="runs at once (default: one per core this process may use; 1 with --tier)",
+    )
+    results.add_argument(
+        "--tier",
+        metavar="TIER",
+        help="also record each run's wall-clock time in "
+        "results/wallclock.csv as measured on TIER (e.g. cpu-laptop): give it only on that "
+        "hardware; without it wallclock.csv is left as it is",
+    )
     args = parser.parse_args(argv)
     root = args.root.resolve()
     try:
@@ -61,7 +91,11 @@ def require_repo(root: Path) -> None:
     if not root.is_dir():
         raise UserError(root, None, "no such folder (give --root the repository's root)")
     if not find_chapters(root):
-        raise UserError(root / "chapters", None, "no chapters here (chapters/**/*.md), so there is nothing to do")
+        raise UserError(
+            root / "chapters",
+            None,
+            "no chapters here (chapters/**/*.md), so there is nothing to do",
+        )
 
 
 def run_tangle(root: Path, args) -> int:
@@ -73,7 +107,10 @@ def run_tangle(root: Path, args) -> int:
         for path in changed:
             print(f"would change: {rel(root, path)}", file=sys.stderr)
         if changed:
-            print(f"tangle --check: {len(changed)} file(s) out of date; fix: python -m tools tangle", file=sys.stderr)
+            print(
+                f"tangle --check: {len(changed)} file(s) out of date; fix: python -m tools tangle",
+                file=sys.stderr,
+            )
             return 1
         print(f"tangle --check: {len(transaction.planned)} file(s) up to date")
         return 0
@@ -86,7 +123,11 @@ def run_stitch(root: Path, args) -> int:
     from tools.tangle import stitch
 
     taken = stitch(root, args.path)
-    print(f"stitched: {', '.join(taken)}" if taken else f"stitch: {args.path} has no edits to carry back")
+    print(
+        f"stitched: {', '.join(taken)}"
+        if taken
+        else f"stitch: {args.path} has no edits to carry back"
+    )
     return 0
 
 
@@ -106,7 +147,9 @@ def run_check(root: Path, args) -> int:
     if failures:
         print(f"drift check: {len(failures)} problem(s)", file=sys.stderr)
         return 1
-    print("drift check: chapters, tangled files" + (", pages" if html else "") + " and results agree")
+    print(
+        "drift check: chapters, tangled files" + (", pages" if html else "") + " and results agree"
+    )
     return 0
 
 
@@ -122,7 +165,10 @@ def run_notebooks(root: Path, args) -> int:
         for line in stale:
             print(line, file=sys.stderr)
         if stale:
-            print(f"notebooks --check: {len(stale)} notebook(s) stale; fix: python -m tools notebooks", file=sys.stderr)
+            print(
+                f"notebooks --check: {len(stale)} notebook(s) stale; fix: python -m tools notebooks",
+                file=sys.stderr,
+            )
             return 1
         print(f"notebooks --check: {len(transaction.planned)} notebook(s) up to date")
         return 0
@@ -145,5 +191,10 @@ def run_results(root: Path, args) -> int:
     return rerun(root, args.chapter, args.run, args.jobs, args.tier)
 
 
-COMMANDS = {"tangle": run_tangle, "stitch": run_stitch, "check": run_check, "notebooks": run_notebooks,
-            "results": run_results}
+COMMANDS = {
+    "tangle": run_tangle,
+    "stitch": run_stitch,
+    "check": run_check,
+    "notebooks": run_notebooks,
+    "results": run_results,
+}

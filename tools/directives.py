@@ -17,22 +17,40 @@ from myst_parser.parsers.directives import MarkupError, parse_directive_text
 from tools.chapter import MARKDOWN, split_lines
 from tools.errors import UserError
 
-DIRECTIVE = re.compile(r"^\{(?P<name>[A-Za-z0-9_:.\-]+)\}\s*(?P<argument>.*)$")  # a fence's info string
-ROLE = re.compile(r"(?<!`)\{(?P<name>[A-Za-z][A-Za-z0-9_:+.\-]*)\}`(?P<text>[^`]+)`")  # not inside inline code
+DIRECTIVE = re.compile(
+    r"^\{(?P<name>[A-Za-z0-9_:.\-]+)\}\s*(?P<argument>.*)$"
+)  # a fence's info string
+ROLE = re.compile(
+    r"(?<!`)\{(?P<name>[A-Za-z][A-Za-z0-9_:+.\-]*)\}`(?P<text>[^`]+)`"
+)  # not inside inline code
 
-RESULTS_TABLE = {"runs": directives.unchanged_required, "header": directives.unchanged,
-                 "summary": directives.unchanged}  # summary: a last column, mean ± sd over the runs
+RESULTS_TABLE = {
+    "runs": directives.unchanged_required,
+    "header": directives.unchanged,
+    "summary": directives.unchanged,
+}  # summary: a last column, mean ± sd over the runs
 WALLCLOCK = {"run": directives.unchanged, "tiers": directives.unchanged}
-EXERCISE_CARD = {"kind": directives.unchanged_required, "title": directives.unchanged,
-                 "objective": directives.unchanged_required, "run": directives.unchanged_required,
-                 "check": directives.unchanged_required, "time": directives.unchanged_required}
+EXERCISE_CARD = {
+    "kind": directives.unchanged_required,
+    "title": directives.unchanged,
+    "objective": directives.unchanged_required,
+    "run": directives.unchanged_required,
+    "check": directives.unchanged_required,
+    "time": directives.unchanged_required,
+}
 EXERCISE_REQUIRED = ("kind", "objective", "run", "check", "time")
 PREDICT = {"answer": directives.unchanged, "answer-from": directives.unchanged}
 PREDICT_SEPARATOR = "+++"  # options above it, the revealed answer below
 CLAIM = {"holds": directives.unchanged_required}
-PLOT = {"runs": directives.unchanged, "labels": directives.unchanged, "bins": directives.unchanged,
-        "x": directives.unchanged, "series": directives.unchanged, "trials": directives.unchanged,
-        "alt": directives.unchanged_required}
+PLOT = {
+    "runs": directives.unchanged,
+    "labels": directives.unchanged,
+    "bins": directives.unchanged,
+    "x": directives.unchanged,
+    "series": directives.unchanged,
+    "trials": directives.unchanged,
+    "alt": directives.unchanged_required,
+}
 PLOT_KINDS = ("loss-curves", "success-by-distance", "success-by-shove")
 
 # name -> (option spec, takes content[, required arguments])
@@ -51,9 +69,15 @@ SPECS = {
 def directive_class(name: str) -> type[Directive]:
     """A bare docutils Directive with NAME's option spec: what myst-parser needs to parse NAME's text."""
     option_spec, has_content, *arguments = SPECS[name]
-    return type(f"Spec_{name.replace('-', '_')}", (Directive,), {"option_spec": option_spec or None,
-                                                                 "has_content": has_content,
-                                                                 "required_arguments": sum(arguments)})
+    return type(
+        f"Spec_{name.replace('-', '_')}",
+        (Directive,),
+        {
+            "option_spec": option_spec or None,
+            "has_content": has_content,
+            "required_arguments": sum(arguments),
+        },
+    )
 
 
 class DirectiveProblem(Exception):
@@ -64,7 +88,9 @@ class DirectiveProblem(Exception):
         super().__init__(message)
 
 
-def table_plan(options: dict, content: list[str]) -> tuple[list[str], list[str], list[tuple[int, str, str]]]:
+def table_plan(
+    options: dict, content: list[str]
+) -> tuple[list[str], list[str], list[tuple[int, str, str]]]:
     """results-table: (runs, column labels, [(content offset, row label, KEY[:FORMAT])]).
 
     Raises DirectiveProblem for the first mistake.
@@ -72,13 +98,17 @@ def table_plan(options: dict, content: list[str]) -> tuple[list[str], list[str],
     runs = (options.get("runs") or "").split()
     header = [h.strip() for h in options["header"].split(",")] if options.get("header") else runs
     if not runs or len(header) != len(runs):
-        raise DirectiveProblem("results-table: give `:runs:` and, optionally, one `:header:` label per run")
+        raise DirectiveProblem(
+            "results-table: give `:runs:` and, optionally, one `:header:` label per run"
+        )
     rows = []
     for offset, line in enumerate(content):
         if not line.strip():
             continue
         if "=" not in line:
-            raise DirectiveProblem(f"results-table: row {line.strip()!r} must be `LABEL = KEY[:FORMAT]`", offset)
+            raise DirectiveProblem(
+                f"results-table: row {line.strip()!r} must be `LABEL = KEY[:FORMAT]`", offset
+            )
         label, key = (part.strip() for part in line.split("=", 1))
         rows.append((offset, label, key))
     return runs, header, rows
@@ -107,10 +137,14 @@ def plot_plan(arguments: list[str], options: dict) -> PlotPlan:
         raise DirectiveProblem(f"plot: kind {kind!r} is not one of {', '.join(PLOT_KINDS)}")
     runs = (options.get("runs") or "").split()
     series = (options.get("series") or "").split()
-    labels = [label.strip() for label in options["labels"].split(",")] if options.get("labels") else None
+    labels = (
+        [label.strip() for label in options["labels"].split(",")] if options.get("labels") else None
+    )
     wanted = series if kind == "success-by-shove" else runs
     if not wanted or (kind == "success-by-shove" and len(runs) != 1):
-        raise DirectiveProblem("plot: give `:runs:` (success-by-shove: one run and its `:series:` keys)")
+        raise DirectiveProblem(
+            "plot: give `:runs:` (success-by-shove: one run and its `:series:` keys)"
+        )
     if not options.get("alt"):
         raise DirectiveProblem("plot: give `:alt:`, a sentence saying what the figure shows")
     if labels is not None and len(labels) != len(wanted):
@@ -134,7 +168,9 @@ def claims(text: str, rel: str, first_line: int = 1) -> Iterator[tuple[int, str,
 
 def wallclock_plan(options: dict, default_tiers: list[str]) -> tuple[str, list[str]]:
     """wallclock: (run, tiers)."""
-    return options.get("run") or "default", (options.get("tiers") or "").split() or list(default_tiers)
+    return options.get("run") or "default", (options.get("tiers") or "").split() or list(
+        default_tiers
+    )
 
 
 def exercise_missing(options: dict) -> list[str]:
@@ -143,7 +179,9 @@ def exercise_missing(options: dict) -> list[str]:
 
 def predict_split(content: list[str]) -> int:
     """Index of the `+++` line that separates the options from the reveal (len(content) if none)."""
-    return next((i for i, line in enumerate(content) if line.strip() == PREDICT_SEPARATOR), len(content))
+    return next(
+        (i for i, line in enumerate(content) if line.strip() == PREDICT_SEPARATOR), len(content)
+    )
 
 
 def predict_labels(count: int) -> list[str]:
@@ -162,6 +200,7 @@ def predict_problem(options: dict, answer: str | None, labels: list[str]) -> str
 @dataclass
 class Found:
     """One top-level directive of a MyST text, as myst-parser reads it."""
+
     name: str
     argument: str
     token: object  # the markdown-it fence token
@@ -180,7 +219,9 @@ def read(name: str, argument: str, content: str, rel: str, number: int, strict: 
     except MarkupError as error:
         raise UserError(rel, number, f"{{{name}}}: {error}") from None
     if strict and parsed.warnings:
-        raise UserError(rel, parsed.warnings[0].lineno or number, f"{{{name}}}: {parsed.warnings[0].msg}")
+        raise UserError(
+            rel, parsed.warnings[0].lineno or number, f"{{{name}}}: {parsed.warnings[0].msg}"
+        )
     return parsed, number + 1 + parsed.body_offset
 
 
@@ -188,9 +229,16 @@ def blocks(text: str, first_line: int = 1) -> tuple[list[Found], list[tuple[int,
     """(top-level directives other than code cells, [start, end) line spans of code and front matter)."""
     found, verbatim = [], []
     for token in MARKDOWN.parse(text):
-        if token.map is None or token.type not in ("fence", "colon_fence", "code_block", "front_matter"):
+        if token.map is None or token.type not in (
+            "fence",
+            "colon_fence",
+            "code_block",
+            "front_matter",
+        ):
             continue
-        match = DIRECTIVE.match(token.info.strip()) if token.type in ("fence", "colon_fence") else None
+        match = (
+            DIRECTIVE.match(token.info.strip()) if token.type in ("fence", "colon_fence") else None
+        )
         if match and match["name"] != "code-cell" and token.level == 0:
             found.append(Found(match["name"], match["argument"], token, first_line + token.map[0]))
         else:
@@ -206,7 +254,9 @@ def result_references(text: str, rel: str, first_line: int = 1) -> Iterator[tupl
     for block in found:
         inside.update(range(block.token.map[0], block.token.map[1]))
         strict = block.name in SPECS
-        parsed, body_line = read(block.name, block.argument, block.token.content, rel, block.line, strict)
+        parsed, body_line = read(
+            block.name, block.argument, block.token.content, rel, block.line, strict
+        )
         if block.name == "results-table":
             try:
                 runs, _, rows = table_plan(parsed.options, parsed.body)

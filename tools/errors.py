@@ -29,6 +29,10 @@ def read_text(path: Path, rel: str) -> str:
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError as error:
-        line = data[:error.start].count(b"\n") + 1
-        raise UserError(rel, line, f"not UTF-8 text (byte {data[error.start]:#04x} at offset {error.start}); "
-                        "save the file as UTF-8") from None
+        line = data[: error.start].count(b"\n") + 1
+        raise UserError(
+            rel,
+            line,
+            f"not UTF-8 text (byte {data[error.start]:#04x} at offset {error.start}); "
+            "save the file as UTF-8",
+        ) from None

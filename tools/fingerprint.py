@@ -39,16 +39,24 @@ def semantic_fingerprint(source: str) -> str:
     tree = ast.parse(source)
     for node in ast.walk(tree):
         body = getattr(node, "body", None)
-        if (isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef))
-                and body and isinstance(body[0], ast.Expr)
-                and isinstance(body[0].value, ast.Constant) and isinstance(body[0].value.value, str)):
+        if (
+            isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef))
+            and body
+            and isinstance(body[0], ast.Expr)
+            and isinstance(body[0].value, ast.Constant)
+            and isinstance(body[0].value.value, str)
+        ):
             node.body = body[1:] or [ast.Pass()]
-    return "ast-sha256:" + hashlib.sha256(ast.dump(tree, annotate_fields=False).encode()).hexdigest()
+    return (
+        "ast-sha256:" + hashlib.sha256(ast.dump(tree, annotate_fields=False).encode()).hexdigest()
+    )
 
 
 def code_fingerprints(root: Path, files: list[str]) -> dict[str, str]:
     """What a results runner records in provenance.json["code"] (repo-relative path -> fingerprint)."""
-    return {rel: semantic_fingerprint((root / rel).read_text(encoding="utf-8")) for rel in sorted(files)}
+    return {
+        rel: semantic_fingerprint((root / rel).read_text(encoding="utf-8")) for rel in sorted(files)
+    }
 
 
 def file_fingerprint(path: Path) -> str:

@@ -35,7 +35,16 @@ from tools.writer import Transaction
 
 FOLDER = Path("notebooks")
 # Packages the book and the tests need, but not a learner running the chapter's code in Colab.
-BOOK_ONLY = {"jupyter-book", "jupytext", "nbformat", "nbclient", "ipykernel", "pytest", "pytest-xdist", "hypothesis"}
+BOOK_ONLY = {
+    "jupyter-book",
+    "jupytext",
+    "nbformat",
+    "nbclient",
+    "ipykernel",
+    "pytest",
+    "pytest-xdist",
+    "hypothesis",
+}
 
 
 def region_source(region) -> str:
@@ -46,16 +55,26 @@ def region_source(region) -> str:
 def notebook_text(root: Path, chapter: Chapter, notes: list[str] | None = None) -> str:
     """The chapter's notebook as .ipynb text; what had no notebook form is appended to NOTES."""
     settings = book_config.read(root)
-    context = Context(root, chapter, list(settings["zero2robot_tiers"]), notes if notes is not None else [])
+    context = Context(
+        root, chapter, list(settings["zero2robot_tiers"]), notes if notes is not None else []
+    )
     markdown = convert("".join(chapter.lines), context)
     try:
-        with warnings.catch_warnings(record=True) as caught:  # jupytext warns about odd cells: keep its words
+        with warnings.catch_warnings(
+            record=True
+        ) as caught:  # jupytext warns about odd cells: keep its words
             warnings.simplefilter("always")
             notebook = jupytext.reads(markdown, fmt="myst")
         context.notes += [f"{chapter.rel}: jupytext: {w.message}" for w in caught]
-    except Exception as error:  # jupytext's own reading of user text; say what it said, no traceback
-        raise UserError(chapter.rel, 1, f"jupytext cannot read this chapter as a MyST notebook: "
-                        f"{type(error).__name__}: {str(error).splitlines()[0] if str(error) else ''}") from None
+    except (
+        Exception
+    ) as error:  # jupytext's own reading of user text; say what it said, no traceback
+        raise UserError(
+            chapter.rel,
+            1,
+            f"jupytext cannot read this chapter as a MyST notebook: "
+            f"{type(error).__name__}: {str(error).splitlines()[0] if str(error) else ''}",
+        ) from None
     derived = {name for name, decl in chapter.files.items() if decl.base is not None}
     cells = setup_cells(root, chapter, book_config.published(root))
     for cell in notebook.cells:
@@ -68,61 +87,103 @@ def notebook_text(root: Path, chapter: Chapter, notes: list[str] | None = None) 
         if region.file in derived:
             decl = chapter.files[region.file]
             fence = "`" * max(3, 1 + max(map(len, re.findall("`+", region.text)), default=0))
-            cells.append(nbformat.v4.new_markdown_cell(
-                f"`{region.id}` · {short(region.digest)} · part of `{decl.path}` (an exercise file, "
-                f"not run here):\n\n{fence}python\n{region.text}{fence}", metadata=dict(cell.metadata)))
+            cells.append(
+                nbformat.v4.new_markdown_cell(
+                    f"`{region.id}` · {short(region.digest)} · part of `{decl.path}` (an exercise file, "
+                    f"not run here):\n\n{fence}python\n{region.text}{fence}",
+                    metadata=dict(cell.metadata),
+                )
+            )
         else:
-            cells.append(nbformat.v4.new_code_cell(region_source(region), metadata=dict(cell.metadata)))
+            cells.append(
+                nbformat.v4.new_code_cell(region_source(region), metadata=dict(cell.metadata))
+            )
     notebook.cells = cells
     for index, cell in enumerate(notebook.cells):
-        cell["id"] = f"cell-{index}"  # nbformat's ids are random; fixed ones keep --check meaningful
+        cell["id"] = (
+            f"cell-{index}"  # nbformat's ids are random; fixed ones keep --check meaningful
+        )
     notebook.metadata.pop("jupytext", None)  # a text-pairing hint that means nothing in an .ipynb
     notebook.metadata["zero2robot"] = {"generated_from": chapter.rel, "slug": chapter.slug}
-    notebook.metadata.setdefault("kernelspec", {"name": "python3", "display_name": "Python 3", "language": "python"})
+    notebook.metadata.setdefault(
+        "kernelspec", {"name": "python3", "display_name": "Python 3", "language": "python"}
+    )
     try:
         nbformat.validate(notebook)
     except nbformat.ValidationError as error:
-        raise UserError(chapter.rel, 1, f"the notebook would not be valid: {error.message}") from None
+        raise UserError(
+            chapter.rel, 1, f"the notebook would not be valid: {error.message}"
+        ) from None
     return jupytext.writes(notebook, fmt="ipynb")
 
 
 def setup_cells(root: Path, chapter: Chapter, published: book_config.Published) -> list:
     plain = [decl for decl in chapter.files.values() if decl.base is None]
     script = plain[0] if plain else None
-    intro = (f"This notebook is generated from the chapter `{chapter.rel}` by `python -m tools notebooks`; "
-             "the chapter is the source, so edits made here are not carried back. "
-             + (f"Set {script.name}'s flags in the parameters cell (`argv`), run it and the setup cell, then the "
-                "cells in order." if script else "Run the setup cell first, then the cells in order."))
+    intro = (
+        f"This notebook is generated from the chapter `{chapter.rel}` by `python -m tools notebooks`; "
+        "the chapter is the source, so edits made here are not carried back. "
+        + (
+            f"Set {script.name}'s flags in the parameters cell (`argv`), run it and the setup cell, then the "
+            "cells in order."
+            if script
+            else "Run the setup cell first, then the cells in order."
+        )
+    )
     if script:
-        intro += (f" The code cells are the regions of `{script.name}`, exactly the code of "
-                  f"`{script.path}`, each under a comment naming the region and its fingerprint.")
-    lines = ["# Setup: run from the root of the zero2robot repository; in Colab, fetch it first.",
-             "import os", *(["import subprocess"] if published.repo else []), "import sys", "",
-             "here = os.getcwd()",
-             "candidates = (here, os.path.dirname(here), os.path.join(here, \"zero2robot\"))",
-             'root = next((d for d in candidates if os.path.isdir(os.path.join(d, "curriculum"))), None)']
+        intro += (
+            f" The code cells are the regions of `{script.name}`, exactly the code of "
+            f"`{script.path}`, each under a comment naming the region and its fingerprint."
+        )
+    lines = [
+        "# Setup: run from the root of the zero2robot repository; in Colab, fetch it first.",
+        "import os",
+        *(["import subprocess"] if published.repo else []),
+        "import sys",
+        "",
+        "here = os.getcwd()",
+        'candidates = (here, os.path.dirname(here), os.path.join(here, "zero2robot"))',
+        'root = next((d for d in candidates if os.path.isdir(os.path.join(d, "curriculum"))), None)',
+    ]
     if published.repo:
         url = f"https://github.com/{published.repo}.git"
         packages = runtime_packages(root)
-        lines += ['if root is None and "google.colab" in sys.modules:',
-                  f'    subprocess.run(["git", "clone", "--depth", "1", "--branch", {_q(published.branch)}, {_q(url)}, '
-                  '"zero2robot"], check=True)']
+        lines += [
+            'if root is None and "google.colab" in sys.modules:',
+            f'    subprocess.run(["git", "clone", "--depth", "1", "--branch", {_q(published.branch)}, {_q(url)}, '
+            '"zero2robot"], check=True)',
+        ]
         if packages:
-            lines += ["    # the pinned runtime packages of pyproject.toml (the book's own tooling left out)",
-                      '    subprocess.run([sys.executable, "-m", "pip", "install", "--quiet",',
-                      *[f"                    {_q(p)}," for p in packages], "                    ], check=True)"]
+            lines += [
+                "    # the pinned runtime packages of pyproject.toml (the book's own tooling left out)",
+                '    subprocess.run([sys.executable, "-m", "pip", "install", "--quiet",',
+                *[f"                    {_q(p)}," for p in packages],
+                "                    ], check=True)",
+            ]
         lines += ['    root = os.path.abspath("zero2robot")']
         missing = "run this notebook from a clone of the zero2robot repository, or in Colab"
     else:
-        missing = ("run this notebook from a clone of the zero2robot repository (the repository is not "
-                   "published yet, so Colab cannot fetch it)")
-    lines += ["if root is None:", f"    raise RuntimeError({_q(missing)})", "os.chdir(root)",
-              "if root not in sys.path:", "    sys.path.insert(0, root)"]
+        missing = (
+            "run this notebook from a clone of the zero2robot repository (the repository is not "
+            "published yet, so Colab cannot fetch it)"
+        )
+    lines += [
+        "if root is None:",
+        f"    raise RuntimeError({_q(missing)})",
+        "os.chdir(root)",
+        "if root not in sys.path:",
+        "    sys.path.insert(0, root)",
+    ]
     if script:  # the code cells below are that script: let them see what it would see
-        lines += [f"__file__ = os.path.join(root, {_q(script.path)})",
-                  f"sys.argv = [{_q(script.name)}, *argv]  # the command line {script.name}'s argparse reads below"]
-    return [nbformat.v4.new_markdown_cell(intro), *parameters_cells(script),
-            nbformat.v4.new_code_cell("\n".join(lines), metadata={"tags": ["setup"]})]
+        lines += [
+            f"__file__ = os.path.join(root, {_q(script.path)})",
+            f"sys.argv = [{_q(script.name)}, *argv]  # the command line {script.name}'s argparse reads below",
+        ]
+    return [
+        nbformat.v4.new_markdown_cell(intro),
+        *parameters_cells(script),
+        nbformat.v4.new_code_cell("\n".join(lines), metadata={"tags": ["setup"]}),
+    ]
 
 
 def parameters_cells(script) -> list:
@@ -131,9 +192,12 @@ def parameters_cells(script) -> list:
     cell after it that sets `argv` again; the setup cell below turns it into sys.argv."""
     if script is None:
         return []
-    return [nbformat.v4.new_code_cell(
-        f"# Parameters: the flags for {script.name}'s command line, e.g. argv = [\"--smoke\"]\nargv = []",
-        metadata={"tags": ["parameters"]})]
+    return [
+        nbformat.v4.new_code_cell(
+            f'# Parameters: the flags for {script.name}\'s command line, e.g. argv = ["--smoke"]\nargv = []',
+            metadata={"tags": ["parameters"]},
+        )
+    ]
 
 
 def _q(text: str) -> str:
@@ -164,9 +228,17 @@ def generated_notebooks(root: Path) -> dict[Path, str]:
     for path in sorted((root / FOLDER).glob("*.ipynb")):
         try:
             metadata = json.loads(path.read_text(encoding="utf-8")).get("metadata", {})
-        except (OSError, ValueError, AttributeError):  # a folder named x.ipynb, bytes that are not JSON
+        except (
+            OSError,
+            ValueError,
+            AttributeError,
+        ):  # a folder named x.ipynb, bytes that are not JSON
             continue  # not ours to judge
-        source = (metadata.get("zero2robot") or {}).get("generated_from") if isinstance(metadata, dict) else None
+        source = (
+            (metadata.get("zero2robot") or {}).get("generated_from")
+            if isinstance(metadata, dict)
+            else None
+        )
         if source:
             found[path] = source
     return found
@@ -192,8 +264,24 @@ def plan(root: Path) -> tuple[Transaction, list[Path], list[str]]:
 
 STALE = f" *({results.STALE_NOTE})*"  # how a notebook marks a stale value
 MYST_ONLY_LINE = re.compile(r"^\s*(\([^()\s]+\)=|%.*)\s*$")  # `(target)=` labels and `% comments`
-ADMONITIONS = {"note", "tip", "hint", "important", "warning", "caution", "attention", "danger", "error",
-               "seealso", "admonition", "margin", "sidebar", "topic", "epigraph", "pull-quote"}
+ADMONITIONS = {
+    "note",
+    "tip",
+    "hint",
+    "important",
+    "warning",
+    "caution",
+    "attention",
+    "danger",
+    "error",
+    "seealso",
+    "admonition",
+    "margin",
+    "sidebar",
+    "topic",
+    "epigraph",
+    "pull-quote",
+}
 DROPDOWNS = {"dropdown", "toggle", "details"}
 LITERAL_ROLES = {"code", "file", "command", "samp", "literal", "kbd", "program", "envvar", "option"}
 
@@ -203,7 +291,9 @@ class Context:
     root: Path
     chapter: Chapter
     tiers: list[str]
-    notes: list[str] = field(default_factory=list)  # what had no notebook form, for the command's output
+    notes: list[str] = field(
+        default_factory=list
+    )  # what had no notebook form, for the command's output
     stale_cache: dict = field(default_factory=dict)  # {(slug, run): stale?} for results.resolve
 
 
@@ -212,9 +302,12 @@ def convert(text: str, context: Context, first_line: int = 1) -> str:
     lines = split_lines(text)
     found, verbatim = directives.blocks(text, first_line)
     replaced: dict[int, tuple[int, str]] = {  # start line -> (end line, replacement)
-        block.token.map[0]: (block.token.map[1], _directive(block.name, block.argument, block.token, context,
-                                                            block.line))
-        for block in found}
+        block.token.map[0]: (
+            block.token.map[1],
+            _directive(block.name, block.argument, block.token, context, block.line),
+        )
+        for block in found
+    }
     out, index = [], 0
     while index < len(lines):
         if index in replaced:
@@ -229,7 +322,7 @@ def convert(text: str, context: Context, first_line: int = 1) -> str:
             continue
         span = next(((start, end) for start, end in verbatim if start <= index < end), None)
         if span:
-            out.extend(lines[index:span[1]])
+            out.extend(lines[index : span[1]])
             index = span[1]
             continue
         line = lines[index]
@@ -254,14 +347,19 @@ def _roles(line: str, context: Context, number: int) -> str:
             return f"`{text}`"
         title = re.match(r"^(?P<title>.+?)\s*<[^<>]+>$", text)  # {ref}`the title <target>`
         return title["title"] if title else text
+
     return directives.ROLE.sub(replace, line)
 
 
 def _value(ref_text: str, context: Context, number: int) -> str:
     try:
-        value, stale = results.resolve(context.root, context.chapter.slug, ref_text, context.stale_cache)
+        value, stale = results.resolve(
+            context.root, context.chapter.slug, ref_text, context.stale_cache
+        )
     except results.MissingResult as error:
-        raise UserError(context.chapter.rel, number, f"missing result {ref_text!r}: {error}") from None
+        raise UserError(
+            context.chapter.rel, number, f"missing result {ref_text!r}: {error}"
+        ) from None
     return value + (STALE if stale else "")
 
 
@@ -286,7 +384,9 @@ def _directive(name: str, argument: str, token, context: Context, number: int) -
         return f"<details><summary>{title or 'Details'}</summary>\n\n{body.strip()}\n\n</details>"
     if name == "math":
         return "$$\n" + "\n".join(parsed.body).strip() + "\n$$"
-    context.notes.append(f"{context.chapter.rel}:{number}: {{{name}}} has no notebook form; the notebook says so")
+    context.notes.append(
+        f"{context.chapter.rel}:{number}: {{{name}}} has no notebook form; the notebook says so"
+    )
     return f"*(On the book's web page a `{name}` element stands here; it has no notebook form.)*"
 
 
@@ -321,8 +421,10 @@ def _wallclock(options, body, context, number, body_line) -> str:
         rows = results.read_wallclock(context.root)
     except UserError as error:
         raise UserError(context.chapter.rel, number, str(error)) from None
-    entries = [f"- **{tier}**: {results.wallclock_entry(rows, context.chapter.slug or '', run, tier)[0]}"
-               for tier in tiers]
+    entries = [
+        f"- **{tier}**: {results.wallclock_entry(rows, context.chapter.slug or '', run, tier)[0]}"
+        for tier in tiers
+    ]
     return "Wall-clock (from `results/wallclock.csv`):\n\n" + "\n".join(entries)
 
 
@@ -331,7 +433,10 @@ def _exercise_card(options, body, context, number, body_line) -> str:
     if missing:
         raise UserError(context.chapter.rel, number, f"exercise-card: missing {', '.join(missing)}")
     head = f"**{options['title']}** · " if options.get("title") else ""
-    parts = [f"{head}*{options['kind']}* · {options['time']}", f"**Objective:** {options['objective']}"]
+    parts = [
+        f"{head}*{options['kind']}* · {options['time']}",
+        f"**Objective:** {options['objective']}",
+    ]
     if body:
         parts.append(convert("\n".join(body) + "\n", context, body_line).strip())
     for label, key in (("Run", "run"), ("Check", "check")):
@@ -344,7 +449,9 @@ def _predict(options, body, context, number, body_line) -> str:
     choices_text = "\n".join(body[:split]) + "\n"
     items = _first_bullet_list_items(choices_text)
     if not items:
-        raise UserError(context.chapter.rel, number, "predict: list the options as a bullet list before `+++`")
+        raise UserError(
+            context.chapter.rel, number, "predict: list the options as a bullet list before `+++`"
+        )
     labels = directives.predict_labels(len(items))
     answer = None
     if "answer-from" in options:
@@ -357,38 +464,58 @@ def _predict(options, body, context, number, body_line) -> str:
     choice_lines = split_lines(choices_text)
     for label, item in zip(labels, items, strict=False):  # "- text" -> "- **A.** text"
         first = item.map[0]
-        choice_lines[first] = re.sub(r"^(\s*[-*+]\s+)", rf"\g<1>**{label}.** ", choice_lines[first], count=1)
+        choice_lines[first] = re.sub(
+            r"^(\s*[-*+]\s+)", rf"\g<1>**{label}.** ", choice_lines[first], count=1
+        )
     choices = convert("".join(choice_lines), context, body_line).strip()
-    reveal = convert("\n".join(body[split + 1:]) + "\n", context, body_line + split + 1).strip()
-    return ("**Predict, then commit:** pick the outcome you expect, then open the measured answer.\n\n"
-            f"{choices}\n\n<details><summary>Reveal the measured answer</summary>\n\n"
-            f"**Measured answer: {answer}**\n\n{reveal}\n\n</details>")
+    reveal = convert("\n".join(body[split + 1 :]) + "\n", context, body_line + split + 1).strip()
+    return (
+        "**Predict, then commit:** pick the outcome you expect, then open the measured answer.\n\n"
+        f"{choices}\n\n<details><summary>Reveal the measured answer</summary>\n\n"
+        f"**Measured answer: {answer}**\n\n{reveal}\n\n</details>"
+    )
 
 
 def _first_bullet_list_items(text: str) -> list:
     """The item tokens of the first top-level bullet list (what the page takes as the options)."""
     tokens = MARKDOWN.parse(text)
-    start = next((i for i, t in enumerate(tokens) if t.type == "bullet_list_open" and t.level == 0), None)
+    start = next(
+        (i for i, t in enumerate(tokens) if t.type == "bullet_list_open" and t.level == 0), None
+    )
     if start is None:
         return []
-    end = next(i for i in range(start, len(tokens)) if tokens[i].type == "bullet_list_close" and tokens[i].level == 0)
+    end = next(
+        i
+        for i in range(start, len(tokens))
+        if tokens[i].type == "bullet_list_close" and tokens[i].level == 0
+    )
     return [t for t in tokens[start:end] if t.type == "list_item_open" and t.level == 1]
 
 
 def _colophon(options, body, context, number, body_line) -> str:
-    entries = "\n".join(f"- `{region.id}` {short(region.digest)}" for region in context.chapter.regions.values())
-    return ("**Colophon** · each code cell that starts with a region id is that region of a tangled file; "
-            "these are their sha256 fingerprints, as on the page:\n\n" + entries)
+    entries = "\n".join(
+        f"- `{region.id}` {short(region.digest)}" for region in context.chapter.regions.values()
+    )
+    return (
+        "**Colophon** · each code cell that starts with a region id is that region of a tangled file; "
+        "these are their sha256 fingerprints, as on the page:\n\n" + entries
+    )
 
 
 def _claim(options, body, context, number, body_line) -> str:
     try:
         condition, _ = directives.claim_plan(options, body)
-        holds, _, stale = results.claim_holds(context.root, context.chapter.slug, condition, context.stale_cache)
+        holds, _, stale = results.claim_holds(
+            context.root, context.chapter.slug, condition, context.stale_cache
+        )
     except (directives.DirectiveProblem, results.MissingResult, ValueError) as error:
         raise UserError(context.chapter.rel, number, f"claim: {error}") from None
     if not holds:
-        raise UserError(context.chapter.rel, number, f"claim does not hold over the committed results: {condition}")
+        raise UserError(
+            context.chapter.rel,
+            number,
+            f"claim does not hold over the committed results: {condition}",
+        )
     sentence = convert("\n".join(body) + "\n", context, body_line).strip()
     return f"{sentence} *(✓ checked against the committed runs)*" + (STALE if stale else "")
 
@@ -401,19 +528,36 @@ def _plot(options, body, context, number, body_line) -> str:
 
     try:
         plan = directives.plot_plan(options.get("_arguments", []), options)
-        svg, stale = plots.from_results(context.root, context.chapter.slug, plan, context.stale_cache)
-    except (directives.DirectiveProblem, results.MissingResult, KeyError, TypeError, ValueError) as error:
+        svg, stale = plots.from_results(
+            context.root, context.chapter.slug, plan, context.stale_cache
+        )
+    except (
+        directives.DirectiveProblem,
+        results.MissingResult,
+        KeyError,
+        TypeError,
+        ValueError,
+    ) as error:
         raise UserError(context.chapter.rel, number, f"plot: {error}") from None
     data = base64.b64encode(svg.encode()).decode()
     caption = convert("\n".join(body) + "\n", context, body_line).strip()
     alt = options["alt"].replace('"', "&quot;")
-    return (f'<img alt="{alt}" src="data:image/svg+xml;base64,{data}"/>\n\n{caption}'
-            + (STALE if stale else ""))
+    return f'<img alt="{alt}" src="data:image/svg+xml;base64,{data}"/>\n\n{caption}' + (
+        STALE if stale else ""
+    )
 
 
 def _colab(options, body, context, number, body_line) -> str:
     return ""  # the reader is in the notebook already
 
 
-RENDERERS = {"results-table": _results_table, "wallclock": _wallclock, "exercise-card": _exercise_card,
-             "predict": _predict, "colophon": _colophon, "colab": _colab, "claim": _claim, "plot": _plot}
+RENDERERS = {
+    "results-table": _results_table,
+    "wallclock": _wallclock,
+    "exercise-card": _exercise_card,
+    "predict": _predict,
+    "colophon": _colophon,
+    "colab": _colab,
+    "claim": _claim,
+    "plot": _plot,
+}

@@ -27,8 +27,15 @@ def _figure(stale: bool) -> tuple[Figure, object]:
         figure = Figure(figsize=(6.4, 3.2), layout="constrained")
         axes = figure.add_subplot()
     if stale:
-        figure.text(0.99, 0.99, "stale: results older than the code", ha="right", va="top",
-                    color="#9a6700", fontsize=8)
+        figure.text(
+            0.99,
+            0.99,
+            "stale: results older than the code",
+            ha="right",
+            va="top",
+            color="#9a6700",
+            fontsize=8,
+        )
     return figure, axes
 
 
@@ -55,8 +62,9 @@ def loss_curves(series: list[tuple[str, list[float], list[float]]], stale: bool 
     return _svg(figure)
 
 
-def success_by_distance(series: list[tuple[str, list[dict]]], bin_edges: list[float],
-                        stale: bool = False) -> str:
+def success_by_distance(
+    series: list[tuple[str, list[dict]]], bin_edges: list[float], stale: bool = False
+) -> str:
     """Success rate per start-distance bin with 95 % Wilson intervals, one colour per series.
 
     Each series is (label, episodes), each episode a dict with `start_distance` and `success`.
@@ -72,22 +80,38 @@ def success_by_distance(series: list[tuple[str, list[dict]]], bin_edges: list[fl
             rate = sum(outcomes) / len(outcomes)
             ci_low, ci_high = wilson_interval(sum(outcomes), len(outcomes))
             x = b - 0.4 + width * (i + 0.5)
-            axes.bar(x, rate, width=width * 0.9, color=color, alpha=0.75,
-                     label=label if b == 0 else None)
-            axes.errorbar(x, rate, yerr=[[rate - ci_low], [ci_high - rate]], color="#24292f",
-                          capsize=2, linewidth=0.8)
-            axes.text(x, min(ci_high + 0.02, 0.95), str(len(outcomes)), ha="center", fontsize=7,
-                      color="#57606a")
+            axes.bar(
+                x, rate, width=width * 0.9, color=color, alpha=0.75, label=label if b == 0 else None
+            )
+            axes.errorbar(
+                x,
+                rate,
+                yerr=[[rate - ci_low], [ci_high - rate]],
+                color="#24292f",
+                capsize=2,
+                linewidth=0.8,
+            )
+            axes.text(
+                x,
+                min(ci_high + 0.02, 0.95),
+                str(len(outcomes)),
+                ha="center",
+                fontsize=7,
+                color="#57606a",
+            )
     axes.set_xticks(range(len(bins)), [f"{low:.2f}–{high:.2f}" for low, high in bins])
-    axes.set_xlabel("block's start distance from the target (m); the number above a bar counts its episodes")
+    axes.set_xlabel(
+        "block's start distance from the target (m); the number above a bar counts its episodes"
+    )
     axes.set_ylabel("success rate")
     axes.set_ylim(0, 1)
     axes.legend(frameon=False, fontsize=8)
     return _svg(figure)
 
 
-def success_by_shove(series: list[tuple[str, list[float], list[int], list[int]]],
-                     stale: bool = False) -> str:
+def success_by_shove(
+    series: list[tuple[str, list[float], list[int], list[int]]], stale: bool = False
+) -> str:
     """Success rate against shove size, with 95 % Wilson intervals.
 
     Each series is (label, deltas in metres, successes, episodes), one point per delta.
@@ -98,8 +122,17 @@ def success_by_shove(series: list[tuple[str, list[float], list[int], list[int]]]
         bounds = [wilson_interval(k, n) for k, n in zip(successes, episodes, strict=True)]
         lower = [r - low for r, (low, _) in zip(rates, bounds, strict=True)]
         upper = [high - r for r, (_, high) in zip(rates, bounds, strict=True)]
-        axes.errorbar(deltas, rates, yerr=[lower, upper], color=color, marker="o", markersize=3,
-                      capsize=2, linewidth=1.2, label=label)
+        axes.errorbar(
+            deltas,
+            rates,
+            yerr=[lower, upper],
+            color=color,
+            marker="o",
+            markersize=3,
+            capsize=2,
+            linewidth=1.2,
+            label=label,
+        )
     axes.set_xlabel("shove at control step 25 (m)")
     axes.set_ylabel("success rate")
     axes.set_ylim(0, 1)
@@ -127,15 +160,22 @@ def from_results(root, slug: str | None, plan, stale_cache: dict | None = None) 
         stale = stale or cache[where]
     pairs = list(zip(plan.labels, plan.runs, strict=False))
     if plan.kind == "loss-curves":
-        series = [(label, get(run, "loss_curve.train"), get(run, "loss_curve.val")) for label, run in pairs]
+        series = [
+            (label, get(run, "loss_curve.train"), get(run, "loss_curve.val"))
+            for label, run in pairs
+        ]
         return loss_curves(series, stale=stale), stale
     if plan.kind == "success-by-distance":
-        bins = [float(edge) for edge in (plan.options.get("bins") or "0 0.06 0.12 0.18 0.3").split()]
+        bins = [
+            float(edge) for edge in (plan.options.get("bins") or "0 0.06 0.12 0.18 0.3").split()
+        ]
         series = [(label, get(run, "episodes")) for label, run in pairs]
         return success_by_distance(series, bins, stale=stale), stale
     run = plan.runs[0]  # success-by-shove: one run, one series per key under it
     deltas = get(run, plan.options.get("x") or "deltas")
     trials = get(run, plan.options.get("trials") or "eval_episodes")
-    series = [(label, deltas, get(run, f"{key}.successes"), [trials] * len(deltas))
-              for label, key in zip(plan.labels, plan.options["series"].split(), strict=True)]
+    series = [
+        (label, deltas, get(run, f"{key}.successes"), [trials] * len(deltas))
+        for label, key in zip(plan.labels, plan.options["series"].split(), strict=True)
+    ]
     return success_by_shove(series, stale=stale), stale

@@ -19,8 +19,10 @@ from tools.fingerprint import artifact_fingerprint, file_fingerprint, semantic_f
 
 # [SLUG/]RUN/KEY[:FORMAT]: SLUG names another chapter's (or result set's) results/<slug>/.
 # RUN may be RUN+RUN+...: the value is then `mean ± sd (n runs)` over those runs.
-REF = re.compile(r"^(?:(?P<slug>[A-Za-z0-9_.\-]+)/)?(?P<run>[A-Za-z0-9_.\-+]+)/(?P<key>[A-Za-z0-9_.\-]+)"
-                 r"(?::(?P<fmt>[^:]*))?$")
+REF = re.compile(
+    r"^(?:(?P<slug>[A-Za-z0-9_.\-]+)/)?(?P<run>[A-Za-z0-9_.\-+]+)/(?P<key>[A-Za-z0-9_.\-]+)"
+    r"(?::(?P<fmt>[^:]*))?$"
+)
 # FORMAT `wilson(N_KEY)`: the value is a success count out of the run's N_KEY independent trials.
 WILSON = re.compile(r"^wilson\((?P<trials>[A-Za-z0-9_.\-]+)\)$")
 WALLCLOCK_COLUMNS = ["chapter", "run", "tier", "status", "minutes", "machine", "date"]
@@ -55,26 +57,36 @@ def lookup(root: Path, slug: str | None, ref: Ref):
         raise MissingResult("the chapter declares no zero2robot.slug, so it has no results/")
     path = metrics_path(root, slug, ref.run)
     if not path.is_file():
-        raise MissingResult(f"results/{slug}/{ref.run}/metrics.json does not exist (fix: make results)")
+        raise MissingResult(
+            f"results/{slug}/{ref.run}/metrics.json does not exist (fix: make results)"
+        )
     rel = f"results/{slug}/{ref.run}/metrics.json"
     try:
         value = json.loads(read_text(path, rel))
     except UserError as error:
         raise MissingResult(str(error)) from None
     except json.JSONDecodeError as error:
-        raise MissingResult(f"{rel}:{error.lineno}: not valid JSON ({error.msg}); fix: make results") from None
+        raise MissingResult(
+            f"{rel}:{error.lineno}: not valid JSON ({error.msg}); fix: make results"
+        ) from None
     for part in ref.key.split("."):
         if not isinstance(value, dict) or part not in value:
-            raise MissingResult(f"results/{slug}/{ref.run}/metrics.json has no key {ref.key!r} "
-                                "(fix: correct the key, or make results)")
+            raise MissingResult(
+                f"results/{slug}/{ref.run}/metrics.json has no key {ref.key!r} "
+                "(fix: correct the key, or make results)"
+            )
         value = value[part]
     return value
 
 
-STALE_NOTE = "stale: the code changed since this run"  # the page and the notebook mark a stale value so
+STALE_NOTE = (
+    "stale: the code changed since this run"  # the page and the notebook mark a stale value so
+)
 
 
-def resolve(root: Path, slug: str | None, ref_text: str, stale_cache: dict | None = None) -> tuple[str, bool]:
+def resolve(
+    root: Path, slug: str | None, ref_text: str, stale_cache: dict | None = None
+) -> tuple[str, bool]:
     """(rendered value, whether its run is stale) for a RUN/KEY[:FORMAT] reference; raises MissingResult.
 
     The one way the book extension, the notebooks and the checker turn a reference into text.
@@ -85,8 +97,12 @@ def resolve(root: Path, slug: str | None, ref_text: str, stale_cache: dict | Non
     cache = {} if stale_cache is None else stale_cache
     if "+" in ref.run:  # a summary over runs
         runs = ref.run.split("+")
-        text = across_runs(root, slug, [f"{ref.slug}/{r}" if ref.slug else r for r in runs],
-                           f"{ref.key}:{ref.fmt}" if ref.fmt else ref.key)
+        text = across_runs(
+            root,
+            slug,
+            [f"{ref.slug}/{r}" if ref.slug else r for r in runs],
+            f"{ref.key}:{ref.fmt}" if ref.fmt else ref.key,
+        )
         for run in runs:
             key = (ref.slug or slug, run)
             if key not in cache:
@@ -106,7 +122,9 @@ def resolve(root: Path, slug: str | None, ref_text: str, stale_cache: dict | Non
 def render_interval(successes, trials, ref_text: str) -> str:
     """`31/50 = 62% (95% CI 48–74%)`: a success count with its Wilson score interval."""
     if not all(isinstance(v, int) and not isinstance(v, bool) for v in (successes, trials)):
-        raise MissingResult(f"{ref_text}: wilson(...) needs whole counts, got {successes!r} of {trials!r}")
+        raise MissingResult(
+            f"{ref_text}: wilson(...) needs whole counts, got {successes!r} of {trials!r}"
+        )
     try:
         low, high = wilson_interval(successes, trials)
     except ValueError as error:
@@ -130,11 +148,19 @@ def stale_code(root: Path, provenance: dict) -> list[tuple[str, str, str]]:
     provenance["data_files"] the data files the code reads (text fingerprints).
     """
     stale, root = [], root.resolve()
-    for key, fingerprint_of in (("code", lambda p: semantic_fingerprint(p.read_text(encoding="utf-8"))),
-                                ("data_files", file_fingerprint)):
+    for key, fingerprint_of in (
+        ("code", lambda p: semantic_fingerprint(p.read_text(encoding="utf-8"))),
+        ("data_files", file_fingerprint),
+    ):
         recorded_files = provenance.get(key) or {}
         if not isinstance(recorded_files, dict):
-            stale.append(("provenance.json", str(recorded_files), f"{key}: a mapping of repo path -> fingerprint"))
+            stale.append(
+                (
+                    "provenance.json",
+                    str(recorded_files),
+                    f"{key}: a mapping of repo path -> fingerprint",
+                )
+            )
             continue
         for rel, recorded in recorded_files.items():
             path = (root / str(rel)).resolve()
@@ -155,19 +181,25 @@ def artifact_problems(folder: Path, provenance: dict) -> list[str]:
     a recorded file changed or missing, or a file in the folder that nothing recorded."""
     artifacts = provenance.get("artifacts")
     if not isinstance(artifacts, dict) or "metrics.json" not in artifacts:
-        return ["records no artifact fingerprints (artifacts: {FILE: sha256}, metrics.json included)"]
+        return [
+            "records no artifact fingerprints (artifacts: {FILE: sha256}, metrics.json included)"
+        ]
     problems = []
     for name, recorded in sorted(artifacts.items()):
         path = folder / str(name)
         if not path.is_file() or not path.resolve().is_relative_to(folder.resolve()):
             problems.append(f"{name} is recorded but missing")
         elif artifact_fingerprint(path) != recorded:
-            problems.append(f"{name} is {artifact_fingerprint(path)[:17]}…, not the {str(recorded)[:17]}… the run "
-                            "wrote (edited after the run?)")
+            problems.append(
+                f"{name} is {artifact_fingerprint(path)[:17]}…, not the {str(recorded)[:17]}… the run "
+                "wrote (edited after the run?)"
+            )
     for path in sorted(p for p in folder.rglob("*") if p.is_file()):
         name = path.relative_to(folder).as_posix()
         if name != "provenance.json" and name not in artifacts:
-            problems.append(f"{name} is not an artifact of the run (not in provenance.json's artifacts)")
+            problems.append(
+                f"{name} is not an artifact of the run (not in provenance.json's artifacts)"
+            )
     return problems
 
 
@@ -175,11 +207,15 @@ def read_provenance(folder: Path, rel: str) -> dict:
     """A results folder's provenance.json as a dict; raises UserError naming what is wrong."""
     path = folder / "provenance.json"
     if not path.is_file():
-        raise UserError(f"{rel}/provenance.json", None, "missing, so nothing says what produced these results")
+        raise UserError(
+            f"{rel}/provenance.json", None, "missing, so nothing says what produced these results"
+        )
     try:
         provenance = json.loads(read_text(path, f"{rel}/provenance.json"))
     except json.JSONDecodeError as error:
-        raise UserError(f"{rel}/provenance.json", error.lineno, f"not valid JSON ({error.msg})") from None
+        raise UserError(
+            f"{rel}/provenance.json", error.lineno, f"not valid JSON ({error.msg})"
+        ) from None
     if not isinstance(provenance, dict):
         raise UserError(f"{rel}/provenance.json", 1, "must be a JSON object")
     return provenance
@@ -187,9 +223,10 @@ def read_provenance(folder: Path, rel: str) -> dict:
 
 def provenance_problems(root: Path, folder: Path, provenance: dict) -> list[str]:
     """Every reason the results in FOLDER are not what its provenance says: stale code or data, edited files."""
-    return ([f"stale: {file} recorded {recorded[:22]} but it is now {now[:22]}"
-             for file, recorded, now in stale_code(root, provenance)]
-            + artifact_problems(folder, provenance))
+    return [
+        f"stale: {file} recorded {recorded[:22]} but it is now {now[:22]}"
+        for file, recorded, now in stale_code(root, provenance)
+    ] + artifact_problems(folder, provenance)
 
 
 def run_is_stale(root: Path, slug: str, run: str) -> bool:
@@ -209,15 +246,21 @@ def read_wallclock(root: Path) -> list[dict]:
     if not path.is_file():
         return []
     rel = "results/wallclock.csv"
-    with io.StringIO(read_text(path, rel), newline="") as handle:  # bytes that are not UTF-8: one line
+    with io.StringIO(
+        read_text(path, rel), newline=""
+    ) as handle:  # bytes that are not UTF-8: one line
         reader = csv.DictReader(handle)
         if reader.fieldnames != WALLCLOCK_COLUMNS:
             raise UserError(rel, 1, f"header must be {','.join(WALLCLOCK_COLUMNS)}")
         rows = []
         for number, row in enumerate(reader, start=2):
             if None in row or None in row.values():
-                raise UserError(rel, number, f"a row needs exactly the {len(WALLCLOCK_COLUMNS)} columns "
-                                f"{','.join(WALLCLOCK_COLUMNS)}")
+                raise UserError(
+                    rel,
+                    number,
+                    f"a row needs exactly the {len(WALLCLOCK_COLUMNS)} columns "
+                    f"{','.join(WALLCLOCK_COLUMNS)}",
+                )
             if row["status"] == "measured":
                 try:
                     minutes = float(row["minutes"])
@@ -225,15 +268,35 @@ def read_wallclock(root: Path) -> list[dict]:
                     minutes = 0.0
                 finite = math.isfinite(minutes) and minutes > 0
                 if not finite or not row["machine"] or not row["date"]:
-                    raise UserError(rel, number, "a measured row needs minutes > 0, the machine and the date"
-                                    + ("" if finite else f" (minutes is {row['minutes']!r}, not a finite number > 0)"))
+                    raise UserError(
+                        rel,
+                        number,
+                        "a measured row needs minutes > 0, the machine and the date"
+                        + (
+                            ""
+                            if finite
+                            else f" (minutes is {row['minutes']!r}, not a finite number > 0)"
+                        ),
+                    )
             elif row["status"] != "pending":
-                raise UserError(rel, number, f"status must be measured or pending, not {row['status']!r}")
+                raise UserError(
+                    rel, number, f"status must be measured or pending, not {row['status']!r}"
+                )
             key = (row["chapter"], row["run"], row["tier"])
-            first = next((n for n, r in enumerate(rows, start=2) if (r["chapter"], r["run"], r["tier"]) == key), None)
+            first = next(
+                (
+                    n
+                    for n, r in enumerate(rows, start=2)
+                    if (r["chapter"], r["run"], r["tier"]) == key
+                ),
+                None,
+            )
             if first is not None:
-                raise UserError(rel, number, f"a second row for {'/'.join(key)} (the first is line {first}); "
-                                "keep one")
+                raise UserError(
+                    rel,
+                    number,
+                    f"a second row for {'/'.join(key)} (the first is line {first}); keep one",
+                )
             rows.append(row)
     return rows
 
@@ -241,13 +304,16 @@ def read_wallclock(root: Path) -> list[dict]:
 def wallclock_entry(rows: list[dict], slug: str, run: str, tier: str) -> tuple[str, str]:
     """(text, status) for one tier: '~3.1 min (measured)' or 'not yet measured — pending'."""
     for row in rows:
-        if (row["chapter"], row["run"], row["tier"]) == (slug, run, tier) and row["status"] == "measured":
+        if (row["chapter"], row["run"], row["tier"]) == (slug, run, tier) and row[
+            "status"
+        ] == "measured":
             return f"~{float(row['minutes']):.1f} min (measured)", "measured"
     return "not yet measured — pending", "pending"
 
 
-def claim_holds(root: Path, slug: str | None, condition: str,
-                stale_cache: dict | None = None) -> tuple[bool, dict, bool]:
+def claim_holds(
+    root: Path, slug: str | None, condition: str, stale_cache: dict | None = None
+) -> tuple[bool, dict, bool]:
     """(does a claim's condition hold, the values it read, is any of their runs stale).
 
     Raises MissingResult for a reference that does not resolve, claims.ClaimError for a
@@ -286,7 +352,9 @@ def across_runs(root: Path, slug: str | None, runs: list[str], key_fmt: str) -> 
         run_ref = Ref.parse(f"{run}/{key_fmt}")
         value = lookup(root, slug, run_ref)
         if wilson:
-            value = value / lookup(root, slug, Ref(run_ref.run, wilson["trials"], None, run_ref.slug))
+            value = value / lookup(
+                root, slug, Ref(run_ref.run, wilson["trials"], None, run_ref.slug)
+            )
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise MissingResult(f"{run}/{ref.key} is {value!r}: only numbers have a mean")
         values.append(value)

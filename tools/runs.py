@@ -76,7 +76,9 @@ class Run:
 
 def available_cores() -> int:
     try:
-        return len(os.sched_getaffinity(0))  # the cores this process may use (containers limit this)
+        return len(
+            os.sched_getaffinity(0)
+        )  # the cores this process may use (containers limit this)
     except AttributeError:  # not on Linux
         return os.cpu_count() or 1
 
@@ -85,13 +87,22 @@ def default_jobs() -> int:
     return max(1, available_cores() // THREADS_PER_RUN)
 
 
-def rerun(root: Path, chapter_slug: str | None = None, run_names: list[str] | None = None,
-            jobs: int | None = None, tier: str | None = None) -> int:
+def rerun(
+    root: Path,
+    chapter_slug: str | None = None,
+    run_names: list[str] | None = None,
+    jobs: int | None = None,
+    tier: str | None = None,
+) -> int:
     if tier is not None and not SLUG.match(tier):
         raise UserError("--tier", None, f"{tier!r} is not a tier name (e.g. cpu-laptop, t4)")
     if tier is not None and jobs not in (None, 1):
-        raise UserError("--jobs", None, "--tier records each run's wall-clock time, and runs in parallel slow each "
-                        "other down; use --jobs 1 (the default with --tier)")
+        raise UserError(
+            "--jobs",
+            None,
+            "--tier records each run's wall-clock time, and runs in parallel slow each "
+            "other down; use --jobs 1 (the default with --tier)",
+        )
     jobs = 1 if tier is not None else (default_jobs() if jobs is None else jobs)
     if jobs < 1:
         raise UserError("--jobs", None, f"must be at least 1, not {jobs}")
@@ -110,7 +121,10 @@ def rerun(root: Path, chapter_slug: str | None = None, run_names: list[str] | No
     if failed:
         for run, message in failed:
             print_log_tail(run)
-            print(f"error: {run.label}: {message} (full log: {run.log}); nothing written", file=sys.stderr)
+            print(
+                f"error: {run.label}: {message} (full log: {run.log}); nothing written",
+                file=sys.stderr,
+            )
         return 1
     commit(root, runs, tier)  # raises UserError (nothing written) if a run's output is unusable
     shutil.rmtree(workdir, ignore_errors=True)
@@ -124,16 +138,26 @@ def select_runs(root: Path, chapter_slug: str | None, run_names: list[str] | Non
     if chapter_slug is not None:
         known = {c.slug for c in every if c.slug}
         if chapter_slug not in known:
-            raise UserError("--chapter", None, f"no chapter has slug {chapter_slug!r} (slugs: "
-                            f"{', '.join(sorted(known)) or 'none'})")
+            raise UserError(
+                "--chapter",
+                None,
+                f"no chapter has slug {chapter_slug!r} (slugs: "
+                f"{', '.join(sorted(known)) or 'none'})",
+            )
         chapters = [c for c in chapters if c.slug == chapter_slug]
         if not chapters:
-            raise UserError("--chapter", None, f"chapter {chapter_slug} declares no runs (zero2robot.runs)")
+            raise UserError(
+                "--chapter", None, f"chapter {chapter_slug} declares no runs (zero2robot.runs)"
+            )
     declared = {name for c in chapters for name in c.runs}
     for name in run_names or []:
         if name not in declared:
-            raise UserError("--run", None, f"no run named {name!r} in {chapter_slug or 'any chapter'} (declared: "
-                            f"{', '.join(sorted(declared)) or 'none'})")
+            raise UserError(
+                "--run",
+                None,
+                f"no run named {name!r} in {chapter_slug or 'any chapter'} (declared: "
+                f"{', '.join(sorted(declared)) or 'none'})",
+            )
     runs, errors = [], []
     for chapter in chapters:
         for name, spec in chapter.runs.items():
@@ -142,15 +166,35 @@ def select_runs(root: Path, chapter_slug: str | None, run_names: list[str] | Non
             try:
                 flags = shlex.split(spec.get("flags", ""))
             except ValueError as error:
-                raise UserError(chapter.rel, None, f"run {name}: flags {spec['flags']!r} do not parse ({error})") from None
+                raise UserError(
+                    chapter.rel, None, f"run {name}: flags {spec['flags']!r} do not parse ({error})"
+                ) from None
             if any(flag == "--out" or flag.startswith("--out=") for flag in flags):
-                raise UserError(chapter.rel, None, f"run {name}: flags must not give --out (the results command "
-                                "sets it)")
-            runs.append(Run(chapter, name, run_script(chapter, name), flags, list(spec.get("keep", [])),
-                            run_uses(chapter, name)))
+                raise UserError(
+                    chapter.rel,
+                    None,
+                    f"run {name}: flags must not give --out (the results command sets it)",
+                )
+            runs.append(
+                Run(
+                    chapter,
+                    name,
+                    run_script(chapter, name),
+                    flags,
+                    list(spec.get("keep", [])),
+                    run_uses(chapter, name),
+                )
+            )
         if any(r.chapter is chapter for r in runs):
-            errors += [UserError(chapter.rel, None, f"its code and its tangled files differ, so a run would not "
-                                 f"use the chapter's code: {failure}") for failure in check_tangled(root, chapter)]
+            errors += [
+                UserError(
+                    chapter.rel,
+                    None,
+                    f"its code and its tangled files differ, so a run would not "
+                    f"use the chapter's code: {failure}",
+                )
+                for failure in check_tangled(root, chapter)
+            ]
     if errors:
         raise UserErrors(errors)
     return runs
@@ -161,13 +205,21 @@ def fingerprints(root: Path, run: Run) -> tuple[dict[str, str], dict[str, str]]:
     and the data files those modules read (see local_modules and data_files)."""
     for script in [run.script, *run.uses]:
         if not (root / script).is_file():
-            raise UserError(script, None, f"the script of run {run.label} does not exist; fix: its chapter's "
-                            "zero2robot.runs, or `python -m tools tangle`")
+            raise UserError(
+                script,
+                None,
+                f"the script of run {run.label} does not exist; fix: its chapter's "
+                "zero2robot.runs, or `python -m tools tangle`",
+            )
     try:
-        modules = sorted({m for script in [run.script, *run.uses] for m in local_modules(root, script)})
+        modules = sorted(
+            {m for script in [run.script, *run.uses] for m in local_modules(root, script)}
+        )
         return code_fingerprints(root, modules), data_fingerprints(root, data_files(root, modules))
     except SyntaxError as error:
-        raise UserError(error.filename or run.script, error.lineno, f"not valid Python ({error.msg})") from None
+        raise UserError(
+            error.filename or run.script, error.lineno, f"not valid Python ({error.msg})"
+        ) from None
 
 
 def ours(folder: Path) -> bool:
@@ -176,7 +228,11 @@ def ours(folder: Path) -> bool:
         provenance = json.loads((folder / "provenance.json").read_text(encoding="utf-8"))
     except (OSError, ValueError):
         return False
-    return isinstance(provenance, dict) and isinstance(provenance.get("command"), str) and "code" in provenance
+    return (
+        isinstance(provenance, dict)
+        and isinstance(provenance.get("command"), str)
+        and "code" in provenance
+    )
 
 
 def refuse_foreign(root: Path, runs: list[Run]) -> None:
@@ -184,13 +240,19 @@ def refuse_foreign(root: Path, runs: list[Run]) -> None:
     for run in runs:
         target = root / run.folder
         if target.exists() and not (target.is_dir() and ours(target)):
-            raise UserError(run.folder, None, "exists and was not written by `python -m tools results` (no "
-                            "provenance.json of ours); move it away, nothing was run")
+            raise UserError(
+                run.folder,
+                None,
+                "exists and was not written by `python -m tools results` (no "
+                "provenance.json of ours); move it away, nothing was run",
+            )
 
 
 def last_wall_time(root: Path, run: Run) -> float:
     try:
-        seconds = json.loads((root / run.folder / "provenance.json").read_text(encoding="utf-8"))["wall_time_s"]
+        seconds = json.loads((root / run.folder / "provenance.json").read_text(encoding="utf-8"))[
+            "wall_time_s"
+        ]
         return float(seconds) if float(seconds) > 0 else 0.0
     except (OSError, ValueError, KeyError, TypeError):
         return 0.0
@@ -203,7 +265,9 @@ def execute(root: Path, runs: list[Run], workdir: Path, jobs: int) -> list[tuple
     say(f"results: {len(runs)} run(s), {min(jobs, len(runs))} at a time; logs under {workdir}")
     waiting, going, failed, done = list(runs), {}, [], 0
     # disable=None: a bar only on a terminal; logs and tests get the lines alone
-    with tqdm(total=len(runs), unit="run", file=sys.stdout, disable=None, dynamic_ncols=True) as bar:
+    with tqdm(
+        total=len(runs), unit="run", file=sys.stdout, disable=None, dynamic_ncols=True
+    ) as bar:
         try:
             while waiting or going:
                 while waiting and len(going) < jobs and not failed:
@@ -221,17 +285,31 @@ def execute(root: Path, runs: list[Run], workdir: Path, jobs: int) -> list[tuple
                     done += 1
                     bar.update(1)
                     if process.returncode != 0:
-                        failed.append((run, f"`{shlex.join(run.argv())}` exited with status {process.returncode}"))
-                        say(f"[FAILED {done}/{len(runs)}] {run.label} after {run.wall_s:.1f} s", bar)
+                        failed.append(
+                            (
+                                run,
+                                f"`{shlex.join(run.argv())}` exited with status {process.returncode}",
+                            )
+                        )
+                        say(
+                            f"[FAILED {done}/{len(runs)}] {run.label} after {run.wall_s:.1f} s", bar
+                        )
                     elif not (run.out / "metrics.json").is_file():
-                        failed.append((run, f"`{shlex.join(run.argv())}` wrote no metrics.json to its --out"))
+                        failed.append(
+                            (run, f"`{shlex.join(run.argv())}` wrote no metrics.json to its --out")
+                        )
                         say(f"[FAILED {done}/{len(runs)}] {run.label}: no metrics.json", bar)
                     else:
                         left = time_left(runs, waiting, going, jobs) if waiting or going else None
-                        say(f"[done {done}/{len(runs)}] {run.label} in {run.wall_s:.1f} s"
-                            + (f"; about {left} left" if left else ""), bar)
+                        say(
+                            f"[done {done}/{len(runs)}] {run.label} in {run.wall_s:.1f} s"
+                            + (f"; about {left} left" if left else ""),
+                            bar,
+                        )
                 if going or waiting:
-                    bar.set_postfix_str(f"~{time_left(runs, waiting, going, jobs) or '?'} left", refresh=False)
+                    bar.set_postfix_str(
+                        f"~{time_left(runs, waiting, going, jobs) or '?'} left", refresh=False
+                    )
                 if failed:
                     stop(going)
         except KeyboardInterrupt:
@@ -251,13 +329,17 @@ def say(line: str, bar=None) -> None:
 def time_left(runs: list[Run], waiting: list[Run], going: dict, jobs: int) -> str | None:
     """About how long the remaining runs take: each run's last recorded wall time (or, for a run never
     timed, the mean of those known and of the runs done now), spread over the jobs."""
-    known = [r.wall_s for r in runs if r.wall_s] + [r.expected_s for r in runs if r.expected_s and not r.wall_s]
+    known = [r.wall_s for r in runs if r.wall_s] + [
+        r.expected_s for r in runs if r.expected_s and not r.wall_s
+    ]
     if not known:
         return None
     typical = sum(known) / len(known)
     now = time.monotonic()
     work = sum(r.expected_s or typical for r in waiting)
-    work += sum(max((r.expected_s or typical) - (now - started), 0.0) for r, _, started in going.values())
+    work += sum(
+        max((r.expected_s or typical) - (now - started), 0.0) for r, _, started in going.values()
+    )
     seconds = work / max(1, min(jobs, len(waiting) + len(going)))
     return f"{seconds / 60:.1f} min" if seconds >= 90 else f"{seconds:.0f} s"
 
@@ -267,9 +349,14 @@ def start(root: Path, run: Run, workdir: Path) -> subprocess.Popen:
     run.out, run.log = base / "out", base / "run.log"
     run.out.mkdir(parents=True)
     with run.log.open("wb") as log:  # the child keeps its own copy of the file descriptor
-        return subprocess.Popen([sys.executable, *run.argv()[1:]], cwd=root,  # `python` is this venv's
-                                stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
-                                start_new_session=True)  # its own process group, so stop() reaches its children
+        return subprocess.Popen(
+            [sys.executable, *run.argv()[1:]],
+            cwd=root,  # `python` is this venv's
+            stdin=subprocess.DEVNULL,
+            stdout=log,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+        )  # its own process group, so stop() reaches its children
 
 
 def stop(going: dict) -> None:
@@ -296,12 +383,16 @@ def commit(root: Path, runs: list[Run], tier: str | None) -> None:
     report_leftovers(root, runs)
     transaction = Transaction(root)
     for run in runs:
-        transaction.replace_folder(Path(run.folder), folder_files(root, run))  # raises UserError: nothing written
+        transaction.replace_folder(
+            Path(run.folder), folder_files(root, run)
+        )  # raises UserError: nothing written
     if tier:
         transaction.write(Path("results/wallclock.csv"), updated_wallclock(root, runs, tier))
     transaction.commit()
     for run in runs:
-        print(f"wrote: {run.folder}/ ({', '.join(sorted(transaction.folders[(root / run.folder).resolve()]))})")
+        print(
+            f"wrote: {run.folder}/ ({', '.join(sorted(transaction.folders[(root / run.folder).resolve()]))})"
+        )
     if tier:
         print(f"wrote: results/wallclock.csv ({len(runs)} measured row(s) for tier {tier})")
 
@@ -311,10 +402,15 @@ def report_leftovers(root: Path, runs: list[Run]) -> None:
     for parent in sorted({(root / run.folder).parent for run in runs}):
         removed, kept = clean_leftovers(parent)
         for path in removed:
-            print(f"removed: {path.relative_to(root).as_posix()}/ (left by an interrupted `tools results`)")
+            print(
+                f"removed: {path.relative_to(root).as_posix()}/ (left by an interrupted `tools results`)"
+            )
         for path in kept:
-            print(f"note: {path.relative_to(root).as_posix()}/ holds the previous results of {LEFTOVER.match(path.name)['target']!r} "
-                  "(an interrupted `tools results` left it); move it back, or remove it", file=sys.stderr)
+            print(
+                f"note: {path.relative_to(root).as_posix()}/ holds the previous results of {LEFTOVER.match(path.name)['target']!r} "
+                "(an interrupted `tools results` left it); move it back, or remove it",
+                file=sys.stderr,
+            )
 
 
 def folder_files(root: Path, run: Run) -> dict[str, bytes]:
@@ -324,21 +420,36 @@ def folder_files(root: Path, run: Run) -> dict[str, bytes]:
         if not isinstance(json.loads(metrics), dict):
             raise ValueError("not a JSON object")
     except ValueError as error:
-        raise UserError(f"{run.label}", None, f"the run's metrics.json is not a JSON object ({error}); "
-                        "nothing written") from None
+        raise UserError(
+            f"{run.label}",
+            None,
+            f"the run's metrics.json is not a JSON object ({error}); nothing written",
+        ) from None
     for kept in run.keep:
         if not (run.out / kept).is_file():
-            raise UserError(run.chapter.rel, None, f"run {run.name} declares keep: {kept}, but the run wrote no "
-                            "such file to its --out; nothing written")
+            raise UserError(
+                run.chapter.rel,
+                None,
+                f"run {run.name} declares keep: {kept}, but the run wrote no "
+                "such file to its --out; nothing written",
+            )
     code, data = fingerprints(root, run)
     if (code, data) != (run.code, run.data):
         changed = sorted(set({**code, **data}.items()) ^ set({**run.code, **run.data}.items()))
-        raise UserError(changed[0][0], None, f"changed while {run.label} was running, so its results would not "
-                        "match any one version of the code; rerun; nothing written")
+        raise UserError(
+            changed[0][0],
+            None,
+            f"changed while {run.label} was running, so its results would not "
+            "match any one version of the code; rerun; nothing written",
+        )
     files = {"metrics.json": metrics, **{kept: (run.out / kept).read_bytes() for kept in run.keep}}
     provenance = provenance_of(run, {name: bytes_fingerprint(data) for name, data in files.items()})
-    assert not results.stale_code(root, provenance)  # what the checker will read: fresh by construction
-    files["provenance.json"] = (json.dumps(provenance, indent=2, sort_keys=True) + "\n").encode("utf-8")
+    assert not results.stale_code(
+        root, provenance
+    )  # what the checker will read: fresh by construction
+    files["provenance.json"] = (json.dumps(provenance, indent=2, sort_keys=True) + "\n").encode(
+        "utf-8"
+    )
     return files
 
 
@@ -371,8 +482,13 @@ def package_versions() -> dict:
 
 def machine() -> dict:
     """What the run ran on, without naming the host."""
-    return {"system": platform.system(), "arch": platform.machine(), "processor": processor(),
-            "cpus": available_cores(), "torch_threads_default": torch_threads()}
+    return {
+        "system": platform.system(),
+        "arch": platform.machine(),
+        "processor": processor(),
+        "cpus": available_cores(),
+        "torch_threads_default": torch_threads(),
+    }
 
 
 def processor() -> str:
@@ -408,10 +524,19 @@ def updated_wallclock(root: Path, runs: list[Run], tier: str) -> str:
     for run in runs:
         # Rounded to 0.01 min, but never 0.00: a measured row needs minutes > 0.
         minutes = max(0.01, round(run.wall_s / 60, 2))
-        row = {"chapter": run.chapter.slug, "run": run.name, "tier": tier, "status": "measured",
-               "minutes": f"{minutes:.2f}", "machine": short_machine(), "date": date}
+        row = {
+            "chapter": run.chapter.slug,
+            "run": run.name,
+            "tier": tier,
+            "status": "measured",
+            "minutes": f"{minutes:.2f}",
+            "machine": short_machine(),
+            "date": date,
+        }
         key = (row["chapter"], row["run"], row["tier"])
-        at = next((i for i, r in enumerate(rows) if (r["chapter"], r["run"], r["tier"]) == key), None)
+        at = next(
+            (i for i, r in enumerate(rows) if (r["chapter"], r["run"], r["tier"]) == key), None
+        )
         if at is None:
             rows.append(row)
         else:
@@ -458,8 +583,14 @@ def data_files(root: Path, modules: list[str]) -> list[str]:
             if not (isinstance(node, ast.Constant) and isinstance(node.value, str)):
                 continue
             name = node.value
-            if (not name or len(name) > 200 or "\n" in name or name.startswith("/") or ".." in name.split("/")
-                    or Path(name).suffix in ("", ".py", ".md")):
+            if (
+                not name
+                or len(name) > 200
+                or "\n" in name
+                or name.startswith("/")
+                or ".." in name.split("/")
+                or Path(name).suffix in ("", ".py", ".md")
+            ):
                 continue
             try:
                 path = (folder / name).resolve()
@@ -480,12 +611,17 @@ def imported_names(tree: ast.AST, package: str) -> list[str]:
             base = node.module or ""
             if node.level:  # relative: resolved against the importing module's package
                 parts = package.split(".") if package else []
-                parts = parts[:len(parts) - (node.level - 1)] if node.level > 1 else parts
+                parts = parts[: len(parts) - (node.level - 1)] if node.level > 1 else parts
                 base = ".".join(parts + ([node.module] if node.module else []))
             names += [base] + [f"{base}.{alias.name}" for alias in node.names if alias.name != "*"]
-        elif (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute)
-              and node.func.attr == "import_module" and node.args
-              and isinstance(node.args[0], ast.Constant) and isinstance(node.args[0].value, str)):
+        elif (
+            isinstance(node, ast.Call)
+            and isinstance(node.func, ast.Attribute)
+            and node.func.attr == "import_module"
+            and node.args
+            and isinstance(node.args[0], ast.Constant)
+            and isinstance(node.args[0].value, str)
+        ):
             names.append(node.args[0].value)  # importlib.import_module("a.b") with a literal name
     return [n for n in names if n]
 

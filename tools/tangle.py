@@ -21,13 +21,19 @@ from tools.writer import Transaction
 
 HEADER_PREFIX = "# Generated from "
 MARKER_PREFIX = "# %%"
-MARKER = re.compile(r"^# %% (?P<id>[A-Za-z0-9_.\-]+#[A-Za-z0-9_\-]+) sha256:(?P<hex>[0-9a-f]{" + str(SHORT_HEX) + "})$")
+MARKER = re.compile(
+    r"^# %% (?P<id>[A-Za-z0-9_.\-]+#[A-Za-z0-9_\-]+) sha256:(?P<hex>[0-9a-f]{"
+    + str(SHORT_HEX)
+    + "})$"
+)
 _HEADER = re.compile(r"^# Generated from (?P<chapter>\S+) by `python -m tools tangle`")
 
 
 def header(chapter_rel: str, file_rel: str) -> str:
-    return (f"{HEADER_PREFIX}{chapter_rel} by `python -m tools tangle`; edit the chapter, "
-            f"or edit here and run `python -m tools stitch {file_rel}`.")
+    return (
+        f"{HEADER_PREFIX}{chapter_rel} by `python -m tools tangle`; edit the chapter, "
+        f"or edit here and run `python -m tools stitch {file_rel}`."
+    )
 
 
 def render_tangled(chapter_rel: str, file_rel: str, regions) -> str:
@@ -60,28 +66,44 @@ def parse_tangled(text: str, file_rel: str) -> TangledFile:
     lines = text.replace("\r\n", "\n").split("\n")
     match = _HEADER.match(lines[0]) if lines else None
     if not match:
-        raise UserError(file_rel, 1, "not a tangled file: the `# Generated from ...` header line is missing or damaged")
+        raise UserError(
+            file_rel,
+            1,
+            "not a tangled file: the `# Generated from ...` header line is missing or damaged",
+        )
     regions: list[TangledRegion] = []
     body: list[str] = []
     for number, line in enumerate(lines[1:], start=2):
         if line.startswith(MARKER_PREFIX):
             marker = MARKER.match(line.rstrip())
             if not marker:
-                raise UserError(file_rel, number, f"damaged region marker {line.strip()!r}: expected "
-                                f"`# %% FILE#NAME sha256:{'x' * SHORT_HEX}`")
+                raise UserError(
+                    file_rel,
+                    number,
+                    f"damaged region marker {line.strip()!r}: expected "
+                    f"`# %% FILE#NAME sha256:{'x' * SHORT_HEX}`",
+                )
             if any(r.id == marker["id"] for r in regions):
-                raise UserError(file_rel, number, f"damaged markers: region {marker['id']} appears twice")
+                raise UserError(
+                    file_rel, number, f"damaged markers: region {marker['id']} appears twice"
+                )
             if regions:
                 regions[-1].text = normalize("\n".join(body))
             elif any(b.strip() for b in body):
-                raise UserError(file_rel, number - len(body), "code above the first region marker belongs to no "
-                                "region; move it below a marker")
+                raise UserError(
+                    file_rel,
+                    number - len(body),
+                    "code above the first region marker belongs to no "
+                    "region; move it below a marker",
+                )
             regions.append(TangledRegion(marker["id"], marker["hex"], "", number))
             body = []
         else:
             body.append(line)
     if not regions:
-        raise UserError(file_rel, 2, "damaged markers: no `# %% FILE#NAME sha256:...` region marker found")
+        raise UserError(
+            file_rel, 2, "damaged markers: no `# %% FILE#NAME sha256:...` region marker found"
+        )
     regions[-1].text = normalize("\n".join(body))
     return TangledFile(match["chapter"], regions)
 
@@ -102,7 +124,9 @@ def _refuse_syntax_errors(chapter: Chapter, file_rel: str, regions, text: str) -
     reported at its chapter line (prose swept into a region by a lost fence lands here too)."""
     try:
         with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # SyntaxWarnings are Python's to show when the file runs
+            warnings.simplefilter(
+                "ignore"
+            )  # SyntaxWarnings are Python's to show when the file runs
             ast.parse(text, filename=file_rel)
         return
     except SyntaxError as error:
@@ -114,14 +138,21 @@ def _refuse_syntax_errors(chapter: Chapter, file_rel: str, regions, text: str) -
     for region in regions:
         count = region.text.count("\n")
         if start < lineno <= start + count:
-            body = chapter.lines[region.body_start:region.body_end]
+            body = chapter.lines[region.body_start : region.body_end]
             blank = next((i for i, line in enumerate(body) if line.strip()), 0)
             line = region.body_start + blank + (lineno - start - 1) + 1
-            raise UserError(chapter.rel, line, f"{region.id} does not parse as Python ({problem}; line "
-                            f"{lineno} of {file_rel}); nothing was written")
+            raise UserError(
+                chapter.rel,
+                line,
+                f"{region.id} does not parse as Python ({problem}; line "
+                f"{lineno} of {file_rel}); nothing was written",
+            )
         start += count + 3
-    raise UserError(chapter.rel, regions[-1].fence_line if regions else None,
-                    f"{file_rel} would not parse as Python ({problem}, its line {lineno}); nothing was written")
+    raise UserError(
+        chapter.rel,
+        regions[-1].fence_line if regions else None,
+        f"{file_rel} would not parse as Python ({problem}, its line {lineno}); nothing was written",
+    )
 
 
 TANGLE = "python -m tools tangle"
@@ -135,7 +166,9 @@ def check_tangled(root: Path, chapter: Chapter) -> list[str]:
         fix = f"fix: `{TANGLE}` (the chapter wins) or `python -m tools stitch {decl.path}` (the file wins)"
         target = root / decl.path
         if not target.is_file():
-            failures.append(f"{decl.path}: missing (declared as {name} in {chapter.rel}:{decl.line}); fix: `{TANGLE}`")
+            failures.append(
+                f"{decl.path}: missing (declared as {name} in {chapter.rel}:{decl.line}); fix: `{TANGLE}`"
+            )
             continue
         try:
             current = read_text(target, decl.path)
@@ -149,19 +182,29 @@ def check_tangled(root: Path, chapter: Chapter) -> list[str]:
         for region in plan:
             there = in_file.get(region.id)
             if there is None:
-                failures.append(f"{decl.path}: {region.id} missing (chapter {short(region.digest)} at "
-                                f"{chapter.rel}:{region.fence_line}); fix: `{TANGLE}`")
+                failures.append(
+                    f"{decl.path}: {region.id} missing (chapter {short(region.digest)} at "
+                    f"{chapter.rel}:{region.fence_line}); fix: `{TANGLE}`"
+                )
             elif fingerprint(there.text) != region.digest:
-                failures.append(f"{decl.path}:{there.line}: {region.id}: tangled {short(fingerprint(there.text))} "
-                                f"!= chapter {short(region.digest)} ({chapter.rel}:{region.fence_line}); {fix}")
+                failures.append(
+                    f"{decl.path}:{there.line}: {region.id}: tangled {short(fingerprint(there.text))} "
+                    f"!= chapter {short(region.digest)} ({chapter.rel}:{region.fence_line}); {fix}"
+                )
         for extra in set(in_file) - {r.id for r in plan}:
-            failures.append(f"{decl.path}:{in_file[extra].line}: {extra} is not a region of this file in "
-                            f"{chapter.rel}; fix: `{TANGLE}`")
+            failures.append(
+                f"{decl.path}:{in_file[extra].line}: {extra} is not a region of this file in "
+                f"{chapter.rel}; fix: `{TANGLE}`"
+            )
         if len(failures) == before and current != render_tangled(chapter.rel, decl.path, plan):
-            failures.append(f"{decl.path}: header or markers differ from what tangle writes; fix: `{TANGLE}`")
+            failures.append(
+                f"{decl.path}: header or markers differ from what tangle writes; fix: `{TANGLE}`"
+            )
         if decl.path.endswith(".py"):
             try:
-                _refuse_syntax_errors(chapter, decl.path, plan, render_tangled(chapter.rel, decl.path, plan))
+                _refuse_syntax_errors(
+                    chapter, decl.path, plan, render_tangled(chapter.rel, decl.path, plan)
+                )
             except UserError as error:
                 failures.append(f"{error}; fix: the chapter's code")
     return failures
@@ -177,13 +220,21 @@ def guard_existing(root: Path, file_rel: str, chapter_rel: str, content: str) ->
         return
     parsed = parse_tangled(current, file_rel)  # raises on a foreign file or damaged markers
     if parsed.chapter_rel != chapter_rel:
-        raise UserError(file_rel, 1, f"was generated from {parsed.chapter_rel}, not {chapter_rel}; "
-                        "use `python -m tools tangle --force` to take it over")
+        raise UserError(
+            file_rel,
+            1,
+            f"was generated from {parsed.chapter_rel}, not {chapter_rel}; "
+            "use `python -m tools tangle --force` to take it over",
+        )
     for region in parsed.regions:
         if region.edited:
-            raise UserError(file_rel, region.line, f"{region.id} was edited here and never stitched "
-                            f"(now {short(fingerprint(region.text))}, tangled as sha256:{region.marker_hex}…); "
-                            f"run `python -m tools stitch {file_rel}`, or `python -m tools tangle --force` to discard the edit")
+            raise UserError(
+                file_rel,
+                region.line,
+                f"{region.id} was edited here and never stitched "
+                f"(now {short(fingerprint(region.text))}, tangled as sha256:{region.marker_hex}…); "
+                f"run `python -m tools stitch {file_rel}`, or `python -m tools tangle --force` to discard the edit",
+            )
 
 
 def plan(root: Path, force: bool = False, chapters: list[Chapter] | None = None) -> Transaction:
@@ -205,7 +256,11 @@ def plan(root: Path, force: bool = False, chapters: list[Chapter] | None = None)
 
 def _line_end(lines: list[str]) -> str:
     """The line end most of LINES use: "\r\n", "\r" or "\n"."""
-    ends = Counter("\r\n" if line.endswith("\r\n") else line[-1:] for line in lines if line.endswith(("\r", "\n")))
+    ends = Counter(
+        "\r\n" if line.endswith("\r\n") else line[-1:]
+        for line in lines
+        if line.endswith(("\r", "\n"))
+    )
     return ends.most_common(1)[0][0] if ends else "\n"
 
 
@@ -214,7 +269,9 @@ def stitch(root: Path, file_path: Path) -> list[str]:
     root = root.resolve()
     target = (file_path if file_path.is_absolute() else Path.cwd() / file_path).resolve()
     if not target.exists() and not file_path.is_absolute() and (root / file_path).is_file():
-        target = (root / file_path).resolve()  # a repo path, given from outside the repo with --root
+        target = (
+            root / file_path
+        ).resolve()  # a repo path, given from outside the repo with --root
     if not target.is_relative_to(root):
         raise UserError(file_path, None, "is outside the repo")
     file_rel = target.relative_to(root).as_posix()
@@ -223,7 +280,9 @@ def stitch(root: Path, file_path: Path) -> list[str]:
     parsed = parse_tangled(read_text(target, file_rel), file_rel)
     chapter_path = root / parsed.chapter_rel
     if not chapter_path.is_file():
-        raise UserError(file_rel, 1, f"its header names chapter {parsed.chapter_rel}, which does not exist")
+        raise UserError(
+            file_rel, 1, f"its header names chapter {parsed.chapter_rel}, which does not exist"
+        )
     chapter = parse_chapter(chapter_path, root)
     decl = next((d for d in chapter.files.values() if d.path == file_rel), None)
     if decl is None:
@@ -232,10 +291,17 @@ def stitch(root: Path, file_path: Path) -> list[str]:
     expected = [r.id for r in chapter.file_plan(decl.name)]
     found = [r.id for r in parsed.regions]
     if found != expected:
-        line = next((r.line for r, e in zip(parsed.regions, expected, strict=False) if r.id != e), parsed.regions[-1].line)
-        raise UserError(file_rel, line, f"damaged markers: the file has regions {', '.join(found)} but "
-                        f"{chapter.rel} makes it from {', '.join(expected)}; repair the markers, or "
-                        "`python -m tools tangle --force` to discard the file's edits")
+        line = next(
+            (r.line for r, e in zip(parsed.regions, expected, strict=False) if r.id != e),
+            parsed.regions[-1].line,
+        )
+        raise UserError(
+            file_rel,
+            line,
+            f"damaged markers: the file has regions {', '.join(found)} but "
+            f"{chapter.rel} makes it from {', '.join(expected)}; repair the markers, or "
+            "`python -m tools tangle --force` to discard the file's edits",
+        )
 
     taken: dict[str, str] = {}  # region id -> new text
     for region in parsed.regions:
@@ -245,12 +311,18 @@ def stitch(root: Path, file_path: Path) -> list[str]:
         file_digest = fingerprint(region.text)
         chapter_changed = source.digest[:SHORT_HEX] != region.marker_hex
         if chapter_changed and source.digest != file_digest:
-            raise UserError(file_rel, region.line, f"conflict in {region.id}: edited both here (now "
-                            f"{short(file_digest)}) and in {chapter.rel}:{source.fence_line} (now "
-                            f"{short(source.digest)}) since it was tangled as sha256:{region.marker_hex}…; "
-                            "keep one side by hand, then re-run")
+            raise UserError(
+                file_rel,
+                region.line,
+                f"conflict in {region.id}: edited both here (now "
+                f"{short(file_digest)}) and in {chapter.rel}:{source.fence_line} (now "
+                f"{short(source.digest)}) since it was tangled as sha256:{region.marker_hex}…; "
+                "keep one side by hand, then re-run",
+            )
         if region.id in taken and taken[region.id] != region.text:
-            raise UserError(file_rel, region.line, f"conflict in {region.id}: two different edits in one file")
+            raise UserError(
+                file_rel, region.line, f"conflict in {region.id}: two different edits in one file"
+            )
         if source.text != region.text:
             taken[region.id] = region.text
 
@@ -260,9 +332,11 @@ def stitch(root: Path, file_path: Path) -> list[str]:
     for region_id in sorted(taken, key=lambda i: chapter.regions[i].body_start, reverse=True):
         source = chapter.regions[region_id]
         keep_blank = source.body_start < source.body_end and not lines[source.body_start].strip()
-        new_body = [line.removesuffix("\n") + newline
-                    for line in (["\n"] if keep_blank else []) + taken[region_id].splitlines(keepends=True)]
-        lines[source.body_start:source.body_end] = new_body
+        new_body = [
+            line.removesuffix("\n") + newline
+            for line in (["\n"] if keep_blank else []) + taken[region_id].splitlines(keepends=True)
+        ]
+        lines[source.body_start : source.body_end] = new_body
 
     transaction = Transaction(root)
     new_chapter_text = "".join(lines)
@@ -275,12 +349,18 @@ def stitch(root: Path, file_path: Path) -> list[str]:
     for region_id, text in taken.items():
         # Code can change how the chapter parses (a line of ``` closes the fence early, a first
         # line starting with ':' reads as an option): refuse rather than write a different chapter.
-        if (restitched is None or list(restitched.regions) != list(chapter.regions)
-                or restitched.regions[region_id].text != text):
-            raise UserError(file_rel, next(r.line for r in parsed.regions if r.id == region_id),
-                            f"{region_id}: this code cannot be stored in {chapter.rel} as is (it would end the "
-                            "fence or read as cell options); use a longer fence there, or change the first line"
-                            + (f" ({broken_by})" if restitched is None else ""))
+        if (
+            restitched is None
+            or list(restitched.regions) != list(chapter.regions)
+            or restitched.regions[region_id].text != text
+        ):
+            raise UserError(
+                file_rel,
+                next(r.line for r in parsed.regions if r.id == region_id),
+                f"{region_id}: this code cannot be stored in {chapter.rel} as is (it would end the "
+                "fence or read as cell options); use a longer fence there, or change the first line"
+                + (f" ({broken_by})" if restitched is None else ""),
+            )
     for other_rel, content in planned_files(restitched).items():
         if other_rel != file_rel:
             guard_existing(root, other_rel, chapter.rel, content)

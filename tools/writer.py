@@ -21,17 +21,25 @@ class Transaction:
     def __init__(self, root: Path):
         self.root = root.resolve()
         self.planned: dict[Path, str] = {}  # file -> its new text
-        self.folders: dict[Path, dict[str, bytes]] = {}  # folder -> {relative name: bytes}: its whole new content
+        self.folders: dict[
+            Path, dict[str, bytes]
+        ] = {}  # folder -> {relative name: bytes}: its whole new content
         self.removals: list[Path] = []  # files to delete
 
     def _target(self, path: Path) -> Path:
         target = (self.root / path).resolve()
         if not target.is_relative_to(self.root) or target == self.root:
             raise UserError(path, None, "refusing to write outside the repo")
-        for parent in target.relative_to(self.root).parents:  # planned, so before anything is written
+        for parent in target.relative_to(
+            self.root
+        ).parents:  # planned, so before anything is written
             if (self.root / parent).exists() and not (self.root / parent).is_dir():
-                raise UserError(parent.as_posix(), None, f"is a file, so {target.relative_to(self.root).as_posix()} "
-                                "cannot be written under it; move the file away")
+                raise UserError(
+                    parent.as_posix(),
+                    None,
+                    f"is a file, so {target.relative_to(self.root).as_posix()} "
+                    "cannot be written under it; move the file away",
+                )
         return target
 
     def write(self, path: Path, content: str) -> None:
@@ -46,8 +54,11 @@ class Transaction:
 
     def changes(self) -> list[Path]:
         """Planned files whose content differs from what is on disk now (sorted, absolute)."""
-        return sorted(p for p, content in self.planned.items()
-                      if not p.is_file() or p.read_bytes() != content.encode("utf-8"))
+        return sorted(
+            p
+            for p, content in self.planned.items()
+            if not p.is_file() or p.read_bytes() != content.encode("utf-8")
+        )
 
     def commit(self) -> list[Path]:
         """Stage every folder, write every changed file, swap the folders in, remove what is planned.
@@ -60,17 +71,28 @@ class Transaction:
             for folder in staged.values():
                 shutil.rmtree(folder, ignore_errors=True)
             if isinstance(error, OSError):  # disk full, no permission: one line, nothing written
-                raise UserError(error.filename or target, None, f"cannot write ({error.strerror}); "
-                                "nothing was written") from None
+                raise UserError(
+                    error.filename or target,
+                    None,
+                    f"cannot write ({error.strerror}); nothing was written",
+                ) from None
             raise
         changed = self.changes()
         for target in changed:
             try:
                 _write_file(target, self.planned[target])
-            except OSError as error:  # each file is whole or untouched; the ones before it are written
-                written = [p.relative_to(self.root).as_posix() for p in changed[:changed.index(target)]]
-                raise UserError(target.relative_to(self.root).as_posix(), None, f"cannot write ({error.strerror}); "
-                                f"written before it: {', '.join(written) or 'nothing'}") from None
+            except (
+                OSError
+            ) as error:  # each file is whole or untouched; the ones before it are written
+                written = [
+                    p.relative_to(self.root).as_posix() for p in changed[: changed.index(target)]
+                ]
+                raise UserError(
+                    target.relative_to(self.root).as_posix(),
+                    None,
+                    f"cannot write ({error.strerror}); "
+                    f"written before it: {', '.join(written) or 'nothing'}",
+                ) from None
         for target, folder in staged.items():
             _swap_in(folder, target)
         for target in self.removals:
@@ -95,7 +117,9 @@ def _write_file(target: Path, content: str) -> None:
 def _stage(target: Path, files: dict[str, bytes]) -> Path:
     """A hidden folder next to TARGET (same filesystem, so the swap is a rename) holding FILES."""
     target.parent.mkdir(parents=True, exist_ok=True)
-    folder = Path(tempfile.mkdtemp(prefix=f".{target.name}.staging-{os.getpid()}-", dir=target.parent))
+    folder = Path(
+        tempfile.mkdtemp(prefix=f".{target.name}.staging-{os.getpid()}-", dir=target.parent)
+    )
     for name, data in files.items():
         (folder / name).parent.mkdir(parents=True, exist_ok=True)
         (folder / name).write_bytes(data)

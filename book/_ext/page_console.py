@@ -32,5 +32,7 @@ def _drop_thebe(app, pagename, templatename, context, doctree):
 
 def setup(app):
     app.add_js_file(None, body=THEME_MODE, priority=1)  # before every theme script
-    app.connect("html-page-context", _drop_thebe, priority=900)  # after the extensions that add scripts
+    app.connect(
+        "html-page-context", _drop_thebe, priority=900
+    )  # after the extensions that add scripts
     return {"version": "1", "parallel_read_safe": True, "parallel_write_safe": True}

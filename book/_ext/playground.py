@@ -48,7 +48,15 @@ import playground_poster  # noqa: E402
 logger = logging.getLogger(__name__)
 DEV_POLICY_VAR = "ZERO2ROBOT_PLAYGROUND_POLICY"
 WEB = "web"
-SOURCES = ["playground.js", "pusht.js", "obs.js", "tgeom.js", "policy.js", "onnx_meta.js", "playground.css"]
+SOURCES = [
+    "playground.js",
+    "pusht.js",
+    "obs.js",
+    "tgeom.js",
+    "policy.js",
+    "onnx_meta.js",
+    "playground.css",
+]
 VENDOR = {  # what the page loads from web/node_modules: the single-threaded builds only
     "mujoco.js": "@mujoco/mujoco/mujoco.js",
     "mujoco.wasm": "@mujoco/mujoco/mujoco.wasm",
@@ -98,7 +106,10 @@ def _read_json(path: Path, rel: str):
 
 class Playground(SphinxDirective):
     has_content = False
-    option_spec = {"policy": directives.unchanged_required, "coverage": directives.unchanged_required}
+    option_spec = {
+        "policy": directives.unchanged_required,
+        "coverage": directives.unchanged_required,
+    }
 
     def run(self):
         env = self.env
@@ -113,40 +124,70 @@ class Playground(SphinxDirective):
         env, root = self.env, _root(self.env)
         chapter = parse_chapter(Path(env.doc2path(env.docname)), root)
         if not chapter.slug:
-            raise UserError(chapter.rel, self.lineno, "playground: the chapter declares no zero2robot.slug")
+            raise UserError(
+                chapter.rel, self.lineno, "playground: the chapter declares no zero2robot.slug"
+            )
         policy_ref = self.options.get("policy", "")
         if policy_ref.count("/") != 1:
-            raise UserError(chapter.rel, self.lineno, f"playground: :policy: {policy_ref!r} must be RUN/FILE, "
-                            "e.g. default/bc_policy.onnx")
+            raise UserError(
+                chapter.rel,
+                self.lineno,
+                f"playground: :policy: {policy_ref!r} must be RUN/FILE, "
+                "e.g. default/bc_policy.onnx",
+            )
         run, policy_file = policy_ref.split("/")
         coverage_run = self.options.get("coverage", "")
         metrics_rel = f"results/{chapter.slug}/{run}/metrics.json"
         coverage_rel = f"results/{chapter.slug}/{coverage_run}/metrics.json"
         for rel in (metrics_rel, coverage_rel):
             if not (root / rel).is_file():
-                raise UserError(chapter.rel, self.lineno, f"playground: {rel} does not exist (fix: make results)")
+                raise UserError(
+                    chapter.rel,
+                    self.lineno,
+                    f"playground: {rel} does not exist (fix: make results)",
+                )
         dev_policy = os.environ.get(DEV_POLICY_VAR)
         policy_rel = f"results/{chapter.slug}/{run}/{policy_file}"
         policy = Path(dev_policy).resolve() if dev_policy else root / policy_rel
         if not policy.is_file():
-            raise UserError(chapter.rel, self.lineno, f"playground: {dev_policy or policy_rel} does not exist "
-                            f"(fix: make results; the {run} run keeps it with `keep: [{policy_file}]`)")
+            raise UserError(
+                chapter.rel,
+                self.lineno,
+                f"playground: {dev_policy or policy_rel} does not exist "
+                f"(fix: make results; the {run} run keeps it with `keep: [{policy_file}]`)",
+            )
         metrics = _read_json(root / metrics_rel, metrics_rel)
         region = _read_json(root / coverage_rel, coverage_rel).get("polygon")
         if not (isinstance(region, list) and len(region) >= 3):
-            raise UserError(coverage_rel, None, "has no `polygon` of at least 3 points; fix: make results")
+            raise UserError(
+                coverage_rel, None, "has no `polygon` of at least 3 points; fix: make results"
+            )
         _check_layout(policy, dev_policy or policy_rel)
-        for path in (policy, root / metrics_rel, root / coverage_rel, Path(pusht_env.XML_PATH),
-                     Path(pusht_env.__file__), Path(playground_poster.__file__)):
+        for path in (
+            policy,
+            root / metrics_rel,
+            root / coverage_rel,
+            Path(pusht_env.XML_PATH),
+            Path(pusht_env.__file__),
+            Path(playground_poster.__file__),
+        ):
             env.note_dependency(str(path))
 
         sim = PushTEnv()
         config_env = env_config(sim.model)
         episodes = metrics.get("episodes") or []
-        starts = [{"seed": e["seed"], "start": start_pose(sim, e["seed"]), "python_success": bool(e["success"])}
-                  for e in episodes]
+        starts = [
+            {
+                "seed": e["seed"],
+                "start": start_pose(sim, e["seed"]),
+                "python_success": bool(e["success"]),
+            }
+            for e in episodes
+        ]
         if not starts:
-            raise UserError(metrics_rel, None, "has no `episodes` (the evaluation starts); fix: make results")
+            raise UserError(
+                metrics_rel, None, "has no `episodes` (the evaluation starts); fix: make results"
+            )
         # The poster's start: the one farthest from the target that the chapter's run solved.
         solved = [e for e in episodes if e["success"]] or episodes
         poster_seed = max(solved, key=lambda e: e["start_distance"])["seed"]
@@ -161,27 +202,43 @@ class Playground(SphinxDirective):
             "starts": starts,
             "first_start": [s["seed"] for s in starts].index(poster_seed),
             "run": {"name": run, "success_rate": metrics.get("success_rate")},
-            "record": {"schema": import_demos.SCHEMA, "version": import_demos.VERSION,
-                       "starts": [{"seed": seed, "start": start_pose(sim, seed)} for seed in import_demos.RECORD_SEEDS]},
+            "record": {
+                "schema": import_demos.SCHEMA,
+                "version": import_demos.VERSION,
+                "starts": [
+                    {"seed": seed, "start": start_pose(sim, seed)}
+                    for seed in import_demos.RECORD_SEEDS
+                ],
+            },
         }
         store = env.__dict__.setdefault("z2r_playgrounds", {})
         store[env.docname] = {"slug": chapter.slug, "config": config, "policy": str(policy)}
-        return [nodes.raw("", self._html(chapter.slug, run, metrics, caption, svg, dev_policy), format="html")]
+        return [
+            nodes.raw(
+                "", self._html(chapter.slug, run, metrics, caption, svg, dev_policy), format="html"
+            )
+        ]
 
     def _html(self, slug, run, metrics, caption, svg, dev_policy):
         rate = metrics.get("success_rate")
         rate_text = f"{rate:.0%}" if isinstance(rate, (int, float)) else "?"
         n = len(metrics.get("episodes") or [])
-        live = (f"Live: the policy of this chapter's {run} run (it solved {rate_text} of its {n} held-out "
-                "evaluation starts) drives PushT on MuJoCo in your browser, 10 times a second. Drag the block with "
-                "the mouse or a finger; with the table focused, the arrow keys move it 1 cm and Q / E turn it. "
-                "The dashed outline is where the block ever was in the demonstrations.")
+        live = (
+            f"Live: the policy of this chapter's {run} run (it solved {rate_text} of its {n} held-out "
+            "evaluation starts) drives PushT on MuJoCo in your browser, 10 times a second. Drag the block with "
+            "the mouse or a finger; with the table focused, the arrow keys move it 1 cm and Q / E turn it. "
+            "The dashed outline is where the block ever was in the demonstrations."
+        )
         reference = f"Running the chapter's policy (the {run} run)."
         shown = Path(dev_policy).resolve() if dev_policy else None
         if shown is not None and shown.is_relative_to(_root(self.env)):
             shown = shown.relative_to(_root(self.env))
-        note = (f'<p class="z2r-pg-dev">Development build: the policy is {html.escape(str(shown))}, not the '
-                f"committed run's.</p>" if dev_policy else "")
+        note = (
+            f'<p class="z2r-pg-dev">Development build: the policy is {html.escape(str(shown))}, not the '
+            f"committed run's.</p>"
+            if dev_policy
+            else ""
+        )
         return f"""<div class="z2r-playground" data-slug="{html.escape(slug)}">
 {note}<div class="z2r-pg-poster">{svg}</div>
 <div class="z2r-pg-live" hidden>
@@ -215,10 +272,14 @@ def _check_layout(policy: Path, rel: str) -> None:
     """The ONNX file says which observation layout it was exported for: it must be PushTEnv's."""
     import onnx  # noqa: PLC0415 (only pages with a playground need it)
 
-    props = {p.key: p.value for p in onnx.load(str(policy), load_external_data=False).metadata_props}
+    props = {
+        p.key: p.value for p in onnx.load(str(policy), load_external_data=False).metadata_props
+    }
     layout = props.get("zero2robot.obs_layout")
     if layout != ",".join(PushTEnv.OBS_LAYOUT):
-        raise UserError(rel, None, f"its observation layout {layout!r} is not PushTEnv.OBS_LAYOUT; re-export it")
+        raise UserError(
+            rel, None, f"its observation layout {layout!r} is not PushTEnv.OBS_LAYOUT; re-export it"
+        )
 
 
 def _purge(app, env, docname):
@@ -246,8 +307,10 @@ def _copy_assets(app, exception):
     modules = root / WEB / "node_modules"
     missing = [rel for rel in VENDOR.values() if not (modules / rel).is_file()]
     if missing:
-        logger.error(f"{WEB}/node_modules lacks {', '.join(missing)}; fix: `make book` (it runs npm ci in {WEB}/), "
-                     f"or `cd {WEB} && npm ci`")
+        logger.error(
+            f"{WEB}/node_modules lacks {', '.join(missing)}; fix: `make book` (it runs npm ci in {WEB}/), "
+            f"or `cd {WEB} && npm ci`"
+        )
         app.statuscode = 1
         return
     out = Path(app.outdir) / STATIC_DIR

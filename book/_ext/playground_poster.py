@@ -13,7 +13,13 @@ import numpy as np
 from curriculum.common.envs.pusht.pusht_env import PUSHER_RADIUS, PushTEnv, t_corners
 
 MM = 1000.0  # SVG user units are millimetres: integers read well and scale cleanly
-COLORS = {"table": "#f4f3ee", "target": "#3c9a48", "block": "#d65a4a", "pusher": "#3f66d6", "region": "#6b6b6b"}
+COLORS = {
+    "table": "#f4f3ee",
+    "target": "#3c9a48",
+    "block": "#d65a4a",
+    "pusher": "#3f66d6",
+    "region": "#6b6b6b",
+}
 
 
 def rollout(policy_path, seed):
@@ -25,7 +31,9 @@ def rollout(policy_path, seed):
 
     options = onnxruntime.SessionOptions()
     options.intra_op_num_threads = 1
-    session = onnxruntime.InferenceSession(str(policy_path), options, providers=["CPUExecutionProvider"])
+    session = onnxruntime.InferenceSession(
+        str(policy_path), options, providers=["CPUExecutionProvider"]
+    )
     env = PushTEnv()
     obs, done, info = env.reset(seed), False, None
     blocks, pushers = [env.block_pose()], [env.pusher_xy()]
@@ -52,9 +60,11 @@ def _polyline(points, **attrs):
 
 
 def _label(text, x, y, color):
-    return (f'<text x="{x * MM:.1f}" y="{-y * MM:.1f}" fill="{color}" font-size="16" text-anchor="middle" '
-            f'font-family="sans-serif" stroke="{COLORS["table"]}" stroke-width="4" paint-order="stroke">'
-            f'{html.escape(text)}</text>')
+    return (
+        f'<text x="{x * MM:.1f}" y="{-y * MM:.1f}" fill="{color}" font-size="16" text-anchor="middle" '
+        f'font-family="sans-serif" stroke="{COLORS["table"]}" stroke-width="4" paint-order="stroke">'
+        f"{html.escape(text)}</text>"
+    )
 
 
 def poster_svg(run, region, table_half, title):
@@ -67,26 +77,48 @@ def poster_svg(run, region, table_half, title):
         f'role="img" aria-labelledby="z2r-poster-title" class="z2r-pg-poster-svg">',
         f'<title id="z2r-poster-title">{html.escape(title)}</title>',
         f'<rect x="{-half:.0f}" y="{-half:.0f}" width="{2 * half:.0f}" height="{2 * half:.0f}" fill="{COLORS["table"]}"/>',
-        _polygon(region, fill="none", stroke=COLORS["region"], stroke_width=2, stroke_dasharray="10 7"),
+        _polygon(
+            region, fill="none", stroke=COLORS["region"], stroke_width=2, stroke_dasharray="10 7"
+        ),
     ]
-    parts += [_polygon(rect.tolist(), fill="none", stroke=COLORS["target"], stroke_width=3)
-              for rect in t_corners(*target)]
-    parts += [_polygon(rect.tolist(), fill=COLORS["block"], fill_opacity=0.25, stroke=COLORS["block"],
-                       stroke_dasharray="6 4") for rect in t_corners(*start)]
+    parts += [
+        _polygon(rect.tolist(), fill="none", stroke=COLORS["target"], stroke_width=3)
+        for rect in t_corners(*target)
+    ]
+    parts += [
+        _polygon(
+            rect.tolist(),
+            fill=COLORS["block"],
+            fill_opacity=0.25,
+            stroke=COLORS["block"],
+            stroke_dasharray="6 4",
+        )
+        for rect in t_corners(*start)
+    ]
     parts.append(_polyline([b[:2] for b in run["blocks"]], stroke=COLORS["block"], stroke_width=2))
-    parts.append(_polyline(run["pushers"], stroke=COLORS["pusher"], stroke_width=2, stroke_opacity=0.6))
+    parts.append(
+        _polyline(run["pushers"], stroke=COLORS["pusher"], stroke_width=2, stroke_opacity=0.6)
+    )
     parts += [_polygon(rect.tolist(), fill=COLORS["block"]) for rect in t_corners(*end)]
     px, py = run["pushers"][-1]
-    parts.append(f'<circle cx="{px * MM:.1f}" cy="{-py * MM:.1f}" r="{PUSHER_RADIUS * MM:.1f}" fill="{COLORS["pusher"]}"/>')
+    parts.append(
+        f'<circle cx="{px * MM:.1f}" cy="{-py * MM:.1f}" r="{PUSHER_RADIUS * MM:.1f}" fill="{COLORS["pusher"]}"/>'
+    )
     region_top = max(y for _, y in region)
     parts += [
         _label("target", target[0], target[1] - 0.16, COLORS["target"]),
         _label("T-block at the start", start[0], start[1] + 0.1, COLORS["block"]),
         # Below the target the "target" label sits; an end near it is labelled above instead.
-        _label("T-block at the end", end[0], end[1] + 0.12 if np.hypot(*end[:2]) < 0.08 else end[1] - 0.16,
-               COLORS["block"]),
+        _label(
+            "T-block at the end",
+            end[0],
+            end[1] + 0.12 if np.hypot(*end[:2]) < 0.08 else end[1] - 0.16,
+            COLORS["block"],
+        ),
         _label("pusher", px, py + 0.03, COLORS["pusher"]),
-        _label("demonstrated region", 0.0, min(region_top + 0.02, table_half - 0.01), COLORS["region"]),
+        _label(
+            "demonstrated region", 0.0, min(region_top + 0.02, table_half - 0.01), COLORS["region"]
+        ),
         "</svg>",
     ]
     return "\n".join(parts)
@@ -97,9 +129,14 @@ def describe(run, seed):
     info, steps = run["info"], run["steps"]
     seconds = steps / PushTEnv.CONTROL_HZ
     start = np.hypot(*run["blocks"][0][:2])
-    outcome = (f"it succeeded after {steps} control steps ({seconds:.1f} s)" if info["success"]
-               else f"it had not succeeded when the episode ended after {seconds:.0f} s")
-    return (f"The poster is a rollout of this policy in Python (onnxruntime, on PushTEnv) from evaluation "
-            f"seed {seed}, with the block's centre {start * 100:.0f} cm from the target: {outcome}, "
-            f"{info['pos_err'] * 100:.1f} cm and {info['yaw_err']:.2f} rad from the target. The lines are the "
-            f"paths of the block's centre (red) and of the pusher (blue).")
+    outcome = (
+        f"it succeeded after {steps} control steps ({seconds:.1f} s)"
+        if info["success"]
+        else f"it had not succeeded when the episode ended after {seconds:.0f} s"
+    )
+    return (
+        f"The poster is a rollout of this policy in Python (onnxruntime, on PushTEnv) from evaluation "
+        f"seed {seed}, with the block's centre {start * 100:.0f} cm from the target: {outcome}, "
+        f"{info['pos_err'] * 100:.1f} cm and {info['yaw_err']:.2f} rad from the target. The lines are the "
+        f"paths of the block's centre (red) and of the pusher (blue)."
+    )

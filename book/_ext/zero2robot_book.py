@@ -36,7 +36,14 @@ from tools.fingerprint import fingerprint, normalize, short  # noqa: E402
 
 logger = logging.getLogger(__name__)
 STATIC = Path(__file__).resolve().parents[1] / "_static"
-LANGUAGES = {".py": "python", ".sh": "bash", ".js": "javascript", ".json": "json", ".yml": "yaml", ".yaml": "yaml"}
+LANGUAGES = {
+    ".py": "python",
+    ".sh": "bash",
+    ".js": "javascript",
+    ".json": "json",
+    ".yml": "yaml",
+    ".yaml": "yaml",
+}
 
 
 def _root(env) -> Path:
@@ -97,14 +104,20 @@ class RegionPanels(SphinxTransform):
             header += nodes.inline(short(digest), short(digest), classes=["z2r-fingerprint"])
             panel += header
             if metadata.get("lead"):
-                panel += nodes.paragraph("", "", *_inline_markup(str(metadata["lead"])), classes=["z2r-lead"])
+                panel += nodes.paragraph(
+                    "", "", *_inline_markup(str(metadata["lead"])), classes=["z2r-lead"]
+                )
             language = LANGUAGES.get(Path(region_id.split("#")[0]).suffix, "none")
             code_text = text.rstrip("\n")
-            block = nodes.literal_block(code_text, code_text, language=language)  # rawsource == text: highlight it
+            block = nodes.literal_block(
+                code_text, code_text, language=language
+            )  # rawsource == text: highlight it
             block.source, block.line = cell.source, cell.line
             panel += block
             panel.source, panel.line = cell.source, cell.line
-            if metadata.get("fold"):  # `:fold: SUMMARY`: the panel starts folded (a solution, a spoiler)
+            if metadata.get(
+                "fold"
+            ):  # `:fold: SUMMARY`: the panel starts folded (a solution, a spoiler)
                 panel = _folded(panel, str(metadata["fold"]))
             cell.parent.replace(cell, panel)  # not replace_self: that would copy the cell's classes
             regions.append((region_id, digest, anchor))
@@ -116,8 +129,11 @@ def _folded(panel: nodes.Node, summary: str) -> nodes.Node:
     """The panel inside a closed <details> whose <summary> is SUMMARY. A region cell must stay at
     the page's top level (myst-nb only sees top-level cells), so it cannot sit in a dropdown."""
     box = nodes.container(classes=["z2r-fold"])
-    box += nodes.raw("", f'<details class="z2r-fold-details"><summary>{html.escape(summary)}</summary>',
-                     format="html")
+    box += nodes.raw(
+        "",
+        f'<details class="z2r-fold-details"><summary>{html.escape(summary)}</summary>',
+        format="html",
+    )
     box += panel
     box += nodes.raw("", "</details>", format="html")
     return box
@@ -125,8 +141,11 @@ def _folded(panel: nodes.Node, summary: str) -> nodes.Node:
 
 def _colophon(regions) -> nodes.Node:
     box = nodes.container(classes=["z2r-colophon"])
-    box += nodes.paragraph("", "Colophon · every code panel on this page is a region of a tangled file; "
-                           "these are their sha256 fingerprints, re-checked by the drift checker.")
+    box += nodes.paragraph(
+        "",
+        "Colophon · every code panel on this page is a region of a tangled file; "
+        "these are their sha256 fingerprints, re-checked by the drift checker.",
+    )
     entries = nodes.bullet_list()
     for region_id, digest, anchor in regions:
         item = nodes.list_item(classes=["z2r-colophon-entry"])
@@ -151,13 +170,18 @@ def _value(env, ref_text: str, lineno: int | None) -> tuple[str, bool] | None:
     """(rendered value, is_stale) or None after reporting a build error."""
     root, slug = _root(env), _slug(env, env.docname)
     try:
-        value, stale = results.resolve(root, slug, ref_text, env.app.__dict__.setdefault("_z2r_stale", {}))
+        value, stale = results.resolve(
+            root, slug, ref_text, env.app.__dict__.setdefault("_z2r_stale", {})
+        )
     except results.MissingResult as error:
         _build_error(env, f"missing result {ref_text!r}: {error}", lineno)
         return None
     ref = results.Ref.parse(ref_text)
     for run in ref.run.split("+"):
-        for name in ("metrics.json", "provenance.json"):  # rebuild the page when its run's results change
+        for name in (
+            "metrics.json",
+            "provenance.json",
+        ):  # rebuild the page when its run's results change
             path = root / "results" / (ref.slug or slug) / run / name
             if path.is_file():
                 env.note_dependency(str(path))
@@ -185,8 +209,14 @@ def _role_line(env, lineno: int, source: str) -> int:
     chapter = _chapter(env, env.docname)
     if chapter is None or not lineno:
         return lineno
-    return next((number for number in range(lineno, len(chapter.lines) + 1)
-                 if source in chapter.lines[number - 1]), lineno)
+    return next(
+        (
+            number
+            for number in range(lineno, len(chapter.lines) + 1)
+            if source in chapter.lines[number - 1]
+        ),
+        lineno,
+    )
 
 
 def _table(header: list[str], rows: list[list[list[nodes.Node]]]) -> nodes.table:
@@ -224,13 +254,20 @@ class ResultsTable(SphinxDirective):
         try:
             runs, header, rows = directives.table_plan(self.options, list(self.content))
         except directives.DirectiveProblem as problem:
-            _build_error(self.env, problem.message, self.lineno if problem.offset is None else self._line(problem.offset))
+            _build_error(
+                self.env,
+                problem.message,
+                self.lineno if problem.offset is None else self._line(problem.offset),
+            )
             return []
         cells = []
         summary = self.options.get("summary")
         for offset, label, key in rows:
             line = self._line(offset)
-            cells.append([[nodes.Text(label)]] + [_value_nodes(self.env, f"{run}/{key}", line) for run in runs])
+            cells.append(
+                [[nodes.Text(label)]]
+                + [_value_nodes(self.env, f"{run}/{key}", line) for run in runs]
+            )
             if summary:  # mean ± sd over the table's runs
                 cells[-1].append(_value_nodes(self.env, f"{'+'.join(runs)}/{key}", line))
         return [_table([""] + header + ([summary] if summary else []), cells)]
@@ -254,7 +291,9 @@ class Wallclock(SphinxDirective):
             _build_error(env, str(error), self.lineno)
             return []
         box = nodes.container(classes=["z2r-wallclock"])
-        box += nodes.paragraph("", "wall-clock · rendered from results/wallclock.csv", classes=["z2r-caption"])
+        box += nodes.paragraph(
+            "", "wall-clock · rendered from results/wallclock.csv", classes=["z2r-caption"]
+        )
         entries = nodes.bullet_list()
         for tier in tiers:
             text, status = results.wallclock_entry(rows, slug or "", run, tier)
@@ -281,13 +320,23 @@ class ExerciseCard(SphinxDirective):
             head += nodes.Text(" ")
             head += nodes.strong(self.options["title"], self.options["title"])
         card += head
-        card += nodes.paragraph("", "", nodes.strong("Objective: ", "Objective: "), nodes.Text(self.options["objective"]))
+        card += nodes.paragraph(
+            "",
+            "",
+            nodes.strong("Objective: ", "Objective: "),
+            nodes.Text(self.options["objective"]),
+        )
         card += self.parse_content_to_nodes()
         for label, key in (("Run", "run"), ("Check", "check")):
             card += nodes.paragraph("", "", nodes.strong(f"{label}:", f"{label}:"))
             card += nodes.literal_block(self.options[key], self.options[key], language="bash")
-        card += nodes.paragraph("", "", nodes.strong("Learner time: ", "Learner time: "), nodes.Text(self.options["time"]),
-                                classes=["z2r-time"])
+        card += nodes.paragraph(
+            "",
+            "",
+            nodes.strong("Learner time: ", "Learner time: "),
+            nodes.Text(self.options["time"]),
+            classes=["z2r-time"],
+        )
         return [card]
 
 
@@ -300,10 +349,14 @@ class Predict(SphinxDirective):
     def run(self):
         lines = list(self.content)
         split = directives.predict_split(lines)
-        options_nodes = self.parse_text_to_nodes("\n".join(lines[:split]), offset=self.content_offset)
+        options_nodes = self.parse_text_to_nodes(
+            "\n".join(lines[:split]), offset=self.content_offset
+        )
         choices = next((n for n in options_nodes if isinstance(n, nodes.bullet_list)), None)
         if choices is None or not len(choices):
-            _build_error(self.env, "predict: list the options as a bullet list before `+++`", self.lineno)
+            _build_error(
+                self.env, "predict: list the options as a bullet list before `+++`", self.lineno
+            )
             return []
         labels = directives.predict_labels(len(choices))
         if "answer-from" in self.options:
@@ -318,16 +371,33 @@ class Predict(SphinxDirective):
             return []
         box = nodes.container(classes=["z2r-predict"])
         box["ids"].append(f"predict-{self.env.new_serialno('z2r-predict')}")
-        box += nodes.paragraph("", "Predict, then commit: pick the outcome you expect before you reveal "
-                               "the measured answer.", classes=["z2r-predict-prompt"])
-        listing = nodes.enumerated_list(enumtype="upperalpha", prefix="", suffix=")", classes=["z2r-predict-options"])
+        box += nodes.paragraph(
+            "",
+            "Predict, then commit: pick the outcome you expect before you reveal "
+            "the measured answer.",
+            classes=["z2r-predict-prompt"],
+        )
+        listing = nodes.enumerated_list(
+            enumtype="upperalpha", prefix="", suffix=")", classes=["z2r-predict-options"]
+        )
         listing.extend(choices.children)
         box += listing
-        box += nodes.raw("", f'<details class="z2r-predict-reveal" data-answer="{html.escape(answer)}">'
-                         "<summary>Reveal the measured answer</summary>", format="html")
-        box += nodes.paragraph("", "", nodes.strong("Measured answer: ", "Measured answer: "), nodes.Text(answer),
-                               classes=["z2r-predict-answer"])
-        box += self.parse_text_to_nodes("\n".join(lines[split + 1:]), offset=self.content_offset + split + 1)
+        box += nodes.raw(
+            "",
+            f'<details class="z2r-predict-reveal" data-answer="{html.escape(answer)}">'
+            "<summary>Reveal the measured answer</summary>",
+            format="html",
+        )
+        box += nodes.paragraph(
+            "",
+            "",
+            nodes.strong("Measured answer: ", "Measured answer: "),
+            nodes.Text(answer),
+            classes=["z2r-predict-answer"],
+        )
+        box += self.parse_text_to_nodes(
+            "\n".join(lines[split + 1 :]), offset=self.content_offset + split + 1
+        )
         box += nodes.raw("", "</details>", format="html")
         return [box]
 
@@ -342,20 +412,33 @@ class Claim(SphinxDirective):
     def run(self):
         try:
             condition, _ = directives.claim_plan(self.options, list(self.content))
-            holds, values, stale = results.claim_holds(_root(self.env), _slug(self.env, self.env.docname),
-                                                       condition, self.env.app.__dict__.setdefault("_z2r_stale", {}))
+            holds, values, stale = results.claim_holds(
+                _root(self.env),
+                _slug(self.env, self.env.docname),
+                condition,
+                self.env.app.__dict__.setdefault("_z2r_stale", {}),
+            )
         except (directives.DirectiveProblem, results.MissingResult, ValueError) as error:
             _build_error(self.env, f"claim: {error}", self.lineno)
             return []
         if not holds:
-            _build_error(self.env, f"claim does not hold over the committed results: {condition} with "
-                         f"{values}; change the sentence to what was measured", self.lineno)
+            _build_error(
+                self.env,
+                f"claim does not hold over the committed results: {condition} with "
+                f"{values}; change the sentence to what was measured",
+                self.lineno,
+            )
         paragraphs = self.parse_content_to_nodes()
         shown = ", ".join(f"{ref} = {value}" for ref, value in values.items())
-        mark = nodes.inline("", "✓ checked against the committed runs" if holds else "✗ does not hold",
-                            classes=["z2r-claim-mark"] + ([] if holds else ["z2r-missing"]))
+        mark = nodes.inline(
+            "",
+            "✓ checked against the committed runs" if holds else "✗ does not hold",
+            classes=["z2r-claim-mark"] + ([] if holds else ["z2r-missing"]),
+        )
         mark["title"] = f"{condition} · {shown}"  # hover: what was checked, with the values
-        target = paragraphs[-1] if paragraphs and isinstance(paragraphs[-1], nodes.paragraph) else None
+        target = (
+            paragraphs[-1] if paragraphs and isinstance(paragraphs[-1], nodes.paragraph) else None
+        )
         if target is None:
             target = nodes.paragraph()
             paragraphs.append(target)
@@ -381,14 +464,24 @@ class Plot(SphinxDirective):
         root, slug = _root(self.env), _slug(self.env, self.env.docname)
         try:
             plan = directives.plot_plan(self.arguments, self.options)
-            svg, stale = plots.from_results(root, slug, plan, self.env.app.__dict__.setdefault("_z2r_stale", {}))
-        except (directives.DirectiveProblem, results.MissingResult, KeyError, TypeError, ValueError) as error:
+            svg, stale = plots.from_results(
+                root, slug, plan, self.env.app.__dict__.setdefault("_z2r_stale", {})
+            )
+        except (
+            directives.DirectiveProblem,
+            results.MissingResult,
+            KeyError,
+            TypeError,
+            ValueError,
+        ) as error:
             _build_error(self.env, f"plot: {error}", self.lineno)
             return []
         for run in plan.runs:
             ref = results.Ref.parse(f"{run}/metrics")
-            self.env.note_dependency(str(root / "results" / (ref.slug or slug) / ref.run / "metrics.json"))
-        svg = svg[svg.index("<svg"):]  # inline: drop the XML prolog and doctype
+            self.env.note_dependency(
+                str(root / "results" / (ref.slug or slug) / ref.run / "metrics.json")
+            )
+        svg = svg[svg.index("<svg") :]  # inline: drop the XML prolog and doctype
         alt = html.escape(self.options["alt"], quote=True)
         svg = svg.replace("<svg ", f'<svg role="img" aria-label="{alt}" ', 1)
         figure = nodes.container(classes=["z2r-plot"] + (["z2r-plot-stale"] if stale else []))
@@ -401,33 +494,49 @@ class Plot(SphinxDirective):
 
 
 class Colab(SphinxDirective):
-    """"Open in Colab" for this chapter's notebooks/<slug>.ipynb: a link once the repository is
+    """ "Open in Colab" for this chapter's notebooks/<slug>.ipynb: a link once the repository is
     published (book config `zero2robot_published_repo`), a "soon" badge with no link until then."""
 
     def run(self):
         env = self.env
         config = env.config
-        problem = book_config.published_problem(config.zero2robot_published_repo, config.zero2robot_published_branch)
+        problem = book_config.published_problem(
+            config.zero2robot_published_repo, config.zero2robot_published_branch
+        )
         if problem:
             _build_error(env, f"{book_config.CONFIG}: {problem[1]}", self.lineno)
             return []
         slug = _slug(env, env.docname)
         if not slug:
-            _build_error(env, "colab: this page declares no `zero2robot.slug`, so it has no notebook", self.lineno)
+            _build_error(
+                env,
+                "colab: this page declares no `zero2robot.slug`, so it has no notebook",
+                self.lineno,
+            )
             return []
-        published = book_config.Published(config.zero2robot_published_repo, config.zero2robot_published_branch)
+        published = book_config.Published(
+            config.zero2robot_published_repo, config.zero2robot_published_branch
+        )
         url = book_config.colab_url(published, slug)
         notebook = f"notebooks/{slug}.ipynb"
         box = nodes.container(classes=["z2r-colab"])
         button = nodes.paragraph(classes=["z2r-colab-line"])
         if url is None:
-            button += nodes.inline("Open in Colab", "Open in Colab", classes=["z2r-colab-button", "z2r-colab-off"])
+            button += nodes.inline(
+                "Open in Colab", "Open in Colab", classes=["z2r-colab-button", "z2r-colab-off"]
+            )
             button += nodes.inline("soon", "soon", classes=["z2r-soon"])
-            caption = ("This page as a notebook: the button goes live once the course repository is "
-                       f"published ({notebook}, generated from this page).")
+            caption = (
+                "This page as a notebook: the button goes live once the course repository is "
+                f"published ({notebook}, generated from this page)."
+            )
         else:
             if not (_root(env) / notebook).is_file():
-                _build_error(env, f"colab: {notebook} does not exist; fix: python -m tools notebooks", self.lineno)
+                _build_error(
+                    env,
+                    f"colab: {notebook} does not exist; fix: python -m tools notebooks",
+                    self.lineno,
+                )
                 return []
             env.note_dependency(str(_root(env) / notebook))
             link = nodes.reference("", "", refuri=url, classes=["z2r-colab-button"])
@@ -449,7 +558,9 @@ def _fail_on_missing(app, exception):
 
 
 def setup(app):
-    app.add_config_value("zero2robot_root", None, "env")  # default: the Sphinx source dir (the repo root)
+    app.add_config_value(
+        "zero2robot_root", None, "env"
+    )  # default: the Sphinx source dir (the repo root)
     for key, default in book_config.DEFAULTS.items():  # the settings tools/book_config.py documents
         app.add_config_value(key, default, "env")
     app.add_node(colophon_placeholder)

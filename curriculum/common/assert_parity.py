@@ -47,8 +47,9 @@ def _onnx_session(onnx_path):
     return ort.InferenceSession(str(onnx_path), options, providers=["CPUExecutionProvider"])
 
 
-def assert_parity(policy, onnx_path, obs_dim: int, n: int = 1000, tol: float = 1e-4,
-                  seed: int = 0) -> float:
+def assert_parity(
+    policy, onnx_path, obs_dim: int, n: int = 1000, tol: float = 1e-4, seed: int = 0
+) -> float:
     """Max |torch - onnxruntime| over `n` random observations; raise ParityError if >= tol."""
     obs = random_observations(obs_dim, n, seed)
     session = _onnx_session(onnx_path)
@@ -62,19 +63,27 @@ def assert_parity(policy, onnx_path, obs_dim: int, n: int = 1000, tol: float = 1
     policy.train(was_training)
 
     if torch_actions.shape != onnx_actions.shape:
-        raise ParityError(f"{onnx_path}: torch gives actions of shape {torch_actions.shape}, "
-                          f"onnxruntime {onnx_actions.shape}")
+        raise ParityError(
+            f"{onnx_path}: torch gives actions of shape {torch_actions.shape}, "
+            f"onnxruntime {onnx_actions.shape}"
+        )
     delta = float(np.max(np.abs(torch_actions.astype(np.float64) - onnx_actions)))
     if not delta < tol:  # `not <` also catches NaN
-        raise ParityError(f"{onnx_path}: torch and onnxruntime disagree by {delta:.3e} "
-                          f"(tolerance {tol:.0e}) on {n} random observations")
+        raise ParityError(
+            f"{onnx_path}: torch and onnxruntime disagree by {delta:.3e} "
+            f"(tolerance {tol:.0e}) on {n} random observations"
+        )
     return delta
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description="Check an ONNX policy against its TorchScript twin.")
+    parser = argparse.ArgumentParser(
+        description="Check an ONNX policy against its TorchScript twin."
+    )
     parser.add_argument("onnx_path", type=Path, help="the exported policy, e.g. bc_policy.onnx")
-    parser.add_argument("torchscript_path", type=Path, help="the same policy as TorchScript, e.g. bc_policy.ts.pt")
+    parser.add_argument(
+        "torchscript_path", type=Path, help="the same policy as TorchScript, e.g. bc_policy.ts.pt"
+    )
     parser.add_argument("--n", type=int, default=1000, help="number of random observations")
     parser.add_argument("--tol", type=float, default=1e-4, help="largest allowed |torch - onnx|")
     args = parser.parse_args(argv)
@@ -89,26 +98,36 @@ def main(argv=None) -> int:
     try:
         session = _onnx_session(args.onnx_path)
     except Exception as err:  # onnxruntime raises several unrelated types for a bad file
-        return fail(f"{args.onnx_path} is not a loadable ONNX model ({type(err).__name__}: "
-                    f"{str(err).splitlines()[0] if str(err) else ''})")
+        return fail(
+            f"{args.onnx_path} is not a loadable ONNX model ({type(err).__name__}: "
+            f"{str(err).splitlines()[0] if str(err) else ''})"
+        )
     inputs = session.get_inputs()
     if [i.name for i in inputs] != ["obs"] or not isinstance(inputs[0].shape[-1], int):
-        return fail(f"{args.onnx_path} does not follow tensor contract v1 "
-                    f"(expected one input `obs` of shape [batch, obs_dim])")
+        return fail(
+            f"{args.onnx_path} does not follow tensor contract v1 "
+            f"(expected one input `obs` of shape [batch, obs_dim])"
+        )
     obs_dim = inputs[0].shape[-1]
     try:
         policy = torch.jit.load(str(args.torchscript_path), map_location="cpu")
     except Exception as err:  # torch.jit.load raises RuntimeError or ValueError for a bad file
-        return fail(f"{args.torchscript_path} is not a loadable TorchScript file ({type(err).__name__})")
+        return fail(
+            f"{args.torchscript_path} is not a loadable TorchScript file ({type(err).__name__})"
+        )
     try:
         delta = assert_parity(policy, args.onnx_path, obs_dim, n=args.n, tol=args.tol)
     except ParityError as err:
         return fail(f"parity failed: {err}")
     except Exception as err:  # e.g. a TorchScript model of another shape
-        return fail(f"could not run both models on obs[{args.n}, {obs_dim}] "
-                    f"({type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''})")
-    print(f"parity ok: max |torch - onnx| = {delta:.2e} over {args.n} observations "
-          f"(tolerance {args.tol:.0e})")
+        return fail(
+            f"could not run both models on obs[{args.n}, {obs_dim}] "
+            f"({type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''})"
+        )
+    print(
+        f"parity ok: max |torch - onnx| = {delta:.2e} over {args.n} observations "
+        f"(tolerance {args.tol:.0e})"
+    )
     return 0
 
 

@@ -25,12 +25,16 @@ from curriculum.common.envs.pusht.pusht_env import PushTEnv  # noqa: E402
 REPO_ID = "local/pusht-demos"
 FEATURES = {  # name -> (width, names): the one description of the demos' columns
     "observation.state": (len(PushTEnv.STATE_LAYOUT), list(PushTEnv.STATE_LAYOUT)),
-    "observation.environment_state": (len(PushTEnv.ENV_STATE_LAYOUT),
-                                      list(PushTEnv.ENV_STATE_LAYOUT)),
+    "observation.environment_state": (
+        len(PushTEnv.ENV_STATE_LAYOUT),
+        list(PushTEnv.ENV_STATE_LAYOUT),
+    ),
     "action": (PushTEnv.ACT_DIM, list(PushTEnv.ACT_LAYOUT)),
 }
-MAKE_SOME = ("make one with `make demos` or `python curriculum/common/envs/pusht/"
-             "gen_demos.py --episodes 500 --out {root} --no-video`")
+MAKE_SOME = (
+    "make one with `make demos` or `python curriculum/common/envs/pusht/"
+    "gen_demos.py --episodes 500 --out {root} --no-video`"
+)
 
 
 def fail(message: str):
@@ -49,9 +53,11 @@ def check_info(root: Path) -> dict:
         fail(f"{info_file} is not a LeRobot info.json ({type(err).__name__}: {err})")
     for key, (width, _) in FEATURES.items():
         if shapes[key] != (width,):
-            fail(f"{info_file}: feature {key!r} has shape {shapes[key] or 'missing'}, but PushT "
-                 f"demos need ({width},) (an older 10-d observation.state? regenerate them: "
-                 f"{MAKE_SOME.format(root=root)})")
+            fail(
+                f"{info_file}: feature {key!r} has shape {shapes[key] or 'missing'}, but PushT "
+                f"demos need ({width},) (an older 10-d observation.state? regenerate them: "
+                f"{MAKE_SOME.format(root=root)})"
+            )
     return features
 
 
@@ -73,6 +79,8 @@ def load_demos(root: Path) -> dict[str, np.ndarray]:
     except Exception as err:  # pyarrow, datasets and lerobot each raise their own types
         err = err.__cause__ or err  # datasets wraps the real reason (a bad parquet file, say)
         first = str(err).strip().splitlines()[0] if str(err).strip() else ""
-        fail(f"{root} is a damaged LeRobot dataset ({type(err).__name__}: {first[:200]}); "
-             "regenerate it with gen_demos.py --force")
+        fail(
+            f"{root} is a damaged LeRobot dataset ({type(err).__name__}: {first[:200]}); "
+            "regenerate it with gen_demos.py --force"
+        )
     return columns

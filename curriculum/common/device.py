@@ -29,10 +29,14 @@ def banner(run_name: str, device: str) -> str:
     if device not in DEVICES:
         raise SystemExit(f"error: unknown device {device!r}; choose one of {', '.join(DEVICES)}")
     if not _available(device):
-        raise SystemExit(f"error: device {device!r} is not available on this machine "
-                         f"(available here: {detect_device()})")
+        raise SystemExit(
+            f"error: device {device!r} is not available on this machine "
+            f"(available here: {detect_device()})"
+        )
     detail = f" ({torch.cuda.get_device_name()})" if device == "cuda" else ""
-    line = (f"[{run_name}] device {device}{detail} | torch {torch.__version__} | "
-            f"{torch.get_num_threads()} cpu threads")
+    line = (
+        f"[{run_name}] device {device}{detail} | torch {torch.__version__} | "
+        f"{torch.get_num_threads()} cpu threads"
+    )
     print(line, flush=True)
     return line

@@ -37,8 +37,10 @@ CONTRACT_METADATA = {
 def export_policy(policy: torch.nn.Module, obs_dim: int, act_dim: int, path) -> Path:
     """Write `policy` (raw obs -> raw action) to `path` as a contract-v1 ONNX file; return the path."""
     if (obs_dim, act_dim) != (len(OBS_LAYOUT), len(ACT_LAYOUT)):
-        raise ValueError(f"tensor contract {CONTRACT_VERSION} is obs[{len(OBS_LAYOUT)}] -> "
-                         f"action[{len(ACT_LAYOUT)}], got obs_dim={obs_dim}, act_dim={act_dim}")
+        raise ValueError(
+            f"tensor contract {CONTRACT_VERSION} is obs[{len(OBS_LAYOUT)}] -> "
+            f"action[{len(ACT_LAYOUT)}], got obs_dim={obs_dim}, act_dim={act_dim}"
+        )
     path = Path(path)
     # Export a CPU copy so the caller's policy keeps its device and train/eval mode.
     cpu_policy = copy.deepcopy(policy).cpu().eval()
@@ -46,14 +48,20 @@ def export_policy(policy: torch.nn.Module, obs_dim: int, act_dim: int, path) -> 
     with torch.no_grad():
         out = cpu_policy(example_obs)
     if tuple(out.shape) != (2, act_dim):
-        raise ValueError(f"policy maps obs[2, {obs_dim}] to {tuple(out.shape)}, "
-                         f"expected (2, {act_dim})")
+        raise ValueError(
+            f"policy maps obs[2, {obs_dim}] to {tuple(out.shape)}, expected (2, {act_dim})"
+        )
 
     with warnings.catch_warnings():  # torch.export's internal deprecation chatter
         warnings.simplefilter("ignore", FutureWarning)
         program = torch.onnx.export(
-            cpu_policy, (example_obs,), input_names=["obs"], output_names=["action"],
-            dynamo=True, external_data=False, verbose=False,
+            cpu_policy,
+            (example_obs,),
+            input_names=["obs"],
+            output_names=["action"],
+            dynamo=True,
+            external_data=False,
+            verbose=False,
             dynamic_shapes=({0: torch.export.Dim("batch")},),
         )
     model = program.model_proto
@@ -62,5 +70,6 @@ def export_policy(policy: torch.nn.Module, obs_dim: int, act_dim: int, path) -> 
     onnx.checker.check_model(model, full_check=True)
 
     path.parent.mkdir(parents=True, exist_ok=True)
-    return write_atomically(path, lambda tmp: onnx.save_model(model, tmp,
-                                                              save_as_external_data=False))
+    return write_atomically(
+        path, lambda tmp: onnx.save_model(model, tmp, save_as_external_data=False)
+    )

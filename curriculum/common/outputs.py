@@ -61,8 +61,10 @@ def refusal(out: Path, kind: str, holds: tuple[str, ...] = ()) -> str | None:
         return None
     if is_ours(out, kind) and all((out / name).is_file() for name in holds):
         return None
-    return (f"{out} holds {describe(out)}, not a {kind} this project wrote (no {MARKER}); "
-            "refusing to replace it: choose another folder")
+    return (
+        f"{out} holds {describe(out)}, not a {kind} this project wrote (no {MARKER}); "
+        "refusing to replace it: choose another folder"
+    )
 
 
 def clean_stale_staging(out: Path, kind: str) -> None:
@@ -141,6 +143,7 @@ class StagedOutput:
             signal.signal(signum, signal.SIG_IGN)
         swap_in(self.path, self.out)
         for signum in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(signum, signal.SIG_DFL if signum == signal.SIGTERM else
-                          signal.default_int_handler)
+            signal.signal(
+                signum, signal.SIG_DFL if signum == signal.SIGTERM else signal.default_int_handler
+            )
         return self.out

@@ -29,7 +29,9 @@ def seed_range(text):
     try:
         start, stop = (int(part) for part in text.split(":"))
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected START:STOP (e.g. 100000:100500), got {text!r}") from None
+        raise argparse.ArgumentTypeError(
+            f"expected START:STOP (e.g. 100000:100500), got {text!r}"
+        ) from None
     if not 0 <= start < stop:
         raise argparse.ArgumentTypeError(f"expected 0 <= START < STOP, got {text!r}")
     return range(start, stop)
@@ -44,8 +46,15 @@ def evaluate(seeds):
         while not done:
             obs, _, done, info = env.step(expert.act(obs))
             steps += 1
-        episodes.append({"seed": seed, "success": bool(info["success"]), "final_pos_err": round(info["pos_err"], 6),
-                         "final_coverage": round(info["coverage"], 6), "steps": steps})
+        episodes.append(
+            {
+                "seed": seed,
+                "success": bool(info["success"]),
+                "final_pos_err": round(info["pos_err"], 6),
+                "final_coverage": round(info["coverage"], 6),
+                "steps": steps,
+            }
+        )
         final_pos_err.append(info["pos_err"])  # the medians are of the unrounded errors
         final_yaw_err.append(info["yaw_err"])
     lengths = np.array([e["steps"] for e in episodes])
@@ -72,8 +81,12 @@ def evaluate(seeds):
 
 def main(argv=None):
     parser = argparse.ArgumentParser(prog="evaluate_expert", description=__doc__.split("\n\n")[0])
-    parser.add_argument("--seeds", type=seed_range, default=seed_range("100000:100500"),
-                        help="reset seeds START:STOP (STOP excluded)")
+    parser.add_argument(
+        "--seeds",
+        type=seed_range,
+        default=seed_range("100000:100500"),
+        help="reset seeds START:STOP (STOP excluded)",
+    )
     parser.add_argument("--out", type=Path, required=True, help="folder for metrics.json")
     args = parser.parse_args(argv)
     if args.out.exists() and not args.out.is_dir():
@@ -83,9 +96,11 @@ def main(argv=None):
     tmp = args.out / ".metrics.json.tmp"
     tmp.write_text(json.dumps(metrics, indent=2, sort_keys=True) + "\n", encoding="utf-8")
     os.replace(tmp, args.out / "metrics.json")  # never a half-written file
-    print(f"expert: {metrics['successes']}/{metrics['eval_episodes']} succeeded "
-          f"(success rate {metrics['success_rate']:.3f}), median {metrics['episode_length_median']:.0f} steps, "
-          f"p95 {metrics['episode_length_p95']:.0f}; wrote {args.out}/metrics.json")
+    print(
+        f"expert: {metrics['successes']}/{metrics['eval_episodes']} succeeded "
+        f"(success rate {metrics['success_rate']:.3f}), median {metrics['episode_length_median']:.0f} steps, "
+        f"p95 {metrics['episode_length_p95']:.0f}; wrote {args.out}/metrics.json"
+    )
     return 0
 
 

@@ -38,15 +38,26 @@ HOLDS = ("meta/info.json",)  # and what such a dataset always has
 
 def parse_args(argv):
     parser = argparse.ArgumentParser(prog="gen_demos.py", description=__doc__.split("\n\n")[0])
-    parser.add_argument("--episodes", type=int, required=True, help="number of episodes to roll out")
+    parser.add_argument(
+        "--episodes", type=int, required=True, help="number of episodes to roll out"
+    )
     parser.add_argument("--seed", type=int, default=0, help="episode i uses reset seed SEED + i")
     parser.add_argument("--out", type=Path, required=True, help="dataset folder to create")
-    parser.add_argument("--no-video", dest="video", action="store_false",
-                        help="skip rendering (fast); otherwise add an observation.image video stream")
-    parser.add_argument("--force", action="store_true",
-                        help="replace an existing dataset this project wrote at --out "
-                             "(only once the new one is complete)")
-    parser.add_argument("--image-size", type=int, default=96, help="rendered frame width and height, pixels")
+    parser.add_argument(
+        "--no-video",
+        dest="video",
+        action="store_false",
+        help="skip rendering (fast); otherwise add an observation.image video stream",
+    )
+    parser.add_argument(
+        "--force",
+        action="store_true",
+        help="replace an existing dataset this project wrote at --out "
+        "(only once the new one is complete)",
+    )
+    parser.add_argument(
+        "--image-size", type=int, default=96, help="rendered frame width and height, pixels"
+    )
     args = parser.parse_args(argv)
     if args.episodes < 1:
         parser.error(f"--episodes must be >= 1, got {args.episodes}")
@@ -70,8 +81,11 @@ def rollout(env, expert, seed, video):
     while not done:
         action = expert.act(obs)
         state, environment_state = PushTEnv.split_obs(obs)
-        frame = {"observation.state": state, "observation.environment_state": environment_state,
-                 "action": action}
+        frame = {
+            "observation.state": state,
+            "observation.environment_state": environment_state,
+            "action": action,
+        }
         if video:
             frame["observation.image"] = env.render()
         frames.append(frame)
@@ -80,11 +94,16 @@ def rollout(env, expert, seed, video):
 
 
 def features(video, image_size):
-    spec = {key: {"dtype": "float32", "shape": (width,), "names": names}
-            for key, (width, names) in demos.FEATURES.items()}
+    spec = {
+        key: {"dtype": "float32", "shape": (width,), "names": names}
+        for key, (width, names) in demos.FEATURES.items()
+    }
     if video:
-        spec["observation.image"] = {"dtype": "video", "shape": (image_size, image_size, 3),
-                                     "names": ["height", "width", "channels"]}
+        spec["observation.image"] = {
+            "dtype": "video",
+            "shape": (image_size, image_size, 3),
+            "names": ["height", "width", "channels"],
+        }
     return spec
 
 
@@ -94,9 +113,14 @@ def write_dataset(args, root):
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     datasets.disable_progress_bars()  # one bar of our own instead of a "Map:" bar per episode
-    dataset = LeRobotDataset.create(repo_id=demos.REPO_ID, fps=PushTEnv.CONTROL_HZ, root=root,
-                                    features=features(args.video, args.image_size),
-                                    use_videos=args.video, video_backend="pyav")
+    dataset = LeRobotDataset.create(
+        repo_id=demos.REPO_ID,
+        fps=PushTEnv.CONTROL_HZ,
+        root=root,
+        features=features(args.video, args.image_size),
+        use_videos=args.video,
+        video_backend="pyav",
+    )
     env, expert = PushTEnv(render_size=args.image_size), ScriptedExpert()
     kept, discarded, num_frames = 0, 0, 0
     try:
@@ -156,8 +180,10 @@ def main(argv=None):
         kept, discarded, num_frames = write_dataset(args, new_root)
         if kept == 0:
             shutil.rmtree(staging, ignore_errors=True)
-            sys.exit(f"gen_demos: error: the expert solved none of the {args.episodes} episodes; "
-                     f"nothing written to {args.out}")
+            sys.exit(
+                f"gen_demos: error: the expert solved none of the {args.episodes} episodes; "
+                f"nothing written to {args.out}"
+            )
         outputs.write_marker(new_root, KIND)
         outputs.swap_in(new_root, out)
     except (KeyboardInterrupt, _Terminated):
@@ -171,8 +197,10 @@ def main(argv=None):
             signal.signal(signal.SIGTERM, previous_handler)
     shutil.rmtree(staging, ignore_errors=True)
     seconds = time.perf_counter() - start
-    print(f"wrote {kept} episodes / {num_frames} frames to {args.out} "
-          f"(discarded {discarded} unsuccessful) in {seconds:.1f} s, {num_frames / seconds:.0f} frames/s")
+    print(
+        f"wrote {kept} episodes / {num_frames} frames to {args.out} "
+        f"(discarded {discarded} unsuccessful) in {seconds:.1f} s, {num_frames / seconds:.0f} frames/s"
+    )
     return 0
 
 

@@ -19,8 +19,12 @@ class PushTGymEnv(gymnasium.Env):
         self.env = PushTEnv(render_size=render_size)
         self.render_mode = render_mode
         # Positions stay within the table (+-0.35 m, with room for a block pushed off it); sin/cos in [-1, 1].
-        self.observation_space = gymnasium.spaces.Box(-1.0, 1.0, shape=(PushTEnv.OBS_DIM,), dtype=np.float32)
-        self.action_space = gymnasium.spaces.Box(-1.0, 1.0, shape=(PushTEnv.ACT_DIM,), dtype=np.float32)
+        self.observation_space = gymnasium.spaces.Box(
+            -1.0, 1.0, shape=(PushTEnv.OBS_DIM,), dtype=np.float32
+        )
+        self.action_space = gymnasium.spaces.Box(
+            -1.0, 1.0, shape=(PushTEnv.ACT_DIM,), dtype=np.float32
+        )
 
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
@@ -42,5 +46,4 @@ class PushTGymEnv(gymnasium.Env):
 
 def register():
     if ENV_ID not in gymnasium.registry:
-        gymnasium.register(id=ENV_ID, entry_point=f"{__name__}:PushTGymEnv",
-                           max_episode_steps=None)
+        gymnasium.register(id=ENV_ID, entry_point=f"{__name__}:PushTGymEnv", max_episode_steps=None)

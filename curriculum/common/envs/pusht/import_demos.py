@@ -34,7 +34,9 @@ import sys
 from pathlib import Path
 
 if __name__ == "__main__" and __package__ in (None, ""):
-    sys.path.insert(0, str(Path(__file__).resolve().parents[4]))  # run as a loose script from the repo root
+    sys.path.insert(
+        0, str(Path(__file__).resolve().parents[4])
+    )  # run as a loose script from the repo root
 
 import numpy as np  # noqa: E402
 
@@ -44,7 +46,9 @@ from curriculum.common.envs.pusht.pusht_env import PushTEnv  # noqa: E402
 
 SCHEMA = "zero2robot/pusht-demos"
 VERSION = 1
-RECORD_SEEDS = range(30_000, 30_050)  # the playground's recording starts: neither demo (0..) nor eval (10_000..) seeds
+RECORD_SEEDS = range(
+    30_000, 30_050
+)  # the playground's recording starts: neither demo (0..) nor eval (10_000..) seeds
 TASK = gen_demos.TASK
 
 
@@ -69,14 +73,25 @@ def parse(text: str, name: str) -> list[dict]:
     except json.JSONDecodeError as error:
         raise BadDemos(f"{name}:{error.lineno}: not valid JSON ({error.msg})") from None
     if not isinstance(data, dict) or data.get("schema") != SCHEMA:
-        raise BadDemos(f"{name}: not a {SCHEMA} file (schema {json.dumps(data.get('schema') if isinstance(data, dict) else None)})")
+        raise BadDemos(
+            f"{name}: not a {SCHEMA} file (schema {json.dumps(data.get('schema') if isinstance(data, dict) else None)})"
+        )
     if data.get("version") != VERSION:
-        raise BadDemos(f"{name}: schema version {json.dumps(data.get('version'))}; this importer reads version {VERSION}")
-    for key, expected in (("obs_layout", PushTEnv.OBS_LAYOUT), ("act_layout", PushTEnv.ACT_LAYOUT),
-                          ("control_hz", PushTEnv.CONTROL_HZ)):
+        raise BadDemos(
+            f"{name}: schema version {json.dumps(data.get('version'))}; this importer reads version {VERSION}"
+        )
+    for key, expected in (
+        ("obs_layout", PushTEnv.OBS_LAYOUT),
+        ("act_layout", PushTEnv.ACT_LAYOUT),
+        ("control_hz", PushTEnv.CONTROL_HZ),
+    ):
         got = data.get(key)
-        if (list(got) if isinstance(got, list) else got) != (list(expected) if isinstance(expected, tuple) else expected):
-            raise BadDemos(f"{name}: {key} is {json.dumps(got)}, but PushTEnv's is {json.dumps(expected)}")
+        if (list(got) if isinstance(got, list) else got) != (
+            list(expected) if isinstance(expected, tuple) else expected
+        ):
+            raise BadDemos(
+                f"{name}: {key} is {json.dumps(got)}, but PushTEnv's is {json.dumps(expected)}"
+            )
     episodes = data.get("episodes")
     if not isinstance(episodes, list) or not episodes:
         raise BadDemos(f"{name}: episodes: the file holds no episodes (an empty or missing list)")
@@ -95,14 +110,26 @@ def _episode(episode, where):
         if not isinstance(value, list) or not value:
             raise BadDemos(f"{where}: {key}: expected a non-empty list")
     if len(observations) != len(actions):
-        raise BadDemos(f"{where}: {len(observations)} observations but {len(actions)} actions (one each per step)")
-    obs = [_numbers(o, PushTEnv.OBS_DIM, f"{where}: observations[{t}]") for t, o in enumerate(observations)]
+        raise BadDemos(
+            f"{where}: {len(observations)} observations but {len(actions)} actions (one each per step)"
+        )
+    obs = [
+        _numbers(o, PushTEnv.OBS_DIM, f"{where}: observations[{t}]")
+        for t, o in enumerate(observations)
+    ]
     act = [_numbers(a, PushTEnv.ACT_DIM, f"{where}: actions[{t}]") for t, a in enumerate(actions)]
     for t, a in enumerate(act):
         if max(abs(v) for v in a) > 1.0:
-            raise BadDemos(f"{where}: actions[{t}]: {a} is outside [-1, 1] (the playground clips as PushTEnv does)")
-    return {"seed": seed, "start": start, "observations": np.array(obs, dtype=np.float32),
-            "actions": np.array(act, dtype=np.float32), "success": bool(episode.get("success"))}
+            raise BadDemos(
+                f"{where}: actions[{t}]: {a} is outside [-1, 1] (the playground clips as PushTEnv does)"
+            )
+    return {
+        "seed": seed,
+        "start": start,
+        "observations": np.array(obs, dtype=np.float32),
+        "actions": np.array(act, dtype=np.float32),
+        "success": bool(episode.get("success")),
+    }
 
 
 def replay(episode, env=None):
@@ -122,8 +149,12 @@ def replay(episode, env=None):
         steps += 1
         if done:
             break
-    return {"start_err": start_err, "max_drift": max(drift), "first_step_beyond_1e-6": first_beyond,
-            "steps_replayed": steps}
+    return {
+        "start_err": start_err,
+        "max_drift": max(drift),
+        "first_step_beyond_1e-6": first_beyond,
+        "steps_replayed": steps,
+    }
 
 
 def write_dataset(episodes, root):
@@ -132,15 +163,26 @@ def write_dataset(episodes, root):
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     datasets.disable_progress_bars()
-    dataset = LeRobotDataset.create(repo_id="local/my-demos", fps=PushTEnv.CONTROL_HZ, root=root,
-                                    features=gen_demos.features(False, 96), use_videos=False,
-                                    video_backend="pyav")
+    dataset = LeRobotDataset.create(
+        repo_id="local/my-demos",
+        fps=PushTEnv.CONTROL_HZ,
+        root=root,
+        features=gen_demos.features(False, 96),
+        use_videos=False,
+        video_backend="pyav",
+    )
     try:
         for episode in episodes:
             state, environment_state = PushTEnv.split_obs(episode["observations"])
             for t in range(len(episode["actions"])):
-                dataset.add_frame({"observation.state": state[t], "observation.environment_state": environment_state[t],
-                                   "action": episode["actions"][t], "task": TASK})
+                dataset.add_frame(
+                    {
+                        "observation.state": state[t],
+                        "observation.environment_state": environment_state[t],
+                        "action": episode["actions"][t],
+                        "task": TASK,
+                    }
+                )
             dataset.save_episode()
     finally:
         dataset.finalize()  # flush lerobot's writers before the staging folder is swapped or removed
@@ -150,8 +192,11 @@ def main(argv=None):
     parser = argparse.ArgumentParser(prog="import_demos.py", description=__doc__.split("\n\n")[0])
     parser.add_argument("file", type=Path, help="the JSON file the playground's Download saved")
     parser.add_argument("--out", type=Path, required=True, help="dataset folder to create")
-    parser.add_argument("--force", action="store_true",
-                        help="replace an existing dataset this project wrote at --out (once the new one is complete)")
+    parser.add_argument(
+        "--force",
+        action="store_true",
+        help="replace an existing dataset this project wrote at --out (once the new one is complete)",
+    )
     args = parser.parse_args(argv)
     problem = outputs.refusal(args.out, gen_demos.KIND, gen_demos.HOLDS)
     if problem:
@@ -161,7 +206,9 @@ def main(argv=None):
     try:
         text = args.file.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as error:
-        sys.exit(f"import_demos: error: cannot read {args.file} ({getattr(error, 'strerror', None) or error})")
+        sys.exit(
+            f"import_demos: error: cannot read {args.file} ({getattr(error, 'strerror', None) or error})"
+        )
     try:
         episodes = parse(text, str(args.file))
     except BadDemos as error:
@@ -171,13 +218,17 @@ def main(argv=None):
     for i, episode in enumerate(episodes):
         report = replay(episode, env)
         if report["start_err"] > 1e-9:
-            sys.exit(f"import_demos: error: {args.file}: episode {i}: start: it is not the start reset seed "
-                     f"{episode['seed']} draws (off by {report['start_err']:.2e}); nothing written")
+            sys.exit(
+                f"import_demos: error: {args.file}: episode {i}: start: it is not the start reset seed "
+                f"{episode['seed']} draws (off by {report['start_err']:.2e}); nothing written"
+            )
         beyond = report["first_step_beyond_1e-6"]
         where = "never beyond 1e-6" if beyond is None else f"first beyond 1e-6 at step {beyond}"
-        print(f"episode {i} (seed {episode['seed']}, {len(episode['actions'])} steps, "
-              f"{'success' if episode['success'] else 'no success'}): Python's replay drifts at most "
-              f"{report['max_drift']:.2e} from the recorded observations ({where})")
+        print(
+            f"episode {i} (seed {episode['seed']}, {len(episode['actions'])} steps, "
+            f"{'success' if episode['success'] else 'no success'}): Python's replay drifts at most "
+            f"{report['max_drift']:.2e} from the recorded observations ({where})"
+        )
 
     out = args.out.absolute()
     staging = outputs.make_staging(out, gen_demos.KIND)
@@ -191,8 +242,10 @@ def main(argv=None):
     finally:
         shutil.rmtree(staging, ignore_errors=True)
     frames = sum(len(e["actions"]) for e in episodes)
-    print(f"wrote {len(episodes)} episodes / {frames} frames to {args.out}; train on them with "
-          f"bc.py --data {args.out}")
+    print(
+        f"wrote {len(episodes)} episodes / {frames} frames to {args.out}; train on them with "
+        f"bc.py --data {args.out}"
+    )
     return 0
 
 

@@ -13,8 +13,10 @@ import ctypes
 import ctypes.util
 import os
 
-INSTALL_HINT = ("install the libosmesa6 package (apt-get install libosmesa6), "
-                "or set MUJOCO_GL=egl on a machine with a GPU")
+INSTALL_HINT = (
+    "install the libosmesa6 package (apt-get install libosmesa6), "
+    "or set MUJOCO_GL=egl on a machine with a GPU"
+)
 
 
 class NoGLError(RuntimeError):
@@ -35,6 +37,8 @@ def ensure_gl_context() -> None:
         os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")
         from mujoco.osmesa import GLContext
     except (OSError, ImportError, AttributeError) as error:
-        raise NoGLError(f"cannot render: no OpenGL library loads ({error}); {INSTALL_HINT}") from None
+        raise NoGLError(
+            f"cannot render: no OpenGL library loads ({error}); {INSTALL_HINT}"
+        ) from None
     # mujoco.Renderer reads its context class from this module when it is created.
     gl_context.GLContext = GLContext

@@ -55,7 +55,9 @@ XML_PATH = Path(__file__).with_name("pusht.xml")
 # (centre x, centre y, half width, half height) of the bar and of the stem.
 T_RECTS = ((0.0, 0.042857, 0.100, 0.025), (0.0, -0.057143, 0.025, 0.075))
 T_AREA = sum(4 * hw * hh for _, _, hw, hh in T_RECTS)
-T_REACH = max(np.hypot(abs(cx) + hw, abs(cy) + hh) for cx, cy, hw, hh in T_RECTS)  # 0.1345 m: the stem-end corners
+T_REACH = max(
+    np.hypot(abs(cx) + hw, abs(cy) + hh) for cx, cy, hw, hh in T_RECTS
+)  # 0.1345 m: the stem-end corners
 PUSHER_RADIUS = 0.015
 
 
@@ -70,14 +72,21 @@ def t_corners(x, y, yaw):
     rotation = np.array([[c, -s], [s, c]])
     rects = []
     for cx, cy, hw, hh in T_RECTS:
-        local = np.array([[cx - hw, cy - hh], [cx + hw, cy - hh], [cx + hw, cy + hh], [cx - hw, cy + hh]])
+        local = np.array(
+            [[cx - hw, cy - hh], [cx + hw, cy - hh], [cx + hw, cy + hh], [cx - hw, cy + hh]]
+        )
         rects.append(local @ rotation.T + (x, y))
     return rects
 
 
 def _polygon_area(points):
     """Shoelace formula for a simple polygon given as a list of (x, y)."""
-    return 0.5 * abs(sum(x0 * y1 - x1 * y0 for (x0, y0), (x1, y1) in zip(points, points[1:] + points[:1], strict=True)))
+    return 0.5 * abs(
+        sum(
+            x0 * y1 - x1 * y0
+            for (x0, y0), (x1, y1) in zip(points, points[1:] + points[:1], strict=True)
+        )
+    )
 
 
 def _clip_convex(subject, clip):
@@ -112,7 +121,9 @@ def _t_overlap_area(pose_a, pose_b):
     area = 0.0
     for rect_a in t_corners(*pose_a):
         for rect_b in t_corners(*pose_b):
-            overlap = _clip_convex([tuple(p) for p in rect_a.tolist()], [tuple(p) for p in rect_b.tolist()])
+            overlap = _clip_convex(
+                [tuple(p) for p in rect_a.tolist()], [tuple(p) for p in rect_b.tolist()]
+            )
             if len(overlap) >= 3:
                 area += _polygon_area(overlap)
     return area
@@ -148,8 +159,16 @@ class PushTEnv:
     YAW_TOL = 0.20  # rad
     TARGET_POSE = (0.0, 0.0, 0.0)
     STATE_LAYOUT = ("pusher_x", "pusher_y")  # the robot's own state
-    ENV_STATE_LAYOUT = ("block_x", "block_y", "block_sin_yaw", "block_cos_yaw",
-                        "target_x", "target_y", "target_sin_yaw", "target_cos_yaw")
+    ENV_STATE_LAYOUT = (
+        "block_x",
+        "block_y",
+        "block_sin_yaw",
+        "block_cos_yaw",
+        "target_x",
+        "target_y",
+        "target_sin_yaw",
+        "target_cos_yaw",
+    )
     OBS_LAYOUT = STATE_LAYOUT + ENV_STATE_LAYOUT  # the one owner of the observation's order
     ACT_LAYOUT = ("pusher_vx", "pusher_vy")
 
@@ -165,14 +184,19 @@ class PushTEnv:
         self._renderer = None
         self._steps = 0
         self._episode = "not started"  # "not started" -> "running" (reset) -> "over" (done)
-        self._qpos = {name: self.model.joint(name).qposadr[0]
-                      for name in ("pusher_x", "pusher_y", "block_x", "block_y", "block_yaw")}
+        self._qpos = {
+            name: self.model.joint(name).qposadr[0]
+            for name in ("pusher_x", "pusher_y", "block_x", "block_y", "block_yaw")
+        }
 
     # ---- state --------------------------------------------------------------------------
     def block_pose(self):
         q = self.data.qpos
-        return (float(q[self._qpos["block_x"]]), float(q[self._qpos["block_y"]]),
-                float(q[self._qpos["block_yaw"]]))
+        return (
+            float(q[self._qpos["block_x"]]),
+            float(q[self._qpos["block_y"]]),
+            float(q[self._qpos["block_yaw"]]),
+        )
 
     def pusher_xy(self):
         q = self.data.qpos
@@ -182,23 +206,28 @@ class PushTEnv:
         px, py = self.pusher_xy()
         bx, by, yaw = self.block_pose()
         tx, ty, tyaw = self.TARGET_POSE
-        return np.array([px, py, bx, by, np.sin(yaw), np.cos(yaw), tx, ty, np.sin(tyaw), np.cos(tyaw)],
-                        dtype=np.float32)
+        return np.array(
+            [px, py, bx, by, np.sin(yaw), np.cos(yaw), tx, ty, np.sin(tyaw), np.cos(tyaw)],
+            dtype=np.float32,
+        )
 
     def _info(self):
         bx, by, yaw = self.block_pose()
         tx, ty, tyaw = self.TARGET_POSE
         pos_err = float(np.hypot(bx - tx, by - ty))
         yaw_err = float(abs(wrap_angle(yaw - tyaw)))
-        return {"pos_err": pos_err, "yaw_err": yaw_err,
-                "success": bool(pos_err < self.POS_TOL and yaw_err < self.YAW_TOL),
-                "coverage": coverage((bx, by, yaw), self.TARGET_POSE)}
+        return {
+            "pos_err": pos_err,
+            "yaw_err": yaw_err,
+            "success": bool(pos_err < self.POS_TOL and yaw_err < self.YAW_TOL),
+            "coverage": coverage((bx, by, yaw), self.TARGET_POSE),
+        }
 
     @classmethod
     def split_obs(cls, obs):
         """(state, environment_state) of observation(s) float[..., 10]: LeRobot's two features."""
         obs = np.asarray(obs)
-        return obs[..., : len(cls.STATE_LAYOUT)], obs[..., len(cls.STATE_LAYOUT):]
+        return obs[..., : len(cls.STATE_LAYOUT)], obs[..., len(cls.STATE_LAYOUT) :]
 
     @staticmethod
     def block_target_distance(obs):
@@ -216,9 +245,13 @@ class PushTEnv:
         while True:
             bx, by = rng.uniform(-self.BLOCK_START_HALF_RANGE, self.BLOCK_START_HALF_RANGE, size=2)
             yaw = rng.uniform(-np.pi, np.pi)
-            px, py = rng.uniform(-self.PUSHER_START_HALF_RANGE, self.PUSHER_START_HALF_RANGE, size=2)
+            px, py = rng.uniform(
+                -self.PUSHER_START_HALF_RANGE, self.PUSHER_START_HALF_RANGE, size=2
+            )
             # "Nearly solved" = inside twice the success tolerances: such a start teaches nothing.
-            near_solved = np.hypot(bx, by) < 2 * self.POS_TOL and abs(wrap_angle(yaw)) < 2 * self.YAW_TOL
+            near_solved = (
+                np.hypot(bx, by) < 2 * self.POS_TOL and abs(wrap_angle(yaw)) < 2 * self.YAW_TOL
+            )
             clear = distance_to_t((px, py), (bx, by, yaw)) > PUSHER_RADIUS + self.START_CLEARANCE
             if clear and not near_solved:
                 return float(bx), float(by), float(yaw), float(px), float(py)
@@ -227,7 +260,9 @@ class PushTEnv:
         """Start a new episode from the start pose drawn with `seed`; returns the observation."""
         rng = np.random.default_rng(seed)
         bx, by, yaw, px, py = self.sample_start(rng)
-        mujoco.mj_resetData(self.model, self.data)  # also clears warm-starts: no state leaks across episodes
+        mujoco.mj_resetData(
+            self.model, self.data
+        )  # also clears warm-starts: no state leaks across episodes
         q = self.data.qpos
         q[self._qpos["block_x"]], q[self._qpos["block_y"]], q[self._qpos["block_yaw"]] = bx, by, yaw
         q[self._qpos["pusher_x"]], q[self._qpos["pusher_y"]] = px, py
@@ -243,11 +278,14 @@ class PushTEnv:
         """
         if self._episode != "running":
             what = "before reset()" if self._episode == "not started" else "after done=True"
-            raise RuntimeError(f"PushTEnv.step: called {what}; call reset(seed) to start "
-                               "an episode")
+            raise RuntimeError(
+                f"PushTEnv.step: called {what}; call reset(seed) to start an episode"
+            )
         action = np.asarray(action, dtype=np.float64)
         if action.shape != (self.ACT_DIM,):
-            raise ValueError(f"PushTEnv.step: action must have shape ({self.ACT_DIM},), got shape {action.shape}")
+            raise ValueError(
+                f"PushTEnv.step: action must have shape ({self.ACT_DIM},), got shape {action.shape}"
+            )
         if not np.all(np.isfinite(action)):
             raise ValueError(f"PushTEnv.step: action must be finite, got {action.tolist()}")
         self.data.ctrl[:] = np.clip(action, -1.0, 1.0) * self.MAX_SPEED

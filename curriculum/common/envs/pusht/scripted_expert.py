@@ -52,12 +52,16 @@ _STEM_END = T_RECTS[1][1] - T_RECTS[1][3]
 _TIP_X = T_RECTS[0][2] - 0.012
 _STEM_SIDE = T_RECTS[1][2]
 _LEVERS = {
-    +1: [((_TIP_X, _BAR_BOTTOM - PUSHER_RADIUS), (0.0, 1.0)),
-         ((-_TIP_X, _BAR_TOP + PUSHER_RADIUS), (0.0, -1.0)),
-         ((-_STEM_SIDE - PUSHER_RADIUS, _STEM_END + 0.012), (1.0, 0.0))],
-    -1: [((-_TIP_X, _BAR_BOTTOM - PUSHER_RADIUS), (0.0, 1.0)),
-         ((_TIP_X, _BAR_TOP + PUSHER_RADIUS), (0.0, -1.0)),
-         ((_STEM_SIDE + PUSHER_RADIUS, _STEM_END + 0.012), (-1.0, 0.0))],
+    +1: [
+        ((_TIP_X, _BAR_BOTTOM - PUSHER_RADIUS), (0.0, 1.0)),
+        ((-_TIP_X, _BAR_TOP + PUSHER_RADIUS), (0.0, -1.0)),
+        ((-_STEM_SIDE - PUSHER_RADIUS, _STEM_END + 0.012), (1.0, 0.0)),
+    ],
+    -1: [
+        ((-_TIP_X, _BAR_BOTTOM - PUSHER_RADIUS), (0.0, 1.0)),
+        ((_TIP_X, _BAR_TOP + PUSHER_RADIUS), (0.0, -1.0)),
+        ((_STEM_SIDE + PUSHER_RADIUS, _STEM_END + 0.012), (-1.0, 0.0)),
+    ],
 }
 
 
@@ -113,7 +117,9 @@ class ScriptedExpert:
         if abs(turn) > ROTATE_ABOVE or (distance < ROTATE_NEAR and abs(turn) > ROTATE_NEAR_ABOVE):
             # Rotate: of the lever pushes that turn the right way, take the one that also helps most.
             levers = _LEVERS[1 if turn > 0 else -1]
-            contact_local, dir_local = max(levers, key=lambda lever: np.dot(to_world @ lever[1], to_target))
+            contact_local, dir_local = max(
+                levers, key=lambda lever: np.dot(to_world @ lever[1], to_target)
+            )
             contact = block + to_world @ np.array(contact_local)
             direction = to_world @ np.array(dir_local)
             depth = abs(turn) * ROTATE_DEPTH_PER_RAD
@@ -124,7 +130,9 @@ class ScriptedExpert:
             sideways_world = np.array([-direction_world[1], direction_world[0]])
             offset = np.clip(-STEER_GAIN * turn, -STEER_MAX, STEER_MAX)
             to_local = to_world.T
-            contact_local = first_touch(to_local @ (offset * sideways_world), to_local @ direction_world)
+            contact_local = first_touch(
+                to_local @ (offset * sideways_world), to_local @ direction_world
+            )
             if contact_local is None:  # cannot happen for |offset| <= STEER_MAX; kept as a guard
                 contact_local = first_touch(np.zeros(2), to_local @ direction_world)
             contact = block + to_world @ contact_local
@@ -157,7 +165,9 @@ class ScriptedExpert:
         rel = contact - block
         lateral = np.dot(rel, [-direction[1], direction[0]])
         along = np.dot(rel, direction)
-        back = -np.sqrt(max(DETOUR_RADIUS**2 - lateral**2, 0.0))  # line parameter on the circle, behind
+        back = -np.sqrt(
+            max(DETOUR_RADIUS**2 - lateral**2, 0.0)
+        )  # line parameter on the circle, behind
         funnel_entry = contact + (back - along) * direction
         pusher_rel = pusher - block
         entry_rel = funnel_entry - block
@@ -171,7 +181,11 @@ class ScriptedExpert:
         clockwise = counter_clockwise - 2 * np.pi
         # One sense of rotation (counter-clockwise) everywhere except just past the goal: a choice of
         # "the shorter way" would flip at the far side of the circle, and a clone averaging both there stalls.
-        ways = [clockwise, counter_clockwise] if clockwise > -BACK_UP else [counter_clockwise, clockwise]
+        ways = (
+            [clockwise, counter_clockwise]
+            if clockwise > -BACK_UP
+            else [counter_clockwise, clockwise]
+        )
         open_ways = [way for way in ways if _arc_on_table(block, angle_now, way)]
         sweep = (open_ways or ways)[0]
         next_angle = angle_now + np.sign(sweep) * min(abs(sweep), STEP_REACH / DETOUR_RADIUS)
