@@ -1,7 +1,9 @@
-"""The claims chapter 1.1's prose makes about its committed results, checked against them.
+"""Chapter 1.1's claims and reference runs, checked against the committed results.
 
-If `make results` produces numbers that flip a claim, these tests fail and the prose must be
-rewritten to say what was measured.
+The prose's claims are claim blocks in the chapter (sentence plus condition); if `make
+results` produces numbers that flip one, the claim test fails naming the sentence, and the
+prose must be rewritten to say what was measured. The other tests check that each run ran
+with the flags the chapter declares, so a comparison is the one the prose describes.
 """
 
 import json
@@ -10,7 +12,9 @@ from pathlib import Path
 
 import pytest
 
+from tools import directives
 from tools.chapter import parse_chapter
+from tools.check import check_claims
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "results"
@@ -41,12 +45,12 @@ def metrics(run: str) -> dict:
     return json.loads(path.read_text())
 
 
-def test_the_clone_works_often_but_clearly_below_the_expert():
-    # Run it: "a good part of the competence is lost in the copying"; See it work: it works often.
-    expert = metrics("expert-heldout")["success_rate"]
-    clone = metrics("default")["success_rate"]
-    assert expert >= 0.98
-    assert 0.2 <= clone <= expert - 0.2
+def test_every_claim_block_of_the_chapter_holds():
+    # The prose's qualitative claims are claim blocks in the chapter, each with its condition
+    # over results/; this runs the checker's own claim check, with no numbers of its own.
+    claims = list(directives.claims("".join(CHAPTER.lines), CHAPTER.rel))
+    assert len(claims) >= 8, "the chapter's claims went missing"
+    assert check_claims(ROOT, CHAPTER) == []
 
 
 def test_the_default_run_is_the_chapter_default():
@@ -56,27 +60,17 @@ def test_the_default_run_is_the_chapter_default():
     assert not metrics("default")["smoke"]
 
 
-def test_narrow_stats_lose_rollouts():
-    assert metrics("break-narrow")["success_rate"] < metrics("break-full")["success_rate"]
+def test_the_seed_runs_differ_from_the_default_run_only_in_the_seed():
+    for run, seed in (("seed-1", "1"), ("seed-2", "2")):
+        assert declared_flags(run) == {"seed": seed}
+        assert_ran_as_declared(run)
 
 
-def test_narrow_losses_are_higher_but_keep_the_honest_val_to_train_ratio():
-    # Break it: "The narrow run's are higher ... validation loss sits above its training loss
-    # by about the same factor as the honest run's".
-    full, narrow = metrics("break-full"), metrics("break-narrow")
-    assert narrow["final_train_loss"] > full["final_train_loss"]
-    assert narrow["final_val_loss"] > full["final_val_loss"]
-    full_gap = full["final_val_loss"] / full["final_train_loss"]
-    narrow_gap = narrow["final_val_loss"] / narrow["final_train_loss"]
-    assert abs(narrow_gap / full_gap - 1) < 0.3
-
-
-def test_most_of_what_narrow_loses_is_far_starts():
-    full, narrow = metrics("break-full")["near_far"], metrics("break-narrow")["near_far"]
-    assert full["far"]["episodes"] == narrow["far"]["episodes"]  # the same 50 starts
-    lost_far = full["far"]["successes"] - narrow["far"]["successes"]
-    lost_near = full["near"]["successes"] - narrow["near"]["successes"]
-    assert lost_far > 0 and lost_far > lost_near  # "most of the episodes the narrow policy loses"
+def test_the_constant_lr_and_narrow_runs_change_one_flag_of_the_default_run():
+    assert declared_flags("constant-lr") == {"seed": "0", "lr_schedule": "constant"}
+    assert declared_flags("narrow") == {"seed": "0", "normalize": "narrow"}
+    for run in ("constant-lr", "narrow"):
+        assert_ran_as_declared(run)
 
 
 def test_the_break_it_runs_differ_only_in_normalize():
