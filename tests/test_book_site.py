@@ -7,13 +7,13 @@ proves the build writes nothing into the checkout.
 """
 
 import os
-import shlex
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
+from tools import book_build
 from tools.chapter import load_chapters
 from tools.check import page_path, read_page
 from tools.fingerprint import fingerprint, short
@@ -34,12 +34,8 @@ def tools(*args: str) -> subprocess.CompletedProcess:
 
 def makefile_book_command(output: Path) -> list[str]:
     """The `make book` recipe's jupyter-book command, writing to OUTPUT instead of the checkout."""
-    lines = (REPO / "Makefile").read_text().splitlines()
-    recipe = lines[lines.index(next(entry for entry in lines if entry.startswith("book:"))) + 1 :]
-    command = shlex.split(next(entry for entry in recipe if "jupyter-book build" in entry))
-    command[0] = command[0].replace("$(VENV)/bin", str(VENV_BIN))
+    command = book_build.makefile_book_command(REPO, output)
     assert {"-W", "-n", "--keep-going"} <= set(command), "make book must treat warnings as errors"
-    command[command.index("--path-output") + 1] = str(output)
     return command
 
 
