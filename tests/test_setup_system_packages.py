@@ -81,7 +81,16 @@ def test_without_root_or_sudo_it_prints_the_command_and_exits_2_before_anything_
 
 def test_book_and_test_run_the_system_step_first():
     for target in ("book", "test"):
+        # Run as a fresh make would, also when this test itself runs under `make test`.
+        outside_make = {
+            k: v for k, v in os.environ.items() if k not in ("MAKEFLAGS", "MAKELEVEL", "MFLAGS")
+        }
         plan = subprocess.run(
-            ["make", "-n", "-B", target], cwd=REPO, capture_output=True, text=True, check=True
+            ["make", "-n", "-B", "--no-print-directory", target],
+            cwd=REPO,
+            capture_output=True,
+            text=True,
+            check=True,
+            env=outside_make,
         ).stdout.splitlines()
         assert "system-packages.sh" in plan[0], (target, plan[:3])
