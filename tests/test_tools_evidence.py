@@ -166,3 +166,14 @@ def test_a_reference_over_several_runs_renders_their_summary():
     text, stale = results.resolve(REPO, "ch1.1-bc", f"{runs}/final_val_loss:.4f")
     assert text == results.across_runs(REPO, "ch1.1-bc", runs.split("+"), "final_val_loss:.4f")
     assert text.endswith("(2 runs)")
+
+
+def test_a_plot_over_results_without_its_data_is_a_missing_result_not_a_traceback():
+    no_curve = directives.plot_plan(["loss-curves"], {"runs": "expert-eval", "alt": "a"})
+    with pytest.raises(results.MissingResult, match="no key 'loss_curve.train'"):
+        plots.from_results(REPO, "ch1.1-bc", no_curve)
+    wrong_shape = directives.plot_plan(
+        ["success-by-shove"], {"runs": "default", "series": "near_far", "x": "seed", "alt": "a"}
+    )
+    with pytest.raises(results.MissingResult, match="wrong shape"):
+        plots.from_results(REPO, "ch1.1-bc", wrong_shape)

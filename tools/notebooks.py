@@ -531,13 +531,7 @@ def _plot(options, body, context, number, body_line) -> str:
         svg, stale = plots.from_results(
             context.root, context.chapter.slug, plan, context.stale_cache
         )
-    except (
-        directives.DirectiveProblem,
-        results.MissingResult,
-        KeyError,
-        TypeError,
-        ValueError,
-    ) as error:
+    except (directives.DirectiveProblem, results.MissingResult) as error:
         raise UserError(context.chapter.rel, number, f"plot: {error}") from None
     data = base64.b64encode(svg.encode()).decode()
     caption = convert("\n".join(body) + "\n", context, body_line).strip()

@@ -143,8 +143,21 @@ def success_by_shove(
 def from_results(root, slug: str | None, plan, stale_cache: dict | None = None) -> tuple[str, bool]:
     """(SVG, is any of its runs stale) for a `{plot}` directive's plan (directives.PlotPlan).
 
-    Raises results.MissingResult naming the first value that does not resolve.
+    Raises results.MissingResult naming the first value that does not resolve or does not
+    have the shape the plot needs.
     """
+    from tools import results
+
+    try:
+        return _from_results(root, slug, plan, stale_cache)
+    except (KeyError, TypeError, ValueError) as error:
+        raise results.MissingResult(
+            f"{plan.kind} over {' '.join(plan.runs)}: results of the wrong shape "
+            f"({type(error).__name__}: {error})"
+        ) from None
+
+
+def _from_results(root, slug: str | None, plan, stale_cache: dict | None) -> tuple[str, bool]:
     from tools import results
 
     def get(run: str, key: str):

@@ -467,13 +467,7 @@ class Plot(SphinxDirective):
             svg, stale = plots.from_results(
                 root, slug, plan, self.env.app.__dict__.setdefault("_z2r_stale", {})
             )
-        except (
-            directives.DirectiveProblem,
-            results.MissingResult,
-            KeyError,
-            TypeError,
-            ValueError,
-        ) as error:
+        except (directives.DirectiveProblem, results.MissingResult) as error:
             _build_error(self.env, f"plot: {error}", self.lineno)
             return []
         for run in plan.runs:
