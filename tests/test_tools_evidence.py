@@ -173,7 +173,8 @@ def test_a_plot_over_results_without_its_data_is_a_missing_result_not_a_tracebac
     with pytest.raises(results.MissingResult, match="no key 'loss_curve.train'"):
         plots.from_results(REPO, "ch1.1-bc", no_curve)
     wrong_shape = directives.plot_plan(
-        ["success-by-shove"], {"runs": "default", "series": "near_far", "x": "seed", "alt": "a"}
+        ["success-by-shove"],
+        {"runs": "default", "series": "near_far.near", "x": "seed", "alt": "a"},
     )
     with pytest.raises(results.MissingResult, match="wrong shape"):
         plots.from_results(REPO, "ch1.1-bc", wrong_shape)
