@@ -178,3 +178,13 @@ def test_a_plot_over_results_without_its_data_is_a_missing_result_not_a_tracebac
     )
     with pytest.raises(results.MissingResult, match="wrong shape"):
         plots.from_results(REPO, "ch1.1-bc", wrong_shape)
+
+
+def test_a_claim_inside_a_predict_reveal_is_found_by_the_checker():
+    text = (
+        "::::{predict}\n:answer: A\n- one\n- two\n+++\n"
+        ":::{claim}\n:holds: {default/successes} > 0\nThe run solved some starts.\n:::\n::::\n"
+    )
+    assert [(c, s) for _, c, s in directives.claims(text, "page.md")] == [
+        ("{default/successes} > 0", "The run solved some starts.")
+    ]

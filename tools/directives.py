@@ -153,12 +153,18 @@ def plot_plan(arguments: list[str], options: dict) -> PlotPlan:
 
 
 def claims(text: str, rel: str, first_line: int = 1) -> Iterator[tuple[int, str, str]]:
-    """(chapter line, condition, sentence) of every top-level claim block of a MyST text."""
+    """(chapter line, condition, sentence) of every claim block of a MyST text, nested ones too
+    (a claim in a predict reveal)."""
     found, _ = blocks(text, first_line)
     for block in found:
+        strict = block.name in SPECS
+        parsed, body_line = read(
+            block.name, block.argument, block.token.content, rel, block.line, strict
+        )
         if block.name != "claim":
+            if parsed.body:
+                yield from claims("\n".join(parsed.body) + "\n", rel, body_line)
             continue
-        parsed, _ = read(block.name, block.argument, block.token.content, rel, block.line, True)
         try:
             condition, sentence = claim_plan(parsed.options, parsed.body)
         except DirectiveProblem as problem:
