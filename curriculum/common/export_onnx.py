@@ -1,6 +1,6 @@
 """Export a policy to ONNX under tensor contract v1, the file the browser playground runs.
 
-Tensor contract v1 (SPEC §9):
+Tensor contract v1 (the playground and every other consumer rely on it):
 - input  `obs`    float32[batch, 10], the raw observation in PushTEnv.OBS_LAYOUT order;
 - output `action` float32[batch, 2], the raw pusher velocity command in PushTEnv.ACT_LAYOUT
   order;
