@@ -15,9 +15,10 @@ import tempfile
 import time
 from pathlib import Path
 
+from tools.book_build import makefile_book_command
+
 ROOT = Path(__file__).resolve().parents[1]
 PY = sys.executable
-JUPYTER_BOOK = str(Path(PY).parent / "jupyter-book")
 
 
 def timed(command: list[str], cwd: Path = ROOT) -> float:
@@ -66,20 +67,7 @@ def main() -> None:
         2,
     )
     with tempfile.TemporaryDirectory(prefix="bench-book-") as out:
-        build = [
-            JUPYTER_BOOK,
-            "build",
-            ".",
-            "--config",
-            "book/_config.yml",
-            "--toc",
-            "book/_toc.yml",
-            "--path-output",
-            out,
-            "-W",
-            "-n",
-            "--keep-going",
-        ]
+        build = makefile_book_command(ROOT, Path(out))  # the Makefile's own command line
         report("cold book build", timed(build), 60)
         report("no-change rebuild, median of 3", median_of(3, [build]), 10)
         html = str(Path(out) / "_build" / "html")
