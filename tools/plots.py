@@ -163,14 +163,8 @@ def _from_results(root, slug: str | None, plan, stale_cache: dict | None) -> tup
     def get(run: str, key: str):
         return results.lookup(root, slug, results.Ref.parse(f"{run}/{key}"))
 
-    cache = {} if stale_cache is None else stale_cache
-    stale = False
-    for run in plan.runs:  # a run may be another result set's: SLUG/RUN
-        ref = results.Ref.parse(f"{run}/metrics")
-        where = (ref.slug or slug, ref.run)
-        if where not in cache:
-            cache[where] = results.run_is_stale(root, *where)
-        stale = stale or cache[where]
+    refs = [results.Ref.parse(f"{run}/metrics") for run in plan.runs]  # a run may be SLUG/RUN
+    stale = any([results.is_stale(root, ref.slug or slug, ref.run, stale_cache) for ref in refs])
     pairs = list(zip(plan.labels, plan.runs, strict=False))
     if plan.kind == "loss-curves":
         series = [

@@ -94,7 +94,6 @@ def resolve(
     """
     ref = Ref.parse(ref_text)
     wilson = WILSON.match(ref.fmt or "")
-    cache = {} if stale_cache is None else stale_cache
     if "+" in ref.run:  # a summary over runs
         runs = ref.run.split("+")
         text = across_runs(
@@ -103,20 +102,21 @@ def resolve(
             [f"{ref.slug}/{r}" if ref.slug else r for r in runs],
             f"{ref.key}:{ref.fmt}" if ref.fmt else ref.key,
         )
-        for run in runs:
-            key = (ref.slug or slug, run)
-            if key not in cache:
-                cache[key] = run_is_stale(root, *key)
-        return text, any(cache[(ref.slug or slug, run)] for run in runs)
+        return text, any([is_stale(root, ref.slug or slug, run, stale_cache) for run in runs])
     if wilson:
         trials = lookup(root, slug, Ref(ref.run, wilson["trials"], None, ref.slug))
         text = render_interval(lookup(root, slug, ref), trials, ref_text)
     else:
         text = render(lookup(root, slug, ref), ref.fmt)
-    key = (ref.slug or slug, ref.run)
-    if key not in cache:
-        cache[key] = run_is_stale(root, *key)
-    return text, cache[key]
+    return text, is_stale(root, ref.slug or slug, ref.run, stale_cache)
+
+
+def is_stale(root: Path, slug: str | None, run: str, stale_cache: dict | None) -> bool:
+    """run_is_stale, remembered in stale_cache ({(slug, run): bool}) when one is given."""
+    cache = {} if stale_cache is None else stale_cache
+    if (slug, run) not in cache:
+        cache[(slug, run)] = run_is_stale(root, slug, run)
+    return cache[(slug, run)]
 
 
 def render_interval(successes, trials, ref_text: str) -> str:
@@ -321,16 +321,12 @@ def claim_holds(
     """
     from tools import claims
 
-    cache = {} if stale_cache is None else stale_cache
     stale = False
 
     def value(ref_text: str):
         nonlocal stale
         ref = Ref.parse(ref_text)
-        key = (ref.slug or slug, ref.run)
-        if key not in cache:
-            cache[key] = run_is_stale(root, *key)
-        stale = stale or cache[key]
+        stale = is_stale(root, ref.slug or slug, ref.run, stale_cache) or stale
         return lookup(root, slug, ref)
 
     holds, values = claims.evaluate(condition, value)
