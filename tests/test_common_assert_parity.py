@@ -30,18 +30,17 @@ class NormalizedMLP(nn.Module):
 
 @pytest.fixture(scope="module")
 def files(tmp_path_factory):
-    """One exported policy, its TorchScript twin, and a second, different TorchScript policy."""
+    """One exported policy, its torch.export twin, and a second, different program."""
     folder = tmp_path_factory.mktemp("parity")
     policy, other = NormalizedMLP(seed=0).eval(), NormalizedMLP(seed=1).eval()
-    onnx_path = export_policy(policy, 10, 2, folder / "policy.onnx")
-    torch.jit.script(policy).save(str(folder / "policy.ts.pt"))
-    torch.jit.script(other).save(str(folder / "other.ts.pt"))
+    onnx_path = export_policy(policy, 10, 2, folder / "policy.onnx", program=folder / "policy.pt2")
+    export_policy(other, 10, 2, folder / "other.onnx", program=folder / "other.pt2")
     return {
         "policy": policy,
         "other": other,
         "onnx": onnx_path,
-        "ts": folder / "policy.ts.pt",
-        "other_ts": folder / "other.ts.pt",
+        "ts": folder / "policy.pt2",
+        "other_ts": folder / "other.pt2",
         "folder": folder,
     }
 
@@ -82,7 +81,7 @@ def test_the_check_leaves_the_global_random_state_alone(files):
 
 
 def test_cli_passes_matching_files_in_a_fresh_interpreter(files):
-    # The subprocess has never seen NormalizedMLP: TorchScript carries its own code.
+    # The subprocess has never seen NormalizedMLP: the program carries its own graph.
     result = run_cli(files["onnx"], files["ts"])
     assert result.returncode == 0, result.stderr
     assert result.stdout.startswith("parity ok: max |torch - onnx| = ")
@@ -104,9 +103,7 @@ def test_cli_fails_on_a_mismatch(files):
 
 def test_cli_fails_on_a_missing_file(files):
     one_line_error(run_cli(files["folder"] / "nope.onnx", files["ts"]), "no such file", "nope.onnx")
-    one_line_error(
-        run_cli(files["onnx"], files["folder"] / "nope.ts.pt"), "no such file", "nope.ts.pt"
-    )
+    one_line_error(run_cli(files["onnx"], files["folder"] / "nope.pt2"), "no such file", "nope.pt2")
 
 
 def test_cli_fails_on_a_file_that_is_not_onnx(files):
@@ -115,5 +112,5 @@ def test_cli_fails_on_a_file_that_is_not_onnx(files):
     one_line_error(run_cli(junk, files["ts"]), "junk.onnx", "not a loadable ONNX model")
 
 
-def test_cli_fails_on_a_file_that_is_not_torchscript(files):
-    one_line_error(run_cli(files["onnx"], files["onnx"]), "not a loadable TorchScript file")
+def test_cli_fails_on_a_file_that_is_not_a_program(files):
+    one_line_error(run_cli(files["onnx"], files["onnx"]), "not a loadable torch.export program")

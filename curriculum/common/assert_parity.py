@@ -5,9 +5,9 @@ difference between the two on `n` random observations and raises ParityError abo
 
 From a shell, in a fresh interpreter that has never seen the policy's class:
 
-    python curriculum/common/assert_parity.py MODEL.onnx MODEL.ts.pt
+    python curriculum/common/assert_parity.py MODEL.onnx MODEL.pt2
 
-reloads the TorchScript file (it carries its own code) and the ONNX file, runs the same
+reloads the torch.export program (it carries its own graph, so no class is needed) and the ONNX file, runs the same
 check, prints one line and exits 0, or prints one `error:` line and exits 1.
 
 The observations are drawn from the check's own seeded Generator (never the global RNG,
@@ -22,6 +22,8 @@ from pathlib import Path
 
 import numpy as np
 import torch
+
+from curriculum.common.export_onnx import load_program
 
 # Half-widths of the three sampling bands: table, sin/cos, well beyond both.
 SAMPLE_BANDS = (0.35, 1.0, 3.0)
@@ -57,11 +59,12 @@ def assert_parity(
 
     device = next(iter(policy.parameters()), torch.empty(0)).device
     was_training = policy.training
-    policy.eval()
+    if was_training and not isinstance(policy, torch.fx.GraphModule):
+        policy.eval()  # a torch.export module refuses eval(): it was exported in eval mode
     with torch.no_grad():
         torch_actions = policy(torch.from_numpy(obs).to(device)).cpu().numpy()
-    policy.train(was_training)
-
+    if was_training and not isinstance(policy, torch.fx.GraphModule):
+        policy.train()
     if torch_actions.shape != onnx_actions.shape:
         raise ParityError(
             f"{onnx_path}: torch gives actions of shape {torch_actions.shape}, "
@@ -78,11 +81,13 @@ def assert_parity(
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(
-        description="Check an ONNX policy against its TorchScript twin."
+        description="Check an ONNX policy against its torch.export twin."
     )
     parser.add_argument("onnx_path", type=Path, help="the exported policy, e.g. bc_policy.onnx")
     parser.add_argument(
-        "torchscript_path", type=Path, help="the same policy as TorchScript, e.g. bc_policy.ts.pt"
+        "program_path",
+        type=Path,
+        help="the same policy as a torch.export program, e.g. bc_policy.pt2",
     )
     parser.add_argument("--n", type=int, default=1000, help="number of random observations")
     parser.add_argument("--tol", type=float, default=1e-4, help="largest allowed |torch - onnx|")
@@ -92,7 +97,7 @@ def main(argv=None) -> int:
         print(f"error: {message}", file=sys.stderr)
         return 1
 
-    for path in (args.onnx_path, args.torchscript_path):
+    for path in (args.onnx_path, args.program_path):
         if not path.is_file():
             return fail(f"no such file: {path}")
     try:
@@ -110,16 +115,16 @@ def main(argv=None) -> int:
         )
     obs_dim = inputs[0].shape[-1]
     try:
-        policy = torch.jit.load(str(args.torchscript_path), map_location="cpu")
-    except Exception as err:  # torch.jit.load raises RuntimeError or ValueError for a bad file
+        policy = load_program(args.program_path)
+    except Exception as err:  # torch.export.load raises several types for a bad file
         return fail(
-            f"{args.torchscript_path} is not a loadable TorchScript file ({type(err).__name__})"
+            f"{args.program_path} is not a loadable torch.export program ({type(err).__name__})"
         )
     try:
         delta = assert_parity(policy, args.onnx_path, obs_dim, n=args.n, tol=args.tol)
     except ParityError as err:
         return fail(f"parity failed: {err}")
-    except Exception as err:  # e.g. a TorchScript model of another shape
+    except Exception as err:  # e.g. a program of another shape
         return fail(
             f"could not run both models on obs[{args.n}, {obs_dim}] "
             f"({type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''})"

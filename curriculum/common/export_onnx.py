@@ -34,8 +34,13 @@ CONTRACT_METADATA = {
 }
 
 
-def export_policy(policy: torch.nn.Module, obs_dim: int, act_dim: int, path) -> Path:
-    """Write `policy` (raw obs -> raw action) to `path` as a contract-v1 ONNX file; return the path."""
+def export_policy(policy: torch.nn.Module, obs_dim: int, act_dim: int, path, program=None) -> Path:
+    """Write `policy` (raw obs -> raw action) to `path` as a contract-v1 ONNX file; return the path.
+
+    With `program` (a path), also save the ``torch.export`` program the ONNX file is made
+    from (torch's successor to TorchScript): ``torch.export.load(program).module()`` runs
+    the policy in any process, without the source of its class.
+    """
     if (obs_dim, act_dim) != (len(OBS_LAYOUT), len(ACT_LAYOUT)):
         raise ValueError(
             f"tensor contract {CONTRACT_VERSION} is obs[{len(OBS_LAYOUT)}] -> "
@@ -54,22 +59,59 @@ def export_policy(policy: torch.nn.Module, obs_dim: int, act_dim: int, path) -> 
 
     with warnings.catch_warnings():  # torch.export's internal deprecation chatter
         warnings.simplefilter("ignore", FutureWarning)
-        program = torch.onnx.export(
-            cpu_policy,
-            (example_obs,),
+        exported = torch.export.export(
+            cpu_policy, (example_obs,), dynamic_shapes=({0: torch.export.Dim("batch")},)
+        )
+        onnx_program = torch.onnx.export(
+            exported,
             input_names=["obs"],
             output_names=["action"],
             dynamo=True,
             external_data=False,
             verbose=False,
-            dynamic_shapes=({0: torch.export.Dim("batch")},),
         )
-    model = program.model_proto
+    model = onnx_program.model_proto
+    strip_node_metadata(model)
     model.producer_name = "zero2robot"
     onnx.helper.set_model_props(model, CONTRACT_METADATA)
     onnx.checker.check_model(model, full_check=True)
 
     path.parent.mkdir(parents=True, exist_ok=True)
+    if program is not None:
+        for node in exported.graph.nodes:  # source locations: absolute paths, as above
+            node.meta.pop("stack_trace", None)
+        write_atomically(Path(program), lambda tmp: _save_program(exported, tmp))
     return write_atomically(
         path, lambda tmp: onnx.save_model(model, tmp, save_as_external_data=False)
     )
+
+
+def _save_program(exported, path) -> None:
+    with open(path, "wb") as handle:  # a file object: torch.export wants names in .pt2
+        torch.export.save(exported, handle)
+
+
+def load_program(path) -> torch.nn.Module:
+    """The policy saved by ``export_policy(..., program=path)``, as a callable module."""
+    with open(path, "rb") as handle, warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)  # read-only buffer note from torch
+        return torch.export.load(handle).module()
+
+
+def strip_node_metadata(model: onnx.ModelProto) -> None:
+    """Drop what torch's exporter writes per node for debugging: stack traces and source
+    locations, which hold absolute paths of the exporting machine (site-packages, the
+    script). The graph does not read them; a published file should not carry them."""
+    graphs = [model.graph, *(f for f in model.functions)]
+    while graphs:
+        graph = graphs.pop()
+        nodes = graph.node
+        for node in nodes:
+            del node.metadata_props[:]
+            node.doc_string = ""
+            graphs += [a.g for a in node.attribute if a.HasField("g")]
+            graphs += [g for a in node.attribute for g in a.graphs]
+        if hasattr(graph, "metadata_props"):
+            del graph.metadata_props[:]
+        if hasattr(graph, "doc_string"):
+            graph.doc_string = ""

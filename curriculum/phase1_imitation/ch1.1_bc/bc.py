@@ -1,5 +1,5 @@
 # Generated from chapters/phase1_imitation/ch1.1_bc.md by `python -m tools tangle`; edit the chapter, or edit here and run `python -m tools stitch curriculum/phase1_imitation/ch1.1_bc/bc.py`.
-# %% bc.py#setup sha256:39dff2796c
+# %% bc.py#setup sha256:938fe5a2d3
 """Chapter 1.1, behavior cloning: fit an MLP from PushT observations to expert actions.
 
 Train on LeRobot-format demos with mean squared error, roll the policy out on start
@@ -17,7 +17,6 @@ import json
 import math
 import sys
 import time
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -27,7 +26,8 @@ from torch import nn
 from curriculum.common.assert_parity import assert_parity
 from curriculum.common.demos import load_demos
 from curriculum.common.device import banner, detect_device
-from curriculum.common.envs.pusht import PushTEnv, gen_demos
+from curriculum.common.envs.pusht import PushTBatch, PushTEnv, gen_demos
+from curriculum.common.evaluation import EVAL_STARTS, held_out_seeds, stall_share
 from curriculum.common.export_onnx import export_policy
 from curriculum.common.flags import positive
 from curriculum.common.outputs import StagedOutput
@@ -45,7 +45,8 @@ parser.add_argument("--lr_schedule", choices=("cosine", "constant"), default="co
                     help="cosine: decay to 0 over the run; constant: --lr throughout")
 parser.add_argument("--hidden_dim", type=positive(int), default=512, help="MLP width")
 parser.add_argument("--seed", type=int, default=0, help="for every random draw below")
-parser.add_argument("--eval_episodes", type=positive(int), default=50, help="rollouts")
+parser.add_argument("--eval_episodes", type=positive(int), default=EVAL_STARTS,
+                    help=f"held-out starts to roll out (at most {EVAL_STARTS})")
 parser.add_argument("--normalize", choices=("full", "narrow"), default="full",
                     help="stats from all training episodes (full) or the 20%% starting "
                          "nearest the target")
@@ -56,8 +57,11 @@ parser.add_argument("--smoke", action="store_true",
 parser.add_argument("--rerun", action=argparse.BooleanOptionalAction, default=True,
                     help="record curves and rollouts to OUT/bc.rrd")
 args = parser.parse_args()
-if not 0 <= args.seed < 2**62:  # eval seeds (10_000 + seed + k) stay below 2**63
+if not 0 <= args.seed < 2**62:  # numpy and torch both take it, with room to spare
     parser.error(f"argument --seed: must be in [0, 2**62), got {args.seed}")
+if args.eval_episodes > EVAL_STARTS:
+    parser.error(f"argument --eval_episodes: at most {EVAL_STARTS}, the fixed held-out "
+                 f"starts every run is graded on; got {args.eval_episodes}")
 
 if args.smoke:  # everything the byte-identical metrics.json depends on is pinned here
     args.epochs, args.eval_episodes, args.device = 3, 5, "cpu"
@@ -127,11 +131,11 @@ print(f"data: {len(episodes)} episodes, {len(obs)} frames; {len(train_episodes)}
       f"frames ({args.normalize})")
 
 
-# %% bc.py#model sha256:90787ce35e
+# %% bc.py#model sha256:4695a2daa3
 class BCPolicy(nn.Module):
     """Raw observation float32[B, 10] in, raw action float32[B, 2] out: a 3-layer MLP.
 
-    The min/max stats are buffers: they travel inside the checkpoint, the TorchScript
+    The min/max stats are buffers: they travel inside the checkpoint, the exported
     file and the ONNX graph, so no consumer (the playground included) can forget them or
     apply them twice. The MLP is plain on purpose: what limits cloning is the demos.
     """
@@ -159,7 +163,7 @@ class BCPolicy(nn.Module):
 policy = BCPolicy(args.hidden_dim, obs_min, obs_range, act_min, act_range).to(device)
 
 
-# %% bc.py#train sha256:46d404bc94
+# %% bc.py#train sha256:617b707c87
 if args.rerun:
     import rerun as rr
 
@@ -218,72 +222,72 @@ train_seconds = time.perf_counter() - train_started
 print(f"train: {step} steps in {train_seconds:.1f} s "
       f"({1e3 * train_seconds / step:.2f} ms/step)")
 
-# bc_policy.pt: the state dict (weights and stats), for torch.load(weights_only=True).
-# bc_policy.ts.pt: TorchScript holds its code: assert_parity's CLI needs no BCPolicy.
-torch.save(policy.state_dict(), out.path / "bc_policy.pt")
-with warnings.catch_warnings():
-    warnings.filterwarnings("ignore", message=".*torch.jit.script.* is deprecated")
-    torch.jit.script(policy).save(str(out.path / "bc_policy.ts.pt"))
 
+# %% bc.py#rollout sha256:a6fdf301cb
+def rollout(act, envs, seeds):
+    """Play one episode from each start seed, all at once, until every one is done.
 
-# %% bc.py#rollout sha256:e67139065e
-def rollout(act, env, reset_seed):
-    """Play one episode from `env.reset(seed=reset_seed)` until done; `act` acts.
-
-    `act` maps an observation float32[10] to an action float32[2]. The result says
-    where the episode began and how it ended, plus a per-step `trace` for the
-    recording. Nothing is logged here: the same act and seed always give the same dict.
+    `act` maps observations float32[N, 10] to actions float32[N, 2]: the policy is
+    called once a control step for the whole batch. `envs` is a PushTBatch, PushTEnv's
+    rules over N episodes: an episode that is done stops, and its reward is 0 after.
+    Returns one dict per episode and a per-step `trace` for the recording. Nothing is
+    logged here: the same act and seeds always give the same result.
     """
-    obs = env.reset(seed=reset_seed)
-    start_distance = float(PushTEnv.block_target_distance(obs))
-    episode_return, done = 0.0, False
-    trace = {"sim_time": [], "action": [], "pos_err": []}
-    while not done:
-        action = act(obs)
-        obs, reward, done, info = env.step(action)
-        episode_return += reward
-        trace["sim_time"].append(env.data.time)
+    obs = envs.reset(seeds)
+    start_distance = PushTEnv.block_target_distance(obs)
+    returns, done = np.zeros(len(seeds)), np.zeros(len(seeds), dtype=bool)
+    trace = {"pusher_xy": [obs[:, :2]], "action": [], "pos_err": []}
+    while not done.all():
+        action = act(obs)  # obs -> action, for every episode at once
+        obs, reward, done, info = envs.step(action)  # rows already done stay put
+        returns += reward
+        trace["pusher_xy"].append(obs[:, :2])
         trace["action"].append(action)
         trace["pos_err"].append(info["pos_err"])
-    return {"seed": reset_seed, "start_distance": round(start_distance, 6),
-            "success": bool(info["success"]),
-            "final_pos_err": round(info["pos_err"], 6),
-            "final_coverage": round(info["coverage"], 6),
-            "episode_return": round(episode_return, 6), "trace": trace}
+    stalls = stall_share(np.stack(trace["pusher_xy"]), envs.steps)
+    episodes = [{"seed": seed, "start_distance": round(float(start_distance[n]), 6),
+                 "success": bool(info["success"][n]), "steps": int(envs.steps[n]),
+                 "final_pos_err": round(float(info["pos_err"][n]), 6),
+                 "final_coverage": round(float(info["coverage"][n]), 6),
+                 "episode_return": round(float(returns[n]), 6),
+                 "stall_share": round(float(stalls[n]), 6)}
+                for n, seed in enumerate(seeds)]
+    return episodes, trace
 
 
-# %% bc.py#eval sha256:0155294a3e
+# %% bc.py#eval sha256:ffa15b7d84
 # The loss graded the policy on the expert's states; a rollout lets the policy choose
 # its own states, and small errors compound there (covariate shift). Rollouts show it.
-env = PushTEnv()
-
-
-def act(obs_now):  # the policy as rollout() wants it: one raw obs in, one action out
+def act(obs_now):  # the policy as rollout() wants it: raw obs[N, 10] in, actions out
     with torch.no_grad():
-        return policy(torch.from_numpy(obs_now).to(device)[None])[0].cpu().numpy()
+        return policy(torch.from_numpy(obs_now).to(device)).cpu().numpy()
 
 
+eval_started = time.perf_counter()
+try:  # the same fixed held-out starts for every run, whatever its --seed
+    rollouts, trace = rollout(act, PushTBatch(), held_out_seeds(args.eval_episodes))
+except ValueError as error:  # a NaN action names its start; nothing is saved
+    sys.exit(f"error: {error}; nothing saved")
+successes = sum(r["success"] for r in rollouts)
+mean = {key: float(np.mean([r[key] for r in rollouts]))
+        for key in ("episode_return", "final_coverage", "stall_share")}
+print(f"eval: {successes}/{args.eval_episodes} held-out starts solved in "
+      f"{time.perf_counter() - eval_started:.1f} s, mean return "
+      f"{mean['episode_return']:.3f}, mean final coverage {mean['final_coverage']:.3f}")
+# The recording keeps a bounded sample: the first 10 episodes, then up to 10 failures.
+failures = [n for n, r in enumerate(rollouts) if not r["success"] and n >= 10]
+recorded = list(range(min(10, len(rollouts)))) + failures[:10]
 if args.rerun:
     rr.reset_time()  # eval entities live on sim_time only, not at the last train step
-episode_seconds = PushTEnv.MAX_STEPS / PushTEnv.CONTROL_HZ  # episodes end to end
-rollouts = []
-for episode in range(args.eval_episodes):
-    # Demo i used reset seed `seed + i`: these starts are held out.
-    result = rollout(act, env, reset_seed=10_000 + args.seed + episode)
-    trace = result.pop("trace")
-    if args.rerun:
-        for sim_time, action, pos_err in zip(*trace.values(), strict=True):
-            rr.set_time("sim_time", duration=episode * episode_seconds + sim_time)
-            rr.log("policy/action", rr.Scalars(action.astype(np.float64)))
-            rr.log("eval/pos_err", rr.Scalars([pos_err]))
-        rr.log("eval/success", rr.Scalars([float(result["success"])]))
-        rr.log("eval/episode_return", rr.Scalars([result["episode_return"]]))
-    rollouts.append(result)
-successes = sum(r["success"] for r in rollouts)
-mean_return = float(np.mean([r["episode_return"] for r in rollouts]))
-mean_coverage = float(np.mean([r["final_coverage"] for r in rollouts]))
-print(f"eval: {successes}/{args.eval_episodes} held-out starts solved, mean return "
-      f"{mean_return:.3f}, mean final coverage {mean_coverage:.3f}")
+    episode_seconds = PushTEnv.MAX_STEPS / PushTEnv.CONTROL_HZ  # end to end
+    for slot, n in enumerate(recorded):
+        for t in range(rollouts[n]["steps"]):
+            rr.set_time("sim_time", duration=(slot * PushTEnv.MAX_STEPS + t + 1)
+                        / PushTEnv.CONTROL_HZ)
+            rr.log("policy/action", rr.Scalars(trace["action"][t][n].astype(float)))
+            rr.log("eval/pos_err", rr.Scalars([trace["pos_err"][t][n]]))
+        rr.log("eval/success", rr.Scalars([float(rollouts[n]["success"])]))
+        rr.log("eval/episode_return", rr.Scalars([rollouts[n]["episode_return"]]))
 # Near/far split for Break it: starts whose block lies within NEAR_M of the target.
 NEAR_M = 0.12  # about half of the table's starts fall inside
 near = [r["success"] for r in rollouts if r["start_distance"] < NEAR_M]
@@ -291,9 +295,14 @@ far = [r["success"] for r in rollouts if r["start_distance"] >= NEAR_M]
 near_far = {"near_m": NEAR_M, "near": {"episodes": len(near), "successes": sum(near)},
             "far": {"episodes": len(far), "successes": sum(far)}}
 
+
+# %% bc.py#export sha256:5b12bf83cd
 # Export for the browser, then refuse to call it done unless onnxruntime agrees.
-onnx_path = export_policy(policy, PushTEnv.OBS_DIM, PushTEnv.ACT_DIM,
-                          out.path / "bc_policy.onnx")
+# bc_policy.pt: the state dict (weights and stats), for torch.load(weights_only=True);
+# bc_policy.pt2: the torch.export program, which runs without BCPolicy's source.
+torch.save(policy.state_dict(), out.path / "bc_policy.pt")
+onnx_path = export_policy(policy, PushTEnv.OBS_DIM, PushTEnv.ACT_DIM, out.path /
+                          "bc_policy.onnx", program=out.path / "bc_policy.pt2")
 parity_delta = assert_parity(policy, onnx_path, PushTEnv.OBS_DIM, tol=1e-4)
 print(f"onnx: max |torch - onnxruntime| = {parity_delta:.1e}")
 
@@ -301,18 +310,20 @@ flags = ("epochs", "eval_episodes", "hidden_dim", "lr_schedule", "normalize", "s
 metrics = {name: getattr(args, name) for name in (*flags, "smoke")} | {
     "final_train_loss": round(train_loss, 6), "final_val_loss": round(val_loss, 6),
     "loss_curve": loss_curve,  # per epoch: mean train step loss, val loss
-    "mean_episode_return": round(mean_return, 6),
-    "mean_final_coverage": round(mean_coverage, 6),
+    "mean_episode_return": round(mean["episode_return"], 6),
+    "mean_final_coverage": round(mean["final_coverage"], 6),
+    "mean_stall_share": round(mean["stall_share"], 6),
     "parity_delta": float(f"{parity_delta:.2e}"),  # two significant digits; gate 1e-4
     "success_rate": round(successes / args.eval_episodes, 6), "successes": successes,
     "episodes": rollouts,  # per held-out start: where it began and how it ended
     "near_far": near_far, "val_episodes": val_episodes.tolist(),
+    "recorded_episodes": recorded,  # the episodes bc.rrd shows, in its order
 }
 metrics_text = json.dumps(metrics, indent=2, sort_keys=True) + "\n"
 (out.path / "metrics.json").write_text(metrics_text, encoding="utf-8")
 if args.rerun:
     rr.disconnect()  # flush the recording before the folder moves into place
 out.commit()  # the swap: --out now holds this run, all of it
-print(f"outputs: {args.out}/ (metrics.json, bc_policy.onnx, .pt, .ts.pt)")
+print(f"outputs: {args.out}/ (metrics.json, bc_policy.onnx, .pt, .pt2)")
 if args.rerun:
     print(f"recording: view it with `rerun {args.out / 'bc.rrd'}`")

@@ -3,8 +3,9 @@
     python curriculum/common/envs/pusht/evaluate_expert.py --seeds 100000:100500 --out OUT
 
 Demonstrations use reset seeds 0.. (gen_demos --seed 0), so 100000.. are starts the demos never
-saw; bc.py evaluates its policy on reset seeds 10000 + seed + k, so `--seeds 10000:10050` runs
-the expert on exactly the starts bc.py --seed 0 is graded on, start by start.
+saw; every chapter grades its policies on the fixed held-out starts 10000..10499
+(curriculum/common/evaluation.py), so `--seeds 10000:10500` runs the expert on exactly those
+starts, start by start, and a comparison with any policy is paired.
 
 metrics.json holds only what the rollouts determine (identical on every rerun): one entry per
 episode and the aggregates. It is a reference run of chapter 1.1 (`make results`), so
@@ -23,6 +24,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[4]))  # run as a script 
 
 from curriculum.common.envs.pusht.pusht_env import PushTEnv  # noqa: E402
 from curriculum.common.envs.pusht.scripted_expert import ScriptedExpert  # noqa: E402
+from curriculum.common.evaluation import stall_share  # noqa: E402
 
 
 def seed_range(text):
@@ -43,9 +45,12 @@ def evaluate(seeds):
     for seed in seeds:
         obs, done, steps = env.reset(seed=seed), False, 0
         expert.reset()
+        pusher_xy = [obs[:2]]
         while not done:
             obs, _, done, info = env.step(expert.act(obs))
+            pusher_xy.append(obs[:2])
             steps += 1
+        stalls = stall_share(np.array(pusher_xy)[:, None], np.array([steps]))[0]
         episodes.append(
             {
                 "seed": seed,
@@ -53,6 +58,7 @@ def evaluate(seeds):
                 "final_pos_err": round(info["pos_err"], 6),
                 "final_coverage": round(info["coverage"], 6),
                 "steps": steps,
+                "stall_share": round(float(stalls), 6),
             }
         )
         final_pos_err.append(info["pos_err"])  # the medians are of the unrounded errors
@@ -72,6 +78,7 @@ def evaluate(seeds):
         "final_pos_err_median_m": round(float(np.median(final_pos_err)), 6),
         "final_yaw_err_median_rad": round(float(np.median(final_yaw_err)), 6),
         "final_coverage_mean": round(float(np.mean([e["final_coverage"] for e in episodes])), 6),
+        "mean_stall_share": round(float(np.mean([e["stall_share"] for e in episodes])), 6),
         "pos_tol_m": PushTEnv.POS_TOL,
         "yaw_tol_rad": PushTEnv.YAW_TOL,
         "max_steps": PushTEnv.MAX_STEPS,

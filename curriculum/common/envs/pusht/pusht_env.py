@@ -69,24 +69,28 @@ def wrap_angle(angle):
 def t_corners(x, y, yaw):
     """World corners of the T's two rectangles (each 4x2, counter-clockwise) at pose (x, y, yaw)."""
     c, s = np.cos(yaw), np.sin(yaw)
-    rotation = np.array([[c, -s], [s, c]])
     rects = []
     for cx, cy, hw, hh in T_RECTS:
         local = np.array(
             [[cx - hw, cy - hh], [cx + hw, cy - hh], [cx + hw, cy + hh], [cx - hw, cy + hh]]
         )
-        rects.append(local @ rotation.T + (x, y))
+        # Term by term, not with `@` (a matrix product may fuse multiply-adds): the batch
+        # evaluator and the playground's tgeom.js repeat this arithmetic exactly.
+        lx, ly = local[:, 0], local[:, 1]
+        rects.append(np.stack([lx * c + ly * -s + x, lx * s + ly * c + y], axis=1))
     return rects
 
 
 def _polygon_area(points):
-    """Shoelace formula for a simple polygon given as a list of (x, y)."""
-    return 0.5 * abs(
-        sum(
-            x0 * y1 - x1 * y0
-            for (x0, y0), (x1, y1) in zip(points, points[1:] + points[:1], strict=True)
-        )
-    )
+    """Shoelace formula for a simple polygon given as a list of (x, y).
+
+    A plain running sum, term by term (Python 3.12's ``sum`` of floats is compensated):
+    the batch evaluator and the playground's tgeom.js add in the same order.
+    """
+    total = 0.0
+    for (x0, y0), (x1, y1) in zip(points, points[1:] + points[:1], strict=True):
+        total += x0 * y1 - x1 * y0
+    return 0.5 * abs(total)
 
 
 def _clip_convex(subject, clip):
@@ -304,7 +308,8 @@ class PushTEnv:
         What a reader dragging the block does: its yaw stays, its velocities become zero
         and the derived state (contacts, positions of geoms) is recomputed, so the next
         observation and ``step`` see the block where it was put. The episode and its step
-        count go on; nothing checks that the new place is on the table.
+        count go on; nothing checks that the new place is on the table. Returns the new
+        observation, the one the policy should see next.
         """
         if self._episode == "not started":
             raise RuntimeError("PushTEnv.displace_block: call reset(seed) first")
@@ -314,6 +319,7 @@ class PushTEnv:
         for name in ("block_x", "block_y", "block_yaw"):
             v[self.model.joint(name).dofadr[0]] = 0.0
         mujoco.mj_forward(self.model, self.data)
+        return self._obs()
 
     # ---- drawing ------------------------------------------------------------------------
     def render(self):

@@ -1,5 +1,5 @@
 # Generated from chapters/phase1_imitation/ch1.1_bc.md by `python -m tools tangle`; edit the chapter, or edit here and run `python -m tools stitch curriculum/phase1_imitation/ch1.1_bc/exercises/suggested/checks.py`.
-# %% checks.py#common sha256:56ecbc1431
+# %% checks.py#common sha256:0ca89ae6e1
 """Checks for chapter 1.1's exercises, one per exercise:
 
     pytest curriculum/phase1_imitation/ch1.1_bc/exercises/suggested/checks.py -k ex1
@@ -20,13 +20,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from curriculum.common.envs.pusht import PushTBatch, PushTEnv, ScriptedExpert
+from curriculum.common.evaluation import held_out_seeds, stall_share
+
 HERE = Path(__file__).resolve().parent
 ROOT = next(p for p in HERE.parents if (p / "curriculum").is_dir())
 EXERCISES = Path(os.environ.get("EXERCISE_DIR", HERE))
 OUTPUTS = Path(os.environ.get("EXERCISE_OUTPUTS", ROOT / "outputs"))
 BC_PY = ROOT / "curriculum" / "phase1_imitation" / "ch1.1_bc" / "bc.py"
-sys.path.insert(0, str(ROOT))
-from curriculum.common.envs.pusht import PushTEnv, ScriptedExpert  # noqa: E402
 
 
 def wrong(message: str):
@@ -85,48 +86,50 @@ def test_ex1_fixed_file_reproduces_bc_smoke_metrics(tmp_path):
         wrong(f"ex1: metrics.json differs from bc.py's in {', '.join(differ)}")
 
 
-# %% checks.py#ex2 sha256:39b4c96837
+# %% checks.py#ex2 sha256:45a30815cf
 def reference_rollout():
     """bc.py's own rollout(), read from its region in the tangled bc.py."""
     text = BC_PY.read_text()
     start = text.index("# %% bc.py#rollout")
     end = text.find("\n# %% ", start + 1)
-    namespace = {"PushTEnv": PushTEnv, "np": np}
+    namespace = {"PushTEnv": PushTEnv, "np": np, "stall_share": stall_share}
     exec(text[start:end if end > 0 else None], namespace)  # a region is top-level code
     return namespace["rollout"]
 
 
 def do_nothing(obs):
-    return np.zeros(PushTEnv.ACT_DIM, dtype=np.float32)
+    return np.zeros((len(obs), PushTEnv.ACT_DIM), dtype=np.float32)
 
 
 def play(rollout, policy: str, seeds) -> list:
-    results = []
-    for seed in seeds:
-        # A fresh expert each episode: its phase is all it remembers.
-        act = ScriptedExpert().act if policy == "expert" else do_nothing
-        result, problem = None, None
-        try:
-            result = rollout(act, PushTEnv(), reset_seed=seed)
-        except NotImplementedError:
-            problem = "ex2: rollout() still raises NotImplementedError: write its body"
-        except Exception as error:
-            problem = (f"ex2: rollout() with the {policy} on reset seed {seed} raised "
-                       f"{type(error).__name__}: {error}")
-        if problem:
-            wrong(problem)
-        needed = {"success", "episode_return"}
-        if not (isinstance(result, dict) and needed <= set(result)):
-            wrong("ex2: rollout() must return a dict with success and episode_return, "
-                  f"got {type(result).__name__}")
-        results.append({"seed": seed, "success": result["success"],
-                        "episode_return": result["episode_return"]})
-    return results
+    act = do_nothing
+    if policy == "expert":
+        team = [ScriptedExpert() for _ in seeds]  # fresh: its phase is all it remembers
+
+        def act(obs):
+            return np.stack([e.act(o) for e, o in zip(team, obs, strict=True)])
+    result, problem = None, None
+    try:
+        result = rollout(act, PushTBatch(threads=1), list(seeds))
+    except NotImplementedError:
+        problem = "ex2: rollout() still raises NotImplementedError: write its body"
+    except Exception as error:
+        problem = (f"ex2: rollout() with the {policy} on seeds {seeds[0]}.. raised "
+                   f"{type(error).__name__}: {error}")
+    if problem:
+        wrong(problem)
+    episodes = result[0] if isinstance(result, tuple) and result else None
+    needed = {"seed", "success", "episode_return"}
+    if not (isinstance(episodes, list) and len(episodes) == len(seeds)
+            and all(isinstance(e, dict) and needed <= set(e) for e in episodes)):
+        wrong("ex2: rollout() must return (episodes, trace), episodes a list of one "
+              "dict per seed with seed, success and episode_return")
+    return episodes
 
 
 @pytest.mark.parametrize("policy, seeds", [
-    ("expert", range(10_000, 10_005)),  # bc.py's first held-out starts for --seed 0
-    ("do-nothing policy", range(10_000, 10_002)),  # never succeeds: all 200 steps count
+    ("expert", held_out_seeds(8)),  # bc.py's first held-out starts; most end early
+    ("do-nothing policy", held_out_seeds(2)),  # never succeeds: all 200 steps count
 ], ids=["expert", "do-nothing"])
 def test_ex2_rollout_reproduces_the_reference_rollout(policy, seeds):
     rollout = load(EXERCISES / "ex2_completion_rollout.py").rollout
@@ -140,6 +143,10 @@ def test_ex2_rollout_reproduces_the_reference_rollout(policy, seeds):
                   f"{got['episode_return']!r}, the reference's "
                   f"{want['episode_return']!r} "
                   "(the sum of every step's reward, rounded to 6 decimals)")
+        for key in sorted(set(want) - {"success", "episode_return"}):
+            if got.get(key) != want[key]:
+                wrong(f"ex2: with the {policy} on reset seed {want['seed']}, {key} is "
+                      f"{got.get(key)!r}; the reference says {want[key]!r}")
 
 
 # %% checks.py#ex3-ex4 sha256:fc98ba0fa8

@@ -1,64 +1,67 @@
 # Generated from chapters/phase1_imitation/ch1.1_bc.md by `python -m tools tangle`; edit the chapter, or edit here and run `python -m tools stitch curriculum/phase1_imitation/ch1.1_bc/exercises/suggested/ex2_completion_rollout.py`.
-# %% ex2.py#doc sha256:b686aceaca
+# %% ex2.py#doc sha256:e9037d1d01
 """Exercise 2, chapter 1.1: write the episode loop that bc.py's evaluation stands on.
 
 rollout() below has its signature and docstring; the body is yours. Run as a script,
-this file plays the scripted expert through your rollout(), which should solve nearly
-every start; the check compares your loop with the chapter's, episode by episode.
-From the repo root, in curriculum/phase1_imitation/ch1.1_bc/exercises/suggested/:
+this file plays the scripted expert through your rollout() on a batch of starts, and
+it should solve nearly every one; the check compares your loop with the chapter's,
+episode by episode. From the repo root, with the venv active, in
+curriculum/phase1_imitation/ch1.1_bc/exercises/suggested/:
 
     python .../ex2_completion_rollout.py
     pytest .../checks.py -k ex2
 """
 
 import argparse
-import sys
-from pathlib import Path
 
-# The repo root is the nearest folder above this file with curriculum/ in it (solutions/
-# sits one level deeper than the exercise); a copy elsewhere runs from the repo root.
-ABOVE = Path(__file__).resolve().parents
-ROOT = next((p for p in ABOVE if (p / "curriculum").is_dir()), Path.cwd())
-sys.path.insert(0, str(ROOT))
-from curriculum.common.envs.pusht import PushTEnv, ScriptedExpert  # noqa: E402
+import numpy as np
+
+from curriculum.common.envs.pusht import PushTBatch, PushTEnv, ScriptedExpert
+from curriculum.common.evaluation import held_out_seeds, stall_share  # noqa: F401
 
 
-# %% ex2.py#rollout sha256:824d0475a1
-def rollout(act, env, reset_seed):
-    """Play one episode from `env.reset(seed=reset_seed)` until done; `act` acts.
+# %% ex2.py#rollout sha256:88cf5b7ef0
+def rollout(act, envs, seeds):
+    """Play one episode from each start seed, all at once, until every one is done.
 
-    act(obs) maps an observation float32[10] to an action float32[2]; env is a PushTEnv,
-    whose step(action) returns (obs, reward, done, info). Add up every step's reward.
-    Return a dict (floats rounded to 6 decimals, as bc.py's metrics.json keeps them):
+    act(obs) maps observations float32[N, 10] to actions float32[N, 2]: call it once a
+    control step for the whole batch. envs is a PushTBatch: envs.reset(seeds) returns
+    obs[N, 10]; envs.step(actions) returns (obs, reward, done, info), each with one row
+    per episode (info: a dict of arrays). An episode that is done stays put, and its
+    reward is 0 from then on. Add up each episode's rewards. Return (episodes, trace):
 
-        seed            reset_seed
+    episodes, one dict per seed, in order (floats rounded to 6 decimals, as bc.py's
+    metrics.json keeps them):
+        seed            the reset seed
         start_distance  PushTEnv.block_target_distance(first observation), a float
-        success         info["success"] of the last step, a bool
-        final_pos_err   info["pos_err"] of the last step
-        final_coverage  info["coverage"] of the last step
-        episode_return  the sum of the rewards
-        trace           {"sim_time": [...], "action": [...], "pos_err": [...]},
-                        per step: env.data.time, the action, info["pos_err"]
+        success         info["success"] after the last step, a bool
+        steps           the control steps it took: envs.steps after the loop, an int
+        final_pos_err   info["pos_err"] after the last step
+        final_coverage  info["coverage"] after the last step
+        episode_return  the sum of its rewards
+        stall_share     stall_share(pusher positions [T + 1, N, 2], envs.steps)[n]
+    trace: {"pusher_xy": [obs[:, :2] before the first step and after each],
+            "action": [the actions of each step], "pos_err": [info["pos_err"] of each]}
     """
     raise NotImplementedError("exercise 2: the episode loop is yours to write")
 
 
-# %% ex2.py#main sha256:c5085e7297
+# %% ex2.py#main sha256:a4bb55f171
+def experts_act(n: int):
+    """`act` for n episodes: a scripted expert each (its phase is all it remembers)."""
+    experts = [ScriptedExpert() for _ in range(n)]
+    return lambda obs: np.stack([e.act(o) for e, o in zip(experts, obs, strict=True)])
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--episodes", type=int, default=10, help="episodes to play")
-    parser.add_argument("--seed", type=int, default=0,
-                        help="episode k: reset seed 10_000 + seed + k, as in bc.py")
+    parser.add_argument("--episodes", type=int, default=20, help="held-out starts")
     args = parser.parse_args()
-    env, solved = PushTEnv(), 0
-    for episode in range(args.episodes):
-        expert = ScriptedExpert()  # fresh per episode: its phase is all it remembers
-        result = rollout(expert.act, env, reset_seed=10_000 + args.seed + episode)
-        solved += result["success"]
+    seeds = held_out_seeds(args.episodes)  # the starts bc.py is graded on, in order
+    episodes, _ = rollout(experts_act(len(seeds)), PushTBatch(), seeds)
+    for result in episodes:
         print(f"seed {result['seed']}: success {result['success']!s:<5} "
               f"return {result['episode_return']:9.3f}")
-    print(f"scripted expert through your rollout(): {solved}/{args.episodes} solved")
-
-
-if __name__ == "__main__":
-    main()
+    solved = sum(r["success"] for r in episodes)
+    print(f"scripted expert through your rollout(): {solved}/{len(seeds)} solved "
+          f"(an episode ends on success or after {PushTEnv.MAX_STEPS} steps)")

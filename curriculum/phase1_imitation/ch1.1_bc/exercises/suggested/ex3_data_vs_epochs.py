@@ -18,7 +18,7 @@ curriculum/phase1_imitation/ch1.1_bc/exercises/suggested/:
 """
 
 
-# %% ex3.py#imports sha256:e58008c89a
+# %% ex3.py#imports sha256:faa22082e0
 import argparse
 import json
 import os
@@ -27,14 +27,12 @@ import sys
 import time
 from pathlib import Path
 
-# The repo root is the nearest folder above this file with curriculum/ in it (solutions/
-# sits one level deeper than the exercise); a copy elsewhere runs from the repo root.
-ABOVE = Path(__file__).resolve().parents
-ROOT = next((p for p in ABOVE if (p / "curriculum").is_dir()), Path.cwd())
-sys.path.insert(0, str(ROOT))
-from curriculum.common.envs.pusht import gen_demos  # noqa: E402
+import curriculum
+from curriculum.common.envs.pusht import gen_demos
+from curriculum.common.evaluation import EVAL_STARTS
 
-BC_PY = ROOT / "curriculum" / "phase1_imitation" / "ch1.1_bc" / "bc.py"
+# The chapter's own bc.py, wherever this file is: the editable install knows the repo.
+BC_PY = Path(curriculum.__file__).parent / "phase1_imitation" / "ch1.1_bc" / "bc.py"
 
 
 # %% ex3.py#prediction sha256:d6d6b4cee4
@@ -47,12 +45,13 @@ PREDICTION = {
 }
 
 
-# %% ex3.py#arms sha256:39a7e826af
+# %% ex3.py#arms sha256:32ea03fed4
 # The page's predict options by (winner, loser's val loss); metrics.json names one.
 ANSWERS = {("data", "higher"): "A", ("data", "lower"): "B",
            ("epochs", "higher"): "C", ("epochs", "lower"): "D"}
 # Rough costs measured on a 2-core x86 CPU, only for the duration printed up front.
-SECONDS_PER_DEMO, SECONDS_PER_EPOCH_PER_DEMO, SECONDS_PER_RUN = 0.15, 0.0025, 12.0
+SECONDS_PER_DEMO, SECONDS_PER_EPOCH_PER_DEMO, SECONDS_PER_RUN = 0.15, 0.0025, 15.0
+SECONDS_PER_ROLLOUT = 0.02  # a batched rollout, per start
 
 
 def arms(smoke: bool) -> dict:
@@ -66,7 +65,7 @@ def expected_seconds(plan: dict, eval_episodes: int) -> float:
     demo_sets = {demos for demos, _ in plan.values()}
     return (SECONDS_PER_DEMO * sum(demo_sets)
             + sum(SECONDS_PER_RUN + SECONDS_PER_EPOCH_PER_DEMO * demos * epochs
-                  + SECONDS_PER_DEMO * eval_episodes
+                  + SECONDS_PER_ROLLOUT * eval_episodes
                   for demos, epochs in plan.values()))
 
 
@@ -105,13 +104,14 @@ def write_atomically(path: Path, text: str) -> None:
     os.replace(tmp, path)
 
 
-# %% ex3.py#main sha256:e2db225210
+# %% ex3.py#main sha256:e88bc2990a
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", type=Path, default=Path("outputs/ch1.1-bc-ex3"),
                         help="folder for demos, runs, metrics.json, summary.txt")
     parser.add_argument("--seed", type=int, default=0, help="demos, training, starts")
-    parser.add_argument("--eval_episodes", type=int, default=50, help="starts per arm")
+    parser.add_argument("--eval_episodes", type=int, default=EVAL_STARTS,
+                        help="held-out starts per arm, the same for every arm")
     parser.add_argument("--smoke", action="store_true",
                         help="3 demos x 2 epochs baseline, 2 episodes: a CI-sized run")
     args = parser.parse_args()
@@ -149,7 +149,10 @@ def main():
                          **{key: run[key] for key in ("successes", "success_rate",
                                                       "mean_episode_return",
                                                       "final_train_loss",
-                                                      "final_val_loss")}}
+                                                      "final_val_loss")},
+                         # per start, for comparisons between arms on the same starts
+                         "episodes": [{"seed": e["seed"], "success": e["success"]}
+                                      for e in run["episodes"]]}
 
     metrics = {"arms": results, **verdict(results), "prediction": PREDICTION,
                "eval_episodes": args.eval_episodes, "seed": args.seed,

@@ -17,7 +17,7 @@ curriculum/phase1_imitation/ch1.1_bc/exercises/suggested/:
 """
 
 
-# %% ex4.py#imports sha256:dfb8f83cd5
+# %% ex4.py#imports sha256:132cc06ff0
 import argparse
 import json
 import os
@@ -30,14 +30,13 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-# The repo root is the nearest folder above this file with curriculum/ in it (solutions/
-# sits one level deeper than the exercise); a copy elsewhere runs from the repo root.
-ABOVE = Path(__file__).resolve().parents
-ROOT = next((p for p in ABOVE if (p / "curriculum").is_dir()), Path.cwd())
-sys.path.insert(0, str(ROOT))
-from curriculum.common.envs.pusht import PushTEnv, gen_demos  # noqa: E402
+import curriculum
+from curriculum.common.envs.pusht import PushTBatch, PushTEnv, gen_demos
+from curriculum.common.evaluation import EVAL_STARTS, held_out_seeds, stall_share
+from curriculum.common.export_onnx import load_program
 
-BC_PY = ROOT / "curriculum" / "phase1_imitation" / "ch1.1_bc" / "bc.py"
+# The chapter's own bc.py, wherever this file is: the editable install knows the repo.
+BC_PY = Path(curriculum.__file__).parent / "phase1_imitation" / "ch1.1_bc" / "bc.py"
 
 
 # %% ex4.py#prediction sha256:4a1efbdd78
@@ -50,78 +49,83 @@ BC_PY = ROOT / "curriculum" / "phase1_imitation" / "ch1.1_bc" / "bc.py"
 PREDICTION = None  # "A", "B", "C" or "D"
 
 
-# %% ex4.py#shove sha256:c81bfbb164
+# %% ex4.py#shove sha256:4c1ae513db
 DEMOS = (50, 200)
 DELTAS = (0.0, 0.02, 0.04, 0.06, 0.08, 0.10)  # metres; the T's bar is 0.2 m wide
 SHOVE_STEP = 25  # the shove comes after this many control steps (2.5 s)
 TRAIN_FLAGS = ["--epochs", "300", "--hidden_dim", "256"]  # as in the Break it runs
-TAU = 0.10  # success-rate gap counted as real; about the noise of 50 episodes a point
+# A success-rate gap counted as real: over 500 shared starts, chance moves a gap
+# between two policies by about 6 points (95 %), so 10 is well clear of it.
+TAU = 0.10
 
 
 def sideways(obs) -> np.ndarray:
-    """Unit vector perpendicular to block -> target, turned counter-clockwise."""
-    to_target = np.array([obs[6] - obs[2], obs[7] - obs[3]], dtype=np.float64)
-    length = float(np.hypot(*to_target))
-    if length < 1e-9:  # block on the target: any direction is sideways; take +x
-        return np.array([1.0, 0.0])
-    return np.array([-to_target[1], to_target[0]]) / length
+    """Unit vectors float64[N, 2] perpendicular to block -> target, turned left."""
+    to_target = (obs[:, 6:8] - obs[:, 2:4]).astype(np.float64)
+    length = np.hypot(to_target[:, 0], to_target[:, 1])[:, None]
+    turned = np.stack([-to_target[:, 1], to_target[:, 0]], axis=1)
+    # A block on the target: any direction is sideways; take +x.
+    return np.where(length < 1e-9, [1.0, 0.0], turned / np.maximum(length, 1e-9))
 
 
-class ShovedEnv:
-    """A PushTEnv whose block is displaced by `delta` m sideways after SHOVE_STEP steps.
+class ShovedBatch:
+    """A PushTBatch whose blocks move `delta` m sideways after SHOVE_STEP steps.
 
     An episode solved by step SHOVE_STEP ends before it and is never shoved. Everything
-    else, rollout() included, sees an ordinary PushTEnv.
+    else, rollout() included, sees an ordinary PushTBatch.
     """
 
-    def __init__(self, env: PushTEnv, delta: float):
-        self.env, self.delta = env, delta
-        self.steps = 0
+    def __init__(self, envs: PushTBatch, delta: float):
+        self.envs, self.delta = envs, delta
 
-    def __getattr__(self, name):  # rollout() reads env.data.time
-        return getattr(self.env, name)
+    def __getattr__(self, name):  # rollout() reads envs.steps
+        return getattr(self.envs, name)
 
-    def reset(self, seed=None):
-        self.steps = 0
-        return self.env.reset(seed=seed)
+    def reset(self, seeds):
+        return self.envs.reset(seeds)
 
-    def step(self, action):
-        obs, reward, done, info = self.env.step(action)
-        self.steps += 1
-        if self.steps == SHOVE_STEP and not done and self.delta > 0:
-            dx, dy = self.delta * sideways(obs)
-            self.env.displace_block(float(dx), float(dy))
-            obs = self.env._obs()  # the policy sees the block where it was put
+    def step(self, actions):
+        obs, reward, done, info = self.envs.step(actions)
+        shove = np.flatnonzero((self.envs.steps == SHOVE_STEP) & ~done)
+        if len(shove) and self.delta > 0:
+            dx, dy = (self.delta * sideways(obs[shove])).T
+            obs = self.envs.displace_block(shove, dx, dy)  # what the policy sees next
         return obs, reward, done, info
 
 
-# %% bc.py#rollout sha256:e67139065e
-def rollout(act, env, reset_seed):
-    """Play one episode from `env.reset(seed=reset_seed)` until done; `act` acts.
+# %% bc.py#rollout sha256:a6fdf301cb
+def rollout(act, envs, seeds):
+    """Play one episode from each start seed, all at once, until every one is done.
 
-    `act` maps an observation float32[10] to an action float32[2]. The result says
-    where the episode began and how it ended, plus a per-step `trace` for the
-    recording. Nothing is logged here: the same act and seed always give the same dict.
+    `act` maps observations float32[N, 10] to actions float32[N, 2]: the policy is
+    called once a control step for the whole batch. `envs` is a PushTBatch, PushTEnv's
+    rules over N episodes: an episode that is done stops, and its reward is 0 after.
+    Returns one dict per episode and a per-step `trace` for the recording. Nothing is
+    logged here: the same act and seeds always give the same result.
     """
-    obs = env.reset(seed=reset_seed)
-    start_distance = float(PushTEnv.block_target_distance(obs))
-    episode_return, done = 0.0, False
-    trace = {"sim_time": [], "action": [], "pos_err": []}
-    while not done:
-        action = act(obs)
-        obs, reward, done, info = env.step(action)
-        episode_return += reward
-        trace["sim_time"].append(env.data.time)
+    obs = envs.reset(seeds)
+    start_distance = PushTEnv.block_target_distance(obs)
+    returns, done = np.zeros(len(seeds)), np.zeros(len(seeds), dtype=bool)
+    trace = {"pusher_xy": [obs[:, :2]], "action": [], "pos_err": []}
+    while not done.all():
+        action = act(obs)  # obs -> action, for every episode at once
+        obs, reward, done, info = envs.step(action)  # rows already done stay put
+        returns += reward
+        trace["pusher_xy"].append(obs[:, :2])
         trace["action"].append(action)
         trace["pos_err"].append(info["pos_err"])
-    return {"seed": reset_seed, "start_distance": round(start_distance, 6),
-            "success": bool(info["success"]),
-            "final_pos_err": round(info["pos_err"], 6),
-            "final_coverage": round(info["coverage"], 6),
-            "episode_return": round(episode_return, 6), "trace": trace}
+    stalls = stall_share(np.stack(trace["pusher_xy"]), envs.steps)
+    episodes = [{"seed": seed, "start_distance": round(float(start_distance[n]), 6),
+                 "success": bool(info["success"][n]), "steps": int(envs.steps[n]),
+                 "final_pos_err": round(float(info["pos_err"][n]), 6),
+                 "final_coverage": round(float(info["coverage"][n]), 6),
+                 "episode_return": round(float(returns[n]), 6),
+                 "stall_share": round(float(stalls[n]), 6)}
+                for n, seed in enumerate(seeds)]
+    return episodes, trace
 
 
-# %% ex4.py#sweep sha256:3f542f7d52
+# %% ex4.py#sweep sha256:d45b952cc1
 def answer(success: dict) -> str:
     """The option the sweep supports, by the rule stated on the chapter page.
 
@@ -159,37 +163,38 @@ def write_atomically(path: Path, text: str) -> None:
     os.replace(tmp, path)
 
 
-def sweep(policy_file: Path, seed: int, episodes: int, progress) -> dict:
-    """Roll the TorchScript policy out at every delta; per delta, who succeeded."""
-    policy = torch.jit.load(str(policy_file)).eval()
+def sweep(policy_file: Path, episodes: int, progress) -> dict:
+    """Roll the exported policy out at every delta; per delta, who succeeded."""
+    policy = load_program(policy_file)  # bc.py's torch.export file: no class needed
 
     def act(obs):
         with torch.no_grad():
-            return policy(torch.from_numpy(obs)[None])[0].numpy()
+            return policy(torch.from_numpy(obs)).numpy()
 
-    out = {"success_rate": [], "successes": [], "solved_before_shove": 0}
+    out = {"success_rate": [], "successes": [], "solved_before_shove": 0,
+           "episodes": []}
+    seeds = held_out_seeds(episodes)  # the starts bc.py's own eval used
     for delta in DELTAS:
-        env = ShovedEnv(PushTEnv(), delta)
-        solved = 0
-        for episode in range(episodes):
-            result = rollout(act, env, reset_seed=10_000 + seed + episode)  # as bc.py
-            solved += result["success"]
-            if delta == 0:  # solved by SHOVE_STEP: the same at every delta, unshoved
-                early = result["success"] and env.steps <= SHOVE_STEP
-                out["solved_before_shove"] += early
-            progress.update()
+        results, _ = rollout(act, ShovedBatch(PushTBatch(), delta), seeds)
+        solved = sum(r["success"] for r in results)
+        if delta == 0:  # solved by SHOVE_STEP: the same at every delta, unshoved
+            out["solved_before_shove"] = sum(r["success"] and r["steps"] <= SHOVE_STEP
+                                             for r in results)
         out["successes"].append(solved)
         out["success_rate"].append(round(solved / episodes, 6))
+        out["episodes"].append([r["success"] for r in results])  # per start, in order
+        progress.update(episodes)
     return out
 
 
-# %% ex4.py#main sha256:e1e72a71f8
+# %% ex4.py#main sha256:87e92e5228
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", type=Path, default=Path("outputs/ch1.1-bc-ex4"),
                         help="folder for demos, both runs, metrics.json, summary.txt")
     parser.add_argument("--seed", type=int, default=0, help="demos, training, starts")
-    parser.add_argument("--eval_episodes", type=int, default=50, help="starts a delta")
+    parser.add_argument("--eval_episodes", type=int, default=EVAL_STARTS,
+                        help="held-out starts a delta, the same at every delta")
     parser.add_argument("--smoke", action="store_true",
                         help="4 vs 16 demos, 2 epochs, 2 episodes: a CI-sized run")
     args = parser.parse_args()
@@ -200,7 +205,7 @@ def main():
     if PREDICTION is None:
         print("note: PREDICTION is empty; the check will ask for it (predict first)")
     print(f"ex4: 2 trainings, then {2 * len(DELTAS) * args.eval_episodes} rollouts; "
-          "expected about 4 min on a 2-core CPU")
+          "expected about 5 min on a 2-core CPU")
     torch.set_num_threads(1)  # one small MLP per step: threads only add hand-offs
     args.out.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
@@ -226,7 +231,7 @@ def main():
     with tqdm(total=len(demos_of) * len(DELTAS) * args.eval_episodes,
               desc="shoved rollouts", unit="ep") as progress:
         for name in policies:
-            found = sweep(args.out / f"policy-{name}" / "bc_policy.ts.pt", args.seed,
+            found = sweep(args.out / f"policy-{name}" / "bc_policy.pt2",
                           args.eval_episodes, progress)
             policies[name].update(found)
             # Same starts, same rollout, no shove: it must be bc.py's own eval.
