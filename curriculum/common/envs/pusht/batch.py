@@ -55,8 +55,8 @@ class PushTBatch:
         n = len(self._data)
         self.steps = np.zeros(n, dtype=np.int64)  # control steps each episode has taken
         self.done = np.zeros(n, dtype=bool)
-        self._obs = self._observe()
-        self._info = self._measure()
+        q = self.qpos(np.arange(n))
+        self._obs, self._info = self._observe(q), self._measure(q)
         return self._obs.copy()
 
     def step(self, actions):
@@ -87,14 +87,15 @@ class PushTBatch:
         controls = np.clip(actions, -1.0, 1.0) * PushTEnv.MAX_SPEED
         self._physics(running, controls)
         self.steps[running] += 1
-        obs, info = self._observe(), self._measure()
-        # Only the episodes that ran take the new values: a finished one stays as it ended.
-        self._obs[running] = obs[running]
+        # Only the episodes that ran are measured again: a finished one stays as it ended.
+        q = self.qpos(running)
+        self._obs[running] = self._observe(q)
+        info = self._measure(q)
         for key, values in info.items():
-            self._info[key][running] = values[running]
+            self._info[key][running] = values
         reward = np.zeros(len(self))
-        reward[running] = info["coverage"][running] - 1.0
-        self.done[running] = info["success"][running] | (self.steps[running] >= PushTEnv.MAX_STEPS)
+        reward[running] = info["coverage"] - 1.0
+        self.done[running] = info["success"] | (self.steps[running] >= PushTEnv.MAX_STEPS)
         return (
             self._obs.copy(),
             reward,
@@ -114,7 +115,7 @@ class PushTBatch:
             mujoco.mj_copyData(self._env.data, self.model, data)
             self._env.displace_block(float(dx[i]), float(dy[i]))  # the one rule for it
             mujoco.mj_copyData(data, self.model, self._env.data)
-        self._obs[rows] = self._observe()[rows]
+        self._obs[rows] = self._observe(self.qpos(rows))
         return self._obs.copy()
 
     def _physics(self, rows, controls):
@@ -135,13 +136,12 @@ class PushTBatch:
         self._env.close()
 
     # ---- what PushTEnv._obs and PushTEnv._info compute, over the batch -----------------
-    def qpos(self) -> np.ndarray:
-        """float64[N, 5]: pusher x, y, block x, y, yaw of every episode."""
+    def qpos(self, rows) -> np.ndarray:
+        """float64[len(rows), 5]: pusher x, y, block x, y, yaw of the episodes in rows."""
         columns = [*self._columns, self._yaw]
-        return np.array([data.qpos[columns] for data in self._data]).reshape(-1, 5)
+        return np.array([self._data[i].qpos[columns] for i in rows]).reshape(-1, 5)
 
-    def _observe(self) -> np.ndarray:
-        q = self.qpos()
+    def _observe(self, q) -> np.ndarray:
         tx, ty, tyaw = PushTEnv.TARGET_POSE
         n = len(q)
         obs = np.empty((n, PushTEnv.OBS_DIM), dtype=np.float64)
@@ -150,8 +150,7 @@ class PushTBatch:
         obs[:, 6:] = (tx, ty, np.sin(tyaw), np.cos(tyaw))
         return obs.astype(np.float32)
 
-    def _measure(self) -> dict:
-        q = self.qpos()
+    def _measure(self, q) -> dict:
         tx, ty, tyaw = PushTEnv.TARGET_POSE
         pos_err = np.hypot(q[:, 2] - tx, q[:, 3] - ty)
         yaw_err = np.abs(wrap_angle(q[:, 4] - tyaw))
@@ -181,32 +180,40 @@ def corners_batch(poses: np.ndarray) -> np.ndarray:
 def coverage_batch(block_poses: np.ndarray, target_pose=(0.0, 0.0, 0.0)) -> np.ndarray:
     """float64[N]: ``coverage`` of N block poses, bit for bit.
 
-    Sutherland-Hodgman as in ``pusht_env._clip_convex``, run in lockstep over all N
-    polygons: a polygon is a padded array of up to 8 vertices plus its vertex count, and
-    each operation is the scalar one, in the same order, on a column of N floats.
+    Sutherland-Hodgman as in ``pusht_env._clip_convex``, run in lockstep over every
+    (block rectangle, target rectangle) pair of every pose: a polygon is a padded array of
+    up to 8 vertices plus its vertex count, and each operation is the scalar one, in the
+    same order, on a column of floats.
     """
-    n = len(block_poses)
-    blocks = corners_batch(np.asarray(block_poses, dtype=np.float64))
-    target = corners_batch(np.array([target_pose], dtype=np.float64))[0]
+    poses = np.asarray(block_poses, dtype=np.float64).reshape(-1, 3)
+    n, pairs = len(poses), len(T_RECTS) ** 2
+    far = np.hypot(poses[:, 0] - target_pose[0], poses[:, 1] - target_pose[1]) >= 2 * T_REACH
+    near = np.flatnonzero(~far)  # a far block covers nothing: the scalar code returns 0
     area = np.zeros(n)
-    for a in range(len(T_RECTS)):
-        for b in range(len(T_RECTS)):
-            points, count = _clip_batch(blocks[:, a], target[b])
-            area = area + np.where(count >= 3, _area_batch(points, count), 0.0)
-    far = (
-        np.hypot(block_poses[:, 0] - target_pose[0], block_poses[:, 1] - target_pose[1])
-        >= 2 * T_REACH
-    )
-    return np.minimum(1.0, np.where(far, 0.0, area) / T_AREA)
+    if len(near):
+        blocks = corners_batch(poses[near])  # [M, rect, 4, 2]
+        target = corners_batch(np.array([target_pose], dtype=np.float64))[0]
+        # Pair p = (block rect a, target rect b), a-major as the scalar loops run.
+        subjects = np.repeat(blocks, len(T_RECTS), axis=1).reshape(-1, 4, 2)
+        clips = np.tile(target, (len(near) * len(T_RECTS), 1, 1))  # b0, b1, b0, b1, ...
+        points, count = _clip_batch(subjects, clips)
+        pair_area = np.where(count >= 3, _area_batch(points, count), 0.0).reshape(-1, pairs)
+        total = np.zeros(len(near))
+        for p in range(pairs):  # the scalar `area += ...`, pair after pair
+            total = total + pair_area[:, p]
+        area[near] = total
+    return np.minimum(1.0, area / T_AREA)
 
 
 def _clip_batch(subject: np.ndarray, clip: np.ndarray):
-    """Clip N convex quads float[N, 4, 2] by one convex CCW polygon clip[4, 2]."""
+    """Clip convex quads subject[N, 4, 2] by convex CCW quads clip[N, 4, 2], row by row."""
     n, rows = len(subject), np.arange(len(subject))
     points = np.zeros((n, 8, 2))
     points[:, :4] = subject
     count = np.full(n, 4)
-    for (ax, ay), (bx, by) in zip(clip, np.roll(clip, -1, axis=0), strict=True):
+    for edge in range(4):
+        ax, ay = clip[:, edge, 0], clip[:, edge, 1]
+        bx, by = clip[:, (edge + 1) % 4, 0], clip[:, (edge + 1) % 4, 1]
         ex, ey = bx - ax, by - ay
         out, out_count = np.zeros_like(points), np.zeros(n, dtype=np.int64)
         for j in range(int(count.max(initial=0))):
@@ -219,7 +226,8 @@ def _clip_batch(subject: np.ndarray, clip: np.ndarray):
             with np.errstate(divide="ignore", invalid="ignore"):  # rows that do not cross
                 t = side_q / (side_q - side_p)
                 hit = np.stack(
-                    [q[:, 0] + t * (p[:, 0] - q[:, 0]), q[:, 1] + t * (p[:, 1] - q[:, 1])], axis=1
+                    [q[:, 0] + t * (p[:, 0] - q[:, 0]), q[:, 1] + t * (p[:, 1] - q[:, 1])],
+                    axis=1,
                 )
             out[rows[cross], out_count[cross]] = hit[cross]
             out_count += cross

@@ -1,0 +1,119 @@
+"""Benchmark of the batched evaluation: printed figures and ratios, never assertions.
+
+    python benchmarks/bench_eval.py
+
+Targets (2-core CPU machine):
+- bc.py's evaluation of the default policy on the 500 fixed held-out starts: <= 10 s.
+  Measured with bc.py's own rollout() (read from its region in the tangled file) and the
+  committed default policy (results/ch1.1-bc/default/bc_policy.onnx, run by onnxruntime
+  on the whole batch at once), so the figure is the loop the chapter shows.
+- against the physics floor: the same number of env-steps through `mujoco.rollout` alone
+  (a Rollout(nthread=2) pool, states handed over, 50 substeps a control step), which is
+  about 0.10 ms an env-step on a quiet machine. The ratio says what the observation,
+  coverage, success bookkeeping, the policy and Python cost on top of MuJoCo.
+- the old path for comparison: the same policy, one PushTEnv episode after another with a
+  batch-1 policy call per step, on the first 50 starts, scaled to 500.
+
+Other work on the machine skews all of it: the load average is printed before and after.
+"""
+
+import os
+import time
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import onnxruntime as ort
+from mujoco import rollout as mj_rollout
+
+from curriculum.common.envs.pusht import PushTBatch, PushTEnv
+from curriculum.common.evaluation import EVAL_STARTS, held_out_seeds, stall_share
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+BC_PY = REPO_ROOT / "curriculum" / "phase1_imitation" / "ch1.1_bc" / "bc.py"
+POLICY = REPO_ROOT / "results" / "ch1.1-bc" / "default" / "bc_policy.onnx"
+TARGET_S = 10.0
+FLOOR_MS = 0.10
+
+
+def bc_rollout():
+    """bc.py's own rollout(), read from its region, as the exercise checks read it."""
+    text = BC_PY.read_text()
+    start = text.index("# %% bc.py#rollout")
+    end = text.find("\n# %% ", start + 1)
+    namespace = {"PushTEnv": PushTEnv, "np": np, "stall_share": stall_share}
+    exec(text[start:end], namespace)
+    return namespace["rollout"]
+
+
+def session():
+    options = ort.SessionOptions()
+    options.intra_op_num_threads = 1
+    return ort.InferenceSession(str(POLICY), options, providers=["CPUExecutionProvider"])
+
+
+def main():
+    print(f"load average before: {os.getloadavg()}")
+    policy = session()
+
+    def act(obs):
+        return policy.run(["action"], {"obs": obs})[0]
+
+    rollout = bc_rollout()
+    started = time.perf_counter()
+    episodes, _ = rollout(act, PushTBatch(), held_out_seeds(EVAL_STARTS))
+    batched_s = time.perf_counter() - started
+    env_steps = sum(e["steps"] for e in episodes)
+    solved = sum(e["success"] for e in episodes)
+    print(
+        f"batched eval, {EVAL_STARTS} starts: {batched_s:.2f} s ({solved} solved, {env_steps} "
+        f"env-steps, {1e3 * batched_s / env_steps:.3f} ms each); target {TARGET_S:.0f} s: "
+        f"ratio {batched_s / TARGET_S:.2f}"
+    )
+
+    # The physics floor: the same env-steps, mujoco.rollout alone, 500 states at a time.
+    env = PushTEnv()
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    states = []
+    for seed in held_out_seeds(EVAL_STARTS):
+        env.reset(seed=seed)
+        state = np.empty(mujoco.mj_stateSize(env.model, spec))
+        mujoco.mj_getState(env.model, env.data, state, spec)
+        states.append(state)
+    states = np.array(states)
+    controls = np.random.default_rng(0).uniform(-0.4, 0.4, (EVAL_STARTS, 1, env.model.nu))
+    controls = np.repeat(controls, env.substeps, axis=1)
+    datas = [mujoco.MjData(env.model) for _ in range(2)]
+    calls = max(1, round(env_steps / EVAL_STARTS))
+    with mj_rollout.Rollout(nthread=2) as pool:
+        started = time.perf_counter()
+        for _ in range(calls):
+            out, _ = pool.rollout(env.model, datas, states, controls)
+            states = out[:, -1]
+        floor_s = time.perf_counter() - started
+    floor_ms = 1e3 * floor_s / (calls * EVAL_STARTS)
+    print(
+        f"physics floor (mujoco.rollout, 2 threads): {floor_ms:.3f} ms an env-step "
+        f"(quiet-machine figure {FLOOR_MS} ms); batched eval / floor: "
+        f"{1e3 * batched_s / env_steps / floor_ms:.1f}x"
+    )
+
+    # The old path: one episode after another, a batch-1 policy call per step.
+    started, steps = time.perf_counter(), 0
+    for seed in held_out_seeds(50):
+        obs, done = env.reset(seed=seed), False
+        while not done:
+            obs, _, done, _ = env.step(act(obs[None])[0])
+            steps += 1
+    one_by_one_s = time.perf_counter() - started
+    per_step = one_by_one_s / steps
+    print(
+        f"sequential PushTEnv, 50 starts: {one_by_one_s:.2f} s ({1e3 * per_step:.3f} ms an "
+        f"env-step); at that rate the 500 starts above would take {per_step * env_steps:.1f} s,"
+        f" {per_step * env_steps / batched_s:.1f}x the batched time"
+    )
+    print(f"load average after: {os.getloadavg()}")
+
+
+if __name__ == "__main__":
+    main()
