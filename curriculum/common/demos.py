@@ -20,6 +20,7 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
+from curriculum.common import outputs  # noqa: E402
 from curriculum.common.envs.pusht.pusht_env import PushTEnv  # noqa: E402
 
 REPO_ID = "local/pusht-demos"
@@ -62,8 +63,13 @@ def check_info(root: Path) -> dict:
 
 
 def load_demos(root: Path) -> dict[str, np.ndarray]:
-    """Every frame's columns as arrays: the three FEATURES plus ``episode_index``."""
+    """Every frame's columns as arrays: the three FEATURES plus ``episode_index``.
+
+    Refused in one line: a dataset inside the output folder this run replaces (the swap
+    would delete it), and one holding a NaN or infinity (named by episode and feature).
+    """
     root = Path(root)
+    outputs.refuse_input_inside_output(root, "--data")
     check_info(root)
     import datasets
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
@@ -83,4 +89,21 @@ def load_demos(root: Path) -> dict[str, np.ndarray]:
             f"{root} is a damaged LeRobot dataset ({type(err).__name__}: {first[:200]}); "
             "regenerate it with gen_demos.py --force"
         )
+    check_finite(root, columns)
     return columns
+
+
+def check_finite(root: Path, columns: dict[str, np.ndarray]) -> None:
+    """Stop with one line naming the first episode and feature holding a NaN or infinity
+    (after the float32 conversion, so a value too large for float32 counts as infinite)."""
+    for key in FEATURES:
+        bad = np.flatnonzero(~np.isfinite(columns[key]).all(axis=1))
+        if len(bad):
+            frame = int(bad[0])
+            episode = int(columns["episode_index"][frame])
+            first = int(np.flatnonzero(columns["episode_index"] == episode)[0])
+            fail(
+                f"{root}: episode {episode}, feature {key!r}, frame {frame - first} holds "
+                f"{columns[key][frame].tolist()} (not finite; {len(bad)} such frame(s) in "
+                "all); the data is damaged: regenerate or fix it"
+            )

@@ -13,11 +13,11 @@ Nothing half-written is ever left at --out: the dataset is written into a hidden
 sibling and renamed into place only once complete (curriculum/common/outputs.py). An
 existing non-empty --out is refused unless --force, and --force replaces only a dataset
 this project wrote (one with meta/info.json and outputs.MARKER), and only after the new
-one is complete.
+one is complete. A full disk, a read-only --out or too little memory is one line, and leaves
+no staging folder; a second run into the same --out while one is running is refused.
 """
 
 import argparse
-import shutil
 import signal
 import sys
 import time
@@ -34,6 +34,8 @@ from curriculum.common.envs.pusht.scripted_expert import ScriptedExpert
 TASK = "Push the T-shaped block onto the target pose."
 KIND = "pusht-demos"  # this project's marker kind for a demo dataset
 HOLDS = ("meta/info.json",)  # and what such a dataset always has
+# pusht.xml's offscreen framebuffer (<global offwidth>): MuJoCo renders no larger.
+MAX_IMAGE_SIZE = 480
 
 
 def parse_args(argv):
@@ -63,8 +65,8 @@ def parse_args(argv):
         parser.error(f"--episodes must be >= 1, got {args.episodes}")
     if not 0 <= args.seed < 2**63 - args.episodes:
         parser.error(f"--seed must be in [0, 2**63 - episodes), got {args.seed}")
-    if args.image_size < 8:
-        parser.error(f"--image-size must be >= 8, got {args.image_size}")
+    if not 8 <= args.image_size <= MAX_IMAGE_SIZE:
+        parser.error(f"--image-size must be in [8, {MAX_IMAGE_SIZE}], got {args.image_size}")
     problem = outputs.refusal(args.out, KIND, HOLDS)
     if problem:
         parser.error(f"--out {problem}")
@@ -168,6 +170,8 @@ def main(argv=None):
     out = args.out.absolute()
     try:  # also removes staging folders of ours that a killed run left here
         staging = outputs.make_staging(out, KIND)
+    except outputs.Busy as error:
+        sys.exit(f"gen_demos: error: --out {error}")
     except OSError as error:
         sys.exit(f"gen_demos: error: cannot write to --out {args.out} ({error.strerror or error})")
     previous_handler = signal.getsignal(signal.SIGTERM)
@@ -179,7 +183,7 @@ def main(argv=None):
         new_root = staging / "dataset"
         kept, discarded, num_frames = write_dataset(args, new_root)
         if kept == 0:
-            shutil.rmtree(staging, ignore_errors=True)
+            outputs.remove_staging(staging)
             sys.exit(
                 f"gen_demos: error: the expert solved none of the {args.episodes} episodes; "
                 f"nothing written to {args.out}"
@@ -187,15 +191,18 @@ def main(argv=None):
         outputs.write_marker(new_root, KIND)
         outputs.swap_in(new_root, out)
     except (KeyboardInterrupt, _Terminated):
-        shutil.rmtree(staging, ignore_errors=True)
+        outputs.remove_staging(staging)
         sys.exit(f"gen_demos: interrupted; nothing written to {args.out}")
-    except BaseException:
-        shutil.rmtree(staging, ignore_errors=True)
+    except BaseException as error:
+        outputs.remove_staging(staging)
+        line = outputs.environment_error(error, args.out)  # full disk, read-only, out of memory
+        if line:
+            sys.exit(f"gen_demos: error: {line}; nothing written to {args.out}")
         raise
     finally:
         if in_main_thread:
             signal.signal(signal.SIGTERM, previous_handler)
-    shutil.rmtree(staging, ignore_errors=True)
+    outputs.remove_staging(staging)
     seconds = time.perf_counter() - start
     print(
         f"wrote {kept} episodes / {num_frames} frames to {args.out} "

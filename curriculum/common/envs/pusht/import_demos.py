@@ -20,16 +20,15 @@ The file (what the playground's "Download" saves), schema ``SCHEMA`` version ``V
                    "actions": [[2 numbers], ...],       # what they sent, each in [-1, 1]
                    "success": true, "final_coverage": 0.93, "final_pos_err": 0.012}, ...]}
 
-A malformed file, another schema or version, an observation or action of the wrong width, an
-action out of [-1, 1] or not finite, or an empty episode list is one line naming the episode
-and the field, and nothing is written. An existing ``--out`` is refused unless ``--force``,
+A malformed file, another schema or version, an observation or action of the wrong width, a
+number that is not finite as float32 (``1e39`` is), a position off the table, an action out of
+[-1, 1], or an empty episode list is one line naming the episode and the field, and nothing is
+written; so is a full disk or a read-only ``--out``. An existing ``--out`` is refused unless ``--force``,
 with gen_demos' rule: only a dataset this project wrote is replaced, once the new one is complete.
 """
 
 import argparse
 import json
-import math
-import shutil
 import sys
 from pathlib import Path
 
@@ -56,14 +55,47 @@ class BadDemos(Exception):
     """One line: what is wrong, and where in the file."""
 
 
+FLOAT32_MAX = float(np.finfo(np.float32).max)
+# Where a recorded position may lie: the pusher stays on the table (its joints stop at 0.34 m);
+# the block's centre can be pushed past the edge by about the T's half-length (0.1 m).
+TABLE_HALF = 0.35  # m, pusht.xml's table is [-0.35, 0.35]^2
+BLOCK_REACH = TABLE_HALF + 0.15  # m
+
+
+def _short(item) -> str:
+    text = repr(item) if isinstance(item, int) and not isinstance(item, bool) else None
+    try:
+        text = text or json.dumps(item)
+    except (ValueError, RecursionError):
+        text = type(item).__name__
+    return text if len(text) <= 40 else f"{text[:20]}...({len(text)} characters)"
+
+
 def _numbers(value, width, where):
-    """A list of `width` finite numbers, or BadDemos naming `where`."""
+    """A list of `width` numbers that are finite as float32 (the dataset's type), or BadDemos."""
     if not isinstance(value, list) or len(value) != width:
-        raise BadDemos(f"{where}: expected {width} numbers, got {json.dumps(value)[:60]}")
+        raise BadDemos(f"{where}: expected {width} numbers, got {_short(value)}")
     for item in value:
-        if isinstance(item, bool) or not isinstance(item, (int, float)) or not math.isfinite(item):
-            raise BadDemos(f"{where}: {json.dumps(item)} is not a finite number")
+        if isinstance(item, bool) or not isinstance(item, (int, float)):
+            raise BadDemos(f"{where}: {_short(item)} is not a number")
+        # an int beyond float range (a 400-digit one) and 1e39 both become inf in float32
+        if not (isinstance(item, float) or abs(item) < 2**128) or not abs(item) <= FLOAT32_MAX:
+            raise BadDemos(
+                f"{where}: {_short(item)} is not a finite number (as float32, the dataset's type)"
+            )
     return [float(item) for item in value]
+
+
+def _on_table(values, names, where):
+    """BadDemos if a recorded position in ``values`` (by layout ``names``) is off the table."""
+    for name, value in zip(names, values, strict=True):
+        limit = TABLE_HALF if name.startswith("pusher") else BLOCK_REACH
+        if name in ("pusher_x", "pusher_y", "block_x", "block_y") and abs(value) > limit:
+            raise BadDemos(
+                f"{where}: {name} {value:g} is off the table (|{name[-1]}| <= {limit:g} m)"
+            )
+        if name.endswith(("sin_yaw", "cos_yaw")) and abs(value) > 1:
+            raise BadDemos(f"{where}: {name} {value:g} is not a sine or cosine")
 
 
 def parse(text: str, name: str) -> list[dict]:
@@ -72,6 +104,10 @@ def parse(text: str, name: str) -> list[dict]:
         data = json.loads(text)
     except json.JSONDecodeError as error:
         raise BadDemos(f"{name}:{error.lineno}: not valid JSON ({error.msg})") from None
+    except RecursionError:
+        raise BadDemos(f"{name}: nested too deeply to be a {SCHEMA} file") from None
+    except ValueError as error:  # an integer of more than 4300 digits, say
+        raise BadDemos(f"{name}: not valid JSON ({str(error).split(':')[0][:120]})") from None
     if not isinstance(data, dict) or data.get("schema") != SCHEMA:
         raise BadDemos(
             f"{name}: not a {SCHEMA} file (schema {json.dumps(data.get('schema') if isinstance(data, dict) else None)})"
@@ -102,9 +138,10 @@ def _episode(episode, where):
     if not isinstance(episode, dict):
         raise BadDemos(f"{where}: not an object")
     seed = episode.get("seed")
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
         raise BadDemos(f"{where}: seed: {json.dumps(seed)} is not a reset seed (an integer >= 0)")
     start = _numbers(episode.get("start"), 5, f"{where}: start")
+    _on_table(start, ("block_x", "block_y", "block_yaw", "pusher_x", "pusher_y"), f"{where}: start")
     observations, actions = episode.get("observations"), episode.get("actions")
     for key, value in (("observations", observations), ("actions", actions)):
         if not isinstance(value, list) or not value:
@@ -117,6 +154,8 @@ def _episode(episode, where):
         _numbers(o, PushTEnv.OBS_DIM, f"{where}: observations[{t}]")
         for t, o in enumerate(observations)
     ]
+    for t, o in enumerate(obs):
+        _on_table(o, PushTEnv.OBS_LAYOUT, f"{where}: observations[{t}]")
     act = [_numbers(a, PushTEnv.ACT_DIM, f"{where}: actions[{t}]") for t, a in enumerate(actions)]
     for t, a in enumerate(act):
         if max(abs(v) for v in a) > 1.0:
@@ -231,7 +270,14 @@ def main(argv=None):
         )
 
     out = args.out.absolute()
-    staging = outputs.make_staging(out, gen_demos.KIND)
+    try:
+        staging = outputs.make_staging(out, gen_demos.KIND)
+    except outputs.Busy as error:
+        sys.exit(f"import_demos: error: --out {error}")
+    except OSError as error:
+        sys.exit(
+            f"import_demos: error: cannot write to --out {args.out} ({error.strerror or error})"
+        )
     try:
         new_root = staging / "dataset"
         write_dataset(episodes, new_root)
@@ -239,8 +285,13 @@ def main(argv=None):
         outputs.swap_in(new_root, out)
     except KeyboardInterrupt:
         sys.exit(f"import_demos: interrupted; nothing written to {args.out}")
+    except Exception as error:
+        line = outputs.environment_error(error, args.out)  # full disk, read-only, out of memory
+        if line:
+            sys.exit(f"import_demos: error: {line}; nothing written to {args.out}")
+        raise
     finally:
-        shutil.rmtree(staging, ignore_errors=True)
+        outputs.remove_staging(staging)
     frames = sum(len(e["actions"]) for e in episodes)
     print(
         f"wrote {len(episodes)} episodes / {frames} frames to {args.out}; train on them with "

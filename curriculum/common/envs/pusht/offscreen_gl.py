@@ -6,7 +6,9 @@ needs libOSMesa even in a run that never draws a frame. So ``pusht_env`` sets
 stepping it and training free of any GL library. The first ``render()`` then calls
 ``ensure_gl_context()``: a backend the user chose (``MUJOCO_GL=egl`` on a GPU machine,
 say) is used as mujoco loaded it; otherwise OSMesa, software GL that runs anywhere
-libosmesa6 is installed. Without it, rendering fails with one line naming the package.
+libosmesa6 is installed. Without it, rendering fails with one line naming the package,
+and so it does when the user set ``MUJOCO_GL=osmesa`` on a machine without libOSMesa (where
+``import mujoco`` itself would die in PyOpenGL): mujoco is then imported without GL.
 """
 
 import ctypes
@@ -21,6 +23,20 @@ INSTALL_HINT = (
 
 class NoGLError(RuntimeError):
     """No OpenGL backend can be loaded, so nothing can be rendered."""
+
+
+def _osmesa_loads() -> bool:
+    library = ctypes.util.find_library("OSMesa")
+    try:
+        return library is not None and ctypes.CDLL(library) is not None
+    except OSError:
+        return False
+
+
+def mujoco_gl_for_import(chosen: str) -> str:
+    """The MUJOCO_GL value to import mujoco with: ``chosen``, unless it is osmesa and
+    libOSMesa cannot load (then "disable", and the first render says what to install)."""
+    return "disable" if chosen.lower() == "osmesa" and not _osmesa_loads() else chosen
 
 
 def ensure_gl_context() -> None:
