@@ -51,6 +51,8 @@ FUNCTIONS: dict[str, Callable] = {
     "wilson_high": lambda k, n: wilson_interval(k, n)[1],
     "intervals_overlap": _overlap,  # (k1, n1, k2, n2): do the two 95 % Wilson intervals overlap?
 }
+# Functions over two runs' per-start episode lists, {RUN/episodes}: tools/paired.py.
+PAIRED_FUNCTIONS = ("mcnemar_p", "paired_low", "paired_high")
 _BINARY = {
     ast.Add: operator.add,
     ast.Sub: operator.sub,
@@ -92,11 +94,13 @@ def evaluate(condition: str, resolve: Callable[[str], object]) -> tuple[bool, di
     return result, values
 
 
-def _eval(node: ast.AST, names: dict, condition: str):
+def _eval(node: ast.AST, names: dict, condition: str, episodes: bool = False):
     if isinstance(node, ast.Constant) and isinstance(node.value, int | float):
         return node.value
     if isinstance(node, ast.Name) and node.id in names:
         value = names[node.id]
+        if episodes and isinstance(value, list):  # an argument of a paired function
+            return value
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise ClaimError(f"condition {condition!r}: a reference holds {value!r}, not a number")
         return value
@@ -122,6 +126,24 @@ def _eval(node: ast.AST, names: dict, condition: str):
     if (
         isinstance(node, ast.Call)
         and isinstance(node.func, ast.Name)
+        and node.func.id in PAIRED_FUNCTIONS
+        and len(node.args) == 2
+        and not node.keywords
+    ):
+        from tools import paired
+
+        runs = [_eval(a, names, condition, episodes=True) for a in node.args]
+        if not all(isinstance(run, list) for run in runs):
+            raise ClaimError(
+                f"condition {condition!r}: {node.func.id}() takes two runs' {{RUN/episodes}} lists"
+            )
+        try:
+            return paired.CLAIM_FUNCTIONS[node.func.id](*runs)
+        except paired.PairingError as error:
+            raise ClaimError(f"condition {condition!r}: {node.func.id}(): {error}") from None
+    if (
+        isinstance(node, ast.Call)
+        and isinstance(node.func, ast.Name)
         and node.func.id in FUNCTIONS
         and not node.keywords
     ):
@@ -129,5 +151,5 @@ def _eval(node: ast.AST, names: dict, condition: str):
     raise ClaimError(
         f"condition {condition!r}: {ast.unparse(node)!r} is not allowed "
         f"(numbers, {{RUN/KEY}}, + - * /, comparisons, and/or/not, "
-        f"{', '.join(FUNCTIONS)})"
+        f"{', '.join([*FUNCTIONS, *PAIRED_FUNCTIONS])})"
     )

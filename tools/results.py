@@ -25,6 +25,8 @@ REF = re.compile(
 )
 # FORMAT `wilson(N_KEY)`: the value is a success count out of the run's N_KEY independent trials.
 WILSON = re.compile(r"^wilson\((?P<trials>[A-Za-z0-9_.\-]+)\)$")
+# FORMAT `paired([SLUG/]OTHER)` on an `episodes` key: this run against OTHER, start by start.
+PAIRED = re.compile(r"^paired\((?:(?P<slug>[A-Za-z0-9_.\-]+)/)?(?P<run>[A-Za-z0-9_.\-]+)\)$")
 WALLCLOCK_COLUMNS = ["chapter", "run", "tier", "status", "minutes", "machine", "date"]
 
 
@@ -103,6 +105,17 @@ def resolve(
             f"{ref.key}:{ref.fmt}" if ref.fmt else ref.key,
         )
         return text, any([is_stale(root, ref.slug or slug, run, stale_cache) for run in runs])
+    paired_with = PAIRED.match(ref.fmt or "")
+    if paired_with:
+        from tools import paired
+
+        other = Ref(paired_with["run"], ref.key, None, paired_with["slug"] or ref.slug)
+        try:
+            text = paired.render(lookup(root, slug, ref), lookup(root, slug, other))
+        except paired.PairingError as error:
+            raise MissingResult(f"{ref_text}: {error}") from None
+        stale = is_stale(root, other.slug or slug, other.run, stale_cache)
+        return text, stale or is_stale(root, ref.slug or slug, ref.run, stale_cache)
     if wilson:
         trials = lookup(root, slug, Ref(ref.run, wilson["trials"], None, ref.slug))
         text = render_interval(lookup(root, slug, ref), trials, ref_text)

@@ -1,0 +1,114 @@
+"""Paired comparisons (tools/paired.py), in the claim language and as a {result} format."""
+
+import json
+import math
+from fractions import Fraction
+
+import numpy as np
+import pytest
+
+from tools import claims, paired, results
+
+
+def episodes(successes, first_seed=10_000):
+    return [{"seed": first_seed + k, "success": bool(s)} for k, s in enumerate(successes)]
+
+
+def test_counts_pair_starts_by_seed_not_by_position():
+    a = episodes([1, 1, 0, 0])
+    b = list(reversed(episodes([1, 0, 1, 0])))  # same starts, another order
+    assert paired.paired_counts(a, b) == (1, 1, 1, 1)
+
+
+@pytest.mark.parametrize(
+    "b, problem",
+    [
+        (episodes([1, 0, 1], first_seed=20_000), "different starts"),
+        (episodes([1, 0]), "different starts"),
+        (episodes([1, 0, 1]) + episodes([1]), "twice"),
+        ([{"seed": 10_000, "success": 1}], "true/false success"),
+        ([], "non-empty list"),
+    ],
+)
+def test_runs_that_cannot_be_paired_are_refused(b, problem):
+    with pytest.raises(paired.PairingError, match=problem):
+        paired.paired_counts(episodes([1, 0, 1]), b)
+
+
+@pytest.mark.parametrize("only_a, only_b", [(0, 0), (1, 9), (9, 1), (5, 5), (0, 12), (30, 41)])
+def test_mcnemar_is_the_exact_binomial_tail(only_a, only_b):
+    n, k = only_a + only_b, min(only_a, only_b)
+    tail = sum(Fraction(math.comb(n, i), 2**n) for i in range(k + 1)) if n else Fraction(1, 2)
+    assert paired.mcnemar_p(only_a, only_b) == pytest.approx(min(1.0, float(2 * tail)))
+
+
+def test_mcnemar_reads_only_the_discordant_starts():
+    # 1 vs 9 discordant: 2 * (1 + 9) / 2**10, whatever the concordant starts are.
+    assert paired.mcnemar_p(1, 9) == pytest.approx(22 / 1024)
+    assert paired.mcnemar_p(200, 200) == 1.0
+
+
+def test_difference_interval_covers_the_true_difference_about_95_percent_of_the_time():
+    # Two correlated policies on 500 starts, true rates 0.60 and 0.52: simulated.
+    rng = np.random.default_rng(0)
+    probabilities = np.array([0.45, 0.15, 0.07, 0.33])  # both, only A, only B, neither
+    truth = probabilities[1] - probabilities[2]
+    covered = 0
+    trials = 2000
+    for counts in rng.multinomial(500, probabilities, size=trials):
+        low, high = paired.difference_interval(*counts.tolist())
+        covered += low <= truth <= high
+    assert 0.93 <= covered / trials <= 0.97
+
+
+def test_difference_interval_is_symmetric_and_contains_the_estimate():
+    low, high = paired.difference_interval(40, 10, 10, 40)
+    assert low == pytest.approx(-high) and low < 0 < high
+    low, high = paired.difference_interval(300, 60, 20, 120)
+    assert low < 40 / 500 < high and -1 <= low and high <= 1
+    # More starts, same shares: a narrower interval.
+    wide = paired.difference_interval(30, 6, 2, 12)
+    assert high - low < wide[1] - wide[0]
+
+
+def test_claims_read_episode_lists_only_through_the_paired_functions():
+    runs = {"a/episodes": episodes([1] * 30 + [0] * 20), "b/episodes": episodes([0] * 50)}
+    holds, _ = claims.evaluate("mcnemar_p({a/episodes}, {b/episodes}) < 0.01", runs.get)
+    assert holds
+    holds, _ = claims.evaluate("paired_low({a/episodes}, {b/episodes}) > 0.4", runs.get)
+    assert holds
+    holds, _ = claims.evaluate("paired_high({b/episodes}, {a/episodes}) < 0", runs.get)
+    assert holds
+    for bad in (
+        "{a/episodes} > 1",
+        "mcnemar_p(1, 2) < 0.05",
+        "mcnemar_p({a/episodes}) < 0.05",
+    ):
+        with pytest.raises(claims.ClaimError):
+            claims.evaluate(bad, lambda ref: runs.get(ref, 0))
+
+
+def test_a_pairing_problem_in_a_claim_is_a_claim_error():
+    runs = {"a/episodes": episodes([1, 0]), "b/episodes": episodes([1, 0], first_seed=7)}
+    with pytest.raises(claims.ClaimError, match="different starts"):
+        claims.evaluate("mcnemar_p({a/episodes}, {b/episodes}) < 1", runs.get)
+
+
+def write_run(root, run, successes):
+    folder = root / "results" / "ch" / run
+    folder.mkdir(parents=True)
+    (folder / "metrics.json").write_text(json.dumps({"episodes": episodes(successes)}))
+
+
+def test_the_paired_format_renders_difference_interval_and_p(tmp_path):
+    write_run(tmp_path, "new", [1] * 35 + [0] * 15)
+    write_run(tmp_path, "old", [1] * 25 + [0] * 25)
+    text, stale = results.resolve(tmp_path, "ch", "new/episodes:paired(old)")
+    low, high = paired.difference_interval(25, 10, 0, 15)
+    assert text == (
+        f"+20.0 points (95% CI {100 * low:+.1f} to {100 * high:+.1f}; discordant starts "
+        f"10 vs 0, exact McNemar p = {paired.mcnemar_p(10, 0):.2g})"
+    )
+    assert stale  # no provenance: neither run is known to be fresh
+    with pytest.raises(results.MissingResult, match="does not exist"):
+        results.resolve(tmp_path, "ch", "new/episodes:paired(nope)")
