@@ -101,7 +101,8 @@ def test_another_seed_gives_different_metrics(smoke):
     seed0, seed1 = metrics(smoke["seed0"]), metrics(smoke["seed1"])
     assert seed1["seed"] == 1
     assert seed1["final_train_loss"] != seed0["final_train_loss"]
-    assert [e["seed"] for e in seed1["episodes"]] == [10_001 + i for i in range(5)]
+    # Another training seed, the same held-out starts: runs compare start by start.
+    assert [e["seed"] for e in seed1["episodes"]] == [e["seed"] for e in seed0["episodes"]]
 
 
 def test_smoke_rebuilds_its_dataset_every_run(smoke):
@@ -121,7 +122,8 @@ def test_a_run_replaces_an_earlier_run_whole(smoke):
 
 def test_smoke_writes_the_model_files_metrics_and_recording(smoke):
     names = {p.name for p in smoke["seed0"].iterdir()}
-    assert {"bc_policy.pt", "bc_policy.ts.pt", "bc_policy.onnx", "metrics.json", "bc.rrd"} <= names
+    assert {"bc_policy.pt", "bc_policy.pt2", "bc_policy.onnx", "metrics.json", "bc.rrd"} <= names
+    assert "bc_policy.ts.pt" not in names  # TorchScript is deprecated: torch.export replaces it
     assert not any(name.endswith(".tmp") or name.endswith(".onnx.data") for name in names)
     assert "bc.rrd" not in {p.name for p in smoke["seed1"].iterdir()}  # --no-rerun records nothing
 
@@ -146,9 +148,9 @@ def test_metrics_hold_the_spec_keys_and_the_smoke_pins(smoke):
 def test_metrics_record_each_eval_episode_for_the_near_far_split(smoke):
     m = metrics(smoke["seed0"])
     episodes = m["episodes"]
-    assert [e["seed"] for e in episodes] == [
-        10_000 + i for i in range(5)
-    ]  # 10_000 + seed + episode
+    # The fixed held-out starts, whatever the seed: 10_000 + episode.
+    assert [e["seed"] for e in episodes] == [10_000 + i for i in range(5)]
+    assert [e["seed"] for e in metrics(smoke["seed1"])["episodes"]] == [e["seed"] for e in episodes]
     assert all({"seed", "start_distance", "success", "final_pos_err"} <= e.keys() for e in episodes)
     assert all(0.0 < e["start_distance"] < 0.35 for e in episodes)
     assert m["success_rate"] == round(sum(e["success"] for e in episodes) / 5, 6)
@@ -211,13 +213,32 @@ def test_onnx_export_follows_tensor_contract_v1(smoke):
     assert len(props["zero2robot.act_layout"].split(",")) == 2
 
 
-def test_onnx_matches_torchscript_in_a_fresh_process(smoke):
+def test_metrics_record_steps_and_stalls_per_episode_and_the_recorded_sample(smoke):
+    m = metrics(smoke["seed0"])
+    for e in m["episodes"]:
+        assert 1 <= e["steps"] <= 200 and 0.0 <= e["stall_share"] <= 1.0
+        assert e["steps"] < 200 or not e["success"]
+    assert m["mean_stall_share"] == round(
+        float(np.mean([e["stall_share"] for e in m["episodes"]])), 6
+    )
+    assert m["recorded_episodes"] == [0, 1, 2, 3, 4]  # the first 10, here all 5
+
+
+def test_artifacts_hold_no_absolute_path_of_this_machine(smoke):
+    # torch's exporter writes stack traces (site-packages, the script's path) per node.
+    for name in ("bc_policy.onnx", "bc_policy.pt2"):
+        data = (smoke["seed0"] / name).read_bytes()
+        for needle in (str(REPO_ROOT).encode(), b"site-packages", sys.prefix.encode()):
+            assert needle not in data, (name, needle)
+
+
+def test_onnx_matches_the_exported_program_in_a_fresh_process(smoke):
     result = subprocess.run(
         [
             sys.executable,
             PARITY_CLI,
             smoke["seed0"] / "bc_policy.onnx",
-            smoke["seed0"] / "bc_policy.ts.pt",
+            smoke["seed0"] / "bc_policy.pt2",
             "--n",
             "1000",
         ],
@@ -235,7 +256,7 @@ def test_onnx_of_another_run_fails_the_parity_cli(smoke):
             sys.executable,
             PARITY_CLI,
             smoke["seed1"] / "bc_policy.onnx",
-            smoke["seed0"] / "bc_policy.ts.pt",
+            smoke["seed0"] / "bc_policy.pt2",
         ],
         capture_output=True,
         text=True,
@@ -399,6 +420,8 @@ def test_wrong_feature_shapes_get_a_clear_error(wrong_shape_dataset, tmp_path):
         ("--normalize", "half"),
         ("--seed", str(2**63)),
         ("--lr_schedule", "step"),
+        ("--eval_episodes", "501"),
+        ("--hidden_dim", "300000"),
     ],
 )
 def test_bad_flag_values_are_refused_before_any_work(flag, value, tmp_path):
@@ -545,19 +568,42 @@ def bc_regions():
     return dict(zip(parts[1::2], parts[2::2], strict=True))
 
 
-def test_rollout_plays_one_episode_and_reports_how_it_ended():
-    from curriculum.common.envs.pusht import PushTEnv, ScriptedExpert
+def test_rollout_plays_a_batch_of_episodes_and_reports_how_each_ended():
+    from curriculum.common.envs.pusht import PushTBatch, PushTEnv, ScriptedExpert
+    from curriculum.common.evaluation import stall_share
 
-    namespace = {"PushTEnv": PushTEnv}
+    namespace = {"PushTEnv": PushTEnv, "np": np, "stall_share": stall_share}
     exec(bc_regions()["rollout"], namespace)  # the region alone: a pure function of its arguments
-    rollout, env = namespace["rollout"], PushTEnv()
-    expert = ScriptedExpert()
-    solved = rollout(expert.act, env, reset_seed=0)
-    assert solved["seed"] == 0 and solved["success"] is True
-    assert solved["final_pos_err"] < PushTEnv.POS_TOL and 0.0 < solved["final_coverage"] <= 1.0
-    steps = len(solved["trace"]["action"])
-    assert 0 < steps < PushTEnv.MAX_STEPS and len(solved["trace"]["pos_err"]) == steps
-    assert solved["episode_return"] < 0  # coverage - 1 each step
-    idle = rollout(lambda obs: np.zeros(2, np.float32), env, reset_seed=0)
-    assert idle["success"] is False and len(idle["trace"]["sim_time"]) == PushTEnv.MAX_STEPS
-    assert idle["start_distance"] == solved["start_distance"]  # same seed, same start
+    rollout, seeds = namespace["rollout"], [0, 1, 2]
+    experts = [ScriptedExpert() for _ in seeds]
+    solved, trace = rollout(
+        lambda obs: np.stack([e.act(o) for e, o in zip(experts, obs, strict=True)]),
+        PushTBatch(threads=1),
+        seeds,
+    )
+    assert [e["seed"] for e in solved] == seeds and all(e["success"] for e in solved)
+    assert all(e["final_pos_err"] < PushTEnv.POS_TOL for e in solved)
+    assert all(0 < e["steps"] < PushTEnv.MAX_STEPS and e["episode_return"] < 0 for e in solved)
+    assert len(trace["action"]) == max(e["steps"] for e in solved)  # until the last is done
+    assert all(e["stall_share"] == 0.0 for e in solved)  # the expert never hesitates
+    idle, _ = rollout(lambda obs: np.zeros((len(obs), 2), np.float32), PushTBatch(), seeds)
+    assert not any(e["success"] for e in idle) and all(e["steps"] == 200 for e in idle)
+    assert all(e["stall_share"] == 1.0 for e in idle)  # a pusher that never moves
+    assert [e["start_distance"] for e in idle] == [e["start_distance"] for e in solved]
+
+
+def test_a_policy_that_returns_nan_for_one_start_stops_the_run_naming_it(tmp_path):
+    # A NaN in one row of the batch: bc.py's own rollout and PushTBatch name the start.
+    from curriculum.common.envs.pusht import PushTBatch, PushTEnv
+    from curriculum.common.evaluation import stall_share
+
+    namespace = {"PushTEnv": PushTEnv, "np": np, "stall_share": stall_share}
+    exec(bc_regions()["rollout"], namespace)
+
+    def act(obs):
+        actions = np.zeros((len(obs), 2), np.float32)
+        actions[1] = np.nan
+        return actions
+
+    with pytest.raises(ValueError, match="seed 10001"):
+        namespace["rollout"](act, PushTBatch(threads=1), [10_000, 10_001, 10_002])

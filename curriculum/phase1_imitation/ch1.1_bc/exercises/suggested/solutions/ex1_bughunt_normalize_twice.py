@@ -1,5 +1,5 @@
 # Generated from chapters/phase1_imitation/ch1.1_bc.md by `python -m tools tangle`; edit the chapter, or edit here and run `python -m tools stitch curriculum/phase1_imitation/ch1.1_bc/exercises/suggested/solutions/ex1_bughunt_normalize_twice.py`.
-# %% bc.py#setup sha256:938fe5a2d3
+# %% bc.py#setup sha256:f97df413d7
 """Chapter 1.1, behavior cloning: fit an MLP from PushT observations to expert actions.
 
 Train on LeRobot-format demos with mean squared error, roll the policy out on start
@@ -43,7 +43,8 @@ parser.add_argument("--batch_size", type=positive(int), default=128)
 parser.add_argument("--lr", type=positive(float), default=1e-3, help="Adam's first lr")
 parser.add_argument("--lr_schedule", choices=("cosine", "constant"), default="cosine",
                     help="cosine: decay to 0 over the run; constant: --lr throughout")
-parser.add_argument("--hidden_dim", type=positive(int), default=512, help="MLP width")
+parser.add_argument("--hidden_dim", type=positive(int, most=8192), default=512,
+                    help="MLP width (past 8192 the weights alone outgrow a laptop)")
 parser.add_argument("--seed", type=int, default=0, help="for every random draw below")
 parser.add_argument("--eval_episodes", type=positive(int), default=EVAL_STARTS,
                     help=f"held-out starts to roll out (at most {EVAL_STARTS})")
