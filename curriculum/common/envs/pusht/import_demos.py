@@ -55,7 +55,6 @@ class BadDemos(Exception):
     """One line: what is wrong, and where in the file."""
 
 
-FLOAT32_MAX = float(np.finfo(np.float32).max)
 # Where a recorded position may lie: the pusher stays on the table (its joints stop at 0.34 m);
 # the block's centre can be pushed past the edge by about the T's half-length (0.1 m).
 TABLE_HALF = 0.35  # m, pusht.xml's table is [-0.35, 0.35]^2
@@ -71,6 +70,17 @@ def _short(item) -> str:
     return text if len(text) <= 40 else f"{text[:20]}...({len(text)} characters)"
 
 
+def _finite_as_float32(item) -> bool:
+    """Checked after the conversion the dataset makes: 1e39 is a finite Python float but
+    inf in float32, and a 400-digit integer is not even a float."""
+    try:
+        value = float(item)
+    except OverflowError:
+        return False
+    with np.errstate(over="ignore"):
+        return bool(np.isfinite(np.float32(value)))
+
+
 def _numbers(value, width, where):
     """A list of `width` numbers that are finite as float32 (the dataset's type), or BadDemos."""
     if not isinstance(value, list) or len(value) != width:
@@ -78,8 +88,7 @@ def _numbers(value, width, where):
     for item in value:
         if isinstance(item, bool) or not isinstance(item, (int, float)):
             raise BadDemos(f"{where}: {_short(item)} is not a number")
-        # an int beyond float range (a 400-digit one) and 1e39 both become inf in float32
-        if not (isinstance(item, float) or abs(item) < 2**128) or not abs(item) <= FLOAT32_MAX:
+        if not _finite_as_float32(item):
             raise BadDemos(
                 f"{where}: {_short(item)} is not a finite number (as float32, the dataset's type)"
             )
