@@ -113,3 +113,40 @@ def site_url(built_site):
     threading.Thread(target=server.serve_forever, daemon=True).start()
     yield f"http://127.0.0.1:{server.server_address[1]}"
     server.shutdown()
+
+
+def _can_mount() -> bool:
+    probe = ["unshare", "-m", "--propagation", "private", "mount", "-t", "tmpfs", "none", "/mnt"]
+    return bool(shutil.which("unshare")) and (
+        __import__("subprocess").run(probe, capture_output=True).returncode == 0
+    )
+
+
+@pytest.fixture(scope="session")
+def small_disk():
+    """``small_disk(folder, size="256k", fill=False, read_only=False)``: a command prefix that
+    runs a command in a private mount namespace where ``folder`` is a real tmpfs of ``size``
+    (filled to the last byte with ``fill``), or a read-only bind mount of itself. Needs root
+    (or a user namespace) and unshare(1); skips the test otherwise."""
+    if not _can_mount():
+        pytest.skip("needs root and unshare(1) to mount a small file system")
+
+    def prefix(folder, size="256k", fill=False, read_only=False):
+        if read_only:
+            mount = f'mount --bind -o ro "{folder}" "{folder}"'
+        else:
+            mount = f'mount -t tmpfs -o size={size} tmpfs "{folder}"'
+            if fill:
+                mount += f' && (cat /dev/zero > "{folder}/filler" 2>/dev/null; true)'
+        return [
+            "unshare",
+            "-m",
+            "--propagation",
+            "private",
+            "sh",
+            "-c",
+            f'{mount} && exec "$@"',
+            "sh",
+        ]
+
+    return prefix

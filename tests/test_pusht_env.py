@@ -378,3 +378,40 @@ def test_render_without_a_gl_library_fails_with_one_line_naming_the_package(repo
     lines = out.stdout.strip().splitlines()
     assert out.returncode == 0 and len(lines) == 1, out.stdout + out.stderr
     assert lines[0].startswith("NoGLError cannot render") and "libosmesa6" in lines[0]
+
+
+@pytest.mark.skipif(shutil.which("unshare") is None, reason="needs unshare(1) to hide libOSMesa")
+@pytest.mark.parametrize("program", ["import and render", "gen_demos"])
+def test_mujoco_gl_osmesa_set_by_the_user_without_libosmesa_is_one_line(
+    repo_root, tmp_path, program
+):
+    # The user's own MUJOCO_GL=osmesa, in a mount namespace where libOSMesa cannot load:
+    # `import mujoco` would die in PyOpenGL (glGetError on None); it must read as when unset.
+    probe = subprocess.run(
+        ["unshare", "-m", "--propagation", "private", "true"], capture_output=True
+    )
+    if probe.returncode != 0:
+        pytest.skip("unshare -m is not permitted here")
+    script = (
+        "from curriculum.common.envs.pusht import PushTEnv\n"
+        "env = PushTEnv(); env.reset(seed=0); env.step([0, 0])\n"
+        "try:\n    env.render()\nexcept Exception as error:\n"
+        "    print(type(error).__name__, error)\n"
+    )
+    gen_demos = repo_root / "curriculum" / "common" / "envs" / "pusht" / "gen_demos.py"
+    argv = (
+        ["-c", script]
+        if program == "import and render"
+        else [str(gen_demos), "--episodes", "1", "--out", str(tmp_path / "d")]
+    )
+    env = {**os.environ, "PYTHONPATH": str(repo_root), "MUJOCO_GL": "osmesa"}
+    command = ["unshare", "-m", "--propagation", "private", "sh", "-c", HIDE_OSMESA, "sh"]
+    out = subprocess.run(
+        [*command, sys.executable, *argv], env=env, capture_output=True, text=True, timeout=120
+    )
+    text = out.stdout if program == "import and render" else out.stderr
+    lines = text.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in out.stderr, out.stdout + out.stderr
+    assert "libosmesa6" in lines[0] and "cannot render" in lines[0], lines[0]
+    assert out.returncode == (0 if program == "import and render" else 1)
+    assert not (tmp_path / "d").exists()
