@@ -40,7 +40,7 @@ any process.
 import os
 from pathlib import Path
 
-from .offscreen_gl import ensure_gl_context, mujoco_gl_for_import  # noqa: E402
+from .offscreen_gl import ensure_gl_context, mujoco_gl_for_import
 
 # Physics needs no GL: unless the user chose a backend, `import mujoco` loads none, and the
 # first render() picks one (offscreen_gl.py says how).
@@ -48,7 +48,7 @@ os.environ.setdefault("MUJOCO_GL", "disable")
 _chosen_gl = os.environ["MUJOCO_GL"]
 os.environ["MUJOCO_GL"] = mujoco_gl_for_import(_chosen_gl)
 try:
-    import mujoco  # noqa: E402
+    import mujoco
 finally:
     os.environ["MUJOCO_GL"] = _chosen_gl  # the user's choice, for any child process
 import numpy as np  # noqa: E402
