@@ -86,7 +86,15 @@ def evaluate(condition: str, resolve: Callable[[str], object]) -> tuple[bool, di
         tree = ast.parse(expression.strip(), mode="eval")
     except SyntaxError as error:
         raise ClaimError(f"condition {condition!r} is not an expression ({error.msg})") from None
-    result = _eval(tree.body, names, condition)
+    try:
+        result = _eval(tree.body, names, condition)
+    except ClaimError:
+        raise
+    except (ZeroDivisionError, OverflowError, ValueError, TypeError) as error:
+        # a committed 0 divided by, wilson_low(k, 0), min(): one line, with the values read
+        shown = ", ".join(f"{ref} = {value!r}" for ref, value in values.items())
+        what = "divides by zero" if isinstance(error, ZeroDivisionError) else str(error)
+        raise ClaimError(f"condition {condition!r} cannot be evaluated: {what} ({shown})") from None
     if not isinstance(result, bool):
         raise ClaimError(f"condition {condition!r} gives {result!r}, not true or false")
     return result, values

@@ -76,6 +76,8 @@ def lookup(root: Path, slug: str | None, ref: Ref):
                 "(fix: correct the key, or make results)"
             )
         value = value[part]
+    if isinstance(value, float) and not math.isfinite(value):  # tools results refuses these
+        raise MissingResult(f"{rel}: {ref.key} is {value} (not a finite number); fix: make results")
     return value
 
 
@@ -132,11 +134,26 @@ def render_interval(successes, trials, ref_text: str) -> str:
     return f"{successes}/{trials} = {successes / trials:.0%} (95% CI {low:.0%}–{high:.0%})"
 
 
+# A format spec's width and precision (Python's mini-language), bounded: `>99999999999999`
+# would exhaust memory and `.999999999f` take minutes; no page needs more than these.
+SPEC = re.compile(
+    r"^(?:.?[<>=^])?[-+ ]?z?#?0?(?P<width>\d*)[,_]?(?:\.(?P<precision>\d+))?[a-zA-Z%]?$"
+)
+MAX_WIDTH, MAX_PRECISION = 100, 30
+
+
 def render(value, fmt: str | None) -> str:
     if fmt:
+        spec = SPEC.match(fmt)
+        if spec and (
+            int(spec["width"] or 0) > MAX_WIDTH or int(spec["precision"] or 0) > MAX_PRECISION
+        ):
+            raise MissingResult(
+                f"format {fmt!r}: width and precision are at most {MAX_WIDTH} and {MAX_PRECISION}"
+            )
         try:
             return format(value, fmt)
-        except (ValueError, TypeError) as error:
+        except (ValueError, TypeError, OverflowError) as error:
             raise MissingResult(f"cannot format {value!r} with {fmt!r}: {error}") from None
     return str(value)
 

@@ -17,6 +17,7 @@ import os
 import platform
 import shlex
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -28,6 +29,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from curriculum.common.outputs import nonfinite
 from tools import results
 from tools.chapter import SLUG, Chapter, load_chapters, run_script, run_uses
 from tools.errors import UserError, UserErrors, read_text
@@ -117,7 +119,12 @@ def rerun(
         run.code, run.data = fingerprints(root, run)
         run.expected_s = last_wall_time(root, run)
     workdir = Path(tempfile.mkdtemp(prefix="zero2robot-results-"))
-    failed = execute(root, runs, workdir, jobs)
+    # SIGTERM stops the runs as Ctrl-C does: left at its default, it would orphan them
+    previous = signal.signal(signal.SIGTERM, signal.default_int_handler)
+    try:
+        failed = execute(root, runs, workdir, jobs)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
     if failed:
         for run, message in failed:
             print_log_tail(run)
@@ -425,6 +432,13 @@ def folder_files(root: Path, run: Run) -> dict[str, bytes]:
             None,
             f"the run's metrics.json is not a JSON object ({error}); nothing written",
         ) from None
+    bad = nonfinite(json.loads(metrics))
+    if bad:
+        raise UserError(
+            run.label,
+            None,
+            f"metrics.json: {bad[0]} is {bad[1]} (not a finite number); nothing written",
+        )
     for kept in run.keep:
         if not (run.out / kept).is_file():
             raise UserError(

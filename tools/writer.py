@@ -14,6 +14,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from curriculum.common import outputs
 from tools.errors import UserError
 
 
@@ -69,7 +70,7 @@ class Transaction:
                 staged[target] = _stage(target, files)
         except BaseException as error:
             for folder in staged.values():
-                shutil.rmtree(folder, ignore_errors=True)
+                outputs.remove_staging(folder)
             if isinstance(error, OSError):  # disk full, no permission: one line, nothing written
                 raise UserError(
                     error.filename or target,
@@ -95,6 +96,7 @@ class Transaction:
                 ) from None
         for target, folder in staged.items():
             _swap_in(folder, target)
+            outputs.release(folder)
         for target in self.removals:
             target.unlink(missing_ok=True)
         return changed + list(staged)
@@ -120,10 +122,15 @@ def _stage(target: Path, files: dict[str, bytes]) -> Path:
     folder = Path(
         tempfile.mkdtemp(prefix=f".{target.name}.staging-{os.getpid()}-", dir=target.parent)
     )
-    for name, data in files.items():
-        (folder / name).parent.mkdir(parents=True, exist_ok=True)
-        (folder / name).write_bytes(data)
-    os.chmod(folder, 0o755)  # mkdtemp makes it private
+    try:
+        outputs.hold(folder)  # in use until swapped in or removed: never taken for a leftover
+        for name, data in files.items():
+            (folder / name).parent.mkdir(parents=True, exist_ok=True)
+            (folder / name).write_bytes(data)
+        os.chmod(folder, 0o755)  # mkdtemp makes it private
+    except BaseException:
+        outputs.remove_staging(folder)  # a full disk half-way leaves no staging folder
+        raise
     return folder
 
 
@@ -157,7 +164,9 @@ def clean_leftovers(parent: Path) -> tuple[list[Path], list[Path]]:
     removed, kept = [], []
     for path in sorted(parent.iterdir()) if parent.is_dir() else []:
         match = leftover(path)
-        if match is None or _alive(int(match["pid"])):
+        # the project's one rule (outputs.in_use): a folder whose lock is held is a live
+        # commit's, this process's included; an old folder has no lock, but its pid
+        if match is None or outputs.in_use(path) or _alive(int(match["pid"])):
             continue
         if match["kind"] == "staging" or (parent / match["target"]).is_dir():
             shutil.rmtree(path)
@@ -169,7 +178,7 @@ def clean_leftovers(parent: Path) -> tuple[list[Path], list[Path]]:
 
 def _alive(pid: int) -> bool:
     if pid == os.getpid():
-        return False  # this process is not mid-commit while it cleans up
+        return False  # not mid-swap while it cleans up; its staging folders are held (in_use)
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
