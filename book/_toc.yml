@@ -2,6 +2,9 @@
 format: jb-book
 root: book/intro
 parts:
+  - caption: "Start here"
+    chapters:
+      - file: book/run-it-yourself
   - caption: "Phase 1 · Imitation"
     chapters:
       - file: chapters/phase1_imitation/ch1.1_bc

@@ -5,7 +5,8 @@ as ordinary config values; `python -m tools notebooks` reads the same file with 
 page and its notebook can never disagree about them. DEFAULTS is the one list of defaults.
 
 - zero2robot_published_repo: `OWNER/NAME` of the published GitHub repository, or unset
-  (null) until then. It turns the chapter's "Open in Colab" button into a link.
+  (null) until then. It turns the chapter's "Open in Colab" button into a link, gives the
+  "Run it yourself" page its clone command and the notebooks' first cell what to clone.
 - zero2robot_published_branch: the branch Colab opens (default `main`).
 - zero2robot_tiers: the wall-clock tiers a `{wallclock}` shows when it names none.
 """
@@ -57,6 +58,12 @@ def colab_url(published: Published, slug: str) -> str | None:
     if published.repo is None:
         return None
     return COLAB.format(repo=published.repo, branch=published.branch, slug=slug)
+
+
+def repo_url(published: Published) -> str | None:
+    """The clone URL of the published repository, or None while unpublished: the one place the
+    "Run it yourself" page, the Colab button and the notebooks' bootstrap take it from."""
+    return None if published.repo is None else f"https://github.com/{published.repo}.git"
 
 
 def read(root: Path) -> dict:

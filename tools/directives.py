@@ -63,6 +63,7 @@ SPECS = {
     "predict": (PREDICT, True),
     "colophon": ({}, False),
     "colab": ({}, False),
+    "repository": ({}, False),
 }
 
 
@@ -177,6 +178,33 @@ def wallclock_plan(options: dict, default_tiers: list[str]) -> tuple[str, list[s
     return options.get("run") or "default", (options.get("tiers") or "").split() or list(
         default_tiers
     )
+
+
+COMMAND_COLUMNS = 88  # what a code panel shows at 1280 px (book/_static/zero2robot.css)
+
+
+def shell_lines(command: str, width: int = COMMAND_COLUMNS) -> str:
+    """A one-line shell command as continuation lines (`\\`, then 4 spaces) of at most WIDTH
+    columns, breaking only between arguments and never between a flag and its value."""
+    words = command.split()
+    groups = []
+    for word in words:  # `--seed 0` is one unit: a reader must never see `--` and `seed 0` apart
+        if (
+            groups
+            and groups[-1].startswith("-")
+            and " " not in groups[-1]
+            and not word.startswith("-")
+        ):
+            groups[-1] += " " + word
+        else:
+            groups.append(word)
+    lines = [groups[0]] if groups else [""]
+    for group in groups[1:]:
+        if len(lines[-1]) + 1 + len(group) + len(" \\") <= width:
+            lines[-1] += " " + group
+        else:
+            lines.append("    " + group)
+    return " \\\n".join(lines)
 
 
 def exercise_missing(options: dict) -> list[str]:

@@ -440,7 +440,7 @@ def _exercise_card(options, body, context, number, body_line) -> str:
     if body:
         parts.append(convert("\n".join(body) + "\n", context, body_line).strip())
     for label, key in (("Run", "run"), ("Check", "check")):
-        parts.append(f"**{label}:**\n\n```bash\n{options[key]}\n```")
+        parts.append(f"**{label}:**\n\n```bash\n{directives.shell_lines(options[key])}\n```")
     return _quote("\n\n".join(parts))
 
 
@@ -552,6 +552,7 @@ RENDERERS = {
     "predict": _predict,
     "colophon": _colophon,
     "colab": _colab,
+    "repository": _colab,  # the notebook's first cell has fetched the repository already
     "claim": _claim,
     "plot": _plot,
 }

@@ -12,7 +12,7 @@ from tools.claims import wilson_interval
 
 COLORS = ["#0969da", "#cf222e", "#1a7f37", "#8250df"]
 STYLE = {
-    "font.size": 9,
+    "font.size": 9,  # 12 px at the SVG's own size; no text smaller (a phone scrolls the plot instead)
     "axes.spines.top": False,
     "axes.spines.right": False,
     "svg.hashsalt": "zero2robot",  # fixed ids: the same data gives the same SVG
@@ -34,7 +34,7 @@ def _figure(stale: bool) -> tuple[Figure, object]:
             ha="right",
             va="top",
             color="#9a6700",
-            fontsize=8,
+            fontsize=9,
         )
     return figure, axes
 
@@ -58,7 +58,7 @@ def loss_curves(series: list[tuple[str, list[float], list[float]]], stale: bool 
     axes.set_yscale("log")
     axes.set_xlabel("epoch")
     axes.set_ylabel("MSE loss (log scale)")
-    axes.legend(frameon=False, fontsize=8)
+    axes.legend(frameon=False, fontsize=9)
     return _svg(figure)
 
 
@@ -96,7 +96,7 @@ def success_by_distance(
                 min(ci_high + 0.02, 0.95),
                 str(len(outcomes)),
                 ha="center",
-                fontsize=7,
+                fontsize=9,
                 color="#57606a",
             )
     axes.set_xticks(range(len(bins)), [f"{low:.2f}–{high:.2f}" for low, high in bins])
@@ -105,7 +105,7 @@ def success_by_distance(
     )
     axes.set_ylabel("success rate")
     axes.set_ylim(0, 1)
-    axes.legend(frameon=False, fontsize=8)
+    axes.legend(frameon=False, fontsize=9)
     return _svg(figure)
 
 
@@ -136,7 +136,7 @@ def success_by_shove(
     axes.set_xlabel("shove at control step 25 (m)")
     axes.set_ylabel("success rate")
     axes.set_ylim(0, 1)
-    axes.legend(frameon=False, fontsize=8)
+    axes.legend(frameon=False, fontsize=9)
     return _svg(figure)
 
 

@@ -302,7 +302,11 @@ def read_wallclock(root: Path) -> list[dict]:
 
 
 def wallclock_entry(rows: list[dict], slug: str, run: str, tier: str) -> tuple[str, str]:
-    """(text, status) for one tier: '~3.1 min (measured)' or 'not yet measured — pending'."""
+    """(text, status) for one tier: '~3.1 min (measured)' or 'not yet measured — pending'.
+
+    RUN may be `SLUG/RUN`, a run of another chapter (a page that is no chapter names its slug)."""
+    if "/" in run:
+        slug, run = run.split("/", 1)
     for row in rows:
         if (row["chapter"], row["run"], row["tier"]) == (slug, run, tier) and row[
             "status"

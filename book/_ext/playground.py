@@ -65,6 +65,8 @@ VENDOR = {  # what the page loads from web/node_modules: the single-threaded bui
     "ort-wasm-simd-threaded.wasm": "onnxruntime-web/dist/ort-wasm-simd-threaded.wasm",
 }
 STATIC_DIR = "_static/playground"
+# What pressing "Start" downloads, with a progress bar over their bytes (the policy comes on top).
+LIVE_FILES = ("mujoco.wasm", "ort-wasm-simd-threaded.wasm")
 
 
 def _root(env) -> Path:
@@ -87,8 +89,31 @@ def env_config(model=None) -> dict:
         "t_area": pusht_env.T_AREA,
         "pusher_radius": pusht_env.PUSHER_RADIUS,
         "table_half": float(model.geom("table").size[0]),
+        "view_half": view_half(model),
+        "drag_half": round(pusher_reach(model), 4),
         "act_layout": list(PushTEnv.ACT_LAYOUT),
     }
+
+
+COAST_M = 0.02  # pusht.xml: the block coasts a centimetre or two after the last push
+
+
+def view_half(model) -> float:
+    """Half the side of the square the page draws as the table: everywhere the physics can put the
+    block's centre. The block has no joint limits; only the pusher moves it, and the pusher's centre
+    stays within its joint range, so the block's centre stays within that range plus the pusher's
+    radius, the T's reach from its centre and its coast (the table geom is only drawn; nothing
+    collides with it). The page clamps a drag to the pusher's reach, so the policy can always get
+    behind the block."""
+    pusher = max(abs(float(v)) for v in model.joint("pusher_x").range)
+    return round(pusher + pusht_env.PUSHER_RADIUS + pusht_env.T_REACH + COAST_M, 4)
+
+
+def pusher_reach(model) -> float:
+    """How far from the centre the pusher's edge can go: where a drag may put the block's centre."""
+    return (
+        float(max(abs(float(v)) for v in model.joint("pusher_x").range)) + pusht_env.PUSHER_RADIUS
+    )
 
 
 def start_pose(env: PushTEnv, seed: int) -> list[float]:
@@ -193,7 +218,7 @@ class Playground(SphinxDirective):
         poster_seed = max(solved, key=lambda e: e["start_distance"])["seed"]
         rollout = playground_poster.rollout(policy, poster_seed)
         caption = playground_poster.describe(rollout, poster_seed)
-        svg = playground_poster.poster_svg(rollout, region, config_env["table_half"], caption)
+        svg = playground_poster.poster_svg(rollout, region, config_env["view_half"], caption)
         config = {
             "env": config_env,
             "model": "../pusht.xml",
@@ -211,15 +236,23 @@ class Playground(SphinxDirective):
                 ],
             },
         }
+        modules = root / WEB / "node_modules"
+        live_bytes = policy.stat().st_size + sum(
+            (modules / VENDOR[name]).stat().st_size
+            for name in LIVE_FILES
+            if (modules / VENDOR[name]).is_file()
+        )
         store = env.__dict__.setdefault("z2r_playgrounds", {})
         store[env.docname] = {"slug": chapter.slug, "config": config, "policy": str(policy)}
         return [
             nodes.raw(
-                "", self._html(chapter.slug, run, metrics, caption, svg, dev_policy), format="html"
+                "",
+                self._html(chapter.slug, run, metrics, caption, svg, dev_policy, live_bytes),
+                format="html",
             )
         ]
 
-    def _html(self, slug, run, metrics, caption, svg, dev_policy):
+    def _html(self, slug, run, metrics, caption, svg, dev_policy, live_bytes):
         rate = metrics.get("success_rate")
         rate_text = f"{rate:.0%}" if isinstance(rate, (int, float)) else "?"
         n = len(metrics.get("episodes") or [])
@@ -239,8 +272,13 @@ class Playground(SphinxDirective):
             if dev_policy
             else ""
         )
-        return f"""<div class="z2r-playground" data-slug="{html.escape(slug)}">
+        megabytes = f"{live_bytes / 1e6:.0f} MB"
+        return f"""<div class="z2r-playground" data-slug="{html.escape(slug)}" data-bytes="{live_bytes}">
 {note}<div class="z2r-pg-poster">{svg}</div>
+<div class="z2r-pg-starter" hidden><button type="button" data-action="start">Start the live playground ({megabytes})</button>
+<progress max="{live_bytes}" value="0" hidden></progress> <span class="z2r-pg-progress" aria-live="polite"></span>
+<p class="z2r-pg-why">It loads only when you press Start: the simulator and the policy weigh {megabytes}, too much to
+send every reader of this page unasked, on a phone above all.</p></div>
 <div class="z2r-pg-live" hidden>
 <canvas tabindex="0" aria-label="PushT table seen from above: drag the T-block, or use the arrow keys and Q / E"></canvas>
 <div class="z2r-pg-controls"><button type="button" data-action="reset">Reset</button>
@@ -249,6 +287,7 @@ class Playground(SphinxDirective):
 <button type="button" data-action="record">Record demos</button>
 <span class="z2r-pg-start"></span></div>
 <p class="z2r-pg-readout" aria-live="off"></p>
+<p class="z2r-pg-episode" aria-live="polite"></p>
 <div class="z2r-pg-record" hidden>
 <p class="z2r-pg-hint">Recording: you drive the pusher. Hold the pointer (or a finger) where it should go, or hold
 the arrow keys with the table focused. Each episode ends on success, after 20 s, or with "End episode".</p>
@@ -264,7 +303,7 @@ the arrow keys with the table focused. Each episode ends on success, after 20 s,
 </div>
 <p class="z2r-pg-status" data-live="{html.escape(live)}">{html.escape(caption)} The policy is this chapter's
 {html.escape(run)} run, which solved {rate_text} of its {n} held-out evaluation starts. The live playground
-replaces this poster once it has loaded (it needs JavaScript).</p>
+replaces this poster when you start it (it needs JavaScript).</p>
 </div>"""
 
 

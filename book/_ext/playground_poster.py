@@ -59,10 +59,15 @@ def _polyline(points, **attrs):
     return f'<polyline points="{" ".join(_pt(x, y) for x, y in points)}" fill="none" {extra}/>'
 
 
-def _label(text, x, y, color):
+PHONE_WIDTH_PX = 350  # the poster's width in a 390 px phone's content column
+LABEL_PX = 12  # the smallest label a phone shows: at PHONE_WIDTH_PX the labels are this tall
+
+
+def _label(text, x, y, color, size):
     return (
-        f'<text x="{x * MM:.1f}" y="{-y * MM:.1f}" fill="{color}" font-size="16" text-anchor="middle" '
-        f'font-family="sans-serif" stroke="{COLORS["table"]}" stroke-width="4" paint-order="stroke">'
+        f'<text x="{x * MM:.1f}" y="{-y * MM:.1f}" fill="{color}" font-size="{size:.0f}" '
+        f'text-anchor="middle" font-family="sans-serif" stroke="{COLORS["table"]}" '
+        f'stroke-width="{size / 4:.0f}" paint-order="stroke">'
         f"{html.escape(text)}</text>"
     )
 
@@ -70,6 +75,7 @@ def _label(text, x, y, color):
 def poster_svg(run, region, table_half, title):
     """The SVG markup for rollout `run` over the demonstrated `region` (list of [x, y])."""
     half = table_half * MM
+    size = 2 * half * LABEL_PX / PHONE_WIDTH_PX  # viewBox units that scale to LABEL_PX on a phone
     start, end = run["blocks"][0], run["blocks"][-1]
     target = PushTEnv.TARGET_POSE
     parts = [
@@ -106,18 +112,23 @@ def poster_svg(run, region, table_half, title):
     )
     region_top = max(y for _, y in region)
     parts += [
-        _label("target", target[0], target[1] - 0.16, COLORS["target"]),
-        _label("T-block at the start", start[0], start[1] + 0.1, COLORS["block"]),
+        _label("target", target[0], target[1] - 0.16, COLORS["target"], size),
+        _label("T-block at the start", start[0], start[1] + 0.1, COLORS["block"], size),
         # Below the target the "target" label sits; an end near it is labelled above instead.
         _label(
             "T-block at the end",
             end[0],
             end[1] + 0.12 if np.hypot(*end[:2]) < 0.08 else end[1] - 0.16,
             COLORS["block"],
+            size,
         ),
-        _label("pusher", px, py + 0.03, COLORS["pusher"]),
+        _label("pusher", px, py + 0.03, COLORS["pusher"], size),
         _label(
-            "demonstrated region", 0.0, min(region_top + 0.02, table_half - 0.01), COLORS["region"]
+            "demonstrated region",
+            0.0,
+            min(region_top + 0.02, table_half - 0.01),
+            COLORS["region"],
+            size,
         ),
         "</svg>",
     ]

@@ -7,7 +7,8 @@
 - {result}`RUN/KEY[:FORMAT]` and :::{results-table}: values from results/ (missing = build error);
 - :::{wallclock}: per tier, measured minutes or "not yet measured — pending";
 - :::{exercise-card} and ::::{predict} (predict-then-commit; a <details> with JS off);
-- ```{colab}```: "Open in Colab" for notebooks/<slug>.ipynb (or "soon" while unpublished).
+- ```{colab}```: "Open in Colab" for notebooks/<slug>.ipynb (or "soon" while unpublished);
+- ```{repository}```: the clone command of the published repository (or "not published yet").
 
 What each directive takes (options, content) is in tools/directives.py, shared with
 `python -m tools notebooks`, which renders the same directives as notebook Markdown.
@@ -329,7 +330,8 @@ class ExerciseCard(SphinxDirective):
         card += self.parse_content_to_nodes()
         for label, key in (("Run", "run"), ("Check", "check")):
             card += nodes.paragraph("", "", nodes.strong(f"{label}:", f"{label}:"))
-            card += nodes.literal_block(self.options[key], self.options[key], language="bash")
+            command = directives.shell_lines(self.options[key])  # fits a code panel
+            card += nodes.literal_block(command, command, language="bash")
         card += nodes.paragraph(
             "",
             "",
@@ -542,6 +544,46 @@ class Colab(SphinxDirective):
         return [box]
 
 
+class Repository(SphinxDirective):
+    """The clone command of the published repository (book config `zero2robot_published_repo`),
+    or, while it is unset, one sentence saying the repository is not published yet."""
+
+    def run(self):
+        config = self.config
+        problem = book_config.published_problem(
+            config.zero2robot_published_repo, config.zero2robot_published_branch
+        )
+        if problem:
+            _build_error(self.env, f"{book_config.CONFIG}: {problem[1]}", self.lineno)
+            return []
+        published = book_config.Published(
+            config.zero2robot_published_repo, config.zero2robot_published_branch
+        )
+        url = book_config.repo_url(published)
+        box = nodes.container(classes=["z2r-repository"])
+        if url is None:
+            box += nodes.paragraph(
+                "",
+                "The repository is not published yet, so there is no public address to clone "
+                "from; once it is, its clone command stands here. The commands below run in any "
+                "copy of it.",
+                classes=["z2r-unpublished"],
+            )
+            return [box]
+        box += nodes.paragraph(
+            "", "", nodes.Text("The code is at "), _link(url.removesuffix(".git"))
+        )
+        command = f"git clone --branch {published.branch} {url} zero2robot\ncd zero2robot"
+        box += nodes.literal_block(command, command, language="bash")
+        return [box]
+
+
+def _link(url: str) -> nodes.reference:
+    link = nodes.reference("", "", refuri=url)
+    link += nodes.Text(url)
+    return link
+
+
 def _add_static(app):
     app.config.html_static_path.append(str(STATIC))
 
@@ -565,6 +607,7 @@ def setup(app):
     app.add_directive("exercise-card", ExerciseCard)
     app.add_directive("predict", Predict)
     app.add_directive("colab", Colab)
+    app.add_directive("repository", Repository)
     app.add_directive("claim", Claim)
     app.add_directive("plot", Plot)
     app.add_role("result", result_role)

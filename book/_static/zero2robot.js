@@ -1,5 +1,6 @@
 // Predict-then-commit: with JS the reveal stays hidden until the reader commits to an option.
-// Without JS the options are a plain list and the reveal is an ordinary <details>.
+// Without JS the options are a plain list and the reveal is an ordinary <details>. A solution
+// folded after a predict box in its exercise opens only after the commit too.
 document.addEventListener("DOMContentLoaded", () => {
   document.querySelectorAll(".z2r-predict").forEach((box, index) => {
     const reveal = box.querySelector("details.z2r-predict-reveal");
@@ -14,6 +15,19 @@ document.addEventListener("DOMContentLoaded", () => {
       radio.value = String.fromCharCode(65 + i);
       radio.setAttribute("aria-label", `option ${radio.value}`);
       item.prepend(radio, " ");
+    });
+    // A solution folded below the predict box, in the same exercise, would give the answer
+    // away: it stays locked until the commit, like the reveal.
+    const section = box.closest("section") || box.parentElement;
+    const solutions = [...section.querySelectorAll(".z2r-fold")].filter(
+      (fold) => box.compareDocumentPosition(fold) & Node.DOCUMENT_POSITION_FOLLOWING);
+    const locks = solutions.map((fold) => {
+      const lock = document.createElement("p");
+      lock.className = "z2r-locked";
+      lock.textContent = "The solution opens once you commit to a prediction above.";
+      fold.hidden = true;
+      fold.before(lock);
+      return lock;
     });
     const commit = document.createElement("button");
     commit.type = "button";
@@ -30,6 +44,8 @@ document.addEventListener("DOMContentLoaded", () => {
         if (label === answer) item.classList.add("z2r-correct");
       });
       commit.remove();
+      locks.forEach((lock) => lock.remove());
+      solutions.forEach((fold) => { fold.hidden = false; });
       reveal.hidden = false;
       reveal.open = true;
     });

@@ -16,7 +16,7 @@ try {
     const { page, context } = await openPage(browser);
     await page.route("**/*", (route) => route.continue()); // routing also bypasses the HTTP cache
     await page.goto(url, { waitUntil: "load" });
-    await page.evaluate(() => window.z2rPlaygroundReady);
+    await page.evaluate(() => window.z2rPlaygroundStart().then(() => true));
     firstFrames.push(await page.evaluate(() => window.z2rPlayground.firstFrameMs));
     if (i === Number(loads) - 1) {
       tickTimes = await page.evaluate(async (n) => {

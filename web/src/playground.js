@@ -1,16 +1,17 @@
 // The page's playground: the chapter's policy drives PushT on MuJoCo (wasm) at 10 Hz, drawn
 // top-down on a canvas; the reader drags the block (mouse or touch) or nudges it with the keys.
-// Until everything has loaded (and with JS off) the page shows the poster the build drew from
-// a Python rollout of the same policy.
+// The page shows the poster the build drew from a Python rollout of the same policy; the live
+// playground (the two wasm builds and the policy) loads only when the reader presses Start, with
+// a progress bar over its bytes. An episode is PushTEnv's: it ends on success or after
+// MAX_STEPS control steps, says how it ended and offers the next start.
 
-import loadMujoco from "./vendor/mujoco.js";
-import * as ort from "./vendor/ort.wasm.min.mjs";
 import { onnxMetadata } from "./onnx_meta.js";
 import { loadPolicy } from "./policy.js";
 import { PushT } from "./pusht.js";
 import { insidePolygon, insideT, tCorners } from "./tgeom.js";
 
 const here = (path) => new URL(path, import.meta.url).href;
+let ort = null; // onnxruntime-web, imported when the reader starts the playground
 const NUDGE_M = 0.01; // arrow keys move the block 1 cm
 const TURN_RAD = 0.1; // Q / E turn it 0.1 rad
 const COMMAND_REACH_M = 0.05; // recording: the pointer this far from the pusher asks for full speed
@@ -36,6 +37,10 @@ class Playground {
     this.policyLabel = root.querySelector(".z2r-pg-policy");
     this.recordPanel = root.querySelector(".z2r-pg-record");
     this.recordStatus = root.querySelector(".z2r-pg-record-status");
+    this.status = root.querySelector(".z2r-pg-status");
+    this.episodeLabel = root.querySelector(".z2r-pg-episode");
+    this.ended = null; // the policy's episode, once over: {success, steps}
+    this.policyName = null; // the file name of the reader's own policy, while it runs
     this.referencePolicy = policy;
     this.mode = "policy"; // or "record": the reader drives the pusher
     this.pointerTarget = null; // recording: where the held pointer asks the pusher to go
@@ -55,6 +60,7 @@ class Playground {
     this.resize();
     window.addEventListener("resize", () => this.resize());
     this.reset(config.first_start);
+    this.updateStatus();
   }
 
   // ---- episode and control ---------------------------------------------------------------
@@ -64,6 +70,8 @@ class Playground {
     const start = starts[this.startIndex];
     this.sim.reset(start.start);
     this.trail = [this.sim.pusherXY()];
+    this.ended = null;
+    this.episodeLabel.textContent = "";
     const outcome = start.python_success ? "solved" : "not solved";
     this.startLabel.textContent = `Start ${this.startIndex + 1} of ${starts.length}: evaluation seed ${start.seed} (${outcome} in the chapter's run)`;
     this.draw();
@@ -79,10 +87,12 @@ class Playground {
         this.recordStep();
         return true;
       }
+      if (this.ended) return false; // the episode is over: the reader picks the next start
       const action = await this.policy.act(this.sim.obs());
-      this.sim.step(action);
+      const { done, info } = this.sim.step(action);
       this.trail.push(this.sim.pusherXY());
       if (this.trail.length > 300) this.trail.shift();
+      if (done) this.endPolicyEpisode(info);
       this.draw();
       this.tickTimes.push(performance.now() - t0);
       if (this.tickTimes.length > 2000) this.tickTimes.shift();
@@ -102,6 +112,35 @@ class Playground {
       requestAnimationFrame(frame);
     };
     requestAnimationFrame(frame);
+  }
+
+  /** PushTEnv's episode is over (success, or MAX_STEPS): stop, say how it ended, offer the next start. */
+  endPolicyEpisode(info) {
+    const steps = this.sim.steps, seconds = (steps / this.config.env.control_hz).toFixed(1);
+    this.ended = { success: info.success, steps };
+    this.episodeLabel.textContent = info.success
+      ? `Episode over: success after ${steps} control steps (${seconds} s), the block is on the target.`
+      : `Episode over: the time limit, ${steps} control steps (${seconds} s), without success; ` +
+        `the block is ${(info.pos_err * 100).toFixed(1)} cm from the target.`;
+    this.episodeLabel.textContent += " Press Next start for the next one, or Reset to watch this one again.";
+    this.episodeLabel.dataset.outcome = info.success ? "success" : "time-limit";
+  }
+
+  /** The status line says what is running: the chapter's policy, the reader's own, or the reader. */
+  updateStatus() {
+    const rate = this.status.dataset.live;
+    if (this.mode === "record") {
+      this.status.textContent = "Recording: you drive the pusher, and no policy is running. Each episode ends on " +
+        `success or after ${this.config.env.max_steps / this.config.env.control_hz} s, as in PushTEnv.`;
+      this.status.dataset.running = "recording";
+    } else if (this.policy !== this.referencePolicy) {
+      this.status.textContent = `Live: your own policy, ${this.policyName}, drives PushT on MuJoCo in your browser, ` +
+        `${this.config.env.control_hz} times a second; the chapter's policy is not running.`;
+      this.status.dataset.running = "reader";
+    } else {
+      this.status.textContent = rate;
+      this.status.dataset.running = "reference";
+    }
   }
 
   togglePause() {
@@ -125,6 +164,7 @@ class Playground {
     if (mode === "record") this.startEpisode();
     else this.reset(this.startIndex);
     this.updateRecordStatus();
+    this.updateStatus();
   }
 
   startEpisode() {
@@ -232,6 +272,7 @@ class Playground {
         throw new Error(`for this table's observation it answered ${Array.from(probe)}, not 2 finite numbers`);
       }
       this.policy = policy;
+      this.policyName = file.name;
       label.textContent = `Running your policy: ${file.name}.`;
       label.dataset.policy = "reader";
     } catch (error) {
@@ -240,12 +281,14 @@ class Playground {
         `${this.policy === this.referencePolicy ? "The chapter's policy" : "The policy before it"} keeps running.`;
       label.dataset.policy = this.policy === this.referencePolicy ? "reference" : "reader";
     }
+    this.updateStatus();
   }
 
   useReferencePolicy() {
     this.policy = this.referencePolicy;
     this.policyLabel.textContent = this.policyLabel.dataset.reference;
     this.policyLabel.dataset.policy = "reference";
+    this.updateStatus();
   }
 
   // ---- the reader's hand -----------------------------------------------------------------
@@ -264,6 +307,7 @@ class Playground {
       const pose = this.sim.blockPose();
       if (!insideT(this.config.env.t_rects, pose, x, y, 0.01)) return;
       this.grab = { dx: pose[0] - x, dy: pose[1] - y, id: event.pointerId };
+      this.handPlaced();
       c.setPointerCapture(event.pointerId);
       event.preventDefault();
     });
@@ -296,6 +340,7 @@ class Playground {
       if (!move) return;
       event.preventDefault(); // the arrows would scroll the page
       const [x, y, yaw] = this.sim.blockPose();
+      this.handPlaced();
       this.sim.placeBlock(x + move[0], y + move[1], yaw + move[2]);
       this.draw();
     });
@@ -317,6 +362,13 @@ class Playground {
     });
   }
 
+  /** The reader's hand moved the block: a new episode starts from where it lies, as after a reset. */
+  handPlaced() {
+    this.sim.steps = 0;
+    this.ended = null;
+    this.episodeLabel.textContent = "";
+  }
+
   // ---- drawing ---------------------------------------------------------------------------
   resize() {
     const css = this.canvas.getBoundingClientRect().width || 480;
@@ -326,16 +378,17 @@ class Playground {
     this.draw();
   }
 
-  scale() { return this.canvas.width / (2 * this.config.env.table_half); }
+  // The drawn table is everywhere the physics can put the block (config.env.view_half).
+  scale() { return this.canvas.width / (2 * this.config.env.view_half); }
 
   toCanvas([x, y]) {
-    const h = this.config.env.table_half, s = this.scale();
+    const h = this.config.env.view_half, s = this.scale();
     return [(x + h) * s, (h - y) * s];
   }
 
   toWorld(event) {
     const rect = this.canvas.getBoundingClientRect();
-    const h = this.config.env.table_half, w = 2 * h;
+    const h = this.config.env.view_half, w = 2 * h;
     return [((event.clientX - rect.left) / rect.width) * w - h, h - ((event.clientY - rect.top) / rect.height) * w];
   }
 
@@ -348,7 +401,8 @@ class Playground {
 
   label(text, [x, y], color) {
     const ctx = this.ctx, [u, v] = this.toCanvas([x, y]);
-    ctx.font = `${Math.round(this.canvas.width / 36)}px sans-serif`;
+    const ratio = window.devicePixelRatio || 1; // labels at least 12 CSS px, as on a phone
+    ctx.font = `${Math.round(Math.max(this.canvas.width / 36, 12 * ratio))}px sans-serif`;
     ctx.textAlign = "center";
     ctx.lineWidth = Math.max(2, this.canvas.width / 160);
     ctx.strokeStyle = COLORS.table; // a halo keeps a label readable over the block
@@ -390,7 +444,7 @@ class Playground {
     this.label("T-block", [pose[0], pose[1] + 0.1], COLORS.block);
     this.label("pusher", [px, py + 0.03], COLORS.pusher);
     const regionTop = Math.max(...this.config.coverage.polygon.map(([, y]) => y));
-    this.label("demonstrated region", [0, Math.min(regionTop + 0.02, env.table_half - 0.01)], COLORS.region);
+    this.label("demonstrated region", [0, Math.min(regionTop + 0.02, env.view_half - 0.01)], COLORS.region);
     this.updateReadout(pose);
     if (this.firstFrameMs === null) this.firstFrameMs = performance.now();
   }
@@ -403,7 +457,7 @@ class Playground {
       `yaw_err ${info.yaw_err.toFixed(2)} rad`,
       `success ${info.success ? "yes" : "no"}`,
       `block ${inside ? "inside" : "outside"} the demonstrated region`,
-      `t = ${this.sim.data.time.toFixed(1)} s`,
+      `t = ${(this.sim.steps / this.config.env.control_hz).toFixed(1)} s of ${this.config.env.max_steps / this.config.env.control_hz} s`,
     ].join(" · ");
   }
 
@@ -412,35 +466,81 @@ class Playground {
     const pose = this.sim.blockPose();
     return { block: pose, pusher: this.sim.pusherXY(), time: this.sim.data.time, paused: this.paused,
       info: this.sim.info(), firstFrameMs: this.firstFrameMs, tickTimes: [...this.tickTimes], mode: this.mode,
-      kept: this.kept.length, policy: this.policy === this.referencePolicy ? "reference" : "reader" };
+      kept: this.kept.length, policy: this.policy === this.referencePolicy ? "reference" : "reader",
+      steps: this.sim.steps, ended: this.ended, running: this.status.dataset.running };
   }
 }
 
-async function main() {
-  const root = document.querySelector(".z2r-playground");
-  if (!root) return;
+/** The bytes of URL, counting each chunk into onBytes as it arrives (the progress bar). */
+async function fetchCounted(url, onBytes) {
+  const response = await fetch(url);
+  if (!response.ok) throw new Error(`${url}: HTTP ${response.status}`);
+  const reader = response.body.getReader();
+  const chunks = [];
+  for (;;) {
+    const { done, value } = await reader.read();
+    if (done) break;
+    chunks.push(value);
+    onBytes(value.length);
+  }
+  return new Uint8Array(await new Blob(chunks).arrayBuffer());
+}
+
+async function start(root) {
   const status = root.querySelector(".z2r-pg-status");
+  const starter = root.querySelector(".z2r-pg-starter");
+  const bar = starter.querySelector("progress"), words = starter.querySelector(".z2r-pg-progress");
+  const startedAt = performance.now();
+  starter.querySelector("[data-action=start]").disabled = true;
+  bar.hidden = false;
+  const total = Number(root.dataset.bytes);
+  let loaded = 0;
+  const count = (n) => {
+    loaded += n;
+    bar.value = loaded;
+    bar.max = Math.max(total, loaded);
+    words.textContent = `Loading the live playground: ${(loaded / 1e6).toFixed(1)} of ${(bar.max / 1e6).toFixed(1)} MB`;
+  };
   try {
+    const configUrl = here(`./${root.dataset.slug}/config.json`);
+    const [{ default: loadMujoco }, ortModule, config] = await Promise.all([
+      import("./vendor/mujoco.js"), import("./vendor/ort.wasm.min.mjs"), fetchOk(configUrl, "json")]);
+    ort = ortModule;
     ort.env.wasm.numThreads = 1; // single thread: no cross-origin isolation needed
     ort.env.wasm.wasmPaths = here("./vendor/");
-    const configUrl = here(`./${root.dataset.slug}/config.json`);
-    const mujocoLoading = loadMujoco(); // the two wasm builds download and compile side by side
-    const config = await fetchOk(configUrl, "json");
     const near = (path) => new URL(path, configUrl).href;
-    const policyLoading = loadPolicy(ort, near(config.policy));
-    const [mujoco, xml] = await Promise.all([mujocoLoading, fetchOk(near(config.model), "text")]);
+    const [mujocoWasm, ortWasm, policyBytes, xml] = await Promise.all([
+      fetchCounted(here("./vendor/mujoco.wasm"), count), fetchCounted(here("./vendor/ort-wasm-simd-threaded.wasm"), count),
+      fetchCounted(near(config.policy), count), fetchOk(near(config.model), "text")]);
+    ort.env.wasm.wasmBinary = ortWasm; // already here, counted: onnxruntime must not fetch it again
+    const mujoco = await loadMujoco({ wasmBinary: mujocoWasm });
     const sim = new PushT(mujoco, xml, config.env);
-    const policy = await policyLoading;
+    const policy = await loadPolicy(ort, policyBytes);
     root.querySelector(".z2r-pg-live").hidden = false;
     root.querySelector(".z2r-pg-poster").hidden = true;
-    status.textContent = status.dataset.live;
+    starter.hidden = true;
     const playground = new Playground(root, config, sim, policy);
+    playground.startedAt = startedAt;
     window.z2rPlayground = playground;
     playground.run();
+    return playground;
   } catch (error) {
     status.textContent = `The live playground could not start (${error.message}); the poster above is a recorded rollout.`;
     throw error;
   }
 }
 
-window.z2rPlaygroundReady = main();
+function main() {
+  const root = document.querySelector(".z2r-playground");
+  if (!root) return;
+  const starter = root.querySelector(".z2r-pg-starter");
+  starter.hidden = false; // with JS off it stays hidden: the poster is the whole playground
+  let started = null;
+  // window.z2rPlaygroundStart() is what the button does; tests and the benchmark call it too.
+  window.z2rPlaygroundStart = () => (started ??= start(root));
+  starter.querySelector("[data-action=start]").addEventListener("click", () => {
+    window.z2rPlaygroundStart().catch(() => {}); // the status line says what failed
+  });
+}
+
+main();

@@ -120,7 +120,7 @@ export class PushT {
   /** Put the block at (x, y, yaw) at rest, as a hand would place it; the pusher stays. */
   placeBlock(x, y, yaw) {
     const qpos = this.data.qpos, qvel = this.data.qvel;
-    const lim = this.env.table_half;
+    const lim = this.env.drag_half; // where the pusher can still get at it
     qpos[this.adr.block_x.qpos] = Math.min(lim, Math.max(-lim, x));
     qpos[this.adr.block_y.qpos] = Math.min(lim, Math.max(-lim, y));
     qpos[this.adr.block_yaw.qpos] = wrapAngle(yaw);

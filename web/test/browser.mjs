@@ -15,7 +15,7 @@ const report = {};
 async function live(browser, viewport = LAPTOP) {
   const opened = await openPage(browser, { viewport });
   await opened.page.goto(url, { waitUntil: "load" });
-  await opened.page.evaluate(() => window.z2rPlaygroundReady);
+  await opened.page.evaluate(() => window.z2rPlaygroundStart().then(() => true));
   return opened;
 }
 
@@ -85,7 +85,7 @@ try {
     await page.locator(".z2r-playground canvas").scrollIntoViewIfNeeded();
     const box = await page.locator(".z2r-playground canvas").boundingBox();
     const before = await page.evaluate(() => window.z2rPlayground.snapshot());
-    const half = await page.evaluate(() => window.z2rPlayground.config.env.table_half);
+    const half = await page.evaluate(() => window.z2rPlayground.config.env.view_half);
     const toPx = ([x, y]) => [box.x + ((x + half) / (2 * half)) * box.width, box.y + ((half - y) / (2 * half)) * box.height];
     const [u, v] = toPx(before.block);
     await page.mouse.move(u, v);

@@ -13,7 +13,7 @@ const report = {};
 async function live(browser, options = {}) {
   const opened = await openPage(browser, options);
   await opened.page.goto(url, { waitUntil: "load" });
-  await opened.page.evaluate(() => window.z2rPlaygroundReady);
+  await opened.page.evaluate(() => window.z2rPlaygroundStart().then(() => true));
   await opened.page.locator(".z2r-playground canvas").scrollIntoViewIfNeeded();
   return opened;
 }
@@ -47,7 +47,7 @@ try {
     await page.tap("[data-action=record]");
     const box = await page.locator(".z2r-playground canvas").boundingBox();
     const before = await snapshot(page);
-    const half = await page.evaluate(() => window.z2rPlayground.config.env.table_half);
+    const half = await page.evaluate(() => window.z2rPlayground.config.env.view_half);
     // A finger 10 cm to the pusher's right (or left, near the right edge), held for about a second.
     const targetX = before.pusher[0] < 0.15 ? before.pusher[0] + 0.1 : before.pusher[0] - 0.1;
     const x = box.x + ((targetX + half) / (2 * half)) * box.width;
