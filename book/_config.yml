@@ -37,6 +37,7 @@ sphinx:
   config:
     include_patterns: ["book/**", "chapters/**"]  # Sphinx reads nothing else in the repo
     html_show_copyright: false
+    html_favicon: book/_static/favicon.svg  # relative to the repo root; else browsers ask for /favicon.ico
     html_last_updated_fmt: ""
     smartquotes: false  # a code book: `--seed` must not turn into an en dash
     zero2robot_tiers: [cpu-laptop, t4]

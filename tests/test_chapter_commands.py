@@ -20,7 +20,7 @@ from pathlib import Path
 
 import pytest
 
-from tests import page_commands
+from tools import page_commands
 
 REPO = Path(__file__).resolve().parents[1]
 VENV_BIN = Path(sys.executable).parent

@@ -28,7 +28,7 @@ def site(built_site):
 
 
 @pytest.fixture(scope="module")
-def report(site_url):
+def report(site_url, playground_policy):
     node = shutil.which("node")
     if node is None:
         pytest.fail("node is not installed; the browser test needs Node 20")
@@ -36,7 +36,13 @@ def report(site_url):
         pytest.fail("chromium is not installed; run: apt-get install -y chromium (make test does)")
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
     run = subprocess.run(
-        [node, str(ROOT / "web" / "test" / "browser.mjs"), f"{site_url}/{PAGE}", str(ARTIFACTS)],
+        [
+            node,
+            str(ROOT / "web" / "test" / "browser.mjs"),
+            f"{site_url}/{PAGE}",
+            str(ARTIFACTS),
+            str(playground_policy),  # "your own policy": the file a reader would pick
+        ],
         cwd=ROOT,
         capture_output=True,
         text=True,
@@ -92,7 +98,7 @@ def test_the_chapter_page_logs_no_console_errors(report):
     assert errors == [] and report["load"]["pageErrors"] == []
 
 
-def test_the_live_playground_replaces_the_poster_once_loaded(report):
+def test_the_live_playground_replaces_the_poster_once_started(report):
     assert report["load"]["liveVisible"] and not report["load"]["posterVisible"]
 
 
@@ -101,10 +107,51 @@ def test_the_page_says_which_run_the_live_policy_is(report):
     assert "held-out evaluation starts" in report["load"]["status"]
 
 
-def test_the_policy_brings_the_block_closer_to_the_target_over_20_simulated_seconds(report):
-    policy = report["policy"]
-    assert math.isclose(policy["simulated"], 20.0, abs_tol=1e-6)
-    assert policy["endErr"] < 0.5 * policy["startErr"], policy
+def test_an_episode_ends_on_success_as_in_pushtenv_and_says_so(report):
+    solved = report["policy"]["solved"]
+    assert solved["pythonSuccess"] and solved["success"], solved
+    assert solved["ended"] == {"success": True, "steps": solved["steps"]}
+    assert 0 < solved["steps"] < report["policy"]["maxSteps"] and solved["ticks"] == solved["steps"]
+    assert solved["endErr"] < 0.5 * solved["startErr"], solved
+    assert solved["outcome"] == "success" and "Episode over: success" in solved["episodeText"]
+    assert "Next start" in solved["episodeText"]
+
+
+def test_after_the_end_the_episode_stays_over_and_the_clock_stops(report):
+    for episode in (report["policy"]["solved"], report["policy"]["unsolved"]):
+        assert episode["moreTicks"] == [False] * 5 and episode["timeAfter"] == 0, episode
+        assert episode["success"] == (episode["outcome"] == "success")  # success never flips back
+
+
+def test_an_episode_without_success_ends_at_max_steps_and_says_so(report):
+    unsolved, max_steps = report["policy"]["unsolved"], report["policy"]["maxSteps"]
+    assert unsolved is not None, "the chapter's run solved every start: no time-limit case"
+    if unsolved["success"]:  # the page's engine may solve what Python's did not, at a contact
+        pytest.skip(f"seed {unsolved['seed']} succeeds in the browser")
+    assert unsolved["steps"] == max_steps and unsolved["outcome"] == "time-limit", unsolved
+    assert "time limit" in unsolved["episodeText"]
+    assert "t = 20.0 s of 20 s" in unsolved["readout"]
+
+
+def test_the_policy_never_pushes_the_block_off_the_drawn_table(report):
+    corner = report["corner"]
+    assert corner["dragHalf"] < corner["viewHalf"]
+    for case in corner["corners"]:
+        assert max(map(abs, case["placed"][:2])) <= corner["dragHalf"] + 1e-9, case
+        assert case["far"] <= corner["viewHalf"], case
+
+
+def test_the_status_line_says_what_is_running(report):
+    status = report["status"]
+    assert status["reference"]["running"] == "reference"
+    assert "the policy of this chapter's default run" in status["reference"]["text"]
+    assert status["reader"]["running"] == "reader"
+    assert "your own policy" in status["reader"]["text"]
+    assert "chapter's default run" not in status["reader"]["text"]
+    assert status["recording"]["running"] == "recording"
+    assert "no policy is running" in status["recording"]["text"]
+    assert status["back"]["running"] == "reader"  # recording ends: the reader's policy again
+    assert status["chapter"]["running"] == "reference"
 
 
 def test_a_scripted_drag_moves_the_block_with_the_pointer(report):

@@ -184,27 +184,31 @@ COMMAND_COLUMNS = 88  # what a code panel shows at 1280 px (book/_static/zero2ro
 
 
 def shell_lines(command: str, width: int = COMMAND_COLUMNS) -> str:
-    """A one-line shell command as continuation lines (`\\`, then 4 spaces) of at most WIDTH
-    columns, breaking only between arguments and never between a flag and its value."""
-    words = command.split()
+    """A one-line shell command as continuation lines of at most WIDTH columns: breaks between
+    arguments (`\\`, then 4 spaces), never between a flag and its value; a path longer than a
+    line breaks after a `/`, going on at column 0 (the shell joins `\\` + newline to nothing)."""
     groups = []
-    for word in words:  # `--seed 0` is one unit: a reader must never see `--` and `seed 0` apart
-        if (
-            groups
-            and groups[-1].startswith("-")
-            and " " not in groups[-1]
-            and not word.startswith("-")
-        ):
+    for word in command.split():  # `--seed 0` is one unit: `--` and `seed 0` never part
+        if groups and groups[-1][0] == "-" and " " not in groups[-1] and word[0] != "-":
             groups[-1] += " " + word
         else:
             groups.append(word)
-    lines = [groups[0]] if groups else [""]
+    out, line = [], groups[0] if groups else ""
     for group in groups[1:]:
-        if len(lines[-1]) + 1 + len(group) + len(" \\") <= width:
-            lines[-1] += " " + group
-        else:
-            lines.append("    " + group)
-    return " \\\n".join(lines)
+        if len(line) + 1 + len(group) + 2 <= width:
+            line += " " + group
+            continue
+        if 4 + len(group) + 2 <= width:
+            out.append(line + " \\")
+            line = "    " + group
+            continue
+        head = line + " "  # a path that fits no line: as much as fits here, the rest below
+        while len(head) + len(group) + 2 > width and "/" in group[: width - 1 - len(head)]:
+            cut = group.rindex("/", 0, width - 1 - len(head)) + 1
+            out.append(head + group[:cut] + "\\")
+            head, group = "", group[cut:]
+        line = head + group
+    return "\n".join([*out, line])
 
 
 def exercise_missing(options: dict) -> list[str]:

@@ -1,13 +1,13 @@
 // The built chapter in headless Chromium: what tests/test_playground_browser.py asserts.
 //
-//   node web/test/browser.mjs URL_OF_CHAPTER_PAGE ARTIFACT_DIR > report.json
+//   node web/test/browser.mjs URL_OF_CHAPTER_PAGE ARTIFACT_DIR POLICY.onnx > report.json
 //
 // Runs each scenario on a fresh page and prints one JSON report: console messages, requests
 // that tried to leave 127.0.0.1, the policy's run from a fixed start, a scripted drag, the
 // arrow keys, the page with JS disabled, the code panels at 1280 and 390 px, and screenshots.
 import { launch, openPage } from "./chromium.mjs";
 
-const [url, artifacts] = process.argv.slice(2);
+const [url, artifacts, policyFile] = process.argv.slice(2);
 const PHONE = { width: 390, height: 844 };
 const LAPTOP = { width: 1280, height: 900 };
 const report = {};
@@ -59,22 +59,69 @@ try {
     await context.close();
   }
 
-  // 2. The policy from a fixed start (the poster's): 200 control steps, 20 s of simulated time.
+  // 2. PushTEnv's episode, from the poster's start (solved in Python) and from one the chapter's
+  // run did not solve: it ends on success or at max_steps, says how, and the clock then stops.
   {
     const { page, context } = await live(browser);
     report.policy = await page.evaluate(async () => {
       const pg = window.z2rPlayground;
       if (!pg.paused) pg.togglePause();
       while (pg.busy) await new Promise((r) => setTimeout(r, 5));
-      pg.reset(pg.config.first_start);
-      const seed = pg.config.starts[pg.config.first_start].seed;
-      const start = pg.snapshot();
-      const errs = [start.info.pos_err];
-      for (let i = 0; i < 200; i++) { await pg.tick(); errs.push(pg.snapshot().info.pos_err); }
-      const end = pg.snapshot();
-      return { seed, startErr: start.info.pos_err, endErr: end.info.pos_err, minErr: Math.min(...errs),
-        simulated: end.time - start.time, success: end.info.success };
+      const episode = async (index) => {
+        pg.reset(index);
+        const start = pg.snapshot();
+        const errs = [start.info.pos_err];
+        let ticks = 0;
+        while (await pg.tick()) { ticks += 1; errs.push(pg.snapshot().info.pos_err); if (ticks > 1000) break; }
+        const end = pg.snapshot();
+        const more = [];
+        for (let i = 0; i < 5; i++) more.push(await pg.tick()); // after the end: nothing moves
+        const after = pg.snapshot();
+        return { seed: pg.config.starts[index].seed, pythonSuccess: pg.config.starts[index].python_success,
+          startErr: start.info.pos_err, endErr: end.info.pos_err, minErr: Math.min(...errs), ticks,
+          steps: end.steps, success: end.info.success, ended: end.ended, moreTicks: more,
+          timeAfter: after.time - end.time, episodeText: document.querySelector(".z2r-pg-episode").textContent,
+          outcome: document.querySelector(".z2r-pg-episode").dataset.outcome,
+          readout: document.querySelector(".z2r-pg-readout").textContent };
+      };
+      const unsolved = pg.config.starts.findIndex((s) => !s.python_success);
+      return { maxSteps: pg.config.env.max_steps, solved: await episode(pg.config.first_start),
+        unsolved: unsolved < 0 ? null : await episode(unsolved) };
     });
+    // After a drag to the far corner, the policy's pushing never takes the block off the drawn table.
+    report.corner = await page.evaluate(async () => {
+      const pg = window.z2rPlayground, half = pg.config.env.view_half;
+      const corners = [];
+      for (const [x, y] of [[1, 1], [-1, -1], [1, -1], [-1, 1]]) {
+        pg.reset(pg.config.first_start);
+        pg.handPlaced();
+        pg.sim.placeBlock(x, y, 0.5);
+        const placed = pg.snapshot().block;
+        let far = 0;
+        while (await pg.tick()) far = Math.max(far, ...pg.snapshot().block.slice(0, 2).map(Math.abs));
+        corners.push({ placed, far, steps: pg.snapshot().steps });
+      }
+      return { viewHalf: half, dragHalf: pg.config.env.drag_half, corners };
+    });
+    await context.close();
+  }
+
+  // 2b. The status line says what is running: the chapter's policy, the reader's ONNX, recording.
+  {
+    const { page, context } = await live(browser);
+    const status = () => page.evaluate(() => ({ text: document.querySelector(".z2r-pg-status").textContent,
+      running: document.querySelector(".z2r-pg-status").dataset.running }));
+    const reference = await status();
+    await page.setInputFiles(".z2r-pg-file", policyFile);
+    await page.waitForFunction(() => document.querySelector(".z2r-pg-policy").dataset.policy === "reader");
+    const reader = await status();
+    await page.click("[data-action=record]");
+    const recording = await status();
+    await page.click("[data-action=record]");
+    const back = await status();
+    await page.click("[data-action=reference]");
+    const chapter = await status();
+    report.status = { reference, reader, recording, back, chapter };
     await context.close();
   }
 

@@ -1,7 +1,7 @@
 """The shell commands the book's pages show a reader: every ```bash block and every exercise
 card's Run and Check, from the chapters and from the book's own pages (book/*.md).
 
-Shared by test_chapter_commands.py (each command runs) and test_chapter_panel_width.py (each
+Used by tests/test_chapter_commands.py (each command runs) and test_chapter_panel_width.py (each
 line fits a code panel). A command is returned as the page shows it (`lines`, continuation
 lines included) and as the shell reads it (`argv`, comments dropped).
 """
@@ -67,7 +67,11 @@ def _shell(content: str, rel: str, first_line: int):
         pending.append(line)
         if line.rstrip().endswith("\\"):
             continue
-        argv = shlex.split(" ".join(p.rstrip().removesuffix("\\") for p in pending), comments=True)
+        # As bash reads it: `\\` + newline is removed, so indentation separates arguments
+        # and a line that starts at column 0 goes on with the same word.
+        argv = shlex.split(
+            "\n".join(p.rstrip() for p in pending).replace("\\\n", ""), comments=True
+        )
         if argv:
             yield Command(f"{rel}:{start}", pending, argv)
         pending = []
