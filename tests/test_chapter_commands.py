@@ -8,7 +8,7 @@ a pytest check with `--collect-only` (it must select a test). An exercise as shi
 to fail until the reader solves it, so its command runs on its solution, which takes the same
 flags. A command this test has no rule for fails: a new kind of command needs one here.
 
-Slow: the smoke runs of bc.py and of the exercises take about TODO min on 2 CPU cores.
+Slow: the smoke runs of bc.py and of the exercises take about 4 min on 2 busy CPU cores.
 """
 
 import os
@@ -90,6 +90,8 @@ def test_every_command_on_every_page_runs_as_shown(command, tmp_path):
         f"{command.where}: `{' '.join(command.argv)}` ({proves}) exited {done.returncode}: "
         f"{(done.stderr or done.stdout).strip()[-600:]}"
     )
+    if command.argv[0] == "source":  # after it, `python` is the venv's
+        assert done.stdout.strip().endswith(".venv/bin/python"), done.stdout
     if command.argv[0] == "pytest":
         assert " selected" in done.stdout or "test" in done.stdout.splitlines()[-1], done.stdout
         assert "no tests ran" not in done.stdout, f"{command.where}: selects no test"

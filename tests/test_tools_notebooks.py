@@ -207,13 +207,15 @@ def test_flags_injected_after_the_parameters_cell_reach_the_scripts_argparse(rep
     assert [o.get("text") for o in main_cell.outputs] == ["model(7) = 14\n"]
 
 
-def test_unpublished_the_setup_cell_explains_that_colab_cannot_fetch_the_repo(repo):
-    setup = tagged(generated(repo), "setup")
-    assert setup.metadata["tags"] == ["setup"] and "git" not in setup.source
+def test_unpublished_the_setup_cell_explains_that_there_is_nothing_to_clone(repo):
+    notebook = generated(repo)
+    setup = tagged(notebook, "setup")
+    assert "repo_url = None" in tagged(notebook, "parameters").source
+    assert setup.metadata["tags"] == ["setup"] and "if root is None and repo_url:" in setup.source
     assert "not published yet" in setup.source and 'sys.argv = ["hello.py", *argv]' in setup.source
 
 
-def test_published_the_setup_cell_clones_the_named_repo_and_branch_in_colab(repo):
+def test_published_the_parameters_name_the_repo_and_branch_the_setup_cell_clones(repo):
     (repo / "book").mkdir(exist_ok=True)
     (repo / "book" / "_config.yml").write_text(
         "sphinx:\n  config:\n    zero2robot_published_repo: octo/zero2robot\n    zero2robot_published_branch: v1\n"
@@ -221,11 +223,14 @@ def test_published_the_setup_cell_clones_the_named_repo_and_branch_in_colab(repo
     (repo / "pyproject.toml").write_text(
         '[project]\nname = "x"\ndependencies = ["mujoco==3.14.0", "pytest==9.2.0"]\n'
     )
-    setup = tagged(generated(repo), "setup").source
+    notebook = generated(repo)
+    setup, parameters = tagged(notebook, "setup").source, tagged(notebook, "parameters").source
     compile(setup, "setup cell", "exec")
-    assert '"--branch", "v1", "https://github.com/octo/zero2robot.git"' in setup
+    assert 'repo_url = "https://github.com/octo/zero2robot.git"' in parameters
+    assert 'branch = "v1"' in parameters
+    assert '"--branch", branch,' in setup and "repo_url" in setup
     assert (
-        '"mujoco==3.14.0",' in setup and "pytest" not in setup
+        'runtime = ["mujoco==3.14.0"]' in setup and "pytest" not in setup
     )  # the runtime pins, not the test tooling
 
 

@@ -9,9 +9,13 @@ The notebook is a build artifact: regenerate it, never edit it. It is made like 
 3. each region cell of a plain file (bc.py) becomes a code cell holding exactly the region,
    under a first-line comment with its id and fingerprint; regions of derived (exercise)
    files would redefine the chapter's code if run in order, so they become Markdown listings;
-4. a setup cell goes first: it finds the repository (or, in Colab, clones the published one
-   named in book/_config.yml and installs the pinned runtime packages from pyproject.toml),
-   runs from its root, and sets `sys.argv` for the script's argparse.
+4. a parameters cell and a setup cell go first. The parameters are the script's flags and the
+   repository to clone (book/_config.yml's zero2robot_published_repo, the one setting the book
+   and the Colab button use too). The setup cell finds the checkout the notebook is in, or
+   clones that repository; installs the runtime packages of pyproject.toml that this Python
+   lacks, pinned by requirements.lock (a torch already installed, as in Colab, stays, with its
+   CUDA libraries); sets MUJOCO_GL=egl on Colab's GPU runtime; runs from the checkout's root
+   and sets `sys.argv` for the script's argparse.
 
 Cell ids are fixed (cell-0, cell-1, ...) so the same chapter always gives the same bytes, and
 `--check` can say exactly which notebooks are stale.
@@ -44,6 +48,7 @@ BOOK_ONLY = {
     "pytest",
     "pytest-xdist",
     "hypothesis",
+    "ruff",
 }
 
 
@@ -129,47 +134,74 @@ def setup_cells(root: Path, chapter: Chapter, published: book_config.Published) 
             if script
             else "Run the setup cell first, then the cells in order."
         )
+        + " The setup cell works in a bare Python too (Colab): it clones the repository, installs "
+        "what is missing from its `requirements.lock` (a torch already installed stays) and picks "
+        "MuJoCo's GL backend."
     )
     if script:
         intro += (
             f" The code cells are the regions of `{script.name}`, exactly the code of "
             f"`{script.path}`, each under a comment naming the region and its fingerprint."
         )
+    url = book_config.repo_url(published)
+    missing = (
+        "run this notebook from a clone of the zero2robot repository"
+        if url
+        else "run this notebook from a clone of the zero2robot repository (the repository is not "
+        "published yet, so there is nothing to clone)"
+    )
     lines = [
-        "# Setup: run from the root of the zero2robot repository; in Colab, fetch it first.",
+        "# Setup: the zero2robot checkout this notebook is in, or a clone of repo_url; then",
+        "# what this Python lacks from the lock, and MuJoCo's GL backend.",
+        "import importlib.metadata",
         "import os",
-        *(["import subprocess"] if published.repo else []),
+        "import re",
+        "import shutil",
+        "import subprocess",
         "import sys",
+        "import tempfile",
         "",
         "here = os.getcwd()",
         'candidates = (here, os.path.dirname(here), os.path.join(here, "zero2robot"))',
         'root = next((d for d in candidates if os.path.isdir(os.path.join(d, "curriculum"))), None)',
-    ]
-    if published.repo:
-        url = f"https://github.com/{published.repo}.git"
-        packages = runtime_packages(root)
-        lines += [
-            'if root is None and "google.colab" in sys.modules:',
-            f'    subprocess.run(["git", "clone", "--depth", "1", "--branch", {_q(published.branch)}, {_q(url)}, '
-            '"zero2robot"], check=True)',
-        ]
-        if packages:
-            lines += [
-                "    # the pinned runtime packages of pyproject.toml (the book's own tooling left out)",
-                '    subprocess.run([sys.executable, "-m", "pip", "install", "--quiet",',
-                *[f"                    {_q(p)}," for p in packages],
-                "                    ], check=True)",
-            ]
-        lines += ['    root = os.path.abspath("zero2robot")']
-        missing = "run this notebook from a clone of the zero2robot repository, or in Colab"
-    else:
-        missing = (
-            "run this notebook from a clone of the zero2robot repository (the repository is not "
-            "published yet, so Colab cannot fetch it)"
-        )
-    lines += [
+        "if root is None and repo_url:",
+        '    subprocess.run(["git", "clone", "--quiet", "--depth", "1", "--branch", branch,',
+        '                    repo_url, "zero2robot"], check=True)',
+        '    root = os.path.abspath("zero2robot")',
         "if root is None:",
         f"    raise RuntimeError({_q(missing)})",
+        "",
+        "",
+        "def _name(requirement):  # `lerobot[dataset]==0.6.1` -> `lerobot`",
+        '    return re.split(r"[\\s\\[<>=!~;@]", requirement, maxsplit=1)[0].lower().replace("_", "-")',
+        "",
+        "",
+        "def _installed(name):",
+        "    try:",
+        "        return bool(importlib.metadata.version(name))",
+        "    except importlib.metadata.PackageNotFoundError:",
+        "        return False",
+        "",
+        "",
+        "# pyproject.toml's dependencies, the book's own tooling left out",
+        f"runtime = {json.dumps(runtime_packages(root))}",
+        "wanted = [r for r in runtime if not _installed(_name(r))]",
+        "if wanted:",
+        '    with open(os.path.join(root, "requirements.lock"), encoding="utf-8") as lock:',
+        '        pins = [line.strip() for line in lock if line.strip() and line[0] not in "#-"]',
+        '    if _installed("torch"):  # keep the torch that is here (Colab\'s GPU build) and its libraries',
+        '        torch_own = re.compile(r"^(torch|torchvision|torchaudio|triton|nvidia-.*)$")',
+        "        pins = [pin for pin in pins if not torch_own.match(_name(pin))]",
+        '    with tempfile.NamedTemporaryFile("w", suffix=".txt", delete=False) as constraints:',
+        '        constraints.write("\\n".join(pins) + "\\n")',
+        '    print("installing from requirements.lock:", ", ".join(wanted))',
+        '    subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "-c", constraints.name,',
+        "                    *wanted], check=True)",
+        "# GL: Colab's GPU runtime renders with EGL; elsewhere PushTEnv chooses (none until a frame",
+        "# is drawn, then OSMesa). A MUJOCO_GL you set yourself is kept.",
+        'if "MUJOCO_GL" not in os.environ and "google.colab" in sys.modules and shutil.which("nvidia-smi"):',
+        '    os.environ["MUJOCO_GL"] = "egl"',
+        'print("zero2robot at", root, "· MUJOCO_GL:", os.environ.get("MUJOCO_GL", "not set (PushTEnv chooses)"))',
         "os.chdir(root)",
         "if root not in sys.path:",
         "    sys.path.insert(0, root)",
@@ -181,23 +213,27 @@ def setup_cells(root: Path, chapter: Chapter, published: book_config.Published) 
         ]
     return [
         nbformat.v4.new_markdown_cell(intro),
-        *parameters_cells(script),
+        *parameters_cells(script, url, published.branch),
         nbformat.v4.new_code_cell("\n".join(lines), metadata={"tags": ["setup"]}),
     ]
 
 
-def parameters_cells(script) -> list:
+def parameters_cells(script, url: str | None, branch: str) -> list:
     """The notebook's parameters cell (papermill's `parameters` tag): the flags of the script's command
-    line. A tool that runs the notebook (papermill, or the test that runs it in `make test`) puts a
-    cell after it that sets `argv` again; the setup cell below turns it into sys.argv."""
-    if script is None:
-        return []
-    return [
-        nbformat.v4.new_code_cell(
-            f'# Parameters: the flags for {script.name}\'s command line, e.g. argv = ["--smoke"]\nargv = []',
-            metadata={"tags": ["parameters"]},
-        )
+    line, and the repository the setup cell clones when the notebook runs outside a checkout (from
+    book/_config.yml's zero2robot_published_repo). A tool that runs the notebook (papermill, or the
+    tests) puts a cell after it that sets them again; the setup cell reads them."""
+    lines = [
+        "# Parameters: where the repository is (cloned when this notebook runs outside a checkout)",
+        f"repo_url = {_q(url) if url else 'None'}  # book/_config.yml: zero2robot_published_repo",
+        f"branch = {_q(branch)}",
     ]
+    if script is not None:
+        lines += [
+            f'# the flags for {script.name}\'s command line, e.g. argv = ["--smoke"]',
+            "argv = []",
+        ]
+    return [nbformat.v4.new_code_cell("\n".join(lines), metadata={"tags": ["parameters"]})]
 
 
 def _q(text: str) -> str:
