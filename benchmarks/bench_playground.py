@@ -3,10 +3,13 @@
     python benchmarks/bench_playground.py [--loads 3] [--ticks 300]
 
 Builds the real book into a temp dir (the Makefile's command), serves it on 127.0.0.1 and drives
-the chapter page with web/bench/bench.mjs. Targets (issue 13, on this machine):
-- the first frame of the live simulation <= 3 s after navigation starts (cold cache);
+the chapter page with web/bench/bench.mjs. Targets (on this machine, cold cache):
+- <= 3.5 MB transferred before the reader interacts, theme included (as the local server sends
+  it, uncompressed; the same files gzipped, as a compressing host would send them, beside it);
+- the poster painted <= 1 s after navigation starts;
+- the first frame of the live simulation <= 3 s after the reader presses Start;
 - one control tick (policy + 50 physics steps + draw) <= 5 ms at the median;
-- the site's added weight, reported in MB (raw, and gzipped as a server would send it).
+- the playground's own files (_static/playground), reported in MB, raw and gzipped.
 
 Other work on the machine skews every figure: the load average is printed before and after.
 """
@@ -23,6 +26,7 @@ import sys
 import tempfile
 import threading
 from pathlib import Path
+from urllib.parse import urlparse
 
 import numpy as np
 
@@ -33,6 +37,8 @@ from tools.book_build import makefile_book_command  # noqa: E402
 
 PAGE = "chapters/phase1_imitation/ch1.1_bc.html"
 FIRST_FRAME_TARGET_MS = 3000.0
+POSTER_TARGET_MS = 1000.0
+BEFORE_INTERACTION_TARGET_MB = 3.5
 TICK_TARGET_MS = 5.0
 
 
@@ -45,6 +51,17 @@ def site_weight(static: Path) -> tuple[float, float]:
     files = [f for f in static.rglob("*") if f.is_file()]
     raw = sum(f.stat().st_size for f in files)
     zipped = sum(len(gzip.compress(f.read_bytes(), compresslevel=6)) for f in files)
+    return raw / 1e6, zipped / 1e6
+
+
+def transferred(responses: list[dict], html: Path) -> tuple[float, float]:
+    """MB of RESPONSES as sent, and the same files gzipped (what a compressing host sends)."""
+    raw = sum(r["bytes"] for r in responses)
+    zipped = 0
+    for response in responses:
+        path = html / urlparse(response["url"]).path.lstrip("/")
+        body = path.read_bytes() if path.is_file() else b"\0" * response["bytes"]
+        zipped += len(gzip.compress(body, compresslevel=6))
     return raw / 1e6, zipped / 1e6
 
 
@@ -92,14 +109,26 @@ def main():
             )
         finally:
             server.shutdown()
-    if run.returncode != 0:
-        sys.exit(f"error: the browser run failed:\n{run.stderr[-2000:]}")
-    result = json.loads(run.stdout)
+        if run.returncode != 0:
+            sys.exit(f"error: the browser run failed:\n{run.stderr[-2000:]}")
+        result = json.loads(run.stdout)
+        before_mb, before_gzip_mb = transferred(result["before"], html)
     first = np.array(result["firstFrames"])
     ticks = np.array(result["tickTimes"])
     median_first, median_tick = float(np.median(first)), float(np.median(ticks))
+    posters = np.array(result["posters"])
+    median_poster = float(np.median(posters))
     print(
-        f"first frame after navigation start: median {median_first:.0f} ms over {len(first)} cold loads "
+        f"transferred before the reader interacts: {before_mb:.2f} MB as served "
+        f"({before_gzip_mb:.2f} MB gzipped); {before_mb / BEFORE_INTERACTION_TARGET_MB:.2f}x the "
+        f"{BEFORE_INTERACTION_TARGET_MB} MB target"
+    )
+    print(
+        f"poster painted after navigation start: median {median_poster:.0f} ms over {len(posters)} "
+        f"cold loads; {median_poster / POSTER_TARGET_MS:.2f}x the {POSTER_TARGET_MS / 1000:.0f} s target"
+    )
+    print(
+        f"first live frame after Start: median {median_first:.0f} ms over {len(first)} cold loads "
         f"(each: {', '.join(f'{f:.0f}' for f in first)}); {median_first / FIRST_FRAME_TARGET_MS:.2f}x the "
         f"{FIRST_FRAME_TARGET_MS / 1000:.0f} s target"
     )

@@ -5,7 +5,8 @@ what the venv lacks from requirements.lock, and then the notebook's smoke run mu
 metrics.json `bc.py --smoke` writes, byte for byte.
 
 Slow: the fresh venv installs the whole runtime stack (torch, lerobot, mujoco, ...) from pip's
-local cache. Measured on the 2-core development machine: about INSTALL_MINUTES min; the
+local cache. Measured on the 2-core development machine, busy with other work: 7 min to
+install and run the notebook, 11 min for the whole module (the fresh venv is 6 GB). The
 figure is printed. Nothing is downloaded when the cache holds the lock's wheels.
 """
 

@@ -20,15 +20,22 @@ from pathlib import Path
 from urllib.parse import urlparse
 
 import pytest
+import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 ARTIFACTS = ROOT / "_build" / "test-artifacts"
 CHAPTER = "chapters/phase1_imitation/ch1.1_bc.html"
+TOC = yaml.safe_load((ROOT / "book" / "_toc.yml").read_text(encoding="utf-8"))
+# Every page of the toc (a new chapter is checked as soon as it is listed), the redirect and search.
 PAGES = [
     "index.html",
-    "book/intro.html",
-    "book/run-it-yourself.html",
-    "book/how-this-book-is-built.html",
+    f"{TOC['root']}.html",
+    *(
+        f"{c['file']}.html"
+        for part in TOC["parts"]
+        for c in part["chapters"]
+        if c["file"] != CHAPTER[:-5]
+    ),
     "search.html",
 ]
 BEFORE_INTERACTION_MB = 3.5
@@ -100,8 +107,7 @@ def test_start_loads_the_wasm_and_the_policy_with_progress_and_the_first_frame_c
     assert {"mujoco.wasm", "ort-wasm-simd-threaded.wasm", "policy.onnx"} <= set(loaded), loaded
     assert loaded.count("mujoco.wasm") == 1 and loaded.count("ort-wasm-simd-threaded.wasm") == 1
     assert chapter["progressCount"] >= 2 and " MB" in chapter["progress"][-1], chapter["progress"]
-    live = chapter["live"]
-    assert live["firstFrameMs"] - live["startedAt"] <= FIRST_LIVE_FRAME_MS, live
+    assert chapter["live"]["firstFrameAfterStartMs"] <= FIRST_LIVE_FRAME_MS, chapter["live"]
 
 
 def test_every_page_has_one_search_control_and_a_favicon(report):

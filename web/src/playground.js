@@ -509,13 +509,17 @@ async function start(root) {
     ort.env.wasm.numThreads = 1; // single thread: no cross-origin isolation needed
     ort.env.wasm.wasmPaths = here("./vendor/");
     const near = (path) => new URL(path, configUrl).href;
-    const [mujocoWasm, ortWasm, policyBytes, xml] = await Promise.all([
-      fetchCounted(here("./vendor/mujoco.wasm"), count), fetchCounted(here("./vendor/ort-wasm-simd-threaded.wasm"), count),
-      fetchCounted(near(config.policy), count), fetchOk(near(config.model), "text")]);
-    ort.env.wasm.wasmBinary = ortWasm; // already here, counted: onnxruntime must not fetch it again
-    const mujoco = await loadMujoco({ wasmBinary: mujocoWasm });
+    // Each engine compiles as soon as its own bytes are in, while the other's still arrive; the
+    // loaders get the bytes (wasmBinary), so nothing is fetched twice.
+    const mujocoReady = fetchCounted(here("./vendor/mujoco.wasm"), count)
+      .then((bytes) => loadMujoco({ wasmBinary: bytes }));
+    const policyReady = Promise.all([fetchCounted(here("./vendor/ort-wasm-simd-threaded.wasm"), count),
+      fetchCounted(near(config.policy), count)]).then(([wasm, policyBytes]) => {
+      ort.env.wasm.wasmBinary = wasm;
+      return loadPolicy(ort, policyBytes);
+    });
+    const [mujoco, xml, policy] = await Promise.all([mujocoReady, fetchOk(near(config.model), "text"), policyReady]);
     const sim = new PushT(mujoco, xml, config.env);
-    const policy = await loadPolicy(ort, policyBytes);
     root.querySelector(".z2r-pg-live").hidden = false;
     root.querySelector(".z2r-pg-poster").hidden = true;
     starter.hidden = true;

@@ -9,24 +9,11 @@
 // search controls a reader sees, the favicon, code blocks and tables wider than their box,
 // anything wider than the page, and the smallest text of plots and of the poster.
 import { launch, openPage } from "./chromium.mjs";
+import { firstLiveFrameMs, posterPaintMs, recordResponses } from "./measure.mjs";
 
 const [site, chapter, ...pages] = process.argv.slice(2);
 const VIEWPORTS = { 390: { width: 390, height: 844 }, 1280: { width: 1280, height: 900 } };
 const report = { pages: {} };
-
-/** Record every response of the page: url, status, body bytes as sent. */
-function recordResponses(page) {
-  const responses = [];
-  page.on("requestfinished", (request) => {
-    responses.push((async () => {
-      const response = await request.response();
-      const sizes = await request.sizes();
-      return { url: request.url(), status: response ? response.status() : 0, bytes: sizes.responseBodySize,
-        encoding: response ? (await response.allHeaders())["content-encoding"] || "" : "" };
-    })());
-  });
-  return async () => Promise.all(responses);
-}
 
 async function layout(page) {
   return page.evaluate(() => {
@@ -90,16 +77,7 @@ try {
     const { page, context } = await openPage(browser);
     const responses = recordResponses(page);
     await page.goto(`${site}/${chapter}`, { waitUntil: "commit" });
-    const posterMs = await page.evaluate(() => new Promise((resolve) => {
-      // The poster is painted in the first frame after it is in the document and laid out.
-      const look = () => {
-        const svg = document.querySelector(".z2r-pg-poster svg");
-        if (svg && svg.getBoundingClientRect().width > 0) {
-          requestAnimationFrame(() => requestAnimationFrame(() => resolve(performance.now())));
-        } else requestAnimationFrame(look);
-      };
-      look();
-    }));
+    const posterMs = await posterPaintMs(page);
     await page.waitForLoadState("load");
     await page.waitForLoadState("networkidle");
     const before = await responses();
@@ -108,16 +86,11 @@ try {
       firstContentfulPaint: performance.getEntriesByName("first-contentful-paint")[0]?.startTime ?? null,
       liveHidden: document.querySelector(".z2r-pg-live").hidden,
       starterVisible: !document.querySelector(".z2r-pg-starter").hidden }));
-    await page.locator("[data-action=start]").scrollIntoViewIfNeeded();
     const progress = [];
     await page.exposeFunction("z2rProgress", (text) => progress.push(text));
     await page.evaluate(() => new MutationObserver(() => window.z2rProgress(document.querySelector(".z2r-pg-progress").textContent))
       .observe(document.querySelector(".z2r-pg-progress"), { childList: true, characterData: true, subtree: true }));
-    await page.click("[data-action=start]");
-    await page.evaluate(() => window.z2rPlaygroundStart().then(() => true));
-    await page.waitForFunction(() => window.z2rPlayground.snapshot().firstFrameMs !== null);
-    const live = await page.evaluate(() => ({ startedAt: window.z2rPlayground.startedAt,
-      firstFrameMs: window.z2rPlayground.firstFrameMs }));
+    const live = { firstFrameAfterStartMs: await firstLiveFrameMs(page) };
     const after = await responses();
     report.chapter = { before, timing, posterMs, live, progress: progress.slice(-3), progressCount: progress.length,
       afterStart: after.slice(before.length).map((r) => ({ url: r.url, bytes: r.bytes })) };

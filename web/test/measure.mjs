@@ -1,0 +1,38 @@
+// Measurements the front-door test and the benchmark share.
+
+/** Record every response of PAGE; the returned function resolves to [{url, status, bytes}], the
+ * bytes being the response body as sent (compressed, where the server compresses). */
+export function recordResponses(page) {
+  const responses = [];
+  page.on("requestfinished", (request) => {
+    responses.push((async () => {
+      const response = await request.response();
+      const sizes = await request.sizes();
+      return { url: request.url(), status: response ? response.status() : 0, bytes: sizes.responseBodySize };
+    })());
+  });
+  return async () => Promise.all(responses);
+}
+
+/** Milliseconds from navigation start until the poster has been painted: the first frame after
+ * the poster's SVG is in the document with a size. Call right after goto(..., "commit"). */
+export async function posterPaintMs(page) {
+  return page.evaluate(() => new Promise((resolve) => {
+    const look = () => {
+      const svg = document.querySelector(".z2r-pg-poster svg");
+      if (svg && svg.getBoundingClientRect().width > 0) {
+        requestAnimationFrame(() => requestAnimationFrame(() => resolve(performance.now())));
+      } else requestAnimationFrame(look);
+    };
+    look();
+  }));
+}
+
+/** Press Start; milliseconds from the press to the first live frame. */
+export async function firstLiveFrameMs(page) {
+  await page.locator("[data-action=start]").scrollIntoViewIfNeeded();
+  await page.click("[data-action=start]");
+  await page.evaluate(() => window.z2rPlaygroundStart().then(() => true));
+  await page.waitForFunction(() => window.z2rPlayground.snapshot().firstFrameMs !== null);
+  return page.evaluate(() => window.z2rPlayground.firstFrameMs - window.z2rPlayground.startedAt);
+}
