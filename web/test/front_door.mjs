@@ -84,13 +84,21 @@ try {
     const timing = await page.evaluate(() => ({
       load: performance.getEntriesByType("navigation")[0].loadEventEnd,
       firstContentfulPaint: performance.getEntriesByName("first-contentful-paint")[0]?.startTime ?? null,
-      liveHidden: document.querySelector(".z2r-pg-live").hidden,
-      starterVisible: !document.querySelector(".z2r-pg-starter").hidden }));
+      liveHidden: Boolean(document.querySelector(".z2r-pg-live[hidden]")),
+      starterVisible: Boolean(document.querySelector(".z2r-pg-starter:not([hidden])")) }));
     const progress = [];
     await page.exposeFunction("z2rProgress", (text) => progress.push(text));
-    await page.evaluate(() => new MutationObserver(() => window.z2rProgress(document.querySelector(".z2r-pg-progress").textContent))
-      .observe(document.querySelector(".z2r-pg-progress"), { childList: true, characterData: true, subtree: true }));
-    const live = { firstFrameAfterStartMs: await firstLiveFrameMs(page) };
+    await page.evaluate(() => {
+      const words = document.querySelector(".z2r-pg-progress");
+      if (words) new MutationObserver(() => window.z2rProgress(words.textContent))
+        .observe(words, { childList: true, characterData: true, subtree: true });
+    });
+    let live; // a page without a Start button (the playground loading with the page) says so
+    try {
+      live = { firstFrameAfterStartMs: await firstLiveFrameMs(page) };
+    } catch (error) {
+      live = { error: String(error).split("\n")[0] };
+    }
     const after = await responses();
     report.chapter = { before, timing, posterMs, live, progress: progress.slice(-3), progressCount: progress.length,
       afterStart: after.slice(before.length).map((r) => ({ url: r.url, bytes: r.bytes })) };
@@ -109,8 +117,8 @@ try {
         const shown = () => folds.map((f) => !f.hidden && f.getBoundingClientRect().height > 0);
         const before = shown();
         const locks = section.querySelectorAll(".z2r-locked").length;
-        box.querySelector("input[type=radio]").click();
-        box.querySelector("button").click();
+        box.querySelector("input[type=radio]")?.click();
+        box.querySelector("button")?.click();
         out.push({ heading: section.querySelector("h1, h2, h3").textContent, folds: folds.length, before, locks,
           after: shown(), revealOpen: box.querySelector("details.z2r-predict-reveal").open });
       }

@@ -30,6 +30,7 @@ export async function posterPaintMs(page) {
 
 /** Press Start; milliseconds from the press to the first live frame. */
 export async function firstLiveFrameMs(page) {
+  await page.waitForSelector("[data-action=start]", { state: "attached", timeout: 5000 });
   await page.locator("[data-action=start]").scrollIntoViewIfNeeded();
   await page.click("[data-action=start]");
   await page.evaluate(() => window.z2rPlaygroundStart().then(() => true));
