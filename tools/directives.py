@@ -63,6 +63,7 @@ SPECS = {
     "predict": (PREDICT, True),
     "colophon": ({}, False),
     "colab": ({}, False),
+    "repository": ({}, False),
 }
 
 
@@ -177,6 +178,37 @@ def wallclock_plan(options: dict, default_tiers: list[str]) -> tuple[str, list[s
     return options.get("run") or "default", (options.get("tiers") or "").split() or list(
         default_tiers
     )
+
+
+COMMAND_COLUMNS = 88  # what a code panel shows at 1280 px (book/_static/zero2robot.css)
+
+
+def shell_lines(command: str, width: int = COMMAND_COLUMNS) -> str:
+    """A one-line shell command as continuation lines of at most WIDTH columns: breaks between
+    arguments (`\\`, then 4 spaces), never between a flag and its value; a path longer than a
+    line breaks after a `/`, going on at column 0 (the shell joins `\\` + newline to nothing)."""
+    groups = []
+    for word in command.split():  # `--seed 0` is one unit: `--` and `seed 0` never part
+        if groups and groups[-1][0] == "-" and " " not in groups[-1] and word[0] != "-":
+            groups[-1] += " " + word
+        else:
+            groups.append(word)
+    out, line = [], groups[0] if groups else ""
+    for group in groups[1:]:
+        if len(line) + 1 + len(group) + 2 <= width:
+            line += " " + group
+            continue
+        if 4 + len(group) + 2 <= width:
+            out.append(line + " \\")
+            line = "    " + group
+            continue
+        head = line + " "  # a path that fits no line: as much as fits here, the rest below
+        while len(head) + len(group) + 2 > width and "/" in group[: width - 1 - len(head)]:
+            cut = group.rindex("/", 0, width - 1 - len(head)) + 1
+            out.append(head + group[:cut] + "\\")
+            head, group = "", group[cut:]
+        line = head + group
+    return "\n".join([*out, line])
 
 
 def exercise_missing(options: dict) -> list[str]:
