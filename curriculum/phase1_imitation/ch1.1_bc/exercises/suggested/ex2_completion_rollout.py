@@ -1,15 +1,15 @@
 # Generated from chapters/phase1_imitation/ch1.1_bc.md by `python -m tools tangle`; edit the chapter, or edit here and run `python -m tools stitch curriculum/phase1_imitation/ch1.1_bc/exercises/suggested/ex2_completion_rollout.py`.
-# %% ex2.py#doc sha256:e9037d1d01
+# %% ex2.py#doc sha256:46e2291192
 """Exercise 2, chapter 1.1: write the episode loop that bc.py's evaluation stands on.
 
 rollout() below has its signature and docstring; the body is yours. Run as a script,
 this file plays the scripted expert through your rollout() on a batch of starts, and
 it should solve nearly every one; the check compares your loop with the chapter's,
-episode by episode. From the repo root, with the venv active, in
-curriculum/phase1_imitation/ch1.1_bc/exercises/suggested/:
+episode by episode. From the repo root, with the venv active:
 
-    python .../ex2_completion_rollout.py
-    pytest .../checks.py -k ex2
+    EX=curriculum/phase1_imitation/ch1.1_bc/exercises/suggested
+    python $EX/ex2_completion_rollout.py
+    pytest $EX/checks.py -k ex2
 """
 
 import argparse

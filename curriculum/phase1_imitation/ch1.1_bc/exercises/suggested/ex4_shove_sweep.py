@@ -1,5 +1,5 @@
 # Generated from chapters/phase1_imitation/ch1.1_bc.md by `python -m tools tangle`; edit the chapter, or edit here and run `python -m tools stitch curriculum/phase1_imitation/ch1.1_bc/exercises/suggested/ex4_shove_sweep.py`.
-# %% ex4.py#doc sha256:bf7651a98d
+# %% ex4.py#doc sha256:68b969506a
 """Exercise 4, chapter 1.1: shove the block mid-episode; does demo count buy recovery?
 
 Two policies, trained by the chapter's own bc.py with the same flags except the number
@@ -9,11 +9,11 @@ visitor dragging it in the playground would. Sideways means perpendicular to the
 from the block's centre to the target's centre, turned counter-clockwise: the shove
 takes the block off its path without bringing it nearer the target. Success is
 measured at each delta. Pick A, B, C or D in PREDICTION first, then run it (a few
-minutes on a laptop CPU). From the repo root, in
-curriculum/phase1_imitation/ch1.1_bc/exercises/suggested/:
+minutes on a laptop CPU). From the repo root, with the venv active:
 
-    python .../ex4_shove_sweep.py
-    pytest .../checks.py -k ex4
+    EX=curriculum/phase1_imitation/ch1.1_bc/exercises/suggested
+    python $EX/ex4_shove_sweep.py
+    pytest $EX/checks.py -k ex4
 """
 
 

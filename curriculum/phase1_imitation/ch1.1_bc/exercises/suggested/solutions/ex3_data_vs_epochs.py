@@ -1,5 +1,5 @@
 # Generated from chapters/phase1_imitation/ch1.1_bc.md by `python -m tools tangle`; edit the chapter, or edit here and run `python -m tools stitch curriculum/phase1_imitation/ch1.1_bc/exercises/suggested/solutions/ex3_data_vs_epochs.py`.
-# %% ex3.py#doc sha256:87d2346c0c
+# %% ex3.py#doc sha256:79f575f0ee
 """Exercise 3, chapter 1.1: spend 10x more on a starved policy as data or as epochs.
 
 Three trainings of the chapter's own bc.py, one after another, on demos generated here
@@ -10,11 +10,12 @@ Three trainings of the chapter's own bc.py, one after another, on demos generate
     epochs     20 demos, 600 epochs   (10x the epochs)
 
 Each is rolled out on the same held-out starts as bc.py's eval. Fill in PREDICTION
-first, then run it (a few minutes on a laptop CPU), then check. From the repo root, in
-curriculum/phase1_imitation/ch1.1_bc/exercises/suggested/:
+first, then run it (a few minutes on a laptop CPU), then check. From the repo root, with
+the venv active:
 
-    python .../ex3_data_vs_epochs.py
-    pytest .../checks.py -k ex3
+    EX=curriculum/phase1_imitation/ch1.1_bc/exercises/suggested
+    python $EX/ex3_data_vs_epochs.py
+    pytest $EX/checks.py -k ex3
 """
 
 
