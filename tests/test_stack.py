@@ -10,9 +10,11 @@ import pytest
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 
+PROJECT = tomllib.loads((REPO_ROOT / "pyproject.toml").read_text())["project"]
+# The extras count too: the lock pins them, so `make` installs them (cluster: ray).
 PINNED = [
     re.match(r"^([A-Za-z0-9_.-]+)(?:\[[^\]]*\])?==(\S+)$", dep).groups()
-    for dep in tomllib.loads((REPO_ROOT / "pyproject.toml").read_text())["project"]["dependencies"]
+    for dep in PROJECT["dependencies"] + sum(PROJECT.get("optional-dependencies", {}).values(), [])
     if "==" in dep
 ]
 # distribution name -> the module it provides, where they differ

@@ -421,12 +421,13 @@ def _parse_files(raw, nodes, rel: str, root: Path) -> dict[str, FileDecl]:
 
 
 def _parse_runs(raw, nodes, rel: str, files: dict[str, FileDecl], root: Path) -> dict:
-    """`runs: {NAME: {script: FILE, flags: "...", keep: [FILE, ...], uses: [FILE, ...]}}`.
+    """`runs: {NAME: {script: FILE, flags: "...", keep: [FILE, ...], uses: [FILE, ...], cpus: N}}`.
 
     script: a short name declared under `files`, or the repo path of a Python file (a module the
     chapter does not tangle, e.g. curriculum/common/envs/pusht/evaluate_expert.py); flags: one
     string; keep: the run's own output files to commit next to metrics.json; uses: scripts the
-    run starts as subprocesses (short names or repo paths), recorded and checked like the script.
+    run starts as subprocesses (short names or repo paths), recorded and checked like the script;
+    cpus: the CPUs the run asks a cluster for (`tools results --cluster`; default 1).
     """
     if not isinstance(raw, dict):
         raise UserError(
@@ -442,12 +443,12 @@ def _parse_runs(raw, nodes, rel: str, files: dict[str, FileDecl], root: Path) ->
                 line,
                 f"run name {name!r}: use letters, digits, '.', '_' and '-' (it names a folder)",
             )
-        if not isinstance(spec, dict) or set(spec) - {"script", "flags", "keep", "uses"}:
+        if not isinstance(spec, dict) or set(spec) - {"script", "flags", "keep", "uses", "cpus"}:
             raise UserError(
                 rel,
                 line,
                 f'run {name}: give {{script: FILE, flags: "..."}} '
-                "(and optionally keep: [FILE, ...], uses: [FILE, ...])",
+                "(and optionally keep: [FILE, ...], uses: [FILE, ...], cpus: N)",
             )
         _run_file(spec.get("script"), files, root, rel, line, f"run {name}: script")
         uses = spec.get("uses", [])
@@ -460,6 +461,11 @@ def _parse_runs(raw, nodes, rel: str, files: dict[str, FileDecl], root: Path) ->
             _run_file(item, files, root, rel, line, f"run {name}: uses entry")
         if not isinstance(spec.get("flags", ""), str):
             raise UserError(rel, line, f'run {name}: `flags` must be one string, e.g. "--seed 0"')
+        cpus = spec.get("cpus", 1)
+        if isinstance(cpus, bool) or not isinstance(cpus, int) or cpus < 1:
+            raise UserError(
+                rel, line, f"run {name}: `cpus` must be a whole number >= 1, not {cpus!r}"
+            )
         _check_keep(
             spec.get("keep", []), _key_line(nodes, ["zero2robot", "runs", name, "keep"]), rel, name
         )

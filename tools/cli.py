@@ -71,6 +71,12 @@ def main(argv: list[str] | None = None) -> int:
         "results/wallclock.csv as measured on TIER (e.g. cpu-laptop): give it only on that "
         "hardware; without it wallclock.csv is left as it is",
     )
+    results.add_argument(
+        "--cluster",
+        metavar="ADDRESS",
+        help="run them as tasks on an existing Ray cluster (its head's HOST:PORT, or auto for one "
+        "started on this machine); needs `pip install -e .[cluster]`",
+    )
     args = parser.parse_args(argv)
     root = args.root.resolve()
     try:
@@ -188,7 +194,7 @@ def rel(root: Path, path: Path) -> str:
 def run_results(root: Path, args) -> int:
     from tools.runs import rerun
 
-    return rerun(root, args.chapter, args.run, args.jobs, args.tier)
+    return rerun(root, args.chapter, args.run, args.jobs, args.tier, args.cluster)
 
 
 COMMANDS = {

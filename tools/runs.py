@@ -57,6 +57,9 @@ class Run:
     data: dict = field(default_factory=dict)  # data files the code reads, likewise
     expected_s: float = 0.0  # last recorded wall time, for the progress estimate
     wall_s: float = 0.0
+    cpus: int = 1  # what the run asks a cluster for (its declaration's `cpus:`)
+    # A run made on a cluster (tools/cluster.py): the worker's packages and machine, and ran_on.
+    remote: dict | None = None
 
     @property
     def label(self) -> str:
@@ -93,7 +96,15 @@ def rerun(
     run_names: list[str] | None = None,
     jobs: int | None = None,
     tier: str | None = None,
+    cluster: str | None = None,
 ) -> int:
+    if cluster is not None and (tier is not None or jobs is not None):
+        raise UserError(
+            "--tier" if tier is not None else "--jobs",
+            None,
+            "not with --cluster: the cluster runs as many at once as its CPUs allow (each run "
+            "asks for its `cpus:`), and its wall-clock times are not this machine's",
+        )
     if tier is not None and not SLUG.match(tier):
         raise UserError("--tier", None, f"{tier!r} is not a tier name (e.g. cpu-laptop, t4)")
     if tier is not None and jobs not in (None, 1):
@@ -117,6 +128,10 @@ def rerun(
         run.code, run.data = fingerprints(root, run)
         run.expected_s = last_wall_time(root, run)
     workdir = Path(tempfile.mkdtemp(prefix="zero2robot-results-"))
+    if cluster is not None:
+        from tools.cluster import rerun_on_cluster  # the one module that imports ray
+
+        return rerun_on_cluster(root, runs, workdir, cluster)
     failed = execute(root, runs, workdir, jobs)
     if failed:
         for run, message in failed:
@@ -183,6 +198,7 @@ def select_runs(root: Path, chapter_slug: str | None, run_names: list[str] | Non
                     flags,
                     list(spec.get("keep", [])),
                     run_uses(chapter, name),
+                    cpus=spec.get("cpus", 1),
                 )
             )
         if any(r.chapter is chapter for r in runs):
@@ -462,8 +478,8 @@ def provenance_of(run: Run, artifacts: dict[str, str]) -> dict:
         "data_files": run.data,
         "artifacts": artifacts,
         **({"uses": run.uses} if run.uses else {}),
-        "packages": package_versions(),
-        "machine": machine(),
+        # A cluster run records the worker's, and where it ran (ran_on, which no check reads).
+        **(run.remote or {"packages": package_versions(), "machine": machine()}),
         "wall_time_s": round(run.wall_s, 2),
         "date": datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
         **({"kept": run.keep} if run.keep else {}),
