@@ -1,6 +1,7 @@
 """One command line: `python -m tools {tangle,stitch,check,notebooks,results}` (see tools/README.md)."""
 
 import argparse
+import functools
 import sys
 from pathlib import Path
 
@@ -194,7 +195,12 @@ def rel(root: Path, path: Path) -> str:
 def run_results(root: Path, args) -> int:
     from tools.runs import rerun
 
-    return rerun(root, args.chapter, args.run, args.jobs, args.tier, args.cluster)
+    cluster = None
+    if args.cluster is not None:
+        from tools.cluster import rerun_on_cluster  # the one module that imports ray
+
+        cluster = functools.partial(rerun_on_cluster, address=args.cluster)
+    return rerun(root, args.chapter, args.run, args.jobs, args.tier, cluster)
 
 
 COMMANDS = {

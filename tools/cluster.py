@@ -39,7 +39,7 @@ CONNECT_TIMEOUT_S = 10  # to open the head's port; Ray itself retries a dead add
 CANCEL_GRACE_S = 10  # a cancelled run gets this long to stop before its worker is killed
 
 
-def rerun_on_cluster(root: Path, runs: list[Run], workdir: Path, address: str) -> int:
+def rerun_on_cluster(root: Path, runs: list[Run], workdir: Path, *, address: str) -> int:
     ray = import_ray(address)
     checkout = ship(root, runs, workdir / "checkout.zip")
     connect(ray, address, checkout)

@@ -21,6 +21,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from importlib import metadata
@@ -96,8 +97,10 @@ def rerun(
     run_names: list[str] | None = None,
     jobs: int | None = None,
     tier: str | None = None,
-    cluster: str | None = None,
+    cluster: Callable[[Path, list[Run], Path], int] | None = None,
 ) -> int:
+    """CLUSTER, when given, runs and lands the selected runs instead of the local pool
+    (tools/cluster.py's rerun_on_cluster, bound to its address by the command line)."""
     if cluster is not None and (tier is not None or jobs is not None):
         raise UserError(
             "--tier" if tier is not None else "--jobs",
@@ -129,9 +132,7 @@ def rerun(
         run.expected_s = last_wall_time(root, run)
     workdir = Path(tempfile.mkdtemp(prefix="zero2robot-results-"))
     if cluster is not None:
-        from tools.cluster import rerun_on_cluster  # the one module that imports ray
-
-        return rerun_on_cluster(root, runs, workdir, cluster)
+        return cluster(root, runs, workdir)
     failed = execute(root, runs, workdir, jobs)
     if failed:
         for run, message in failed:
