@@ -1,12 +1,13 @@
 """`python -m tools results --cluster ADDRESS`: declared runs as tasks on a real Ray cluster.
 
-COST: about a minute on 2 cores. The module starts one real Ray head (`ray start --head --block`,
+COST: about 90 s on 2 (busy) cores. The module starts one real Ray head (`ray start --head --block`,
 bound to 127.0.0.1, 2 CPUs, fixed port HEAD_PORT: about 6 s) shared by the tests that need one,
 and each `--cluster` call is a real `python -m tools` process that joins it (about 5-8 s: Ray
 starts a worker for the shipped checkout, which imports torch to record the machine). No mocks:
 the runs are the fixture book's cheap probe runs, really run by Ray workers from the shipped
 checkout; the faults are real (a worker process killed with SIGKILL, SIGINT to the command, a
-port nobody listens on). The head is stopped at the end and no process of it may be left.
+port nobody listens on, and one where a plain socket listens: 20 s, the command's own deadline
+for Ray to connect). The head is stopped at the end and no process of it may be left.
 """
 
 import json
@@ -278,17 +279,24 @@ def test_a_run_asking_more_cpus_than_any_node_has_is_refused_before_anything_run
     assert not (repo / "results" / SLUG).exists()
 
 
-def test_an_unreachable_address_is_one_line_within_30_s(repo):
-    with socket.socket() as probe:  # a port nobody listens on
-        probe.bind(("127.0.0.1", 0))
-        port = probe.getsockname()[1]
-    started = time.monotonic()
-    done = tools(repo, "--run", "a", "--cluster", f"127.0.0.1:{port}")
-    assert time.monotonic() - started < 30
+@pytest.mark.parametrize("listening", [False, True], ids=["nobody-listens", "not-ray-listens"])
+def test_an_unreachable_address_is_one_line_within_30_s(repo, listening):
+    with socket.socket() as server:  # a port nobody listens on, or something that is not Ray
+        server.bind(("127.0.0.1", 0))
+        port = server.getsockname()[1]
+        if listening:
+            server.listen()
+        else:
+            server.close()
+        started = time.monotonic()
+        done = tools(repo, "--run", "a", "--cluster", f"127.0.0.1:{port}")
+        assert time.monotonic() - started < 30
     assert done.returncode == 1
     (line,) = errors(done.stderr)
-    assert f"no Ray cluster answers at 127.0.0.1:{port}" in line, done.stderr
+    expected = "answers, but no Ray cluster joined" if listening else "no Ray cluster answers at"
+    assert expected in line and f"127.0.0.1:{port}" in line, done.stderr
     assert done.stderr.strip() == line  # and nothing else: no Ray log lines, no traceback
+    assert not (repo / "results" / SLUG).exists()
 
 
 # --- bad input, no cluster needed -----------------------------------------------------------------

@@ -25,6 +25,7 @@ import subprocess
 import sys
 import tarfile
 import tempfile
+import threading
 import time
 import zipfile
 from pathlib import Path
@@ -36,6 +37,9 @@ INSTALL = "pip install -e .[cluster]"
 # Never shipped: made by runs, installs and builds, and large (tracked files there are rare).
 NOT_SHIPPED = ("outputs", ".venv", "_build")
 CONNECT_TIMEOUT_S = 10  # to open the head's port; Ray itself retries a dead address for minutes
+INIT_DEADLINE_S = (
+    20  # for Ray to join a cluster at an address that answers (ray.init has no timeout)
+)
 CANCEL_GRACE_S = 10  # a cancelled run gets this long to stop before its worker is killed
 
 
@@ -141,6 +145,26 @@ def connect(ray, address: str, checkout: Path) -> None:
                 f"no Ray cluster answers at {address} ({error.strerror or error}); start one "
                 "with `ray start --head`, or check the address; nothing was run",
             ) from None
+
+    # Ray's C++ side logs every retry of a connection to stderr, and the outcome reaches us as an
+    # exception (or as the deadline): stderr is set aside while Ray connects.
+    stderr = os.dup(2)
+
+    def give_up() -> None:  # ray.init blocks in C++, where neither an exception nor Ctrl-C reaches
+        os.write(
+            stderr,
+            f"error: --cluster: {address} answers, but no Ray cluster joined within "
+            f"{INIT_DEADLINE_S} s (is it a Ray head's port?); nothing was run\n".encode(),
+        )
+        shutil.rmtree(checkout.parent, ignore_errors=True)
+        os._exit(1)  # nothing was run or written
+
+    watchdog = threading.Timer(INIT_DEADLINE_S, give_up)
+    watchdog.daemon = True
+    watchdog.start()
+    sys.stderr.flush()
+    noise = tempfile.TemporaryFile()
+    os.dup2(noise.fileno(), 2)
     try:
         ray.init(
             address=address,
@@ -148,12 +172,19 @@ def connect(ray, address: str, checkout: Path) -> None:
             log_to_driver=False,  # a run's output goes to its log, as locally
             logging_level="ERROR",
         )
+    except KeyboardInterrupt:
+        raise UserError("results", None, "interrupted; nothing was run") from None
     except Exception as error:  # Ray raises many kinds here (ConnectionError, RuntimeError, ...)
         raise UserError(
             "--cluster",
             None,
             f"cannot use the Ray cluster at {address}: {first_line(error)}; nothing was run",
         ) from None
+    finally:
+        watchdog.cancel()
+        os.dup2(stderr, 2)
+        os.close(stderr)
+        noise.close()
 
 
 def refuse_too_big(ray, runs: list[Run]) -> None:
