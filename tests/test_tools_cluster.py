@@ -1,13 +1,14 @@
 """`python -m tools results --cluster ADDRESS`: declared runs as tasks on a real Ray cluster.
 
-COST: about 90 s on 2 (busy) cores. The module starts one real Ray head (`ray start --head --block`,
-bound to 127.0.0.1, 2 CPUs, fixed port HEAD_PORT: about 6 s) shared by the tests that need one,
-and each `--cluster` call is a real `python -m tools` process that joins it (about 5-8 s: Ray
-starts a worker for the shipped checkout, which imports torch to record the machine). No mocks:
-the runs are the fixture book's cheap probe runs, really run by Ray workers from the shipped
-checkout; the faults are real (a worker process killed with SIGKILL, SIGINT to the command, a
-port nobody listens on, and one where a plain socket listens: 20 s, the command's own deadline
-for Ray to connect). The head is stopped at the end and no process of it may be left.
+COST: about 90 s on 2 (busy) cores. The module starts one real Ray head (`ray start --head
+--block`, bound to 127.0.0.1, 2 CPUs, fixed port HEAD_PORT: about 6 s) shared by the tests
+that need one, and each `--cluster` call is a real `python -m tools` process that joins it
+(about 5-8 s: Ray starts a worker for the shipped checkout, which imports torch to record the
+machine). No mocks: the runs are the fixture book's cheap probe runs, really run by Ray
+workers from the shipped checkout; the faults are real (a worker process killed with SIGKILL,
+SIGINT to the command, a port nobody listens on, and one where a plain socket listens: 20 s,
+the command's own deadline for Ray to connect). The head is stopped at the end and no process
+of it may be left.
 """
 
 import json
@@ -29,6 +30,8 @@ from tools.check import check
 from tools.cli import main
 
 HEAD_PORT = 26390
+# One head per module: under pytest-xdist (--dist loadgroup) its tests share one worker.
+pytestmark = pytest.mark.xdist_group("ray-head")
 SLUG = "ch0-cluster"
 SCRIPT = "curriculum/demo/cluster_probe.py"
 COMMON = {

@@ -248,8 +248,11 @@ def collect(ray, ref, run: Run) -> str | None:
     run.wall_s = result["wall_s"]
     if result["returncode"] != 0:
         return f"`{command(run)}` exited with status {result['returncode']} on the cluster"
-    with tarfile.open(fileobj=io.BytesIO(result["out"])) as archive:
-        archive.extractall(run.out, filter="data")  # nothing outside run.out, no odd files
+    try:
+        with tarfile.open(fileobj=io.BytesIO(result["out"])) as archive:
+            archive.extractall(run.out, filter="data")  # nothing outside run.out, no odd files
+    except (tarfile.TarError, OSError) as error:
+        return f"`{command(run)}` left an --out that cannot be brought back ({first_line(error)})"
     if not (run.out / "metrics.json").is_file():
         return f"`{command(run)}` wrote no metrics.json to its --out"
     run.remote = {
