@@ -37,9 +37,8 @@ INSTALL = "pip install -e .[cluster]"
 # Never shipped: made by runs, installs and builds, and large (tracked files there are rare).
 NOT_SHIPPED = ("outputs", ".venv", "_build")
 CONNECT_TIMEOUT_S = 10  # to open the head's port; Ray itself retries a dead address for minutes
-INIT_DEADLINE_S = (
-    20  # for Ray to join a cluster at an address that answers (ray.init has no timeout)
-)
+# For Ray to join a cluster at an address that answers: ray.init has no time limit of its own.
+INIT_DEADLINE_S = 20
 CANCEL_GRACE_S = 10  # a cancelled run gets this long to stop before its worker is killed
 
 
