@@ -210,6 +210,7 @@ def test_cluster_runs_land_the_bytes_a_local_run_writes_and_check_is_green(repo,
 
     remote = tools(repo, "--run", "a", "b", "--cluster", head)
     assert remote.returncode == 0, remote.stdout + remote.stderr
+    assert remote.stderr == "", remote.stderr  # no Ray log lines
     assert (
         "wrote: results/ch0-cluster/a/ (metrics.json, notes.txt, provenance.json)" in remote.stdout
     )
