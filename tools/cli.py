@@ -1,6 +1,7 @@
 """One command line: `python -m tools {tangle,stitch,check,notebooks,results}` (see tools/README.md)."""
 
 import argparse
+import functools
 import sys
 from pathlib import Path
 
@@ -70,6 +71,12 @@ def main(argv: list[str] | None = None) -> int:
         help="also record each run's wall-clock time in "
         "results/wallclock.csv as measured on TIER (e.g. cpu-laptop): give it only on that "
         "hardware; without it wallclock.csv is left as it is",
+    )
+    results.add_argument(
+        "--cluster",
+        metavar="ADDRESS",
+        help="run them as tasks on an existing Ray cluster (its head's HOST:PORT, or auto for one "
+        "started on this machine); needs `pip install -e .[cluster]`",
     )
     args = parser.parse_args(argv)
     root = args.root.resolve()
@@ -188,7 +195,12 @@ def rel(root: Path, path: Path) -> str:
 def run_results(root: Path, args) -> int:
     from tools.runs import rerun
 
-    return rerun(root, args.chapter, args.run, args.jobs, args.tier)
+    cluster = None
+    if args.cluster is not None:
+        from tools.cluster import rerun_on_cluster  # the one module that imports ray
+
+        cluster = functools.partial(rerun_on_cluster, address=args.cluster)
+    return rerun(root, args.chapter, args.run, args.jobs, args.tier, cluster)
 
 
 COMMANDS = {
