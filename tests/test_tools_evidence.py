@@ -95,7 +95,8 @@ def test_a_plot_from_results_is_the_same_svg_as_drawing_the_data_directly():
         [0, 0.1, 0.3],
         stale=stale,
     )
-    assert svg == direct
+    assert svg.startswith(direct) and plots.seal_of(svg) is not None  # the drawing, then its seal
+    assert svg[len(direct) :].startswith("<!-- z2r-plot inputs=")
     assert stale == any(
         results.run_is_stale(REPO, "ch1.1-bc", r) for r in ("break-full", "break-narrow")
     )
@@ -108,6 +109,12 @@ def test_a_plot_from_results_is_the_same_svg_as_drawing_the_data_directly():
         (["loss-curves"], {"alt": "a"}, "give `:runs:`"),
         (["loss-curves"], {"runs": "a"}, "give `:alt:`"),
         (["loss-curves"], {"runs": "a b", "labels": "only one", "alt": "a"}, "2 series but 1"),
+        (["success-by-distance"], {"runs": "a", "bins": "0 0.3 0.1", "alt": "a"}, "increasing"),
+        (["success-by-distance"], {"runs": "a", "bins": "0 nan 0.3", "alt": "a"}, "finite"),
+        (["success-by-distance"], {"runs": "a", "bins": "0 0.1 0.1", "alt": "a"}, "increasing"),
+        (["success-by-distance"], {"runs": "a", "bins": "0 inf", "alt": "a"}, "finite"),
+        (["success-by-distance"], {"runs": "a", "bins": "0.1", "alt": "a"}, "two or more"),
+        (["success-by-distance"], {"runs": "a", "bins": "0 x", "alt": "a"}, "finite numbers"),
     ],
 )
 def test_a_plot_directive_used_wrongly_is_refused(arguments, options, message):

@@ -4,17 +4,15 @@ Each failure is one line naming the file, the region or key, both hashes and the
 Regenerates in memory and compares; never trusts a cache, never writes.
 """
 
-from dataclasses import dataclass
-from html.parser import HTMLParser
+import os
+import shlex
 from pathlib import Path
 
-from tools import directives, results, writer
+from tools import directives, imports, results, writer
+from tools.built_page import check_page, page_path, read_page  # noqa: F401 (the page reader's API)
 from tools.chapter import Chapter, load_chapters, run_script, run_uses
-from tools.errors import UserError, UserErrors, read_text
-from tools.fingerprint import fingerprint, short
+from tools.errors import UserError, UserErrors
 from tools.tangle import HEADER_PREFIX, check_tangled
-
-BUILD = "make book"
 
 
 def check(root: Path, html_dir: Path | None = None) -> tuple[list[str], list[str]]:
@@ -37,86 +35,57 @@ def check(root: Path, html_dir: Path | None = None) -> tuple[list[str], list[str
             None,
             "no chapters here (chapters/**/*.md), so there is nothing to check",
         )
+    stale_cache = {}  # {(slug, run): stale?}, filled once per run for every check below
     for chapter in chapters:
         failures += check_tangled(root, chapter)
         if html_dir is not None:
-            failures += check_page(root, chapter, html_dir)
+            failures += check_page(root, chapter, html_dir, stale_cache)
         stale, chapter_notes = check_results(root, chapter)
         failures += stale
         notes += chapter_notes
-        failures += check_references(root, chapter)
-        failures += check_claims(root, chapter)
+        failures += check_references(root, chapter, stale_cache)
+        failures += check_claims(root, chapter, stale_cache)
+        failures += check_plots(root, chapter, stale_cache)
     failures += check_orphans(root, chapters)
-    failures += check_notebooks(root)
+    failures += check_notebooks(root, stale_cache)
     if html_dir is None:
         notes.append("rendered pages not checked (give --html _build/html after `make book`)")
-    try:
-        results.read_wallclock(root)
-    except UserError as error:
-        failures.append(str(error))
+    failures += check_wallclock(root, chapters)
     return failures, notes
 
 
-def page_path(html_dir: Path, chapter: Chapter) -> Path:
-    return html_dir / (chapter.rel.removesuffix(".md") + ".html")
-
-
-def check_page(root: Path, chapter: Chapter, html_dir: Path) -> list[str]:
-    """2. rendered page <-> source: code read back from the HTML hashes to what the panel and source say."""
-    if not chapter.regions and not _shows_results(chapter):
-        return []
-    page = page_path(html_dir, chapter)
-    fix = f"fix: `{BUILD}`"
-    if not page.is_file():
-        return [f"{page}: page of {chapter.rel} not built; {fix}"]
+def check_wallclock(root: Path, chapters: list[Chapter]) -> list[str]:
+    """results/wallclock.csv reads (a plain file, valid rows) and every row names a declared run."""
     try:
-        html_text = read_text(page, str(page))
-        panels, colophon = read_page(html_text)
-    except UserError as error:  # bytes that are not UTF-8: one line, not a traceback
-        return [f"{error}; {fix}"]
-    failures, seen = check_page_values(root, chapter, page, html_text), set()
-    for panel in panels:
-        digest = fingerprint(panel.code)
-        source = chapter.regions.get(panel.region)
-        if source is None:
-            failures.append(
-                f"{page}: panel {panel.region!r} is not a region of {chapter.rel}; {fix}"
-            )
-            continue
-        seen.add(panel.region)
-        if panel.shown != short(digest):
-            failures.append(
-                f"{page}: {panel.region}: panel code hashes to {short(digest)} but the panel shows "
-                f"{panel.shown}; {fix}"
-            )
-        if digest != source.digest:
-            failures.append(
-                f"{page}: {panel.region}: page code {short(digest)} != source {short(source.digest)} "
-                f"({chapter.rel}:{source.fence_line}); {fix}"
-            )
-    for region_id, region in chapter.regions.items():
-        if region_id not in seen:
-            failures.append(
-                f"{page}: {region_id} ({chapter.rel}:{region.fence_line}) is not shown on the page; {fix}"
-            )
-    listed = dict(colophon)
-    if colophon and len(listed) != len(colophon):
-        failures.append(f"{page}: the colophon lists a region twice; {fix}")
-    for region_id, region in chapter.regions.items():
-        if region_id not in listed:
-            failures.append(
-                f"{page}: colophon does not list {region_id}; add ```{{colophon}}``` to "
-                f"{chapter.rel} and `{BUILD}`"
-            )
-        elif listed[region_id] != short(region.digest):
-            failures.append(
-                f"{page}: colophon {region_id}: shows {listed[region_id]} != source "
-                f"{short(region.digest)}; {fix}"
-            )
-    for region_id in set(listed) - set(chapter.regions):
-        failures.append(
-            f"{page}: colophon lists {region_id}, which is not a region of {chapter.rel}; {fix}"
-        )
+        rows = results.read_wallclock(root)
+    except UserError as error:
+        return [str(error)]
+    declared = {(c.slug, run) for c in chapters if c.slug for run in c.runs}
+    return [
+        f"results/wallclock.csv:{line}: {row['chapter']}/{row['run']} is not a run any chapter "
+        "declares (zero2robot.runs); fix: remove the row, or declare the run"
+        for line, row in enumerate(rows, start=2)
+        if (row["chapter"], row["run"]) not in declared
+    ]
+
+
+def check_plots(root: Path, chapter: Chapter, stale_cache: dict | None = None) -> list[str]:
+    """Every plot's options read (kind, runs, labels, finite increasing `:bins:`) and its data
+    resolves to the shape it needs; compared by its inputs, so nothing is drawn here."""
+    from tools import plots
+
+    failures = []
+    try:
+        for block, parsed, _ in directives.walk("".join(chapter.lines), chapter.rel):
+            if block.name != "plot":
+                continue
+            try:
+                plan = directives.plot_plan(parsed.arguments, parsed.options)
+                plots.from_results(root, chapter.slug, plan, stale_cache, draw=False)
+            except (directives.DirectiveProblem, results.MissingResult) as error:
+                failures.append(f"{chapter.rel}:{block.line}: plot: {error}")
+    except UserError as error:
+        failures.append(str(error))
     return failures
 
 
@@ -141,9 +110,13 @@ def check_results(root: Path, chapter: Chapter) -> tuple[list[str], list[str]]:
             notes.append(
                 f"{chapter.rel}: run {run!r} declared but not yet run (results/{chapter.slug}/{run}/)"
             )
+    closures = {}  # (script, uses) -> (code files, data files): many runs share a script
     for entry in entries:
         rel = entry.relative_to(root).as_posix()
         run = entry.name
+        if entry.is_symlink():
+            failures.append(f"{rel}: a link; results are plain folders and files inside the repo")
+            continue
         if writer.leftover(entry):
             failures.append(
                 f"{rel}: left by an interrupted `python -m tools results` (staged or previous "
@@ -163,19 +136,62 @@ def check_results(root: Path, chapter: Chapter) -> tuple[list[str], list[str]]:
         except UserError as error:
             failures.append(f"{error}; {fix}")
             continue
-        recorded = provenance.get("code") if isinstance(provenance.get("code"), dict) else {}
-        if not recorded:
-            failures.append(f"{rel}/provenance.json: records no code fingerprints; {fix}")
-        for script in [run_script(chapter, run), *run_uses(chapter, run)]:
-            if recorded and script not in recorded:
-                failures.append(
-                    f"{rel}/provenance.json: does not record the fingerprint of {script}; {fix}"
-                )
         failures += [
             f"{rel}/provenance.json: {problem}; {fix}"
-            for problem in results.provenance_problems(root, entry, provenance)
+            for problem in declaration_problems(root, chapter, run, provenance, closures)
+            + results.provenance_problems(root, entry, provenance)
         ]
     return failures, notes
+
+
+def declaration_problems(
+    root: Path, chapter: Chapter, run: str, provenance: dict, closures: dict
+) -> list[str]:
+    """How a run's provenance differs from what the chapter declares now and what its code uses:
+    the command and flags, `uses:`, the files `keep:` lists, and the code and data files of the
+    script's import closure (tools/imports.py), each in both directions."""
+    script, uses = run_script(chapter, run), run_uses(chapter, run)
+    spec = chapter.runs[run]
+    flags = shlex.split(spec.get("flags", ""))  # parsed when the chapter was read
+    command = results.learner_command(script, flags, f"results/{chapter.slug}/{run}")
+    problems = []
+    if provenance.get("flags") != flags or provenance.get("command") != command:
+        problems.append(
+            f"records the command {provenance.get('command')!r}, but {chapter.rel} declares "
+            f"{command!r} (flags {spec.get('flags', '')!r})"
+        )
+    if provenance.get("uses", []) != uses:
+        problems.append(
+            f"records uses {provenance.get('uses', [])} but the chapter declares {uses}"
+        )
+    artifacts = provenance.get("artifacts")
+    if isinstance(artifacts, dict):
+        kept, declared = set(artifacts) - {"metrics.json"}, set(spec.get("keep", []))
+        problems += [
+            f"holds {name}, which the run's keep: no longer lists"
+            for name in sorted(kept - declared)
+        ]
+        problems += [f"does not hold {name}, which keep: lists" for name in sorted(declared - kept)]
+    key = (script, tuple(uses))
+    if key not in closures:
+        try:
+            code = sorted({m for s in [script, *uses] for m in imports.local_modules(root, s)})
+            closures[key] = (code, imports.data_files(root, code))
+        except (SyntaxError, UserError):  # unparseable code is stale code, reported below
+            closures[key] = None
+    for field, wanted in zip(("code", "data_files"), closures[key] or (), strict=True):
+        recorded = provenance.get(field)
+        recorded = set(recorded) if isinstance(recorded, dict) else set()
+        problems += [
+            f"{field} does not record {rel}, which the run's script imports or reads"
+            for rel in wanted
+            if rel not in recorded
+        ]
+        problems += [
+            f"{field} records {rel}, which the run's script no longer imports or reads"
+            for rel in sorted(recorded - set(wanted))
+        ]
+    return problems
 
 
 def check_orphans(root: Path, chapters: list[Chapter]) -> list[str]:
@@ -201,37 +217,45 @@ def check_orphans(root: Path, chapters: list[Chapter]) -> list[str]:
 
 
 def tangled_files(root: Path) -> list[Path]:
-    """Every .py file under the repo (hidden folders and virtualenvs aside) that starts with tangle's header."""
+    """Every .py file under the repo (hidden folders and virtualenvs aside) that starts with tangle's header.
+
+    One walk that prunes what it skips (a virtualenv holds tens of thousands of files), so the cost
+    is the repo's own files, not everything under it.
+    """
     found = []
-    for path in sorted(root.rglob("*.py")):
-        parts = path.relative_to(root).parts
-        if any(
-            part.startswith(".") or part in ("node_modules", "_build", "venv")
-            for part in parts[:-1]
-        ):
-            continue
-        if any(
-            (root.joinpath(*parts[:depth]) / "chapters").is_dir() for depth in range(1, len(parts))
-        ):
-            continue  # inside a nested book of its own (a test fixture), which answers for its files
-        try:
-            with path.open("rb") as handle:
-                first = handle.readline(200)
-        except OSError:
-            continue
-        if first.startswith(HEADER_PREFIX.encode()):
-            found.append(path)
-    return found
+    for folder, subfolders, files in os.walk(root):
+        here = Path(folder)
+        subfolders[:] = sorted(
+            name
+            for name in subfolders
+            if not (name.startswith(".") or name in ("node_modules", "_build", "venv"))
+            # a nested book of its own (a test fixture) answers for its files
+            and not (here / name / "chapters").is_dir()
+        )
+        for name in sorted(files):
+            if not name.endswith(".py"):
+                continue
+            path = here / name
+            try:
+                with path.open("rb") as handle:
+                    first = handle.readline(200)
+            except OSError:
+                continue
+            if first.startswith(HEADER_PREFIX.encode()):
+                found.append(path)
+    return sorted(found)
 
 
-def check_notebooks(root: Path) -> list[str]:
+def check_notebooks(root: Path, stale_cache: dict | None = None) -> list[str]:
     """5. notebooks <-> chapters: each notebook is exactly what `python -m tools notebooks` writes
     (a hand edit to one of its cells is drift), and none outlives its chapter."""
     from tools import notebooks  # jupytext and nbformat load only here
 
     fix = "fix: `python -m tools notebooks`"
     try:
-        transaction, orphans, _ = notebooks.plan(root)
+        transaction, orphans, _ = notebooks.plan(
+            root, draw=False, stale_cache=stale_cache
+        )  # plots compared by seal
     except (
         UserError,
         UserErrors,
@@ -240,21 +264,33 @@ def check_notebooks(root: Path) -> list[str]:
             f"{notebooks.FOLDER.as_posix()}/: cannot be regenerated: {line}"
             for line in str(error).splitlines()
         ]
+    changed = [
+        path
+        for path, content in sorted(transaction.planned.items())
+        if not path.is_file() or notebooks.unsealed(_text_or_empty(path)) != content
+    ]
     return [
         f"{path.relative_to(root).as_posix()}: differs from what its chapter makes (edited by hand, or "
         f"the chapter or results changed); {fix}"
-        for path in transaction.changes()
+        for path in changed
     ] + [
         f"{path.relative_to(root).as_posix()}: a generated notebook no chapter makes any more; {fix}"
         for path in orphans
     ]
 
 
-def check_claims(root: Path, chapter: Chapter) -> list[str]:
+def _text_or_empty(path: Path) -> str:
+    try:
+        return path.read_bytes().decode("utf-8")
+    except (OSError, UnicodeDecodeError):
+        return ""  # differs from any notebook
+
+
+def check_claims(root: Path, chapter: Chapter, stale_cache: dict | None = None) -> list[str]:
     """6. claims: every claim block's condition holds over the committed results."""
     from tools.claims import ClaimError
 
-    failures, stale_cache = [], {}
+    failures, stale_cache = [], {} if stale_cache is None else stale_cache
     try:
         found = list(directives.claims("".join(chapter.lines), chapter.rel))
     except UserError as error:
@@ -274,9 +310,9 @@ def check_claims(root: Path, chapter: Chapter) -> list[str]:
     return failures
 
 
-def check_references(root: Path, chapter: Chapter) -> list[str]:
+def check_references(root: Path, chapter: Chapter, stale_cache: dict | None = None) -> list[str]:
     """4. page <-> results: every value the page renders from results/ resolves."""
-    failures, stale_cache = [], {}
+    failures, stale_cache = [], {} if stale_cache is None else stale_cache
     try:
         references = list(directives.result_references("".join(chapter.lines), chapter.rel))
     except UserError as error:
@@ -287,247 +323,3 @@ def check_references(root: Path, chapter: Chapter) -> list[str]:
         except results.MissingResult as error:
             failures.append(f"{chapter.rel}:{line}: {ref_text.strip()}: {error}")
     return failures
-
-
-def _shows_results(chapter: Chapter) -> bool:
-    try:
-        return any(directives.result_references("".join(chapter.lines), chapter.rel))
-    except UserError:
-        return True  # let the page check report it
-
-
-def check_page_values(root: Path, chapter: Chapter, page: Path, html_text: str) -> list[str]:
-    """2b. rendered page <-> results: every value the page shows from results/ ({result} roles and
-    results-table cells, in page order, with their stale marks; predict answers) is what the
-    references render to now. A value edited in the HTML, or a page built from other results, fails."""
-    fix = f"fix: `{BUILD}`"
-    text = "".join(chapter.lines)
-    try:
-        found, _ = directives.blocks(text)
-        answers_from = {}  # chapter line -> RUN/KEY of a top-level predict's `:answer-from:`
-        literal = {}  # chapter line -> a top-level predict's `:answer:`
-        tiers = expected_wallclock(root, chapter, found)
-        for block in found:
-            if block.name == "predict":
-                parsed, _ = directives.read(
-                    block.name, block.argument, block.token.content, chapter.rel, block.line, True
-                )
-                if "answer-from" in parsed.options:
-                    answers_from[block.line] = parsed.options["answer-from"]
-                elif "answer" in parsed.options:
-                    literal[block.line] = parsed.options["answer"]
-        references = sorted(directives.result_references(text, chapter.rel), key=lambda ref: ref[0])
-    except UserError as error:
-        return [str(error)]
-    expected, answers, cache = [], {**literal}, {}
-    for line, ref_text in references:
-        try:
-            value, stale = results.resolve(root, chapter.slug, ref_text, cache)
-        except results.MissingResult:
-            return []  # check_references reports it
-        if answers_from.get(line) == ref_text:
-            answers[line] = value
-        else:
-            expected.append((line, ref_text.strip(), value, stale))
-    shown, shown_answers, shown_tiers = read_values(html_text)
-    failures = []
-    if tiers is not None and shown_tiers != tiers:
-        failures.append(
-            f"{page}: the wall-clock tiers show {shown_tiers} but results/wallclock.csv renders "
-            f"{tiers}; {fix}"
-        )
-    for (line, ref_text, value, stale), (page_value, page_stale) in zip(
-        expected, shown, strict=False
-    ):
-        if page_value != value or page_stale != stale:
-            failures.append(
-                f"{page}: {ref_text} ({chapter.rel}:{line}) shows {_shown(page_value, page_stale)} "
-                f"but renders to {_shown(value, stale)} now; {fix}"
-            )
-    if len(shown) != len(expected):
-        failures.append(
-            f"{page}: shows {len(shown)} value(s) from results/ but {chapter.rel} references "
-            f"{len(expected)}; {fix}"
-        )
-    wanted = [answers[line] for line in sorted(answers)]
-    if shown_answers != wanted:
-        failures.append(
-            f"{page}: predict answers shown {shown_answers} != {wanted} from {chapter.rel}; {fix}"
-        )
-    return failures
-
-
-def expected_wallclock(root: Path, chapter: Chapter, found) -> list[str] | None:
-    """Each top-level wallclock directive's tier lines as the page renders them ("t4: ~3.1 min
-    (measured)"), in page order; None when results/wallclock.csv does not read (reported elsewhere)."""
-    from tools import book_config
-
-    try:
-        rows = results.read_wallclock(root)
-        default_tiers = list(book_config.read(root)["zero2robot_tiers"])
-    except UserError:
-        return None
-    lines = []
-    for block in found:
-        if block.name == "wallclock":
-            parsed, _ = directives.read(
-                block.name, block.argument, block.token.content, chapter.rel, block.line, True
-            )
-            run, tiers = directives.wallclock_plan(parsed.options, default_tiers)
-            lines += [
-                f"{tier}: {results.wallclock_entry(rows, chapter.slug or '', run, tier)[0]}"
-                for tier in tiers
-            ]
-    return lines
-
-
-def _shown(value: str, stale: bool) -> str:
-    return repr(value) + (" (marked stale)" if stale else "")
-
-
-class _ValueReader(HTMLParser):
-    """The values a page renders from results/: `z2r-result` spans (a `z2r-stale` span after one marks it
-    stale) and each predict box's `data-answer`."""
-
-    def __init__(self):
-        super().__init__(convert_charrefs=True)
-        self.values: list[list] = []  # [text, stale]
-        self.answers: list[str] = []
-        self.tiers: list[str] = []  # each wall-clock tier's text
-        self._depth = 0  # > 0 while inside a z2r-result span
-        self._tier_depth = 0  # > 0 while inside a z2r-wallclock-tier item
-
-    def handle_starttag(self, tag, attrs):
-        attributes = dict(attrs)
-        classes = set((attributes.get("class") or "").split())
-        if self._depth:
-            self._depth += tag not in _PageReader.VOID
-        elif "z2r-result" in classes:
-            self.values.append(["", False])
-            self._depth = 1
-        elif "z2r-stale" in classes and self.values:
-            self.values[-1][1] = True
-        if "z2r-predict-reveal" in classes:
-            self.answers.append(attributes.get("data-answer") or "")
-        if self._tier_depth:
-            self._tier_depth += tag not in _PageReader.VOID
-        elif "z2r-wallclock-tier" in classes:
-            self.tiers.append("")
-            self._tier_depth = 1
-
-    def handle_endtag(self, tag):
-        if self._depth and tag not in _PageReader.VOID:
-            self._depth -= 1
-        if self._tier_depth and tag not in _PageReader.VOID:
-            self._tier_depth -= 1
-
-    def handle_data(self, data):
-        if self._depth:
-            self.values[-1][0] += data
-        if self._tier_depth:
-            self.tiers[-1] += data
-
-
-def read_values(html: str) -> tuple[list[tuple[str, bool]], list[str], list[str]]:
-    """([(value text, marked stale)] in page order, [predict answers], [wall-clock tier lines]) of a page."""
-    reader = _ValueReader()
-    reader.feed(html)
-    reader.close()
-    return (
-        [tuple(value) for value in reader.values],
-        reader.answers,
-        [" ".join(t.split()) for t in reader.tiers],
-    )
-
-
-@dataclass
-class Panel:
-    region: str  # header text, e.g. "bc.py#setup"
-    shown: str  # fingerprint text, e.g. "sha256:16c89e5949…"
-    code: str  # the <pre> text, unescaped
-
-
-class _PageReader(HTMLParser):
-    def __init__(self):
-        super().__init__(convert_charrefs=True)
-        self.panels: list[Panel] = []
-        self.colophon: list[tuple[str, str]] = []
-        self._stack: list[tuple[str, set]] = []  # open elements: (tag, classes)
-        self._panel: dict | None = None
-        self._in_colophon = False
-        self._entry: dict | None = None
-        self._field: str | None = None  # which text we are collecting
-
-    VOID = {
-        "br",
-        "img",
-        "input",
-        "meta",
-        "link",
-        "hr",
-        "wbr",
-        "source",
-        "col",
-        "area",
-        "base",
-        "embed",
-        "param",
-        "track",
-    }
-
-    def handle_starttag(self, tag, attrs):
-        classes = set((dict(attrs).get("class") or "").split())
-        if tag in self.VOID:
-            return
-        self._stack.append((tag, classes))
-        if self._field:
-            return  # inside a field being collected: nested markup (highlight spans) adds only text
-        if "z2r-region" in classes:
-            self._panel = {"region": "", "shown": "", "code": "", "depth": len(self._stack)}
-        elif "z2r-colophon" in classes:
-            self._in_colophon = True
-            self._colophon_depth = len(self._stack)
-        elif "z2r-colophon-entry" in classes and self._in_colophon:
-            self._entry = {"region": "", "shown": ""}
-        elif "z2r-region-name" in classes:
-            self._field = "region"
-        elif "z2r-fingerprint" in classes:
-            self._field = "shown"
-        elif tag == "pre" and self._panel is not None:
-            self._field = "code"
-        self._field_depth = len(self._stack)
-
-    def handle_endtag(self, tag):
-        if not self._stack or tag in self.VOID:
-            return
-        depth = len(self._stack)
-        self._stack.pop()
-        if self._field and depth == self._field_depth:
-            self._field = None
-        if self._panel is not None and depth == self._panel["depth"]:
-            self.panels.append(
-                Panel(
-                    self._panel["region"].strip(), self._panel["shown"].strip(), self._panel["code"]
-                )
-            )
-            self._panel = None
-        if self._entry is not None and tag == "li":
-            self.colophon.append((self._entry["region"].strip(), self._entry["shown"].strip()))
-            self._entry = None
-        if self._in_colophon and depth == self._colophon_depth:
-            self._in_colophon = False
-
-    def handle_data(self, data):
-        if not self._field:
-            return
-        target = self._entry if self._entry is not None else self._panel
-        if target is not None and self._field in target:
-            target[self._field] += data
-
-
-def read_page(html: str) -> tuple[list[Panel], list[tuple[str, str]]]:
-    """(region panels, colophon entries as (region id, fingerprint text)) of one page."""
-    reader = _PageReader()
-    reader.feed(html)
-    reader.close()
-    return reader.panels, reader.colophon

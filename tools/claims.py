@@ -12,6 +12,7 @@ Hand-written because the language is tiny and must never run arbitrary code; Pyt
 """
 
 import ast
+import functools
 import math
 import operator
 import re
@@ -83,13 +84,18 @@ def evaluate(condition: str, resolve: Callable[[str], object]) -> tuple[bool, di
     names = {f"_ref{i}": values[ref] for i, ref in enumerate(refs)}
     expression = REF_IN_CONDITION.sub(lambda m: f"_ref{refs.index(m[1].strip())}", condition)
     try:
-        tree = ast.parse(expression.strip(), mode="eval")
+        tree = _parse(expression.strip())
     except SyntaxError as error:
         raise ClaimError(f"condition {condition!r} is not an expression ({error.msg})") from None
     result = _eval(tree.body, names, condition)
     if not isinstance(result, bool):
         raise ClaimError(f"condition {condition!r} gives {result!r}, not true or false")
     return result, values
+
+
+@functools.lru_cache(maxsize=256)
+def _parse(expression: str) -> ast.Expression:
+    return ast.parse(expression, mode="eval")  # depends_on evaluates one condition many times
 
 
 def _eval(node: ast.AST, names: dict, condition: str):
@@ -131,3 +137,35 @@ def _eval(node: ast.AST, names: dict, condition: str):
         f"(numbers, {{RUN/KEY}}, + - * /, comparisons, and/or/not, "
         f"{', '.join(FUNCTIONS)})"
     )
+
+
+# What depends_on tries for a value v: v moved by v times each relative step and by each
+# absolute step, both ways, plus 0 and -v. Two steps a decade, from 1e-6 to 1e3 (relative) and
+# from 1e-9 to 1e12 (absolute).
+_RELATIVE_STEPS = tuple(m * 10.0**e for e in range(-6, 4) for m in (1, 3))
+_ABSOLUTE_STEPS = tuple(m * 10.0**e for e in range(-9, 13) for m in (1, 3))
+
+
+def depends_on(condition: str, values: dict[str, object]) -> list[str]:
+    """The references whose value can change the condition's outcome, in order.
+
+    A condition *depends* on a reference when some other value of that one result, every other
+    reference held at its committed value, gives the opposite outcome. The values tried are
+    listed above (_RELATIVE_STEPS, _ABSOLUTE_STEPS); one the condition cannot be evaluated at
+    (a Wilson interval of more successes than trials) is skipped. A claim that depends on no
+    reference cannot fail: `1 < 2`, `{a} == {a}`, `... or 1`, a bound far outside any value.
+    """
+    holds, _ = evaluate(condition, values.__getitem__)
+    found = []
+    for ref, value in values.items():
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            continue  # evaluate refuses it anyway
+        steps = [abs(value) * s for s in _RELATIVE_STEPS if value] + list(_ABSOLUTE_STEPS)
+        for moved in [0, -value] + [value + d for d in steps] + [value - d for d in steps]:
+            try:
+                if evaluate(condition, {**values, ref: moved}.__getitem__)[0] != holds:
+                    found.append(ref)
+                    break
+            except (ArithmeticError, ValueError):
+                continue
+    return found

@@ -6,6 +6,7 @@ directive's text with myst-parser's own directive parser and these option specs,
 its notebook cannot read the same directive differently. Syntax: tools/README.md.
 """
 
+import math
 import re
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -128,6 +129,7 @@ class PlotPlan:
     runs: list[str]
     labels: list[str]
     options: dict
+    bins: list[float] | None = None  # success-by-distance: the bin edges, finite and increasing
 
 
 def plot_plan(arguments: list[str], options: dict) -> PlotPlan:
@@ -149,7 +151,41 @@ def plot_plan(arguments: list[str], options: dict) -> PlotPlan:
         raise DirectiveProblem("plot: give `:alt:`, a sentence saying what the figure shows")
     if labels is not None and len(labels) != len(wanted):
         raise DirectiveProblem(f"plot: {len(wanted)} series but {len(labels)} `:labels:`")
-    return PlotPlan(kind, runs, labels or wanted, options)
+    bins = _bins(options.get("bins") or DEFAULT_BINS) if kind == "success-by-distance" else None
+    return PlotPlan(kind, runs, labels or wanted, options, bins)
+
+
+DEFAULT_BINS = "0 0.06 0.12 0.18 0.3"
+
+
+def _bins(text: str) -> list[float]:
+    """`:bins:` as edges: at least two finite numbers, strictly increasing (else DirectiveProblem)."""
+    try:
+        edges = [float(edge) for edge in text.split()]
+    except ValueError:
+        edges = []
+    if (
+        len(edges) < 2
+        or not all(math.isfinite(edge) for edge in edges)
+        or any(b <= a for a, b in zip(edges, edges[1:], strict=False))
+    ):
+        raise DirectiveProblem(
+            f"plot: `:bins:` must be two or more finite numbers in increasing order, not {text!r}"
+        )
+    return edges
+
+
+def walk(text: str, rel: str, first_line: int = 1) -> Iterator[tuple["Found", object, int]]:
+    """(block, its parsed text, its body's first chapter line) for every directive of a MyST text,
+    nested ones too (a plot in a dropdown), in page order."""
+    found, _ = blocks(text, first_line)
+    for block in found:
+        parsed, body_line = read(
+            block.name, block.argument, block.token.content, rel, block.line, block.name in SPECS
+        )
+        yield block, parsed, body_line
+        if parsed.body:
+            yield from walk("\n".join(parsed.body) + "\n", rel, body_line)
 
 
 def claims(text: str, rel: str, first_line: int = 1) -> Iterator[tuple[int, str, str]]:

@@ -4,6 +4,7 @@ No Sphinx import here: tangle, stitch and the checker must stay fast and standal
 """
 
 import ast
+import functools
 import hashlib
 from pathlib import Path
 
@@ -35,7 +36,14 @@ def semantic_fingerprint(source: str) -> str:
 
     Results record this for the code that produced them: editing a comment or a
     docstring leaves a result fresh, changing logic makes it stale. Raises SyntaxError.
+    Remembered per source text: every run's provenance records the same modules, and the
+    checker reads each of them once per run (a cache keyed by content cannot go stale).
     """
+    return _semantic_fingerprint(source)
+
+
+@functools.lru_cache(maxsize=512)
+def _semantic_fingerprint(source: str) -> str:
     tree = ast.parse(source)
     for node in ast.walk(tree):
         body = getattr(node, "body", None)

@@ -52,12 +52,22 @@ def region_source(region) -> str:
     return f"# {region.id} · {short(region.digest)}\n{region.text.rstrip()}"
 
 
-def notebook_text(root: Path, chapter: Chapter, notes: list[str] | None = None) -> str:
-    """The chapter's notebook as .ipynb text; what had no notebook form is appended to NOTES."""
+def notebook_text(
+    root: Path,
+    chapter: Chapter,
+    notes: list[str] | None = None,
+    draw: bool = True,
+    stale_cache: dict | None = None,
+) -> str:
+    """The chapter's notebook as .ipynb text; what had no notebook form is appended to NOTES.
+    draw=False: each plot image holds only its inputs' seal (compare with `unsealed`)."""
     settings = book_config.read(root)
     context = Context(
         root, chapter, list(settings["zero2robot_tiers"]), notes if notes is not None else []
     )
+    context.draw = draw
+    if stale_cache is not None:
+        context.stale_cache = stale_cache
     markdown = convert("".join(chapter.lines), context)
     try:
         with warnings.catch_warnings(
@@ -244,22 +254,51 @@ def generated_notebooks(root: Path) -> dict[Path, str]:
     return found
 
 
-def plan(root: Path) -> tuple[Transaction, list[Path], list[str]]:
+def plan(
+    root: Path, draw: bool = True, stale_cache: dict | None = None
+) -> tuple[Transaction, list[Path], list[str]]:
     """(every chapter's notebook as a planned write, generated notebooks no chapter makes any more,
-    notes on what had no notebook form). Writes nothing; the CLI reports, commits and removes orphans."""
+    notes on what had no notebook form). Writes nothing; the CLI reports, commits and removes orphans.
+    draw=False plans notebooks whose plots are seals only, for `unsealed` comparisons."""
     root = root.resolve()
     transaction, errors, notes = Transaction(root), [], []
     for chapter in load_chapters(root):
         if not (chapter.slug and chapter.regions):
             continue  # nothing to run yet
         try:
-            transaction.write(FOLDER / f"{chapter.slug}.ipynb", notebook_text(root, chapter, notes))
+            transaction.write(
+                FOLDER / f"{chapter.slug}.ipynb", notebook_text(root, chapter, notes, draw)
+            )
         except UserError as error:
             errors.append(error)
     if errors:
         raise UserErrors(errors)
     orphans = [p for p in generated_notebooks(root) if p not in transaction.planned]
     return transaction, orphans, notes
+
+
+SVG_IMAGE = re.compile(r"data:image/svg\+xml;base64,([A-Za-z0-9+/=]+)")
+
+
+def unsealed(text: str) -> str:
+    """A notebook's text with every plot image whose seal holds (plots.seal_of) replaced by that seal,
+    as plan(draw=False) writes it: the figure is then compared by what it was drawn from. Any other
+    image (one edited after drawing, or a bare seal) is marked, so it never equals a planned one."""
+    import base64
+
+    from tools import plots
+
+    def replace(match):
+        try:
+            svg = base64.b64decode(match[1], validate=True).decode("utf-8")
+        except ValueError:  # binascii.Error and UnicodeDecodeError are ValueErrors
+            svg = ""
+        seal = plots.seal_of(svg)
+        if seal is None:
+            return match[0] + "#not-a-drawn-plot"
+        return "data:image/svg+xml;base64," + base64.b64encode(seal.encode()).decode()
+
+    return SVG_IMAGE.sub(replace, text)
 
 
 STALE = f" *({results.STALE_NOTE})*"  # how a notebook marks a stale value
@@ -295,6 +334,7 @@ class Context:
         default_factory=list
     )  # what had no notebook form, for the command's output
     stale_cache: dict = field(default_factory=dict)  # {(slug, run): stale?} for results.resolve
+    draw: bool = True  # False: a plot's image is its inputs' seal only (see plots.from_results)
 
 
 def convert(text: str, context: Context, first_line: int = 1) -> str:
@@ -529,7 +569,7 @@ def _plot(options, body, context, number, body_line) -> str:
     try:
         plan = directives.plot_plan(options.get("_arguments", []), options)
         svg, stale = plots.from_results(
-            context.root, context.chapter.slug, plan, context.stale_cache
+            context.root, context.chapter.slug, plan, context.stale_cache, context.draw
         )
     except (directives.DirectiveProblem, results.MissingResult) as error:
         raise UserError(context.chapter.rel, number, f"plot: {error}") from None

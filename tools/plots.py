@@ -5,10 +5,12 @@ returns an SVG document as a string. Nothing here knows about Sphinx or files.
 """
 
 import io
-
-from matplotlib.figure import Figure
+import json
+import re
+from pathlib import Path
 
 from tools.claims import wilson_interval
+from tools.fingerprint import bytes_fingerprint, semantic_fingerprint
 
 COLORS = ["#0969da", "#cf222e", "#1a7f37", "#8250df"]
 STYLE = {
@@ -20,8 +22,9 @@ STYLE = {
 }
 
 
-def _figure(stale: bool) -> tuple[Figure, object]:
-    import matplotlib
+def _figure(stale: bool):
+    import matplotlib  # loads only when a figure is drawn: the checker compares seals instead
+    from matplotlib.figure import Figure
 
     with matplotlib.rc_context(STYLE):
         figure = Figure(figsize=(6.4, 3.2), layout="constrained")
@@ -39,7 +42,7 @@ def _figure(stale: bool) -> tuple[Figure, object]:
     return figure, axes
 
 
-def _svg(figure: Figure) -> str:
+def _svg(figure) -> str:
     import matplotlib
 
     buffer = io.StringIO()
@@ -140,8 +143,16 @@ def success_by_shove(
     return _svg(figure)
 
 
-def from_results(root, slug: str | None, plan, stale_cache: dict | None = None) -> tuple[str, bool]:
+def from_results(
+    root, slug: str | None, plan, stale_cache: dict | None = None, draw: bool = True
+) -> tuple[str, bool]:
     """(SVG, is any of its runs stale) for a `{plot}` directive's plan (directives.PlotPlan).
+
+    The SVG ends with its seal (`seal_of` reads it back): the fingerprint of everything it is drawn
+    from (kind, data, labels, bins, stale mark, this module's code, matplotlib's version) and of
+    the drawn text itself. draw=False returns the inputs' fingerprint alone, without drawing: how
+    the checker compares a committed figure with its data in milliseconds instead of laying out
+    text with matplotlib.
 
     Raises results.MissingResult naming the first value that does not resolve or does not
     have the shape the plot needs.
@@ -149,15 +160,42 @@ def from_results(root, slug: str | None, plan, stale_cache: dict | None = None) 
     from tools import results
 
     try:
-        return _from_results(root, slug, plan, stale_cache)
+        kind, series, extra, stale = _inputs(root, slug, plan, stale_cache)
+        inputs = _inputs_fingerprint(kind, series, extra, stale)
+        if not draw:
+            return inputs, stale
+        svg = DRAW[kind](series, *extra, stale=stale)
     except (KeyError, TypeError, ValueError) as error:
         raise results.MissingResult(
             f"{plan.kind} over {' '.join(plan.runs)}: results of the wrong shape "
             f"({type(error).__name__}: {error})"
         ) from None
+    return svg + SEAL.format(inputs=inputs, drawn=bytes_fingerprint(svg.encode())), stale
 
 
-def _from_results(root, slug: str | None, plan, stale_cache: dict | None) -> tuple[str, bool]:
+SEAL = "<!-- z2r-plot inputs={inputs} drawn={drawn} -->\n"
+_SEAL = re.compile(r"<!-- z2r-plot inputs=(sha256:[0-9a-f]{64}) drawn=(sha256:[0-9a-f]{64}) -->\n$")
+
+
+def seal_of(svg: str) -> str | None:
+    """The inputs fingerprint of an SVG from_results drew, or None if it has no seal or its text was
+    changed after drawing (its `drawn` fingerprint no longer matches)."""
+    match = _SEAL.search(svg)
+    if not match or bytes_fingerprint(svg[: match.start()].encode()) != match[2]:
+        return None
+    return match[1]
+
+
+def _inputs_fingerprint(kind: str, series, extra, stale: bool) -> str:
+    from importlib.metadata import version  # no matplotlib import: its version is metadata
+
+    code = semantic_fingerprint(Path(__file__).read_text(encoding="utf-8"))
+    data = [kind, series, extra, stale, code, version("matplotlib")]
+    return bytes_fingerprint(json.dumps(data, sort_keys=True, allow_nan=True).encode())
+
+
+def _inputs(root, slug: str | None, plan, stale_cache: dict | None):
+    """(kind, series, extra arguments, stale): what the figure is drawn from."""
     from tools import results
 
     def get(run: str, key: str):
@@ -171,13 +209,10 @@ def _from_results(root, slug: str | None, plan, stale_cache: dict | None) -> tup
             (label, get(run, "loss_curve.train"), get(run, "loss_curve.val"))
             for label, run in pairs
         ]
-        return loss_curves(series, stale=stale), stale
+        return plan.kind, series, (), stale
     if plan.kind == "success-by-distance":
-        bins = [
-            float(edge) for edge in (plan.options.get("bins") or "0 0.06 0.12 0.18 0.3").split()
-        ]
         series = [(label, get(run, "episodes")) for label, run in pairs]
-        return success_by_distance(series, bins, stale=stale), stale
+        return plan.kind, series, (plan.bins,), stale
     run = plan.runs[0]  # success-by-shove: one run, one series per key under it
     deltas = get(run, plan.options.get("x") or "deltas")
     trials = get(run, plan.options.get("trials") or "eval_episodes")
@@ -185,4 +220,11 @@ def _from_results(root, slug: str | None, plan, stale_cache: dict | None) -> tup
         (label, deltas, get(run, f"{key}.successes"), [trials] * len(deltas))
         for label, key in zip(plan.labels, plan.options["series"].split(), strict=True)
     ]
-    return success_by_shove(series, stale=stale), stale
+    return plan.kind, series, (), stale
+
+
+DRAW = {
+    "loss-curves": loss_curves,
+    "success-by-distance": success_by_distance,
+    "success-by-shove": success_by_shove,
+}

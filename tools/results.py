@@ -194,13 +194,36 @@ def artifact_problems(folder: Path, provenance: dict) -> list[str]:
                 f"{name} is {artifact_fingerprint(path)[:17]}…, not the {str(recorded)[:17]}… the run "
                 "wrote (edited after the run?)"
             )
-    for path in sorted(p for p in folder.rglob("*") if p.is_file()):
-        name = path.relative_to(folder).as_posix()
-        if name != "provenance.json" and name not in artifacts:
+    for name, kind in sorted(folder_entries(folder).items()):
+        if kind != "file":
+            problems.append(f"{name} is a {kind}: results are plain files inside the repo")
+        elif name != "provenance.json" and name not in artifacts:
             problems.append(
                 f"{name} is not an artifact of the run (not in provenance.json's artifacts)"
             )
     return problems
+
+
+def folder_entries(folder: Path) -> dict[str, str]:
+    """Everything under FOLDER, without following links: {relative path: "file" | "link" | "special
+    file"} (folders themselves are walked, not listed). A link is listed and never entered, so a
+    linked folder cannot hide files from the artifact check."""
+    import os
+    import stat
+
+    found = {}
+    for here, subfolders, files in os.walk(folder):
+        for name in [*subfolders, *files]:
+            path = Path(here) / name
+            mode = path.lstat().st_mode
+            rel = path.relative_to(folder).as_posix()
+            if stat.S_ISLNK(mode):
+                found[rel] = "link"
+            elif stat.S_ISREG(mode):
+                found[rel] = "file"
+            elif not stat.S_ISDIR(mode):
+                found[rel] = "special file"
+    return found
 
 
 def read_provenance(folder: Path, rel: str) -> dict:
@@ -243,9 +266,11 @@ def run_is_stale(root: Path, slug: str, run: str) -> bool:
 def read_wallclock(root: Path) -> list[dict]:
     """Rows of results/wallclock.csv, validated; [] when the file does not exist yet."""
     path = root / "results" / "wallclock.csv"
+    rel = "results/wallclock.csv"
+    if path.is_symlink() or (path.exists() and not path.is_file()):
+        raise UserError(rel, None, "must be a plain file (it is a link or a folder)")
     if not path.is_file():
         return []
-    rel = "results/wallclock.csv"
     with io.StringIO(
         read_text(path, rel), newline=""
     ) as handle:  # bytes that are not UTF-8: one line
@@ -267,6 +292,12 @@ def read_wallclock(root: Path) -> list[dict]:
                 except ValueError:
                     minutes = 0.0
                 finite = math.isfinite(minutes) and minutes > 0
+                if row["date"] and not _a_past_date(row["date"]):
+                    raise UserError(
+                        rel,
+                        number,
+                        f"date {row['date']!r} is not a day in YYYY-MM-DD form, up to today (UTC)",
+                    )
                 if not finite or not row["machine"] or not row["date"]:
                     raise UserError(
                         rel,
@@ -301,6 +332,25 @@ def read_wallclock(root: Path) -> list[dict]:
     return rows
 
 
+def _a_past_date(text: str) -> bool:
+    from datetime import UTC, date, datetime
+
+    if not re.fullmatch(r"\d{4}-\d{2}-\d{2}", text):
+        return False
+    try:
+        return date.fromisoformat(text) <= datetime.now(UTC).date()
+    except ValueError:
+        return False
+
+
+def learner_command(script: str, flags: list[str], folder: str) -> str:
+    """A run's command as a learner types it from the repo root, as provenance.json records it
+    (its --out names the results folder, so it reproduces the folder)."""
+    import shlex
+
+    return shlex.join(["python", script, *flags, "--out", folder])
+
+
 def wallclock_entry(rows: list[dict], slug: str, run: str, tier: str) -> tuple[str, str]:
     """(text, status) for one tier: '~3.1 min (measured)' or 'not yet measured — pending'."""
     for row in rows:
@@ -330,6 +380,15 @@ def claim_holds(
         return lookup(root, slug, ref)
 
     holds, values = claims.evaluate(condition, value)
+    if not values:
+        raise claims.ClaimError(
+            f"condition {condition!r} reads no result ({{RUN/KEY}}), so it cannot fail"
+        )
+    if not claims.depends_on(condition, values):
+        raise claims.ClaimError(
+            f"condition {condition!r} cannot fail: no other value of any result it reads "
+            "changes its outcome (what `depends` means: tools/README.md, claims)"
+        )
     return holds, values, stale
 
 
