@@ -14,6 +14,8 @@ from tools.chapter import Chapter, load_chapters, run_script, run_uses
 from tools.errors import UserError, UserErrors
 from tools.tangle import HEADER_PREFIX, check_tangled
 
+LINKED = "{rel}: a link; results are plain folders and files inside the repo"
+
 
 def check(root: Path, html_dir: Path | None = None) -> tuple[list[str], list[str]]:
     """(failures, notes). The tree agrees when failures is empty.
@@ -95,6 +97,9 @@ def check_results(root: Path, chapter: Chapter) -> tuple[list[str], list[str]]:
     if not chapter.slug:
         return [], []
     folder = root / "results" / chapter.slug
+    for linked in (folder.parent, folder):
+        if linked.is_symlink():
+            return [LINKED.format(rel=linked.relative_to(root).as_posix())], []
     entries = sorted(folder.iterdir()) if folder.is_dir() else []
     if not entries and not chapter.runs:
         return [], [f"{chapter.rel}: no results declared"]
@@ -115,7 +120,7 @@ def check_results(root: Path, chapter: Chapter) -> tuple[list[str], list[str]]:
         rel = entry.relative_to(root).as_posix()
         run = entry.name
         if entry.is_symlink():
-            failures.append(f"{rel}: a link; results are plain folders and files inside the repo")
+            failures.append(LINKED.format(rel=rel))
             continue
         if writer.leftover(entry):
             failures.append(
@@ -179,9 +184,14 @@ def declaration_problems(
             closures[key] = (code, imports.data_files(root, code))
         except (SyntaxError, UserError):  # unparseable code is stale code, reported below
             closures[key] = None
-    for field, wanted in zip(("code", "data_files"), closures[key] or (), strict=True):
+    for field, wanted in zip(("code", "data_files"), closures[key] or ([], []), strict=True):
+        if closures[key] is None:
+            break
         recorded = provenance.get(field)
         recorded = set(recorded) if isinstance(recorded, dict) else set()
+        if field == "code" and not recorded:
+            problems.append("records no code fingerprints")
+            continue
         problems += [
             f"{field} does not record {rel}, which the run's script imports or reads"
             for rel in wanted
@@ -199,7 +209,11 @@ def check_orphans(root: Path, chapters: list[Chapter]) -> list[str]:
     failures = []
     slugs = {c.slug for c in chapters if c.slug}
     results_dir = root / "results"
+    if results_dir.is_symlink():
+        return [LINKED.format(rel="results")] + failures
     for entry in sorted(results_dir.iterdir()) if results_dir.is_dir() else []:
+        if entry.name in slugs and entry.is_symlink():
+            continue  # check_results says so
         if entry.name != "wallclock.csv" and not (entry.is_dir() and entry.name in slugs):
             failures.append(
                 f"{entry.relative_to(root).as_posix()}: no chapter has slug {entry.name!r}, so nothing "
