@@ -10,11 +10,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import yaml
-from markdown_it import MarkdownIt
-from mdit_py_plugins.colon_fence import colon_fence_plugin
-from mdit_py_plugins.front_matter import front_matter_plugin
 
 from tools.errors import UserError, UserErrors, read_text
+from tools.fences import MARKDOWN, check_fences
 from tools.fingerprint import fingerprint, normalize
 
 REGION_ID = re.compile(r"^(?P<file>[A-Za-z0-9_.\-]+)#(?P<name>[A-Za-z0-9_\-]+)$")
@@ -23,7 +21,6 @@ SLUG = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._\-]*$")  # it names a folder and a f
 # Line ends exactly as markdown-it counts them (\r\n, \r or \n). str.splitlines() would also
 # split at form feeds and U+2028, and every line number after one would be off.
 _LINE = re.compile(r"[^\r\n]*(?:\r\n|\r|\n)|[^\r\n]+\Z")
-MARKDOWN = MarkdownIt("commonmark").use(front_matter_plugin).use(colon_fence_plugin)
 
 
 @dataclass
@@ -126,9 +123,12 @@ def parse_chapter(path: Path, root: Path, text: str | None = None) -> Chapter:
 
     regions: dict[str, Region] = {}
     for token in tokens:
+        if token.type in ("fence", "colon_fence"):
+            _check_terminated(token, lines, rel)
+    check_fences(text, rel, tokens=tokens)
+    for token in tokens:
         if token.type not in ("fence", "colon_fence"):
             continue
-        _check_terminated(token, lines, rel)
         is_code_cell = token.info.strip().split(" ")[0] == "{code-cell}"
         if token.type == "colon_fence" or token.level > 0:
             if re.search(

@@ -17,10 +17,8 @@ from myst_parser.parsers.directives import MarkupError, parse_directive_text
 
 from tools.chapter import MARKDOWN, split_lines
 from tools.errors import UserError
+from tools.fences import DIRECTIVE  # a fence's info string
 
-DIRECTIVE = re.compile(
-    r"^\{(?P<name>[A-Za-z0-9_:.\-]+)\}\s*(?P<argument>.*)$"
-)  # a fence's info string
 ROLE = re.compile(
     r"(?<!`)\{(?P<name>[A-Za-z][A-Za-z0-9_:+.\-]*)\}`(?P<text>[^`]+)`"
 )  # not inside inline code

@@ -173,6 +173,14 @@ def from_results(
     return svg + SEAL.format(inputs=inputs, drawn=bytes_fingerprint(svg.encode())), stale
 
 
+def inline(svg: str, alt: str) -> str:
+    """The SVG as the page inlines it: no XML prolog or doctype, `alt` as its accessible name."""
+    import html
+
+    svg = svg[svg.index("<svg") :]
+    return svg.replace("<svg ", f'<svg role="img" aria-label="{html.escape(alt, quote=True)}" ', 1)
+
+
 SEAL = "<!-- z2r-plot inputs={inputs} drawn={drawn} -->\n"
 _SEAL = re.compile(r"<!-- z2r-plot inputs=(sha256:[0-9a-f]{64}) drawn=(sha256:[0-9a-f]{64}) -->\n$")
 

@@ -475,9 +475,7 @@ class Plot(SphinxDirective):
             self.env.note_dependency(
                 str(root / "results" / (ref.slug or slug) / ref.run / "metrics.json")
             )
-        svg = svg[svg.index("<svg") :]  # inline: drop the XML prolog and doctype
-        alt = html.escape(self.options["alt"], quote=True)
-        svg = svg.replace("<svg ", f'<svg role="img" aria-label="{alt}" ', 1)
+        svg = plots.inline(svg, self.options["alt"])  # what check --html compares
         figure = nodes.container(classes=["z2r-plot"] + (["z2r-plot-stale"] if stale else []))
         figure += nodes.raw("", svg, format="html")
         caption = self.parse_content_to_nodes()
