@@ -34,12 +34,13 @@ def check_page(
         panels, colophon = read_page(html_text)
     except UserError as error:  # bytes that are not UTF-8: one line, not a traceback
         return [f"{error}; {fix}"]
-    from tools import page_prose
+    from tools import page_prose, site_files
 
     failures, seen = check_page_values(root, chapter, page, html_text, stale_cache), set()
     failures += page_prose.check_prose(chapter, page, html_text)
     failures += page_prose.check_tables(chapter, page, html_text)
     failures += page_prose.check_plots(root, chapter, page, html_text, stale_cache)
+    failures += site_files.check_playgrounds(root, chapter, html_dir, page, html_text)
     for panel in panels:
         digest = fingerprint(panel.code)
         source = chapter.regions.get(panel.region)

@@ -48,6 +48,10 @@ def check(root: Path, html_dir: Path | None = None) -> tuple[list[str], list[str
         failures += check_references(root, chapter, stale_cache)
         failures += check_claims(root, chapter, stale_cache)
         failures += check_plots(root, chapter, stale_cache)
+    if html_dir is not None:
+        from tools import site_files
+
+        failures += site_files.check_static(root, html_dir)
     failures += check_orphans(root, chapters)
     failures += check_notebooks(root, stale_cache)
     if html_dir is None:

@@ -121,125 +121,133 @@ class Playground(SphinxDirective):
             return []
 
     def _run(self):
-        env, root = self.env, _root(self.env)
-        chapter = parse_chapter(Path(env.doc2path(env.docname)), root)
-        if not chapter.slug:
-            raise UserError(
-                chapter.rel, self.lineno, "playground: the chapter declares no zero2robot.slug"
-            )
-        policy_ref = self.options.get("policy", "")
-        if policy_ref.count("/") != 1:
-            raise UserError(
-                chapter.rel,
-                self.lineno,
-                f"playground: :policy: {policy_ref!r} must be RUN/FILE, "
-                "e.g. default/bc_policy.onnx",
-            )
-        run, policy_file = policy_ref.split("/")
-        coverage_run = self.options.get("coverage", "")
-        metrics_rel = f"results/{chapter.slug}/{run}/metrics.json"
-        coverage_rel = f"results/{chapter.slug}/{coverage_run}/metrics.json"
-        for rel in (metrics_rel, coverage_rel):
-            if not (root / rel).is_file():
-                raise UserError(
-                    chapter.rel,
-                    self.lineno,
-                    f"playground: {rel} does not exist (fix: make results)",
-                )
-        dev_policy = os.environ.get(DEV_POLICY_VAR)
-        policy_rel = f"results/{chapter.slug}/{run}/{policy_file}"
-        policy = Path(dev_policy).resolve() if dev_policy else root / policy_rel
-        if not policy.is_file():
-            raise UserError(
-                chapter.rel,
-                self.lineno,
-                f"playground: {dev_policy or policy_rel} does not exist "
-                f"(fix: make results; the {run} run keeps it with `keep: [{policy_file}]`)",
-            )
-        metrics = _read_json(root / metrics_rel, metrics_rel)
-        region = _read_json(root / coverage_rel, coverage_rel).get("polygon")
-        if not (isinstance(region, list) and len(region) >= 3):
-            raise UserError(
-                coverage_rel, None, "has no `polygon` of at least 3 points; fix: make results"
-            )
-        _check_layout(policy, dev_policy or policy_rel)
-        for path in (
-            policy,
-            root / metrics_rel,
-            root / coverage_rel,
-            Path(pusht_env.XML_PATH),
-            Path(pusht_env.__file__),
-            Path(playground_poster.__file__),
-        ):
+        env = self.env
+        chapter = parse_chapter(Path(env.doc2path(env.docname)), _root(env))
+        shown = render(
+            _root(env), chapter, self.options, self.lineno, os.environ.get(DEV_POLICY_VAR)
+        )
+        for path in shown["inputs"]:
             env.note_dependency(str(path))
-
-        sim = PushTEnv()
-        config_env = env_config(sim.model)
-        episodes = metrics.get("episodes") or []
-        starts = [
-            {
-                "seed": e["seed"],
-                "start": start_pose(sim, e["seed"]),
-                "python_success": bool(e["success"]),
-            }
-            for e in episodes
-        ]
-        if not starts:
-            raise UserError(
-                metrics_rel, None, "has no `episodes` (the evaluation starts); fix: make results"
-            )
-        # The poster's start: the one farthest from the target that the chapter's run solved.
-        solved = [e for e in episodes if e["success"]] or episodes
-        poster_seed = max(solved, key=lambda e: e["start_distance"])["seed"]
-        rollout = playground_poster.rollout(policy, poster_seed)
-        caption = playground_poster.describe(rollout, poster_seed)
-        svg = playground_poster.poster_svg(rollout, region, config_env["table_half"], caption)
-        config = {
-            "env": config_env,
-            "model": "../pusht.xml",
-            "policy": "policy.onnx",
-            "coverage": {"polygon": region, "run": coverage_run},
-            "starts": starts,
-            "first_start": [s["seed"] for s in starts].index(poster_seed),
-            "run": {"name": run, "success_rate": metrics.get("success_rate")},
-            "record": {
-                "schema": import_demos.SCHEMA,
-                "version": import_demos.VERSION,
-                "starts": [
-                    {"seed": seed, "start": start_pose(sim, seed)}
-                    for seed in import_demos.RECORD_SEEDS
-                ],
-            },
-        }
         store = env.__dict__.setdefault("z2r_playgrounds", {})
-        store[env.docname] = {"slug": chapter.slug, "config": config, "policy": str(policy)}
-        return [
-            nodes.raw(
-                "", self._html(chapter.slug, run, metrics, caption, svg, dev_policy), format="html"
-            )
-        ]
+        store[env.docname] = {
+            "slug": chapter.slug,
+            "config": shown["config"],
+            "policy": str(shown["policy"]),
+        }
+        return [nodes.raw("", shown["html"], format="html")]
 
-    def _html(self, slug, run, metrics, caption, svg, dev_policy):
-        rate = metrics.get("success_rate")
-        rate_text = f"{rate:.0%}" if isinstance(rate, (int, float)) else "?"
-        n = len(metrics.get("episodes") or [])
-        live = (
-            f"Live: the policy of this chapter's {run} run (it solved {rate_text} of its {n} held-out "
-            "evaluation starts) drives PushT on MuJoCo in your browser, 10 times a second. Drag the block with "
-            "the mouse or a finger; with the table focused, the arrow keys move it 1 cm and Q / E turn it. "
-            "The dashed outline is where the block ever was in the demonstrations."
+
+def render(root: Path, chapter, options: dict, lineno: int, dev_policy: str | None = None) -> dict:
+    """What the page shows and the site serves for one playground: {"html", "config" (config.json),
+    "policy" (the ONNX file copied to policy.onnx), "inputs" (files it is made from)}. The
+    directive and `check --html` both call it, so the check compares with what a build makes now."""
+    if not chapter.slug:
+        raise UserError(chapter.rel, lineno, "playground: the chapter declares no zero2robot.slug")
+    policy_ref = options.get("policy", "")
+    if policy_ref.count("/") != 1:
+        raise UserError(
+            chapter.rel,
+            lineno,
+            f"playground: :policy: {policy_ref!r} must be RUN/FILE, e.g. default/bc_policy.onnx",
         )
-        reference = f"Running the chapter's policy (the {run} run)."
-        shown = Path(dev_policy).resolve() if dev_policy else None
-        if shown is not None and shown.is_relative_to(_root(self.env)):
-            shown = shown.relative_to(_root(self.env))
-        note = (
-            f'<p class="z2r-pg-dev">Development build: the policy is {html.escape(str(shown))}, not the '
-            f"committed run's.</p>"
-            if dev_policy
-            else ""
+    run, policy_file = policy_ref.split("/")
+    coverage_run = options.get("coverage", "")
+    metrics_rel = f"results/{chapter.slug}/{run}/metrics.json"
+    coverage_rel = f"results/{chapter.slug}/{coverage_run}/metrics.json"
+    for rel in (metrics_rel, coverage_rel):
+        if not (root / rel).is_file():
+            raise UserError(
+                chapter.rel,
+                lineno,
+                f"playground: {rel} does not exist (fix: make results)",
+            )
+    policy_rel = f"results/{chapter.slug}/{run}/{policy_file}"
+    policy = Path(dev_policy).resolve() if dev_policy else root / policy_rel
+    if not policy.is_file():
+        raise UserError(
+            chapter.rel,
+            lineno,
+            f"playground: {dev_policy or policy_rel} does not exist "
+            f"(fix: make results; the {run} run keeps it with `keep: [{policy_file}]`)",
         )
-        return f"""<div class="z2r-playground" data-slug="{html.escape(slug)}">
+    metrics = _read_json(root / metrics_rel, metrics_rel)
+    region = _read_json(root / coverage_rel, coverage_rel).get("polygon")
+    if not (isinstance(region, list) and len(region) >= 3):
+        raise UserError(
+            coverage_rel, None, "has no `polygon` of at least 3 points; fix: make results"
+        )
+    _check_layout(policy, dev_policy or policy_rel)
+    inputs = [
+        policy,
+        root / metrics_rel,
+        root / coverage_rel,
+        Path(pusht_env.XML_PATH),
+        Path(pusht_env.__file__),
+        Path(playground_poster.__file__),
+    ]
+
+    sim = PushTEnv()
+    config_env = env_config(sim.model)
+    episodes = metrics.get("episodes") or []
+    starts = [
+        {
+            "seed": e["seed"],
+            "start": start_pose(sim, e["seed"]),
+            "python_success": bool(e["success"]),
+        }
+        for e in episodes
+    ]
+    if not starts:
+        raise UserError(
+            metrics_rel, None, "has no `episodes` (the evaluation starts); fix: make results"
+        )
+    # The poster's start: the one farthest from the target that the chapter's run solved.
+    solved = [e for e in episodes if e["success"]] or episodes
+    poster_seed = max(solved, key=lambda e: e["start_distance"])["seed"]
+    rollout = playground_poster.rollout(policy, poster_seed)
+    caption = playground_poster.describe(rollout, poster_seed)
+    svg = playground_poster.poster_svg(rollout, region, config_env["table_half"], caption)
+    config = {
+        "env": config_env,
+        "model": "../pusht.xml",
+        "policy": "policy.onnx",
+        "coverage": {"polygon": region, "run": coverage_run},
+        "starts": starts,
+        "first_start": [s["seed"] for s in starts].index(poster_seed),
+        "run": {"name": run, "success_rate": metrics.get("success_rate")},
+        "record": {
+            "schema": import_demos.SCHEMA,
+            "version": import_demos.VERSION,
+            "starts": [
+                {"seed": seed, "start": start_pose(sim, seed)} for seed in import_demos.RECORD_SEEDS
+            ],
+        },
+    }
+    page = _html(root, chapter.slug, run, metrics, caption, svg, dev_policy)
+    return {"html": page, "config": config, "policy": policy, "inputs": inputs}
+
+
+def _html(root, slug, run, metrics, caption, svg, dev_policy):
+    rate = metrics.get("success_rate")
+    rate_text = f"{rate:.0%}" if isinstance(rate, (int, float)) else "?"
+    n = len(metrics.get("episodes") or [])
+    live = (
+        f"Live: the policy of this chapter's {run} run (it solved {rate_text} of its {n} held-out "
+        "evaluation starts) drives PushT on MuJoCo in your browser, 10 times a second. Drag the block with "
+        "the mouse or a finger; with the table focused, the arrow keys move it 1 cm and Q / E turn it. "
+        "The dashed outline is where the block ever was in the demonstrations."
+    )
+    reference = f"Running the chapter's policy (the {run} run)."
+    shown = Path(dev_policy).resolve() if dev_policy else None
+    if shown is not None and shown.is_relative_to(root):
+        shown = shown.relative_to(root)
+    note = (
+        f'<p class="z2r-pg-dev">Development build: the policy is {html.escape(str(shown))}, not the '
+        f"committed run's.</p>"
+        if dev_policy
+        else ""
+    )
+    return f"""<div class="z2r-playground" data-slug="{html.escape(slug)}">
 {note}<div class="z2r-pg-poster">{svg}</div>
 <div class="z2r-pg-live" hidden>
 <canvas tabindex="0" aria-label="PushT table seen from above: drag the T-block, or use the arrow keys and Q / E"></canvas>
