@@ -5,6 +5,7 @@ the repo's own book/_config.yml, book/_ext and book/_static, from the (copied) r
 """
 
 import html
+import os
 import re
 import shutil
 import subprocess
@@ -13,6 +14,7 @@ from pathlib import Path
 
 import pytest
 
+from tools import built_page, site_files
 from tools.chapter import parse_chapter
 from tools.check import check, page_path, read_page
 from tools.fingerprint import fingerprint, short
@@ -170,9 +172,9 @@ def flip_in_panel(page: str, region_id: str) -> str:
     [r.id for r in parse_chapter(FIXTURE / "chapters" / "demo.md", FIXTURE).regions.values()],
 )
 def test_one_character_flipped_in_the_built_html_is_caught(site, chapter, tmp_path, region_id):
-    html_dir = tmp_path / "html"
+    html_dir = linked_copy(site / "_build" / "html", tmp_path / "html")
     page = page_path(html_dir, chapter)
-    page.parent.mkdir(parents=True)
+    page.unlink()  # a link into the session's build: never write through it
     page.write_text(
         flip_in_panel(page_path(site / "_build" / "html", chapter).read_text(), region_id)
     )
@@ -182,9 +184,9 @@ def test_one_character_flipped_in_the_built_html_is_caught(site, chapter, tmp_pa
 
 
 def test_a_flipped_fingerprint_in_the_html_is_caught(site, chapter, tmp_path, page_html):
-    html_dir = tmp_path / "html"
+    html_dir = linked_copy(site / "_build" / "html", tmp_path / "html")
     page = page_path(html_dir, chapter)
-    page.parent.mkdir(parents=True)
+    page.unlink()  # a link into the session's build: never write through it
     digest = chapter.regions["hello.py#main"].digest[:10]
     page.write_text(
         page_html.replace(f'fingerprint">sha256:{digest}', 'fingerprint">sha256:0000000000', 1)
@@ -196,9 +198,9 @@ def test_a_flipped_fingerprint_in_the_html_is_caught(site, chapter, tmp_path, pa
 
 
 def test_a_page_missing_a_region_or_its_colophon_is_caught(site, chapter, tmp_path, page_html):
-    html_dir = tmp_path / "html"
+    html_dir = linked_copy(site / "_build" / "html", tmp_path / "html")
     page = page_path(html_dir, chapter)
-    page.parent.mkdir(parents=True)
+    page.unlink()  # a link into the session's build: never write through it
     start = page_html.index('<div class="z2r-colophon')
     page.write_text(page_html[:start])
     failures, _ = check(site, html_dir)
@@ -294,9 +296,9 @@ VALUE_SPAN = re.compile(r'<span class="z2r-result">([^<]*)</span>')
 
 
 def checked_with(site, chapter, tmp_path, page_text: str) -> list[str]:
-    html_dir = tmp_path / "html"
+    html_dir = linked_copy(site / "_build" / "html", tmp_path / "html")
     page = page_path(html_dir, chapter)
-    page.parent.mkdir(parents=True)
+    page.unlink()  # a link into the session's build: never write through it
     page.write_text(page_text)
     return check(site, html_dir)[0]
 
@@ -345,9 +347,9 @@ def test_a_built_page_that_is_not_utf8_is_one_drift_line(
 ):
     from tools.cli import main
 
-    html_dir = tmp_path / "html"
+    html_dir = linked_copy(site / "_build" / "html", tmp_path / "html")
     page = page_path(html_dir, chapter)
-    page.parent.mkdir(parents=True)
+    page.unlink()  # a link into the session's build: never write through it
     page.write_bytes(page_html.encode() + b"\n\xff\xfe\n")
     assert main(["--root", str(site), "check", "--html", str(html_dir)]) == 1
     err = capsys.readouterr().err
@@ -361,3 +363,79 @@ def test_a_wallclock_time_edited_in_the_built_page_is_caught(site, chapter, tmp_
     assert edited != page_html
     failures = checked_with(site, chapter, tmp_path, edited)
     assert len(failures) == 1 and "'cpu-laptop: ~9.9 min (measured)'" in failures[0], failures
+
+
+# --- check --html: everything derived that the site serves is what the build makes now -------
+# Each test edits one thing in a hard-linked copy of the session's build and requires a failure,
+# naming it, that the untouched build does not have: none depends on the committed numbers.
+
+
+def linked_copy(html_dir: Path, target: Path) -> Path:
+    """The site as hard links (fast; the vendor builds are large). Edit only through `replace`."""
+    shutil.copytree(html_dir, target, copy_function=os.link)
+    return target
+
+
+def replace(path: Path, text: str | bytes) -> None:
+    path.unlink()  # never write through a link into the original build
+    (path.write_bytes if isinstance(text, bytes) else path.write_text)(text)
+
+
+def page_failures(root: Path, chapter, html_dir: Path) -> list[str]:
+    return built_page.check_page(root, chapter, html_dir) + site_files.check_static(root, html_dir)
+
+
+def new_failures(root: Path, chapter, clean: Path, edited: Path) -> list[str]:
+    before = {f.replace(str(clean), "SITE") for f in page_failures(root, chapter, clean)}
+    after = [f.replace(str(edited), "SITE") for f in page_failures(root, chapter, edited)]
+    return [f for f in after if f not in before]
+
+
+def edit_page(site, chapter, tmp_path, change) -> list[str]:
+    clean = site / "_build" / "html"
+    copy = linked_copy(clean, tmp_path / "html")
+    page = built_page.page_path(copy, chapter)
+    text = page.read_text()
+    changed = change(text)
+    assert changed != text, "the edit found nothing to change"
+    replace(page, changed)
+    return new_failures(site, chapter, clean, copy)
+
+
+def test_the_fixture_site_as_built_has_no_page_failures(site, chapter):
+    assert page_failures(site, chapter, site / "_build" / "html") == []
+
+
+def test_a_paragraph_that_lost_its_first_words_is_caught(site, chapter, tmp_path):
+    failures = edit_page(
+        site, chapter, tmp_path, lambda t: t.replace("This fixture exercises every", "", 1)
+    )
+    assert len(failures) == 1 and "is not shown whole" in failures[0]
+    assert f"{chapter.rel}:" in failures[0]
+
+
+def test_a_word_changed_in_a_paragraph_is_caught(site, chapter, tmp_path):
+    failures = edit_page(
+        site, chapter, tmp_path, lambda t: t.replace("replaces one of them", "replaces two", 1)
+    )
+    assert len(failures) == 1 and "is not shown whole" in failures[0]
+
+
+def change_header(text: str) -> str:
+    table = text.index("z2r-results-table")
+    head = re.search(r"<th\b[^>]*>(?:<p>)?([^<]+)", text[table:])
+    at = table + head.start(1)
+    return text[:at] + "renamed " + text[at:]
+
+
+def relabel_row(text: str) -> str:
+    table = text.index("z2r-results-table")
+    cell = re.search(r"<tbody>\s*<tr[^>]*>\s*<td[^>]*>(?:<p>)?", text[table:])
+    at = table + cell.end()
+    return text[:at] + "renamed " + text[at:]
+
+
+@pytest.mark.parametrize("change", [change_header, relabel_row])
+def test_a_results_table_header_or_row_label_changed_is_caught(site, chapter, tmp_path, change):
+    failures = edit_page(site, chapter, tmp_path, change)
+    assert any("the results table at" in f for f in failures), failures

@@ -6,15 +6,18 @@ One build per session, made with the Makefile's own `book:` command line, except
 proves the build writes nothing into the checkout.
 """
 
+import json
 import os
+import re
+import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
-from tools import book_build
-from tools.chapter import load_chapters
+from tools import book_build, built_page, site_files
+from tools.chapter import load_chapters, parse_chapter
 from tools.check import page_path, read_page
 from tools.fingerprint import fingerprint, short
 
@@ -120,3 +123,134 @@ def test_the_build_writes_nothing_into_the_checkout(build):
         pytest.skip("not a git checkout")
     new = build["after"] - build["before"]
     assert not new, f"the book build wrote into the checkout: {sorted(new)}"
+
+
+# --- check --html: everything derived that the site serves is what the build makes now -------
+# Each test edits one thing in a hard-linked copy of the session's build and requires a failure,
+# naming it, that the untouched build does not have: none depends on the committed numbers.
+
+
+def linked_copy(html_dir: Path, target: Path) -> Path:
+    """The site as hard links (fast; the vendor builds are large). Edit only through `replace`."""
+    shutil.copytree(html_dir, target, copy_function=os.link)
+    return target
+
+
+def replace(path: Path, text: str | bytes) -> None:
+    path.unlink()  # never write through a link into the original build
+    (path.write_bytes if isinstance(text, bytes) else path.write_text)(text)
+
+
+def page_failures(root: Path, chapter, html_dir: Path) -> list[str]:
+    return built_page.check_page(root, chapter, html_dir) + site_files.check_static(root, html_dir)
+
+
+def new_failures(root: Path, chapter, clean: Path, edited: Path) -> list[str]:
+    before = {f.replace(str(clean), "SITE") for f in page_failures(root, chapter, clean)}
+    after = [f.replace(str(edited), "SITE") for f in page_failures(root, chapter, edited)]
+    return [f for f in after if f not in before]
+
+
+def swap_headers(text: str) -> str:
+    table = next(
+        m.start()
+        for m in re.finditer("z2r-results-table", text)
+        if len(re.findall("<th", text[m.start() : text.index("</thead>", m.start())])) >= 3
+    )
+    heads = list(re.finditer(r"<th\b[^>]*>(.*?)</th>", text[table:], re.S))[1:3]
+    first, second = (table + m.start(1) for m in heads)
+    a, b = (m.group(1) for m in heads)
+    return text[:first] + b + text[first + len(a) : second] + a + text[second + len(b) :]
+
+
+@pytest.fixture(scope="module")
+def real_chapter():
+    return parse_chapter(REPO / "chapters/phase1_imitation/ch1.1_bc.md", REPO)
+
+
+@pytest.fixture
+def real_copy(html, tmp_path):
+    return linked_copy(html, tmp_path / "html")
+
+
+def real_new(html, real_chapter, real_copy) -> list[str]:
+    return new_failures(REPO, real_chapter, html, real_copy)
+
+
+def edit_real_page(real_chapter, real_copy, change):
+    page = built_page.page_path(real_copy, real_chapter)
+    text = page.read_text()
+    changed = change(text)
+    assert changed != text, "the edit found nothing to change"
+    replace(page, changed)
+
+
+def test_a_claim_sentence_reversed_on_the_page_is_caught(html, real_chapter, real_copy):
+    from tools import directives
+
+    _, _, sentence = next(directives.claims("".join(real_chapter.lines), real_chapter.rel))
+    words = sentence.split()
+    word = next(w for w in words[1:] if w.isalpha() and len(w) > 3)
+
+    def reverse(text):  # the word, in the first claim's box, becomes "not"
+        at = text.index(word, text.index('class="z2r-claim'))
+        return text[:at] + "not" + text[at + len(word) :]
+
+    edit_real_page(real_chapter, real_copy, reverse)
+    failures = real_new(html, real_chapter, real_copy)
+    assert any("is not shown whole" in f for f in failures), failures
+
+
+def test_results_table_headers_swapped_on_the_real_page_are_caught(html, real_chapter, real_copy):
+    edit_real_page(real_chapter, real_copy, swap_headers)
+    failures = real_new(html, real_chapter, real_copy)
+    assert any("the results table at" in f for f in failures), failures
+
+
+def test_text_inside_a_plot_svg_edited_is_caught(html, real_chapter, real_copy):
+    def change(text):
+        plot = text.index('class="z2r-plot')
+        label = re.search(r"(<text[^>]*>)([^<]+)(</text>)", text[plot:])
+        at = plot + label.start(2)
+        return text[:at] + "9" + text[at:]
+
+    edit_real_page(real_chapter, real_copy, change)
+    failures = real_new(html, real_chapter, real_copy)
+    assert any("differs from what its results draw now" in f for f in failures), failures
+
+
+@pytest.mark.parametrize("where", ["z2r-pg-status", "z2r-pg-poster"])
+def test_the_success_rate_or_caption_of_the_playground_changed_is_caught(
+    html,
+    real_chapter,
+    real_copy,
+    where,
+):
+    def change(text):
+        at = text.index(f'class="{where}"')
+        number = re.search(r"\d+", text[at + len(where) + 8 :])
+        start = at + len(where) + 8 + number.start()
+        return text[:start] + str(int(number.group()) + 1) + text[start + len(number.group()) :]
+
+    edit_real_page(real_chapter, real_copy, change)
+    failures = real_new(html, real_chapter, real_copy)
+    assert any("the playground at" in f for f in failures), failures
+
+
+def test_a_served_file_changed_is_caught(html, real_chapter, real_copy):
+    static = real_copy / "_static" / "playground"
+    slug = real_chapter.slug
+    config = json.loads((static / slug / "config.json").read_text())
+    config["env"]["max_steps"] = 5
+    replace(static / slug / "config.json", json.dumps(config, indent=1))
+    policy = (static / slug / "policy.onnx").read_bytes()
+    replace(static / slug / "policy.onnx", policy[:-1] + bytes([policy[-1] ^ 1]))
+    replace(
+        static / "pusht.xml", (static / "pusht.xml").read_text().replace("<mujoco", "<mujoco ", 1)
+    )
+    replace(static / "playground.js", (static / "playground.js").read_text() + "\n")
+    css = next((real_copy / "_static").glob("zero2robot.css"))
+    replace(css, css.read_text() + "\n/* edited */\n")
+    failures = real_new(html, real_chapter, real_copy)
+    for name in ["config.json", "policy.onnx", "pusht.xml", "playground.js", "zero2robot.css"]:
+        assert any(name in f for f in failures), (name, failures)

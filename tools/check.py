@@ -42,7 +42,7 @@ def check(root: Path, html_dir: Path | None = None) -> tuple[list[str], list[str
         failures += check_tangled(root, chapter)
         if html_dir is not None:
             failures += check_page(root, chapter, html_dir, stale_cache)
-        stale, chapter_notes = check_results(root, chapter)
+        stale, chapter_notes = check_results(root, chapter, stale_cache)
         failures += stale
         notes += chapter_notes
         failures += check_references(root, chapter, stale_cache)
@@ -53,7 +53,7 @@ def check(root: Path, html_dir: Path | None = None) -> tuple[list[str], list[str
 
         failures += site_files.check_static(root, html_dir)
     failures += check_orphans(root, chapters)
-    failures += check_notebooks(root, stale_cache)
+    failures += check_notebooks(root, stale_cache, chapters)
     if html_dir is None:
         notes.append("rendered pages not checked (give --html _build/html after `make book`)")
     failures += check_wallclock(root, chapters)
@@ -95,7 +95,9 @@ def check_plots(root: Path, chapter: Chapter, stale_cache: dict | None = None) -
     return failures
 
 
-def check_results(root: Path, chapter: Chapter) -> tuple[list[str], list[str]]:
+def check_results(
+    root: Path, chapter: Chapter, stale_cache: dict | None = None
+) -> tuple[list[str], list[str]]:
     """3. results <-> code: every results folder is a declared run whose provenance reads, records its
     script's code and data, still matches them, and binds every file in the folder by its sha256."""
     if not chapter.slug:
@@ -145,10 +147,12 @@ def check_results(root: Path, chapter: Chapter) -> tuple[list[str], list[str]]:
         except UserError as error:
             failures.append(f"{error}; {fix}")
             continue
+        problems = results.provenance_problems(root, entry, provenance)
+        if stale_cache is not None:  # what results.run_is_stale would compute again
+            stale_cache[(chapter.slug, run)] = bool(problems)
         failures += [
             f"{rel}/provenance.json: {problem}; {fix}"
-            for problem in declaration_problems(root, chapter, run, provenance, closures)
-            + results.provenance_problems(root, entry, provenance)
+            for problem in declaration_problems(root, chapter, run, provenance, closures) + problems
         ]
     return failures, notes
 
@@ -184,7 +188,10 @@ def declaration_problems(
     key = (script, tuple(uses))
     if key not in closures:
         try:
-            code = sorted({m for s in [script, *uses] for m in imports.local_modules(root, s)})
+            memo = closures.setdefault("names", {})  # where each imported name was found
+            code = sorted(
+                {m for s in [script, *uses] for m in imports.local_modules(root, s, memo)}
+            )
             closures[key] = (code, imports.data_files(root, code))
         except (SyntaxError, UserError):  # unparseable code is stale code, reported below
             closures[key] = None
@@ -264,16 +271,17 @@ def tangled_files(root: Path) -> list[Path]:
     return sorted(found)
 
 
-def check_notebooks(root: Path, stale_cache: dict | None = None) -> list[str]:
+def check_notebooks(
+    root: Path, stale_cache: dict | None = None, chapters: list[Chapter] | None = None
+) -> list[str]:
     """5. notebooks <-> chapters: each notebook is exactly what `python -m tools notebooks` writes
     (a hand edit to one of its cells is drift), and none outlives its chapter."""
     from tools import notebooks  # jupytext and nbformat load only here
 
     fix = "fix: `python -m tools notebooks`"
     try:
-        transaction, orphans, _ = notebooks.plan(
-            root, draw=False, stale_cache=stale_cache
-        )  # plots compared by seal
+        # plots compared by their seals, not drawn
+        transaction, orphans, _ = notebooks.plan(root, False, stale_cache, chapters)
     except (
         UserError,
         UserErrors,

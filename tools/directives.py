@@ -6,6 +6,7 @@ directive's text with myst-parser's own directive parser and these option specs,
 its notebook cannot read the same directive differently. Syntax: tools/README.md.
 """
 
+import functools
 import math
 import re
 from collections.abc import Iterator
@@ -265,10 +266,17 @@ def read(name: str, argument: str, content: str, rel: str, number: int, strict: 
     return parsed, number + 1 + parsed.body_offset
 
 
+@functools.lru_cache(maxsize=64)
+def _tokens(text: str) -> tuple:
+    """markdown-it's tokens of a text, remembered: every check reads the chapter's blocks again.
+    Read-only to callers (no one changes a token)."""
+    return tuple(MARKDOWN.parse(text))
+
+
 def blocks(text: str, first_line: int = 1) -> tuple[list[Found], list[tuple[int, int]]]:
     """(top-level directives other than code cells, [start, end) line spans of code and front matter)."""
     found, verbatim = [], []
-    for token in MARKDOWN.parse(text):
+    for token in _tokens(text):
         if token.map is None or token.type not in (
             "fence",
             "colon_fence",

@@ -13,14 +13,17 @@ from tools.errors import read_text
 REPO_PACKAGE = "curriculum"  # the repo's importable package (scripts put the repo root on sys.path)
 
 
-def local_modules(root: Path, script: str) -> list[str]:
+def local_modules(root: Path, script: str, memo: dict | None = None) -> list[str]:
     """The script and every repo module it imports, directly or not (repo-relative POSIX paths, sorted).
 
     Package `__init__.py` files count: importing `a.b.c` runs `a/__init__.py` and `a/b/__init__.py`.
     A plain `import helper` of a file next to the script counts too (the script's folder is sys.path[0]).
+    memo (optional, a dict the caller keeps for one look at an unchanging tree, as the checker
+    does for every run) remembers where each imported name was found.
     """
     root = root.resolve()
     script_dir = (root / script).parent
+    memo = {} if memo is None else memo
     found, todo = set(), [script]
     while todo:
         rel = todo.pop()
@@ -28,8 +31,12 @@ def local_modules(root: Path, script: str) -> list[str]:
             continue
         found.add(rel)
         for name in _facts(read_text(root / rel, rel), rel)[0]:
-            for path in module_files(root, script_dir, name):
-                todo.append(path.relative_to(root).as_posix())
+            if (script_dir, name) not in memo:
+                memo[script_dir, name] = [
+                    path.relative_to(root).as_posix()
+                    for path in module_files(root, script_dir, name)
+                ]
+            todo += memo[script_dir, name]
     return sorted(found)
 
 

@@ -255,14 +255,17 @@ def generated_notebooks(root: Path) -> dict[Path, str]:
 
 
 def plan(
-    root: Path, draw: bool = True, stale_cache: dict | None = None
+    root: Path,
+    draw: bool = True,
+    stale_cache: dict | None = None,
+    chapters: list[Chapter] | None = None,
 ) -> tuple[Transaction, list[Path], list[str]]:
     """(every chapter's notebook as a planned write, generated notebooks no chapter makes any more,
     notes on what had no notebook form). Writes nothing; the CLI reports, commits and removes orphans.
     draw=False plans notebooks whose plots are seals only, for `unsealed` comparisons."""
     root = root.resolve()
     transaction, errors, notes = Transaction(root), [], []
-    for chapter in load_chapters(root):
+    for chapter in load_chapters(root) if chapters is None else chapters:
         if not (chapter.slug and chapter.regions):
             continue  # nothing to run yet
         try:

@@ -470,6 +470,7 @@ class Plot(SphinxDirective):
         except (directives.DirectiveProblem, results.MissingResult) as error:
             _build_error(self.env, f"plot: {error}", self.lineno)
             return []
+        self.env.note_dependency(plots.__file__)  # the drawing code: its seal names it
         for run in plan.runs:
             ref = results.Ref.parse(f"{run}/metrics")
             self.env.note_dependency(
