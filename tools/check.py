@@ -195,23 +195,22 @@ def declaration_problems(
             closures[key] = (code, imports.data_files(root, code))
         except (SyntaxError, UserError):  # unparseable code is stale code, reported below
             closures[key] = None
-    for field, wanted in zip(("code", "data_files"), closures[key] or ([], []), strict=True):
-        if closures[key] is None:
-            break
-        recorded = provenance.get(field)
-        recorded = set(recorded) if isinstance(recorded, dict) else set()
-        if field == "code" and not recorded:
-            problems.append("records no code fingerprints")
-            continue
-        problems += [
-            f"{field} does not record {rel}, which the run's script imports or reads"
-            for rel in wanted
-            if rel not in recorded
-        ]
-        problems += [
-            f"{field} records {rel}, which the run's script no longer imports or reads"
-            for rel in sorted(recorded - set(wanted))
-        ]
+    code = provenance.get("code")
+    if not (isinstance(code, dict) and code):
+        problems.append("records no code fingerprints")
+    elif closures[key] is not None:
+        for field, wanted in zip(("code", "data_files"), closures[key], strict=True):
+            recorded = provenance.get(field)
+            recorded = set(recorded) if isinstance(recorded, dict) else set()
+            problems += [
+                f"{field} does not record {rel}, which the run's script imports or reads"
+                for rel in wanted
+                if rel not in recorded
+            ]
+            problems += [
+                f"{field} records {rel}, which the run's script no longer imports or reads"
+                for rel in sorted(recorded - set(wanted))
+            ]
     return problems
 
 
@@ -276,7 +275,7 @@ def check_notebooks(
 ) -> list[str]:
     """5. notebooks <-> chapters: each notebook is exactly what `python -m tools notebooks` writes
     (a hand edit to one of its cells is drift), and none outlives its chapter."""
-    from tools import notebooks  # jupytext and nbformat load only here
+    from tools import notebooks, plots  # jupytext and nbformat load only here
 
     fix = "fix: `python -m tools notebooks`"
     try:
@@ -293,7 +292,7 @@ def check_notebooks(
     changed = [
         path
         for path, content in sorted(transaction.planned.items())
-        if not path.is_file() or notebooks.unsealed(_text_or_empty(path)) != content
+        if not path.is_file() or plots.unsealed(_text_or_empty(path)) != content
     ]
     return [
         f"{path.relative_to(root).as_posix()}: differs from what its chapter makes (edited by hand, or "

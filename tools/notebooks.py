@@ -60,7 +60,7 @@ def notebook_text(
     stale_cache: dict | None = None,
 ) -> str:
     """The chapter's notebook as .ipynb text; what had no notebook form is appended to NOTES.
-    draw=False: each plot image holds only its inputs' seal (compare with `unsealed`)."""
+    draw=False: each plot image holds only its inputs' seal (compare with plots.unsealed)."""
     settings = book_config.read(root)
     context = Context(
         root, chapter, list(settings["zero2robot_tiers"]), notes if notes is not None else []
@@ -262,7 +262,7 @@ def plan(
 ) -> tuple[Transaction, list[Path], list[str]]:
     """(every chapter's notebook as a planned write, generated notebooks no chapter makes any more,
     notes on what had no notebook form). Writes nothing; the CLI reports, commits and removes orphans.
-    draw=False plans notebooks whose plots are seals only, for `unsealed` comparisons."""
+    draw=False plans notebooks whose plots are seals only, for plots.unsealed comparisons."""
     root = root.resolve()
     transaction, errors, notes = Transaction(root), [], []
     for chapter in load_chapters(root) if chapters is None else chapters:
@@ -278,30 +278,6 @@ def plan(
         raise UserErrors(errors)
     orphans = [p for p in generated_notebooks(root) if p not in transaction.planned]
     return transaction, orphans, notes
-
-
-SVG_IMAGE = re.compile(r"data:image/svg\+xml;base64,([A-Za-z0-9+/=]+)")
-
-
-def unsealed(text: str) -> str:
-    """A notebook's text with every plot image whose seal holds (plots.seal_of) replaced by that seal,
-    as plan(draw=False) writes it: the figure is then compared by what it was drawn from. Any other
-    image (one edited after drawing, or a bare seal) is marked, so it never equals a planned one."""
-    import base64
-
-    from tools import plots
-
-    def replace(match):
-        try:
-            svg = base64.b64decode(match[1], validate=True).decode("utf-8")
-        except ValueError:  # binascii.Error and UnicodeDecodeError are ValueErrors
-            svg = ""
-        seal = plots.seal_of(svg)
-        if seal is None:
-            return match[0] + "#not-a-drawn-plot"
-        return "data:image/svg+xml;base64," + base64.b64encode(seal.encode()).decode()
-
-    return SVG_IMAGE.sub(replace, text)
 
 
 STALE = f" *({results.STALE_NOTE})*"  # how a notebook marks a stale value

@@ -236,3 +236,25 @@ DRAW = {
     "success-by-distance": success_by_distance,
     "success-by-shove": success_by_shove,
 }
+
+
+SVG_IMAGE = re.compile(r"data:image/svg\+xml;base64,([A-Za-z0-9+/=]+)")
+
+
+def unsealed(text: str) -> str:
+    """A notebook's text with every plot image whose seal holds (plots.seal_of) replaced by that seal,
+    as plan(draw=False) writes it: the figure is then compared by what it was drawn from. Any other
+    image (one edited after drawing, or a bare seal) is marked, so it never equals a planned one."""
+    import base64
+
+    def replace(match):
+        try:
+            svg = base64.b64decode(match[1], validate=True).decode("utf-8")
+        except ValueError:  # binascii.Error and UnicodeDecodeError are ValueErrors
+            svg = ""
+        seal = seal_of(svg)
+        if seal is None:
+            return match[0] + "#not-a-drawn-plot"
+        return "data:image/svg+xml;base64," + base64.b64encode(seal.encode()).decode()
+
+    return SVG_IMAGE.sub(replace, text)
