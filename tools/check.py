@@ -165,7 +165,10 @@ def declaration_problems(
     script's import closure (tools/imports.py), each in both directions."""
     script, uses = run_script(chapter, run), run_uses(chapter, run)
     spec = chapter.runs[run]
-    flags = shlex.split(spec.get("flags", ""))  # parsed when the chapter was read
+    try:
+        flags = shlex.split(spec.get("flags", ""))
+    except ValueError as error:  # an unbalanced quote: `tools results` refuses it too
+        return [f"{chapter.rel} declares flags {spec.get('flags')!r} that do not parse ({error})"]
     command = results.learner_command(script, flags, f"results/{chapter.slug}/{run}")
     problems = []
     if provenance.get("flags") != flags or provenance.get("command") != command:
