@@ -292,3 +292,24 @@ def test_depends_on_names_exactly_the_results_that_can_change_the_outcome():
     assert claims.depends_on("{a} > {c} or {b} < 3", values) == ["a", "c"]  # b alone cannot
     assert claims.depends_on("max({a}, 100) > 50", values) == []
     assert claims.depends_on("{c} < 0.0100001", values) == ["c"]  # a step of 1e-6 of it flips it
+
+
+# --- what check remembers within one run changes nothing ---------------------------------------
+
+
+def test_the_shared_parse_is_left_as_parsed_and_gives_fresh_answers():
+    import ast
+
+    from tools import fingerprint, imports
+
+    source = '"""Reads data.csv."""\nimport os\n\n\ndef f():\n    """Doc."""\n    return "m.xml"\n'
+    first = fingerprint.semantic_fingerprint(source)
+    names, constants = imports._facts(source, "pkg/mod.py")
+    assert names == ["os"] and {"Reads data.csv.", "Doc.", "m.xml"} <= set(constants)
+    assert ast.dump(fingerprint.parsed(source)) == ast.dump(ast.parse(source))  # docstrings back
+    assert fingerprint.semantic_fingerprint(source) == first
+    assert fingerprint.semantic_fingerprint(source.replace("Doc.", "Other.")) == first
+    assert fingerprint.semantic_fingerprint(source.replace("m.xml", "n.xml")) != first
+    with pytest.raises(SyntaxError) as error:
+        imports._facts("def (:\n", "pkg/broken.py")
+    assert error.value.filename == "pkg/broken.py"

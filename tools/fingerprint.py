@@ -44,7 +44,7 @@ def semantic_fingerprint(source: str) -> str:
 
 @functools.lru_cache(maxsize=512)
 def _semantic_fingerprint(source: str) -> str:
-    tree = ast.parse(source)
+    tree, stripped = parsed(source), []
     for node in ast.walk(tree):
         body = getattr(node, "body", None)
         if (
@@ -54,10 +54,23 @@ def _semantic_fingerprint(source: str) -> str:
             and isinstance(body[0].value, ast.Constant)
             and isinstance(body[0].value.value, str)
         ):
+            stripped.append((node, body))
             node.body = body[1:] or [ast.Pass()]
-    return (
-        "ast-sha256:" + hashlib.sha256(ast.dump(tree, annotate_fields=False).encode()).hexdigest()
-    )
+    try:
+        return (
+            "ast-sha256:"
+            + hashlib.sha256(ast.dump(tree, annotate_fields=False).encode()).hexdigest()
+        )
+    finally:  # the tree is shared (parsed): put the docstrings back
+        for node, body in stripped:
+            node.body = body
+
+
+@functools.lru_cache(maxsize=512)
+def parsed(source: str) -> ast.Module:
+    """A module's AST, remembered per source text and shared by the code fingerprint and the import
+    walk (tools/imports.py), which only read it. Raises SyntaxError."""
+    return ast.parse(source)
 
 
 def code_fingerprints(root: Path, files: list[str]) -> dict[str, str]:

@@ -9,6 +9,7 @@ import functools
 from pathlib import Path
 
 from tools.errors import read_text
+from tools.fingerprint import parsed
 
 REPO_PACKAGE = "curriculum"  # the repo's importable package (scripts put the repo root on sys.path)
 
@@ -66,10 +67,11 @@ def data_files(root: Path, modules: list[str]) -> list[str]:
     return sorted(found)
 
 
-def imported_names(tree: ast.AST, package: str) -> list[str]:
-    """Dotted names an import statement may load: `from a.b import c` may load a.b and a.b.c."""
+def imported_names(tree, package: str) -> list[str]:
+    """Dotted names an import statement may load: `from a.b import c` may load a.b and a.b.c.
+    TREE is a module's AST, or the list of its nodes (ast.walk's, walked once by the caller)."""
     names = []
-    for node in ast.walk(tree):
+    for node in ast.walk(tree) if isinstance(tree, ast.AST) else tree:
         if isinstance(node, ast.Import):
             names += [alias.name for alias in node.names]
         elif isinstance(node, ast.ImportFrom):
@@ -122,10 +124,10 @@ def module_files(root: Path, script_dir: Path, name: str) -> list[Path]:
 def _facts(source: str, rel: str) -> tuple[list[str], list[str]]:
     """(names its imports may load, its string literals) of one module's source; remembered per
     source text, since every run of a chapter walks the same modules. Raises SyntaxError."""
-    tree = ast.parse(source, filename=rel)
-    constants = [
-        node.value
-        for node in ast.walk(tree)
-        if isinstance(node, ast.Constant) and isinstance(node.value, str)
-    ]
-    return imported_names(tree, package_of(rel)), constants
+    try:
+        nodes = list(ast.walk(parsed(source)))  # the same tree the code fingerprint reads
+    except SyntaxError:
+        ast.parse(source, filename=rel)  # raise it again, naming the file
+        raise
+    constants = [n.value for n in nodes if isinstance(n, ast.Constant) and isinstance(n.value, str)]
+    return imported_names(nodes, package_of(rel)), constants
