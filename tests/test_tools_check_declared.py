@@ -313,3 +313,17 @@ def test_the_shared_parse_is_left_as_parsed_and_gives_fresh_answers():
     with pytest.raises(SyntaxError) as error:
         imports._facts("def (:\n", "pkg/broken.py")
     assert error.value.filename == "pkg/broken.py"
+
+
+def test_the_checker_loads_jupytext_without_a_jupyter_server():
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; from tools import notebooks; "
+        "assert notebooks.jupytext.reads('# x\\n', fmt='md').cells; "
+        "assert 'tornado' not in sys.modules and 'jupyter_server' not in sys.modules; "
+        "assert 'jupytext.sync_contentsmanager' not in sys.modules"
+    )
+    done = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr

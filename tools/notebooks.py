@@ -24,14 +24,16 @@ import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import jupytext
 import nbformat
 
 from tools import book_config, directives, results
 from tools.chapter import MARKDOWN, Chapter, load_chapters, split_lines
 from tools.errors import UserError, UserErrors, read_text
 from tools.fingerprint import short
+from tools.lean_imports import import_jupytext
 from tools.writer import Transaction
+
+jupytext = import_jupytext()  # without its Jupyter server contents managers (lean_imports says why)
 
 FOLDER = Path("notebooks")
 # Packages the book and the tests need, but not a learner running the chapter's code in Colab.
