@@ -6,6 +6,8 @@ directive's text with myst-parser's own directive parser and these option specs,
 its notebook cannot read the same directive differently. Syntax: tools/README.md.
 """
 
+import functools
+import math
 import re
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -16,10 +18,8 @@ from myst_parser.parsers.directives import MarkupError, parse_directive_text
 
 from tools.chapter import MARKDOWN, split_lines
 from tools.errors import UserError
+from tools.fences import DIRECTIVE  # a fence's info string
 
-DIRECTIVE = re.compile(
-    r"^\{(?P<name>[A-Za-z0-9_:.\-]+)\}\s*(?P<argument>.*)$"
-)  # a fence's info string
 ROLE = re.compile(
     r"(?<!`)\{(?P<name>[A-Za-z][A-Za-z0-9_:+.\-]*)\}`(?P<text>[^`]+)`"
 )  # not inside inline code
@@ -129,6 +129,7 @@ class PlotPlan:
     runs: list[str]
     labels: list[str]
     options: dict
+    bins: list[float] | None = None  # success-by-distance: the bin edges, finite and increasing
 
 
 def plot_plan(arguments: list[str], options: dict) -> PlotPlan:
@@ -150,7 +151,41 @@ def plot_plan(arguments: list[str], options: dict) -> PlotPlan:
         raise DirectiveProblem("plot: give `:alt:`, a sentence saying what the figure shows")
     if labels is not None and len(labels) != len(wanted):
         raise DirectiveProblem(f"plot: {len(wanted)} series but {len(labels)} `:labels:`")
-    return PlotPlan(kind, runs, labels or wanted, options)
+    bins = _bins(options.get("bins") or DEFAULT_BINS) if kind == "success-by-distance" else None
+    return PlotPlan(kind, runs, labels or wanted, options, bins)
+
+
+DEFAULT_BINS = "0 0.06 0.12 0.18 0.3"
+
+
+def _bins(text: str) -> list[float]:
+    """`:bins:` as edges: at least two finite numbers, strictly increasing (else DirectiveProblem)."""
+    try:
+        edges = [float(edge) for edge in text.split()]
+    except ValueError:
+        edges = []
+    if (
+        len(edges) < 2
+        or not all(math.isfinite(edge) for edge in edges)
+        or any(b <= a for a, b in zip(edges, edges[1:], strict=False))
+    ):
+        raise DirectiveProblem(
+            f"plot: `:bins:` must be two or more finite numbers in increasing order, not {text!r}"
+        )
+    return edges
+
+
+def walk(text: str, rel: str, first_line: int = 1) -> Iterator[tuple["Found", object, int]]:
+    """(block, its parsed text, its body's first chapter line) for every directive of a MyST text,
+    nested ones too (a plot in a dropdown), in page order."""
+    found, _ = blocks(text, first_line)
+    for block in found:
+        parsed, body_line = read(
+            block.name, block.argument, block.token.content, rel, block.line, block.name in SPECS
+        )
+        yield block, parsed, body_line
+        if parsed.body:
+            yield from walk("\n".join(parsed.body) + "\n", rel, body_line)
 
 
 def claims(text: str, rel: str, first_line: int = 1) -> Iterator[tuple[int, str, str]]:
@@ -263,10 +298,17 @@ def read(name: str, argument: str, content: str, rel: str, number: int, strict: 
     return parsed, number + 1 + parsed.body_offset
 
 
+@functools.lru_cache(maxsize=64)
+def _tokens(text: str) -> tuple:
+    """markdown-it's tokens of a text, remembered: every check reads the chapter's blocks again.
+    Read-only to callers (no one changes a token)."""
+    return tuple(MARKDOWN.parse(text))
+
+
 def blocks(text: str, first_line: int = 1) -> tuple[list[Found], list[tuple[int, int]]]:
     """(top-level directives other than code cells, [start, end) line spans of code and front matter)."""
     found, verbatim = [], []
-    for token in MARKDOWN.parse(text):
+    for token in _tokens(text):
         if token.map is None or token.type not in (
             "fence",
             "colon_fence",

@@ -28,14 +28,16 @@ import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import jupytext
 import nbformat
 
 from tools import book_config, directives, results
 from tools.chapter import MARKDOWN, Chapter, load_chapters, split_lines
 from tools.errors import UserError, UserErrors, read_text
 from tools.fingerprint import short
+from tools.lean_imports import import_jupytext
 from tools.writer import Transaction
+
+jupytext = import_jupytext()  # without its Jupyter server contents managers (lean_imports says why)
 
 FOLDER = Path("notebooks")
 # Packages the book and the tests need, but not a learner running the chapter's code in Colab.
@@ -57,12 +59,22 @@ def region_source(region) -> str:
     return f"# {region.id} · {short(region.digest)}\n{region.text.rstrip()}"
 
 
-def notebook_text(root: Path, chapter: Chapter, notes: list[str] | None = None) -> str:
-    """The chapter's notebook as .ipynb text; what had no notebook form is appended to NOTES."""
+def notebook_text(
+    root: Path,
+    chapter: Chapter,
+    notes: list[str] | None = None,
+    draw: bool = True,
+    stale_cache: dict | None = None,
+) -> str:
+    """The chapter's notebook as .ipynb text; what had no notebook form is appended to NOTES.
+    draw=False: each plot image holds only its inputs' seal (compare with plots.unsealed)."""
     settings = book_config.read(root)
     context = Context(
         root, chapter, list(settings["zero2robot_tiers"]), notes if notes is not None else []
     )
+    context.draw = draw
+    if stale_cache is not None:
+        context.stale_cache = stale_cache
     markdown = convert("".join(chapter.lines), context)
     try:
         with warnings.catch_warnings(
@@ -280,16 +292,24 @@ def generated_notebooks(root: Path) -> dict[Path, str]:
     return found
 
 
-def plan(root: Path) -> tuple[Transaction, list[Path], list[str]]:
+def plan(
+    root: Path,
+    draw: bool = True,
+    stale_cache: dict | None = None,
+    chapters: list[Chapter] | None = None,
+) -> tuple[Transaction, list[Path], list[str]]:
     """(every chapter's notebook as a planned write, generated notebooks no chapter makes any more,
-    notes on what had no notebook form). Writes nothing; the CLI reports, commits and removes orphans."""
+    notes on what had no notebook form). Writes nothing; the CLI reports, commits and removes orphans.
+    draw=False plans notebooks whose plots are seals only, for plots.unsealed comparisons."""
     root = root.resolve()
     transaction, errors, notes = Transaction(root), [], []
-    for chapter in load_chapters(root):
+    for chapter in load_chapters(root) if chapters is None else chapters:
         if not (chapter.slug and chapter.regions):
             continue  # nothing to run yet
         try:
-            transaction.write(FOLDER / f"{chapter.slug}.ipynb", notebook_text(root, chapter, notes))
+            transaction.write(
+                FOLDER / f"{chapter.slug}.ipynb", notebook_text(root, chapter, notes, draw)
+            )
         except UserError as error:
             errors.append(error)
     if errors:
@@ -331,6 +351,7 @@ class Context:
         default_factory=list
     )  # what had no notebook form, for the command's output
     stale_cache: dict = field(default_factory=dict)  # {(slug, run): stale?} for results.resolve
+    draw: bool = True  # False: a plot's image is its inputs' seal only (see plots.from_results)
 
 
 def convert(text: str, context: Context, first_line: int = 1) -> str:
@@ -565,7 +586,7 @@ def _plot(options, body, context, number, body_line) -> str:
     try:
         plan = directives.plot_plan(options.get("_arguments", []), options)
         svg, stale = plots.from_results(
-            context.root, context.chapter.slug, plan, context.stale_cache
+            context.root, context.chapter.slug, plan, context.stale_cache, context.draw
         )
     except (directives.DirectiveProblem, results.MissingResult) as error:
         raise UserError(context.chapter.rel, number, f"plot: {error}") from None

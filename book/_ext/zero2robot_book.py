@@ -472,14 +472,13 @@ class Plot(SphinxDirective):
         except (directives.DirectiveProblem, results.MissingResult) as error:
             _build_error(self.env, f"plot: {error}", self.lineno)
             return []
+        self.env.note_dependency(plots.__file__)  # the drawing code: its seal names it
         for run in plan.runs:
             ref = results.Ref.parse(f"{run}/metrics")
             self.env.note_dependency(
                 str(root / "results" / (ref.slug or slug) / ref.run / "metrics.json")
             )
-        svg = svg[svg.index("<svg") :]  # inline: drop the XML prolog and doctype
-        alt = html.escape(self.options["alt"], quote=True)
-        svg = svg.replace("<svg ", f'<svg role="img" aria-label="{alt}" ', 1)
+        svg = plots.inline(svg, self.options["alt"])  # what check --html compares
         figure = nodes.container(classes=["z2r-plot"] + (["z2r-plot-stale"] if stale else []))
         figure += nodes.raw("", svg, format="html")
         caption = self.parse_content_to_nodes()
