@@ -29,11 +29,12 @@ for c in "$$PYTHON312" python3.12 $$(ls -d $${PYENV_ROOT:-$$HOME/.pyenv}/version
 done; exit 1
 endef
 
-.PHONY: help system venv web book test lint tangle check demos results bench clean
+.PHONY: help system venv web book test test-fast lint tangle check demos results bench clean
 
 help:
 	@echo "make book     build the site into _build/html (offline)"
 	@echo "make test     run the whole test suite"
+	@echo "make test-fast  everything but the tests marked slow (the edit loop)"
 	@echo "make demos    write 500 scripted-expert demos to outputs/pusht-demos"
 	@echo "make tangle   regenerate the tangled files from the chapters"
 	@echo "make check    drift checker: chapters, tangled files, built pages, results agree"
@@ -65,6 +66,10 @@ book: system $(STAMP) $(WEB_STAMP)
 
 test: system $(STAMP) $(WEB_STAMP) lint
 	$(PY) -m pytest
+
+# The edit loop: every test not marked slow (training, book builds, browsers); `make test` runs all.
+test-fast: system $(STAMP) $(WEB_STAMP) lint
+	$(PY) -m pytest -m "not slow"
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .

@@ -21,6 +21,8 @@ import torch
 
 from curriculum.common import outputs
 
+pytestmark = pytest.mark.slow  # each smoke run trains, rolls out and exports for real
+
 REPO_ROOT = (
     Path(__file__).resolve().parents[1]
 )  # bc.py runs from the repo root, as a learner runs it

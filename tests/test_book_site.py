@@ -21,6 +21,8 @@ from tools.chapter import load_chapters, parse_chapter
 from tools.check import page_path, read_page
 from tools.fingerprint import fingerprint, short
 
+pytestmark = pytest.mark.slow  # builds the real book
+
 REPO = Path(__file__).parents[1]
 VENV_BIN = Path(sys.executable).parent
 

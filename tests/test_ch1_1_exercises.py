@@ -17,6 +17,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.slow  # the exercise checks train bc.py
+
 ROOT = Path(__file__).resolve().parents[1]
 EXERCISES = ROOT / "curriculum" / "phase1_imitation" / "ch1.1_bc" / "exercises" / "suggested"
 SOLUTIONS = EXERCISES / "solutions"

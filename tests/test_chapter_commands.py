@@ -22,6 +22,8 @@ import pytest
 
 from tools import page_commands
 
+pytestmark = pytest.mark.slow  # runs every command the pages show
+
 REPO = Path(__file__).resolve().parents[1]
 VENV_BIN = Path(sys.executable).parent
 EXERCISES = "curriculum/phase1_imitation/ch1.1_bc/exercises/suggested/"

@@ -12,6 +12,8 @@ import nbformat
 import pytest
 from nbclient import NotebookClient
 
+pytestmark = pytest.mark.slow  # runs the chapter's notebook under nbclient
+
 REPO = Path(__file__).parents[1]
 NOTEBOOK = REPO / "notebooks" / "ch1.1-bc.ipynb"
 SCRIPT = "curriculum/phase1_imitation/ch1.1_bc/bc.py"

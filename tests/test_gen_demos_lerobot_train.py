@@ -12,9 +12,12 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pytest
 import torch
 
 from curriculum.common.envs.pusht import PushTEnv, gen_demos
+
+pytestmark = pytest.mark.slow  # trains LeRobot's Diffusion Policy for real
 
 LEROBOT_TRAIN = Path(sys.executable).with_name("lerobot-train")
 

@@ -30,6 +30,8 @@ FLAGS = ["--smoke", "--no-rerun"]
 RUNNER = """
 import sys, nbformat
 from nbclient import NotebookClient
+
+pytestmark = pytest.mark.slow  # builds a fresh venv and runs the notebook in it
 notebook = nbformat.read(sys.argv[1], as_version=4)
 NotebookClient(notebook, kernel_name="python3", timeout=1800,
                resources={"metadata": {"path": sys.argv[2]}}).execute()

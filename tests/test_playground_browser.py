@@ -17,6 +17,8 @@ import pytest
 from curriculum.common.envs.pusht.pusht_env import XML_PATH
 from tools.book_build import makefile_book_command
 
+pytestmark = pytest.mark.slow  # headless Chromium over a built site
+
 ROOT = Path(__file__).resolve().parents[1]
 ARTIFACTS = ROOT / "_build" / "test-artifacts"
 PAGE = "chapters/phase1_imitation/ch1.1_bc.html"

@@ -20,6 +20,8 @@ from curriculum.common.envs.pusht import import_demos
 from curriculum.common.envs.pusht.pusht_env import PushTEnv
 from curriculum.common.envs.pusht.scripted_expert import ScriptedExpert
 
+pytestmark = pytest.mark.slow  # Chromium, the importer and a bc.py run
+
 ROOT = Path(__file__).resolve().parents[1]
 PAGE = "chapters/phase1_imitation/ch1.1_bc.html"
 IMPORT = ROOT / "curriculum" / "common" / "envs" / "pusht" / "import_demos.py"

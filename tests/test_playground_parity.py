@@ -26,6 +26,8 @@ import pytest
 from curriculum.common.envs.pusht.pusht_env import XML_PATH, PushTEnv
 from curriculum.common.envs.pusht.scripted_expert import ScriptedExpert
 
+pytestmark = pytest.mark.slow  # Node and wasm MuJoCo against Python
+
 ROOT = Path(__file__).resolve().parents[1]
 ARTIFACTS = ROOT / "_build" / "test-artifacts"
 STATE = mujoco.mjtState.mjSTATE_INTEGRATION

@@ -22,6 +22,8 @@ from urllib.parse import urlparse
 import pytest
 import yaml
 
+pytestmark = pytest.mark.slow  # headless Chromium over every page of a built site
+
 ROOT = Path(__file__).resolve().parents[1]
 ARTIFACTS = ROOT / "_build" / "test-artifacts"
 CHAPTER = "chapters/phase1_imitation/ch1.1_bc.html"

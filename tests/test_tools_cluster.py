@@ -31,7 +31,7 @@ from tools.cli import main
 
 HEAD_PORT = 26390
 # One head per module: under pytest-xdist (--dist loadgroup) its tests share one worker.
-pytestmark = pytest.mark.xdist_group("ray-head")
+pytestmark = [pytest.mark.xdist_group("ray-head"), pytest.mark.slow]  # a real Ray head
 SLUG = "ch0-cluster"
 SCRIPT = "curriculum/demo/cluster_probe.py"
 COMMON = {
