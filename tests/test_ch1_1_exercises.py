@@ -280,7 +280,7 @@ def test_the_reference_runs_are_the_exercises_as_shipped():
     for run in ("ex3", "ex4"):
         metrics = reference(run)
         assert metrics["prediction"] in (None, {"winner": None, "loser_val_loss": None})
-        assert not metrics["smoke"] and metrics["eval_episodes"] == 50
+        assert not metrics["smoke"] and metrics["eval_episodes"] == 500  # the fixed starts
 
 
 # ---- what the page's reveals say about the reference runs ---------------------------------

@@ -256,7 +256,7 @@ def rollout(act, envs, seeds):
     return episodes, trace
 
 
-# %% bc.py#eval sha256:ffa15b7d84
+# %% bc.py#eval sha256:bf06c3b85c
 # The loss graded the policy on the expert's states; a rollout lets the policy choose
 # its own states, and small errors compound there (covariate shift). Rollouts show it.
 def act(obs_now):  # the policy as rollout() wants it: raw obs[N, 10] in, actions out
@@ -290,7 +290,7 @@ if args.rerun:
         rr.log("eval/success", rr.Scalars([float(rollouts[n]["success"])]))
         rr.log("eval/episode_return", rr.Scalars([rollouts[n]["episode_return"]]))
 # Near/far split for Break it: starts whose block lies within NEAR_M of the target.
-NEAR_M = 0.12  # about half of the table's starts fall inside
+NEAR_M = 0.12  # near and far: Break it shows how many starts fall on each side
 near = [r["success"] for r in rollouts if r["start_distance"] < NEAR_M]
 far = [r["success"] for r in rollouts if r["start_distance"] >= NEAR_M]
 near_far = {"near_m": NEAR_M, "near": {"episodes": len(near), "successes": sum(near)},
