@@ -261,9 +261,9 @@ def test_a_read_only_out_is_one_line(tmp_path, small_disk, script, valid_file):
     assert list(disk.iterdir()) == []
 
 
-def test_bc_out_of_memory_is_one_line_naming_the_size(tmp_path, dataset):
-    if Path("/proc/sys/vm/overcommit_memory").read_text().strip() == "1":
-        pytest.skip("this kernel grants any allocation (overcommit 1): the OOM killer would act")
+def test_bc_hidden_dim_that_could_only_exhaust_memory_is_refused_in_one_line(tmp_path, dataset):
+    # 300000 wide: 335 GiB of weights. The flag is bounded; past the bound, bc.py's staged
+    # output still turns a MemoryError into one line naming the size (outputs.py).
     done = run(
         sys.executable,
         BC,
@@ -278,9 +278,9 @@ def test_bc_out_of_memory_is_one_line_naming_the_size(tmp_path, dataset):
         "cpu",
     )
     lines = done.stderr.strip().splitlines()
-    assert done.returncode == 1 and "Traceback" not in done.stderr, done.stderr[-3000:]
-    assert lines[-1].startswith("bc.py: error: out of memory (tried to allocate"), lines[-1]
-    assert "GiB" in lines[-1] and sorted(p.name for p in tmp_path.iterdir()) == []
+    assert done.returncode == 2 and "Traceback" not in done.stderr, done.stderr[-3000:]
+    assert "--hidden_dim" in lines[-1] and "at most 8192" in lines[-1], lines[-1]
+    assert sorted(p.name for p in tmp_path.iterdir()) == []
 
 
 # ---- flags that could only exhaust the machine -------------------------------------------------

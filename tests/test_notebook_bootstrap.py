@@ -24,14 +24,14 @@ from tools import book_config
 from tools.chapter import load_chapters
 from tools.notebooks import notebook_text
 
+pytestmark = pytest.mark.slow  # builds a fresh venv and runs the notebook in it
+
 REPO = Path(__file__).parents[1]
 SCRIPT = "curriculum/phase1_imitation/ch1.1_bc/bc.py"
 FLAGS = ["--smoke", "--no-rerun"]
 RUNNER = """
 import sys, nbformat
 from nbclient import NotebookClient
-
-pytestmark = pytest.mark.slow  # builds a fresh venv and runs the notebook in it
 notebook = nbformat.read(sys.argv[1], as_version=4)
 NotebookClient(notebook, kernel_name="python3", timeout=1800,
                resources={"metadata": {"path": sys.argv[2]}}).execute()

@@ -83,7 +83,7 @@ def test_evaluate_expert_writes_per_episode_metrics_and_no_provenance_of_its_own
     )
     assert metrics["pos_tol_m"] == PushTEnv.POS_TOL and metrics["yaw_tol_rad"] == PushTEnv.YAW_TOL
     assert [e["seed"] for e in metrics["episodes"]] == [100000, 100001, 100002]
-    assert {"seed", "success", "final_pos_err", "final_coverage", "steps"} == set(
+    assert {"seed", "success", "final_pos_err", "final_coverage", "steps", "stall_share"} == set(
         metrics["episodes"][0]
     )
     assert sorted(p.name for p in tmp_path.iterdir()) == [

@@ -28,6 +28,7 @@ OURS = {
     "colophon",
     "colab",
     "playground",
+    "repository",
     "code-cell",
 }
 # ... and the standard ones a chapter may use (docutils, Sphinx, sphinx-design, myst).
