@@ -298,15 +298,16 @@ def test_ex3_reveal_ten_times_the_epochs_overfits_and_ten_times_the_data_wins():
     assert metrics["answer"] == "A"
 
 
-def test_ex4_reveal_the_gap_opens_with_the_shove_not_before_it():
-    # "Unshoved, the two policies solve about as many held-out starts"; "at every shoved size
-    # it solved at least as many starts as unshoved"; "the 50-demo policy's success fell".
+def test_ex4_reveal_demo_count_dominates_and_the_shove_hardly_matters():
+    # "The 200-demo policy leads at every shove size, and by about the same margin";
+    # "the gap never moves by the rule's tau between no shove and the largest one".
     metrics = reference("ex4")
     low, high = (
         metrics["policies"]["50"]["success_rate"],
         metrics["policies"]["200"]["success_rate"],
     )
-    assert abs(high[0] - low[0]) < metrics["tau"]
-    assert min(high[1:]) >= high[0]
-    assert low[-1] < low[0]
-    assert metrics["answer"] == "C"
+    gaps = [h - lo for lo, h in zip(low, high, strict=True)]
+    assert all(gap > 0 for gap in gaps)
+    assert abs(gaps[-1] - gaps[0]) < metrics["tau"]
+    assert metrics["answer"] == "B"
+

@@ -49,13 +49,13 @@ BC_PY = Path(curriculum.__file__).parent / "phase1_imitation" / "ch1.1_bc" / "bc
 PREDICTION = None  # "A", "B", "C" or "D"
 
 
-# %% ex4.py#shove sha256:4c1ae513db
+# %% ex4.py#shove sha256:88ca7fef7e
 DEMOS = (50, 200)
 DELTAS = (0.0, 0.02, 0.04, 0.06, 0.08, 0.10)  # metres; the T's bar is 0.2 m wide
 SHOVE_STEP = 25  # the shove comes after this many control steps (2.5 s)
 TRAIN_FLAGS = ["--epochs", "300", "--hidden_dim", "256"]  # as in the Break it runs
-# A success-rate gap counted as real: over 500 shared starts, chance moves a gap
-# between two policies by about 6 points (95 %), so 10 is well clear of it.
+# A success-rate gap counted as real: over 500 shared starts, a gap's paired 95 %
+# interval spans about 5 points either way, so 10 is well clear of chance.
 TAU = 0.10
 
 
