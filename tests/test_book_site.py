@@ -120,6 +120,19 @@ def test_every_chapter_page_shows_every_region_of_its_tangled_files_with_its_fin
         )
 
 
+def test_the_sites_own_files_hold_no_absolute_path(html):
+    # What the build derives from this repo (pages, the playground's policy, config and
+    # model); vendored builds (onnxruntime-web, MuJoCo) are npm's files, served as published.
+    needles = (str(REPO.resolve()).encode(), sys.prefix.encode(), b"site-packages")
+    ours = [p for p in html.rglob("*") if p.is_file() and "vendor" not in p.parts]
+    ours = [p for p in ours if p.suffix in {".html", ".onnx", ".json", ".xml", ".svg"}]
+    assert any(p.suffix == ".onnx" for p in ours)
+    found = [
+        f"{p.relative_to(html)}: {n.decode()}" for p in ours for n in needles if n in p.read_bytes()
+    ]
+    assert found == []
+
+
 def test_the_build_writes_nothing_into_the_checkout(build):
     if build["before"] is None:
         pytest.skip("not a git checkout")
