@@ -24,7 +24,19 @@ class PairingError(ValueError):
     """Two runs whose episodes cannot be paired start by start; the message says why."""
 
 
+_LAST: list = []  # (a, b, counts) of the latest call: a claim's checks pair the same lists
+
+
 def paired_counts(a_episodes, b_episodes) -> tuple[int, int, int, int]:
+    """(both solved, only A, only B, neither), remembered for the very same two lists."""
+    if _LAST and _LAST[0] is a_episodes and _LAST[1] is b_episodes:
+        return _LAST[2]
+    counts = _paired_counts(a_episodes, b_episodes)
+    _LAST[:] = [a_episodes, b_episodes, counts]
+    return counts
+
+
+def _paired_counts(a_episodes, b_episodes) -> tuple[int, int, int, int]:
     """(both solved, only A, only B, neither) over the starts of two runs, matched by seed.
 
     Each argument is a run's ``episodes`` list (dicts with ``seed`` and ``success``). The

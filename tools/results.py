@@ -6,6 +6,7 @@ script and every curriculum/common module it imported) to semantic_fingerprint(f
 """
 
 import csv
+import functools
 import io
 import json
 import math
@@ -64,7 +65,7 @@ def lookup(root: Path, slug: str | None, ref: Ref):
         )
     rel = f"results/{slug}/{ref.run}/metrics.json"
     try:
-        value = json.loads(read_text(path, rel))
+        value = _parsed(read_text(path, rel))
     except UserError as error:
         raise MissingResult(str(error)) from None
     except json.JSONDecodeError as error:
@@ -81,6 +82,13 @@ def lookup(root: Path, slug: str | None, ref: Ref):
     if isinstance(value, float) and not math.isfinite(value):  # tools results refuses these
         raise MissingResult(f"{rel}: {ref.key} is {value} (not a finite number); fix: make results")
     return value
+
+
+@functools.lru_cache(maxsize=64)
+def _parsed(text: str):
+    """metrics.json parsed once per content (a page reads one run's file for every value it
+    shows); keyed by the text itself, so it cannot go stale. Callers only read it."""
+    return json.loads(text)
 
 
 STALE_NOTE = (
