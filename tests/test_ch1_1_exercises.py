@@ -310,4 +310,3 @@ def test_ex4_reveal_demo_count_dominates_and_the_shove_hardly_matters():
     assert all(gap > 0 for gap in gaps)
     assert abs(gaps[-1] - gaps[0]) < metrics["tau"]
     assert metrics["answer"] == "B"
-
