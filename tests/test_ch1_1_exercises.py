@@ -108,7 +108,7 @@ def test_ex1_is_bc_py_but_for_what_its_rollout_hands_the_policy():
     diff = list(difflib.ndiff(region(BC_PY, "bc.py#rollout"), region(ex1, "ex1.py#rollout")))
     removed = [line[2:].strip() for line in diff if line.startswith("- ")]
     added = [line[2:].strip() for line in diff if line.startswith("+ ")]
-    assert removed == ["action = act(obs)"]
+    assert removed == ["action = act(obs)  # obs -> action, for every episode at once"]
     assert len(added) == 2 and added[0].startswith("#")
     assert added[1] == "action = act(2.0 * (obs - obs_min) / obs_range - 1.0)"
     markers = [line.split()[2] for line in ex1.read_text().splitlines() if line.startswith("# %% ")]
@@ -131,10 +131,11 @@ def test_ex2_check_fails_on_the_blank_rollout():
 
 
 def test_ex2_check_fails_on_a_loop_that_drops_the_last_reward(tmp_path):
-    # A classic off-by-one: stop adding rewards once done. The returns then differ.
+    # A classic off-by-one: stop adding rewards once done, the step that ends an episode
+    # included. The returns then differ.
     solution = (SOLUTIONS / "ex2_completion_rollout.py").read_text()
     broken = solution.replace(
-        "        episode_return += reward\n", "        episode_return += 0.0 if done else reward\n"
+        "        returns += reward\n", "        returns += np.where(done, 0.0, reward)\n"
     )
     assert broken != solution
     (tmp_path / "ex2_completion_rollout.py").write_text(broken)
