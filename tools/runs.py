@@ -29,7 +29,6 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from curriculum.common.outputs import nonfinite
 from tools import results
 from tools.chapter import SLUG, Chapter, load_chapters, run_script, run_uses
 from tools.errors import UserError, UserErrors
@@ -449,6 +448,10 @@ def folder_files(root: Path, run: Run) -> dict[str, bytes]:
             None,
             f"the run's metrics.json is not a JSON object ({error}); nothing written",
         ) from None
+    # Imported here, in the caller only: a cluster worker imports this module inside the
+    # shipped checkout, whose curriculum/ need not be this one.
+    from curriculum.common.outputs import nonfinite
+
     bad = nonfinite(json.loads(metrics))
     if bad:
         raise UserError(

@@ -14,8 +14,15 @@ import tempfile
 import time
 from pathlib import Path
 
-from curriculum.common import outputs
 from tools.errors import UserError
+
+
+def _outputs():
+    """The staged-output rules (curriculum/common/outputs.py), imported when first used: a
+    cluster worker imports tools inside a shipped checkout whose curriculum/ may not be ours."""
+    from curriculum.common import outputs
+
+    return outputs
 
 
 class Transaction:
@@ -70,7 +77,7 @@ class Transaction:
                 staged[target] = _stage(target, files)
         except BaseException as error:
             for folder in staged.values():
-                outputs.remove_staging(folder)
+                _outputs().remove_staging(folder)
             if isinstance(error, OSError):  # disk full, no permission: one line, nothing written
                 raise UserError(
                     error.filename or target,
@@ -96,7 +103,7 @@ class Transaction:
                 ) from None
         for target, folder in staged.items():
             _swap_in(folder, target)
-            outputs.release(folder)
+            _outputs().release(folder)
         for target in self.removals:
             target.unlink(missing_ok=True)
         return changed + list(staged)
@@ -123,13 +130,13 @@ def _stage(target: Path, files: dict[str, bytes]) -> Path:
         tempfile.mkdtemp(prefix=f".{target.name}.staging-{os.getpid()}-", dir=target.parent)
     )
     try:
-        outputs.hold(folder)  # in use until swapped in or removed: never taken for a leftover
+        _outputs().hold(folder)  # in use until swapped in or removed: never taken for a leftover
         for name, data in files.items():
             (folder / name).parent.mkdir(parents=True, exist_ok=True)
             (folder / name).write_bytes(data)
         os.chmod(folder, 0o755)  # mkdtemp makes it private
     except BaseException:
-        outputs.remove_staging(folder)  # a full disk half-way leaves no staging folder
+        _outputs().remove_staging(folder)  # a full disk half-way leaves no staging folder
         raise
     return folder
 
@@ -166,7 +173,7 @@ def clean_leftovers(parent: Path) -> tuple[list[Path], list[Path]]:
         match = leftover(path)
         # the project's one rule (outputs.in_use): a folder whose lock is held is a live
         # commit's, this process's included; an old folder has no lock, but its pid
-        if match is None or outputs.in_use(path) or _alive(int(match["pid"])):
+        if match is None or _outputs().in_use(path) or _alive(int(match["pid"])):
             continue
         if match["kind"] == "staging" or (parent / match["target"]).is_dir():
             shutil.rmtree(path)
