@@ -57,8 +57,8 @@ def test_smoke_trains_lerobot_act_and_writes_the_chapter_schema(smoke_runs):
     assert metrics["success_rate"] == metrics["successes"] / 5
     # the saved policy is LeRobot's own, with its processors, and the trainer's scratch is gone
     config = json.loads((out / "policy" / "config.json").read_text())
-    assert config["type"] == "act" and config["chunk_size"] == 16
-    assert config["n_action_steps"] == 8
+    assert config["type"] == "act" and config["chunk_size"] == 8
+    assert config["n_action_steps"] == 4 and config["use_vae"] is True
     assert (out / "policy" / "model.safetensors").is_file()
     assert not (out / "train").exists()
     assert "train: 4 steps in" in result.stdout and "eval: " in result.stdout
@@ -121,3 +121,40 @@ def test_out_that_is_not_ours_is_refused_and_kept(tmp_path):
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and "refusing to replace it" in lines[0], result.stderr
     assert (notes / "mine.txt").read_text() == "keep me"
+
+
+def lerobot_trainers(marker: str) -> list[int]:
+    """Pids of live lerobot-train processes whose command line holds ``marker``."""
+    found = []
+    for proc in Path("/proc").glob("[0-9]*"):
+        try:
+            line = (proc / "cmdline").read_bytes().decode(errors="replace")
+            zombie = "zombie" in (proc / "status").read_text().lower()
+        except OSError:
+            continue  # gone meanwhile
+        if "lerobot_train" in line and marker in line and not zombie:
+            found.append(int(proc.name))
+    return found
+
+
+@pytest.mark.slow
+def test_sigterm_mid_training_stops_the_trainer_and_leaves_nothing(tmp_path):
+    from curriculum.common.envs.pusht import gen_demos
+
+    demos = tmp_path / "demos"
+    gen_demos.main(["--episodes", "3", "--seed", "0", "--out", str(demos), "--no-video"])
+    out = tmp_path / "run"
+    run = subprocess.Popen(
+        [sys.executable, SCRIPT, "--data", demos, "--out", out, "--steps", "2000",
+         "--batch_size", "4", "--dim_model", "32", "--dim_feedforward", "64",
+         "--device", "cpu"],
+        cwd=REPO_ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    for line in run.stdout:  # its first loss line: lerobot-train is running
+        if line.lstrip().startswith("step:"):
+            break
+    assert lerobot_trainers(str(demos)), "no lerobot-train process while training"
+    run.terminate()
+    _, stderr = run.communicate(timeout=60)
+    assert run.returncode != 0 and "interrupted" in stderr, stderr
+    assert [p.name for p in tmp_path.iterdir()] == ["demos"]  # no run, no staging left
+    assert lerobot_trainers(str(demos)) == []  # the trainer went with it

@@ -10,9 +10,11 @@ postprocessor, ``policy.reset()`` once (ACT's action queue is batched, and every
 starts at step 0). metrics.json has chunking.py's per-episode schema, so every comparison
 with chapters 1.1 and 1.2 is paired start by start.
 
-Defaults fit about 25 minutes of training on two shared CPU cores with one torch thread; a
-GPU reruns it with more steps by flags alone (``--steps 20000 --device cuda``). This is
-LeRobot's ACT at this budget, not ACT's ceiling.
+The defaults are a small ACT (width 256, feed-forward 1024: 7.4 M parameters, CVAE on, as
+LeRobot's ACT) with chunking.py's chunk (K = 8, 4 run per chunk, so every chunk fits inside
+the shortest demo, 9 steps), 1600 steps of batch 64: about 0.8 s a step on one torch thread
+of two shared cores, so 20 to 27 minutes of training. It is LeRobot's ACT at this budget,
+not ACT's ceiling; a GPU reruns it with more steps by flags alone (``--steps 20000``).
 
     python curriculum/phase1_imitation/ch1.2_chunking/act_reference.py --seed 0
     python curriculum/phase1_imitation/ch1.2_chunking/act_reference.py --smoke
@@ -47,8 +49,8 @@ parser.add_argument("--data", type=Path, default=Path("outputs/pusht-demos"),
                     help="LeRobot v3.0 demos from `make demos` (--smoke makes its own)")
 parser.add_argument("--out", type=Path, default=Path("outputs/ch1.2-act"),
                     help="this run's folder: new, empty or an earlier run's")
-parser.add_argument("--steps", type=positive(int), default=3000,
-                    help="lerobot-train optimizer steps (about 0.5 s each on 1 CPU thread)")
+parser.add_argument("--steps", type=positive(int), default=1600,
+                    help="lerobot-train optimizer steps (0.8 s each on 1 loaded CPU thread)")
 parser.add_argument("--batch_size", type=positive(int), default=64)
 parser.add_argument("--lr", type=positive(float), default=1e-4,
                     help="AdamW's lr (LeRobot's 1e-5 default is for a pretrained backbone)")
@@ -56,10 +58,12 @@ parser.add_argument("--dim_model", type=positive(int, most=4096), default=256,
                     help="transformer width (LeRobot's default 512: 40 M parameters)")
 parser.add_argument("--dim_feedforward", type=positive(int, most=16384), default=1024,
                     help="transformer feed-forward width (LeRobot's default 3200)")
-parser.add_argument("--chunk_size", type=positive(int, most=200), default=16,
-                    help="actions per chunk (LeRobot's 100 outlasts a median demo, 56 steps)")
-parser.add_argument("--n_action_steps", type=positive(int), default=8,
-                    help="actions of each chunk run before ACT predicts again")
+parser.add_argument("--chunk_size", type=positive(int, most=200), default=8,
+                    help="actions per chunk: chunking.py's K (LeRobot's 100 outlasts a "
+                         "median demo, 56 steps)")
+parser.add_argument("--n_action_steps", type=positive(int), default=None,
+                    help="actions of each chunk run before ACT predicts again (default "
+                         "K/2, as chunking.py)")
 parser.add_argument("--vae", action=argparse.BooleanOptionalAction, default=True,
                     help="ACT's CVAE latent (LeRobot's default); --no-vae trains faster")
 parser.add_argument("--seed", type=int, default=0, help="lerobot-train's --seed")
@@ -70,6 +74,8 @@ parser.add_argument("--device", choices=("cuda", "mps", "cpu"), default=detect_d
 parser.add_argument("--smoke", action="store_true",
                     help="4 steps, 5 eval episodes, cpu, 6 new demos: for CI")
 args = parser.parse_args()
+if args.n_action_steps is None:
+    args.n_action_steps = max(1, args.chunk_size // 2)
 if args.n_action_steps > args.chunk_size:
     parser.error(f"argument --n_action_steps: at most --chunk_size ({args.chunk_size}), the "
                  f"actions a chunk holds; got {args.n_action_steps}")
