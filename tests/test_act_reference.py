@@ -7,6 +7,7 @@ training, and leaves nothing behind.
 """
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -17,16 +18,39 @@ from curriculum.common.evaluation import held_out_seeds
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = "curriculum/phase1_imitation/ch1.2_chunking/act_reference.py"
-EPISODE_KEYS = {"seed", "start_distance", "success", "steps", "final_pos_err",
-                "final_coverage", "episode_return", "stall_share"}
-TOP_KEYS = {"successes", "success_rate", "mean_stall_share", "mean_final_coverage",
-            "mean_episode_return", "episodes", "steps", "chunk_size", "n_action_steps",
-            "dim_model", "parameters"}
+EPISODE_KEYS = {
+    "seed",
+    "start_distance",
+    "success",
+    "steps",
+    "final_pos_err",
+    "final_coverage",
+    "episode_return",
+    "stall_share",
+}
+TOP_KEYS = {
+    "successes",
+    "success_rate",
+    "mean_stall_share",
+    "mean_final_coverage",
+    "mean_episode_return",
+    "episodes",
+    "steps",
+    "chunk_size",
+    "n_action_steps",
+    "dim_model",
+    "parameters",
+}
 
 
 def act_reference(*args, timeout=600):
-    return subprocess.run([sys.executable, SCRIPT, *map(str, args)], capture_output=True,
-                          text=True, cwd=REPO_ROOT, timeout=timeout)
+    return subprocess.run(
+        [sys.executable, SCRIPT, *map(str, args)],
+        capture_output=True,
+        text=True,
+        cwd=REPO_ROOT,
+        timeout=timeout,
+    )
 
 
 @pytest.fixture(scope="module")
@@ -82,8 +106,10 @@ def test_missing_dataset_is_one_line_and_leaves_nothing(tmp_path):
 def test_dataset_without_the_features_is_one_line(tmp_path):
     data = tmp_path / "demos"
     (data / "meta").mkdir(parents=True)
-    features = {"observation.state": {"dtype": "float32", "shape": [10], "names": None},
-                "action": {"dtype": "float32", "shape": [2], "names": None}}
+    features = {
+        "observation.state": {"dtype": "float32", "shape": [10], "names": None},
+        "action": {"dtype": "float32", "shape": [2], "names": None},
+    }
     (data / "meta" / "info.json").write_text(json.dumps({"features": features}))
     result = act_reference("--data", data, "--out", tmp_path / "run")
     assert result.returncode != 0
@@ -97,11 +123,14 @@ def test_dataset_without_the_features_is_one_line(tmp_path):
     [
         (["--eval_episodes", "501"], "argument --eval_episodes: at most 500"),
         (["--eval_episodes", "0"], "argument --eval_episodes: must be > 0"),
-        (["--chunk_size", "8", "--n_action_steps", "9"],
-         "argument --n_action_steps: at most --chunk_size (8)"),
+        (
+            ["--chunk_size", "8", "--n_action_steps", "9"],
+            "argument --n_action_steps: at most --chunk_size (8)",
+        ),
         (["--steps", "0"], "argument --steps: must be > 0"),
         (["--dim_model", "100"], "argument --dim_model: must be a multiple of 8"),
         (["--seed", "-1"], "argument --seed: must be in [0, 2**32)"),
+        (["--num_workers", "-1"], "argument --num_workers: must be >= 0"),
     ],
 )
 def test_bad_flags_are_one_error_line(tmp_path, flags, message):
@@ -145,10 +174,29 @@ def test_sigterm_mid_training_stops_the_trainer_and_leaves_nothing(tmp_path):
     gen_demos.main(["--episodes", "3", "--seed", "0", "--out", str(demos), "--no-video"])
     out = tmp_path / "run"
     run = subprocess.Popen(
-        [sys.executable, SCRIPT, "--data", demos, "--out", out, "--steps", "2000",
-         "--batch_size", "4", "--dim_model", "32", "--dim_feedforward", "64",
-         "--device", "cpu"],
-        cwd=REPO_ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        [
+            sys.executable,
+            SCRIPT,
+            "--data",
+            demos,
+            "--out",
+            out,
+            "--steps",
+            "2000",
+            "--batch_size",
+            "4",
+            "--dim_model",
+            "32",
+            "--dim_feedforward",
+            "64",
+            "--device",
+            "cpu",
+        ],
+        cwd=REPO_ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     for line in run.stdout:  # its first loss line: lerobot-train is running
         if line.lstrip().startswith("step:"):
             break
@@ -158,3 +206,12 @@ def test_sigterm_mid_training_stops_the_trainer_and_leaves_nothing(tmp_path):
     assert run.returncode != 0 and "interrupted" in stderr, stderr
     assert [p.name for p in tmp_path.iterdir()] == ["demos"]  # no run, no staging left
     assert lerobot_trainers(str(demos)) == []  # the trainer went with it
+
+
+@pytest.mark.slow
+def test_a_diverging_loss_stops_the_run_in_one_line_and_saves_nothing(tmp_path):
+    result = act_reference("--smoke", "--lr", "1e30", "--out", tmp_path / "run")
+    assert result.returncode == 1
+    last = result.stderr.strip().splitlines()[-1]  # above it: gen_demos' progress bar
+    assert re.fullmatch(r"error: lerobot-train's loss became nan by step \d+ .*nothing saved", last)
+    assert [p.name for p in tmp_path.iterdir()] == []

@@ -14,7 +14,8 @@ The defaults are a small ACT (width 256, feed-forward 1024: 7.4 M parameters, CV
 LeRobot's ACT) with chunking.py's chunk (K = 8, 4 run per chunk, so every chunk fits inside
 the shortest demo, 9 steps), 1600 steps of batch 64: about 0.8 s a step on one torch thread
 of two shared cores, so 20 to 27 minutes of training. It is LeRobot's ACT at this budget,
-not ACT's ceiling; a GPU reruns it with more steps by flags alone (``--steps 20000``).
+not ACT's ceiling; a GPU reruns it with more steps by flags alone (``--steps 20000
+--num_workers 8``).
 
     python curriculum/phase1_imitation/ch1.2_chunking/act_reference.py --seed 0
     python curriculum/phase1_imitation/ch1.2_chunking/act_reference.py --smoke
@@ -66,6 +67,9 @@ parser.add_argument("--n_action_steps", type=positive(int), default=None,
                          "K/2, as chunking.py)")
 parser.add_argument("--vae", action=argparse.BooleanOptionalAction, default=True,
                     help="ACT's CVAE latent (LeRobot's default); --no-vae trains faster")
+parser.add_argument("--num_workers", type=int, default=0,
+                    help="lerobot-train's data loader processes (0: in the trainer; a GPU "
+                         "machine with spare cores wants several)")
 parser.add_argument("--seed", type=int, default=0, help="lerobot-train's --seed")
 parser.add_argument("--eval_episodes", type=positive(int), default=EVAL_STARTS,
                     help=f"held-out starts to roll out (at most {EVAL_STARTS})")
@@ -84,11 +88,14 @@ if args.eval_episodes > EVAL_STARTS:
                  f"starts every run is graded on; got {args.eval_episodes}")
 if not 0 <= args.seed < 2**32:  # lerobot seeds numpy's legacy state, 32 bits
     parser.error(f"argument --seed: must be in [0, 2**32), got {args.seed}")
+if args.num_workers < 0:
+    parser.error(f"argument --num_workers: must be >= 0, got {args.num_workers}")
 if args.dim_model % 8:
     parser.error(f"argument --dim_model: must be a multiple of 8 (ACT's 8 attention heads),"
                  f" got {args.dim_model}")
 if args.smoke:  # everything the byte-identical metrics.json depends on is pinned here
     args.steps, args.batch_size, args.eval_episodes, args.device = 4, 8, 5, "cpu"
+    args.num_workers = 0
 if args.device == "cpu":
     torch.set_num_threads(1)  # as in chapter 1.1: more threads were slower on 2 shared cores
 banner(f"ch1.2-act seed {args.seed}", device=args.device)
@@ -116,7 +123,7 @@ command = [
     f"--policy.dim_model={args.dim_model}", f"--policy.dim_feedforward={args.dim_feedforward}",
     f"--policy.chunk_size={args.chunk_size}", f"--policy.n_action_steps={args.n_action_steps}",
     f"--policy.use_vae={str(args.vae).lower()}", f"--policy.optimizer_lr={args.lr}",
-    "--wandb.enable=false", "--num_workers=0", f"--seed={args.seed}",
+    "--wandb.enable=false", f"--num_workers={args.num_workers}", f"--seed={args.seed}",
     f"--steps={args.steps}", f"--batch_size={args.batch_size}",
     f"--log_freq={max(1, args.steps // 50)}", f"--save_freq={args.steps}",
     f"--output_dir={train_dir}",
