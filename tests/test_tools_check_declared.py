@@ -13,9 +13,11 @@ from pathlib import Path
 
 import pytest
 
-from tools import claims, results
+from tools import claims
 from tools.chapter import parse_chapter
-from tools.check import check, check_results, declaration_problems
+from tools.check import check, check_results
+from tools.fingerprint import artifact_fingerprint
+from tools.provenance import declaration_problems
 
 CHAPTER = "chapters/demo.md"
 RUN = "results/ch0-demo/default"
@@ -160,7 +162,7 @@ def test_a_removed_data_file_fails_the_whole_check(real, tmp_path):
 def test_a_keep_entry_removed_while_results_hold_the_file_is_not_green(repo):
     (repo / RUN / "curve.csv").write_text("epoch,loss\n1,0.5\n")
     data = provenance(repo)
-    data["artifacts"]["curve.csv"] = results.artifact_fingerprint(repo / RUN / "curve.csv")
+    data["artifacts"]["curve.csv"] = artifact_fingerprint(repo / RUN / "curve.csv")
     write_provenance(repo, data)
     chapter = repo / CHAPTER
     text = chapter.read_text()

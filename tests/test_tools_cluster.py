@@ -25,9 +25,9 @@ from pathlib import Path
 import psutil
 import pytest
 
-from tools import results as results_reader
 from tools.check import check
 from tools.cli import main
+from tools.provenance import stale
 
 HEAD_PORT = 26390
 # One head per module: under pytest-xdist (--dist loadgroup) its tests share one worker.
@@ -231,10 +231,10 @@ def test_cluster_runs_land_the_bytes_a_local_run_writes_and_check_is_green(repo,
     recorded["ran_on"] = {"engine": "somewhere else entirely"}
     (folder(repo, "a") / "provenance.json").write_text(json.dumps(recorded))
     assert check(repo)[0] == []
-    assert not results_reader.run_is_stale(repo, SLUG, "a")
+    assert not stale(repo, SLUG, "a")
     # ...while the code it recorded still counts.
     (repo / "curriculum/common/weights.py").write_text("WEIGHT = 9\n")
-    assert results_reader.run_is_stale(repo, SLUG, "a")
+    assert stale(repo, SLUG, "a")
 
 
 def provenance(repo: Path, run: str) -> dict:

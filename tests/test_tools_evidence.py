@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from tools import check, directives, plots, results
+from tools import check, directives, plots, provenance, results
 from tools.chapter import parse_chapter
 from tools.claims import references, wilson_interval
 
@@ -59,7 +59,7 @@ def test_a_wilson_format_renders_the_count_the_rate_and_its_interval():
         f"{m['successes']}/{m['eval_episodes']} = {m['successes'] / m['eval_episodes']:.0%} "
         f"(95% CI {low:.0%}–{high:.0%})"
     )
-    assert stale == results.run_is_stale(REPO, "ch1.1-bc", "break-full")
+    assert stale == provenance.stale(REPO, "ch1.1-bc", "break-full")
 
 
 @pytest.mark.parametrize(
@@ -98,7 +98,7 @@ def test_a_plot_from_results_is_the_same_svg_as_drawing_the_data_directly():
     assert svg.startswith(direct) and plots.seal_of(svg) is not None  # the drawing, then its seal
     assert svg[len(direct) :].startswith("<!-- z2r-plot inputs=")
     assert stale == any(
-        results.run_is_stale(REPO, "ch1.1-bc", r) for r in ("break-full", "break-narrow")
+        provenance.stale(REPO, "ch1.1-bc", r) for r in ("break-full", "break-narrow")
     )
 
 

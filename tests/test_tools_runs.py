@@ -18,7 +18,7 @@ from tools.chapter import parse_chapter
 from tools.check import check, check_results
 from tools.cli import main
 from tools.fingerprint import code_fingerprints
-from tools.runs import local_modules
+from tools.imports import local_modules
 
 CHAPTER = "chapters/probe.md"
 SCRIPT = "curriculum/demo/probe.py"
@@ -333,18 +333,18 @@ def test_bad_input_is_one_error_line_and_writes_nothing(repo, capsys, args, edit
     assert "Traceback" not in err
 
 
-def test_stale_code_flags_a_changed_model_file_but_not_an_unchanged_one(tmp_path):
+def test_stale_files_flags_a_changed_model_file_but_not_an_unchanged_one(tmp_path):
     # Data files a run loads (provenance "data_files", e.g. pusht.xml) go stale like code.
     from tools.fingerprint import file_fingerprint
-    from tools.results import stale_code
+    from tools.provenance import stale_files
 
     model = tmp_path / "scene.xml"
     model.write_text("<mujoco/>\n")
     provenance = {"code": {}, "data_files": {"scene.xml": file_fingerprint(model)}}
-    assert stale_code(tmp_path, provenance) == []
+    assert stale_files(tmp_path, provenance) == []
     model.write_text('<mujoco model="edited"/>\n')
-    assert [rel for rel, _, _ in stale_code(tmp_path, provenance)] == ["scene.xml"]
-    assert stale_code(tmp_path, {"data_files": ["scene.xml"]})[0][0] == "provenance.json"
+    assert [rel for rel, _, _ in stale_files(tmp_path, provenance)] == ["scene.xml"]
+    assert stale_files(tmp_path, {"data_files": ["scene.xml"]})[0][0] == "provenance.json"
 
 
 # --- what provenance binds: uses, data files, artifacts; what the command may replace ----------
@@ -430,6 +430,7 @@ def test_the_time_left_is_estimated_from_each_runs_last_wall_time():
 
 
 def test_jobs_default_to_the_cores_this_process_may_use():
-    from tools.runs import available_cores, default_jobs
+    from tools.provenance import available_cores
+    from tools.runs import default_jobs
 
     assert default_jobs() == available_cores() >= 1

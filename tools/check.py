@@ -5,10 +5,9 @@ Regenerates in memory and compares; never trusts a cache, never writes.
 """
 
 import os
-import shlex
 from pathlib import Path
 
-from tools import directives, imports, results, writer
+from tools import directives, provenance, results, writer
 from tools.built_page import check_page, page_path, read_page  # noqa: F401 (the page reader's API)
 from tools.chapter import Chapter, load_chapters, run_script, run_uses
 from tools.errors import UserError, UserErrors
@@ -102,7 +101,7 @@ def check_results(
     script's code and data, still matches them, and binds every file in the folder by its sha256."""
     if not chapter.slug:
         return [], []
-    folder = root / "results" / chapter.slug
+    folder = root / provenance.slug_folder(chapter.slug)
     for linked in (folder.parent, folder):
         if linked.is_symlink():
             return [LINKED.format(rel=linked.relative_to(root).as_posix())], []
@@ -119,7 +118,7 @@ def check_results(
                 )
         if not (folder / run).exists():
             notes.append(
-                f"{chapter.rel}: run {run!r} declared but not yet run (results/{chapter.slug}/{run}/)"
+                f"{chapter.rel}: run {run!r} declared but not yet run ({provenance.run_folder(chapter.slug, run)}/)"
             )
     closures = {}  # (script, uses) -> (code files, data files): many runs share a script
     for entry in entries:
@@ -143,87 +142,28 @@ def check_results(
             continue
         fix = f"fix: `make results` (reruns {run})"
         try:
-            provenance = results.read_provenance(entry, rel)
+            record = provenance.read_provenance(entry, rel)
         except UserError as error:
             failures.append(f"{error}; {fix}")
             continue
-        problems = results.provenance_problems(root, entry, provenance)
-        if stale_cache is not None:  # what results.run_is_stale would compute again
+        problems = provenance.problems(root, entry, record)
+        if stale_cache is not None:  # what provenance.stale would compute again
             stale_cache[(chapter.slug, run)] = bool(problems)
         failures += [
             f"{rel}/provenance.json: {problem}; {fix}"
-            for problem in declaration_problems(root, chapter, run, provenance, closures) + problems
+            for problem in provenance.declaration_problems(root, chapter, run, record, closures)
+            + problems
         ]
     return failures, notes
-
-
-def declaration_problems(
-    root: Path, chapter: Chapter, run: str, provenance: dict, closures: dict
-) -> list[str]:
-    """How a run's provenance differs from what the chapter declares now and what its code uses:
-    the command and flags, `uses:`, the files `keep:` lists, and the code and data files of the
-    script's import closure (tools/imports.py), each in both directions."""
-    script, uses = run_script(chapter, run), run_uses(chapter, run)
-    spec = chapter.runs[run]
-    try:
-        flags = shlex.split(spec.get("flags", ""))
-    except ValueError as error:  # an unbalanced quote: `tools results` refuses it too
-        return [f"{chapter.rel} declares flags {spec.get('flags')!r} that do not parse ({error})"]
-    command = results.learner_command(script, flags, f"results/{chapter.slug}/{run}")
-    problems = []
-    if provenance.get("flags") != flags or provenance.get("command") != command:
-        problems.append(
-            f"records the command {provenance.get('command')!r}, but {chapter.rel} declares "
-            f"{command!r} (flags {spec.get('flags', '')!r})"
-        )
-    if provenance.get("uses", []) != uses:
-        problems.append(
-            f"records uses {provenance.get('uses', [])} but the chapter declares {uses}"
-        )
-    artifacts = provenance.get("artifacts")
-    if isinstance(artifacts, dict):
-        kept, declared = set(artifacts) - {"metrics.json"}, set(spec.get("keep", []))
-        problems += [
-            f"holds {name}, which the run's keep: no longer lists"
-            for name in sorted(kept - declared)
-        ]
-        problems += [f"does not hold {name}, which keep: lists" for name in sorted(declared - kept)]
-    key = (script, tuple(uses))
-    if key not in closures:
-        try:
-            memo = closures.setdefault("names", {})  # where each imported name was found
-            code = sorted(
-                {m for s in [script, *uses] for m in imports.local_modules(root, s, memo)}
-            )
-            closures[key] = (code, imports.data_files(root, code))
-        except (SyntaxError, UserError):  # unparseable code is stale code, reported below
-            closures[key] = None
-    code = provenance.get("code")
-    if not (isinstance(code, dict) and code):
-        problems.append("records no code fingerprints")
-    elif closures[key] is not None:
-        for field, wanted in zip(("code", "data_files"), closures[key], strict=True):
-            recorded = provenance.get(field)
-            recorded = set(recorded) if isinstance(recorded, dict) else set()
-            problems += [
-                f"{field} does not record {rel}, which the run's script imports or reads"
-                for rel in wanted
-                if rel not in recorded
-            ]
-            problems += [
-                f"{field} records {rel}, which the run's script no longer imports or reads"
-                for rel in sorted(recorded - set(wanted))
-            ]
-    return problems
 
 
 def check_orphans(root: Path, chapters: list[Chapter]) -> list[str]:
     """Nothing generated outlives its chapter: every results/ set and every tangled file belongs to one."""
     failures = []
     slugs = {c.slug for c in chapters if c.slug}
-    results_dir = root / "results"
+    results_dir = root / provenance.RESULTS
     if results_dir.is_symlink():
-        return [LINKED.format(rel="results")] + failures
+        return [LINKED.format(rel=provenance.RESULTS)] + failures
     for entry in sorted(results_dir.iterdir()) if results_dir.is_dir() else []:
         if entry.name in slugs and entry.is_symlink():
             continue  # check_results says so

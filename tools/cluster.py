@@ -291,7 +291,7 @@ def run_here(script: str, flags: list[str]) -> dict:
     ran on."""
     import ray
 
-    from tools.runs import machine, package_versions
+    from tools.provenance import machine, package_versions
 
     base = Path(tempfile.mkdtemp(prefix="zero2robot-run-"))
     try:

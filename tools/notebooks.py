@@ -30,7 +30,7 @@ from pathlib import Path
 
 import nbformat
 
-from tools import book_config, directives, results
+from tools import book_config, directives, provenance, results
 from tools.chapter import MARKDOWN, Chapter, load_chapters, split_lines
 from tools.errors import UserError, UserErrors, read_text
 from tools.fingerprint import short
@@ -318,7 +318,7 @@ def plan(
     return transaction, orphans, notes
 
 
-STALE = f" *({results.STALE_NOTE})*"  # how a notebook marks a stale value
+STALE = f" *({provenance.STALE_NOTE})*"  # how a notebook marks a stale value
 MYST_ONLY_LINE = re.compile(r"^\s*(\([^()\s]+\)=|%.*)\s*$")  # `(target)=` labels and `% comments`
 ADMONITIONS = {
     "note",

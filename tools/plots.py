@@ -204,13 +204,13 @@ def _inputs_fingerprint(kind: str, series, extra, stale: bool) -> str:
 
 def _inputs(root, slug: str | None, plan, stale_cache: dict | None):
     """(kind, series, extra arguments, stale): what the figure is drawn from."""
-    from tools import results
+    from tools import provenance, results
 
     def get(run: str, key: str):
         return results.lookup(root, slug, results.Ref.parse(f"{run}/{key}"))
 
     refs = [results.Ref.parse(f"{run}/metrics") for run in plan.runs]  # a run may be SLUG/RUN
-    stale = any([results.is_stale(root, ref.slug or slug, ref.run, stale_cache) for ref in refs])
+    stale = any([provenance.stale(root, ref.slug or slug, ref.run, stale_cache) for ref in refs])
     pairs = list(zip(plan.labels, plan.runs, strict=False))
     if plan.kind == "loss-curves":
         series = [

@@ -1,8 +1,7 @@
-"""Reading committed run results: values, provenance freshness, wall-clock rows.
+"""Reading committed run results: values, claims, wall-clock rows.
 
-Layout: results/<slug>/<run>/metrics.json and provenance.json; results/wallclock.csv.
-provenance.json's "code" maps each repo-relative file that produced the run (the tangled
-script and every curriculum/common module it imported) to semantic_fingerprint(file).
+Layout: results/<slug>/<run>/metrics.json (tools/provenance.py's run_folder), and
+results/wallclock.csv. Whether a value's run is stale is tools/provenance.py's `stale`.
 """
 
 import csv
@@ -14,9 +13,10 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
+from tools import provenance
 from tools.claims import wilson_interval
 from tools.errors import UserError, read_text
-from tools.fingerprint import artifact_fingerprint, file_fingerprint, semantic_fingerprint
+from tools.provenance import WALLCLOCK, run_folder
 
 # [SLUG/]RUN/KEY[:FORMAT]: SLUG names another chapter's (or result set's) results/<slug>/.
 # RUN may be RUN+RUN+...: the value is then `mean ± sd (n runs)` over those runs.
@@ -50,20 +50,14 @@ class Ref:
         return cls(match["run"], match["key"], match["fmt"] or None, match["slug"])
 
 
-def metrics_path(root: Path, slug: str, run: str) -> Path:
-    return root / "results" / slug / run / "metrics.json"
-
-
 def lookup(root: Path, slug: str | None, ref: Ref):
     slug = ref.slug or slug
     if not slug:
         raise MissingResult("the chapter declares no zero2robot.slug, so it has no results/")
-    path = metrics_path(root, slug, ref.run)
+    rel = f"{run_folder(slug, ref.run)}/metrics.json"
+    path = root / rel
     if not path.is_file():
-        raise MissingResult(
-            f"results/{slug}/{ref.run}/metrics.json does not exist (fix: make results)"
-        )
-    rel = f"results/{slug}/{ref.run}/metrics.json"
+        raise MissingResult(f"{rel} does not exist (fix: make results)")
     try:
         value = _parsed(read_text(path, rel))
     except UserError as error:
@@ -75,8 +69,7 @@ def lookup(root: Path, slug: str | None, ref: Ref):
     for part in ref.key.split("."):
         if not isinstance(value, dict) or part not in value:
             raise MissingResult(
-                f"results/{slug}/{ref.run}/metrics.json has no key {ref.key!r} "
-                "(fix: correct the key, or make results)"
+                f"{rel} has no key {ref.key!r} (fix: correct the key, or make results)"
             )
         value = value[part]
     if isinstance(value, float) and not math.isfinite(value):  # tools results refuses these
@@ -89,11 +82,6 @@ def _parsed(text: str):
     """metrics.json parsed once per content (a page reads one run's file for every value it
     shows); keyed by the text itself, so it cannot go stale. Callers only read it."""
     return json.loads(text)
-
-
-STALE_NOTE = (
-    "stale: the code changed since this run"  # the page and the notebook mark a stale value so
-)
 
 
 def resolve(
@@ -114,7 +102,9 @@ def resolve(
             [f"{ref.slug}/{r}" if ref.slug else r for r in runs],
             f"{ref.key}:{ref.fmt}" if ref.fmt else ref.key,
         )
-        return text, any([is_stale(root, ref.slug or slug, run, stale_cache) for run in runs])
+        return text, any(
+            [provenance.stale(root, ref.slug or slug, run, stale_cache) for run in runs]
+        )
     paired_with = PAIRED.match(ref.fmt or "")
     if paired_with:
         from tools import paired
@@ -124,22 +114,14 @@ def resolve(
             text = paired.render(lookup(root, slug, ref), lookup(root, slug, other))
         except paired.PairingError as error:
             raise MissingResult(f"{ref_text}: {error}") from None
-        stale = is_stale(root, other.slug or slug, other.run, stale_cache)
-        return text, stale or is_stale(root, ref.slug or slug, ref.run, stale_cache)
+        stale = provenance.stale(root, other.slug or slug, other.run, stale_cache)
+        return text, stale or provenance.stale(root, ref.slug or slug, ref.run, stale_cache)
     if wilson:
         trials = lookup(root, slug, Ref(ref.run, wilson["trials"], None, ref.slug))
         text = render_interval(lookup(root, slug, ref), trials, ref_text)
     else:
         text = render(lookup(root, slug, ref), ref.fmt)
-    return text, is_stale(root, ref.slug or slug, ref.run, stale_cache)
-
-
-def is_stale(root: Path, slug: str | None, run: str, stale_cache: dict | None) -> bool:
-    """run_is_stale, remembered in stale_cache ({(slug, run): bool}) when one is given."""
-    cache = {} if stale_cache is None else stale_cache
-    if (slug, run) not in cache:
-        cache[(slug, run)] = run_is_stale(root, slug, run)
-    return cache[(slug, run)]
+    return text, provenance.stale(root, ref.slug or slug, ref.run, stale_cache)
 
 
 def render_interval(successes, trials, ref_text: str) -> str:
@@ -179,132 +161,10 @@ def render(value, fmt: str | None) -> str:
     return str(value)
 
 
-def stale_code(root: Path, provenance: dict) -> list[tuple[str, str, str]]:
-    """(file, recorded, now) for every recorded file that changed since the run.
-
-    provenance["code"] holds Python files (semantic fingerprints: comments don't count);
-    provenance["data_files"] the data files the code reads (text fingerprints).
-    """
-    stale, root = [], root.resolve()
-    for key, fingerprint_of in (
-        ("code", lambda p: semantic_fingerprint(p.read_text(encoding="utf-8"))),
-        ("data_files", file_fingerprint),
-    ):
-        recorded_files = provenance.get(key) or {}
-        if not isinstance(recorded_files, dict):
-            stale.append(
-                (
-                    "provenance.json",
-                    str(recorded_files),
-                    f"{key}: a mapping of repo path -> fingerprint",
-                )
-            )
-            continue
-        for rel, recorded in recorded_files.items():
-            path = (root / str(rel)).resolve()
-            if not path.is_relative_to(root):
-                stale.append((str(rel), str(recorded), "outside the repo"))
-                continue
-            try:
-                now = fingerprint_of(path) if path.is_file() else "missing"
-            except (SyntaxError, ValueError):  # ValueError: undecodable bytes or a NUL byte
-                now = "unparseable"
-            if now != recorded:
-                stale.append((str(rel), str(recorded), now))
-    return stale
-
-
-def artifact_problems(folder: Path, provenance: dict) -> list[str]:
-    """What does not match provenance["artifacts"] (file name -> sha256 of its bytes) in a results folder:
-    a recorded file changed or missing, or a file in the folder that nothing recorded."""
-    artifacts = provenance.get("artifacts")
-    if not isinstance(artifacts, dict) or "metrics.json" not in artifacts:
-        return [
-            "records no artifact fingerprints (artifacts: {FILE: sha256}, metrics.json included)"
-        ]
-    problems = []
-    for name, recorded in sorted(artifacts.items()):
-        path = folder / str(name)
-        if not path.is_file() or not path.resolve().is_relative_to(folder.resolve()):
-            problems.append(f"{name} is recorded but missing")
-        elif artifact_fingerprint(path) != recorded:
-            problems.append(
-                f"{name} is {artifact_fingerprint(path)[:17]}…, not the {str(recorded)[:17]}… the run "
-                "wrote (edited after the run?)"
-            )
-    for name, kind in sorted(folder_entries(folder).items()):
-        if kind != "file":
-            problems.append(f"{name} is a {kind}: results are plain files inside the repo")
-        elif name != "provenance.json" and name not in artifacts:
-            problems.append(
-                f"{name} is not an artifact of the run (not in provenance.json's artifacts)"
-            )
-    return problems
-
-
-def folder_entries(folder: Path) -> dict[str, str]:
-    """Everything under FOLDER, without following links: {relative path: "file" | "link" | "special
-    file"} (folders themselves are walked, not listed). A link is listed and never entered, so a
-    linked folder cannot hide files from the artifact check."""
-    import os
-    import stat
-
-    found = {}
-    for here, subfolders, files in os.walk(folder):
-        for name in [*subfolders, *files]:
-            path = Path(here) / name
-            mode = path.lstat().st_mode
-            rel = path.relative_to(folder).as_posix()
-            if stat.S_ISLNK(mode):
-                found[rel] = "link"
-            elif stat.S_ISREG(mode):
-                found[rel] = "file"
-            elif not stat.S_ISDIR(mode):
-                found[rel] = "special file"
-    return found
-
-
-def read_provenance(folder: Path, rel: str) -> dict:
-    """A results folder's provenance.json as a dict; raises UserError naming what is wrong."""
-    path = folder / "provenance.json"
-    if not path.is_file():
-        raise UserError(
-            f"{rel}/provenance.json", None, "missing, so nothing says what produced these results"
-        )
-    try:
-        provenance = json.loads(read_text(path, f"{rel}/provenance.json"))
-    except json.JSONDecodeError as error:
-        raise UserError(
-            f"{rel}/provenance.json", error.lineno, f"not valid JSON ({error.msg})"
-        ) from None
-    if not isinstance(provenance, dict):
-        raise UserError(f"{rel}/provenance.json", 1, "must be a JSON object")
-    return provenance
-
-
-def provenance_problems(root: Path, folder: Path, provenance: dict) -> list[str]:
-    """Every reason the results in FOLDER are not what its provenance says: stale code or data, edited files."""
-    return [
-        f"stale: {file} recorded {recorded[:22]} but it is now {now[:22]}"
-        for file, recorded, now in stale_code(root, provenance)
-    ] + artifact_problems(folder, provenance)
-
-
-def run_is_stale(root: Path, slug: str, run: str) -> bool:
-    """True unless the run's provenance.json reads, all the code and data it records is unchanged,
-    and its files are the ones the run wrote. `python -m tools check` says why."""
-    folder = root / "results" / slug / run
-    try:
-        provenance = read_provenance(folder, f"results/{slug}/{run}")
-    except UserError:
-        return True
-    return bool(provenance_problems(root, folder, provenance))
-
-
 def read_wallclock(root: Path) -> list[dict]:
     """Rows of results/wallclock.csv, validated; [] when the file does not exist yet."""
-    path = root / "results" / "wallclock.csv"
-    rel = "results/wallclock.csv"
+    rel = WALLCLOCK
+    path = root / rel
     if path.is_symlink() or (path.exists() and not path.is_file()):
         raise UserError(rel, None, "must be a plain file (it is a link or a folder)")
     if not path.is_file():
@@ -381,14 +241,6 @@ def _a_past_date(text: str) -> bool:
         return False
 
 
-def learner_command(script: str, flags: list[str], folder: str) -> str:
-    """A run's command as a learner types it from the repo root, as provenance.json records it
-    (its --out names the results folder, so it reproduces the folder)."""
-    import shlex
-
-    return shlex.join(["python", script, *flags, "--out", folder])
-
-
 def wallclock_entry(rows: list[dict], slug: str, run: str, tier: str) -> tuple[str, str]:
     """(text, status) for one tier: '~3.1 min (measured)' or 'not yet measured — pending'.
 
@@ -418,7 +270,7 @@ def claim_holds(
     def value(ref_text: str):
         nonlocal stale
         ref = Ref.parse(ref_text)
-        stale = is_stale(root, ref.slug or slug, ref.run, stale_cache) or stale
+        stale = provenance.stale(root, ref.slug or slug, ref.run, stale_cache) or stale
         return lookup(root, slug, ref)
 
     holds, values = claims.evaluate(condition, value)

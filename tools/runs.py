@@ -13,7 +13,6 @@ import csv
 import io
 import json
 import os
-import platform
 import shlex
 import shutil
 import signal
@@ -24,20 +23,17 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
-from importlib import metadata
 from pathlib import Path
 
 from tqdm import tqdm
 
-from tools import results
+from tools import provenance, results
 from tools.chapter import SLUG, Chapter, load_chapters, run_script, run_uses
 from tools.errors import UserError, UserErrors
-from tools.fingerprint import bytes_fingerprint, code_fingerprints, data_fingerprints
-from tools.imports import data_files, local_modules  # noqa: F401 (the import walk's home)
+from tools.fingerprint import bytes_fingerprint
 from tools.tangle import check_tangled
 from tools.writer import LEFTOVER, Transaction, clean_leftovers
 
-PACKAGES = ["torch", "numpy", "mujoco", "lerobot", "onnxruntime"]
 LOG_TAIL_LINES = 20
 # One run per core. A run may itself use several threads (torch starts one per core), so runs in
 # parallel compete for the CPU: fine for regenerating metrics, wrong for timing. Hence --tier
@@ -69,27 +65,18 @@ class Run:
 
     @property
     def folder(self) -> str:
-        return f"results/{self.chapter.slug}/{self.name}"
+        return provenance.run_folder(self.chapter.slug, self.name)
 
     def argv(self) -> list[str]:
         return ["python", self.script, *self.flags, "--out", str(self.out)]
 
-    def learner_command(self) -> str:
-        """The command as a learner types it from the repo root (its --out names the results folder)."""
-        return results.learner_command(self.script, self.flags, self.folder)
-
-
-def available_cores() -> int:
-    try:
-        return len(
-            os.sched_getaffinity(0)
-        )  # the cores this process may use (containers limit this)
-    except AttributeError:  # not on Linux
-        return os.cpu_count() or 1
+    def fingerprints(self, root: Path) -> tuple[dict, dict]:
+        """(code, data files) fingerprints of the run's script, `uses:` and what they import."""
+        return provenance.run_fingerprints(root, [self.script, *self.uses], self.label)
 
 
 def default_jobs() -> int:
-    return max(1, available_cores() // THREADS_PER_RUN)
+    return max(1, provenance.available_cores() // THREADS_PER_RUN)
 
 
 def rerun(
@@ -129,8 +116,8 @@ def rerun(
     if tier is not None:
         results.read_wallclock(root)  # a damaged wallclock.csv is refused now, not after the runs
     for run in runs:
-        run.code, run.data = fingerprints(root, run)
-        run.expected_s = last_wall_time(root, run)
+        run.code, run.data = run.fingerprints(root)
+        run.expected_s = provenance.recorded_wall_time(root, run.chapter.slug, run.name)
     workdir = Path(tempfile.mkdtemp(prefix="zero2robot-results-"))
     # SIGTERM stops the runs as Ctrl-C does: left at its default, it would orphan them
     previous = signal.signal(signal.SIGTERM, signal.default_int_handler)
@@ -223,62 +210,17 @@ def select_runs(root: Path, chapter_slug: str | None, run_names: list[str] | Non
     return runs
 
 
-def fingerprints(root: Path, run: Run) -> tuple[dict[str, str], dict[str, str]]:
-    """(code, data files) of a run: its script and `uses:` scripts, every repo module they import,
-    and the data files those modules read (see local_modules and data_files)."""
-    for script in [run.script, *run.uses]:
-        if not (root / script).is_file():
-            raise UserError(
-                script,
-                None,
-                f"the script of run {run.label} does not exist; fix: its chapter's "
-                "zero2robot.runs, or `python -m tools tangle`",
-            )
-    try:
-        modules = sorted(
-            {m for script in [run.script, *run.uses] for m in local_modules(root, script)}
-        )
-        return code_fingerprints(root, modules), data_fingerprints(root, data_files(root, modules))
-    except SyntaxError as error:
-        raise UserError(
-            error.filename or run.script, error.lineno, f"not valid Python ({error.msg})"
-        ) from None
-
-
-def ours(folder: Path) -> bool:
-    """A results folder this command wrote: it holds a provenance.json naming its command and code."""
-    try:
-        provenance = json.loads((folder / "provenance.json").read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return False
-    return (
-        isinstance(provenance, dict)
-        and isinstance(provenance.get("command"), str)
-        and "code" in provenance
-    )
-
-
 def refuse_foreign(root: Path, runs: list[Run]) -> None:
     """Replace only what we made: an existing results folder without our provenance.json is refused."""
     for run in runs:
         target = root / run.folder
-        if target.exists() and not (target.is_dir() and ours(target)):
+        if target.exists() and not (target.is_dir() and provenance.written_by_us(target)):
             raise UserError(
                 run.folder,
                 None,
                 "exists and was not written by `python -m tools results` (no "
                 "provenance.json of ours); move it away, nothing was run",
             )
-
-
-def last_wall_time(root: Path, run: Run) -> float:
-    try:
-        seconds = json.loads((root / run.folder / "provenance.json").read_text(encoding="utf-8"))[
-            "wall_time_s"
-        ]
-        return float(seconds) if float(seconds) > 0 else 0.0
-    except (OSError, ValueError, KeyError, TypeError):
-        return 0.0
 
 
 def execute(root: Path, runs: list[Run], workdir: Path, jobs: int) -> list[tuple[Run, str]]:
@@ -410,14 +352,14 @@ def commit(root: Path, runs: list[Run], tier: str | None) -> None:
             Path(run.folder), folder_files(root, run)
         )  # raises UserError: nothing written
     if tier:
-        transaction.write(Path("results/wallclock.csv"), updated_wallclock(root, runs, tier))
+        transaction.write(Path(provenance.WALLCLOCK), updated_wallclock(root, runs, tier))
     transaction.commit()
     for run in runs:
         print(
             f"wrote: {run.folder}/ ({', '.join(sorted(transaction.folders[(root / run.folder).resolve()]))})"
         )
     if tier:
-        print(f"wrote: results/wallclock.csv ({len(runs)} measured row(s) for tier {tier})")
+        print(f"wrote: {provenance.WALLCLOCK} ({len(runs)} measured row(s) for tier {tier})")
 
 
 def report_leftovers(root: Path, runs: list[Run]) -> None:
@@ -467,7 +409,7 @@ def folder_files(root: Path, run: Run) -> dict[str, bytes]:
                 f"run {run.name} declares keep: {kept}, but the run wrote no "
                 "such file to its --out; nothing written",
             )
-    code, data = fingerprints(root, run)
+    code, data = run.fingerprints(root)
     if (code, data) != (run.code, run.data):
         changed = sorted(set({**code, **data}.items()) ^ set({**run.code, **run.data}.items()))
         raise UserError(
@@ -477,78 +419,22 @@ def folder_files(root: Path, run: Run) -> dict[str, bytes]:
             "match any one version of the code; rerun; nothing written",
         )
     files = {"metrics.json": metrics, **{kept: (run.out / kept).read_bytes() for kept in run.keep}}
-    provenance = provenance_of(run, {name: bytes_fingerprint(data) for name, data in files.items()})
-    assert not results.stale_code(
-        root, provenance
-    )  # what the checker will read: fresh by construction
-    files["provenance.json"] = (json.dumps(provenance, indent=2, sort_keys=True) + "\n").encode(
-        "utf-8"
+    record = provenance.provenance_of(
+        script=run.script,
+        flags=run.flags,
+        slug=run.chapter.slug,
+        run=run.name,
+        code=run.code,
+        data=run.data,
+        artifacts={name: bytes_fingerprint(data) for name, data in files.items()},
+        uses=run.uses,
+        keep=run.keep,
+        wall_s=run.wall_s,
+        remote=run.remote,
     )
+    # what the checker will read: refused unless it reads as fresh
+    files["provenance.json"] = provenance.provenance_file(root, record)
     return files
-
-
-def provenance_of(run: Run, artifacts: dict[str, str]) -> dict:
-    """The one provenance writer: what produced a results folder, and the sha256 of each file in it."""
-    return {
-        "command": run.learner_command(),
-        "flags": run.flags,
-        "code": run.code,
-        "data_files": run.data,
-        "artifacts": artifacts,
-        **({"uses": run.uses} if run.uses else {}),
-        # A cluster run records the worker's, and where it ran (ran_on, which no check reads).
-        **(run.remote or {"packages": package_versions(), "machine": machine()}),
-        "wall_time_s": round(run.wall_s, 2),
-        "date": datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
-        **({"kept": run.keep} if run.keep else {}),
-    }
-
-
-def package_versions() -> dict:
-    versions = {"python": platform.python_version()}
-    for name in PACKAGES:
-        try:
-            versions[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            versions[name] = None
-    return versions
-
-
-def machine() -> dict:
-    """What the run ran on, without naming the host."""
-    return {
-        "system": platform.system(),
-        "arch": platform.machine(),
-        "processor": processor(),
-        "cpus": available_cores(),
-        "torch_threads_default": torch_threads(),
-    }
-
-
-def processor() -> str:
-    name = platform.processor()
-    if name and name != platform.machine():
-        return name
-    try:  # on Linux platform.processor() is often empty; the CPU model is in /proc/cpuinfo
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return name
-
-
-def torch_threads() -> int | None:
-    """torch's default intra-op thread count here (a script that sets its own is not seen)."""
-    try:
-        import torch
-    except ImportError:
-        return None
-    return torch.get_num_threads()
-
-
-def short_machine() -> str:
-    return f"{platform.machine()}, {available_cores()} cpus"
 
 
 def updated_wallclock(root: Path, runs: list[Run], tier: str) -> str:
@@ -564,7 +450,7 @@ def updated_wallclock(root: Path, runs: list[Run], tier: str) -> str:
             "tier": tier,
             "status": "measured",
             "minutes": f"{minutes:.2f}",
-            "machine": short_machine(),
+            "machine": provenance.short_machine(),
             "date": date,
         }
         key = (row["chapter"], row["run"], row["tier"])

@@ -41,6 +41,7 @@ from curriculum.common.envs.pusht import import_demos, pusht_env  # noqa: E402
 from curriculum.common.envs.pusht.pusht_env import PushTEnv  # noqa: E402
 from tools.chapter import parse_chapter  # noqa: E402
 from tools.errors import UserError  # noqa: E402
+from tools.provenance import run_folder  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).parent))
 import playground_poster  # noqa: E402
@@ -177,8 +178,8 @@ def render(root: Path, chapter, options: dict, lineno: int, dev_policy: str | No
         )
     run, policy_file = policy_ref.split("/")
     coverage_run = options.get("coverage", "")
-    metrics_rel = f"results/{chapter.slug}/{run}/metrics.json"
-    coverage_rel = f"results/{chapter.slug}/{coverage_run}/metrics.json"
+    metrics_rel = f"{run_folder(chapter.slug, run)}/metrics.json"
+    coverage_rel = f"{run_folder(chapter.slug, coverage_run)}/metrics.json"
     for rel in (metrics_rel, coverage_rel):
         if not (root / rel).is_file():
             raise UserError(
@@ -186,7 +187,7 @@ def render(root: Path, chapter, options: dict, lineno: int, dev_policy: str | No
                 lineno,
                 f"playground: {rel} does not exist (fix: make results)",
             )
-    policy_rel = f"results/{chapter.slug}/{run}/{policy_file}"
+    policy_rel = f"{run_folder(chapter.slug, run)}/{policy_file}"
     policy = Path(dev_policy).resolve() if dev_policy else root / policy_rel
     if not policy.is_file():
         raise UserError(

@@ -30,7 +30,7 @@ REPO_ROOT = Path(__file__).resolve().parents[2]
 if str(REPO_ROOT) not in sys.path:
     sys.path.insert(0, str(REPO_ROOT))  # the toolchain lives in tools/, next to book/
 
-from tools import book_config, directives, results  # noqa: E402
+from tools import book_config, directives, provenance, results  # noqa: E402
 from tools.chapter import parse_chapter  # noqa: E402
 from tools.errors import UserError  # noqa: E402
 from tools.fingerprint import fingerprint, normalize, short  # noqa: E402
@@ -183,7 +183,7 @@ def _value(env, ref_text: str, lineno: int | None) -> tuple[str, bool] | None:
             "metrics.json",
             "provenance.json",
         ):  # rebuild the page when its run's results change
-            path = root / "results" / (ref.slug or slug) / run / name
+            path = root / provenance.run_folder(ref.slug or slug, run) / name
             if path.is_file():
                 env.note_dependency(str(path))
     return value, stale
@@ -196,7 +196,7 @@ def _value_nodes(env, ref_text: str, lineno: int | None) -> list[nodes.Node]:
     value, stale = found
     out = [nodes.inline(value, value, classes=["z2r-result"])]
     if stale:
-        out.append(nodes.inline("", f" ({results.STALE_NOTE})", classes=["z2r-stale"]))
+        out.append(nodes.inline("", f" ({provenance.STALE_NOTE})", classes=["z2r-stale"]))
     return out
 
 
@@ -285,7 +285,7 @@ class Wallclock(SphinxDirective):
         env, root = self.env, _root(self.env)
         slug = _slug(env, env.docname)
         run, tiers = directives.wallclock_plan(self.options, env.config.zero2robot_tiers)
-        env.note_dependency(str(root / "results" / "wallclock.csv"))
+        env.note_dependency(str(root / provenance.WALLCLOCK))
         try:
             rows = results.read_wallclock(root)
         except UserError as error:
@@ -447,7 +447,7 @@ class Claim(SphinxDirective):
         target += nodes.Text(" ")
         target += mark
         if stale:
-            target += nodes.inline("", f" ({results.STALE_NOTE})", classes=["z2r-stale"])
+            target += nodes.inline("", f" ({provenance.STALE_NOTE})", classes=["z2r-stale"])
         box = nodes.container(classes=["z2r-claim"])
         box += paragraphs
         return [box]
@@ -476,14 +476,14 @@ class Plot(SphinxDirective):
         for run in plan.runs:
             ref = results.Ref.parse(f"{run}/metrics")
             self.env.note_dependency(
-                str(root / "results" / (ref.slug or slug) / ref.run / "metrics.json")
+                str(root / provenance.run_folder(ref.slug or slug, ref.run) / "metrics.json")
             )
         svg = plots.inline(svg, self.options["alt"])  # what check --html compares
         figure = nodes.container(classes=["z2r-plot"] + (["z2r-plot-stale"] if stale else []))
         figure += nodes.raw("", svg, format="html")
         caption = self.parse_content_to_nodes()
         if stale:
-            caption.append(nodes.paragraph("", f"({results.STALE_NOTE})", classes=["z2r-stale"]))
+            caption.append(nodes.paragraph("", f"({provenance.STALE_NOTE})", classes=["z2r-stale"]))
         figure += nodes.container("", *caption, classes=["z2r-plot-caption"])
         return [figure]
 
