@@ -13,7 +13,7 @@ from html.parser import HTMLParser
 from tools import directives, results
 from tools.chapter import Chapter
 from tools.fences import MARKDOWN
-from tools.notebooks import MYST_ONLY_LINE
+from tools.notebook_markdown import MYST_ONLY_LINE
 
 WORD = re.compile(r"\w+")
 ROLE_NAME = re.compile(r"\{[A-Za-z][A-Za-z0-9_:+.\-]*\}$")  # `{result}` before its `text`

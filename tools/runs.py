@@ -28,9 +28,10 @@ from pathlib import Path
 from tqdm import tqdm
 
 from tools import provenance, results
-from tools.chapter import SLUG, Chapter, load_chapters, run_script, run_uses
+from tools.chapter import Chapter, load_chapters
 from tools.errors import UserError, UserErrors
 from tools.fingerprint import bytes_fingerprint
+from tools.front_matter import SLUG, run_script, run_uses
 from tools.tangle import check_tangled
 from tools.writer import LEFTOVER, Transaction, clean_leftovers
 
