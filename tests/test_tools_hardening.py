@@ -194,7 +194,7 @@ def test_the_checker_names_a_leftover_of_an_interrupted_results_run(repo, capsys
 
 
 def test_the_next_results_run_removes_staged_leftovers_and_keeps_a_last_copy(repo, capsys):
-    from tools.runs import report_leftovers
+    from tools.landing import report_leftovers
 
     staging, old, lost = leftovers(repo)
     live = (
