@@ -8,6 +8,7 @@ from html.parser import HTMLParser
 from pathlib import Path
 
 from tools import directives, results
+from tools import page_contract as page
 from tools.chapter import Chapter
 from tools.errors import UserError, read_text
 from tools.fingerprint import fingerprint, short
@@ -201,16 +202,16 @@ class _ValueReader(HTMLParser):
         classes = set((attributes.get("class") or "").split())
         if self._depth:
             self._depth += tag not in _PageReader.VOID
-        elif "z2r-result" in classes:
+        elif page.RESULT in classes:
             self.values.append(["", False])
             self._depth = 1
-        elif "z2r-stale" in classes and self.values:
+        elif page.STALE in classes and self.values:
             self.values[-1][1] = True
-        if "z2r-predict-reveal" in classes:
-            self.answers.append(attributes.get("data-answer") or "")
+        if page.PREDICT_REVEAL in classes:
+            self.answers.append(attributes.get(page.ANSWER) or "")
         if self._tier_depth:
             self._tier_depth += tag not in _PageReader.VOID
-        elif "z2r-wallclock-tier" in classes:
+        elif page.WALLCLOCK_TIER in classes:
             self.tiers.append("")
             self._tier_depth = 1
 
@@ -281,16 +282,16 @@ class _PageReader(HTMLParser):
         self._stack.append((tag, classes))
         if self._field:
             return  # inside a field being collected: nested markup (highlight spans) adds only text
-        if "z2r-region" in classes:
+        if page.REGION in classes:
             self._panel = {"region": "", "shown": "", "code": "", "depth": len(self._stack)}
-        elif "z2r-colophon" in classes:
+        elif page.COLOPHON in classes:
             self._in_colophon = True
             self._colophon_depth = len(self._stack)
-        elif "z2r-colophon-entry" in classes and self._in_colophon:
+        elif page.COLOPHON_ENTRY in classes and self._in_colophon:
             self._entry = {"region": "", "shown": ""}
-        elif "z2r-region-name" in classes:
+        elif page.REGION_NAME in classes:
             self._field = "region"
-        elif "z2r-fingerprint" in classes:
+        elif page.FINGERPRINT in classes:
             self._field = "shown"
         elif tag == "pre" and self._panel is not None:
             self._field = "code"

@@ -52,6 +52,12 @@ PLOT = {
     "alt": directives.unchanged_required,
 }
 PLOT_KINDS = ("loss-curves", "success-by-distance", "success-by-shove")
+# The playground's (book/_ext/playground.py). Not in SPECS: it holds no prose or results
+# reference to read, and it has no notebook form (the notebook says so).
+PLAYGROUND = {
+    "policy": directives.unchanged_required,
+    "coverage": directives.unchanged_required,
+}
 
 # name -> (option spec, takes content[, required arguments])
 SPECS = {

@@ -11,6 +11,7 @@ import re
 from html.parser import HTMLParser
 
 from tools import directives, results
+from tools import page_contract as page
 from tools.chapter import Chapter
 from tools.fences import MARKDOWN
 from tools.notebook_markdown import MYST_ONLY_LINE
@@ -133,7 +134,7 @@ class _Tables(HTMLParser):
 
     def handle_starttag(self, tag, attrs):
         classes = (dict(attrs).get("class") or "").split()
-        if tag == "table" and "z2r-results-table" in classes:
+        if tag == "table" and page.RESULTS_TABLE in classes:
             self.tables.append({"header": [], "labels": []})
             self._depth = 1
         elif self._depth and tag == "table":
@@ -194,9 +195,6 @@ def check_tables(chapter: Chapter, page, html: str) -> list[str]:
     return failures
 
 
-SVG = re.compile(r'<svg role="img".*?</svg>\n?(?:<!-- z2r-plot [^>]*-->\n?)?', re.S)
-
-
 def check_plots(root, chapter: Chapter, page, html: str, stale_cache: dict | None) -> list[str]:
     """Each plot's inline SVG on the page is what drawing its results gives now, byte for byte
     (its labels, ticks and bar counts included)."""
@@ -212,8 +210,7 @@ def check_plots(root, chapter: Chapter, page, html: str, stale_cache: dict | Non
         except (directives.DirectiveProblem, results.MissingResult):
             return []  # check_plots of the chapter reports it
         wanted.append((block.line, plots.inline(svg, parsed.options["alt"])))
-    shown = SVG.findall(html)
-    shown = [s for s in shown if "<!-- z2r-plot " in s]  # the playground's poster is no plot
+    shown = plots.sealed_svgs(html)
     failures = []
     if len(shown) != len(wanted):
         failures.append(

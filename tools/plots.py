@@ -183,6 +183,14 @@ def inline(svg: str, alt: str) -> str:
 
 SEAL = "<!-- z2r-plot inputs={inputs} drawn={drawn} -->\n"
 _SEAL = re.compile(r"<!-- z2r-plot inputs=(sha256:[0-9a-f]{64}) drawn=(sha256:[0-9a-f]{64}) -->\n$")
+# An inline SVG as `inline` writes it, with the seal after it when it has one.
+_SHOWN = re.compile(r'<svg role="img".*?</svg>\n?(?:<!-- z2r-plot [^>]*-->\n?)?', re.S)
+
+
+def sealed_svgs(html: str) -> list[str]:
+    """Every plot on a built page, in page order: each inline SVG that carries a seal (the
+    playground's poster is an SVG but no plot)."""
+    return [svg for svg in _SHOWN.findall(html) if "<!-- z2r-plot " in svg]
 
 
 def seal_of(svg: str) -> str | None:

@@ -29,7 +29,6 @@ import sys
 from pathlib import Path
 
 from docutils import nodes
-from docutils.parsers.rst import directives
 from sphinx.util import logging
 from sphinx.util.docutils import SphinxDirective
 
@@ -40,6 +39,7 @@ if str(REPO_ROOT) not in sys.path:
 from curriculum.common.envs.pusht import import_demos, pusht_env  # noqa: E402
 from curriculum.common.envs.pusht.pusht_env import PushTEnv  # noqa: E402
 from tools.chapter import parse_chapter  # noqa: E402
+from tools.directives import PLAYGROUND  # noqa: E402
 from tools.errors import UserError  # noqa: E402
 from tools.provenance import run_folder  # noqa: E402
 
@@ -132,10 +132,7 @@ def _read_json(path: Path, rel: str):
 
 class Playground(SphinxDirective):
     has_content = False
-    option_spec = {
-        "policy": directives.unchanged_required,
-        "coverage": directives.unchanged_required,
-    }
+    option_spec = PLAYGROUND
 
     def run(self):
         env = self.env

@@ -31,6 +31,7 @@ if str(REPO_ROOT) not in sys.path:
     sys.path.insert(0, str(REPO_ROOT))  # the toolchain lives in tools/, next to book/
 
 from tools import book_config, directives, provenance, results  # noqa: E402
+from tools import page_contract as page  # noqa: E402
 from tools.chapter import parse_chapter  # noqa: E402
 from tools.errors import UserError  # noqa: E402
 from tools.fingerprint import fingerprint, normalize, short  # noqa: E402
@@ -99,10 +100,10 @@ class RegionPanels(SphinxTransform):
             text = normalize(code.astext() if code else "")
             digest = fingerprint(text)
             anchor = "region-" + re.sub(r"[^a-z0-9]+", "-", region_id.lower()).strip("-")
-            panel = nodes.container(classes=["z2r-region"], ids=[anchor])
-            header = nodes.container(classes=["z2r-region-header"])
-            header += nodes.inline(region_id, region_id, classes=["z2r-region-name"])
-            header += nodes.inline(short(digest), short(digest), classes=["z2r-fingerprint"])
+            panel = nodes.container(classes=[page.REGION], ids=[anchor])
+            header = nodes.container(classes=[page.REGION_HEADER])
+            header += nodes.inline(region_id, region_id, classes=[page.REGION_NAME])
+            header += nodes.inline(short(digest), short(digest), classes=[page.FINGERPRINT])
             panel += header
             if metadata.get("lead"):
                 panel += nodes.paragraph(
@@ -141,7 +142,7 @@ def _folded(panel: nodes.Node, summary: str) -> nodes.Node:
 
 
 def _colophon(regions) -> nodes.Node:
-    box = nodes.container(classes=["z2r-colophon"])
+    box = nodes.container(classes=[page.COLOPHON])
     box += nodes.paragraph(
         "",
         "Colophon · every code panel on this page is a region of a tangled file; "
@@ -149,13 +150,13 @@ def _colophon(regions) -> nodes.Node:
     )
     entries = nodes.bullet_list()
     for region_id, digest, anchor in regions:
-        item = nodes.list_item(classes=["z2r-colophon-entry"])
+        item = nodes.list_item(classes=[page.COLOPHON_ENTRY])
         line = nodes.paragraph()
         link = nodes.reference("", "", internal=True, refid=anchor)
-        link += nodes.inline(region_id, region_id, classes=["z2r-region-name"])
+        link += nodes.inline(region_id, region_id, classes=[page.REGION_NAME])
         line += link
         line += nodes.Text(" ")
-        line += nodes.inline(short(digest), short(digest), classes=["z2r-fingerprint"])
+        line += nodes.inline(short(digest), short(digest), classes=[page.FINGERPRINT])
         item += line
         entries += item
     box += entries
@@ -192,11 +193,11 @@ def _value(env, ref_text: str, lineno: int | None) -> tuple[str, bool] | None:
 def _value_nodes(env, ref_text: str, lineno: int | None) -> list[nodes.Node]:
     found = _value(env, ref_text, lineno)
     if found is None:
-        return [nodes.inline("", "⚠ missing result", classes=["z2r-missing"])]
+        return [nodes.inline("", "⚠ missing result", classes=[page.MISSING])]
     value, stale = found
-    out = [nodes.inline(value, value, classes=["z2r-result"])]
+    out = [nodes.inline(value, value, classes=[page.RESULT])]
     if stale:
-        out.append(nodes.inline("", f" ({provenance.STALE_NOTE})", classes=["z2r-stale"]))
+        out.append(nodes.inline("", f" ({provenance.STALE_NOTE})", classes=[page.STALE]))
     return out
 
 
@@ -221,7 +222,7 @@ def _role_line(env, lineno: int, source: str) -> int:
 
 
 def _table(header: list[str], rows: list[list[list[nodes.Node]]]) -> nodes.table:
-    table = nodes.table(classes=["z2r-results-table"])
+    table = nodes.table(classes=[page.RESULTS_TABLE])
     group = nodes.tgroup(cols=len(header))
     table += group
     for _ in header:
@@ -298,7 +299,7 @@ class Wallclock(SphinxDirective):
         entries = nodes.bullet_list()
         for tier in tiers:
             text, status = results.wallclock_entry(rows, slug or "", run, tier)
-            item = nodes.list_item(classes=["z2r-wallclock-tier", f"z2r-{status}"])
+            item = nodes.list_item(classes=[page.WALLCLOCK_TIER, f"z2r-{status}"])
             item += nodes.paragraph("", "", nodes.strong(tier, tier), nodes.Text(f": {text}"))
             entries += item
         box += entries
@@ -386,7 +387,7 @@ class Predict(SphinxDirective):
         box += listing
         box += nodes.raw(
             "",
-            f'<details class="z2r-predict-reveal" data-answer="{html.escape(answer)}">'
+            f'<details class="{page.PREDICT_REVEAL}" {page.ANSWER}="{html.escape(answer)}">'
             "<summary>Reveal the measured answer</summary>",
             format="html",
         )
@@ -435,7 +436,7 @@ class Claim(SphinxDirective):
         mark = nodes.inline(
             "",
             "✓ checked against the committed runs" if holds else "✗ does not hold",
-            classes=["z2r-claim-mark"] + ([] if holds else ["z2r-missing"]),
+            classes=["z2r-claim-mark"] + ([] if holds else [page.MISSING]),
         )
         mark["title"] = f"{condition} · {shown}"  # hover: what was checked, with the values
         target = (
@@ -447,7 +448,7 @@ class Claim(SphinxDirective):
         target += nodes.Text(" ")
         target += mark
         if stale:
-            target += nodes.inline("", f" ({provenance.STALE_NOTE})", classes=["z2r-stale"])
+            target += nodes.inline("", f" ({provenance.STALE_NOTE})", classes=[page.STALE])
         box = nodes.container(classes=["z2r-claim"])
         box += paragraphs
         return [box]
@@ -483,7 +484,7 @@ class Plot(SphinxDirective):
         figure += nodes.raw("", svg, format="html")
         caption = self.parse_content_to_nodes()
         if stale:
-            caption.append(nodes.paragraph("", f"({provenance.STALE_NOTE})", classes=["z2r-stale"]))
+            caption.append(nodes.paragraph("", f"({provenance.STALE_NOTE})", classes=[page.STALE]))
         figure += nodes.container("", *caption, classes=["z2r-plot-caption"])
         return [figure]
 
