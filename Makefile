@@ -61,8 +61,7 @@ $(WEB_STAMP): web/package.json web/package-lock.json
 	@setup/web-deps.sh
 
 book: system $(STAMP) $(WEB_STAMP)
-	$(VENV)/bin/jupyter-book build . --config book/_config.yml --toc book/_toc.yml --path-output . -W -n --keep-going
-	@echo "site: _build/html/index.html"
+	$(PY) -m tools book
 
 test: system $(STAMP) $(WEB_STAMP) lint
 	$(PY) -m pytest

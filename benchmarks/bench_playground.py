@@ -2,7 +2,7 @@
 
     python benchmarks/bench_playground.py [--loads 3] [--ticks 300]
 
-Builds the real book into a temp dir (the Makefile's command), serves it on 127.0.0.1 and drives
+Builds the real book into a temp dir (`tools book`'s command), serves it on 127.0.0.1 and drives
 the chapter page with web/bench/bench.mjs. Targets (on this machine, cold cache):
 - <= 3.5 MB transferred before the reader interacts, theme included (as the local server sends
   it, uncompressed; the same files gzipped, as a compressing host would send them, beside it);
@@ -33,7 +33,7 @@ import numpy as np
 REPO_ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO_ROOT))
 
-from tools.book_build import makefile_book_command  # noqa: E402
+from tools.book_build import book_command  # noqa: E402
 
 PAGE = "chapters/phase1_imitation/ch1.1_bc.html"
 FIRST_FRAME_TARGET_MS = 3000.0
@@ -79,7 +79,7 @@ def main():
     print(f"load average before: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     with tempfile.TemporaryDirectory() as scratch:
         done = subprocess.run(
-            makefile_book_command(REPO_ROOT, Path(scratch)),
+            book_command(Path(scratch)),
             cwd=REPO_ROOT,
             capture_output=True,
             text=True,

@@ -15,7 +15,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from tools.book_build import makefile_book_command
+from tools.book_build import book_command
 
 ROOT = Path(__file__).resolve().parents[1]
 PY = sys.executable
@@ -67,7 +67,7 @@ def main() -> None:
         2,
     )
     with tempfile.TemporaryDirectory(prefix="bench-book-") as out:
-        build = makefile_book_command(ROOT, Path(out))  # the Makefile's own command line
+        build = book_command(Path(out))  # `tools book`'s own command line
         report("cold book build", timed(build), 60)
         report("no-change rebuild, median of 3", median_of(3, [build]), 10)
         html = str(Path(out) / "_build" / "html")

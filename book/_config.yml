@@ -1,5 +1,5 @@
 # Built from the repo root so chapters/ (the sources) need no copy or link:
-#   jupyter-book build . --config book/_config.yml --toc book/_toc.yml --path-output .
+#   python -m tools book (make book; the command line is tools/book_build.py's)
 # Only the toc's pages are read; the excludes keep Sphinx from even walking the big folders.
 title: zero2robot
 author: the zero2robot authors

@@ -78,14 +78,14 @@ def playground_policy() -> Path:
 
 @pytest.fixture(scope="session")
 def built_site(tmp_path_factory, playground_policy) -> Path:
-    """The real book, built once per session with the Makefile's command into a temp dir; its html folder."""
+    """The real book, built once per session with `tools book`'s command into a temp dir; its html folder."""
     import subprocess
 
-    from tools.book_build import makefile_book_command
+    from tools.book_build import book_command
 
     out = tmp_path_factory.mktemp("built-book")
     done = subprocess.run(
-        makefile_book_command(REPO_ROOT, out),
+        book_command(out),
         cwd=REPO_ROOT,
         capture_output=True,
         text=True,

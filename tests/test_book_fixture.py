@@ -9,19 +9,18 @@ import os
 import re
 import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
 from tools import built_page, site_files
+from tools.book_build import book_command
 from tools.chapter import parse_chapter
 from tools.check import check, page_path, read_page
 from tools.fingerprint import fingerprint, short
 
 REPO = Path(__file__).parents[1]
 FIXTURE = Path(__file__).parent / "fixtures" / "minirepo"
-JUPYTER_BOOK = Path(sys.executable).parent / "jupyter-book"
 
 
 def make_site(tmp: Path) -> Path:
@@ -37,20 +36,7 @@ def make_site(tmp: Path) -> Path:
 
 def build(root: Path) -> subprocess.CompletedProcess:
     return subprocess.run(
-        [
-            str(JUPYTER_BOOK),
-            "build",
-            ".",
-            "--config",
-            "book/_config.yml",
-            "--toc",
-            "book/_toc.yml",
-            "--path-output",
-            ".",
-            "-W",
-            "-n",
-            "--keep-going",
-        ],
+        book_command(root),
         cwd=root,
         capture_output=True,
         text=True,

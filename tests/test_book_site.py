@@ -1,7 +1,7 @@
 """The gate over the real repo: tangled files and notebooks up to date, a fresh build of
 the real book with warnings as errors, and the drift checker over that build.
 
-One build per session, made with the Makefile's own `book:` command line, except that
+One build per session, made with `tools book`'s own command line (what `make book` runs), except that
 `--path-output` points into a temp dir: the developer's _build is never touched, and the test
 proves the build writes nothing into the checkout.
 """
@@ -37,9 +37,9 @@ def tools(*args: str) -> subprocess.CompletedProcess:
     )
 
 
-def makefile_book_command(output: Path) -> list[str]:
-    """The `make book` recipe's jupyter-book command, writing to OUTPUT instead of the checkout."""
-    command = book_build.makefile_book_command(REPO, output)
+def book_command(output: Path) -> list[str]:
+    """`tools book`'s (so `make book`'s) jupyter-book command, writing to OUTPUT instead of the checkout."""
+    command = book_build.book_command(output)
     assert {"-W", "-n", "--keep-going"} <= set(command), "make book must treat warnings as errors"
     return command
 
@@ -60,7 +60,7 @@ def build(tmp_path_factory):
     # so that anything new in `git status --ignored` is something the build itself wrote.
     env = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}
     done = subprocess.run(
-        makefile_book_command(output),
+        book_command(output),
         cwd=REPO,
         env=env,
         capture_output=True,

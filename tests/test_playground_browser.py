@@ -1,6 +1,6 @@
 """The built chapter page in headless Chromium (Debian chromium + npm playwright-core).
 
-One fresh build of the real book (the Makefile's command, output in a temp dir), served over
+One fresh build of the real book (`tools book`'s command, output in a temp dir), served over
 HTTP on 127.0.0.1, then web/test/browser.mjs drives the page once and reports; each test below
 asserts one behaviour of that report. Screenshots go to _build/test-artifacts/.
 """
@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from curriculum.common.envs.pusht.pusht_env import XML_PATH
-from tools.book_build import makefile_book_command
+from tools.book_build import book_command
 
 pytestmark = pytest.mark.slow  # headless Chromium over a built site
 
@@ -69,7 +69,7 @@ def test_the_site_serves_the_policy_the_chapter_run_kept(site, playground_policy
 def test_a_missing_policy_fails_the_build_with_one_line_naming_it(tmp_path):
     missing = tmp_path / "no-such-policy.onnx"
     done = subprocess.run(
-        makefile_book_command(ROOT, tmp_path / "out"),
+        book_command(tmp_path / "out"),
         cwd=ROOT,
         capture_output=True,
         text=True,

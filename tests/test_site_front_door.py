@@ -1,7 +1,7 @@
 """The built site as a reader meets it, in headless Chromium at 390 and 1280 px.
 
-web/test/front_door.mjs drives every page of the real book (built once per session with the
-Makefile's command, served on 127.0.0.1) and reports; each test asserts one promise of it:
+web/test/front_door.mjs drives every page of the real book (built once per session with
+`tools book`'s command line, served on 127.0.0.1) and reports; each test asserts one promise of it:
 - light first: the chapter page transfers <= 3.5 MB before the reader interacts (theme
   included), the poster is painted <= 1 s after navigation starts, and the live playground
   (the wasm builds and the policy) loads only on Start, its first frame <= 3 s after it;

@@ -38,7 +38,7 @@ def test_make_book_and_make_test_run_the_web_step_first():
         steps = plan.stdout.splitlines()
         web = next(i for i, line in enumerate(steps) if "setup/web-deps.sh" in line)
         work = next(
-            i for i, line in enumerate(steps) if "jupyter-book build" in line or "pytest" in line
+            i for i, line in enumerate(steps) if "-m tools book" in line or "pytest" in line
         )
         assert web < work, steps
 

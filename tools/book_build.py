@@ -1,19 +1,41 @@
-"""The `make book` command line, for tests and benchmarks that build the real book elsewhere.
+"""Building the book: `python -m tools book` (what `make book` runs) and its one command line.
 
-The Makefile's `book:` recipe is the one place the jupyter-book command is written; this reads it
-back and points `--path-output` at another folder, so a test's build never touches `_build/`.
+The site is built from the repo root, so the chapters need no copy: Sphinx reads only `book/**`
+and `chapters/**` (`include_patterns` in book/_config.yml). Warnings are errors (`-W -n
+--keep-going`: every warning is reported, then the build fails). Tests and benchmarks build
+with the same `book_command`, pointed at a temp folder, so their builds never touch `_build/`.
 """
 
-import shlex
+import subprocess
 import sys
 from pathlib import Path
 
+from tools.errors import UserError
 
-def makefile_book_command(root: Path, output: Path) -> list[str]:
-    """The `make book` recipe's jupyter-book command, with this venv's binary, writing to OUTPUT."""
-    lines = (root / "Makefile").read_text(encoding="utf-8").splitlines()
-    recipe = lines[lines.index(next(line for line in lines if line.startswith("book:"))) + 1 :]
-    command = shlex.split(next(line for line in recipe if "jupyter-book build" in line))
-    command[0] = command[0].replace("$(VENV)/bin", str(Path(sys.executable).parent))
-    command[command.index("--path-output") + 1] = str(output)
-    return command
+
+def book_command(output: Path) -> list[str]:
+    """The jupyter-book command line, to run from the repo root, that writes the site to
+    OUTPUT/_build/html (doctrees and jupyter_execute/ under OUTPUT too), with this Python's
+    jupyter-book."""
+    return [
+        str(Path(sys.executable).parent / "jupyter-book"),
+        "build",
+        ".",
+        "--config",
+        "book/_config.yml",
+        "--toc",
+        "book/_toc.yml",
+        "--path-output",
+        str(output),
+        "-W",
+        "-n",
+        "--keep-going",
+    ]
+
+
+def build(root: Path, output: Path) -> int:
+    """Build the site of ROOT into OUTPUT/_build/html; the build's exit status (its own output
+    goes to this process's)."""
+    if output.exists() and not output.is_dir():
+        raise UserError(output, None, "is a file; give --output a folder (the site goes under it)")
+    return subprocess.run(book_command(output), cwd=root).returncode

@@ -1,4 +1,4 @@
-"""One command line: `python -m tools {tangle,stitch,check,notebooks,results}` (see tools/README.md)."""
+"""One command line: `python -m tools {tangle,stitch,check,notebooks,results,book}` (see tools/README.md)."""
 
 import argparse
 import functools
@@ -77,6 +77,13 @@ def main(argv: list[str] | None = None) -> int:
         metavar="ADDRESS",
         help="run them as tasks on an existing Ray cluster (its head's HOST:PORT, or auto for one "
         "started on this machine); needs `pip install -e .[cluster]`",
+    )
+    book = command("book", help="build the site into OUTPUT/_build/html (make book)")
+    book.add_argument(
+        "--output",
+        type=Path,
+        metavar="OUTPUT",
+        help="where _build/ goes (default: the repo root, so the site is _build/html)",
     )
     args = parser.parse_args(argv)
     root = args.root.resolve()
@@ -203,10 +210,21 @@ def run_results(root: Path, args) -> int:
     return rerun(root, args.chapter, args.run, args.jobs, args.tier, cluster)
 
 
+def run_book(root: Path, args) -> int:
+    from tools.book_build import build
+
+    output = root if args.output is None else Path.cwd() / args.output
+    status = build(root, output)
+    if status == 0:
+        print(f"site: {output / '_build' / 'html' / 'index.html'}")
+    return status
+
+
 COMMANDS = {
     "tangle": run_tangle,
     "stitch": run_stitch,
     "check": run_check,
     "notebooks": run_notebooks,
     "results": run_results,
+    "book": run_book,
 }
