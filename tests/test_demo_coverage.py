@@ -8,8 +8,7 @@ import pytest
 
 from curriculum.common.demos import load_demos
 from curriculum.common.envs.pusht import demo_coverage, gen_demos
-from tools.chapter import parse_chapter
-from tools.front_matter import run_script
+from tools.chapter import parse_chapter, run_script
 
 ROOT = Path(__file__).resolve().parents[1]
 

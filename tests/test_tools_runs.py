@@ -416,7 +416,8 @@ def test_results_never_replaces_a_folder_it_did_not_write(repo, capsys):
 
 
 def test_the_time_left_is_estimated_from_each_runs_last_wall_time():
-    from tools.runs import Run, time_left
+    from tools.landing import Run
+    from tools.runs import time_left
 
     runs = [
         Run(None, name, "s.py", [], [], expected_s=seconds)

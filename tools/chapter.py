@@ -20,6 +20,7 @@ from tools.front_matter import (
     parse_runs,
     parse_slug,
     read_front_matter,
+    run_file,
     zero2robot_meta,
 )
 
@@ -255,6 +256,19 @@ def _cell_options(lines: list[str], start: int, end: int, rel: str) -> tuple[dic
     if not isinstance(options, dict):
         raise UserError(rel, start + 1, "cell options must be `:key: value` lines")
     return options, index
+
+
+def run_script(chapter: Chapter, name: str) -> str:
+    """Repo path of run NAME's script (validated when the chapter was parsed)."""
+    return run_file(chapter.runs[name]["script"], chapter.files, chapter.root, chapter.rel, 0, "")
+
+
+def run_uses(chapter: Chapter, name: str) -> list[str]:
+    """Repo paths of the scripts run NAME starts as subprocesses (its `uses:`)."""
+    return [
+        run_file(u, chapter.files, chapter.root, chapter.rel, 0, "")
+        for u in chapter.runs[name].get("uses", [])
+    ]
 
 
 def _resolve_plan(chapter: Chapter, decl: FileDecl) -> list[Region]:

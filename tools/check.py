@@ -9,9 +9,8 @@ from pathlib import Path
 
 from tools import directives, provenance, results, writer
 from tools.built_page import check_page, page_path, read_page  # noqa: F401 (the page reader's API)
-from tools.chapter import Chapter, load_chapters
+from tools.chapter import Chapter, load_chapters, run_script, run_uses
 from tools.errors import UserError, UserErrors
-from tools.front_matter import run_script, run_uses
 from tools.tangle import HEADER_PREFIX, check_tangled
 
 LINKED = "{rel}: a link; results are plain folders and files inside the repo"

@@ -31,8 +31,8 @@ import zipfile
 from pathlib import Path
 
 from tools.errors import UserError
-from tools.landing import commit
-from tools.runs import Run, print_log_tail, say
+from tools.landing import Run, commit
+from tools.runs import print_log_tail, say
 
 INSTALL = "pip install -e .[cluster]"
 # Never shipped: made by runs, installs and builds, and large (tracked files there are rare).

@@ -7,14 +7,10 @@ tools/chapter.py parses the page and calls these; the syntax is tools/README.md'
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import yaml
 
 from tools.errors import UserError
-
-if TYPE_CHECKING:  # for the annotations only: chapter.py imports this module
-    from tools.chapter import Chapter
 
 SHORT_NAME = re.compile(r"^[A-Za-z0-9_.\-]+$")  # the FILE part of a region id
 SLUG = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._\-]*$")  # it names a folder and a file: no slashes
@@ -234,7 +230,7 @@ def parse_runs(raw, nodes, rel: str, files: dict[str, FileDecl], root: Path) -> 
                 f'run {name}: give {{script: FILE, flags: "..."}} '
                 "(and optionally keep: [FILE, ...], uses: [FILE, ...], cpus: N)",
             )
-        _run_file(spec.get("script"), files, root, rel, line, f"run {name}: script")
+        run_file(spec.get("script"), files, root, rel, line, f"run {name}: script")
         uses = spec.get("uses", [])
         if not (isinstance(uses, list) and uses):
             if "uses" in spec:
@@ -242,7 +238,7 @@ def parse_runs(raw, nodes, rel: str, files: dict[str, FileDecl], root: Path) -> 
                     rel, line, f"run {name}: `uses` must be a list of files, e.g. [bc.py]"
                 )
         for item in uses:
-            _run_file(item, files, root, rel, line, f"run {name}: uses entry")
+            run_file(item, files, root, rel, line, f"run {name}: uses entry")
         if not isinstance(spec.get("flags", ""), str):
             raise UserError(rel, line, f'run {name}: `flags` must be one string, e.g. "--seed 0"')
         cpus = spec.get("cpus", 1)
@@ -256,7 +252,7 @@ def parse_runs(raw, nodes, rel: str, files: dict[str, FileDecl], root: Path) -> 
     return raw
 
 
-def _run_file(ref, files: dict[str, FileDecl], root: Path, rel: str, line: int, what: str) -> str:
+def run_file(ref, files: dict[str, FileDecl], root: Path, rel: str, line: int, what: str) -> str:
     """The repo path a run's `script`/`uses` entry names: a declared short name, or a repo .py path."""
     if isinstance(ref, str) and ref in files:
         return files[ref].path
@@ -276,19 +272,6 @@ def _run_file(ref, files: dict[str, FileDecl], root: Path, rel: str, line: int, 
         f"{what} {ref!r} is not a file declared under zero2robot.files, nor a "
         "repo path of a Python file (e.g. curriculum/common/envs/pusht/evaluate_expert.py)",
     )
-
-
-def run_script(chapter: "Chapter", name: str) -> str:
-    """Repo path of run NAME's script (validated when the chapter was parsed)."""
-    return _run_file(chapter.runs[name]["script"], chapter.files, chapter.root, chapter.rel, 0, "")
-
-
-def run_uses(chapter: "Chapter", name: str) -> list[str]:
-    """Repo paths of the scripts run NAME starts as subprocesses (its `uses:`)."""
-    return [
-        _run_file(u, chapter.files, chapter.root, chapter.rel, 0, "")
-        for u in chapter.runs[name].get("uses", [])
-    ]
 
 
 def _check_keep(keep, line: int, rel: str, run: str) -> None:

@@ -2,7 +2,7 @@
 (and, with --tier, its rows of results/wallclock.csv) in one Transaction.
 
 The one landing for both pools: the local one (tools/runs.py) and the cluster (tools/cluster.py)
-leave each run's --out on this machine and call `commit`. The provenance it writes is
+fill in a `Run`, leave its --out on this machine and call `commit`. The provenance it writes is
 tools/provenance.py's.
 """
 
@@ -10,20 +10,55 @@ import csv
 import io
 import json
 import sys
+from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 from tools import provenance, results
+from tools.chapter import Chapter
 from tools.errors import UserError
 from tools.fingerprint import bytes_fingerprint
 from tools.writer import LEFTOVER, Transaction, clean_leftovers
 
-if TYPE_CHECKING:  # for the annotations only: runs.py imports this module
-    from tools.runs import Run
+
+@dataclass
+class Run:
+    """One declared run as a pool does it (tools/runs.py locally, tools/cluster.py on Ray) and
+    `commit` lands it."""
+
+    chapter: Chapter
+    name: str
+    script: str  # repo path of the script (tangled, or a module the chapter names by path)
+    flags: list[str]
+    keep: list[str]
+    uses: list[str] = field(default_factory=list)  # repo paths of scripts the run starts itself
+    out: Path = None  # the run's --out (a temp dir)
+    log: Path = None
+    code: dict = field(default_factory=dict)  # fingerprints taken before the run started
+    data: dict = field(default_factory=dict)  # data files the code reads, likewise
+    expected_s: float = 0.0  # last recorded wall time, for the progress estimate
+    wall_s: float = 0.0
+    cpus: int = 1  # what the run asks a cluster for (its declaration's `cpus:`)
+    # A run made on a cluster (tools/cluster.py): the worker's packages and machine, and ran_on.
+    remote: dict | None = None
+
+    @property
+    def label(self) -> str:
+        return f"{self.chapter.slug}/{self.name}"
+
+    @property
+    def folder(self) -> str:
+        return provenance.run_folder(self.chapter.slug, self.name)
+
+    def argv(self) -> list[str]:
+        return ["python", self.script, *self.flags, "--out", str(self.out)]
+
+    def fingerprints(self, root: Path) -> tuple[dict, dict]:
+        """(code, data files) fingerprints of the run's script, `uses:` and what they import."""
+        return provenance.run_fingerprints(root, [self.script, *self.uses], self.label)
 
 
-def commit(root: Path, runs: list["Run"], tier: str | None) -> None:
+def commit(root: Path, runs: list[Run], tier: str | None) -> None:
     """Check every run's output, then replace every run's folder (and wallclock.csv) in one Transaction."""
     report_leftovers(root, runs)
     transaction = Transaction(root)
@@ -42,7 +77,7 @@ def commit(root: Path, runs: list["Run"], tier: str | None) -> None:
         print(f"wrote: {provenance.WALLCLOCK} ({len(runs)} measured row(s) for tier {tier})")
 
 
-def report_leftovers(root: Path, runs: list["Run"]) -> None:
+def report_leftovers(root: Path, runs: list[Run]) -> None:
     """Remove the staging folders an earlier, killed `tools results` left in the runs' results/<slug>/."""
     for parent in sorted({(root / run.folder).parent for run in runs}):
         removed, kept = clean_leftovers(parent)
@@ -58,7 +93,7 @@ def report_leftovers(root: Path, runs: list["Run"]) -> None:
             )
 
 
-def folder_files(root: Path, run: "Run") -> dict[str, bytes]:
+def folder_files(root: Path, run: Run) -> dict[str, bytes]:
     """What results/<slug>/<run>/ will hold: metrics.json, the `keep:` files and provenance.json."""
     metrics = (run.out / "metrics.json").read_bytes()
     try:
@@ -117,7 +152,7 @@ def folder_files(root: Path, run: "Run") -> dict[str, bytes]:
     return files
 
 
-def updated_wallclock(root: Path, runs: list["Run"], tier: str) -> str:
+def updated_wallclock(root: Path, runs: list[Run], tier: str) -> str:
     """wallclock.csv's text with one measured row per run for `tier`; every other row kept as it is."""
     rows = results.read_wallclock(root)  # validates the file as it is
     date = datetime.now(UTC).strftime("%Y-%m-%d")

@@ -22,7 +22,7 @@ from datetime import UTC, datetime
 from importlib import metadata
 from pathlib import Path
 
-from tools.chapter import Chapter
+from tools.chapter import Chapter, run_script, run_uses
 from tools.errors import UserError, read_text
 from tools.fingerprint import (
     artifact_fingerprint,
@@ -31,7 +31,6 @@ from tools.fingerprint import (
     file_fingerprint,
     semantic_fingerprint,
 )
-from tools.front_matter import run_script, run_uses
 from tools.imports import data_files, local_modules
 
 RESULTS = "results"

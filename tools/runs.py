@@ -20,16 +20,15 @@ import sys
 import tempfile
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from pathlib import Path
 
 from tqdm import tqdm
 
 from tools import provenance, results
-from tools.chapter import Chapter, load_chapters
+from tools.chapter import load_chapters, run_script, run_uses
 from tools.errors import UserError, UserErrors
-from tools.front_matter import SLUG, run_script, run_uses
-from tools.landing import commit
+from tools.front_matter import SLUG
+from tools.landing import Run, commit
 from tools.tangle import check_tangled
 
 LOG_TAIL_LINES = 20
@@ -37,40 +36,6 @@ LOG_TAIL_LINES = 20
 # parallel compete for the CPU: fine for regenerating metrics, wrong for timing. Hence --tier
 # (which records wall-clock) runs one at a time.
 THREADS_PER_RUN = 1
-
-
-@dataclass
-class Run:
-    chapter: Chapter
-    name: str
-    script: str  # repo path of the script (tangled, or a module the chapter names by path)
-    flags: list[str]
-    keep: list[str]
-    uses: list[str] = field(default_factory=list)  # repo paths of scripts the run starts itself
-    out: Path = None  # the run's --out (a temp dir)
-    log: Path = None
-    code: dict = field(default_factory=dict)  # fingerprints taken before the run started
-    data: dict = field(default_factory=dict)  # data files the code reads, likewise
-    expected_s: float = 0.0  # last recorded wall time, for the progress estimate
-    wall_s: float = 0.0
-    cpus: int = 1  # what the run asks a cluster for (its declaration's `cpus:`)
-    # A run made on a cluster (tools/cluster.py): the worker's packages and machine, and ran_on.
-    remote: dict | None = None
-
-    @property
-    def label(self) -> str:
-        return f"{self.chapter.slug}/{self.name}"
-
-    @property
-    def folder(self) -> str:
-        return provenance.run_folder(self.chapter.slug, self.name)
-
-    def argv(self) -> list[str]:
-        return ["python", self.script, *self.flags, "--out", str(self.out)]
-
-    def fingerprints(self, root: Path) -> tuple[dict, dict]:
-        """(code, data files) fingerprints of the run's script, `uses:` and what they import."""
-        return provenance.run_fingerprints(root, [self.script, *self.uses], self.label)
 
 
 def default_jobs() -> int:
