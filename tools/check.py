@@ -116,10 +116,9 @@ def check_results(
                     f"{chapter.rel}: run {run!r} names {script}, which does not exist; fix: the "
                     "chapter's zero2robot.runs"
                 )
-        if not (folder / run).exists():
-            notes.append(
-                f"{chapter.rel}: run {run!r} declared but not yet run ({provenance.run_folder(chapter.slug, run)}/)"
-            )
+        run_folder = provenance.run_folder(chapter.slug, run)
+        if not (root / run_folder).exists():
+            notes.append(f"{chapter.rel}: run {run!r} declared but not yet run ({run_folder}/)")
     closures = {}  # (script, uses) -> (code files, data files): many runs share a script
     for entry in entries:
         rel = entry.relative_to(root).as_posix()
