@@ -31,7 +31,8 @@ import zipfile
 from pathlib import Path
 
 from tools.errors import UserError
-from tools.runs import Run, commit, print_log_tail, say
+from tools.landing import Run, commit
+from tools.runs import print_log_tail, say
 
 INSTALL = "pip install -e .[cluster]"
 # Never shipped: made by runs, installs and builds, and large (tracked files there are rare).
@@ -291,7 +292,7 @@ def run_here(script: str, flags: list[str]) -> dict:
     ran on."""
     import ray
 
-    from tools.runs import machine, package_versions
+    from tools.provenance import machine, package_versions
 
     base = Path(tempfile.mkdtemp(prefix="zero2robot-run-"))
     try:

@@ -183,6 +183,14 @@ def inline(svg: str, alt: str) -> str:
 
 SEAL = "<!-- z2r-plot inputs={inputs} drawn={drawn} -->\n"
 _SEAL = re.compile(r"<!-- z2r-plot inputs=(sha256:[0-9a-f]{64}) drawn=(sha256:[0-9a-f]{64}) -->\n$")
+# An inline SVG as `inline` writes it, with the seal after it when it has one.
+_SHOWN = re.compile(r'<svg role="img".*?</svg>\n?(?:<!-- z2r-plot [^>]*-->\n?)?', re.S)
+
+
+def sealed_svgs(html: str) -> list[str]:
+    """Every plot on a built page, in page order: each inline SVG that carries a seal (the
+    playground's poster is an SVG but no plot)."""
+    return [svg for svg in _SHOWN.findall(html) if "<!-- z2r-plot " in svg]
 
 
 def seal_of(svg: str) -> str | None:
@@ -204,13 +212,13 @@ def _inputs_fingerprint(kind: str, series, extra, stale: bool) -> str:
 
 def _inputs(root, slug: str | None, plan, stale_cache: dict | None):
     """(kind, series, extra arguments, stale): what the figure is drawn from."""
-    from tools import results
+    from tools import provenance, results
 
     def get(run: str, key: str):
         return results.lookup(root, slug, results.Ref.parse(f"{run}/{key}"))
 
     refs = [results.Ref.parse(f"{run}/metrics") for run in plan.runs]  # a run may be SLUG/RUN
-    stale = any([results.is_stale(root, ref.slug or slug, ref.run, stale_cache) for ref in refs])
+    stale = any([provenance.stale(root, ref.slug or slug, ref.run, stale_cache) for ref in refs])
     pairs = list(zip(plan.labels, plan.runs, strict=False))
     if plan.kind == "loss-curves":
         series = [

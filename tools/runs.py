@@ -3,17 +3,15 @@
 Each declared run is the learner's own command, `python SCRIPT FLAGS --out TEMP`, started from
 the repo root. Only when every selected run succeeded are their folders
 results/<slug>/<run>/ replaced (metrics.json, provenance.json and the files the run's `keep:`
-lists) and, with --tier, their rows of results/wallclock.csv. A failure writes nothing.
+lists) and, with --tier, their rows of results/wallclock.csv (tools/landing.py). A failure
+writes nothing.
 
-Which code a run used is found by static import analysis of the script, followed through every
-repo module it reaches (local_modules, below, says why), and the data files those modules name.
+This module selects the runs and runs them in the local pool (`--cluster`: tools/cluster.py).
+Which code a run used is its closure (tools/provenance.py): static import analysis of the
+script, followed through every repo module it reaches, and the data files those modules name.
 """
 
-import csv
-import io
-import json
 import os
-import platform
 import shlex
 import shutil
 import signal
@@ -22,22 +20,17 @@ import sys
 import tempfile
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
-from datetime import UTC, datetime
-from importlib import metadata
 from pathlib import Path
 
 from tqdm import tqdm
 
-from tools import results
-from tools.chapter import SLUG, Chapter, load_chapters, run_script, run_uses
+from tools import provenance, results
+from tools.chapter import load_chapters, run_script, run_uses
 from tools.errors import UserError, UserErrors
-from tools.fingerprint import bytes_fingerprint, code_fingerprints, data_fingerprints
-from tools.imports import data_files, local_modules  # noqa: F401 (the import walk's home)
+from tools.front_matter import SLUG
+from tools.landing import Run, commit
 from tools.tangle import check_tangled
-from tools.writer import LEFTOVER, Transaction, clean_leftovers
 
-PACKAGES = ["torch", "numpy", "mujoco", "lerobot", "onnxruntime"]
 LOG_TAIL_LINES = 20
 # One run per core. A run may itself use several threads (torch starts one per core), so runs in
 # parallel compete for the CPU: fine for regenerating metrics, wrong for timing. Hence --tier
@@ -45,51 +38,8 @@ LOG_TAIL_LINES = 20
 THREADS_PER_RUN = 1
 
 
-@dataclass
-class Run:
-    chapter: Chapter
-    name: str
-    script: str  # repo path of the script (tangled, or a module the chapter names by path)
-    flags: list[str]
-    keep: list[str]
-    uses: list[str] = field(default_factory=list)  # repo paths of scripts the run starts itself
-    out: Path = None  # the run's --out (a temp dir)
-    log: Path = None
-    code: dict = field(default_factory=dict)  # fingerprints taken before the run started
-    data: dict = field(default_factory=dict)  # data files the code reads, likewise
-    expected_s: float = 0.0  # last recorded wall time, for the progress estimate
-    wall_s: float = 0.0
-    cpus: int = 1  # what the run asks a cluster for (its declaration's `cpus:`)
-    # A run made on a cluster (tools/cluster.py): the worker's packages and machine, and ran_on.
-    remote: dict | None = None
-
-    @property
-    def label(self) -> str:
-        return f"{self.chapter.slug}/{self.name}"
-
-    @property
-    def folder(self) -> str:
-        return f"results/{self.chapter.slug}/{self.name}"
-
-    def argv(self) -> list[str]:
-        return ["python", self.script, *self.flags, "--out", str(self.out)]
-
-    def learner_command(self) -> str:
-        """The command as a learner types it from the repo root (its --out names the results folder)."""
-        return results.learner_command(self.script, self.flags, self.folder)
-
-
-def available_cores() -> int:
-    try:
-        return len(
-            os.sched_getaffinity(0)
-        )  # the cores this process may use (containers limit this)
-    except AttributeError:  # not on Linux
-        return os.cpu_count() or 1
-
-
 def default_jobs() -> int:
-    return max(1, available_cores() // THREADS_PER_RUN)
+    return max(1, provenance.available_cores() // THREADS_PER_RUN)
 
 
 def rerun(
@@ -129,8 +79,8 @@ def rerun(
     if tier is not None:
         results.read_wallclock(root)  # a damaged wallclock.csv is refused now, not after the runs
     for run in runs:
-        run.code, run.data = fingerprints(root, run)
-        run.expected_s = last_wall_time(root, run)
+        run.code, run.data = run.fingerprints(root)
+        run.expected_s = provenance.recorded_wall_time(root, run.chapter.slug, run.name)
     workdir = Path(tempfile.mkdtemp(prefix="zero2robot-results-"))
     # SIGTERM stops the runs as Ctrl-C does: left at its default, it would orphan them
     previous = signal.signal(signal.SIGTERM, signal.default_int_handler)
@@ -223,62 +173,17 @@ def select_runs(root: Path, chapter_slug: str | None, run_names: list[str] | Non
     return runs
 
 
-def fingerprints(root: Path, run: Run) -> tuple[dict[str, str], dict[str, str]]:
-    """(code, data files) of a run: its script and `uses:` scripts, every repo module they import,
-    and the data files those modules read (see local_modules and data_files)."""
-    for script in [run.script, *run.uses]:
-        if not (root / script).is_file():
-            raise UserError(
-                script,
-                None,
-                f"the script of run {run.label} does not exist; fix: its chapter's "
-                "zero2robot.runs, or `python -m tools tangle`",
-            )
-    try:
-        modules = sorted(
-            {m for script in [run.script, *run.uses] for m in local_modules(root, script)}
-        )
-        return code_fingerprints(root, modules), data_fingerprints(root, data_files(root, modules))
-    except SyntaxError as error:
-        raise UserError(
-            error.filename or run.script, error.lineno, f"not valid Python ({error.msg})"
-        ) from None
-
-
-def ours(folder: Path) -> bool:
-    """A results folder this command wrote: it holds a provenance.json naming its command and code."""
-    try:
-        provenance = json.loads((folder / "provenance.json").read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return False
-    return (
-        isinstance(provenance, dict)
-        and isinstance(provenance.get("command"), str)
-        and "code" in provenance
-    )
-
-
 def refuse_foreign(root: Path, runs: list[Run]) -> None:
     """Replace only what we made: an existing results folder without our provenance.json is refused."""
     for run in runs:
         target = root / run.folder
-        if target.exists() and not (target.is_dir() and ours(target)):
+        if target.exists() and not (target.is_dir() and provenance.written_by_us(target)):
             raise UserError(
                 run.folder,
                 None,
                 "exists and was not written by `python -m tools results` (no "
                 "provenance.json of ours); move it away, nothing was run",
             )
-
-
-def last_wall_time(root: Path, run: Run) -> float:
-    try:
-        seconds = json.loads((root / run.folder / "provenance.json").read_text(encoding="utf-8"))[
-            "wall_time_s"
-        ]
-        return float(seconds) if float(seconds) > 0 else 0.0
-    except (OSError, ValueError, KeyError, TypeError):
-        return 0.0
 
 
 def execute(root: Path, runs: list[Run], workdir: Path, jobs: int) -> list[tuple[Run, str]]:
@@ -399,184 +304,3 @@ def print_log_tail(run: Run) -> None:
     print(f"--- last {len(lines)} line(s) of the log of {run.label} ---", file=sys.stderr)
     for line in lines:
         print(f"    {line}", file=sys.stderr)
-
-
-def commit(root: Path, runs: list[Run], tier: str | None) -> None:
-    """Check every run's output, then replace every run's folder (and wallclock.csv) in one Transaction."""
-    report_leftovers(root, runs)
-    transaction = Transaction(root)
-    for run in runs:
-        transaction.replace_folder(
-            Path(run.folder), folder_files(root, run)
-        )  # raises UserError: nothing written
-    if tier:
-        transaction.write(Path("results/wallclock.csv"), updated_wallclock(root, runs, tier))
-    transaction.commit()
-    for run in runs:
-        print(
-            f"wrote: {run.folder}/ ({', '.join(sorted(transaction.folders[(root / run.folder).resolve()]))})"
-        )
-    if tier:
-        print(f"wrote: results/wallclock.csv ({len(runs)} measured row(s) for tier {tier})")
-
-
-def report_leftovers(root: Path, runs: list[Run]) -> None:
-    """Remove the staging folders an earlier, killed `tools results` left in the runs' results/<slug>/."""
-    for parent in sorted({(root / run.folder).parent for run in runs}):
-        removed, kept = clean_leftovers(parent)
-        for path in removed:
-            print(
-                f"removed: {path.relative_to(root).as_posix()}/ (left by an interrupted `tools results`)"
-            )
-        for path in kept:
-            print(
-                f"note: {path.relative_to(root).as_posix()}/ holds the previous results of {LEFTOVER.match(path.name)['target']!r} "
-                "(an interrupted `tools results` left it); move it back, or remove it",
-                file=sys.stderr,
-            )
-
-
-def folder_files(root: Path, run: Run) -> dict[str, bytes]:
-    """What results/<slug>/<run>/ will hold: metrics.json, the `keep:` files and provenance.json."""
-    metrics = (run.out / "metrics.json").read_bytes()
-    try:
-        if not isinstance(json.loads(metrics), dict):
-            raise ValueError("not a JSON object")
-    except ValueError as error:
-        raise UserError(
-            f"{run.label}",
-            None,
-            f"the run's metrics.json is not a JSON object ({error}); nothing written",
-        ) from None
-    # Imported here, in the caller only: a cluster worker imports this module inside the
-    # shipped checkout, whose curriculum/ need not be this one.
-    from curriculum.common.outputs import nonfinite
-
-    bad = nonfinite(json.loads(metrics))
-    if bad:
-        raise UserError(
-            run.label,
-            None,
-            f"metrics.json: {bad[0]} is {bad[1]} (not a finite number); nothing written",
-        )
-    for kept in run.keep:
-        if not (run.out / kept).is_file():
-            raise UserError(
-                run.chapter.rel,
-                None,
-                f"run {run.name} declares keep: {kept}, but the run wrote no "
-                "such file to its --out; nothing written",
-            )
-    code, data = fingerprints(root, run)
-    if (code, data) != (run.code, run.data):
-        changed = sorted(set({**code, **data}.items()) ^ set({**run.code, **run.data}.items()))
-        raise UserError(
-            changed[0][0],
-            None,
-            f"changed while {run.label} was running, so its results would not "
-            "match any one version of the code; rerun; nothing written",
-        )
-    files = {"metrics.json": metrics, **{kept: (run.out / kept).read_bytes() for kept in run.keep}}
-    provenance = provenance_of(run, {name: bytes_fingerprint(data) for name, data in files.items()})
-    assert not results.stale_code(
-        root, provenance
-    )  # what the checker will read: fresh by construction
-    files["provenance.json"] = (json.dumps(provenance, indent=2, sort_keys=True) + "\n").encode(
-        "utf-8"
-    )
-    return files
-
-
-def provenance_of(run: Run, artifacts: dict[str, str]) -> dict:
-    """The one provenance writer: what produced a results folder, and the sha256 of each file in it."""
-    return {
-        "command": run.learner_command(),
-        "flags": run.flags,
-        "code": run.code,
-        "data_files": run.data,
-        "artifacts": artifacts,
-        **({"uses": run.uses} if run.uses else {}),
-        # A cluster run records the worker's, and where it ran (ran_on, which no check reads).
-        **(run.remote or {"packages": package_versions(), "machine": machine()}),
-        "wall_time_s": round(run.wall_s, 2),
-        "date": datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
-        **({"kept": run.keep} if run.keep else {}),
-    }
-
-
-def package_versions() -> dict:
-    versions = {"python": platform.python_version()}
-    for name in PACKAGES:
-        try:
-            versions[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            versions[name] = None
-    return versions
-
-
-def machine() -> dict:
-    """What the run ran on, without naming the host."""
-    return {
-        "system": platform.system(),
-        "arch": platform.machine(),
-        "processor": processor(),
-        "cpus": available_cores(),
-        "torch_threads_default": torch_threads(),
-    }
-
-
-def processor() -> str:
-    name = platform.processor()
-    if name and name != platform.machine():
-        return name
-    try:  # on Linux platform.processor() is often empty; the CPU model is in /proc/cpuinfo
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return name
-
-
-def torch_threads() -> int | None:
-    """torch's default intra-op thread count here (a script that sets its own is not seen)."""
-    try:
-        import torch
-    except ImportError:
-        return None
-    return torch.get_num_threads()
-
-
-def short_machine() -> str:
-    return f"{platform.machine()}, {available_cores()} cpus"
-
-
-def updated_wallclock(root: Path, runs: list[Run], tier: str) -> str:
-    """wallclock.csv's text with one measured row per run for `tier`; every other row kept as it is."""
-    rows = results.read_wallclock(root)  # validates the file as it is
-    date = datetime.now(UTC).strftime("%Y-%m-%d")
-    for run in runs:
-        # Rounded to 0.01 min, but never 0.00: a measured row needs minutes > 0.
-        minutes = max(0.01, round(run.wall_s / 60, 2))
-        row = {
-            "chapter": run.chapter.slug,
-            "run": run.name,
-            "tier": tier,
-            "status": "measured",
-            "minutes": f"{minutes:.2f}",
-            "machine": short_machine(),
-            "date": date,
-        }
-        key = (row["chapter"], row["run"], row["tier"])
-        at = next(
-            (i for i, r in enumerate(rows) if (r["chapter"], r["run"], r["tier"]) == key), None
-        )
-        if at is None:
-            rows.append(row)
-        else:
-            rows[at] = row
-    text = io.StringIO()
-    writer = csv.DictWriter(text, fieldnames=results.WALLCLOCK_COLUMNS, lineterminator="\n")
-    writer.writeheader()
-    writer.writerows(rows)
-    return text.getvalue()
