@@ -6,7 +6,9 @@
     ```
 
 `:policy:` is RUN/FILE, a file the chapter's run keeps (`keep:` in its front matter), here the
-ONNX export of the default run; `:coverage:` is the run whose metrics.json holds the demonstrated
+ONNX export of the default run, under tensor contract v1 (one action per observation) or v2 (a
+chunk of K actions, run as its metadata says; the page draws the plan ahead of the pusher; see
+playground_poster.policy_contract); `:coverage:` is the run whose metrics.json holds the demonstrated
 region (curriculum/common/envs/pusht/demo_coverage.py). Missing results are a build error.
 
 The page gets the poster (an SVG from a Python rollout of the policy, see playground_poster.py),
@@ -54,6 +56,7 @@ SOURCES = [
     "obs.js",
     "tgeom.js",
     "policy.js",
+    "chunks.js",
     "onnx_meta.js",
     "playground.css",
 ]
@@ -201,7 +204,7 @@ def render(root: Path, chapter, options: dict, lineno: int, dev_policy: str | No
         raise UserError(
             coverage_rel, None, "has no `polygon` of at least 3 points; fix: make results"
         )
-    _check_layout(policy, dev_policy or policy_rel)
+    contract = _check_layout(policy, dev_policy or policy_rel)
     inputs = [
         policy,
         root / metrics_rel,
@@ -254,11 +257,11 @@ def render(root: Path, chapter, options: dict, lineno: int, dev_policy: str | No
         for name in LIVE_FILES
         if (modules / VENDOR[name]).is_file()
     )
-    page = _html(root, chapter.slug, run, metrics, caption, svg, dev_policy, live_bytes)
+    page = _html(root, chapter.slug, run, metrics, caption, svg, dev_policy, live_bytes, contract)
     return {"html": page, "config": config, "policy": policy, "inputs": inputs}
 
 
-def _html(root, slug, run, metrics, caption, svg, dev_policy, live_bytes):
+def _html(root, slug, run, metrics, caption, svg, dev_policy, live_bytes, contract):
     rate = metrics.get("success_rate")
     rate_text = f"{rate:.0%}" if isinstance(rate, (int, float)) else "?"
     n = len(metrics.get("episodes") or [])
@@ -268,6 +271,11 @@ def _html(root, slug, run, metrics, caption, svg, dev_policy, live_bytes):
         "the mouse or a finger; with the table focused, the arrow keys move it 1 cm and Q / E turn it. "
         "The dashed outline is where the block ever was in the demonstrations."
     )
+    if contract["version"] == "v2":
+        live += (
+            f" The policy predicts {contract['chunk_size']} actions at a time; the orange dotted "
+            "line ahead of the pusher is the plan it committed to (the note under the table says more)."
+        )
     reference = f"Running the chapter's policy (the {run} run)."
     shown = Path(dev_policy).resolve() if dev_policy else None
     if shown is not None and shown.is_relative_to(root):
@@ -287,6 +295,7 @@ def _html(root, slug, run, metrics, caption, svg, dev_policy, live_bytes):
 send every reader of this page unasked, on a phone above all.</p></div>
 <div class="z2r-pg-live" hidden>
 <canvas tabindex="0" aria-label="PushT table seen from above: drag the T-block, or use the arrow keys and Q / E"></canvas>
+<p class="z2r-pg-legend" hidden></p>
 <div class="z2r-pg-controls"><button type="button" data-action="reset">Reset</button>
 <button type="button" data-action="pause" aria-pressed="false">Pause</button>
 <button type="button" data-action="next">Next start</button>
@@ -313,18 +322,16 @@ replaces this poster when you start it (it needs JavaScript).</p>
 </div>"""
 
 
-def _check_layout(policy: Path, rel: str) -> None:
-    """The ONNX file says which observation layout it was exported for: it must be PushTEnv's."""
-    import onnx  # noqa: PLC0415 (only pages with a playground need it)
-
-    props = {
-        p.key: p.value for p in onnx.load(str(policy), load_external_data=False).metadata_props
-    }
-    layout = props.get("zero2robot.obs_layout")
-    if layout != ",".join(PushTEnv.OBS_LAYOUT):
-        raise UserError(
-            rel, None, f"its observation layout {layout!r} is not PushTEnv.OBS_LAYOUT; re-export it"
-        )
+def _check_layout(policy: Path, rel: str) -> dict:
+    """The ONNX file says which tensor contract (v1 or v2, with v2's chunk metadata) and which
+    observation layout it was exported for: PushTEnv's. Returns the contract; one line naming
+    the file and what is wrong otherwise."""
+    try:
+        return playground_poster.policy_contract(policy)
+    except ValueError as error:
+        raise UserError(rel, None, f"{error}; re-export it") from None
+    except Exception as error:  # noqa: BLE001 (onnx's parse errors have no common base)
+        raise UserError(rel, None, f"is not a readable ONNX file ({error})") from None
 
 
 def _purge(app, env, docname):

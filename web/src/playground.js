@@ -3,9 +3,11 @@
 // The page shows the poster the build drew from a Python rollout of the same policy; the live
 // playground (the two wasm builds and the policy) loads only when the reader presses Start, with
 // a progress bar over its bytes. An episode is PushTEnv's: it ends on success or after
-// MAX_STEPS control steps, says how it ended and offers the next start.
+// MAX_STEPS control steps, says how it ended and offers the next start. A chunk policy (tensor
+// contract v2) runs its chunks as the chapter's evaluation did (chunks.js), and the canvas draws
+// the plan it committed to ahead of the pusher.
 
-import { onnxMetadata } from "./onnx_meta.js";
+import { controller, planPath } from "./chunks.js";
 import { loadPolicy } from "./policy.js";
 import { PushT } from "./pusht.js";
 import { insidePolygon, insideT, tCorners } from "./tgeom.js";
@@ -15,7 +17,8 @@ let ort = null; // onnxruntime-web, imported when the reader starts the playgrou
 const NUDGE_M = 0.01; // arrow keys move the block 1 cm
 const TURN_RAD = 0.1; // Q / E turn it 0.1 rad
 const COMMAND_REACH_M = 0.05; // recording: the pointer this far from the pusher asks for full speed
-const COLORS = { table: "#f4f3ee", target: "#3c9a48", block: "#d65a4a", pusher: "#3f66d6", region: "#6b6b6b", trail: "#3f66d6" };
+const COLORS = { table: "#f4f3ee", target: "#3c9a48", block: "#d65a4a", pusher: "#3f66d6", region: "#6b6b6b", trail: "#3f66d6",
+  plan: "#c05800" };
 
 async function fetchOk(url, as) {
   const response = await fetch(url);
@@ -29,6 +32,8 @@ class Playground {
     this.config = config;
     this.sim = sim;
     this.policy = policy;
+    this.control = controller(policy); // how the running policy's actions are executed
+    this.planLine = null; // v2: where the newest chunk would take the pusher, from where it was planned
     this.canvas = root.querySelector("canvas");
     this.ctx = this.canvas.getContext("2d");
     this.readout = root.querySelector(".z2r-pg-readout");
@@ -39,6 +44,7 @@ class Playground {
     this.recordStatus = root.querySelector(".z2r-pg-record-status");
     this.status = root.querySelector(".z2r-pg-status");
     this.episodeLabel = root.querySelector(".z2r-pg-episode");
+    this.legend = root.querySelector(".z2r-pg-legend");
     this.ended = null; // the policy's episode, once over: {success, steps}
     this.policyName = null; // the file name of the reader's own policy, while it runs
     this.referencePolicy = policy;
@@ -57,6 +63,7 @@ class Playground {
     this.firstFrameMs = null;
     this.lastTick = null;
     this.bindInput();
+    this.updateLegend();
     this.resize();
     window.addEventListener("resize", () => this.resize());
     this.reset(config.first_start);
@@ -70,6 +77,7 @@ class Playground {
     const start = starts[this.startIndex];
     this.sim.reset(start.start);
     this.trail = [this.sim.pusherXY()];
+    this.newPolicyEpisode();
     this.ended = null;
     this.episodeLabel.textContent = "";
     const outcome = start.python_success ? "solved" : "not solved";
@@ -88,7 +96,12 @@ class Playground {
         return true;
       }
       if (this.ended) return false; // the episode is over: the reader picks the next start
-      const action = await this.policy.act(this.sim.obs());
+      const from = this.sim.pusherXY(), planned = this.control.plannedAt;
+      const action = await this.control.act(this.sim.obs());
+      if (this.control.plannedAt !== planned) {
+        const env = this.config.env;
+        this.planLine = planPath(from, this.control.plan, env.max_speed, env.control_hz);
+      }
       const { done, info } = this.sim.step(action);
       this.trail.push(this.sim.pusherXY());
       if (this.trail.length > 300) this.trail.shift();
@@ -165,6 +178,7 @@ class Playground {
     else this.reset(this.startIndex);
     this.updateRecordStatus();
     this.updateStatus();
+    this.updateLegend();
   }
 
   startEpisode() {
@@ -257,26 +271,16 @@ class Playground {
   async usePolicyFile(file) {
     const label = this.policyLabel;
     try {
-      const bytes = await file.arrayBuffer();
-      const meta = onnxMetadata(bytes);
-      if (meta["zero2robot.tensor_contract"] !== "v1") {
-        throw new Error(`it does not declare tensor contract v1 (metadata says ${JSON.stringify(meta["zero2robot.tensor_contract"] ?? "nothing")})`);
+      const policy = await loadPolicy(ort, new Uint8Array(await file.arrayBuffer()), this.config.env.obs_layout);
+      const probe = await policy.run(this.sim.obs());
+      if (!Array.from(probe).every(Number.isFinite)) {
+        throw new Error(`for this table's observation it answered ${Array.from(probe)}, not finite numbers`);
       }
-      const layout = this.config.env.obs_layout.join(",");
-      if (meta["zero2robot.obs_layout"] !== layout) {
-        throw new Error(`its observation layout is ${JSON.stringify(meta["zero2robot.obs_layout"] ?? "not given")}, not ${layout}`);
-      }
-      const policy = await loadPolicy(ort, new Uint8Array(bytes));
-      const probe = await policy.act(this.sim.obs());
-      if (probe.length !== 2 || !Array.from(probe).every(Number.isFinite)) {
-        throw new Error(`for this table's observation it answered ${Array.from(probe)}, not 2 finite numbers`);
-      }
-      this.policy = policy;
+      this.setPolicy(policy);
       this.policyName = file.name;
-      label.textContent = `Running your policy: ${file.name}.`;
+      label.textContent = `Running your policy: ${file.name}${policy.contract.version === "v2" ? ` (${chunkWords(policy.contract)})` : ""}.`;
       label.dataset.policy = "reader";
     } catch (error) {
-      this.policy = this.policy || this.referencePolicy;
       label.textContent = `${file.name} is not a policy this page can run: ${error.message}. ` +
         `${this.policy === this.referencePolicy ? "The chapter's policy" : "The policy before it"} keeps running.`;
       label.dataset.policy = this.policy === this.referencePolicy ? "reference" : "reader";
@@ -285,10 +289,40 @@ class Playground {
   }
 
   useReferencePolicy() {
-    this.policy = this.referencePolicy;
+    this.setPolicy(this.referencePolicy);
     this.policyLabel.textContent = this.policyLabel.dataset.reference;
     this.policyLabel.dataset.policy = "reference";
     this.updateStatus();
+  }
+
+  /** Another policy takes over: its chunks start afresh from this step. */
+  setPolicy(policy) {
+    this.policy = policy;
+    this.control = controller(policy);
+    this.planLine = null;
+    this.updateLegend();
+    this.draw();
+  }
+
+  /** A new episode (a reset, the reader's hand): a chunk policy plans again at its step 0. */
+  newPolicyEpisode() {
+    this.control.reset();
+    this.planLine = null;
+  }
+
+  /** Under the canvas, for a chunk policy: what the dotted line ahead of the pusher is. */
+  updateLegend() {
+    const contract = this.policy.contract;
+    this.legend.hidden = contract.version !== "v2" || this.mode === "record";
+    if (this.legend.hidden) return;
+    const hz = this.config.env.control_hz;
+    const rule = contract.ensemble === null
+      ? `It runs the first ${contract.nActionSteps} of them open loop, then plans again; the line changes when it does.`
+      : `It plans again every step and runs the average of the last ${contract.chunkSize} chunks' entries for that step ` +
+        `(temporal ensembling, rate m = ${contract.ensemble}); the line is the newest chunk.`;
+    this.legend.textContent = `The orange dotted line ahead of the pusher is the plan: the ${contract.chunkSize} actions ` +
+      `the policy predicted at once (${chunkWords(contract)}), drawn where they would take the pusher, one dot per ` +
+      `control step (${1000 / hz} ms). ${rule}`;
   }
 
   // ---- the reader's hand -----------------------------------------------------------------
@@ -365,6 +399,7 @@ class Playground {
   /** The reader's hand moved the block: a new episode starts from where it lies, as after a reset. */
   handPlaced() {
     this.sim.steps = 0;
+    this.newPolicyEpisode();
     this.ended = null;
     this.episodeLabel.textContent = "";
   }
@@ -431,6 +466,7 @@ class Playground {
     this.path(this.trail, false);
     ctx.stroke();
     ctx.globalAlpha = 1;
+    if (this.planLine && this.mode !== "record") this.drawPlan(s);
     const pose = this.sim.blockPose();
     ctx.fillStyle = COLORS.block;
     for (const rect of tCorners(env.t_rects, ...pose)) { this.path(rect); ctx.fill(); }
@@ -443,10 +479,32 @@ class Playground {
     this.label("target", [env.target_pose[0], env.target_pose[1] - 0.16], COLORS.target);
     this.label("T-block", [pose[0], pose[1] + 0.1], COLORS.block);
     this.label("pusher", [px, py + 0.03], COLORS.pusher);
+    if (this.planLine && this.mode !== "record") {
+      const [ex, ey] = this.planLine[this.planLine.length - 1];
+      this.label("plan", [ex, ey - 0.035], COLORS.plan);
+    }
     const regionTop = Math.max(...this.config.coverage.polygon.map(([, y]) => y));
     this.label("demonstrated region", [0, Math.min(regionTop + 0.02, env.view_half - 0.01)], COLORS.region);
     this.updateReadout(pose);
     if (this.firstFrameMs === null) this.firstFrameMs = performance.now();
+  }
+
+  /** The plan: a line from where the pusher was when it planned, a dot at each step's end. */
+  drawPlan(s) {
+    const ctx = this.ctx;
+    ctx.strokeStyle = COLORS.plan;
+    ctx.lineWidth = Math.max(1.5, s * 0.003);
+    ctx.setLineDash([s * 0.006, s * 0.004]);
+    this.path(this.planLine, false);
+    ctx.stroke();
+    ctx.setLineDash([]);
+    ctx.fillStyle = COLORS.plan;
+    for (const point of this.planLine.slice(1)) {
+      const [u, v] = this.toCanvas(point);
+      ctx.beginPath();
+      ctx.arc(u, v, Math.max(2.5, s * 0.004), 0, 2 * Math.PI);
+      ctx.fill();
+    }
   }
 
   updateReadout(pose) {
@@ -467,8 +525,16 @@ class Playground {
     return { block: pose, pusher: this.sim.pusherXY(), time: this.sim.data.time, paused: this.paused,
       info: this.sim.info(), firstFrameMs: this.firstFrameMs, tickTimes: [...this.tickTimes], mode: this.mode,
       kept: this.kept.length, policy: this.policy === this.referencePolicy ? "reference" : "reader",
-      steps: this.sim.steps, ended: this.ended, running: this.status.dataset.running };
+      steps: this.sim.steps, ended: this.ended, running: this.status.dataset.running,
+      contract: this.policy.contract, planLine: this.planLine, plannedAt: this.control.plannedAt };
   }
+}
+
+/** "K actions at a time, n run before replanning" or "... temporal ensembling" (contract v2). */
+function chunkWords(contract) {
+  return contract.ensemble === null
+    ? `a chunk of ${contract.chunkSize} actions, ${contract.nActionSteps} run before it plans again`
+    : `a chunk of ${contract.chunkSize} actions every step, temporally ensembled with m = ${contract.ensemble}`;
 }
 
 /** The bytes of URL, counting each chunk into onBytes as it arrives (the progress bar). */
@@ -516,7 +582,9 @@ async function start(root) {
     const policyReady = Promise.all([fetchCounted(here("./vendor/ort-wasm-simd-threaded.wasm"), count),
       fetchCounted(near(config.policy), count)]).then(([wasm, policyBytes]) => {
       ort.env.wasm.wasmBinary = wasm;
-      return loadPolicy(ort, policyBytes);
+      return loadPolicy(ort, policyBytes, config.env.obs_layout).catch((error) => {
+        throw new Error(`the chapter's policy file is not one this page can run: ${error.message}`);
+      });
     });
     const [mujoco, xml, policy] = await Promise.all([mujocoReady, fetchOk(near(config.model), "text"), policyReady]);
     const sim = new PushT(mujoco, xml, config.env);

@@ -36,9 +36,9 @@ const freeRuns = input.free_runs.map(({ start, actions }) => {
 const resets = input.resets.map((start) => { sim.reset(start); return Array.from(sim.getState()); });
 
 ort.env.wasm.numThreads = 1;
-const policy = await loadPolicy(ort, fs.readFileSync(input.policy));
+const policy = await loadPolicy(ort, fs.readFileSync(input.policy), input.env.obs_layout);
 const actions = [];
-for (const o of input.obs_inputs) actions.push(Array.from(await policy.act(Float32Array.from(o))));
+for (const o of input.obs_inputs) actions.push(Array.from(await policy.run(Float32Array.from(o))));
 
 fs.writeFileSync(outputPath, JSON.stringify({ after, obs, info, actions, free_runs: freeRuns, resets }));
 sim.delete();
