@@ -1,0 +1,330 @@
+# %% chunking.py#setup
+"""Chapter 1.2, action chunking: predict the next K actions at once, run some, replan.
+
+The policy is chapter 1.1's MLP with a wider head: from one observation it predicts a
+chunk of K future pusher velocities, fitted to the demos' next K actions (the tail past an
+episode's end masked out of the loss). A rollout executes --n_action_steps of each chunk
+before it predicts again, or, with --ensemble M, predicts every step and averages every
+chunk that covers the step (ACT's temporal ensembling; Zhao et al. 2023).
+
+    python curriculum/phase1_imitation/ch1.2_chunking/chunking.py --seed 0
+    python curriculum/phase1_imitation/ch1.2_chunking/chunking.py --smoke --no-rerun
+"""
+
+import argparse
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+
+from curriculum.common.assert_parity import assert_parity
+from curriculum.common.demos import load_demos
+from curriculum.common.device import banner, detect_device
+from curriculum.common.envs.pusht import PushTBatch, PushTEnv, gen_demos
+from curriculum.common.evaluation import EVAL_STARTS, held_out_seeds, stall_share
+from curriculum.common.export_chunks import export_chunk_policy
+from curriculum.common.flags import positive
+from curriculum.common.outputs import StagedOutput
+from curriculum.common.seeding import set_seed
+
+parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+parser.add_argument("--data", type=Path, default=Path("outputs/pusht-demos"),
+                    help="LeRobot v3.0 demos from `make demos` (--smoke makes its own)")
+parser.add_argument("--out", type=Path, default=Path("outputs/ch1.2-chunking"),
+                    help="this run's folder: new, empty or an earlier run's")
+parser.add_argument("--chunk_size", type=positive(int, most=64), default=8,
+                    help="K, actions predicted per observation (1 is chapter 1.1's BC)")
+parser.add_argument("--n_action_steps", type=positive(int), default=None,
+                    help="actions of each chunk run before replanning (default K/2)")
+parser.add_argument("--ensemble", type=float, default=None, metavar="M",
+                    help="replan every step and average the chunks covering it, weight "
+                         "exp(-M i) for the i-th oldest (ACT: M = 0.01)")
+parser.add_argument("--loss", choices=("l1", "mse"), default="l1",
+                    help="per action: absolute error (l1) or squared error (mse)")
+parser.add_argument("--epochs", type=positive(int), default=600, help="data passes")
+parser.add_argument("--batch_size", type=positive(int), default=128)
+parser.add_argument("--lr", type=positive(float), default=1e-3, help="Adam's first lr")
+parser.add_argument("--hidden_dim", type=positive(int, most=8192), default=512,
+                    help="MLP width")
+parser.add_argument("--seed", type=int, default=0, help="for every random draw below")
+parser.add_argument("--eval_episodes", type=positive(int), default=EVAL_STARTS,
+                    help=f"held-out starts to roll out (at most {EVAL_STARTS})")
+parser.add_argument("--shove", type=float, default=0.0, metavar="METERS",
+                    help="Break it: at step SHOVE_AT move every running block this far")
+parser.add_argument("--shove_at", type=positive(int), default=15,
+                    help="the control step of the shove")
+parser.add_argument("--device", choices=("cuda", "mps", "cpu"), default=detect_device(),
+                    help="default: the fastest here; only cpu runs repeat bit for bit")
+parser.add_argument("--smoke", action="store_true",
+                    help="3 epochs, 5 eval episodes, cpu, 6 new demos: for CI")
+parser.add_argument("--rerun", action=argparse.BooleanOptionalAction, default=True,
+                    help="record curves, rollouts and plans to OUT/chunking.rrd")
+args = parser.parse_args()
+K = args.chunk_size
+if args.n_action_steps is None:
+    args.n_action_steps = max(1, K // 2)
+if args.n_action_steps > K:
+    parser.error(f"argument --n_action_steps: at most --chunk_size ({K}), the actions "
+                 f"a chunk holds; got {args.n_action_steps}")
+if args.ensemble is not None and not math.isfinite(args.ensemble):
+    parser.error(f"argument --ensemble: must be a finite number, got {args.ensemble}")
+if not 0 <= args.seed < 2**62:
+    parser.error(f"argument --seed: must be in [0, 2**62), got {args.seed}")
+if args.eval_episodes > EVAL_STARTS:
+    parser.error(f"argument --eval_episodes: at most {EVAL_STARTS}, the fixed held-out "
+                 f"starts every run is graded on; got {args.eval_episodes}")
+if args.smoke:  # everything the byte-identical metrics.json depends on is pinned here
+    args.epochs, args.eval_episodes, args.device = 3, 5, "cpu"
+rng = set_seed(args.seed)
+device = torch.device(args.device)
+if device.type == "cpu":
+    torch.set_num_threads(1)  # as in 1.1: too little work to split, and reproducible
+banner(f"ch1.2-chunking seed {args.seed}", device=args.device)
+out = StagedOutput(args.out, kind="chunking-run", program="chunking.py")
+
+
+# %% chunking.py#data
+if args.smoke:
+    args.data = out.path / "smoke-demos"
+    gen_demos.main(["--episodes", "6", "--seed", str(args.seed),
+                    "--out", str(args.data), "--no-video"])
+demos = load_demos(args.data)
+obs = np.concatenate([demos["observation.state"], demos["observation.environment_state"]],
+                     axis=1)
+actions, episode_ids = demos["action"], demos["episode_index"]
+episodes, first_frames, lengths = np.unique(episode_ids, return_index=True,
+                                            return_counts=True)
+if len(episodes) < 2:
+    sys.exit(f"error: {args.data} holds {len(episodes)} episode(s); the split needs 2")
+
+# The chunk target of frame t is the next K actions of its own episode, t .. t+K-1. Near
+# the end fewer than K remain: the rest repeat the last action (so the tensor is full)
+# and the mask marks them padding, left out of the loss. Nothing leaks across episodes.
+last_frame = np.repeat(first_frames + lengths - 1, lengths)  # per frame, its episode's
+future = np.arange(len(actions))[:, None] + np.arange(K)[None, :]  # (frames, K)
+is_pad = future > last_frame[:, None]
+chunks = actions[np.minimum(future, last_frame[:, None])]  # (frames, K, 2)
+if K > lengths.min():
+    print(f"note: K={K} is longer than the shortest demo ({lengths.min()} steps); its "
+          f"chunks are mostly padding, masked out ({is_pad.mean():.0%} of all targets)")
+
+shuffled = rng.permutation(episodes)  # whole episodes, as in 1.1
+val_episodes = np.sort(shuffled[: max(1, len(episodes) // 10)])
+in_val = np.isin(episode_ids, val_episodes)
+
+
+def min_and_range(values: np.ndarray):
+    low, high = values.min(axis=0), values.max(axis=0)
+    return low, np.where(high - low > 1e-6, high - low, 1.0).astype(np.float32)
+
+
+obs_min, obs_range = min_and_range(obs[~in_val])
+act_min, act_range = min_and_range(actions[~in_val])
+split = {name: [torch.from_numpy(a[rows]).to(device) for a in (obs, chunks, ~is_pad)]
+         for name, rows in (("train", ~in_val), ("val", in_val))}
+print(f"data: {len(episodes)} episodes, {len(obs)} frames, chunks of {K}; "
+      f"{len(episodes) - len(val_episodes)} train / {len(val_episodes)} val episodes")
+
+
+# %% chunking.py#model
+class ChunkPolicy(nn.Module):
+    """Raw observation float32[B, 10] in, raw actions float32[B, K, 2] out.
+
+    Chapter 1.1's MLP and in-graph min/max stats; only the last layer is K times wider.
+    """
+
+    def __init__(self, hidden_dim: int, chunk_size: int, obs_min, obs_range, act_min,
+                 act_range):
+        super().__init__()
+        self.chunk_size = chunk_size
+        self.net = nn.Sequential(
+            nn.Linear(PushTEnv.OBS_DIM, hidden_dim), nn.ReLU(),
+            nn.Linear(hidden_dim, hidden_dim), nn.ReLU(),
+            nn.Linear(hidden_dim, chunk_size * PushTEnv.ACT_DIM),
+        )
+        self.register_buffer("obs_min", torch.as_tensor(obs_min))
+        self.register_buffer("obs_range", torch.as_tensor(obs_range))
+        self.register_buffer("act_min", torch.as_tensor(act_min))
+        self.register_buffer("act_range", torch.as_tensor(act_range))
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        scaled_obs = (2.0 * (obs - self.obs_min) / self.obs_range - 1.0).clamp(-1.0, 1.0)
+        scaled = self.net(scaled_obs).reshape(-1, self.chunk_size, PushTEnv.ACT_DIM)
+        return (scaled + 1.0) / 2.0 * self.act_range + self.act_min
+
+
+policy = ChunkPolicy(args.hidden_dim, K, obs_min, obs_range, act_min, act_range).to(device)
+
+
+# %% chunking.py#train
+def chunk_loss(predicted, target, valid):
+    """Mean per-dimension error over the real actions of each chunk, padding left out."""
+    error = (predicted - target) / policy.act_range  # in units of each dim's demo range
+    error = error.abs() if args.loss == "l1" else error.square()
+    return (error * valid[..., None]).sum() / (valid.sum() * PushTEnv.ACT_DIM)
+
+
+if args.rerun:
+    import rerun as rr
+
+    rr.init("zero2robot_ch1_2_chunking", spawn=False)
+    rr.save(str(out.path / "chunking.rrd"))
+if device.type == "cpu":
+    torch.set_flush_denormal(True)  # as in 1.1: Adam's late denormals are slow on x86
+train_obs, train_chunks, train_valid = split["train"]
+optimizer = torch.optim.Adam(policy.parameters(), args.lr, fused=device.type != "mps")
+total_steps = args.epochs * math.ceil(len(train_obs) / args.batch_size)
+scheduler = torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, T_max=total_steps)
+batch_order = torch.Generator().manual_seed(int(rng.integers(2**62)))
+step, train_started, loss_curve = 0, time.perf_counter(), {"train": [], "val": []}
+for epoch in range(args.epochs):
+    policy.train()
+    step_losses = []
+    for batch in torch.randperm(len(train_obs), generator=batch_order).split(
+            args.batch_size):
+        loss = chunk_loss(policy(train_obs[batch]), train_chunks[batch], train_valid[batch])
+        optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        optimizer.step()
+        scheduler.step()
+        step_losses.append(loss.detach())
+    step_losses = torch.stack(step_losses).cpu().numpy()
+    if not np.isfinite(step_losses).all():  # diverged: every later number is noise
+        bad = int(np.argmin(np.isfinite(step_losses)))
+        sys.exit(f"error: the loss became {step_losses[bad]} at epoch {epoch}, step "
+                 f"{step + bad} (try a smaller --lr); nothing saved")
+    policy.eval()
+    with torch.no_grad():
+        val_loss = chunk_loss(policy(split["val"][0]), *split["val"][1:]).item()
+    train_loss = float(step_losses.mean())
+    loss_curve["train"].append(float(f"{train_loss:.6g}"))
+    loss_curve["val"].append(float(f"{val_loss:.6g}"))
+    if args.rerun:
+        rr.set_time("step", sequence=step + len(step_losses))
+        rr.log("policy/loss/train", rr.Scalars([train_loss]))
+        rr.log("policy/loss/val", rr.Scalars([val_loss]))
+    step += len(step_losses)
+    if epoch % 50 == 0 or epoch == args.epochs - 1:
+        print(f"epoch {epoch:4d}  train_loss {train_loss:.5f}  val_loss {val_loss:.5f}")
+train_seconds = time.perf_counter() - train_started
+print(f"train: {step} steps in {train_seconds:.1f} s "
+      f"({1e3 * train_seconds / step:.2f} ms/step)")
+
+
+# %% chunking.py#rollout
+def rollout(plan, envs, seeds, n_action_steps, ensemble=None, shove=0.0, shove_at=0):
+    """Play one episode per start seed, all at once, with chunks from `plan`.
+
+    `plan` maps obs float32[N, 10] to chunks float32[N, K, 2]. Without `ensemble`, the
+    first n_action_steps actions of a chunk run open loop, then it replans. With it, it
+    plans every step, and step t's action averages every chunk still covering t, chunk
+    i steps old weighted exp(-ensemble * (its age rank from the oldest)).
+    """
+    obs = envs.reset(seeds)
+    start_distance = PushTEnv.block_target_distance(obs)
+    returns, done = np.zeros(len(seeds)), np.zeros(len(seeds), dtype=bool)
+    trace = {"pusher_xy": [obs[:, :2]], "action": [], "pos_err": [], "plan": []}
+    recent, t = [], 0  # the chunks still covering step t, oldest first
+    while not done.all():
+        if shove and t == shove_at:  # every block still in play, its own direction
+            angle = np.array([np.random.default_rng(s).uniform(0, 2 * np.pi) for s in seeds])
+            running = np.flatnonzero(~done)
+            obs = envs.displace_block(running, shove * np.cos(angle[running]),
+                                      shove * np.sin(angle[running]))
+        if ensemble is not None or t % n_action_steps == 0:
+            recent = [*recent, plan(obs)][-K:]
+            trace["plan"].append((t, recent[-1]))
+        if ensemble is None:
+            action = recent[-1][:, t % n_action_steps]
+        else:  # chunk j of len(recent) was made at t - (len - 1 - j): its entry for t
+            predictions = np.stack([c[:, len(recent) - 1 - j]
+                                    for j, c in enumerate(recent)])
+            weights = np.exp(-ensemble * np.arange(len(recent)))[:, None, None]
+            action = (weights * predictions).sum(axis=0) / weights.sum()
+        obs, reward, done, info = envs.step(action)
+        returns += reward
+        t += 1
+        trace["pusher_xy"].append(obs[:, :2])
+        trace["action"].append(action)
+        trace["pos_err"].append(info["pos_err"])
+    stalls = stall_share(np.stack(trace["pusher_xy"]), envs.steps)
+    episodes = [{"seed": seed, "start_distance": round(float(start_distance[n]), 6),
+                 "success": bool(info["success"][n]), "steps": int(envs.steps[n]),
+                 "final_pos_err": round(float(info["pos_err"][n]), 6),
+                 "final_coverage": round(float(info["coverage"][n]), 6),
+                 "episode_return": round(float(returns[n]), 6),
+                 "stall_share": round(float(stalls[n]), 6)}
+                for n, seed in enumerate(seeds)]
+    return episodes, trace
+
+
+# %% chunking.py#eval
+def plan(obs_now):
+    with torch.no_grad():
+        return policy(torch.from_numpy(obs_now).to(device)).cpu().numpy()
+
+
+eval_started = time.perf_counter()
+try:
+    rollouts, trace = rollout(plan, PushTBatch(), held_out_seeds(args.eval_episodes),
+                              args.n_action_steps, args.ensemble, args.shove, args.shove_at)
+except ValueError as error:  # a NaN action names its start; nothing is saved
+    sys.exit(f"error: {error}; nothing saved")
+successes = sum(r["success"] for r in rollouts)
+mean = {key: float(np.mean([r[key] for r in rollouts]))
+        for key in ("episode_return", "final_coverage", "stall_share")}
+print(f"eval: {successes}/{args.eval_episodes} held-out starts solved in "
+      f"{time.perf_counter() - eval_started:.1f} s, mean stall share "
+      f"{mean['stall_share']:.3f}, mean final coverage {mean['final_coverage']:.3f}")
+failures = [n for n, r in enumerate(rollouts) if not r["success"] and n >= 10]
+recorded = list(range(min(10, len(rollouts)))) + failures[:10]
+if args.rerun:  # each plan drawn where it would take the pusher: velocity x 0.1 s, summed
+    rr.reset_time()
+    reach = PushTEnv.MAX_SPEED / PushTEnv.CONTROL_HZ
+    plans = dict(trace["plan"])
+    for slot, n in enumerate(recorded):
+        for t in range(rollouts[n]["steps"]):
+            rr.set_time("sim_time", duration=(slot * PushTEnv.MAX_STEPS + t + 1)
+                        / PushTEnv.CONTROL_HZ)
+            rr.log("policy/action", rr.Scalars(trace["action"][t][n].astype(float)))
+            rr.log("eval/pos_err", rr.Scalars([trace["pos_err"][t][n]]))
+            if t in plans:
+                path = trace["pusher_xy"][t][n] + reach * np.cumsum(
+                    np.clip(plans[t][n], -1, 1), axis=0)
+                rr.log("eval/plan", rr.LineStrips2D([np.vstack([trace["pusher_xy"][t][n],
+                                                                path])]))
+        rr.log("eval/success", rr.Scalars([float(rollouts[n]["success"])]))
+
+
+# %% chunking.py#export
+torch.save(policy.state_dict(), out.path / "chunk_policy.pt")
+onnx_path = export_chunk_policy(
+    policy, K, out.path / "chunk_policy.onnx", n_action_steps=args.n_action_steps,
+    ensemble=args.ensemble, program=out.path / "chunk_policy.pt2")
+parity_delta = assert_parity(policy, onnx_path, PushTEnv.OBS_DIM, tol=1e-4)
+print(f"onnx: max |torch - onnxruntime| = {parity_delta:.1e}")
+
+flags = ("chunk_size", "n_action_steps", "ensemble", "loss", "epochs", "eval_episodes",
+         "hidden_dim", "seed", "shove", "shove_at")
+metrics = {name: getattr(args, name) for name in (*flags, "smoke")} | {
+    "final_train_loss": round(train_loss, 6), "final_val_loss": round(val_loss, 6),
+    "loss_curve": loss_curve,
+    "mean_episode_return": round(mean["episode_return"], 6),
+    "mean_final_coverage": round(mean["final_coverage"], 6),
+    "mean_stall_share": round(mean["stall_share"], 6),
+    "parity_delta": float(f"{parity_delta:.2e}"),
+    "success_rate": round(successes / args.eval_episodes, 6), "successes": successes,
+    "episodes": rollouts, "val_episodes": val_episodes.tolist(),
+    "recorded_episodes": recorded,
+}
+(out.path / "metrics.json").write_text(json.dumps(metrics, indent=2, sort_keys=True) + "\n",
+                                       encoding="utf-8")
+if args.rerun:
+    rr.disconnect()
+out.commit()
+print(f"outputs: {args.out}/ (metrics.json, chunk_policy.onnx, .pt, .pt2)")
