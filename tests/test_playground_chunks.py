@@ -10,6 +10,7 @@ chunking.py's rule runs on the same observations, the plan line is drawn from th
 chunking.py draws it, and every broken file is refused with its reason on the page.
 """
 
+import html
 import json
 import shutil
 import subprocess
@@ -242,7 +243,9 @@ def test_a_v2_page_draws_the_plans_on_the_poster_and_says_what_they_are(exports)
         1,
         str(exports["open-loop"]),
     )
-    page = shown["html"]
+    page, raw = html.unescape(shown["html"]), shown["html"]
+    ARTIFACTS.mkdir(parents=True, exist_ok=True)  # the poster, to look at
+    (ARTIFACTS / "poster-chunks.svg").write_text(raw[raw.index("<svg") : raw.index("</svg>") + 6])
     assert page.count('stroke="#c05800"') >= 2  # the committed plans, K dots each
     assert "The orange dotted lines are each of its" in page
     assert "it ran 4 of each chunk's 6 actions" in page

@@ -225,18 +225,24 @@ def poster_svg(run, region, table_half, title):
         )
         for rect in t_corners(*start)
     ]
-    parts.append(_polyline([b[:2] for b in run["blocks"]], stroke=COLORS["block"], stroke_width=2))
-    parts.append(
-        _polyline(run["pushers"], stroke=COLORS["pusher"], stroke_width=2, stroke_opacity=0.6)
-    )
-    for _, path in drawn_plans(run):
+    for _, path in drawn_plans(run):  # under the paths taken, so those stay readable
         parts.append(
-            _polyline(path, stroke=COLORS["plan"], stroke_width=1.5, stroke_dasharray="4 3")
+            _polyline(
+                path,
+                stroke=COLORS["plan"],
+                stroke_width=1.5,
+                stroke_opacity=0.75,
+                stroke_dasharray="4 3",
+            )
         )
         parts += [
             f'<circle cx="{x * MM:.1f}" cy="{-y * MM:.1f}" r="2.5" fill="{COLORS["plan"]}"/>'
             for x, y in path[1:]
         ]
+    parts.append(_polyline([b[:2] for b in run["blocks"]], stroke=COLORS["block"], stroke_width=2))
+    parts.append(
+        _polyline(run["pushers"], stroke=COLORS["pusher"], stroke_width=2, stroke_opacity=0.6)
+    )
     parts += [_polygon(rect.tolist(), fill=COLORS["block"]) for rect in t_corners(*end)]
     px, py = run["pushers"][-1]
     parts.append(
