@@ -321,8 +321,8 @@ class Playground {
       : `It plans again every step and runs the average of the last ${contract.chunkSize} chunks' entries for that step ` +
         `(temporal ensembling, rate m = ${contract.ensemble}); the line is the newest chunk.`;
     this.legend.textContent = `The orange dotted line ahead of the pusher is the plan: the ${contract.chunkSize} actions ` +
-      `the policy predicted at once (${chunkWords(contract)}), drawn where they would take the pusher, one dot per ` +
-      `control step (${1000 / hz} ms). ${rule}`;
+      `the policy predicted at once, drawn where they would take the pusher, one dot per control step ` +
+      `(${1000 / hz} ms). ${rule}`;
   }
 
   // ---- the reader's hand -----------------------------------------------------------------
@@ -502,7 +502,7 @@ class Playground {
     for (const point of this.planLine.slice(1)) {
       const [u, v] = this.toCanvas(point);
       ctx.beginPath();
-      ctx.arc(u, v, Math.max(2.5, s * 0.004), 0, 2 * Math.PI);
+      ctx.arc(u, v, Math.max(3, s * 0.005), 0, 2 * Math.PI);
       ctx.fill();
     }
   }
