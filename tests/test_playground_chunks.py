@@ -12,6 +12,7 @@ chunking.py draws it, and every broken file is refused with its reason on the pa
 
 import html
 import json
+import re
 import shutil
 import subprocess
 import sys
@@ -246,9 +247,15 @@ def test_a_v2_page_draws_the_plans_on_the_poster_and_says_what_they_are(exports)
     page, raw = html.unescape(shown["html"]), shown["html"]
     ARTIFACTS.mkdir(parents=True, exist_ok=True)  # the poster, to look at
     (ARTIFACTS / "poster-chunks.svg").write_text(raw[raw.index("<svg") : raw.index("</svg>") + 6])
-    assert page.count('stroke="#c05800"') >= 2  # the committed plans, K dots each
-    assert "The orange dotted lines are each of its" in page
-    assert "it ran 4 of each chunk's 6 actions" in page
+    drawn = re.findall(r'<polyline [^>]*stroke="#c05800"', page)  # the committed plans
+    assert 1 <= len(drawn) <= playground_poster.POSTER_PLANS
+    assert page.count('fill="#c05800"') == 6 * len(drawn)  # a dot per action of each
+    said = re.search(
+        r"The orange dotted lines are (its (\d+) plans|(\d) of its (\d+) plans, evenly spaced) "
+        r"\(it ran 4 of each chunk's 6 actions, then planned again\)",
+        page,
+    )
+    assert said and int(said[2] or said[3]) == len(drawn), page[-1500:]
     assert "predicts 6 actions at a time; the orange dotted line ahead of the pusher" in page
     assert '<p class="z2r-pg-legend" hidden></p>' in page
 

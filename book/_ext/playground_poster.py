@@ -273,14 +273,19 @@ def poster_svg(run, region, table_half, title):
     return "\n".join(parts)
 
 
+POSTER_PLANS = 6  # more overlapping plans hide the paths taken (a 200-step episode has 50)
+
+
 def drawn_plans(run):
-    """The plans the poster draws: every one a chunk policy committed to when it runs its chunks
-    open loop; with ensembling (a plan every step) one every K steps, so the lines stay apart."""
-    contract = run.get("contract", {})
-    if contract.get("version") != "v2":
+    """The plans the poster draws, [(step, path)]: at most POSTER_PLANS of those a chunk policy
+    committed to, evenly spaced over the episode (none for a v1 policy)."""
+    if run.get("contract", {}).get("version") != "v2":
         return []
-    every = 1 if contract["ensemble"] is None else contract["chunk_size"]
-    return [(t, path) for t, path in run["plans"] if t % every == 0]
+    plans = run["plans"]
+    if len(plans) <= POSTER_PLANS:
+        return plans
+    picked = np.unique(np.linspace(0, len(plans) - 1, POSTER_PLANS).round().astype(int))
+    return [plans[i] for i in picked]
 
 
 def describe(run, seed):
@@ -305,15 +310,17 @@ def _plans_sentence(run):
     contract = run.get("contract", {})
     if contract.get("version") != "v2":
         return ""
-    k, n = contract["chunk_size"], contract["n_action_steps"]
+    k, n, made = contract["chunk_size"], contract["n_action_steps"], len(run["plans"])
+    drawn = len(drawn_plans(run))
+    which = f"its {made} plans" if drawn == made else f"{drawn} of its {made} plans, evenly spaced"
     if contract["ensemble"] is None:
-        which = f"each of its {len(run['plans'])} plans (it ran {n} of each chunk's {k} actions, then planned again)"
+        rule = f"it ran {n} of each chunk's {k} actions, then planned again"
     else:
-        which = (
-            f"its plan every {k} steps (it planned every step and ran the temporal ensemble of "
-            f"the last {k} chunks, rate m = {contract['ensemble']:g})"
+        rule = (
+            f"it planned every step and ran the temporal ensemble of the last {k} chunks, "
+            f"rate m = {contract['ensemble']:g}"
         )
     return (
-        f" The orange dotted lines are {which}: where the chunk of {k} actions would take the "
-        "pusher from where it stood when it planned, one dot per control step."
+        f" The orange dotted lines are {which} ({rule}): where the chunk of {k} actions would "
+        "take the pusher from where it stood when it planned, one dot per control step."
     )
