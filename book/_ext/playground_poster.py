@@ -230,13 +230,13 @@ def poster_svg(run, region, table_half, title):
             _polyline(
                 path,
                 stroke=COLORS["plan"],
-                stroke_width=1.5,
-                stroke_opacity=0.75,
-                stroke_dasharray="4 3",
+                stroke_width=3,
+                stroke_opacity=0.85,
+                stroke_dasharray="8 5",
             )
         )
         parts += [
-            f'<circle cx="{x * MM:.1f}" cy="{-y * MM:.1f}" r="2.5" fill="{COLORS["plan"]}"/>'
+            f'<circle cx="{x * MM:.1f}" cy="{-y * MM:.1f}" r="5" fill="{COLORS["plan"]}"/>'
             for x, y in path[1:]
         ]
     parts.append(_polyline([b[:2] for b in run["blocks"]], stroke=COLORS["block"], stroke_width=2))
