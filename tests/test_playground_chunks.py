@@ -12,6 +12,7 @@ chunking.py draws it, and every broken file is refused with its reason on the pa
 
 import html
 import json
+import os
 import re
 import shutil
 import subprocess
@@ -25,6 +26,7 @@ import pytest
 
 from curriculum.common.envs.pusht import PushTBatch, PushTEnv
 from curriculum.common.evaluation import stall_share
+from tools.book_build import makefile_book_command
 from tools.chapter import parse_chapter
 from tools.errors import UserError
 
@@ -130,7 +132,7 @@ def _drop(key):
 # name, the change to the open-loop export (K = 6, n = 4), what the page and the build say.
 BROKEN = [
     ("contract-v3", _set("zero2robot.tensor_contract", "v3"), 'tensor contract "v3"'),
-    ("no-contract", _drop("zero2robot.tensor_contract"), 'tensor contract "nothing"'),
+    ("no-contract", _drop("zero2robot.tensor_contract"), "declares no tensor contract"),
     ("no-n-steps", _drop("zero2robot.n_action_steps"), "needs metadata zero2robot.n_action_steps"),
     ("no-chunk-size", _drop("zero2robot.chunk_size"), "needs metadata zero2robot.chunk_size"),
     ("no-ensemble", _drop("zero2robot.ensemble"), "needs metadata zero2robot.ensemble"),
@@ -196,6 +198,23 @@ def test_the_build_refuses_a_file_that_is_not_onnx_in_one_line(tmp_path):
     bad.write_bytes(b"\x08\x07not an onnx file at all")
     with pytest.raises(UserError, match=r"^bad\.onnx: "):
         playground._check_layout(bad, "bad.onnx")
+
+
+def test_a_book_build_with_a_broken_v2_policy_fails_in_one_line_naming_it(broken, tmp_path):
+    """The real build, its policy a v2 file without n_action_steps (the development override)."""
+    bad = broken["no-n-steps"]
+    done = subprocess.run(
+        makefile_book_command(ROOT, tmp_path / "out"),
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env={**os.environ, playground.DEV_POLICY_VAR: str(bad), "PYTHONDONTWRITEBYTECODE": "1"},
+    )
+    lines = [line for line in (done.stdout + done.stderr).splitlines() if str(bad) in line]
+    assert done.returncode != 0 and len(lines) == 1, lines
+    assert f"{bad}: tensor contract v2 needs metadata zero2robot.n_action_steps" in lines[0]
+    assert "Traceback" not in done.stdout + done.stderr
 
 
 # ---- the poster's rollout --------------------------------------------------------------------

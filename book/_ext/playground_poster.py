@@ -47,8 +47,12 @@ def policy_contract(path) -> dict:
     meta = {p.key: p.value for p in model.metadata_props}
     version = meta.get("zero2robot.tensor_contract")
     if version not in CONTRACTS:
-        said = json.dumps("nothing" if version is None else version)
-        raise ValueError(f"it declares tensor contract {said}; the playground runs v1 or v2")
+        said = (
+            "no tensor contract (zero2robot.tensor_contract)"
+            if version is None
+            else f"tensor contract {json.dumps(version)}"
+        )
+        raise ValueError(f"it declares {said}; the playground runs v1 or v2")
     layout = meta.get("zero2robot.obs_layout")
     if layout != ",".join(PushTEnv.OBS_LAYOUT):
         raise ValueError(f"its observation layout {layout!r} is not PushTEnv.OBS_LAYOUT")

@@ -60,7 +60,8 @@ const DECIMAL = /^[-+]?(\d+\.?\d*|\.\d+)(e[-+]?\d+)?$/i; // Python's repr(float)
 export function policyContract(meta, obsLayout) {
   const version = meta["zero2robot.tensor_contract"];
   if (version !== "v1" && version !== "v2") {
-    throw new Error(`it declares tensor contract ${JSON.stringify(version ?? "nothing")}; the playground runs v1 or v2`);
+    const said = version === undefined ? "no tensor contract (zero2robot.tensor_contract)" : `tensor contract ${JSON.stringify(version)}`;
+    throw new Error(`it declares ${said}; the playground runs v1 or v2`);
   }
   const layout = obsLayout.join(",");
   if (meta["zero2robot.obs_layout"] !== layout) {
