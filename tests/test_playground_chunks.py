@@ -295,7 +295,9 @@ def page_report(site_url, exports, broken, tmp_path_factory):
         pytest.fail("the browser test needs node and chromium (make test installs them)")
     rng = np.random.default_rng(0)
     policies, references = [], {}
-    for name, file in exports.items():
+    work = tmp_path_factory.mktemp("chunks-page")
+    for name, export in exports.items():
+        file = shutil.copyfile(export, work / f"{name}.onnx")  # the page names the file it runs
         reference = _chunking_rollout(file, SEED)
         references[name] = reference
         far = rng.uniform(-1, 1, size=(20, PushTEnv.OBS_DIM)).astype(np.float32)
@@ -303,7 +305,6 @@ def page_report(site_url, exports, broken, tmp_path_factory):
         policies.append(
             {"file": str(file), "obs": obs.tolist(), "sequence": reference["obs"].tolist()}
         )
-    work = tmp_path_factory.mktemp("chunks-page")
     offered = [str(broken[name]) for name, _, _ in BROKEN] + [str(broken[WRONG_K[0]])]
     (work / "in.json").write_text(json.dumps({"policies": policies, "broken": offered}))
     ARTIFACTS.mkdir(parents=True, exist_ok=True)

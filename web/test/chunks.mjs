@@ -41,18 +41,20 @@ try {
   while (await page.evaluate(() => window.z2rPlayground.busy)) await page.waitForTimeout(5);
   report.reference = await live(page);
   const label = () => page.textContent(".z2r-pg-policy");
-  const offer = async (file, until) => {
+  // The page's answer to a file: loaded, or refused (the report says which; the tests judge it).
+  const offer = async (file) => {
     await page.setInputFiles(".z2r-pg-file", file);
-    const name = path.basename(file);
-    await page.waitForFunction(([n, u]) => document.querySelector(".z2r-pg-policy").textContent.includes(n)
-      && document.querySelector(".z2r-pg-policy").textContent.includes(u), [name, until], { timeout: 15000 });
+    await page.waitForFunction((name) => {
+      const text = document.querySelector(".z2r-pg-policy").textContent;
+      return text.includes(`Running your policy: ${name}`) || text.startsWith(`${name} is not a policy`);
+    }, path.basename(file), { timeout: 15000 });
   };
   for (const file of input.broken) {
-    await offer(file, "is not a policy this page can run");
+    await offer(file);
     report.broken.push({ file, label: await label(), running: (await page.evaluate(() => window.z2rPlayground.snapshot())).policy });
   }
   for (const [i, policy] of input.policies.entries()) {
-    await offer(policy.file, "Running your policy");
+    await offer(policy.file);
     const chunksUrl = new URL("../../_static/playground/chunks.js", url).href;
     const ran = await page.evaluate(async ({ obs, sequence, chunksUrl }) => {
       const pg = window.z2rPlayground;
@@ -71,7 +73,7 @@ try {
   }
   // A broken file while a chunk policy runs: that one keeps running.
   if (input.broken.length && input.policies.length) {
-    await offer(input.broken[0], "is not a policy this page can run");
+    await offer(input.broken[0]);
     report.brokenWhileChunks = { label: await label(), contract: (await page.evaluate(() => window.z2rPlayground.snapshot())).contract };
   }
   report.console = log.console.filter((m) => m.type === "error").map((m) => m.text).concat(log.pageErrors);
