@@ -48,6 +48,7 @@ EXPORTS = {
 
 sys.path.insert(0, str(ROOT / "book" / "_ext"))
 import playground  # noqa: E402
+import playground_contract  # noqa: E402
 import playground_poster  # noqa: E402
 
 
@@ -80,8 +81,7 @@ def _rollout_rule():
 def _chunking_rollout(policy_file, seed):
     """chunking.py's rollout of one start, with the observation at every step recorded."""
     session = onnxruntime.InferenceSession(str(policy_file), providers=["CPUExecutionProvider"])
-    k = session.get_outputs()[0].shape[1]
-    contract = playground_poster.policy_contract(policy_file)
+    contract = playground_contract.policy_contract(policy_file)
 
     class Recorded(PushTBatch):  # the real batch, keeping what it returned
         def reset(self, seeds):
@@ -93,7 +93,12 @@ def _chunking_rollout(policy_file, seed):
             self.seen.append(result[0][0])
             return result
 
-    scope = {"np": np, "PushTEnv": PushTEnv, "stall_share": stall_share, "K": k}
+    scope = {
+        "np": np,
+        "PushTEnv": PushTEnv,
+        "stall_share": stall_share,
+        "K": contract["chunk_size"],
+    }
     exec(_rollout_rule(), scope)
     envs = Recorded(threads=1)
     plan = lambda obs: session.run(["action"], {"obs": obs})[0]  # noqa: E731

@@ -7,8 +7,8 @@
 
 `:policy:` is RUN/FILE, a file the chapter's run keeps (`keep:` in its front matter), here the
 ONNX export of the default run, under tensor contract v1 (one action per observation) or v2 (a
-chunk of K actions, run as its metadata says; the page draws the plan ahead of the pusher; see
-playground_poster.policy_contract); `:coverage:` is the run whose metrics.json holds the demonstrated
+chunk of K actions, run as its metadata says, with the plan drawn ahead of the pusher; see
+playground_contract.py); `:coverage:` is the run whose metrics.json holds the demonstrated
 region (curriculum/common/envs/pusht/demo_coverage.py). Missing results are a build error.
 
 The page gets the poster (an SVG from a Python rollout of the policy, see playground_poster.py),
@@ -45,6 +45,7 @@ from tools.chapter import parse_chapter  # noqa: E402
 from tools.errors import UserError  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).parent))
+import playground_contract  # noqa: E402
 import playground_poster  # noqa: E402
 
 logger = logging.getLogger(__name__)
@@ -212,6 +213,7 @@ def render(root: Path, chapter, options: dict, lineno: int, dev_policy: str | No
         Path(pusht_env.XML_PATH),
         Path(pusht_env.__file__),
         Path(playground_poster.__file__),
+        Path(playground_contract.__file__),
     ]
 
     sim = PushTEnv()
@@ -327,7 +329,7 @@ def _check_layout(policy: Path, rel: str) -> dict:
     observation layout it was exported for: PushTEnv's. Returns the contract; one line naming
     the file and what is wrong otherwise."""
     try:
-        return playground_poster.policy_contract(policy)
+        return playground_contract.policy_contract(policy)
     except ValueError as error:
         raise UserError(rel, None, f"{error}; re-export it") from None
     except Exception as error:  # noqa: BLE001 (onnx's parse errors have no common base)
