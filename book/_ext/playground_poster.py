@@ -4,11 +4,15 @@ The rollout is PushTEnv driven by the exported ONNX policy in onnxruntime (one t
 of the chapter's evaluation starts. The SVG shows what the live canvas shows (table, dashed
 demonstrated region, target outline, T-block, pusher, with the same labels) plus the paths the
 block's centre and the pusher took, so a reader with JS off still sees the policy at work.
+
+A chunk policy (tensor contract v2, playground_contract.py) runs by chunking.py's rule, as in
+the page, and the poster draws some of the plans it committed to.
 """
 
 import html
 
 import numpy as np
+from playground_contract import Chunks, plan_path, policy_contract
 
 from curriculum.common.envs.pusht.pusht_env import PUSHER_RADIUS, PushTEnv, t_corners
 
@@ -19,30 +23,49 @@ COLORS = {
     "block": "#d65a4a",
     "pusher": "#3f66d6",
     "region": "#6b6b6b",
+    "plan": "#c05800",
 }
 
 
 def rollout(policy_path, seed):
     """Run the ONNX policy from reset seed `seed` until PushTEnv says done.
 
-    Returns the block poses and pusher positions at every control step (start included) and
-    the last step's info."""
+    Returns the block poses and pusher positions at every control step (start included), the
+    actions sent, the last step's info, the policy's contract and, for a chunk policy (v2), its
+    plans as [(step, the path plan_path draws)]."""
     import onnxruntime  # imported here: only pages with a playground pay for it
 
+    contract = policy_contract(policy_path)
     options = onnxruntime.SessionOptions()
     options.intra_op_num_threads = 1
     session = onnxruntime.InferenceSession(
         str(policy_path), options, providers=["CPUExecutionProvider"]
     )
+    policy = lambda obs: session.run(["action"], {"obs": obs[None, :]})[0][0]  # noqa: E731
+    chunks = Chunks(policy, contract) if contract["version"] == "v2" else None
     env = PushTEnv()
     obs, done, info = env.reset(seed), False, None
-    blocks, pushers = [env.block_pose()], [env.pusher_xy()]
+    blocks, pushers, actions, plans = [env.block_pose()], [env.pusher_xy()], [], []
     while not done:
-        action = session.run(["action"], {"obs": obs[None, :]})[0][0]
+        if chunks is None:
+            action = policy(obs)
+        else:
+            action, planned = chunks.act(obs)
+            if planned is not None:
+                plans.append((len(actions), plan_path(env.pusher_xy(), planned)))
+        actions.append(action)
         obs, _, done, info = env.step(action)
         blocks.append(env.block_pose())
         pushers.append(env.pusher_xy())
-    return {"blocks": blocks, "pushers": pushers, "info": info, "steps": len(blocks) - 1}
+    return {
+        "blocks": blocks,
+        "pushers": pushers,
+        "actions": actions,
+        "info": info,
+        "steps": len(blocks) - 1,
+        "contract": contract,
+        "plans": plans,
+    }
 
 
 def _pt(x, y):
@@ -101,6 +124,20 @@ def poster_svg(run, region, table_half, title):
         )
         for rect in t_corners(*start)
     ]
+    for _, path in drawn_plans(run):  # under the paths taken, so those stay readable
+        parts.append(
+            _polyline(
+                path,
+                stroke=COLORS["plan"],
+                stroke_width=3,
+                stroke_opacity=0.85,
+                stroke_dasharray="8 5",
+            )
+        )
+        parts += [
+            f'<circle cx="{x * MM:.1f}" cy="{-y * MM:.1f}" r="5" fill="{COLORS["plan"]}"/>'
+            for x, y in path[1:]
+        ]
     parts.append(_polyline([b[:2] for b in run["blocks"]], stroke=COLORS["block"], stroke_width=2))
     parts.append(
         _polyline(run["pushers"], stroke=COLORS["pusher"], stroke_width=2, stroke_opacity=0.6)
@@ -135,6 +172,21 @@ def poster_svg(run, region, table_half, title):
     return "\n".join(parts)
 
 
+POSTER_PLANS = 6  # more overlapping plans hide the paths taken (a 200-step episode has 50)
+
+
+def drawn_plans(run):
+    """The plans the poster draws, [(step, path)]: at most POSTER_PLANS of those a chunk policy
+    committed to, evenly spaced over the episode (none for a v1 policy)."""
+    if run.get("contract", {}).get("version") != "v2":
+        return []
+    plans = run["plans"]
+    if len(plans) <= POSTER_PLANS:
+        return plans
+    picked = np.unique(np.linspace(0, len(plans) - 1, POSTER_PLANS).round().astype(int))
+    return [plans[i] for i in picked]
+
+
 def describe(run, seed):
     """One sentence saying what the poster shows, from the rollout itself."""
     info, steps = run["info"], run["steps"]
@@ -149,5 +201,25 @@ def describe(run, seed):
         f"The poster is a rollout of this policy in Python (onnxruntime, on PushTEnv) from evaluation "
         f"seed {seed}, with the block's centre {start * 100:.0f} cm from the target: {outcome}, "
         f"{info['pos_err'] * 100:.1f} cm and {info['yaw_err']:.2f} rad from the target. The lines are the "
-        f"paths of the block's centre (red) and of the pusher (blue)."
+        f"paths of the block's centre (red) and of the pusher (blue)." + _plans_sentence(run)
+    )
+
+
+def _plans_sentence(run):
+    contract = run.get("contract", {})
+    if contract.get("version") != "v2":
+        return ""
+    k, n, made = contract["chunk_size"], contract["n_action_steps"], len(run["plans"])
+    drawn = len(drawn_plans(run))
+    which = f"its {made} plans" if drawn == made else f"{drawn} of its {made} plans, evenly spaced"
+    if contract["ensemble"] is None:
+        rule = f"it ran {n} of each chunk's {k} actions, then planned again"
+    else:
+        rule = (
+            f"it planned every step and ran the temporal ensemble of the last {k} chunks, "
+            f"rate m = {contract['ensemble']:g}"
+        )
+    return (
+        f" The orange dotted lines are {which} ({rule}): where the chunk of {k} actions would "
+        "take the pusher from where it stood when it planned, one dot per control step."
     )
