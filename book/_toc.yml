@@ -8,6 +8,7 @@ parts:
   - caption: "Phase 1 · Imitation"
     chapters:
       - file: chapters/phase1_imitation/ch1.1_bc
+      - file: chapters/phase1_imitation/ch1.2_chunking
   - caption: "Appendix"
     chapters:
       - file: book/how-this-book-is-built

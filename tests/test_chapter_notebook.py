@@ -1,6 +1,7 @@
-"""The chapter's own notebook, notebooks/ch1.1-bc.ipynb, runs top to bottom in a fresh kernel, as
+"""Each chapter's own notebook, notebooks/<slug>.ipynb, runs top to bottom in a fresh kernel, as
 papermill would run it: `--smoke` flags injected after its parameters cell. Its output is clean
-(no error, no warning) and its metrics.json is byte for byte what `bc.py --smoke` writes."""
+(no error, no warning) and its metrics.json is byte for byte what its script's `--smoke` writes
+(bc.py for chapter 1.1, chunking.py for 1.2)."""
 
 import json
 import subprocess
@@ -15,8 +16,10 @@ from nbclient import NotebookClient
 pytestmark = pytest.mark.slow  # runs the chapter's notebook under nbclient
 
 REPO = Path(__file__).parents[1]
-NOTEBOOK = REPO / "notebooks" / "ch1.1-bc.ipynb"
-SCRIPT = "curriculum/phase1_imitation/ch1.1_bc/bc.py"
+SCRIPTS = {  # notebook slug -> the script its code cells are
+    "ch1.1-bc": "curriculum/phase1_imitation/ch1.1_bc/bc.py",
+    "ch1.2-chunking": "curriculum/phase1_imitation/ch1.2_chunking/chunking.py",
+}
 FLAGS = ["--smoke", "--no-rerun"]
 
 
@@ -50,37 +53,38 @@ def output_texts(notebook) -> list[str]:
     return texts
 
 
-@pytest.fixture(scope="module")
-def executed(tmp_path_factory):
+@pytest.fixture(scope="module", params=sorted(SCRIPTS))
+def executed(request, tmp_path_factory):
     out = tmp_path_factory.mktemp("notebook-run")
-    notebook = with_flags(nbformat.read(NOTEBOOK, as_version=4), [*FLAGS, "--out", str(out)])
+    path = REPO / "notebooks" / f"{request.param}.ipynb"
+    notebook = with_flags(nbformat.read(path, as_version=4), [*FLAGS, "--out", str(out)])
     started = time.monotonic()
     NotebookClient(
         notebook,
         kernel_name="python3",
         timeout=600,
-        resources={"metadata": {"path": str(NOTEBOOK.parent)}},
+        resources={"metadata": {"path": str(path.parent)}},
     ).execute()  # raises on an error
     print(f"notebook ran in {time.monotonic() - started:.1f} s")
-    return notebook, out
+    return notebook, out, SCRIPTS[request.param]
 
 
 def test_the_chapters_notebook_runs_top_to_bottom_with_its_smoke_flags(executed):
-    notebook, out = executed
+    notebook, out, _ = executed
     assert not [c for c in notebook.cells for o in c.get("outputs", []) if o.output_type == "error"]
     assert (out / "metrics.json").is_file()
 
 
 def test_the_notebooks_output_holds_no_warning(executed):
-    notebook, _ = executed
+    notebook, _, _ = executed
     warned = [text for text in output_texts(notebook) if "Warning" in text or "warn(" in text]
     assert warned == [], warned
 
 
 def test_the_notebooks_metrics_are_byte_for_byte_the_scripts(executed, tmp_path):
-    _, out = executed
+    _, out, script = executed
     done = subprocess.run(
-        [sys.executable, SCRIPT, *FLAGS, "--out", str(tmp_path / "script")],
+        [sys.executable, script, *FLAGS, "--out", str(tmp_path / "script")],
         cwd=REPO,
         capture_output=True,
         text=True,

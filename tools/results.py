@@ -67,6 +67,9 @@ def lookup(root: Path, slug: str | None, ref: Ref):
             f"{rel}:{error.lineno}: not valid JSON ({error.msg}); fix: make results"
         ) from None
     for part in ref.key.split("."):
+        if isinstance(value, list) and part.isdigit() and int(part) < len(value):
+            value = value[int(part)]  # a list entry by its index: speed.0
+            continue
         if not isinstance(value, dict) or part not in value:
             raise MissingResult(
                 f"{rel} has no key {ref.key!r} (fix: correct the key, or make results)"

@@ -9,7 +9,8 @@
 ONNX export of the default run, under tensor contract v1 (one action per observation) or v2 (a
 chunk of K actions, run as its metadata says, with the plan drawn ahead of the pusher; see
 playground_contract.py); `:coverage:` is the run whose metrics.json holds the demonstrated
-region (curriculum/common/envs/pusht/demo_coverage.py). Missing results are a build error.
+region (curriculum/common/envs/pusht/demo_coverage.py): RUN, or SLUG/RUN for another chapter's
+(chapter 1.2 shows 1.1's `ch1.1-bc/demo-coverage`). Missing results are a build error.
 
 The page gets the poster (an SVG from a Python rollout of the policy, see playground_poster.py),
 which is all a reader with JS off sees, and the live playground over it once the wasm has loaded:
@@ -179,8 +180,10 @@ def render(root: Path, chapter, options: dict, lineno: int, dev_policy: str | No
         )
     run, policy_file = policy_ref.split("/")
     coverage_run = options.get("coverage", "")
+    # RUN, or SLUG/RUN for another chapter's run: the demos are the book's, not one chapter's
+    coverage_slug, _, coverage_name = coverage_run.rpartition("/")
     metrics_rel = f"{run_folder(chapter.slug, run)}/metrics.json"
-    coverage_rel = f"{run_folder(chapter.slug, coverage_run)}/metrics.json"
+    coverage_rel = f"{run_folder(coverage_slug or chapter.slug, coverage_name)}/metrics.json"
     for rel in (metrics_rel, coverage_rel):
         if not (root / rel).is_file():
             raise UserError(
