@@ -1,5 +1,5 @@
 # Generated from chapters/phase1_imitation/ch1.2_chunking.md by `python -m tools tangle`; edit the chapter, or edit here and run `python -m tools stitch curriculum/phase1_imitation/ch1.2_chunking/chunking.py`.
-# %% chunking.py#setup sha256:ae68fb1cd7
+# %% chunking.py#setup sha256:e65531d91d
 """Chapter 1.2, action chunking: predict the next K actions at once, run some, replan.
 
 The policy is chapter 1.1's MLP with a wider head: from one observation it predicts a
@@ -28,8 +28,12 @@ from curriculum.common.assert_parity import assert_parity
 from curriculum.common.demos import load_demos
 from curriculum.common.device import banner, detect_device
 from curriculum.common.envs.pusht import PushTBatch, PushTEnv, gen_demos
-from curriculum.common.evaluation import (EVAL_STARTS, STALL_FRACTION, held_out_seeds,
-                                          stall_share)
+from curriculum.common.evaluation import (
+    EVAL_STARTS,
+    STALL_FRACTION,
+    held_out_seeds,
+    stall_share,
+)
 from curriculum.common.export_chunks import export_chunk_policy
 from curriculum.common.flags import positive
 from curriculum.common.outputs import StagedOutput

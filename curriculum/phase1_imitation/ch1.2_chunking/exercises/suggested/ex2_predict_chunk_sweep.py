@@ -19,7 +19,7 @@ venv active:
 """
 
 
-# %% ex2.py#imports sha256:993a719c3e
+# %% ex2.py#imports sha256:3fe53185e1
 import argparse
 import json
 import subprocess
@@ -29,7 +29,6 @@ from pathlib import Path
 
 import curriculum
 from curriculum.common.atomic import write_atomically
-from curriculum.common.evaluation import EVAL_STARTS
 
 # The chapter's own chunking.py, wherever this file is: the editable install knows it.
 CHUNKING_PY = (Path(curriculum.__file__).parent / "phase1_imitation" / "ch1.2_chunking"
