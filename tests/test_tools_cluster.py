@@ -20,6 +20,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import zipfile
 from pathlib import Path
 
 import psutil
@@ -379,3 +380,25 @@ def test_only_the_cluster_module_imports_ray_and_a_local_run_never_does(repo, re
     )
     done = subprocess.run([sys.executable, "-c", program], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
+
+
+def test_the_demo_dataset_is_shipped_with_the_tracked_files_and_other_outputs_are_not(
+    repo, tmp_path
+):
+    from tools.cluster import ship
+
+    demos = repo / "outputs" / "pusht-demos"
+    (demos / "data").mkdir(parents=True)
+    (demos / "data" / "file-000.parquet").write_bytes(b"rows")
+    (demos / "meta").mkdir()
+    (demos / "meta" / "info.json").write_text("{}")
+    (repo / "outputs" / "my-run").mkdir()
+    (repo / "outputs" / "my-run" / "metrics.json").write_text("{}")
+    with zipfile.ZipFile(ship(repo, [], tmp_path / "checkout.zip")) as archive:
+        names = set(archive.namelist())
+    assert {
+        "outputs/pusht-demos/data/file-000.parquet",
+        "outputs/pusht-demos/meta/info.json",
+    } <= names
+    assert not any(name.startswith("outputs/my-run") for name in names)
+    assert any(name.endswith(".md") for name in names)  # the tracked files, as before

@@ -3,7 +3,8 @@
 Each run is one Ray task asking for its declaration's `cpus:` (default 1). The task runs the same
 command line as a local run, `python SCRIPT FLAGS --out TEMP`, in a copy of the caller's checkout
 that Ray ships to the worker (a working_dir made of the repo's tracked files, as they are on disk;
-outputs/, .venv and _build left out), so a worker never runs code of its own. The task sends the
+outputs/, .venv and _build left out, except the demo dataset the runs train on), so a worker never
+runs code of its own and trains on the caller's demos. The task sends the
 run's --out back as a tar; the caller unpacks it where a local run would have left it and lands it
 through the same commit (tools/runs.py: the same checks, the same Transaction, the same provenance
 writer). Provenance gets the worker's packages and machine, and `ran_on`, which no check reads.
@@ -37,6 +38,9 @@ from tools.runs import print_log_tail, say
 INSTALL = "pip install -e .[cluster]"
 # Never shipped: made by runs, installs and builds, and large (tracked files there are rare).
 NOT_SHIPPED = ("outputs", ".venv", "_build")
+# Except the one output the reference runs read: `make demos`'s dataset, which every chapter's
+# runs train on (a few MB). Shipped when it exists, so a worker trains on the caller's demos.
+SHIPPED_INPUTS = ("outputs/pusht-demos",)
 CONNECT_TIMEOUT_S = 10  # to open the head's port; Ray itself retries a dead address for minutes
 # For Ray to join a cluster at an address that answers: ray.init has no time limit of its own.
 INIT_DEADLINE_S = 20
@@ -120,9 +124,15 @@ def ship(root: Path, runs: list[Run], zip_path: Path) -> Path:
                     "not get it (--cluster ships the tracked files); fix: git add it; nothing "
                     "was run",
                 )
+    inputs = sorted(
+        path.relative_to(root).as_posix()
+        for folder in SHIPPED_INPUTS
+        for path in (root / folder).rglob("*")
+        if path.is_file()
+    )
     # Fixed dates and sorted names: the same checkout makes the same zip, which Ray caches.
     with zipfile.ZipFile(zip_path, "w", zipfile.ZIP_DEFLATED) as archive:
-        for name in files:
+        for name in [*files, *inputs]:
             info = zipfile.ZipInfo(name, date_time=(1980, 1, 1, 0, 0, 0))
             info.external_attr = ((root / name).stat().st_mode & 0o777 | 0o100000) << 16
             info.compress_type = zipfile.ZIP_DEFLATED
