@@ -27,6 +27,11 @@ pytestmark = pytest.mark.slow  # runs every command the pages show
 REPO = Path(__file__).resolve().parents[1]
 VENV_BIN = Path(sys.executable).parent
 EXERCISES = "curriculum/phase1_imitation/ch1.1_bc/exercises/suggested/"
+# Chapter 1.2 commits no solution files: exercise 1's solution is chunking.py's own region,
+# so chunking.py, which takes the same flags, stands in for it.
+SOLVED_BY = {
+    "curriculum/phase1_imitation/ch1.2_chunking/exercises/suggested/ex1_completion_ensemble.py": "curriculum/phase1_imitation/ch1.2_chunking/chunking.py",
+}
 # Scripts without --smoke whose real run takes seconds: these run exactly as shown.
 REAL_IS_CHEAP = {EXERCISES + "solutions/ex2_completion_rollout.py"}
 COMMANDS = [c for page in page_commands.pages(REPO) for c in page_commands.commands(page, REPO)]
@@ -60,6 +65,7 @@ def cheap(argv: list[str], tmp: Path) -> tuple[list[str], str]:
         script, flags = args[0], args[1:]
         if script.startswith(EXERCISES) and "/solutions/" not in script:
             script = EXERCISES + "solutions/" + script.removeprefix(EXERCISES)
+        script = SOLVED_BY.get(script, script)
         assert (REPO / script).is_file(), f"{script} does not exist"
         shown = ["python", script, *flags]
         usage = help_text(shown[:2])

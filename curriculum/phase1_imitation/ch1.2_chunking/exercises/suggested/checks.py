@@ -1,8 +1,9 @@
 # Generated from chapters/phase1_imitation/ch1.2_chunking.md by `python -m tools tangle`; edit the chapter, or edit here and run `python -m tools stitch curriculum/phase1_imitation/ch1.2_chunking/exercises/suggested/checks.py`.
-# %% checks.py#common sha256:9e8542d4ec
+# %% checks.py#common sha256:bda2733059
 """Checks for chapter 1.2's exercises, one per exercise:
 
-    pytest curriculum/phase1_imitation/ch1.2_chunking/exercises/suggested/checks.py -k ex1
+    EX=curriculum/phase1_imitation/ch1.2_chunking/exercises/suggested
+    pytest $EX/checks.py -k ex1
 
 Each reads the exercise files next to it (EXERCISE_DIR names another folder: the
 project's tests point it at a solved copy) and, for ex2, your run's outputs under
@@ -37,9 +38,8 @@ def region(path: Path, name: str) -> dict:
     if not path.is_file():
         wrong(f"{path.name}: no such file in {path.parent}")
     text = path.read_text()
-    marker = next((line for line in text.splitlines()
-                   if line.startswith("# %% ") and line.split()[2].endswith(f"#{name}")),
-                  None)
+    marker = next((line for line in text.splitlines() if line.startswith("# %% ")
+                   and line.split()[2].endswith(f"#{name}")), None)
     if marker is None:
         wrong(f"{path.name}: its region {name} is missing (`python -m tools tangle`)")
     start = text.index(marker)
@@ -49,7 +49,8 @@ def region(path: Path, name: str) -> dict:
     try:
         exec(text[start:end if end > 0 else None], namespace)  # top-level code only
     except Exception as error:  # the learner's code: report it, don't crash the check
-        problem = f"{path.name}: region {name} does not run: {type(error).__name__}: {error}"
+        problem = (f"{path.name}: region {name} does not run: "
+                   f"{type(error).__name__}: {error}")
     if problem:
         wrong(problem)  # outside `except`, so pytest shows no chained traceback
     return namespace
@@ -83,7 +84,7 @@ def test_ex1_ensembled_matches_act_rule():
                   f"rule by {np.abs(got - want).max():.3g}: {hint}")
 
 
-# %% checks.py#ex2 sha256:d76cd11975
+# %% checks.py#ex2 sha256:8e4cf638e7
 def ex2_problem(prediction) -> str | None:
     if not isinstance(prediction, dict):
         return "it must be a dict with most_solved and stalls"
@@ -118,7 +119,7 @@ def test_ex2_prediction_is_made_and_the_run_agrees_with_what_it_printed():
     out = OUTPUTS / "ch1.2-chunking-ex2"
     for path in (out / "metrics.json", out / "summary.txt"):
         if not path.is_file():
-            wrong(f"ex2: no {path}: run ex2_predict_chunk_sweep.py first (see its card)")
+            wrong(f"ex2: no {path}: run ex2_predict_chunk_sweep.py first (its card)")
     try:
         metrics = json.loads((out / "metrics.json").read_text())
     except json.JSONDecodeError as error:
@@ -126,8 +127,9 @@ def test_ex2_prediction_is_made_and_the_run_agrees_with_what_it_printed():
     if problem:
         wrong(problem)
     if metrics.get("prediction") != module.PREDICTION:
-        wrong(f"ex2: the run in {out} recorded PREDICTION = {metrics.get('prediction')!r},"
-              f" the file says {module.PREDICTION!r}: predict first, then rerun")
+        wrong(f"ex2: the run in {out} recorded PREDICTION = "
+              f"{metrics.get('prediction')!r}, the file says {module.PREDICTION!r}: "
+              "predict first, then rerun")
     try:
         expected = module.summary(metrics)
     except (KeyError, TypeError, IndexError) as error:

@@ -1,6 +1,6 @@
 # Generated from chapters/phase1_imitation/ch1.2_chunking.md by `python -m tools tangle`; edit the chapter, or edit here and run `python -m tools stitch curriculum/phase1_imitation/ch1.2_chunking/exercises/suggested/ex2_predict_chunk_sweep.py`.
-# %% ex2.py#doc sha256:b23b8abd75
-"""Exercise 2, chapter 1.2: predict how the chunk size moves success and stalls, then run.
+# %% ex2.py#doc sha256:37d102dc47
+"""Exercise 2, chapter 1.2: predict how the chunk size moves success and stalls; run.
 
 Three trainings of the chapter's own chunking.py on the same demos, one after another,
 each with the other flags at a short budget, and each executing half of every chunk:
@@ -9,9 +9,9 @@ each with the other flags at a short budget, and each executing half of every ch
     K = 4    plans of 0.4 s, replanned every 2 steps
     K = 16   plans of 1.6 s, replanned every 8 steps
 
-Each is rolled out on the chapter's 500 fixed held-out starts. Fill in PREDICTION first,
-then run it (about ten minutes on a 2-core CPU), then check. From the repo root, with the
-venv active:
+Each is rolled out on the chapter's 500 fixed held-out starts. Fill in PREDICTION
+first, then run it (about ten minutes on a 2-core CPU), then check. From the repo root,
+with the venv active:
 
     EX=curriculum/phase1_imitation/ch1.2_chunking/exercises/suggested
     python $EX/ex2_predict_chunk_sweep.py
@@ -45,7 +45,7 @@ PREDICTION = {
 }
 
 
-# %% ex2.py#sweep sha256:d9b2d1aa2b
+# %% ex2.py#sweep sha256:eabf4535e9
 SIZES = (1, 4, 16)
 # The page's predict options, by (most_solved, stalls); metrics.json names one.
 ANSWERS = {(1, "fall"): "A", (4, "fall"): "B", (16, "fall"): "C",
@@ -55,7 +55,8 @@ ANSWERS = {(1, "fall"): "A", (4, "fall"): "B", (16, "fall"): "C",
 def verdict(arms: dict) -> dict:
     """The size that solved the most (the smaller on a tie), and the stall trend."""
     most = max(SIZES, key=lambda k: (arms[str(k)]["successes"], -k))
-    fall = arms[str(SIZES[-1])]["mean_stall_share"] < arms[str(SIZES[0])]["mean_stall_share"]
+    stall = {k: arms[str(k)]["mean_stall_share"] for k in SIZES}
+    fall = stall[SIZES[-1]] < stall[SIZES[0]]
     stalls = "fall" if fall else "rise"
     return {"most_solved": most, "stalls": stalls, "answer": ANSWERS[(most, stalls)]}
 
@@ -76,14 +77,14 @@ def summary(metrics: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-# %% ex2.py#main sha256:084149f8ce
+# %% ex2.py#main sha256:2bd0ed65d6
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--data", type=Path, default=Path("outputs/pusht-demos"),
                         help="the demos every arm trains on (`make demos`)")
     parser.add_argument("--out", type=Path, default=Path("outputs/ch1.2-chunking-ex2"),
                         help="folder for the three runs, metrics.json, summary.txt")
-    parser.add_argument("--seed", type=int, default=0, help="training, the same for all")
+    parser.add_argument("--seed", type=int, default=0, help="training, all arms")
     parser.add_argument("--epochs", type=int, default=100, help="per arm")
     parser.add_argument("--smoke", action="store_true",
                         help="chunking.py --smoke per arm: a CI-sized run")
@@ -117,7 +118,8 @@ def main():
     write_atomically(args.out / "metrics.json", lambda tmp: tmp.write_text(
         json.dumps(metrics, indent=2, sort_keys=True) + "\n"))
     print(f"metrics: {args.out / 'metrics.json'}; now run the check: pytest "
-          "curriculum/phase1_imitation/ch1.2_chunking/exercises/suggested/checks.py -k ex2")
+          "curriculum/phase1_imitation/ch1.2_chunking/exercises/suggested/checks.py "
+          "-k ex2")
 
 
 if __name__ == "__main__":
