@@ -112,3 +112,18 @@ def test_the_paired_format_renders_difference_interval_and_p(tmp_path):
     assert stale  # no provenance: neither run is known to be fresh
     with pytest.raises(results.MissingResult, match="does not exist"):
         results.resolve(tmp_path, "ch", "new/episodes:paired(nope)")
+
+
+def test_discordant_counts_the_starts_only_one_run_solved():
+    same = episodes([1, 0, 1, 1])
+    runs = {
+        "a/episodes": same,
+        "b/episodes": list(reversed(same)),  # the same starts, listed in another order
+        "c/episodes": episodes([0, 0, 1, 0]),
+    }
+    holds, _ = claims.evaluate("discordant({a/episodes}, {b/episodes}) == 0", runs.get)
+    assert holds
+    holds, values = claims.evaluate("discordant({a/episodes}, {c/episodes}) == 2", runs.get)
+    assert holds
+    holds, _ = claims.evaluate("discordant({a/episodes}, {c/episodes}) == 0", runs.get)
+    assert not holds

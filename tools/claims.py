@@ -53,7 +53,7 @@ FUNCTIONS: dict[str, Callable] = {
     "intervals_overlap": _overlap,  # (k1, n1, k2, n2): do the two 95 % Wilson intervals overlap?
 }
 # Functions over two runs' per-start episode lists, {RUN/episodes}: tools/paired.py.
-PAIRED_FUNCTIONS = ("mcnemar_p", "paired_low", "paired_high")
+PAIRED_FUNCTIONS = ("mcnemar_p", "paired_low", "paired_high", "discordant")  # tools/paired.py
 _BINARY = {
     ast.Add: operator.add,
     ast.Sub: operator.sub,

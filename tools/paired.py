@@ -134,4 +134,5 @@ CLAIM_FUNCTIONS = {
     "mcnemar_p": lambda a, b: mcnemar_p(*paired_counts(a, b)[1:3]),
     "paired_low": _interval_bound(0),  # rate(A) - rate(B), lower 95 % bound
     "paired_high": _interval_bound(1),
+    "discordant": lambda a, b: sum(paired_counts(a, b)[1:3]),  # starts only one run solved
 }
