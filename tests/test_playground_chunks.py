@@ -26,7 +26,7 @@ import pytest
 
 from curriculum.common.envs.pusht import PushTBatch, PushTEnv
 from curriculum.common.evaluation import stall_share
-from tools.book_build import makefile_book_command
+from tools.book_build import book_command
 from tools.chapter import parse_chapter
 from tools.errors import UserError
 
@@ -209,7 +209,7 @@ def test_a_book_build_with_a_broken_v2_policy_fails_in_one_line_naming_it(broken
     """The real build, its policy a v2 file without n_action_steps (the development override)."""
     bad = broken["no-n-steps"]
     done = subprocess.run(
-        makefile_book_command(ROOT, tmp_path / "out"),
+        book_command(tmp_path / "out"),
         cwd=ROOT,
         capture_output=True,
         text=True,
