@@ -14,8 +14,6 @@ from pathlib import Path
 
 import pytest
 
-from curriculum.common.evaluation import held_out_seeds
-
 REPO_ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = "curriculum/phase1_imitation/ch1.2_chunking/act_reference.py"
 EPISODE_KEYS = {
@@ -67,6 +65,8 @@ def smoke_runs(tmp_path_factory):
 
 @pytest.mark.slow
 def test_smoke_trains_lerobot_act_and_writes_the_chapter_schema(smoke_runs):
+    from curriculum.common.evaluation import held_out_seeds
+
     out, result = smoke_runs["first"]
     metrics = json.loads((out / "metrics.json").read_text())
     assert TOP_KEYS <= set(metrics)

@@ -14,10 +14,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-import onnx
-import pyarrow.parquet as pq
 import pytest
-import torch
 
 from curriculum.common import outputs
 
@@ -197,6 +194,8 @@ def test_eval_starts_are_the_envs_starts_for_the_held_out_seeds(smoke):
 
 
 def test_onnx_export_follows_tensor_contract_v1(smoke):
+    import onnx
+
     model = onnx.load(str(smoke["seed0"] / "bc_policy.onnx"))
     onnx.checker.check_model(model, full_check=True)
     [obs], [action] = model.graph.input, model.graph.output
@@ -304,6 +303,8 @@ def test_recording_opens_with_rerun_and_holds_the_spec_entities(smoke):
 def read_demos(folder: Path):
     """The 10-d observations (state, then environment state) and episode_index, straight
     from the dataset's parquet files."""
+    import pyarrow.parquet as pq
+
     keys = ["observation.state", "observation.environment_state", "episode_index"]
     table = pq.read_table(sorted((folder / "data").rglob("*.parquet")), columns=keys)
     obs = np.concatenate([np.stack(table.column(k).to_pylist()) for k in keys[:2]], axis=1)
@@ -317,6 +318,8 @@ def expected_obs_stats(obs, episode_ids, episodes):
 
 
 def saved_stats(folder: Path):
+    import torch
+
     state = torch.load(folder / "bc_policy.pt", weights_only=True)  # a plain state dict
     return state["obs_min"].numpy(), state["obs_range"].numpy()
 

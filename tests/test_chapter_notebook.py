@@ -9,9 +9,7 @@ import sys
 import time
 from pathlib import Path
 
-import nbformat
 import pytest
-from nbclient import NotebookClient
 
 pytestmark = pytest.mark.slow  # runs the chapter's notebook under nbclient
 
@@ -25,6 +23,8 @@ FLAGS = ["--smoke", "--no-rerun"]
 
 def with_flags(notebook, argv: list[str]):
     """The notebook with a cell setting ARGV right after its parameters cell (what papermill injects)."""
+    import nbformat
+
     at = (
         next(i for i, c in enumerate(notebook.cells) if "parameters" in c.metadata.get("tags", []))
         + 1
@@ -55,6 +55,9 @@ def output_texts(notebook) -> list[str]:
 
 @pytest.fixture(scope="module", params=sorted(SCRIPTS))
 def executed(request, tmp_path_factory):
+    import nbformat
+    from nbclient import NotebookClient
+
     out = tmp_path_factory.mktemp("notebook-run")
     path = REPO / "notebooks" / f"{request.param}.ipynb"
     notebook = with_flags(nbformat.read(path, as_version=4), [*FLAGS, "--out", str(out)])

@@ -11,7 +11,6 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
-import onnx
 import pytest
 
 pytestmark = pytest.mark.slow  # each smoke run trains, rolls out and exports for real
@@ -113,6 +112,7 @@ def _episode_lengths(dataset: Path) -> dict:
 
 
 def test_onnx_export_follows_tensor_contract_v2(smoke):
+    import onnx
     import onnxruntime as ort
 
     path = smoke["ensemble_shove"][1] / "chunk_policy.onnx"

@@ -5,34 +5,37 @@ import sys
 
 import numpy as np
 import pytest
-import torch
-from torch import nn
-
-from curriculum.common.assert_parity import ParityError, assert_parity, random_observations
-from curriculum.common.export_onnx import export_policy
 
 CLI = "curriculum/common/assert_parity.py"
 
 
-class NormalizedMLP(nn.Module):
-    """Raw obs in, min/max stats as buffers, clamp, raw action out (the book's policy shape)."""
+def normalized_mlp(seed=0):
+    """Raw obs in, min/max stats as buffers, clamp, raw action out (the book's policy shape).
+    The class is built here so that torch is imported by the tests that use it, not on collection."""
+    import torch
+    from torch import nn
 
-    def __init__(self, seed):
-        super().__init__()
-        torch.manual_seed(seed)
-        self.net = nn.Sequential(nn.Linear(10, 64), nn.ReLU(), nn.Linear(64, 2))
-        self.register_buffer("obs_min", torch.full((10,), -0.3))
-        self.register_buffer("obs_range", torch.full((10,), 0.6))
+    class NormalizedMLP(nn.Module):
+        def __init__(self, seed):
+            super().__init__()
+            torch.manual_seed(seed)
+            self.net = nn.Sequential(nn.Linear(10, 64), nn.ReLU(), nn.Linear(64, 2))
+            self.register_buffer("obs_min", torch.full((10,), -0.3))
+            self.register_buffer("obs_range", torch.full((10,), 0.6))
 
-    def forward(self, obs):
-        return self.net((2.0 * (obs - self.obs_min) / self.obs_range - 1.0).clamp(-1.0, 1.0))
+        def forward(self, obs):
+            return self.net((2.0 * (obs - self.obs_min) / self.obs_range - 1.0).clamp(-1.0, 1.0))
+
+    return NormalizedMLP(seed)
 
 
 @pytest.fixture(scope="module")
 def files(tmp_path_factory):
     """One exported policy, its torch.export twin, and a second, different program."""
+    from curriculum.common.export_onnx import export_policy
+
     folder = tmp_path_factory.mktemp("parity")
-    policy, other = NormalizedMLP(seed=0).eval(), NormalizedMLP(seed=1).eval()
+    policy, other = normalized_mlp(seed=0).eval(), normalized_mlp(seed=1).eval()
     onnx_path = export_policy(policy, 10, 2, folder / "policy.onnx", program=folder / "policy.pt2")
     export_policy(other, 10, 2, folder / "other.onnx", program=folder / "other.pt2")
     return {
@@ -50,21 +53,29 @@ def run_cli(*args):
 
 
 def test_matching_models_give_a_delta_under_the_tolerance(files):
+    from curriculum.common.assert_parity import assert_parity
+
     delta = assert_parity(files["policy"], files["onnx"], 10)
     assert 0.0 <= delta < 1e-4
 
 
 def test_a_different_policy_raises_with_the_delta_in_the_message(files):
+    from curriculum.common.assert_parity import ParityError, assert_parity
+
     with pytest.raises(ParityError, match=r"disagree by .* \(tolerance 1e-04\) on 1000 random"):
         assert_parity(files["other"], files["onnx"], 10)
 
 
 def test_a_zero_tolerance_is_a_real_threshold(files):
+    from curriculum.common.assert_parity import ParityError, assert_parity
+
     with pytest.raises(ParityError):
         assert_parity(files["policy"], files["onnx"], 10, tol=0.0)
 
 
 def test_observations_span_and_exceed_the_table():
+    from curriculum.common.assert_parity import random_observations
+
     obs = random_observations(10, 1000)
     assert obs.shape == (1000, 10) and obs.dtype == np.float32
     row_extent = np.abs(obs).max(axis=1)
@@ -74,6 +85,10 @@ def test_observations_span_and_exceed_the_table():
 
 
 def test_the_check_leaves_the_global_random_state_alone(files):
+    import torch
+
+    from curriculum.common.assert_parity import assert_parity
+
     np_state, torch_state = np.random.get_state()[1].copy(), torch.get_rng_state().clone()
     assert_parity(files["policy"], files["onnx"], 10)
     assert (np.random.get_state()[1] == np_state).all()

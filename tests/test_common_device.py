@@ -1,12 +1,13 @@
 """banner names the device a run really uses, and refuses one the machine lacks."""
 
 import pytest
-import torch
-
-from curriculum.common.device import banner
 
 
 def test_banner_prints_the_device_it_is_given_with_torch_version_and_threads(capsys):
+    import torch
+
+    from curriculum.common.device import banner
+
     line = banner("ch1.1-bc", device="cpu")
     printed = capsys.readouterr().out.strip()
     assert printed == line
@@ -15,11 +16,18 @@ def test_banner_prints_the_device_it_is_given_with_torch_version_and_threads(cap
 
 
 def test_banner_refuses_an_unknown_device():
+    from curriculum.common.device import banner
+
     with pytest.raises(SystemExit, match="unknown device 'tpu'"):
         banner("run", device="tpu")
 
 
-@pytest.mark.skipif(torch.cuda.is_available(), reason="needs a machine without cuda")
 def test_banner_refuses_a_device_this_machine_lacks():
+    import torch
+
+    if torch.cuda.is_available():
+        pytest.skip("needs a machine without cuda")
+    from curriculum.common.device import banner
+
     with pytest.raises(SystemExit, match="'cuda' is not available"):
         banner("run", device="cuda")

@@ -1,38 +1,42 @@
 """export_policy writes tensor contract v1: obs float32[batch,10] -> action float32[batch,2]."""
 
 import numpy as np
-import onnx
-import onnxruntime as ort
 import pytest
-import torch
-from torch import nn
-
-from curriculum.common.export_onnx import ACT_LAYOUT, OBS_LAYOUT, export_policy
 
 
-class NormalizedMLP(nn.Module):
-    """A small policy shaped like the book's: raw obs in, stats as buffers, clamp, raw action out."""
+def normalized_mlp(seed=0):
+    """A small policy shaped like the book's: raw obs in, stats as buffers, clamp, raw action
+    out. The class is built here so that torch is imported by the tests that use it, not on collection."""
+    import torch
+    from torch import nn
 
-    def __init__(self, seed=0):
-        super().__init__()
-        torch.manual_seed(seed)
-        self.net = nn.Sequential(nn.Linear(10, 32), nn.ReLU(), nn.Linear(32, 2))
-        self.register_buffer("obs_min", torch.linspace(-0.3, 0.1, 10))
-        self.register_buffer("obs_range", torch.linspace(0.2, 0.7, 10))
+    class NormalizedMLP(nn.Module):
+        def __init__(self, seed=0):
+            super().__init__()
+            torch.manual_seed(seed)
+            self.net = nn.Sequential(nn.Linear(10, 32), nn.ReLU(), nn.Linear(32, 2))
+            self.register_buffer("obs_min", torch.linspace(-0.3, 0.1, 10))
+            self.register_buffer("obs_range", torch.linspace(0.2, 0.7, 10))
 
-    def forward(self, obs):
-        normalized = (2.0 * (obs - self.obs_min) / self.obs_range - 1.0).clamp(-1.0, 1.0)
-        return 0.5 * self.net(normalized) + 0.1
+        def forward(self, obs):
+            normalized = (2.0 * (obs - self.obs_min) / self.obs_range - 1.0).clamp(-1.0, 1.0)
+            return 0.5 * self.net(normalized) + 0.1
+
+    return NormalizedMLP(seed)
 
 
 @pytest.fixture(scope="module")
 def exported(tmp_path_factory):
-    policy = NormalizedMLP()
+    from curriculum.common.export_onnx import export_policy
+
+    policy = normalized_mlp()
     path = export_policy(policy, 10, 2, tmp_path_factory.mktemp("export") / "policy.onnx")
     return policy, path
 
 
 def test_returns_the_path_and_writes_one_self_contained_file(exported):
+    import onnx
+
     _, path = exported
     assert path.is_file()
     assert sorted(p.name for p in path.parent.iterdir()) == [
@@ -43,10 +47,14 @@ def test_returns_the_path_and_writes_one_self_contained_file(exported):
 
 
 def test_passes_the_onnx_checker(exported):
+    import onnx
+
     onnx.checker.check_model(str(exported[1]), full_check=True)
 
 
 def test_has_the_contract_names_dtypes_and_shapes(exported):
+    import onnx
+
     graph = onnx.load(str(exported[1])).graph
 
     def signature(values):
@@ -67,6 +75,10 @@ def test_has_the_contract_names_dtypes_and_shapes(exported):
 
 
 def test_metadata_names_the_contract_version_and_layouts(exported):
+    import onnx
+
+    from curriculum.common.export_onnx import ACT_LAYOUT, OBS_LAYOUT
+
     props = {p.key: p.value for p in onnx.load(str(exported[1])).metadata_props}
     assert props["zero2robot.tensor_contract"] == "v1"
     assert props["zero2robot.obs_layout"].split(",") == list(OBS_LAYOUT) and len(OBS_LAYOUT) == 10
@@ -75,6 +87,9 @@ def test_metadata_names_the_contract_version_and_layouts(exported):
 
 @pytest.mark.parametrize("batch", [1, 37])
 def test_normalization_runs_inside_the_graph_on_raw_observations(exported, batch):
+    import onnxruntime as ort
+    import torch
+
     policy, path = exported
     raw_obs = np.random.default_rng(batch).uniform(-2, 2, size=(batch, 10)).astype(np.float32)
     session = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
@@ -85,20 +100,28 @@ def test_normalization_runs_inside_the_graph_on_raw_observations(exported, batch
 
 
 def test_leaves_the_callers_policy_in_its_mode(tmp_path):
-    policy = NormalizedMLP().train()
+    from curriculum.common.export_onnx import export_policy
+
+    policy = normalized_mlp().train()
     export_policy(policy, 10, 2, tmp_path / "p.onnx")
     assert policy.training
 
 
 def test_rejects_dims_other_than_the_contracts(tmp_path):
+    from curriculum.common.export_onnx import export_policy
+
     with pytest.raises(ValueError, match="contract v1"):
-        export_policy(NormalizedMLP(), 12, 2, tmp_path / "p.onnx")
+        export_policy(normalized_mlp(), 12, 2, tmp_path / "p.onnx")
     assert not (tmp_path / "p.onnx").exists()
 
 
 def test_a_failed_export_keeps_the_previous_file(tmp_path):
+    from torch import nn
+
+    from curriculum.common.export_onnx import export_policy
+
     target = tmp_path / "p.onnx"
-    export_policy(NormalizedMLP(), 10, 2, target)
+    export_policy(normalized_mlp(), 10, 2, target)
     before = target.read_bytes()
     wrong_output = nn.Sequential(nn.Linear(10, 3))  # 3 actions: not the contract
     with pytest.raises(ValueError, match=r"expected \(2, 2\)"):
@@ -108,8 +131,10 @@ def test_a_failed_export_keeps_the_previous_file(tmp_path):
 
 
 def test_exporting_again_replaces_the_file(tmp_path):
+    from curriculum.common.export_onnx import export_policy
+
     target = tmp_path / "p.onnx"
-    export_policy(NormalizedMLP(seed=0), 10, 2, target)
+    export_policy(normalized_mlp(seed=0), 10, 2, target)
     first = target.read_bytes()
-    export_policy(NormalizedMLP(seed=1), 10, 2, target)
+    export_policy(normalized_mlp(seed=1), 10, 2, target)
     assert target.read_bytes() != first

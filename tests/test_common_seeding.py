@@ -4,12 +4,13 @@ import random
 
 import numpy as np
 import pytest
-import torch
-
-from curriculum.common.seeding import set_seed
 
 
 def draws(seed):
+    import torch
+
+    from curriculum.common.seeding import set_seed
+
     rng = set_seed(seed)
     return (
         random.random(),
@@ -29,6 +30,8 @@ def test_different_seeds_differ_in_every_source():
 
 
 def test_returns_a_numpy_generator_independent_of_the_global_state():
+    from curriculum.common.seeding import set_seed
+
     rng = set_seed(3)
     assert isinstance(rng, np.random.Generator)
     expected = np.random.default_rng(3).permutation(10)
@@ -37,12 +40,20 @@ def test_returns_a_numpy_generator_independent_of_the_global_state():
 
 
 def test_torch_is_put_in_deterministic_mode():
+    import torch
+
+    from curriculum.common.seeding import set_seed
+
     set_seed(0)
     assert torch.are_deterministic_algorithms_enabled()
     assert torch.backends.cudnn.deterministic and not torch.backends.cudnn.benchmark
 
 
 def test_seeded_training_is_bit_identical():
+    import torch
+
+    from curriculum.common.seeding import set_seed
+
     def train():
         set_seed(5)
         net = torch.nn.Sequential(torch.nn.Linear(10, 32), torch.nn.ReLU(), torch.nn.Linear(32, 2))
@@ -60,5 +71,7 @@ def test_seeded_training_is_bit_identical():
 
 @pytest.mark.parametrize("bad", [-1, 1.5, "0", True])
 def test_rejects_a_seed_that_is_not_a_non_negative_int(bad):
+    from curriculum.common.seeding import set_seed
+
     with pytest.raises((TypeError, ValueError), match="seed"):
         set_seed(bad)

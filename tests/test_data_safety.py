@@ -4,6 +4,7 @@ a full disk, a read-only folder and too little memory, tried on the real scripts
 Each is one line on stderr, a non-zero exit, and no leftover (no output, no staging folder).
 """
 
+import ast
 import json
 import os
 import shutil
@@ -12,14 +13,11 @@ import sys
 from pathlib import Path
 
 import numpy as np
-import pyarrow as pa
-import pyarrow.parquet as pq
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from curriculum.common import demos, outputs
-from curriculum.common.envs.pusht import PushTEnv, ScriptedExpert, gen_demos, import_demos
+from curriculum.common import outputs
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 BC = REPO_ROOT / "curriculum" / "phase1_imitation" / "ch1.1_bc" / "bc.py"
@@ -90,6 +88,8 @@ def live_run():
 @pytest.fixture(scope="module")
 def dataset(tmp_path_factory):
     """Two real expert episodes, as `make demos` writes them (smaller)."""
+    from curriculum.common.envs.pusht import gen_demos
+
     root = tmp_path_factory.mktemp("demos") / "demos"
     assert gen_demos.main(["--episodes", "2", "--seed", "0", "--out", str(root), "--no-video"]) == 0
     return root
@@ -161,8 +161,23 @@ def test_gen_demos_refuses_a_dataset_inside_another_output(tmp_path, kind):
 # ---- non-finite numbers in a dataset ---------------------------------------------------------
 
 
+def demo_features() -> list[str]:
+    """demos.FEATURES' names, read from demos.py's source: importing demos imports MuJoCo,
+    which collecting the tests must not."""
+    tree = ast.parse((REPO_ROOT / "curriculum" / "common" / "demos.py").read_text())
+    [features] = [
+        node.value
+        for node in tree.body
+        if isinstance(node, ast.Assign) and getattr(node.targets[0], "id", "") == "FEATURES"
+    ]
+    return [key.value for key in features.keys]
+
+
 def damaged_copy(dataset, tmp_path, feature, episode, value):
     """A copy of `dataset` whose `feature` holds `value` in one frame of `episode`."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
     copy = tmp_path / "damaged"
     shutil.copytree(dataset, copy)
     [parquet] = sorted((copy / "data").rglob("*.parquet"))
@@ -174,11 +189,13 @@ def damaged_copy(dataset, tmp_path, feature, episode, value):
     return copy
 
 
-@pytest.mark.parametrize("feature", list(demos.FEATURES))
+@pytest.mark.parametrize("feature", demo_features())
 @pytest.mark.parametrize("value", [float("nan"), float("inf"), float("-inf")])
 def test_a_dataset_with_a_non_finite_value_is_refused_naming_episode_and_feature(
     dataset, tmp_path, feature, value
 ):
+    from curriculum.common import demos
+
     damaged = damaged_copy(dataset, tmp_path, feature, 1, value)
     with pytest.raises(SystemExit) as stop:
         demos.load_demos(damaged)
@@ -289,6 +306,8 @@ def test_bc_hidden_dim_that_could_only_exhaust_memory_is_refused_in_one_line(tmp
 @given(st.integers(min_value=-(2**70), max_value=2**70))
 @settings(max_examples=60, deadline=None)
 def test_gen_demos_image_size_is_bounded_by_the_renderers_framebuffer(size):
+    from curriculum.common.envs.pusht import gen_demos
+
     argv = ["--episodes", "1", "--out", "/nonexistent-parent/demos", "--image-size", str(size)]
     if 8 <= size <= gen_demos.MAX_IMAGE_SIZE:
         assert gen_demos.parse_args(argv).image_size == size
@@ -313,6 +332,8 @@ def test_gen_demos_huge_image_size_is_one_line(tmp_path):
 @pytest.fixture(scope="module")
 def valid(tmp_path_factory):
     """One short expert episode as the playground's Download writes it."""
+    from curriculum.common.envs.pusht import PushTEnv, ScriptedExpert, import_demos
+
     env, expert = PushTEnv(), ScriptedExpert()
     seed = import_demos.RECORD_SEEDS[0]
     obs, done = env.reset(seed), False
@@ -411,6 +432,8 @@ def test_a_number_passes_exactly_when_it_is_finite_as_float32(value):
 
 
 def _check_float32(value, finite):
+    from curriculum.common.envs.pusht import import_demos
+
     try:
         import_demos._numbers([value], 1, "where")
     except import_demos.BadDemos as error:

@@ -6,8 +6,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from curriculum.common.demos import load_demos
-from curriculum.common.envs.pusht import demo_coverage, gen_demos
 from tools.chapter import parse_chapter, run_script
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -22,18 +20,25 @@ def _inside_or_on(polygon, x, y, tol=1e-9):
 
 
 def test_the_hull_of_a_square_with_inner_points_is_its_four_corners_counter_clockwise():
+    from curriculum.common.envs.pusht import demo_coverage
+
     points = [[0, 0], [1, 0], [1, 1], [0, 1], [0.5, 0.5], [0.2, 0.7], [1, 0.5]]
     assert demo_coverage.convex_hull(points) == [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]
 
 
 @pytest.fixture(scope="module")
 def demos(tmp_path_factory):
+    from curriculum.common.envs.pusht import gen_demos
+
     out = tmp_path_factory.mktemp("cov") / "demos"
     assert gen_demos.main(["--episodes", "3", "--seed", "0", "--out", str(out), "--no-video"]) == 0
     return out
 
 
 def test_the_region_holds_every_block_position_of_the_demos_and_touches_them(demos, tmp_path):
+    from curriculum.common.demos import load_demos
+    from curriculum.common.envs.pusht import demo_coverage
+
     assert demo_coverage.main(["--data", str(demos), "--out", str(tmp_path)]) == 0
     metrics = json.loads((tmp_path / "metrics.json").read_text())
     xy = demo_coverage.block_positions(load_demos(demos))
@@ -47,6 +52,8 @@ def test_the_region_holds_every_block_position_of_the_demos_and_touches_them(dem
 
 
 def test_no_dataset_is_one_line_naming_the_folder(tmp_path):
+    from curriculum.common.envs.pusht import demo_coverage
+
     with pytest.raises(SystemExit) as caught:
         demo_coverage.main(["--data", str(tmp_path / "none"), "--out", str(tmp_path / "out")])
     assert str(caught.value).startswith("error: no dataset at") and "\n" not in str(caught.value)

@@ -10,8 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from curriculum.common import demos, outputs
-from curriculum.common.envs.pusht import PushTEnv, ScriptedExpert, gen_demos
+from curriculum.common import outputs
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = REPO_ROOT / "curriculum" / "common" / "envs" / "pusht" / "gen_demos.py"
@@ -21,12 +20,16 @@ EPISODES, SEED = 3, 40
 def load_frames(root):
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
+    from curriculum.common import demos
+
     dataset = LeRobotDataset(demos.REPO_ID, root=root, video_backend="pyav")
     columns = dataset.hf_dataset.with_format("numpy")[:]  # one read, not a row-by-row np.stack
     return dataset, columns
 
 
 def replay_observations(seed):
+    from curriculum.common.envs.pusht import PushTEnv, ScriptedExpert
+
     env, expert = PushTEnv(), ScriptedExpert()
     obs, done = env.reset(seed=seed), False
     while not done:
@@ -40,6 +43,8 @@ def leftovers(folder):
 
 @pytest.fixture(scope="module")
 def dataset_dir(tmp_path_factory):
+    from curriculum.common.envs.pusht import gen_demos
+
     out = tmp_path_factory.mktemp("demos") / "pusht-demos"
     gen_demos.main(
         ["--episodes", str(EPISODES), "--seed", str(SEED), "--out", str(out), "--no-video"]
@@ -48,6 +53,8 @@ def dataset_dir(tmp_path_factory):
 
 
 def test_dataset_loads_with_lerobot_and_declares_features(dataset_dir):
+    from curriculum.common.envs.pusht import PushTEnv
+
     dataset, columns = load_frames(dataset_dir)
     assert dataset.meta.fps == PushTEnv.CONTROL_HZ
     assert dataset.meta.info.codebase_version == "v3.0"
@@ -63,6 +70,8 @@ def test_dataset_loads_with_lerobot_and_declares_features(dataset_dir):
 
 
 def test_frames_match_a_fresh_replay_of_the_same_seeds(dataset_dir):
+    from curriculum.common.envs.pusht import PushTEnv, ScriptedExpert, gen_demos
+
     _, columns = load_frames(dataset_dir)
     env, expert = PushTEnv(), ScriptedExpert()
     for episode in range(EPISODES):
@@ -82,6 +91,8 @@ def test_frames_match_a_fresh_replay_of_the_same_seeds(dataset_dir):
 
 
 def test_same_seed_writes_identical_data(dataset_dir, tmp_path):
+    from curriculum.common.envs.pusht import gen_demos
+
     again = tmp_path / "again"
     gen_demos.main(
         ["--episodes", str(EPISODES), "--seed", str(SEED), "--out", str(again), "--no-video"]
@@ -101,6 +112,8 @@ def snapshot(folder):
 
 def not_our_dataset(tmp_path, what):
     """A folder --force must never replace, and the cwd to run from."""
+    from curriculum.common.envs.pusht import gen_demos
+
     folder = tmp_path / "victim"
     if what == "git repository":
         subprocess.run(["git", "init", "-q", str(folder)], check=True)
@@ -129,6 +142,8 @@ def not_our_dataset(tmp_path, what):
 )
 @pytest.mark.parametrize("force", [False, True])
 def test_force_never_replaces_a_folder_that_is_not_our_dataset(tmp_path, capsys, what, force):
+    from curriculum.common.envs.pusht import gen_demos
+
     folder = not_our_dataset(tmp_path, what)
     before = snapshot(folder)
     with pytest.raises(SystemExit) as exit_info:
@@ -142,6 +157,8 @@ def test_force_never_replaces_a_folder_that_is_not_our_dataset(tmp_path, capsys,
 
 
 def test_force_refuses_the_current_directory(tmp_path, capsys, monkeypatch):
+    from curriculum.common.envs.pusht import gen_demos
+
     (tmp_path / "notes.txt").write_text("precious")
     monkeypatch.chdir(tmp_path)
     with pytest.raises(SystemExit):
@@ -151,6 +168,8 @@ def test_force_refuses_the_current_directory(tmp_path, capsys, monkeypatch):
 
 
 def test_a_dataset_of_ours_needs_force_and_force_replaces_it_whole(tmp_path, capsys):
+    from curriculum.common.envs.pusht import gen_demos
+
     out = tmp_path / "demos"
     gen_demos.main(["--episodes", "1", "--seed", "3", "--out", str(out), "--no-video"])
     assert outputs.is_ours(out, gen_demos.KIND) and (out / "meta" / "info.json").is_file()
@@ -180,6 +199,8 @@ def test_an_out_that_cannot_be_written_is_one_line(tmp_path, where):
 
 
 def test_a_killed_runs_staging_folder_is_removed_by_the_next_run_and_no_other(tmp_path):
+    from curriculum.common.envs.pusht import gen_demos
+
     out = tmp_path / "demos"
     ours, theirs = tmp_path / ".demos.partial-killed", tmp_path / ".demos.partial-someone-elses"
     ours.mkdir()
@@ -200,6 +221,8 @@ def test_a_killed_runs_staging_folder_is_removed_by_the_next_run_and_no_other(tm
     ],
 )
 def test_bad_flags_exit_with_a_usage_error(tmp_path, bad_flags):
+    from curriculum.common.envs.pusht import gen_demos
+
     with pytest.raises(SystemExit) as exit_info:
         gen_demos.main(bad_flags + ["--out", str(tmp_path / "x"), "--no-video"])
     assert exit_info.value.code == 2
@@ -230,6 +253,8 @@ def test_interrupted_run_leaves_no_dataset_and_no_staging_folder(tmp_path, signu
 
 
 def test_video_stream_holds_rendered_frames(tmp_path):
+    from curriculum.common.envs.pusht import PushTEnv, gen_demos
+
     env = PushTEnv(render_size=32)
     env.reset(seed=0)
     try:

@@ -13,9 +13,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import torch
-
-from curriculum.common.envs.pusht import PushTEnv, gen_demos
 
 pytestmark = pytest.mark.slow  # trains LeRobot's Diffusion Policy for real
 
@@ -23,8 +20,11 @@ LEROBOT_TRAIN = Path(sys.executable).with_name("lerobot-train")
 
 
 def test_lerobot_trains_diffusion_policy_on_our_demos_and_it_acts_in_pusht_env(tmp_path):
+    import torch
     from lerobot.policies.diffusion.modeling_diffusion import DiffusionPolicy
     from lerobot.policies.factory import make_pre_post_processors
+
+    from curriculum.common.envs.pusht import PushTEnv, gen_demos
 
     started = time.perf_counter()
     demos, out = tmp_path / "demos", tmp_path / "train"

@@ -17,7 +17,6 @@ import sys
 import time
 from pathlib import Path
 
-import nbformat
 import pytest
 
 from tools import book_config
@@ -46,6 +45,8 @@ def lock_pin(name: str) -> str:
 
 def injected(notebook, **values):
     """NOTEBOOK with a cell setting VALUES after its parameters cell, as papermill injects it."""
+    import nbformat
+
     at = next(i for i, c in enumerate(notebook.cells) if "parameters" in c.metadata.get("tags", []))
     source = "\n".join(f"{key} = {json.dumps(value)}" for key, value in values.items())
     notebook.cells.insert(at + 1, nbformat.v4.new_code_cell(source))
@@ -60,6 +61,8 @@ def run(argv, **kwargs) -> subprocess.CompletedProcess:
 
 @pytest.fixture(scope="module")
 def bootstrapped(tmp_path_factory):
+    import nbformat
+
     tmp = tmp_path_factory.mktemp("bootstrap")
     origin = tmp / "origin.git"  # "the published repository": a local clone of this checkout
     run(["git", "clone", "--quiet", "--bare", str(REPO), str(origin)])

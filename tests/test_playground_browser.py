@@ -14,7 +14,6 @@ from pathlib import Path
 
 import pytest
 
-from curriculum.common.envs.pusht.pusht_env import XML_PATH
 from tools.book_build import book_command
 
 pytestmark = pytest.mark.slow  # headless Chromium over a built site
@@ -57,6 +56,8 @@ def report(site_url, playground_policy):
 
 
 def test_the_site_serves_the_very_model_file_python_loads(site):
+    from curriculum.common.envs.pusht.pusht_env import XML_PATH
+
     assert (site / "_static" / "playground" / "pusht.xml").read_bytes() == XML_PATH.read_bytes()
 
 

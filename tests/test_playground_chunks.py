@@ -20,12 +20,8 @@ import sys
 from pathlib import Path
 
 import numpy as np
-import onnx
-import onnxruntime
 import pytest
 
-from curriculum.common.envs.pusht import PushTBatch, PushTEnv
-from curriculum.common.evaluation import stall_share
 from tools.book_build import book_command
 from tools.chapter import parse_chapter
 from tools.errors import UserError
@@ -47,9 +43,6 @@ EXPORTS = {
 }
 
 sys.path.insert(0, str(ROOT / "book" / "_ext"))
-import playground  # noqa: E402
-import playground_contract  # noqa: E402
-import playground_poster  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -80,6 +73,12 @@ def _rollout_rule():
 
 def _chunking_rollout(policy_file, seed):
     """chunking.py's rollout of one start, with the observation at every step recorded."""
+    import onnxruntime
+    import playground_contract
+
+    from curriculum.common.envs.pusht import PushTBatch, PushTEnv
+    from curriculum.common.evaluation import stall_share
+
     session = onnxruntime.InferenceSession(str(policy_file), providers=["CPUExecutionProvider"])
     contract = playground_contract.policy_contract(policy_file)
 
@@ -116,6 +115,8 @@ def _chunking_rollout(policy_file, seed):
 
 
 def _broken(source: Path, folder: Path, name: str, change) -> Path:
+    import onnx
+
     model = onnx.load(str(source))
     props = {p.key: p.value for p in model.metadata_props}
     change(props)
@@ -163,6 +164,8 @@ def broken(exports, tmp_path_factory):
 
 # ---- the build's check -----------------------------------------------------------------------
 def test_the_build_accepts_v1_and_both_v2_exports_and_reads_their_rule(exports, playground_policy):
+    import playground
+
     assert playground._check_layout(playground_policy, "v1.onnx") == {"version": "v1"}
     assert playground._check_layout(exports["open-loop"], "a.onnx") == {
         "version": "v2",
@@ -182,6 +185,8 @@ def test_the_build_accepts_v1_and_both_v2_exports_and_reads_their_rule(exports, 
     "name, message", [(b[0], b[2]) for b in BROKEN], ids=[b[0] for b in BROKEN]
 )
 def test_the_build_refuses_a_broken_v2_file_in_one_line_naming_it(broken, name, message):
+    import playground
+
     with pytest.raises(UserError) as error:
         playground._check_layout(broken[name], f"results/x/default/{name}.onnx")
     text = str(error.value)
@@ -190,6 +195,8 @@ def test_the_build_refuses_a_broken_v2_file_in_one_line_naming_it(broken, name, 
 
 
 def test_the_build_refuses_a_chunk_size_the_output_does_not_have(broken):
+    import playground
+
     with pytest.raises(
         UserError,
         match=r"k5\.onnx: its output 'action' is \[batch, 6, 2\], not the "
@@ -199,6 +206,8 @@ def test_the_build_refuses_a_chunk_size_the_output_does_not_have(broken):
 
 
 def test_the_build_refuses_a_file_that_is_not_onnx_in_one_line(tmp_path):
+    import playground
+
     bad = tmp_path / "bad.onnx"
     bad.write_bytes(b"\x08\x07not an onnx file at all")
     with pytest.raises(UserError, match=r"^bad\.onnx: "):
@@ -207,6 +216,8 @@ def test_the_build_refuses_a_file_that_is_not_onnx_in_one_line(tmp_path):
 
 def test_a_book_build_with_a_broken_v2_policy_fails_in_one_line_naming_it(broken, tmp_path):
     """The real build, its policy a v2 file without n_action_steps (the development override)."""
+    import playground
+
     bad = broken["no-n-steps"]
     done = subprocess.run(
         book_command(tmp_path / "out"),
@@ -225,6 +236,10 @@ def test_a_book_build_with_a_broken_v2_policy_fails_in_one_line_naming_it(broken
 # ---- the poster's rollout --------------------------------------------------------------------
 @pytest.mark.parametrize("name", list(EXPORTS))
 def test_the_poster_runs_chunks_by_chunking_py_s_own_rule(exports, name):
+    import playground_poster
+
+    from curriculum.common.envs.pusht import PushTEnv
+
     reference = _chunking_rollout(exports[name], SEED)
     poster = playground_poster.rollout(exports[name], SEED)
     assert poster["steps"] == len(reference["actions"])
@@ -242,6 +257,8 @@ def test_the_poster_runs_chunks_by_chunking_py_s_own_rule(exports, name):
 def test_the_ensemble_check_can_tell_the_weights_order(exports):
     """Weighting the newest chunk most (the wrong order for m > 0) changes the actions by far
     more than TOL, so the rule's comparisons above and in the browser can fail."""
+    import onnxruntime
+
     reference = _chunking_rollout(exports["ensemble"], SEED)
     session = onnxruntime.InferenceSession(
         str(exports["ensemble"]), providers=["CPUExecutionProvider"]
@@ -260,6 +277,9 @@ def test_the_ensemble_check_can_tell_the_weights_order(exports):
 def test_a_v2_page_draws_the_plans_on_the_poster_and_says_what_they_are(exports):
     """The directive's output for a chapter whose policy is a chunk policy (through the
     development-build override, as before the reference runs exist)."""
+    import playground
+    import playground_poster
+
     chapter = parse_chapter(CHAPTER, ROOT)
     shown = playground.render(
         ROOT,
@@ -285,6 +305,8 @@ def test_a_v2_page_draws_the_plans_on_the_poster_and_says_what_they_are(exports)
 
 
 def test_a_v1_page_draws_no_plan_and_its_caption_is_as_before(playground_policy):
+    import playground
+
     chapter = parse_chapter(CHAPTER, ROOT)
     shown = playground.render(
         ROOT, chapter, {"policy": "default/bc_policy.onnx", "coverage": "demo-coverage"}, 1
@@ -296,6 +318,8 @@ def test_a_v1_page_draws_no_plan_and_its_caption_is_as_before(playground_policy)
 # ---- in Chromium -----------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def page_report(site_url, exports, broken, tmp_path_factory):
+    from curriculum.common.envs.pusht import PushTEnv
+
     if shutil.which("node") is None or shutil.which("chromium") is None:
         pytest.fail("the browser test needs node and chromium (make test installs them)")
     rng = np.random.default_rng(0)
@@ -332,6 +356,8 @@ def page_report(site_url, exports, broken, tmp_path_factory):
 
 
 def test_onnxruntime_web_s_chunks_match_python_onnxruntime(page_report):
+    import onnxruntime
+
     for policy, shown in zip(
         page_report["policies"], page_report["report"]["policies"], strict=True
     ):
@@ -354,6 +380,8 @@ def test_the_page_runs_chunks_by_chunking_py_s_rule(page_report, index, name):
 
 @pytest.mark.parametrize("index, every", [(0, 4), (1, 1)])
 def test_the_plan_line_starts_at_the_pusher_and_follows_the_chunk(page_report, index, every):
+    from curriculum.common.envs.pusht import PushTEnv
+
     shown = page_report["report"]["policies"][index]
     reach = PushTEnv.MAX_SPEED / PushTEnv.CONTROL_HZ
     assert [s["plannedAt"] for s in shown["steps"]] == [t - t % every for t in range(12)]

@@ -15,11 +15,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from curriculum.common.demos import load_demos
-from curriculum.common.envs.pusht import import_demos
-from curriculum.common.envs.pusht.pusht_env import PushTEnv
-from curriculum.common.envs.pusht.scripted_expert import ScriptedExpert
-
 pytestmark = pytest.mark.slow  # Chromium, the importer and a bc.py run
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -100,6 +95,8 @@ def loaded(site_url, trained, tmp_path_factory):
 
 
 def test_two_episodes_recorded_with_the_arrow_keys_download_as_one_file(recorded):
+    from curriculum.common.envs.pusht import import_demos
+
     report, data = recorded["report"], recorded["data"]
     assert report["kept"] == 2 and report["downloadName"].endswith(".json")
     assert data["schema"] == import_demos.SCHEMA and data["version"] == import_demos.VERSION
@@ -137,6 +134,8 @@ def test_on_a_390_px_touch_screen_a_held_finger_steers_the_pusher_while_recordin
 
 
 def test_the_import_is_a_lerobot_dataset_of_the_observations_the_reader_saw(recorded, imported):
+    from curriculum.common.demos import load_demos
+
     columns = load_demos(imported["out"])
     episodes = recorded["data"]["episodes"]
     observations = np.array([o for e in episodes for o in e["observations"]], dtype=np.float32)
@@ -185,6 +184,10 @@ def test_a_wrong_file_gets_a_message_and_the_running_policy_keeps_running(loaded
 @pytest.fixture(scope="module")
 def valid(tmp_path_factory):
     """A valid file of two short expert episodes, as the page would write it."""
+    from curriculum.common.envs.pusht import import_demos
+    from curriculum.common.envs.pusht.pusht_env import PushTEnv
+    from curriculum.common.envs.pusht.scripted_expert import ScriptedExpert
+
     env, expert, episodes = PushTEnv(), ScriptedExpert(), []
     for seed in import_demos.RECORD_SEEDS[:2]:
         obs, done = env.reset(seed), False

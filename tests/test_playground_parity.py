@@ -18,19 +18,13 @@ import shutil
 import subprocess
 from pathlib import Path
 
-import mujoco
 import numpy as np
-import onnxruntime
 import pytest
-
-from curriculum.common.envs.pusht.pusht_env import XML_PATH, PushTEnv
-from curriculum.common.envs.pusht.scripted_expert import ScriptedExpert
 
 pytestmark = pytest.mark.slow  # Node and wasm MuJoCo against Python
 
 ROOT = Path(__file__).resolve().parents[1]
 ARTIFACTS = ROOT / "_build" / "test-artifacts"
-STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 N_STATES = 2400
 EXACT_SHARE, LOOSE_SHARE, LOOSE = 0.90, 0.05, 1e-6
 FREE_RUNS = 10
@@ -46,13 +40,18 @@ def _env_config():
 
 
 def _get_state(env):
-    state = np.empty(mujoco.mj_stateSize(env.model, STATE))
-    mujoco.mj_getState(env.model, env.data, state, STATE)
+    import mujoco
+
+    state = np.empty(mujoco.mj_stateSize(env.model, mujoco.mjtState.mjSTATE_INTEGRATION))
+    mujoco.mj_getState(env.model, env.data, state, mujoco.mjtState.mjSTATE_INTEGRATION)
     return state
 
 
 def _expert_cases():
     """States along expert rollouts (seeds 0, 1, ...), each with the expert's action there."""
+    from curriculum.common.envs.pusht.pusht_env import PushTEnv
+    from curriculum.common.envs.pusht.scripted_expert import ScriptedExpert
+
     env, expert, cases = PushTEnv(), ScriptedExpert(), []
     seed = 0
     while len(cases) < N_STATES:
@@ -71,7 +70,9 @@ def _expert_cases():
 def _python_step(env, state, action):
     """setState, then one control step substep by substep: the state after, and whether any
     substep had a pusher-block contact."""
-    mujoco.mj_setState(env.model, env.data, np.asarray(state), STATE)
+    import mujoco
+
+    mujoco.mj_setState(env.model, env.data, np.asarray(state), mujoco.mjtState.mjSTATE_INTEGRATION)
     env.data.ctrl[:] = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0) * env.MAX_SPEED
     contact = False
     for _ in range(env.substeps):
@@ -82,6 +83,11 @@ def _python_step(env, state, action):
 
 @pytest.fixture(scope="module")
 def parity(playground_policy, tmp_path_factory):
+    import mujoco
+    import onnxruntime
+
+    from curriculum.common.envs.pusht.pusht_env import XML_PATH, PushTEnv
+
     node = shutil.which("node")
     if node is None:
         pytest.fail(
@@ -93,7 +99,9 @@ def parity(playground_policy, tmp_path_factory):
     cases = _expert_cases()
     expected, contacts, obs_py, info_py = [], [], [], []
     for case in cases:
-        mujoco.mj_setState(env.model, env.data, np.asarray(case["state"]), STATE)
+        mujoco.mj_setState(
+            env.model, env.data, np.asarray(case["state"]), mujoco.mjtState.mjSTATE_INTEGRATION
+        )
         obs_py.append(env._obs())
         info_py.append(env._info())
         after, contact = _python_step(env, case["state"], case["action"])
@@ -200,6 +208,9 @@ def parity(playground_policy, tmp_path_factory):
 
 
 def _expert_cases_for_seed(seed):
+    from curriculum.common.envs.pusht.pusht_env import PushTEnv
+    from curriculum.common.envs.pusht.scripted_expert import ScriptedExpert
+
     env, expert = PushTEnv(), ScriptedExpert()
     obs, done, out = env.reset(seed), False, []
     expert.reset()

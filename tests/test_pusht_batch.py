@@ -3,16 +3,14 @@
 import numpy as np
 import pytest
 
-from curriculum.common.envs.pusht import PushTBatch, PushTEnv, ScriptedExpert
-from curriculum.common.envs.pusht.batch import coverage_batch
-from curriculum.common.envs.pusht.pusht_env import coverage
-
 # Seeds far from every range the chapters use (demos 0.., evaluation 10_000.., expert 100_000..).
 SEEDS = list(range(7_000_000, 7_000_012))
 
 
 def _sequential(seed, policy):
     """One PushTEnv episode: its actions, and after each step obs, reward, done and info."""
+    from curriculum.common.envs.pusht import PushTEnv, ScriptedExpert
+
     env, expert = PushTEnv(), ScriptedExpert()
     obs, done, steps = env.reset(seed=seed), False, []
     expert.reset()
@@ -31,6 +29,8 @@ def episodes():
 
 
 def test_every_episode_equals_pushtenv_bit_for_bit(episodes):
+    from curriculum.common.envs.pusht import PushTBatch, PushTEnv
+
     batch = PushTBatch(threads=2)
     first = batch.reset(SEEDS)
     for row, seed in enumerate(SEEDS):
@@ -70,6 +70,8 @@ def test_every_episode_equals_pushtenv_bit_for_bit(episodes):
 
 
 def test_one_thread_and_two_give_the_same_episodes():
+    from curriculum.common.envs.pusht import PushTBatch
+
     runs = []
     for threads in (1, 2):
         batch = PushTBatch(threads=threads)
@@ -85,6 +87,9 @@ def test_one_thread_and_two_give_the_same_episodes():
 
 
 def test_batched_coverage_is_the_scalar_coverage_bit_for_bit():
+    from curriculum.common.envs.pusht.batch import coverage_batch
+    from curriculum.common.envs.pusht.pusht_env import coverage
+
     rng = np.random.default_rng(123)
     # Mostly near the target (where the T's overlap and the clipper works), some exact hits.
     poses = np.concatenate(
@@ -101,6 +106,8 @@ def test_batched_coverage_is_the_scalar_coverage_bit_for_bit():
 
 
 def test_bad_actions_are_refused_naming_the_seed():
+    from curriculum.common.envs.pusht import PushTBatch
+
     batch = PushTBatch(threads=1)
     batch.reset([5_000_001, 5_000_002])
     with pytest.raises(ValueError, match=r"shape \(2, 2\)"):

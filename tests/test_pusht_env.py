@@ -8,24 +8,14 @@ import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
-import gymnasium
-import mujoco
 import numpy as np
 import pytest
-
-from curriculum.common.envs.pusht import PushTEnv
-from curriculum.common.envs.pusht.pusht_env import (
-    PUSHER_RADIUS,
-    T_AREA,
-    XML_PATH,
-    coverage,
-    distance_to_t,
-    t_corners,
-)
 
 
 def put(env, block_pose, pusher_xy=(0.33, 0.33)):
     """Place block and pusher by hand (pusher far away by default), then recompute the state."""
+    import mujoco
+
     q = env.data.qpos
     q[env._qpos["block_x"]], q[env._qpos["block_y"]], q[env._qpos["block_yaw"]] = block_pose
     q[env._qpos["pusher_x"]], q[env._qpos["pusher_y"]] = pusher_xy
@@ -34,6 +24,8 @@ def put(env, block_pose, pusher_xy=(0.33, 0.33)):
 
 
 def test_observation_layout_and_dtype():
+    from curriculum.common.envs.pusht import PushTEnv
+
     env = PushTEnv()
     obs = env.reset(seed=3)
     assert obs.dtype == np.float32 and obs.shape == (PushTEnv.OBS_DIM,) == (10,)
@@ -46,6 +38,8 @@ def test_observation_layout_and_dtype():
 
 
 def test_step_returns_obs_reward_done_info():
+    from curriculum.common.envs.pusht import PushTEnv
+
     env = PushTEnv()
     env.reset(seed=3)
     obs, reward, done, info = env.step(np.zeros(2, dtype=np.float32))
@@ -86,12 +80,16 @@ def test_same_seed_and_actions_give_bitwise_identical_trajectories_across_proces
 
 
 def test_different_seeds_give_different_starts():
+    from curriculum.common.envs.pusht import PushTEnv
+
     env = PushTEnv()
     starts = {env.reset(seed=seed).tobytes() for seed in range(20)}
     assert len(starts) == 20
 
 
 def test_out_of_range_action_is_clipped():
+    from curriculum.common.envs.pusht import PushTEnv
+
     env = PushTEnv()
     env.reset(seed=5)
     clipped = env.step(np.array([7.0, -3.0], dtype=np.float32))[0]
@@ -102,6 +100,8 @@ def test_out_of_range_action_is_clipped():
 
 @pytest.mark.parametrize("action", [np.zeros(3), np.zeros((1, 2)), np.float32(0.5), np.zeros(0)])
 def test_wrong_shaped_action_raises_value_error(action):
+    from curriculum.common.envs.pusht import PushTEnv
+
     env = PushTEnv()
     env.reset(seed=0)
     with pytest.raises(ValueError, match=r"action must have shape \(2,\)"):
@@ -110,6 +110,8 @@ def test_wrong_shaped_action_raises_value_error(action):
 
 @pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
 def test_non_finite_action_raises_value_error(bad):
+    from curriculum.common.envs.pusht import PushTEnv
+
     env = PushTEnv()
     env.reset(seed=0)
     with pytest.raises(ValueError, match="action must be finite"):
@@ -117,6 +119,9 @@ def test_non_finite_action_raises_value_error(bad):
 
 
 def test_start_poses_cover_the_table_never_overlap_and_are_never_solved():
+    from curriculum.common.envs.pusht import PushTEnv
+    from curriculum.common.envs.pusht.pusht_env import PUSHER_RADIUS, distance_to_t
+
     env = PushTEnv()
     blocks, pushers = [], []
     for seed in range(300):
@@ -139,6 +144,8 @@ def test_start_poses_cover_the_table_never_overlap_and_are_never_solved():
 
 
 def test_coverage_is_exact_for_a_shifted_t():
+    from curriculum.common.envs.pusht.pusht_env import T_AREA, coverage
+
     assert coverage((0.0, 0.0, 0.0)) == pytest.approx(1.0)
     assert coverage((0.5, 0.0, 0.3)) == 0.0
     shift = 0.01  # sliding the T sideways by d uncovers a strip d wide of the bar (0.05 high) and of the stem (0.15)
@@ -149,6 +156,8 @@ def test_coverage_is_exact_for_a_shifted_t():
 
 def test_coverage_agrees_with_a_fine_raster():
     from matplotlib.path import Path as PolygonPath
+
+    from curriculum.common.envs.pusht.pusht_env import coverage, t_corners
 
     xs = np.arange(-0.2, 0.2, 0.001) + 0.0005  # 1 mm cell centres
     grid = np.stack(np.meshgrid(xs, xs), axis=-1).reshape(-1, 2)
@@ -165,6 +174,8 @@ def test_coverage_agrees_with_a_fine_raster():
 
 
 def test_success_needs_both_position_and_yaw_within_tolerance():
+    from curriculum.common.envs.pusht import PushTEnv
+
     env = PushTEnv()
     cases = {
         (0.015, 0.0, 0.15): True,
@@ -182,6 +193,8 @@ def test_success_needs_both_position_and_yaw_within_tolerance():
 
 
 def test_episode_ends_after_max_steps():
+    from curriculum.common.envs.pusht import PushTEnv
+
     env = PushTEnv()
     env.reset(seed=1)
     steps, done = 0, False
@@ -192,6 +205,10 @@ def test_episode_ends_after_max_steps():
 
 
 def test_gymnasium_registration_declares_spaces():
+    import gymnasium
+
+    from curriculum.common.envs.pusht import PushTEnv
+
     env = gymnasium.make("zero2robot/PushT-v0")
     assert env.observation_space.shape == (10,) and env.observation_space.dtype == np.float32
     assert (
@@ -210,6 +227,8 @@ def test_gymnasium_registration_declares_spaces():
 
 
 def test_render_draws_a_top_down_rgb_frame():
+    from curriculum.common.envs.pusht import PushTEnv
+
     env = PushTEnv(render_size=64)
     env.reset(seed=2)
     try:
@@ -226,6 +245,8 @@ def test_render_draws_a_top_down_rgb_frame():
 
 
 def test_model_is_plain_mjcf_for_the_wasm_build():
+    from curriculum.common.envs.pusht.pusht_env import XML_PATH
+
     root = ET.parse(XML_PATH).getroot()
     tags = {element.tag for element in root.iter()}
     assert not tags & {"mesh", "hfield", "plugin", "include", "extension", "texture"}
@@ -234,6 +255,8 @@ def test_model_is_plain_mjcf_for_the_wasm_build():
 
 def test_a_solved_first_draw_is_redrawn():
     # Find seeds whose first draw (same order as sample_start) lands inside the success region.
+    from curriculum.common.envs.pusht import PushTEnv
+
     solved_first = []
     for seed in range(20_000):
         rng = np.random.default_rng(seed)
@@ -254,11 +277,15 @@ def test_a_solved_first_draw_is_redrawn():
 
 
 def test_step_before_reset_raises():
+    from curriculum.common.envs.pusht import PushTEnv
+
     with pytest.raises(RuntimeError, match=r"before reset\(\)"):
         PushTEnv().step(np.zeros(2))
 
 
 def test_an_episode_that_is_done_stays_over_until_reset():
+    from curriculum.common.envs.pusht import PushTEnv
+
     env = PushTEnv()
     env.reset(seed=0)
     put(env, (0.0, 0.0, 0.0))
@@ -272,6 +299,8 @@ def test_an_episode_that_is_done_stays_over_until_reset():
 
 
 def test_displace_block_moves_it_in_world_coordinates_and_leaves_it_at_rest():
+    from curriculum.common.envs.pusht import PushTEnv
+
     env = PushTEnv()
     env.reset(seed=4)
     for _ in range(3):
@@ -290,11 +319,15 @@ def test_displace_block_moves_it_in_world_coordinates_and_leaves_it_at_rest():
 
 
 def test_displace_block_before_reset_raises():
+    from curriculum.common.envs.pusht import PushTEnv
+
     with pytest.raises(RuntimeError, match="reset"):
         PushTEnv().displace_block(0.01, 0.0)
 
 
 def test_block_target_distance_reads_one_observation_or_an_array():
+    from curriculum.common.envs.pusht import PushTEnv
+
     env = PushTEnv()
     obs = np.stack([env.reset(seed=s) for s in range(5)])
     each = [env.block_target_distance(o) for o in obs]
@@ -305,6 +338,8 @@ def test_block_target_distance_reads_one_observation_or_an_array():
 
 
 def test_obs_layout_is_the_state_then_the_environment_state():
+    from curriculum.common.envs.pusht import PushTEnv
+
     assert PushTEnv.OBS_LAYOUT == PushTEnv.STATE_LAYOUT + PushTEnv.ENV_STATE_LAYOUT
     assert (len(PushTEnv.STATE_LAYOUT), len(PushTEnv.ENV_STATE_LAYOUT)) == (2, 8)
 

@@ -5,8 +5,6 @@ import json
 import numpy as np
 import pytest
 
-from curriculum.common.envs.pusht import PushTEnv, ScriptedExpert
-
 # Held-out seeds (demos use 0..499): a fixed set the expert must solve.
 FIXED_SEEDS = range(100_000, 100_012)
 
@@ -22,6 +20,8 @@ def run_episode(env, policy, seed):
 
 @pytest.mark.parametrize("seed", FIXED_SEEDS)
 def test_expert_solves_fixed_seed(seed):
+    from curriculum.common.envs.pusht import PushTEnv, ScriptedExpert
+
     env, expert = PushTEnv(), ScriptedExpert()
     expert.reset()
     info, steps = run_episode(env, expert.act, seed)
@@ -33,11 +33,15 @@ def test_expert_solves_fixed_seed(seed):
 
 @pytest.mark.parametrize("seed", range(4))
 def test_do_nothing_never_succeeds(seed):
+    from curriculum.common.envs.pusht import PushTEnv
+
     info, steps = run_episode(PushTEnv(), lambda obs: np.zeros(2, dtype=np.float32), seed)
     assert not info["success"] and steps == PushTEnv.MAX_STEPS
 
 
 def test_expert_actions_are_valid_float32_in_range():
+    from curriculum.common.envs.pusht import PushTEnv, ScriptedExpert
+
     env, expert = PushTEnv(), ScriptedExpert()
     obs = env.reset(seed=7)
     for _ in range(40):
@@ -50,6 +54,8 @@ def test_expert_actions_are_valid_float32_in_range():
 
 
 def test_expert_depends_only_on_observation_and_its_phase():
+    from curriculum.common.envs.pusht import PushTEnv, ScriptedExpert
+
     env = PushTEnv()
     obs = env.reset(seed=9)
     first, second = ScriptedExpert(), ScriptedExpert()
@@ -60,6 +66,8 @@ def test_expert_depends_only_on_observation_and_its_phase():
 
 
 def test_reset_returns_the_expert_to_its_approach_phase():
+    from curriculum.common.envs.pusht import PushTEnv, ScriptedExpert
+
     env, expert = PushTEnv(), ScriptedExpert()
     obs = env.reset(seed=9)
     for _ in range(60):
@@ -72,7 +80,7 @@ def test_reset_returns_the_expert_to_its_approach_phase():
 
 
 def test_evaluate_expert_writes_per_episode_metrics_and_no_provenance_of_its_own(tmp_path):
-    from curriculum.common.envs.pusht import evaluate_expert
+    from curriculum.common.envs.pusht import PushTEnv, evaluate_expert
 
     evaluate_expert.main(["--seeds", "100000:100003", "--out", str(tmp_path)])
     metrics = json.loads((tmp_path / "metrics.json").read_text())

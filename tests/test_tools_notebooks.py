@@ -5,9 +5,6 @@ import json
 import shutil
 from pathlib import Path
 
-import nbformat
-from nbclient import NotebookClient
-
 from tools.chapter import parse_chapter
 from tools.cli import main
 from tools.fingerprint import fingerprint, short
@@ -18,6 +15,8 @@ NOTEBOOK = Path("notebooks") / "ch0-demo.ipynb"
 
 
 def generated(repo: Path):
+    import nbformat
+
     assert main(["--root", str(repo), "notebooks"]) == 0
     return nbformat.read(repo / NOTEBOOK, as_version=4)
 
@@ -94,6 +93,8 @@ def test_a_stale_result_is_marked_in_the_notebook(repo):
 
 
 def test_the_notebook_runs_top_to_bottom_in_a_fresh_kernel(repo):
+    from nbclient import NotebookClient
+
     notebook = generated(repo)
     NotebookClient(
         notebook,
@@ -143,6 +144,8 @@ def test_a_generated_notebook_no_chapter_makes_is_named_by_check_and_removed_by_
 
 
 def test_a_notebook_this_tool_did_not_make_is_left_alone(repo):
+    import nbformat
+
     mine = repo / "notebooks" / "scratch.ipynb"
     nbformat.write(nbformat.v4.new_notebook(), mine)
     assert main(["--root", str(repo), "notebooks"]) == 0
@@ -189,6 +192,9 @@ def test_a_parameters_cell_before_the_setup_cell_holds_the_scripts_flags(repo):
 
 
 def test_flags_injected_after_the_parameters_cell_reach_the_scripts_argparse(repo):
+    import nbformat
+    from nbclient import NotebookClient
+
     notebook = generated(repo)
     at = notebook.cells.index(tagged(notebook, "parameters")) + 1
     notebook.cells.insert(
