@@ -23,10 +23,12 @@ os.environ["HF_HUB_OFFLINE"] = "1"  # a local dataset must never fall back to th
 os.environ["MUJOCO_GL"] = "disable"
 tempfile.tempdir = str(_SESSION_TMP)
 
-# Tests import project code as `curriculum...` and `tools...` from the repo root
-# (pyproject's pytest `pythonpath` does the same; this keeps a bare `pytest FILE` working).
-if str(REPO_ROOT) not in sys.path:
-    sys.path.insert(0, str(REPO_ROOT))
+# Tests import project code as `curriculum...` and `tools...` from the repo root, and the
+# shared test code as `helpers` from tests/ (pyproject's pytest `pythonpath` does the same;
+# this keeps a bare `pytest FILE` working).
+for path in (REPO_ROOT / "tests", REPO_ROOT):
+    if str(path) not in sys.path:
+        sys.path.insert(0, str(path))
 
 
 MINIREPO = (

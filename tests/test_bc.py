@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import metrics
 
 from curriculum.common import outputs
 
@@ -81,10 +82,6 @@ def smoke(tmp_path_factory):
         assert process.returncode == 0, f"bc.py --smoke ({name}) failed:\n{output}"
         (root / name / "stdout.txt").write_text(output)
     return {name: root / name for name in SMOKE_RUNS}
-
-
-def metrics(folder: Path) -> dict:
-    return json.loads((folder / "metrics.json").read_text())
 
 
 # ---- determinism -------------------------------------------------------------------------

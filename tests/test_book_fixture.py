@@ -8,40 +8,18 @@ import html
 import os
 import re
 import shutil
-import subprocess
 from pathlib import Path
 
 import pytest
+from helpers import build, make_site, publish
 
 from tools import built_page, site_files
-from tools.book_build import book_command
 from tools.chapter import parse_chapter
 from tools.check import check, page_path, read_page
 from tools.fingerprint import fingerprint, short
 
 REPO = Path(__file__).parents[1]
 FIXTURE = Path(__file__).parent / "fixtures" / "minirepo"
-
-
-def make_site(tmp: Path) -> Path:
-    """Copy the fixture repo next to the real book config and toolchain; return its root."""
-    root = tmp / "repo"
-    shutil.copytree(FIXTURE, root)
-    for part in ("_config.yml", "_ext", "_static"):
-        source = REPO / "book" / part
-        (shutil.copytree if source.is_dir() else shutil.copy)(source, root / "book" / part)
-    shutil.copytree(REPO / "tools", root / "tools", ignore=shutil.ignore_patterns("__pycache__"))
-    return root
-
-
-def build(root: Path) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        book_command(root),
-        cwd=root,
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
 
 
 @pytest.fixture(scope="session")
@@ -226,17 +204,6 @@ COLAB_PREFIX = "https://colab.research.google.com/"
 def colab_box(page: str) -> str:
     start = page.index('<div class="z2r-colab')
     return page[start : page.index("</div>", start)]
-
-
-def publish(root: Path, repo: str, branch: str = "main") -> None:
-    config = root / "book" / "_config.yml"
-    text = config.read_text()
-    assert "zero2robot_published_repo: null" in text
-    config.write_text(
-        text.replace(
-            "zero2robot_published_repo: null", f"zero2robot_published_repo: {repo}"
-        ).replace("zero2robot_published_branch: main", f"zero2robot_published_branch: {branch}")
-    )
 
 
 def test_unpublished_the_colab_button_says_soon_and_links_nowhere(page_html):

@@ -12,8 +12,7 @@ import shutil
 from pathlib import Path
 
 import yaml
-
-from tests.test_book_fixture import build, make_site, publish
+from helpers import build, make_site, publish
 
 REPO = Path(__file__).parents[1]
 

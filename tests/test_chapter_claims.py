@@ -6,18 +6,17 @@ prose must be rewritten to say what was measured. The other tests check that eac
 with the flags the chapter declares, so a comparison is the one the prose describes.
 """
 
-import json
 import shlex
 from pathlib import Path
 
-import pytest
+from helpers import metrics
 
 from tools import directives
 from tools.chapter import parse_chapter
 from tools.check import check_claims
 
 ROOT = Path(__file__).resolve().parents[1]
-RESULTS = ROOT / "results"
+RUNS = ROOT / "results" / "ch1.1-bc"
 CHAPTER = parse_chapter(ROOT / "chapters/phase1_imitation/ch1.1_bc.md", ROOT)
 
 
@@ -31,18 +30,11 @@ def declared_flags(run: str) -> dict[str, str]:
 
 def assert_ran_as_declared(run: str) -> None:
     """Each flag the chapter gives the run is what its metrics.json says the run used."""
-    m = metrics(run)
+    m = metrics(RUNS / run)
     for key, value in declared_flags(run).items():
         assert str(m[key]) == value, (
             f"{run}: --{key} {value} declared, but metrics.json says {m[key]!r}"
         )
-
-
-def metrics(run: str) -> dict:
-    path = RESULTS / "ch1.1-bc" / run / "metrics.json"
-    if not path.is_file():
-        pytest.fail(f"{path} is missing: run `make results`")
-    return json.loads(path.read_text())
 
 
 def test_every_claim_block_of_the_chapter_holds():
@@ -57,7 +49,7 @@ def test_the_default_run_is_the_chapter_default():
     # "the default run": only the seed is given, so every other setting is bc.py's own default.
     assert set(declared_flags("default")) == {"seed"}
     assert_ran_as_declared("default")
-    assert not metrics("default")["smoke"]
+    assert not metrics(RUNS / "default")["smoke"]
 
 
 def test_the_seed_runs_differ_from_the_default_run_only_in_the_seed():
@@ -81,11 +73,11 @@ def test_the_break_it_runs_differ_only_in_normalize():
     assert_ran_as_declared("break-full")
     assert_ran_as_declared("break-narrow")
     assert (
-        metrics("break-full")["normalize"] == "full"
+        metrics(RUNS / "break-full")["normalize"] == "full"
     )  # bc.py's default, which break-full leaves alone
 
 
 def test_the_expert_eval_run_plays_exactly_the_starts_bc_is_graded_on():
     # BC and the expert compare start by start: the same reset seeds, in the same order.
-    expert, clone = metrics("expert-eval")["episodes"], metrics("default")["episodes"]
+    expert, clone = metrics(RUNS / "expert-eval")["episodes"], metrics(RUNS / "default")["episodes"]
     assert [e["seed"] for e in expert] == [e["seed"] for e in clone]

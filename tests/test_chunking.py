@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import metrics
 
 pytestmark = pytest.mark.slow  # each smoke run trains, rolls out and exports for real
 
@@ -51,24 +52,20 @@ def smoke(tmp_path_factory):
     return done
 
 
-def metrics(smoke, name):
-    return json.loads((smoke[name][1] / "metrics.json").read_text())
-
-
 def test_two_smoke_runs_write_byte_identical_metrics(smoke):
     texts = {(smoke[n][1] / "metrics.json").read_bytes() for n in ("default", "default_again")}
     assert len(texts) == 1
 
 
 def test_k1_with_mse_is_chapter_1_1s_bc_bit_for_bit(smoke):
-    chunk, bc = metrics(smoke, "k1_mse"), metrics(smoke, "bc")
+    chunk, bc = metrics(smoke["k1_mse"][1]), metrics(smoke["bc"][1])
     assert chunk["loss_curve"] == bc["loss_curve"]
     assert chunk["episodes"] == bc["episodes"]
     assert chunk["chunk_size"] == 1 and chunk["n_action_steps"] == 1
 
 
 def test_metrics_record_how_the_chunks_ran_and_the_stalls(smoke):
-    m = metrics(smoke, "default")
+    m = metrics(smoke["default"][1])
     assert (m["chunk_size"], m["n_action_steps"], m["ensemble"], m["loss"]) == (4, 2, None, "l1")
     assert len(m["episodes"]) == m["eval_episodes"] == 5
     assert all(0.0 <= e["stall_share"] <= 1.0 for e in m["episodes"])
@@ -81,7 +78,7 @@ def test_metrics_record_how_the_chunks_ran_and_the_stalls(smoke):
 
 
 def test_ensembling_plans_every_step_and_a_shove_is_a_second_paired_evaluation(smoke):
-    m = metrics(smoke, "ensemble_shove")
+    m = metrics(smoke["ensemble_shove"][1])
     assert (m["ensemble"], m["n_action_steps"]) == (0.01, 1)
     shoved = m["shoved"]
     assert [e["seed"] for e in shoved["episodes"]] == [e["seed"] for e in m["episodes"]]
@@ -123,7 +120,7 @@ def test_onnx_export_follows_tensor_contract_v2(smoke):
     session = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
     out = session.run(["action"], {"obs": np.zeros((3, 10), np.float32)})[0]
     assert out.shape == (3, 6, 2)
-    assert metrics(smoke, "ensemble_shove")["parity_delta"] < 1e-4
+    assert metrics(smoke["ensemble_shove"][1])["parity_delta"] < 1e-4
 
 
 def test_the_parity_cli_accepts_the_chunk_export(smoke):

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import leftovers
 
 from curriculum.common import outputs
 
@@ -35,10 +36,6 @@ def replay_observations(seed):
     while not done:
         yield obs
         obs, _, done, _ = env.step(expert.act(obs))
-
-
-def leftovers(folder):
-    return sorted(p.name for p in folder.iterdir() if ".partial-" in p.name)
 
 
 @pytest.fixture(scope="module")

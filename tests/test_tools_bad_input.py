@@ -6,6 +6,7 @@ import shutil
 from pathlib import Path
 
 import pytest
+from helpers import error_of
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -213,15 +214,6 @@ zero2robot:
 x = 1
 ```
 """
-
-
-def error_of(tmp_path: Path, text: str) -> UserError:
-    path = tmp_path / "chapters" / "t.md"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(text, encoding="utf-8")
-    with pytest.raises(UserError) as caught:
-        parse_chapter(path, tmp_path)
-    return caught.value
 
 
 @pytest.mark.parametrize(

@@ -4,6 +4,7 @@ import hashlib
 import textwrap
 from pathlib import Path
 
+import helpers
 import pytest
 
 from tools.chapter import parse_chapter
@@ -25,10 +26,7 @@ zero2robot:
 
 
 def write_chapter(root: Path, body: str, front: str = FRONT) -> Path:
-    path = root / "chapters" / "t.md"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(front + textwrap.dedent(body), encoding="utf-8")
-    return path
+    return helpers.write_chapter(root, front + textwrap.dedent(body))
 
 
 def cell(region: str, code: str = "x = 1", extra: str = "") -> str:
@@ -127,10 +125,7 @@ def test_yaml_block_options_are_accepted(tmp_path):
 
 
 def error_of(tmp_path, body: str, front: str = FRONT) -> UserError:
-    path = write_chapter(tmp_path, body, front)
-    with pytest.raises(UserError) as caught:
-        parse_chapter(path, tmp_path)
-    return caught.value
+    return helpers.error_of(tmp_path, front + textwrap.dedent(body))
 
 
 def test_unterminated_fence_names_the_opening_line(tmp_path):

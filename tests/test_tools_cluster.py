@@ -24,6 +24,7 @@ from pathlib import Path
 
 import psutil
 import pytest
+from helpers import snapshot
 
 from tools.check import check
 from tools.cli import main
@@ -175,14 +176,6 @@ def errors(stderr: str) -> list[str]:
 
 def folder(repo: Path, run: str) -> Path:
     return repo / "results" / SLUG / run
-
-
-def snapshot(repo: Path) -> dict:
-    return {
-        p.relative_to(repo): p.read_bytes()
-        for p in repo.rglob("*")
-        if p.is_file() and ".git" not in p.relative_to(repo).parts
-    }
 
 
 def the_hold_run(timeout: float = 60) -> psutil.Process:

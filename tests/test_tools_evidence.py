@@ -4,11 +4,10 @@ Run against the real chapter and its committed results, and against a copy of th
 repo built with jupyter-book for the page side.
 """
 
-import json
-import sys
 from pathlib import Path
 
 import pytest
+from helpers import build, make_site, metrics
 
 from tools import check, directives, plots, provenance, results
 from tools.chapter import parse_chapter
@@ -16,19 +15,7 @@ from tools.claims import references, wilson_interval
 
 REPO = Path(__file__).resolve().parents[1]
 CHAPTER = REPO / "chapters" / "phase1_imitation" / "ch1.1_bc.md"
-sys.path.insert(0, str(Path(__file__).parent))  # the fixture-site helpers of test_book_fixture
-
-
-def metrics(run: str) -> dict:
-    return json.loads((REPO / "results" / "ch1.1-bc" / run / "metrics.json").read_text())
-
-
-def test_every_claim_of_the_chapter_holds_over_the_committed_results():
-    chapter = parse_chapter(CHAPTER, REPO)
-    assert list(directives.claims("".join(chapter.lines), chapter.rel)), (
-        "the chapter makes no claim"
-    )
-    assert check.check_claims(REPO, chapter) == []
+RUNS = REPO / "results" / "ch1.1-bc"
 
 
 def test_a_falsified_claim_fails_the_check_naming_its_sentence_and_values(tmp_path):
@@ -52,7 +39,7 @@ def test_a_claim_reading_a_missing_key_fails_the_check(tmp_path):
 
 
 def test_a_wilson_format_renders_the_count_the_rate_and_its_interval():
-    m = metrics("break-full")
+    m = metrics(RUNS / "break-full")
     low, high = wilson_interval(m["successes"], m["eval_episodes"])
     text, stale = results.resolve(REPO, "ch1.1-bc", "break-full/successes:wilson(eval_episodes)")
     assert text == (
@@ -89,8 +76,8 @@ def test_a_plot_from_results_is_the_same_svg_as_drawing_the_data_directly():
     svg, stale = plots.from_results(REPO, "ch1.1-bc", plan)
     direct = plots.success_by_distance(
         [
-            ("break-full", metrics("break-full")["episodes"]),
-            ("break-narrow", metrics("break-narrow")["episodes"]),
+            ("break-full", metrics(RUNS / "break-full")["episodes"]),
+            ("break-narrow", metrics(RUNS / "break-narrow")["episodes"]),
         ],
         [0, 0.1, 0.3],
         stale=stale,
@@ -123,8 +110,6 @@ def test_a_plot_directive_used_wrongly_is_refused(arguments, options, message):
 
 
 def test_on_the_page_a_claim_is_marked_checked_and_a_false_one_fails_the_build(tmp_path):
-    from test_book_fixture import build, make_site
-
     root = make_site(tmp_path)
     chapter = root / "chapters" / "demo.md"
     text = chapter.read_text()
@@ -152,10 +137,10 @@ def test_a_summary_over_runs_is_the_mean_and_sample_sd_of_their_values():
     import statistics
 
     runs = ["break-full", "break-narrow"]
-    rates = [metrics(r)["successes"] / metrics(r)["eval_episodes"] for r in runs]
+    rates = [metrics(RUNS / r)["successes"] / metrics(RUNS / r)["eval_episodes"] for r in runs]
     text = results.across_runs(REPO, "ch1.1-bc", runs, "successes:wilson(eval_episodes)")
     assert text == f"{statistics.mean(rates):.0%} ± {statistics.stdev(rates):.0%} (2 runs)"
-    losses = [metrics(r)["final_val_loss"] for r in runs]
+    losses = [metrics(RUNS / r)["final_val_loss"] for r in runs]
     assert results.across_runs(REPO, "ch1.1-bc", runs, "final_val_loss:.4f") == (
         f"{statistics.mean(losses):.4f} ± {statistics.stdev(losses):.4f} (2 runs)"
     )

@@ -8,6 +8,7 @@ import shutil
 from pathlib import Path
 
 import pytest
+from helpers import snapshot
 
 from tools.chapter import parse_chapter
 from tools.cli import main
@@ -18,10 +19,6 @@ FIXTURE = Path(__file__).parent / "fixtures" / "minirepo"
 REAL = "chapters/phase1_imitation/ch1.1_bc.md"
 DEMO = "chapters/demo.md"
 HELLO = "curriculum/demo/hello.py"
-
-
-def snapshot(root: Path) -> dict[Path, bytes]:
-    return {p: p.read_bytes() for p in root.rglob("*") if p.is_file()}
 
 
 @pytest.fixture
@@ -171,7 +168,7 @@ def test_root_works_before_and_after_the_subcommand(minirepo, tmp_path, capsys, 
 DEAD_PID = 2**22 + 12345  # above Linux's pid_max default: no process has it
 
 
-def leftovers(repo: Path) -> tuple[Path, Path, Path]:
+def plant_leftovers(repo: Path) -> tuple[Path, Path, Path]:
     slug = repo / "results" / "ch0-demo"
     staging = slug / f".default.staging-{DEAD_PID}-abc_1234"
     old = slug / f".default.old-{DEAD_PID}-1765000000000000000"
@@ -184,7 +181,7 @@ def leftovers(repo: Path) -> tuple[Path, Path, Path]:
 
 
 def test_the_checker_names_a_leftover_of_an_interrupted_results_run(repo, capsys):
-    staging, _, _ = leftovers(repo)
+    staging, _, _ = plant_leftovers(repo)
     assert main(["--root", str(repo), "check"]) == 1
     err = capsys.readouterr().err
     assert (
@@ -196,7 +193,7 @@ def test_the_checker_names_a_leftover_of_an_interrupted_results_run(repo, capsys
 def test_the_next_results_run_removes_staged_leftovers_and_keeps_a_last_copy(repo, capsys):
     from tools.landing import report_leftovers
 
-    staging, old, lost = leftovers(repo)
+    staging, old, lost = plant_leftovers(repo)
     live = (
         repo / "results" / "ch0-demo" / f".default.staging-{os.getpid() + 0}-live_123"
     )  # ours, mid-commit

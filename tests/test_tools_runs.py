@@ -12,6 +12,7 @@ import json
 from pathlib import Path
 
 import pytest
+from helpers import snapshot
 
 from tools import results as results_reader
 from tools.chapter import parse_chapter
@@ -97,10 +98,6 @@ def results(repo: Path, *args: str) -> int:
     """The command on the probe chapter (the fixture's own run, hello.py, takes no --out)."""
     chapter = [] if "--chapter" in args else ["--chapter", "ch0-probe"]
     return main(["--root", str(repo), "results", *chapter, *args])
-
-
-def snapshot(repo: Path) -> dict:
-    return {p.relative_to(repo): p.read_bytes() for p in repo.rglob("*") if p.is_file()}
 
 
 def run_folder(repo: Path, run: str) -> Path:

@@ -1,0 +1,101 @@
+"""What several test files share, in one place.
+
+Test files import it as ``helpers`` (tests/ is on sys.path: pyproject's pytest ``pythonpath``,
+and conftest for a bare ``pytest FILE``); fixtures live in conftest.py.
+"""
+
+import json
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from tools.book_build import book_command
+from tools.chapter import parse_chapter
+from tools.errors import UserError
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+# A complete miniature repo: chapter, tangled files, results (conftest's `repo` copies it).
+MINIREPO = REPO_ROOT / "tests" / "fixtures" / "minirepo"
+
+# The hidden names a staged output leaves while it is written (curriculum/common/outputs.py:
+# `.NAME.partial-*`; tools/writer.py: `.NAME.staging-*`, and `.NAME.old-*` for a replaced copy).
+STAGED = (".partial-", ".staging-", ".old-")
+
+
+def metrics(folder: Path) -> dict:
+    """The run's metrics.json in FOLDER; fails the test in one line if the run left none."""
+    path = folder / "metrics.json"
+    if not path.is_file():
+        pytest.fail(f"{path} is missing: run `make results` (or the run the test made failed)")
+    return json.loads(path.read_text())
+
+
+def snapshot(root: Path) -> dict[Path, bytes]:
+    """Every file under ROOT (git's own files aside) and its bytes: equal snapshots, nothing
+    written, moved or lost."""
+    return {
+        p.relative_to(root): p.read_bytes()
+        for p in root.rglob("*")
+        if p.is_file() and ".git" not in p.relative_to(root).parts
+    }
+
+
+def leftovers(folder: Path) -> list[str]:
+    """The staging folders (and replaced copies) an interrupted write left in FOLDER."""
+    return sorted(p.name for p in folder.iterdir() if any(mark in p.name for mark in STAGED))
+
+
+def write_chapter(root: Path, text: str) -> Path:
+    """TEXT as the chapter chapters/t.md of the repo at ROOT."""
+    path = root / "chapters" / "t.md"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def error_of(root: Path, text: str) -> UserError:
+    """The error parse_chapter raises for TEXT as chapters/t.md of ROOT (the test fails if none)."""
+    with pytest.raises(UserError) as caught:
+        parse_chapter(write_chapter(root, text), root)
+    return caught.value
+
+
+# ---- a book site built from the fixture repo ------------------------------------------------
+
+
+def make_site(tmp: Path) -> Path:
+    """Copy the fixture repo next to the real book config and toolchain; return its root."""
+    root = tmp / "repo"
+    shutil.copytree(MINIREPO, root)
+    for part in ("_config.yml", "_ext", "_static"):
+        source = REPO_ROOT / "book" / part
+        (shutil.copytree if source.is_dir() else shutil.copy)(source, root / "book" / part)
+    shutil.copytree(
+        REPO_ROOT / "tools", root / "tools", ignore=shutil.ignore_patterns("__pycache__")
+    )
+    return root
+
+
+def build(root: Path) -> subprocess.CompletedProcess:
+    """The book of the repo at ROOT (a make_site copy), built as `make book` builds it."""
+    return subprocess.run(
+        book_command(root),
+        cwd=root,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+
+
+def publish(root: Path, repo: str, branch: str = "main") -> None:
+    """The book at ROOT published at REPO (owner/name) and BRANCH, as book/_config.yml sets it."""
+    config = root / "book" / "_config.yml"
+    text = config.read_text()
+    assert "zero2robot_published_repo: null" in text
+    config.write_text(
+        text.replace(
+            "zero2robot_published_repo: null", f"zero2robot_published_repo: {repo}"
+        ).replace("zero2robot_published_branch: main", f"zero2robot_published_branch: {branch}")
+    )
