@@ -1,7 +1,7 @@
 """The shell commands the book's pages show a reader: every ```bash block and every exercise
 card's Run and Check, from the chapters and from the book's own pages (book/*.md).
 
-Used by tests/test_chapter_commands.py (each command runs) and test_chapter_panel_width.py (each
+Used by tests/chapters/test_commands.py (each command runs) and tests/chapters/test_panel_width.py (each
 line fits a code panel). A command is returned as the page shows it (`lines`, continuation
 lines included) and as the shell reads it (`argv`, comments dropped).
 """

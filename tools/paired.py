@@ -12,7 +12,7 @@ evidence about which is better. Two tools read them:
   rates' Wilson intervals, joined with the correlation between the runs.
 
 Hand-written (two short formulas) rather than adding scipy or statsmodels to the pinned
-stack; tests/test_tools_paired.py checks the test against the exact binomial tail and the
+stack; tests/tools/test_paired.py checks the test against the exact binomial tail and the
 interval's coverage in simulation.
 """
 

@@ -1,6 +1,6 @@
 """How the playground runs a policy file: its tensor contract, read from its ONNX metadata, and
 chunking.py's execution rule for chunks (web/src/onnx_meta.js and web/src/chunks.js are the
-page's twins of what is here; tests/test_playground_chunks.py holds them equal).
+page's twins of what is here; tests/web/test_playground_chunks.py holds them equal).
 
 v1 (curriculum/common/export_onnx.py): obs float32[batch, 10] -> action float32[batch, 2].
 v2 (curriculum/common/export_chunks.py): obs float32[batch, 10] -> action float32[batch, K, 2],

@@ -1,4 +1,4 @@
-// The built chapter in headless Chromium: what tests/test_playground_browser.py asserts.
+// The built chapter in headless Chromium: what tests/web/test_playground_browser.py asserts.
 //
 //   node web/test/browser.mjs URL_OF_CHAPTER_PAGE ARTIFACT_DIR POLICY.onnx > report.json
 //

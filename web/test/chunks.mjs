@@ -1,5 +1,5 @@
 // Chunk policies (tensor contract v2) in the built chapter page, in headless Chromium, for
-// tests/test_playground_chunks.py.
+// tests/web/test_playground_chunks.py.
 //
 //   node web/test/chunks.mjs URL_OF_CHAPTER_PAGE ARTIFACT_DIR INPUT.json > report.json
 //

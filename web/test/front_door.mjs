@@ -1,4 +1,4 @@
-// The site as a reader meets it, in headless Chromium: what tests/test_site_front_door.py asserts
+// The site as a reader meets it, in headless Chromium: what tests/book/test_site_in_chromium.py asserts
 // and benchmarks/bench_playground.py prints.
 //
 //   node web/test/front_door.mjs SITE_URL CHAPTER_PATH PAGE_PATH... > report.json

@@ -1,4 +1,4 @@
-// The reader's own demonstrations, in headless Chromium, for tests/test_playground_own_demos.py.
+// The reader's own demonstrations, in headless Chromium, for tests/web/test_playground_own_demos.py.
 //
 //   node web/test/own_demos.mjs record URL OUT.json      records 2 episodes with the keyboard, downloads them
 //   node web/test/own_demos.mjs load URL POLICY.onnx BAD  loads the reader's policy, then a wrong file

@@ -1,5 +1,5 @@
 // Parity with Python: run the playground's own modules (pusht.js, obs.js, policy.js) in Node on
-// states Python hands over, and write what JavaScript computes, for tests/test_playground_parity.py.
+// states Python hands over, and write what JavaScript computes, for tests/web/test_playground_parity.py.
 //
 //   node web/test/parity.mjs INPUT.json OUTPUT.json
 //

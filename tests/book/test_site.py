@@ -1,0 +1,271 @@
+"""The gate over the real repo: tangled files and notebooks up to date, a fresh build of
+the real book with warnings as errors, and the drift checker over that build.
+
+One build per session, made with `tools book`'s own command line (what `make book` runs), except that
+`--path-output` points into a temp dir: the developer's _build is never touched, and the test
+proves the build writes nothing into the checkout.
+"""
+
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from helpers import REPO_ROOT
+
+from tools import book_build, built_page, site_files
+from tools.chapter import load_chapters, parse_chapter
+from tools.check import page_path, read_page
+from tools.fingerprint import fingerprint, short
+
+pytestmark = pytest.mark.slow  # builds the real book
+
+VENV_BIN = Path(sys.executable).parent
+
+
+def tools(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "tools", *args],
+        cwd=REPO_ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+
+
+def book_command(output: Path) -> list[str]:
+    """`tools book`'s (so `make book`'s) jupyter-book command, writing to OUTPUT instead of the checkout."""
+    command = book_build.book_command(output)
+    assert {"-W", "-n", "--keep-going"} <= set(command), "make book must treat warnings as errors"
+    return command
+
+
+def git_status() -> set[str] | None:
+    """Every path git reports as changed, untracked or ignored (None outside a git checkout)."""
+    done = subprocess.run(
+        ["git", "status", "--porcelain", "--ignored"], cwd=REPO_ROOT, capture_output=True, text=True
+    )
+    return set(done.stdout.splitlines()) if done.returncode == 0 else None
+
+
+@pytest.fixture(scope="session")
+def build(tmp_path_factory):
+    output = tmp_path_factory.mktemp("real-book")
+    before = git_status()
+    # No bytecode from the build's imports of tools/ and book/_ext (a git-ignored cache anyway),
+    # so that anything new in `git status --ignored` is something the build itself wrote.
+    env = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}
+    done = subprocess.run(
+        book_command(output),
+        cwd=REPO_ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    return {
+        "done": done,
+        "html": output / "_build" / "html",
+        "before": before,
+        "after": git_status(),
+    }
+
+
+@pytest.fixture(scope="session")
+def html(build) -> Path:
+    done = build["done"]
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    return build["html"]
+
+
+def test_tangled_files_are_up_to_date():
+    done = tools("tangle", "--check")
+    assert done.returncode == 0, done.stderr
+
+
+def test_notebooks_are_up_to_date():
+    done = tools("notebooks", "--check")
+    assert done.returncode == 0, done.stderr
+
+
+def test_the_real_book_builds_with_warnings_as_errors(html):
+    assert (html / "index.html").is_file()
+
+
+def test_the_drift_checker_passes_over_the_fresh_build(html):
+    done = tools("check", "--html", str(html))
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "pages" in done.stdout  # it really read the built pages
+
+
+def test_every_chapter_page_shows_every_region_of_its_tangled_files_with_its_fingerprint(html):
+    for chapter in load_chapters(REPO_ROOT):
+        page = page_path(html, chapter)
+        assert page.is_file(), f"{chapter.rel} has no page in the build (is it in book/_toc.yml?)"
+        panels, colophon = read_page(page.read_text(encoding="utf-8"))
+        shown = {panel.region: panel for panel in panels}
+        expected = {
+            region.id: region for name in chapter.files for region in chapter.file_plan(name)
+        }
+        assert set(shown) == set(expected) == set(chapter.regions), chapter.rel
+        for region_id, region in expected.items():
+            assert fingerprint(shown[region_id].code) == region.digest, region_id
+            assert shown[region_id].shown == short(region.digest), region_id
+        assert dict(colophon) == {r.id: short(r.digest) for r in chapter.regions.values()}, (
+            chapter.rel
+        )
+
+
+def test_the_sites_own_files_hold_no_absolute_path(html):
+    # What the build derives from this repo (pages, the playground's policy, config and
+    # model); vendored builds (onnxruntime-web, MuJoCo) are npm's files, served as published.
+    needles = (str(REPO_ROOT.resolve()).encode(), sys.prefix.encode(), b"site-packages")
+    ours = [p for p in html.rglob("*") if p.is_file() and "vendor" not in p.parts]
+    ours = [p for p in ours if p.suffix in {".html", ".onnx", ".json", ".xml", ".svg"}]
+    assert any(p.suffix == ".onnx" for p in ours)
+    found = [
+        f"{p.relative_to(html)}: {n.decode()}" for p in ours for n in needles if n in p.read_bytes()
+    ]
+    assert found == []
+
+
+def test_the_build_writes_nothing_into_the_checkout(build):
+    if build["before"] is None:
+        pytest.skip("not a git checkout")
+    new = build["after"] - build["before"]
+    assert not new, f"the book build wrote into the checkout: {sorted(new)}"
+
+
+# --- check --html: everything derived that the site serves is what the build makes now -------
+# Each test edits one thing in a hard-linked copy of the session's build and requires a failure,
+# naming it, that the untouched build does not have: none depends on the committed numbers.
+
+
+def linked_copy(html_dir: Path, target: Path) -> Path:
+    """The site as hard links (fast; the vendor builds are large). Edit only through `replace`."""
+    shutil.copytree(html_dir, target, copy_function=os.link)
+    return target
+
+
+def replace(path: Path, text: str | bytes) -> None:
+    path.unlink()  # never write through a link into the original build
+    (path.write_bytes if isinstance(text, bytes) else path.write_text)(text)
+
+
+def page_failures(root: Path, chapter, html_dir: Path) -> list[str]:
+    return built_page.check_page(root, chapter, html_dir) + site_files.check_static(root, html_dir)
+
+
+def new_failures(root: Path, chapter, clean: Path, edited: Path) -> list[str]:
+    before = {f.replace(str(clean), "SITE") for f in page_failures(root, chapter, clean)}
+    after = [f.replace(str(edited), "SITE") for f in page_failures(root, chapter, edited)]
+    return [f for f in after if f not in before]
+
+
+def swap_headers(text: str) -> str:
+    table = next(
+        m.start()
+        for m in re.finditer("z2r-results-table", text)
+        if len(re.findall("<th", text[m.start() : text.index("</thead>", m.start())])) >= 3
+    )
+    heads = list(re.finditer(r"<th\b[^>]*>(.*?)</th>", text[table:], re.S))[1:3]
+    first, second = (table + m.start(1) for m in heads)
+    a, b = (m.group(1) for m in heads)
+    return text[:first] + b + text[first + len(a) : second] + a + text[second + len(b) :]
+
+
+@pytest.fixture(scope="module")
+def real_chapter():
+    return parse_chapter(REPO_ROOT / "chapters/phase1_imitation/ch1.1_bc.md", REPO_ROOT)
+
+
+@pytest.fixture
+def real_copy(html, tmp_path):
+    return linked_copy(html, tmp_path / "html")
+
+
+def real_new(html, real_chapter, real_copy) -> list[str]:
+    return new_failures(REPO_ROOT, real_chapter, html, real_copy)
+
+
+def edit_real_page(real_chapter, real_copy, change):
+    page = built_page.page_path(real_copy, real_chapter)
+    text = page.read_text()
+    changed = change(text)
+    assert changed != text, "the edit found nothing to change"
+    replace(page, changed)
+
+
+def test_a_claim_sentence_reversed_on_the_page_is_caught(html, real_chapter, real_copy):
+    from tools import directives
+
+    _, _, sentence = next(directives.claims("".join(real_chapter.lines), real_chapter.rel))
+    words = sentence.split()
+    word = next(w for w in words[1:] if w.isalpha() and len(w) > 3)
+
+    def reverse(text):  # the word, in the first claim's box, becomes "not"
+        at = text.index(word, text.index('class="z2r-claim'))
+        return text[:at] + "not" + text[at + len(word) :]
+
+    edit_real_page(real_chapter, real_copy, reverse)
+    failures = real_new(html, real_chapter, real_copy)
+    assert any("is not shown whole" in f for f in failures), failures
+
+
+def test_results_table_headers_swapped_on_the_real_page_are_caught(html, real_chapter, real_copy):
+    edit_real_page(real_chapter, real_copy, swap_headers)
+    failures = real_new(html, real_chapter, real_copy)
+    assert any("the results table at" in f for f in failures), failures
+
+
+def test_text_inside_a_plot_svg_edited_is_caught(html, real_chapter, real_copy):
+    def change(text):
+        plot = text.index('class="z2r-plot')
+        label = re.search(r"(<text[^>]*>)([^<]+)(</text>)", text[plot:])
+        at = plot + label.start(2)
+        return text[:at] + "9" + text[at:]
+
+    edit_real_page(real_chapter, real_copy, change)
+    failures = real_new(html, real_chapter, real_copy)
+    assert any("differs from what its results draw now" in f for f in failures), failures
+
+
+@pytest.mark.parametrize("where", ["z2r-pg-status", "z2r-pg-poster"])
+def test_the_success_rate_or_caption_of_the_playground_changed_is_caught(
+    html,
+    real_chapter,
+    real_copy,
+    where,
+):
+    def change(text):
+        at = text.index(f'class="{where}"')
+        number = re.search(r"\d+", text[at + len(where) + 8 :])
+        start = at + len(where) + 8 + number.start()
+        return text[:start] + str(int(number.group()) + 1) + text[start + len(number.group()) :]
+
+    edit_real_page(real_chapter, real_copy, change)
+    failures = real_new(html, real_chapter, real_copy)
+    assert any("the playground at" in f for f in failures), failures
+
+
+def test_a_served_file_changed_is_caught(html, real_chapter, real_copy):
+    static = real_copy / "_static" / "playground"
+    slug = real_chapter.slug
+    config = json.loads((static / slug / "config.json").read_text())
+    config["env"]["max_steps"] = 5
+    replace(static / slug / "config.json", json.dumps(config, indent=1))
+    policy = (static / slug / "policy.onnx").read_bytes()
+    replace(static / slug / "policy.onnx", policy[:-1] + bytes([policy[-1] ^ 1]))
+    replace(
+        static / "pusht.xml", (static / "pusht.xml").read_text().replace("<mujoco", "<mujoco ", 1)
+    )
+    replace(static / "playground.js", (static / "playground.js").read_text() + "\n")
+    css = next((real_copy / "_static").glob("zero2robot.css"))
+    replace(css, css.read_text() + "\n/* edited */\n")
+    failures = real_new(html, real_chapter, real_copy)
+    for name in ["config.json", "policy.onnx", "pusht.xml", "playground.js", "zero2robot.css"]:
+        assert any(name in f for f in failures), (name, failures)
