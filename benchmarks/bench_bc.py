@@ -44,7 +44,9 @@ def run_measured(cmd, log: Path) -> dict:
         sys.exit(
             f"error: {' '.join(map(str, cmd))} failed (exit {process.returncode}); see {log}:\n{output[-2000:]}"
         )
-    rss_mb = usage.ru_maxrss / 1024 if sys.platform != "darwin" else usage.ru_maxrss / 2**20
+    rss_mb = (
+        usage.ru_maxrss / 1024 if sys.platform != "darwin" else usage.ru_maxrss / 2**20
+    )
     train = re.search(r"train: (\d+) steps in ([\d.]+) s \(([\d.]+) ms/step\)", output)
     return {
         "wall_s": wall,
@@ -69,7 +71,9 @@ def big_gemm_gflops(threads: int) -> float:
     return 10 * 2 * 1024**3 / (time.perf_counter() - started) / 1e9
 
 
-def gemm_figures(batch: int, hidden: int, obs_dim: int = 10, act_dim: int = 2, repeats: int = 300):
+def gemm_figures(
+    batch: int, hidden: int, obs_dim: int = 10, act_dim: int = 2, repeats: int = 300
+):
     """Time the 8 matmuls of one MLP training step (forward + backward) on one thread, as bc.py runs."""
     import torch
 
@@ -77,6 +81,7 @@ def gemm_figures(batch: int, hidden: int, obs_dim: int = 10, act_dim: int = 2, r
     torch.set_num_threads(1)  # bc.py trains on one CPU thread
     b, h, o, a = batch, hidden, obs_dim, act_dim
     # (m, k, n) of each product in forward and backward of 10 -> h -> h -> 2 at batch b.
+    # layer 1: grad weight only
     shapes = [
         (b, o, h),
         (b, h, h),
@@ -86,7 +91,7 @@ def gemm_figures(batch: int, hidden: int, obs_dim: int = 10, act_dim: int = 2, r
         (b, h, h),
         (h, b, h),  # layer 2: grad input, grad weight
         (h, b, o),
-    ]  # layer 1: grad weight only
+    ]
     pairs = [(torch.randn(m, k), torch.randn(k, n)) for m, k, n in shapes]
     flops = sum(2 * m * k * n for m, k, n in shapes)
     for left, right in pairs * 20:  # warm up
@@ -116,21 +121,29 @@ def main(argv=None):
         help="dataset for the rerun-overhead runs (made in a temp dir if absent)",
     )
     parser.add_argument(
-        "--overhead_epochs", type=int, default=30, help="epochs of each rerun-overhead run"
+        "--overhead_epochs",
+        type=int,
+        default=30,
+        help="epochs of each rerun-overhead run",
     )
-    parser.add_argument("--full", action="store_true", help="also time the default run (minutes)")
+    parser.add_argument(
+        "--full", action="store_true", help="also time the default run (minutes)"
+    )
     args = parser.parse_args(argv)
     work = Path(tempfile.mkdtemp(prefix="bench-bc-"))
     python = sys.executable
     print(f"bench_bc: {os.cpu_count()} cpus, {load()}; scratch {work}")
 
     # 1. --smoke end to end, imports included.
-    smoke = run_measured([python, BC, "--smoke", "--out", work / "smoke"], work / "smoke.log")
+    smoke = run_measured(
+        [python, BC, "--smoke", "--out", work / "smoke"], work / "smoke.log"
+    )
     print(
         f"smoke (with rerun): {smoke['wall_s']:.1f} s wall (target <= 30 s), peak RSS {smoke['rss_mb']:.0f} MB"
     )
     smoke_quiet = run_measured(
-        [python, BC, "--smoke", "--no-rerun", "--out", work / "smoke-quiet"], work / "smoke2.log"
+        [python, BC, "--smoke", "--no-rerun", "--out", work / "smoke-quiet"],
+        work / "smoke2.log",
     )
     print(
         f"smoke (--no-rerun): {smoke_quiet['wall_s']:.1f} s wall, peak RSS {smoke_quiet['rss_mb']:.0f} MB"
@@ -141,7 +154,17 @@ def main(argv=None):
     if not (data / "meta" / "info.json").is_file():
         data = work / "demos"
         made = run_measured(
-            [python, GEN_DEMOS, "--episodes", "100", "--seed", "0", "--out", data, "--no-video"],
+            [
+                python,
+                GEN_DEMOS,
+                "--episodes",
+                "100",
+                "--seed",
+                "0",
+                "--out",
+                data,
+                "--no-video",
+            ],
             work / "demos.log",
         )
         print(f"made 100 demos for the overhead runs in {made['wall_s']:.1f} s")
@@ -156,7 +179,8 @@ def main(argv=None):
         "cpu",
     ]
     with_rr, without_rr = [], []
-    for repeat in range(2):  # interleaved, so drifting machine load hits both arms alike
+    # interleaved, so drifting machine load hits both arms alike
+    for repeat in range(2):
         without_rr.append(
             run_measured(
                 [python, BC, *common, "--no-rerun", "--out", work / f"quiet{repeat}"],

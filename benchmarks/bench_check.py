@@ -24,14 +24,18 @@ def timed(command: list[str]) -> tuple[float, int]:
     done = subprocess.run(command, cwd=ROOT, capture_output=True, text=True)
     elapsed = time.perf_counter() - start
     if done.returncode not in (0, 1):  # 1: drift found; anything else: it crashed
-        sys.exit(f"failed: {' '.join(command)}\n{done.stdout[-2000:]}{done.stderr[-2000:]}")
+        sys.exit(
+            f"failed: {' '.join(command)}\n{done.stdout[-2000:]}{done.stderr[-2000:]}"
+        )
     return elapsed, done.returncode
 
 
 def main() -> None:
     runs = [timed([sys.executable, "-m", "tools", "check"]) for _ in range(RUNS)]
     seconds = statistics.median(t for t, _ in runs)
-    verdict = "" if all(rc == 0 for _, rc in runs) else "   (check found drift in this tree)"
+    verdict = (
+        "" if all(rc == 0 for _, rc in runs) else "   (check found drift in this tree)"
+    )
     print(
         f"{'python -m tools check, median of ' + str(RUNS):<56} {seconds:8.2f} s   "
         f"target < {TARGET_S:>4.0f} s   ratio {seconds / TARGET_S:5.2f}{verdict}"

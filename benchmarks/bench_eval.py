@@ -49,7 +49,9 @@ def bc_rollout():
 def session():
     options = ort.SessionOptions()
     options.intra_op_num_threads = 1
-    return ort.InferenceSession(str(POLICY), options, providers=["CPUExecutionProvider"])
+    return ort.InferenceSession(
+        str(POLICY), options, providers=["CPUExecutionProvider"]
+    )
 
 
 def main():
@@ -81,7 +83,9 @@ def main():
         mujoco.mj_getState(env.model, env.data, state, spec)
         states.append(state)
     states = np.array(states)
-    controls = np.random.default_rng(0).uniform(-0.4, 0.4, (EVAL_STARTS, 1, env.model.nu))
+    controls = np.random.default_rng(0).uniform(
+        -0.4, 0.4, (EVAL_STARTS, 1, env.model.nu)
+    )
     controls = np.repeat(controls, env.substeps, axis=1)
     datas = [mujoco.MjData(env.model) for _ in range(2)]
     calls = max(1, round(env_steps / EVAL_STARTS))

@@ -85,7 +85,9 @@ def main():
             text=True,
         )
         if done.returncode != 0:
-            sys.exit(f"error: the book did not build:\n{done.stdout[-2000:]}{done.stderr[-2000:]}")
+            sys.exit(
+                f"error: the book did not build:\n{done.stdout[-2000:]}{done.stderr[-2000:]}"
+            )
         html = Path(scratch) / "_build" / "html"
         raw_mb, gzip_mb = site_weight(html / "_static" / "playground")
         server = http.server.ThreadingHTTPServer(
@@ -137,7 +139,9 @@ def main():
         f"{np.percentile(ticks, 95):.2f} ms over {len(ticks)} ticks; {median_tick / TICK_TARGET_MS:.2f}x the "
         f"{TICK_TARGET_MS:.0f} ms target"
     )
-    print(f"added site weight (_static/playground): {raw_mb:.1f} MB raw, {gzip_mb:.1f} MB gzipped")
+    print(
+        f"added site weight (_static/playground): {raw_mb:.1f} MB raw, {gzip_mb:.1f} MB gzipped"
+    )
     print(f"load average after: {os.getloadavg()[0]:.2f}")
 
 

@@ -41,7 +41,9 @@ def per_call_ms(function, calls):
 def bench_step(steps=3000):
     env = PushTEnv()
     env.reset(seed=0)
-    actions = iter(np.random.default_rng(0).uniform(-1, 1, size=(steps, 2)).astype(np.float32))
+    actions = iter(
+        np.random.default_rng(0).uniform(-1, 1, size=(steps, 2)).astype(np.float32)
+    )
 
     def one_step():
         if env.step(next(actions))[2]:
@@ -50,7 +52,9 @@ def bench_step(steps=3000):
     step_ms = per_call_ms(one_step, steps)
     import mujoco
 
-    physics_ms = per_call_ms(lambda: mujoco.mj_step(env.model, env.data, nstep=env.substeps), steps)
+    physics_ms = per_call_ms(
+        lambda: mujoco.mj_step(env.model, env.data, nstep=env.substeps), steps
+    )
     print(
         f"env.step: {step_ms:.3f} ms/step ({step_ms / STEP_TARGET_MS:.2f}x the {STEP_TARGET_MS:.0f} ms target); "
         f"of which physics (50 mj_step) {physics_ms:.3f} ms, observation + info {step_ms - physics_ms:.3f} ms"
@@ -67,7 +71,9 @@ def bench_expert(episodes=20):
             observations.append(obs)
             obs, _, done, _ = env.step(expert.act(obs))
     expert.reset()
-    act_ms = per_call_ms(lambda: [expert.act(o) for o in observations], 1) / len(observations)
+    act_ms = per_call_ms(lambda: [expert.act(o) for o in observations], 1) / len(
+        observations
+    )
     print(
         f"expert.act: {act_ms:.3f} ms/call over {len(observations)} observations of {episodes} episodes"
     )
@@ -120,8 +126,12 @@ def bench_gen_demos(episodes=500):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--quick", action="store_true", help="skip the 500-episode gen_demos run")
-    parser.add_argument("--render", action="store_true", help="also time offscreen rendering")
+    parser.add_argument(
+        "--quick", action="store_true", help="skip the 500-episode gen_demos run"
+    )
+    parser.add_argument(
+        "--render", action="store_true", help="also time offscreen rendering"
+    )
     args = parser.parse_args()
     print(f"load average before: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     bench_step()

@@ -26,7 +26,9 @@ def timed(command: list[str], cwd: Path = ROOT) -> float:
     done = subprocess.run(command, cwd=cwd, capture_output=True, text=True)
     elapsed = time.perf_counter() - start
     if done.returncode != 0:
-        sys.exit(f"failed: {' '.join(command)}\n{done.stdout[-2000:]}{done.stderr[-2000:]}")
+        sys.exit(
+            f"failed: {' '.join(command)}\n{done.stdout[-2000:]}{done.stderr[-2000:]}"
+        )
     return elapsed
 
 
@@ -43,7 +45,11 @@ def report(name: str, seconds: float, target: float) -> None:
 def main() -> None:
     tangle_check = [PY, "-m", "tools", "tangle", "--check"]
     check = [PY, "-m", "tools", "check"]
-    report("tangle --check + check (no build), median of 5", median_of(5, [tangle_check, check]), 1)
+    report(
+        "tangle --check + check (no build), median of 5",
+        median_of(5, [tangle_check, check]),
+        1,
+    )
     fixture = ["--root", str(ROOT / "tests" / "fixtures" / "minirepo")]
     report(
         "same over the test fixture (5 regions, results)",

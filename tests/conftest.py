@@ -31,9 +31,8 @@ for path in (REPO_ROOT / "tests", REPO_ROOT):
         sys.path.insert(0, str(path))
 
 
-MINIREPO = (
-    REPO_ROOT / "tests" / "fixtures" / "minirepo"
-)  # a complete miniature repo: chapter, tangled files, results
+# a complete miniature repo: chapter, tangled files, results
+MINIREPO = REPO_ROOT / "tests" / "fixtures" / "minirepo"
 
 
 @pytest.fixture(scope="session")
@@ -118,7 +117,17 @@ def site_url(built_site):
 
 
 def _can_mount() -> bool:
-    probe = ["unshare", "-m", "--propagation", "private", "mount", "-t", "tmpfs", "none", "/mnt"]
+    probe = [
+        "unshare",
+        "-m",
+        "--propagation",
+        "private",
+        "mount",
+        "-t",
+        "tmpfs",
+        "none",
+        "/mnt",
+    ]
     return bool(shutil.which("unshare")) and (
         __import__("subprocess").run(probe, capture_output=True).returncode == 0
     )

@@ -28,7 +28,9 @@ def metrics(folder: Path) -> dict:
     """The run's metrics.json in FOLDER; fails the test in one line if the run left none."""
     path = folder / "metrics.json"
     if not path.is_file():
-        pytest.fail(f"{path} is missing: run `make results` (or the run the test made failed)")
+        pytest.fail(
+            f"{path} is missing: run `make results` (or the run the test made failed)"
+        )
     return json.loads(path.read_text())
 
 
@@ -44,7 +46,9 @@ def snapshot(root: Path) -> dict[Path, bytes]:
 
 def leftovers(folder: Path) -> list[str]:
     """The staging folders (and replaced copies) an interrupted write left in FOLDER."""
-    return sorted(p.name for p in folder.iterdir() if any(mark in p.name for mark in STAGED))
+    return sorted(
+        p.name for p in folder.iterdir() if any(mark in p.name for mark in STAGED)
+    )
 
 
 def write_chapter(root: Path, text: str) -> Path:
@@ -71,9 +75,13 @@ def make_site(tmp: Path) -> Path:
     shutil.copytree(MINIREPO, root)
     for part in ("_config.yml", "_ext", "_static"):
         source = REPO_ROOT / "book" / part
-        (shutil.copytree if source.is_dir() else shutil.copy)(source, root / "book" / part)
+        (shutil.copytree if source.is_dir() else shutil.copy)(
+            source, root / "book" / part
+        )
     shutil.copytree(
-        REPO_ROOT / "tools", root / "tools", ignore=shutil.ignore_patterns("__pycache__")
+        REPO_ROOT / "tools",
+        root / "tools",
+        ignore=shutil.ignore_patterns("__pycache__"),
     )
     return root
 
@@ -97,5 +105,8 @@ def publish(root: Path, repo: str, branch: str = "main") -> None:
     config.write_text(
         text.replace(
             "zero2robot_published_repo: null", f"zero2robot_published_repo: {repo}"
-        ).replace("zero2robot_published_branch: main", f"zero2robot_published_branch: {branch}")
+        ).replace(
+            "zero2robot_published_branch: main",
+            f"zero2robot_published_branch: {branch}",
+        )
     )

@@ -36,7 +36,11 @@ sys.exit(int(code))
 
 def test_collecting_every_test_imports_no_heavy_library(repo_root):
     done = subprocess.run(
-        [sys.executable, "-c", PROGRAM], cwd=repo_root, capture_output=True, text=True, timeout=300
+        [sys.executable, "-c", PROGRAM],
+        cwd=repo_root,
+        capture_output=True,
+        text=True,
+        timeout=300,
     )
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     [line] = [line for line in done.stdout.splitlines() if line.startswith("IMPORTED")]

@@ -37,5 +37,7 @@ def build(root: Path, output: Path) -> int:
     """Build the site of ROOT into OUTPUT/_build/html; the build's exit status (its own output
     goes to this process's)."""
     if output.exists() and not output.is_dir():
-        raise UserError(output, None, "is a file; give --output a folder (the site goes under it)")
+        raise UserError(
+            output, None, "is a file; give --output a folder (the site goes under it)"
+        )
     return subprocess.run(book_command(output), cwd=root).returncode

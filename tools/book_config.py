@@ -25,9 +25,8 @@ DEFAULTS = {
     "zero2robot_published_branch": "main",
     "zero2robot_tiers": ["cpu-laptop", "t4"],
 }
-_REPO = re.compile(
-    r"^[A-Za-z0-9](?:[A-Za-z0-9-]*[A-Za-z0-9])?/[A-Za-z0-9._-]+$"
-)  # GitHub's own rules, roughly
+# GitHub's own rules, roughly
+_REPO = re.compile(r"^[A-Za-z0-9](?:[A-Za-z0-9-]*[A-Za-z0-9])?/[A-Za-z0-9._-]+$")
 _BRANCH = re.compile(r"^[A-Za-z0-9._/-]+$")
 COLAB = "https://colab.research.google.com/github/{repo}/blob/{branch}/notebooks/{slug}.ipynb"
 
@@ -63,7 +62,9 @@ def colab_url(published: Published, slug: str) -> str | None:
 def repo_url(published: Published) -> str | None:
     """The clone URL of the published repository, or None while unpublished: the one place the
     "Run it yourself" page, the Colab button and the notebooks' bootstrap take it from."""
-    return None if published.repo is None else f"https://github.com/{published.repo}.git"
+    return (
+        None if published.repo is None else f"https://github.com/{published.repo}.git"
+    )
 
 
 def read(root: Path) -> dict:
@@ -77,9 +78,8 @@ def read(root: Path) -> dict:
         config = yaml.safe_load(text) or {}
     except yaml.YAMLError as error:
         mark = getattr(error, "problem_mark", None)
-        problem = (
-            getattr(error, "problem", None) or str(error).splitlines()[0]
-        )  # one line, not YAML's excerpt
+        # one line, not YAML's excerpt
+        problem = getattr(error, "problem", None) or str(error).splitlines()[0]
         raise UserError(
             CONFIG, mark.line + 1 if mark else None, f"not valid YAML ({problem})"
         ) from None
@@ -94,7 +94,9 @@ def read(root: Path) -> dict:
         settings["zero2robot_published_repo"], settings["zero2robot_published_branch"]
     )
     tiers = settings["zero2robot_tiers"]
-    if problem is None and not (isinstance(tiers, list) and all(isinstance(t, str) for t in tiers)):
+    if problem is None and not (
+        isinstance(tiers, list) and all(isinstance(t, str) for t in tiers)
+    ):
         problem = (
             "zero2robot_tiers",
             f"zero2robot_tiers must be a list of tier names, not {tiers!r}",
@@ -115,4 +117,6 @@ def read(root: Path) -> dict:
 
 def published(root: Path) -> Published:
     settings = read(root)
-    return Published(settings["zero2robot_published_repo"], settings["zero2robot_published_branch"])
+    return Published(
+        settings["zero2robot_published_repo"], settings["zero2robot_published_branch"]
+    )

@@ -37,7 +37,10 @@ def check_page(
         return [f"{error}; {fix}"]
     from tools import page_prose, site_files
 
-    failures, seen = check_page_values(root, chapter, page, html_text, stale_cache), set()
+    failures, seen = (
+        check_page_values(root, chapter, page, html_text, stale_cache),
+        set(),
+    )
     failures += page_prose.check_prose(chapter, page, html_text)
     failures += page_prose.check_tables(chapter, page, html_text)
     failures += page_prose.check_plots(root, chapter, page, html_text, stale_cache)
@@ -95,7 +98,11 @@ def _shows_results(chapter: Chapter) -> bool:
 
 
 def check_page_values(
-    root: Path, chapter: Chapter, page: Path, html_text: str, stale_cache: dict | None = None
+    root: Path,
+    chapter: Chapter,
+    page: Path,
+    html_text: str,
+    stale_cache: dict | None = None,
 ) -> list[str]:
     """2b. rendered page <-> results: every value the page shows from results/ ({result} roles and
     results-table cells, in page order, with their stale marks; predict answers) is what the
@@ -104,22 +111,34 @@ def check_page_values(
     text = "".join(chapter.lines)
     try:
         found, _ = directives.blocks(text)
-        answers_from = {}  # chapter line -> RUN/KEY of a top-level predict's `:answer-from:`
+        # chapter line -> RUN/KEY of a top-level predict's `:answer-from:`
+        answers_from = {}
         literal = {}  # chapter line -> a top-level predict's `:answer:`
         tiers = expected_wallclock(root, chapter, found)
         for block in found:
             if block.name == "predict":
                 parsed, _ = directives.read(
-                    block.name, block.argument, block.token.content, chapter.rel, block.line, True
+                    block.name,
+                    block.argument,
+                    block.token.content,
+                    chapter.rel,
+                    block.line,
+                    True,
                 )
                 if "answer-from" in parsed.options:
                     answers_from[block.line] = parsed.options["answer-from"]
                 elif "answer" in parsed.options:
                     literal[block.line] = parsed.options["answer"]
-        references = sorted(directives.result_references(text, chapter.rel), key=lambda ref: ref[0])
+        references = sorted(
+            directives.result_references(text, chapter.rel), key=lambda ref: ref[0]
+        )
     except UserError as error:
         return [str(error)]
-    expected, answers, cache = [], {**literal}, {} if stale_cache is None else stale_cache
+    expected, answers, cache = (
+        [],
+        {**literal},
+        {} if stale_cache is None else stale_cache,
+    )
     for line, ref_text in references:
         try:
             value, stale = results.resolve(root, chapter.slug, ref_text, cache)
@@ -171,7 +190,12 @@ def expected_wallclock(root: Path, chapter: Chapter, found) -> list[str] | None:
     for block in found:
         if block.name == "wallclock":
             parsed, _ = directives.read(
-                block.name, block.argument, block.token.content, chapter.rel, block.line, True
+                block.name,
+                block.argument,
+                block.token.content,
+                chapter.rel,
+                block.line,
+                True,
             )
             run, tiers = directives.wallclock_plan(parsed.options, default_tiers)
             lines += [
@@ -281,9 +305,15 @@ class _PageReader(HTMLParser):
             return
         self._stack.append((tag, classes))
         if self._field:
-            return  # inside a field being collected: nested markup (highlight spans) adds only text
+            # inside a field being collected: nested markup (highlight spans) adds only text
+            return
         if page.REGION in classes:
-            self._panel = {"region": "", "shown": "", "code": "", "depth": len(self._stack)}
+            self._panel = {
+                "region": "",
+                "shown": "",
+                "code": "",
+                "depth": len(self._stack),
+            }
         elif page.COLOPHON in classes:
             self._in_colophon = True
             self._colophon_depth = len(self._stack)
@@ -307,12 +337,16 @@ class _PageReader(HTMLParser):
         if self._panel is not None and depth == self._panel["depth"]:
             self.panels.append(
                 Panel(
-                    self._panel["region"].strip(), self._panel["shown"].strip(), self._panel["code"]
+                    self._panel["region"].strip(),
+                    self._panel["shown"].strip(),
+                    self._panel["code"],
                 )
             )
             self._panel = None
         if self._entry is not None and tag == "li":
-            self.colophon.append((self._entry["region"].strip(), self._entry["shown"].strip()))
+            self.colophon.append(
+                (self._entry["region"].strip(), self._entry["shown"].strip())
+            )
             self._entry = None
         if self._in_colophon and depth == self._colophon_depth:
             self._in_colophon = False

@@ -73,16 +73,14 @@ class Chapter:
 
 
 def find_chapters(root: Path) -> list[Path]:
-    return sorted(
-        p for p in (root / "chapters").rglob("*.md") if p.is_file()
-    )  # a folder named x.md is no chapter
+    # a folder named x.md is no chapter
+    return sorted(p for p in (root / "chapters").rglob("*.md") if p.is_file())
 
 
 def parse_chapter(path: Path, root: Path, text: str | None = None) -> Chapter:
     """Parse one chapter (from disk, or `text` for it). Raises UserError (`file:LINE: message`)."""
-    if not path.resolve().is_relative_to(
-        root.resolve()
-    ):  # a link out of the repo: its files name no repo path
+    # a link out of the repo: its files name no repo path
+    if not path.resolve().is_relative_to(root.resolve()):
         raise UserError(
             _unresolved_rel(path, root),
             None,
@@ -139,7 +137,8 @@ def parse_chapter(path: Path, root: Path, text: str | None = None) -> Chapter:
     slug = parse_slug(meta, front_nodes, rel)
     chapter = Chapter(path, rel, slug, files, regions, runs, lines)
     for decl in files.values():
-        _resolve_plan(chapter, decl)  # validates every reference now, before anything is written
+        # validates every reference now, before anything is written
+        _resolve_plan(chapter, decl)
     return chapter
 
 
@@ -165,10 +164,14 @@ def _rel(path: Path, root: Path) -> str:
 def _check_terminated(token, lines: list[str], rel: str) -> None:
     close = token.map[1] - 1
     marker = token.markup
-    closing = lines[close].strip() if close > token.map[0] and close < len(lines) else ""
+    closing = (
+        lines[close].strip() if close > token.map[0] and close < len(lines) else ""
+    )
     if not (closing and set(closing) == {marker[0]} and len(closing) >= len(marker)):
         raise UserError(
-            rel, token.map[0] + 1, f"unterminated fence: `{marker}` opened here is never closed"
+            rel,
+            token.map[0] + 1,
+            f"unterminated fence: `{marker}` opened here is never closed",
         )
 
 
@@ -207,7 +210,9 @@ def _parse_region_cell(
     text = normalize("".join(lines[body_start:end]))
     if not text:
         raise UserError(rel, token.map[0] + 1, f"region {region_id} is empty")
-    return Region(match["file"], match["name"], text, lead, token.map[0] + 1, body_start, end)
+    return Region(
+        match["file"], match["name"], text, lead, token.map[0] + 1, body_start, end
+    )
 
 
 def _refuse_fence_lines(
@@ -232,9 +237,14 @@ def _cell_options(lines: list[str], start: int, end: int, rel: str) -> tuple[dic
     """The cell's option block (`:key: value` lines or a `---` YAML block) and where the body starts."""
     index = start
     if index < end and lines[index].strip() == "---":
-        close = next((i for i in range(index + 1, end) if lines[i].strip().startswith("---")), None)
+        close = next(
+            (i for i in range(index + 1, end) if lines[i].strip().startswith("---")),
+            None,
+        )
         if close is None:
-            raise UserError(rel, index + 1, "cell options block opened with `---` is never closed")
+            raise UserError(
+                rel, index + 1, "cell options block opened with `---` is never closed"
+            )
         block, index = "".join(lines[index + 1 : close]), close + 1
     else:
         option_lines = []
@@ -260,7 +270,9 @@ def _cell_options(lines: list[str], start: int, end: int, rel: str) -> tuple[dic
 
 def run_script(chapter: Chapter, name: str) -> str:
     """Repo path of run NAME's script (validated when the chapter was parsed)."""
-    return run_file(chapter.runs[name]["script"], chapter.files, chapter.root, chapter.rel, 0, "")
+    return run_file(
+        chapter.runs[name]["script"], chapter.files, chapter.root, chapter.rel, 0, ""
+    )
 
 
 def run_uses(chapter: Chapter, name: str) -> list[str]:
@@ -276,7 +288,9 @@ def _resolve_plan(chapter: Chapter, decl: FileDecl) -> list[Region]:
     rel = chapter.rel
     if decl.base is None:
         if not own:
-            raise UserError(rel, decl.line, f"file {decl.name} is declared but has no regions")
+            raise UserError(
+                rel, decl.line, f"file {decl.name} is declared but has no regions"
+            )
         return list(own.values())
     base = {r.name: r for r in chapter.regions_of(decl.base)}
     if decl.order is None:
@@ -295,7 +309,9 @@ def _resolve_plan(chapter: Chapter, decl: FileDecl) -> list[Region]:
         match = REGION_ID.match(entry)
         if match:
             if entry not in chapter.regions:
-                raise UserError(rel, line, f"file {decl.name}: reference to missing region {entry}")
+                raise UserError(
+                    rel, line, f"file {decl.name}: reference to missing region {entry}"
+                )
             region = chapter.regions[entry]
         elif entry in own:
             region = own[entry]
@@ -309,13 +325,17 @@ def _resolve_plan(chapter: Chapter, decl: FileDecl) -> list[Region]:
                 f"(neither {decl.name}#{entry} nor {decl.base}#{entry} exists)",
             )
         if region.id in used:
-            raise UserError(rel, line, f"file {decl.name}: region {region.id} listed twice")
+            raise UserError(
+                rel, line, f"file {decl.name}: region {region.id} listed twice"
+            )
         used.add(region.id)
         plan.append(region)
     for region in own.values():
         if region.id not in used:
             raise UserError(
-                rel, region.fence_line, f"{region.id} is not in {decl.name}'s `regions:` list"
+                rel,
+                region.fence_line,
+                f"{region.id} is not in {decl.name}'s `regions:` list",
             )
     return plan
 

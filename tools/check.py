@@ -24,7 +24,9 @@ def check(root: Path, html_dir: Path | None = None) -> tuple[list[str], list[str
     """
     root = root.resolve()
     if not root.is_dir():
-        raise UserError(root, None, "no such folder (give --root the repository's root)")
+        raise UserError(
+            root, None, "no such folder (give --root the repository's root)"
+        )
     failures, notes = [], []
     try:
         chapters = load_chapters(root)
@@ -54,7 +56,9 @@ def check(root: Path, html_dir: Path | None = None) -> tuple[list[str], list[str
     failures += check_orphans(root, chapters)
     failures += check_notebooks(root, stale_cache, chapters)
     if html_dir is None:
-        notes.append("rendered pages not checked (give --html _build/html after `make book`)")
+        notes.append(
+            "rendered pages not checked (give --html _build/html after `make book`)"
+        )
     failures += check_wallclock(root, chapters)
     return failures, notes
 
@@ -74,7 +78,9 @@ def check_wallclock(root: Path, chapters: list[Chapter]) -> list[str]:
     ]
 
 
-def check_plots(root: Path, chapter: Chapter, stale_cache: dict | None = None) -> list[str]:
+def check_plots(
+    root: Path, chapter: Chapter, stale_cache: dict | None = None
+) -> list[str]:
     """Every plot's options read (kind, runs, labels, finite increasing `:bins:`) and its data
     resolves to the shape it needs; compared by its inputs, so nothing is drawn here."""
     from tools import plots
@@ -118,8 +124,11 @@ def check_results(
                 )
         run_folder = provenance.run_folder(chapter.slug, run)
         if not (root / run_folder).exists():
-            notes.append(f"{chapter.rel}: run {run!r} declared but not yet run ({run_folder}/)")
-    closures = {}  # (script, uses) -> (code files, data files): many runs share a script
+            notes.append(
+                f"{chapter.rel}: run {run!r} declared but not yet run ({run_folder}/)"
+            )
+    # (script, uses) -> (code files, data files): many runs share a script
+    closures = {}
     for entry in entries:
         rel = entry.relative_to(root).as_posix()
         run = entry.name
@@ -150,7 +159,9 @@ def check_results(
             stale_cache[(chapter.slug, run)] = bool(problems)
         failures += [
             f"{rel}/provenance.json: {problem}; {fix}"
-            for problem in provenance.declaration_problems(root, chapter, run, record, closures)
+            for problem in provenance.declaration_problems(
+                root, chapter, run, record, closures
+            )
             + problems
         ]
     return failures, notes
@@ -166,7 +177,9 @@ def check_orphans(root: Path, chapters: list[Chapter]) -> list[str]:
     for entry in sorted(results_dir.iterdir()) if results_dir.is_dir() else []:
         if entry.name in slugs and entry.is_symlink():
             continue  # check_results says so
-        if entry.name != "wallclock.csv" and not (entry.is_dir() and entry.name in slugs):
+        if entry.name != "wallclock.csv" and not (
+            entry.is_dir() and entry.name in slugs
+        ):
             failures.append(
                 f"{entry.relative_to(root).as_posix()}: no chapter has slug {entry.name!r}, so nothing "
                 "declares these results; fix: remove it, or declare its runs in a chapter"
@@ -223,10 +236,11 @@ def check_notebooks(
     try:
         # plots compared by their seals, not drawn
         transaction, orphans, _ = notebooks.plan(root, False, stale_cache, chapters)
+    # what the notebook cannot show (usually reported above too)
     except (
         UserError,
         UserErrors,
-    ) as error:  # what the notebook cannot show (usually reported above too)
+    ) as error:
         return [
             f"{notebooks.FOLDER.as_posix()}/: cannot be regenerated: {line}"
             for line in str(error).splitlines()
@@ -253,7 +267,9 @@ def _text_or_empty(path: Path) -> str:
         return ""  # differs from any notebook
 
 
-def check_claims(root: Path, chapter: Chapter, stale_cache: dict | None = None) -> list[str]:
+def check_claims(
+    root: Path, chapter: Chapter, stale_cache: dict | None = None
+) -> list[str]:
     """6. claims: every claim block's condition holds over the committed results."""
     from tools.claims import ClaimError
 
@@ -264,7 +280,9 @@ def check_claims(root: Path, chapter: Chapter, stale_cache: dict | None = None) 
         return [str(error)]
     for line, condition, sentence in found:
         try:
-            holds, values, _ = results.claim_holds(root, chapter.slug, condition, stale_cache)
+            holds, values, _ = results.claim_holds(
+                root, chapter.slug, condition, stale_cache
+            )
         except (results.MissingResult, ClaimError) as error:
             failures.append(f"{chapter.rel}:{line}: claim {sentence!r}: {error}")
             continue
@@ -277,11 +295,15 @@ def check_claims(root: Path, chapter: Chapter, stale_cache: dict | None = None) 
     return failures
 
 
-def check_references(root: Path, chapter: Chapter, stale_cache: dict | None = None) -> list[str]:
+def check_references(
+    root: Path, chapter: Chapter, stale_cache: dict | None = None
+) -> list[str]:
     """4. page <-> results: every value the page renders from results/ resolves."""
     failures, stale_cache = [], {} if stale_cache is None else stale_cache
     try:
-        references = list(directives.result_references("".join(chapter.lines), chapter.rel))
+        references = list(
+            directives.result_references("".join(chapter.lines), chapter.rel)
+        )
     except UserError as error:
         return [str(error)]
     for line, ref_text in references:

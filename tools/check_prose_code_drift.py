@@ -7,7 +7,8 @@ files, built pages and results agree.
 import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run as a loose script from anywhere
+# run as a loose script from anywhere
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from tools.cli import main  # noqa: E402
 

@@ -21,7 +21,9 @@ from collections.abc import Callable
 REF_IN_CONDITION = re.compile(r"\{([^{}]+)\}")
 
 
-def wilson_interval(successes: float, trials: float, z: float = 1.959964) -> tuple[float, float]:
+def wilson_interval(
+    successes: float, trials: float, z: float = 1.959964
+) -> tuple[float, float]:
     """The Wilson score interval (95 % by default) of a success rate from independent trials."""
     if trials <= 0 or not 0 <= successes <= trials:
         raise ValueError(
@@ -31,7 +33,11 @@ def wilson_interval(successes: float, trials: float, z: float = 1.959964) -> tup
     p = successes / trials
     denominator = 1 + z * z / trials
     centre = (p + z * z / (2 * trials)) / denominator
-    half = z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / denominator
+    half = (
+        z
+        * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials))
+        / denominator
+    )
     # At 0 or n successes the bound is exactly 0 or 1; rounding would leave 1e-16 off it.
     low = 0.0 if successes == 0 else max(0.0, centre - half)
     high = 1.0 if successes == trials else min(1.0, centre + half)
@@ -76,19 +82,27 @@ class ClaimError(ValueError):
 
 def references(condition: str) -> list[str]:
     """The ``RUN/KEY`` references a condition reads, in order of first appearance."""
-    return list(dict.fromkeys(ref.strip() for ref in REF_IN_CONDITION.findall(condition)))
+    return list(
+        dict.fromkeys(ref.strip() for ref in REF_IN_CONDITION.findall(condition))
+    )
 
 
-def evaluate(condition: str, resolve: Callable[[str], object]) -> tuple[bool, dict[str, object]]:
+def evaluate(
+    condition: str, resolve: Callable[[str], object]
+) -> tuple[bool, dict[str, object]]:
     """(does the condition hold, the value of each reference) with ``resolve(ref) -> value``."""
     refs = references(condition)
     values = {ref: resolve(ref) for ref in refs}
     names = {f"_ref{i}": values[ref] for i, ref in enumerate(refs)}
-    expression = REF_IN_CONDITION.sub(lambda m: f"_ref{refs.index(m[1].strip())}", condition)
+    expression = REF_IN_CONDITION.sub(
+        lambda m: f"_ref{refs.index(m[1].strip())}", condition
+    )
     try:
         tree = _parse(expression.strip())
     except SyntaxError as error:
-        raise ClaimError(f"condition {condition!r} is not an expression ({error.msg})") from None
+        raise ClaimError(
+            f"condition {condition!r} is not an expression ({error.msg})"
+        ) from None
     try:
         result = _eval(tree.body, names, condition)
     except ClaimError:
@@ -97,7 +111,9 @@ def evaluate(condition: str, resolve: Callable[[str], object]) -> tuple[bool, di
         # a committed 0 divided by, wilson_low(k, 0), min(): one line, with the values read
         shown = ", ".join(f"{ref} = {value!r}" for ref, value in values.items())
         what = "divides by zero" if isinstance(error, ZeroDivisionError) else str(error)
-        raise ClaimError(f"condition {condition!r} cannot be evaluated: {what} ({shown})") from None
+        raise ClaimError(
+            f"condition {condition!r} cannot be evaluated: {what} ({shown})"
+        ) from None
     if not isinstance(result, bool):
         raise ClaimError(f"condition {condition!r} gives {result!r}, not true or false")
     return result, values
@@ -105,7 +121,8 @@ def evaluate(condition: str, resolve: Callable[[str], object]) -> tuple[bool, di
 
 @functools.lru_cache(maxsize=256)
 def _parse(expression: str) -> ast.Expression:
-    return ast.parse(expression, mode="eval")  # depends_on evaluates one condition many times
+    # depends_on evaluates one condition many times
+    return ast.parse(expression, mode="eval")
 
 
 def _eval(node: ast.AST, names: dict, condition: str, episodes: bool = False):
@@ -116,7 +133,9 @@ def _eval(node: ast.AST, names: dict, condition: str, episodes: bool = False):
         if episodes and isinstance(value, list):  # an argument of a paired function
             return value
         if isinstance(value, bool) or not isinstance(value, int | float):
-            raise ClaimError(f"condition {condition!r}: a reference holds {value!r}, not a number")
+            raise ClaimError(
+                f"condition {condition!r}: a reference holds {value!r}, not a number"
+            )
         return value
     if isinstance(node, ast.BinOp) and type(node.op) in _BINARY:
         return _BINARY[type(node.op)](
@@ -154,7 +173,9 @@ def _eval(node: ast.AST, names: dict, condition: str, episodes: bool = False):
         try:
             return paired.CLAIM_FUNCTIONS[node.func.id](*runs)
         except paired.PairingError as error:
-            raise ClaimError(f"condition {condition!r}: {node.func.id}(): {error}") from None
+            raise ClaimError(
+                f"condition {condition!r}: {node.func.id}(): {error}"
+            ) from None
     if (
         isinstance(node, ast.Call)
         and isinstance(node.func, ast.Name)
@@ -197,8 +218,12 @@ def depends_on(condition: str, values: dict[str, object]) -> list[str]:
         elif isinstance(value, bool) or not isinstance(value, int | float):
             continue  # evaluate refuses it anyway
         else:
-            steps = [abs(value) * s for s in _RELATIVE_STEPS if value] + list(_ABSOLUTE_STEPS)
-            candidates = [0, -value] + [value + d for d in steps] + [value - d for d in steps]
+            steps = [abs(value) * s for s in _RELATIVE_STEPS if value] + list(
+                _ABSOLUTE_STEPS
+            )
+            candidates = (
+                [0, -value] + [value + d for d in steps] + [value - d for d in steps]
+            )
         for moved in candidates:
             try:
                 if evaluate(condition, {**values, ref: moved}.__getitem__)[0] != holds:

@@ -13,7 +13,10 @@ REPO_ROOT = Path(__file__).resolve().parents[1]
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m tools", description=__doc__)
     parser.add_argument(
-        "--root", type=Path, default=REPO_ROOT, help="repo root (default: the one holding tools/)"
+        "--root",
+        type=Path,
+        default=REPO_ROOT,
+        help="repo root (default: the one holding tools/)",
     )
     # Every subcommand takes --root too (`python -m tools check --root X`); SUPPRESS keeps the value
     # given before the subcommand when none is given after it.
@@ -36,17 +39,28 @@ def main(argv: list[str] | None = None) -> int:
         help="change nothing; exit 1 naming each file that would change",
     )
     tangle.add_argument(
-        "--force", action="store_true", help="overwrite unstitched edits and foreign files"
+        "--force",
+        action="store_true",
+        help="overwrite unstitched edits and foreign files",
     )
-    stitch = command("stitch", help="carry edits in a tangled file back into its chapter")
+    stitch = command(
+        "stitch", help="carry edits in a tangled file back into its chapter"
+    )
     stitch.add_argument("path", type=Path)
     check = command(
-        "check", help="the drift checker: chapters, tangled files, pages and results agree"
+        "check",
+        help="the drift checker: chapters, tangled files, pages and results agree",
     )
-    check.add_argument("--html", type=Path, help="built site to check too (e.g. _build/html)")
-    notebooks = command("notebooks", help="generate notebooks/<slug>.ipynb from the chapters")
+    check.add_argument(
+        "--html", type=Path, help="built site to check too (e.g. _build/html)"
+    )
+    notebooks = command(
+        "notebooks", help="generate notebooks/<slug>.ipynb from the chapters"
+    )
     notebooks.add_argument(
-        "--check", action="store_true", help="change nothing; exit 1 naming each stale notebook"
+        "--check",
+        action="store_true",
+        help="change nothing; exit 1 naming each stale notebook",
     )
     results = command(
         "results",
@@ -56,9 +70,13 @@ def main(argv: list[str] | None = None) -> int:
         "A failure writes nothing; a results folder this command did not write is never replaced.",
     )
     results.add_argument(
-        "--chapter", metavar="SLUG", help="only this chapter's runs (default: every chapter)"
+        "--chapter",
+        metavar="SLUG",
+        help="only this chapter's runs (default: every chapter)",
     )
-    results.add_argument("--run", metavar="NAME", nargs="+", help="only the runs with these names")
+    results.add_argument(
+        "--run", metavar="NAME", nargs="+", help="only the runs with these names"
+    )
     results.add_argument(
         "--jobs",
         type=int,
@@ -103,7 +121,9 @@ def require_repo(root: Path) -> None:
     from tools.chapter import find_chapters
 
     if not root.is_dir():
-        raise UserError(root, None, "no such folder (give --root the repository's root)")
+        raise UserError(
+            root, None, "no such folder (give --root the repository's root)"
+        )
     if not find_chapters(root):
         raise UserError(
             root / "chapters",
@@ -162,7 +182,9 @@ def run_check(root: Path, args) -> int:
         print(f"drift check: {len(failures)} problem(s)", file=sys.stderr)
         return 1
     print(
-        "drift check: chapters, tangled files" + (", pages" if html else "") + " and results agree"
+        "drift check: chapters, tangled files"
+        + (", pages" if html else "")
+        + " and results agree"
     )
     return 0
 
@@ -175,7 +197,9 @@ def run_notebooks(root: Path, args) -> int:
         print(f"note: {note}")
     if args.check:
         stale = [f"stale: {rel(root, p)}" for p in transaction.changes()]
-        stale += [f"stale: {rel(root, p)} (no chapter makes it any more)" for p in orphans]
+        stale += [
+            f"stale: {rel(root, p)} (no chapter makes it any more)" for p in orphans
+        ]
         for line in stale:
             print(line, file=sys.stderr)
         if stale:
@@ -187,7 +211,8 @@ def run_notebooks(root: Path, args) -> int:
         print(f"notebooks --check: {len(transaction.planned)} notebook(s) up to date")
         return 0
     for path in orphans:
-        transaction.remove(path)  # only notebooks this tool generated (their metadata says so)
+        # only notebooks this tool generated (their metadata says so)
+        transaction.remove(path)
     for path in transaction.commit():
         print(f"wrote: {rel(root, path)}")
     for path in orphans:

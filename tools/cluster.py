@@ -37,13 +37,17 @@ from tools.runs import print_log_tail, say
 INSTALL = "pip install -e .[cluster]"
 # Never shipped: made by runs, installs and builds, and large (tracked files there are rare).
 NOT_SHIPPED = ("outputs", ".venv", "_build")
-CONNECT_TIMEOUT_S = 10  # to open the head's port; Ray itself retries a dead address for minutes
+# to open the head's port; Ray itself retries a dead address for minutes
+CONNECT_TIMEOUT_S = 10
 # For Ray to join a cluster at an address that answers: ray.init has no time limit of its own.
 INIT_DEADLINE_S = 20
-CANCEL_GRACE_S = 10  # a cancelled run gets this long to stop before its worker is killed
+# a cancelled run gets this long to stop before its worker is killed
+CANCEL_GRACE_S = 10
 
 
-def rerun_on_cluster(root: Path, runs: list[Run], workdir: Path, *, address: str) -> int:
+def rerun_on_cluster(
+    root: Path, runs: list[Run], workdir: Path, *, address: str
+) -> int:
     ray = import_ray(address)
     checkout = ship(root, runs, workdir / "checkout.zip")
     connect(ray, address, checkout)
@@ -54,10 +58,14 @@ def rerun_on_cluster(root: Path, runs: list[Run], workdir: Path, *, address: str
         ray.shutdown()
     for run, message in failed:
         print_log_tail(run)
-        print(f"error: {run.label}: {message} (full log: {run.log}); not written", file=sys.stderr)
+        print(
+            f"error: {run.label}: {message} (full log: {run.log}); not written",
+            file=sys.stderr,
+        )
     landed = [run for run in runs if all(run is not r for r, _ in failed)]
     if landed:
-        commit(root, landed, None)  # raises UserError (nothing written) if an output is unusable
+        # raises UserError (nothing written) if an output is unusable
+        commit(root, landed, None)
     if not failed:
         shutil.rmtree(workdir, ignore_errors=True)
     return 1 if failed else 0
@@ -89,7 +97,10 @@ def tracked_files(root: Path) -> list[str]:
     """The repo's files git tracks, as repo paths, less NOT_SHIPPED and files deleted on disk."""
     try:
         listed = subprocess.run(
-            ["git", "ls-files", "-z", "--cached"], cwd=root, capture_output=True, check=True
+            ["git", "ls-files", "-z", "--cached"],
+            cwd=root,
+            capture_output=True,
+            check=True,
         ).stdout
     except (OSError, subprocess.CalledProcessError) as error:
         detail = getattr(error, "stderr", b"") or str(error).encode()
@@ -101,7 +112,9 @@ def tracked_files(root: Path) -> list[str]:
         ) from None
     names = sorted({name.decode() for name in listed.split(b"\0") if name})
     return [
-        name for name in names if name.split("/")[0] not in NOT_SHIPPED and (root / name).is_file()
+        name
+        for name in names
+        if name.split("/")[0] not in NOT_SHIPPED and (root / name).is_file()
     ]
 
 
@@ -135,9 +148,14 @@ def connect(ray, address: str, checkout: Path) -> None:
     if address != "auto":
         host, _, port = address.rpartition(":")
         if not (host and port.isdigit()):
-            raise UserError("--cluster", None, f"{address!r} is not HOST:PORT (or auto)")
-        try:  # Ray would retry an address nobody answers at for minutes; a socket says it now
-            socket.create_connection((host.strip("[]"), int(port)), CONNECT_TIMEOUT_S).close()
+            raise UserError(
+                "--cluster", None, f"{address!r} is not HOST:PORT (or auto)"
+            )
+        # Ray would retry an address nobody answers at for minutes; a socket says it now
+        try:
+            socket.create_connection(
+                (host.strip("[]"), int(port)), CONNECT_TIMEOUT_S
+            ).close()
         except OSError as error:
             raise UserError(
                 "--cluster",
@@ -150,7 +168,8 @@ def connect(ray, address: str, checkout: Path) -> None:
     # exception (or as the deadline): stderr is set aside while Ray connects.
     stderr = os.dup(2)
 
-    def give_up() -> None:  # ray.init blocks in C++, where neither an exception nor Ctrl-C reaches
+    # ray.init blocks in C++, where neither an exception nor Ctrl-C reaches
+    def give_up() -> None:
         os.write(
             stderr,
             f"error: --cluster: {address} answers, but no Ray cluster joined within "
@@ -174,7 +193,8 @@ def connect(ray, address: str, checkout: Path) -> None:
         )
     except KeyboardInterrupt:
         raise UserError("results", None, "interrupted; nothing was run") from None
-    except Exception as error:  # Ray raises many kinds here (ConnectionError, RuntimeError, ...)
+    # Ray raises many kinds here (ConnectionError, RuntimeError, ...)
+    except Exception as error:
         raise UserError(
             "--cluster",
             None,
@@ -190,7 +210,8 @@ def connect(ray, address: str, checkout: Path) -> None:
 def refuse_too_big(ray, runs: list[Run]) -> None:
     """A run asking more CPUs than any node has would wait for ever: refused before anything runs."""
     largest = max(
-        (node["Resources"].get("CPU", 0) for node in ray.nodes() if node.get("Alive")), default=0
+        (node["Resources"].get("CPU", 0) for node in ray.nodes() if node.get("Alive")),
+        default=0,
     )
     for run in runs:
         if run.cpus > largest:
@@ -204,14 +225,17 @@ def refuse_too_big(ray, runs: list[Run]) -> None:
 
 def execute(ray, runs: list[Run], workdir: Path, address: str) -> list[tuple[Run, str]]:
     """Submit every run, then collect each as it finishes. Ctrl-C cancels the runs still going."""
-    task = ray.remote(max_retries=0)(run_here)  # a run that died is reported, not run twice
+    # a run that died is reported, not run twice
+    task = ray.remote(max_retries=0)(run_here)
     going = {}
     for run in runs:
         base = workdir / run.chapter.slug / run.name
         run.out, run.log = base / "out", base / "run.log"
         base.mkdir(parents=True)
         going[task.options(num_cpus=run.cpus).remote(run.script, run.flags)] = run
-    say(f"results: {len(runs)} run(s) on the Ray cluster at {address}; logs under {workdir}")
+    say(
+        f"results: {len(runs)} run(s) on the Ray cluster at {address}; logs under {workdir}"
+    )
     for run in runs:
         say(f"[submitted] {run.label}: {command(run)} (cpus: {run.cpus})")
     failed, done = [], 0
@@ -230,7 +254,9 @@ def execute(ray, runs: list[Run], workdir: Path, address: str) -> list[tuple[Run
     except KeyboardInterrupt:
         cancel(ray, going)
         raise UserError(
-            "results", None, "interrupted; the cluster's runs were cancelled; nothing written"
+            "results",
+            None,
+            "interrupted; the cluster's runs were cancelled; nothing written",
         ) from None
     return failed
 
@@ -241,16 +267,23 @@ def collect(ray, ref, run: Run) -> str | None:
         result = ray.get(ref)
     except ray.exceptions.RayError as error:
         run.log.write_text("(no log: the run did not finish on the cluster)\n")
-        if isinstance(error, ray.exceptions.WorkerCrashedError | ray.exceptions.NodeDiedError):
-            return f"the Ray worker running `{command(run)}` died before the run finished"
+        if isinstance(
+            error, ray.exceptions.WorkerCrashedError | ray.exceptions.NodeDiedError
+        ):
+            return (
+                f"the Ray worker running `{command(run)}` died before the run finished"
+            )
         return f"`{command(run)}` failed on the cluster: {first_line(error)}"
     run.log.write_bytes(result["log"])
     run.wall_s = result["wall_s"]
     if result["returncode"] != 0:
-        return f"`{command(run)}` exited with status {result['returncode']} on the cluster"
+        return (
+            f"`{command(run)}` exited with status {result['returncode']} on the cluster"
+        )
     try:
         with tarfile.open(fileobj=io.BytesIO(result["out"])) as archive:
-            archive.extractall(run.out, filter="data")  # nothing outside run.out, no odd files
+            # nothing outside run.out, no odd files
+            archive.extractall(run.out, filter="data")
     except (tarfile.TarError, OSError) as error:
         return f"`{command(run)}` left an --out that cannot be brought back ({first_line(error)})"
     if not (run.out / "metrics.json").is_file():
@@ -258,7 +291,11 @@ def collect(ray, ref, run: Run) -> str | None:
     run.remote = {
         "packages": result["packages"],
         "machine": result["machine"],
-        "ran_on": {"engine": "ray", "ray": ray.__version__, "node": result["node"][:16]},
+        "ran_on": {
+            "engine": "ray",
+            "ray": ray.__version__,
+            "node": result["node"][:16],
+        },
     }
     return None
 
@@ -343,5 +380,7 @@ def tar(folder: Path) -> bytes:
     buffer = io.BytesIO()
     with tarfile.open(fileobj=buffer, mode="w") as archive:
         for path in sorted(folder.rglob("*")):
-            archive.add(path, arcname=path.relative_to(folder).as_posix(), recursive=False)
+            archive.add(
+                path, arcname=path.relative_to(folder).as_posix(), recursive=False
+            )
     return buffer.getvalue()

@@ -20,15 +20,15 @@ from tools.chapter import MARKDOWN, split_lines
 from tools.errors import UserError
 from tools.fences import DIRECTIVE  # a fence's info string
 
-ROLE = re.compile(
-    r"(?<!`)\{(?P<name>[A-Za-z][A-Za-z0-9_:+.\-]*)\}`(?P<text>[^`]+)`"
-)  # not inside inline code
+# not inside inline code
+ROLE = re.compile(r"(?<!`)\{(?P<name>[A-Za-z][A-Za-z0-9_:+.\-]*)\}`(?P<text>[^`]+)`")
 
+# summary: a last column, mean ± sd over the runs
 RESULTS_TABLE = {
     "runs": directives.unchanged_required,
     "header": directives.unchanged,
     "summary": directives.unchanged,
-}  # summary: a last column, mean ± sd over the runs
+}
 WALLCLOCK = {"run": directives.unchanged, "tiers": directives.unchanged}
 EXERCISE_CARD = {
     "kind": directives.unchanged_required,
@@ -103,7 +103,11 @@ def table_plan(
     Raises DirectiveProblem for the first mistake.
     """
     runs = (options.get("runs") or "").split()
-    header = [h.strip() for h in options["header"].split(",")] if options.get("header") else runs
+    header = (
+        [h.strip() for h in options["header"].split(",")]
+        if options.get("header")
+        else runs
+    )
     if not runs or len(header) != len(runs):
         raise DirectiveProblem(
             "results-table: give `:runs:` and, optionally, one `:header:` label per run"
@@ -114,7 +118,8 @@ def table_plan(
             continue
         if "=" not in line:
             raise DirectiveProblem(
-                f"results-table: row {line.strip()!r} must be `LABEL = KEY[:FORMAT]`", offset
+                f"results-table: row {line.strip()!r} must be `LABEL = KEY[:FORMAT]`",
+                offset,
             )
         label, key = (part.strip() for part in line.split("=", 1))
         rows.append((offset, label, key))
@@ -125,7 +130,9 @@ def claim_plan(options: dict, content: list[str]) -> tuple[str, str]:
     """claim: (condition, sentence). The sentence is the content; the condition `:holds:`."""
     sentence = " ".join(line.strip() for line in content if line.strip())
     if not options.get("holds") or not sentence:
-        raise DirectiveProblem("claim: give the condition as `:holds:` and the sentence as content")
+        raise DirectiveProblem(
+            "claim: give the condition as `:holds:` and the sentence as content"
+        )
     return options["holds"], sentence
 
 
@@ -135,18 +142,23 @@ class PlotPlan:
     runs: list[str]
     labels: list[str]
     options: dict
-    bins: list[float] | None = None  # success-by-distance: the bin edges, finite and increasing
+    # success-by-distance: the bin edges, finite and increasing
+    bins: list[float] | None = None
 
 
 def plot_plan(arguments: list[str], options: dict) -> PlotPlan:
     """plot: which kind, which runs (one series each), their labels; raises DirectiveProblem."""
     kind = arguments[0] if arguments else ""
     if kind not in PLOT_KINDS:
-        raise DirectiveProblem(f"plot: kind {kind!r} is not one of {', '.join(PLOT_KINDS)}")
+        raise DirectiveProblem(
+            f"plot: kind {kind!r} is not one of {', '.join(PLOT_KINDS)}"
+        )
     runs = (options.get("runs") or "").split()
     series = (options.get("series") or "").split()
     labels = (
-        [label.strip() for label in options["labels"].split(",")] if options.get("labels") else None
+        [label.strip() for label in options["labels"].split(",")]
+        if options.get("labels")
+        else None
     )
     wanted = series if kind == "success-by-shove" else runs
     if not wanted or (kind == "success-by-shove" and len(runs) != 1):
@@ -154,10 +166,18 @@ def plot_plan(arguments: list[str], options: dict) -> PlotPlan:
             "plot: give `:runs:` (success-by-shove: one run and its `:series:` keys)"
         )
     if not options.get("alt"):
-        raise DirectiveProblem("plot: give `:alt:`, a sentence saying what the figure shows")
+        raise DirectiveProblem(
+            "plot: give `:alt:`, a sentence saying what the figure shows"
+        )
     if labels is not None and len(labels) != len(wanted):
-        raise DirectiveProblem(f"plot: {len(wanted)} series but {len(labels)} `:labels:`")
-    bins = _bins(options.get("bins") or DEFAULT_BINS) if kind == "success-by-distance" else None
+        raise DirectiveProblem(
+            f"plot: {len(wanted)} series but {len(labels)} `:labels:`"
+        )
+    bins = (
+        _bins(options.get("bins") or DEFAULT_BINS)
+        if kind == "success-by-distance"
+        else None
+    )
     return PlotPlan(kind, runs, labels or wanted, options, bins)
 
 
@@ -181,13 +201,20 @@ def _bins(text: str) -> list[float]:
     return edges
 
 
-def walk(text: str, rel: str, first_line: int = 1) -> Iterator[tuple["Found", object, int]]:
+def walk(
+    text: str, rel: str, first_line: int = 1
+) -> Iterator[tuple["Found", object, int]]:
     """(block, its parsed text, its body's first chapter line) for every directive of a MyST text,
     nested ones too (a plot in a dropdown), in page order."""
     found, _ = blocks(text, first_line)
     for block in found:
         parsed, body_line = read(
-            block.name, block.argument, block.token.content, rel, block.line, block.name in SPECS
+            block.name,
+            block.argument,
+            block.token.content,
+            rel,
+            block.line,
+            block.name in SPECS,
         )
         yield block, parsed, body_line
         if parsed.body:
@@ -216,9 +243,9 @@ def claims(text: str, rel: str, first_line: int = 1) -> Iterator[tuple[int, str,
 
 def wallclock_plan(options: dict, default_tiers: list[str]) -> tuple[str, list[str]]:
     """wallclock: (run, tiers)."""
-    return options.get("run") or "default", (options.get("tiers") or "").split() or list(
-        default_tiers
-    )
+    return options.get("run") or "default", (
+        options.get("tiers") or ""
+    ).split() or list(default_tiers)
 
 
 COMMAND_COLUMNS = 88  # what a code panel shows at 1280 px (book/_static/zero2robot.css)
@@ -243,8 +270,11 @@ def shell_lines(command: str, width: int = COMMAND_COLUMNS) -> str:
             out.append(line + " \\")
             line = "    " + group
             continue
-        head = line + " "  # a path that fits no line: as much as fits here, the rest below
-        while len(head) + len(group) + 2 > width and "/" in group[: width - 1 - len(head)]:
+        # a path that fits no line: as much as fits here, the rest below
+        head = line + " "
+        while (
+            len(head) + len(group) + 2 > width and "/" in group[: width - 1 - len(head)]
+        ):
             cut = group.rindex("/", 0, width - 1 - len(head)) + 1
             out.append(head + group[:cut] + "\\")
             head, group = "", group[cut:]
@@ -259,7 +289,8 @@ def exercise_missing(options: dict) -> list[str]:
 def predict_split(content: list[str]) -> int:
     """Index of the `+++` line that separates the options from the reveal (len(content) if none)."""
     return next(
-        (i for i, line in enumerate(content) if line.strip() == PREDICT_SEPARATOR), len(content)
+        (i for i, line in enumerate(content) if line.strip() == PREDICT_SEPARATOR),
+        len(content),
     )
 
 
@@ -299,7 +330,9 @@ def read(name: str, argument: str, content: str, rel: str, number: int, strict: 
         raise UserError(rel, number, f"{{{name}}}: {error}") from None
     if strict and parsed.warnings:
         raise UserError(
-            rel, parsed.warnings[0].lineno or number, f"{{{name}}}: {parsed.warnings[0].msg}"
+            rel,
+            parsed.warnings[0].lineno or number,
+            f"{{{name}}}: {parsed.warnings[0].msg}",
         )
     return parsed, number + 1 + parsed.body_offset
 
@@ -323,16 +356,24 @@ def blocks(text: str, first_line: int = 1) -> tuple[list[Found], list[tuple[int,
         ):
             continue
         match = (
-            DIRECTIVE.match(token.info.strip()) if token.type in ("fence", "colon_fence") else None
+            DIRECTIVE.match(token.info.strip())
+            if token.type in ("fence", "colon_fence")
+            else None
         )
         if match and match["name"] != "code-cell" and token.level == 0:
-            found.append(Found(match["name"], match["argument"], token, first_line + token.map[0]))
+            found.append(
+                Found(
+                    match["name"], match["argument"], token, first_line + token.map[0]
+                )
+            )
         else:
             verbatim.append(tuple(token.map))
     return found, verbatim
 
 
-def result_references(text: str, rel: str, first_line: int = 1) -> Iterator[tuple[int, str]]:
+def result_references(
+    text: str, rel: str, first_line: int = 1
+) -> Iterator[tuple[int, str]]:
     """(chapter line, RUN/KEY[:FORMAT] text) for every value a MyST text renders from results/:
     `{result}` roles in prose, results-table cells, and predict's `:answer-from:`; nested directives too."""
     found, verbatim = blocks(text, first_line)
@@ -350,7 +391,8 @@ def result_references(text: str, rel: str, first_line: int = 1) -> Iterator[tupl
                 runs, rows = [], []
             for offset, _, key in rows:
                 yield from ((body_line + offset, f"{run}/{key}") for run in runs)
-                if parsed.options.get("summary"):  # the last column: over all the table's runs
+                # the last column: over all the table's runs
+                if parsed.options.get("summary"):
                     yield body_line + offset, f"{'+'.join(runs)}/{key}"
             continue
         if block.name == "predict" and "answer-from" in parsed.options:

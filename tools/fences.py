@@ -15,7 +15,8 @@ from mdit_py_plugins.front_matter import front_matter_plugin
 from tools.errors import UserError
 
 MARKDOWN = MarkdownIt("commonmark").use(front_matter_plugin).use(colon_fence_plugin)
-DIRECTIVE = re.compile(r"^\{(?P<name>[A-Za-z0-9_:.\-]+)\}\s*(?P<argument>.*)$")  # a fence's info
+# a fence's info
+DIRECTIVE = re.compile(r"^\{(?P<name>[A-Za-z0-9_:.\-]+)\}\s*(?P<argument>.*)$")
 
 # The book's own directives (tools/directives.py's SPECS, the playground and code cells) ...
 OURS = {
@@ -33,13 +34,24 @@ OURS = {
 }
 # ... and the standard ones a chapter may use (docutils, Sphinx, sphinx-design, myst).
 STANDARD = {
-    *("note", "tip", "hint", "important", "warning", "caution", "attention", "danger", "error"),
+    *(
+        "note",
+        "tip",
+        "hint",
+        "important",
+        "warning",
+        "caution",
+        "attention",
+        "danger",
+        "error",
+    ),
     *("seealso", "admonition", "margin", "sidebar", "topic", "epigraph", "pull-quote"),
     *("dropdown", "toggle", "details", "math", "figure", "image", "code-block", "code"),
     *("list-table", "table", "csv-table", "glossary", "card", "tab-set", "tab-item"),
 }
 MEANT = OURS | STANDARD
-VERBATIM = {"code-cell", "code-block", "code", "math", "csv-table"}  # bodies that are not MyST
+# bodies that are not MyST
+VERBATIM = {"code-cell", "code-block", "code", "math", "csv-table"}
 
 
 def check_fences(text: str, rel: str, first_line: int = 1, tokens=None) -> None:
@@ -60,7 +72,9 @@ def check_fences(text: str, rel: str, first_line: int = 1, tokens=None) -> None:
                 "on its line and the words on the next",
             )
         if match is None and info.startswith("{"):
-            raise UserError(rel, line, f"`{info}` is not a directive line: write {{name}} args")
+            raise UserError(
+                rel, line, f"`{info}` is not a directive line: write {{name}} args"
+            )
         if match is None:
             continue  # a code block in a language
         if match["name"] not in MEANT:

@@ -13,7 +13,10 @@ SHORT_HEX = 10  # digits shown on the page and in tangled-file markers
 
 def normalize(text: str) -> str:
     """LF line ends, trailing whitespace stripped, no leading/trailing blank lines, one final newline."""
-    lines = [line.rstrip() for line in text.replace("\r\n", "\n").replace("\r", "\n").split("\n")]
+    lines = [
+        line.rstrip()
+        for line in text.replace("\r\n", "\n").replace("\r", "\n").split("\n")
+    ]
     while lines and not lines[0]:
         lines.pop(0)
     while lines and not lines[-1]:
@@ -48,7 +51,9 @@ def _semantic_fingerprint(source: str) -> str:
     for node in ast.walk(tree):
         body = getattr(node, "body", None)
         if (
-            isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef))
+            isinstance(
+                node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)
+            )
             and body
             and isinstance(body[0], ast.Expr)
             and isinstance(body[0].value, ast.Constant)
@@ -76,7 +81,8 @@ def parsed(source: str) -> ast.Module:
 def code_fingerprints(root: Path, files: list[str]) -> dict[str, str]:
     """What a results runner records in provenance.json["code"] (repo-relative path -> fingerprint)."""
     return {
-        rel: semantic_fingerprint((root / rel).read_text(encoding="utf-8")) for rel in sorted(files)
+        rel: semantic_fingerprint((root / rel).read_text(encoding="utf-8"))
+        for rel in sorted(files)
     }
 
 

@@ -13,7 +13,8 @@ import yaml
 from tools.errors import UserError
 
 SHORT_NAME = re.compile(r"^[A-Za-z0-9_.\-]+$")  # the FILE part of a region id
-SLUG = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._\-]*$")  # it names a folder and a file: no slashes
+# it names a folder and a file: no slashes
+SLUG = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._\-]*$")
 
 
 @dataclass
@@ -37,7 +38,9 @@ def read_front_matter(tokens, rel: str) -> tuple[dict, object]:
         except yaml.YAMLError as error:
             mark = getattr(error, "problem_mark", None)
             raise UserError(
-                rel, (mark.line + 2) if mark else 1, f"front matter is not valid YAML: {error}"
+                rel,
+                (mark.line + 2) if mark else 1,
+                f"front matter is not valid YAML: {error}",
             ) from None
         if not isinstance(front, dict):
             raise UserError(rel, 1, "front matter must be a mapping")
@@ -50,7 +53,9 @@ def zero2robot_meta(front: dict, nodes, rel: str) -> dict:
     _check_notebook_keys(front, nodes, rel)
     meta = front.get("zero2robot") or {}
     if not isinstance(meta, dict):
-        raise UserError(rel, _key_line(nodes, ["zero2robot"]), "`zero2robot` must be a mapping")
+        raise UserError(
+            rel, _key_line(nodes, ["zero2robot"]), "`zero2robot` must be a mapping"
+        )
     return meta
 
 
@@ -127,22 +132,30 @@ def parse_files(raw, nodes, rel: str, root: Path) -> dict[str, FileDecl]:
         if isinstance(spec, str):
             spec = {"path": spec}
         if not isinstance(spec, dict) or not isinstance(spec.get("path"), str):
-            raise UserError(rel, line, f"file {name}: give a repo path, or a mapping with `path:`")
+            raise UserError(
+                rel, line, f"file {name}: give a repo path, or a mapping with `path:`"
+            )
         unknown = set(spec) - {"path", "from", "regions"}
         if unknown:
             raise UserError(
-                rel, line, f"file {name}: unknown key(s) {', '.join(sorted(map(str, unknown)))}"
+                rel,
+                line,
+                f"file {name}: unknown key(s) {', '.join(sorted(map(str, unknown)))}",
             )
         if not (isinstance(name, str) and SHORT_NAME.match(name)):
             raise UserError(
-                rel, line, f"file name {name!r}: use letters, digits, '.', '_' and '-' (e.g. bc.py)"
+                rel,
+                line,
+                f"file name {name!r}: use letters, digits, '.', '_' and '-' (e.g. bc.py)",
             )
         path = spec["path"]
         if "\0" in path or not path.strip():
             raise UserError(rel, line, f"file {name}: {path!r} is not a usable path")
         target = (root / path).resolve()
         if Path(path).is_absolute() or not target.is_relative_to(root.resolve()):
-            raise UserError(rel, line, f"file {name}: target path {path} is outside the repo")
+            raise UserError(
+                rel, line, f"file {name}: target path {path} is outside the repo"
+            )
         if (
             target == root.resolve()
             or target.is_dir()
@@ -156,25 +169,38 @@ def parse_files(raw, nodes, rel: str, root: Path) -> dict[str, FileDecl]:
             )
         if spec.get("from") is not None and not isinstance(spec["from"], str):
             raise UserError(
-                rel, line, f"file {name}: `from:` must name one declared file, e.g. `from: bc.py`"
+                rel,
+                line,
+                f"file {name}: `from:` must name one declared file, e.g. `from: bc.py`",
             )
         if target.is_relative_to((root / "chapters").resolve()):
             raise UserError(
-                rel, line, f"file {name}: target path {path} is inside chapters/ (the sources)"
+                rel,
+                line,
+                f"file {name}: target path {path} is inside chapters/ (the sources)",
             )
         posix = target.relative_to(root.resolve()).as_posix()
         if posix in seen_paths:
             raise UserError(
-                rel, line, f"file {name}: path {path} is already the target of {seen_paths[posix]}"
+                rel,
+                line,
+                f"file {name}: path {path} is already the target of {seen_paths[posix]}",
             )
         seen_paths[posix] = name
         order = spec.get("regions")
         if order is not None and not (
             isinstance(order, list) and all(isinstance(o, str) for o in order)
         ):
-            raise UserError(rel, line, f"file {name}: `regions` must be a list of region names")
+            raise UserError(
+                rel, line, f"file {name}: `regions` must be a list of region names"
+            )
         files[name] = FileDecl(
-            name, posix, line, spec.get("from"), order, _value_lines(nodes, where + ["regions"])
+            name,
+            posix,
+            line,
+            spec.get("from"),
+            order,
+            _value_lines(nodes, where + ["regions"]),
         )
     for decl in files.values():
         if decl.base is not None:
@@ -223,7 +249,13 @@ def parse_runs(raw, nodes, rel: str, files: dict[str, FileDecl], root: Path) -> 
                 line,
                 f"run name {name!r}: use letters, digits, '.', '_' and '-' (it names a folder)",
             )
-        if not isinstance(spec, dict) or set(spec) - {"script", "flags", "keep", "uses", "cpus"}:
+        if not isinstance(spec, dict) or set(spec) - {
+            "script",
+            "flags",
+            "keep",
+            "uses",
+            "cpus",
+        }:
             raise UserError(
                 rel,
                 line,
@@ -235,24 +267,35 @@ def parse_runs(raw, nodes, rel: str, files: dict[str, FileDecl], root: Path) -> 
         if not (isinstance(uses, list) and uses):
             if "uses" in spec:
                 raise UserError(
-                    rel, line, f"run {name}: `uses` must be a list of files, e.g. [bc.py]"
+                    rel,
+                    line,
+                    f"run {name}: `uses` must be a list of files, e.g. [bc.py]",
                 )
         for item in uses:
             run_file(item, files, root, rel, line, f"run {name}: uses entry")
         if not isinstance(spec.get("flags", ""), str):
-            raise UserError(rel, line, f'run {name}: `flags` must be one string, e.g. "--seed 0"')
+            raise UserError(
+                rel, line, f'run {name}: `flags` must be one string, e.g. "--seed 0"'
+            )
         cpus = spec.get("cpus", 1)
         if isinstance(cpus, bool) or not isinstance(cpus, int) or cpus < 1:
             raise UserError(
-                rel, line, f"run {name}: `cpus` must be a whole number >= 1, not {cpus!r}"
+                rel,
+                line,
+                f"run {name}: `cpus` must be a whole number >= 1, not {cpus!r}",
             )
         _check_keep(
-            spec.get("keep", []), _key_line(nodes, ["zero2robot", "runs", name, "keep"]), rel, name
+            spec.get("keep", []),
+            _key_line(nodes, ["zero2robot", "runs", name, "keep"]),
+            rel,
+            name,
         )
     return raw
 
 
-def run_file(ref, files: dict[str, FileDecl], root: Path, rel: str, line: int, what: str) -> str:
+def run_file(
+    ref, files: dict[str, FileDecl], root: Path, rel: str, line: int, what: str
+) -> str:
     """The repo path a run's `script`/`uses` entry names: a declared short name, or a repo .py path."""
     if isinstance(ref, str) and ref in files:
         return files[ref].path
@@ -300,7 +343,9 @@ def _check_keep(keep, line: int, rel: str, run: str) -> None:
             )
         if item in ("metrics.json", "provenance.json"):
             raise UserError(
-                rel, line, f"run {run}: keep entry {item!r} is always written; leave it out"
+                rel,
+                line,
+                f"run {run}: keep entry {item!r} is always written; leave it out",
             )
     if len(set(keep)) != len(keep):
         raise UserError(rel, line, f"run {run}: `keep` lists a file twice")

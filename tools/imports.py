@@ -11,7 +11,8 @@ from pathlib import Path
 from tools.errors import read_text
 from tools.fingerprint import parsed
 
-REPO_PACKAGE = "curriculum"  # the repo's importable package (scripts put the repo root on sys.path)
+# the repo's importable package (scripts put the repo root on sys.path)
+REPO_PACKAGE = "curriculum"
 
 
 def local_modules(root: Path, script: str, memo: dict | None = None) -> list[str]:
@@ -78,9 +79,13 @@ def imported_names(tree, package: str) -> list[str]:
             base = node.module or ""
             if node.level:  # relative: resolved against the importing module's package
                 parts = package.split(".") if package else []
-                parts = parts[: len(parts) - (node.level - 1)] if node.level > 1 else parts
+                parts = (
+                    parts[: len(parts) - (node.level - 1)] if node.level > 1 else parts
+                )
                 base = ".".join(parts + ([node.module] if node.module else []))
-            names += [base] + [f"{base}.{alias.name}" for alias in node.names if alias.name != "*"]
+            names += [base] + [
+                f"{base}.{alias.name}" for alias in node.names if alias.name != "*"
+            ]
         elif (
             isinstance(node, ast.Call)
             and isinstance(node.func, ast.Attribute)
@@ -89,13 +94,15 @@ def imported_names(tree, package: str) -> list[str]:
             and isinstance(node.args[0], ast.Constant)
             and isinstance(node.args[0].value, str)
         ):
-            names.append(node.args[0].value)  # importlib.import_module("a.b") with a literal name
+            # importlib.import_module("a.b") with a literal name
+            names.append(node.args[0].value)
     return [n for n in names if n]
 
 
 def package_of(rel: str) -> str:
     """The dotted package a repo file belongs to (for its relative imports)."""
-    return ".".join(Path(rel).parts[:-1])  # a/b/c.py and a/b/__init__.py both belong to a.b
+    # a/b/c.py and a/b/__init__.py both belong to a.b
+    return ".".join(Path(rel).parts[:-1])
 
 
 def module_files(root: Path, script_dir: Path, name: str) -> list[Path]:
@@ -113,7 +120,8 @@ def module_files(root: Path, script_dir: Path, name: str) -> list[Path]:
             elif stem.with_suffix(".py").is_file():
                 files.append(stem.with_suffix(".py"))
                 break
-            elif not stem.is_dir():  # a name defined inside a module (`from a import function`)
+            # a name defined inside a module (`from a import function`)
+            elif not stem.is_dir():
                 break
         if files:
             return files
@@ -125,9 +133,14 @@ def _facts(source: str, rel: str) -> tuple[list[str], list[str]]:
     """(names its imports may load, its string literals) of one module's source; remembered per
     source text, since every run of a chapter walks the same modules. Raises SyntaxError."""
     try:
-        nodes = list(ast.walk(parsed(source)))  # the same tree the code fingerprint reads
+        # the same tree the code fingerprint reads
+        nodes = list(ast.walk(parsed(source)))
     except SyntaxError:
         ast.parse(source, filename=rel)  # raise it again, naming the file
         raise
-    constants = [n.value for n in nodes if isinstance(n, ast.Constant) and isinstance(n.value, str)]
+    constants = [
+        n.value
+        for n in nodes
+        if isinstance(n, ast.Constant) and isinstance(n.value, str)
+    ]
     return imported_names(nodes, package_of(rel)), constants

@@ -28,13 +28,16 @@ class Run:
 
     chapter: Chapter
     name: str
-    script: str  # repo path of the script (tangled, or a module the chapter names by path)
+    # repo path of the script (tangled, or a module the chapter names by path)
+    script: str
     flags: list[str]
     keep: list[str]
-    uses: list[str] = field(default_factory=list)  # repo paths of scripts the run starts itself
+    # repo paths of scripts the run starts itself
+    uses: list[str] = field(default_factory=list)
     out: Path = None  # the run's --out (a temp dir)
     log: Path = None
-    code: dict = field(default_factory=dict)  # fingerprints taken before the run started
+    # fingerprints taken before the run started
+    code: dict = field(default_factory=dict)
     data: dict = field(default_factory=dict)  # data files the code reads, likewise
     expected_s: float = 0.0  # last recorded wall time, for the progress estimate
     wall_s: float = 0.0
@@ -63,18 +66,21 @@ def commit(root: Path, runs: list[Run], tier: str | None) -> None:
     report_leftovers(root, runs)
     transaction = Transaction(root)
     for run in runs:
-        transaction.replace_folder(
-            Path(run.folder), folder_files(root, run)
-        )  # raises UserError: nothing written
+        # raises UserError: nothing written
+        transaction.replace_folder(Path(run.folder), folder_files(root, run))
     if tier:
-        transaction.write(Path(provenance.WALLCLOCK), updated_wallclock(root, runs, tier))
+        transaction.write(
+            Path(provenance.WALLCLOCK), updated_wallclock(root, runs, tier)
+        )
     transaction.commit()
     for run in runs:
         print(
             f"wrote: {run.folder}/ ({', '.join(sorted(transaction.folders[(root / run.folder).resolve()]))})"
         )
     if tier:
-        print(f"wrote: {provenance.WALLCLOCK} ({len(runs)} measured row(s) for tier {tier})")
+        print(
+            f"wrote: {provenance.WALLCLOCK} ({len(runs)} measured row(s) for tier {tier})"
+        )
 
 
 def report_leftovers(root: Path, runs: list[Run]) -> None:
@@ -126,14 +132,19 @@ def folder_files(root: Path, run: Run) -> dict[str, bytes]:
             )
     code, data = run.fingerprints(root)
     if (code, data) != (run.code, run.data):
-        changed = sorted(set({**code, **data}.items()) ^ set({**run.code, **run.data}.items()))
+        changed = sorted(
+            set({**code, **data}.items()) ^ set({**run.code, **run.data}.items())
+        )
         raise UserError(
             changed[0][0],
             None,
             f"changed while {run.label} was running, so its results would not "
             "match any one version of the code; rerun; nothing written",
         )
-    files = {"metrics.json": metrics, **{kept: (run.out / kept).read_bytes() for kept in run.keep}}
+    files = {
+        "metrics.json": metrics,
+        **{kept: (run.out / kept).read_bytes() for kept in run.keep},
+    }
     record = provenance.provenance_of(
         script=run.script,
         flags=run.flags,
@@ -170,14 +181,21 @@ def updated_wallclock(root: Path, runs: list[Run], tier: str) -> str:
         }
         key = (row["chapter"], row["run"], row["tier"])
         at = next(
-            (i for i, r in enumerate(rows) if (r["chapter"], r["run"], r["tier"]) == key), None
+            (
+                i
+                for i, r in enumerate(rows)
+                if (r["chapter"], r["run"], r["tier"]) == key
+            ),
+            None,
         )
         if at is None:
             rows.append(row)
         else:
             rows[at] = row
     text = io.StringIO()
-    writer = csv.DictWriter(text, fieldnames=results.WALLCLOCK_COLUMNS, lineterminator="\n")
+    writer = csv.DictWriter(
+        text, fieldnames=results.WALLCLOCK_COLUMNS, lineterminator="\n"
+    )
     writer.writeheader()
     writer.writerows(rows)
     return text.getvalue()

@@ -17,7 +17,8 @@ def import_jupytext():
         return sys.modules["jupytext"]
     hidden = [name for name in CONTENTS_MANAGERS if name not in sys.modules]
     for name in hidden:
-        sys.modules[name] = None  # makes `from .sync_contentsmanager import ...` an ImportError
+        # makes `from .sync_contentsmanager import ...` an ImportError
+        sys.modules[name] = None
     try:
         return importlib.import_module("jupytext")
     finally:

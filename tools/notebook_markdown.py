@@ -16,7 +16,8 @@ from tools.errors import UserError
 from tools.fingerprint import short
 
 STALE = f" *({provenance.STALE_NOTE})*"  # how a notebook marks a stale value
-MYST_ONLY_LINE = re.compile(r"^\s*(\([^()\s]+\)=|%.*)\s*$")  # `(target)=` labels and `% comments`
+# `(target)=` labels and `% comments`
+MYST_ONLY_LINE = re.compile(r"^\s*(\([^()\s]+\)=|%.*)\s*$")
 ADMONITIONS = {
     "note",
     "tip",
@@ -36,7 +37,17 @@ ADMONITIONS = {
     "pull-quote",
 }
 DROPDOWNS = {"dropdown", "toggle", "details"}
-LITERAL_ROLES = {"code", "file", "command", "samp", "literal", "kbd", "program", "envvar", "option"}
+LITERAL_ROLES = {
+    "code",
+    "file",
+    "command",
+    "samp",
+    "literal",
+    "kbd",
+    "program",
+    "envvar",
+    "option",
+}
 
 
 @dataclass
@@ -44,11 +55,12 @@ class Context:
     root: Path
     chapter: Chapter
     tiers: list[str]
-    notes: list[str] = field(
-        default_factory=list
-    )  # what had no notebook form, for the command's output
-    stale_cache: dict = field(default_factory=dict)  # {(slug, run): stale?} for results.resolve
-    draw: bool = True  # False: a plot's image is its inputs' seal only (see plots.from_results)
+    # what had no notebook form, for the command's output
+    notes: list[str] = field(default_factory=list)
+    # {(slug, run): stale?} for results.resolve
+    stale_cache: dict = field(default_factory=dict)
+    # False: a plot's image is its inputs' seal only (see plots.from_results)
+    draw: bool = True
 
 
 def convert(text: str, context: Context, first_line: int = 1) -> str:
@@ -66,7 +78,8 @@ def convert(text: str, context: Context, first_line: int = 1) -> str:
     while index < len(lines):
         if index in replaced:
             end, replacement = replaced[index]
-            if replacement.strip():  # its own block, with one blank line before and after
+            # its own block, with one blank line before and after
+            if replacement.strip():
                 if not _ends_blank(out):
                     out.append("\n")
                 out.append(replacement.strip() + "\n\n")
@@ -74,7 +87,9 @@ def convert(text: str, context: Context, first_line: int = 1) -> str:
             while _ends_blank(out) and index < len(lines) and not lines[index].strip():
                 index += 1  # the blank line is there already
             continue
-        span = next(((start, end) for start, end in verbatim if start <= index < end), None)
+        span = next(
+            ((start, end) for start, end in verbatim if start <= index < end), None
+        )
         if span:
             out.extend(lines[index : span[1]])
             index = span[1]
@@ -99,7 +114,8 @@ def _roles(line: str, context: Context, number: int) -> str:
             return f"${text}$"
         if name in LITERAL_ROLES:
             return f"`{text}`"
-        title = re.match(r"^(?P<title>.+?)\s*<[^<>]+>$", text)  # {ref}`the title <target>`
+        # {ref}`the title <target>`
+        title = re.match(r"^(?P<title>.+?)\s*<[^<>]+>$", text)
         return title["title"] if title else text
 
     return directives.ROLE.sub(replace, line)
@@ -117,8 +133,12 @@ def _value(ref_text: str, context: Context, number: int) -> str:
     return value + (STALE if stale else "")
 
 
-def _parse(name: str, argument: str, token, context: Context, number: int, strict: bool):
-    return directives.read(name, argument, token.content, context.chapter.rel, number, strict)
+def _parse(
+    name: str, argument: str, token, context: Context, number: int, strict: bool
+):
+    return directives.read(
+        name, argument, token.content, context.chapter.rel, number, strict
+    )
 
 
 def _directive(name: str, argument: str, token, context: Context, number: int) -> str:
@@ -127,7 +147,11 @@ def _directive(name: str, argument: str, token, context: Context, number: int) -
         options = {**parsed.options, "_arguments": parsed.arguments}  # plot: its kind
         return RENDERERS[name](options, parsed.body, context, number, body_line)
     parsed, body_line = _parse(name, argument, token, context, number, strict=False)
-    body = convert("\n".join(parsed.body) + "\n", context, body_line) if parsed.body else ""
+    body = (
+        convert("\n".join(parsed.body) + "\n", context, body_line)
+        if parsed.body
+        else ""
+    )
     title = " ".join(parsed.arguments).strip()
     if name in ADMONITIONS:
         heading = f"**{name.capitalize()}**" if name != "admonition" else f"**{title}**"
@@ -160,11 +184,16 @@ def _results_table(options, body, context, number, body_line) -> str:
         raise UserError(context.chapter.rel, line, problem.message) from None
     summary = options.get("summary")
     header = header + ([summary] if summary else [])
-    table = ["| | " + " | ".join(map(_cell, header)) + " |", "|---" * (len(header) + 1) + "|"]
+    table = [
+        "| | " + " | ".join(map(_cell, header)) + " |",
+        "|---" * (len(header) + 1) + "|",
+    ]
     for offset, label, key in rows:
         values = [_value(f"{run}/{key}", context, body_line + offset) for run in runs]
         if summary:  # mean ± sd over the table's runs
-            values.append(_value(f"{'+'.join(runs)}/{key}", context, body_line + offset))
+            values.append(
+                _value(f"{'+'.join(runs)}/{key}", context, body_line + offset)
+            )
         table.append(f"| {_cell(label)} | " + " | ".join(map(_cell, values)) + " |")
     return "\n".join(table)
 
@@ -185,7 +214,9 @@ def _wallclock(options, body, context, number, body_line) -> str:
 def _exercise_card(options, body, context, number, body_line) -> str:
     missing = directives.exercise_missing(options)
     if missing:
-        raise UserError(context.chapter.rel, number, f"exercise-card: missing {', '.join(missing)}")
+        raise UserError(
+            context.chapter.rel, number, f"exercise-card: missing {', '.join(missing)}"
+        )
     head = f"**{options['title']}** · " if options.get("title") else ""
     parts = [
         f"{head}*{options['kind']}* · {options['time']}",
@@ -194,7 +225,9 @@ def _exercise_card(options, body, context, number, body_line) -> str:
     if body:
         parts.append(convert("\n".join(body) + "\n", context, body_line).strip())
     for label, key in (("Run", "run"), ("Check", "check")):
-        parts.append(f"**{label}:**\n\n```bash\n{directives.shell_lines(options[key])}\n```")
+        parts.append(
+            f"**{label}:**\n\n```bash\n{directives.shell_lines(options[key])}\n```"
+        )
     return _quote("\n\n".join(parts))
 
 
@@ -204,7 +237,9 @@ def _predict(options, body, context, number, body_line) -> str:
     items = _first_bullet_list_items(choices_text)
     if not items:
         raise UserError(
-            context.chapter.rel, number, "predict: list the options as a bullet list before `+++`"
+            context.chapter.rel,
+            number,
+            "predict: list the options as a bullet list before `+++`",
         )
     labels = directives.predict_labels(len(items))
     answer = None
@@ -222,7 +257,9 @@ def _predict(options, body, context, number, body_line) -> str:
             r"^(\s*[-*+]\s+)", rf"\g<1>**{label}.** ", choice_lines[first], count=1
         )
     choices = convert("".join(choice_lines), context, body_line).strip()
-    reveal = convert("\n".join(body[split + 1 :]) + "\n", context, body_line + split + 1).strip()
+    reveal = convert(
+        "\n".join(body[split + 1 :]) + "\n", context, body_line + split + 1
+    ).strip()
     return (
         "**Predict, then commit:** pick the outcome you expect, then open the measured answer.\n\n"
         f"{choices}\n\n<details><summary>Reveal the measured answer</summary>\n\n"
@@ -234,7 +271,12 @@ def _first_bullet_list_items(text: str) -> list:
     """The item tokens of the first top-level bullet list (what the page takes as the options)."""
     tokens = MARKDOWN.parse(text)
     start = next(
-        (i for i, t in enumerate(tokens) if t.type == "bullet_list_open" and t.level == 0), None
+        (
+            i
+            for i, t in enumerate(tokens)
+            if t.type == "bullet_list_open" and t.level == 0
+        ),
+        None,
     )
     if start is None:
         return []
@@ -248,7 +290,8 @@ def _first_bullet_list_items(text: str) -> list:
 
 def _colophon(options, body, context, number, body_line) -> str:
     entries = "\n".join(
-        f"- `{region.id}` {short(region.digest)}" for region in context.chapter.regions.values()
+        f"- `{region.id}` {short(region.digest)}"
+        for region in context.chapter.regions.values()
     )
     return (
         "**Colophon** · each code cell that starts with a region id is that region of a tangled file; "
@@ -271,7 +314,9 @@ def _claim(options, body, context, number, body_line) -> str:
             f"claim does not hold over the committed results: {condition}",
         )
     sentence = convert("\n".join(body) + "\n", context, body_line).strip()
-    return f"{sentence} *(✓ checked against the committed runs)*" + (STALE if stale else "")
+    return f"{sentence} *(✓ checked against the committed runs)*" + (
+        STALE if stale else ""
+    )
 
 
 def _plot(options, body, context, number, body_line) -> str:

@@ -37,7 +37,8 @@ from tools.lean_imports import import_jupytext
 from tools.notebook_markdown import Context, convert
 from tools.writer import Transaction
 
-jupytext = import_jupytext()  # without its Jupyter server contents managers (lean_imports says why)
+# without its Jupyter server contents managers (lean_imports says why)
+jupytext = import_jupytext()
 
 FOLDER = Path("notebooks")
 # Packages the book and the tests need, but not a learner running the chapter's code in Colab.
@@ -70,22 +71,23 @@ def notebook_text(
     draw=False: each plot image holds only its inputs' seal (compare with plots.unsealed)."""
     settings = book_config.read(root)
     context = Context(
-        root, chapter, list(settings["zero2robot_tiers"]), notes if notes is not None else []
+        root,
+        chapter,
+        list(settings["zero2robot_tiers"]),
+        notes if notes is not None else [],
     )
     context.draw = draw
     if stale_cache is not None:
         context.stale_cache = stale_cache
     markdown = convert("".join(chapter.lines), context)
     try:
-        with warnings.catch_warnings(
-            record=True
-        ) as caught:  # jupytext warns about odd cells: keep its words
+        # jupytext warns about odd cells: keep its words
+        with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             notebook = jupytext.reads(markdown, fmt="myst")
         context.notes += [f"{chapter.rel}: jupytext: {w.message}" for w in caught]
-    except (
-        Exception
-    ) as error:  # jupytext's own reading of user text; say what it said, no traceback
+    # jupytext's own reading of user text; say what it said, no traceback
+    except Exception as error:
         raise UserError(
             chapter.rel,
             1,
@@ -103,7 +105,9 @@ def notebook_text(
             cells.append(nbformat.v4.new_markdown_cell(f"*{region.lead}*"))
         if region.file in derived:
             decl = chapter.files[region.file]
-            fence = "`" * max(3, 1 + max(map(len, re.findall("`+", region.text)), default=0))
+            fence = "`" * max(
+                3, 1 + max(map(len, re.findall("`+", region.text)), default=0)
+            )
             cells.append(
                 nbformat.v4.new_markdown_cell(
                     f"`{region.id}` · {short(region.digest)} · part of `{decl.path}` (an exercise file, "
@@ -113,17 +117,23 @@ def notebook_text(
             )
         else:
             cells.append(
-                nbformat.v4.new_code_cell(region_source(region), metadata=dict(cell.metadata))
+                nbformat.v4.new_code_cell(
+                    region_source(region), metadata=dict(cell.metadata)
+                )
             )
     notebook.cells = cells
     for index, cell in enumerate(notebook.cells):
-        cell["id"] = (
-            f"cell-{index}"  # nbformat's ids are random; fixed ones keep --check meaningful
-        )
-    notebook.metadata.pop("jupytext", None)  # a text-pairing hint that means nothing in an .ipynb
-    notebook.metadata["zero2robot"] = {"generated_from": chapter.rel, "slug": chapter.slug}
+        # nbformat's ids are random; fixed ones keep --check meaningful
+        cell["id"] = f"cell-{index}"
+    # a text-pairing hint that means nothing in an .ipynb
+    notebook.metadata.pop("jupytext", None)
+    notebook.metadata["zero2robot"] = {
+        "generated_from": chapter.rel,
+        "slug": chapter.slug,
+    }
     notebook.metadata.setdefault(
-        "kernelspec", {"name": "python3", "display_name": "Python 3", "language": "python"}
+        "kernelspec",
+        {"name": "python3", "display_name": "Python 3", "language": "python"},
     )
     try:
         nbformat.validate(notebook)
@@ -245,7 +255,9 @@ def parameters_cells(script, url: str | None, branch: str) -> list:
             f'# the flags for {script.name}\'s command line, e.g. argv = ["--smoke"]',
             "argv = []",
         ]
-    return [nbformat.v4.new_code_cell("\n".join(lines), metadata={"tags": ["parameters"]})]
+    return [
+        nbformat.v4.new_code_cell("\n".join(lines), metadata={"tags": ["parameters"]})
+    ]
 
 
 def _q(text: str) -> str:
@@ -262,12 +274,16 @@ def runtime_packages(root: Path) -> list[str]:
         project = tomllib.loads(read_text(path, "pyproject.toml")).get("project", {})
     except tomllib.TOMLDecodeError as error:
         raise UserError("pyproject.toml", None, f"not valid TOML: {error}") from None
-    return [r for r in project.get("dependencies", []) if _distribution(r) not in BOOK_ONLY]
+    return [
+        r for r in project.get("dependencies", []) if _distribution(r) not in BOOK_ONLY
+    ]
 
 
 def _distribution(requirement: str) -> str:
     """`lerobot[dataset]==0.6.1` -> `lerobot` (PEP 503 normalized, enough for the names in BOOK_ONLY)."""
-    return re.split(r"[\s\[<>=!~;@]", requirement, maxsplit=1)[0].lower().replace("_", "-")
+    return (
+        re.split(r"[\s\[<>=!~;@]", requirement, maxsplit=1)[0].lower().replace("_", "-")
+    )
 
 
 def generated_notebooks(root: Path) -> dict[Path, str]:
@@ -276,11 +292,12 @@ def generated_notebooks(root: Path) -> dict[Path, str]:
     for path in sorted((root / FOLDER).glob("*.ipynb")):
         try:
             metadata = json.loads(path.read_text(encoding="utf-8")).get("metadata", {})
+        # a folder named x.ipynb, bytes that are not JSON
         except (
             OSError,
             ValueError,
             AttributeError,
-        ):  # a folder named x.ipynb, bytes that are not JSON
+        ):
             continue  # not ours to judge
         source = (
             (metadata.get("zero2robot") or {}).get("generated_from")
@@ -308,7 +325,8 @@ def plan(
             continue  # nothing to run yet
         try:
             transaction.write(
-                FOLDER / f"{chapter.slug}.ipynb", notebook_text(root, chapter, notes, draw)
+                FOLDER / f"{chapter.slug}.ipynb",
+                notebook_text(root, chapter, notes, draw),
             )
         except UserError as error:
             errors.append(error)

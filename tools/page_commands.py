@@ -39,7 +39,11 @@ def _commands(text: str, rel: str, first_line: int):
             continue
         info = token.info.strip()
         line = first_line + token.map[0] + 1  # the first line inside the fence
-        if token.type == "fence" and info.split()[:1] and info.split()[0] in SHELL_FENCES:
+        if (
+            token.type == "fence"
+            and info.split()[:1]
+            and info.split()[0] in SHELL_FENCES
+        ):
             yield from _shell(token.content, rel, line)
             continue
         match = directives.DIRECTIVE.match(info)
@@ -50,7 +54,8 @@ def _commands(text: str, rel: str, first_line: int):
                 match["name"], match["argument"], token.content, rel, line - 1, True
             )
             for key in ("run", "check"):
-                shown = directives.shell_lines(parsed.options[key])  # as the card renders it
+                # as the card renders it
+                shown = directives.shell_lines(parsed.options[key])
                 yield from _shell(shown + "\n", rel, line)
         else:  # a dropdown, a predict, a note: commands inside count too
             yield from _commands(token.content, rel, line)
@@ -76,4 +81,6 @@ def _shell(content: str, rel: str, first_line: int):
             yield Command(f"{rel}:{start}", pending, argv)
         pending = []
     if pending:
-        raise AssertionError(f"{rel}:{start}: a command ends in `\\` with no line after it")
+        raise AssertionError(
+            f"{rel}:{start}: a command ends in `\\` with no line after it"
+        )

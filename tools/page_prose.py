@@ -17,20 +17,34 @@ from tools.fences import MARKDOWN
 from tools.notebook_markdown import MYST_ONLY_LINE
 
 WORD = re.compile(r"\w+")
-ROLE_NAME = re.compile(r"\{[A-Za-z][A-Za-z0-9_:+.\-]*\}$")  # `{result}` before its `text`
-NOT_PROSE = {"results-table", "wallclock", "colophon", "colab", "playground", "code-cell", "math"}
+# `{result}` before its `text`
+ROLE_NAME = re.compile(r"\{[A-Za-z][A-Za-z0-9_:+.\-]*\}$")
+NOT_PROSE = {
+    "results-table",
+    "wallclock",
+    "colophon",
+    "colab",
+    "playground",
+    "code-cell",
+    "math",
+}
 BUILD = "make book"
 
 
 def paragraphs(text: str, rel: str, first_line: int = 1):
     """(chapter line, [word runs]) for every paragraph and heading of a MyST text, the bodies of
     directives that hold prose too. A word run is the words between two pieces of markup."""
+    # `(label)=` targets and `% comments` show nothing
     text = "".join(
-        "\n" if MYST_ONLY_LINE.match(line) else line for line in text.splitlines(keepends=True)
-    )  # `(label)=` targets and `% comments` show nothing
+        "\n" if MYST_ONLY_LINE.match(line) else line
+        for line in text.splitlines(keepends=True)
+    )
     tokens = MARKDOWN.parse(text)
     for i, token in enumerate(tokens):
-        if token.type == "inline" and tokens[i - 1].type in ("paragraph_open", "heading_open"):
+        if token.type == "inline" and tokens[i - 1].type in (
+            "paragraph_open",
+            "heading_open",
+        ):
             runs = _runs(token.children or [])
             if runs and not token.content.lstrip().startswith("$$"):
                 yield first_line + token.map[0], runs
@@ -46,7 +60,8 @@ def paragraphs(text: str, rel: str, first_line: int = 1):
             block.name in directives.SPECS,
         )
         parts = [(parsed.body, body_line)]
-        if block.name == "predict":  # options, then the reveal: the page renders them apart
+        # options, then the reveal: the page renders them apart
+        if block.name == "predict":
             split = directives.predict_split(parsed.body)
             parts = [
                 (parsed.body[:split], body_line),
@@ -173,7 +188,11 @@ def check_tables(chapter: Chapter, page, html: str) -> list[str]:
             return []  # the other checks report it
         summary = parsed.options.get("summary")
         wanted.append(
-            (block.line, ["", *header, *([summary] if summary else [])], [r[1] for r in rows])
+            (
+                block.line,
+                ["", *header, *([summary] if summary else [])],
+                [r[1] for r in rows],
+            )
         )
     reader = _Tables()
     reader.feed(html)
@@ -195,7 +214,9 @@ def check_tables(chapter: Chapter, page, html: str) -> list[str]:
     return failures
 
 
-def check_plots(root, chapter: Chapter, page, html: str, stale_cache: dict | None) -> list[str]:
+def check_plots(
+    root, chapter: Chapter, page, html: str, stale_cache: dict | None
+) -> list[str]:
     """Each plot's inline SVG on the page is what drawing its results gives now, byte for byte
     (its labels, ticks and bar counts included)."""
     from tools import plots

@@ -25,7 +25,8 @@ class PairingError(ValueError):
     """Two runs whose episodes cannot be paired start by start; the message says why."""
 
 
-_LAST: list = []  # (a, b, counts) of the latest call: a claim's checks pair the same lists
+# (a, b, counts) of the latest call: a claim's checks pair the same lists
+_LAST: list = []
 
 
 def paired_counts(a_episodes, b_episodes) -> tuple[int, int, int, int]:
@@ -90,7 +91,9 @@ def _log_choose(n: int, k: int) -> float:
     return math.lgamma(n + 1) - math.lgamma(k + 1) - math.lgamma(n - k + 1)
 
 
-def difference_interval(both: int, only_a: int, only_b: int, neither: int, z: float = 1.959964):
+def difference_interval(
+    both: int, only_a: int, only_b: int, neither: int, z: float = 1.959964
+):
     """(low, high): 95 % interval for rate(A) - rate(B) on paired starts (Newcombe 10)."""
     n = both + only_a + only_b + neither
     if n == 0:
@@ -98,7 +101,9 @@ def difference_interval(both: int, only_a: int, only_b: int, neither: int, z: fl
     p1, p2 = (both + only_a) / n, (both + only_b) / n
     l1, u1 = wilson_interval(both + only_a, n, z)
     l2, u2 = wilson_interval(both + only_b, n, z)
-    margins = (both + only_a) * (only_b + neither) * (both + only_b) * (only_a + neither)
+    margins = (
+        (both + only_a) * (only_b + neither) * (both + only_b) * (only_a + neither)
+    )
     phi = (both * neither - only_a * only_b) / math.sqrt(margins) if margins else 0.0
     difference = p1 - p2
     below = (p1 - l1) ** 2 - 2 * phi * (p1 - l1) * (u2 - p2) + (u2 - p2) ** 2

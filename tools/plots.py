@@ -23,7 +23,8 @@ STYLE = {
 
 
 def _figure(stale: bool):
-    import matplotlib  # loads only when a figure is drawn: the checker compares seals instead
+    # loads only when a figure is drawn: the checker compares seals instead
+    import matplotlib
     from matplotlib.figure import Figure
 
     with matplotlib.rc_context(STYLE):
@@ -51,13 +52,22 @@ def _svg(figure) -> str:
     return buffer.getvalue()
 
 
-def loss_curves(series: list[tuple[str, list[float], list[float]]], stale: bool = False) -> str:
+def loss_curves(
+    series: list[tuple[str, list[float], list[float]]], stale: bool = False
+) -> str:
     """Train (solid) and validation (dashed) loss by epoch, one colour per (label, train, val)."""
     figure, axes = _figure(stale)
     for color, (label, train, val) in zip(COLORS, series, strict=False):
         epochs = range(1, len(train) + 1)
         axes.plot(epochs, train, color=color, linewidth=1.2, label=f"{label}, train")
-        axes.plot(epochs, val, color=color, linewidth=1.2, linestyle="--", label=f"{label}, val")
+        axes.plot(
+            epochs,
+            val,
+            color=color,
+            linewidth=1.2,
+            linestyle="--",
+            label=f"{label}, val",
+        )
     axes.set_yscale("log")
     axes.set_xlabel("epoch")
     axes.set_ylabel("MSE loss (log scale)")
@@ -77,14 +87,21 @@ def success_by_distance(
     width = 0.8 / max(1, len(series))
     for i, (color, (label, episodes)) in enumerate(zip(COLORS, series, strict=False)):
         for b, (low, high) in enumerate(bins):
-            outcomes = [e["success"] for e in episodes if low <= e["start_distance"] < high]
+            outcomes = [
+                e["success"] for e in episodes if low <= e["start_distance"] < high
+            ]
             if not outcomes:
                 continue
             rate = sum(outcomes) / len(outcomes)
             ci_low, ci_high = wilson_interval(sum(outcomes), len(outcomes))
             x = b - 0.4 + width * (i + 0.5)
             axes.bar(
-                x, rate, width=width * 0.9, color=color, alpha=0.75, label=label if b == 0 else None
+                x,
+                rate,
+                width=width * 0.9,
+                color=color,
+                alpha=0.75,
+                label=label if b == 0 else None,
             )
             axes.errorbar(
                 x,
@@ -120,9 +137,13 @@ def success_by_shove(
     Each series is (label, deltas in metres, successes, episodes), one point per delta.
     """
     figure, axes = _figure(stale)
-    for color, (label, deltas, successes, episodes) in zip(COLORS, series, strict=False):
+    for color, (label, deltas, successes, episodes) in zip(
+        COLORS, series, strict=False
+    ):
         rates = [k / n for k, n in zip(successes, episodes, strict=True)]
-        bounds = [wilson_interval(k, n) for k, n in zip(successes, episodes, strict=True)]
+        bounds = [
+            wilson_interval(k, n) for k, n in zip(successes, episodes, strict=True)
+        ]
         lower = [r - low for r, (low, _) in zip(rates, bounds, strict=True)]
         upper = [high - r for r, (_, high) in zip(rates, bounds, strict=True)]
         axes.errorbar(
@@ -170,7 +191,9 @@ def from_results(
             f"{plan.kind} over {' '.join(plan.runs)}: results of the wrong shape "
             f"({type(error).__name__}: {error})"
         ) from None
-    return svg + SEAL.format(inputs=inputs, drawn=bytes_fingerprint(svg.encode())), stale
+    return svg + SEAL.format(
+        inputs=inputs, drawn=bytes_fingerprint(svg.encode())
+    ), stale
 
 
 def inline(svg: str, alt: str) -> str:
@@ -178,11 +201,15 @@ def inline(svg: str, alt: str) -> str:
     import html
 
     svg = svg[svg.index("<svg") :]
-    return svg.replace("<svg ", f'<svg role="img" aria-label="{html.escape(alt, quote=True)}" ', 1)
+    return svg.replace(
+        "<svg ", f'<svg role="img" aria-label="{html.escape(alt, quote=True)}" ', 1
+    )
 
 
 SEAL = "<!-- z2r-plot inputs={inputs} drawn={drawn} -->\n"
-_SEAL = re.compile(r"<!-- z2r-plot inputs=(sha256:[0-9a-f]{64}) drawn=(sha256:[0-9a-f]{64}) -->\n$")
+_SEAL = re.compile(
+    r"<!-- z2r-plot inputs=(sha256:[0-9a-f]{64}) drawn=(sha256:[0-9a-f]{64}) -->\n$"
+)
 # An inline SVG as `inline` writes it, with the seal after it when it has one.
 _SHOWN = re.compile(r'<svg role="img".*?</svg>\n?(?:<!-- z2r-plot [^>]*-->\n?)?', re.S)
 
@@ -203,7 +230,8 @@ def seal_of(svg: str) -> str | None:
 
 
 def _inputs_fingerprint(kind: str, series, extra, stale: bool) -> str:
-    from importlib.metadata import version  # no matplotlib import: its version is metadata
+    # no matplotlib import: its version is metadata
+    from importlib.metadata import version
 
     code = semantic_fingerprint(Path(__file__).read_text(encoding="utf-8"))
     data = [kind, series, extra, stale, code, version("matplotlib")]
@@ -217,8 +245,11 @@ def _inputs(root, slug: str | None, plan, stale_cache: dict | None):
     def get(run: str, key: str):
         return results.lookup(root, slug, results.Ref.parse(f"{run}/{key}"))
 
-    refs = [results.Ref.parse(f"{run}/metrics") for run in plan.runs]  # a run may be SLUG/RUN
-    stale = any([provenance.stale(root, ref.slug or slug, ref.run, stale_cache) for ref in refs])
+    # a run may be SLUG/RUN
+    refs = [results.Ref.parse(f"{run}/metrics") for run in plan.runs]
+    stale = any(
+        [provenance.stale(root, ref.slug or slug, ref.run, stale_cache) for ref in refs]
+    )
     pairs = list(zip(plan.labels, plan.runs, strict=False))
     if plan.kind == "loss-curves":
         series = [

@@ -59,10 +59,14 @@ def learner_command(script: str, flags: list[str], slug: str, run: str) -> str:
 # --- what a run used -----------------------------------------------------------------------
 
 
-def closure(root: Path, scripts: list[str], memo: dict | None = None) -> tuple[list, list]:
+def closure(
+    root: Path, scripts: list[str], memo: dict | None = None
+) -> tuple[list, list]:
     """(code files, data files) of scripts run together: each script, every repo module it
     imports, and the data files those modules name (tools/imports.py). Raises SyntaxError."""
-    modules = sorted({m for script in scripts for m in local_modules(root, script, memo)})
+    modules = sorted(
+        {m for script in scripts for m in local_modules(root, script, memo)}
+    )
     return modules, data_files(root, modules)
 
 
@@ -81,7 +85,9 @@ def run_fingerprints(root: Path, scripts: list[str], label: str) -> tuple[dict, 
         return code_fingerprints(root, code), data_fingerprints(root, data)
     except SyntaxError as error:
         raise UserError(
-            error.filename or scripts[0], error.lineno, f"not valid Python ({error.msg})"
+            error.filename or scripts[0],
+            error.lineno,
+            f"not valid Python ({error.msg})",
         ) from None
 
 
@@ -172,7 +178,8 @@ def processor() -> str:
     name = platform.processor()
     if name and name != platform.machine():
         return name
-    try:  # on Linux platform.processor() is often empty; the CPU model is in /proc/cpuinfo
+    # on Linux platform.processor() is often empty; the CPU model is in /proc/cpuinfo
+    try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
             if line.startswith("model name"):
                 return line.split(":", 1)[1].strip()
@@ -198,7 +205,9 @@ def read_provenance(folder: Path, rel: str) -> dict:
     path = folder / "provenance.json"
     if not path.is_file():
         raise UserError(
-            f"{rel}/provenance.json", None, "missing, so nothing says what produced these results"
+            f"{rel}/provenance.json",
+            None,
+            "missing, so nothing says what produced these results",
         )
     try:
         provenance = json.loads(read_text(path, f"{rel}/provenance.json"))
@@ -214,7 +223,9 @@ def read_provenance(folder: Path, rel: str) -> dict:
 def written_by_us(folder: Path) -> bool:
     """A results folder `tools results` wrote: its provenance.json names a command and code."""
     try:
-        provenance = json.loads((folder / "provenance.json").read_text(encoding="utf-8"))
+        provenance = json.loads(
+            (folder / "provenance.json").read_text(encoding="utf-8")
+        )
     except (OSError, ValueError):
         return False
     return (
@@ -284,7 +295,11 @@ def stale_files(root: Path, provenance: dict) -> list[tuple[str, str, str]]:
                 continue
             try:
                 now = fingerprint_of(path) if path.is_file() else "missing"
-            except (SyntaxError, ValueError):  # ValueError: undecodable bytes or a NUL byte
+            # ValueError: undecodable bytes or a NUL byte
+            except (
+                SyntaxError,
+                ValueError,
+            ):
                 now = "unparseable"
             if now != recorded:
                 changed.append((str(rel), str(recorded), now))
@@ -311,7 +326,9 @@ def artifact_problems(folder: Path, provenance: dict) -> list[str]:
             )
     for name, kind in sorted(folder_entries(folder).items()):
         if kind != "file":
-            problems.append(f"{name} is a {kind}: results are plain files inside the repo")
+            problems.append(
+                f"{name} is a {kind}: results are plain files inside the repo"
+            )
         elif name != "provenance.json" and name not in artifacts:
             problems.append(
                 f"{name} is not an artifact of the run (not in provenance.json's artifacts)"
@@ -356,7 +373,9 @@ def declaration_problems(
     try:
         flags = shlex.split(spec.get("flags", ""))
     except ValueError as error:  # an unbalanced quote: `tools results` refuses it too
-        return [f"{chapter.rel} declares flags {spec.get('flags')!r} that do not parse ({error})"]
+        return [
+            f"{chapter.rel} declares flags {spec.get('flags')!r} that do not parse ({error})"
+        ]
     command = learner_command(script, flags, chapter.slug, run)
     found = []
     if provenance.get("flags") != flags or provenance.get("command") != command:
@@ -365,7 +384,9 @@ def declaration_problems(
             f"{command!r} (flags {spec.get('flags', '')!r})"
         )
     if provenance.get("uses", []) != uses:
-        found.append(f"records uses {provenance.get('uses', [])} but the chapter declares {uses}")
+        found.append(
+            f"records uses {provenance.get('uses', [])} but the chapter declares {uses}"
+        )
     artifacts = provenance.get("artifacts")
     if isinstance(artifacts, dict):
         kept, declared = set(artifacts) - {"metrics.json"}, set(spec.get("keep", []))
@@ -373,13 +394,22 @@ def declaration_problems(
             f"holds {name}, which the run's keep: no longer lists"
             for name in sorted(kept - declared)
         ]
-        found += [f"does not hold {name}, which keep: lists" for name in sorted(declared - kept)]
+        found += [
+            f"does not hold {name}, which keep: lists"
+            for name in sorted(declared - kept)
+        ]
     key = (script, tuple(uses))
     if key not in closures:
         try:
             # where each imported name was found, for every run of this look
-            closures[key] = closure(root, [script, *uses], closures.setdefault("names", {}))
-        except (SyntaxError, UserError):  # unparseable code is stale code, reported elsewhere
+            closures[key] = closure(
+                root, [script, *uses], closures.setdefault("names", {})
+            )
+        # unparseable code is stale code, reported elsewhere
+        except (
+            SyntaxError,
+            UserError,
+        ):
             closures[key] = None
     code = provenance.get("code")
     if not (isinstance(code, dict) and code):

@@ -27,7 +27,9 @@ REF = re.compile(
 # FORMAT `wilson(N_KEY)`: the value is a success count out of the run's N_KEY independent trials.
 WILSON = re.compile(r"^wilson\((?P<trials>[A-Za-z0-9_.\-]+)\)$")
 # FORMAT `paired([SLUG/]OTHER)` on an `episodes` key: this run against OTHER, start by start.
-PAIRED = re.compile(r"^paired\((?:(?P<slug>[A-Za-z0-9_.\-]+)/)?(?P<run>[A-Za-z0-9_.\-]+)\)$")
+PAIRED = re.compile(
+    r"^paired\((?:(?P<slug>[A-Za-z0-9_.\-]+)/)?(?P<run>[A-Za-z0-9_.\-]+)\)$"
+)
 WALLCLOCK_COLUMNS = ["chapter", "run", "tier", "status", "minutes", "machine", "date"]
 
 
@@ -46,14 +48,18 @@ class Ref:
     def parse(cls, text: str) -> "Ref":
         match = REF.match(text.strip())
         if not match:
-            raise MissingResult(f"bad result reference {text!r}: expected [SLUG/]RUN/KEY[:FORMAT]")
+            raise MissingResult(
+                f"bad result reference {text!r}: expected [SLUG/]RUN/KEY[:FORMAT]"
+            )
         return cls(match["run"], match["key"], match["fmt"] or None, match["slug"])
 
 
 def lookup(root: Path, slug: str | None, ref: Ref):
     slug = ref.slug or slug
     if not slug:
-        raise MissingResult("the chapter declares no zero2robot.slug, so it has no results/")
+        raise MissingResult(
+            "the chapter declares no zero2robot.slug, so it has no results/"
+        )
     rel = f"{run_folder(slug, ref.run)}/metrics.json"
     path = root / rel
     if not path.is_file():
@@ -75,8 +81,11 @@ def lookup(root: Path, slug: str | None, ref: Ref):
                 f"{rel} has no key {ref.key!r} (fix: correct the key, or make results)"
             )
         value = value[part]
-    if isinstance(value, float) and not math.isfinite(value):  # tools results refuses these
-        raise MissingResult(f"{rel}: {ref.key} is {value} (not a finite number); fix: make results")
+    # tools results refuses these
+    if isinstance(value, float) and not math.isfinite(value):
+        raise MissingResult(
+            f"{rel}: {ref.key} is {value} (not a finite number); fix: make results"
+        )
     return value
 
 
@@ -118,7 +127,9 @@ def resolve(
         except paired.PairingError as error:
             raise MissingResult(f"{ref_text}: {error}") from None
         stale = provenance.stale(root, other.slug or slug, other.run, stale_cache)
-        return text, stale or provenance.stale(root, ref.slug or slug, ref.run, stale_cache)
+        return text, stale or provenance.stale(
+            root, ref.slug or slug, ref.run, stale_cache
+        )
     if wilson:
         trials = lookup(root, slug, Ref(ref.run, wilson["trials"], None, ref.slug))
         text = render_interval(lookup(root, slug, ref), trials, ref_text)
@@ -129,7 +140,9 @@ def resolve(
 
 def render_interval(successes, trials, ref_text: str) -> str:
     """`31/50 = 62% (95% CI 48–74%)`: a success count with its Wilson score interval."""
-    if not all(isinstance(v, int) and not isinstance(v, bool) for v in (successes, trials)):
+    if not all(
+        isinstance(v, int) and not isinstance(v, bool) for v in (successes, trials)
+    ):
         raise MissingResult(
             f"{ref_text}: wilson(...) needs whole counts, got {successes!r} of {trials!r}"
         )
@@ -137,7 +150,9 @@ def render_interval(successes, trials, ref_text: str) -> str:
         low, high = wilson_interval(successes, trials)
     except ValueError as error:
         raise MissingResult(f"{ref_text}: {error}") from None
-    return f"{successes}/{trials} = {successes / trials:.0%} (95% CI {low:.0%}–{high:.0%})"
+    return (
+        f"{successes}/{trials} = {successes / trials:.0%} (95% CI {low:.0%}–{high:.0%})"
+    )
 
 
 # A format spec's width and precision (Python's mini-language), bounded: `>99999999999999`
@@ -152,7 +167,8 @@ def render(value, fmt: str | None) -> str:
     if fmt:
         spec = SPEC.match(fmt)
         if spec and (
-            int(spec["width"] or 0) > MAX_WIDTH or int(spec["precision"] or 0) > MAX_PRECISION
+            int(spec["width"] or 0) > MAX_WIDTH
+            or int(spec["precision"] or 0) > MAX_PRECISION
         ):
             raise MissingResult(
                 f"format {fmt!r}: width and precision are at most {MAX_WIDTH} and {MAX_PRECISION}"
@@ -160,7 +176,9 @@ def render(value, fmt: str | None) -> str:
         try:
             return format(value, fmt)
         except (ValueError, TypeError, OverflowError) as error:
-            raise MissingResult(f"cannot format {value!r} with {fmt!r}: {error}") from None
+            raise MissingResult(
+                f"cannot format {value!r} with {fmt!r}: {error}"
+            ) from None
     return str(value)
 
 
@@ -172,9 +190,8 @@ def read_wallclock(root: Path) -> list[dict]:
         raise UserError(rel, None, "must be a plain file (it is a link or a folder)")
     if not path.is_file():
         return []
-    with io.StringIO(
-        read_text(path, rel), newline=""
-    ) as handle:  # bytes that are not UTF-8: one line
+    # bytes that are not UTF-8: one line
+    with io.StringIO(read_text(path, rel), newline="") as handle:
         reader = csv.DictReader(handle)
         if reader.fieldnames != WALLCLOCK_COLUMNS:
             raise UserError(rel, 1, f"header must be {','.join(WALLCLOCK_COLUMNS)}")
@@ -212,7 +229,9 @@ def read_wallclock(root: Path) -> list[dict]:
                     )
             elif row["status"] != "pending":
                 raise UserError(
-                    rel, number, f"status must be measured or pending, not {row['status']!r}"
+                    rel,
+                    number,
+                    f"status must be measured or pending, not {row['status']!r}",
                 )
             key = (row["chapter"], row["run"], row["tier"])
             first = next(
@@ -244,7 +263,9 @@ def _a_past_date(text: str) -> bool:
         return False
 
 
-def wallclock_entry(rows: list[dict], slug: str, run: str, tier: str) -> tuple[str, str]:
+def wallclock_entry(
+    rows: list[dict], slug: str, run: str, tier: str
+) -> tuple[str, str]:
     """(text, status) for one tier: '~3.1 min (measured)' or 'not yet measured — pending'.
 
     RUN may be `SLUG/RUN`, a run of another chapter (a page that is no chapter names its slug)."""
@@ -308,7 +329,9 @@ def across_runs(root: Path, slug: str | None, runs: list[str], key_fmt: str) -> 
                 root, slug, Ref(run_ref.run, wilson["trials"], None, run_ref.slug)
             )
         if isinstance(value, bool) or not isinstance(value, int | float):
-            raise MissingResult(f"{run}/{ref.key} is {value!r}: only numbers have a mean")
+            raise MissingResult(
+                f"{run}/{ref.key} is {value!r}: only numbers have a mean"
+            )
         values.append(value)
     if len(values) < 2:
         raise MissingResult("a summary over runs needs at least two runs")

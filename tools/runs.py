@@ -60,7 +60,9 @@ def rerun(
             "asks for its `cpus:`), and its wall-clock times are not this machine's",
         )
     if tier is not None and not SLUG.match(tier):
-        raise UserError("--tier", None, f"{tier!r} is not a tier name (e.g. cpu-laptop, t4)")
+        raise UserError(
+            "--tier", None, f"{tier!r} is not a tier name (e.g. cpu-laptop, t4)"
+        )
     if tier is not None and jobs not in (None, 1):
         raise UserError(
             "--jobs",
@@ -77,7 +79,8 @@ def rerun(
         return 0
     refuse_foreign(root, runs)
     if tier is not None:
-        results.read_wallclock(root)  # a damaged wallclock.csv is refused now, not after the runs
+        # a damaged wallclock.csv is refused now, not after the runs
+        results.read_wallclock(root)
     for run in runs:
         run.code, run.data = run.fingerprints(root)
         run.expected_s = provenance.recorded_wall_time(root, run.chapter.slug, run.name)
@@ -98,12 +101,15 @@ def rerun(
                 file=sys.stderr,
             )
         return 1
-    commit(root, runs, tier)  # raises UserError (nothing written) if a run's output is unusable
+    # raises UserError (nothing written) if a run's output is unusable
+    commit(root, runs, tier)
     shutil.rmtree(workdir, ignore_errors=True)
     return 0
 
 
-def select_runs(root: Path, chapter_slug: str | None, run_names: list[str] | None) -> list[Run]:
+def select_runs(
+    root: Path, chapter_slug: str | None, run_names: list[str] | None
+) -> list[Run]:
     """The declared runs to do; an unknown slug or run name, or a tangled script out of date, is an error."""
     every = load_chapters(root)
     chapters = [c for c in every if c.slug and c.runs]
@@ -119,7 +125,9 @@ def select_runs(root: Path, chapter_slug: str | None, run_names: list[str] | Non
         chapters = [c for c in chapters if c.slug == chapter_slug]
         if not chapters:
             raise UserError(
-                "--chapter", None, f"chapter {chapter_slug} declares no runs (zero2robot.runs)"
+                "--chapter",
+                None,
+                f"chapter {chapter_slug} declares no runs (zero2robot.runs)",
             )
     declared = {name for c in chapters for name in c.runs}
     for name in run_names or []:
@@ -139,7 +147,9 @@ def select_runs(root: Path, chapter_slug: str | None, run_names: list[str] | Non
                 flags = shlex.split(spec.get("flags", ""))
             except ValueError as error:
                 raise UserError(
-                    chapter.rel, None, f"run {name}: flags {spec['flags']!r} do not parse ({error})"
+                    chapter.rel,
+                    None,
+                    f"run {name}: flags {spec['flags']!r} do not parse ({error})",
                 ) from None
             if any(flag == "--out" or flag.startswith("--out=") for flag in flags):
                 raise UserError(
@@ -177,7 +187,9 @@ def refuse_foreign(root: Path, runs: list[Run]) -> None:
     """Replace only what we made: an existing results folder without our provenance.json is refused."""
     for run in runs:
         target = root / run.folder
-        if target.exists() and not (target.is_dir() and provenance.written_by_us(target)):
+        if target.exists() and not (
+            target.is_dir() and provenance.written_by_us(target)
+        ):
             raise UserError(
                 run.folder,
                 None,
@@ -186,11 +198,15 @@ def refuse_foreign(root: Path, runs: list[Run]) -> None:
             )
 
 
-def execute(root: Path, runs: list[Run], workdir: Path, jobs: int) -> list[tuple[Run, str]]:
+def execute(
+    root: Path, runs: list[Run], workdir: Path, jobs: int
+) -> list[tuple[Run, str]]:
     """Run up to `jobs` at once, one line per start and finish (with an estimate of the time left),
     and a progress bar on a terminal. After a failure nothing new starts and the runs still going
     are stopped. Returns (run, message) for each failed run."""
-    say(f"results: {len(runs)} run(s), {min(jobs, len(runs))} at a time; logs under {workdir}")
+    say(
+        f"results: {len(runs)} run(s), {min(jobs, len(runs))} at a time; logs under {workdir}"
+    )
     waiting, going, failed, done = list(runs), {}, [], 0
     # disable=None: a bar only on a terminal; logs and tests get the lines alone
     with tqdm(
@@ -200,7 +216,11 @@ def execute(root: Path, runs: list[Run], workdir: Path, jobs: int) -> list[tuple
             while waiting or going:
                 while waiting and len(going) < jobs and not failed:
                     run = waiting.pop(0)
-                    going[run.label] = (run, start(root, run, workdir), time.monotonic())
+                    going[run.label] = (
+                        run,
+                        start(root, run, workdir),
+                        time.monotonic(),
+                    )
                     say(f"[start] {run.label}: {shlex.join(run.argv())}", bar)
                 if failed and not going:
                     break
@@ -220,15 +240,26 @@ def execute(root: Path, runs: list[Run], workdir: Path, jobs: int) -> list[tuple
                             )
                         )
                         say(
-                            f"[FAILED {done}/{len(runs)}] {run.label} after {run.wall_s:.1f} s", bar
+                            f"[FAILED {done}/{len(runs)}] {run.label} after {run.wall_s:.1f} s",
+                            bar,
                         )
                     elif not (run.out / "metrics.json").is_file():
                         failed.append(
-                            (run, f"`{shlex.join(run.argv())}` wrote no metrics.json to its --out")
+                            (
+                                run,
+                                f"`{shlex.join(run.argv())}` wrote no metrics.json to its --out",
+                            )
                         )
-                        say(f"[FAILED {done}/{len(runs)}] {run.label}: no metrics.json", bar)
+                        say(
+                            f"[FAILED {done}/{len(runs)}] {run.label}: no metrics.json",
+                            bar,
+                        )
                     else:
-                        left = time_left(runs, waiting, going, jobs) if waiting or going else None
+                        left = (
+                            time_left(runs, waiting, going, jobs)
+                            if waiting or going
+                            else None
+                        )
                         say(
                             f"[done {done}/{len(runs)}] {run.label} in {run.wall_s:.1f} s"
                             + (f"; about {left} left" if left else ""),
@@ -236,7 +267,8 @@ def execute(root: Path, runs: list[Run], workdir: Path, jobs: int) -> list[tuple
                         )
                 if going or waiting:
                     bar.set_postfix_str(
-                        f"~{time_left(runs, waiting, going, jobs) or '?'} left", refresh=False
+                        f"~{time_left(runs, waiting, going, jobs) or '?'} left",
+                        refresh=False,
                     )
                 if failed:
                     stop(going)
@@ -254,7 +286,9 @@ def say(line: str, bar=None) -> None:
         print(line, flush=True)
 
 
-def time_left(runs: list[Run], waiting: list[Run], going: dict, jobs: int) -> str | None:
+def time_left(
+    runs: list[Run], waiting: list[Run], going: dict, jobs: int
+) -> str | None:
     """About how long the remaining runs take: each run's last recorded wall time (or, for a run never
     timed, the mean of those known and of the runs done now), spread over the jobs."""
     known = [r.wall_s for r in runs if r.wall_s] + [
@@ -266,7 +300,8 @@ def time_left(runs: list[Run], waiting: list[Run], going: dict, jobs: int) -> st
     now = time.monotonic()
     work = sum(r.expected_s or typical for r in waiting)
     work += sum(
-        max((r.expected_s or typical) - (now - started), 0.0) for r, _, started in going.values()
+        max((r.expected_s or typical) - (now - started), 0.0)
+        for r, _, started in going.values()
     )
     seconds = work / max(1, min(jobs, len(waiting) + len(going)))
     return f"{seconds / 60:.1f} min" if seconds >= 90 else f"{seconds:.0f} s"
@@ -276,7 +311,9 @@ def start(root: Path, run: Run, workdir: Path) -> subprocess.Popen:
     base = workdir / run.chapter.slug / run.name
     run.out, run.log = base / "out", base / "run.log"
     run.out.mkdir(parents=True)
-    with run.log.open("wb") as log:  # the child keeps its own copy of the file descriptor
+    # the child keeps its own copy of the file descriptor
+    with run.log.open("wb") as log:
+        # its own process group, so stop() reaches its children
         return subprocess.Popen(
             [sys.executable, *run.argv()[1:]],
             cwd=root,  # `python` is this venv's
@@ -284,7 +321,7 @@ def start(root: Path, run: Run, workdir: Path) -> subprocess.Popen:
             stdout=log,
             stderr=subprocess.STDOUT,
             start_new_session=True,
-        )  # its own process group, so stop() reaches its children
+        )
 
 
 def stop(going: dict) -> None:
@@ -300,7 +337,11 @@ def stop(going: dict) -> None:
 
 
 def print_log_tail(run: Run) -> None:
-    lines = run.log.read_text(encoding="utf-8", errors="replace").splitlines()[-LOG_TAIL_LINES:]
-    print(f"--- last {len(lines)} line(s) of the log of {run.label} ---", file=sys.stderr)
+    lines = run.log.read_text(encoding="utf-8", errors="replace").splitlines()[
+        -LOG_TAIL_LINES:
+    ]
+    print(
+        f"--- last {len(lines)} line(s) of the log of {run.label} ---", file=sys.stderr
+    )
     for line in lines:
         print(f"    {line}", file=sys.stderr)

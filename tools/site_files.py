@@ -59,7 +59,9 @@ def check_static(root: Path, html_dir: Path) -> list[str]:
     return [problem for problem in found if problem]
 
 
-def check_playgrounds(root: Path, chapter: Chapter, html_dir: Path, page: Path, html: str):
+def check_playgrounds(
+    root: Path, chapter: Chapter, html_dir: Path, page: Path, html: str
+):
     """Each playground of the chapter: its HTML on the page, config.json, policy.onnx, and the
     page code, vendor builds and model it loads."""
     found = [
@@ -72,12 +74,18 @@ def check_playgrounds(root: Path, chapter: Chapter, html_dir: Path, page: Path, 
     try:
         extension = _extension(root)
     except Exception as error:  # the build fails on it too; say what, in one line
-        return [f"{root / EXTENSION}: cannot load it to compare the playground: {error}"]
+        return [
+            f"{root / EXTENSION}: cannot load it to compare the playground: {error}"
+        ]
     failures = []
     out = html_dir / extension.STATIC_DIR
-    copies = [(root / extension.WEB / "src" / name, out / name) for name in extension.SOURCES]
+    copies = [
+        (root / extension.WEB / "src" / name, out / name) for name in extension.SOURCES
+    ]
     modules = root / extension.WEB / "node_modules"
-    copies += [(modules / rel, out / "vendor" / name) for name, rel in extension.VENDOR.items()]
+    copies += [
+        (modules / rel, out / "vendor" / name) for name, rel in extension.VENDOR.items()
+    ]
     copies.append((Path(extension.pusht_env.XML_PATH), out / "pusht.xml"))
     for block, parsed in found:
         try:

@@ -85,7 +85,9 @@ def parse_tangled(text: str, file_rel: str) -> TangledFile:
                 )
             if any(r.id == marker["id"] for r in regions):
                 raise UserError(
-                    file_rel, number, f"damaged markers: region {marker['id']} appears twice"
+                    file_rel,
+                    number,
+                    f"damaged markers: region {marker['id']} appears twice",
                 )
             if regions:
                 regions[-1].text = normalize("\n".join(body))
@@ -102,7 +104,9 @@ def parse_tangled(text: str, file_rel: str) -> TangledFile:
             body.append(line)
     if not regions:
         raise UserError(
-            file_rel, 2, "damaged markers: no `# %% FILE#NAME sha256:...` region marker found"
+            file_rel,
+            2,
+            "damaged markers: no `# %% FILE#NAME sha256:...` region marker found",
         )
     regions[-1].text = normalize("\n".join(body))
     return TangledFile(match["chapter"], regions)
@@ -124,9 +128,8 @@ def _refuse_syntax_errors(chapter: Chapter, file_rel: str, regions, text: str) -
     reported at its chapter line (prose swept into a region by a lost fence lands here too)."""
     try:
         with warnings.catch_warnings():
-            warnings.simplefilter(
-                "ignore"
-            )  # SyntaxWarnings are Python's to show when the file runs
+            # SyntaxWarnings are Python's to show when the file runs
+            warnings.simplefilter("ignore")
             ast.parse(text, filename=file_rel)
         return
     except SyntaxError as error:
@@ -196,14 +199,19 @@ def check_tangled(root: Path, chapter: Chapter) -> list[str]:
                 f"{decl.path}:{in_file[extra].line}: {extra} is not a region of this file in "
                 f"{chapter.rel}; fix: `{TANGLE}`"
             )
-        if len(failures) == before and current != render_tangled(chapter.rel, decl.path, plan):
+        if len(failures) == before and current != render_tangled(
+            chapter.rel, decl.path, plan
+        ):
             failures.append(
                 f"{decl.path}: header or markers differ from what tangle writes; fix: `{TANGLE}`"
             )
         if decl.path.endswith(".py"):
             try:
                 _refuse_syntax_errors(
-                    chapter, decl.path, plan, render_tangled(chapter.rel, decl.path, plan)
+                    chapter,
+                    decl.path,
+                    plan,
+                    render_tangled(chapter.rel, decl.path, plan),
                 )
             except UserError as error:
                 failures.append(f"{error}; fix: the chapter's code")
@@ -218,7 +226,8 @@ def guard_existing(root: Path, file_rel: str, chapter_rel: str, content: str) ->
     current = read_text(target, file_rel)
     if current == content:
         return
-    parsed = parse_tangled(current, file_rel)  # raises on a foreign file or damaged markers
+    # raises on a foreign file or damaged markers
+    parsed = parse_tangled(current, file_rel)
     if parsed.chapter_rel != chapter_rel:
         raise UserError(
             file_rel,
@@ -237,7 +246,9 @@ def guard_existing(root: Path, file_rel: str, chapter_rel: str, content: str) ->
             )
 
 
-def plan(root: Path, force: bool = False, chapters: list[Chapter] | None = None) -> Transaction:
+def plan(
+    root: Path, force: bool = False, chapters: list[Chapter] | None = None
+) -> Transaction:
     """A transaction holding every tangled file; raises UserErrors listing every refusal."""
     root = root.resolve()
     transaction, errors = Transaction(root), []
@@ -267,11 +278,16 @@ def _line_end(lines: list[str]) -> str:
 def stitch(root: Path, file_path: Path) -> list[str]:
     """Carry the file's edits into its chapter and re-tangle; returns the ids of the regions taken."""
     root = root.resolve()
-    target = (file_path if file_path.is_absolute() else Path.cwd() / file_path).resolve()
-    if not target.exists() and not file_path.is_absolute() and (root / file_path).is_file():
-        target = (
-            root / file_path
-        ).resolve()  # a repo path, given from outside the repo with --root
+    target = (
+        file_path if file_path.is_absolute() else Path.cwd() / file_path
+    ).resolve()
+    if (
+        not target.exists()
+        and not file_path.is_absolute()
+        and (root / file_path).is_file()
+    ):
+        # a repo path, given from outside the repo with --root
+        target = (root / file_path).resolve()
     if not target.is_relative_to(root):
         raise UserError(file_path, None, "is outside the repo")
     file_rel = target.relative_to(root).as_posix()
@@ -281,18 +297,26 @@ def stitch(root: Path, file_path: Path) -> list[str]:
     chapter_path = root / parsed.chapter_rel
     if not chapter_path.is_file():
         raise UserError(
-            file_rel, 1, f"its header names chapter {parsed.chapter_rel}, which does not exist"
+            file_rel,
+            1,
+            f"its header names chapter {parsed.chapter_rel}, which does not exist",
         )
     chapter = parse_chapter(chapter_path, root)
     decl = next((d for d in chapter.files.values() if d.path == file_rel), None)
     if decl is None:
-        raise UserError(file_rel, 1, f"{parsed.chapter_rel} declares no file with this path")
+        raise UserError(
+            file_rel, 1, f"{parsed.chapter_rel} declares no file with this path"
+        )
 
     expected = [r.id for r in chapter.file_plan(decl.name)]
     found = [r.id for r in parsed.regions]
     if found != expected:
         line = next(
-            (r.line for r, e in zip(parsed.regions, expected, strict=False) if r.id != e),
+            (
+                r.line
+                for r, e in zip(parsed.regions, expected, strict=False)
+                if r.id != e
+            ),
             parsed.regions[-1].line,
         )
         raise UserError(
@@ -321,7 +345,9 @@ def stitch(root: Path, file_path: Path) -> list[str]:
             )
         if region.id in taken and taken[region.id] != region.text:
             raise UserError(
-                file_rel, region.line, f"conflict in {region.id}: two different edits in one file"
+                file_rel,
+                region.line,
+                f"conflict in {region.id}: two different edits in one file",
             )
         if source.text != region.text:
             taken[region.id] = region.text
@@ -329,12 +355,17 @@ def stitch(root: Path, file_path: Path) -> list[str]:
     lines = list(chapter.lines)
     newline = _line_end(lines)  # the chapter keeps its own line ends (CRLF stays CRLF)
     # Replace bottom-up so earlier line numbers stay valid; keep a blank line after the options.
-    for region_id in sorted(taken, key=lambda i: chapter.regions[i].body_start, reverse=True):
+    for region_id in sorted(
+        taken, key=lambda i: chapter.regions[i].body_start, reverse=True
+    ):
         source = chapter.regions[region_id]
-        keep_blank = source.body_start < source.body_end and not lines[source.body_start].strip()
+        keep_blank = (
+            source.body_start < source.body_end and not lines[source.body_start].strip()
+        )
         new_body = [
             line.removesuffix("\n") + newline
-            for line in (["\n"] if keep_blank else []) + taken[region_id].splitlines(keepends=True)
+            for line in (["\n"] if keep_blank else [])
+            + taken[region_id].splitlines(keepends=True)
         ]
         lines[source.body_start : source.body_end] = new_body
 

@@ -29,18 +29,16 @@ class Transaction:
     def __init__(self, root: Path):
         self.root = root.resolve()
         self.planned: dict[Path, str] = {}  # file -> its new text
-        self.folders: dict[
-            Path, dict[str, bytes]
-        ] = {}  # folder -> {relative name: bytes}: its whole new content
+        # folder -> {relative name: bytes}: its whole new content
+        self.folders: dict[Path, dict[str, bytes]] = {}
         self.removals: list[Path] = []  # files to delete
 
     def _target(self, path: Path) -> Path:
         target = (self.root / path).resolve()
         if not target.is_relative_to(self.root) or target == self.root:
             raise UserError(path, None, "refusing to write outside the repo")
-        for parent in target.relative_to(
-            self.root
-        ).parents:  # planned, so before anything is written
+        # planned, so before anything is written
+        for parent in target.relative_to(self.root).parents:
             if (self.root / parent).exists() and not (self.root / parent).is_dir():
                 raise UserError(
                     parent.as_posix(),
@@ -78,7 +76,8 @@ class Transaction:
         except BaseException as error:
             for folder in staged.values():
                 _outputs().remove_staging(folder)
-            if isinstance(error, OSError):  # disk full, no permission: one line, nothing written
+            # disk full, no permission: one line, nothing written
+            if isinstance(error, OSError):
                 raise UserError(
                     error.filename or target,
                     None,
@@ -89,11 +88,10 @@ class Transaction:
         for target in changed:
             try:
                 _write_file(target, self.planned[target])
-            except (
-                OSError
-            ) as error:  # each file is whole or untouched; the ones before it are written
+            except OSError as error:  # each file is whole or untouched; the ones before it are written
                 written = [
-                    p.relative_to(self.root).as_posix() for p in changed[: changed.index(target)]
+                    p.relative_to(self.root).as_posix()
+                    for p in changed[: changed.index(target)]
                 ]
                 raise UserError(
                     target.relative_to(self.root).as_posix(),
@@ -112,7 +110,9 @@ class Transaction:
 def _write_file(target: Path, content: str) -> None:
     target.parent.mkdir(parents=True, exist_ok=True)
     mode = target.stat().st_mode & 0o777 if target.exists() else 0o644
-    handle, temp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
+    handle, temp = tempfile.mkstemp(
+        dir=target.parent, prefix=f".{target.name}.", suffix=".tmp"
+    )
     try:
         with os.fdopen(handle, "w", encoding="utf-8", newline="\n") as out:
             out.write(content)
@@ -127,16 +127,20 @@ def _stage(target: Path, files: dict[str, bytes]) -> Path:
     """A hidden folder next to TARGET (same filesystem, so the swap is a rename) holding FILES."""
     target.parent.mkdir(parents=True, exist_ok=True)
     folder = Path(
-        tempfile.mkdtemp(prefix=f".{target.name}.staging-{os.getpid()}-", dir=target.parent)
+        tempfile.mkdtemp(
+            prefix=f".{target.name}.staging-{os.getpid()}-", dir=target.parent
+        )
     )
     try:
-        _outputs().hold(folder)  # in use until swapped in or removed: never taken for a leftover
+        # in use until swapped in or removed: never taken for a leftover
+        _outputs().hold(folder)
         for name, data in files.items():
             (folder / name).parent.mkdir(parents=True, exist_ok=True)
             (folder / name).write_bytes(data)
         os.chmod(folder, 0o755)  # mkdtemp makes it private
     except BaseException:
-        _outputs().remove_staging(folder)  # a full disk half-way leaves no staging folder
+        # a full disk half-way leaves no staging folder
+        _outputs().remove_staging(folder)
         raise
     return folder
 
@@ -153,12 +157,16 @@ def _swap_in(staged: Path, target: Path) -> None:
 
 
 # The folders _stage and _swap_in leave next to their target when a process dies between steps.
-LEFTOVER = re.compile(r"^\.(?P<target>.+)\.(?P<kind>staging|old)-(?P<pid>\d+)-[A-Za-z0-9_]+$")
+LEFTOVER = re.compile(
+    r"^\.(?P<target>.+)\.(?P<kind>staging|old)-(?P<pid>\d+)-[A-Za-z0-9_]+$"
+)
 
 
 def leftover(path: Path) -> re.Match | None:
     """The name's parts if PATH is a staging or old folder that a commit of ours left behind."""
-    return LEFTOVER.match(path.name) if path.is_dir() and not path.is_symlink() else None
+    return (
+        LEFTOVER.match(path.name) if path.is_dir() and not path.is_symlink() else None
+    )
 
 
 def clean_leftovers(parent: Path) -> tuple[list[Path], list[Path]]:
@@ -185,7 +193,8 @@ def clean_leftovers(parent: Path) -> tuple[list[Path], list[Path]]:
 
 def _alive(pid: int) -> bool:
     if pid == os.getpid():
-        return False  # not mid-swap while it cleans up; its staging folders are held (in_use)
+        # not mid-swap while it cleans up; its staging folders are held (in_use)
+        return False
     try:
         os.kill(pid, 0)
     except ProcessLookupError:

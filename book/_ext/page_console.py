@@ -27,12 +27,13 @@ def _is_thebe(script) -> bool:
 def _drop_thebe(app, pagename, templatename, context, doctree):
     scripts = context.get("script_files")
     if scripts is not None:
-        context["script_files"] = [script for script in scripts if not _is_thebe(script)]
+        context["script_files"] = [
+            script for script in scripts if not _is_thebe(script)
+        ]
 
 
 def setup(app):
     app.add_js_file(None, body=THEME_MODE, priority=1)  # before every theme script
-    app.connect(
-        "html-page-context", _drop_thebe, priority=900
-    )  # after the extensions that add scripts
+    # after the extensions that add scripts
+    app.connect("html-page-context", _drop_thebe, priority=900)
     return {"version": "1", "parallel_read_safe": True, "parallel_write_safe": True}

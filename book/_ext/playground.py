@@ -118,7 +118,8 @@ def view_half(model) -> float:
 def pusher_reach(model) -> float:
     """How far from the centre the pusher's edge can go: where a drag may put the block's centre."""
     return (
-        float(max(abs(float(v)) for v in model.joint("pusher_x").range)) + pusht_env.PUSHER_RADIUS
+        float(max(abs(float(v)) for v in model.joint("pusher_x").range))
+        + pusht_env.PUSHER_RADIUS
     )
 
 
@@ -132,7 +133,9 @@ def _read_json(path: Path, rel: str):
     try:
         return json.loads(path.read_text(encoding="utf-8"))
     except (OSError, json.JSONDecodeError) as error:
-        raise UserError(rel, None, f"cannot read it ({error}); fix: make results") from None
+        raise UserError(
+            rel, None, f"cannot read it ({error}); fix: make results"
+        ) from None
 
 
 class Playground(SphinxDirective):
@@ -152,7 +155,11 @@ class Playground(SphinxDirective):
         env = self.env
         chapter = parse_chapter(Path(env.doc2path(env.docname)), _root(env))
         shown = render(
-            _root(env), chapter, self.options, self.lineno, os.environ.get(DEV_POLICY_VAR)
+            _root(env),
+            chapter,
+            self.options,
+            self.lineno,
+            os.environ.get(DEV_POLICY_VAR),
         )
         for path in shown["inputs"]:
             env.note_dependency(str(path))
@@ -165,12 +172,16 @@ class Playground(SphinxDirective):
         return [nodes.raw("", shown["html"], format="html")]
 
 
-def render(root: Path, chapter, options: dict, lineno: int, dev_policy: str | None = None) -> dict:
+def render(
+    root: Path, chapter, options: dict, lineno: int, dev_policy: str | None = None
+) -> dict:
     """What the page shows and the site serves for one playground: {"html", "config" (config.json),
     "policy" (the ONNX file copied to policy.onnx), "inputs" (files it is made from)}. The
     directive and `check --html` both call it, so the check compares with what a build makes now."""
     if not chapter.slug:
-        raise UserError(chapter.rel, lineno, "playground: the chapter declares no zero2robot.slug")
+        raise UserError(
+            chapter.rel, lineno, "playground: the chapter declares no zero2robot.slug"
+        )
     policy_ref = options.get("policy", "")
     if policy_ref.count("/") != 1:
         raise UserError(
@@ -183,7 +194,9 @@ def render(root: Path, chapter, options: dict, lineno: int, dev_policy: str | No
     # RUN, or SLUG/RUN for another chapter's run: the demos are the book's, not one chapter's
     coverage_slug, _, coverage_name = coverage_run.rpartition("/")
     metrics_rel = f"{run_folder(chapter.slug, run)}/metrics.json"
-    coverage_rel = f"{run_folder(coverage_slug or chapter.slug, coverage_name)}/metrics.json"
+    coverage_rel = (
+        f"{run_folder(coverage_slug or chapter.slug, coverage_name)}/metrics.json"
+    )
     for rel in (metrics_rel, coverage_rel):
         if not (root / rel).is_file():
             raise UserError(
@@ -204,7 +217,9 @@ def render(root: Path, chapter, options: dict, lineno: int, dev_policy: str | No
     region = _read_json(root / coverage_rel, coverage_rel).get("polygon")
     if not (isinstance(region, list) and len(region) >= 3):
         raise UserError(
-            coverage_rel, None, "has no `polygon` of at least 3 points; fix: make results"
+            coverage_rel,
+            None,
+            "has no `polygon` of at least 3 points; fix: make results",
         )
     contract = _check_layout(policy, dev_policy or policy_rel)
     inputs = [
@@ -230,14 +245,18 @@ def render(root: Path, chapter, options: dict, lineno: int, dev_policy: str | No
     ]
     if not starts:
         raise UserError(
-            metrics_rel, None, "has no `episodes` (the evaluation starts); fix: make results"
+            metrics_rel,
+            None,
+            "has no `episodes` (the evaluation starts); fix: make results",
         )
     # The poster's start: the one farthest from the target that the chapter's run solved.
     solved = [e for e in episodes if e["success"]] or episodes
     poster_seed = max(solved, key=lambda e: e["start_distance"])["seed"]
     rollout = playground_poster.rollout(policy, poster_seed)
     caption = playground_poster.describe(rollout, poster_seed)
-    svg = playground_poster.poster_svg(rollout, region, config_env["view_half"], caption)
+    svg = playground_poster.poster_svg(
+        rollout, region, config_env["view_half"], caption
+    )
     config = {
         "env": config_env,
         "model": "../pusht.xml",
@@ -250,7 +269,8 @@ def render(root: Path, chapter, options: dict, lineno: int, dev_policy: str | No
             "schema": import_demos.SCHEMA,
             "version": import_demos.VERSION,
             "starts": [
-                {"seed": seed, "start": start_pose(sim, seed)} for seed in import_demos.RECORD_SEEDS
+                {"seed": seed, "start": start_pose(sim, seed)}
+                for seed in import_demos.RECORD_SEEDS
             ],
         },
     }
@@ -260,7 +280,9 @@ def render(root: Path, chapter, options: dict, lineno: int, dev_policy: str | No
         for name in LIVE_FILES
         if (modules / VENDOR[name]).is_file()
     )
-    page = _html(root, chapter.slug, run, metrics, caption, svg, dev_policy, live_bytes, contract)
+    page = _html(
+        root, chapter.slug, run, metrics, caption, svg, dev_policy, live_bytes, contract
+    )
     return {"html": page, "config": config, "policy": policy, "inputs": inputs}
 
 
@@ -342,7 +364,9 @@ def _purge(app, env, docname):
 
 
 def _merge(app, env, docnames, other):
-    env.__dict__.setdefault("z2r_playgrounds", {}).update(other.__dict__.get("z2r_playgrounds", {}))
+    env.__dict__.setdefault("z2r_playgrounds", {}).update(
+        other.__dict__.get("z2r_playgrounds", {})
+    )
 
 
 def _page_context(app, pagename, templatename, context, doctree):
@@ -379,7 +403,9 @@ def _copy_assets(app, exception):
         folder = out / info["slug"]
         folder.mkdir(exist_ok=True)
         shutil.copyfile(info["policy"], folder / "policy.onnx")
-        (folder / "config.json").write_text(json.dumps(info["config"], indent=1), encoding="utf-8")
+        (folder / "config.json").write_text(
+            json.dumps(info["config"], indent=1), encoding="utf-8"
+        )
 
 
 def setup(app):

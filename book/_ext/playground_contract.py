@@ -18,9 +18,8 @@ from curriculum.common.envs.pusht.pusht_env import PushTEnv
 
 CONTRACTS = ("v1", "v2")
 V2_KEYS = ("zero2robot.chunk_size", "zero2robot.n_action_steps", "zero2robot.ensemble")
-DECIMAL = re.compile(
-    r"[-+]?(\d+\.?\d*|\.\d+)(e[-+]?\d+)?", re.IGNORECASE
-)  # repr(float), as chunks.js
+# repr(float), as chunks.js
+DECIMAL = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)(e[-+]?\d+)?", re.IGNORECASE)
 
 
 def policy_contract(path) -> dict:
@@ -42,7 +41,9 @@ def policy_contract(path) -> dict:
         raise ValueError(f"it declares {said}; the playground runs v1 or v2")
     layout = meta.get("zero2robot.obs_layout")
     if layout != ",".join(PushTEnv.OBS_LAYOUT):
-        raise ValueError(f"its observation layout {layout!r} is not PushTEnv.OBS_LAYOUT")
+        raise ValueError(
+            f"its observation layout {layout!r} is not PushTEnv.OBS_LAYOUT"
+        )
     contract = {"version": version}
     if version == "v2":
         missing = [key for key in V2_KEYS if key not in meta]
@@ -60,7 +61,9 @@ def policy_contract(path) -> dict:
                 f"its zero2robot.n_action_steps {json.dumps(n)} is not a whole number from 1 to its "
                 f"chunk size {k}"
             )
-        if rate != "off" and not (DECIMAL.fullmatch(rate) and math.isfinite(float(rate))):
+        if rate != "off" and not (
+            DECIMAL.fullmatch(rate) and math.isfinite(float(rate))
+        ):
             raise ValueError(
                 f'its zero2robot.ensemble {json.dumps(rate)} is neither "off" nor a finite number'
             )
@@ -71,10 +74,14 @@ def policy_contract(path) -> dict:
         }
     outputs = {o.name: o for o in model.graph.output}
     if "action" not in outputs:
-        raise ValueError(f"it has no output named 'action' (its outputs: {', '.join(outputs)})")
+        raise ValueError(
+            f"it has no output named 'action' (its outputs: {', '.join(outputs)})"
+        )
     dims = [d.dim_value or None for d in outputs["action"].type.tensor_type.shape.dim]
     want = [None, 2] if version == "v1" else [None, contract["chunk_size"], 2]
-    if len(dims) != len(want) or any(w and d and d != w for d, w in zip(dims, want, strict=True)):
+    if len(dims) != len(want) or any(
+        w and d and d != w for d, w in zip(dims, want, strict=True)
+    ):
         shape = ", ".join("batch" if d is None else str(d) for d in dims)
         raise ValueError(
             f"its output 'action' is [{shape}], not the [batch, {', '.join(map(str, want[1:]))}] "

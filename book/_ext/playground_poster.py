@@ -83,7 +83,8 @@ def _polyline(points, **attrs):
 
 
 PHONE_WIDTH_PX = 350  # the poster's width in a 390 px phone's content column
-LABEL_PX = 12  # the smallest label a phone shows: at PHONE_WIDTH_PX the labels are this tall
+# the smallest label a phone shows: at PHONE_WIDTH_PX the labels are this tall
+LABEL_PX = 12
 
 
 def _label(text, x, y, color, size):
@@ -98,7 +99,8 @@ def _label(text, x, y, color, size):
 def poster_svg(run, region, table_half, title):
     """The SVG markup for rollout `run` over the demonstrated `region` (list of [x, y])."""
     half = table_half * MM
-    size = 2 * half * LABEL_PX / PHONE_WIDTH_PX  # viewBox units that scale to LABEL_PX on a phone
+    # viewBox units that scale to LABEL_PX on a phone
+    size = 2 * half * LABEL_PX / PHONE_WIDTH_PX
     start, end = run["blocks"][0], run["blocks"][-1]
     target = PushTEnv.TARGET_POSE
     parts = [
@@ -107,7 +109,11 @@ def poster_svg(run, region, table_half, title):
         f'<title id="z2r-poster-title">{html.escape(title)}</title>',
         f'<rect x="{-half:.0f}" y="{-half:.0f}" width="{2 * half:.0f}" height="{2 * half:.0f}" fill="{COLORS["table"]}"/>',
         _polygon(
-            region, fill="none", stroke=COLORS["region"], stroke_width=2, stroke_dasharray="10 7"
+            region,
+            fill="none",
+            stroke=COLORS["region"],
+            stroke_width=2,
+            stroke_dasharray="10 7",
         ),
     ]
     parts += [
@@ -138,9 +144,15 @@ def poster_svg(run, region, table_half, title):
             f'<circle cx="{x * MM:.1f}" cy="{-y * MM:.1f}" r="5" fill="{COLORS["plan"]}"/>'
             for x, y in path[1:]
         ]
-    parts.append(_polyline([b[:2] for b in run["blocks"]], stroke=COLORS["block"], stroke_width=2))
     parts.append(
-        _polyline(run["pushers"], stroke=COLORS["pusher"], stroke_width=2, stroke_opacity=0.6)
+        _polyline(
+            [b[:2] for b in run["blocks"]], stroke=COLORS["block"], stroke_width=2
+        )
+    )
+    parts.append(
+        _polyline(
+            run["pushers"], stroke=COLORS["pusher"], stroke_width=2, stroke_opacity=0.6
+        )
     )
     parts += [_polygon(rect.tolist(), fill=COLORS["block"]) for rect in t_corners(*end)]
     px, py = run["pushers"][-1]
@@ -172,7 +184,8 @@ def poster_svg(run, region, table_half, title):
     return "\n".join(parts)
 
 
-POSTER_PLANS = 6  # more overlapping plans hide the paths taken (a 200-step episode has 50)
+# more overlapping plans hide the paths taken (a 200-step episode has 50)
+POSTER_PLANS = 6
 
 
 def drawn_plans(run):
@@ -201,7 +214,8 @@ def describe(run, seed):
         f"The poster is a rollout of this policy in Python (onnxruntime, on PushTEnv) from evaluation "
         f"seed {seed}, with the block's centre {start * 100:.0f} cm from the target: {outcome}, "
         f"{info['pos_err'] * 100:.1f} cm and {info['yaw_err']:.2f} rad from the target. The lines are the "
-        f"paths of the block's centre (red) and of the pusher (blue)." + _plans_sentence(run)
+        f"paths of the block's centre (red) and of the pusher (blue)."
+        + _plans_sentence(run)
     )
 
 
@@ -211,7 +225,11 @@ def _plans_sentence(run):
         return ""
     k, n, made = contract["chunk_size"], contract["n_action_steps"], len(run["plans"])
     drawn = len(drawn_plans(run))
-    which = f"its {made} plans" if drawn == made else f"{drawn} of its {made} plans, evenly spaced"
+    which = (
+        f"its {made} plans"
+        if drawn == made
+        else f"{drawn} of its {made} plans, evenly spaced"
+    )
     if contract["ensemble"] is None:
         rule = f"it ran {n} of each chunk's {k} actions, then planned again"
     else:

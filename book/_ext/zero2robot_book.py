@@ -79,7 +79,11 @@ def _build_error(env, message: str, lineno: int | None = None) -> None:
 def _inline_markup(text: str) -> list[nodes.Node]:
     """`code` spans in a lead sentence become literals; the rest stays text."""
     parts = re.split(r"`([^`]+)`", text)
-    return [nodes.literal(p, p) if i % 2 else nodes.Text(p) for i, p in enumerate(parts) if p]
+    return [
+        nodes.literal(p, p) if i % 2 else nodes.Text(p)
+        for i, p in enumerate(parts)
+        if p
+    ]
 
 
 class colophon_placeholder(nodes.General, nodes.Element):
@@ -99,11 +103,15 @@ class RegionPanels(SphinxTransform):
             code = next(iter(cell.findall(nodes.literal_block)), None)
             text = normalize(code.astext() if code else "")
             digest = fingerprint(text)
-            anchor = "region-" + re.sub(r"[^a-z0-9]+", "-", region_id.lower()).strip("-")
+            anchor = "region-" + re.sub(r"[^a-z0-9]+", "-", region_id.lower()).strip(
+                "-"
+            )
             panel = nodes.container(classes=[page.REGION], ids=[anchor])
             header = nodes.container(classes=[page.REGION_HEADER])
             header += nodes.inline(region_id, region_id, classes=[page.REGION_NAME])
-            header += nodes.inline(short(digest), short(digest), classes=[page.FINGERPRINT])
+            header += nodes.inline(
+                short(digest), short(digest), classes=[page.FINGERPRINT]
+            )
             panel += header
             if metadata.get("lead"):
                 panel += nodes.paragraph(
@@ -111,17 +119,16 @@ class RegionPanels(SphinxTransform):
                 )
             language = LANGUAGES.get(Path(region_id.split("#")[0]).suffix, "none")
             code_text = text.rstrip("\n")
-            block = nodes.literal_block(
-                code_text, code_text, language=language
-            )  # rawsource == text: highlight it
+            # rawsource == text: highlight it
+            block = nodes.literal_block(code_text, code_text, language=language)
             block.source, block.line = cell.source, cell.line
             panel += block
             panel.source, panel.line = cell.source, cell.line
-            if metadata.get(
-                "fold"
-            ):  # `:fold: SUMMARY`: the panel starts folded (a solution, a spoiler)
+            # `:fold: SUMMARY`: the panel starts folded (a solution, a spoiler)
+            if metadata.get("fold"):
                 panel = _folded(panel, str(metadata["fold"]))
-            cell.parent.replace(cell, panel)  # not replace_self: that would copy the cell's classes
+            # not replace_self: that would copy the cell's classes
+            cell.parent.replace(cell, panel)
             regions.append((region_id, digest, anchor))
         for placeholder in list(self.document.findall(colophon_placeholder)):
             placeholder.replace_self(_colophon(regions))
@@ -180,10 +187,11 @@ def _value(env, ref_text: str, lineno: int | None) -> tuple[str, bool] | None:
         return None
     ref = results.Ref.parse(ref_text)
     for run in ref.run.split("+"):
+        # rebuild the page when its run's results change
         for name in (
             "metrics.json",
             "provenance.json",
-        ):  # rebuild the page when its run's results change
+        ):
             path = root / provenance.run_folder(ref.slug or slug, run) / name
             if path.is_file():
                 env.note_dependency(str(path))
@@ -197,7 +205,9 @@ def _value_nodes(env, ref_text: str, lineno: int | None) -> list[nodes.Node]:
     value, stale = found
     out = [nodes.inline(value, value, classes=[page.RESULT])]
     if stale:
-        out.append(nodes.inline("", f" ({provenance.STALE_NOTE})", classes=[page.STALE]))
+        out.append(
+            nodes.inline("", f" ({provenance.STALE_NOTE})", classes=[page.STALE])
+        )
     return out
 
 
@@ -271,7 +281,9 @@ class ResultsTable(SphinxDirective):
                 + [_value_nodes(self.env, f"{run}/{key}", line) for run in runs]
             )
             if summary:  # mean ± sd over the table's runs
-                cells[-1].append(_value_nodes(self.env, f"{'+'.join(runs)}/{key}", line))
+                cells[-1].append(
+                    _value_nodes(self.env, f"{'+'.join(runs)}/{key}", line)
+                )
         return [_table([""] + header + ([summary] if summary else []), cells)]
 
     def _line(self, offset: int) -> int:
@@ -285,7 +297,9 @@ class Wallclock(SphinxDirective):
     def run(self):
         env, root = self.env, _root(self.env)
         slug = _slug(env, env.docname)
-        run, tiers = directives.wallclock_plan(self.options, env.config.zero2robot_tiers)
+        run, tiers = directives.wallclock_plan(
+            self.options, env.config.zero2robot_tiers
+        )
         env.note_dependency(str(root / provenance.WALLCLOCK))
         try:
             rows = results.read_wallclock(root)
@@ -294,13 +308,17 @@ class Wallclock(SphinxDirective):
             return []
         box = nodes.container(classes=["z2r-wallclock"])
         box += nodes.paragraph(
-            "", "wall-clock · rendered from results/wallclock.csv", classes=["z2r-caption"]
+            "",
+            "wall-clock · rendered from results/wallclock.csv",
+            classes=["z2r-caption"],
         )
         entries = nodes.bullet_list()
         for tier in tiers:
             text, status = results.wallclock_entry(rows, slug or "", run, tier)
             item = nodes.list_item(classes=[page.WALLCLOCK_TIER, f"z2r-{status}"])
-            item += nodes.paragraph("", "", nodes.strong(tier, tier), nodes.Text(f": {text}"))
+            item += nodes.paragraph(
+                "", "", nodes.strong(tier, tier), nodes.Text(f": {text}")
+            )
             entries += item
         box += entries
         return [box]
@@ -313,11 +331,15 @@ class ExerciseCard(SphinxDirective):
     def run(self):
         missing = directives.exercise_missing(self.options)
         if missing:
-            _build_error(self.env, f"exercise-card: missing {', '.join(missing)}", self.lineno)
+            _build_error(
+                self.env, f"exercise-card: missing {', '.join(missing)}", self.lineno
+            )
             return []
         card = nodes.container(classes=["z2r-exercise"])
         head = nodes.paragraph(classes=["z2r-exercise-head"])
-        head += nodes.inline(self.options["kind"], self.options["kind"], classes=["z2r-kind"])
+        head += nodes.inline(
+            self.options["kind"], self.options["kind"], classes=["z2r-kind"]
+        )
         if self.options.get("title"):
             head += nodes.Text(" ")
             head += nodes.strong(self.options["title"], self.options["title"])
@@ -355,10 +377,14 @@ class Predict(SphinxDirective):
         options_nodes = self.parse_text_to_nodes(
             "\n".join(lines[:split]), offset=self.content_offset
         )
-        choices = next((n for n in options_nodes if isinstance(n, nodes.bullet_list)), None)
+        choices = next(
+            (n for n in options_nodes if isinstance(n, nodes.bullet_list)), None
+        )
         if choices is None or not len(choices):
             _build_error(
-                self.env, "predict: list the options as a bullet list before `+++`", self.lineno
+                self.env,
+                "predict: list the options as a bullet list before `+++`",
+                self.lineno,
             )
             return []
         labels = directives.predict_labels(len(choices))
@@ -381,7 +407,10 @@ class Predict(SphinxDirective):
             classes=["z2r-predict-prompt"],
         )
         listing = nodes.enumerated_list(
-            enumtype="upperalpha", prefix="", suffix=")", classes=["z2r-predict-options"]
+            enumtype="upperalpha",
+            prefix="",
+            suffix=")",
+            classes=["z2r-predict-options"],
         )
         listing.extend(choices.children)
         box += listing
@@ -421,7 +450,11 @@ class Claim(SphinxDirective):
                 condition,
                 self.env.app.__dict__.setdefault("_z2r_stale", {}),
             )
-        except (directives.DirectiveProblem, results.MissingResult, ValueError) as error:
+        except (
+            directives.DirectiveProblem,
+            results.MissingResult,
+            ValueError,
+        ) as error:
             _build_error(self.env, f"claim: {error}", self.lineno)
             return []
         if not holds:
@@ -438,9 +471,12 @@ class Claim(SphinxDirective):
             "✓ checked against the committed runs" if holds else "✗ does not hold",
             classes=["z2r-claim-mark"] + ([] if holds else [page.MISSING]),
         )
-        mark["title"] = f"{condition} · {shown}"  # hover: what was checked, with the values
+        # hover: what was checked, with the values
+        mark["title"] = f"{condition} · {shown}"
         target = (
-            paragraphs[-1] if paragraphs and isinstance(paragraphs[-1], nodes.paragraph) else None
+            paragraphs[-1]
+            if paragraphs and isinstance(paragraphs[-1], nodes.paragraph)
+            else None
         )
         if target is None:
             target = nodes.paragraph()
@@ -448,7 +484,9 @@ class Claim(SphinxDirective):
         target += nodes.Text(" ")
         target += mark
         if stale:
-            target += nodes.inline("", f" ({provenance.STALE_NOTE})", classes=[page.STALE])
+            target += nodes.inline(
+                "", f" ({provenance.STALE_NOTE})", classes=[page.STALE]
+            )
         box = nodes.container(classes=["z2r-claim"])
         box += paragraphs
         return [box]
@@ -477,14 +515,22 @@ class Plot(SphinxDirective):
         for run in plan.runs:
             ref = results.Ref.parse(f"{run}/metrics")
             self.env.note_dependency(
-                str(root / provenance.run_folder(ref.slug or slug, ref.run) / "metrics.json")
+                str(
+                    root
+                    / provenance.run_folder(ref.slug or slug, ref.run)
+                    / "metrics.json"
+                )
             )
         svg = plots.inline(svg, self.options["alt"])  # what check --html compares
-        figure = nodes.container(classes=["z2r-plot"] + (["z2r-plot-stale"] if stale else []))
+        figure = nodes.container(
+            classes=["z2r-plot"] + (["z2r-plot-stale"] if stale else [])
+        )
         figure += nodes.raw("", svg, format="html")
         caption = self.parse_content_to_nodes()
         if stale:
-            caption.append(nodes.paragraph("", f"({provenance.STALE_NOTE})", classes=[page.STALE]))
+            caption.append(
+                nodes.paragraph("", f"({provenance.STALE_NOTE})", classes=[page.STALE])
+            )
         figure += nodes.container("", *caption, classes=["z2r-plot-caption"])
         return [figure]
 
@@ -519,7 +565,9 @@ class Colab(SphinxDirective):
         button = nodes.paragraph(classes=["z2r-colab-line"])
         if url is None:
             button += nodes.inline(
-                "Open in Colab", "Open in Colab", classes=["z2r-colab-button", "z2r-colab-off"]
+                "Open in Colab",
+                "Open in Colab",
+                classes=["z2r-colab-button", "z2r-colab-off"],
             )
             button += nodes.inline("soon", "soon", classes=["z2r-soon"])
             caption = (
@@ -573,7 +621,9 @@ class Repository(SphinxDirective):
         box += nodes.paragraph(
             "", "", nodes.Text("The code is at "), _link(url.removesuffix(".git"))
         )
-        command = f"git clone --branch {published.branch} {url} zero2robot\ncd zero2robot"
+        command = (
+            f"git clone --branch {published.branch} {url} zero2robot\ncd zero2robot"
+        )
         box += nodes.literal_block(command, command, language="bash")
         return [box]
 
@@ -594,10 +644,10 @@ def _fail_on_missing(app, exception):
 
 
 def setup(app):
-    app.add_config_value(
-        "zero2robot_root", None, "env"
-    )  # default: the Sphinx source dir (the repo root)
-    for key, default in book_config.DEFAULTS.items():  # the settings tools/book_config.py documents
+    # default: the Sphinx source dir (the repo root)
+    app.add_config_value("zero2robot_root", None, "env")
+    # the settings tools/book_config.py documents
+    for key, default in book_config.DEFAULTS.items():
         app.add_config_value(key, default, "env")
     app.add_node(colophon_placeholder)
     app.add_transform(RegionPanels)

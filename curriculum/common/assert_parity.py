@@ -46,7 +46,9 @@ def _onnx_session(onnx_path):
     options = ort.SessionOptions()
     options.intra_op_num_threads = 1  # one thread: the same result every time it runs
     options.log_severity_level = 3  # errors only
-    return ort.InferenceSession(str(onnx_path), options, providers=["CPUExecutionProvider"])
+    return ort.InferenceSession(
+        str(onnx_path), options, providers=["CPUExecutionProvider"]
+    )
 
 
 def assert_parity(
@@ -60,7 +62,8 @@ def assert_parity(
     device = next(iter(policy.parameters()), torch.empty(0)).device
     was_training = policy.training
     if was_training and not isinstance(policy, torch.fx.GraphModule):
-        policy.eval()  # a torch.export module refuses eval(): it was exported in eval mode
+        # a torch.export module refuses eval(): it was exported in eval mode
+        policy.eval()
     with torch.no_grad():
         torch_actions = policy(torch.from_numpy(obs).to(device)).cpu().numpy()
     if was_training and not isinstance(policy, torch.fx.GraphModule):
@@ -83,14 +86,20 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(
         description="Check an ONNX policy against its torch.export twin."
     )
-    parser.add_argument("onnx_path", type=Path, help="the exported policy, e.g. bc_policy.onnx")
+    parser.add_argument(
+        "onnx_path", type=Path, help="the exported policy, e.g. bc_policy.onnx"
+    )
     parser.add_argument(
         "program_path",
         type=Path,
         help="the same policy as a torch.export program, e.g. bc_policy.pt2",
     )
-    parser.add_argument("--n", type=int, default=1000, help="number of random observations")
-    parser.add_argument("--tol", type=float, default=1e-4, help="largest allowed |torch - onnx|")
+    parser.add_argument(
+        "--n", type=int, default=1000, help="number of random observations"
+    )
+    parser.add_argument(
+        "--tol", type=float, default=1e-4, help="largest allowed |torch - onnx|"
+    )
     args = parser.parse_args(argv)
 
     def fail(message: str) -> int:
@@ -102,7 +111,8 @@ def main(argv=None) -> int:
             return fail(f"no such file: {path}")
     try:
         session = _onnx_session(args.onnx_path)
-    except Exception as err:  # onnxruntime raises several unrelated types for a bad file
+    # onnxruntime raises several unrelated types for a bad file
+    except Exception as err:
         return fail(
             f"{args.onnx_path} is not a loadable ONNX model ({type(err).__name__}: "
             f"{str(err).splitlines()[0] if str(err) else ''})"

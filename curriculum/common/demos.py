@@ -13,7 +13,8 @@ import costs seconds.
 
 import os
 
-os.environ["HF_HUB_OFFLINE"] = "1"  # read by huggingface_hub on import: set before lerobot
+# read by huggingface_hub on import: set before lerobot
+os.environ["HF_HUB_OFFLINE"] = "1"
 
 import json  # noqa: E402
 from pathlib import Path  # noqa: E402
@@ -49,8 +50,17 @@ def check_info(root: Path) -> dict:
         fail(f"no dataset at {root} (no meta/info.json); {MAKE_SOME.format(root=root)}")
     try:
         features = json.loads(info_file.read_text(encoding="utf-8"))["features"]
-        shapes = {key: tuple(features.get(key, {}).get("shape", ())) for key in FEATURES}
-    except (OSError, UnicodeDecodeError, ValueError, KeyError, TypeError, AttributeError) as err:
+        shapes = {
+            key: tuple(features.get(key, {}).get("shape", ())) for key in FEATURES
+        }
+    except (
+        OSError,
+        UnicodeDecodeError,
+        ValueError,
+        KeyError,
+        TypeError,
+        AttributeError,
+    ) as err:
         fail(f"{info_file} is not a LeRobot info.json ({type(err).__name__}: {err})")
     for key, (width, _) in FEATURES.items():
         if shapes[key] != (width,):
@@ -74,7 +84,8 @@ def load_demos(root: Path) -> dict[str, np.ndarray]:
     import datasets
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-    datasets.logging.set_verbosity(datasets.logging.CRITICAL)  # our one line says it instead
+    # our one line says it instead
+    datasets.logging.set_verbosity(datasets.logging.CRITICAL)
     datasets.disable_progress_bars()
     try:
         dataset = LeRobotDataset(REPO_ID, root=root, video_backend="pyav")
@@ -83,7 +94,8 @@ def load_demos(root: Path) -> dict[str, np.ndarray]:
         columns = {key: np.asarray(frames[key], dtype=np.float32) for key in FEATURES}
         columns["episode_index"] = np.asarray(frames["episode_index"])
     except Exception as err:  # pyarrow, datasets and lerobot each raise their own types
-        err = err.__cause__ or err  # datasets wraps the real reason (a bad parquet file, say)
+        # datasets wraps the real reason (a bad parquet file, say)
+        err = err.__cause__ or err
         first = str(err).strip().splitlines()[0] if str(err).strip() else ""
         fail(
             f"{root} is a damaged LeRobot dataset ({type(err).__name__}: {first[:200]}); "

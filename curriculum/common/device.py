@@ -27,7 +27,9 @@ def detect_device() -> str:
 def banner(run_name: str, device: str) -> str:
     """Print (and return) a one-line banner; exit with a clear message if `device` is absent."""
     if device not in DEVICES:
-        raise SystemExit(f"error: unknown device {device!r}; choose one of {', '.join(DEVICES)}")
+        raise SystemExit(
+            f"error: unknown device {device!r}; choose one of {', '.join(DEVICES)}"
+        )
     if not _available(device):
         raise SystemExit(
             f"error: device {device!r} is not available on this machine "

@@ -42,7 +42,9 @@ def stall_share(pusher_xy: np.ndarray, steps: np.ndarray) -> np.ndarray:
     every step of a batch; steps: int[N], the control steps episode n took (its rows past
     that are the frozen end state and are not counted).
     """
-    moved = np.linalg.norm(np.diff(np.asarray(pusher_xy, dtype=np.float64), axis=0), axis=2)
+    moved = np.linalg.norm(
+        np.diff(np.asarray(pusher_xy, dtype=np.float64), axis=0), axis=2
+    )
     threshold = STALL_FRACTION * PushTEnv.MAX_SPEED / PushTEnv.CONTROL_HZ
     counted = np.arange(len(moved))[:, None] < np.asarray(steps)[None, :]
     stalled = ((moved < threshold) & counted).sum(axis=0)

@@ -21,13 +21,23 @@ import onnx
 import torch
 
 from curriculum.common.atomic import write_atomically
-from curriculum.common.export_onnx import CONTRACT_METADATA, _save_program, strip_node_metadata
+from curriculum.common.export_onnx import (
+    CONTRACT_METADATA,
+    _save_program,
+    strip_node_metadata,
+)
 
 CONTRACT_VERSION = "v2"
 
 
 def export_chunk_policy(
-    policy: torch.nn.Module, chunk_size: int, path, *, n_action_steps: int, ensemble, program=None
+    policy: torch.nn.Module,
+    chunk_size: int,
+    path,
+    *,
+    n_action_steps: int,
+    ensemble,
+    program=None,
 ) -> Path:
     """Write `policy` (raw obs[B, 10] -> raw actions[B, K, 2]) to `path` under contract v2.
 
@@ -36,8 +46,10 @@ def export_chunk_policy(
     """
     obs_dim = len(CONTRACT_METADATA["zero2robot.obs_layout"].split(","))
     act_dim = len(CONTRACT_METADATA["zero2robot.act_layout"].split(","))
-    cpu_policy = copy.deepcopy(policy).cpu().eval()  # the caller's policy keeps its device
-    example_obs = torch.zeros(2, obs_dim)  # batch 2: torch.export specializes a batch of 1
+    # the caller's policy keeps its device
+    cpu_policy = copy.deepcopy(policy).cpu().eval()
+    # batch 2: torch.export specializes a batch of 1
+    example_obs = torch.zeros(2, obs_dim)
     with torch.no_grad():
         shape = tuple(cpu_policy(example_obs).shape)
     if shape != (2, chunk_size, act_dim):

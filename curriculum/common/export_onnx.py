@@ -34,7 +34,9 @@ CONTRACT_METADATA = {
 }
 
 
-def export_policy(policy: torch.nn.Module, obs_dim: int, act_dim: int, path, program=None) -> Path:
+def export_policy(
+    policy: torch.nn.Module, obs_dim: int, act_dim: int, path, program=None
+) -> Path:
     """Write `policy` (raw obs -> raw action) to `path` as a contract-v1 ONNX file; return the path.
 
     With `program` (a path), also save the ``torch.export`` program the ONNX file is made
@@ -49,7 +51,8 @@ def export_policy(policy: torch.nn.Module, obs_dim: int, act_dim: int, path, pro
     path = Path(path)
     # Export a CPU copy so the caller's policy keeps its device and train/eval mode.
     cpu_policy = copy.deepcopy(policy).cpu().eval()
-    example_obs = torch.zeros(2, obs_dim)  # batch 2: torch.export specializes a batch of 1
+    # batch 2: torch.export specializes a batch of 1
+    example_obs = torch.zeros(2, obs_dim)
     with torch.no_grad():
         out = cpu_policy(example_obs)
     if tuple(out.shape) != (2, act_dim):

@@ -32,7 +32,8 @@ from pathlib import Path
 
 MARKER = "zero2robot-output.json"
 WRITER = "zero2robot"
-_HELD: dict[Path, int] = {}  # folder -> open descriptor holding its lock (this process's)
+# folder -> open descriptor holding its lock (this process's)
+_HELD: dict[Path, int] = {}
 _REPLACED: list[Path] = []  # --out folders this process's StagedOutputs will replace
 
 
@@ -259,7 +260,11 @@ def _environment_error(error: BaseException, where: Path | None) -> str | None:
             where = error.filename or where
             return f"{why} (at {where})" if where else why
     text = str(error)
-    if isinstance(error, MemoryError) or "can't allocate memory" in text or "out of memory" in text:
+    if (
+        isinstance(error, MemoryError)
+        or "can't allocate memory" in text
+        or "out of memory" in text
+    ):
         # torch says "allocate 360000000000 bytes" (CPU) or "allocate 20.00 GiB" (CUDA)
         found = re.search(r"allocate (\d+) bytes|allocate ([\d.]+ [KMGT]iB)", text)
         size = ""
@@ -331,7 +336,9 @@ class StagedOutput:
         line = environment_error(error, self.out) or disk_full(self.path)
         if line is None:
             return self._previous_hook(kind, error, traceback)
-        print(f"{self.program}: error: {line}; {self.out} left as it was", file=sys.stderr)
+        print(
+            f"{self.program}: error: {line}; {self.out} left as it was", file=sys.stderr
+        )
 
     def abandon(self) -> None:
         """Drop the staging folder (a no-op after ``commit``)."""
@@ -341,7 +348,9 @@ class StagedOutput:
         """Swap the finished outputs into place; returns the output folder."""
         for name in sorted(p.name for p in self.path.glob("*.json")):
             try:
-                found = nonfinite(json.loads((self.path / name).read_text(encoding="utf-8")))
+                found = nonfinite(
+                    json.loads((self.path / name).read_text(encoding="utf-8"))
+                )
             except (OSError, ValueError):
                 continue  # not ours to judge here; its writer reads it back
             if found:
@@ -349,11 +358,15 @@ class StagedOutput:
                     f"{self.program}: error: {name}: {found[0]} is {found[1]} (not a finite "
                     f"number); {self.out} left as it was"
                 )
-        for signum in (signal.SIGINT, signal.SIGTERM):  # the swap itself is not interrupted
+        # the swap itself is not interrupted
+        for signum in (signal.SIGINT, signal.SIGTERM):
             signal.signal(signum, signal.SIG_IGN)
         swap_in(self.path, self.out)
         for signum in (signal.SIGINT, signal.SIGTERM):
             signal.signal(
-                signum, signal.SIG_DFL if signum == signal.SIGTERM else signal.default_int_handler
+                signum,
+                signal.SIG_DFL
+                if signum == signal.SIGTERM
+                else signal.default_int_handler,
             )
         return self.out

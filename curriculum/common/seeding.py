@@ -30,7 +30,8 @@ def set_seed(seed: int) -> np.random.Generator:
     torch.manual_seed(seed)  # also seeds every cuda device
     # cuBLAS is only deterministic with a fixed workspace; it reads this before cuda starts.
     os.environ.setdefault("CUBLAS_WORKSPACE_CONFIG", ":4096:8")
-    torch.backends.cudnn.benchmark = False  # autotuning may pick a different kernel each run
+    # autotuning may pick a different kernel each run
+    torch.backends.cudnn.benchmark = False
     torch.backends.cudnn.deterministic = True
     # warn_only: GPU ops without a deterministic version still run (with a warning) instead
     # of stopping a learner's run; on CPU, every op this book uses is deterministic.

@@ -41,7 +41,9 @@ def test_the_site_builds_with_warnings_as_errors(site):
     assert (site / "_build" / "html" / "index.html").is_file()
 
 
-def test_every_region_is_shown_with_its_fingerprint_read_back_from_the_html(page_html, chapter):
+def test_every_region_is_shown_with_its_fingerprint_read_back_from_the_html(
+    page_html, chapter
+):
     panels = {p.region: p for p in read_page(page_html)[0]}
     assert list(panels) == list(chapter.regions)
     for region_id, region in chapter.regions.items():
@@ -78,7 +80,8 @@ def test_the_colophon_lists_every_region_with_its_fingerprint(page_html, chapter
 
 def test_results_render_from_metrics_json(page_html):
     assert 'success rate of <span class="z2r-result">60%</span>' in page_html
-    assert '<span class="z2r-result">0.0123</span>' in page_html  # the table, formatted .4f
+    # the table, formatted .4f
+    assert '<span class="z2r-result">0.0123</span>' in page_html
 
 
 def test_wallclock_shows_measured_and_pending_tiers(page_html):
@@ -89,7 +92,9 @@ def test_wallclock_shows_measured_and_pending_tiers(page_html):
 
 def test_exercise_card_shows_kind_objective_commands_and_time(page_html):
     card = page_html[page_html.index('class="z2r-exercise') :]
-    card = html.unescape(re.sub(r"<[^>]+>", "", card[: card.index("</div>\n</div>\n</div>") + 1]))
+    card = html.unescape(
+        re.sub(r"<[^>]+>", "", card[: card.index("</div>\n</div>\n</div>") + 1])
+    )
     for expected in (
         "bug-hunt",
         "Objective: notice that the model was changed",
@@ -100,7 +105,9 @@ def test_exercise_card_shows_kind_objective_commands_and_time(page_html):
         assert expected in card
 
 
-def test_predict_reveal_is_a_details_after_the_options_with_the_answer_from_results(page_html):
+def test_predict_reveal_is_a_details_after_the_options_with_the_answer_from_results(
+    page_html,
+):
     box = page_html[page_html.index('class="z2r-predict') :]
     options, reveal = box.index("z2r-predict-options"), box.index("<details")
     assert options < reveal
@@ -130,35 +137,52 @@ def flip_in_panel(page: str, region_id: str) -> str:
 
 @pytest.mark.parametrize(
     "region_id",
-    [r.id for r in parse_chapter(MINIREPO / "chapters" / "demo.md", MINIREPO).regions.values()],
+    [
+        r.id
+        for r in parse_chapter(
+            MINIREPO / "chapters" / "demo.md", MINIREPO
+        ).regions.values()
+    ],
 )
-def test_one_character_flipped_in_the_built_html_is_caught(site, chapter, tmp_path, region_id):
+def test_one_character_flipped_in_the_built_html_is_caught(
+    site, chapter, tmp_path, region_id
+):
     html_dir = linked_copy(site / "_build" / "html", tmp_path / "html")
     page = page_path(html_dir, chapter)
     page.unlink()  # a link into the session's build: never write through it
     page.write_text(
-        flip_in_panel(page_path(site / "_build" / "html", chapter).read_text(), region_id)
+        flip_in_panel(
+            page_path(site / "_build" / "html", chapter).read_text(), region_id
+        )
     )
     failures, _ = check(site, html_dir)
     assert failures and all(region_id in f for f in failures)
     assert any("panel code hashes to" in f for f in failures)
 
 
-def test_a_flipped_fingerprint_in_the_html_is_caught(site, chapter, tmp_path, page_html):
+def test_a_flipped_fingerprint_in_the_html_is_caught(
+    site, chapter, tmp_path, page_html
+):
     html_dir = linked_copy(site / "_build" / "html", tmp_path / "html")
     page = page_path(html_dir, chapter)
     page.unlink()  # a link into the session's build: never write through it
     digest = chapter.regions["hello.py#main"].digest[:10]
     page.write_text(
-        page_html.replace(f'fingerprint">sha256:{digest}', 'fingerprint">sha256:0000000000', 1)
+        page_html.replace(
+            f'fingerprint">sha256:{digest}', 'fingerprint">sha256:0000000000', 1
+        )
     )
     failures, _ = check(site, html_dir)
     assert (
-        len(failures) == 1 and "hello.py#main" in failures[0] and "sha256:0000000000" in failures[0]
+        len(failures) == 1
+        and "hello.py#main" in failures[0]
+        and "sha256:0000000000" in failures[0]
     )
 
 
-def test_a_page_missing_a_region_or_its_colophon_is_caught(site, chapter, tmp_path, page_html):
+def test_a_page_missing_a_region_or_its_colophon_is_caught(
+    site, chapter, tmp_path, page_html
+):
     html_dir = linked_copy(site / "_build" / "html", tmp_path / "html")
     page = page_path(html_dir, chapter)
     page.unlink()  # a link into the session's build: never write through it
@@ -176,7 +200,8 @@ def test_a_missing_result_key_fails_the_build_naming_its_line(tmp_path):
     text = (
         chapter.read_text()
         .replace(
-            "{result}`default/eval_episodes` episodes.", "{result}`default/no_such_key` episodes."
+            "{result}`default/eval_episodes` episodes.",
+            "{result}`default/no_such_key` episodes.",
         )
         .replace("final loss = final_loss:.4f", "final loss = no_such_row:.4f")
     )
@@ -254,7 +279,8 @@ def checked_with(site, chapter, tmp_path, page_text: str) -> list[str]:
 
 
 def test_the_page_shows_every_result_value_the_chapter_references(page_html):
-    assert len(VALUE_SPAN.findall(page_html)) == 6  # 4 {result} roles and the table's two cells
+    # 4 {result} roles and the table's two cells
+    assert len(VALUE_SPAN.findall(page_html)) == 6
 
 
 @pytest.mark.parametrize("index", range(6))
@@ -267,14 +293,21 @@ def test_any_result_value_edited_in_the_built_page_is_caught(
     assert len(failures) == 1 and "shows '99%' but renders to" in failures[0], failures
 
 
-def test_a_result_value_removed_from_the_built_page_is_caught(site, chapter, tmp_path, page_html):
-    failures = checked_with(site, chapter, tmp_path, VALUE_SPAN.sub("", page_html, count=1))
+def test_a_result_value_removed_from_the_built_page_is_caught(
+    site, chapter, tmp_path, page_html
+):
+    failures = checked_with(
+        site, chapter, tmp_path, VALUE_SPAN.sub("", page_html, count=1)
+    )
     assert any(
-        "shows 5 value(s) from results/ but chapters/demo.md references 6" in f for f in failures
+        "shows 5 value(s) from results/ but chapters/demo.md references 6" in f
+        for f in failures
     ), failures
 
 
-def test_a_stale_mark_the_results_do_not_warrant_is_caught(site, chapter, tmp_path, page_html):
+def test_a_stale_mark_the_results_do_not_warrant_is_caught(
+    site, chapter, tmp_path, page_html
+):
     match = VALUE_SPAN.search(page_html)
     edited = (
         page_html[: match.end()]
@@ -282,10 +315,14 @@ def test_a_stale_mark_the_results_do_not_warrant_is_caught(site, chapter, tmp_pa
         + page_html[match.end() :]
     )
     failures = checked_with(site, chapter, tmp_path, edited)
-    assert len(failures) == 1 and "(marked stale) but renders to '60%' now" in failures[0], failures
+    assert (
+        len(failures) == 1 and "(marked stale) but renders to '60%' now" in failures[0]
+    ), failures
 
 
-def test_a_predict_answer_edited_in_the_built_page_is_caught(site, chapter, tmp_path, page_html):
+def test_a_predict_answer_edited_in_the_built_page_is_caught(
+    site, chapter, tmp_path, page_html
+):
     edited = re.sub(r'data-answer="[A-Z]"', 'data-answer="Q"', page_html, count=1)
     assert edited != page_html
     failures = checked_with(site, chapter, tmp_path, edited)
@@ -304,15 +341,20 @@ def test_a_built_page_that_is_not_utf8_is_one_drift_line(
     assert main(["--root", str(site), "check", "--html", str(html_dir)]) == 1
     err = capsys.readouterr().err
     assert (
-        "Traceback" not in err and f"{page}:{page_html.count(chr(10)) + 2}: not UTF-8 text" in err
+        "Traceback" not in err
+        and f"{page}:{page_html.count(chr(10)) + 2}: not UTF-8 text" in err
     ), err
 
 
-def test_a_wallclock_time_edited_in_the_built_page_is_caught(site, chapter, tmp_path, page_html):
+def test_a_wallclock_time_edited_in_the_built_page_is_caught(
+    site, chapter, tmp_path, page_html
+):
     edited = page_html.replace("~0.1 min (measured)", "~9.9 min (measured)", 1)
     assert edited != page_html
     failures = checked_with(site, chapter, tmp_path, edited)
-    assert len(failures) == 1 and "'cpu-laptop: ~9.9 min (measured)'" in failures[0], failures
+    assert len(failures) == 1 and "'cpu-laptop: ~9.9 min (measured)'" in failures[0], (
+        failures
+    )
 
 
 # --- check --html: everything derived that the site serves is what the build makes now -------
@@ -332,12 +374,18 @@ def replace(path: Path, text: str | bytes) -> None:
 
 
 def page_failures(root: Path, chapter, html_dir: Path) -> list[str]:
-    return built_page.check_page(root, chapter, html_dir) + site_files.check_static(root, html_dir)
+    return built_page.check_page(root, chapter, html_dir) + site_files.check_static(
+        root, html_dir
+    )
 
 
 def new_failures(root: Path, chapter, clean: Path, edited: Path) -> list[str]:
-    before = {f.replace(str(clean), "SITE") for f in page_failures(root, chapter, clean)}
-    after = [f.replace(str(edited), "SITE") for f in page_failures(root, chapter, edited)]
+    before = {
+        f.replace(str(clean), "SITE") for f in page_failures(root, chapter, clean)
+    }
+    after = [
+        f.replace(str(edited), "SITE") for f in page_failures(root, chapter, edited)
+    ]
     return [f for f in after if f not in before]
 
 
@@ -358,7 +406,10 @@ def test_the_fixture_site_as_built_has_no_page_failures(site, chapter):
 
 def test_a_paragraph_that_lost_its_first_words_is_caught(site, chapter, tmp_path):
     failures = edit_page(
-        site, chapter, tmp_path, lambda t: t.replace("This fixture exercises every", "", 1)
+        site,
+        chapter,
+        tmp_path,
+        lambda t: t.replace("This fixture exercises every", "", 1),
     )
     assert len(failures) == 1 and "is not shown whole" in failures[0]
     assert f"{chapter.rel}:" in failures[0]
@@ -366,7 +417,10 @@ def test_a_paragraph_that_lost_its_first_words_is_caught(site, chapter, tmp_path
 
 def test_a_word_changed_in_a_paragraph_is_caught(site, chapter, tmp_path):
     failures = edit_page(
-        site, chapter, tmp_path, lambda t: t.replace("replaces one of them", "replaces two", 1)
+        site,
+        chapter,
+        tmp_path,
+        lambda t: t.replace("replaces one of them", "replaces two", 1),
     )
     assert len(failures) == 1 and "is not shown whole" in failures[0]
 
@@ -386,6 +440,8 @@ def relabel_row(text: str) -> str:
 
 
 @pytest.mark.parametrize("change", [change_header, relabel_row])
-def test_a_results_table_header_or_row_label_changed_is_caught(site, chapter, tmp_path, change):
+def test_a_results_table_header_or_row_label_changed_is_caught(
+    site, chapter, tmp_path, change
+):
     failures = edit_page(site, chapter, tmp_path, change)
     assert any("the results table at" in f for f in failures), failures

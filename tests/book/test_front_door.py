@@ -18,7 +18,9 @@ from helpers import REPO_ROOT, build, make_site, publish
 def with_front_door(tmp_path: Path, repo: str | None) -> Path:
     """The fixture book with the real "Run it yourself" page in its toc, published as REPO."""
     root = make_site(tmp_path)
-    shutil.copy(REPO_ROOT / "book" / "run-it-yourself.md", root / "book" / "run-it-yourself.md")
+    shutil.copy(
+        REPO_ROOT / "book" / "run-it-yourself.md", root / "book" / "run-it-yourself.md"
+    )
     toc = root / "book" / "_toc.yml"
     toc.write_text(toc.read_text() + "chapters:\n  - file: book/run-it-yourself\n")
     if repo:
@@ -40,7 +42,9 @@ def text_of(markup: str) -> str:
 def test_published_the_page_gives_the_clone_command_of_the_setting(tmp_path):
     root = with_front_door(tmp_path, "octo-org/zero2robot")
     text = article(root)
-    clone = "git clone --branch v1 https://github.com/octo-org/zero2robot.git zero2robot"
+    clone = (
+        "git clone --branch v1 https://github.com/octo-org/zero2robot.git zero2robot"
+    )
     assert clone in text_of(text)
     assert 'href="https://github.com/octo-org/zero2robot"' in text
     assert "not published yet" not in text
@@ -52,7 +56,8 @@ def test_unpublished_the_page_says_so_and_the_build_stays_green(tmp_path):
     text = article(with_front_door(tmp_path, None))
     assert "The repository is not published yet" in text
     assert "git clone" not in text and "github.com" not in text
-    assert "source .venv/bin/activate" in text_of(text)  # the rest of the page still stands
+    # the rest of the page still stands
+    assert "source .venv/bin/activate" in text_of(text)
     assert "wall-clock · rendered from results/wallclock.csv" in text_of(text)
 
 

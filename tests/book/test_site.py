@@ -40,14 +40,19 @@ def tools(*args: str) -> subprocess.CompletedProcess:
 def book_command(output: Path) -> list[str]:
     """`tools book`'s (so `make book`'s) jupyter-book command, writing to OUTPUT instead of the checkout."""
     command = book_build.book_command(output)
-    assert {"-W", "-n", "--keep-going"} <= set(command), "make book must treat warnings as errors"
+    assert {"-W", "-n", "--keep-going"} <= set(command), (
+        "make book must treat warnings as errors"
+    )
     return command
 
 
 def git_status() -> set[str] | None:
     """Every path git reports as changed, untracked or ignored (None outside a git checkout)."""
     done = subprocess.run(
-        ["git", "status", "--porcelain", "--ignored"], cwd=REPO_ROOT, capture_output=True, text=True
+        ["git", "status", "--porcelain", "--ignored"],
+        cwd=REPO_ROOT,
+        capture_output=True,
+        text=True,
     )
     return set(done.stdout.splitlines()) if done.returncode == 0 else None
 
@@ -102,22 +107,28 @@ def test_the_drift_checker_passes_over_the_fresh_build(html):
     assert "pages" in done.stdout  # it really read the built pages
 
 
-def test_every_chapter_page_shows_every_region_of_its_tangled_files_with_its_fingerprint(html):
+def test_every_chapter_page_shows_every_region_of_its_tangled_files_with_its_fingerprint(
+    html,
+):
     for chapter in load_chapters(REPO_ROOT):
         page = page_path(html, chapter)
-        assert page.is_file(), f"{chapter.rel} has no page in the build (is it in book/_toc.yml?)"
+        assert page.is_file(), (
+            f"{chapter.rel} has no page in the build (is it in book/_toc.yml?)"
+        )
         panels, colophon = read_page(page.read_text(encoding="utf-8"))
         shown = {panel.region: panel for panel in panels}
         expected = {
-            region.id: region for name in chapter.files for region in chapter.file_plan(name)
+            region.id: region
+            for name in chapter.files
+            for region in chapter.file_plan(name)
         }
         assert set(shown) == set(expected) == set(chapter.regions), chapter.rel
         for region_id, region in expected.items():
             assert fingerprint(shown[region_id].code) == region.digest, region_id
             assert shown[region_id].shown == short(region.digest), region_id
-        assert dict(colophon) == {r.id: short(r.digest) for r in chapter.regions.values()}, (
-            chapter.rel
-        )
+        assert dict(colophon) == {
+            r.id: short(r.digest) for r in chapter.regions.values()
+        }, chapter.rel
 
 
 def test_the_sites_own_files_hold_no_absolute_path(html):
@@ -128,7 +139,10 @@ def test_the_sites_own_files_hold_no_absolute_path(html):
     ours = [p for p in ours if p.suffix in {".html", ".onnx", ".json", ".xml", ".svg"}]
     assert any(p.suffix == ".onnx" for p in ours)
     found = [
-        f"{p.relative_to(html)}: {n.decode()}" for p in ours for n in needles if n in p.read_bytes()
+        f"{p.relative_to(html)}: {n.decode()}"
+        for p in ours
+        for n in needles
+        if n in p.read_bytes()
     ]
     assert found == []
 
@@ -157,12 +171,18 @@ def replace(path: Path, text: str | bytes) -> None:
 
 
 def page_failures(root: Path, chapter, html_dir: Path) -> list[str]:
-    return built_page.check_page(root, chapter, html_dir) + site_files.check_static(root, html_dir)
+    return built_page.check_page(root, chapter, html_dir) + site_files.check_static(
+        root, html_dir
+    )
 
 
 def new_failures(root: Path, chapter, clean: Path, edited: Path) -> list[str]:
-    before = {f.replace(str(clean), "SITE") for f in page_failures(root, chapter, clean)}
-    after = [f.replace(str(edited), "SITE") for f in page_failures(root, chapter, edited)]
+    before = {
+        f.replace(str(clean), "SITE") for f in page_failures(root, chapter, clean)
+    }
+    after = [
+        f.replace(str(edited), "SITE") for f in page_failures(root, chapter, edited)
+    ]
     return [f for f in after if f not in before]
 
 
@@ -170,12 +190,15 @@ def swap_headers(text: str) -> str:
     table = next(
         m.start()
         for m in re.finditer("z2r-results-table", text)
-        if len(re.findall("<th", text[m.start() : text.index("</thead>", m.start())])) >= 3
+        if len(re.findall("<th", text[m.start() : text.index("</thead>", m.start())]))
+        >= 3
     )
     heads = list(re.finditer(r"<th\b[^>]*>(.*?)</th>", text[table:], re.S))[1:3]
     first, second = (table + m.start(1) for m in heads)
     a, b = (m.group(1) for m in heads)
-    return text[:first] + b + text[first + len(a) : second] + a + text[second + len(b) :]
+    return (
+        text[:first] + b + text[first + len(a) : second] + a + text[second + len(b) :]
+    )
 
 
 @pytest.fixture(scope="module")
@@ -203,7 +226,9 @@ def edit_real_page(real_chapter, real_copy, change):
 def test_a_claim_sentence_reversed_on_the_page_is_caught(html, real_chapter, real_copy):
     from tools import directives
 
-    _, _, sentence = next(directives.claims("".join(real_chapter.lines), real_chapter.rel))
+    _, _, sentence = next(
+        directives.claims("".join(real_chapter.lines), real_chapter.rel)
+    )
     words = sentence.split()
     word = next(w for w in words[1:] if w.isalpha() and len(w) > 3)
 
@@ -216,7 +241,9 @@ def test_a_claim_sentence_reversed_on_the_page_is_caught(html, real_chapter, rea
     assert any("is not shown whole" in f for f in failures), failures
 
 
-def test_results_table_headers_swapped_on_the_real_page_are_caught(html, real_chapter, real_copy):
+def test_results_table_headers_swapped_on_the_real_page_are_caught(
+    html, real_chapter, real_copy
+):
     edit_real_page(real_chapter, real_copy, swap_headers)
     failures = real_new(html, real_chapter, real_copy)
     assert any("the results table at" in f for f in failures), failures
@@ -231,7 +258,9 @@ def test_text_inside_a_plot_svg_edited_is_caught(html, real_chapter, real_copy):
 
     edit_real_page(real_chapter, real_copy, change)
     failures = real_new(html, real_chapter, real_copy)
-    assert any("differs from what its results draw now" in f for f in failures), failures
+    assert any("differs from what its results draw now" in f for f in failures), (
+        failures
+    )
 
 
 @pytest.mark.parametrize("where", ["z2r-pg-status", "z2r-pg-poster"])
@@ -245,7 +274,11 @@ def test_the_success_rate_or_caption_of_the_playground_changed_is_caught(
         at = text.index(f'class="{where}"')
         number = re.search(r"\d+", text[at + len(where) + 8 :])
         start = at + len(where) + 8 + number.start()
-        return text[:start] + str(int(number.group()) + 1) + text[start + len(number.group()) :]
+        return (
+            text[:start]
+            + str(int(number.group()) + 1)
+            + text[start + len(number.group()) :]
+        )
 
     edit_real_page(real_chapter, real_copy, change)
     failures = real_new(html, real_chapter, real_copy)
@@ -261,11 +294,18 @@ def test_a_served_file_changed_is_caught(html, real_chapter, real_copy):
     policy = (static / slug / "policy.onnx").read_bytes()
     replace(static / slug / "policy.onnx", policy[:-1] + bytes([policy[-1] ^ 1]))
     replace(
-        static / "pusht.xml", (static / "pusht.xml").read_text().replace("<mujoco", "<mujoco ", 1)
+        static / "pusht.xml",
+        (static / "pusht.xml").read_text().replace("<mujoco", "<mujoco ", 1),
     )
     replace(static / "playground.js", (static / "playground.js").read_text() + "\n")
     css = next((real_copy / "_static").glob("zero2robot.css"))
     replace(css, css.read_text() + "\n/* edited */\n")
     failures = real_new(html, real_chapter, real_copy)
-    for name in ["config.json", "policy.onnx", "pusht.xml", "playground.js", "zero2robot.css"]:
+    for name in [
+        "config.json",
+        "policy.onnx",
+        "pusht.xml",
+        "playground.js",
+        "zero2robot.css",
+    ]:
         assert any(name in f for f in failures), (name, failures)

@@ -50,7 +50,13 @@ def front_door(site_url: str) -> dict:
     node = shutil.which("node")
     assert node and shutil.which("chromium"), "the browser tests need node and chromium"
     run = subprocess.run(
-        [node, str(REPO_ROOT / "web" / "test" / "front_door.mjs"), site_url, CHAPTER, *PAGES],
+        [
+            node,
+            str(REPO_ROOT / "web" / "test" / "front_door.mjs"),
+            site_url,
+            CHAPTER,
+            *PAGES,
+        ],
         cwd=REPO_ROOT,
         capture_output=True,
         text=True,
@@ -95,7 +101,9 @@ def test_the_chapter_page_weighs_at_most_3_5_mb_before_the_reader_interacts(repo
     assert not [u for u in fetched if u.endswith((".wasm", ".onnx"))], fetched
 
 
-def test_the_poster_is_painted_within_a_second_and_the_live_table_waits_for_start(report):
+def test_the_poster_is_painted_within_a_second_and_the_live_table_waits_for_start(
+    report,
+):
     chapter = report["chapter"]
     assert chapter["posterMs"] <= POSTER_MS, chapter["posterMs"]
     assert chapter["timing"]["liveHidden"] and chapter["timing"]["starterVisible"]
@@ -106,10 +114,19 @@ def test_start_loads_the_wasm_and_the_policy_with_progress_and_the_first_frame_c
 ):
     chapter = report["chapter"]
     loaded = [r["url"].rsplit("/", 1)[-1] for r in chapter["afterStart"]]
-    assert {"mujoco.wasm", "ort-wasm-simd-threaded.wasm", "policy.onnx"} <= set(loaded), loaded
-    assert loaded.count("mujoco.wasm") == 1 and loaded.count("ort-wasm-simd-threaded.wasm") == 1
-    assert chapter["progressCount"] >= 2 and " MB" in chapter["progress"][-1], chapter["progress"]
-    assert chapter["live"]["firstFrameAfterStartMs"] <= FIRST_LIVE_FRAME_MS, chapter["live"]
+    assert {"mujoco.wasm", "ort-wasm-simd-threaded.wasm", "policy.onnx"} <= set(
+        loaded
+    ), loaded
+    assert (
+        loaded.count("mujoco.wasm") == 1
+        and loaded.count("ort-wasm-simd-threaded.wasm") == 1
+    )
+    assert chapter["progressCount"] >= 2 and " MB" in chapter["progress"][-1], chapter[
+        "progress"
+    ]
+    assert chapter["live"]["firstFrameAfterStartMs"] <= FIRST_LIVE_FRAME_MS, chapter[
+        "live"
+    ]
 
 
 def test_every_page_has_one_search_control_and_a_favicon(report):
@@ -132,7 +149,9 @@ def test_no_page_has_a_failed_request_or_a_console_error(report):
 
 def test_no_command_block_overflows_its_box_at_1280_px(report):
     for path, widths in report["pages"].items():
-        wide = [p["text"] for p in widths["1280"]["pres"] if p["overflows"] or p["outside"]]
+        wide = [
+            p["text"] for p in widths["1280"]["pres"] if p["overflows"] or p["outside"]
+        ]
         assert wide == [], (path, wide)
 
 
@@ -156,5 +175,7 @@ def test_a_solution_after_a_predict_box_opens_only_after_the_commit(report):
     gated = [g for g in report["gate"] if g["folds"]]
     assert len(gated) >= 2, report["gate"]  # exercises 3 and 4
     for gate in gated:
-        assert gate["before"] == [False] * gate["folds"] and gate["locks"] == gate["folds"], gate
+        assert (
+            gate["before"] == [False] * gate["folds"] and gate["locks"] == gate["folds"]
+        ), gate
         assert gate["after"] == [True] * gate["folds"] and gate["revealOpen"], gate

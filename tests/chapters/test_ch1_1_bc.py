@@ -63,7 +63,9 @@ def smoke(tmp_path_factory):
     # new run replaces the old folder whole.
     (root / "seed0" / "smoke-demos").mkdir(parents=True)
     outputs.write_marker(root / "seed0", "bc-run")
-    (root / "seed0" / "smoke-demos" / "stale.txt").write_text("left over from another run\n")
+    (root / "seed0" / "smoke-demos" / "stale.txt").write_text(
+        "left over from another run\n"
+    )
     (root / "seed0" / "old-run-only.txt").write_text("a file only the old run wrote\n")
     started = {
         name: subprocess.Popen(
@@ -96,7 +98,9 @@ def test_another_seed_gives_different_metrics(smoke):
     assert seed1["seed"] == 1
     assert seed1["final_train_loss"] != seed0["final_train_loss"]
     # Another training seed, the same held-out starts: runs compare start by start.
-    assert [e["seed"] for e in seed1["episodes"]] == [e["seed"] for e in seed0["episodes"]]
+    assert [e["seed"] for e in seed1["episodes"]] == [
+        e["seed"] for e in seed0["episodes"]
+    ]
 
 
 def test_smoke_rebuilds_its_dataset_every_run(smoke):
@@ -106,9 +110,11 @@ def test_smoke_rebuilds_its_dataset_every_run(smoke):
 
 
 def test_a_run_replaces_an_earlier_run_whole(smoke):
-    assert not (smoke["seed0"] / "old-run-only.txt").exists()  # all new, nothing old mixed in
+    # all new, nothing old mixed in
+    assert not (smoke["seed0"] / "old-run-only.txt").exists()
     assert outputs.is_ours(smoke["seed0"], "bc-run")
-    assert not [p for p in smoke["seed0"].parent.iterdir() if p.name.startswith(".")]  # no staging
+    # no staging
+    assert not [p for p in smoke["seed0"].parent.iterdir() if p.name.startswith(".")]
 
 
 # ---- outputs -----------------------------------------------------------------------------
@@ -116,10 +122,20 @@ def test_a_run_replaces_an_earlier_run_whole(smoke):
 
 def test_smoke_writes_the_model_files_metrics_and_recording(smoke):
     names = {p.name for p in smoke["seed0"].iterdir()}
-    assert {"bc_policy.pt", "bc_policy.pt2", "bc_policy.onnx", "metrics.json", "bc.rrd"} <= names
-    assert "bc_policy.ts.pt" not in names  # TorchScript is deprecated: torch.export replaces it
-    assert not any(name.endswith(".tmp") or name.endswith(".onnx.data") for name in names)
-    assert "bc.rrd" not in {p.name for p in smoke["seed1"].iterdir()}  # --no-rerun records nothing
+    assert {
+        "bc_policy.pt",
+        "bc_policy.pt2",
+        "bc_policy.onnx",
+        "metrics.json",
+        "bc.rrd",
+    } <= names
+    # TorchScript is deprecated: torch.export replaces it
+    assert "bc_policy.ts.pt" not in names
+    assert not any(
+        name.endswith(".tmp") or name.endswith(".onnx.data") for name in names
+    )
+    # --no-rerun records nothing
+    assert "bc.rrd" not in {p.name for p in smoke["seed1"].iterdir()}
 
 
 def test_metrics_hold_the_spec_keys_and_the_smoke_pins(smoke):
@@ -136,7 +152,8 @@ def test_metrics_hold_the_spec_keys_and_the_smoke_pins(smoke):
     assert 0.0 <= m["parity_delta"] < 1e-4
     assert m["final_train_loss"] > 0 and m["final_val_loss"] > 0
     text = (smoke["seed0"] / "metrics.json").read_text()
-    assert text == json.dumps(m, indent=2, sort_keys=True) + "\n"  # sorted keys, stable layout
+    # sorted keys, stable layout
+    assert text == json.dumps(m, indent=2, sort_keys=True) + "\n"
 
 
 def test_metrics_record_each_eval_episode_for_the_near_far_split(smoke):
@@ -144,8 +161,13 @@ def test_metrics_record_each_eval_episode_for_the_near_far_split(smoke):
     episodes = m["episodes"]
     # The fixed held-out starts, whatever the seed: 10_000 + episode.
     assert [e["seed"] for e in episodes] == [10_000 + i for i in range(5)]
-    assert [e["seed"] for e in metrics(smoke["seed1"])["episodes"]] == [e["seed"] for e in episodes]
-    assert all({"seed", "start_distance", "success", "final_pos_err"} <= e.keys() for e in episodes)
+    assert [e["seed"] for e in metrics(smoke["seed1"])["episodes"]] == [
+        e["seed"] for e in episodes
+    ]
+    assert all(
+        {"seed", "start_distance", "success", "final_pos_err"} <= e.keys()
+        for e in episodes
+    )
     assert all(0.0 < e["start_distance"] < 0.35 for e in episodes)
     assert m["success_rate"] == round(sum(e["success"] for e in episodes) / 5, 6)
     assert m["mean_episode_return"] == pytest.approx(
@@ -166,15 +188,15 @@ def test_loss_curve_holds_one_train_and_one_val_loss_per_epoch(smoke):
     assert len(curve["train"]) == len(curve["val"]) == m["epochs"] == 3
     assert curve["train"][-1] == pytest.approx(m["final_train_loss"], rel=1e-5)
     assert curve["val"][-1] == pytest.approx(m["final_val_loss"], rel=1e-5)
-    assert all(
-        float(f"{x:.6g}") == x for x in curve["train"] + curve["val"]
-    )  # 6 significant digits
+    # 6 significant digits
+    assert all(float(f"{x:.6g}") == x for x in curve["train"] + curve["val"])
 
 
 def test_constant_lr_schedule_is_recorded_and_trains_differently(smoke):
     constant, cosine = metrics(smoke["constant"]), metrics(smoke["seed0"])
     assert constant["lr_schedule"] == "constant"
-    assert constant["loss_curve"]["train"][0] == cosine["loss_curve"]["train"][0]  # same start
+    # same start
+    assert constant["loss_curve"]["train"][0] == cosine["loss_curve"]["train"][0]
     assert constant["final_train_loss"] != cosine["final_train_loss"]
 
 
@@ -185,7 +207,8 @@ def test_eval_starts_are_the_envs_starts_for_the_held_out_seeds(smoke):
     for episode in metrics(smoke["seed0"])["episodes"]:
         env.reset(seed=episode["seed"])
         bx, by, _ = env.block_pose()
-        assert episode["start_distance"] == pytest.approx(np.hypot(bx, by), abs=2e-6)  # target at 0
+        # target at 0
+        assert episode["start_distance"] == pytest.approx(np.hypot(bx, by), abs=2e-6)
 
 
 def test_onnx_export_follows_tensor_contract_v1(smoke):
@@ -195,9 +218,18 @@ def test_onnx_export_follows_tensor_contract_v1(smoke):
     onnx.checker.check_model(model, full_check=True)
     [obs], [action] = model.graph.input, model.graph.output
     dims = lambda v: [d.dim_param or d.dim_value for d in v.type.tensor_type.shape.dim]  # noqa: E731
-    assert obs.name == "obs" and obs.type.tensor_type.elem_type == onnx.TensorProto.FLOAT
-    assert action.name == "action" and action.type.tensor_type.elem_type == onnx.TensorProto.FLOAT
-    assert dims(obs)[1:] == [10] and dims(action)[1:] == [2] and isinstance(dims(obs)[0], str)
+    assert (
+        obs.name == "obs" and obs.type.tensor_type.elem_type == onnx.TensorProto.FLOAT
+    )
+    assert (
+        action.name == "action"
+        and action.type.tensor_type.elem_type == onnx.TensorProto.FLOAT
+    )
+    assert (
+        dims(obs)[1:] == [10]
+        and dims(action)[1:] == [2]
+        and isinstance(dims(obs)[0], str)
+    )
     props = {p.key: p.value for p in model.metadata_props}
     assert props["zero2robot.tensor_contract"] == "v1"
     assert props["zero2robot.obs_layout"].split(",")[:4] == [
@@ -268,7 +300,9 @@ def test_onnx_of_another_run_fails_the_parity_cli(smoke):
 def rrd_entities_by_timeline(rrd: Path) -> dict:
     """entity path -> set of timelines, as rerun's own reader (`rerun rrd print -vv`) reports them."""
     rerun_cli = Path(sys.executable).with_name("rerun")
-    verified = subprocess.run([rerun_cli, "rrd", "verify", rrd], capture_output=True, text=True)
+    verified = subprocess.run(
+        [rerun_cli, "rrd", "verify", rrd], capture_output=True, text=True
+    )
     assert verified.returncode == 0, verified.stderr
     printed = subprocess.run(
         [rerun_cli, "rrd", "print", "-vv", rrd], capture_output=True, text=True
@@ -287,9 +321,18 @@ def rrd_entities_by_timeline(rrd: Path) -> dict:
 def test_recording_opens_with_rerun_and_holds_the_spec_entities(smoke):
     timelines = rrd_entities_by_timeline(smoke["seed0"] / "bc.rrd")
     for entity in ("/policy/loss/train", "/policy/loss/val"):
-        assert "step" in timelines[entity] and "sim_time" not in timelines[entity], entity
-    for entity in ("/policy/action", "/eval/pos_err", "/eval/success", "/eval/episode_return"):
-        assert "sim_time" in timelines[entity] and "step" not in timelines[entity], entity
+        assert "step" in timelines[entity] and "sim_time" not in timelines[entity], (
+            entity
+        )
+    for entity in (
+        "/policy/action",
+        "/eval/pos_err",
+        "/eval/success",
+        "/eval/episode_return",
+    ):
+        assert "sim_time" in timelines[entity] and "step" not in timelines[entity], (
+            entity
+        )
 
 
 # ---- normalization -----------------------------------------------------------------------
@@ -302,7 +345,9 @@ def read_demos(folder: Path):
 
     keys = ["observation.state", "observation.environment_state", "episode_index"]
     table = pq.read_table(sorted((folder / "data").rglob("*.parquet")), columns=keys)
-    obs = np.concatenate([np.stack(table.column(k).to_pylist()) for k in keys[:2]], axis=1)
+    obs = np.concatenate(
+        [np.stack(table.column(k).to_pylist()) for k in keys[:2]], axis=1
+    )
     return obs.astype(np.float32), np.asarray(table.column("episode_index").to_pylist())
 
 
@@ -326,9 +371,8 @@ def train_episodes_of(folder: Path, episode_ids):
 def test_full_stats_come_from_every_training_episode(smoke):
     obs, episode_ids = read_demos(smoke["seed0"] / "smoke-demos")
     train = train_episodes_of(smoke["seed0"], episode_ids)
-    assert (
-        len(train) == 5 and len(metrics(smoke["seed0"])["val_episodes"]) == 1
-    )  # 6 demos: 10 %, at least 1
+    # 6 demos: 10 %, at least 1
+    assert len(train) == 5 and len(metrics(smoke["seed0"])["val_episodes"]) == 1
     obs_min, obs_range = saved_stats(smoke["seed0"])
     want_min, want_range = expected_obs_stats(obs, episode_ids, train)
     np.testing.assert_array_equal(obs_min, want_min)
@@ -336,7 +380,9 @@ def test_full_stats_come_from_every_training_episode(smoke):
     assert (obs_range[6:] == 1.0).all()  # the 4 constant target dims get range 1
 
 
-def test_narrow_stats_come_from_the_fifth_of_training_episodes_that_start_nearest(smoke):
+def test_narrow_stats_come_from_the_fifth_of_training_episodes_that_start_nearest(
+    smoke,
+):
     obs, episode_ids = read_demos(smoke["narrow"] / "smoke-demos")
     train = train_episodes_of(smoke["narrow"], episode_ids)
     first = np.array([obs[np.flatnonzero(episode_ids == e)[0]] for e in train])
@@ -350,7 +396,10 @@ def test_narrow_stats_come_from_the_fifth_of_training_episodes_that_start_neares
 
 def test_narrow_stats_differ_from_full_stats(smoke):
     # Same seed, so the same demos and the same split: only the stats' source differs.
-    assert metrics(smoke["narrow"])["val_episodes"] == metrics(smoke["seed0"])["val_episodes"]
+    assert (
+        metrics(smoke["narrow"])["val_episodes"]
+        == metrics(smoke["seed0"])["val_episodes"]
+    )
     narrow_min, narrow_range = saved_stats(smoke["narrow"])
     full_min, full_range = saved_stats(smoke["seed0"])
     assert (narrow_range[:4] < full_range[:4]).all()  # a subset spans less of the table
@@ -365,7 +414,8 @@ def test_no_dataset_exits_nonzero_with_a_message_and_no_traceback(tmp_path):
     assert result.returncode != 0
     assert "Traceback" not in result.stderr
     assert (
-        f"no dataset at {tmp_path / 'nowhere'}" in result.stderr and "make demos" in result.stderr
+        f"no dataset at {tmp_path / 'nowhere'}" in result.stderr
+        and "make demos" in result.stderr
     )
     assert not (tmp_path / "out").exists()  # nothing written
 
@@ -408,7 +458,9 @@ def test_wrong_feature_shapes_get_a_clear_error(wrong_shape_dataset, tmp_path):
     assert "Traceback" not in result.stderr
     [line] = result.stderr.strip().splitlines()
     assert (
-        "info.json" in line and "'observation.state' has shape (7,)" in line and "need (2,)" in line
+        "info.json" in line
+        and "'observation.state' has shape (7,)" in line
+        and "need (2,)" in line
     )
 
 
@@ -426,7 +478,11 @@ def test_wrong_feature_shapes_get_a_clear_error(wrong_shape_dataset, tmp_path):
 )
 def test_bad_flag_values_are_refused_before_any_work(flag, value, tmp_path):
     result = bc(flag, value, "--out", tmp_path / "out")
-    assert result.returncode == 2 and flag in result.stderr and "Traceback" not in result.stderr
+    assert (
+        result.returncode == 2
+        and flag in result.stderr
+        and "Traceback" not in result.stderr
+    )
     assert not (tmp_path / "out").exists()
 
 
@@ -468,7 +524,9 @@ def not_a_run_of_ours(tmp_path, what):
     return folder
 
 
-@pytest.mark.parametrize("what", ["git repository", "notes", "a dataset of ours", "a file"])
+@pytest.mark.parametrize(
+    "what", ["git repository", "notes", "a dataset of ours", "a file"]
+)
 def test_out_never_replaces_anything_but_an_earlier_run(tmp_path, what):
     folder = not_a_run_of_ours(tmp_path, what)
     before = sorted(str(p) for p in tmp_path.rglob("*"))
@@ -492,15 +550,26 @@ def test_a_damaged_dataset_is_one_line_and_never_asks_the_hub(smoke, tmp_path):
         else:
             parquet = sorted((data / "data").rglob("*.parquet"))[0]
             parquet.write_bytes(parquet.read_bytes()[:200])
-        env = {k: v for k, v in os.environ.items() if k != "HF_HUB_OFFLINE"}  # a learner's shell
-        result = bc("--data", data, "--out", tmp_path / "out", "--no-rerun", env=env, timeout=120)
+        # a learner's shell
+        env = {k: v for k, v in os.environ.items() if k != "HF_HUB_OFFLINE"}
+        result = bc(
+            "--data",
+            data,
+            "--out",
+            tmp_path / "out",
+            "--no-rerun",
+            env=env,
+            timeout=120,
+        )
         assert result.returncode == 1 and "Traceback" not in result.stderr, damage
         [line] = result.stderr.strip().splitlines()
         assert line.startswith(f"error: {data} is a damaged LeRobot dataset"), line
         assert not (tmp_path / "out").exists()
 
 
-def test_a_non_finite_loss_stops_the_run_naming_epoch_and_step_and_saves_nothing(smoke, tmp_path):
+def test_a_non_finite_loss_stops_the_run_naming_epoch_and_step_and_saves_nothing(
+    smoke, tmp_path
+):
     result = bc(
         "--data",
         smoke["seed0"] / "smoke-demos",
@@ -520,7 +589,8 @@ def test_a_non_finite_loss_stops_the_run_naming_epoch_and_step_and_saves_nothing
     assert re.fullmatch(
         r"error: the loss became (nan|inf) at epoch 0, step \d+ .*; nothing saved", line
     )
-    assert sorted(p.name for p in tmp_path.iterdir()) == []  # no --out, no staging folder
+    # no --out, no staging folder
+    assert sorted(p.name for p in tmp_path.iterdir()) == []
 
 
 def test_ctrl_c_is_one_line_and_leaves_the_old_outputs_untouched(smoke, tmp_path):
@@ -549,7 +619,9 @@ def test_ctrl_c_is_one_line_and_leaves_the_old_outputs_untouched(smoke, tmp_path
     )
     deadline = time.monotonic() + 120
     while not list(tmp_path.glob(".run.partial-*/bc.rrd")):  # training has started
-        assert process.poll() is None and time.monotonic() < deadline, process.communicate()
+        assert process.poll() is None and time.monotonic() < deadline, (
+            process.communicate()
+        )
         time.sleep(0.1)
     time.sleep(1.0)
     process.send_signal(signal.SIGINT)
@@ -573,7 +645,8 @@ def test_rollout_plays_a_batch_of_episodes_and_reports_how_each_ended():
     from curriculum.common.evaluation import stall_share
 
     namespace = {"PushTEnv": PushTEnv, "np": np, "stall_share": stall_share}
-    exec(bc_regions()["rollout"], namespace)  # the region alone: a pure function of its arguments
+    # the region alone: a pure function of its arguments
+    exec(bc_regions()["rollout"], namespace)
     rollout, seeds = namespace["rollout"], [0, 1, 2]
     experts = [ScriptedExpert() for _ in seeds]
     solved, trace = rollout(
@@ -583,10 +656,15 @@ def test_rollout_plays_a_batch_of_episodes_and_reports_how_each_ended():
     )
     assert [e["seed"] for e in solved] == seeds and all(e["success"] for e in solved)
     assert all(e["final_pos_err"] < PushTEnv.POS_TOL for e in solved)
-    assert all(0 < e["steps"] < PushTEnv.MAX_STEPS and e["episode_return"] < 0 for e in solved)
-    assert len(trace["action"]) == max(e["steps"] for e in solved)  # until the last is done
+    assert all(
+        0 < e["steps"] < PushTEnv.MAX_STEPS and e["episode_return"] < 0 for e in solved
+    )
+    # until the last is done
+    assert len(trace["action"]) == max(e["steps"] for e in solved)
     assert all(e["stall_share"] == 0.0 for e in solved)  # the expert never hesitates
-    idle, _ = rollout(lambda obs: np.zeros((len(obs), 2), np.float32), PushTBatch(), seeds)
+    idle, _ = rollout(
+        lambda obs: np.zeros((len(obs), 2), np.float32), PushTBatch(), seeds
+    )
     assert not any(e["success"] for e in idle) and all(e["steps"] == 200 for e in idle)
     assert all(e["stall_share"] == 1.0 for e in idle)  # a pusher that never moves
     assert [e["start_distance"] for e in idle] == [e["start_distance"] for e in solved]

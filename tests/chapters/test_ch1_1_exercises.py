@@ -20,7 +20,14 @@ from helpers import REPO_ROOT
 
 pytestmark = pytest.mark.slow  # the exercise checks train bc.py
 
-EXERCISES = REPO_ROOT / "curriculum" / "phase1_imitation" / "ch1.1_bc" / "exercises" / "suggested"
+EXERCISES = (
+    REPO_ROOT
+    / "curriculum"
+    / "phase1_imitation"
+    / "ch1.1_bc"
+    / "exercises"
+    / "suggested"
+)
 SOLUTIONS = EXERCISES / "solutions"
 BC_PY = REPO_ROOT / "curriculum" / "phase1_imitation" / "ch1.1_bc" / "bc.py"
 RESULTS = REPO_ROOT / "results" / "ch1.1-bc"
@@ -33,7 +40,9 @@ def check(
     env = {
         **os.environ,
         "EXERCISE_DIR": str(exercise_dir),
-        "PYTHONPATH": os.pathsep.join([str(REPO_ROOT), os.environ.get("PYTHONPATH", "")]),
+        "PYTHONPATH": os.pathsep.join(
+            [str(REPO_ROOT), os.environ.get("PYTHONPATH", "")]
+        ),
     }
     if outputs is not None:
         env["EXERCISE_OUTPUTS"] = str(outputs)
@@ -64,13 +73,19 @@ def passes(result: subprocess.CompletedProcess) -> bool:
 
 
 def failed_with(result: subprocess.CompletedProcess, words: str) -> bool:
-    return result.returncode == 1 and words in result.stdout and "Traceback" not in result.stdout
+    return (
+        result.returncode == 1
+        and words in result.stdout
+        and "Traceback" not in result.stdout
+    )
 
 
 def smoke_run(script: Path, out: Path) -> None:
     env = {
         **os.environ,
-        "PYTHONPATH": os.pathsep.join([str(REPO_ROOT), os.environ.get("PYTHONPATH", "")]),
+        "PYTHONPATH": os.pathsep.join(
+            [str(REPO_ROOT), os.environ.get("PYTHONPATH", "")]
+        ),
     }
     run = subprocess.run(
         [sys.executable, str(script), "--smoke", "--seed", "0", "--out", str(out)],
@@ -93,7 +108,9 @@ def test_ex1_check_passes_on_the_solution():
 
 def test_ex1_check_fails_on_the_shipped_bug_because_only_rollouts_differ():
     result = check("ex1", EXERCISES)
-    assert failed_with(result, "ex1: losses match bc.py's, rollouts do not"), result.stdout[-3000:]
+    assert failed_with(result, "ex1: losses match bc.py's, rollouts do not"), (
+        result.stdout[-3000:]
+    )
 
 
 def region(path: Path, region_id: str) -> list[str]:
@@ -105,13 +122,19 @@ def region(path: Path, region_id: str) -> list[str]:
 
 def test_ex1_is_bc_py_but_for_what_its_rollout_hands_the_policy():
     ex1 = EXERCISES / "ex1_bughunt_normalize_twice.py"
-    diff = list(difflib.ndiff(region(BC_PY, "bc.py#rollout"), region(ex1, "ex1.py#rollout")))
+    diff = list(
+        difflib.ndiff(region(BC_PY, "bc.py#rollout"), region(ex1, "ex1.py#rollout"))
+    )
     removed = [line[2:].strip() for line in diff if line.startswith("- ")]
     added = [line[2:].strip() for line in diff if line.startswith("+ ")]
     assert removed == ["action = act(obs)  # obs -> action, for every episode at once"]
     assert len(added) == 2 and added[0].startswith("#")
     assert added[1] == "action = act(2.0 * (obs - obs_min) / obs_range - 1.0)"
-    markers = [line.split()[2] for line in ex1.read_text().splitlines() if line.startswith("# %% ")]
+    markers = [
+        line.split()[2]
+        for line in ex1.read_text().splitlines()
+        if line.startswith("# %% ")
+    ]
     assert [m for m in markers if not m.startswith("bc.py#")] == ["ex1.py#rollout"]
 
 
@@ -125,9 +148,9 @@ def test_ex2_check_passes_on_the_solution():
 
 def test_ex2_check_fails_on_the_blank_rollout():
     result = check("ex2", EXERCISES)
-    assert failed_with(result, "ex2: rollout() still raises NotImplementedError"), result.stdout[
-        -3000:
-    ]
+    assert failed_with(result, "ex2: rollout() still raises NotImplementedError"), (
+        result.stdout[-3000:]
+    )
 
 
 def test_ex2_check_fails_on_a_loop_that_drops_the_last_reward(tmp_path):
@@ -135,7 +158,8 @@ def test_ex2_check_fails_on_a_loop_that_drops_the_last_reward(tmp_path):
     # included. The returns then differ.
     solution = (SOLUTIONS / "ex2_completion_rollout.py").read_text()
     broken = solution.replace(
-        "        returns += reward\n", "        returns += np.where(done, 0.0, reward)\n"
+        "        returns += reward\n",
+        "        returns += np.where(done, 0.0, reward)\n",
     )
     assert broken != solution
     (tmp_path / "ex2_completion_rollout.py").write_text(broken)
@@ -169,7 +193,9 @@ def test_investigation_check_passes_on_its_solution_after_a_run(name, solution_r
 @pytest.mark.parametrize("name", INVESTIGATIONS)
 def test_investigation_check_fails_while_the_prediction_is_blank(name, solution_runs):
     result = check(name, EXERCISES, solution_runs)
-    assert failed_with(result, f"{name}: PREDICTION is not filled in"), result.stdout[-3000:]
+    assert failed_with(result, f"{name}: PREDICTION is not filled in"), result.stdout[
+        -3000:
+    ]
 
 
 @pytest.mark.parametrize("name", INVESTIGATIONS)
@@ -187,9 +213,13 @@ def test_investigation_check_fails_when_outputs_disagree_with_what_the_run_print
     folder = INVESTIGATIONS[name][1]
     shutil.copytree(solution_runs / folder, tmp_path / folder)
     summary = tmp_path / folder / "summary.txt"
-    summary.write_text(summary.read_text().replace("0%", "90%", 1).replace("/2 ", "/3 ", 1))
+    summary.write_text(
+        summary.read_text().replace("0%", "90%", 1).replace("/2 ", "/3 ", 1)
+    )
     result = check(name, SOLUTIONS, tmp_path)
-    assert failed_with(result, "does not agree with its metrics.json"), result.stdout[-3000:]
+    assert failed_with(result, "does not agree with its metrics.json"), result.stdout[
+        -3000:
+    ]
 
 
 @pytest.mark.parametrize("name", INVESTIGATIONS)
@@ -200,7 +230,9 @@ def test_investigation_check_fails_when_the_run_was_made_before_the_prediction(
     shutil.copytree(solution_runs / folder, tmp_path / folder)
     metrics_file = tmp_path / folder / "metrics.json"
     metrics = json.loads(metrics_file.read_text())
-    metrics["prediction"] = None if name == "ex4" else {"winner": None, "loser_val_loss": None}
+    metrics["prediction"] = (
+        None if name == "ex4" else {"winner": None, "loser_val_loss": None}
+    )
     metrics_file.write_text(json.dumps(metrics))
     result = check(name, SOLUTIONS, tmp_path)
     assert failed_with(result, "predict first, then rerun"), result.stdout[-3000:]
@@ -235,7 +267,11 @@ def shove_answer(metrics: dict) -> str:
 
 def test_ex4_reference_answer_follows_the_rule_the_page_states():
     metrics = reference("ex4")
-    assert metrics["tau"] == 0.10 and metrics["deltas"][0] == 0.0 and len(metrics["deltas"]) >= 5
+    assert (
+        metrics["tau"] == 0.10
+        and metrics["deltas"][0] == 0.0
+        and len(metrics["deltas"]) >= 5
+    )
     assert metrics["answer"] == shove_answer(metrics)
 
 
@@ -263,7 +299,8 @@ def literal_prediction(path: Path):
     return next(
         ast.literal_eval(node.value)
         for node in tree.body
-        if isinstance(node, ast.Assign) and getattr(node.targets[0], "id", None) == "PREDICTION"
+        if isinstance(node, ast.Assign)
+        and getattr(node.targets[0], "id", None) == "PREDICTION"
     )
 
 
@@ -281,7 +318,8 @@ def test_the_reference_runs_are_the_exercises_as_shipped():
     for run in ("ex3", "ex4"):
         metrics = reference(run)
         assert metrics["prediction"] in (None, {"winner": None, "loser_val_loss": None})
-        assert not metrics["smoke"] and metrics["eval_episodes"] == 500  # the fixed starts
+        # the fixed starts
+        assert not metrics["smoke"] and metrics["eval_episodes"] == 500
 
 
 # ---- what the page's reveals say about the reference runs ---------------------------------

@@ -70,7 +70,8 @@ def test_smoke_trains_lerobot_act_and_writes_the_chapter_schema(smoke_runs):
     out, result = smoke_runs["first"]
     metrics = json.loads((out / "metrics.json").read_text())
     assert TOP_KEYS <= set(metrics)
-    assert "train_seconds" not in metrics  # timing is stdout only: metrics repeat bit for bit
+    # timing is stdout only: metrics repeat bit for bit
+    assert "train_seconds" not in metrics
     assert metrics["steps"] == 4 and metrics["smoke"] is True
     assert metrics["parameters"] > 0 and len(metrics["logged_loss"]) == 4
     assert [e["seed"] for e in metrics["episodes"]] == held_out_seeds(5)
@@ -90,7 +91,9 @@ def test_smoke_trains_lerobot_act_and_writes_the_chapter_schema(smoke_runs):
 
 @pytest.mark.slow
 def test_two_smoke_runs_write_byte_identical_metrics(smoke_runs):
-    first, second = (smoke_runs[name][0] / "metrics.json" for name in ("first", "second"))
+    first, second = (
+        smoke_runs[name][0] / "metrics.json" for name in ("first", "second")
+    )
     assert first.read_bytes() == second.read_bytes()
 
 
@@ -98,7 +101,9 @@ def test_missing_dataset_is_one_line_and_leaves_nothing(tmp_path):
     result = act_reference("--data", tmp_path / "nowhere", "--out", tmp_path / "run")
     assert result.returncode != 0
     lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("error: no dataset at"), result.stderr
+    assert len(lines) == 1 and lines[0].startswith("error: no dataset at"), (
+        result.stderr
+    )
     assert not (tmp_path / "run").exists()
     assert [p.name for p in tmp_path.iterdir()] == []  # no staging folder left either
 
@@ -171,7 +176,9 @@ def test_sigterm_mid_training_stops_the_trainer_and_leaves_nothing(tmp_path):
     from curriculum.common.envs.pusht import gen_demos
 
     demos = tmp_path / "demos"
-    gen_demos.main(["--episodes", "3", "--seed", "0", "--out", str(demos), "--no-video"])
+    gen_demos.main(
+        ["--episodes", "3", "--seed", "0", "--out", str(demos), "--no-video"]
+    )
     out = tmp_path / "run"
     run = subprocess.Popen(
         [
@@ -213,5 +220,7 @@ def test_a_diverging_loss_stops_the_run_in_one_line_and_saves_nothing(tmp_path):
     result = act_reference("--smoke", "--lr", "1e30", "--out", tmp_path / "run")
     assert result.returncode == 1
     last = result.stderr.strip().splitlines()[-1]  # above it: gen_demos' progress bar
-    assert re.fullmatch(r"error: lerobot-train's loss became nan by step \d+ .*nothing saved", last)
+    assert re.fullmatch(
+        r"error: lerobot-train's loss became nan by step \d+ .*nothing saved", last
+    )
     assert [p.name for p in tmp_path.iterdir()] == []

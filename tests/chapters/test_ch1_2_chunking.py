@@ -23,14 +23,20 @@ SMOKE_RUNS = {  # name -> (script, extra flags)
     "default_again": (CHUNKING, []),
     "k1_mse": (CHUNKING, ["--chunk_size", "1", "--loss", "mse"]),
     "bc": (BC, []),
-    "ensemble_shove": (CHUNKING, ["--chunk_size", "6", "--ensemble", "0.01", "--shove", "0.05"]),
+    "ensemble_shove": (
+        CHUNKING,
+        ["--chunk_size", "6", "--ensemble", "0.01", "--shove", "0.05"],
+    ),
     "long_chunks": (CHUNKING, ["--chunk_size", "64", "--n_action_steps", "64"]),
 }
 
 
 def run(script, *args):
     return subprocess.run(
-        [sys.executable, script, *map(str, args)], capture_output=True, text=True, cwd=REPO_ROOT
+        [sys.executable, script, *map(str, args)],
+        capture_output=True,
+        text=True,
+        cwd=REPO_ROOT,
     )
 
 
@@ -52,7 +58,10 @@ def smoke(tmp_path_factory):
 
 
 def test_two_smoke_runs_write_byte_identical_metrics(smoke):
-    texts = {(smoke[n][1] / "metrics.json").read_bytes() for n in ("default", "default_again")}
+    texts = {
+        (smoke[n][1] / "metrics.json").read_bytes()
+        for n in ("default", "default_again")
+    }
     assert len(texts) == 1
 
 
@@ -65,7 +74,12 @@ def test_k1_with_mse_is_chapter_1_1s_bc_bit_for_bit(smoke):
 
 def test_metrics_record_how_the_chunks_ran_and_the_stalls(smoke):
     m = metrics(smoke["default"][1])
-    assert (m["chunk_size"], m["n_action_steps"], m["ensemble"], m["loss"]) == (4, 2, None, "l1")
+    assert (m["chunk_size"], m["n_action_steps"], m["ensemble"], m["loss"]) == (
+        4,
+        2,
+        None,
+        "l1",
+    )
     assert len(m["episodes"]) == m["eval_episodes"] == 5
     assert all(0.0 <= e["stall_share"] <= 1.0 for e in m["episodes"])
     assert m["mean_stall_share"] == pytest.approx(
@@ -87,9 +101,13 @@ def test_ensembling_plans_every_step_and_a_shove_is_a_second_paired_evaluation(s
 
 def test_a_chunk_longer_than_every_demo_is_said_and_masked(smoke):
     proc, out = smoke["long_chunks"]
-    note = next(line for line in proc.stdout.splitlines() if line.startswith("note: K=64"))
+    note = next(
+        line for line in proc.stdout.splitlines() if line.startswith("note: K=64")
+    )
     lengths = _episode_lengths(out / "smoke-demos")
-    padded = sum(max(0, 64 - (lengths[e] - t)) for e in lengths for t in range(lengths[e]))
+    padded = sum(
+        max(0, 64 - (lengths[e] - t)) for e in lengths for t in range(lengths[e])
+    )
     share = padded / (64 * sum(lengths.values()))
     assert f"({share:.0%} of all targets)" in note
     assert f"shortest demo ({min(lengths.values())} steps)" in note
@@ -114,7 +132,10 @@ def test_onnx_export_follows_tensor_contract_v2(smoke):
     path = smoke["ensemble_shove"][1] / "chunk_policy.onnx"
     props = {p.key: p.value for p in onnx.load(path).metadata_props}
     assert props["zero2robot.tensor_contract"] == "v2"
-    assert (props["zero2robot.chunk_size"], props["zero2robot.n_action_steps"]) == ("6", "1")
+    assert (props["zero2robot.chunk_size"], props["zero2robot.n_action_steps"]) == (
+        "6",
+        "1",
+    )
     assert props["zero2robot.ensemble"] == "0.01"
     session = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
     out = session.run(["action"], {"obs": np.zeros((3, 10), np.float32)})[0]
@@ -125,7 +146,9 @@ def test_onnx_export_follows_tensor_contract_v2(smoke):
 def test_the_parity_cli_accepts_the_chunk_export(smoke):
     out = smoke["default"][1]
     proc = run(
-        "curriculum/common/assert_parity.py", out / "chunk_policy.onnx", out / "chunk_policy.pt2"
+        "curriculum/common/assert_parity.py",
+        out / "chunk_policy.onnx",
+        out / "chunk_policy.pt2",
     )
     assert proc.returncode == 0 and proc.stdout.startswith("parity ok"), proc.stderr
 

@@ -85,7 +85,11 @@ def solved(tmp_path_factory):
 
 def test_every_check_passes_on_the_solved_exercises(solved):
     folder, outputs = solved
-    proc = checks("ex1", "ex2", env={"EXERCISE_DIR": str(folder), "EXERCISE_OUTPUTS": str(outputs)})
+    proc = checks(
+        "ex1",
+        "ex2",
+        env={"EXERCISE_DIR": str(folder), "EXERCISE_OUTPUTS": str(outputs)},
+    )
     assert proc.returncode == 0, proc.stdout[-3000:]
     assert "2 passed" in proc.stdout
 
@@ -133,14 +137,19 @@ def test_ex1_check_catches_wrong_ensembles(tmp_path, solved, mutation, hint):
 def test_ex2_as_shipped_asks_for_the_prediction_first():
     proc = checks("ex2")
     assert proc.returncode == 1
-    assert "ex2: PREDICTION is not filled in: most_solved must be 1, 4 or 16" in proc.stdout
+    assert (
+        "ex2: PREDICTION is not filled in: most_solved must be 1, 4 or 16"
+        in proc.stdout
+    )
 
 
 def test_ex2_check_refuses_a_run_made_before_the_prediction_changed(tmp_path, solved):
     folder, outputs = solved
     ex2 = (folder / EX2).read_text().replace('"stalls": "fall"', '"stalls": "rise"')
     (tmp_path / EX2).write_text(ex2)
-    proc = checks("ex2", env={"EXERCISE_DIR": str(tmp_path), "EXERCISE_OUTPUTS": str(outputs)})
+    proc = checks(
+        "ex2", env={"EXERCISE_DIR": str(tmp_path), "EXERCISE_OUTPUTS": str(outputs)}
+    )
     assert proc.returncode == 1 and "predict first, then rerun" in proc.stdout
 
 
@@ -150,5 +159,9 @@ def test_ex2_check_refuses_a_summary_that_disagrees_with_the_metrics(tmp_path, s
     shutil.copytree(outputs, copy)
     summary = copy / "ch1.2-chunking-ex2" / "summary.txt"
     summary.write_text(summary.read_text().replace("measured:", "measured (edited):"))
-    proc = checks("ex2", env={"EXERCISE_DIR": str(folder), "EXERCISE_OUTPUTS": str(copy)})
-    assert proc.returncode == 1 and "does not agree with its metrics.json" in proc.stdout
+    proc = checks(
+        "ex2", env={"EXERCISE_DIR": str(folder), "EXERCISE_OUTPUTS": str(copy)}
+    )
+    assert (
+        proc.returncode == 1 and "does not agree with its metrics.json" in proc.stdout
+    )

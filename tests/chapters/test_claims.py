@@ -22,7 +22,8 @@ def declared_flags(run: str) -> dict[str, str]:
     """The run's flags as the chapter declares them (zero2robot.runs): {"seed": "0", ...}."""
     words = shlex.split(CHAPTER.runs[run].get("flags", ""))
     return {
-        flag.removeprefix("--"): value for flag, value in zip(words[::2], words[1::2], strict=True)
+        flag.removeprefix("--"): value
+        for flag, value in zip(words[::2], words[1::2], strict=True)
     }
 
 
@@ -70,12 +71,14 @@ def test_the_break_it_runs_differ_only_in_normalize():
     ] == "narrow"
     assert_ran_as_declared("break-full")
     assert_ran_as_declared("break-narrow")
-    assert (
-        metrics(RUNS / "break-full")["normalize"] == "full"
-    )  # bc.py's default, which break-full leaves alone
+    # bc.py's default, which break-full leaves alone
+    assert metrics(RUNS / "break-full")["normalize"] == "full"
 
 
 def test_the_expert_eval_run_plays_exactly_the_starts_bc_is_graded_on():
     # BC and the expert compare start by start: the same reset seeds, in the same order.
-    expert, clone = metrics(RUNS / "expert-eval")["episodes"], metrics(RUNS / "default")["episodes"]
+    expert, clone = (
+        metrics(RUNS / "expert-eval")["episodes"],
+        metrics(RUNS / "default")["episodes"],
+    )
     assert [e["seed"] for e in expert] == [e["seed"] for e in clone]

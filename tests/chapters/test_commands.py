@@ -30,7 +30,9 @@ EXERCISES = "curriculum/phase1_imitation/ch1.1_bc/exercises/suggested/"
 # Scripts without --smoke whose real run takes seconds: these run exactly as shown.
 REAL_IS_CHEAP = {EXERCISES + "solutions/ex2_completion_rollout.py"}
 COMMANDS = [
-    c for page in page_commands.pages(REPO_ROOT) for c in page_commands.commands(page, REPO_ROOT)
+    c
+    for page in page_commands.pages(REPO_ROOT)
+    for c in page_commands.commands(page, REPO_ROOT)
 ]
 
 
@@ -45,9 +47,15 @@ def activated_env() -> dict:
 
 def help_text(argv: list[str]) -> str:
     done = subprocess.run(
-        [*argv, "--help"], cwd=REPO_ROOT, env=activated_env(), capture_output=True, text=True
+        [*argv, "--help"],
+        cwd=REPO_ROOT,
+        env=activated_env(),
+        capture_output=True,
+        text=True,
     )
-    assert done.returncode == 0, f"{' '.join(argv)} --help: {done.stderr.strip()[-400:]}"
+    assert done.returncode == 0, (
+        f"{' '.join(argv)} --help: {done.stderr.strip()[-400:]}"
+    )
     return done.stdout
 
 
@@ -55,9 +63,17 @@ def cheap(argv: list[str], tmp: Path) -> tuple[list[str], str]:
     """(the command line to run, what it proves) for a command as a page shows it."""
     program, *args = argv
     if program == "make":
-        return ["make", "-n", *args], "make -n (the target exists and its recipe expands)"
+        return [
+            "make",
+            "-n",
+            *args,
+        ], "make -n (the target exists and its recipe expands)"
     if program == "source":
-        return ["bash", "-c", f"source {shlex.join(args)} && command -v python"], "as shown"
+        return [
+            "bash",
+            "-c",
+            f"source {shlex.join(args)} && command -v python",
+        ], "as shown"
     if program == "python" and args and args[0].endswith(".py"):
         script, flags = args[0], args[1:]
         if script.startswith(EXERCISES) and "/solutions/" not in script:
@@ -66,24 +82,37 @@ def cheap(argv: list[str], tmp: Path) -> tuple[list[str], str]:
         shown = ["python", script, *flags]
         usage = help_text(shown[:2])
         if "--smoke" in usage:
-            extra = [f for f in ("--smoke", "--no-rerun") if f in usage and f not in flags]
+            extra = [
+                f for f in ("--smoke", "--no-rerun") if f in usage and f not in flags
+            ]
             out = ["--out", str(tmp / "out")] if "--out" in usage else []
             return [*shown, *extra, *out], "--smoke"
         if script in REAL_IS_CHEAP:
             return shown, "as shown"
         return shown[:2] + ["--help"], "--help"
     if program == "pytest":
-        return ["pytest", "--collect-only", "-q", "-p", "no:cacheprovider", *args], "collect"
+        return [
+            "pytest",
+            "--collect-only",
+            "-q",
+            "-p",
+            "no:cacheprovider",
+            *args,
+        ], "collect"
     if program in ("rerun", "lerobot-train"):
         return [program, "--help"], "--help"
-    raise AssertionError(f"no rule to run `{program}` cheaply: add one to {Path(__file__).name}")
+    raise AssertionError(
+        f"no rule to run `{program}` cheaply: add one to {Path(__file__).name}"
+    )
 
 
 def run(argv: list[str], tmp: Path) -> tuple[subprocess.CompletedProcess, str]:
     line, proves = cheap(argv, tmp)
     env = activated_env()
     env["MPLBACKEND"] = "Agg"
-    done = subprocess.run(line, cwd=REPO_ROOT, env=env, capture_output=True, text=True, timeout=900)
+    done = subprocess.run(
+        line, cwd=REPO_ROOT, env=env, capture_output=True, text=True, timeout=900
+    )
     return done, proves
 
 
@@ -97,7 +126,9 @@ def test_every_command_on_every_page_runs_as_shown(command, tmp_path):
     if command.argv[0] == "source":  # after it, `python` is the venv's
         assert done.stdout.strip().endswith(".venv/bin/python"), done.stdout
     if command.argv[0] == "pytest":
-        assert " selected" in done.stdout or "test" in done.stdout.splitlines()[-1], done.stdout
+        assert " selected" in done.stdout or "test" in done.stdout.splitlines()[-1], (
+            done.stdout
+        )
         assert "no tests ran" not in done.stdout, f"{command.where}: selects no test"
 
 
@@ -106,7 +137,8 @@ def test_the_pages_show_the_commands_a_reader_needs():
     assert "make demos" in shown
     assert "source .venv/bin/activate" in shown
     assert any(
-        c.argv[:2] == ["python", "curriculum/phase1_imitation/ch1.1_bc/bc.py"] for c in COMMANDS
+        c.argv[:2] == ["python", "curriculum/phase1_imitation/ch1.1_bc/bc.py"]
+        for c in COMMANDS
     )
     joined = [c for c in COMMANDS if len(c.lines) > 1]
     assert joined, "continuation lines are joined into one command"
@@ -115,7 +147,8 @@ def test_the_pages_show_the_commands_a_reader_needs():
 
 def test_a_command_with_a_wrong_flag_fails(tmp_path):
     done, proves = run(
-        ["python", "curriculum/phase1_imitation/ch1.1_bc/bc.py", "--seeed", "0"], tmp_path
+        ["python", "curriculum/phase1_imitation/ch1.1_bc/bc.py", "--seeed", "0"],
+        tmp_path,
     )
     assert proves == "--smoke" and done.returncode != 0
     assert "--seeed" in done.stderr
@@ -143,6 +176,9 @@ def test_a_command_block_is_read_as_the_shell_reads_it(tmp_path):
         encoding="utf-8",
     )
     found = page_commands.commands(page, tmp_path)
-    assert [c.argv for c in found] == [["make", "demos"], ["python", "a.py", "--seed", "0"]]
+    assert [c.argv for c in found] == [
+        ["make", "demos"],
+        ["python", "a.py", "--seed", "0"],
+    ]
     assert [c.where for c in found] == ["page.md:2", "page.md:4"]
     assert shutil.which("make")

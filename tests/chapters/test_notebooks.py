@@ -25,7 +25,11 @@ def with_flags(notebook, argv: list[str]):
     import nbformat
 
     at = (
-        next(i for i, c in enumerate(notebook.cells) if "parameters" in c.metadata.get("tags", []))
+        next(
+            i
+            for i, c in enumerate(notebook.cells)
+            if "parameters" in c.metadata.get("tags", [])
+        )
         + 1
     )
     notebook.cells.insert(
@@ -47,7 +51,9 @@ def output_texts(notebook) -> list[str]:
                 texts.append(f"{output.ename}: {output.evalue}")
             else:
                 texts += [
-                    str(v) for k, v in output.get("data", {}).items() if k.startswith("text/")
+                    str(v)
+                    for k, v in output.get("data", {}).items()
+                    if k.startswith("text/")
                 ]
     return texts
 
@@ -59,27 +65,37 @@ def executed(request, tmp_path_factory):
 
     out = tmp_path_factory.mktemp("notebook-run")
     path = REPO_ROOT / "notebooks" / f"{request.param}.ipynb"
-    notebook = with_flags(nbformat.read(path, as_version=4), [*FLAGS, "--out", str(out)])
+    notebook = with_flags(
+        nbformat.read(path, as_version=4), [*FLAGS, "--out", str(out)]
+    )
     started = time.monotonic()
+    # raises on an error
     NotebookClient(
         notebook,
         kernel_name="python3",
         timeout=600,
         resources={"metadata": {"path": str(path.parent)}},
-    ).execute()  # raises on an error
+    ).execute()
     print(f"notebook ran in {time.monotonic() - started:.1f} s")
     return notebook, out, SCRIPTS[request.param]
 
 
 def test_the_chapters_notebook_runs_top_to_bottom_with_its_smoke_flags(executed):
     notebook, out, _ = executed
-    assert not [c for c in notebook.cells for o in c.get("outputs", []) if o.output_type == "error"]
+    assert not [
+        c
+        for c in notebook.cells
+        for o in c.get("outputs", [])
+        if o.output_type == "error"
+    ]
     assert (out / "metrics.json").is_file()
 
 
 def test_the_notebooks_output_holds_no_warning(executed):
     notebook, _, _ = executed
-    warned = [text for text in output_texts(notebook) if "Warning" in text or "warn(" in text]
+    warned = [
+        text for text in output_texts(notebook) if "Warning" in text or "warn(" in text
+    ]
     assert warned == [], warned
 
 

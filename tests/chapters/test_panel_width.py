@@ -67,7 +67,9 @@ def test_every_command_line_on_every_page_fits_a_code_panel():
 def test_a_long_command_line_is_found_and_named(tmp_path):
     (tmp_path / "chapters").mkdir()
     (tmp_path / "book").mkdir()
-    (tmp_path / "book" / "page.md").write_text("```bash\npython " + "a" * 90 + ".py\n```\n")
+    (tmp_path / "book" / "page.md").write_text(
+        "```bash\npython " + "a" * 90 + ".py\n```\n"
+    )
     assert long_command_lines(tmp_path) == [
         "book/page.md:2: command line is 100 columns: python " + "a" * 33 + "..."
     ]

@@ -64,7 +64,8 @@ def bootstrapped(tmp_path_factory):
     import nbformat
 
     tmp = tmp_path_factory.mktemp("bootstrap")
-    origin = tmp / "origin.git"  # "the published repository": a local clone of this checkout
+    # "the published repository": a local clone of this checkout
+    origin = tmp / "origin.git"
     run(["git", "clone", "--quiet", "--bare", str(REPO_ROOT), str(origin)])
     branch = run(["git", "branch", "--show-current"], cwd=REPO_ROOT).stdout.strip() or "main"
     venv = tmp / "venv"
@@ -73,7 +74,8 @@ def bootstrapped(tmp_path_factory):
     pins = [lock_pin(name) for name in ("nbclient", "ipykernel", "nbformat")]
     run([str(python), "-m", "pip", "install", "--quiet", *pins], timeout=900)
     chapter = next(c for c in load_chapters(REPO_ROOT) if c.slug == "ch1.1-bc")
-    published = book_config.Published("octo-org/zero2robot", branch)  # any published repo
+    # any published repo
+    published = book_config.Published("octo-org/zero2robot", branch)
     notebook = nbformat.reads(notebook_text_published(chapter, published), as_version=4)
     out = tmp / "notebook-out"
     work = tmp / "colab"  # the notebook's working folder: no checkout in it

@@ -12,14 +12,22 @@ import pytest
 from helpers import REPO_ROOT
 
 # What an absolute path of an exporting machine looks like in a file's bytes.
-NEEDLES = (str(REPO_ROOT).encode(), sys.prefix.encode(), b"site-packages", b"/home/", b"/root/")
+NEEDLES = (
+    str(REPO_ROOT).encode(),
+    sys.prefix.encode(),
+    b"site-packages",
+    b"/home/",
+    b"/root/",
+)
 
 
 def machine_paths(folder: Path) -> list[str]:
     found = []
     for path in sorted(p for p in folder.rglob("*") if p.is_file()):
         data = path.read_bytes()
-        found += [f"{path.relative_to(folder)}: {n.decode()}" for n in NEEDLES if n in data]
+        found += [
+            f"{path.relative_to(folder)}: {n.decode()}" for n in NEEDLES if n in data
+        ]
     return found
 
 
@@ -29,7 +37,9 @@ def test_committed_results_hold_no_absolute_path():
 
 
 def test_the_scan_finds_a_path_where_there_is_one(tmp_path):
-    (tmp_path / "model.onnx").write_bytes(b"\x08\x01" + str(REPO_ROOT).encode() + b"/bc.py")
+    (tmp_path / "model.onnx").write_bytes(
+        b"\x08\x01" + str(REPO_ROOT).encode() + b"/bc.py"
+    )
     (tmp_path / "clean.json").write_text('{"script": "curriculum/x.py"}')
     assert machine_paths(tmp_path) == [f"model.onnx: {REPO_ROOT}"]
 

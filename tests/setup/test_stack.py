@@ -12,7 +12,8 @@ PROJECT = tomllib.loads((REPO_ROOT / "pyproject.toml").read_text())["project"]
 # The extras count too: the lock pins them, so `make` installs them (cluster: ray).
 PINNED = [
     re.match(r"^([A-Za-z0-9_.-]+)(?:\[[^\]]*\])?==(\S+)$", dep).groups()
-    for dep in PROJECT["dependencies"] + sum(PROJECT.get("optional-dependencies", {}).values(), [])
+    for dep in PROJECT["dependencies"]
+    + sum(PROJECT.get("optional-dependencies", {}).values(), [])
     if "==" in dep
 ]
 # distribution name -> the module it provides, where they differ
@@ -21,7 +22,14 @@ MODULE = {"rerun-sdk": "rerun", "jupyter-book": "jupyter_book", "pytest": "pytes
 
 def test_the_pins_include_the_spec_stack():
     names = {name for name, _ in PINNED}
-    assert {"lerobot", "torch", "mujoco", "jupyter-book", "onnxruntime", "rerun-sdk"} <= names
+    assert {
+        "lerobot",
+        "torch",
+        "mujoco",
+        "jupyter-book",
+        "onnxruntime",
+        "rerun-sdk",
+    } <= names
 
 
 @pytest.mark.parametrize("dist,version", PINNED, ids=[name for name, _ in PINNED])

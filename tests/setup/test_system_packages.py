@@ -20,7 +20,13 @@ MISSING = "zero2robot-no-such-package"
 def run(*packages, env=None, user=None):
     command = ["bash", str(SCRIPT), *packages]
     if user is not None:  # drop root for real: no sudo rights, no apt
-        command = ["setpriv", f"--reuid={user}", f"--regid={user}", "--clear-groups", *command]
+        command = [
+            "setpriv",
+            f"--reuid={user}",
+            f"--regid={user}",
+            "--clear-groups",
+            *command,
+        ]
     return subprocess.run(
         command, capture_output=True, text=True, env={**os.environ, **(env or {})}
     )
@@ -47,7 +53,9 @@ def test_a_missing_package_is_installed_with_apt_get_as_root(tmp_path):
     fake = fake_apt_get(tmp_path)
     result = run("bash", MISSING, env={"APT_GET": str(fake)})
     assert result.returncode == 0, result.stderr
-    assert (tmp_path / "apt-get.log").read_text().splitlines() == [f"install -y -qq {MISSING}"]
+    assert (tmp_path / "apt-get.log").read_text().splitlines() == [
+        f"install -y -qq {MISSING}"
+    ]
     assert f"installing system packages: {MISSING}" in result.stderr
 
 
@@ -67,8 +75,12 @@ def test_an_install_that_fails_is_one_line_and_exit_2(tmp_path):
 
 
 @needs_root
-@pytest.mark.skipif(shutil.which("setpriv") is None, reason="needs setpriv to drop root")
-def test_without_root_or_sudo_it_prints_the_command_and_exits_2_before_anything_else(tmp_path):
+@pytest.mark.skipif(
+    shutil.which("setpriv") is None, reason="needs setpriv to drop root"
+)
+def test_without_root_or_sudo_it_prints_the_command_and_exits_2_before_anything_else(
+    tmp_path,
+):
     fake = fake_apt_get(tmp_path)
     tmp_path.chmod(0o777)
     result = run("bash", MISSING, "coreutils", env={"APT_GET": str(fake)}, user=65534)
@@ -83,7 +95,9 @@ def test_book_and_test_run_the_system_step_first():
     for target in ("book", "test"):
         # Run as a fresh make would, also when this test itself runs under `make test`.
         outside_make = {
-            k: v for k, v in os.environ.items() if k not in ("MAKEFLAGS", "MAKELEVEL", "MFLAGS")
+            k: v
+            for k, v in os.environ.items()
+            if k not in ("MAKEFLAGS", "MAKELEVEL", "MFLAGS")
         }
         plan = subprocess.run(
             ["make", "-n", "-B", "--no-print-directory", target],

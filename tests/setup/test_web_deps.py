@@ -32,12 +32,18 @@ def test_without_npm_the_web_step_prints_one_line_and_exits_2(tmp_path):
 def test_make_book_and_make_test_run_the_web_step_first():
     for target in ("book", "test"):
         plan = subprocess.run(
-            ["make", "-n", "-B", target], cwd=REPO_ROOT, capture_output=True, text=True, check=True
+            ["make", "-n", "-B", target],
+            cwd=REPO_ROOT,
+            capture_output=True,
+            text=True,
+            check=True,
         )
         steps = plan.stdout.splitlines()
         web = next(i for i, line in enumerate(steps) if "setup/web-deps.sh" in line)
         work = next(
-            i for i, line in enumerate(steps) if "-m tools book" in line or "pytest" in line
+            i
+            for i, line in enumerate(steps)
+            if "-m tools book" in line or "pytest" in line
         )
         assert web < work, steps
 
@@ -49,6 +55,7 @@ def test_the_web_lock_pins_the_stack_the_page_was_measured_on():
     assert lock["node_modules/@mujoco/mujoco"]["version"] == "3.14.0"
     assert lock["node_modules/onnxruntime-web"]["version"] == "1.31.1"
     assert not any(
-        p.get("resolved", "").startswith("http") and "registry.npmjs.org" not in p["resolved"]
+        p.get("resolved", "").startswith("http")
+        and "registry.npmjs.org" not in p["resolved"]
         for p in lock.values()
     ), "a package resolved from somewhere other than the npm registry"

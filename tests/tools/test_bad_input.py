@@ -139,7 +139,8 @@ UNDECLARED = "```{code-cell} python\n:region: nope.py#x\nx = 1\n```\n"
 
 
 @pytest.mark.parametrize(
-    "command", [["tangle"], ["tangle", "--check"], ["notebooks"], ["notebooks", "--check"]]
+    "command",
+    [["tangle"], ["tangle", "--check"], ["notebooks"], ["notebooks", "--check"]],
 )
 @pytest.mark.parametrize(
     "damage, offset, message",
@@ -151,9 +152,18 @@ UNDECLARED = "```{code-cell} python\n:region: nope.py#x\nx = 1\n```\n"
             2,
             "cell options are YAML",
         ),
-        (":::{note}\n```{code-cell} python\n:region: nope.py#x\nx = 1\n```\n:::\n", 0, "top level"),
+        (
+            ":::{note}\n```{code-cell} python\n:region: nope.py#x\nx = 1\n```\n:::\n",
+            0,
+            "top level",
+        ),
     ],
-    ids=["unterminated-fence", "undeclared-file", "bad-cell-options", "region-in-a-directive"],
+    ids=[
+        "unterminated-fence",
+        "undeclared-file",
+        "bad-cell-options",
+        "region-in-a-directive",
+    ],
 )
 def test_a_damaged_real_chapter_is_one_file_line_error_from_every_command(
     repo, capsys, command, damage, offset, message
@@ -162,12 +172,17 @@ def test_a_damaged_real_chapter_is_one_file_line_error_from_every_command(
     before = {p: p.read_bytes() for p in repo.rglob("*") if p.is_file()}
     assert main(["--root", str(repo), *command]) == 1
     err = capsys.readouterr().err
-    assert err.startswith(f"error: {REAL}:{line}: ") and message in err.splitlines()[0], err
+    assert (
+        err.startswith(f"error: {REAL}:{line}: ") and message in err.splitlines()[0]
+    ), err
     assert "Traceback" not in err
-    assert {p: p.read_bytes() for p in repo.rglob("*") if p.is_file()} == before  # nothing written
+    # nothing written
+    assert {p: p.read_bytes() for p in repo.rglob("*") if p.is_file()} == before
 
 
-def test_the_checker_reports_a_damaged_real_chapter_as_a_file_line_failure(repo, capsys):
+def test_the_checker_reports_a_damaged_real_chapter_as_a_file_line_failure(
+    repo, capsys
+):
     line = append(repo, UNDECLARED)
     assert main(["--root", str(repo), "check"]) == 1
     assert capsys.readouterr().err.startswith(
@@ -189,7 +204,9 @@ def test_lines_are_counted_as_the_markdown_parser_counts_them(tmp_path, separato
     path = tmp_path / "chapters" / "t.md"
     path.parent.mkdir(parents=True)
     path.write_text(
-        FRONT.replace("```{code-cell}", f"Prose with a {separator} inside.\n\n```{{code-cell}}")
+        FRONT.replace(
+            "```{code-cell}", f"Prose with a {separator} inside.\n\n```{{code-cell}}"
+        )
     )
     chapter = parse_chapter(path, tmp_path)
     assert (
@@ -220,7 +237,12 @@ x = 1
         ("slug: t", "slug: ../escape", 3, "slug '../escape' must be a name"),
         ("slug: t", "slug: 1.1", 3, "slug 1.1 must be a name"),
         ("a.py: out/a.py", "a.py: .", 5, "must name a file of the repo (not a folder"),
-        ("a.py: out/a.py", "a.py: out", 5, "must name a file of the repo (not a folder"),
+        (
+            "a.py: out/a.py",
+            "a.py: out",
+            5,
+            "must name a file of the repo (not a folder",
+        ),
         ("a.py: out/a.py", "a.py: .git/hooks/pre-commit", 5, "not inside .git"),
         (
             "a.py: out/a.py",
@@ -228,7 +250,12 @@ x = 1
             5,
             "`from:` must name one declared file",
         ),
-        ("a.py: out/a.py", "a.py: {path: out/a.py, 1: x, z: y}", 5, "unknown key(s) 1, z"),
+        (
+            "a.py: out/a.py",
+            "a.py: {path: out/a.py, 1: x, z: y}",
+            5,
+            "unknown key(s) 1, z",
+        ),
         ("a.py: out/a.py", "a b: out/a.py", 5, "file name 'a b'"),
         (
             "  files:",
@@ -248,23 +275,39 @@ x = 1
             4,
             "script ['a.py'] is not a file declared",
         ),
-        ("  files:", "  runs: {'../x': {script: a.py}}\n  files:", 4, "run name '../x'"),
-        ("zero2robot:", "kernelspec: python3\nzero2robot:", 2, "`kernelspec` must be a mapping"),
+        (
+            "  files:",
+            "  runs: {'../x': {script: a.py}}\n  files:",
+            4,
+            "run name '../x'",
+        ),
+        (
+            "zero2robot:",
+            "kernelspec: python3\nzero2robot:",
+            2,
+            "`kernelspec` must be a mapping",
+        ),
         (
             "zero2robot:",
             "kernelspec: {name: python3}\nzero2robot:",
             2,
             "`kernelspec` needs `name` and `display_name`",
         ),
-        ("zero2robot:", "jupytext: null\nzero2robot:", 2, "`jupytext` must be a mapping"),
+        (
+            "zero2robot:",
+            "jupytext: null\nzero2robot:",
+            2,
+            "`jupytext` must be a mapping",
+        ),
     ],
 )
 def test_front_matter_mistakes_are_file_line_errors(tmp_path, old, new, line, message):
     (tmp_path / "out").mkdir()
     error = error_of(tmp_path, FRONT.replace(old, new, 1))
-    assert (error.path, error.line) == ("chapters/t.md", line) and message in error.message, str(
-        error
-    )
+    assert (error.path, error.line) == (
+        "chapters/t.md",
+        line,
+    ) and message in error.message, str(error)
 
 
 def test_a_metrics_file_that_is_not_json_is_a_check_failure_not_a_crash(repo, capsys):
@@ -273,11 +316,14 @@ def test_a_metrics_file_that_is_not_json_is_a_check_failure_not_a_crash(repo, ca
     assert main(["--root", str(repo), "check"]) == 1
     err = capsys.readouterr().err
     assert (
-        "results/ch0-demo/default/metrics.json:1: not valid JSON" in err and "Traceback" not in err
+        "results/ch0-demo/default/metrics.json:1: not valid JSON" in err
+        and "Traceback" not in err
     )
 
 
-def test_a_provenance_whose_code_is_not_a_mapping_is_a_check_failure_not_a_crash(repo, capsys):
+def test_a_provenance_whose_code_is_not_a_mapping_is_a_check_failure_not_a_crash(
+    repo, capsys
+):
     provenance = repo / "results" / "ch0-demo" / "default" / "provenance.json"
     provenance.write_text('{"code": ["curriculum/demo/hello.py"]}')
     assert main(["--root", str(repo), "check"]) == 1

@@ -20,7 +20,11 @@ def test_the_command_builds_with_warnings_as_errors_into_the_given_folder(tmp_pa
 
 def test_make_book_runs_the_tools_command_and_spells_no_build_line():
     plan = subprocess.run(
-        ["make", "-n", "-B", "book"], cwd=REPO_ROOT, capture_output=True, text=True, check=True
+        ["make", "-n", "-B", "book"],
+        cwd=REPO_ROOT,
+        capture_output=True,
+        text=True,
+        check=True,
     )
     steps = plan.stdout.splitlines()
     assert any(line.endswith("-m tools book") for line in steps), steps

@@ -55,7 +55,9 @@ def test_short_form_is_ten_hex_digits_and_an_ellipsis():
 
 
 def test_semantic_fingerprint_ignores_comments_and_docstrings_but_not_logic():
-    base = semantic_fingerprint('"""doc"""\ndef f(x):\n    """doc"""\n    return x + 1\n')
+    base = semantic_fingerprint(
+        '"""doc"""\ndef f(x):\n    """doc"""\n    return x + 1\n'
+    )
     assert semantic_fingerprint("def f(x):  # why\n    return x + 1\n") == base
     assert semantic_fingerprint("def f(x):\n    return x + 2\n") != base
 
@@ -82,7 +84,9 @@ def test_fixture_chapter_declares_files_and_regions_in_chapter_order(minirepo):
 
 def test_region_text_excludes_options_and_the_blank_line_after_them(minirepo):
     chapter = parse_chapter(minirepo / "chapters" / "demo.md", minirepo)
-    assert chapter.regions["hello.py#setup"].text.startswith("import argparse\n\nparser = ")
+    assert chapter.regions["hello.py#setup"].text.startswith(
+        "import argparse\n\nparser = "
+    )
 
 
 def test_derived_file_replaces_the_base_region_of_the_same_name(minirepo):
@@ -105,7 +109,9 @@ def test_derived_file_with_a_regions_list_adds_a_region_where_listed(minirepo):
 
 
 def test_cell_without_region_option_is_not_a_region(tmp_path):
-    path = write_chapter(tmp_path, "```{code-cell} python\nprint(1)\n```\n\n" + cell("a.py#one"))
+    path = write_chapter(
+        tmp_path, "```{code-cell} python\nprint(1)\n```\n\n" + cell("a.py#one")
+    )
     assert list(parse_chapter(path, tmp_path).regions) == ["a.py#one"]
 
 
@@ -156,7 +162,9 @@ def test_region_of_an_undeclared_file(tmp_path):
 
 
 def test_reference_to_a_missing_region(tmp_path):
-    front = FRONT.replace("      from: a.py\n", "      from: a.py\n      regions: [one, nope]\n")
+    front = FRONT.replace(
+        "      from: a.py\n", "      from: a.py\n      regions: [one, nope]\n"
+    )
     error = error_of(tmp_path, cell("a.py#one"), front)
     assert error.line == 9 and "missing region nope" in error.message
 
@@ -176,7 +184,9 @@ def test_added_region_without_a_regions_list_is_refused(tmp_path):
 
 @pytest.mark.parametrize("target", ["../outside.py", "/etc/passwd", "chapters/x.py"])
 def test_target_path_outside_the_repo(tmp_path, target):
-    error = error_of(tmp_path, cell("a.py#one"), FRONT.replace("a.py: out/a.py", f"a.py: {target}"))
+    error = error_of(
+        tmp_path, cell("a.py#one"), FRONT.replace("a.py: out/a.py", f"a.py: {target}")
+    )
     assert error.line == 5 and (
         "outside the repo" in error.message or "inside chapters/" in error.message
     )
@@ -219,5 +229,7 @@ def test_cli_reports_bad_input_as_one_line_and_exits_nonzero_writing_nothing(
         .regions["hello.py#main"]
         .fence_line
     )
-    assert err.startswith(f"error: chapters/demo.md:{line}: duplicate region hello.py#model")
+    assert err.startswith(
+        f"error: chapters/demo.md:{line}: duplicate region hello.py#model"
+    )
     assert "Traceback" not in err and not target.exists()

@@ -58,13 +58,20 @@ def test_one_character_flipped_in_a_chapter_region_is_caught(repo, region_id):
     path.write_text(flip(path.read_text(), start, end))
     failures, _ = check_but_notebooks(repo)
     assert failures and all(region_id in f for f in failures)
-    assert "python -m tools tangle" in failures[0] and "python -m tools stitch" in failures[0]
+    assert (
+        "python -m tools tangle" in failures[0]
+        and "python -m tools stitch" in failures[0]
+    )
     assert failures[0].count("sha256:") == 2  # both hashes
 
 
 @pytest.mark.parametrize(
     "file_rel, region_id",
-    [(f, r.id) for f in TANGLED for r in parse_tangled((MINIREPO / f).read_text(), f).regions],
+    [
+        (f, r.id)
+        for f in TANGLED
+        for r in parse_tangled((MINIREPO / f).read_text(), f).regions
+    ],
 )
 def test_one_character_flipped_in_a_tangled_region_is_caught(repo, file_rel, region_id):
     path = repo / file_rel
@@ -121,7 +128,9 @@ def test_a_comment_edit_leaves_the_result_fresh(repo):
 def test_a_logic_edit_makes_the_result_stale(repo):
     chapter = repo / CHAPTER
     chapter.write_text(
-        chapter.read_text().replace("return 2 * x if 1 < 2 else x", "return 2 * x if 1 > 2 else x")
+        chapter.read_text().replace(
+            "return 2 * x if 1 < 2 else x", "return 2 * x if 1 > 2 else x"
+        )
     )
     from tools.cli import main
 
@@ -153,7 +162,9 @@ def test_a_chapter_without_results_says_so(repo):
     text = text[: text.index("The run measured")] + text[text.index("## Exercises") :]
     text = text[: text.index("::::{predict}")] + text[text.index("```{colophon}") :]
     chapter.write_text(
-        text.replace('  runs:\n    default: {script: hello.py, flags: "--seed 0"}\n', "")
+        text.replace(
+            '  runs:\n    default: {script: hello.py, flags: "--seed 0"}\n', ""
+        )
     )
     failures, notes = check_but_notebooks(repo)
     assert failures == [] and f"{CHAPTER}: no results declared" in notes
@@ -201,7 +212,9 @@ RUN = "results/ch0-demo/default"
 
 def test_a_hand_edited_metrics_value_fails_the_check(repo):
     path = repo / RUN / "metrics.json"
-    path.write_text(path.read_text().replace('"success_rate": 0.6', '"success_rate": 1.0'))
+    path.write_text(
+        path.read_text().replace('"success_rate": 0.6', '"success_rate": 1.0')
+    )
     failures, _ = check_but_notebooks(repo)
     assert len(failures) == 1 and failures[0].startswith(
         f"{RUN}/provenance.json: metrics.json is sha256:"
@@ -226,10 +239,14 @@ def test_a_run_whose_provenance_is_missing_or_unreadable_fails(repo, damage, mes
 def test_a_file_in_a_results_folder_that_no_run_wrote_fails(repo):
     (repo / RUN / "extra.json").write_text("{}")
     failures, _ = check_but_notebooks(repo)
-    assert len(failures) == 1 and "extra.json is not an artifact of the run" in failures[0]
+    assert (
+        len(failures) == 1 and "extra.json is not an artifact of the run" in failures[0]
+    )
 
 
-@pytest.mark.parametrize("orphan", ["results/ch0-demo/undeclared", "results/no-such-chapter"])
+@pytest.mark.parametrize(
+    "orphan", ["results/ch0-demo/undeclared", "results/no-such-chapter"]
+)
 def test_a_result_set_no_chapter_declares_is_drift(repo, orphan):
     (repo / orphan).mkdir()
     failures, _ = check_but_notebooks(repo)
@@ -247,14 +264,18 @@ def test_a_tangled_file_no_chapter_declares_is_drift(repo):
         + text[text.index("```{colophon}") :]
     )
     failures, _ = check_but_notebooks(repo)
-    assert failures and failures[-1].startswith(f"{TANGLED[2]}: a tangled file no chapter declares")
+    assert failures and failures[-1].startswith(
+        f"{TANGLED[2]}: a tangled file no chapter declares"
+    )
 
 
 def test_a_hand_edit_to_a_notebook_code_cell_fails_the_check(repo):
     path = repo / "notebooks" / "ch0-demo.ipynb"
     notebook = json.loads(path.read_text())
     cell = next(
-        c for c in notebook["cells"] if c["cell_type"] == "code" and "region" in c["metadata"]
+        c
+        for c in notebook["cells"]
+        if c["cell_type"] == "code" and "region" in c["metadata"]
     )
     cell["source"] = (
         cell["source"] + "\nprint('edited')"
@@ -290,5 +311,6 @@ def test_every_committed_run_of_the_real_chapter_records_the_pusht_model():
     root = REPO_ROOT
     for path in sorted((root / "results" / "ch1.1-bc").glob("*/provenance.json")):
         assert (
-            "curriculum/common/envs/pusht/pusht.xml" in json.loads(path.read_text())["data_files"]
+            "curriculum/common/envs/pusht/pusht.xml"
+            in json.loads(path.read_text())["data_files"]
         ), path

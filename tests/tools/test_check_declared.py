@@ -43,11 +43,14 @@ def write_provenance(root: Path, data: dict, run: str = RUN) -> None:
 
 
 @pytest.mark.parametrize(
-    "flags", ["--seed 5 --epochs 2", "--seed 1", "", "--seed 0 --seed 0", "--seed  0 --smoke"]
+    "flags",
+    ["--seed 5 --epochs 2", "--seed 1", "", "--seed 0 --seed 0", "--seed  0 --smoke"],
 )
 def test_a_run_whose_declared_flags_changed_is_not_green(repo, flags):
     chapter = repo / CHAPTER
-    chapter.write_text(chapter.read_text().replace('flags: "--seed 0"}', f'flags: "{flags}"}}', 1))
+    chapter.write_text(
+        chapter.read_text().replace('flags: "--seed 0"}', f'flags: "{flags}"}}', 1)
+    )
     failures = verdict(repo)
     assert len(failures) == 1, failures
     assert failures[0].startswith(f"{RUN}/provenance.json: records the command ")
@@ -58,7 +61,9 @@ def test_flags_or_command_edited_in_provenance_are_not_green(repo):
     data = provenance(repo)
     write_provenance(repo, {**data, "flags": ["--seed", "1"]})
     assert len(verdict(repo)) == 1
-    write_provenance(repo, {**data, "command": data["command"].replace("0 --out", "1 --out")})
+    write_provenance(
+        repo, {**data, "command": data["command"].replace("0 --out", "1 --out")}
+    )
     assert len(verdict(repo)) == 1
     write_provenance(repo, data)
     assert verdict(repo) == []
@@ -73,7 +78,9 @@ def test_a_run_folder_that_links_out_of_the_repo_is_not_green(repo, tmp_path):
     shutil.rmtree(repo / RUN)
     os.symlink(outside, repo / RUN)
     failures = verdict(repo)
-    assert failures == [f"{RUN}: a link; results are plain folders and files inside the repo"]
+    assert failures == [
+        f"{RUN}: a link; results are plain folders and files inside the repo"
+    ]
 
 
 def test_a_slug_folder_that_links_out_of_the_repo_is_not_green(repo, tmp_path):
@@ -85,14 +92,18 @@ def test_a_slug_folder_that_links_out_of_the_repo_is_not_green(repo, tmp_path):
 
 
 @pytest.mark.parametrize("target", ["folder", "file"])
-def test_a_link_inside_a_run_folder_is_not_green_and_hides_nothing(repo, tmp_path, target):
+def test_a_link_inside_a_run_folder_is_not_green_and_hides_nothing(
+    repo, tmp_path, target
+):
     outside = tmp_path / "outside"
     outside.mkdir()
     (outside / "unlisted.json").write_text("{}")
     link = repo / RUN / "extra"
     os.symlink(outside if target == "folder" else outside / "unlisted.json", link)
     failures = verdict(repo)
-    assert len(failures) == 1 and "extra is a link: results are plain files" in failures[0]
+    assert (
+        len(failures) == 1 and "extra is a link: results are plain files" in failures[0]
+    )
 
 
 def test_a_results_folder_that_is_a_link_is_not_green(repo, tmp_path):
@@ -110,7 +121,9 @@ def real(tmp_path_factory) -> Path:
     """A copy of the real chapters, code and results (no notebooks, no site)."""
     root = tmp_path_factory.mktemp("real")
     for part in ["chapters", "curriculum", "results", "book"]:
-        shutil.copytree(REPO_ROOT / part, root / part, ignore=shutil.ignore_patterns("__pycache__"))
+        shutil.copytree(
+            REPO_ROOT / part, root / part, ignore=shutil.ignore_patterns("__pycache__")
+        )
     return root
 
 
@@ -129,11 +142,20 @@ def test_every_entry_removed_from_code_or_data_files_of_a_real_run_is_caught(rea
         assert declaration_problems(real, chapter, run, data, closures) == [], run
         for field in ("code", "data_files"):
             for entry in data[field]:
-                removed = {**data, field: {k: v for k, v in data[field].items() if k != entry}}
+                removed = {
+                    **data,
+                    field: {k: v for k, v in data[field].items() if k != entry},
+                }
                 problems = declaration_problems(real, chapter, run, removed, closures)
-                assert any(entry in p and "does not record" in p for p in problems), (run, entry)
+                assert any(entry in p and "does not record" in p for p in problems), (
+                    run,
+                    entry,
+                )
         # ... and an entry the closure does not hold is caught too
-        added = {**data, "code": {**data["code"], "curriculum/not_imported.py": "ast-sha256:0"}}
+        added = {
+            **data,
+            "code": {**data["code"], "curriculum/not_imported.py": "ast-sha256:0"},
+        }
         problems = declaration_problems(real, chapter, run, added, closures)
         assert any("curriculum/not_imported.py" in p for p in problems)
 
@@ -143,7 +165,9 @@ def test_a_removed_data_file_fails_the_whole_check(real, tmp_path):
     shutil.copytree(real, root, symlinks=True)
     chapter = parse_chapter(root / REAL, root)
     run = next(
-        r for r in real_runs(root) if provenance(root, f"results/{chapter.slug}/{r}")["data_files"]
+        r
+        for r in real_runs(root)
+        if provenance(root, f"results/{chapter.slug}/{r}")["data_files"]
     )
     rel = f"results/{chapter.slug}/{run}"
     before = check_results(root, chapter)[0]
@@ -166,7 +190,9 @@ def test_a_keep_entry_removed_while_results_hold_the_file_is_not_green(repo):
     write_provenance(repo, data)
     chapter = repo / CHAPTER
     text = chapter.read_text()
-    kept = text.replace('flags: "--seed 0"}', 'flags: "--seed 0", keep: [curve.csv]}', 1)
+    kept = text.replace(
+        'flags: "--seed 0"}', 'flags: "--seed 0", keep: [curve.csv]}', 1
+    )
     chapter.write_text(kept)
     assert verdict(repo) == []  # declared and held: green
     chapter.write_text(text)  # keep: removed, the file still held
@@ -177,12 +203,13 @@ def test_a_keep_entry_removed_while_results_hold_the_file_is_not_green(repo):
     )
     chapter.write_text(kept.replace("[curve.csv]", "[curve.csv, other.csv]"))
     failures = verdict(repo)
-    assert len(failures) == 1 and "does not hold other.csv, which keep: lists" in failures[0]
+    assert (
+        len(failures) == 1
+        and "does not hold other.csv, which keep: lists" in failures[0]
+    )
 
 
-WALLCLOCK_ROW = (
-    "ch0-demo,default,cpu-laptop,measured,0.05,fixture runner (2-core x86_64),2026-12-14"
-)
+WALLCLOCK_ROW = "ch0-demo,default,cpu-laptop,measured,0.05,fixture runner (2-core x86_64),2026-12-14"
 
 
 @pytest.mark.parametrize(
@@ -192,14 +219,25 @@ WALLCLOCK_ROW = (
             WALLCLOCK_ROW.replace("default", "nope"),
             "ch0-demo/nope is not a run any chapter declares",
         ),
-        (WALLCLOCK_ROW.replace("ch0-demo", "ch9"), "ch9/default is not a run any chapter declares"),
-        (WALLCLOCK_ROW.replace("2026-12-14", "yesterday"), "date 'yesterday' is not a day"),
-        (WALLCLOCK_ROW.replace("2026-12-14", "2026-13-45"), "date '2026-13-45' is not a day"),
+        (
+            WALLCLOCK_ROW.replace("ch0-demo", "ch9"),
+            "ch9/default is not a run any chapter declares",
+        ),
+        (
+            WALLCLOCK_ROW.replace("2026-12-14", "yesterday"),
+            "date 'yesterday' is not a day",
+        ),
+        (
+            WALLCLOCK_ROW.replace("2026-12-14", "2026-13-45"),
+            "date '2026-13-45' is not a day",
+        ),
         (WALLCLOCK_ROW.replace("2026-12-14", "9999-01-01"), "up to today"),
         (WALLCLOCK_ROW.replace("2026-12-14", "2026-12-14T01:00"), "YYYY-MM-DD"),
     ],
 )
-def test_a_wallclock_row_for_an_unknown_run_or_a_bad_date_is_not_green(repo, row, message):
+def test_a_wallclock_row_for_an_unknown_run_or_a_bad_date_is_not_green(
+    repo, row, message
+):
     path = repo / "results" / "wallclock.csv"
     path.write_text(path.read_text().replace(WALLCLOCK_ROW, row))
     failures = verdict(repo)
@@ -208,7 +246,9 @@ def test_a_wallclock_row_for_an_unknown_run_or_a_bad_date_is_not_green(repo, row
 
 
 @pytest.mark.parametrize("kind", ["folder", "link"])
-def test_a_folder_or_link_where_wallclock_csv_belongs_is_not_green(repo, tmp_path, kind):
+def test_a_folder_or_link_where_wallclock_csv_belongs_is_not_green(
+    repo, tmp_path, kind
+):
     path = repo / "results" / "wallclock.csv"
     if kind == "folder":
         path.unlink()
@@ -234,14 +274,18 @@ The caption.
 """
 
 
-@pytest.mark.parametrize("bins", ["0 0.3 0.1", "0 nan 0.3", "0 0.1 0.1", "0 inf", "0.1", "0 x"])
+@pytest.mark.parametrize(
+    "bins", ["0 0.3 0.1", "0 nan 0.3", "0 0.1 0.1", "0 inf", "0.1", "0 x"]
+)
 def test_unsorted_or_non_finite_plot_bins_are_not_green(repo, bins):
     chapter = repo / CHAPTER
     text = chapter.read_text()
     at = text.index("## Exercises")
     chapter.write_text(text[:at] + PLOT.format(bins=bins) + "\n" + text[at:])
     failures = verdict(repo)
-    assert any(f.startswith(f"{CHAPTER}:") and "`:bins:`" in f for f in failures), failures
+    assert any(f.startswith(f"{CHAPTER}:") and "`:bins:`" in f for f in failures), (
+        failures
+    )
 
 
 # --- 5. claims that cannot fail -----------------------------------------------------------------
@@ -290,10 +334,13 @@ def test_a_claim_that_depends_on_a_result_is_accepted(repo, holds):
 def test_depends_on_names_exactly_the_results_that_can_change_the_outcome():
     values = {"a": 0.6, "b": 5, "c": 0.01}
     assert claims.depends_on("{a} > 0.5 and {b} == {b}", values) == ["a"]
-    assert claims.depends_on("{a} > {c} and {b} < 10", values) == ["a", "b", "c"]  # in values order
-    assert claims.depends_on("{a} > {c} or {b} < 3", values) == ["a", "c"]  # b alone cannot
+    # in values order
+    assert claims.depends_on("{a} > {c} and {b} < 10", values) == ["a", "b", "c"]
+    # b alone cannot
+    assert claims.depends_on("{a} > {c} or {b} < 3", values) == ["a", "c"]
     assert claims.depends_on("max({a}, 100) > 50", values) == []
-    assert claims.depends_on("{c} < 0.0100001", values) == ["c"]  # a step of 1e-6 of it flips it
+    # a step of 1e-6 of it flips it
+    assert claims.depends_on("{c} < 0.0100001", values) == ["c"]
 
 
 # --- what check remembers within one run changes nothing ---------------------------------------
@@ -308,7 +355,8 @@ def test_the_shared_parse_is_left_as_parsed_and_gives_fresh_answers():
     first = fingerprint.semantic_fingerprint(source)
     names, constants = imports._facts(source, "pkg/mod.py")
     assert names == ["os"] and {"Reads data.csv.", "Doc.", "m.xml"} <= set(constants)
-    assert ast.dump(fingerprint.parsed(source)) == ast.dump(ast.parse(source))  # docstrings back
+    # docstrings back
+    assert ast.dump(fingerprint.parsed(source)) == ast.dump(ast.parse(source))
     assert fingerprint.semantic_fingerprint(source) == first
     assert fingerprint.semantic_fingerprint(source.replace("Doc.", "Other.")) == first
     assert fingerprint.semantic_fingerprint(source.replace("m.xml", "n.xml")) != first

@@ -56,7 +56,9 @@ def test_a_false_condition_does_not_hold():
 
 
 def test_chained_comparisons_and_boolean_operators():
-    assert evaluate("0 < {narrow/lost.near} < {narrow/lost.far} and not 1 > 2", resolve)[0]
+    assert evaluate(
+        "0 < {narrow/lost.near} < {narrow/lost.far} and not 1 > 2", resolve
+    )[0]
     assert not evaluate("{narrow/lost.near} > 5 or {narrow/lost.far} > 9", resolve)[0]
 
 

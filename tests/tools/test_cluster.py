@@ -89,12 +89,24 @@ time.sleep(args.hold)
 @pytest.fixture(scope="module")
 def head():
     """A real Ray head on 127.0.0.1:HEAD_PORT with 2 CPUs; stopped afterwards, nothing left."""
-    temp = Path(tempfile.mkdtemp(prefix="ray-"))  # under the tests' TMPDIR; short (socket paths)
-    env = {**os.environ, "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0", "RAY_USAGE_STATS_ENABLED": "0"}
+    # under the tests' TMPDIR; short (socket paths)
+    temp = Path(tempfile.mkdtemp(prefix="ray-"))
+    env = {
+        **os.environ,
+        "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0",
+        "RAY_USAGE_STATS_ENABLED": "0",
+    }
     ray = Path(sys.executable).with_name("ray")
     log = (temp / "head.log").open("w")
     process = subprocess.Popen(
-        [ray, "start", "--head", "--block", "--node-ip-address=127.0.0.1", f"--port={HEAD_PORT}"]
+        [
+            ray,
+            "start",
+            "--head",
+            "--block",
+            "--node-ip-address=127.0.0.1",
+            f"--port={HEAD_PORT}",
+        ]
         + ["--num-cpus=2", "--include-dashboard=false", f"--temp-dir={temp}"],
         env=env,
         stdout=log,
@@ -153,7 +165,17 @@ def repo(repo) -> Path:
 def tools(repo: Path, *args: str, **options) -> subprocess.CompletedProcess:
     """`python -m tools results --chapter SLUG ARGS` as its own process, as a user runs it."""
     return subprocess.run(
-        [sys.executable, "-m", "tools", "--root", str(repo), "results", "--chapter", SLUG, *args],
+        [
+            sys.executable,
+            "-m",
+            "tools",
+            "--root",
+            str(repo),
+            "results",
+            "--chapter",
+            SLUG,
+            *args,
+        ],
         capture_output=True,
         text=True,
         timeout=120,
@@ -163,7 +185,17 @@ def tools(repo: Path, *args: str, **options) -> subprocess.CompletedProcess:
 
 def start_tools(repo: Path, *args: str) -> subprocess.Popen:
     return subprocess.Popen(
-        [sys.executable, "-m", "tools", "--root", str(repo), "results", "--chapter", SLUG, *args],
+        [
+            sys.executable,
+            "-m",
+            "tools",
+            "--root",
+            str(repo),
+            "results",
+            "--chapter",
+            SLUG,
+            *args,
+        ],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -184,7 +216,10 @@ def the_hold_run(timeout: float = 60) -> psutil.Process:
     while time.monotonic() < deadline:
         for process in psutil.process_iter(["cmdline"]):
             cmdline = process.info["cmdline"] or []
-            if any(part.endswith("cluster_probe.py") for part in cmdline) and "--hold" in cmdline:
+            if (
+                any(part.endswith("cluster_probe.py") for part in cmdline)
+                and "--hold" in cmdline
+            ):
                 return process
         time.sleep(0.2)
     pytest.fail("the hold run never started on the cluster")
@@ -205,7 +240,8 @@ def test_cluster_runs_land_the_bytes_a_local_run_writes_and_check_is_green(repo,
     assert remote.returncode == 0, remote.stdout + remote.stderr
     assert remote.stderr == "", remote.stderr  # no Ray log lines
     assert (
-        "wrote: results/ch0-cluster/a/ (metrics.json, notes.txt, provenance.json)" in remote.stdout
+        "wrote: results/ch0-cluster/a/ (metrics.json, notes.txt, provenance.json)"
+        in remote.stdout
     )
     for run in ("a", "b"):
         files = snapshot(folder(repo, run))
@@ -216,7 +252,10 @@ def test_cluster_runs_land_the_bytes_a_local_run_writes_and_check_is_green(repo,
             assert recorded[key] == before[key], key
         assert recorded["ran_on"]["engine"] == "ray" and "ran_on" not in before
         assert recorded["machine"]["torch_threads_default"] >= 1
-    assert json.loads((folder(repo, "a") / "metrics.json").read_text()) == {"seed": 3, "total": 24}
+    assert json.loads((folder(repo, "a") / "metrics.json").read_text()) == {
+        "seed": 3,
+        "total": 24,
+    }
     assert check(repo)[0] == []
 
     # ran_on is no input of any check: whatever it says, the result stays fresh...
@@ -241,17 +280,23 @@ def test_a_killed_worker_fails_its_run_in_one_line_and_the_other_run_lands(repo,
     command = start_tools(repo, "--run", "a", "hold", "--cluster", head)
     run = the_hold_run()
     worker = run.parent()
-    assert worker.name().startswith("ray::"), worker.cmdline()  # the Ray worker, not the run
+    # the Ray worker, not the run
+    assert worker.name().startswith("ray::"), worker.cmdline()
     worker.kill()
     out, err = command.communicate(timeout=120)
     assert command.returncode == 1, out + err
     (line,) = errors(err)
-    assert line.startswith(f"error: {SLUG}/hold: the Ray worker running") and "died" in line, err
+    assert (
+        line.startswith(f"error: {SLUG}/hold: the Ray worker running")
+        and "died" in line
+    ), err
     assert "Traceback" not in err
     assert (folder(repo, "a") / "metrics.json").is_file()  # the other run landed
     assert not folder(repo, "hold").exists()
-    assert sorted(p.name for p in (repo / "results" / SLUG).iterdir()) == ["a"]  # no staging
-    assert wait_gone(lambda: [run] if run.is_running() else [], 20) == []  # the run died too
+    # no staging
+    assert sorted(p.name for p in (repo / "results" / SLUG).iterdir()) == ["a"]
+    # the run died too
+    assert wait_gone(lambda: [run] if run.is_running() else [], 20) == []
 
 
 def test_ctrl_c_cancels_the_runs_on_the_cluster_and_writes_nothing(repo, head):
@@ -268,7 +313,9 @@ def test_ctrl_c_cancels_the_runs_on_the_cluster_and_writes_nothing(repo, head):
     assert snapshot(repo) == before
 
 
-def test_a_run_asking_more_cpus_than_any_node_has_is_refused_before_anything_runs(repo, head):
+def test_a_run_asking_more_cpus_than_any_node_has_is_refused_before_anything_runs(
+    repo, head
+):
     done = tools(repo, "--run", "a", "big", "--cluster", head)
     assert done.returncode == 1
     (line,) = errors(done.stderr)
@@ -276,9 +323,12 @@ def test_a_run_asking_more_cpus_than_any_node_has_is_refused_before_anything_run
     assert not (repo / "results" / SLUG).exists()
 
 
-@pytest.mark.parametrize("listening", [False, True], ids=["nobody-listens", "not-ray-listens"])
+@pytest.mark.parametrize(
+    "listening", [False, True], ids=["nobody-listens", "not-ray-listens"]
+)
 def test_an_unreachable_address_is_one_line_within_30_s(repo, listening):
-    with socket.socket() as server:  # a port nobody listens on, or something that is not Ray
+    # a port nobody listens on, or something that is not Ray
+    with socket.socket() as server:
         server.bind(("127.0.0.1", 0))
         port = server.getsockname()[1]
         if listening:
@@ -290,9 +340,14 @@ def test_an_unreachable_address_is_one_line_within_30_s(repo, listening):
         assert time.monotonic() - started < 30
     assert done.returncode == 1
     (line,) = errors(done.stderr)
-    expected = "answers, but no Ray cluster joined" if listening else "no Ray cluster answers at"
+    expected = (
+        "answers, but no Ray cluster joined"
+        if listening
+        else "no Ray cluster answers at"
+    )
     assert expected in line and f"127.0.0.1:{port}" in line, done.stderr
-    assert done.stderr.strip() == line  # and nothing else: no Ray log lines, no traceback
+    # and nothing else: no Ray log lines, no traceback
+    assert done.stderr.strip() == line
     assert not (repo / "results" / SLUG).exists()
 
 
@@ -303,13 +358,31 @@ def test_an_unreachable_address_is_one_line_within_30_s(repo, listening):
     "args, edit, message",
     [
         (["--cluster", "nowhere"], None, "'nowhere' is not HOST:PORT"),
-        (["--cluster", "127.0.0.1:1", "--jobs", "2"], None, "--jobs: not with --cluster"),
-        (["--cluster", "127.0.0.1:1", "--tier", "t4"], None, "--tier: not with --cluster"),
-        ([], ("cpus: 2", "cpus: 0"), "run b: `cpus` must be a whole number >= 1, not 0"),
-        ([], ("cpus: 2", "cpus: two"), "run b: `cpus` must be a whole number >= 1, not 'two'"),
+        (
+            ["--cluster", "127.0.0.1:1", "--jobs", "2"],
+            None,
+            "--jobs: not with --cluster",
+        ),
+        (
+            ["--cluster", "127.0.0.1:1", "--tier", "t4"],
+            None,
+            "--tier: not with --cluster",
+        ),
+        (
+            [],
+            ("cpus: 2", "cpus: 0"),
+            "run b: `cpus` must be a whole number >= 1, not 0",
+        ),
+        (
+            [],
+            ("cpus: 2", "cpus: two"),
+            "run b: `cpus` must be a whole number >= 1, not 'two'",
+        ),
     ],
 )
-def test_bad_cluster_input_is_one_error_line_and_writes_nothing(repo, args, edit, message):
+def test_bad_cluster_input_is_one_error_line_and_writes_nothing(
+    repo, args, edit, message
+):
     if edit:
         chapter = repo / "chapters/cluster.md"
         chapter.write_text(chapter.read_text().replace(*edit))
@@ -323,11 +396,15 @@ def test_bad_cluster_input_is_one_error_line_and_writes_nothing(repo, args, edit
 
 def test_a_module_git_does_not_track_is_refused_before_anything_is_shipped(repo):
     (repo / "curriculum/common/extra.py").write_text("EXTRA = 1\n")
-    (repo / "curriculum/common/weights.py").write_text("from .extra import EXTRA\n\nWEIGHT = 7\n")
+    (repo / "curriculum/common/weights.py").write_text(
+        "from .extra import EXTRA\n\nWEIGHT = 7\n"
+    )
     done = tools(repo, "--run", "a", "--cluster", "127.0.0.1:1")
     assert done.returncode == 1
     (line,) = errors(done.stderr)
-    assert line.startswith("error: curriculum/common/extra.py: run ch0-cluster/a needs it, but git")
+    assert line.startswith(
+        "error: curriculum/common/extra.py: run ch0-cluster/a needs it, but git"
+    )
     assert "fix: git add it" in line
 
 
@@ -347,14 +424,18 @@ def test_without_ray_cluster_is_one_line_that_says_what_to_install(repo):
         f"sys.exit(main(['--root', {str(repo)!r}, 'results', '--chapter', {SLUG!r}, "
         "'--run', 'a', '--cluster', 'auto']))\n"
     )
-    done = subprocess.run([sys.executable, "-c", program], capture_output=True, text=True)
+    done = subprocess.run(
+        [sys.executable, "-c", program], capture_output=True, text=True
+    )
     assert done.returncode == 1
     assert done.stderr.strip() == (
         "error: --cluster: needs Ray, which is not installed; fix: pip install -e .[cluster]"
     )
 
 
-def test_only_the_cluster_module_imports_ray_and_a_local_run_never_does(repo, repo_root):
+def test_only_the_cluster_module_imports_ray_and_a_local_run_never_does(
+    repo, repo_root
+):
     importers = [
         path.relative_to(repo_root).as_posix()
         for folder_ in ("tools", "curriculum")
@@ -370,5 +451,7 @@ def test_only_the_cluster_module_imports_ray_and_a_local_run_never_does(repo, re
         f"code = main(['--root', {str(repo)!r}, 'results', '--chapter', {SLUG!r}, '--run', 'a'])\n"
         "assert code == 0 and 'ray' not in sys.modules, sorted(sys.modules)\n"
     )
-    done = subprocess.run([sys.executable, "-c", program], capture_output=True, text=True)
+    done = subprocess.run(
+        [sys.executable, "-c", program], capture_output=True, text=True
+    )
     assert done.returncode == 0, done.stderr

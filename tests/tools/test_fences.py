@@ -24,7 +24,9 @@ BAD_LINES = [
 def insert(text: str, line: str, where: str) -> tuple[str, int]:
     """TEXT with LINE (and prose after it) put at the top level or inside the chapter's note;
     returns the new text and LINE's 1-based number."""
-    anchor = text.index("## Exercises") if where == "top" else text.index(":::{note}") + 10
+    anchor = (
+        text.index("## Exercises") if where == "top" else text.index(":::{note}") + 10
+    )
     added = f"{line}\nthe words this line would lose.\n\n"
     if line.startswith("```"):
         added = f"{line}\nbody\n```\n\n"
@@ -41,13 +43,19 @@ def test_a_fence_the_book_does_not_mean_is_a_chapter_line_error_everywhere(
     text, number = insert(path.read_text(), line, where)
     path.write_text(text)
     if line == ":::" and where == "nested":
-        number += 4  # it closes the note: the note's own closing fence is then the stray one
+        # it closes the note: the note's own closing fence is then the stray one
+        number += 4
     with pytest.raises(UserError) as error:
         parse_chapter(path, repo)
     assert str(error.value).startswith(f"{CHAPTER}:{number}: ")
     failures, _ = check(repo)
     assert failures and failures[0].startswith(f"{CHAPTER}:{number}: ")
-    for command in (["tangle"], ["tangle", "--check"], ["notebooks", "--check"], ["check"]):
+    for command in (
+        ["tangle"],
+        ["tangle", "--check"],
+        ["notebooks", "--check"],
+        ["check"],
+    ):
         capsys.readouterr()
         assert main(["--root", str(repo), *command]) != 0
         assert f"{CHAPTER}:{number}: " in capsys.readouterr().err, command

@@ -62,7 +62,8 @@ def test_a_region_whose_closing_fence_is_lost_is_refused_at_tangle_time(
     assert main(["--root", str(both), "tangle"]) == 1
     err = capsys.readouterr().err
     assert (
-        re.match(rf"^error: {re.escape(rel)}:\d+: ", err) and len(err.strip().splitlines()) == 1
+        re.match(rf"^error: {re.escape(rel)}:\d+: ", err)
+        and len(err.strip().splitlines()) == 1
     ), err
     assert "Traceback" not in err
     assert snapshot(both) == before
@@ -97,9 +98,13 @@ def test_good_chapters_still_tangle_and_every_tangled_file_compiles(minirepo):
 
 
 @pytest.mark.parametrize("minutes", ["nan", "NaN", "inf", "-inf", "-1", "0", "", "abc"])
-def test_a_measured_wallclock_row_needs_a_finite_positive_number_of_minutes(repo, capsys, minutes):
+def test_a_measured_wallclock_row_needs_a_finite_positive_number_of_minutes(
+    repo, capsys, minutes
+):
     path = repo / "results" / "wallclock.csv"
-    path.write_text(path.read_text().replace(",measured,0.05,", f",measured,{minutes},"))
+    path.write_text(
+        path.read_text().replace(",measured,0.05,", f",measured,{minutes},")
+    )
     assert main(["--root", str(repo), "check"]) == 1
     err = capsys.readouterr().err
     assert (
@@ -118,9 +123,10 @@ def test_a_damaged_wallclock_file_is_one_line(repo, capsys, damage):
     path.write_bytes(path.read_bytes() + damage)
     assert main(["--root", str(repo), "check"]) == 1
     err = capsys.readouterr().err
-    assert re.search(r"^DRIFT: results/wallclock\.csv:4: ", err, re.M) and "Traceback" not in err, (
-        err
-    )
+    assert (
+        re.search(r"^DRIFT: results/wallclock\.csv:4: ", err, re.M)
+        and "Traceback" not in err
+    ), err
 
 
 def test_a_good_wallclock_file_passes(repo):
@@ -134,10 +140,13 @@ def test_a_good_wallclock_file_passes(repo):
 def test_stitching_into_a_chapter_keeps_its_line_ends(repo, newline):
     chapter = repo / DEMO
     chapter.write_bytes(chapter.read_bytes().replace(b"\n", newline.encode()))
-    assert main(["--root", str(repo), "tangle"]) == 0  # the markers are the same: nothing to do
+    # the markers are the same: nothing to do
+    assert main(["--root", str(repo), "tangle"]) == 0
     hello = repo / HELLO
     text = hello.read_text()
-    hello.write_text(text.replace("\nimport ", "\n# a comment stitched back\nimport ", 1))
+    hello.write_text(
+        text.replace("\nimport ", "\n# a comment stitched back\nimport ", 1)
+    )
     assert stitch(repo, hello) != []
     data = chapter.read_bytes()
     assert b"# a comment stitched back" in data
@@ -151,13 +160,19 @@ def test_stitching_into_a_chapter_keeps_its_line_ends(repo, newline):
 # --- every command takes --root before or after its name --------------------------------------------
 
 
-@pytest.mark.parametrize("command", [["check"], ["tangle", "--check"], ["notebooks", "--check"]])
-def test_root_works_before_and_after_the_subcommand(minirepo, tmp_path, capsys, command):
+@pytest.mark.parametrize(
+    "command", [["check"], ["tangle", "--check"], ["notebooks", "--check"]]
+)
+def test_root_works_before_and_after_the_subcommand(
+    minirepo, tmp_path, capsys, command
+):
     assert main(["--root", str(minirepo), *command]) == 0
     assert main([*command, "--root", str(minirepo)]) == 0
+    # the last one wins
     assert (
-        main(["--root", str(minirepo), *command, "--root", str(tmp_path / "nowhere")]) == 1
-    )  # the last one wins
+        main(["--root", str(minirepo), *command, "--root", str(tmp_path / "nowhere")])
+        == 1
+    )
     assert "Traceback" not in capsys.readouterr().err
 
 
@@ -170,9 +185,8 @@ def plant_leftovers(repo: Path) -> tuple[Path, Path, Path]:
     slug = repo / "results" / "ch0-demo"
     staging = slug / f".default.staging-{DEAD_PID}-abc_1234"
     old = slug / f".default.old-{DEAD_PID}-1765000000000000000"
-    lost = (
-        slug / f".gone.old-{DEAD_PID}-1765000000000000000"
-    )  # its target is missing: the last copy
+    # its target is missing: the last copy
+    lost = slug / f".gone.old-{DEAD_PID}-1765000000000000000"
     for folder in (staging, old, lost):
         shutil.copytree(slug / "default", folder)
     return staging, old, lost
@@ -188,15 +202,19 @@ def test_the_checker_names_a_leftover_of_an_interrupted_results_run(repo, capsys
     )
 
 
-def test_the_next_results_run_removes_staged_leftovers_and_keeps_a_last_copy(repo, capsys):
+def test_the_next_results_run_removes_staged_leftovers_and_keeps_a_last_copy(
+    repo, capsys
+):
     from tools.landing import report_leftovers
 
     staging, old, lost = plant_leftovers(repo)
+    # ours, mid-commit
     live = (
         repo / "results" / "ch0-demo" / f".default.staging-{os.getpid() + 0}-live_123"
-    )  # ours, mid-commit
+    )
     shutil.copytree(repo / "results" / "ch0-demo" / "default", live)
-    foreign = repo / "results" / "ch0-demo" / ".default.staging-mine"  # not a name our writer makes
+    # not a name our writer makes
+    foreign = repo / "results" / "ch0-demo" / ".default.staging-mine"
     foreign.mkdir()
 
     class Run:
@@ -205,7 +223,10 @@ def test_the_next_results_run_removes_staged_leftovers_and_keeps_a_last_copy(rep
     report_leftovers(repo, [Run()])
     out = capsys.readouterr()
     assert not staging.exists() and not old.exists()
-    assert lost.is_dir() and f"{lost.name}/ holds the previous results of 'gone'" in out.err
+    assert (
+        lost.is_dir()
+        and f"{lost.name}/ holds the previous results of 'gone'" in out.err
+    )
     assert foreign.is_dir()
     assert not live.exists()  # this very process is not mid-commit while it cleans up
     assert f"removed: results/ch0-demo/{staging.name}/" in out.out
@@ -221,24 +242,28 @@ def test_a_folder_named_like_a_chapter_is_no_chapter(repo):
 
 
 @pytest.mark.parametrize(
-    "command, blocker", [(["tangle"], "curriculum/demo/exercises"), (["notebooks"], "notebooks")]
+    "command, blocker",
+    [(["tangle"], "curriculum/demo/exercises"), (["notebooks"], "notebooks")],
 )
 def test_a_file_where_a_folder_must_go_is_one_line_per_target_and_nothing_is_written(
     repo, capsys, command, blocker
 ):
     shutil.rmtree(repo / blocker)
     (repo / blocker).write_text("a file in the way\n")
+    # something to write
     (repo / DEMO).write_text(
         (repo / DEMO)
         .read_text()
         .replace("x: float", "value: float")
         .replace("2 * x if", "2 * value if")
         .replace("else x", "else value")
-    )  # something to write
+    )
     before = snapshot(repo)
     assert main(["--root", str(repo), *command]) == 1
     err = capsys.readouterr().err
-    assert err.startswith(f"error: {blocker}: is a file, so ") and "Traceback" not in err, err
+    assert (
+        err.startswith(f"error: {blocker}: is a file, so ") and "Traceback" not in err
+    ), err
     assert snapshot(repo) == before
 
 
@@ -248,7 +273,9 @@ def test_a_file_where_a_folder_must_go_is_one_line_per_target_and_nothing_is_wri
 def test_no_command_passes_over_a_repo_without_chapters(tmp_path, capsys, command):
     (tmp_path / "chapters").mkdir()
     assert main(["--root", str(tmp_path), *command]) == 1
-    assert capsys.readouterr().err.startswith(f"error: {tmp_path / 'chapters'}: no chapters here")
+    assert capsys.readouterr().err.startswith(
+        f"error: {tmp_path / 'chapters'}: no chapters here"
+    )
 
 
 def test_a_chapter_that_links_out_of_the_repo_is_refused(repo, tmp_path, capsys):
@@ -259,7 +286,9 @@ def test_a_chapter_that_links_out_of_the_repo_is_refused(repo, tmp_path, capsys)
     assert main(["--root", str(repo), "tangle"]) == 1
     err = capsys.readouterr().err
     assert (
-        err.startswith("error: chapters/linked.md: is a link to a file outside the repo")
+        err.startswith(
+            "error: chapters/linked.md: is a link to a file outside the repo"
+        )
         and str(tmp_path) not in err
     )
     assert snapshot(repo) == before
@@ -268,7 +297,8 @@ def test_a_chapter_that_links_out_of_the_repo_is_refused(repo, tmp_path, capsys)
 def test_two_wallclock_rows_for_one_tier_are_refused(repo, capsys):
     path = repo / "results" / "wallclock.csv"
     path.write_text(
-        path.read_text() + "ch0-demo,default,cpu-laptop,measured,9.5,other machine,2026-12-14\n"
+        path.read_text()
+        + "ch0-demo,default,cpu-laptop,measured,9.5,other machine,2026-12-14\n"
     )
     assert main(["--root", str(repo), "check"]) == 1
     assert (
@@ -277,7 +307,9 @@ def test_two_wallclock_rows_for_one_tier_are_refused(repo, capsys):
     )
 
 
-def test_stitch_takes_a_repo_path_given_from_outside_the_repo(repo, tmp_path, monkeypatch, capsys):
+def test_stitch_takes_a_repo_path_given_from_outside_the_repo(
+    repo, tmp_path, monkeypatch, capsys
+):
     monkeypatch.chdir(tmp_path)
     assert main(["--root", str(repo), "stitch", HELLO]) == 0
     assert capsys.readouterr().out == f"stitch: {HELLO} has no edits to carry back\n"
@@ -295,7 +327,8 @@ def test_a_book_config_that_is_not_yaml_is_one_line(repo, capsys):
     assert main(["--root", str(repo), "notebooks"]) == 1
     err = capsys.readouterr().err
     assert (
-        err.startswith("error: book/_config.yml:2: not valid YAML (") and len(err.splitlines()) == 1
+        err.startswith("error: book/_config.yml:2: not valid YAML (")
+        and len(err.splitlines()) == 1
     ), err
 
 

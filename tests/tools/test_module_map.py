@@ -28,7 +28,8 @@ def imports_of(path: Path) -> set[str]:
     annotations_only = {
         id(node)
         for block in ast.walk(tree)
-        if isinstance(block, ast.If) and getattr(block.test, "id", None) == "TYPE_CHECKING"
+        if isinstance(block, ast.If)
+        and getattr(block.test, "id", None) == "TYPE_CHECKING"
         for node in ast.walk(block)
     }
     found = set()
@@ -37,10 +38,14 @@ def imports_of(path: Path) -> set[str]:
             continue
         if isinstance(node, ast.ImportFrom) and node.module == "tools":
             found |= {alias.name for alias in node.names}
-        elif isinstance(node, ast.ImportFrom) and (node.module or "").startswith("tools."):
+        elif isinstance(node, ast.ImportFrom) and (node.module or "").startswith(
+            "tools."
+        ):
             found.add(node.module.split(".")[1])
         elif isinstance(node, ast.Import):
-            found |= {a.name.split(".")[1] for a in node.names if a.name.startswith("tools.")}
+            found |= {
+                a.name.split(".")[1] for a in node.names if a.name.startswith("tools.")
+            }
     return found - {"errors"}
 
 
@@ -63,11 +68,16 @@ def test_calls_run_down_the_table():
         f"{name} imports {other}"
         for name in order
         for other in imports_of(TOOLS / f"{name}.py")
-        if order.index(other) < order.index(name) and (name, other) != ("paired", "claims")
+        if order.index(other) < order.index(name)
+        and (name, other) != ("paired", "claims")
     ]
     assert upward == []
 
 
 def test_no_tools_module_is_over_500_lines():
-    long = {p.name: n for p in TOOLS.glob("*.py") if (n := len(p.read_text().splitlines())) > 500}
+    long = {
+        p.name: n
+        for p in TOOLS.glob("*.py")
+        if (n := len(p.read_text().splitlines())) > 500
+    }
     assert long == {}

@@ -47,7 +47,11 @@ def test_the_readers_read_what_the_contract_names():
         ("bc.py#setup", "sha256:0123456789…", "import torch\n")
     ]
     assert colophon == [("bc.py#setup", "sha256:0123456789…")]
-    assert read_values(html) == ([("62%", True), ("0.5", False)], ["B) 31/50"], ["cpu: ~3.1 min"])
+    assert read_values(html) == (
+        [("62%", True), ("0.5", False)],
+        ["B) 31/50"],
+        ["cpu: ~3.1 min"],
+    )
     # A page written with other names shows the checker nothing: the names are the contract.
     assert read_values(html.replace(page.RESULT, "z2r-value")) == (
         [],

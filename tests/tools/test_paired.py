@@ -11,7 +11,9 @@ from tools import claims, paired, results
 
 
 def episodes(successes, first_seed=10_000):
-    return [{"seed": first_seed + k, "success": bool(s)} for k, s in enumerate(successes)]
+    return [
+        {"seed": first_seed + k, "success": bool(s)} for k, s in enumerate(successes)
+    ]
 
 
 def test_counts_pair_starts_by_seed_not_by_position():
@@ -35,10 +37,16 @@ def test_runs_that_cannot_be_paired_are_refused(b, problem):
         paired.paired_counts(episodes([1, 0, 1]), b)
 
 
-@pytest.mark.parametrize("only_a, only_b", [(0, 0), (1, 9), (9, 1), (5, 5), (0, 12), (30, 41)])
+@pytest.mark.parametrize(
+    "only_a, only_b", [(0, 0), (1, 9), (9, 1), (5, 5), (0, 12), (30, 41)]
+)
 def test_mcnemar_is_the_exact_binomial_tail(only_a, only_b):
     n, k = only_a + only_b, min(only_a, only_b)
-    tail = sum(Fraction(math.comb(n, i), 2**n) for i in range(k + 1)) if n else Fraction(1, 2)
+    tail = (
+        sum(Fraction(math.comb(n, i), 2**n) for i in range(k + 1))
+        if n
+        else Fraction(1, 2)
+    )
     assert paired.mcnemar_p(only_a, only_b) == pytest.approx(min(1.0, float(2 * tail)))
 
 
@@ -72,7 +80,10 @@ def test_difference_interval_is_symmetric_and_contains_the_estimate():
 
 
 def test_claims_read_episode_lists_only_through_the_paired_functions():
-    runs = {"a/episodes": episodes([1] * 30 + [0] * 20), "b/episodes": episodes([0] * 50)}
+    runs = {
+        "a/episodes": episodes([1] * 30 + [0] * 20),
+        "b/episodes": episodes([0] * 50),
+    }
     holds, _ = claims.evaluate("mcnemar_p({a/episodes}, {b/episodes}) < 0.01", runs.get)
     assert holds
     holds, _ = claims.evaluate("paired_low({a/episodes}, {b/episodes}) > 0.4", runs.get)
@@ -89,7 +100,10 @@ def test_claims_read_episode_lists_only_through_the_paired_functions():
 
 
 def test_a_pairing_problem_in_a_claim_is_a_claim_error():
-    runs = {"a/episodes": episodes([1, 0]), "b/episodes": episodes([1, 0], first_seed=7)}
+    runs = {
+        "a/episodes": episodes([1, 0]),
+        "b/episodes": episodes([1, 0], first_seed=7),
+    }
     with pytest.raises(claims.ClaimError, match="different starts"):
         claims.evaluate("mcnemar_p({a/episodes}, {b/episodes}) < 1", runs.get)
 

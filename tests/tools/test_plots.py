@@ -9,7 +9,10 @@ from tools import plots
 EPISODES = [{"start_distance": d / 100, "success": d % 3 != 0} for d in range(2, 30)]
 DRAWINGS = {
     "loss": lambda stale: plots.loss_curves(
-        [("full", [0.5, 0.2, 0.1], [0.6, 0.3, 0.2]), ("narrow", [0.7, 0.3, 0.2], [0.8, 0.4, 0.3])],
+        [
+            ("full", [0.5, 0.2, 0.1], [0.6, 0.3, 0.2]),
+            ("narrow", [0.7, 0.3, 0.2], [0.8, 0.4, 0.3]),
+        ],
         stale=stale,
     ),
     "distance": lambda stale: plots.success_by_distance(
@@ -48,7 +51,9 @@ def test_a_stale_plot_says_so_and_a_fresh_one_does_not(kind):
 
 
 def test_different_data_draws_a_different_plot():
-    other = plots.success_by_shove([("50 demos", [0, 0.02, 0.04], [30, 20, 6], [50, 50, 50])])
+    other = plots.success_by_shove(
+        [("50 demos", [0, 0.02, 0.04], [30, 20, 6], [50, 50, 50])]
+    )
     assert other != DRAWINGS["shove"](False)
 
 

@@ -50,8 +50,12 @@ def test_a_record_that_would_read_stale_is_refused_not_asserted(tmp_path, change
     (tmp_path / "scene.xml").write_text("<mujoco/>\n")
     code = code_fingerprints(tmp_path, ["run.py"])
     data = data_fingerprints(tmp_path, ["scene.xml"])
-    (tmp_path / changed).write_text("print(2)\n" if changed == "run.py" else "<mujoco a='1'/>\n")
-    with pytest.raises(UserError, match=rf"^{re.escape(changed)}: recorded as .*nothing written"):
+    (tmp_path / changed).write_text(
+        "print(2)\n" if changed == "run.py" else "<mujoco a='1'/>\n"
+    )
+    with pytest.raises(
+        UserError, match=rf"^{re.escape(changed)}: recorded as .*nothing written"
+    ):
         provenance.provenance_file(tmp_path, record(tmp_path, code, data))
 
 
@@ -63,7 +67,9 @@ def test_stale_is_true_for_a_missing_or_edited_run_and_cached(tmp_path):
     (folder / "metrics.json").write_text("{}\n")
     fresh = record(tmp_path, code_fingerprints(tmp_path, ["run.py"]), {})
     fresh["artifacts"] = {"metrics.json": artifact_fingerprint(folder / "metrics.json")}
-    (folder / "provenance.json").write_bytes(provenance.provenance_file(tmp_path, fresh))
+    (folder / "provenance.json").write_bytes(
+        provenance.provenance_file(tmp_path, fresh)
+    )
     cache = {}
     assert not provenance.stale(tmp_path, "demo", "default", cache)
     (tmp_path / "run.py").write_text("print(2)\n")
@@ -79,7 +85,9 @@ def test_the_run_folder_is_spelled_only_by_run_folder():
         f"{path.relative_to(REPO_ROOT)}:{number}"
         for path in sources
         if path.name != "provenance.py"
-        for number, line in enumerate(path.read_text(encoding="utf-8").splitlines(), start=1)
+        for number, line in enumerate(
+            path.read_text(encoding="utf-8").splitlines(), start=1
+        )
         if spelled.search(line)
     ]
     assert found == []

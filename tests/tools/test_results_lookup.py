@@ -11,7 +11,10 @@ from tools.results import MissingResult, Ref, lookup
 def root(tmp_path):
     run = tmp_path / "results" / "ch-x" / "default"
     run.mkdir(parents=True)
-    metrics = {"near_far": {"far": {"successes": 7}}, "plan": {"speed": [0.01, 0.5, 0.7]}}
+    metrics = {
+        "near_far": {"far": {"successes": 7}},
+        "plan": {"speed": [0.01, 0.5, 0.7]},
+    }
     (run / "metrics.json").write_text(json.dumps(metrics))
     return tmp_path
 
@@ -30,7 +33,12 @@ def test_nested_keys_and_list_indices_resolve(root, ref, value):
 
 @pytest.mark.parametrize(
     "ref",
-    ["default/plan.speed.3", "default/plan.speed.x", "default/near_far.0", "default/plan.speed.-1"],
+    [
+        "default/plan.speed.3",
+        "default/plan.speed.x",
+        "default/near_far.0",
+        "default/plan.speed.-1",
+    ],
 )
 def test_an_index_past_the_list_or_on_a_mapping_names_the_key(root, ref):
     with pytest.raises(MissingResult, match="has no key"):

@@ -115,7 +115,10 @@ def test_a_run_writes_its_metrics_and_provenance_and_the_checker_passes(repo):
         "total": 21,
     }
     recorded = provenance(repo, "default")
-    assert recorded["command"] == f"python {SCRIPT} --seed 3 --out results/ch0-probe/default"
+    assert (
+        recorded["command"]
+        == f"python {SCRIPT} --seed 3 --out results/ch0-probe/default"
+    )
     assert recorded["flags"] == ["--seed", "3"]
     assert recorded["code"] == code_fingerprints(repo, [SCRIPT, *COMMON])
     assert set(recorded["packages"]) == {
@@ -128,20 +131,23 @@ def test_a_run_writes_its_metrics_and_provenance_and_the_checker_passes(repo):
     }
     assert recorded["machine"]["cpus"] >= 1 and recorded["wall_time_s"] > 0
     assert str(repo) not in json.dumps(recorded) and "/tmp" not in json.dumps(recorded)
-    written = [p for p in run_folder(repo, "default").iterdir() if p.name != "provenance.json"]
+    written = [
+        p for p in run_folder(repo, "default").iterdir() if p.name != "provenance.json"
+    ]
     assert recorded["artifacts"] == {
         p.name: "sha256:" + hashlib.sha256(p.read_bytes()).hexdigest() for p in written
     }
     assert "metrics.json" in recorded["artifacts"]
     assert recorded["data_files"] == {}
-    assert (
-        main(["--root", str(repo), "notebooks"]) == 0
-    )  # as `make results` does: notebooks show results
+    # as `make results` does: notebooks show results
+    assert main(["--root", str(repo), "notebooks"]) == 0
     failures, _ = check(repo)
     assert failures == []
 
 
-def test_the_imports_followed_include_a_module_reached_only_through_a_relative_import(repo):
+def test_the_imports_followed_include_a_module_reached_only_through_a_relative_import(
+    repo,
+):
     assert local_modules(repo, SCRIPT) == sorted([SCRIPT, *COMMON])
 
 
@@ -156,8 +162,13 @@ def test_keep_commits_the_listed_files_and_no_other_output(repo):
 
 def test_runs_in_parallel_each_write_their_own_folder(repo):
     assert results(repo, "--run", "default", "other", "--jobs", "2") == 0
-    assert json.loads((run_folder(repo, "other") / "metrics.json").read_text())["total"] == 35
-    assert provenance(repo, "other")["command"].endswith("--seed 5 --out results/ch0-probe/other")
+    assert (
+        json.loads((run_folder(repo, "other") / "metrics.json").read_text())["total"]
+        == 35
+    )
+    assert provenance(repo, "other")["command"].endswith(
+        "--seed 5 --out results/ch0-probe/other"
+    )
 
 
 def test_a_rerun_replaces_the_folder_and_leaves_no_staging_behind(repo):
@@ -165,14 +176,18 @@ def test_a_rerun_replaces_the_folder_and_leaves_no_staging_behind(repo):
     (run_folder(repo, "default") / "stale-extra.txt").write_text("from an older run")
     assert results(repo, "--run", "default") == 0
     assert not (run_folder(repo, "default") / "stale-extra.txt").exists()
-    assert sorted(p.name for p in (repo / "results" / "ch0-probe").iterdir()) == ["default"]
+    assert sorted(p.name for p in (repo / "results" / "ch0-probe").iterdir()) == [
+        "default"
+    ]
 
 
 def test_a_failing_run_leaves_its_committed_results_untouched(repo, capsys):
     assert results(repo, "--run", "default") == 0
     before = snapshot(repo)
     chapter = repo / CHAPTER
-    chapter.write_text(chapter.read_text().replace('flags: "--seed 3"', 'flags: "--seed 3 --fail"'))
+    chapter.write_text(
+        chapter.read_text().replace('flags: "--seed 3"', 'flags: "--seed 3 --fail"')
+    )
     before[Path(CHAPTER)] = chapter.read_bytes()
     capsys.readouterr()
     assert results(repo, "--run", "default") == 1
@@ -225,7 +240,9 @@ def test_tier_records_a_measured_row_and_keeps_every_other_row(repo):
 def test_tier_replaces_the_row_it_measured_again(repo):
     assert results(repo, "--run", "default", "--tier", "t4") == 0
     assert results(repo, "--run", "default", "--tier", "t4") == 0
-    keys = [(r["chapter"], r["run"], r["tier"]) for r in results_reader.read_wallclock(repo)]
+    keys = [
+        (r["chapter"], r["run"], r["tier"]) for r in results_reader.read_wallclock(repo)
+    ]
     assert keys.count(("ch0-probe", "default", "t4")) == 1
 
 
@@ -239,15 +256,22 @@ def test_without_tier_wallclock_is_unchanged(repo):
 @pytest.mark.parametrize(
     "path, old, new",
     [
-        (SCRIPT, 'json.dumps({"seed": args.seed,', 'json.dumps({"seed": args.seed + 1,'),
+        (
+            SCRIPT,
+            'json.dumps({"seed": args.seed,',
+            'json.dumps({"seed": args.seed + 1,',
+        ),
+        # reached only through tally.py
         (
             "curriculum/common/weights.py",
             "WEIGHT = 7",
             "WEIGHT = 8",
-        ),  # reached only through tally.py
+        ),
     ],
 )
-def test_a_logic_edit_afterwards_makes_the_checker_flag_the_result_stale(repo, path, old, new):
+def test_a_logic_edit_afterwards_makes_the_checker_flag_the_result_stale(
+    repo, path, old, new
+):
     assert results(repo, "--run", "default") == 0
     target = repo / path
     target.write_text(target.read_text().replace(old, new))
@@ -259,7 +283,11 @@ def test_a_logic_edit_afterwards_makes_the_checker_flag_the_result_stale(repo, p
 @pytest.mark.parametrize(
     "path, old, new",
     [
-        (SCRIPT, "if args.fail:", "# a comment a reader asked for\nif args.fail:  # and another"),
+        (
+            SCRIPT,
+            "if args.fail:",
+            "# a comment a reader asked for\nif args.fail:  # and another",
+        ),
         ("curriculum/common/tally.py", "# scaled", "# scaled by the weight"),
     ],
 )
@@ -290,13 +318,24 @@ def edit_chapter(repo: Path, old: str, new: str) -> None:
     "args, edit, message",
     [
         (["--chapter", "ch9-nope"], None, "no chapter has slug 'ch9-nope'"),
-        (["--chapter", "ch0-probe", "--run", "nope"], None, "no run named 'nope' in ch0-probe"),
-        (["--run", "default", "--tier", "cpu-laptop", "--jobs", "2"], None, "use --jobs 1"),
+        (
+            ["--chapter", "ch0-probe", "--run", "nope"],
+            None,
+            "no run named 'nope' in ch0-probe",
+        ),
+        (
+            ["--run", "default", "--tier", "cpu-laptop", "--jobs", "2"],
+            None,
+            "use --jobs 1",
+        ),
         (["--run", "default", "--tier", "../x"], None, "'../x' is not a tier name"),
         (["--run", "default", "--jobs", "0"], None, "must be at least 1"),
         (
             ["--run", "default"],
-            ('script: probe.py, flags: "--seed 3"', 'script: nope.py, flags: "--seed 3"'),
+            (
+                'script: probe.py, flags: "--seed 3"',
+                'script: nope.py, flags: "--seed 3"',
+            ),
             "script 'nope.py' is not a file declared",
         ),
         (
@@ -314,10 +353,16 @@ def edit_chapter(repo: Path, old: str, new: str) -> None:
             ("keep: [notes.txt]", "keep: [missing.txt]"),
             "declares keep: missing.txt",
         ),
-        (["--run", "default"], ("sys.exit(", "raise SystemExit("), "tangled files differ"),
+        (
+            ["--run", "default"],
+            ("sys.exit(", "raise SystemExit("),
+            "tangled files differ",
+        ),
     ],
 )
-def test_bad_input_is_one_error_line_and_writes_nothing(repo, capsys, args, edit, message):
+def test_bad_input_is_one_error_line_and_writes_nothing(
+    repo, capsys, args, edit, message
+):
     if edit:
         edit_chapter(repo, *edit)
     before = snapshot(repo)
@@ -341,7 +386,9 @@ def test_stale_files_flags_a_changed_model_file_but_not_an_unchanged_one(tmp_pat
     assert stale_files(tmp_path, provenance) == []
     model.write_text('<mujoco model="edited"/>\n')
     assert [rel for rel, _, _ in stale_files(tmp_path, provenance)] == ["scene.xml"]
-    assert stale_files(tmp_path, {"data_files": ["scene.xml"]})[0][0] == "provenance.json"
+    assert (
+        stale_files(tmp_path, {"data_files": ["scene.xml"]})[0][0] == "provenance.json"
+    )
 
 
 # --- what provenance binds: uses, data files, artifacts; what the command may replace ----------
@@ -349,22 +396,35 @@ def test_stale_files_flags_a_changed_model_file_but_not_an_unchanged_one(tmp_pat
 
 def add_run(repo: Path, line: str) -> None:
     chapter = repo / CHAPTER
-    chapter.write_text(chapter.read_text().replace("    other: {", f"    {line}\n    other: {{", 1))
+    chapter.write_text(
+        chapter.read_text().replace("    other: {", f"    {line}\n    other: {{", 1)
+    )
 
 
-def test_a_script_named_in_uses_is_recorded_with_its_imports_and_its_edit_makes_the_run_stale(repo):
-    (repo / "curriculum/demo/child.py").write_text("from curriculum.common.weights import WEIGHT\n")
-    add_run(repo, 'driver: {script: probe.py, flags: "--seed 2", uses: [curriculum/demo/child.py]}')
+def test_a_script_named_in_uses_is_recorded_with_its_imports_and_its_edit_makes_the_run_stale(
+    repo,
+):
+    (repo / "curriculum/demo/child.py").write_text(
+        "from curriculum.common.weights import WEIGHT\n"
+    )
+    add_run(
+        repo,
+        'driver: {script: probe.py, flags: "--seed 2", uses: [curriculum/demo/child.py]}',
+    )
     assert results(repo, "--run", "driver") == 0
     recorded = provenance(repo, "driver")
     assert recorded["uses"] == ["curriculum/demo/child.py"]
-    assert {"curriculum/demo/child.py", "curriculum/common/weights.py"} <= set(recorded["code"])
+    assert {"curriculum/demo/child.py", "curriculum/common/weights.py"} <= set(
+        recorded["code"]
+    )
     (repo / "curriculum/demo/child.py").write_text(
         "from curriculum.common.weights import WEIGHT as W\n"
     )
     failures, _ = check(repo)
     assert any(
-        f.startswith("results/ch0-probe/driver/provenance.json: stale: curriculum/demo/child.py")
+        f.startswith(
+            "results/ch0-probe/driver/provenance.json: stale: curriculum/demo/child.py"
+        )
         for f in failures
     )
 
@@ -376,12 +436,17 @@ def test_a_data_file_a_module_names_is_recorded_and_its_edit_makes_the_run_stale
         'from pathlib import Path\n\nSCENE = Path(__file__).with_name("scene.xml")\nWEIGHT = 7\n'
     )
     assert results(repo, "--run", "default") == 0
-    assert list(provenance(repo, "default")["data_files"]) == ["curriculum/common/scene.xml"]
+    assert list(provenance(repo, "default")["data_files"]) == [
+        "curriculum/common/scene.xml"
+    ]
     assert main(["--root", str(repo), "notebooks"]) == 0
     assert check(repo)[0] == []
     (repo / "curriculum/common/scene.xml").write_text('<mujoco model="edited"/>\n')
     failures, _ = check(repo)
-    assert any("default/provenance.json: stale: curriculum/common/scene.xml" in f for f in failures)
+    assert any(
+        "default/provenance.json: stale: curriculum/common/scene.xml" in f
+        for f in failures
+    )
 
 
 def test_a_run_whose_script_is_a_repo_path_runs_like_a_declared_one(repo):
@@ -422,9 +487,8 @@ def test_the_time_left_is_estimated_from_each_runs_last_wall_time():
     ]
     assert time_left(runs, runs, {}, jobs=1) == "15.0 min"
     assert time_left(runs, runs, {}, jobs=2) == "7.5 min"
-    assert (
-        time_left([Run(None, "c", "s.py", [], [])], [], {}, jobs=1) is None
-    )  # nothing timed yet: no guess
+    # nothing timed yet: no guess
+    assert time_left([Run(None, "c", "s.py", [], [])], [], {}, jobs=1) is None
 
 
 def test_jobs_default_to_the_cores_this_process_may_use():

@@ -33,18 +33,25 @@ RUN = "results/ch0-demo/default"
 
 
 @given(st.integers(-(10**6), 10**6) | st.floats(allow_nan=False, allow_infinity=False))
-def test_a_claim_dividing_by_a_zero_result_is_a_claim_error_naming_the_values(numerator):
+def test_a_claim_dividing_by_a_zero_result_is_a_claim_error_naming_the_values(
+    numerator,
+):
     values = {"run/top": numerator, "run/bottom": 0}
     with pytest.raises(ClaimError) as error:
         evaluate("{run/top} / {run/bottom} > 1", values.__getitem__)
-    assert "divides by zero" in str(error.value) and "run/bottom = 0" in str(error.value)
+    assert "divides by zero" in str(error.value) and "run/bottom = 0" in str(
+        error.value
+    )
 
 
 @pytest.mark.parametrize(
-    "condition", ["wilson_low({run/k}, {run/n}) > 0.1", "intervals_overlap({run/k}, {run/n}, 1, 2)"]
+    "condition",
+    ["wilson_low({run/k}, {run/n}) > 0.1", "intervals_overlap({run/k}, {run/n}, 1, 2)"],
 )
 def test_a_function_refusing_a_zero_result_is_a_claim_error(condition):
-    with pytest.raises(ClaimError, match="cannot be evaluated: a Wilson interval needs"):
+    with pytest.raises(
+        ClaimError, match="cannot be evaluated: a Wilson interval needs"
+    ):
         evaluate(condition, {"run/k": 0, "run/n": 0}.__getitem__)
 
 
@@ -64,10 +71,14 @@ def test_check_reports_a_claim_over_a_committed_zero_in_one_line(repo):
 # ---- {result} format specs --------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("fmt", [">99999999999999", ".999999999f", "0>1000", "x^101", ".31e"])
+@pytest.mark.parametrize(
+    "fmt", [">99999999999999", ".999999999f", "0>1000", "x^101", ".31e"]
+)
 def test_a_format_spec_too_wide_or_too_precise_is_refused_at_once(fmt):
     started = time.monotonic()
-    with pytest.raises(results.MissingResult, match="width and precision are at most 100 and 30"):
+    with pytest.raises(
+        results.MissingResult, match="width and precision are at most 100 and 30"
+    ):
         results.render(0.6, fmt)
     assert time.monotonic() - started < 1
 
@@ -79,7 +90,9 @@ def test_a_format_spec_too_wide_or_too_precise_is_refused_at_once(fmt):
     st.floats(-1e6, 1e6),
 )
 @settings(max_examples=200)
-def test_a_format_spec_within_the_bounds_renders_as_python_formats_it(width, precision, kind, v):
+def test_a_format_spec_within_the_bounds_renders_as_python_formats_it(
+    width, precision, kind, v
+):
     fmt = f">{width}.{precision}{kind}"
     assert results.render(v, fmt) == format(v, fmt)
 
@@ -90,7 +103,9 @@ def test_check_reports_a_huge_format_spec_in_one_line(repo):
         chapter.read_text() + "\nWide: {result}`default/success_rate:.999999999f`.\n"
     )
     failures, _ = check(repo)
-    [line] = [f for f in failures if "999999999" in f and not f.startswith("notebooks/")]
+    [line] = [
+        f for f in failures if "999999999" in f and not f.startswith("notebooks/")
+    ]
     assert line.startswith(f"{CHAPTER}:") and "at most 100 and 30" in line, line
 
 
@@ -166,10 +181,14 @@ def probe(repo) -> Path:
 
 def test_results_refuses_a_run_whose_metrics_hold_nan_naming_run_and_key(probe, capsys):
     before = sorted(p for p in (probe / "results").rglob("*"))
-    code = main(["--root", str(probe), "results", "--chapter", "ch0-probe", "--run", "nan"])
+    code = main(
+        ["--root", str(probe), "results", "--chapter", "ch0-probe", "--run", "nan"]
+    )
     errors = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
     assert code != 0 and len(errors) == 1, errors
-    assert "nan" in errors[0] and "metrics.json: curve.1.val is nan" in errors[0], errors[0]
+    assert "nan" in errors[0] and "metrics.json: curve.1.val is nan" in errors[0], (
+        errors[0]
+    )
     assert sorted(p for p in (probe / "results").rglob("*")) == before
 
 
@@ -178,7 +197,8 @@ def _gone(pid: int) -> bool:
         os.kill(pid, 0)
     except ProcessLookupError:
         return True
-    return Path(f"/proc/{pid}/stat").read_text().split()[2] == "Z"  # a zombie is gone too
+    # a zombie is gone too
+    return Path(f"/proc/{pid}/stat").read_text().split()[2] == "Z"
 
 
 def test_sigterm_to_results_stops_its_runs_like_ctrl_c(probe, tmp_path):
@@ -187,7 +207,12 @@ def test_sigterm_to_results_stops_its_runs_like_ctrl_c(probe, tmp_path):
     command += ["--chapter", "ch0-probe", "--run", "hang"]
     env = {**os.environ, "PROBE_PIDFILE": str(pidfile), "PYTHONPATH": str(REPO_ROOT)}
     results_process = subprocess.Popen(
-        command, cwd=REPO_ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        command,
+        cwd=REPO_ROOT,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
     )
     deadline = time.monotonic() + 60
     while not pidfile.is_file() or not pidfile.read_text():
@@ -204,7 +229,9 @@ def test_sigterm_to_results_stops_its_runs_like_ctrl_c(probe, tmp_path):
     finally:
         if not _gone(child):
             os.kill(child, signal.SIGKILL)
-    assert results_process.returncode != 0 and "interrupted; nothing written" in err, err
+    assert results_process.returncode != 0 and "interrupted; nothing written" in err, (
+        err
+    )
     assert "Traceback" not in err
 
 

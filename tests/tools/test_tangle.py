@@ -43,7 +43,9 @@ def test_committed_fixture_is_up_to_date(repo, capsys):
 
 def test_tangled_file_has_a_header_and_one_marker_per_region(repo):
     lines = (repo / EX1).read_text().splitlines()
-    assert lines[0].startswith("# Generated from chapters/demo.md by `python -m tools tangle`")
+    assert lines[0].startswith(
+        "# Generated from chapters/demo.md by `python -m tools tangle`"
+    )
     assert f"python -m tools stitch {EX1}" in lines[0]
     markers = [line.split()[2] for line in lines if line.startswith("# %%")]
     assert markers == ["hello.py#setup", "ex1.py#model", "hello.py#main"]
@@ -67,7 +69,11 @@ def test_tangle_writes_only_files_whose_content_changes(repo, capsys):
 
 
 def test_check_changes_nothing_and_names_each_file_that_would_change(repo, capsys):
-    edit(repo / "chapters" / "demo.md", "import argparse", "import argparse  # shared by all three")
+    edit(
+        repo / "chapters" / "demo.md",
+        "import argparse",
+        "import argparse  # shared by all three",
+    )
     snapshot = {p: (repo / p).read_text() for p in (HELLO, EX1, EX2)}
     assert run(repo, "tangle", "--check") == 1
     err = capsys.readouterr().err
@@ -87,7 +93,10 @@ def test_tangle_refuses_to_overwrite_an_unstitched_edit(repo, capsys):
     edit(repo / "chapters" / "demo.md", "default=0", "default=1")
     assert run(repo, "tangle") == 1
     err = capsys.readouterr().err
-    assert f"{HELLO}:" in err and "hello.py#model was edited here and never stitched" in err
+    assert (
+        f"{HELLO}:" in err
+        and "hello.py#model was edited here and never stitched" in err
+    )
     assert "return 5 * x" in (repo / HELLO).read_text()  # nothing lost
     assert "default=0" in (repo / EX1).read_text()  # nothing written at all
 
@@ -137,7 +146,11 @@ def test_user_error_from_the_command_line_has_no_traceback(repo):
 @pytest.mark.parametrize(
     "old, new, message",
     [
-        ("# %% hello.py#model sha256:", "# %% hello.py#model sha:", "damaged region marker"),
+        (
+            "# %% hello.py#model sha256:",
+            "# %% hello.py#model sha:",
+            "damaged region marker",
+        ),
         ("# Generated from", "# Made from", "not a tangled file"),
         ("# %% hello.py#main", "# %% hello.py#model", "appears twice"),
     ],
@@ -197,11 +210,19 @@ def test_stitch_of_an_unedited_file_changes_nothing(repo, capsys):
 
 def test_stitch_refuses_conflicting_edits_on_both_sides(repo, capsys):
     edit(repo / HELLO, "return 2 * x if 1 < 2 else x", "return 2 * x + 1")
-    edit(repo / "chapters" / "demo.md", "return 2 * x if 1 < 2 else x", "return 2 * x - 1")
+    edit(
+        repo / "chapters" / "demo.md",
+        "return 2 * x if 1 < 2 else x",
+        "return 2 * x - 1",
+    )
     snapshot = {p: (repo / p).read_text() for p in (HELLO, "chapters/demo.md")}
     assert run(repo, "stitch", str(repo / HELLO)) == 1
     err = capsys.readouterr().err
-    line = parse_chapter(repo / "chapters" / "demo.md", repo).regions["hello.py#model"].fence_line
+    line = (
+        parse_chapter(repo / "chapters" / "demo.md", repo)
+        .regions["hello.py#model"]
+        .fence_line
+    )
     assert "conflict in hello.py#model" in err and f"chapters/demo.md:{line}" in err
     assert {p: (repo / p).read_text() for p in snapshot} == snapshot
 
@@ -223,9 +244,18 @@ def test_stitch_refuses_a_file_outside_the_repo(repo, tmp_path, capsys):
 # --- round trips, property-based -------------------------------------------------------------
 
 code_line = st.one_of(
-    st.text(st.characters(codec="utf-8", categories=["L", "N", "P", "S", "Zs"]), max_size=30),
+    st.text(
+        st.characters(codec="utf-8", categories=["L", "N", "P", "S", "Zs"]), max_size=30
+    ),
     st.sampled_from(
-        ["```", ":region: hello.py#x", "---", "    indented", "# %% not a marker?", "\t"]
+        [
+            "```",
+            ":region: hello.py#x",
+            "---",
+            "    indented",
+            "# %% not a marker?",
+            "\t",
+        ]
     ),
 )
 region_text = st.lists(code_line, min_size=1, max_size=6).map(lambda ls: "\n".join(ls))
@@ -238,7 +268,9 @@ region_text = st.lists(code_line, min_size=1, max_size=6).map(lambda ls: "\n".jo
     suppress_health_check=[HealthCheck.function_scoped_fixture],
 )
 @given(new_model=region_text, new_main=region_text)
-def test_tangle_of_stitch_reproduces_the_edited_file(repo, new_model, new_main, minirepo):
+def test_tangle_of_stitch_reproduces_the_edited_file(
+    repo, new_model, new_main, minirepo
+):
     """Edit two regions of a tangled file arbitrarily; stitch; tangling again gives the same code."""
     from tools.fingerprint import normalize
 
@@ -255,9 +287,7 @@ def test_tangle_of_stitch_reproduces_the_edited_file(repo, new_model, new_main, 
     (repo / HELLO).write_text("\n".join(lines))
     try:
         stitch(repo, repo / HELLO)
-    except (
-        UserError
-    ) as error:  # text that would break the chapter's fence, or is not Python, is refused
+    except UserError as error:  # text that would break the chapter's fence, or is not Python, is refused
         assert any(
             words in error.message
             for words in ("cannot be stored", "marker", "does not parse as Python")
@@ -267,6 +297,8 @@ def test_tangle_of_stitch_reproduces_the_edited_file(repo, new_model, new_main, 
         ).read_text()
         return
     after = parse_tangled((repo / HELLO).read_text(), HELLO)
-    assert {r.id: r.text for r in after.regions} == {k: normalize(v) for k, v in texts.items()}
+    assert {r.id: r.text for r in after.regions} == {
+        k: normalize(v) for k, v in texts.items()
+    }
     assert not any(r.edited for r in after.regions)
     assert planned_files(chapter_of(repo))[HELLO] == (repo / HELLO).read_text()

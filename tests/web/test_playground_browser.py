@@ -33,7 +33,9 @@ def report(site_url, playground_policy):
     if node is None:
         pytest.fail("node is not installed; the browser test needs Node 20")
     if shutil.which("chromium") is None:
-        pytest.fail("chromium is not installed; run: apt-get install -y chromium (make test does)")
+        pytest.fail(
+            "chromium is not installed; run: apt-get install -y chromium (make test does)"
+        )
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
     run = subprocess.run(
         [
@@ -50,14 +52,18 @@ def report(site_url, playground_policy):
     )
     assert run.returncode == 0, run.stderr[-3000:]
     data = json.loads(run.stdout)
-    (ARTIFACTS / "playground-browser.json").write_text(json.dumps(data, indent=1) + "\n")
+    (ARTIFACTS / "playground-browser.json").write_text(
+        json.dumps(data, indent=1) + "\n"
+    )
     return data
 
 
 def test_the_site_serves_the_very_model_file_python_loads(site):
     from curriculum.common.envs.pusht.pusht_env import XML_PATH
 
-    assert (site / "_static" / "playground" / "pusht.xml").read_bytes() == XML_PATH.read_bytes()
+    assert (
+        site / "_static" / "playground" / "pusht.xml"
+    ).read_bytes() == XML_PATH.read_bytes()
 
 
 def test_the_site_serves_the_policy_the_chapter_run_kept(site, playground_policy):
@@ -80,10 +86,16 @@ def test_a_missing_policy_fails_the_build_with_one_line_naming_it(tmp_path):
             "PYTHONDONTWRITEBYTECODE": "1",
         },
     )
-    lines = [line for line in (done.stdout + done.stderr).splitlines() if "playground:" in line]
-    assert done.returncode != 0 and len(lines) == 1 and f"{missing} does not exist" in lines[0], (
-        lines
-    )
+    lines = [
+        line
+        for line in (done.stdout + done.stderr).splitlines()
+        if "playground:" in line
+    ]
+    assert (
+        done.returncode != 0
+        and len(lines) == 1
+        and f"{missing} does not exist" in lines[0]
+    ), lines
     assert "Traceback" not in done.stdout + done.stderr
 
 
@@ -113,24 +125,38 @@ def test_an_episode_ends_on_success_as_in_pushtenv_and_says_so(report):
     solved = report["policy"]["solved"]
     assert solved["pythonSuccess"] and solved["success"], solved
     assert solved["ended"] == {"success": True, "steps": solved["steps"]}
-    assert 0 < solved["steps"] < report["policy"]["maxSteps"] and solved["ticks"] == solved["steps"]
+    assert (
+        0 < solved["steps"] < report["policy"]["maxSteps"]
+        and solved["ticks"] == solved["steps"]
+    )
     assert solved["endErr"] < 0.5 * solved["startErr"], solved
-    assert solved["outcome"] == "success" and "Episode over: success" in solved["episodeText"]
+    assert (
+        solved["outcome"] == "success"
+        and "Episode over: success" in solved["episodeText"]
+    )
     assert "Next start" in solved["episodeText"]
 
 
 def test_after_the_end_the_episode_stays_over_and_the_clock_stops(report):
     for episode in (report["policy"]["solved"], report["policy"]["unsolved"]):
-        assert episode["moreTicks"] == [False] * 5 and episode["timeAfter"] == 0, episode
-        assert episode["success"] == (episode["outcome"] == "success")  # success never flips back
+        assert episode["moreTicks"] == [False] * 5 and episode["timeAfter"] == 0, (
+            episode
+        )
+        # success never flips back
+        assert episode["success"] == (episode["outcome"] == "success")
 
 
 def test_an_episode_without_success_ends_at_max_steps_and_says_so(report):
     unsolved, max_steps = report["policy"]["unsolved"], report["policy"]["maxSteps"]
-    assert unsolved is not None, "the chapter's run solved every start: no time-limit case"
-    if unsolved["success"]:  # the page's engine may solve what Python's did not, at a contact
+    assert unsolved is not None, (
+        "the chapter's run solved every start: no time-limit case"
+    )
+    # the page's engine may solve what Python's did not, at a contact
+    if unsolved["success"]:
         pytest.skip(f"seed {unsolved['seed']} succeeds in the browser")
-    assert unsolved["steps"] == max_steps and unsolved["outcome"] == "time-limit", unsolved
+    assert unsolved["steps"] == max_steps and unsolved["outcome"] == "time-limit", (
+        unsolved
+    )
     assert "time limit" in unsolved["episodeText"]
     assert "t = 20.0 s of 20 s" in unsolved["readout"]
 
@@ -152,7 +178,8 @@ def test_the_status_line_says_what_is_running(report):
     assert "chapter's default run" not in status["reader"]["text"]
     assert status["recording"]["running"] == "recording"
     assert "no policy is running" in status["recording"]["text"]
-    assert status["back"]["running"] == "reader"  # recording ends: the reader's policy again
+    # recording ends: the reader's policy again
+    assert status["back"]["running"] == "reader"
     assert status["chapter"]["running"] == "reference"
 
 
@@ -165,7 +192,9 @@ def test_a_scripted_drag_moves_the_block_with_the_pointer(report):
     ), drag
 
 
-def test_the_arrow_keys_and_q_move_and_turn_the_block_without_scrolling_the_page(report):
+def test_the_arrow_keys_and_q_move_and_turn_the_block_without_scrolling_the_page(
+    report,
+):
     keys = report["keys"]
     dx, dy, dyaw = (keys["after"][i] - keys["before"][i] for i in range(3))
     assert math.isclose(dx, 0.02, abs_tol=1e-9) and math.isclose(dy, 0.01, abs_tol=1e-9)
@@ -195,7 +224,9 @@ def test_every_code_panel_line_is_visible_without_scrolling_at_1280_px(report):
     panels = report["panels1280"]
     assert panels, "no code panels found on the page"
     overflowing = [
-        p for p in panels if p["scrollWidth"] > p["clientWidth"] or p["right"] > p["viewport"]
+        p
+        for p in panels
+        if p["scrollWidth"] > p["clientWidth"] or p["right"] > p["viewport"]
     ]
     assert overflowing == [], overflowing
 
@@ -215,5 +246,10 @@ def test_code_panels_wrap_rather_than_scroll_on_a_390_px_phone(report):
 
 
 def test_screenshots_are_saved_as_test_artifacts(report):
-    for name in ("playground-1280.png", "playground-390.png", "panels-390.png", "poster-no-js.png"):
+    for name in (
+        "playground-1280.png",
+        "playground-390.png",
+        "panels-390.png",
+        "poster-no-js.png",
+    ):
         assert (ARTIFACTS / name).stat().st_size > 10_000, name

@@ -27,9 +27,12 @@ from tools.book_build import book_command
 from tools.chapter import parse_chapter
 from tools.errors import UserError
 
-pytestmark = pytest.mark.slow  # two chunking.py smoke runs, then Chromium over a built site
+# two chunking.py smoke runs, then Chromium over a built site
+pytestmark = pytest.mark.slow
 
-CHUNKING = REPO_ROOT / "curriculum" / "phase1_imitation" / "ch1.2_chunking" / "chunking.py"
+CHUNKING = (
+    REPO_ROOT / "curriculum" / "phase1_imitation" / "ch1.2_chunking" / "chunking.py"
+)
 ARTIFACTS = REPO_ROOT / "_build" / "test-artifacts"
 PAGE = "chapters/phase1_imitation/ch1.1_bc.html"
 CHAPTER = REPO_ROOT / "chapters" / "phase1_imitation" / "ch1.1_bc.md"
@@ -52,7 +55,15 @@ def exports(tmp_path_factory):
     for name, flags in EXPORTS.items():
         out = tmp_path_factory.mktemp(f"chunking-{name}") / "run"
         done = subprocess.run(
-            [sys.executable, str(CHUNKING), "--smoke", "--no-rerun", "--out", str(out), *flags],
+            [
+                sys.executable,
+                str(CHUNKING),
+                "--smoke",
+                "--no-rerun",
+                "--out",
+                str(out),
+                *flags,
+            ],
             cwd=REPO_ROOT,
             capture_output=True,
             text=True,
@@ -66,7 +77,9 @@ def exports(tmp_path_factory):
 def _rollout_rule():
     """chunking.py's `rollout` function, compiled from the program's own region."""
     lines = CHUNKING.read_text(encoding="utf-8").splitlines()
-    start = next(i for i, line in enumerate(lines) if line.startswith("# %% chunking.py#rollout"))
+    start = next(
+        i for i, line in enumerate(lines) if line.startswith("# %% chunking.py#rollout")
+    )
     end = next(i for i in range(start + 1, len(lines)) if lines[i].startswith("# %% "))
     return "\n".join(lines[start + 1 : end])
 
@@ -79,7 +92,9 @@ def _chunking_rollout(policy_file, seed):
     from curriculum.common.envs.pusht import PushTBatch, PushTEnv
     from curriculum.common.evaluation import stall_share
 
-    session = onnxruntime.InferenceSession(str(policy_file), providers=["CPUExecutionProvider"])
+    session = onnxruntime.InferenceSession(
+        str(policy_file), providers=["CPUExecutionProvider"]
+    )
     contract = playground_contract.policy_contract(policy_file)
 
     class Recorded(PushTBatch):  # the real batch, keeping what it returned
@@ -139,16 +154,44 @@ def _drop(key):
 BROKEN = [
     ("contract-v3", _set("zero2robot.tensor_contract", "v3"), 'tensor contract "v3"'),
     ("no-contract", _drop("zero2robot.tensor_contract"), "declares no tensor contract"),
-    ("no-n-steps", _drop("zero2robot.n_action_steps"), "needs metadata zero2robot.n_action_steps"),
-    ("no-chunk-size", _drop("zero2robot.chunk_size"), "needs metadata zero2robot.chunk_size"),
+    (
+        "no-n-steps",
+        _drop("zero2robot.n_action_steps"),
+        "needs metadata zero2robot.n_action_steps",
+    ),
+    (
+        "no-chunk-size",
+        _drop("zero2robot.chunk_size"),
+        "needs metadata zero2robot.chunk_size",
+    ),
     ("no-ensemble", _drop("zero2robot.ensemble"), "needs metadata zero2robot.ensemble"),
-    ("chunk-size-0", _set("zero2robot.chunk_size", "0"), 'chunk_size "0" is not a whole number'),
-    ("chunk-size-word", _set("zero2robot.chunk_size", "six"), 'chunk_size "six" is not'),
-    ("n-steps-past-k", _set("zero2robot.n_action_steps", "7"), 'n_action_steps "7" is not'),
+    (
+        "chunk-size-0",
+        _set("zero2robot.chunk_size", "0"),
+        'chunk_size "0" is not a whole number',
+    ),
+    (
+        "chunk-size-word",
+        _set("zero2robot.chunk_size", "six"),
+        'chunk_size "six" is not',
+    ),
+    (
+        "n-steps-past-k",
+        _set("zero2robot.n_action_steps", "7"),
+        'n_action_steps "7" is not',
+    ),
     ("n-steps-0", _set("zero2robot.n_action_steps", "0"), 'n_action_steps "0" is not'),
     ("ensemble-nan", _set("zero2robot.ensemble", "nan"), 'ensemble "nan" is neither'),
-    ("ensemble-word", _set("zero2robot.ensemble", "fast"), 'ensemble "fast" is neither'),
-    ("layout", _set("zero2robot.obs_layout", "pusher_x,pusher_y"), "observation layout"),
+    (
+        "ensemble-word",
+        _set("zero2robot.ensemble", "fast"),
+        'ensemble "fast" is neither',
+    ),
+    (
+        "layout",
+        _set("zero2robot.obs_layout", "pusher_x,pusher_y"),
+        "observation layout",
+    ),
 ]
 # The build reads the output's shape from the graph; the page from what the policy answers.
 WRONG_K = ("chunk-size-5", _set("zero2robot.chunk_size", "5"))
@@ -157,13 +200,18 @@ WRONG_K = ("chunk-size-5", _set("zero2robot.chunk_size", "5"))
 @pytest.fixture(scope="module")
 def broken(exports, tmp_path_factory):
     folder = tmp_path_factory.mktemp("broken")
-    made = {name: _broken(exports["open-loop"], folder, name, change) for name, change, _ in BROKEN}
+    made = {
+        name: _broken(exports["open-loop"], folder, name, change)
+        for name, change, _ in BROKEN
+    }
     made[WRONG_K[0]] = _broken(exports["open-loop"], folder, *WRONG_K)
     return made
 
 
 # ---- the build's check -----------------------------------------------------------------------
-def test_the_build_accepts_v1_and_both_v2_exports_and_reads_their_rule(exports, playground_policy):
+def test_the_build_accepts_v1_and_both_v2_exports_and_reads_their_rule(
+    exports, playground_policy
+):
     import playground
 
     assert playground._check_layout(playground_policy, "v1.onnx") == {"version": "v1"}
@@ -184,7 +232,9 @@ def test_the_build_accepts_v1_and_both_v2_exports_and_reads_their_rule(exports, 
 @pytest.mark.parametrize(
     "name, message", [(b[0], b[2]) for b in BROKEN], ids=[b[0] for b in BROKEN]
 )
-def test_the_build_refuses_a_broken_v2_file_in_one_line_naming_it(broken, name, message):
+def test_the_build_refuses_a_broken_v2_file_in_one_line_naming_it(
+    broken, name, message
+):
     import playground
 
     with pytest.raises(UserError) as error:
@@ -214,7 +264,9 @@ def test_the_build_refuses_a_file_that_is_not_onnx_in_one_line(tmp_path):
         playground._check_layout(bad, "bad.onnx")
 
 
-def test_a_book_build_with_a_broken_v2_policy_fails_in_one_line_naming_it(broken, tmp_path):
+def test_a_book_build_with_a_broken_v2_policy_fails_in_one_line_naming_it(
+    broken, tmp_path
+):
     """The real build, its policy a v2 file without n_action_steps (the development override)."""
     import playground
 
@@ -225,11 +277,20 @@ def test_a_book_build_with_a_broken_v2_policy_fails_in_one_line_naming_it(broken
         capture_output=True,
         text=True,
         timeout=300,
-        env={**os.environ, playground.DEV_POLICY_VAR: str(bad), "PYTHONDONTWRITEBYTECODE": "1"},
+        env={
+            **os.environ,
+            playground.DEV_POLICY_VAR: str(bad),
+            "PYTHONDONTWRITEBYTECODE": "1",
+        },
     )
-    lines = [line for line in (done.stdout + done.stderr).splitlines() if str(bad) in line]
+    lines = [
+        line for line in (done.stdout + done.stderr).splitlines() if str(bad) in line
+    ]
     assert done.returncode != 0 and len(lines) == 1, lines
-    assert f"{bad}: tensor contract v2 needs metadata zero2robot.n_action_steps" in lines[0]
+    assert (
+        f"{bad}: tensor contract v2 needs metadata zero2robot.n_action_steps"
+        in lines[0]
+    )
     assert "Traceback" not in done.stdout + done.stderr
 
 
@@ -245,7 +306,8 @@ def test_the_poster_runs_chunks_by_chunking_py_s_own_rule(exports, name):
     assert poster["steps"] == len(reference["actions"])
     assert np.abs(np.array(poster["actions"]) - reference["actions"]).max() <= 1e-12
     assert [t for t, _ in poster["plans"]] == reference["planned"]
-    for t, path in poster["plans"]:  # chunking.py's rerun drawing: pusher + reach * cumsum
+    # chunking.py's rerun drawing: pusher + reach * cumsum
+    for t, path in poster["plans"]:
         reach = PushTEnv.MAX_SPEED / PushTEnv.CONTROL_HZ
         expected = reference["pusher"][t] + reach * np.cumsum(
             np.clip(reference["plans"][t], -1, 1), axis=0
@@ -290,7 +352,9 @@ def test_a_v2_page_draws_the_plans_on_the_poster_and_says_what_they_are(exports)
     )
     page, raw = html.unescape(shown["html"]), shown["html"]
     ARTIFACTS.mkdir(parents=True, exist_ok=True)  # the poster, to look at
-    (ARTIFACTS / "poster-chunks.svg").write_text(raw[raw.index("<svg") : raw.index("</svg>") + 6])
+    (ARTIFACTS / "poster-chunks.svg").write_text(
+        raw[raw.index("<svg") : raw.index("</svg>") + 6]
+    )
     drawn = re.findall(r'<polyline [^>]*stroke="#c05800"', page)  # the committed plans
     assert 1 <= len(drawn) <= playground_poster.POSTER_PLANS
     assert page.count('fill="#c05800"') == 6 * len(drawn)  # a dot per action of each
@@ -300,7 +364,10 @@ def test_a_v2_page_draws_the_plans_on_the_poster_and_says_what_they_are(exports)
         page,
     )
     assert said and int(said[2] or said[3]) == len(drawn), page[-1500:]
-    assert "predicts 6 actions at a time; the orange dotted line ahead of the pusher" in page
+    assert (
+        "predicts 6 actions at a time; the orange dotted line ahead of the pusher"
+        in page
+    )
     assert '<p class="z2r-pg-legend" hidden></p>' in page
 
 
@@ -309,10 +376,15 @@ def test_a_v1_page_draws_no_plan_and_its_caption_is_as_before(playground_policy)
 
     chapter = parse_chapter(CHAPTER, REPO_ROOT)
     shown = playground.render(
-        REPO_ROOT, chapter, {"policy": "default/bc_policy.onnx", "coverage": "demo-coverage"}, 1
+        REPO_ROOT,
+        chapter,
+        {"policy": "default/bc_policy.onnx", "coverage": "demo-coverage"},
+        1,
     )
     assert "#c05800" not in shown["html"].split("</svg>")[0]
-    assert "orange" not in shown["html"] and "plan" not in shown["html"].split("</svg>")[1]
+    assert (
+        "orange" not in shown["html"] and "plan" not in shown["html"].split("</svg>")[1]
+    )
 
 
 # ---- in Chromium -----------------------------------------------------------------------------
@@ -321,18 +393,25 @@ def page_report(site_url, exports, broken, tmp_path_factory):
     from curriculum.common.envs.pusht import PushTEnv
 
     if shutil.which("node") is None or shutil.which("chromium") is None:
-        pytest.fail("the browser test needs node and chromium (make test installs them)")
+        pytest.fail(
+            "the browser test needs node and chromium (make test installs them)"
+        )
     rng = np.random.default_rng(0)
     policies, references = [], {}
     work = tmp_path_factory.mktemp("chunks-page")
     for name, export in exports.items():
-        file = shutil.copyfile(export, work / f"{name}.onnx")  # the page names the file it runs
+        # the page names the file it runs
+        file = shutil.copyfile(export, work / f"{name}.onnx")
         reference = _chunking_rollout(file, SEED)
         references[name] = reference
         far = rng.uniform(-1, 1, size=(20, PushTEnv.OBS_DIM)).astype(np.float32)
         obs = np.concatenate([reference["obs"].astype(np.float32), far])
         policies.append(
-            {"file": str(file), "obs": obs.tolist(), "sequence": reference["obs"].tolist()}
+            {
+                "file": str(file),
+                "obs": obs.tolist(),
+                "sequence": reference["obs"].tolist(),
+            }
         )
     offered = [str(broken[name]) for name, _, _ in BROKEN] + [str(broken[WRONG_K[0]])]
     (work / "in.json").write_text(json.dumps({"policies": policies, "broken": offered}))
@@ -361,15 +440,22 @@ def test_onnxruntime_web_s_chunks_match_python_onnxruntime(page_report):
     for policy, shown in zip(
         page_report["policies"], page_report["report"]["policies"], strict=True
     ):
-        session = onnxruntime.InferenceSession(policy["file"], providers=["CPUExecutionProvider"])
-        expected = session.run(["action"], {"obs": np.array(policy["obs"], dtype=np.float32)})[0]
+        session = onnxruntime.InferenceSession(
+            policy["file"], providers=["CPUExecutionProvider"]
+        )
+        expected = session.run(
+            ["action"], {"obs": np.array(policy["obs"], dtype=np.float32)}
+        )[0]
         got = np.array(shown["chunks"]).reshape(expected.shape)
         assert np.abs(got - expected).max() <= TOL
 
 
 @pytest.mark.parametrize("index, name", list(enumerate(EXPORTS)))
 def test_the_page_runs_chunks_by_chunking_py_s_rule(page_report, index, name):
-    reference, shown = page_report["references"][name], page_report["report"]["policies"][index]
+    reference, shown = (
+        page_report["references"][name],
+        page_report["report"]["policies"][index],
+    )
     assert np.abs(np.array(shown["actions"]) - reference["actions"]).max() <= TOL
     planned = [
         max(t for t in reference["planned"] if t <= step)
@@ -379,12 +465,16 @@ def test_the_page_runs_chunks_by_chunking_py_s_rule(page_report, index, name):
 
 
 @pytest.mark.parametrize("index, every", [(0, 4), (1, 1)])
-def test_the_plan_line_starts_at_the_pusher_and_follows_the_chunk(page_report, index, every):
+def test_the_plan_line_starts_at_the_pusher_and_follows_the_chunk(
+    page_report, index, every
+):
     from curriculum.common.envs.pusht import PushTEnv
 
     shown = page_report["report"]["policies"][index]
     reach = PushTEnv.MAX_SPEED / PushTEnv.CONTROL_HZ
-    assert [s["plannedAt"] for s in shown["steps"]] == [t - t % every for t in range(12)]
+    assert [s["plannedAt"] for s in shown["steps"]] == [
+        t - t % every for t in range(12)
+    ]
     for t, step in enumerate(shown["steps"]):
         line = np.array(step["planLine"])
         assert len(line) == len(step["plan"]) + 1
@@ -404,18 +494,24 @@ def test_the_legend_says_what_the_line_is_for_a_chunk_policy_only(page_report):
     assert open_loop["legendVisible"] and ensemble["legendVisible"]
     assert "orange dotted line ahead of the pusher is the plan" in open_loop["legend"]
     assert "first 4 of them open loop, then plans again" in open_loop["legend"]
-    assert "plans again every step" in ensemble["legend"] and "m = 0.5" in ensemble["legend"]
+    assert (
+        "plans again every step" in ensemble["legend"]
+        and "m = 0.5" in ensemble["legend"]
+    )
     assert "newest chunk" in ensemble["legend"]
     assert "a chunk of 6 actions, 4 run before it plans again" in open_loop["label"]
 
 
 def test_a_broken_v2_file_is_refused_on_the_page_with_its_reason(page_report):
     report = page_report["report"]
-    messages = [b[2] for b in BROKEN] + ["answers an action of shape [1,6,2], not [1,5,2]"]
+    messages = [b[2] for b in BROKEN] + [
+        "answers an action of shape [1,6,2], not [1,5,2]"
+    ]
     assert len(report["broken"]) == len(messages)
     for shown, message in zip(report["broken"], messages, strict=True):
         assert (
-            "is not a policy this page can run" in shown["label"] and message in shown["label"]
+            "is not a policy this page can run" in shown["label"]
+            and message in shown["label"]
         ), shown
         assert (
             "The chapter's policy keeps running" in shown["label"]
@@ -425,5 +521,10 @@ def test_a_broken_v2_file_is_refused_on_the_page_with_its_reason(page_report):
     assert report["brokenWhileChunks"]["contract"]["version"] == "v2"
 
 
-def test_the_page_logs_no_errors_and_stays_on_127_0_0_1_with_chunk_policies(page_report):
-    assert page_report["report"]["console"] == [] and page_report["report"]["offHost"] == []
+def test_the_page_logs_no_errors_and_stays_on_127_0_0_1_with_chunk_policies(
+    page_report,
+):
+    assert (
+        page_report["report"]["console"] == []
+        and page_report["report"]["offHost"] == []
+    )

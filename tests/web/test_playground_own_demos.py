@@ -20,10 +20,11 @@ pytestmark = pytest.mark.slow  # Chromium, the importer and a bc.py run
 PAGE = "chapters/phase1_imitation/ch1.1_bc.html"
 IMPORT = REPO_ROOT / "curriculum" / "common" / "envs" / "pusht" / "import_demos.py"
 BC = REPO_ROOT / "curriculum" / "phase1_imitation" / "ch1.1_bc" / "bc.py"
+# the learner's commands import this checkout's code
 ENV = {
     **os.environ,
     "PYTHONPATH": str(REPO_ROOT),
-}  # the learner's commands import this checkout's code
+}
 
 
 def _browser(*args):
@@ -101,9 +102,14 @@ def test_two_episodes_recorded_with_the_arrow_keys_download_as_one_file(recorded
 
     report, data = recorded["report"], recorded["data"]
     assert report["kept"] == 2 and report["downloadName"].endswith(".json")
-    assert data["schema"] == import_demos.SCHEMA and data["version"] == import_demos.VERSION
+    assert (
+        data["schema"] == import_demos.SCHEMA
+        and data["version"] == import_demos.VERSION
+    )
     assert [e["seed"] for e in data["episodes"]] == list(import_demos.RECORD_SEEDS[:2])
-    assert all(len(e["actions"]) == len(e["observations"]) >= 5 for e in data["episodes"])
+    assert all(
+        len(e["actions"]) == len(e["observations"]) >= 5 for e in data["episodes"]
+    )
     assert report["consoleErrors"] == [] and report["offHost"] == []
 
 
@@ -112,7 +118,9 @@ def test_the_keys_drive_the_pusher_and_are_recorded_as_clipped_commands(recorded
     assert right["after"][0] > right["before"][0] + 0.05 and math.isclose(
         right["after"][1], right["before"][1]
     )
-    assert up["after"][1] > up["before"][1] + 0.05 and math.isclose(up["after"][0], up["before"][0])
+    assert up["after"][1] > up["before"][1] + 0.05 and math.isclose(
+        up["after"][0], up["before"][0]
+    )
     first, second = recorded["data"]["episodes"]
     assert [1, 0] in first["actions"] and [0, 1] in second["actions"]
     assert all(
@@ -123,7 +131,9 @@ def test_the_keys_drive_the_pusher_and_are_recorded_as_clipped_commands(recorded
     )
 
 
-def test_on_a_390_px_touch_screen_a_held_finger_steers_the_pusher_while_recording(site_url):
+def test_on_a_390_px_touch_screen_a_held_finger_steers_the_pusher_while_recording(
+    site_url,
+):
     report = _browser("touch", f"{site_url}/{PAGE}")
     touch = report["touch"]
     moved = touch["after"][0] - touch["before"][0]
@@ -135,25 +145,34 @@ def test_on_a_390_px_touch_screen_a_held_finger_steers_the_pusher_while_recordin
     assert report["consoleErrors"] == []
 
 
-def test_the_import_is_a_lerobot_dataset_of_the_observations_the_reader_saw(recorded, imported):
+def test_the_import_is_a_lerobot_dataset_of_the_observations_the_reader_saw(
+    recorded, imported
+):
     from curriculum.common.demos import load_demos
 
     columns = load_demos(imported["out"])
     episodes = recorded["data"]["episodes"]
-    observations = np.array([o for e in episodes for o in e["observations"]], dtype=np.float32)
+    observations = np.array(
+        [o for e in episodes for o in e["observations"]], dtype=np.float32
+    )
     saw = np.concatenate(
         [columns["observation.state"], columns["observation.environment_state"]], axis=1
     )
     assert np.array_equal(saw, observations)
     assert np.array_equal(
-        columns["action"], np.array([a for e in episodes for a in e["actions"]], dtype=np.float32)
+        columns["action"],
+        np.array([a for e in episodes for a in e["actions"]], dtype=np.float32),
     )
     assert sorted(set(columns["episode_index"].tolist())) == [0, 1]
 
 
 def test_the_import_reports_the_replay_drift_of_each_episode(imported):
-    lines = [line for line in imported["stdout"].splitlines() if line.startswith("episode ")]
-    assert len(lines) == 2 and all("Python's replay drifts at most" in line for line in lines)
+    lines = [
+        line for line in imported["stdout"].splitlines() if line.startswith("episode ")
+    ]
+    assert len(lines) == 2 and all(
+        "Python's replay drifts at most" in line for line in lines
+    )
 
 
 def test_bc_trains_on_the_imported_demos_and_exports_onnx(trained):
@@ -176,7 +195,10 @@ def test_a_wrong_file_gets_a_message_and_the_running_policy_keeps_running(loaded
         "is not a policy this page can run" in loaded["bad"]["label"]
         and loaded["bad"]["policy"] == "reader"
     )
-    assert loaded["back"]["policy"] == "reference" and "chapter's policy" in loaded["back"]["label"]
+    assert (
+        loaded["back"]["policy"] == "reference"
+        and "chapter's policy" in loaded["back"]["label"]
+    )
     assert loaded["consoleErrors"] == []
 
 
@@ -241,7 +263,11 @@ BAD = [
         [1.5, 0.0],
         "episode 1: actions[3]: [1.5, 0.0] is outside [-1, 1]",
     ),
-    (("episodes", 0, "actions", 2, 0), "NaN", "episode 0: actions[2]: NaN is not a finite number"),
+    (
+        ("episodes", 0, "actions", 2, 0),
+        "NaN",
+        "episode 0: actions[2]: NaN is not a finite number",
+    ),
     (("episodes", 0, "actions", 2), [0.1], "episode 0: actions[2]: expected 2 numbers"),
     (
         ("episodes", 1, "observations", 0),
@@ -268,12 +294,17 @@ def test_bad_demo_files_are_one_line_naming_the_episode_and_field_and_write_noth
 ):
     data = json.loads(json.dumps(valid))
     _set(data, path, value)
-    text = json.dumps(data).replace(
-        '"NaN"', "NaN"
-    )  # JSON as JavaScript would never write it, but a file might hold
+    # JSON as JavaScript would never write it, but a file might hold
+    text = json.dumps(data).replace('"NaN"', "NaN")
     (tmp_path / "demos.json").write_text(text)
     done = subprocess.run(
-        [sys.executable, str(IMPORT), str(tmp_path / "demos.json"), "--out", str(tmp_path / "out")],
+        [
+            sys.executable,
+            str(IMPORT),
+            str(tmp_path / "demos.json"),
+            "--out",
+            str(tmp_path / "out"),
+        ],
         cwd=REPO_ROOT,
         capture_output=True,
         text=True,
@@ -288,7 +319,13 @@ def test_bad_demo_files_are_one_line_naming_the_episode_and_field_and_write_noth
 def test_a_file_that_is_not_json_names_its_line(tmp_path):
     (tmp_path / "demos.json").write_text('{"schema":\n  nope}')
     done = subprocess.run(
-        [sys.executable, str(IMPORT), str(tmp_path / "demos.json"), "--out", str(tmp_path / "out")],
+        [
+            sys.executable,
+            str(IMPORT),
+            str(tmp_path / "demos.json"),
+            "--out",
+            str(tmp_path / "out"),
+        ],
         cwd=REPO_ROOT,
         capture_output=True,
         text=True,
@@ -302,7 +339,9 @@ def test_a_file_that_is_not_json_names_its_line(tmp_path):
     )
 
 
-def test_an_existing_out_is_refused_without_force_and_ours_is_replaced_with_it(valid, tmp_path):
+def test_an_existing_out_is_refused_without_force_and_ours_is_replaced_with_it(
+    valid, tmp_path
+):
     (tmp_path / "demos.json").write_text(json.dumps(valid))
     command = [
         sys.executable,
@@ -318,9 +357,17 @@ def test_an_existing_out_is_refused_without_force_and_ours_is_replaced_with_it(v
     again = subprocess.run(
         command, cwd=REPO_ROOT, capture_output=True, text=True, timeout=300, env=ENV
     )
-    assert again.returncode == 2 and "already holds a dataset; pass --force" in again.stderr
+    assert (
+        again.returncode == 2
+        and "already holds a dataset; pass --force" in again.stderr
+    )
     forced = subprocess.run(
-        [*command, "--force"], cwd=REPO_ROOT, capture_output=True, text=True, timeout=300, env=ENV
+        [*command, "--force"],
+        cwd=REPO_ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env=ENV,
     )
     assert forced.returncode == 0, forced.stderr
     notes = tmp_path / "notes"

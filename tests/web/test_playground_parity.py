@@ -33,7 +33,8 @@ def _env_config():
     import sys
 
     sys.path.insert(0, str(REPO_ROOT / "book" / "_ext"))
-    from playground import env_config  # the very config the book build writes for the page
+    # the very config the book build writes for the page
+    from playground import env_config
 
     return env_config()
 
@@ -41,7 +42,9 @@ def _env_config():
 def _get_state(env):
     import mujoco
 
-    state = np.empty(mujoco.mj_stateSize(env.model, mujoco.mjtState.mjSTATE_INTEGRATION))
+    state = np.empty(
+        mujoco.mj_stateSize(env.model, mujoco.mjtState.mjSTATE_INTEGRATION)
+    )
     mujoco.mj_getState(env.model, env.data, state, mujoco.mjtState.mjSTATE_INTEGRATION)
     return state
 
@@ -60,7 +63,9 @@ def _expert_cases():
             action = expert.act(obs)
             # Every 10th case sends the action tripled: beyond [-1, 1], so both sides must clip it.
             sent = action * 3 if len(cases) % 10 == 0 else action
-            cases.append({"state": _get_state(env).tolist(), "action": [float(a) for a in sent]})
+            cases.append(
+                {"state": _get_state(env).tolist(), "action": [float(a) for a in sent]}
+            )
             obs, _, done, _ = env.step(action)
         seed += 1
     return cases
@@ -71,8 +76,12 @@ def _python_step(env, state, action):
     substep had a pusher-block contact."""
     import mujoco
 
-    mujoco.mj_setState(env.model, env.data, np.asarray(state), mujoco.mjtState.mjSTATE_INTEGRATION)
-    env.data.ctrl[:] = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0) * env.MAX_SPEED
+    mujoco.mj_setState(
+        env.model, env.data, np.asarray(state), mujoco.mjtState.mjSTATE_INTEGRATION
+    )
+    env.data.ctrl[:] = (
+        np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0) * env.MAX_SPEED
+    )
     contact = False
     for _ in range(env.substeps):
         mujoco.mj_step(env.model, env.data)
@@ -93,13 +102,18 @@ def parity(playground_policy, tmp_path_factory):
             "node is not installed; the playground's parity test needs Node 20 (apt-get install -y nodejs)"
         )
     if not (REPO_ROOT / "web" / "node_modules" / "@mujoco" / "mujoco").is_dir():
-        pytest.fail("web/node_modules is missing; run `cd web && npm ci` (make test does)")
+        pytest.fail(
+            "web/node_modules is missing; run `cd web && npm ci` (make test does)"
+        )
     env = PushTEnv()
     cases = _expert_cases()
     expected, contacts, obs_py, info_py = [], [], [], []
     for case in cases:
         mujoco.mj_setState(
-            env.model, env.data, np.asarray(case["state"]), mujoco.mjtState.mjSTATE_INTEGRATION
+            env.model,
+            env.data,
+            np.asarray(case["state"]),
+            mujoco.mjtState.mjSTATE_INTEGRATION,
         )
         obs_py.append(env._obs())
         info_py.append(env._info())
@@ -107,9 +121,8 @@ def parity(playground_policy, tmp_path_factory):
         expected.append(after)
         contacts.append(contact)
     rng = np.random.default_rng(0)
-    far = rng.uniform(-1.0, 1.0, size=(100, PushTEnv.OBS_DIM)).astype(
-        np.float32
-    )  # well outside the demos
+    # well outside the demos
+    far = rng.uniform(-1.0, 1.0, size=(100, PushTEnv.OBS_DIM)).astype(np.float32)
     obs_inputs = np.concatenate([np.array(obs_py[:900]), far])
     session = onnxruntime.InferenceSession(
         str(playground_policy), providers=["CPUExecutionProvider"]
@@ -121,7 +134,9 @@ def parity(playground_policy, tmp_path_factory):
     for seed in range(FREE_RUNS):
         actions = [c["action"] for c in _expert_cases_for_seed(seed)]
         env.reset(seed)
-        free_runs.append({"start": [*env.block_pose(), *env.pusher_xy()], "actions": actions})
+        free_runs.append(
+            {"start": [*env.block_pose(), *env.pusher_xy()], "actions": actions}
+        )
         states = []
         for action in actions:
             env.step(np.asarray(action))
@@ -163,12 +178,14 @@ def parity(playground_policy, tmp_path_factory):
     # The state vector: time, qpos, qvel, (act: none), warm-start accelerations, ctrl, applied forces.
     nq, nv = env.model.nq, env.model.nv
     diff = np.abs(np.array(js["after"]) - np.array(expected))
+    # step_err: positions (qpos)
     full_err, step_err = (
         diff.max(axis=1),
         diff[:, 1 : 1 + nq].max(axis=1),
-    )  # step_err: positions (qpos)
+    )
     vel_err = diff[:, 1 + nq : 1 + nq + nv].max(axis=1)
-    free_within = []  # per episode: control steps before the positions first differ by more than 1e-6
+    # per episode: control steps before the positions first differ by more than 1e-6
+    free_within = []
     for js_run, py_run in zip(js["free_runs"], free_py, strict=True):
         err = np.abs(np.array(js_run) - np.array(py_run))[:, 1 : 1 + nq].max(axis=1)
         beyond = np.flatnonzero(err > LOOSE)
@@ -179,22 +196,30 @@ def parity(playground_policy, tmp_path_factory):
         "control_step_bit_identical": int((step_err == 0).sum()),
         "control_step_beyond_1e-6": int((step_err > LOOSE).sum()),
         "control_step_worst": float(step_err.max()),
-        "contact_states_bit_identical": int(((step_err == 0) & np.array(contacts)).sum()),
+        "contact_states_bit_identical": int(
+            ((step_err == 0) & np.array(contacts)).sum()
+        ),
         "qvel_bit_identical": int((vel_err == 0).sum()),
         "qvel_beyond_1e-6": int((vel_err > LOOSE).sum()),
         "qvel_worst": float(vel_err.max()),
         "full_state_bit_identical": int((full_err == 0).sum()),
         "full_state_beyond_1e-6": int((full_err > LOOSE).sum()),
-        "obs_worst": float(np.abs(np.array(js["obs"]) - np.array(obs_py, dtype=np.float64)).max()),
+        "obs_worst": float(
+            np.abs(np.array(js["obs"]) - np.array(obs_py, dtype=np.float64)).max()
+        ),
         "policy_inputs": len(obs_inputs),
         "policy_worst": float(np.abs(np.array(js["actions"]) - actions_py).max()),
         "free_run_episode_steps": [len(run["actions"]) for run in free_runs],
         "free_run_steps_within_1e-6": free_within,
         "free_run_steps_within_1e-6_median": float(np.median(free_within)),
     }
-    figures["reset_worst"] = float(np.abs(np.array(js["resets"]) - np.array(reset_py)).max())
+    figures["reset_worst"] = float(
+        np.abs(np.array(js["resets"]) - np.array(reset_py)).max()
+    )
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
-    (ARTIFACTS / "playground-parity.json").write_text(json.dumps(figures, indent=2) + "\n")
+    (ARTIFACTS / "playground-parity.json").write_text(
+        json.dumps(figures, indent=2) + "\n"
+    )
     return {
         "figures": figures,
         "step_err": step_err,
@@ -228,12 +253,16 @@ def test_at_least_500_states_are_handed_over_and_many_involve_contact(parity):
 
 def test_most_control_steps_end_at_bit_identical_positions(parity):
     figures = parity["figures"]
-    assert figures["control_step_bit_identical"] >= EXACT_SHARE * figures["states"], figures
+    assert figures["control_step_bit_identical"] >= EXACT_SHARE * figures["states"], (
+        figures
+    )
 
 
 def test_few_control_steps_end_more_than_1e_6_from_python_positions(parity):
     figures = parity["figures"]
-    assert figures["control_step_beyond_1e-6"] <= LOOSE_SHARE * figures["states"], figures
+    assert figures["control_step_beyond_1e-6"] <= LOOSE_SHARE * figures["states"], (
+        figures
+    )
 
 
 def test_every_contact_free_control_step_is_bit_identical_in_the_whole_state(parity):

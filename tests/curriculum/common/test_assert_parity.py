@@ -24,7 +24,9 @@ def normalized_mlp(seed=0):
             self.register_buffer("obs_range", torch.full((10,), 0.6))
 
         def forward(self, obs):
-            return self.net((2.0 * (obs - self.obs_min) / self.obs_range - 1.0).clamp(-1.0, 1.0))
+            return self.net(
+                (2.0 * (obs - self.obs_min) / self.obs_range - 1.0).clamp(-1.0, 1.0)
+            )
 
     return NormalizedMLP(seed)
 
@@ -36,7 +38,9 @@ def files(tmp_path_factory):
 
     folder = tmp_path_factory.mktemp("parity")
     policy, other = normalized_mlp(seed=0).eval(), normalized_mlp(seed=1).eval()
-    onnx_path = export_policy(policy, 10, 2, folder / "policy.onnx", program=folder / "policy.pt2")
+    onnx_path = export_policy(
+        policy, 10, 2, folder / "policy.onnx", program=folder / "policy.pt2"
+    )
     export_policy(other, 10, 2, folder / "other.onnx", program=folder / "other.pt2")
     return {
         "policy": policy,
@@ -49,7 +53,9 @@ def files(tmp_path_factory):
 
 
 def run_cli(*args):
-    return subprocess.run([sys.executable, CLI, *map(str, args)], capture_output=True, text=True)
+    return subprocess.run(
+        [sys.executable, CLI, *map(str, args)], capture_output=True, text=True
+    )
 
 
 def test_matching_models_give_a_delta_under_the_tolerance(files):
@@ -62,7 +68,9 @@ def test_matching_models_give_a_delta_under_the_tolerance(files):
 def test_a_different_policy_raises_with_the_delta_in_the_message(files):
     from curriculum.common.assert_parity import ParityError, assert_parity
 
-    with pytest.raises(ParityError, match=r"disagree by .* \(tolerance 1e-04\) on 1000 random"):
+    with pytest.raises(
+        ParityError, match=r"disagree by .* \(tolerance 1e-04\) on 1000 random"
+    ):
         assert_parity(files["other"], files["onnx"], 10)
 
 
@@ -89,7 +97,10 @@ def test_the_check_leaves_the_global_random_state_alone(files):
 
     from curriculum.common.assert_parity import assert_parity
 
-    np_state, torch_state = np.random.get_state()[1].copy(), torch.get_rng_state().clone()
+    np_state, torch_state = (
+        np.random.get_state()[1].copy(),
+        torch.get_rng_state().clone(),
+    )
     assert_parity(files["policy"], files["onnx"], 10)
     assert (np.random.get_state()[1] == np_state).all()
     assert torch.equal(torch.get_rng_state(), torch_state)
@@ -113,12 +124,18 @@ def one_line_error(result, *fragments):
 
 
 def test_cli_fails_on_a_mismatch(files):
-    one_line_error(run_cli(files["onnx"], files["other_ts"]), "parity failed", "disagree by")
+    one_line_error(
+        run_cli(files["onnx"], files["other_ts"]), "parity failed", "disagree by"
+    )
 
 
 def test_cli_fails_on_a_missing_file(files):
-    one_line_error(run_cli(files["folder"] / "nope.onnx", files["ts"]), "no such file", "nope.onnx")
-    one_line_error(run_cli(files["onnx"], files["folder"] / "nope.pt2"), "no such file", "nope.pt2")
+    one_line_error(
+        run_cli(files["folder"] / "nope.onnx", files["ts"]), "no such file", "nope.onnx"
+    )
+    one_line_error(
+        run_cli(files["onnx"], files["folder"] / "nope.pt2"), "no such file", "nope.pt2"
+    )
 
 
 def test_cli_fails_on_a_file_that_is_not_onnx(files):
@@ -128,4 +145,6 @@ def test_cli_fails_on_a_file_that_is_not_onnx(files):
 
 
 def test_cli_fails_on_a_file_that_is_not_a_program(files):
-    one_line_error(run_cli(files["onnx"], files["onnx"]), "not a loadable torch.export program")
+    one_line_error(
+        run_cli(files["onnx"], files["onnx"]), "not a loadable torch.export program"
+    )

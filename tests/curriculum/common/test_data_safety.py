@@ -40,7 +40,9 @@ def run(*argv, prefix=(), timeout=300):
 def one_line(done, code=1) -> str:
     """The one line on stderr (argparse's usage lines before it aside)."""
     lines = [
-        line for line in done.stderr.strip().splitlines() if not line.startswith(("usage:", " "))
+        line
+        for line in done.stderr.strip().splitlines()
+        if not line.startswith(("usage:", " "))
     ]
     assert done.returncode == code and len(lines) == 1, done.stderr[-3000:]
     return lines[0]
@@ -91,7 +93,12 @@ def dataset(tmp_path_factory):
     from curriculum.common.envs.pusht import gen_demos
 
     root = tmp_path_factory.mktemp("demos") / "demos"
-    assert gen_demos.main(["--episodes", "2", "--seed", "0", "--out", str(root), "--no-video"]) == 0
+    assert (
+        gen_demos.main(
+            ["--episodes", "2", "--seed", "0", "--out", str(root), "--no-video"]
+        )
+        == 0
+    )
     return root
 
 
@@ -110,8 +117,12 @@ def test_a_second_bc_run_into_a_live_runs_out_is_refused_and_the_first_keeps_its
 ):
     pid, staging = live_run(tmp_path / "run", "bc-run")
     (staging / "bc_policy.pt").write_text("the first run's training")
-    line = one_line(run(sys.executable, BC, "--data", dataset, "--out", tmp_path / "run"))
-    assert line.startswith(f"bc.py: error: --out another run (process {pid}) is writing"), line
+    line = one_line(
+        run(sys.executable, BC, "--data", dataset, "--out", tmp_path / "run")
+    )
+    assert line.startswith(
+        f"bc.py: error: --out another run (process {pid}) is writing"
+    ), line
     assert (staging / "bc_policy.pt").read_text() == "the first run's training"
     assert sorted(p.name for p in tmp_path.iterdir()) == [staging.name]
 
@@ -122,9 +133,19 @@ def test_a_second_gen_demos_into_a_live_runs_out_is_refused_and_the_first_keeps_
     pid, staging = live_run(tmp_path / "demos", "pusht-demos")
     (staging / "dataset").mkdir()
     line = one_line(
-        run(sys.executable, GEN, "--episodes", "1", "--out", tmp_path / "demos", "--no-video")
+        run(
+            sys.executable,
+            GEN,
+            "--episodes",
+            "1",
+            "--out",
+            tmp_path / "demos",
+            "--no-video",
+        )
     )
-    assert line.startswith(f"gen_demos: error: --out another run (process {pid}) is writing"), line
+    assert line.startswith(
+        f"gen_demos: error: --out another run (process {pid}) is writing"
+    ), line
     assert (staging / "dataset").is_dir()
     assert sorted(p.name for p in tmp_path.iterdir()) == [staging.name]
 
@@ -133,7 +154,9 @@ def test_a_second_gen_demos_into_a_live_runs_out_is_refused_and_the_first_keeps_
 
 
 @pytest.mark.parametrize("where", ["smoke-demos", "deeper/demos", "a link to it"])
-def test_data_inside_the_out_that_bc_replaces_is_refused_and_kept(tmp_path, dataset, where):
+def test_data_inside_the_out_that_bc_replaces_is_refused_and_kept(
+    tmp_path, dataset, where
+):
     run_folder = a_bc_run(tmp_path / "run")
     inside = run_folder / ("smoke-demos" if where == "a link to it" else where)
     shutil.copytree(dataset, inside)
@@ -142,7 +165,9 @@ def test_data_inside_the_out_that_bc_replaces_is_refused_and_kept(tmp_path, data
         data = tmp_path / "link"
         data.symlink_to(inside)
     before = sorted(str(p) for p in tmp_path.rglob("*"))
-    line = one_line(run(sys.executable, BC, "--out", run_folder, "--data", data, "--no-rerun"))
+    line = one_line(
+        run(sys.executable, BC, "--out", run_folder, "--data", data, "--no-rerun")
+    )
     assert "--data" in line and f"lies inside {run_folder}" in line, line
     assert sorted(str(p) for p in tmp_path.rglob("*")) == before
 
@@ -152,7 +177,9 @@ def test_gen_demos_refuses_a_dataset_inside_another_output(tmp_path, kind):
     outer = tmp_path / "outer"
     outer.mkdir()
     outputs.write_marker(outer, kind)
-    done = run(sys.executable, GEN, "--episodes", "1", "--out", outer / "demos", "--no-video")
+    done = run(
+        sys.executable, GEN, "--episodes", "1", "--out", outer / "demos", "--no-video"
+    )
     line = one_line(done, code=2)
     assert f"lies inside {outer}" in line, line
     assert sorted(p.name for p in outer.iterdir()) == [outputs.MARKER]
@@ -168,7 +195,8 @@ def demo_features() -> list[str]:
     [features] = [
         node.value
         for node in tree.body
-        if isinstance(node, ast.Assign) and getattr(node.targets[0], "id", "") == "FEATURES"
+        if isinstance(node, ast.Assign)
+        and getattr(node.targets[0], "id", "") == "FEATURES"
     ]
     return [key.value for key in features.keys]
 
@@ -200,12 +228,19 @@ def test_a_dataset_with_a_non_finite_value_is_refused_naming_episode_and_feature
     with pytest.raises(SystemExit) as stop:
         demos.load_demos(damaged)
     message = str(stop.value)
-    assert f"episode 1, feature {feature!r}, frame 3" in message and "not finite" in message
+    assert (
+        f"episode 1, feature {feature!r}, frame 3" in message
+        and "not finite" in message
+    )
 
 
 def test_bc_on_a_dataset_with_nan_is_one_line_and_writes_nothing(dataset, tmp_path):
-    damaged = damaged_copy(dataset, tmp_path, "observation.environment_state", 0, float("nan"))
-    done = run(sys.executable, BC, "--data", damaged, "--out", tmp_path / "out", "--no-rerun")
+    damaged = damaged_copy(
+        dataset, tmp_path, "observation.environment_state", 0, float("nan")
+    )
+    done = run(
+        sys.executable, BC, "--data", damaged, "--out", tmp_path / "out", "--no-rerun"
+    )
     line = one_line(done)
     assert "episode 0, feature 'observation.environment_state'" in line, line
     assert not (tmp_path / "out").exists() and not list(tmp_path.glob(".out.*"))
@@ -238,7 +273,9 @@ def test_gen_demos_on_a_full_disk_is_one_line_and_leaves_nothing_each_try(
         assert listing == "[]"
 
 
-def test_bc_on_a_full_disk_is_one_line_and_leaves_nothing(tmp_path, small_disk, dataset):
+def test_bc_on_a_full_disk_is_one_line_and_leaves_nothing(
+    tmp_path, small_disk, dataset
+):
     disk = tmp_path / "disk"
     disk.mkdir()
     done, listing = run_and_list(
@@ -268,17 +305,29 @@ def test_bc_on_a_full_disk_is_one_line_and_leaves_nothing(tmp_path, small_disk, 
 def test_a_read_only_out_is_one_line(tmp_path, small_disk, script, valid_file):
     disk = tmp_path / "disk"
     disk.mkdir()
-    argv = [GEN, "--episodes", "1", "--no-video"] if script == "gen_demos" else [IMPORT, valid_file]
+    argv = (
+        [GEN, "--episodes", "1", "--no-video"]
+        if script == "gen_demos"
+        else [IMPORT, valid_file]
+    )
     done = run(
-        sys.executable, *argv, "--out", disk / "demos", prefix=small_disk(disk, read_only=True)
+        sys.executable,
+        *argv,
+        "--out",
+        disk / "demos",
+        prefix=small_disk(disk, read_only=True),
     )
     line = done.stderr.strip().splitlines()[-1]
     assert done.returncode == 1 and "Traceback" not in done.stderr, done.stderr[-3000:]
-    assert f"cannot write to --out {disk / 'demos'} (Read-only file system)" in line, line
+    assert f"cannot write to --out {disk / 'demos'} (Read-only file system)" in line, (
+        line
+    )
     assert list(disk.iterdir()) == []
 
 
-def test_bc_hidden_dim_that_could_only_exhaust_memory_is_refused_in_one_line(tmp_path, dataset):
+def test_bc_hidden_dim_that_could_only_exhaust_memory_is_refused_in_one_line(
+    tmp_path, dataset
+):
     # 300000 wide: 335 GiB of weights. The flag is bounded; past the bound, bc.py's staged
     # output still turns a MemoryError into one line naming the size (outputs.py).
     done = run(
@@ -308,7 +357,14 @@ def test_bc_hidden_dim_that_could_only_exhaust_memory_is_refused_in_one_line(tmp
 def test_gen_demos_image_size_is_bounded_by_the_renderers_framebuffer(size):
     from curriculum.common.envs.pusht import gen_demos
 
-    argv = ["--episodes", "1", "--out", "/nonexistent-parent/demos", "--image-size", str(size)]
+    argv = [
+        "--episodes",
+        "1",
+        "--out",
+        "/nonexistent-parent/demos",
+        "--image-size",
+        str(size),
+    ]
     if 8 <= size <= gen_demos.MAX_IMAGE_SIZE:
         assert gen_demos.parse_args(argv).image_size == size
     else:
@@ -319,7 +375,14 @@ def test_gen_demos_image_size_is_bounded_by_the_renderers_framebuffer(size):
 
 def test_gen_demos_huge_image_size_is_one_line(tmp_path):
     done = run(
-        sys.executable, GEN, "--episodes", "1", "--out", tmp_path / "d", "--image-size", "100000"
+        sys.executable,
+        GEN,
+        "--episodes",
+        "1",
+        "--out",
+        tmp_path / "d",
+        "--image-size",
+        "100000",
     )
     assert done.returncode == 2 and "Traceback" not in done.stderr
     assert "--image-size must be in [8, 480], got 100000" in done.stderr
@@ -381,7 +444,9 @@ BAD_TEXT = [  # (a JSON edit of the valid file, what the one line says)
 ]
 
 
-@pytest.mark.parametrize("path, number, message", BAD_TEXT, ids=[b[2][:40] for b in BAD_TEXT])
+@pytest.mark.parametrize(
+    "path, number, message", BAD_TEXT, ids=[b[2][:40] for b in BAD_TEXT]
+)
 def test_import_refuses_numbers_float32_cannot_hold_and_positions_off_the_table(
     valid, tmp_path, path, number, message
 ):
@@ -391,7 +456,9 @@ def test_import_refuses_numbers_float32_cannot_hold_and_positions_off_the_table(
         target = target[key]
     target[path[-1]] = "@@"
     (tmp_path / "demos.json").write_text(json.dumps(data).replace('"@@"', number))
-    line = one_line(run(sys.executable, IMPORT, tmp_path / "demos.json", "--out", tmp_path / "out"))
+    line = one_line(
+        run(sys.executable, IMPORT, tmp_path / "demos.json", "--out", tmp_path / "out")
+    )
     assert f"episode 0: {message}" in line and line.endswith("nothing written"), line
     assert not (tmp_path / "out").exists()
 
@@ -406,7 +473,9 @@ def test_import_refuses_numbers_float32_cannot_hold_and_positions_off_the_table(
 )
 def test_import_of_json_python_cannot_hold_is_one_line(tmp_path, text, message):
     (tmp_path / "demos.json").write_text(text)
-    line = one_line(run(sys.executable, IMPORT, tmp_path / "demos.json", "--out", tmp_path / "out"))
+    line = one_line(
+        run(sys.executable, IMPORT, tmp_path / "demos.json", "--out", tmp_path / "out")
+    )
     assert message in line, line
     assert not (tmp_path / "out").exists()
 
@@ -421,7 +490,9 @@ def test_import_of_json_python_cannot_hold_is_one_line(tmp_path, text, message):
         (10**400, False),
     ],
 )
-def test_a_number_passes_exactly_when_it_is_finite_as_float32_at_the_edges(value, finite):
+def test_a_number_passes_exactly_when_it_is_finite_as_float32_at_the_edges(
+    value, finite
+):
     _check_float32(value, finite)
 
 

@@ -12,7 +12,9 @@ def test_banner_prints_the_device_it_is_given_with_torch_version_and_threads(cap
     printed = capsys.readouterr().out.strip()
     assert printed == line
     assert "ch1.1-bc" in line and "device cpu" in line
-    assert torch.__version__ in line and f"{torch.get_num_threads()} cpu threads" in line
+    assert (
+        torch.__version__ in line and f"{torch.get_num_threads()} cpu threads" in line
+    )
 
 
 def test_banner_refuses_an_unknown_device():

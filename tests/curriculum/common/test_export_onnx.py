@@ -19,7 +19,9 @@ def normalized_mlp(seed=0):
             self.register_buffer("obs_range", torch.linspace(0.2, 0.7, 10))
 
         def forward(self, obs):
-            normalized = (2.0 * (obs - self.obs_min) / self.obs_range - 1.0).clamp(-1.0, 1.0)
+            normalized = (2.0 * (obs - self.obs_min) / self.obs_range - 1.0).clamp(
+                -1.0, 1.0
+            )
             return 0.5 * self.net(normalized) + 0.1
 
     return NormalizedMLP(seed)
@@ -30,7 +32,9 @@ def exported(tmp_path_factory):
     from curriculum.common.export_onnx import export_policy
 
     policy = normalized_mlp()
-    path = export_policy(policy, 10, 2, tmp_path_factory.mktemp("export") / "policy.onnx")
+    path = export_policy(
+        policy, 10, 2, tmp_path_factory.mktemp("export") / "policy.onnx"
+    )
     return policy, path
 
 
@@ -39,11 +43,12 @@ def test_returns_the_path_and_writes_one_self_contained_file(exported):
 
     _, path = exported
     assert path.is_file()
-    assert sorted(p.name for p in path.parent.iterdir()) == [
-        "policy.onnx"
-    ]  # no .onnx.data, no temp
+    # no .onnx.data, no temp
+    assert sorted(p.name for p in path.parent.iterdir()) == ["policy.onnx"]
     model = onnx.load(str(path), load_external_data=False)
-    assert not any(onnx.external_data_helper.uses_external_data(t) for t in model.graph.initializer)
+    assert not any(
+        onnx.external_data_helper.uses_external_data(t) for t in model.graph.initializer
+    )
 
 
 def test_passes_the_onnx_checker(exported):
@@ -81,8 +86,14 @@ def test_metadata_names_the_contract_version_and_layouts(exported):
 
     props = {p.key: p.value for p in onnx.load(str(exported[1])).metadata_props}
     assert props["zero2robot.tensor_contract"] == "v1"
-    assert props["zero2robot.obs_layout"].split(",") == list(OBS_LAYOUT) and len(OBS_LAYOUT) == 10
-    assert props["zero2robot.act_layout"].split(",") == list(ACT_LAYOUT) and len(ACT_LAYOUT) == 2
+    assert (
+        props["zero2robot.obs_layout"].split(",") == list(OBS_LAYOUT)
+        and len(OBS_LAYOUT) == 10
+    )
+    assert (
+        props["zero2robot.act_layout"].split(",") == list(ACT_LAYOUT)
+        and len(ACT_LAYOUT) == 2
+    )
 
 
 @pytest.mark.parametrize("batch", [1, 37])
@@ -91,12 +102,16 @@ def test_normalization_runs_inside_the_graph_on_raw_observations(exported, batch
     import torch
 
     policy, path = exported
-    raw_obs = np.random.default_rng(batch).uniform(-2, 2, size=(batch, 10)).astype(np.float32)
+    raw_obs = (
+        np.random.default_rng(batch).uniform(-2, 2, size=(batch, 10)).astype(np.float32)
+    )
     session = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
     assert [i.name for i in session.get_inputs()] == ["obs"]  # no separate stats input
     with torch.no_grad():
         expected = policy(torch.from_numpy(raw_obs)).numpy()
-    np.testing.assert_allclose(session.run(None, {"obs": raw_obs})[0], expected, atol=1e-5)
+    np.testing.assert_allclose(
+        session.run(None, {"obs": raw_obs})[0], expected, atol=1e-5
+    )
 
 
 def test_leaves_the_callers_policy_in_its_mode(tmp_path):

@@ -54,7 +54,9 @@ def test_a_kind_that_always_holds_a_file_needs_it(tmp_path):
     folder = tmp_path / "demos"
     folder.mkdir()
     outputs.write_marker(folder, "pusht-demos")
-    assert "refusing" in outputs.refusal(folder, "pusht-demos", holds=("meta/info.json",))
+    assert "refusing" in outputs.refusal(
+        folder, "pusht-demos", holds=("meta/info.json",)
+    )
     (folder / "meta").mkdir()
     (folder / "meta" / "info.json").write_text("{}")
     assert outputs.refusal(folder, "pusht-demos", holds=("meta/info.json",)) is None
@@ -79,7 +81,10 @@ def test_swap_in_replaces_the_whole_folder(tmp_path):
 
 
 def test_staging_is_a_hidden_sibling_marked_as_ours_and_stale_ones_of_ours_go(tmp_path):
-    stale_ours, stale_theirs = tmp_path / ".run.partial-old", tmp_path / ".run.partial-x"
+    stale_ours, stale_theirs = (
+        tmp_path / ".run.partial-old",
+        tmp_path / ".run.partial-x",
+    )
     stale_ours.mkdir()
     outputs.write_marker(stale_ours, "bc-run")
     stale_theirs.mkdir()
@@ -134,9 +139,12 @@ def test_a_live_runs_staging_folder_is_never_cleaned_and_a_second_run_is_refused
     (staging / "bc_policy.pt").write_text("training...")
     outputs.clean_stale_staging(tmp_path / "run", "bc-run")
     assert (staging / "bc_policy.pt").read_text() == "training..."
-    with pytest.raises(outputs.Busy, match=f"another run \\(process {holder.pid}\\) is writing"):
+    with pytest.raises(
+        outputs.Busy, match=f"another run \\(process {holder.pid}\\) is writing"
+    ):
         outputs.make_staging(tmp_path / "run", "bc-run")
-    assert sorted(p.name for p in tmp_path.iterdir()) == [staging.name]  # the refused left none
+    # the refused left none
+    assert sorted(p.name for p in tmp_path.iterdir()) == [staging.name]
     holder.kill()  # SIGKILL: no clean-up of its own; the kernel drops its lock
     holder.wait()
     assert not outputs.in_use(staging)
@@ -164,7 +172,9 @@ def test_staged_output_refuses_a_second_run_in_one_line(tmp_path, live_staging):
     holder, staging = live_staging(tmp_path / "run")
     done = _staged_script(tmp_path, "pass")
     [line] = done.stderr.strip().splitlines()
-    assert done.returncode == 1 and line.startswith("prog: error: --out another run"), line
+    assert done.returncode == 1 and line.startswith("prog: error: --out another run"), (
+        line
+    )
     assert staging.is_dir() and not (tmp_path / "run").exists()
 
 
@@ -182,7 +192,8 @@ def test_an_output_inside_another_output_of_ours_is_refused(tmp_path):
 
 
 def test_an_output_inside_this_processs_own_staging_folder_is_allowed(tmp_path):
-    staging = outputs.make_staging(tmp_path / "run", "bc-run")  # bc.py --smoke's demos live here
+    # bc.py --smoke's demos live here
+    staging = outputs.make_staging(tmp_path / "run", "bc-run")
     assert outputs.refusal(staging / "smoke-demos", "pusht-demos") is None
     outputs.remove_staging(staging)
 
@@ -190,8 +201,13 @@ def test_an_output_inside_this_processs_own_staging_folder_is_allowed(tmp_path):
 # ---- non-finite numbers ---------------------------------------------------------------------
 
 finite_json = st.recursive(
-    st.none() | st.booleans() | st.integers() | st.floats(allow_nan=False, allow_infinity=False),
-    lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=3), inner),
+    st.none()
+    | st.booleans()
+    | st.integers()
+    | st.floats(allow_nan=False, allow_infinity=False),
+    lambda inner: (
+        st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=3), inner)
+    ),
     max_leaves=12,
 )
 
@@ -201,7 +217,9 @@ def test_finite_json_has_no_nonfinite_number(value):
     assert outputs.nonfinite(value) is None
 
 
-@given(finite_json, st.sampled_from([math.nan, math.inf, -math.inf]), st.text(max_size=3))
+@given(
+    finite_json, st.sampled_from([math.nan, math.inf, -math.inf]), st.text(max_size=3)
+)
 def test_a_nonfinite_number_anywhere_is_found_with_its_key_path(value, bad, key):
     document = {"metrics": [value, {key: bad}]}
     where, found = outputs.nonfinite(document)
@@ -228,10 +246,15 @@ def test_commit_refuses_a_json_file_holding_nan_and_leaves_out_as_it_was(tmp_pat
             OSError(errno.ENOSPC, "No space left on device", "/d/x.pt"),
             "the disk is full (at /d/x.pt)",
         ),
-        (OSError(errno.EROFS, "Read-only file system", "/d"), "the file system is read-only"),
+        (
+            OSError(errno.EROFS, "Read-only file system", "/d"),
+            "the file system is read-only",
+        ),
         (OSError(errno.EACCES, "Permission denied", "/d"), "permission denied (at /d)"),
         (
-            OSError("Error writing bytes to file. Detail: [errno 28] No space left on device"),
+            OSError(
+                "Error writing bytes to file. Detail: [errno 28] No space left on device"
+            ),
             "the disk is full (at /where)",
         ),
         (MemoryError(), "out of memory"),
@@ -281,7 +304,9 @@ def _staged_script(tmp_path, body, wrap=None, timeout=120):
 
 
 @pytest.mark.parametrize("fill", [False, True], ids=["fills up", "already full"])
-def test_a_full_disk_is_one_line_and_leaves_no_staging_folder(tmp_path, small_disk, fill):
+def test_a_full_disk_is_one_line_and_leaves_no_staging_folder(
+    tmp_path, small_disk, fill
+):
     disk = tmp_path / "disk"
     disk.mkdir()
     script = (

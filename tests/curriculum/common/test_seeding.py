@@ -56,7 +56,9 @@ def test_seeded_training_is_bit_identical():
 
     def train():
         set_seed(5)
-        net = torch.nn.Sequential(torch.nn.Linear(10, 32), torch.nn.ReLU(), torch.nn.Linear(32, 2))
+        net = torch.nn.Sequential(
+            torch.nn.Linear(10, 32), torch.nn.ReLU(), torch.nn.Linear(32, 2)
+        )
         opt = torch.optim.Adam(net.parameters(), lr=1e-2)
         x, y = torch.randn(64, 10), torch.randn(64, 2)
         for _ in range(20):

@@ -37,7 +37,9 @@ class PushTBatch:
         self._data: list = []
         self.seeds = np.zeros(0, dtype=np.int64)
         q = self._env._qpos
-        self._columns = [q[name] for name in ("pusher_x", "pusher_y", "block_x", "block_y")]
+        self._columns = [
+            q[name] for name in ("pusher_x", "pusher_y", "block_x", "block_y")
+        ]
         self._yaw = q["block_yaw"]
 
     def __len__(self):
@@ -71,7 +73,9 @@ class PushTBatch:
         if not self._data:
             raise RuntimeError("PushTBatch.step: call reset(seeds) first")
         if self.done.all():
-            raise RuntimeError("PushTBatch.step: every episode is over; call reset(seeds)")
+            raise RuntimeError(
+                "PushTBatch.step: every episode is over; call reset(seeds)"
+            )
         actions = np.asarray(actions, dtype=np.float64)
         if actions.shape != (len(self), PushTEnv.ACT_DIM):
             raise ValueError(
@@ -96,7 +100,9 @@ class PushTBatch:
             self._info[key][running] = values
         reward = np.zeros(len(self))
         reward[running] = info["coverage"] - 1.0
-        self.done[running] = info["success"] | (self.steps[running] >= PushTEnv.MAX_STEPS)
+        self.done[running] = info["success"] | (
+            self.steps[running] >= PushTEnv.MAX_STEPS
+        )
         return (
             self._obs.copy(),
             reward,
@@ -170,7 +176,12 @@ def corners_batch(poses: np.ndarray) -> np.ndarray:
     out = np.empty((len(poses), len(T_RECTS), 4, 2))
     for r, (cx, cy, hw, hh) in enumerate(T_RECTS):
         local = np.array(
-            [[cx - hw, cy - hh], [cx + hw, cy - hh], [cx + hw, cy + hh], [cx - hw, cy + hh]]
+            [
+                [cx - hw, cy - hh],
+                [cx + hw, cy - hh],
+                [cx + hw, cy + hh],
+                [cx - hw, cy + hh],
+            ]
         )
         lx, ly = local[:, 0], local[:, 1]
         out[:, r, :, 0] = lx * c + ly * -s + x
@@ -188,7 +199,10 @@ def coverage_batch(block_poses: np.ndarray, target_pose=(0.0, 0.0, 0.0)) -> np.n
     """
     poses = np.asarray(block_poses, dtype=np.float64).reshape(-1, 3)
     n, pairs = len(poses), len(T_RECTS) ** 2
-    far = np.hypot(poses[:, 0] - target_pose[0], poses[:, 1] - target_pose[1]) >= 2 * T_REACH
+    far = (
+        np.hypot(poses[:, 0] - target_pose[0], poses[:, 1] - target_pose[1])
+        >= 2 * T_REACH
+    )
     near = np.flatnonzero(~far)  # a far block covers nothing: the scalar code returns 0
     area = np.zeros(n)
     if len(near):
@@ -198,7 +212,9 @@ def coverage_batch(block_poses: np.ndarray, target_pose=(0.0, 0.0, 0.0)) -> np.n
         subjects = np.repeat(blocks, len(T_RECTS), axis=1).reshape(-1, 4, 2)
         clips = np.tile(target, (len(near) * len(T_RECTS), 1, 1))  # b0, b1, b0, b1, ...
         points, count = _clip_batch(subjects, clips)
-        pair_area = np.where(count >= 3, _area_batch(points, count), 0.0).reshape(-1, pairs)
+        pair_area = np.where(count >= 3, _area_batch(points, count), 0.0).reshape(
+            -1, pairs
+        )
         total = np.zeros(len(near))
         for p in range(pairs):  # the scalar `area += ...`, pair after pair
             total = total + pair_area[:, p]
@@ -224,10 +240,14 @@ def _clip_batch(subject: np.ndarray, clip: np.ndarray):
             side_p = ex * (p[:, 1] - ay) - ey * (p[:, 0] - ax)
             side_q = ex * (q[:, 1] - ay) - ey * (q[:, 0] - ax)
             cross = live & ((side_p >= 0) != (side_q >= 0))
-            with np.errstate(divide="ignore", invalid="ignore"):  # rows that do not cross
+            # rows that do not cross
+            with np.errstate(divide="ignore", invalid="ignore"):
                 t = side_q / (side_q - side_p)
                 hit = np.stack(
-                    [q[:, 0] + t * (p[:, 0] - q[:, 0]), q[:, 1] + t * (p[:, 1] - q[:, 1])],
+                    [
+                        q[:, 0] + t * (p[:, 0] - q[:, 0]),
+                        q[:, 1] + t * (p[:, 1] - q[:, 1]),
+                    ],
                     axis=1,
                 )
             out[rows[cross], out_count[cross]] = hit[cross]

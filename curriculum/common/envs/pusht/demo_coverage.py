@@ -15,9 +15,8 @@ import sys
 from pathlib import Path
 
 if __name__ == "__main__" and __package__ in (None, ""):
-    sys.path.insert(
-        0, str(Path(__file__).resolve().parents[4])
-    )  # run as a loose script from the repo root
+    # run as a loose script from the repo root
+    sys.path.insert(0, str(Path(__file__).resolve().parents[4]))
 
 import numpy as np  # noqa: E402
 
@@ -52,15 +51,24 @@ def convex_hull(points):
 def block_positions(columns):
     """(frames, 2) block centre positions from the dataset's columns."""
     x = PushTEnv.ENV_STATE_LAYOUT.index("block_x")
-    return np.asarray(columns["observation.environment_state"], dtype=np.float64)[:, x : x + 2]
+    return np.asarray(columns["observation.environment_state"], dtype=np.float64)[
+        :, x : x + 2
+    ]
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(prog="demo_coverage.py", description=__doc__.split("\n\n")[0])
-    parser.add_argument(
-        "--data", type=Path, default=Path("outputs/pusht-demos"), help="the demo dataset"
+    parser = argparse.ArgumentParser(
+        prog="demo_coverage.py", description=__doc__.split("\n\n")[0]
     )
-    parser.add_argument("--out", type=Path, required=True, help="folder for metrics.json")
+    parser.add_argument(
+        "--data",
+        type=Path,
+        default=Path("outputs/pusht-demos"),
+        help="the demo dataset",
+    )
+    parser.add_argument(
+        "--out", type=Path, required=True, help="folder for metrics.json"
+    )
     args = parser.parse_args(argv)
     columns = load_demos(args.data)  # one line and exit 1 if there is no usable dataset
     xy = block_positions(columns)
@@ -75,7 +83,9 @@ def main(argv=None):
     }
     args.out.mkdir(parents=True, exist_ok=True)
     text = json.dumps(metrics, indent=2, sort_keys=True) + "\n"
-    write_atomically(args.out / "metrics.json", lambda tmp: tmp.write_text(text, encoding="utf-8"))
+    write_atomically(
+        args.out / "metrics.json", lambda tmp: tmp.write_text(text, encoding="utf-8")
+    )
     print(
         f"demo coverage: {metrics['frames']} frames of {metrics['episodes']} episodes; hull of "
         f"{len(hull)} corners, x {metrics['x_range']}, y {metrics['y_range']}; wrote {args.out}/metrics.json"

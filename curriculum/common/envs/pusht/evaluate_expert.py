@@ -20,7 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[4]))  # run as a script from the repo root
+# run as a script from the repo root
+sys.path.insert(0, str(Path(__file__).resolve().parents[4]))
 
 from curriculum.common.envs.pusht.pusht_env import PushTEnv  # noqa: E402
 from curriculum.common.envs.pusht.scripted_expert import ScriptedExpert  # noqa: E402
@@ -77,8 +78,12 @@ def evaluate(seeds):
         "total_frames": int(lengths.sum()),
         "final_pos_err_median_m": round(float(np.median(final_pos_err)), 6),
         "final_yaw_err_median_rad": round(float(np.median(final_yaw_err)), 6),
-        "final_coverage_mean": round(float(np.mean([e["final_coverage"] for e in episodes])), 6),
-        "mean_stall_share": round(float(np.mean([e["stall_share"] for e in episodes])), 6),
+        "final_coverage_mean": round(
+            float(np.mean([e["final_coverage"] for e in episodes])), 6
+        ),
+        "mean_stall_share": round(
+            float(np.mean([e["stall_share"] for e in episodes])), 6
+        ),
         "pos_tol_m": PushTEnv.POS_TOL,
         "yaw_tol_rad": PushTEnv.YAW_TOL,
         "max_steps": PushTEnv.MAX_STEPS,
@@ -87,21 +92,27 @@ def evaluate(seeds):
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(prog="evaluate_expert", description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(
+        prog="evaluate_expert", description=__doc__.split("\n\n")[0]
+    )
     parser.add_argument(
         "--seeds",
         type=seed_range,
         default=seed_range("100000:100500"),
         help="reset seeds START:STOP (STOP excluded)",
     )
-    parser.add_argument("--out", type=Path, required=True, help="folder for metrics.json")
+    parser.add_argument(
+        "--out", type=Path, required=True, help="folder for metrics.json"
+    )
     args = parser.parse_args(argv)
     if args.out.exists() and not args.out.is_dir():
         parser.error(f"--out {args.out} is a file, not a folder")
     metrics = evaluate(args.seeds)
     args.out.mkdir(parents=True, exist_ok=True)
     tmp = args.out / ".metrics.json.tmp"
-    tmp.write_text(json.dumps(metrics, indent=2, sort_keys=True) + "\n", encoding="utf-8")
+    tmp.write_text(
+        json.dumps(metrics, indent=2, sort_keys=True) + "\n", encoding="utf-8"
+    )
     os.replace(tmp, args.out / "metrics.json")  # never a half-written file
     print(
         f"expert: {metrics['successes']}/{metrics['eval_episodes']} succeeded "

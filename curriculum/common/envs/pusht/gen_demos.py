@@ -39,12 +39,18 @@ MAX_IMAGE_SIZE = 480
 
 
 def parse_args(argv):
-    parser = argparse.ArgumentParser(prog="gen_demos.py", description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(
+        prog="gen_demos.py", description=__doc__.split("\n\n")[0]
+    )
     parser.add_argument(
         "--episodes", type=int, required=True, help="number of episodes to roll out"
     )
-    parser.add_argument("--seed", type=int, default=0, help="episode i uses reset seed SEED + i")
-    parser.add_argument("--out", type=Path, required=True, help="dataset folder to create")
+    parser.add_argument(
+        "--seed", type=int, default=0, help="episode i uses reset seed SEED + i"
+    )
+    parser.add_argument(
+        "--out", type=Path, required=True, help="dataset folder to create"
+    )
     parser.add_argument(
         "--no-video",
         dest="video",
@@ -58,7 +64,10 @@ def parse_args(argv):
         "(only once the new one is complete)",
     )
     parser.add_argument(
-        "--image-size", type=int, default=96, help="rendered frame width and height, pixels"
+        "--image-size",
+        type=int,
+        default=96,
+        help="rendered frame width and height, pixels",
     )
     args = parser.parse_args(argv)
     if args.episodes < 1:
@@ -66,12 +75,16 @@ def parse_args(argv):
     if not 0 <= args.seed < 2**63 - args.episodes:
         parser.error(f"--seed must be in [0, 2**63 - episodes), got {args.seed}")
     if not 8 <= args.image_size <= MAX_IMAGE_SIZE:
-        parser.error(f"--image-size must be in [8, {MAX_IMAGE_SIZE}], got {args.image_size}")
+        parser.error(
+            f"--image-size must be in [8, {MAX_IMAGE_SIZE}], got {args.image_size}"
+        )
     problem = outputs.refusal(args.out, KIND, HOLDS)
     if problem:
         parser.error(f"--out {problem}")
     if args.out.is_dir() and any(args.out.iterdir()) and not args.force:
-        parser.error(f"--out {args.out} already holds a dataset; pass --force to replace it")
+        parser.error(
+            f"--out {args.out} already holds a dataset; pass --force to replace it"
+        )
     return args
 
 
@@ -114,7 +127,8 @@ def write_dataset(args, root):
     import datasets  # heavy imports after the cheap argument checks
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-    datasets.disable_progress_bars()  # one bar of our own instead of a "Map:" bar per episode
+    # one bar of our own instead of a "Map:" bar per episode
+    datasets.disable_progress_bars()
     dataset = LeRobotDataset.create(
         repo_id=demos.REPO_ID,
         fps=PushTEnv.CONTROL_HZ,
@@ -173,9 +187,12 @@ def main(argv=None):
     except outputs.Busy as error:
         sys.exit(f"gen_demos: error: --out {error}")
     except OSError as error:
-        sys.exit(f"gen_demos: error: cannot write to --out {args.out} ({error.strerror or error})")
+        sys.exit(
+            f"gen_demos: error: cannot write to --out {args.out} ({error.strerror or error})"
+        )
     previous_handler = signal.getsignal(signal.SIGTERM)
-    in_main_thread = _is_main_thread()  # signal handlers can only be set from the main thread
+    # signal handlers can only be set from the main thread
+    in_main_thread = _is_main_thread()
     if in_main_thread:
         signal.signal(signal.SIGTERM, _raise_terminated)
     start = time.perf_counter()
@@ -195,7 +212,8 @@ def main(argv=None):
         sys.exit(f"gen_demos: interrupted; nothing written to {args.out}")
     except BaseException as error:
         outputs.remove_staging(staging)
-        line = outputs.environment_error(error, args.out)  # full disk, read-only, out of memory
+        # full disk, read-only, out of memory
+        line = outputs.environment_error(error, args.out)
         if line:
             sys.exit(f"gen_demos: error: {line}; nothing written to {args.out}")
         raise

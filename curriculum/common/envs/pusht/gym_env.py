@@ -46,4 +46,6 @@ class PushTGymEnv(gymnasium.Env):
 
 def register():
     if ENV_ID not in gymnasium.registry:
-        gymnasium.register(id=ENV_ID, entry_point=f"{__name__}:PushTGymEnv", max_episode_steps=None)
+        gymnasium.register(
+            id=ENV_ID, entry_point=f"{__name__}:PushTGymEnv", max_episode_steps=None
+        )

@@ -33,9 +33,8 @@ import sys
 from pathlib import Path
 
 if __name__ == "__main__" and __package__ in (None, ""):
-    sys.path.insert(
-        0, str(Path(__file__).resolve().parents[4])
-    )  # run as a loose script from the repo root
+    # run as a loose script from the repo root
+    sys.path.insert(0, str(Path(__file__).resolve().parents[4]))
 
 import numpy as np  # noqa: E402
 
@@ -45,9 +44,8 @@ from curriculum.common.envs.pusht.pusht_env import PushTEnv  # noqa: E402
 
 SCHEMA = "zero2robot/pusht-demos"
 VERSION = 1
-RECORD_SEEDS = range(
-    30_000, 30_050
-)  # the playground's recording starts: neither demo (0..) nor eval (10_000..) seeds
+# the playground's recording starts: neither demo (0..) nor eval (10_000..) seeds
+RECORD_SEEDS = range(30_000, 30_050)
 TASK = gen_demos.TASK
 
 
@@ -99,7 +97,10 @@ def _on_table(values, names, where):
     """BadDemos if a recorded position in ``values`` (by layout ``names``) is off the table."""
     for name, value in zip(names, values, strict=True):
         limit = TABLE_HALF if name.startswith("pusher") else BLOCK_REACH
-        if name in ("pusher_x", "pusher_y", "block_x", "block_y") and abs(value) > limit:
+        if (
+            name in ("pusher_x", "pusher_y", "block_x", "block_y")
+            and abs(value) > limit
+        ):
             raise BadDemos(
                 f"{where}: {name} {value:g} is off the table (|{name[-1]}| <= {limit:g} m)"
             )
@@ -116,7 +117,9 @@ def parse(text: str, name: str) -> list[dict]:
     except RecursionError:
         raise BadDemos(f"{name}: nested too deeply to be a {SCHEMA} file") from None
     except ValueError as error:  # an integer of more than 4300 digits, say
-        raise BadDemos(f"{name}: not valid JSON ({str(error).split(':')[0][:120]})") from None
+        raise BadDemos(
+            f"{name}: not valid JSON ({str(error).split(':')[0][:120]})"
+        ) from None
     if not isinstance(data, dict) or data.get("schema") != SCHEMA:
         raise BadDemos(
             f"{name}: not a {SCHEMA} file (schema {json.dumps(data.get('schema') if isinstance(data, dict) else None)})"
@@ -139,7 +142,9 @@ def parse(text: str, name: str) -> list[dict]:
             )
     episodes = data.get("episodes")
     if not isinstance(episodes, list) or not episodes:
-        raise BadDemos(f"{name}: episodes: the file holds no episodes (an empty or missing list)")
+        raise BadDemos(
+            f"{name}: episodes: the file holds no episodes (an empty or missing list)"
+        )
     return [_episode(e, f"{name}: episode {i}") for i, e in enumerate(episodes)]
 
 
@@ -148,9 +153,15 @@ def _episode(episode, where):
         raise BadDemos(f"{where}: not an object")
     seed = episode.get("seed")
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
-        raise BadDemos(f"{where}: seed: {json.dumps(seed)} is not a reset seed (an integer >= 0)")
+        raise BadDemos(
+            f"{where}: seed: {json.dumps(seed)} is not a reset seed (an integer >= 0)"
+        )
     start = _numbers(episode.get("start"), 5, f"{where}: start")
-    _on_table(start, ("block_x", "block_y", "block_yaw", "pusher_x", "pusher_y"), f"{where}: start")
+    _on_table(
+        start,
+        ("block_x", "block_y", "block_yaw", "pusher_x", "pusher_y"),
+        f"{where}: start",
+    )
     observations, actions = episode.get("observations"), episode.get("actions")
     for key, value in (("observations", observations), ("actions", actions)):
         if not isinstance(value, list) or not value:
@@ -165,7 +176,10 @@ def _episode(episode, where):
     ]
     for t, o in enumerate(obs):
         _on_table(o, PushTEnv.OBS_LAYOUT, f"{where}: observations[{t}]")
-    act = [_numbers(a, PushTEnv.ACT_DIM, f"{where}: actions[{t}]") for t, a in enumerate(actions)]
+    act = [
+        _numbers(a, PushTEnv.ACT_DIM, f"{where}: actions[{t}]")
+        for t, a in enumerate(actions)
+    ]
     for t, a in enumerate(act):
         if max(abs(v) for v in a) > 1.0:
             raise BadDemos(
@@ -233,13 +247,20 @@ def write_dataset(episodes, root):
                 )
             dataset.save_episode()
     finally:
-        dataset.finalize()  # flush lerobot's writers before the staging folder is swapped or removed
+        # flush lerobot's writers before the staging folder is swapped or removed
+        dataset.finalize()
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(prog="import_demos.py", description=__doc__.split("\n\n")[0])
-    parser.add_argument("file", type=Path, help="the JSON file the playground's Download saved")
-    parser.add_argument("--out", type=Path, required=True, help="dataset folder to create")
+    parser = argparse.ArgumentParser(
+        prog="import_demos.py", description=__doc__.split("\n\n")[0]
+    )
+    parser.add_argument(
+        "file", type=Path, help="the JSON file the playground's Download saved"
+    )
+    parser.add_argument(
+        "--out", type=Path, required=True, help="dataset folder to create"
+    )
     parser.add_argument(
         "--force",
         action="store_true",
@@ -250,7 +271,9 @@ def main(argv=None):
     if problem:
         parser.error(f"--out {problem}")
     if args.out.is_dir() and any(args.out.iterdir()) and not args.force:
-        parser.error(f"--out {args.out} already holds a dataset; pass --force to replace it")
+        parser.error(
+            f"--out {args.out} already holds a dataset; pass --force to replace it"
+        )
     try:
         text = args.file.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as error:
@@ -271,7 +294,11 @@ def main(argv=None):
                 f"{episode['seed']} draws (off by {report['start_err']:.2e}); nothing written"
             )
         beyond = report["first_step_beyond_1e-6"]
-        where = "never beyond 1e-6" if beyond is None else f"first beyond 1e-6 at step {beyond}"
+        where = (
+            "never beyond 1e-6"
+            if beyond is None
+            else f"first beyond 1e-6 at step {beyond}"
+        )
         print(
             f"episode {i} (seed {episode['seed']}, {len(episode['actions'])} steps, "
             f"{'success' if episode['success'] else 'no success'}): Python's replay drifts at most "
@@ -295,7 +322,8 @@ def main(argv=None):
     except KeyboardInterrupt:
         sys.exit(f"import_demos: interrupted; nothing written to {args.out}")
     except Exception as error:
-        line = outputs.environment_error(error, args.out)  # full disk, read-only, out of memory
+        # full disk, read-only, out of memory
+        line = outputs.environment_error(error, args.out)
         if line:
             sys.exit(f"import_demos: error: {line}; nothing written to {args.out}")
         raise

@@ -49,7 +49,8 @@ def ensure_gl_context() -> None:
     try:
         if library is None:
             raise OSError("libOSMesa not found")
-        ctypes.CDLL(library)  # PyOpenGL would fail later, with a traceback, on a broken lib
+        # PyOpenGL would fail later, with a traceback, on a broken lib
+        ctypes.CDLL(library)
         os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")
         from mujoco.osmesa import GLContext
     except (OSError, ImportError, AttributeError) as error:

@@ -59,9 +59,8 @@ XML_PATH = Path(__file__).with_name("pusht.xml")
 # (centre x, centre y, half width, half height) of the bar and of the stem.
 T_RECTS = ((0.0, 0.042857, 0.100, 0.025), (0.0, -0.057143, 0.025, 0.075))
 T_AREA = sum(4 * hw * hh for _, _, hw, hh in T_RECTS)
-T_REACH = max(
-    np.hypot(abs(cx) + hw, abs(cy) + hh) for cx, cy, hw, hh in T_RECTS
-)  # 0.1345 m: the stem-end corners
+# 0.1345 m: the stem-end corners
+T_REACH = max(np.hypot(abs(cx) + hw, abs(cy) + hh) for cx, cy, hw, hh in T_RECTS)
 PUSHER_RADIUS = 0.015
 
 
@@ -76,7 +75,12 @@ def t_corners(x, y, yaw):
     rects = []
     for cx, cy, hw, hh in T_RECTS:
         local = np.array(
-            [[cx - hw, cy - hh], [cx + hw, cy - hh], [cx + hw, cy + hh], [cx - hw, cy + hh]]
+            [
+                [cx - hw, cy - hh],
+                [cx + hw, cy - hh],
+                [cx + hw, cy + hh],
+                [cx - hw, cy + hh],
+            ]
         )
         # Term by term, not with `@` (a matrix product may fuse multiply-adds): the batch
         # evaluator and the playground's tgeom.js repeat this arithmetic exactly.
@@ -109,7 +113,8 @@ def _clip_convex(subject, clip):
         points, output = output, []
         for j, (px, py) in enumerate(points):
             qx, qy = points[j - 1]
-            side_p = ex * (py - ay) - ey * (px - ax)  # >= 0: p is on the inner side of the edge
+            # >= 0: p is on the inner side of the edge
+            side_p = ex * (py - ay) - ey * (px - ax)
             side_q = ex * (qy - ay) - ey * (qx - ax)
             if (side_p >= 0) != (side_q >= 0):  # the segment q -> p crosses the edge
                 t = side_q / (side_q - side_p)
@@ -177,11 +182,13 @@ class PushTEnv:
         "target_sin_yaw",
         "target_cos_yaw",
     )
-    OBS_LAYOUT = STATE_LAYOUT + ENV_STATE_LAYOUT  # the one owner of the observation's order
+    # the one owner of the observation's order
+    OBS_LAYOUT = STATE_LAYOUT + ENV_STATE_LAYOUT
     ACT_LAYOUT = ("pusher_vx", "pusher_vy")
 
     BLOCK_START_HALF_RANGE = 0.16  # m, block centre start in [-h, h]^2
-    PUSHER_START_HALF_RANGE = 0.32  # m, pusher start in [-h, h]^2 (its joints stop at 0.34)
+    # m, pusher start in [-h, h]^2 (its joints stop at 0.34)
+    PUSHER_START_HALF_RANGE = 0.32
     START_CLEARANCE = 0.01  # m between the pusher disk and the block at reset
 
     def __init__(self, render_size=96):
@@ -191,7 +198,8 @@ class PushTEnv:
         self.render_size = render_size
         self._renderer = None
         self._steps = 0
-        self._episode = "not started"  # "not started" -> "running" (reset) -> "over" (done)
+        # "not started" -> "running" (reset) -> "over" (done)
+        self._episode = "not started"
         self._qpos = {
             name: self.model.joint(name).qposadr[0]
             for name in ("pusher_x", "pusher_y", "block_x", "block_y", "block_yaw")
@@ -215,7 +223,18 @@ class PushTEnv:
         bx, by, yaw = self.block_pose()
         tx, ty, tyaw = self.TARGET_POSE
         return np.array(
-            [px, py, bx, by, np.sin(yaw), np.cos(yaw), tx, ty, np.sin(tyaw), np.cos(tyaw)],
+            [
+                px,
+                py,
+                bx,
+                by,
+                np.sin(yaw),
+                np.cos(yaw),
+                tx,
+                ty,
+                np.sin(tyaw),
+                np.cos(tyaw),
+            ],
             dtype=np.float32,
         )
 
@@ -251,16 +270,22 @@ class PushTEnv:
     def sample_start(self, rng):
         """A start (block x, y, yaw, pusher x, y): not overlapping, not already near-solved."""
         while True:
-            bx, by = rng.uniform(-self.BLOCK_START_HALF_RANGE, self.BLOCK_START_HALF_RANGE, size=2)
+            bx, by = rng.uniform(
+                -self.BLOCK_START_HALF_RANGE, self.BLOCK_START_HALF_RANGE, size=2
+            )
             yaw = rng.uniform(-np.pi, np.pi)
             px, py = rng.uniform(
                 -self.PUSHER_START_HALF_RANGE, self.PUSHER_START_HALF_RANGE, size=2
             )
             # "Nearly solved" = inside twice the success tolerances: such a start teaches nothing.
             near_solved = (
-                np.hypot(bx, by) < 2 * self.POS_TOL and abs(wrap_angle(yaw)) < 2 * self.YAW_TOL
+                np.hypot(bx, by) < 2 * self.POS_TOL
+                and abs(wrap_angle(yaw)) < 2 * self.YAW_TOL
             )
-            clear = distance_to_t((px, py), (bx, by, yaw)) > PUSHER_RADIUS + self.START_CLEARANCE
+            clear = (
+                distance_to_t((px, py), (bx, by, yaw))
+                > PUSHER_RADIUS + self.START_CLEARANCE
+            )
             if clear and not near_solved:
                 return float(bx), float(by), float(yaw), float(px), float(py)
 
@@ -268,11 +293,14 @@ class PushTEnv:
         """Start a new episode from the start pose drawn with `seed`; returns the observation."""
         rng = np.random.default_rng(seed)
         bx, by, yaw, px, py = self.sample_start(rng)
-        mujoco.mj_resetData(
-            self.model, self.data
-        )  # also clears warm-starts: no state leaks across episodes
+        # also clears warm-starts: no state leaks across episodes
+        mujoco.mj_resetData(self.model, self.data)
         q = self.data.qpos
-        q[self._qpos["block_x"]], q[self._qpos["block_y"]], q[self._qpos["block_yaw"]] = bx, by, yaw
+        (
+            q[self._qpos["block_x"]],
+            q[self._qpos["block_y"]],
+            q[self._qpos["block_yaw"]],
+        ) = bx, by, yaw
         q[self._qpos["pusher_x"]], q[self._qpos["pusher_y"]] = px, py
         mujoco.mj_forward(self.model, self.data)
         self._steps = 0
@@ -285,7 +313,11 @@ class PushTEnv:
         Raises RuntimeError before the first ``reset`` and once an episode is done.
         """
         if self._episode != "running":
-            what = "before reset()" if self._episode == "not started" else "after done=True"
+            what = (
+                "before reset()"
+                if self._episode == "not started"
+                else "after done=True"
+            )
             raise RuntimeError(
                 f"PushTEnv.step: called {what}; call reset(seed) to start an episode"
             )
@@ -295,7 +327,9 @@ class PushTEnv:
                 f"PushTEnv.step: action must have shape ({self.ACT_DIM},), got shape {action.shape}"
             )
         if not np.all(np.isfinite(action)):
-            raise ValueError(f"PushTEnv.step: action must be finite, got {action.tolist()}")
+            raise ValueError(
+                f"PushTEnv.step: action must be finite, got {action.tolist()}"
+            )
         self.data.ctrl[:] = np.clip(action, -1.0, 1.0) * self.MAX_SPEED
         mujoco.mj_step(self.model, self.data, nstep=self.substeps)
         self._steps += 1
@@ -334,7 +368,9 @@ class PushTEnv:
         """
         if self._renderer is None:
             ensure_gl_context()
-            self._renderer = mujoco.Renderer(self.model, self.render_size, self.render_size)
+            self._renderer = mujoco.Renderer(
+                self.model, self.render_size, self.render_size
+            )
         self._renderer.update_scene(self.data, camera="top")
         return self._renderer.render()
 

@@ -27,12 +27,16 @@ import numpy as np
 from .pusht_env import PUSHER_RADIUS, T_RECTS, PushTEnv, wrap_angle
 
 DT = 1.0 / PushTEnv.CONTROL_HZ
-STEP_REACH = PushTEnv.MAX_SPEED * DT  # how far the pusher gets in one step at |action| = 1
+# how far the pusher gets in one step at |action| = 1
+STEP_REACH = PushTEnv.MAX_SPEED * DT
 
 PUSHER_REACH = 0.335  # m: the pusher's joints stop its centre at +-0.34
-DETOUR_RADIUS = 0.157  # m, circle around the block the approach never enters: T reach 0.1345 + pusher 0.015 + 7.5 mm
-ROTATE_ABOVE = 0.55  # rad of yaw error: above this, rotate at a lever point instead of steering
-ROTATE_NEAR = 0.035  # m: once the block is this close, fix the remaining yaw by rotating ...
+# m, circle around the block the approach never enters: T reach 0.1345 + pusher 0.015 + 7.5 mm
+DETOUR_RADIUS = 0.157
+# rad of yaw error: above this, rotate at a lever point instead of steering
+ROTATE_ABOVE = 0.55
+# m: once the block is this close, fix the remaining yaw by rotating ...
+ROTATE_NEAR = 0.035
 ROTATE_NEAR_ABOVE = 0.75 * PushTEnv.YAW_TOL  # ... if it is more than this (rad)
 STEER_GAIN = 0.05  # m of sideways contact offset per rad of yaw error
 STEER_MAX = 0.04  # m
@@ -89,7 +93,9 @@ def first_touch(line_point, line_dir):
     if len(hit) == 0 or hit[0] == 0:
         return None
     i = hit[0]  # interpolate between the last free sample and the first touching one
-    t = _SWEEP[i - 1] + (_SWEEP[i] - _SWEEP[i - 1]) * gaps[i - 1] / (gaps[i - 1] - gaps[i])
+    t = _SWEEP[i - 1] + (_SWEEP[i] - _SWEEP[i - 1]) * gaps[i - 1] / (
+        gaps[i - 1] - gaps[i]
+    )
     return line_point + t * line_dir
 
 
@@ -114,7 +120,9 @@ class ScriptedExpert:
         c, s = np.cos(yaw), np.sin(yaw)
         to_world = np.array([[c, -s], [s, c]])
 
-        if abs(turn) > ROTATE_ABOVE or (distance < ROTATE_NEAR and abs(turn) > ROTATE_NEAR_ABOVE):
+        if abs(turn) > ROTATE_ABOVE or (
+            distance < ROTATE_NEAR and abs(turn) > ROTATE_NEAR_ABOVE
+        ):
             # Rotate: of the lever pushes that turn the right way, take the one that also helps most.
             levers = _LEVERS[1 if turn > 0 else -1]
             contact_local, dir_local = max(
@@ -133,7 +141,8 @@ class ScriptedExpert:
             contact_local = first_touch(
                 to_local @ (offset * sideways_world), to_local @ direction_world
             )
-            if contact_local is None:  # cannot happen for |offset| <= STEER_MAX; kept as a guard
+            # cannot happen for |offset| <= STEER_MAX; kept as a guard
+            if contact_local is None:
                 contact_local = first_touch(np.zeros(2), to_local @ direction_world)
             contact = block + to_world @ contact_local
             direction = direction_world
@@ -146,7 +155,8 @@ class ScriptedExpert:
         contact, direction, depth = self.plan(obs)
         sideways = np.array([-direction[1], direction[0]])
         off_line = abs(float(np.dot(pusher - contact, sideways)))
-        behind = float(np.dot(pusher - contact, direction)) < 0.01  # not past the contact
+        # not past the contact
+        behind = float(np.dot(pusher - contact, direction)) < 0.01
 
         if self.pushing and (off_line > FUNNEL_LEAVE or not behind):
             self.pushing = False
@@ -165,9 +175,8 @@ class ScriptedExpert:
         rel = contact - block
         lateral = np.dot(rel, [-direction[1], direction[0]])
         along = np.dot(rel, direction)
-        back = -np.sqrt(
-            max(DETOUR_RADIUS**2 - lateral**2, 0.0)
-        )  # line parameter on the circle, behind
+        # line parameter on the circle, behind
+        back = -np.sqrt(max(DETOUR_RADIUS**2 - lateral**2, 0.0))
         funnel_entry = contact + (back - along) * direction
         pusher_rel = pusher - block
         entry_rel = funnel_entry - block
@@ -177,7 +186,9 @@ class ScriptedExpert:
         # also steers back onto it), but never along an arc that leaves the table: the pusher
         # would pin itself against its joint limit.
         angle_now = np.arctan2(pusher_rel[1], pusher_rel[0])
-        counter_clockwise = (np.arctan2(entry_rel[1], entry_rel[0]) - angle_now) % (2 * np.pi)
+        counter_clockwise = (np.arctan2(entry_rel[1], entry_rel[0]) - angle_now) % (
+            2 * np.pi
+        )
         clockwise = counter_clockwise - 2 * np.pi
         # One sense of rotation (counter-clockwise) everywhere except just past the goal: a choice of
         # "the shorter way" would flip at the far side of the circle, and a clone averaging both there stalls.
@@ -188,8 +199,12 @@ class ScriptedExpert:
         )
         open_ways = [way for way in ways if _arc_on_table(block, angle_now, way)]
         sweep = (open_ways or ways)[0]
-        next_angle = angle_now + np.sign(sweep) * min(abs(sweep), STEP_REACH / DETOUR_RADIUS)
-        waypoint = block + DETOUR_RADIUS * np.array([np.cos(next_angle), np.sin(next_angle)])
+        next_angle = angle_now + np.sign(sweep) * min(
+            abs(sweep), STEP_REACH / DETOUR_RADIUS
+        )
+        waypoint = block + DETOUR_RADIUS * np.array(
+            [np.cos(next_angle), np.sin(next_angle)]
+        )
         return np.clip(waypoint, -PUSHER_REACH, PUSHER_REACH)
 
     @staticmethod

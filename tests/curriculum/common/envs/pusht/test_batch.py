@@ -25,7 +25,9 @@ def _sequential(seed, policy):
 @pytest.fixture(scope="module")
 def episodes():
     # The expert ends most episodes early (success); random pushing runs to MAX_STEPS.
-    return {s: _sequential(s, "expert" if i % 3 else "random") for i, s in enumerate(SEEDS)}
+    return {
+        s: _sequential(s, "expert" if i % 3 else "random") for i, s in enumerate(SEEDS)
+    }
 
 
 def test_every_episode_equals_pushtenv_bit_for_bit(episodes):
@@ -49,18 +51,22 @@ def test_every_episode_equals_pushtenv_bit_for_bit(episodes):
         returns += reward
         for row, seed in enumerate(SEEDS):
             steps = episodes[seed]
-            _, want_obs, want_reward, want_done, want_info = steps[min(t, len(steps) - 1)]
+            _, want_obs, want_reward, want_done, want_info = steps[
+                min(t, len(steps) - 1)
+            ]
             assert obs[row].tobytes() == want_obs.tobytes(), (seed, t)
             assert bool(done[row]) == (t >= len(steps) - 1), (seed, t)
             for key, value in want_info.items():
-                assert info[key][row] == value, (seed, t, key)  # == on floats: bit for bit
+                # == on floats: bit for bit
+                assert info[key][row] == value, (seed, t, key)
             if t < len(steps):
                 assert reward[row] == want_reward
             else:
                 assert reward[row] == 0.0  # a finished episode pays nothing more
     assert done.all()
     for row, seed in enumerate(SEEDS):
-        total = 0.0  # a running sum, as an evaluation loop adds (not sum()'s compensated one)
+        # a running sum, as an evaluation loop adds (not sum()'s compensated one)
+        total = 0.0
         for step in episodes[seed]:
             total += step[2]
         assert returns[row] == total
@@ -96,7 +102,12 @@ def test_batched_coverage_is_the_scalar_coverage_bit_for_bit():
         [
             rng.normal(0, 0.05, (3000, 3)) * (1, 1, 20),
             rng.uniform(-0.3, 0.3, (500, 3)) * (1, 1, 10),
-            [[0.0, 0.0, 0.0], [0.01, 0.0, 0.0], [0.0, 0.0, np.pi], [0.0, 0.0, np.pi / 2]],
+            [
+                [0.0, 0.0, 0.0],
+                [0.01, 0.0, 0.0],
+                [0.0, 0.0, np.pi],
+                [0.0, 0.0, np.pi / 2],
+            ],
         ]
     )
     batched = coverage_batch(poses)

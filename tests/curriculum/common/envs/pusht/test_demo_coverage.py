@@ -21,7 +21,12 @@ def test_the_hull_of_a_square_with_inner_points_is_its_four_corners_counter_cloc
     from curriculum.common.envs.pusht import demo_coverage
 
     points = [[0, 0], [1, 0], [1, 1], [0, 1], [0.5, 0.5], [0.2, 0.7], [1, 0.5]]
-    assert demo_coverage.convex_hull(points) == [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]
+    assert demo_coverage.convex_hull(points) == [
+        [0.0, 0.0],
+        [1.0, 0.0],
+        [1.0, 1.0],
+        [0.0, 1.0],
+    ]
 
 
 @pytest.fixture(scope="module")
@@ -29,11 +34,18 @@ def demos(tmp_path_factory):
     from curriculum.common.envs.pusht import gen_demos
 
     out = tmp_path_factory.mktemp("cov") / "demos"
-    assert gen_demos.main(["--episodes", "3", "--seed", "0", "--out", str(out), "--no-video"]) == 0
+    assert (
+        gen_demos.main(
+            ["--episodes", "3", "--seed", "0", "--out", str(out), "--no-video"]
+        )
+        == 0
+    )
     return out
 
 
-def test_the_region_holds_every_block_position_of_the_demos_and_touches_them(demos, tmp_path):
+def test_the_region_holds_every_block_position_of_the_demos_and_touches_them(
+    demos, tmp_path
+):
     from curriculum.common.demos import load_demos
     from curriculum.common.envs.pusht import demo_coverage
 
@@ -53,12 +65,21 @@ def test_no_dataset_is_one_line_naming_the_folder(tmp_path):
     from curriculum.common.envs.pusht import demo_coverage
 
     with pytest.raises(SystemExit) as caught:
-        demo_coverage.main(["--data", str(tmp_path / "none"), "--out", str(tmp_path / "out")])
-    assert str(caught.value).startswith("error: no dataset at") and "\n" not in str(caught.value)
+        demo_coverage.main(
+            ["--data", str(tmp_path / "none"), "--out", str(tmp_path / "out")]
+        )
+    assert str(caught.value).startswith("error: no dataset at") and "\n" not in str(
+        caught.value
+    )
     assert not (tmp_path / "out").exists()
 
 
 def test_the_chapter_declares_the_coverage_run_with_its_repo_script():
-    chapter = parse_chapter(REPO_ROOT / "chapters/phase1_imitation/ch1.1_bc.md", REPO_ROOT)
-    assert run_script(chapter, "demo-coverage") == "curriculum/common/envs/pusht/demo_coverage.py"
+    chapter = parse_chapter(
+        REPO_ROOT / "chapters/phase1_imitation/ch1.1_bc.md", REPO_ROOT
+    )
+    assert (
+        run_script(chapter, "demo-coverage")
+        == "curriculum/common/envs/pusht/demo_coverage.py"
+    )
     assert chapter.runs["default"]["keep"] == ["bc_policy.onnx"]

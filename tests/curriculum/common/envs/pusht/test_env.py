@@ -17,7 +17,9 @@ def put(env, block_pose, pusher_xy=(0.33, 0.33)):
     import mujoco
 
     q = env.data.qpos
-    q[env._qpos["block_x"]], q[env._qpos["block_y"]], q[env._qpos["block_yaw"]] = block_pose
+    q[env._qpos["block_x"]], q[env._qpos["block_y"]], q[env._qpos["block_yaw"]] = (
+        block_pose
+    )
     q[env._qpos["pusher_x"]], q[env._qpos["pusher_y"]] = pusher_xy
     env.data.qvel[:] = 0.0
     mujoco.mj_forward(env.model, env.data)
@@ -34,7 +36,9 @@ def test_observation_layout_and_dtype():
     expected = [px, py, bx, by, np.sin(yaw), np.cos(yaw), 0.0, 0.0, 0.0, 1.0]
     np.testing.assert_array_equal(obs, np.array(expected, dtype=np.float32))
     assert len(PushTEnv.OBS_LAYOUT) == PushTEnv.OBS_DIM
-    assert PushTEnv.ACT_DIM == 2 and PushTEnv.CONTROL_HZ == 10 and PushTEnv.MAX_STEPS > 0
+    assert (
+        PushTEnv.ACT_DIM == 2 and PushTEnv.CONTROL_HZ == 10 and PushTEnv.MAX_STEPS > 0
+    )
 
 
 def test_step_returns_obs_reward_done_info():
@@ -96,7 +100,9 @@ def test_out_of_range_action_is_clipped():
     np.testing.assert_array_equal(clipped, at_limit)
 
 
-@pytest.mark.parametrize("action", [np.zeros(3), np.zeros((1, 2)), np.float32(0.5), np.zeros(0)])
+@pytest.mark.parametrize(
+    "action", [np.zeros(3), np.zeros((1, 2)), np.float32(0.5), np.zeros(0)]
+)
 def test_wrong_shaped_action_raises_value_error(action):
     from curriculum.common.envs.pusht import PushTEnv
 
@@ -136,7 +142,9 @@ def test_start_poses_cover_the_table_never_overlap_and_are_never_solved():
     # Spread: block centres reach into every quadrant's far corner, yaw spans the circle, pusher the table.
     for sign_x in (-1, 1):
         for sign_y in (-1, 1):
-            assert np.any((sign_x * blocks[:, 0] > 0.12) & (sign_y * blocks[:, 1] > 0.12))
+            assert np.any(
+                (sign_x * blocks[:, 0] > 0.12) & (sign_y * blocks[:, 1] > 0.12)
+            )
     assert blocks[:, 2].min() < -2.8 and blocks[:, 2].max() > 2.8
     assert np.abs(pushers).max() > 0.3
 
@@ -146,7 +154,8 @@ def test_coverage_is_exact_for_a_shifted_t():
 
     assert coverage((0.0, 0.0, 0.0)) == pytest.approx(1.0)
     assert coverage((0.5, 0.0, 0.3)) == 0.0
-    shift = 0.01  # sliding the T sideways by d uncovers a strip d wide of the bar (0.05 high) and of the stem (0.15)
+    # sliding the T sideways by d uncovers a strip d wide of the bar (0.05 high) and of the stem (0.15)
+    shift = 0.01
     assert coverage((shift, 0.0, 0.0)) == pytest.approx(
         1.0 - shift * (0.05 + 0.15) / T_AREA, abs=1e-9
     )
@@ -162,7 +171,8 @@ def test_coverage_agrees_with_a_fine_raster():
 
     def inside_t(pose):
         return np.any(
-            [PolygonPath(rect).contains_points(grid) for rect in t_corners(*pose)], axis=0
+            [PolygonPath(rect).contains_points(grid) for rect in t_corners(*pose)],
+            axis=0,
         )
 
     target_cells = inside_t((0.0, 0.0, 0.0))
@@ -184,7 +194,8 @@ def test_success_needs_both_position_and_yaw_within_tolerance():
     for pose, should_succeed in cases.items():
         env.reset(seed=0)  # a solved case ends its episode
         put(env, pose)
-        _, reward, done, info = env.step(np.zeros(2))  # pusher far away: the block stays put
+        # pusher far away: the block stays put
+        _, reward, done, info = env.step(np.zeros(2))
         assert info["success"] is should_succeed, pose
         assert done is should_succeed
         assert reward == pytest.approx(info["coverage"] - 1.0)
@@ -208,7 +219,10 @@ def test_gymnasium_registration_declares_spaces():
     from curriculum.common.envs.pusht import PushTEnv
 
     env = gymnasium.make("zero2robot/PushT-v0")
-    assert env.observation_space.shape == (10,) and env.observation_space.dtype == np.float32
+    assert (
+        env.observation_space.shape == (10,)
+        and env.observation_space.dtype == np.float32
+    )
     assert (
         env.action_space.shape == (2,)
         and env.action_space.low.min() == -1
@@ -220,7 +234,8 @@ def test_gymnasium_registration_declares_spaces():
     assert env.observation_space.contains(obs) and not terminated and not truncated
     from gymnasium.utils.env_checker import check_env
 
-    check_env(env.unwrapped, skip_render_check=True)  # gymnasium's own API conformance checks
+    # gymnasium's own API conformance checks
+    check_env(env.unwrapped, skip_render_check=True)
     env.close()
 
 
@@ -236,9 +251,8 @@ def test_render_draws_a_top_down_rgb_frame():
     assert frame.shape == (64, 64, 3) and frame.dtype == np.uint8
     before = hashlib.sha256(frame.tobytes()).hexdigest()
     put(env, (0.15, -0.15, 1.0), pusher_xy=(-0.2, 0.2))
-    assert (
-        hashlib.sha256(env.render().tobytes()).hexdigest() != before
-    )  # the picture follows the state
+    # the picture follows the state
+    assert hashlib.sha256(env.render().tobytes()).hexdigest() != before
     env.close()
 
 
@@ -270,7 +284,9 @@ def test_a_solved_first_draw_is_redrawn():
     env = PushTEnv()
     for seed, bx, by in solved_first:
         env.reset(seed=seed)
-        assert env.block_pose()[:2] != (bx, by), f"seed {seed}: the solved draw was kept"
+        assert env.block_pose()[:2] != (bx, by), (
+            f"seed {seed}: the solved draw was kept"
+        )
         assert not env.step(np.zeros(2))[3]["success"]
 
 
@@ -309,7 +325,8 @@ def test_displace_block_moves_it_in_world_coordinates_and_leaves_it_at_rest():
     assert env.block_pose() == pytest.approx((bx + 0.05, by - 0.03, yaw), abs=1e-12)
     for name in ("block_x", "block_y", "block_yaw"):
         assert env.data.qvel[env.model.joint(name).dofadr[0]] == 0.0
-    body = env.data.body("block").xpos[:2]  # forward kinematics already follow the new pose
+    # forward kinematics already follow the new pose
+    body = env.data.body("block").xpos[:2]
     np.testing.assert_allclose(body, (bx + 0.05, by - 0.03), atol=1e-9)
     assert env.data.time == time_before
     obs = env.step(np.zeros(2))[0]  # the episode goes on from the new place
@@ -331,7 +348,8 @@ def test_block_target_distance_reads_one_observation_or_an_array():
     each = [env.block_target_distance(o) for o in obs]
     np.testing.assert_array_equal(env.block_target_distance(obs), each)
     bx, by, _ = env.block_pose()
-    assert each[-1] == pytest.approx(np.hypot(bx, by), abs=1e-6)  # the target is the origin
+    # the target is the origin
+    assert each[-1] == pytest.approx(np.hypot(bx, by), abs=1e-6)
     assert env.block_target_distance(obs).dtype == np.float32
 
 
@@ -359,7 +377,11 @@ def test_importing_and_stepping_the_env_loads_no_gl_library(repo_root):
     env = {**os.environ, "PYTHONPATH": str(repo_root)}
     env.pop("MUJOCO_GL", None)  # as a learner's shell has it
     out = subprocess.run(
-        [sys.executable, "-c", NO_GL_SCRIPT], env=env, capture_output=True, text=True, check=True
+        [sys.executable, "-c", NO_GL_SCRIPT],
+        env=env,
+        capture_output=True,
+        text=True,
+        check=True,
     )
     assert out.stdout.split("\n")[-2] == "False []"
 
@@ -373,7 +395,9 @@ exec "$@"
 """
 
 
-@pytest.mark.skipif(shutil.which("unshare") is None, reason="needs unshare(1) to hide libOSMesa")
+@pytest.mark.skipif(
+    shutil.which("unshare") is None, reason="needs unshare(1) to hide libOSMesa"
+)
 def test_render_without_a_gl_library_fails_with_one_line_naming_the_package(repo_root):
     # A private mount namespace where libOSMesa cannot load: a real machine without it.
     probe = subprocess.run(
@@ -413,7 +437,9 @@ def test_render_without_a_gl_library_fails_with_one_line_naming_the_package(repo
     assert lines[0].startswith("NoGLError cannot render") and "libosmesa6" in lines[0]
 
 
-@pytest.mark.skipif(shutil.which("unshare") is None, reason="needs unshare(1) to hide libOSMesa")
+@pytest.mark.skipif(
+    shutil.which("unshare") is None, reason="needs unshare(1) to hide libOSMesa"
+)
 @pytest.mark.parametrize("program", ["import and render", "gen_demos"])
 def test_mujoco_gl_osmesa_set_by_the_user_without_libosmesa_is_one_line(
     repo_root, tmp_path, program
@@ -438,9 +464,22 @@ def test_mujoco_gl_osmesa_set_by_the_user_without_libosmesa_is_one_line(
         else [str(gen_demos), "--episodes", "1", "--out", str(tmp_path / "d")]
     )
     env = {**os.environ, "PYTHONPATH": str(repo_root), "MUJOCO_GL": "osmesa"}
-    command = ["unshare", "-m", "--propagation", "private", "sh", "-c", HIDE_OSMESA, "sh"]
+    command = [
+        "unshare",
+        "-m",
+        "--propagation",
+        "private",
+        "sh",
+        "-c",
+        HIDE_OSMESA,
+        "sh",
+    ]
     out = subprocess.run(
-        [*command, sys.executable, *argv], env=env, capture_output=True, text=True, timeout=120
+        [*command, sys.executable, *argv],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
     )
     text = out.stdout if program == "import and render" else out.stderr
     lines = text.strip().splitlines()

@@ -22,7 +22,8 @@ def load_frames(root):
     from curriculum.common import demos
 
     dataset = LeRobotDataset(demos.REPO_ID, root=root, video_backend="pyav")
-    columns = dataset.hf_dataset.with_format("numpy")[:]  # one read, not a row-by-row np.stack
+    # one read, not a row-by-row np.stack
+    columns = dataset.hf_dataset.with_format("numpy")[:]
     return dataset, columns
 
 
@@ -42,7 +43,15 @@ def dataset_dir(tmp_path_factory):
 
     out = tmp_path_factory.mktemp("demos") / "pusht-demos"
     gen_demos.main(
-        ["--episodes", str(EPISODES), "--seed", str(SEED), "--out", str(out), "--no-video"]
+        [
+            "--episodes",
+            str(EPISODES),
+            "--seed",
+            str(SEED),
+            "--out",
+            str(out),
+            "--no-video",
+        ]
     )
     return out
 
@@ -59,8 +68,11 @@ def test_dataset_loads_with_lerobot_and_declares_features(dataset_dir):
         ("observation.environment_state", 8, PushTEnv.ENV_STATE_LAYOUT),
         ("action", 2, PushTEnv.ACT_LAYOUT),
     ):
-        assert columns[key].shape[1:] == (width,) and columns[key].dtype == np.float32, key
-        assert dataset.meta.features[key]["names"] == list(names), key  # named in info.json
+        assert (
+            columns[key].shape[1:] == (width,) and columns[key].dtype == np.float32
+        ), key
+        # named in info.json
+        assert dataset.meta.features[key]["names"] == list(names), key
     assert "observation.image" not in dataset.meta.features
 
 
@@ -73,16 +85,24 @@ def test_frames_match_a_fresh_replay_of_the_same_seeds(dataset_dir):
         rows = columns["episode_index"] == episode
         frames, success = gen_demos.rollout(env, expert, SEED + episode, video=False)
         assert success
-        replayed = np.stack([env_obs for env_obs in replay_observations(SEED + episode)])
+        replayed = np.stack(
+            [env_obs for env_obs in replay_observations(SEED + episode)]
+        )
         joined = np.concatenate(
-            [columns["observation.state"][rows], columns["observation.environment_state"][rows]],
+            [
+                columns["observation.state"][rows],
+                columns["observation.environment_state"][rows],
+            ],
             axis=1,
         )
-        np.testing.assert_array_equal(joined, replayed)  # the two features are the env's obs
+        # the two features are the env's obs
+        np.testing.assert_array_equal(joined, replayed)
         np.testing.assert_array_equal(
             columns["action"][rows], np.stack([f["action"] for f in frames])
         )
-        np.testing.assert_array_equal(columns["frame_index"][rows], np.arange(len(frames)))
+        np.testing.assert_array_equal(
+            columns["frame_index"][rows], np.arange(len(frames))
+        )
 
 
 def test_same_seed_writes_identical_data(dataset_dir, tmp_path):
@@ -90,12 +110,24 @@ def test_same_seed_writes_identical_data(dataset_dir, tmp_path):
 
     again = tmp_path / "again"
     gen_demos.main(
-        ["--episodes", str(EPISODES), "--seed", str(SEED), "--out", str(again), "--no-video"]
+        [
+            "--episodes",
+            str(EPISODES),
+            "--seed",
+            str(SEED),
+            "--out",
+            str(again),
+            "--no-video",
+        ]
     )
-    parquet = sorted(p.relative_to(dataset_dir) for p in (dataset_dir / "data").rglob("*.parquet"))
+    parquet = sorted(
+        p.relative_to(dataset_dir) for p in (dataset_dir / "data").rglob("*.parquet")
+    )
     assert parquet
     for relative in parquet:
-        assert (again / relative).read_bytes() == (dataset_dir / relative).read_bytes(), relative
+        assert (again / relative).read_bytes() == (
+            dataset_dir / relative
+        ).read_bytes(), relative
 
 
 def snapshot(folder):
@@ -117,7 +149,9 @@ def not_our_dataset(tmp_path, what):
         folder.mkdir()
         (folder / "keep.txt").write_text("precious")
     elif what == "a LeRobot dataset we did not write":
-        gen_demos.main(["--episodes", "1", "--seed", "3", "--out", str(folder), "--no-video"])
+        gen_demos.main(
+            ["--episodes", "1", "--seed", "3", "--out", str(folder), "--no-video"]
+        )
         (folder / outputs.MARKER).unlink()
     elif what == "another kind of our outputs":
         folder.mkdir()
@@ -136,14 +170,17 @@ def not_our_dataset(tmp_path, what):
     ],
 )
 @pytest.mark.parametrize("force", [False, True])
-def test_force_never_replaces_a_folder_that_is_not_our_dataset(tmp_path, capsys, what, force):
+def test_force_never_replaces_a_folder_that_is_not_our_dataset(
+    tmp_path, capsys, what, force
+):
     from curriculum.common.envs.pusht import gen_demos
 
     folder = not_our_dataset(tmp_path, what)
     before = snapshot(folder)
     with pytest.raises(SystemExit) as exit_info:
         gen_demos.main(
-            ["--episodes", "1", "--out", str(folder), "--no-video"] + ["--force"] * force
+            ["--episodes", "1", "--out", str(folder), "--no-video"]
+            + ["--force"] * force
         )
     assert exit_info.value.code == 2
     [line] = capsys.readouterr().err.strip().splitlines()[-1:]
@@ -167,12 +204,18 @@ def test_a_dataset_of_ours_needs_force_and_force_replaces_it_whole(tmp_path, cap
 
     out = tmp_path / "demos"
     gen_demos.main(["--episodes", "1", "--seed", "3", "--out", str(out), "--no-video"])
-    assert outputs.is_ours(out, gen_demos.KIND) and (out / "meta" / "info.json").is_file()
+    assert (
+        outputs.is_ours(out, gen_demos.KIND) and (out / "meta" / "info.json").is_file()
+    )
     with pytest.raises(SystemExit):
-        gen_demos.main(["--episodes", "1", "--seed", "4", "--out", str(out), "--no-video"])
+        gen_demos.main(
+            ["--episodes", "1", "--seed", "4", "--out", str(out), "--no-video"]
+        )
     assert "pass --force" in capsys.readouterr().err
     (out / "extra.txt").write_text("part of the old dataset")
-    gen_demos.main(["--episodes", "1", "--seed", "4", "--out", str(out), "--no-video", "--force"])
+    gen_demos.main(
+        ["--episodes", "1", "--seed", "4", "--out", str(out), "--no-video", "--force"]
+    )
     assert not (out / "extra.txt").exists() and outputs.is_ours(out, gen_demos.KIND)
     assert leftovers(tmp_path) == []
 
@@ -197,9 +240,13 @@ def test_a_killed_runs_staging_folder_is_removed_by_the_next_run_and_no_other(tm
     from curriculum.common.envs.pusht import gen_demos
 
     out = tmp_path / "demos"
-    ours, theirs = tmp_path / ".demos.partial-killed", tmp_path / ".demos.partial-someone-elses"
+    ours, theirs = (
+        tmp_path / ".demos.partial-killed",
+        tmp_path / ".demos.partial-someone-elses",
+    )
     ours.mkdir()
-    outputs.write_marker(ours, gen_demos.KIND)  # what a run's staging folder holds from its start
+    # what a run's staging folder holds from its start
+    outputs.write_marker(ours, gen_demos.KIND)
     (ours / "dataset").mkdir()
     theirs.mkdir()
     (theirs / "notes.txt").write_text("not ours")
@@ -228,7 +275,15 @@ def test_bad_flags_exit_with_a_usage_error(tmp_path, bad_flags):
 def test_interrupted_run_leaves_no_dataset_and_no_staging_folder(tmp_path, signum):
     out = tmp_path / "demos"
     process = subprocess.Popen(
-        [sys.executable, str(SCRIPT), "--episodes", "100000", "--out", str(out), "--no-video"],
+        [
+            sys.executable,
+            str(SCRIPT),
+            "--episodes",
+            "100000",
+            "--out",
+            str(out),
+            "--no-video",
+        ],
         cwd=REPO_ROOT,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
@@ -237,7 +292,9 @@ def test_interrupted_run_leaves_no_dataset_and_no_staging_folder(tmp_path, signu
     # Wait until the run is really writing episodes into its staging folder, then interrupt it.
     deadline = time.monotonic() + 120
     while not list(tmp_path.glob(".demos.partial-*/dataset/meta/info.json")):
-        assert process.poll() is None and time.monotonic() < deadline, process.communicate()
+        assert process.poll() is None and time.monotonic() < deadline, (
+            process.communicate()
+        )
         time.sleep(0.1)
     time.sleep(1.5)  # a few episodes in
     process.send_signal(signum)
@@ -257,7 +314,9 @@ def test_video_stream_holds_rendered_frames(tmp_path):
     except Exception as error:
         pytest.skip(f"no offscreen GL backend for mujoco.Renderer: {error}")
     out = tmp_path / "with-video"
-    gen_demos.main(["--episodes", "1", "--seed", "0", "--out", str(out), "--image-size", "32"])
+    gen_demos.main(
+        ["--episodes", "1", "--seed", "0", "--out", str(out), "--image-size", "32"]
+    )
     dataset, columns = load_frames(out)
     assert dataset.meta.features["observation.image"]["dtype"] == "video"
     assert list((out / "videos").rglob("*.mp4"))

@@ -19,7 +19,9 @@ pytestmark = pytest.mark.slow  # trains LeRobot's Diffusion Policy for real
 LEROBOT_TRAIN = Path(sys.executable).with_name("lerobot-train")
 
 
-def test_lerobot_trains_diffusion_policy_on_our_demos_and_it_acts_in_pusht_env(tmp_path):
+def test_lerobot_trains_diffusion_policy_on_our_demos_and_it_acts_in_pusht_env(
+    tmp_path,
+):
     import torch
     from lerobot.policies.diffusion.modeling_diffusion import DiffusionPolicy
     from lerobot.policies.factory import make_pre_post_processors
@@ -28,7 +30,9 @@ def test_lerobot_trains_diffusion_policy_on_our_demos_and_it_acts_in_pusht_env(t
 
     started = time.perf_counter()
     demos, out = tmp_path / "demos", tmp_path / "train"
-    gen_demos.main(["--episodes", "3", "--seed", "0", "--out", str(demos), "--no-video"])
+    gen_demos.main(
+        ["--episodes", "3", "--seed", "0", "--out", str(demos), "--no-video"]
+    )
     env = {**os.environ, "HF_HUB_OFFLINE": "1", "WANDB_MODE": "disabled"}
     command = [
         str(LEROBOT_TRAIN),
@@ -48,7 +52,9 @@ def test_lerobot_trains_diffusion_policy_on_our_demos_and_it_acts_in_pusht_env(t
         "--log_freq=1",
         f"--output_dir={out}",
     ]
-    result = subprocess.run(command, env=env, capture_output=True, text=True, timeout=600)
+    result = subprocess.run(
+        command, env=env, capture_output=True, text=True, timeout=600
+    )
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
 
     saved = out / "checkpoints" / "last" / "pretrained_model"
@@ -57,7 +63,9 @@ def test_lerobot_trains_diffusion_policy_on_our_demos_and_it_acts_in_pusht_env(t
         "observation.state",
         "observation.environment_state",
     }
-    preprocess, postprocess = make_pre_post_processors(policy.config, pretrained_path=saved)
+    preprocess, postprocess = make_pre_post_processors(
+        policy.config, pretrained_path=saved
+    )
     pusht = PushTEnv()
     state, scene = PushTEnv.split_obs(pusht.reset(seed=10_000))
     batch = preprocess(

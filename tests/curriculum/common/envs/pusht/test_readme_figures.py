@@ -23,7 +23,10 @@ def quoted(pattern: str) -> tuple[str, ...]:
 
 def test_readme_success_matches_the_committed_run():
     successes, episodes, percent = quoted(r"success: (\d+) / (\d+) \(([\d.]+) %\)")
-    assert (int(successes), int(episodes)) == (EXPERT["successes"], EXPERT["eval_episodes"])
+    assert (int(successes), int(episodes)) == (
+        EXPERT["successes"],
+        EXPERT["eval_episodes"],
+    )
     assert float(percent) == round(100 * EXPERT["success_rate"], 1)
 
 

@@ -35,7 +35,9 @@ def test_expert_solves_fixed_seed(seed):
 def test_do_nothing_never_succeeds(seed):
     from curriculum.common.envs.pusht import PushTEnv
 
-    info, steps = run_episode(PushTEnv(), lambda obs: np.zeros(2, dtype=np.float32), seed)
+    info, steps = run_episode(
+        PushTEnv(), lambda obs: np.zeros(2, dtype=np.float32), seed
+    )
     assert not info["success"] and steps == PushTEnv.MAX_STEPS
 
 
@@ -74,12 +76,16 @@ def test_reset_returns_the_expert_to_its_approach_phase():
         obs = env.step(expert.act(obs))[0]
         if expert.pushing:
             break
-    assert expert.pushing, "the expert should have reached its push phase within 60 steps"
+    assert expert.pushing, (
+        "the expert should have reached its push phase within 60 steps"
+    )
     expert.reset()
     assert not expert.pushing
 
 
-def test_evaluate_expert_writes_per_episode_metrics_and_no_provenance_of_its_own(tmp_path):
+def test_evaluate_expert_writes_per_episode_metrics_and_no_provenance_of_its_own(
+    tmp_path,
+):
     from curriculum.common.envs.pusht import PushTEnv, evaluate_expert
 
     evaluate_expert.main(["--seeds", "100000:100003", "--out", str(tmp_path)])
@@ -89,14 +95,21 @@ def test_evaluate_expert_writes_per_episode_metrics_and_no_provenance_of_its_own
         and metrics["successes"] == 3
         and metrics["success_rate"] == 1.0
     )
-    assert metrics["pos_tol_m"] == PushTEnv.POS_TOL and metrics["yaw_tol_rad"] == PushTEnv.YAW_TOL
-    assert [e["seed"] for e in metrics["episodes"]] == [100000, 100001, 100002]
-    assert {"seed", "success", "final_pos_err", "final_coverage", "steps", "stall_share"} == set(
-        metrics["episodes"][0]
+    assert (
+        metrics["pos_tol_m"] == PushTEnv.POS_TOL
+        and metrics["yaw_tol_rad"] == PushTEnv.YAW_TOL
     )
-    assert sorted(p.name for p in tmp_path.iterdir()) == [
-        "metrics.json"
-    ]  # `tools results` writes provenance
+    assert [e["seed"] for e in metrics["episodes"]] == [100000, 100001, 100002]
+    assert {
+        "seed",
+        "success",
+        "final_pos_err",
+        "final_coverage",
+        "steps",
+        "stall_share",
+    } == set(metrics["episodes"][0])
+    # `tools results` writes provenance
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["metrics.json"]
 
 
 def test_evaluate_expert_rejects_a_bad_seed_range(tmp_path):
