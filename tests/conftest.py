@@ -23,15 +23,16 @@ os.environ["HF_HUB_OFFLINE"] = "1"  # a local dataset must never fall back to th
 os.environ["MUJOCO_GL"] = "disable"
 tempfile.tempdir = str(_SESSION_TMP)
 
-# Tests import project code as `curriculum...` and `tools...` from the repo root
-# (pyproject's pytest `pythonpath` does the same; this keeps a bare `pytest FILE` working).
-if str(REPO_ROOT) not in sys.path:
-    sys.path.insert(0, str(REPO_ROOT))
+# Tests import project code as `curriculum...` and `tools...` from the repo root, and the
+# shared test code as `helpers` from tests/ (pyproject's pytest `pythonpath` does the same;
+# this keeps a bare `pytest FILE` working).
+for path in (REPO_ROOT / "tests", REPO_ROOT):
+    if str(path) not in sys.path:
+        sys.path.insert(0, str(path))
 
 
-MINIREPO = (
-    REPO_ROOT / "tests" / "fixtures" / "minirepo"
-)  # a complete miniature repo: chapter, tangled files, results
+# a complete miniature repo: chapter, tangled files, results
+MINIREPO = REPO_ROOT / "tests" / "fixtures" / "minirepo"
 
 
 @pytest.fixture(scope="session")
@@ -116,7 +117,17 @@ def site_url(built_site):
 
 
 def _can_mount() -> bool:
-    probe = ["unshare", "-m", "--propagation", "private", "mount", "-t", "tmpfs", "none", "/mnt"]
+    probe = [
+        "unshare",
+        "-m",
+        "--propagation",
+        "private",
+        "mount",
+        "-t",
+        "tmpfs",
+        "none",
+        "/mnt",
+    ]
     return bool(shutil.which("unshare")) and (
         __import__("subprocess").run(probe, capture_output=True).returncode == 0
     )
