@@ -8,7 +8,7 @@ follows ``PushTEnv``'s rules exactly: it starts from ``PushTEnv.reset(seed)``'s 
 episode is not stepped again, its observation and info stay as they were when it ended, and
 its reward is 0, so summing rewards never counts an episode twice. ``done`` stays True.
 
-Bit for bit the same as ``PushTEnv`` (tests/test_pusht_batch.py holds it): the physics is
+Bit for bit the same as ``PushTEnv`` (tests/curriculum/common/envs/pusht/test_batch.py holds it): the physics is
 MuJoCo's own ``mj_step`` on one ``MjData`` per episode, with the solver's warm start carried
 from step to step as ``PushTEnv`` carries it, fanned out over a thread pool (``mj_step``
 releases the GIL). ``mujoco.rollout`` also steps states in C threads, but it starts the
