@@ -32,20 +32,15 @@ OURS = {
     "repository",
     "code-cell",
 }
-# ... and the standard ones a chapter may use (docutils, Sphinx, sphinx-design, myst).
+# ... and the standard ones a chapter may use (docutils, Sphinx, sphinx-design, myst): the
+# admonitions (a notebook shows them as quotes, tools/notebook_markdown.py), then the rest.
+ADMONITIONS = {
+    *("note", "tip", "hint", "important", "warning", "caution", "attention", "danger"),
+    *("error", "seealso", "admonition", "margin", "sidebar", "topic", "epigraph"),
+    "pull-quote",
+}
 STANDARD = {
-    *(
-        "note",
-        "tip",
-        "hint",
-        "important",
-        "warning",
-        "caution",
-        "attention",
-        "danger",
-        "error",
-    ),
-    *("seealso", "admonition", "margin", "sidebar", "topic", "epigraph", "pull-quote"),
+    *ADMONITIONS,
     *("dropdown", "toggle", "details", "math", "figure", "image", "code-block", "code"),
     *("list-table", "table", "csv-table", "glossary", "card", "tab-set", "tab-item"),
 }

@@ -13,29 +13,12 @@ from pathlib import Path
 from tools import directives, provenance, results
 from tools.chapter import MARKDOWN, Chapter, split_lines
 from tools.errors import UserError
+from tools.fences import ADMONITIONS
 from tools.fingerprint import short
 
 STALE = f" *({provenance.STALE_NOTE})*"  # how a notebook marks a stale value
 # `(target)=` labels and `% comments`
 MYST_ONLY_LINE = re.compile(r"^\s*(\([^()\s]+\)=|%.*)\s*$")
-ADMONITIONS = {
-    "note",
-    "tip",
-    "hint",
-    "important",
-    "warning",
-    "caution",
-    "attention",
-    "danger",
-    "error",
-    "seealso",
-    "admonition",
-    "margin",
-    "sidebar",
-    "topic",
-    "epigraph",
-    "pull-quote",
-}
 DROPDOWNS = {"dropdown", "toggle", "details"}
 LITERAL_ROLES = {
     "code",
