@@ -91,6 +91,9 @@ def test_a_missing_policy_fails_the_build_with_one_line_naming_it(tmp_path):
         for line in (done.stdout + done.stderr).splitlines()
         if "playground:" in line
     ]
+    # one line for each page with a playground: the override replaces every chapter's policy
+    assert all(f"{missing} does not exist" in line for line in lines), lines
+    lines = [line for line in lines if "ch1.1_bc.md" in line]
     assert (
         done.returncode != 0
         and len(lines) == 1
