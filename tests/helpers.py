@@ -110,3 +110,23 @@ def publish(root: Path, repo: str, branch: str = "main") -> None:
             f"zero2robot_published_branch: {branch}",
         )
     )
+
+
+def playground_pages() -> list[str]:
+    """The chapters (file names) whose page has a live playground, sorted."""
+    return sorted(
+        path.name
+        for path in (REPO_ROOT / "chapters").rglob("*.md")
+        if "```{playground}" in path.read_text(encoding="utf-8")
+    )
+
+
+def one_line_per_playground_page(lines: list[str]) -> bool:
+    """Each page with a playground is named by exactly one of `lines`, and no line is other.
+
+    A development policy override (ZERO2ROBOT_PLAYGROUND_POLICY) replaces every page's policy,
+    so a bad override is reported once per playground page."""
+    named = [
+        page for line in lines for page in playground_pages() if f"{page}:" in line
+    ]
+    return len(named) == len(lines) and sorted(named) == playground_pages()

@@ -12,7 +12,7 @@ import shutil
 import subprocess
 
 import pytest
-from helpers import REPO_ROOT
+from helpers import REPO_ROOT, one_line_per_playground_page
 
 from tools.book_build import book_command
 
@@ -91,14 +91,8 @@ def test_a_missing_policy_fails_the_build_with_one_line_naming_it(tmp_path):
         for line in (done.stdout + done.stderr).splitlines()
         if "playground:" in line
     ]
-    # one line for each page with a playground: the override replaces every chapter's policy
+    assert done.returncode != 0 and one_line_per_playground_page(lines), lines
     assert all(f"{missing} does not exist" in line for line in lines), lines
-    lines = [line for line in lines if "ch1.1_bc.md" in line]
-    assert (
-        done.returncode != 0
-        and len(lines) == 1
-        and f"{missing} does not exist" in lines[0]
-    ), lines
     assert "Traceback" not in done.stdout + done.stderr
 
 

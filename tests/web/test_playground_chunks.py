@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import REPO_ROOT
+from helpers import REPO_ROOT, one_line_per_playground_page
 
 from tools.book_build import book_command
 from tools.chapter import parse_chapter
@@ -292,14 +292,10 @@ def test_a_book_build_with_a_broken_v2_policy_fails_in_one_line_naming_it(
     lines = [
         line for line in (done.stdout + done.stderr).splitlines() if str(bad) in line
     ]
-    # one line for each page with a playground (the override replaces every chapter's policy)
-    lines = (
-        [line for line in lines if "ch1.1_bc.md" in line] if len(lines) > 1 else lines
-    )
-    assert done.returncode != 0 and len(lines) == 1, lines
-    assert (
-        f"{bad}: tensor contract v2 needs metadata zero2robot.n_action_steps"
-        in lines[0]
+    assert done.returncode != 0 and one_line_per_playground_page(lines), lines
+    assert all(
+        f"{bad}: tensor contract v2 needs metadata zero2robot.n_action_steps" in line
+        for line in lines
     )
     assert "Traceback" not in done.stdout + done.stderr
 
