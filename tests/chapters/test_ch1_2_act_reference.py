@@ -123,27 +123,76 @@ def test_dataset_without_the_features_is_one_line(tmp_path):
     assert not (tmp_path / "run").exists()
 
 
-@pytest.mark.parametrize(
-    ("flags", "message"),
-    [
-        (["--eval_episodes", "501"], "argument --eval_episodes: at most 500"),
-        (["--eval_episodes", "0"], "argument --eval_episodes: must be > 0"),
-        (
-            ["--chunk_size", "8", "--n_action_steps", "9"],
-            "argument --n_action_steps: at most --chunk_size (8)",
-        ),
-        (["--steps", "0"], "argument --steps: must be > 0"),
-        (["--dim_model", "100"], "argument --dim_model: must be a multiple of 8"),
-        (["--seed", "-1"], "argument --seed: must be in [0, 2**32)"),
-        (["--num_workers", "-1"], "argument --num_workers: must be >= 0"),
-    ],
-)
-def test_bad_flags_are_one_error_line(tmp_path, flags, message):
-    result = act_reference(*flags, "--out", tmp_path / "run")
-    assert result.returncode == 2
-    errors = [line for line in result.stderr.splitlines() if "error:" in line]
-    assert len(errors) == 1 and message in errors[0], result.stderr
-    assert not (tmp_path / "run").exists()
+BAD_FLAGS = [
+    (["--eval_episodes", "501"], "argument --eval_episodes: at most 500"),
+    (["--eval_episodes", "0"], "argument --eval_episodes: must be > 0"),
+    (
+        ["--chunk_size", "8", "--n_action_steps", "9"],
+        "argument --n_action_steps: at most --chunk_size (8)",
+    ),
+    (["--steps", "0"], "argument --steps: must be > 0"),
+    (["--dim_model", "100"], "argument --dim_model: must be a multiple of 8"),
+    (["--seed", "-1"], "argument --seed: must be in [0, 2**32)"),
+    (["--num_workers", "-1"], "argument --num_workers: must be >= 0"),
+]
+
+# Runs the script as __main__ once per argv in one fresh interpreter, and writes each run's
+# (exit status, stderr) as JSON: the script's imports (torch, MuJoCo) load once, not per run.
+# Only for runs the script's argparse refuses, which exit before the script does anything.
+RUN_EACH = """
+import contextlib, io, json, runpy, sys
+script, runs, report = sys.argv[1], json.loads(sys.argv[2]), sys.argv[3]
+done = []
+for argv in runs:
+    sys.argv, err, code = [script, *argv], io.StringIO(), 0
+    with contextlib.redirect_stderr(err):
+        try:
+            runpy.run_path(script, run_name="__main__")
+        except SystemExit as stop:  # as the interpreter ends on sys.exit(ARG)
+            code = stop.code if isinstance(stop.code, int | None) else 1
+            if code == 1 and not isinstance(stop.code, int):
+                print(stop.code, file=err)
+            code = code or 0
+    done.append([code, err.getvalue()])
+with open(report, "w") as file:
+    json.dump(done, file)
+"""
+
+
+@pytest.fixture(scope="module")
+def refused(tmp_path_factory):
+    """{flags: (exit status, stderr, out)}: act_reference.py run with each of BAD_FLAGS."""
+    base = tmp_path_factory.mktemp("flags")
+    # --data names no dataset: a flag the script wrongly accepted fails in a second at the
+    # data, instead of training in this interpreter (the flags are refused before it)
+    runs = [
+        [*flags, "--out", str(base / str(i) / "run"), "--data", str(base / "none")]
+        for i, (flags, _) in enumerate(BAD_FLAGS)
+    ]
+    report = base / "report.json"
+    done = subprocess.run(
+        [sys.executable, "-c", RUN_EACH, SCRIPT, json.dumps(runs), report],
+        capture_output=True,
+        text=True,
+        cwd=REPO_ROOT,
+        timeout=300,
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
+    return {
+        tuple(flags): (code, stderr, base / str(i) / "run")
+        for i, ((flags, _), (code, stderr)) in enumerate(
+            zip(BAD_FLAGS, json.loads(report.read_text()), strict=True)
+        )
+    }
+
+
+@pytest.mark.parametrize(("flags", "message"), BAD_FLAGS)
+def test_bad_flags_are_one_error_line(refused, flags, message):
+    code, stderr, out = refused[tuple(flags)]
+    assert code == 2
+    errors = [line for line in stderr.splitlines() if "error:" in line]
+    assert len(errors) == 1 and message in errors[0], stderr
+    assert not out.exists()
 
 
 def test_out_that_is_not_ours_is_refused_and_kept(tmp_path):

@@ -87,12 +87,47 @@ def mutate(text: str, operations) -> str:
     return "\n".join(lines)
 
 
-def run_every_reader(root: Path, rel: str, text: str) -> None:
+def run_every_reader(
+    root: Path, rel: str, text: str, stale_cache: dict | None = None
+) -> None:
     """What tangle, the checker and notebooks do with a chapter, in memory (nothing is written)."""
     chapter = parse_chapter(root / rel, root, text=text)
     planned_files(chapter)
     if chapter.slug and chapter.regions:
-        notebook_text(root, chapter)
+        notebook_text(root, chapter, stale_cache=stale_cache)
+
+
+@pytest.fixture(scope="module")
+def draw_each_figure_once():
+    """plots.DRAW, each figure drawn once per distinct input: a drawing is a pure function of
+    its inputs (the SVG's seal relies on that), so an example whose damage leaves a plot's
+    inputs as an earlier example had them gets the very SVG that drawing would give again.
+    A figure whose inputs the damage changed is drawn for real. Most of a real-chapter
+    example's time is otherwise matplotlib laying out the same figures again."""
+    import json
+
+    from tools import plots
+
+    def once(draw):
+        drawn = {}
+
+        def cached(*args, **kwargs):
+            key = json.dumps([args, kwargs], sort_keys=True, allow_nan=True)
+            if key not in drawn:
+                drawn[key] = draw(*args, **kwargs)
+            return drawn[key]
+
+        return cached
+
+    with pytest.MonkeyPatch.context() as patch:
+        for kind, draw in list(plots.DRAW.items()):
+            patch.setitem(plots.DRAW, kind, once(draw))
+        yield
+
+
+# {(slug, run): stale?}: the results do not change while the examples run, so every example
+# shares one, as `tools check` shares one across its checks
+STALE_CACHE: dict = {}
 
 
 @pytest.mark.parametrize("which", CHAPTERS)
@@ -104,11 +139,13 @@ def run_every_reader(root: Path, rel: str, text: str) -> None:
     suppress_health_check=[HealthCheck.too_slow],
 )
 @given(operations=st.lists(operation, min_size=1, max_size=3))
-def test_any_damage_to_a_chapter_is_a_file_line_error_or_nothing(which, operations):
+def test_any_damage_to_a_chapter_is_a_file_line_error_or_nothing(
+    draw_each_figure_once, which, operations
+):
     root, rel = CHAPTERS[which]
     text = mutate((root / rel).read_text(encoding="utf-8"), operations)
     try:
-        run_every_reader(root, rel, text)
+        run_every_reader(root, rel, text, STALE_CACHE.setdefault(which, {}))
     except UserError as error:
         assert re.match(rf"^{re.escape(rel)}:\d+: \S", str(error)), str(error)
 

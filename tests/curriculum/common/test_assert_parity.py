@@ -1,4 +1,5 @@
-"""assert_parity: torch vs onnxruntime in process, and a CLI that reloads both in a fresh interpreter."""
+"""assert_parity: torch vs onnxruntime in process, and a CLI that reloads both in a fresh
+interpreter (its refusals of bad files are checked on main() in process)."""
 
 import subprocess
 import sys
@@ -124,27 +125,49 @@ def one_line_error(result, *fragments):
 
 
 def test_cli_fails_on_a_mismatch(files):
+    # In a fresh interpreter: stderr holds the one line and nothing else (no import noise).
     one_line_error(
         run_cli(files["onnx"], files["other_ts"]), "parity failed", "disagree by"
     )
 
 
-def test_cli_fails_on_a_missing_file(files):
+@pytest.fixture
+def main_cli(capsys):
+    """The CLI's main() in this process, as run_cli's result: a refusal before any parity
+    check needs no fresh interpreter (test_cli_fails_on_a_mismatch runs the script itself)."""
+    from curriculum.common.assert_parity import main
+
+    def call(*args):
+        capsys.readouterr()
+        code = main([str(arg) for arg in args])
+        out, err = capsys.readouterr()
+        return subprocess.CompletedProcess(args, code, out, err)
+
+    return call
+
+
+def test_cli_fails_on_a_missing_file(files, main_cli):
     one_line_error(
-        run_cli(files["folder"] / "nope.onnx", files["ts"]), "no such file", "nope.onnx"
+        main_cli(files["folder"] / "nope.onnx", files["ts"]),
+        "no such file",
+        "nope.onnx",
     )
     one_line_error(
-        run_cli(files["onnx"], files["folder"] / "nope.pt2"), "no such file", "nope.pt2"
+        main_cli(files["onnx"], files["folder"] / "nope.pt2"),
+        "no such file",
+        "nope.pt2",
     )
 
 
-def test_cli_fails_on_a_file_that_is_not_onnx(files):
+def test_cli_fails_on_a_file_that_is_not_onnx(files, main_cli):
     junk = files["folder"] / "junk.onnx"
     junk.write_bytes(b"not a model")
-    one_line_error(run_cli(junk, files["ts"]), "junk.onnx", "not a loadable ONNX model")
-
-
-def test_cli_fails_on_a_file_that_is_not_a_program(files):
     one_line_error(
-        run_cli(files["onnx"], files["onnx"]), "not a loadable torch.export program"
+        main_cli(junk, files["ts"]), "junk.onnx", "not a loadable ONNX model"
+    )
+
+
+def test_cli_fails_on_a_file_that_is_not_a_program(files, main_cli):
+    one_line_error(
+        main_cli(files["onnx"], files["onnx"]), "not a loadable torch.export program"
     )
