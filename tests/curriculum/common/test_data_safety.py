@@ -153,7 +153,16 @@ def test_a_second_gen_demos_into_a_live_runs_out_is_refused_and_the_first_keeps_
 # ---- inputs inside the output a run replaces ----------------------------------------------
 
 
-@pytest.mark.parametrize("where", ["smoke-demos", "deeper/demos", "a link to it"])
+# Each is a bc.py run (seconds of imports): the edit loop tries the link, which bc.py must
+# resolve to see it lies inside; `make test` tries all three.
+@pytest.mark.parametrize(
+    "where",
+    [
+        pytest.param("smoke-demos", marks=pytest.mark.slow),
+        pytest.param("deeper/demos", marks=pytest.mark.slow),
+        "a link to it",
+    ],
+)
 def test_data_inside_the_out_that_bc_replaces_is_refused_and_kept(
     tmp_path, dataset, where
 ):
@@ -234,6 +243,8 @@ def test_a_dataset_with_a_non_finite_value_is_refused_naming_episode_and_feature
     )
 
 
+# a bc.py run; the edit loop has load_demos' refusal above, in process
+@pytest.mark.slow
 def test_bc_on_a_dataset_with_nan_is_one_line_and_writes_nothing(dataset, tmp_path):
     damaged = damaged_copy(
         dataset, tmp_path, "observation.environment_state", 0, float("nan")
@@ -249,7 +260,13 @@ def test_bc_on_a_dataset_with_nan_is_one_line_and_writes_nothing(dataset, tmp_pa
 # ---- full disk, read-only, too little memory ------------------------------------------------
 
 
-@pytest.mark.parametrize("fill", [False, True], ids=["fills up", "already full"])
+# "fills up" writes two real datasets until the disk is full: slow; "already full" fails at
+# the first write, in the edit loop
+@pytest.mark.parametrize(
+    "fill",
+    [pytest.param(False, marks=pytest.mark.slow), True],
+    ids=["fills up", "already full"],
+)
 def test_gen_demos_on_a_full_disk_is_one_line_and_leaves_nothing_each_try(
     tmp_path, small_disk, fill
 ):
@@ -273,6 +290,7 @@ def test_gen_demos_on_a_full_disk_is_one_line_and_leaves_nothing_each_try(
         assert listing == "[]"
 
 
+@pytest.mark.slow  # trains bc.py for an epoch until the disk is full
 def test_bc_on_a_full_disk_is_one_line_and_leaves_nothing(
     tmp_path, small_disk, dataset
 ):
