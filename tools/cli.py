@@ -46,7 +46,9 @@ def main(argv: list[str] | None = None) -> int:
     stitch = command(
         "stitch", help="carry edits in a tangled file back into its chapter"
     )
-    stitch.add_argument("path", type=Path)
+    stitch.add_argument(
+        "path", type=Path, nargs="+", help="tangled files of one chapter"
+    )
     check = command(
         "check",
         help="the drift checker: chapters, tangled files, pages and results agree",
@@ -156,11 +158,12 @@ def run_tangle(root: Path, args) -> int:
 def run_stitch(root: Path, args) -> int:
     from tools.tangle import stitch
 
-    taken = stitch(root, args.path)
+    taken = stitch(root, *args.path)
+    names = " ".join(str(path) for path in args.path)
     print(
         f"stitched: {', '.join(taken)}"
         if taken
-        else f"stitch: {args.path} has no edits to carry back"
+        else f"stitch: {names} has no edits to carry back"
     )
     return 0
 

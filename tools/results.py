@@ -20,16 +20,19 @@ from tools.provenance import WALLCLOCK, run_folder
 
 # [SLUG/]RUN/KEY[:FORMAT]: SLUG names another chapter's (or result set's) results/<slug>/.
 # RUN may be RUN+RUN+...: the value is then `mean ± sd (n runs)` over those runs.
+# RUN@NAME is another evaluation of RUN's network, kept in its metrics.json under also.NAME
+# (chunking.py --also_n_action_steps): its KEY is read there, its provenance is RUN's.
 REF = re.compile(
-    r"^(?:(?P<slug>[A-Za-z0-9_.\-]+)/)?(?P<run>[A-Za-z0-9_.\-+]+)/(?P<key>[A-Za-z0-9_.\-]+)"
+    r"^(?:(?P<slug>[A-Za-z0-9_.\-]+)/)?(?P<run>[A-Za-z0-9_.\-+@]+)/(?P<key>[A-Za-z0-9_.\-]+)"
     r"(?::(?P<fmt>[^:]*))?$"
 )
 # FORMAT `wilson(N_KEY)`: the value is a success count out of the run's N_KEY independent trials.
 WILSON = re.compile(r"^wilson\((?P<trials>[A-Za-z0-9_.\-]+)\)$")
 # FORMAT `paired([SLUG/]OTHER)` on an `episodes` key: this run against OTHER, start by start.
 PAIRED = re.compile(
-    r"^paired\((?:(?P<slug>[A-Za-z0-9_.\-]+)/)?(?P<run>[A-Za-z0-9_.\-]+)\)$"
+    r"^paired\((?:(?P<slug>[A-Za-z0-9_.\-]+)/)?(?P<run>[A-Za-z0-9_.\-@]+)\)$"
 )
+ALSO = "also"  # the metrics.json key that holds a run's other evaluations (RUN@NAME)
 WALLCLOCK_COLUMNS = ["chapter", "run", "tier", "status", "minutes", "machine", "date"]
 
 
@@ -43,6 +46,7 @@ class Ref:
     key: str
     fmt: str | None
     slug: str | None = None  # None: the chapter's own results
+    evaluation: str | None = None  # RUN@NAME: the key is read under also.NAME
 
     @classmethod
     def parse(cls, text: str) -> "Ref":
@@ -51,7 +55,22 @@ class Ref:
             raise MissingResult(
                 f"bad result reference {text!r}: expected [SLUG/]RUN/KEY[:FORMAT]"
             )
-        return cls(match["run"], match["key"], match["fmt"] or None, match["slug"])
+        return cls.of(match["run"], match["key"], match["fmt"] or None, match["slug"])
+
+    @classmethod
+    def of(cls, run: str, key: str, fmt=None, slug=None) -> "Ref":
+        """A reference to KEY of RUN, where RUN may be RUN@NAME (see REF)."""
+        if "@" in run and "+" not in run:
+            run, evaluation = run.split("@", 1)
+            if not run or not evaluation or "@" in evaluation:
+                raise MissingResult(f"bad run {run}@{evaluation}: expected RUN@NAME")
+            return cls(run, key, fmt, slug, evaluation)
+        return cls(run, key, fmt, slug)
+
+    @property
+    def path(self) -> str:
+        """The key's dotted path inside metrics.json."""
+        return f"{ALSO}.{self.evaluation}.{self.key}" if self.evaluation else self.key
 
 
 def lookup(root: Path, slug: str | None, ref: Ref):
@@ -72,19 +91,19 @@ def lookup(root: Path, slug: str | None, ref: Ref):
         raise MissingResult(
             f"{rel}:{error.lineno}: not valid JSON ({error.msg}); fix: make results"
         ) from None
-    for part in ref.key.split("."):
+    for part in ref.path.split("."):
         if isinstance(value, list) and part.isdigit() and int(part) < len(value):
             value = value[int(part)]  # a list entry by its index: speed.0
             continue
         if not isinstance(value, dict) or part not in value:
             raise MissingResult(
-                f"{rel} has no key {ref.key!r} (fix: correct the key, or make results)"
+                f"{rel} has no key {ref.path!r} (fix: correct the key, or make results)"
             )
         value = value[part]
     # tools results refuses these
     if isinstance(value, float) and not math.isfinite(value):
         raise MissingResult(
-            f"{rel}: {ref.key} is {value} (not a finite number); fix: make results"
+            f"{rel}: {ref.path} is {value} (not a finite number); fix: make results"
         )
     return value
 
@@ -121,7 +140,7 @@ def resolve(
     if paired_with:
         from tools import paired
 
-        other = Ref(paired_with["run"], ref.key, None, paired_with["slug"] or ref.slug)
+        other = Ref.of(paired_with["run"], ref.key, None, paired_with["slug"] or ref.slug)
         try:
             text = paired.render(lookup(root, slug, ref), lookup(root, slug, other))
         except paired.PairingError as error:

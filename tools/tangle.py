@@ -275,9 +275,8 @@ def _line_end(lines: list[str]) -> str:
     return ends.most_common(1)[0][0] if ends else "\n"
 
 
-def stitch(root: Path, file_path: Path) -> list[str]:
-    """Carry the file's edits into its chapter and re-tangle; returns the ids of the regions taken."""
-    root = root.resolve()
+def _edits(root: Path, file_path: Path):
+    """(chapter, file's repo path, parsed file, {region id: edited text}) of one tangled file."""
     target = (
         file_path if file_path.is_absolute() else Path.cwd() / file_path
     ).resolve()
@@ -352,6 +351,38 @@ def stitch(root: Path, file_path: Path) -> list[str]:
         if source.text != region.text:
             taken[region.id] = region.text
 
+    return chapter, file_rel, parsed, taken
+
+
+def stitch(root: Path, *file_paths: Path) -> list[str]:
+    """Carry the files' edits into their chapter and re-tangle; returns the ids of the regions taken.
+
+    Several files of one chapter are stitched together (each file's unstitched edits would
+    otherwise block the other's re-tangle); two files that edit one region differently conflict.
+    """
+    root = root.resolve()
+    chapter, stitched, taken, where = None, set(), {}, {}
+    for file_path in file_paths:
+        file_chapter, file_rel, parsed, file_taken = _edits(root, file_path)
+        if chapter is not None and file_chapter.rel != chapter.rel:
+            raise UserError(
+                file_rel,
+                1,
+                f"is made from {file_chapter.rel}, not {chapter.rel}: "
+                "stitch one chapter's files at a time",
+            )
+        chapter = file_chapter
+        stitched.add(file_rel)
+        for region_id, text in file_taken.items():
+            if region_id in taken and taken[region_id] != text:
+                raise UserError(
+                    file_rel,
+                    next(r.line for r in parsed.regions if r.id == region_id),
+                    f"conflict in {region_id}: edited differently in {where[region_id][0]}",
+                )
+            taken[region_id] = text
+            where[region_id] = (file_rel, parsed)
+    chapter_path = root / chapter.rel
     lines = list(chapter.lines)
     newline = _line_end(lines)  # the chapter keeps its own line ends (CRLF stays CRLF)
     # Replace bottom-up so earlier line numbers stay valid; keep a blank line after the options.
@@ -385,6 +416,7 @@ def stitch(root: Path, file_path: Path) -> list[str]:
             or list(restitched.regions) != list(chapter.regions)
             or restitched.regions[region_id].text != text
         ):
+            file_rel, parsed = where[region_id]
             raise UserError(
                 file_rel,
                 next(r.line for r in parsed.regions if r.id == region_id),
@@ -393,7 +425,7 @@ def stitch(root: Path, file_path: Path) -> list[str]:
                 + (f" ({broken_by})" if restitched is None else ""),
             )
     for other_rel, content in planned_files(restitched).items():
-        if other_rel != file_rel:
+        if other_rel not in stitched:
             guard_existing(root, other_rel, chapter.rel, content)
         transaction.write(Path(other_rel), content)
     transaction.commit()

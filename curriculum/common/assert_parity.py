@@ -60,13 +60,13 @@ def assert_parity(
     onnx_actions = session.run(["action"], {"obs": obs})[0]
 
     device = next(iter(policy.parameters()), torch.empty(0)).device
-    was_training = policy.training
-    if was_training and not isinstance(policy, torch.fx.GraphModule):
-        # a torch.export module refuses eval(): it was exported in eval mode
+    # a torch.export module refuses eval(): it was exported in eval mode
+    switch = policy.training and not isinstance(policy, torch.fx.GraphModule)
+    if switch:
         policy.eval()
     with torch.no_grad():
         torch_actions = policy(torch.from_numpy(obs).to(device)).cpu().numpy()
-    if was_training and not isinstance(policy, torch.fx.GraphModule):
+    if switch:
         policy.train()
     if torch_actions.shape != onnx_actions.shape:
         raise ParityError(

@@ -26,3 +26,8 @@ def write_atomically(path, write) -> Path:
         tmp.unlink(missing_ok=True)
         raise
     return path
+
+
+def write_text_atomically(path, text: str) -> Path:
+    """`write_atomically` for UTF-8 text; return ``path``."""
+    return write_atomically(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))

@@ -2,8 +2,9 @@
 
 `detect_device()` tries cuda, then mps (Apple silicon), then falls back to cpu.
 `banner(run_name, device=...)` prints one line naming the device the run ended up on
-(after flags such as --smoke have had their say), the torch version and its CPU threads,
-and refuses a device the machine does not have, before any work starts.
+(after flags such as --smoke have had their say) and the torch version, and refuses a
+device the machine does not have, before any work starts. `tune_cpu(device)`, called
+just before training, gives a CPU run one thread and flushes denormal floats to zero.
 """
 
 import torch
@@ -36,9 +37,21 @@ def banner(run_name: str, device: str) -> str:
             f"(available here: {detect_device()})"
         )
     detail = f" ({torch.cuda.get_device_name()})" if device == "cuda" else ""
-    line = (
-        f"[{run_name}] device {device}{detail} | torch {torch.__version__} | "
-        f"{torch.get_num_threads()} cpu threads"
-    )
+    line = f"[{run_name}] device {device}{detail} | torch {torch.__version__}"
     print(line, flush=True)
     return line
+
+
+def tune_cpu(device: str) -> None:
+    """On CPU: one torch thread, and denormal floats flushed to zero; elsewhere nothing.
+
+    One thread: a small MLP's step is too little work to split across threads (measured
+    in benchmarks/bench_bc.py), and one thread is the most reproducible choice. Denormals:
+    late in training Adam's second moments shrink into denormal floats, which x86 CPUs
+    compute far slower (flushing took a 60-epoch run from 4.2 to 2.9 ms a step). Call it
+    after the data is loaded: under the flush numpy reads its smallest floats as zero,
+    and the dataset readers warn about it.
+    """
+    if torch.device(device).type == "cpu":
+        torch.set_num_threads(1)
+        torch.set_flush_denormal(True)

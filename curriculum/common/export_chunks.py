@@ -13,19 +13,11 @@ Tensor contract v2 (chapter 1.2 onwards; v1, one action per observation, is expo
 The output keeps v1's name, so the parity check (assert_parity.py) reads either contract.
 """
 
-import copy
-import warnings
 from pathlib import Path
 
-import onnx
 import torch
 
-from curriculum.common.atomic import write_atomically
-from curriculum.common.export_onnx import (
-    CONTRACT_METADATA,
-    _save_program,
-    strip_node_metadata,
-)
+from curriculum.common.export_onnx import ACT_LAYOUT, CONTRACT_METADATA, export_graph
 
 CONTRACT_VERSION = "v2"
 
@@ -44,50 +36,11 @@ def export_chunk_policy(
     `ensemble` is the temporal-ensembling rate or None; with `program`, also save the
     torch.export program (see export_onnx.export_policy). Returns the ONNX path.
     """
-    obs_dim = len(CONTRACT_METADATA["zero2robot.obs_layout"].split(","))
-    act_dim = len(CONTRACT_METADATA["zero2robot.act_layout"].split(","))
-    # the caller's policy keeps its device
-    cpu_policy = copy.deepcopy(policy).cpu().eval()
-    # batch 2: torch.export specializes a batch of 1
-    example_obs = torch.zeros(2, obs_dim)
-    with torch.no_grad():
-        shape = tuple(cpu_policy(example_obs).shape)
-    if shape != (2, chunk_size, act_dim):
-        raise ValueError(
-            f"policy maps obs[2, {obs_dim}] to {shape}, expected (2, {chunk_size}, {act_dim})"
-        )
-    with warnings.catch_warnings():  # torch.export's internal deprecation chatter
-        warnings.simplefilter("ignore", FutureWarning)
-        exported = torch.export.export(
-            cpu_policy, (example_obs,), dynamic_shapes=({0: torch.export.Dim("batch")},)
-        )
-        model = torch.onnx.export(
-            exported,
-            input_names=["obs"],
-            output_names=["action"],
-            dynamo=True,
-            external_data=False,
-            verbose=False,
-        ).model_proto
-    strip_node_metadata(model)
-    model.producer_name = "zero2robot"
-    onnx.helper.set_model_props(
-        model,
-        CONTRACT_METADATA
-        | {
-            "zero2robot.tensor_contract": CONTRACT_VERSION,
-            "zero2robot.chunk_size": str(chunk_size),
-            "zero2robot.n_action_steps": str(n_action_steps),
-            "zero2robot.ensemble": "off" if ensemble is None else repr(float(ensemble)),
-        },
-    )
-    onnx.checker.check_model(model, full_check=True)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    if program is not None:
-        for node in exported.graph.nodes:  # source locations hold this machine's paths
-            node.meta.pop("stack_trace", None)
-        write_atomically(Path(program), lambda tmp: _save_program(exported, tmp))
-    return write_atomically(
-        path, lambda tmp: onnx.save_model(model, tmp, save_as_external_data=False)
-    )
+    metadata = CONTRACT_METADATA | {
+        "zero2robot.tensor_contract": CONTRACT_VERSION,
+        "zero2robot.chunk_size": str(chunk_size),
+        "zero2robot.n_action_steps": str(n_action_steps),
+        "zero2robot.ensemble": "off" if ensemble is None else repr(float(ensemble)),
+    }
+    action_shape = (chunk_size, len(ACT_LAYOUT))
+    return export_graph(policy, action_shape, path, metadata, program)

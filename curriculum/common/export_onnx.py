@@ -48,16 +48,26 @@ def export_policy(
             f"tensor contract {CONTRACT_VERSION} is obs[{len(OBS_LAYOUT)}] -> "
             f"action[{len(ACT_LAYOUT)}], got obs_dim={obs_dim}, act_dim={act_dim}"
         )
+    return export_graph(policy, (act_dim,), path, CONTRACT_METADATA, program)
+
+
+def export_graph(
+    policy: torch.nn.Module, action_shape: tuple, path, metadata: dict, program=None
+) -> Path:
+    """The export every tensor contract shares: obs float32[B, 10] -> `action`
+    float32[B, *action_shape], checked, stripped of this machine's paths, with `metadata`
+    as the file's metadata_props, written atomically (and the torch.export `program`)."""
     path = Path(path)
     # Export a CPU copy so the caller's policy keeps its device and train/eval mode.
     cpu_policy = copy.deepcopy(policy).cpu().eval()
     # batch 2: torch.export specializes a batch of 1
-    example_obs = torch.zeros(2, obs_dim)
+    example_obs = torch.zeros(2, len(OBS_LAYOUT))
     with torch.no_grad():
-        out = cpu_policy(example_obs)
-    if tuple(out.shape) != (2, act_dim):
+        shape = tuple(cpu_policy(example_obs).shape)
+    if shape != (2, *action_shape):
         raise ValueError(
-            f"policy maps obs[2, {obs_dim}] to {tuple(out.shape)}, expected (2, {act_dim})"
+            f"policy maps obs[2, {len(OBS_LAYOUT)}] to {shape}, "
+            f"expected {(2, *action_shape)}"
         )
 
     with warnings.catch_warnings():  # torch.export's internal deprecation chatter
@@ -76,7 +86,7 @@ def export_policy(
     model = onnx_program.model_proto
     strip_node_metadata(model)
     model.producer_name = "zero2robot"
-    onnx.helper.set_model_props(model, CONTRACT_METADATA)
+    onnx.helper.set_model_props(model, metadata)
     onnx.checker.check_model(model, full_check=True)
 
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -33,17 +33,20 @@ import time
 from collections import deque
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[3]))  # run as a script from the root
+import numpy as np
+import torch
 
-import numpy as np  # noqa: E402
-import torch  # noqa: E402
-
-from curriculum.common.demos import REPO_ID, load_demos  # noqa: E402  (sets HF_HUB_OFFLINE)
-from curriculum.common.device import banner, detect_device  # noqa: E402
-from curriculum.common.envs.pusht import PushTBatch, PushTEnv, gen_demos  # noqa: E402
-from curriculum.common.evaluation import EVAL_STARTS, held_out_seeds, stall_share  # noqa: E402
-from curriculum.common.flags import positive  # noqa: E402
-from curriculum.common.outputs import StagedOutput  # noqa: E402
+from curriculum.common.demos import REPO_ID, load_demos  # sets HF_HUB_OFFLINE
+from curriculum.common.device import banner, detect_device
+from curriculum.common.envs.pusht import PushTBatch, PushTEnv, gen_demos
+from curriculum.common.evaluation import (
+    EVAL_STARTS,
+    episode_records,
+    held_out_seeds,
+    summary,
+)
+from curriculum.common.flags import positive
+from curriculum.common.outputs import StagedOutput
 
 parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
 parser.add_argument("--data", type=Path, default=Path("outputs/pusht-demos"),
@@ -102,9 +105,7 @@ banner(f"ch1.2-act seed {args.seed}", device=args.device)
 out = StagedOutput(args.out, kind="act-reference-run", program="act_reference.py")
 
 if args.smoke:
-    args.data = out.path / "smoke-demos"
-    gen_demos.main(["--episodes", "6", "--seed", str(args.seed),
-                    "--out", str(args.data), "--no-video"])
+    args.data = gen_demos.smoke_demos(out.path, args.seed)
 demos = load_demos(args.data)  # one line for a missing, damaged or non-PushT dataset
 lengths = np.unique(demos["episode_index"], return_counts=True)[1]
 if args.chunk_size > lengths.min():  # lerobot pads such chunks and masks them (action_is_pad)
@@ -201,14 +202,8 @@ def rollout(envs, seeds):
         obs, reward, done, info = envs.step(action.to("cpu").numpy())
         returns += reward
         pusher_xy.append(obs[:, :2])
-    stalls = stall_share(np.stack(pusher_xy), envs.steps)
-    return [{"seed": seed, "start_distance": round(float(start_distance[n]), 6),
-             "success": bool(info["success"][n]), "steps": int(envs.steps[n]),
-             "final_pos_err": round(float(info["pos_err"][n]), 6),
-             "final_coverage": round(float(info["coverage"][n]), 6),
-             "episode_return": round(float(returns[n]), 6),
-             "stall_share": round(float(stalls[n]), 6)}
-            for n, seed in enumerate(seeds)]
+    return episode_records(seeds, start_distance, np.stack(pusher_xy), returns, info,
+                           envs.steps)
 
 
 eval_started = time.perf_counter()
@@ -216,12 +211,11 @@ try:
     rollouts = rollout(PushTBatch(), held_out_seeds(args.eval_episodes))
 except ValueError as error:  # a NaN action names its start; nothing is saved
     sys.exit(f"error: {error}; nothing saved")
-successes = sum(r["success"] for r in rollouts)
-mean = {key: float(np.mean([r[key] for r in rollouts]))
-        for key in ("episode_return", "final_coverage", "stall_share")}
-print(f"eval: {successes}/{args.eval_episodes} held-out starts solved in "
+headline = summary(rollouts)
+print(f"eval: {headline['successes']}/{args.eval_episodes} held-out starts solved in "
       f"{time.perf_counter() - eval_started:.1f} s, mean stall share "
-      f"{mean['stall_share']:.3f}, mean final coverage {mean['final_coverage']:.3f}")
+      f"{headline['mean_stall_share']:.3f}, mean final coverage "
+      f"{headline['mean_final_coverage']:.3f}")
 
 import lerobot  # noqa: E402
 
@@ -230,12 +224,8 @@ flags = ("steps", "batch_size", "lr", "dim_model", "dim_feedforward", "chunk_siz
 metrics = {name: getattr(args, name) for name in flags} | {
     "policy": "lerobot act", "lerobot_version": lerobot.__version__,
     "parameters": parameters, "logged_loss": logged_loss,
-    "mean_episode_return": round(mean["episode_return"], 6),
-    "mean_final_coverage": round(mean["final_coverage"], 6),
-    "mean_stall_share": round(mean["stall_share"], 6),
-    "success_rate": round(successes / args.eval_episodes, 6), "successes": successes,
     "episodes": rollouts,
-}
+} | headline
 (out.path / "metrics.json").write_text(json.dumps(metrics, indent=2, sort_keys=True) + "\n",
                                        encoding="utf-8")
 out.commit()

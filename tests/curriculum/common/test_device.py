@@ -3,7 +3,7 @@
 import pytest
 
 
-def test_banner_prints_the_device_it_is_given_with_torch_version_and_threads(capsys):
+def test_banner_prints_the_device_it_is_given_with_torch_version(capsys):
     import torch
 
     from curriculum.common.device import banner
@@ -12,9 +12,7 @@ def test_banner_prints_the_device_it_is_given_with_torch_version_and_threads(cap
     printed = capsys.readouterr().out.strip()
     assert printed == line
     assert "ch1.1-bc" in line and "device cpu" in line
-    assert (
-        torch.__version__ in line and f"{torch.get_num_threads()} cpu threads" in line
-    )
+    assert torch.__version__ in line
 
 
 def test_banner_refuses_an_unknown_device():
@@ -33,3 +31,31 @@ def test_banner_refuses_a_device_this_machine_lacks():
 
     with pytest.raises(SystemExit, match="'cuda' is not available"):
         banner("run", device="cuda")
+
+
+def test_tune_cpu_gives_one_thread_and_flushes_denormals_only_on_cpu():
+    import subprocess
+    import sys
+
+    # a fresh interpreter: both settings are process-wide
+    probe = (
+        "import torch\n"
+        "from curriculum.common.device import tune_cpu\n"
+        "tiny = torch.tensor([1e-40])\n"
+        "tune_cpu('{device}')\n"
+        "print(torch.get_num_threads(), float(tiny * 1.0))\n"
+    )
+    cpu = subprocess.run(
+        [sys.executable, "-c", probe.format(device="cpu")],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout.split()
+    assert cpu == ["1", "0.0"]  # one thread; a denormal times one is flushed to zero
+    other = subprocess.run(
+        [sys.executable, "-c", probe.format(device="meta")],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout.split()
+    assert other[1] != "0.0"  # another device: the process is left as it was

@@ -1,4 +1,4 @@
-"""PushT in MuJoCo: the environment, its scripted expert and the demo generator (SPEC section 8).
+"""PushT in MuJoCo: the environment, its scripted expert and the demo generator.
 
     from curriculum.common.envs.pusht import PushTEnv, PushTBatch, ScriptedExpert, gen_demos
 

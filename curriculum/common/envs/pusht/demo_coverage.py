@@ -14,15 +14,11 @@ import json
 import sys
 from pathlib import Path
 
-if __name__ == "__main__" and __package__ in (None, ""):
-    # run as a loose script from the repo root
-    sys.path.insert(0, str(Path(__file__).resolve().parents[4]))
+import numpy as np
 
-import numpy as np  # noqa: E402
-
-from curriculum.common.atomic import write_atomically  # noqa: E402
-from curriculum.common.demos import load_demos  # noqa: E402
-from curriculum.common.envs.pusht.pusht_env import PushTEnv  # noqa: E402
+from curriculum.common.atomic import write_atomically
+from curriculum.common.demos import load_demos
+from curriculum.common.envs.pusht.pusht_env import PushTEnv
 
 
 def convex_hull(points):

@@ -21,11 +21,9 @@ from pathlib import Path
 import numpy as np
 
 # run as a script from the repo root
-sys.path.insert(0, str(Path(__file__).resolve().parents[4]))
-
-from curriculum.common.envs.pusht.pusht_env import PushTEnv  # noqa: E402
-from curriculum.common.envs.pusht.scripted_expert import ScriptedExpert  # noqa: E402
-from curriculum.common.evaluation import stall_share  # noqa: E402
+from curriculum.common.envs.pusht.pusht_env import PushTEnv
+from curriculum.common.envs.pusht.scripted_expert import ScriptedExpert
+from curriculum.common.evaluation import stall_share
 
 
 def seed_range(text):

@@ -229,6 +229,14 @@ def main(argv=None):
     return 0
 
 
+def smoke_demos(folder, seed: int) -> Path:
+    """6 fresh demos drawn from `seed` in `folder`/smoke-demos: a --smoke run's own data,
+    made inside its own output folder so that it depends on nothing outside it."""
+    data = Path(folder) / "smoke-demos"
+    main(["--episodes", "6", "--seed", str(seed), "--out", str(data), "--no-video"])
+    return data
+
+
 def _is_main_thread():
     import threading
 

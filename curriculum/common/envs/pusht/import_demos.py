@@ -32,15 +32,11 @@ import json
 import sys
 from pathlib import Path
 
-if __name__ == "__main__" and __package__ in (None, ""):
-    # run as a loose script from the repo root
-    sys.path.insert(0, str(Path(__file__).resolve().parents[4]))
+import numpy as np
 
-import numpy as np  # noqa: E402
-
-from curriculum.common import outputs  # noqa: E402
-from curriculum.common.envs.pusht import gen_demos  # noqa: E402
-from curriculum.common.envs.pusht.pusht_env import PushTEnv  # noqa: E402
+from curriculum.common import outputs
+from curriculum.common.envs.pusht import gen_demos
+from curriculum.common.envs.pusht.pusht_env import PushTEnv
 
 SCHEMA = "zero2robot/pusht-demos"
 VERSION = 1

@@ -161,7 +161,7 @@ def distance_to_t(point, block_pose):
 
 
 class PushTEnv:
-    """PushT with the interface of SPEC section 8: reset(seed) -> obs; step(action) -> (obs, reward, done, info)."""
+    """PushT as one episode: reset(seed) -> obs; step(action) -> (obs, reward, done, info)."""
 
     OBS_DIM = 10
     ACT_DIM = 2

@@ -1,5 +1,5 @@
 # Generated from chapters/phase1_imitation/ch1.1_bc.md by `python -m tools tangle`; edit the chapter, or edit here and run `python -m tools stitch curriculum/phase1_imitation/ch1.1_bc/exercises/suggested/checks.py`.
-# %% checks.py#common sha256:0ca89ae6e1
+# %% checks.py#common sha256:ee37184188
 """Checks for chapter 1.1's exercises, one per exercise:
 
     pytest curriculum/phase1_imitation/ch1.1_bc/exercises/suggested/checks.py -k ex1
@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 
 from curriculum.common.envs.pusht import PushTBatch, PushTEnv, ScriptedExpert
-from curriculum.common.evaluation import held_out_seeds, stall_share
+from curriculum.common.evaluation import episode_records, held_out_seeds
 
 HERE = Path(__file__).resolve().parent
 ROOT = next(p for p in HERE.parents if (p / "curriculum").is_dir())
@@ -86,13 +86,13 @@ def test_ex1_fixed_file_reproduces_bc_smoke_metrics(tmp_path):
         wrong(f"ex1: metrics.json differs from bc.py's in {', '.join(differ)}")
 
 
-# %% checks.py#ex2 sha256:45a30815cf
+# %% checks.py#ex2 sha256:df762011ba
 def reference_rollout():
     """bc.py's own rollout(), read from its region in the tangled bc.py."""
     text = BC_PY.read_text()
     start = text.index("# %% bc.py#rollout")
     end = text.find("\n# %% ", start + 1)
-    namespace = {"PushTEnv": PushTEnv, "np": np, "stall_share": stall_share}
+    namespace = {"PushTEnv": PushTEnv, "np": np, "episode_records": episode_records}
     exec(text[start:end if end > 0 else None], namespace)  # a region is top-level code
     return namespace["rollout"]
 

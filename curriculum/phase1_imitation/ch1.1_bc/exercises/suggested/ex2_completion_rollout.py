@@ -1,5 +1,5 @@
 # Generated from chapters/phase1_imitation/ch1.1_bc.md by `python -m tools tangle`; edit the chapter, or edit here and run `python -m tools stitch curriculum/phase1_imitation/ch1.1_bc/exercises/suggested/ex2_completion_rollout.py`.
-# %% ex2.py#doc sha256:46e2291192
+# %% ex2.py#doc sha256:d0e96d8520
 """Exercise 2, chapter 1.1: write the episode loop that bc.py's evaluation stands on.
 
 rollout() below has its signature and docstring; the body is yours. Run as a script,
@@ -17,10 +17,10 @@ import argparse
 import numpy as np
 
 from curriculum.common.envs.pusht import PushTBatch, PushTEnv, ScriptedExpert
-from curriculum.common.evaluation import held_out_seeds, stall_share  # noqa: F401
+from curriculum.common.evaluation import episode_records, held_out_seeds  # noqa: F401
 
 
-# %% ex2.py#rollout sha256:88cf5b7ef0
+# %% ex2.py#rollout sha256:24a3ec4bc6
 def rollout(act, envs, seeds):
     """Play one episode from each start seed, all at once, until every one is done.
 
@@ -30,18 +30,13 @@ def rollout(act, envs, seeds):
     per episode (info: a dict of arrays). An episode that is done stays put, and its
     reward is 0 from then on. Add up each episode's rewards. Return (episodes, trace):
 
-    episodes, one dict per seed, in order (floats rounded to 6 decimals, as bc.py's
-    metrics.json keeps them):
-        seed            the reset seed
-        start_distance  PushTEnv.block_target_distance(first observation), a float
-        success         info["success"] after the last step, a bool
-        steps           the control steps it took: envs.steps after the loop, an int
-        final_pos_err   info["pos_err"] after the last step
-        final_coverage  info["coverage"] after the last step
-        episode_return  the sum of its rewards
-        stall_share     stall_share(pusher positions [T + 1, N, 2], envs.steps)[n]
     trace: {"pusher_xy": [obs[:, :2] before the first step and after each],
             "action": [the actions of each step], "pos_err": [info["pos_err"] of each]}
+    episodes: episode_records(seeds, start_distance, pusher_xy, returns, info, steps),
+        one dict per seed as bc.py's metrics.json keeps them, from: start_distance =
+        PushTEnv.block_target_distance(first observation); pusher_xy = the trace's,
+        stacked to [T + 1, N, 2]; returns = the summed rewards [N]; info = the last
+        step's; steps = envs.steps after the loop.
     """
     raise NotImplementedError("exercise 2: the episode loop is yours to write")
 

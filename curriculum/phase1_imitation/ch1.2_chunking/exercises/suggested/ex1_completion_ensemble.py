@@ -1,5 +1,5 @@
 # Generated from chapters/phase1_imitation/ch1.2_chunking.md by `python -m tools tangle`; edit the chapter, or edit here and run `python -m tools stitch curriculum/phase1_imitation/ch1.2_chunking/exercises/suggested/ex1_completion_ensemble.py`.
-# %% chunking.py#setup sha256:e65531d91d
+# %% chunking.py#setup sha256:26049ffd37
 """Chapter 1.2, action chunking: predict the next K actions at once, run some, replan.
 
 The policy is chapter 1.1's MLP with a wider head: from one observation it predicts a
@@ -26,17 +26,19 @@ from torch import nn
 
 from curriculum.common.assert_parity import assert_parity
 from curriculum.common.demos import load_demos
-from curriculum.common.device import banner, detect_device
+from curriculum.common.device import banner, detect_device, tune_cpu
 from curriculum.common.envs.pusht import PushTBatch, PushTEnv, gen_demos
 from curriculum.common.evaluation import (
     EVAL_STARTS,
-    STALL_FRACTION,
+    episode_records,
     held_out_seeds,
-    stall_share,
+    stalled,
+    summary,
 )
 from curriculum.common.export_chunks import export_chunk_policy
-from curriculum.common.flags import positive
+from curriculum.common.flags import finite, positive, seed
 from curriculum.common.outputs import StagedOutput
+from curriculum.common.recording import log_episodes, recorded_episodes
 from curriculum.common.seeding import set_seed
 
 parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -48,7 +50,7 @@ parser.add_argument("--chunk_size", type=positive(int, most=64), default=4,
                     help="K, actions predicted per observation (1 is chapter 1.1's BC)")
 parser.add_argument("--n_action_steps", type=positive(int), default=None,
                     help="actions of each chunk run before the next plan (default K/2)")
-parser.add_argument("--ensemble", type=float, default=None, metavar="M",
+parser.add_argument("--ensemble", type=finite, default=None, metavar="M",
                     help="plan every step, run the average of the chunks covering it, "
                          "the i-th oldest weighted exp(-M i) (ACT: M = 0.01)")
 parser.add_argument("--loss", choices=("l1", "mse"), default="l1",
@@ -58,12 +60,18 @@ parser.add_argument("--batch_size", type=positive(int), default=128)
 parser.add_argument("--lr", type=positive(float), default=1e-3, help="Adam's first lr")
 parser.add_argument("--hidden_dim", type=positive(int, most=8192), default=512,
                     help="MLP width")
-parser.add_argument("--seed", type=int, default=0, help="for every random draw below")
-parser.add_argument("--eval_episodes", type=positive(int), default=EVAL_STARTS,
-                    help=f"held-out starts to roll out (at most {EVAL_STARTS})")
+parser.add_argument("--seed", type=seed, default=0, help="for every random draw below")
+parser.add_argument("--eval_episodes", type=positive(int, most=EVAL_STARTS),
+                    default=EVAL_STARTS, help="of chapter 1.1's fixed held-out starts, "
+                    "how many to roll out")
+parser.add_argument("--also_n_action_steps", type=positive(int), nargs="+", default=[],
+                    metavar="N", help="evaluate the same network again, running N of "
+                    "each chunk (metrics: also.nN)")
+parser.add_argument("--also_ensemble", type=finite, default=None, metavar="M",
+                    help="evaluate it again, temporally ensembled (metrics: also.ensemble)")
 parser.add_argument("--shove", type=positive(float), default=None, metavar="METERS",
-                    help="Break it: evaluate again, moving every block still in play "
-                         "this far at step --shove_at")
+                    help="Break it: repeat each evaluation, moving every block still in "
+                         "play this far at step --shove_at")
 parser.add_argument("--shove_at", type=positive(int), default=17,
                     help="17: one step after every plan of K <= 16 began")
 parser.add_argument("--device", choices=("cuda", "mps", "cpu"), default=detect_device(),
@@ -78,31 +86,21 @@ if args.ensemble is not None:  # it plans at every step: record that, whatever w
     args.n_action_steps = 1
 elif args.n_action_steps is None:
     args.n_action_steps = max(1, K // 2)
-if args.n_action_steps > K:
-    parser.error(f"argument --n_action_steps: at most --chunk_size ({K}), the actions "
-                 f"a chunk holds; got {args.n_action_steps}")
-if args.ensemble is not None and not math.isfinite(args.ensemble):
-    parser.error(f"argument --ensemble: must be a finite number, got {args.ensemble}")
-if not 0 <= args.seed < 2**62:
-    parser.error(f"argument --seed: must be in [0, 2**62), got {args.seed}")
-if args.eval_episodes > EVAL_STARTS:
-    parser.error(f"argument --eval_episodes: at most {EVAL_STARTS}, the fixed held-out "
-                 f"starts every run is graded on; got {args.eval_episodes}")
+for flag, steps in (("n_action_steps", [args.n_action_steps]),
+                    ("also_n_action_steps", args.also_n_action_steps)):
+    if max(steps, default=0) > K:  # a chunk holds only K actions
+        parser.error(f"argument --{flag}: at most --chunk_size ({K}), got {max(steps)}")
 if args.smoke:  # everything the byte-identical metrics.json depends on is pinned here
     args.epochs, args.eval_episodes, args.device = 3, 5, "cpu"
 rng = set_seed(args.seed)  # the one Generator every draw below comes from
 device = torch.device(args.device)
-if device.type == "cpu":
-    torch.set_num_threads(1)  # as in 1.1: too little work to split, and reproducible
 banner(f"ch1.2-chunking seed {args.seed}", device=args.device)
 out = StagedOutput(args.out, kind="chunking-run", program="chunking.py")
 
 
-# %% chunking.py#data sha256:09737690fc
+# %% chunking.py#data sha256:fb3cc3c27e
 if args.smoke:  # hermetic: 6 demos from this run's seed, inside this run's own folder
-    args.data = out.path / "smoke-demos"
-    gen_demos.main(["--episodes", "6", "--seed", str(args.seed),
-                    "--out", str(args.data), "--no-video"])
+    args.data = gen_demos.smoke_demos(out.path, args.seed)
 demos = load_demos(args.data)  # offline; a missing or damaged dataset: one line, exit
 state, scene = demos["observation.state"], demos["observation.environment_state"]
 obs = np.concatenate([state, scene], axis=1)  # (frames, 10), as in chapter 1.1
@@ -176,7 +174,7 @@ policy = ChunkPolicy(args.hidden_dim, K, obs_min, obs_range, act_min, act_range)
 policy = policy.to(device)
 
 
-# %% chunking.py#train sha256:7439f910aa
+# %% chunking.py#train sha256:768caabfb2
 def chunk_loss(predicted, target, valid):
     """Mean error per action entry over each chunk's real actions, padding left out.
 
@@ -191,8 +189,7 @@ if args.rerun:
 
     rr.init("zero2robot_ch1_2_chunking", spawn=False)
     rr.save(str(out.path / "chunking.rrd"))
-if device.type == "cpu":
-    torch.set_flush_denormal(True)  # as in 1.1: Adam's late denormals are slow on x86
+tune_cpu(args.device)  # as in 1.1: one thread, denormal floats flushed to zero
 train_obs, train_chunks, train_valid = split["train"]
 optimizer = torch.optim.Adam(policy.parameters(), args.lr, fused=device.type != "mps")
 total_steps = args.epochs * math.ceil(len(train_obs) / args.batch_size)
@@ -231,7 +228,7 @@ for epoch in range(args.epochs):
         print(f"epoch {epoch:4d}  train_loss {train_loss:.5f}  val_loss {val_loss:.5f}")
 train_seconds = time.perf_counter() - train_started
 print(f"train: {step} steps in {train_seconds:.1f} s "
-      f"({1e3 * train_seconds / step:.2f} ms/step)")
+      f"({1e3 * train_seconds / step:.2f} ms/step, {torch.get_num_threads()} threads)")
 
 
 # %% ex1.py#ensemble sha256:64936ff19e
@@ -246,7 +243,7 @@ def ensembled(recent, m):
     raise NotImplementedError("ex1: write ensembled(); see the exercise card")
 
 
-# %% chunking.py#rollout sha256:c35568ad2f
+# %% chunking.py#rollout sha256:b011b171b6
 def rollout(plan, envs, seeds, n_action_steps, ensemble=None, shove=None, shove_at=0):
     """Play one episode per start seed, all at once, with chunks from `plan`.
 
@@ -280,68 +277,63 @@ def rollout(plan, envs, seeds, n_action_steps, ensemble=None, shove=None, shove_
         trace["pusher_xy"].append(obs[:, :2])
         trace["action"].append(action)
         trace["pos_err"].append(info["pos_err"])
-    stalls = stall_share(np.stack(trace["pusher_xy"]), envs.steps)
-    episodes = [{"seed": seed, "start_distance": round(float(start_distance[n]), 6),
-                 "success": bool(info["success"][n]), "steps": int(envs.steps[n]),
-                 "final_pos_err": round(float(info["pos_err"][n]), 6),
-                 "final_coverage": round(float(info["coverage"][n]), 6),
-                 "episode_return": round(float(returns[n]), 6),
-                 "stall_share": round(float(stalls[n]), 6)}
-                for n, seed in enumerate(seeds)]
-    return episodes, trace
+    return episode_records(seeds, start_distance, np.stack(trace["pusher_xy"]), returns,
+                           info, envs.steps), trace
 
 
-# %% chunking.py#eval sha256:c6734fed8e
+# %% chunking.py#eval sha256:8906a18fe5
 def plan(obs_now):  # the policy as rollout() wants it: raw obs[N, 10] in, chunks out
     with torch.no_grad():
         return policy(torch.from_numpy(obs_now).to(device)).cpu().numpy()
 
 
+def evaluate(n_action_steps, ensemble):
+    """The policy on chapter 1.1's held-out starts, run one way (and shoved, with
+    --shove): its metrics, and the trace of the unshoved rollout for the recording."""
+    rollouts, trace = rollout(plan, PushTBatch(), seeds, n_action_steps, ensemble)
+    # At each stall that began with a plan: the speed of each of the plan's K entries,
+    # as a share of top speed, averaged over those stalls.
+    stalls = stalled(np.stack(trace["pusher_xy"]), [r["steps"] for r in rollouts])
+    at_stalls = np.concatenate([np.linalg.norm(np.clip(c, -1, 1), axis=2)[stalls[t]]
+                                for t, c in trace["plan"]])
+    result = summary(rollouts) | {
+        "n_action_steps": n_action_steps, "ensemble": ensemble, "episodes": rollouts,
+        "plan_at_stalls": {"plans": len(at_stalls), "speed": [
+            round(float(v), 4) for v in at_stalls.mean(axis=0)] if len(at_stalls) else None}}
+    if args.shove:  # the same policy on the same starts, once more with a shove
+        shoved, _ = rollout(plan, PushTBatch(), seeds, n_action_steps, ensemble,
+                            args.shove, args.shove_at)
+        result["shoved"] = {"successes": sum(r["success"] for r in shoved),
+                            "episodes": shoved}
+    print(f"eval, {n_action_steps} per plan, ensemble {ensemble}: {result['successes']}"
+          f"/{len(seeds)} solved, stall share {result['mean_stall_share']:.3f}"
+          + (f", shoved {result['shoved']['successes']}" if args.shove else ""))
+    return result, trace
+
+
 eval_started, seeds = time.perf_counter(), held_out_seeds(args.eval_episodes)
 try:  # chapter 1.1's 500 fixed held-out starts, whatever the --seed
-    execution = (args.n_action_steps, args.ensemble)
-    rollouts, trace = rollout(plan, PushTBatch(), seeds, *execution)
-    if args.shove:  # the same policy on the same starts, once more with a shove
-        shoved, _ = rollout(plan, PushTBatch(), seeds, *execution, args.shove,
-                            args.shove_at)
+    headline, trace = evaluate(args.n_action_steps, args.ensemble)
+    also = {f"n{n}": evaluate(n, None)[0] for n in args.also_n_action_steps}
+    if args.also_ensemble is not None:
+        also["ensemble"] = evaluate(1, args.also_ensemble)[0]
 except ValueError as error:  # a NaN action names its start; nothing is saved
     sys.exit(f"error: {error}; nothing saved")
-successes = sum(r["success"] for r in rollouts)
-mean = {key: float(np.mean([r[key] for r in rollouts]))
-        for key in ("episode_return", "final_coverage", "stall_share")}
-print(f"eval: {successes}/{args.eval_episodes} held-out starts solved in "
-      f"{time.perf_counter() - eval_started:.1f} s, mean stall share "
-      f"{mean['stall_share']:.3f}, mean final coverage {mean['final_coverage']:.3f}")
-# What the plan said at each stall that began with a plan: the speed of each of its K
-# entries as a share of top speed, averaged (evaluation.py's stall rule, step by step).
-xy, steps = np.stack(trace["pusher_xy"]), np.array([r["steps"] for r in rollouts])
-stalled = ((np.linalg.norm(np.diff(xy, axis=0), axis=2)
-            < STALL_FRACTION * PushTEnv.MAX_SPEED / PushTEnv.CONTROL_HZ)
-           & (np.arange(len(xy) - 1)[:, None] < steps))
-at_stalls = np.concatenate([np.linalg.norm(np.clip(c, -1, 1), axis=2)[stalled[t]]
-                            for t, c in trace["plan"]])
-plan_at_stalls = {"plans": len(at_stalls), "speed": [
-    round(float(v), 4) for v in at_stalls.mean(axis=0)] if len(at_stalls) else None}
-# The recording keeps a bounded sample: the first 10 episodes, then up to 10 failures.
-failures = [n for n, r in enumerate(rollouts) if not r["success"] and n >= 10]
-recorded = list(range(min(10, len(rollouts)))) + failures[:10]
-if args.rerun:  # each plan drawn where it would take the pusher (velocity x 0.1 s)
-    rr.reset_time()
+print(f"eval: {time.perf_counter() - eval_started:.1f} s")
+recorded = recorded_episodes(headline["episodes"])  # first 10, then up to 10 failures
+if args.rerun:  # and each plan, drawn where it would take the pusher (velocity x 0.1 s)
     reach, plans = PushTEnv.MAX_SPEED / PushTEnv.CONTROL_HZ, dict(trace["plan"])
-    for slot, n in enumerate(recorded):
-        for t in range(rollouts[n]["steps"]):
-            rr.set_time("sim_time", duration=(slot * PushTEnv.MAX_STEPS + t + 1)
-                        / PushTEnv.CONTROL_HZ)
-            rr.log("policy/action", rr.Scalars(trace["action"][t][n].astype(float)))
-            rr.log("eval/pos_err", rr.Scalars([trace["pos_err"][t][n]]))
-            if t in plans:
-                here = trace["pusher_xy"][t][n]
-                path = here + reach * np.cumsum(np.clip(plans[t][n], -1, 1), axis=0)
-                rr.log("eval/plan", rr.LineStrips2D([np.vstack([here, path])]))
-        rr.log("eval/success", rr.Scalars([float(rollouts[n]["success"])]))
+
+    def draw_plan(t, n):
+        if t in plans:
+            here = trace["pusher_xy"][t][n]
+            path = here + reach * np.cumsum(np.clip(plans[t][n], -1, 1), axis=0)
+            rr.log("eval/plan", rr.LineStrips2D([np.vstack([here, path])]))
+
+    log_episodes(rr, headline["episodes"], trace, recorded, per_step=draw_plan)
 
 
-# %% chunking.py#export sha256:54990c9683
+# %% chunking.py#export sha256:66bafa4a58
 # As in chapter 1.1: the state dict, the torch.export program, and ONNX checked against
 # torch before anything is called done. The ONNX file also says how it was run.
 torch.save(policy.state_dict(), out.path / "chunk_policy.pt")
@@ -351,24 +343,14 @@ onnx_path = export_chunk_policy(
 parity_delta = assert_parity(policy, onnx_path, PushTEnv.OBS_DIM, tol=1e-4)
 print(f"onnx: max |torch - onnxruntime| = {parity_delta:.1e}")
 
-flags = ("chunk_size", "n_action_steps", "ensemble", "loss", "epochs", "eval_episodes",
-         "hidden_dim", "seed", "shove", "shove_at")
-metrics = {name: getattr(args, name) for name in (*flags, "smoke")} | {
+flags = ("chunk_size", "loss", "epochs", "eval_episodes", "hidden_dim", "seed", "shove",
+         "shove_at", "smoke")
+metrics = {name: getattr(args, name) for name in flags} | headline | {
     "final_train_loss": round(train_loss, 6), "final_val_loss": round(val_loss, 6),
     "loss_curve": loss_curve,  # per epoch: mean train step loss, val loss
-    "mean_episode_return": round(mean["episode_return"], 6),
-    "mean_final_coverage": round(mean["final_coverage"], 6),
-    "mean_stall_share": round(mean["stall_share"], 6),
     "parity_delta": float(f"{parity_delta:.2e}"),  # two significant digits; gate 1e-4
-    "success_rate": round(successes / args.eval_episodes, 6), "successes": successes,
-    "episodes": rollouts, "val_episodes": val_episodes.tolist(),
-    "recorded_episodes": recorded, "plan_at_stalls": plan_at_stalls,
-}
-if args.shove:
-    metrics["shoved"] = {"successes": sum(r["success"] for r in shoved),
-                         "episodes": shoved}
-    print(f"shoved {args.shove} m at step {args.shove_at}: "
-          f"{metrics['shoved']['successes']}/{args.eval_episodes} solved")
+    "val_episodes": val_episodes.tolist(), "recorded_episodes": recorded,
+} | ({"also": also} if also else {})  # other ways of running the same network
 metrics_text = json.dumps(metrics, indent=2, sort_keys=True) + "\n"
 (out.path / "metrics.json").write_text(metrics_text, encoding="utf-8")
 if args.rerun:

@@ -1,5 +1,5 @@
 # Generated from chapters/phase1_imitation/ch1.1_bc.md by `python -m tools tangle`; edit the chapter, or edit here and run `python -m tools stitch curriculum/phase1_imitation/ch1.1_bc/exercises/suggested/solutions/ex1_bughunt_normalize_twice.py`.
-# %% bc.py#setup sha256:f97df413d7
+# %% bc.py#setup sha256:9f79405cbb
 """Chapter 1.1, behavior cloning: fit an MLP from PushT observations to expert actions.
 
 Train on LeRobot-format demos with mean squared error, roll the policy out on start
@@ -25,12 +25,18 @@ from torch import nn
 
 from curriculum.common.assert_parity import assert_parity
 from curriculum.common.demos import load_demos
-from curriculum.common.device import banner, detect_device
+from curriculum.common.device import banner, detect_device, tune_cpu
 from curriculum.common.envs.pusht import PushTBatch, PushTEnv, gen_demos
-from curriculum.common.evaluation import EVAL_STARTS, held_out_seeds, stall_share
+from curriculum.common.evaluation import (
+    EVAL_STARTS,
+    episode_records,
+    held_out_seeds,
+    summary,
+)
 from curriculum.common.export_onnx import export_policy
-from curriculum.common.flags import positive
+from curriculum.common.flags import positive, seed
 from curriculum.common.outputs import StagedOutput
+from curriculum.common.recording import log_episodes, recorded_episodes
 from curriculum.common.seeding import set_seed
 
 parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -45,9 +51,10 @@ parser.add_argument("--lr_schedule", choices=("cosine", "constant"), default="co
                     help="cosine: decay to 0 over the run; constant: --lr throughout")
 parser.add_argument("--hidden_dim", type=positive(int, most=8192), default=512,
                     help="MLP width (past 8192 the weights alone outgrow a laptop)")
-parser.add_argument("--seed", type=int, default=0, help="for every random draw below")
-parser.add_argument("--eval_episodes", type=positive(int), default=EVAL_STARTS,
-                    help=f"held-out starts to roll out (at most {EVAL_STARTS})")
+parser.add_argument("--seed", type=seed, default=0, help="for every random draw below")
+parser.add_argument("--eval_episodes", type=positive(int, most=EVAL_STARTS),
+                    default=EVAL_STARTS, help="of the fixed held-out starts every run is "
+                    "graded on, how many to roll out")
 parser.add_argument("--normalize", choices=("full", "narrow"), default="full",
                     help="stats from all training episodes (full) or the 20%% starting "
                          "nearest the target")
@@ -58,32 +65,20 @@ parser.add_argument("--smoke", action="store_true",
 parser.add_argument("--rerun", action=argparse.BooleanOptionalAction, default=True,
                     help="record curves and rollouts to OUT/bc.rrd")
 args = parser.parse_args()
-if not 0 <= args.seed < 2**62:  # numpy and torch both take it, with room to spare
-    parser.error(f"argument --seed: must be in [0, 2**62), got {args.seed}")
-if args.eval_episodes > EVAL_STARTS:
-    parser.error(f"argument --eval_episodes: at most {EVAL_STARTS}, the fixed held-out "
-                 f"starts every run is graded on; got {args.eval_episodes}")
 
 if args.smoke:  # everything the byte-identical metrics.json depends on is pinned here
     args.epochs, args.eval_episodes, args.device = 3, 5, "cpu"
 rng = set_seed(args.seed)  # the one Generator every draw below comes from
 device = torch.device(args.device)
-if device.type == "cpu":
-    # A 512-wide MLP at batch 128 is too little work to split across threads (measured
-    # in benchmarks/bench_bc.py); one thread is also the most reproducible choice.
-    torch.set_num_threads(1)
 banner(f"ch1.1-bc seed {args.seed}", device=args.device)  # after --smoke: the real one
 # Every file goes to a staging folder that replaces --out only when the run is complete,
 # so --out holds all of the last run or all of this one. A bad --out stops here.
 out = StagedOutput(args.out, kind="bc-run", program="bc.py")
 
 
-# %% bc.py#data sha256:47e87d3d9b
-if args.smoke:
-    # Hermetic: 6 demos from this run's seed, made fresh inside this run's own folder.
-    args.data = out.path / "smoke-demos"
-    gen_demos.main(["--episodes", "6", "--seed", str(args.seed),
-                    "--out", str(args.data), "--no-video"])
+# %% bc.py#data sha256:0b8695b774
+if args.smoke:  # hermetic: 6 demos from this run's seed, inside this run's own folder
+    args.data = gen_demos.smoke_demos(out.path, args.seed)
 
 demos = load_demos(args.data)  # offline; a missing or damaged dataset: one line, exit
 # LeRobot keeps the robot's own state (pusher x, y) apart from the scene's (block and
@@ -164,17 +159,15 @@ class BCPolicy(nn.Module):
 policy = BCPolicy(args.hidden_dim, obs_min, obs_range, act_min, act_range).to(device)
 
 
-# %% bc.py#train sha256:617b707c87
+# %% bc.py#train sha256:13240a85ad
 if args.rerun:
     import rerun as rr
 
     rr.init("zero2robot_ch1_1_bc", spawn=False)  # rerun ids: letters, digits, _ and -
     rr.save(str(out.path / "bc.rrd"))
-if device.type == "cpu":
-    # Late in training Adam's second moments shrink into denormal floats, which x86
-    # CPUs compute far slower; flushing them to zero took 60 epochs from 4.2 to 2.9 ms
-    # a step. Only now: numpy reads its float limits once, and must not read them zero.
-    torch.set_flush_denormal(True)
+# On CPU: one thread (too little work to split) and denormal floats flushed to zero
+# (Adam's late ones are slow on x86); after the data, which numpy must read unflushed.
+tune_cpu(args.device)
 
 # Plain minibatch SGD on tensors in memory: a batch is a slice of a shuffled index.
 # MSE fits the mean action the demos took in each state, which is right when they agree
@@ -221,10 +214,10 @@ for epoch in range(args.epochs):
         print(f"epoch {epoch:4d}  train_loss {train_loss:.5f}  val_loss {val_loss:.5f}")
 train_seconds = time.perf_counter() - train_started
 print(f"train: {step} steps in {train_seconds:.1f} s "
-      f"({1e3 * train_seconds / step:.2f} ms/step)")
+      f"({1e3 * train_seconds / step:.2f} ms/step, {torch.get_num_threads()} threads)")
 
 
-# %% bc.py#rollout sha256:a6fdf301cb
+# %% bc.py#rollout sha256:f16140a0d9
 def rollout(act, envs, seeds):
     """Play one episode from each start seed, all at once, until every one is done.
 
@@ -245,18 +238,12 @@ def rollout(act, envs, seeds):
         trace["pusher_xy"].append(obs[:, :2])
         trace["action"].append(action)
         trace["pos_err"].append(info["pos_err"])
-    stalls = stall_share(np.stack(trace["pusher_xy"]), envs.steps)
-    episodes = [{"seed": seed, "start_distance": round(float(start_distance[n]), 6),
-                 "success": bool(info["success"][n]), "steps": int(envs.steps[n]),
-                 "final_pos_err": round(float(info["pos_err"][n]), 6),
-                 "final_coverage": round(float(info["coverage"][n]), 6),
-                 "episode_return": round(float(returns[n]), 6),
-                 "stall_share": round(float(stalls[n]), 6)}
-                for n, seed in enumerate(seeds)]
-    return episodes, trace
+    # one record per episode: where it began, how it ended, its share of stalled steps
+    return episode_records(seeds, start_distance, np.stack(trace["pusher_xy"]), returns,
+                           info, envs.steps), trace
 
 
-# %% bc.py#eval sha256:bf06c3b85c
+# %% bc.py#eval sha256:bb8d5810ee
 # The loss graded the policy on the expert's states; a rollout lets the policy choose
 # its own states, and small errors compound there (covariate shift). Rollouts show it.
 def act(obs_now):  # the policy as rollout() wants it: raw obs[N, 10] in, actions out
@@ -269,26 +256,14 @@ try:  # the same fixed held-out starts for every run, whatever its --seed
     rollouts, trace = rollout(act, PushTBatch(), held_out_seeds(args.eval_episodes))
 except ValueError as error:  # a NaN action names its start; nothing is saved
     sys.exit(f"error: {error}; nothing saved")
-successes = sum(r["success"] for r in rollouts)
-mean = {key: float(np.mean([r[key] for r in rollouts]))
-        for key in ("episode_return", "final_coverage", "stall_share")}
-print(f"eval: {successes}/{args.eval_episodes} held-out starts solved in "
+headline = summary(rollouts)  # successes, success_rate and the per-episode means
+print(f"eval: {headline['successes']}/{args.eval_episodes} held-out starts solved in "
       f"{time.perf_counter() - eval_started:.1f} s, mean return "
-      f"{mean['episode_return']:.3f}, mean final coverage {mean['final_coverage']:.3f}")
-# The recording keeps a bounded sample: the first 10 episodes, then up to 10 failures.
-failures = [n for n, r in enumerate(rollouts) if not r["success"] and n >= 10]
-recorded = list(range(min(10, len(rollouts)))) + failures[:10]
-if args.rerun:
-    rr.reset_time()  # eval entities live on sim_time only, not at the last train step
-    episode_seconds = PushTEnv.MAX_STEPS / PushTEnv.CONTROL_HZ  # end to end
-    for slot, n in enumerate(recorded):
-        for t in range(rollouts[n]["steps"]):
-            rr.set_time("sim_time", duration=(slot * PushTEnv.MAX_STEPS + t + 1)
-                        / PushTEnv.CONTROL_HZ)
-            rr.log("policy/action", rr.Scalars(trace["action"][t][n].astype(float)))
-            rr.log("eval/pos_err", rr.Scalars([trace["pos_err"][t][n]]))
-        rr.log("eval/success", rr.Scalars([float(rollouts[n]["success"])]))
-        rr.log("eval/episode_return", rr.Scalars([rollouts[n]["episode_return"]]))
+      f"{headline['mean_episode_return']:.3f}, mean final coverage "
+      f"{headline['mean_final_coverage']:.3f}")
+recorded = recorded_episodes(rollouts)  # first 10, then up to 10 failures
+if args.rerun:  # laid end to end on the sim_time timeline
+    log_episodes(rr, rollouts, trace, recorded)
 # Near/far split for Break it: starts whose block lies within NEAR_M of the target.
 NEAR_M = 0.12  # near and far: Break it shows how many starts fall on each side
 near = [r["success"] for r in rollouts if r["start_distance"] < NEAR_M]
@@ -297,7 +272,7 @@ near_far = {"near_m": NEAR_M, "near": {"episodes": len(near), "successes": sum(n
             "far": {"episodes": len(far), "successes": sum(far)}}
 
 
-# %% bc.py#export sha256:5b12bf83cd
+# %% bc.py#export sha256:5f7f8d906b
 # Export for the browser, then refuse to call it done unless onnxruntime agrees.
 # bc_policy.pt: the state dict (weights and stats), for torch.load(weights_only=True);
 # bc_policy.pt2: the torch.export program, which runs without BCPolicy's source.
@@ -311,15 +286,11 @@ flags = ("epochs", "eval_episodes", "hidden_dim", "lr_schedule", "normalize", "s
 metrics = {name: getattr(args, name) for name in (*flags, "smoke")} | {
     "final_train_loss": round(train_loss, 6), "final_val_loss": round(val_loss, 6),
     "loss_curve": loss_curve,  # per epoch: mean train step loss, val loss
-    "mean_episode_return": round(mean["episode_return"], 6),
-    "mean_final_coverage": round(mean["final_coverage"], 6),
-    "mean_stall_share": round(mean["stall_share"], 6),
     "parity_delta": float(f"{parity_delta:.2e}"),  # two significant digits; gate 1e-4
-    "success_rate": round(successes / args.eval_episodes, 6), "successes": successes,
     "episodes": rollouts,  # per held-out start: where it began and how it ended
     "near_far": near_far, "val_episodes": val_episodes.tolist(),
     "recorded_episodes": recorded,  # the episodes bc.rrd shows, in its order
-}
+} | headline
 metrics_text = json.dumps(metrics, indent=2, sort_keys=True) + "\n"
 (out.path / "metrics.json").write_text(metrics_text, encoding="utf-8")
 if args.rerun:

@@ -1,5 +1,5 @@
 # Generated from chapters/phase1_imitation/ch1.1_bc.md by `python -m tools tangle`; edit the chapter, or edit here and run `python -m tools stitch curriculum/phase1_imitation/ch1.1_bc/exercises/suggested/solutions/ex2_completion_rollout.py`.
-# %% ex2.py#doc sha256:46e2291192
+# %% ex2.py#doc sha256:d0e96d8520
 """Exercise 2, chapter 1.1: write the episode loop that bc.py's evaluation stands on.
 
 rollout() below has its signature and docstring; the body is yours. Run as a script,
@@ -17,10 +17,10 @@ import argparse
 import numpy as np
 
 from curriculum.common.envs.pusht import PushTBatch, PushTEnv, ScriptedExpert
-from curriculum.common.evaluation import held_out_seeds, stall_share  # noqa: F401
+from curriculum.common.evaluation import episode_records, held_out_seeds  # noqa: F401
 
 
-# %% bc.py#rollout sha256:a6fdf301cb
+# %% bc.py#rollout sha256:f16140a0d9
 def rollout(act, envs, seeds):
     """Play one episode from each start seed, all at once, until every one is done.
 
@@ -41,15 +41,9 @@ def rollout(act, envs, seeds):
         trace["pusher_xy"].append(obs[:, :2])
         trace["action"].append(action)
         trace["pos_err"].append(info["pos_err"])
-    stalls = stall_share(np.stack(trace["pusher_xy"]), envs.steps)
-    episodes = [{"seed": seed, "start_distance": round(float(start_distance[n]), 6),
-                 "success": bool(info["success"][n]), "steps": int(envs.steps[n]),
-                 "final_pos_err": round(float(info["pos_err"][n]), 6),
-                 "final_coverage": round(float(info["coverage"][n]), 6),
-                 "episode_return": round(float(returns[n]), 6),
-                 "stall_share": round(float(stalls[n]), 6)}
-                for n, seed in enumerate(seeds)]
-    return episodes, trace
+    # one record per episode: where it began, how it ended, its share of stalled steps
+    return episode_records(seeds, start_distance, np.stack(trace["pusher_xy"]), returns,
+                           info, envs.steps), trace
 
 
 # %% ex2.py#main sha256:a4bb55f171

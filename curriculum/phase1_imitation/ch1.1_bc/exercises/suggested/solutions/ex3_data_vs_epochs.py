@@ -19,16 +19,16 @@ the venv active:
 """
 
 
-# %% ex3.py#imports sha256:faa22082e0
+# %% ex3.py#imports sha256:92d00b378b
 import argparse
 import json
-import os
 import subprocess
 import sys
 import time
 from pathlib import Path
 
 import curriculum
+from curriculum.common.atomic import write_text_atomically
 from curriculum.common.envs.pusht import gen_demos
 from curriculum.common.evaluation import EVAL_STARTS
 
@@ -46,7 +46,7 @@ PREDICTION = {
 }
 
 
-# %% ex3.py#arms sha256:32ea03fed4
+# %% ex3.py#arms sha256:2e40f95dcc
 # The page's predict options by (winner, loser's val loss); metrics.json names one.
 ANSWERS = {("data", "higher"): "A", ("data", "lower"): "B",
            ("epochs", "higher"): "C", ("epochs", "lower"): "D"}
@@ -99,13 +99,7 @@ def summary(metrics: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_atomically(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
-
-
-# %% ex3.py#main sha256:e88bc2990a
+# %% ex3.py#main sha256:65f957764f
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", type=Path, default=Path("outputs/ch1.1-bc-ex3"),
@@ -161,8 +155,8 @@ def main():
                "wall_time_s": round(time.perf_counter() - started, 1)}
     text = summary(metrics)
     print("\n" + text, end="")
-    write_atomically(args.out / "summary.txt", text)
-    write_atomically(args.out / "metrics.json",
+    write_text_atomically(args.out / "summary.txt", text)
+    write_text_atomically(args.out / "metrics.json",
                      json.dumps(metrics, indent=2, sort_keys=True) + "\n")
     print(f"metrics: {args.out / 'metrics.json'}; now run the check: pytest "
           "curriculum/phase1_imitation/ch1.1_bc/exercises/suggested/checks.py -k ex3")

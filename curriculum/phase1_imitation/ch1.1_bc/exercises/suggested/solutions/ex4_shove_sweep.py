@@ -17,10 +17,9 @@ minutes on a laptop CPU). From the repo root, with the venv active:
 """
 
 
-# %% ex4.py#imports sha256:132cc06ff0
+# %% ex4.py#imports sha256:fcefed6c8a
 import argparse
 import json
-import os
 import subprocess
 import sys
 import time
@@ -31,8 +30,9 @@ import torch
 from tqdm import tqdm
 
 import curriculum
+from curriculum.common.atomic import write_text_atomically
 from curriculum.common.envs.pusht import PushTBatch, PushTEnv, gen_demos
-from curriculum.common.evaluation import EVAL_STARTS, held_out_seeds, stall_share
+from curriculum.common.evaluation import EVAL_STARTS, episode_records, held_out_seeds
 from curriculum.common.export_onnx import load_program
 
 # The chapter's own bc.py, wherever this file is: the editable install knows the repo.
@@ -93,7 +93,7 @@ class ShovedBatch:
         return obs, reward, done, info
 
 
-# %% bc.py#rollout sha256:a6fdf301cb
+# %% bc.py#rollout sha256:f16140a0d9
 def rollout(act, envs, seeds):
     """Play one episode from each start seed, all at once, until every one is done.
 
@@ -114,18 +114,12 @@ def rollout(act, envs, seeds):
         trace["pusher_xy"].append(obs[:, :2])
         trace["action"].append(action)
         trace["pos_err"].append(info["pos_err"])
-    stalls = stall_share(np.stack(trace["pusher_xy"]), envs.steps)
-    episodes = [{"seed": seed, "start_distance": round(float(start_distance[n]), 6),
-                 "success": bool(info["success"][n]), "steps": int(envs.steps[n]),
-                 "final_pos_err": round(float(info["pos_err"][n]), 6),
-                 "final_coverage": round(float(info["coverage"][n]), 6),
-                 "episode_return": round(float(returns[n]), 6),
-                 "stall_share": round(float(stalls[n]), 6)}
-                for n, seed in enumerate(seeds)]
-    return episodes, trace
+    # one record per episode: where it began, how it ended, its share of stalled steps
+    return episode_records(seeds, start_distance, np.stack(trace["pusher_xy"]), returns,
+                           info, envs.steps), trace
 
 
-# %% ex4.py#sweep sha256:d45b952cc1
+# %% ex4.py#sweep sha256:09718134d2
 def answer(success: dict) -> str:
     """The option the sweep supports, by the rule stated on the chapter page.
 
@@ -157,11 +151,6 @@ def summary(metrics: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_atomically(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
-
 
 def sweep(policy_file: Path, episodes: int, progress) -> dict:
     """Roll the exported policy out at every delta; per delta, who succeeded."""
@@ -187,7 +176,7 @@ def sweep(policy_file: Path, episodes: int, progress) -> dict:
     return out
 
 
-# %% ex4.py#main sha256:87e92e5228
+# %% ex4.py#main sha256:0f7dcb8d46
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", type=Path, default=Path("outputs/ch1.1-bc-ex4"),
@@ -252,8 +241,8 @@ def main():
                "wall_time_s": round(time.perf_counter() - started, 1)}
     text = summary(metrics)
     print("\n" + text, end="")
-    write_atomically(args.out / "summary.txt", text)
-    write_atomically(args.out / "metrics.json",
+    write_text_atomically(args.out / "summary.txt", text)
+    write_text_atomically(args.out / "metrics.json",
                      json.dumps(metrics, indent=2, sort_keys=True) + "\n")
     print(f"metrics: {args.out / 'metrics.json'}; now run the check: pytest "
           "curriculum/phase1_imitation/ch1.1_bc/exercises/suggested/checks.py -k ex4")
