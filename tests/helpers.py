@@ -19,9 +19,9 @@ REPO_ROOT = Path(__file__).resolve().parents[1]
 # A complete miniature repo: chapter, tangled files, results (conftest's `repo` copies it).
 MINIREPO = REPO_ROOT / "tests" / "fixtures" / "minirepo"
 
-# The hidden names a staged output leaves while it is written (curriculum/common/outputs.py:
-# `.NAME.partial-*`; tools/writer.py: `.NAME.staging-*`, and `.NAME.old-*` for a replaced copy).
-STAGED = (".partial-", ".staging-", ".old-")
+# The one hidden name a staged output leaves while it is written, for curriculum and tools
+# alike (curriculum/common/outputs.py: `.NAME.partial-*`).
+STAGED = (".partial-",)
 
 
 def metrics(folder: Path) -> dict:

@@ -94,7 +94,8 @@ def report_leftovers(root: Path, runs: list[Run]) -> None:
         for path in kept:
             print(
                 f"note: {path.relative_to(root).as_posix()}/ holds the previous results of {LEFTOVER.match(path.name)['target']!r} "
-                "(an interrupted `tools results` left it); move it back, or remove it",
+                "in its `old` folder (an interrupted `tools results` left it); move it back, "
+                "or remove it",
                 file=sys.stderr,
             )
 

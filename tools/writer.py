@@ -1,17 +1,12 @@
 """All file writes of the tools go through one Transaction: plan every write, check, then write.
 
-Files are written atomically (a temp file in the target's folder, then os.replace, atomic per file
-on POSIX); a folder is replaced whole (staged next to it, then swapped in with two renames), so a
-results folder is at any moment either the old one or the new one. Nothing is written until every
-check of every planned write passed. Hand-written because it is small and the standard library
-has no atomic directory exchange.
+Files are written atomically and folders replaced whole by the project's one primitive for both
+(curriculum/common/atomic.py, curriculum/common/outputs.py's ``Staging``): a results folder is
+at any moment either the old one or the new one, and a killed commit leaves only staging
+folders that ``clean_leftovers`` (outputs' one rule) removes once their process is gone. Nothing
+is written until every check of every planned write passed.
 """
 
-import os
-import re
-import shutil
-import tempfile
-import time
 from pathlib import Path
 
 from tools.errors import UserError
@@ -23,6 +18,17 @@ def _outputs():
     from curriculum.common import outputs
 
     return outputs
+
+
+def __getattr__(name):
+    # LEFTOVER, the staging folders' name, is outputs'; imported when first used, as above
+    if name == "LEFTOVER":
+        return _outputs().LEFTOVER
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+# the marker kind of a folder the tools replace (a results folder), in its staging folder
+KIND = "tools-folder"
 
 
 class Transaction:
@@ -74,14 +80,14 @@ class Transaction:
             for target, files in self.folders.items():
                 staged[target] = _stage(target, files)
         except BaseException as error:
-            for folder in staged.values():
-                _outputs().remove_staging(folder)
-            # disk full, no permission: one line, nothing written
+            for staging in staged.values():
+                staging.abandon()
+            # disk full, no permission, another live commit: one line, nothing written
             if isinstance(error, OSError):
                 raise UserError(
                     error.filename or target,
                     None,
-                    f"cannot write ({error.strerror}); nothing was written",
+                    f"cannot write ({error.strerror or error}); nothing was written",
                 ) from None
             raise
         changed = self.changes()
@@ -99,108 +105,47 @@ class Transaction:
                     f"cannot write ({error.strerror}); "
                     f"written before it: {', '.join(written) or 'nothing'}",
                 ) from None
-        for target, folder in staged.items():
-            _swap_in(folder, target)
-            _outputs().release(folder)
+        for staging in staged.values():
+            staging.commit()
         for target in self.removals:
             target.unlink(missing_ok=True)
         return changed + list(staged)
 
 
 def _write_file(target: Path, content: str) -> None:
+    from curriculum.common.atomic import write_atomically
+
     target.parent.mkdir(parents=True, exist_ok=True)
     mode = target.stat().st_mode & 0o777 if target.exists() else 0o644
-    handle, temp = tempfile.mkstemp(
-        dir=target.parent, prefix=f".{target.name}.", suffix=".tmp"
+    write_atomically(
+        target,
+        lambda tmp: tmp.write_text(content, encoding="utf-8", newline="\n"),
+        mode=mode,
     )
-    try:
-        with os.fdopen(handle, "w", encoding="utf-8", newline="\n") as out:
-            out.write(content)
-        os.chmod(temp, mode)
-        os.replace(temp, target)
-    except BaseException:
-        Path(temp).unlink(missing_ok=True)
-        raise
 
 
-def _stage(target: Path, files: dict[str, bytes]) -> Path:
-    """A hidden folder next to TARGET (same filesystem, so the swap is a rename) holding FILES."""
-    target.parent.mkdir(parents=True, exist_ok=True)
-    folder = Path(
-        tempfile.mkdtemp(
-            prefix=f".{target.name}.staging-{os.getpid()}-", dir=target.parent
-        )
-    )
+def _stage(target: Path, files: dict[str, bytes]):
+    """TARGET's new version holding FILES, staged next to it (outputs.Staging)."""
+    staging = _outputs().Staging(target, KIND)
     try:
-        # in use until swapped in or removed: never taken for a leftover
-        _outputs().hold(folder)
         for name, data in files.items():
-            (folder / name).parent.mkdir(parents=True, exist_ok=True)
-            (folder / name).write_bytes(data)
-        os.chmod(folder, 0o755)  # mkdtemp makes it private
+            (staging.path / name).parent.mkdir(parents=True, exist_ok=True)
+            (staging.path / name).write_bytes(data)
+        staging.path.mkdir(exist_ok=True)  # FILES may be none
     except BaseException:
         # a full disk half-way leaves no staging folder
-        _outputs().remove_staging(folder)
+        staging.abandon()
         raise
-    return folder
+    return staging
 
 
-def _swap_in(staged: Path, target: Path) -> None:
-    """Replace the folder TARGET by STAGED with two renames."""
-    old = None
-    if target.exists():
-        old = target.with_name(f".{target.name}.old-{os.getpid()}-{time.time_ns()}")
-        os.replace(target, old)
-    os.replace(staged, target)
-    if old is not None:
-        shutil.rmtree(old)
-
-
-# The folders _stage and _swap_in leave next to their target when a process dies between steps.
-LEFTOVER = re.compile(
-    r"^\.(?P<target>.+)\.(?P<kind>staging|old)-(?P<pid>\d+)-[A-Za-z0-9_]+$"
-)
-
-
-def leftover(path: Path) -> re.Match | None:
-    """The name's parts if PATH is a staging or old folder that a commit of ours left behind."""
-    return (
-        LEFTOVER.match(path.name) if path.is_dir() and not path.is_symlink() else None
-    )
+def leftover(path: Path):
+    """The name's parts if PATH is named as a staging folder (outputs.leftover)."""
+    return _outputs().leftover(path)
 
 
 def clean_leftovers(parent: Path) -> tuple[list[Path], list[Path]]:
-    """(removed, kept): remove PARENT's leftover folders of crashed commits (their process is gone).
-
-    A staging folder is a copy that never went in: removed. An old folder is removed only when its
-    target exists (the swap finished and only the clean-up was lost); otherwise it is the last copy
-    of the target's previous content, so it is kept and named for the user to restore.
-    """
-    removed, kept = [], []
-    for path in sorted(parent.iterdir()) if parent.is_dir() else []:
-        match = leftover(path)
-        # the project's one rule (outputs.in_use): a folder whose lock is held is a live
-        # commit's, this process's included; an old folder has no lock, but its pid
-        if match is None or _outputs().in_use(path) or _alive(int(match["pid"])):
-            continue
-        if match["kind"] == "staging" or (parent / match["target"]).is_dir():
-            shutil.rmtree(path)
-            removed.append(path)
-        else:
-            kept.append(path)
-    return removed, kept
-
-
-def _alive(pid: int) -> bool:
-    if pid == os.getpid():
-        # not mid-swap while it cleans up; its staging folders are held (in_use)
-        return False
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True  # another user's live process
-    except OverflowError:
-        return False  # no process has such a pid
-    return True
+    """(removed, kept): PARENT's staging folders of killed commits, by outputs' one rule
+    (``outputs.clean_leftovers``): a kept one holds the last copy of its target's previous
+    content, for the user to move back."""
+    return _outputs().clean_leftovers(parent)

@@ -1,4 +1,4 @@
-"""Output folders this project may replace, and how a run replaces one without losing it.
+"""Output folders this project may replace, and the one way a folder is replaced whole.
 
 A folder a command writes (a demo dataset, a bc.py run) carries a marker file,
 ``MARKER`` = ``zero2robot-output.json``, naming what wrote it. A command replaces an
@@ -7,13 +7,20 @@ existing folder only if it is empty or carries the marker of the same kind; anyt
 Nor is an output made inside another one (a dataset inside a bc.py run, say): replacing
 the outer one would delete it.
 
-A run writes into a hidden staging sibling, ``.NAME.partial-PID-*``, which holds the marker
-from its first moment and is locked (``fcntl.flock`` on the folder) for as long as its
-process lives. Only a finished run is swapped in (two renames), so the folder always holds
-all of the old outputs or all of the new ones. Ctrl-C, SIGTERM or an error removes the
-staging folder; one left by a SIGKILL is recognised by its marker and its free lock, and
-removed by the next run into the same place. A staging folder whose lock is held belongs
-to a live run: it is never removed, and a second run into the same place is refused.
+``Staging`` is the one way to replace a folder NAME, for the scripts (``StagedOutput``) and
+for the tools (tools/writer.py) alike. The new version is built in a hidden sibling, the
+staging folder ``.NAME.partial-PID-*``, which holds the marker from its first moment and is
+locked (``fcntl.flock`` on the folder) for as long as its process lives. It holds ``new``
+(the folder being built) and, during the swap, ``old`` (NAME's previous content), so a run
+leaves no other name. Only a finished version is swapped in (two renames): NAME always holds
+all of the old version or all of the new one.
+
+The one rule for leftovers (``clean_leftovers``): a staging folder is removed only if it
+carries the marker (the project made it) and its process is gone (its lock is free and the
+pid in its name is no live process); one that holds ``old`` while NAME is missing is the
+last copy of NAME (a kill between the two renames) and is kept, named, and never removed. A
+live run's staging folder is never removed, and a second run into the same place is
+refused.
 """
 
 import atexit
@@ -27,14 +34,15 @@ import shutil
 import signal
 import sys
 import tempfile
-import time
+import threading
 from pathlib import Path
 
 MARKER = "zero2robot-output.json"
 WRITER = "zero2robot"
 # folder -> open descriptor holding its lock (this process's)
 _HELD: dict[Path, int] = {}
-_REPLACED: list[Path] = []  # --out folders this process's StagedOutputs will replace
+# --out folders this process's pending StagedOutputs will replace
+_REPLACED: list[Path] = []
 
 
 def write_marker(folder: Path, kind: str) -> None:
@@ -93,7 +101,15 @@ def in_use(folder: Path) -> bool:
 
 
 def remove_staging(staging: Path) -> None:
-    """Release and remove a staging folder of this process."""
+    """Remove and release a staging folder of this process. The marker goes last, so a
+    kill half-way leaves a folder that the next run still knows for a leftover of ours."""
+    staging = Path(staging)
+    for entry in staging.iterdir() if staging.is_dir() else ():
+        if entry.name != MARKER:
+            if entry.is_dir() and not entry.is_symlink():
+                shutil.rmtree(entry, ignore_errors=True)
+            else:
+                entry.unlink(missing_ok=True)
     shutil.rmtree(staging, ignore_errors=True)
     release(staging)
 
@@ -117,7 +133,10 @@ def enclosing_output(path: Path, marked: bool = True) -> Path | None:
             return folder
     own = {p.resolve() for p in _HELD}
     for folder in path.parents if marked else ():
-        if folder not in own and is_ours(folder):
+        # what this process builds in its own staging folder (bc.py --smoke's demos)
+        if own & {folder, *folder.parents}:
+            break
+        if is_ours(folder):
             return folder
     return None
 
@@ -156,34 +175,110 @@ def refusal(out: Path, kind: str, holds: tuple[str, ...] = ()) -> str | None:
     )
 
 
+# In a staging folder: the version being built, and the previous one during the swap.
+NEW, OLD = "new", "old"
+# A staging folder's name: `.NAME.partial-PID-RANDOM` (tempfile.mkdtemp's RANDOM)
+LEFTOVER = re.compile(r"\.(?P<target>.+)\.partial-(?:(?P<pid>\d+)-)?.*", re.DOTALL)
+
+
+def leftover(path: Path) -> re.Match | None:
+    """The name's parts (``target``, ``pid``) if ``path`` is a folder named as a staging
+    folder (whoever made it: ``clean_leftovers`` also asks for the marker)."""
+    path = Path(path)
+    if path.is_symlink() or not path.is_dir():
+        return None
+    return LEFTOVER.fullmatch(path.name)
+
+
 def staging_folders(out: Path) -> list[Path]:
+    """The folders named as staging folders of ``out``, next to it."""
     out = Path(out).absolute()
-    return sorted(p for p in out.parent.glob(f".{out.name}.partial-*") if p.is_dir())
+    if not out.parent.is_dir():
+        return []
+    return sorted(
+        p
+        for p in out.parent.iterdir()
+        if (match := leftover(p)) and match["target"] == out.name
+    )
 
 
-def clean_stale_staging(out: Path, kind: str) -> None:
-    """Remove staging folders that an earlier, killed run into ``out`` left behind
-    (ours by their marker, dead by their free lock); a live run's is never touched."""
-    for stale in staging_folders(out):
-        if is_ours(stale, kind) and not in_use(stale):
-            shutil.rmtree(stale, ignore_errors=True)
+def owner_alive(folder: Path) -> bool:
+    """True while the process that made ``folder`` may still be writing it: its lock is held
+    (this process's own included), or the pid in its name is another live process. A
+    reused pid only keeps a leftover longer; it never lets a live one go."""
+    if in_use(folder):
+        return True
+    match = LEFTOVER.fullmatch(Path(folder).name)
+    pid = int(match["pid"]) if match and match["pid"] else None
+    return pid is not None and pid != os.getpid() and _alive(pid)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True  # another user's live process
+    except OverflowError:
+        return False  # no process has such a pid
+    return True
+
+
+def clean_leftovers(
+    parent: Path, target: str | None = None, kind: str | None = None
+) -> tuple[list[Path], list[Path]]:
+    """(removed, kept): the one rule for the staging folders in ``parent`` (of ``target``
+    and ``kind`` only, if given) that killed runs left.
+
+    Removed: those the project made (named so and carrying the marker) whose process is
+    gone (``owner_alive``). Kept: those holding ``old`` while their target is missing, the
+    last copy of the target's previous content. Anything else is never touched.
+    """
+    removed, kept = [], []
+    parent = Path(parent)
+    for path in sorted(parent.iterdir()) if parent.is_dir() else []:
+        match = leftover(path)
+        if match is None or target not in (None, match["target"]):
+            continue
+        if not is_ours(path, kind) or owner_alive(path):
+            continue
+        if (path / OLD).is_dir() and not (parent / match["target"]).exists():
+            kept.append(path)
+            continue
+        remove_staging(path)
+        removed.append(path)
+    return removed, kept
+
+
+def clean_stale_staging(out: Path, kind: str | None = None) -> None:
+    """``clean_leftovers`` for the staging folders of ``out`` (and ``kind``) alone."""
+    out = Path(out).absolute()
+    clean_leftovers(out.parent, out.name, kind)
 
 
 class Busy(OSError):
-    """Another live process is writing the same output."""
+    """The output cannot be staged now: another live process is writing it, or a killed one
+    left the last copy of its previous content."""
 
 
 def make_staging(out: Path, kind: str) -> Path:
-    """A new, locked hidden sibling of ``out`` carrying the marker.
+    """A new, locked staging folder for ``out``, carrying the marker (``kind``).
 
-    Raises ``Busy`` if another live run is writing ``out``, OSError if it cannot be made.
+    Removes the leftovers of killed runs into ``out`` first. Raises ``Busy`` if another live
+    run is writing ``out`` or a last copy is in the way, OSError if it cannot be made.
     """
     out = Path(out).absolute()
     parent = out.parent
     if parent.exists() and not parent.is_dir():
         raise NotADirectoryError(f"{parent} is a file, not a folder")
     parent.mkdir(parents=True, exist_ok=True)
-    clean_stale_staging(out, kind)
+    _, kept = clean_leftovers(parent, out.name)
+    if kept:
+        raise Busy(
+            f"{kept[0] / OLD} holds the previous {out.name}, left by a run killed while "
+            f"swapping it in: move it back to {out}, or remove it"
+        )
     prefix = f".{out.name}.partial-{os.getpid()}-"
     staging = Path(tempfile.mkdtemp(prefix=prefix, dir=parent))
     try:
@@ -192,7 +287,7 @@ def make_staging(out: Path, kind: str) -> Path:
         write_marker(staging, kind)
         others = [s for s in staging_folders(out) if s != staging and in_use(s)]
         if others:
-            pid = others[0].name.removeprefix(f".{out.name}.partial-").split("-")[0]
+            pid = LEFTOVER.fullmatch(others[0].name)["pid"]
             raise Busy(
                 f"another run (process {pid}) is writing {out} now; "
                 "wait for it to finish or choose another folder"
@@ -206,21 +301,45 @@ def make_staging(out: Path, kind: str) -> Path:
 def swap_in(new: Path, out: Path) -> None:
     """Replace ``out`` by the folder ``new`` with two renames; on failure ``out`` is restored.
 
-    Hand-written: the standard library has no atomic exchange of two folders.
+    The previous ``out`` waits beside ``new`` (as ``old``, in its staging folder) until the
+    second rename is done. Hand-written: the standard library has no atomic exchange of two
+    folders.
     """
-    out = Path(out).absolute()
-    old = None
-    if out.exists():
-        old = out.with_name(f".{out.name}.old-{os.getpid()}-{time.time_ns()}")
+    new, out = Path(new).absolute(), Path(out).absolute()
+    old = new.with_name(OLD)
+    if old.exists() or old.is_symlink():
+        raise FileExistsError(errno.EEXIST, "in the way of a swap", str(old))
+    had = out.exists()
+    if had:
         os.replace(out, old)
     try:
         os.replace(new, out)
     except BaseException:
-        if old is not None:
+        if had:
             os.replace(old, out)
         raise
-    if old is not None:
+    if had:
         shutil.rmtree(old, ignore_errors=True)
+
+
+class Staging:
+    """A new version of the folder ``out``: built at ``path`` (not made yet) inside a
+    locked, marked staging folder, swapped in whole by ``commit()``, or dropped by
+    ``abandon()``. Raises as ``make_staging``."""
+
+    def __init__(self, out: Path, kind: str):
+        self.out = Path(out).absolute()
+        self.folder = make_staging(self.out, kind)
+        self.path = self.folder / NEW
+
+    def commit(self) -> Path:
+        swap_in(self.path, self.out)
+        remove_staging(self.folder)
+        return self.out
+
+    def abandon(self) -> None:
+        """Drop the staging folder (a no-op after ``commit``)."""
+        remove_staging(self.folder)
 
 
 # OSErrors that are the machine's state, not a bug: one line naming the path is enough.
@@ -299,7 +418,7 @@ def nonfinite(value, where: str = ""):
     return None
 
 
-class StagedOutput:
+class StagedOutput(Staging):
     """A script's output folder, written in staging and swapped in by ``commit()``.
 
     Created before any expensive work, so a bad ``--out`` fails at once, with one line.
@@ -307,42 +426,88 @@ class StagedOutput:
     so does a full disk, a read-only path or too little memory, anywhere in the script (its
     ``sys.excepthook`` says which in one line; other errors keep their traceback). Inputs
     inside ``out`` are refused where they are read (``enclosing_output``), since the swap
-    would delete them. ``commit()`` refuses a JSON file holding NaN or infinity.
+    would delete them. ``commit()`` refuses a JSON file holding NaN or infinity, and marks
+    the folder as ``kind``'s.
+
+    ``path`` is made at once, unless ``create`` is False (a writer that makes it itself).
+    ``untouched`` ends each of those lines (default: "OUT left as it was"). Used in a
+    ``with`` block, a failure drops the staging folder there, and the handlers set here go
+    back to what they were (as after ``commit()``): a script can run another one in process.
     """
 
-    def __init__(self, out: Path, kind: str, program: str):
-        self.out, self.kind, self.program = Path(out), kind, program
-        problem = refusal(self.out, kind)
+    def __init__(
+        self,
+        out: Path,
+        kind: str,
+        program: str,
+        untouched: str | None = None,
+        create: bool = True,
+    ):
+        self.kind, self.program = kind, program
+        self.untouched = untouched or f"{out} left as it was"
+        problem = refusal(Path(out), kind)
         if problem is None:
             try:
-                self.path = make_staging(self.out, kind)
+                super().__init__(out, kind)
+                if create:
+                    self.path.mkdir()
             except Busy as error:
-                problem = str(error)
+                problem = f"--out {error}"
             except OSError as error:
-                problem = f"cannot write to {self.out} ({error.strerror or error})"
+                if hasattr(self, "folder"):
+                    remove_staging(self.folder)
+                problem = f"cannot write to --out {out} ({error.strerror or error})"
+        else:
+            problem = f"--out {problem}"
         if problem:
-            sys.exit(f"{program}: error: --out {problem}")
-        _REPLACED.append(self.out.absolute().resolve())
+            sys.exit(f"{program}: error: {problem}")
+        _REPLACED.append(self.out.resolve())
         atexit.register(self.abandon)
-        for signum in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(signum, self._interrupted)
+        self._previous_signals = {}
+        if threading.current_thread() is threading.main_thread():
+            # signal handlers can only be set from the main thread
+            for signum in (signal.SIGINT, signal.SIGTERM):
+                self._previous_signals[signum] = signal.signal(
+                    signum, self._interrupted
+                )
         self._previous_hook = sys.excepthook
         sys.excepthook = self._excepthook
 
     def _interrupted(self, signum, frame):
-        sys.exit(f"\n{self.program}: interrupted; {self.out} left as it was")
+        sys.exit(f"\n{self.program}: interrupted; {self.untouched}")
+
+    def _environment_line(self, error) -> str | None:
+        line = environment_error(error, self.out) or disk_full(self.out.parent)
+        return line and f"{self.program}: error: {line}; {self.untouched}"
 
     def _excepthook(self, kind, error, traceback):
-        line = environment_error(error, self.out) or disk_full(self.path)
+        line = self._environment_line(error)
         if line is None:
             return self._previous_hook(kind, error, traceback)
-        print(
-            f"{self.program}: error: {line}; {self.out} left as it was", file=sys.stderr
-        )
+        print(line, file=sys.stderr)
 
-    def abandon(self) -> None:
-        """Drop the staging folder (a no-op after ``commit``)."""
-        remove_staging(self.path)
+    def _restore(self) -> None:
+        for signum, handler in self._previous_signals.items():
+            signal.signal(signum, handler)
+        self._previous_signals = {}
+        if sys.excepthook == self._excepthook:
+            sys.excepthook = self._previous_hook
+        atexit.unregister(self.abandon)
+        if self.out.resolve() in _REPLACED:  # replaced now, or never will be
+            _REPLACED.remove(self.out.resolve())
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, kind, error, traceback):
+        self.abandon()
+        self._restore()
+        if isinstance(error, KeyboardInterrupt):
+            raise SystemExit(f"{self.program}: interrupted; {self.untouched}") from None
+        line = self._environment_line(error) if isinstance(error, Exception) else None
+        if line:
+            raise SystemExit(line) from None
+        return False
 
     def commit(self) -> Path:
         """Swap the finished outputs into place; returns the output folder."""
@@ -356,17 +521,12 @@ class StagedOutput:
             if found:
                 sys.exit(
                     f"{self.program}: error: {name}: {found[0]} is {found[1]} (not a finite "
-                    f"number); {self.out} left as it was"
+                    f"number); {self.untouched}"
                 )
+        write_marker(self.path, self.kind)
         # the swap itself is not interrupted
-        for signum in (signal.SIGINT, signal.SIGTERM):
+        for signum in self._previous_signals:
             signal.signal(signum, signal.SIG_IGN)
-        swap_in(self.path, self.out)
-        for signum in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(
-                signum,
-                signal.SIG_DFL
-                if signum == signal.SIGTERM
-                else signal.default_int_handler,
-            )
+        super().commit()
+        self._restore()
         return self.out

@@ -618,7 +618,7 @@ def test_ctrl_c_is_one_line_and_leaves_the_old_outputs_untouched(smoke, tmp_path
         text=True,
     )
     deadline = time.monotonic() + 120
-    while not list(tmp_path.glob(".run.partial-*/bc.rrd")):  # training has started
+    while not list(tmp_path.glob(".run.partial-*/*/bc.rrd")):  # training has started
         assert process.poll() is None and time.monotonic() < deadline, (
             process.communicate()
         )

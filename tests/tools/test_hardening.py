@@ -10,6 +10,8 @@ from pathlib import Path
 import pytest
 from helpers import MINIREPO, REPO_ROOT, snapshot
 
+from curriculum.common import outputs
+from tools import writer
 from tools.chapter import parse_chapter
 from tools.cli import main
 from tools.tangle import stitch
@@ -181,14 +183,22 @@ def test_root_works_before_and_after_the_subcommand(
 DEAD_PID = 2**22 + 12345  # above Linux's pid_max default: no process has it
 
 
+def plant_leftover(slug: Path, name: str, inside: str = "new") -> Path:
+    """A staging folder as a killed commit leaves it: the marker, and the new results folder
+    (or, killed mid-swap, the previous one as `old`)."""
+    folder = slug / name
+    folder.mkdir()
+    outputs.write_marker(folder, writer.KIND)
+    shutil.copytree(slug / "default", folder / inside)
+    return folder
+
+
 def plant_leftovers(repo: Path) -> tuple[Path, Path, Path]:
     slug = repo / "results" / "ch0-demo"
-    staging = slug / f".default.staging-{DEAD_PID}-abc_1234"
-    old = slug / f".default.old-{DEAD_PID}-1765000000000000000"
+    staging = plant_leftover(slug, f".default.partial-{DEAD_PID}-abc_1234")
+    old = plant_leftover(slug, f".default.partial-{DEAD_PID}-def_5678", "old")
     # its target is missing: the last copy
-    lost = slug / f".gone.old-{DEAD_PID}-1765000000000000000"
-    for folder in (staging, old, lost):
-        shutil.copytree(slug / "default", folder)
+    lost = plant_leftover(slug, f".gone.partial-{DEAD_PID}-ghi_9012", "old")
     return staging, old, lost
 
 
@@ -209,12 +219,11 @@ def test_the_next_results_run_removes_staged_leftovers_and_keeps_a_last_copy(
 
     staging, old, lost = plant_leftovers(repo)
     # ours, mid-commit
-    live = (
-        repo / "results" / "ch0-demo" / f".default.staging-{os.getpid() + 0}-live_123"
+    live = plant_leftover(
+        repo / "results" / "ch0-demo", f".default.partial-{os.getpid() + 0}-live_123"
     )
-    shutil.copytree(repo / "results" / "ch0-demo" / "default", live)
-    # not a name our writer makes
-    foreign = repo / "results" / "ch0-demo" / ".default.staging-mine"
+    # not made by the project (no marker)
+    foreign = repo / "results" / "ch0-demo" / ".default.partial-mine"
     foreign.mkdir()
 
     class Run:

@@ -241,9 +241,10 @@ def test_sigterm_to_results_stops_its_runs_like_ctrl_c(probe, tmp_path):
 def test_a_staging_folder_this_process_holds_is_never_cleaned_as_a_leftover(tmp_path):
     # writer's old rule skipped only other live pids, so a commit in this same process lost
     # its staging folder to a clean-up; the lock says it is in use
-    folder = writer._stage(tmp_path / "run", {"metrics.json": b"{}"})
+    staging = writer._stage(tmp_path / "run", {"metrics.json": b"{}"})
+    folder = staging.folder
     removed, kept = writer.clean_leftovers(tmp_path)
-    assert (removed, kept) == ([], []) and (folder / "metrics.json").is_file()
+    assert (removed, kept) == ([], []) and (staging.path / "metrics.json").is_file()
     outputs.release(folder)  # as a killed process's: now a leftover
     removed, _ = writer.clean_leftovers(tmp_path)
     assert removed == [folder] and not folder.exists()
@@ -252,7 +253,8 @@ def test_a_staging_folder_this_process_holds_is_never_cleaned_as_a_leftover(tmp_
 def test_a_killed_writers_staging_folder_is_cleaned(tmp_path):
     script = (
         "import sys, time; from pathlib import Path; from tools import writer\n"
-        "print(writer._stage(Path(sys.argv[1]) / 'run', {'a': b'1'}), flush=True); time.sleep(600)"
+        "print(writer._stage(Path(sys.argv[1]) / 'run', {'a': b'1'}).folder, flush=True)\n"
+        "time.sleep(600)"
     )
     holder = subprocess.Popen(
         [sys.executable, "-c", script, str(tmp_path)],

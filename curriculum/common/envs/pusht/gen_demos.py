@@ -18,7 +18,6 @@ no staging folder; a second run into the same --out while one is running is refu
 """
 
 import argparse
-import signal
 import sys
 import time
 from pathlib import Path
@@ -157,14 +156,6 @@ def write_dataset(args, root):
     return kept, discarded, num_frames
 
 
-class _Terminated(Exception):
-    """Raised from the SIGTERM handler so the temporary folder gets cleaned up."""
-
-
-def _raise_terminated(signum, frame):
-    raise _Terminated()
-
-
 def check_rendering(image_size):
     """Fail before any writing when video is asked for but no GL backend can render."""
     env = PushTEnv(render_size=image_size)
@@ -181,58 +172,27 @@ def main(argv=None):
     args = parse_args(argv)
     if args.video:
         check_rendering(args.image_size)
-    out = args.out.absolute()
-    try:  # also removes staging folders of ours that a killed run left here
-        staging = outputs.make_staging(out, KIND)
-    except outputs.Busy as error:
-        sys.exit(f"gen_demos: error: --out {error}")
-    except OSError as error:
-        sys.exit(
-            f"gen_demos: error: cannot write to --out {args.out} ({error.strerror or error})"
-        )
-    previous_handler = signal.getsignal(signal.SIGTERM)
-    # signal handlers can only be set from the main thread
-    in_main_thread = _is_main_thread()
-    if in_main_thread:
-        signal.signal(signal.SIGTERM, _raise_terminated)
     start = time.perf_counter()
-    try:
-        new_root = staging / "dataset"
-        kept, discarded, num_frames = write_dataset(args, new_root)
+    # Ctrl-C, SIGTERM, a full disk: one line, and the staging folder goes (outputs.py);
+    # it also removes staging folders of ours that a killed run left here
+    nothing = f"nothing written to {args.out}"
+    with outputs.StagedOutput(
+        args.out, KIND, "gen_demos", untouched=nothing, create=False
+    ) as staged:
+        # the dataset writer makes the folder itself
+        kept, discarded, num_frames = write_dataset(args, staged.path)
         if kept == 0:
-            outputs.remove_staging(staging)
             sys.exit(
-                f"gen_demos: error: the expert solved none of the {args.episodes} episodes; "
-                f"nothing written to {args.out}"
+                f"gen_demos: error: the expert solved none of the {args.episodes} "
+                f"episodes; {nothing}"
             )
-        outputs.write_marker(new_root, KIND)
-        outputs.swap_in(new_root, out)
-    except (KeyboardInterrupt, _Terminated):
-        outputs.remove_staging(staging)
-        sys.exit(f"gen_demos: interrupted; nothing written to {args.out}")
-    except BaseException as error:
-        outputs.remove_staging(staging)
-        # full disk, read-only, out of memory
-        line = outputs.environment_error(error, args.out)
-        if line:
-            sys.exit(f"gen_demos: error: {line}; nothing written to {args.out}")
-        raise
-    finally:
-        if in_main_thread:
-            signal.signal(signal.SIGTERM, previous_handler)
-    outputs.remove_staging(staging)
+        staged.commit()
     seconds = time.perf_counter() - start
     print(
         f"wrote {kept} episodes / {num_frames} frames to {args.out} "
         f"(discarded {discarded} unsuccessful) in {seconds:.1f} s, {num_frames / seconds:.0f} frames/s"
     )
     return 0
-
-
-def _is_main_thread():
-    import threading
-
-    return threading.current_thread() is threading.main_thread()
 
 
 if __name__ == "__main__":

@@ -305,30 +305,16 @@ def main(argv=None):
             f"{report['max_drift']:.2e} from the recorded observations ({where})"
         )
 
-    out = args.out.absolute()
-    try:
-        staging = outputs.make_staging(out, gen_demos.KIND)
-    except outputs.Busy as error:
-        sys.exit(f"import_demos: error: --out {error}")
-    except OSError as error:
-        sys.exit(
-            f"import_demos: error: cannot write to --out {args.out} ({error.strerror or error})"
-        )
-    try:
-        new_root = staging / "dataset"
-        write_dataset(episodes, new_root)
-        outputs.write_marker(new_root, gen_demos.KIND)
-        outputs.swap_in(new_root, out)
-    except KeyboardInterrupt:
-        sys.exit(f"import_demos: interrupted; nothing written to {args.out}")
-    except Exception as error:
-        # full disk, read-only, out of memory
-        line = outputs.environment_error(error, args.out)
-        if line:
-            sys.exit(f"import_demos: error: {line}; nothing written to {args.out}")
-        raise
-    finally:
-        outputs.remove_staging(staging)
+    # Ctrl-C, a full disk, a read-only --out: one line, nothing written (outputs.py)
+    with outputs.StagedOutput(
+        args.out,
+        gen_demos.KIND,
+        "import_demos",
+        untouched=f"nothing written to {args.out}",
+        create=False,
+    ) as staged:
+        write_dataset(episodes, staged.path)
+        staged.commit()
     frames = sum(len(e["actions"]) for e in episodes)
     print(
         f"wrote {len(episodes)} episodes / {frames} frames to {args.out}; train on them with "

@@ -291,7 +291,7 @@ def test_interrupted_run_leaves_no_dataset_and_no_staging_folder(tmp_path, signu
     )
     # Wait until the run is really writing episodes into its staging folder, then interrupt it.
     deadline = time.monotonic() + 120
-    while not list(tmp_path.glob(".demos.partial-*/dataset/meta/info.json")):
+    while not list(tmp_path.glob(".demos.partial-*/*/meta/info.json")):
         assert process.poll() is None and time.monotonic() < deadline, (
             process.communicate()
         )
