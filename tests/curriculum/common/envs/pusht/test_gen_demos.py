@@ -302,7 +302,7 @@ def interrupted(tmp_path_factory):
         # Wait until each run is really writing episodes into its staging folder.
         deadline = time.monotonic() + 120
         for process, parent in runs.values():
-            while not list(parent.glob(".demos.partial-*/dataset/meta/info.json")):
+            while not list(parent.glob(".demos.partial-*/*/meta/info.json")):
                 assert process.poll() is None and time.monotonic() < deadline, (
                     process.communicate()
                 )
