@@ -98,6 +98,15 @@ def built_site(tmp_path_factory, playground_policy) -> Path:
 
 
 @pytest.fixture(scope="session")
+def published_site(tmp_path_factory) -> Path:
+    """The fixture book and the real "Run it yourself" page, published as octo-org/zero2robot
+    at branch v1, built once for every test that reads a published page; its root."""
+    from helpers import with_front_door
+
+    return with_front_door(tmp_path_factory.mktemp("published"), "octo-org/zero2robot")
+
+
+@pytest.fixture(scope="session")
 def site_url(built_site):
     """The built site served over HTTP on 127.0.0.1 (a free port) for the browser tests."""
     import functools

@@ -235,12 +235,9 @@ def test_unpublished_the_colab_button_says_soon_and_links_nowhere(page_html):
     assert "<a " not in box and COLAB_PREFIX not in page_html
 
 
-def test_published_the_colab_button_links_to_the_chapters_notebook(tmp_path):
-    root = make_site(tmp_path)
-    publish(root, "octo-org/zero2robot", "v1")
-    done = build(root)
-    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
-    box = colab_box((root / "_build" / "html" / "chapters" / "demo.html").read_text())
+def test_published_the_colab_button_links_to_the_chapters_notebook(published_site):
+    page = published_site / "_build" / "html" / "chapters" / "demo.html"
+    box = colab_box(page.read_text())
     url = COLAB_PREFIX + "github/octo-org/zero2robot/blob/v1/notebooks/ch0-demo.ipynb"
     assert f'href="{url}"' in box and ">Open in Colab</a>" in box and "soon" not in box
 
