@@ -98,6 +98,15 @@ def built_site(tmp_path_factory, playground_policy) -> Path:
 
 
 @pytest.fixture(scope="session")
+def fixture_site(tmp_path_factory) -> Path:
+    """The fixture book and the real "Run it yourself" page, unpublished, built once; its
+    root (test_extension reads the chapter's page, test_front_door the other)."""
+    from helpers import with_front_door
+
+    return with_front_door(tmp_path_factory.mktemp("book"), None)
+
+
+@pytest.fixture(scope="session")
 def published_site(tmp_path_factory) -> Path:
     """The fixture book and the real "Run it yourself" page, published as octo-org/zero2robot
     at branch v1, built once for every test that reads a published page; its root."""

@@ -1,7 +1,8 @@
 """A real jupyter-book build of the fixture chapter, read back from its HTML.
 
-One build per session (a few seconds), made exactly as `make book` builds the real site:
-the repo's own book/_config.yml, book/_ext and book/_static, from the (copied) repo root.
+One build per session (a few seconds; conftest's `fixture_site`, which also holds the real
+"Run it yourself" page for test_front_door), made exactly as `make book` builds the real
+site: the repo's own book/_config.yml, book/_ext and book/_static, from the (copied) root.
 """
 
 import html
@@ -20,11 +21,8 @@ from tools.fingerprint import fingerprint, short
 
 
 @pytest.fixture(scope="session")
-def site(tmp_path_factory) -> Path:
-    root = make_site(tmp_path_factory.mktemp("book"))
-    done = build(root)
-    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
-    return root
+def site(fixture_site) -> Path:
+    return fixture_site
 
 
 @pytest.fixture(scope="session")

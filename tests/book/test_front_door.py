@@ -3,7 +3,8 @@
 The repository's address comes from one setting, `zero2robot_published_repo` in
 book/_config.yml: "Run it yourself" shows its clone command, the Colab button links to the
 notebook in it, and the notebook's first cell clones it. Unset, the page says the repository is
-not published yet and the build stays green. Built with the fixture book (a few seconds each).
+not published yet and the build stays green. Two builds of the fixture book with the page in
+its toc, shared with test_extension: conftest's `fixture_site` and `published_site`.
 """
 
 import html
@@ -11,7 +12,7 @@ import re
 from pathlib import Path
 
 import yaml
-from helpers import REPO_ROOT, with_front_door
+from helpers import REPO_ROOT
 
 
 def article(root: Path) -> str:
@@ -34,8 +35,8 @@ def test_published_the_page_gives_the_clone_command_of_the_setting(published_sit
     # the Colab button of the same build: test_extension's published test reads it
 
 
-def test_unpublished_the_page_says_so_and_the_build_stays_green(tmp_path):
-    text = article(with_front_door(tmp_path, None))
+def test_unpublished_the_page_says_so_and_the_build_stays_green(fixture_site):
+    text = article(fixture_site)
     assert "The repository is not published yet" in text
     assert "git clone" not in text and "github.com" not in text
     # the rest of the page still stands
