@@ -98,6 +98,18 @@ def built_site(tmp_path_factory, playground_policy) -> Path:
 
 
 @pytest.fixture(scope="session")
+def expert_demos(tmp_path_factory) -> Path:
+    """Three real expert episodes (seed 0), as `make demos` writes them (smaller), made once:
+    tests read them, or copy them to change them."""
+    from curriculum.common.envs.pusht import gen_demos
+
+    root = tmp_path_factory.mktemp("demos") / "demos"
+    argv = ["--episodes", "3", "--seed", "0", "--out", str(root), "--no-video"]
+    assert gen_demos.main(argv) == 0
+    return root
+
+
+@pytest.fixture(scope="session")
 def fixture_site(tmp_path_factory) -> Path:
     """The fixture book and the real "Run it yourself" page, unpublished, built once; its
     root (test_extension reads the chapter's page, test_front_door the other)."""

@@ -88,18 +88,9 @@ def live_run():
 
 
 @pytest.fixture(scope="module")
-def dataset(tmp_path_factory):
-    """Two real expert episodes, as `make demos` writes them (smaller)."""
-    from curriculum.common.envs.pusht import gen_demos
-
-    root = tmp_path_factory.mktemp("demos") / "demos"
-    assert (
-        gen_demos.main(
-            ["--episodes", "2", "--seed", "0", "--out", str(root), "--no-video"]
-        )
-        == 0
-    )
-    return root
+def dataset(expert_demos):
+    """Three real expert episodes, as `make demos` writes them (smaller); copy to change."""
+    return expert_demos
 
 
 def a_bc_run(folder: Path) -> Path:

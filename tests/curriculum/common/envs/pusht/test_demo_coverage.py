@@ -30,17 +30,8 @@ def test_the_hull_of_a_square_with_inner_points_is_its_four_corners_counter_cloc
 
 
 @pytest.fixture(scope="module")
-def demos(tmp_path_factory):
-    from curriculum.common.envs.pusht import gen_demos
-
-    out = tmp_path_factory.mktemp("cov") / "demos"
-    assert (
-        gen_demos.main(
-            ["--episodes", "3", "--seed", "0", "--out", str(out), "--no-video"]
-        )
-        == 0
-    )
-    return out
+def demos(expert_demos):
+    return expert_demos  # three episodes
 
 
 def test_the_region_holds_every_block_position_of_the_demos_and_touches_them(
