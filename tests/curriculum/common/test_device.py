@@ -37,25 +37,24 @@ def test_tune_cpu_gives_one_thread_and_flushes_denormals_only_on_cpu():
     import subprocess
     import sys
 
-    # a fresh interpreter: both settings are process-wide
+    # A fresh interpreter: both settings are process-wide. Another device first, which must
+    # leave the process as it was, then cpu in the same process.
     probe = (
         "import torch\n"
         "from curriculum.common.device import tune_cpu\n"
         "tiny = torch.tensor([1e-40])\n"
-        "tune_cpu('{device}')\n"
-        "print(torch.get_num_threads(), float(tiny * 1.0))\n"
+        "for device in ('meta', 'cpu'):\n"
+        "    tune_cpu(device)\n"
+        "    print(torch.get_num_threads(), float(tiny * 1.0))\n"
     )
-    cpu = subprocess.run(
-        [sys.executable, "-c", probe.format(device="cpu")],
-        capture_output=True,
-        text=True,
-        check=True,
-    ).stdout.split()
-    assert cpu == ["1", "0.0"]  # one thread; a denormal times one is flushed to zero
-    other = subprocess.run(
-        [sys.executable, "-c", probe.format(device="meta")],
-        capture_output=True,
-        text=True,
-        check=True,
-    ).stdout.split()
+    other, cpu = (
+        line.split()
+        for line in subprocess.run(
+            [sys.executable, "-c", probe],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.splitlines()
+    )
     assert other[1] != "0.0"  # another device: the process is left as it was
+    assert cpu == ["1", "0.0"]  # one thread; a denormal times one is flushed to zero
