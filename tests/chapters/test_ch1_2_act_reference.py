@@ -97,6 +97,9 @@ def test_two_smoke_runs_write_byte_identical_metrics(smoke_runs):
     assert first.read_bytes() == second.read_bytes()
 
 
+# each a fresh act_reference.py run (torch, LeRobot: seconds of imports); the edit loop
+# keeps the refused flags below, all in one fresh interpreter
+@pytest.mark.slow
 def test_missing_dataset_is_one_line_and_leaves_nothing(tmp_path):
     result = act_reference("--data", tmp_path / "nowhere", "--out", tmp_path / "run")
     assert result.returncode != 0
@@ -108,6 +111,7 @@ def test_missing_dataset_is_one_line_and_leaves_nothing(tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == []  # no staging folder left either
 
 
+@pytest.mark.slow  # a fresh act_reference.py run
 def test_dataset_without_the_features_is_one_line(tmp_path):
     data = tmp_path / "demos"
     (data / "meta").mkdir(parents=True)
@@ -195,6 +199,7 @@ def test_bad_flags_are_one_error_line(refused, flags, message):
     assert not out.exists()
 
 
+@pytest.mark.slow  # a fresh act_reference.py run
 def test_out_that_is_not_ours_is_refused_and_kept(tmp_path):
     notes = tmp_path / "notes"
     notes.mkdir()
