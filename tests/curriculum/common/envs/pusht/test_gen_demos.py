@@ -271,62 +271,41 @@ def test_bad_flags_exit_with_a_usage_error(tmp_path, bad_flags):
     assert not (tmp_path / "x").exists()
 
 
-SIGNALS = [signal.SIGINT, signal.SIGTERM]
-
-
-@pytest.fixture(scope="module")
-def interrupted(tmp_path_factory):
-    """{signal: (its gen_demos run, stderr, the run's parent folder)}: one long run per signal,
-    all started at once (their start-up and the wait overlap), each interrupted a few
-    episodes in while it writes episodes into its staging folder."""
-    runs = {}
-    for signum in SIGNALS:
-        parent = tmp_path_factory.mktemp(f"interrupted-{signum.name}")
-        process = subprocess.Popen(
-            [
-                sys.executable,
-                str(SCRIPT),
-                "--episodes",
-                "100000",
-                "--out",
-                str(parent / "demos"),
-                "--no-video",
-            ],
-            cwd=REPO_ROOT,
-            stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE,
-            text=True,
+# Both signals reach one handler (outputs.StagedOutput installs it for each): the edit loop
+# sends SIGINT, `make test` both. Each run is a fresh gen_demos (seconds of imports).
+@pytest.mark.parametrize(
+    "signum", [signal.SIGINT, pytest.param(signal.SIGTERM, marks=pytest.mark.slow)]
+)
+def test_interrupted_run_leaves_no_dataset_and_no_staging_folder(tmp_path, signum):
+    out = tmp_path / "demos"
+    process = subprocess.Popen(
+        [
+            sys.executable,
+            str(SCRIPT),
+            "--episodes",
+            "100000",
+            "--out",
+            str(out),
+            "--no-video",
+        ],
+        cwd=REPO_ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    # Wait until the run is really writing episodes into its staging folder, then interrupt it.
+    deadline = time.monotonic() + 120
+    while not list(tmp_path.glob(".demos.partial-*/*/meta/info.json")):
+        assert process.poll() is None and time.monotonic() < deadline, (
+            process.communicate()
         )
-        runs[signum] = (process, parent)
-    try:
-        # Wait until each run is really writing episodes into its staging folder.
-        deadline = time.monotonic() + 120
-        for process, parent in runs.values():
-            while not list(parent.glob(".demos.partial-*/*/meta/info.json")):
-                assert process.poll() is None and time.monotonic() < deadline, (
-                    process.communicate()
-                )
-                time.sleep(0.1)
-        time.sleep(1.5)  # a few episodes in
-        for signum, (process, _) in runs.items():
-            process.send_signal(signum)
-        return {
-            signum: (process, process.communicate(timeout=60)[1], parent)
-            for signum, (process, parent) in runs.items()
-        }
-    finally:
-        for process, _ in runs.values():
-            if process.poll() is None:
-                process.kill()
-                process.wait()
-
-
-@pytest.mark.parametrize("signum", SIGNALS)
-def test_interrupted_run_leaves_no_dataset_and_no_staging_folder(interrupted, signum):
-    process, stderr, parent = interrupted[signum]
+        time.sleep(0.1)
+    time.sleep(1.5)  # a few episodes in
+    process.send_signal(signum)
+    _, stderr = process.communicate(timeout=60)
     assert process.returncode != 0
     assert "interrupted; nothing written" in stderr
-    assert not (parent / "demos").exists() and leftovers(parent) == []
+    assert not out.exists() and leftovers(tmp_path) == []
 
 
 def test_video_stream_holds_rendered_frames(tmp_path):
