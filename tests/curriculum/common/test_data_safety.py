@@ -103,6 +103,8 @@ def a_bc_run(folder: Path) -> Path:
 # ---- two runs into one --out -------------------------------------------------------------
 
 
+# a fresh bc.py run (seconds of imports); the edit loop has gen_demos' twin below
+@pytest.mark.slow
 def test_a_second_bc_run_into_a_live_runs_out_is_refused_and_the_first_keeps_its_work(
     tmp_path, live_run, dataset
 ):
