@@ -33,7 +33,9 @@ from tools.provenance import stale
 
 HEAD_PORT = 26390
 # One head per module: under pytest-xdist (--dist loadgroup) its tests share one worker.
-pytestmark = [pytest.mark.xdist_group("ray-head"), pytest.mark.slow]  # a real Ray head
+# Every test that runs `python -m tools` or a Ray head is slow; the edit loop keeps the one
+# that calls the cluster module in process (what it ships).
+pytestmark = pytest.mark.xdist_group("ray-head")
 SLUG = "ch0-cluster"
 SCRIPT = "curriculum/demo/cluster_probe.py"
 COMMON = {
@@ -229,6 +231,7 @@ def the_hold_run(timeout: float = 60) -> psutil.Process:
 # --- good input: the same bytes as a local run, and a green check --------------------------------
 
 
+@pytest.mark.slow
 def test_cluster_runs_land_the_bytes_a_local_run_writes_and_check_is_green(repo, head):
     # An edit not yet added to git: the cluster gets the files as they are on disk.
     (repo / "curriculum/common/weights.py").write_text("WEIGHT = 8\n")
@@ -277,6 +280,7 @@ def provenance(repo: Path, run: str) -> dict:
 # --- faults ---------------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_a_killed_worker_fails_its_run_in_one_line_and_the_other_run_lands(repo, head):
     command = start_tools(repo, "--run", "a", "hold", "--cluster", head)
     run = the_hold_run()
@@ -300,6 +304,7 @@ def test_a_killed_worker_fails_its_run_in_one_line_and_the_other_run_lands(repo,
     assert wait_gone(lambda: [run] if run.is_running() else [], 20) == []
 
 
+@pytest.mark.slow
 def test_ctrl_c_cancels_the_runs_on_the_cluster_and_writes_nothing(repo, head):
     before = snapshot(repo)
     command = start_tools(repo, "--run", "hold", "--cluster", head)
@@ -314,6 +319,7 @@ def test_ctrl_c_cancels_the_runs_on_the_cluster_and_writes_nothing(repo, head):
     assert snapshot(repo) == before
 
 
+@pytest.mark.slow
 def test_a_run_asking_more_cpus_than_any_node_has_is_refused_before_anything_runs(
     repo, head
 ):
@@ -324,6 +330,7 @@ def test_a_run_asking_more_cpus_than_any_node_has_is_refused_before_anything_run
     assert not (repo / "results" / SLUG).exists()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "listening", [False, True], ids=["nobody-listens", "not-ray-listens"]
 )
@@ -355,6 +362,7 @@ def test_an_unreachable_address_is_one_line_within_30_s(repo, listening):
 # --- bad input, no cluster needed -----------------------------------------------------------------
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "args, edit, message",
     [
@@ -395,6 +403,7 @@ def test_bad_cluster_input_is_one_error_line_and_writes_nothing(
     assert snapshot(repo) == before
 
 
+@pytest.mark.slow
 def test_a_module_git_does_not_track_is_refused_before_anything_is_shipped(repo):
     (repo / "curriculum/common/extra.py").write_text("EXTRA = 1\n")
     (repo / "curriculum/common/weights.py").write_text(
@@ -409,6 +418,7 @@ def test_a_module_git_does_not_track_is_refused_before_anything_is_shipped(repo)
     assert "fix: git add it" in line
 
 
+@pytest.mark.slow
 def test_a_root_that_is_no_git_checkout_is_refused(repo):
     shutil.rmtree(repo / ".git")
     done = tools(repo, "--run", "a", "--cluster", "127.0.0.1:1")
@@ -417,6 +427,7 @@ def test_a_root_that_is_no_git_checkout_is_refused(repo):
     assert "--cluster ships the repo's tracked files, but `git ls-files` failed" in line
 
 
+@pytest.mark.slow
 def test_without_ray_cluster_is_one_line_that_says_what_to_install(repo):
     # The interpreter as it is, with ray made unimportable the way a missing package is.
     program = (
@@ -434,6 +445,7 @@ def test_without_ray_cluster_is_one_line_that_says_what_to_install(repo):
     )
 
 
+@pytest.mark.slow
 def test_only_the_cluster_module_imports_ray_and_a_local_run_never_does(
     repo, repo_root
 ):
