@@ -642,9 +642,9 @@ def bc_regions():
 
 def test_rollout_plays_a_batch_of_episodes_and_reports_how_each_ended():
     from curriculum.common.envs.pusht import PushTBatch, PushTEnv, ScriptedExpert
-    from curriculum.common.evaluation import stall_share
+    from curriculum.common.evaluation import episode_records
 
-    namespace = {"PushTEnv": PushTEnv, "np": np, "stall_share": stall_share}
+    namespace = {"PushTEnv": PushTEnv, "np": np, "episode_records": episode_records}
     # the region alone: a pure function of its arguments
     exec(bc_regions()["rollout"], namespace)
     rollout, seeds = namespace["rollout"], [0, 1, 2]
@@ -673,9 +673,9 @@ def test_rollout_plays_a_batch_of_episodes_and_reports_how_each_ended():
 def test_a_policy_that_returns_nan_for_one_start_stops_the_run_naming_it(tmp_path):
     # A NaN in one row of the batch: bc.py's own rollout and PushTBatch name the start.
     from curriculum.common.envs.pusht import PushTBatch, PushTEnv
-    from curriculum.common.evaluation import stall_share
+    from curriculum.common.evaluation import episode_records
 
-    namespace = {"PushTEnv": PushTEnv, "np": np, "stall_share": stall_share}
+    namespace = {"PushTEnv": PushTEnv, "np": np, "episode_records": episode_records}
     exec(bc_regions()["rollout"], namespace)
 
     def act(obs):

@@ -28,6 +28,16 @@ SMOKE_RUNS = {  # name -> (script, extra flags)
         ["--chunk_size", "6", "--ensemble", "0.01", "--shove", "0.05"],
     ),
     "long_chunks": (CHUNKING, ["--chunk_size", "64", "--n_action_steps", "64"]),
+    # one network evaluated three ways in one run, against two runs that each train it
+    "also": (
+        CHUNKING,
+        ["--chunk_size", "6", "--also_n_action_steps", "1", "--also_ensemble", "0.01"]
+        + ["--shove", "0.05"],
+    ),
+    "replan_shove": (
+        CHUNKING,
+        ["--chunk_size", "6", "--n_action_steps", "1", "--shove", "0.05"],
+    ),
 }
 
 
@@ -88,6 +98,22 @@ def test_metrics_record_how_the_chunks_ran_and_the_stalls(smoke):
     stalls = m["plan_at_stalls"]
     assert stalls["speed"] is None or len(stalls["speed"]) == 4
     assert "shoved" not in m
+
+
+def test_also_evaluates_the_same_network_as_a_run_made_that_way_would(smoke):
+    # The network does not depend on how it is run, so each extra evaluation must be
+    # exactly what a separate run with those flags measures, shove included.
+    also = metrics(smoke["also"][1])
+    assert also["n_action_steps"] == 3 and sorted(also["also"]) == ["ensemble", "n1"]
+    fields = ("episodes", "shoved", "plan_at_stalls", "successes", "mean_stall_share")
+    for name, run_name in (("ensemble", "ensemble_shove"), ("n1", "replan_shove")):
+        separate = metrics(smoke[run_name][1])
+        assert also["loss_curve"] == separate["loss_curve"]  # the same training
+        assert {f: also["also"][name][f] for f in fields} == {
+            f: separate[f] for f in fields
+        }, name
+    assert also["also"]["n1"]["episodes"] != also["episodes"]  # run another way
+    assert "also" not in metrics(smoke["default"][1])  # only when asked for
 
 
 def test_ensembling_plans_every_step_and_a_shove_is_a_second_paired_evaluation(smoke):
@@ -163,8 +189,15 @@ def test_the_parity_cli_accepts_the_chunk_export(smoke):
         (["--chunk_size", "65"], "--chunk_size: must be at most 64"),
         (["--chunk_size", "0"], "--chunk_size: must be > 0"),
         (["--ensemble", "nan"], "--ensemble: must be a finite number"),
-        (["--eval_episodes", "501"], "--eval_episodes: at most 500"),
+        (["--eval_episodes", "501"], "--eval_episodes: must be at most 500"),
         (["--shove", "-0.1"], "--shove: must be > 0"),
+        (
+            ["--chunk_size", "8", "--also_n_action_steps", "2", "9"],
+            "--also_n_action_steps: at most --chunk_size (8), got 9",
+        ),
+        (["--also_n_action_steps", "0"], "--also_n_action_steps: must be > 0"),
+        (["--also_ensemble", "inf"], "--also_ensemble: must be a finite number"),
+        (["--seed", "-1"], "--seed: must be in [0, 2**62)"),
     ],
 )
 def test_bad_flags_are_one_line_and_nothing_is_written(tmp_path, flags, message):

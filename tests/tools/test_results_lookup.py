@@ -14,6 +14,18 @@ def root(tmp_path):
     metrics = {
         "near_far": {"far": {"successes": 7}},
         "plan": {"speed": [0.01, 0.5, 0.7]},
+        "successes": 9,
+        "eval_episodes": 10,
+        "episodes": [{"seed": 1, "success": True}, {"seed": 2, "success": False}],
+        "also": {
+            "n1": {
+                "successes": 4,
+                "episodes": [
+                    {"seed": 1, "success": False},
+                    {"seed": 2, "success": False},
+                ],
+            }
+        },
     }
     (run / "metrics.json").write_text(json.dumps(metrics))
     return tmp_path
@@ -43,3 +55,44 @@ def test_nested_keys_and_list_indices_resolve(root, ref, value):
 def test_an_index_past_the_list_or_on_a_mapping_names_the_key(root, ref):
     with pytest.raises(MissingResult, match="has no key"):
         lookup(root, "ch-x", Ref.parse(ref))
+
+
+def test_run_at_name_reads_another_evaluation_of_the_run_under_also(root):
+    assert lookup(root, "ch-x", Ref.parse("default@n1/successes")) == 4
+    assert lookup(root, "ch-x", Ref.parse("default/successes")) == 9
+    ref = Ref.parse("default@n1/successes:wilson(eval_episodes)")
+    assert (ref.run, ref.key, ref.evaluation, ref.path) == (
+        "default",
+        "successes",
+        "n1",
+        "also.n1.successes",
+    )
+
+
+@pytest.mark.parametrize(
+    "ref, message",
+    [
+        ("default@n2/successes", "has no key 'also.n2.successes'"),
+        ("default@/successes", "expected RUN@NAME"),
+        ("@n1/successes", "expected RUN@NAME"),
+        ("default@n1@x/successes", "expected RUN@NAME"),
+    ],
+)
+def test_a_bad_or_missing_evaluation_is_named(root, ref, message):
+    with pytest.raises(MissingResult, match=message):
+        lookup(root, "ch-x", Ref.parse(ref))
+
+
+def test_paired_and_wilson_formats_take_run_at_name(root, monkeypatch):
+    from tools import provenance, results
+
+    monkeypatch.setattr(
+        provenance, "stale", lambda *args: False
+    )  # no code here to hash
+    # the same starts: default solved 1 of 2, default@n1 none of them
+    paired, _ = results.resolve(root, "ch-x", "default/episodes:paired(default@n1)")
+    assert paired.startswith("+50")
+    interval, _ = results.resolve(
+        root, "ch-x", "default@n1/successes:wilson(eval_episodes)"
+    )
+    assert interval.startswith("4/10")

@@ -302,3 +302,26 @@ def test_tangle_of_stitch_reproduces_the_edited_file(
     }
     assert not any(r.edited for r in after.regions)
     assert planned_files(chapter_of(repo))[HELLO] == (repo / HELLO).read_text()
+
+
+def test_stitch_takes_several_files_of_one_chapter_at_once(repo, capsys):
+    # Each file's unstitched edit blocks the other's stitch alone (its re-tangle would
+    # overwrite the edit); given together, both edits reach the chapter.
+    edit(repo / EX1, "return 3 * x", "return 5 * x")
+    edit(repo / EX2, 'f"value={value:.3f}"', 'f"value={value:.4f}"')
+    assert run(repo, "stitch", str(repo / EX1)) == 1
+    assert "ex2.py#report was edited here and never stitched" in capsys.readouterr().err
+    assert run(repo, "stitch", str(repo / EX1), str(repo / EX2)) == 0
+    chapter = (repo / "chapters" / "demo.md").read_text()
+    assert "return 5 * x" in chapter and 'f"value={value:.4f}"' in chapter
+    assert run(repo, "tangle", "--check") == 0
+
+
+def test_stitch_refuses_two_files_that_edit_one_region_differently(repo, capsys):
+    edit(repo / EX1, "default=0", "default=7")
+    edit(repo / EX2, "default=0", "default=8")
+    snapshot = {p: (repo / p).read_text() for p in (EX1, EX2, "chapters/demo.md")}
+    assert run(repo, "stitch", str(repo / EX1), str(repo / EX2)) == 1
+    err = capsys.readouterr().err
+    assert "conflict in hello.py#setup: edited differently in" in err and EX1 in err
+    assert {p: (repo / p).read_text() for p in snapshot} == snapshot

@@ -96,7 +96,7 @@ def _chunking_rollout(policy_file, seed):
     import playground_contract
 
     from curriculum.common.envs.pusht import PushTBatch, PushTEnv
-    from curriculum.common.evaluation import stall_share
+    from curriculum.common.evaluation import episode_records
 
     session = onnxruntime.InferenceSession(
         str(policy_file), providers=["CPUExecutionProvider"]
@@ -116,7 +116,7 @@ def _chunking_rollout(policy_file, seed):
     scope = {
         "np": np,
         "PushTEnv": PushTEnv,
-        "stall_share": stall_share,
+        "episode_records": episode_records,
         "K": contract["chunk_size"],
     }
     exec(_rollout_rule(), scope)
