@@ -184,7 +184,9 @@ def check_orphans(root: Path, chapters: list[Chapter]) -> list[str]:
                 f"{entry.relative_to(root).as_posix()}: no chapter has slug {entry.name!r}, so nothing "
                 "declares these results; fix: remove it, or declare its runs in a chapter"
             )
-    declared = {decl.path for c in chapters for decl in c.files.values()}
+    declared = {
+        d.path for c in chapters for d in c.files.values() if d.path is not None
+    }
     for path in tangled_files(root):
         rel = path.relative_to(root).as_posix()
         if rel not in declared:

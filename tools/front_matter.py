@@ -20,7 +20,9 @@ SLUG = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._\-]*$")
 @dataclass
 class FileDecl:
     name: str  # short name, e.g. "ex1.py"
-    path: str  # repo-relative POSIX path
+    # repo-relative POSIX path; None for a view (`from:` and no `path:`): a file shown and
+    # fingerprinted on the page, never written (a solution a line away from its exercise)
+    path: str | None
     line: int  # front-matter line of the declaration
     base: str | None = None  # `from:` for a derived file
     order: list[str] | None = None  # `regions:` entries as written
@@ -131,9 +133,15 @@ def parse_files(raw, nodes, rel: str, root: Path) -> dict[str, FileDecl]:
         line = _key_line(nodes, where)
         if isinstance(spec, str):
             spec = {"path": spec}
-        if not isinstance(spec, dict) or not isinstance(spec.get("path"), str):
+        is_view = isinstance(spec, dict) and "path" not in spec and "from" in spec
+        if not isinstance(spec, dict) or not (
+            is_view or isinstance(spec.get("path"), str)
+        ):
             raise UserError(
-                rel, line, f"file {name}: give a repo path, or a mapping with `path:`"
+                rel,
+                line,
+                f"file {name}: give a repo path, or a mapping with `path:` (or, for a "
+                "view shown only on the page, `from:` without `path:`)",
             )
         unknown = set(spec) - {"path", "from", "regions"}
         if unknown:
@@ -148,6 +156,29 @@ def parse_files(raw, nodes, rel: str, root: Path) -> dict[str, FileDecl]:
                 line,
                 f"file name {name!r}: use letters, digits, '.', '_' and '-' (e.g. bc.py)",
             )
+        if spec.get("from") is not None and not isinstance(spec["from"], str):
+            raise UserError(
+                rel,
+                line,
+                f"file {name}: `from:` must name one declared file, e.g. `from: bc.py`",
+            )
+        order = spec.get("regions")
+        if order is not None and not (
+            isinstance(order, list) and all(isinstance(o, str) for o in order)
+        ):
+            raise UserError(
+                rel, line, f"file {name}: `regions` must be a list of region names"
+            )
+        if is_view:
+            files[name] = FileDecl(
+                name,
+                None,
+                line,
+                spec["from"],
+                order,
+                _value_lines(nodes, where + ["regions"]),
+            )
+            continue
         path = spec["path"]
         if "\0" in path or not path.strip():
             raise UserError(rel, line, f"file {name}: {path!r} is not a usable path")
@@ -167,12 +198,6 @@ def parse_files(raw, nodes, rel: str, root: Path) -> dict[str, FileDecl]:
                 f"file {name}: target path {path} must name a file of the repo "
                 "(not a folder, not inside .git)",
             )
-        if spec.get("from") is not None and not isinstance(spec["from"], str):
-            raise UserError(
-                rel,
-                line,
-                f"file {name}: `from:` must name one declared file, e.g. `from: bc.py`",
-            )
         if target.is_relative_to((root / "chapters").resolve()):
             raise UserError(
                 rel,
@@ -187,13 +212,6 @@ def parse_files(raw, nodes, rel: str, root: Path) -> dict[str, FileDecl]:
                 f"file {name}: path {path} is already the target of {seen_paths[posix]}",
             )
         seen_paths[posix] = name
-        order = spec.get("regions")
-        if order is not None and not (
-            isinstance(order, list) and all(isinstance(o, str) for o in order)
-        ):
-            raise UserError(
-                rel, line, f"file {name}: `regions` must be a list of region names"
-            )
         files[name] = FileDecl(
             name,
             posix,
@@ -298,6 +316,12 @@ def run_file(
 ) -> str:
     """The repo path a run's `script`/`uses` entry names: a declared short name, or a repo .py path."""
     if isinstance(ref, str) and ref in files:
+        if files[ref].path is None:
+            raise UserError(
+                rel,
+                line,
+                f"{what} {ref!r} is a view shown on the page, not a file to run",
+            )
         return files[ref].path
     if (
         isinstance(ref, str)

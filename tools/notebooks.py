@@ -110,7 +110,8 @@ def notebook_text(
             )
             cells.append(
                 nbformat.v4.new_markdown_cell(
-                    f"`{region.id}` · {short(region.digest)} · part of `{decl.path}` (an exercise file, "
+                    f"`{region.id}` · {short(region.digest)} · part of "
+                    f"{f'`{decl.path}`' if decl.path else decl.name} (an exercise file, "
                     f"not run here):\n\n{fence}python\n{region.text}{fence}",
                     metadata=dict(cell.metadata),
                 )

@@ -140,7 +140,9 @@ def resolve(
     if paired_with:
         from tools import paired
 
-        other = Ref.of(paired_with["run"], ref.key, None, paired_with["slug"] or ref.slug)
+        other = Ref.of(
+            paired_with["run"], ref.key, None, paired_with["slug"] or ref.slug
+        )
         try:
             text = paired.render(lookup(root, slug, ref), lookup(root, slug, other))
         except paired.PairingError as error:

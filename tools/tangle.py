@@ -113,9 +113,13 @@ def parse_tangled(text: str, file_rel: str) -> TangledFile:
 
 
 def planned_files(chapter: Chapter) -> dict[str, str]:
-    """repo-relative path -> the tangled file's full text (every .py file compiles, or UserError)."""
+    """repo-relative path -> the tangled file's full text (every .py file compiles, or UserError).
+
+    A view (a declared file without a path) is not written; `render_view` gives its text."""
     planned = {}
     for name, decl in chapter.files.items():
+        if decl.path is None:
+            continue
         regions = chapter.file_plan(name)
         planned[decl.path] = render_tangled(chapter.rel, decl.path, regions)
         if decl.path.endswith(".py"):
@@ -161,11 +165,19 @@ def _refuse_syntax_errors(chapter: Chapter, file_rel: str, regions, text: str) -
 TANGLE = "python -m tools tangle"
 
 
+def render_view(chapter: Chapter, name: str, as_path: str) -> str:
+    """The text a declared file (a view included) would have if tangled to AS_PATH: how a
+    test runs a solution that is shown on the page but never committed."""
+    return render_tangled(chapter.rel, as_path, chapter.file_plan(name))
+
+
 def check_tangled(root: Path, chapter: Chapter) -> list[str]:
     """What differs between a chapter and its tangled files, one line each (the checker's first check,
     and the runner's guard that a run uses the chapter's code)."""
     failures = []
     for name, decl in chapter.files.items():
+        if decl.path is None:  # a view: nothing on disk to compare
+            continue
         fix = f"fix: `{TANGLE}` (the chapter wins) or `python -m tools stitch {decl.path}` (the file wins)"
         target = root / decl.path
         if not target.is_file():

@@ -1,9 +1,11 @@
 """Chapter 1.1's exercise checks prove something in both directions.
 
-Every check in exercises/suggested/checks.py must pass on its solution (solutions/) and fail,
+Every check in exercises/suggested/checks.py must pass on its solution and fail,
 with its one-line verdict, on the exercise as shipped. ex3 and ex4 are checked against real
 (--smoke) runs of their solutions; the committed reference runs are checked against the rule
-the page states.
+the page states. The solved files are built from the page (`solutions` below): exercise 1's is
+bc.py itself, exercise 2's is tangled to solutions/, and exercises 3 and 4's are views the
+chapter shows but never writes (a prediction away from the exercise).
 """
 
 import ast
@@ -28,9 +30,26 @@ EXERCISES = (
     / "exercises"
     / "suggested"
 )
-SOLUTIONS = EXERCISES / "solutions"
+CHAPTER = REPO_ROOT / "chapters" / "phase1_imitation" / "ch1.1_bc.md"
 BC_PY = REPO_ROOT / "curriculum" / "phase1_imitation" / "ch1.1_bc" / "bc.py"
 RESULTS = REPO_ROOT / "results" / "ch1.1-bc"
+
+
+@pytest.fixture(scope="module")
+def solutions(tmp_path_factory) -> Path:
+    """A folder of solved exercises, named as the shipped ones, made from the chapter."""
+    from tools.chapter import parse_chapter
+    from tools.tangle import render_view
+
+    folder = tmp_path_factory.mktemp("solutions")
+    chapter = parse_chapter(CHAPTER, REPO_ROOT)
+    for name in ("ex3", "ex4"):
+        shipped = chapter.files[f"{name}.py"].path
+        text = render_view(chapter, f"{name}-solution.py", shipped)
+        (folder / Path(shipped).name).write_text(text)
+    shutil.copy(BC_PY, folder / "ex1_bughunt_normalize_twice.py")  # the fix is bc.py
+    shutil.copy(EXERCISES / "solutions" / "ex2_completion_rollout.py", folder)
+    return folder
 
 
 def check(
@@ -101,8 +120,8 @@ def smoke_run(script: Path, out: Path) -> None:
 # ---- ex1: the bug hunt ---------------------------------------------------------------------
 
 
-def test_ex1_check_passes_on_the_solution():
-    result = check("ex1", SOLUTIONS)
+def test_ex1_check_passes_on_the_solution(solutions):
+    result = check("ex1", solutions)
     assert passes(result), result.stdout[-3000:]
 
 
@@ -141,8 +160,8 @@ def test_ex1_is_bc_py_but_for_what_its_rollout_hands_the_policy():
 # ---- ex2: the rollout loop -----------------------------------------------------------------
 
 
-def test_ex2_check_passes_on_the_solution():
-    result = check("ex2", SOLUTIONS)
+def test_ex2_check_passes_on_the_solution(solutions):
+    result = check("ex2", solutions)
     assert passes(result), result.stdout[-3000:]
 
 
@@ -153,10 +172,10 @@ def test_ex2_check_fails_on_the_blank_rollout():
     )
 
 
-def test_ex2_check_fails_on_a_loop_that_drops_the_last_reward(tmp_path):
+def test_ex2_check_fails_on_a_loop_that_drops_the_last_reward(tmp_path, solutions):
     # A classic off-by-one: stop adding rewards once done, the step that ends an episode
     # included. The returns then differ.
-    solution = (SOLUTIONS / "ex2_completion_rollout.py").read_text()
+    solution = (solutions / "ex2_completion_rollout.py").read_text()
     broken = solution.replace(
         "        returns += reward\n",
         "        returns += np.where(done, 0.0, reward)\n",
@@ -176,17 +195,19 @@ INVESTIGATIONS = {
 
 
 @pytest.fixture(scope="module")
-def solution_runs(tmp_path_factory):
+def solution_runs(tmp_path_factory, solutions):
     """--smoke runs of both solutions, as their checks expect to find them under outputs/."""
     outputs = tmp_path_factory.mktemp("outputs")
     for script, folder in INVESTIGATIONS.values():
-        smoke_run(SOLUTIONS / script, outputs / folder)
+        smoke_run(solutions / script, outputs / folder)
     return outputs
 
 
 @pytest.mark.parametrize("name", INVESTIGATIONS)
-def test_investigation_check_passes_on_its_solution_after_a_run(name, solution_runs):
-    result = check(name, SOLUTIONS, solution_runs)
+def test_investigation_check_passes_on_its_solution_after_a_run(
+    name, solution_runs, solutions
+):
+    result = check(name, solutions, solution_runs)
     assert passes(result), result.stdout[-3000:]
 
 
@@ -199,8 +220,8 @@ def test_investigation_check_fails_while_the_prediction_is_blank(name, solution_
 
 
 @pytest.mark.parametrize("name", INVESTIGATIONS)
-def test_investigation_check_fails_without_a_run(name, tmp_path):
-    result = check(name, SOLUTIONS, tmp_path)
+def test_investigation_check_fails_without_a_run(name, tmp_path, solutions):
+    result = check(name, solutions, tmp_path)
     assert failed_with(
         result, f"{name}: no {tmp_path / INVESTIGATIONS[name][1] / 'metrics.json'}"
     ), result.stdout[-3000:]
@@ -208,7 +229,7 @@ def test_investigation_check_fails_without_a_run(name, tmp_path):
 
 @pytest.mark.parametrize("name", INVESTIGATIONS)
 def test_investigation_check_fails_when_outputs_disagree_with_what_the_run_printed(
-    name, solution_runs, tmp_path
+    name, solution_runs, tmp_path, solutions
 ):
     folder = INVESTIGATIONS[name][1]
     shutil.copytree(solution_runs / folder, tmp_path / folder)
@@ -216,7 +237,7 @@ def test_investigation_check_fails_when_outputs_disagree_with_what_the_run_print
     summary.write_text(
         summary.read_text().replace("0%", "90%", 1).replace("/2 ", "/3 ", 1)
     )
-    result = check(name, SOLUTIONS, tmp_path)
+    result = check(name, solutions, tmp_path)
     assert failed_with(result, "does not agree with its metrics.json"), result.stdout[
         -3000:
     ]
@@ -224,7 +245,7 @@ def test_investigation_check_fails_when_outputs_disagree_with_what_the_run_print
 
 @pytest.mark.parametrize("name", INVESTIGATIONS)
 def test_investigation_check_fails_when_the_run_was_made_before_the_prediction(
-    name, solution_runs, tmp_path
+    name, solution_runs, tmp_path, solutions
 ):
     folder = INVESTIGATIONS[name][1]
     shutil.copytree(solution_runs / folder, tmp_path / folder)
@@ -234,7 +255,7 @@ def test_investigation_check_fails_when_the_run_was_made_before_the_prediction(
         None if name == "ex4" else {"winner": None, "loser_val_loss": None}
     )
     metrics_file.write_text(json.dumps(metrics))
-    result = check(name, SOLUTIONS, tmp_path)
+    result = check(name, solutions, tmp_path)
     assert failed_with(result, "predict first, then rerun"), result.stdout[-3000:]
 
 
@@ -304,13 +325,13 @@ def literal_prediction(path: Path):
     )
 
 
-def test_the_solutions_predict_what_the_reference_runs_measured():
+def test_the_solutions_predict_what_the_reference_runs_measured(solutions):
     ex3, ex4 = reference("ex3"), reference("ex4")
-    assert literal_prediction(SOLUTIONS / "ex3_data_vs_epochs.py") == {
+    assert literal_prediction(solutions / "ex3_data_vs_epochs.py") == {
         "winner": ex3["winner"],
         "loser_val_loss": ex3["loser_val_loss"],
     }
-    assert literal_prediction(SOLUTIONS / "ex4_shove_sweep.py") == ex4["answer"]
+    assert literal_prediction(solutions / "ex4_shove_sweep.py") == ex4["answer"]
 
 
 def test_the_reference_runs_are_the_exercises_as_shipped():

@@ -27,9 +27,15 @@ pytestmark = pytest.mark.slow  # runs every command the pages show
 
 VENV_BIN = Path(sys.executable).parent
 EXERCISES = "curriculum/phase1_imitation/ch1.1_bc/exercises/suggested/"
-# Chapter 1.2 commits no solution files: exercise 1's solution is chunking.py's own region,
-# so chunking.py, which takes the same flags, stands in for it.
+# A shown exercise runs as its solution: 1.1's exercise 2 has one in solutions/; exercise 1's
+# solution is bc.py itself, and 1.2's exercise 1's is chunking.py's own region, so the script
+# it was made from, which takes the same flags, stands in. 1.1's exercises 3 and 4 differ from
+# their solutions only in a prediction and run as shipped.
 SOLVED_BY = {
+    EXERCISES
+    + "ex1_bughunt_normalize_twice.py": "curriculum/phase1_imitation/ch1.1_bc/bc.py",
+    EXERCISES + "ex2_completion_rollout.py": EXERCISES
+    + "solutions/ex2_completion_rollout.py",
     "curriculum/phase1_imitation/ch1.2_chunking/exercises/suggested/ex1_completion_ensemble.py": "curriculum/phase1_imitation/ch1.2_chunking/chunking.py",
 }
 # Scripts without --smoke whose real run takes seconds: these run exactly as shown.
@@ -81,8 +87,6 @@ def cheap(argv: list[str], tmp: Path) -> tuple[list[str], str]:
         ], "as shown"
     if program == "python" and args and args[0].endswith(".py"):
         script, flags = args[0], args[1:]
-        if script.startswith(EXERCISES) and "/solutions/" not in script:
-            script = EXERCISES + "solutions/" + script.removeprefix(EXERCISES)
         script = SOLVED_BY.get(script, script)
         assert (REPO_ROOT / script).is_file(), f"{script} does not exist"
         shown = ["python", script, *flags]

@@ -325,3 +325,61 @@ def test_stitch_refuses_two_files_that_edit_one_region_differently(repo, capsys)
     err = capsys.readouterr().err
     assert "conflict in hello.py#setup: edited differently in" in err and EX1 in err
     assert {p: (repo / p).read_text() for p in snapshot} == snapshot
+
+
+# --- views: declared files shown on the page, never written ----------------------------------
+
+VIEW = """    ex1-solution.py:  # a view
+      from: hello.py
+      regions: [hello.py#setup, ex1-solution.py#model, hello.py#main]
+"""
+SOLVED_MODEL = """
+```{code-cell} python
+:region: ex1-solution.py#model
+
+def model(x: float) -> float:
+    return 5 * x
+```
+"""
+
+
+def add_view(repo: Path) -> None:
+    chapter = repo / "chapters" / "demo.md"
+    text = chapter.read_text().replace("  runs:\n", VIEW + "  runs:\n", 1)
+    chapter.write_text(text + SOLVED_MODEL)
+
+
+def test_a_view_is_parsed_and_fingerprinted_but_never_written(repo, capsys):
+    from tools.tangle import render_view
+
+    add_view(repo)
+    before = sorted(p.relative_to(repo) for p in repo.rglob("*.py"))
+    assert run(repo, "tangle") == 0
+    assert sorted(p.relative_to(repo) for p in repo.rglob("*.py")) == before
+    assert run(repo, "tangle", "--check") == 0
+    chapter = chapter_of(repo)
+    assert chapter.files["ex1-solution.py"].path is None
+    assert "ex1-solution.py#model" in chapter.regions
+    assert all(path is not None for path in planned_files(chapter))
+    text = render_view(chapter, "ex1-solution.py", EX1)
+    assert "return 5 * x" in text and f"python -m tools stitch {EX1}" in text
+    markers = [line.split()[2] for line in text.splitlines() if line.startswith("# %%")]
+    assert markers == ["hello.py#setup", "ex1-solution.py#model", "hello.py#main"]
+
+
+def test_a_run_cannot_name_a_view_and_a_pathless_file_needs_from(repo, capsys):
+    add_view(repo)
+    chapter = repo / "chapters" / "demo.md"
+    text = chapter.read_text()
+    chapter.write_text(text.replace("script: hello.py", "script: ex1-solution.py", 1))
+    assert run(repo, "tangle", "--check") == 1
+    assert "is a view shown on the page, not a file to run" in capsys.readouterr().err
+    chapter.write_text(
+        text.replace(
+            "      from: hello.py\n      regions: [hello.py#setup",
+            "      regions: [hello.py#setup",
+            1,
+        )
+    )
+    assert run(repo, "tangle", "--check") == 1
+    assert "give a repo path, or a mapping with `path:`" in capsys.readouterr().err
