@@ -18,7 +18,7 @@ from tools import provenance, results
 from tools.chapter import Chapter
 from tools.errors import UserError
 from tools.fingerprint import bytes_fingerprint
-from tools.writer import LEFTOVER, Transaction, clean_leftovers
+from tools.writer import Transaction, clean_leftovers, leftover
 
 
 @dataclass
@@ -93,7 +93,7 @@ def report_leftovers(root: Path, runs: list[Run]) -> None:
             )
         for path in kept:
             print(
-                f"note: {path.relative_to(root).as_posix()}/ holds the previous results of {LEFTOVER.match(path.name)['target']!r} "
+                f"note: {path.relative_to(root).as_posix()}/ holds the previous results of {leftover(path)['target']!r} "
                 "in its `old` folder (an interrupted `tools results` left it); move it back, "
                 "or remove it",
                 file=sys.stderr,

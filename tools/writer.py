@@ -20,13 +20,6 @@ def _outputs():
     return outputs
 
 
-def __getattr__(name):
-    # LEFTOVER, the staging folders' name, is outputs'; imported when first used, as above
-    if name == "LEFTOVER":
-        return _outputs().LEFTOVER
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
 # the marker kind of a folder the tools replace (a results folder), in its staging folder
 KIND = "tools-folder"
 
