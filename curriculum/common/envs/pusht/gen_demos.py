@@ -77,14 +77,21 @@ def parse_args(argv):
         parser.error(
             f"--image-size must be in [8, {MAX_IMAGE_SIZE}], got {args.image_size}"
         )
-    problem = outputs.refusal(args.out, KIND, HOLDS)
+    problem = out_problem(args.out, args.force)
     if problem:
-        parser.error(f"--out {problem}")
-    if args.out.is_dir() and any(args.out.iterdir()) and not args.force:
-        parser.error(
-            f"--out {args.out} already holds a dataset; pass --force to replace it"
-        )
+        parser.error(problem)
     return args
+
+
+def out_problem(out: Path, force: bool) -> str | None:
+    """Why a demo dataset may not be written to ``out`` (with ``--force`` or not), or None;
+    for every script that writes one (this one, import_demos)."""
+    problem = outputs.refusal(out, KIND, HOLDS)
+    if problem:
+        return f"--out {problem}"
+    if out.is_dir() and any(out.iterdir()) and not force:
+        return f"--out {out} already holds a dataset; pass --force to replace it"
+    return None
 
 
 def rollout(env, expert, seed, video):

@@ -267,13 +267,9 @@ def main(argv=None):
         help="replace an existing dataset this project wrote at --out (once the new one is complete)",
     )
     args = parser.parse_args(argv)
-    problem = outputs.refusal(args.out, gen_demos.KIND, gen_demos.HOLDS)
+    problem = gen_demos.out_problem(args.out, args.force)
     if problem:
-        parser.error(f"--out {problem}")
-    if args.out.is_dir() and any(args.out.iterdir()) and not args.force:
-        parser.error(
-            f"--out {args.out} already holds a dataset; pass --force to replace it"
-        )
+        parser.error(problem)
     try:
         text = args.file.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as error:
