@@ -1,0 +1,59 @@
+"""The demo set as a reference run: `make demos`'s generator and flags, timed and summarized.
+
+    python curriculum/common/envs/pusht/demo_set.py --episodes 500 --seed 0 --out DIR
+
+Writes the dataset to DIR/pusht-demos exactly as `make demos` writes outputs/pusht-demos
+(gen_demos.py, the same flags, no video), then DIR/metrics.json: what it holds (episodes,
+frames, the shortest and longest demo) and how long generating it took. Declared as chapter
+1.1's run `demos`, so `tools results --tier` records what `make demos` costs a reader.
+"""
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from curriculum.common.atomic import write_text_atomically
+from curriculum.common.demos import load_demos
+from curriculum.common.envs.pusht import gen_demos
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--episodes", type=int, default=500)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", type=Path, required=True, help="a new or empty folder")
+    args = parser.parse_args(argv)
+    data = args.out / "pusht-demos"
+    started = time.perf_counter()
+    flags = ["--episodes", str(args.episodes), "--seed", str(args.seed)]
+    if gen_demos.main([*flags, "--out", str(data), "--no-video"]) != 0:
+        return 1
+    seconds = time.perf_counter() - started
+    episodes = load_demos(data)["episode_index"]
+    lengths = np.unique(episodes, return_counts=True)[1]
+    metrics = {
+        "episodes": int(len(lengths)),
+        "frames": int(len(episodes)),
+        "seed": args.seed,
+        "shortest_episode": int(lengths.min()),
+        "longest_episode": int(lengths.max()),
+        "median_episode": float(np.median(lengths)),
+        "seconds": round(
+            seconds, 1
+        ),  # wall clock, for the record; wallclock.csv is --tier's
+    }
+    write_text_atomically(
+        args.out / "metrics.json", json.dumps(metrics, indent=2) + "\n"
+    )
+    print(
+        f"demo set: {metrics['episodes']} episodes, {metrics['frames']} frames in "
+        f"{seconds:.1f} s"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
