@@ -117,14 +117,7 @@ def check_page_values(
         tiers = expected_wallclock(root, chapter, found)
         for block in found:
             if block.name == "predict":
-                parsed, _ = directives.read(
-                    block.name,
-                    block.argument,
-                    block.token.content,
-                    chapter.rel,
-                    block.line,
-                    True,
-                )
+                parsed = _read(block, chapter)
                 if "answer-from" in parsed.options:
                     answers_from[block.line] = parsed.options["answer-from"]
                 elif "answer" in parsed.options:
@@ -189,14 +182,7 @@ def expected_wallclock(root: Path, chapter: Chapter, found) -> list[str] | None:
     lines = []
     for block in found:
         if block.name == "wallclock":
-            parsed, _ = directives.read(
-                block.name,
-                block.argument,
-                block.token.content,
-                chapter.rel,
-                block.line,
-                True,
-            )
+            parsed = _read(block, chapter)
             run, tiers = directives.wallclock_plan(parsed.options, default_tiers)
             lines += [
                 f"{tier}: {results.wallclock_entry(rows, chapter.slug or '', run, tier)[0]}"
@@ -365,3 +351,11 @@ def read_page(html: str) -> tuple[list[Panel], list[tuple[str, str]]]:
     reader.feed(html)
     reader.close()
     return reader.panels, reader.colophon
+
+
+def _read(block, chapter):
+    """A directive block of the chapter, parsed as the extension parses it."""
+    parsed, _ = directives.read(
+        block.name, block.argument, block.token.content, chapter.rel, block.line, True
+    )
+    return parsed
