@@ -302,3 +302,84 @@ def test_tangle_of_stitch_reproduces_the_edited_file(
     }
     assert not any(r.edited for r in after.regions)
     assert planned_files(chapter_of(repo))[HELLO] == (repo / HELLO).read_text()
+
+
+def test_stitch_takes_several_files_of_one_chapter_at_once(repo, capsys):
+    # Each file's unstitched edit blocks the other's stitch alone (its re-tangle would
+    # overwrite the edit); given together, both edits reach the chapter.
+    edit(repo / EX1, "return 3 * x", "return 5 * x")
+    edit(repo / EX2, 'f"value={value:.3f}"', 'f"value={value:.4f}"')
+    assert run(repo, "stitch", str(repo / EX1)) == 1
+    assert "ex2.py#report was edited here and never stitched" in capsys.readouterr().err
+    assert run(repo, "stitch", str(repo / EX1), str(repo / EX2)) == 0
+    chapter = (repo / "chapters" / "demo.md").read_text()
+    assert "return 5 * x" in chapter and 'f"value={value:.4f}"' in chapter
+    assert run(repo, "tangle", "--check") == 0
+
+
+def test_stitch_refuses_two_files_that_edit_one_region_differently(repo, capsys):
+    edit(repo / EX1, "default=0", "default=7")
+    edit(repo / EX2, "default=0", "default=8")
+    snapshot = {p: (repo / p).read_text() for p in (EX1, EX2, "chapters/demo.md")}
+    assert run(repo, "stitch", str(repo / EX1), str(repo / EX2)) == 1
+    err = capsys.readouterr().err
+    assert "conflict in hello.py#setup: edited differently in" in err and EX1 in err
+    assert {p: (repo / p).read_text() for p in snapshot} == snapshot
+
+
+# --- views: declared files shown on the page, never written ----------------------------------
+
+VIEW = """    ex1-solution.py:  # a view
+      from: hello.py
+      regions: [hello.py#setup, ex1-solution.py#model, hello.py#main]
+"""
+SOLVED_MODEL = """
+```{code-cell} python
+:region: ex1-solution.py#model
+
+def model(x: float) -> float:
+    return 5 * x
+```
+"""
+
+
+def add_view(repo: Path) -> None:
+    chapter = repo / "chapters" / "demo.md"
+    text = chapter.read_text().replace("  runs:\n", VIEW + "  runs:\n", 1)
+    chapter.write_text(text + SOLVED_MODEL)
+
+
+def test_a_view_is_parsed_and_fingerprinted_but_never_written(repo, capsys):
+    from tools.tangle import render_view
+
+    add_view(repo)
+    before = sorted(p.relative_to(repo) for p in repo.rglob("*.py"))
+    assert run(repo, "tangle") == 0
+    assert sorted(p.relative_to(repo) for p in repo.rglob("*.py")) == before
+    assert run(repo, "tangle", "--check") == 0
+    chapter = chapter_of(repo)
+    assert chapter.files["ex1-solution.py"].path is None
+    assert "ex1-solution.py#model" in chapter.regions
+    assert all(path is not None for path in planned_files(chapter))
+    text = render_view(chapter, "ex1-solution.py", EX1)
+    assert "return 5 * x" in text and f"python -m tools stitch {EX1}" in text
+    markers = [line.split()[2] for line in text.splitlines() if line.startswith("# %%")]
+    assert markers == ["hello.py#setup", "ex1-solution.py#model", "hello.py#main"]
+
+
+def test_a_run_cannot_name_a_view_and_a_pathless_file_needs_from(repo, capsys):
+    add_view(repo)
+    chapter = repo / "chapters" / "demo.md"
+    text = chapter.read_text()
+    chapter.write_text(text.replace("script: hello.py", "script: ex1-solution.py", 1))
+    assert run(repo, "tangle", "--check") == 1
+    assert "is a view shown on the page, not a file to run" in capsys.readouterr().err
+    chapter.write_text(
+        text.replace(
+            "      from: hello.py\n      regions: [hello.py#setup",
+            "      regions: [hello.py#setup",
+            1,
+        )
+    )
+    assert run(repo, "tangle", "--check") == 1
+    assert "give a repo path, or a mapping with `path:`" in capsys.readouterr().err

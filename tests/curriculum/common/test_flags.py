@@ -1,51 +1,39 @@
-"""flags: the argparse types the chapter scripts share, through a real parser."""
+"""flags.py: the argparse types every chapter script shares, good values and bad."""
+
+import argparse
 
 import pytest
 
-from curriculum.common import flags
+from curriculum.common.flags import finite, positive, seed
 
 
-def parse(kind, text, capsys):
-    """TEXT parsed by an argparse parser whose --x has type KIND: (value, error line)."""
-    import argparse
-
-    parser = argparse.ArgumentParser(prog="t")
-    parser.add_argument("--x", type=kind)
-    try:
-        return parser.parse_args(["--x", text]).x, None
-    except SystemExit as stop:
-        assert stop.code == 2
-        return None, capsys.readouterr().err.strip().splitlines()[-1]
-
-
-@pytest.mark.parametrize(
-    "kind, text, value",
-    [
-        (flags.positive(int), "3", 3),
-        (flags.positive(float), "1e-9", 1e-9),
-        (flags.positive(int, most=8), "8", 8),
-        (flags.seed, "0", 0),
-        (flags.seed, str(2**62 - 1), 2**62 - 1),
-        (flags.finite, "-1.5", -1.5),
-    ],
-)
-def test_good_values_parse(capsys, kind, text, value):
-    assert parse(kind, text, capsys) == (value, None)
+def test_positive_refuses_zero_negatives_nan_and_values_past_its_bound():
+    parse = positive(int, most=8)
+    assert parse("8") == 8
+    for text, message in (
+        ("0", "must be > 0"),
+        ("-3", "must be > 0"),
+        ("9", "must be at most 8"),
+    ):
+        with pytest.raises(argparse.ArgumentTypeError, match=message):
+            parse(text)
+    with pytest.raises(argparse.ArgumentTypeError, match="must be > 0"):
+        positive(float)("nan")
 
 
-@pytest.mark.parametrize(
-    "kind, text, message",
-    [
-        (flags.positive(int), "0", "must be > 0, got 0"),
-        (flags.positive(float), "-1", "must be > 0, got -1"),
-        (flags.positive(float), "nan", "must be > 0, got nan"),
-        (flags.positive(int, most=8), "9", "must be at most 8, got 9"),
-        (flags.seed, "-1", "must be in [0, 2**62), got -1"),
-        (flags.seed, str(2**62), f"must be in [0, 2**62), got {2**62}"),
-        (flags.finite, "inf", "must be a finite number, got inf"),
-        (flags.finite, "nan", "must be a finite number, got nan"),
-    ],
-)
-def test_bad_values_are_one_usage_error_naming_the_flag(capsys, kind, text, message):
-    value, line = parse(kind, text, capsys)
-    assert value is None and line == f"t: error: argument --x: {message}", line
+def test_seed_takes_zero_to_just_under_2_to_the_62():
+    assert seed("0") == 0 and seed(str(2**62 - 1)) == 2**62 - 1
+    for text in ("-1", str(2**62)):
+        with pytest.raises(
+            argparse.ArgumentTypeError, match=r"must be in \[0, 2\*\*62\)"
+        ):
+            seed(text)
+    with pytest.raises(ValueError):
+        seed("1.5")  # argparse reports it as an invalid value
+
+
+def test_finite_refuses_nan_and_infinities():
+    assert finite("-0.5") == -0.5
+    for text in ("nan", "inf", "-inf"):
+        with pytest.raises(argparse.ArgumentTypeError, match="must be a finite number"):
+            finite(text)
