@@ -110,24 +110,6 @@ def expert_demos(tmp_path_factory) -> Path:
 
 
 @pytest.fixture(scope="session")
-def fixture_site(tmp_path_factory) -> Path:
-    """The fixture book and the real "Run it yourself" page, unpublished, built once; its
-    root (test_extension reads the chapter's page, test_front_door the other)."""
-    from helpers import with_front_door
-
-    return with_front_door(tmp_path_factory.mktemp("book"), None)
-
-
-@pytest.fixture(scope="session")
-def published_site(tmp_path_factory) -> Path:
-    """The fixture book and the real "Run it yourself" page, published as octo-org/zero2robot
-    at branch v1, built once for every test that reads a published page; its root."""
-    from helpers import with_front_door
-
-    return with_front_door(tmp_path_factory.mktemp("published"), "octo-org/zero2robot")
-
-
-@pytest.fixture(scope="session")
 def site_url(built_site):
     """The built site served over HTTP on 127.0.0.1 (a free port) for the browser tests."""
     import functools

@@ -130,19 +130,3 @@ def one_line_per_playground_page(lines: list[str]) -> bool:
         page for line in lines for page in playground_pages() if f"{page}:" in line
     ]
     return len(named) == len(lines) and sorted(named) == playground_pages()
-
-
-def with_front_door(tmp: Path, repo: str | None) -> Path:
-    """The fixture book with the real "Run it yourself" page in its toc, published as REPO
-    (at branch v1; None: unpublished), built; its root."""
-    root = make_site(tmp)
-    shutil.copy(
-        REPO_ROOT / "book" / "run-it-yourself.md", root / "book" / "run-it-yourself.md"
-    )
-    toc = root / "book" / "_toc.yml"
-    toc.write_text(toc.read_text() + "chapters:\n  - file: book/run-it-yourself\n")
-    if repo:
-        publish(root, repo, "v1")
-    done = build(root)
-    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
-    return root

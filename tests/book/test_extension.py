@@ -1,8 +1,7 @@
 """A real jupyter-book build of the fixture chapter, read back from its HTML.
 
-One build per session (a few seconds; conftest's `fixture_site`, which also holds the real
-"Run it yourself" page for test_front_door), made exactly as `make book` builds the real
-site: the repo's own book/_config.yml, book/_ext and book/_static, from the (copied) root.
+One build per session (a few seconds), made exactly as `make book` builds the real site:
+the repo's own book/_config.yml, book/_ext and book/_static, from the (copied) repo root.
 """
 
 import html
@@ -21,8 +20,11 @@ from tools.fingerprint import fingerprint, short
 
 
 @pytest.fixture(scope="session")
-def site(fixture_site) -> Path:
-    return fixture_site
+def site(tmp_path_factory) -> Path:
+    root = make_site(tmp_path_factory.mktemp("book"))
+    done = build(root)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    return root
 
 
 @pytest.fixture(scope="session")
@@ -233,9 +235,12 @@ def test_unpublished_the_colab_button_says_soon_and_links_nowhere(page_html):
     assert "<a " not in box and COLAB_PREFIX not in page_html
 
 
-def test_published_the_colab_button_links_to_the_chapters_notebook(published_site):
-    page = published_site / "_build" / "html" / "chapters" / "demo.html"
-    box = colab_box(page.read_text())
+def test_published_the_colab_button_links_to_the_chapters_notebook(tmp_path):
+    root = make_site(tmp_path)
+    publish(root, "octo-org/zero2robot", "v1")
+    done = build(root)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    box = colab_box((root / "_build" / "html" / "chapters" / "demo.html").read_text())
     url = COLAB_PREFIX + "github/octo-org/zero2robot/blob/v1/notebooks/ch0-demo.ipynb"
     assert f'href="{url}"' in box and ">Open in Colab</a>" in box and "soon" not in box
 

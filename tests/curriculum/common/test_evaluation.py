@@ -3,17 +3,15 @@
 import numpy as np
 import pytest
 
-from curriculum.common.envs.pusht import PushTEnv
-from curriculum.common.evaluation import (
-    STALL_FRACTION,
-    episode_records,
-    held_out_seeds,
-    stall_share,
-    stalled,
-    summary,
-)
+# evaluation imports PushTEnv, so MuJoCo, which collecting the tests must not: each test
+# imports what it uses
 
-TOP_STEP = PushTEnv.MAX_SPEED / PushTEnv.CONTROL_HZ  # metres a top-speed step covers
+
+def top_step() -> float:
+    """The metres a top-speed step covers."""
+    from curriculum.common.envs.pusht import PushTEnv
+
+    return PushTEnv.MAX_SPEED / PushTEnv.CONTROL_HZ
 
 
 def positions(*moves_per_episode):
@@ -24,7 +22,10 @@ def positions(*moves_per_episode):
 
 
 def test_a_stall_is_a_step_under_the_threshold_before_the_episode_ended():
-    slow, fast = 0.5 * STALL_FRACTION * TOP_STEP, 2 * STALL_FRACTION * TOP_STEP
+    from curriculum.common.evaluation import STALL_FRACTION, stall_share, stalled
+
+    step = top_step()
+    slow, fast = 0.5 * STALL_FRACTION * step, 2 * STALL_FRACTION * step
     xy = positions([slow, fast, slow, 0.0], [fast, fast, fast, fast])
     mask = stalled(xy, steps=[3, 4])
     # episode 0 took 3 steps: its 4th row is the frozen end state and never a stall
@@ -34,13 +35,19 @@ def test_a_stall_is_a_step_under_the_threshold_before_the_episode_ended():
 
 
 def test_the_threshold_is_a_tenth_of_a_top_speed_step():
+    from curriculum.common.evaluation import STALL_FRACTION, stalled
+
+    step = top_step()
     just_under, just_over = 0.999 * STALL_FRACTION, 1.001 * STALL_FRACTION
-    xy = positions([just_under * TOP_STEP], [just_over * TOP_STEP])
+    xy = positions([just_under * step], [just_over * step])
     assert stalled(xy, [1, 1]).tolist() == [[True, False]]
 
 
 def test_episode_records_round_and_name_every_field_and_summary_averages_them():
-    xy = positions([0.0, 0.0], [TOP_STEP, TOP_STEP])
+    from curriculum.common.evaluation import episode_records, summary
+
+    step = top_step()
+    xy = positions([0.0, 0.0], [step, step])
     info = {
         "success": np.array([False, True]),
         "pos_err": np.array([0.1234567891, 0.0]),
@@ -75,6 +82,8 @@ def test_episode_records_round_and_name_every_field_and_summary_averages_them():
 
 
 def test_held_out_seeds_are_fixed_and_bounded():
+    from curriculum.common.evaluation import held_out_seeds
+
     assert held_out_seeds(3) == [10_000, 10_001, 10_002]
     for bad in (0, 501):
         with pytest.raises(ValueError, match="between 1 and 500"):
