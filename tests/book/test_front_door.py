@@ -23,6 +23,9 @@ def with_front_door(tmp_path: Path, repo: str | None) -> Path:
     )
     toc = root / "book" / "_toc.yml"
     toc.write_text(toc.read_text() + "chapters:\n  - file: book/run-it-yourself\n")
+    # the page quotes the demo set chapter 1.1's `demos` run made
+    demos = Path("results") / "ch1.1-bc" / "demos"
+    shutil.copytree(REPO_ROOT / demos, root / demos)
     if repo:
         publish(root, repo, "v1")
     done = build(root)
