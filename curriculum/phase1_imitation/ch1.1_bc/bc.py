@@ -1,5 +1,5 @@
 # Generated from chapters/phase1_imitation/ch1.1_bc.md by `python -m tools tangle`; edit the chapter, or edit here and run `python -m tools stitch curriculum/phase1_imitation/ch1.1_bc/bc.py`.
-# %% bc.py#setup sha256:9f79405cbb
+# %% bc.py#setup sha256:525415c7b2
 """Chapter 1.1, behavior cloning: fit an MLP from PushT observations to expert actions.
 
 Train on LeRobot-format demos with mean squared error, roll the policy out on start
@@ -53,8 +53,8 @@ parser.add_argument("--hidden_dim", type=positive(int, most=8192), default=512,
                     help="MLP width (past 8192 the weights alone outgrow a laptop)")
 parser.add_argument("--seed", type=seed, default=0, help="for every random draw below")
 parser.add_argument("--eval_episodes", type=positive(int, most=EVAL_STARTS),
-                    default=EVAL_STARTS, help="of the fixed held-out starts every run is "
-                    "graded on, how many to roll out")
+                    default=EVAL_STARTS, help="of the fixed held-out starts every run "
+                    "is graded on, how many to roll out")
 parser.add_argument("--normalize", choices=("full", "narrow"), default="full",
                     help="stats from all training episodes (full) or the 20%% starting "
                          "nearest the target")

@@ -1,13 +1,13 @@
 # Generated from chapters/phase1_imitation/ch1.1_bc.md by `python -m tools tangle`; edit the chapter, or edit here and run `python -m tools stitch curriculum/phase1_imitation/ch1.1_bc/exercises/suggested/checks.py`.
-# %% checks.py#common sha256:bab3d56390
+# %% checks.py#common sha256:51e995499e
 """Checks for chapter 1.1's exercises, one per exercise:
 
     pytest curriculum/phase1_imitation/ch1.1_bc/exercises/suggested/checks.py -k ex1
 
 Each reads the exercise files next to it (EXERCISE_DIR names another folder: the
-project's tests point it at a folder of solved files) and, for ex3 and ex4, your run's outputs under
-outputs/ (EXERCISE_OUTPUTS names another folder). A failing check says in one line what
-is still wrong.
+project's tests point it at a folder of solved files) and, for ex3 and ex4, your run's
+outputs under outputs/ (EXERCISE_OUTPUTS names another folder). A failing check says in
+one line what is still wrong.
 """
 
 import importlib.util

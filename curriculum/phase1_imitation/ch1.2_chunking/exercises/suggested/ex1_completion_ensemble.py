@@ -1,5 +1,5 @@
 # Generated from chapters/phase1_imitation/ch1.2_chunking.md by `python -m tools tangle`; edit the chapter, or edit here and run `python -m tools stitch curriculum/phase1_imitation/ch1.2_chunking/exercises/suggested/ex1_completion_ensemble.py`.
-# %% chunking.py#setup sha256:26049ffd37
+# %% chunking.py#setup sha256:41e147c170
 """Chapter 1.2, action chunking: predict the next K actions at once, run some, replan.
 
 The policy is chapter 1.1's MLP with a wider head: from one observation it predicts a
@@ -68,10 +68,11 @@ parser.add_argument("--also_n_action_steps", type=positive(int), nargs="+", defa
                     metavar="N", help="evaluate the same network again, running N of "
                     "each chunk (metrics: also.nN)")
 parser.add_argument("--also_ensemble", type=finite, default=None, metavar="M",
-                    help="evaluate it again, temporally ensembled (metrics: also.ensemble)")
+                    help="evaluate it again, temporally ensembled "
+                    "(metrics: also.ensemble)")
 parser.add_argument("--shove", type=positive(float), default=None, metavar="METERS",
-                    help="Break it: repeat each evaluation, moving every block still in "
-                         "play this far at step --shove_at")
+                    help="Break it: repeat each evaluation, moving every block still "
+                         "in play this far at step --shove_at")
 parser.add_argument("--shove_at", type=positive(int), default=17,
                     help="17: one step after every plan of K <= 16 began")
 parser.add_argument("--device", choices=("cuda", "mps", "cpu"), default=detect_device(),
@@ -281,7 +282,7 @@ def rollout(plan, envs, seeds, n_action_steps, ensemble=None, shove=None, shove_
                            info, envs.steps), trace
 
 
-# %% chunking.py#eval sha256:8906a18fe5
+# %% chunking.py#eval sha256:fa67671eca
 def plan(obs_now):  # the policy as rollout() wants it: raw obs[N, 10] in, chunks out
     with torch.no_grad():
         return policy(torch.from_numpy(obs_now).to(device)).cpu().numpy()
@@ -299,7 +300,8 @@ def evaluate(n_action_steps, ensemble):
     result = summary(rollouts) | {
         "n_action_steps": n_action_steps, "ensemble": ensemble, "episodes": rollouts,
         "plan_at_stalls": {"plans": len(at_stalls), "speed": [
-            round(float(v), 4) for v in at_stalls.mean(axis=0)] if len(at_stalls) else None}}
+            round(float(v), 4) for v in at_stalls.mean(axis=0)]
+            if len(at_stalls) else None}}
     if args.shove:  # the same policy on the same starts, once more with a shove
         shoved, _ = rollout(plan, PushTBatch(), seeds, n_action_steps, ensemble,
                             args.shove, args.shove_at)
