@@ -14,7 +14,7 @@ from curriculum.common import outputs
 from tools import writer
 from tools.chapter import parse_chapter
 from tools.cli import main
-from tools.tangle import stitch
+from tools.tangle import render_view, stitch
 
 REAL = "chapters/phase1_imitation/ch1.1_bc.md"
 DEMO = "chapters/demo.md"
@@ -91,7 +91,10 @@ def test_a_region_that_is_not_python_is_refused_naming_its_chapter_line(repo, ca
 def test_good_chapters_still_tangle_and_every_tangled_file_compiles(minirepo):
     for root, rel in ((REPO_ROOT, REAL), (minirepo, DEMO)):
         chapter = parse_chapter(root / rel, root)
-        for decl in chapter.files.values():
+        for name, decl in chapter.files.items():
+            if decl.path is None:  # a view: what the tests would run must compile too
+                compile(render_view(chapter, name, name), name, "exec")
+                continue
             compile((root / decl.path).read_text(encoding="utf-8"), decl.path, "exec")
     assert main(["--root", str(minirepo), "tangle", "--check"]) == 0
 
