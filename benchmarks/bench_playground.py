@@ -1,9 +1,10 @@
-"""Benchmark of the chapter's playground in headless Chromium: printed figures, never assertions.
+"""Benchmark of the chapters' playgrounds in headless Chromium: printed figures, never assertions.
 
     python benchmarks/bench_playground.py [--loads 3] [--ticks 300]
 
 Builds the real book into a temp dir (`tools book`'s command), serves it on 127.0.0.1 and drives
-the chapter page with web/bench/bench.mjs. Targets (on this machine, cold cache):
+each chapter page with a playground (PAGES) with web/bench/bench.mjs. Targets, for each page (on
+this machine, cold cache):
 - <= 3.5 MB transferred before the reader interacts, theme included (as the local server sends
   it, uncompressed; the same files gzipped, as a compressing host would send them, beside it);
 - the poster painted <= 1 s after navigation starts;
@@ -35,7 +36,10 @@ sys.path.insert(0, str(REPO_ROOT))
 
 from tools.book_build import book_command  # noqa: E402
 
-PAGE = "chapters/phase1_imitation/ch1.1_bc.html"
+PAGES = (  # every chapter page with a playground: each must meet the same targets
+    "chapters/phase1_imitation/ch1.1_bc.html",
+    "chapters/phase1_imitation/ch1.2_chunking.html",
+)
 FIRST_FRAME_TARGET_MS = 3000.0
 POSTER_TARGET_MS = 1000.0
 BEFORE_INTERACTION_TARGET_MB = 3.5
@@ -63,6 +67,48 @@ def transferred(responses: list[dict], html: Path) -> tuple[float, float]:
         body = path.read_bytes() if path.is_file() else b"\0" * response["bytes"]
         zipped += len(gzip.compress(body, compresslevel=6))
     return raw / 1e6, zipped / 1e6
+
+
+def browse(url: str, args) -> dict:
+    """bench.mjs's measurements of one page: cold loads, posters, first frames, ticks."""
+    run = subprocess.run(
+        ["node", str(REPO_ROOT / "web" / "bench" / "bench.mjs"), url]
+        + [str(args.loads), str(args.ticks)],
+        cwd=REPO_ROOT,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    if run.returncode != 0:
+        sys.exit(f"error: the browser run of {url} failed:\n{run.stderr[-2000:]}")
+    return json.loads(run.stdout)
+
+
+def report(result: dict, before_mb: float, before_gzip_mb: float) -> None:
+    first = np.array(result["firstFrames"])
+    ticks = np.array(result["tickTimes"])
+    median_first, median_tick = float(np.median(first)), float(np.median(ticks))
+    posters = np.array(result["posters"])
+    median_poster = float(np.median(posters))
+    print(
+        f"transferred before the reader interacts: {before_mb:.2f} MB as served "
+        f"({before_gzip_mb:.2f} MB gzipped); {before_mb / BEFORE_INTERACTION_TARGET_MB:.2f}x the "
+        f"{BEFORE_INTERACTION_TARGET_MB} MB target"
+    )
+    print(
+        f"poster painted after navigation start: median {median_poster:.0f} ms over {len(posters)} "
+        f"cold loads; {median_poster / POSTER_TARGET_MS:.2f}x the {POSTER_TARGET_MS / 1000:.0f} s target"
+    )
+    print(
+        f"first live frame after Start: median {median_first:.0f} ms over {len(first)} cold loads "
+        f"(each: {', '.join(f'{f:.0f}' for f in first)}); {median_first / FIRST_FRAME_TARGET_MS:.2f}x the "
+        f"{FIRST_FRAME_TARGET_MS / 1000:.0f} s target"
+    )
+    print(
+        f"control tick (policy + 50 physics steps + draw): median {median_tick:.2f} ms, p95 "
+        f"{np.percentile(ticks, 95):.2f} ms over {len(ticks)} ticks; {median_tick / TICK_TARGET_MS:.2f}x the "
+        f"{TICK_TARGET_MS:.0f} ms target"
+    )
 
 
 def main():
@@ -95,50 +141,17 @@ def main():
         )
         threading.Thread(target=server.serve_forever, daemon=True).start()
         try:
-            url = f"http://127.0.0.1:{server.server_address[1]}/{PAGE}"
-            run = subprocess.run(
-                [
-                    "node",
-                    str(REPO_ROOT / "web" / "bench" / "bench.mjs"),
-                    url,
-                    str(args.loads),
-                    str(args.ticks),
-                ],
-                cwd=REPO_ROOT,
-                capture_output=True,
-                text=True,
-                timeout=600,
-            )
+            measured = {
+                page: browse(
+                    f"http://127.0.0.1:{server.server_address[1]}/{page}", args
+                )
+                for page in PAGES
+            }
         finally:
             server.shutdown()
-        if run.returncode != 0:
-            sys.exit(f"error: the browser run failed:\n{run.stderr[-2000:]}")
-        result = json.loads(run.stdout)
-        before_mb, before_gzip_mb = transferred(result["before"], html)
-    first = np.array(result["firstFrames"])
-    ticks = np.array(result["tickTimes"])
-    median_first, median_tick = float(np.median(first)), float(np.median(ticks))
-    posters = np.array(result["posters"])
-    median_poster = float(np.median(posters))
-    print(
-        f"transferred before the reader interacts: {before_mb:.2f} MB as served "
-        f"({before_gzip_mb:.2f} MB gzipped); {before_mb / BEFORE_INTERACTION_TARGET_MB:.2f}x the "
-        f"{BEFORE_INTERACTION_TARGET_MB} MB target"
-    )
-    print(
-        f"poster painted after navigation start: median {median_poster:.0f} ms over {len(posters)} "
-        f"cold loads; {median_poster / POSTER_TARGET_MS:.2f}x the {POSTER_TARGET_MS / 1000:.0f} s target"
-    )
-    print(
-        f"first live frame after Start: median {median_first:.0f} ms over {len(first)} cold loads "
-        f"(each: {', '.join(f'{f:.0f}' for f in first)}); {median_first / FIRST_FRAME_TARGET_MS:.2f}x the "
-        f"{FIRST_FRAME_TARGET_MS / 1000:.0f} s target"
-    )
-    print(
-        f"control tick (policy + 50 physics steps + draw): median {median_tick:.2f} ms, p95 "
-        f"{np.percentile(ticks, 95):.2f} ms over {len(ticks)} ticks; {median_tick / TICK_TARGET_MS:.2f}x the "
-        f"{TICK_TARGET_MS:.0f} ms target"
-    )
+        for page, result in measured.items():
+            print(f"-- {page}")
+            report(result, *transferred(result["before"], html))
     print(
         f"added site weight (_static/playground): {raw_mb:.1f} MB raw, {gzip_mb:.1f} MB gzipped"
     )
