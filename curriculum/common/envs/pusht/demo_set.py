@@ -4,7 +4,7 @@
 
 Writes the dataset to DIR/pusht-demos exactly as `make demos` writes outputs/pusht-demos
 (gen_demos.py, the same flags, no video), then DIR/metrics.json: what it holds (episodes,
-frames, the shortest and longest demo) and how long generating it took. Declared as chapter
+frames, the shortest and longest demo), the same bytes on every run. Declared as chapter
 1.1's run `demos`, so `tools results --tier` records what `make demos` costs a reader.
 """
 
@@ -41,10 +41,7 @@ def main(argv=None) -> int:
         "shortest_episode": int(lengths.min()),
         "longest_episode": int(lengths.max()),
         "median_episode": float(np.median(lengths)),
-        "seconds": round(
-            seconds, 1
-        ),  # wall clock, for the record; wallclock.csv is --tier's
-    }
+    }  # no wall clock: it differs from run to run; --tier puts it in wallclock.csv
     write_text_atomically(
         args.out / "metrics.json", json.dumps(metrics, indent=2) + "\n"
     )

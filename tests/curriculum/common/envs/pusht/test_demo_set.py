@@ -36,7 +36,7 @@ def test_it_writes_the_dataset_and_metrics_that_describe_it(tmp_path):
         lengths.min(),
         lengths.max(),
     )
-    assert 1 <= metrics["episodes"] <= 3 and metrics["seconds"] > 0
+    assert 1 <= metrics["episodes"] <= 3 and "seconds" not in metrics  # no wall clock
 
 
 def test_a_folder_holding_a_dataset_is_refused_in_one_line_and_kept(tmp_path):
