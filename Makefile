@@ -35,7 +35,7 @@ help:
 	@echo "make book     build the site into _build/html (offline)"
 	@echo "make test     run the whole test suite"
 	@echo "make test-fast  everything but the tests marked slow (the edit loop)"
-	@echo "make demos    write 500 scripted-expert demos to outputs/pusht-demos"
+	@echo "make demos    the scripted expert on 500 starts -> outputs/pusht-demos"
 	@echo "make tangle   regenerate the tangled files from the chapters"
 	@echo "make check    drift checker: chapters, tangled files, built pages, results agree"
 	@echo "make results  rerun the chapters' reference runs into results/"
@@ -66,9 +66,11 @@ book: system $(STAMP) $(WEB_STAMP)
 test: system $(STAMP) $(WEB_STAMP) lint
 	$(PY) -m pytest
 
-# The edit loop: every test not marked slow (training, book builds, browsers); `make test` runs all.
+# The edit loop: every test not marked slow (training, book builds, browsers), one worker per
+# core (pytest-xdist; a test file stays on one worker, so its module fixtures are built once).
+# `make test` runs all, in one process.
 test-fast: system $(STAMP) $(WEB_STAMP) lint
-	$(PY) -m pytest -m "not slow"
+	$(PY) -m pytest -m "not slow" -n auto --dist loadfile
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
