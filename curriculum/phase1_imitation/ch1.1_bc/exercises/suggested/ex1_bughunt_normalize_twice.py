@@ -159,14 +159,13 @@ class BCPolicy(nn.Module):
 policy = BCPolicy(args.hidden_dim, obs_min, obs_range, act_min, act_range).to(device)
 
 
-# %% bc.py#train sha256:13240a85ad
+# %% bc.py#train sha256:332811bf49
 if args.rerun:
     import rerun as rr
 
     rr.init("zero2robot_ch1_1_bc", spawn=False)  # rerun ids: letters, digits, _ and -
     rr.save(str(out.path / "bc.rrd"))
-# On CPU: one thread (too little work to split) and denormal floats flushed to zero
-# (Adam's late ones are slow on x86); after the data, which numpy must read unflushed.
+# One CPU thread, denormals flushed to zero (device.py says why): after the data.
 tune_cpu(args.device)
 
 # Plain minibatch SGD on tensors in memory: a batch is a slice of a shuffled index.
