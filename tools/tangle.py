@@ -120,9 +120,9 @@ def planned_files(chapter: Chapter) -> dict[str, str]:
     for name, decl in chapter.files.items():
         if decl.path is None:
             continue
-        regions = chapter.file_plan(name)
-        planned[decl.path] = render_tangled(chapter.rel, decl.path, regions)
+        planned[decl.path] = render_view(chapter, name, decl.path)
         if decl.path.endswith(".py"):
+            regions = chapter.file_plan(name)
             _refuse_syntax_errors(chapter, decl.path, regions, planned[decl.path])
     return planned
 
@@ -166,8 +166,8 @@ TANGLE = "python -m tools tangle"
 
 
 def render_view(chapter: Chapter, name: str, as_path: str) -> str:
-    """The text a declared file (a view included) would have if tangled to AS_PATH: how a
-    test runs a solution that is shown on the page but never committed."""
+    """The text declared file NAME has when tangled to AS_PATH: what tangle writes for a file
+    with a path, and how a test runs a view (a solution shown on the page, never written)."""
     return render_tangled(chapter.rel, as_path, chapter.file_plan(name))
 
 
