@@ -13,35 +13,14 @@ Hand-written because the language is tiny and must never run arbitrary code; Pyt
 
 import ast
 import functools
-import math
 import operator
 import re
 from collections.abc import Callable
 
+from tools import paired
+from tools.rates import wilson_interval
+
 REF_IN_CONDITION = re.compile(r"\{([^{}]+)\}")
-
-
-def wilson_interval(
-    successes: float, trials: float, z: float = 1.959964
-) -> tuple[float, float]:
-    """The Wilson score interval (95 % by default) of a success rate from independent trials."""
-    if trials <= 0 or not 0 <= successes <= trials:
-        raise ValueError(
-            f"a Wilson interval needs 0 <= successes <= trials and trials > 0, "
-            f"got {successes}/{trials}"
-        )
-    p = successes / trials
-    denominator = 1 + z * z / trials
-    centre = (p + z * z / (2 * trials)) / denominator
-    half = (
-        z
-        * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials))
-        / denominator
-    )
-    # At 0 or n successes the bound is exactly 0 or 1; rounding would leave 1e-16 off it.
-    low = 0.0 if successes == 0 else max(0.0, centre - half)
-    high = 1.0 if successes == trials else min(1.0, centre + half)
-    return low, high
 
 
 def _overlap(k1, n1, k2, n2) -> bool:
@@ -58,13 +37,8 @@ FUNCTIONS: dict[str, Callable] = {
     "wilson_high": lambda k, n: wilson_interval(k, n)[1],
     "intervals_overlap": _overlap,  # (k1, n1, k2, n2): do the two 95 % Wilson intervals overlap?
 }
-# Functions over two runs' per-start episode lists, {RUN/episodes}: tools/paired.py.
-PAIRED_FUNCTIONS = (
-    "mcnemar_p",
-    "paired_low",
-    "paired_high",
-    "discordant",
-)  # tools/paired.py
+# Functions over two runs' per-start episode lists, {RUN/episodes}: tools/paired.py's.
+PAIRED_FUNCTIONS = tuple(paired.CLAIM_FUNCTIONS)
 _BINARY = {
     ast.Add: operator.add,
     ast.Sub: operator.sub,
@@ -168,8 +142,6 @@ def _eval(node: ast.AST, names: dict, condition: str, episodes: bool = False):
         and len(node.args) == 2
         and not node.keywords
     ):
-        from tools import paired
-
         runs = [_eval(a, names, condition, episodes=True) for a in node.args]
         if not all(isinstance(run, list) for run in runs):
             raise ClaimError(

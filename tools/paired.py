@@ -18,7 +18,7 @@ interval's coverage in simulation.
 
 import math
 
-from tools.claims import wilson_interval
+from tools.rates import wilson_interval
 
 
 class PairingError(ValueError):

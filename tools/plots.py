@@ -9,8 +9,8 @@ import json
 import re
 from pathlib import Path
 
-from tools.claims import wilson_interval
 from tools.fingerprint import bytes_fingerprint, semantic_fingerprint
+from tools.rates import wilson_interval
 
 COLORS = ["#0969da", "#cf222e", "#1a7f37", "#8250df"]
 STYLE = {

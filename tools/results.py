@@ -14,9 +14,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from tools import provenance
-from tools.claims import wilson_interval
 from tools.errors import UserError, read_text
 from tools.provenance import WALLCLOCK, run_folder
+from tools.rates import wilson_interval
 
 # [SLUG/]RUN/KEY[:FORMAT]: SLUG names another chapter's (or result set's) results/<slug>/.
 # RUN may be RUN+RUN+...: the value is then `mean ± sd (n runs)` over those runs.

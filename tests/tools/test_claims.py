@@ -4,7 +4,8 @@ import math
 
 import pytest
 
-from tools.claims import ClaimError, evaluate, references, wilson_interval
+from tools.claims import ClaimError, evaluate, references
+from tools.rates import wilson_interval
 
 RESULTS = {
     "narrow/lost.far": 8,

@@ -9,7 +9,8 @@ from helpers import REPO_ROOT, build, make_site, metrics
 
 from tools import check, directives, plots, provenance, results
 from tools.chapter import parse_chapter
-from tools.claims import references, wilson_interval
+from tools.claims import references
+from tools.rates import wilson_interval
 
 CHAPTER = REPO_ROOT / "chapters" / "phase1_imitation" / "ch1.1_bc.md"
 RUNS = REPO_ROOT / "results" / "ch1.1-bc"
