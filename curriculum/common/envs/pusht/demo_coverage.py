@@ -9,15 +9,13 @@ chapter's playground draws, with the counts it rests on. A block outside that ou
 situation no demonstration showed.
 """
 
-import argparse
-import json
 import sys
 from pathlib import Path
 
 import numpy as np
 
-from curriculum.common.atomic import write_atomically
 from curriculum.common.demos import load_demos
+from curriculum.common.envs.pusht.measuring import metrics_parser, write_metrics
 from curriculum.common.envs.pusht.pusht_env import PushTEnv
 
 
@@ -53,18 +51,8 @@ def block_positions(columns):
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(
-        prog="demo_coverage.py", description=__doc__.split("\n\n")[0]
-    )
-    parser.add_argument(
-        "--data",
-        type=Path,
-        default=Path("outputs/pusht-demos"),
-        help="the demo dataset",
-    )
-    parser.add_argument(
-        "--out", type=Path, required=True, help="folder for metrics.json"
-    )
+    parser = metrics_parser("demo_coverage.py", __doc__)
+    parser.add_argument("--data", type=Path, default=Path("outputs/pusht-demos"))
     args = parser.parse_args(argv)
     columns = load_demos(args.data)  # one line and exit 1 if there is no usable dataset
     xy = block_positions(columns)
@@ -77,16 +65,12 @@ def main(argv=None):
         "x_range": [round(float(xy[:, 0].min()), 6), round(float(xy[:, 0].max()), 6)],
         "y_range": [round(float(xy[:, 1].min()), 6), round(float(xy[:, 1].max()), 6)],
     }
-    args.out.mkdir(parents=True, exist_ok=True)
-    text = json.dumps(metrics, indent=2, sort_keys=True) + "\n"
-    write_atomically(
-        args.out / "metrics.json", lambda tmp: tmp.write_text(text, encoding="utf-8")
+    return write_metrics(
+        args.out,
+        metrics,
+        f"demo coverage: {metrics['frames']} frames of {metrics['episodes']} episodes; "
+        f"hull of {len(hull)} corners, x {metrics['x_range']}, y {metrics['y_range']}",
     )
-    print(
-        f"demo coverage: {metrics['frames']} frames of {metrics['episodes']} episodes; hull of "
-        f"{len(hull)} corners, x {metrics['x_range']}, y {metrics['y_range']}; wrote {args.out}/metrics.json"
-    )
-    return 0
 
 
 if __name__ == "__main__":

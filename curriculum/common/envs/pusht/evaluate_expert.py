@@ -13,14 +13,11 @@ episode and the aggregates. It is a reference run of chapter 1.1 (`make results`
 """
 
 import argparse
-import json
-import os
 import sys
-from pathlib import Path
 
 import numpy as np
 
-# run as a script from the repo root
+from curriculum.common.envs.pusht.measuring import metrics_parser, write_metrics
 from curriculum.common.envs.pusht.pusht_env import PushTEnv
 from curriculum.common.envs.pusht.scripted_expert import ScriptedExpert
 from curriculum.common.evaluation import stall_share
@@ -90,34 +87,23 @@ def evaluate(seeds):
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(
-        prog="evaluate_expert", description=__doc__.split("\n\n")[0]
-    )
+    parser = metrics_parser("evaluate_expert", __doc__)
     parser.add_argument(
         "--seeds",
         type=seed_range,
         default=seed_range("100000:100500"),
         help="reset seeds START:STOP (STOP excluded)",
     )
-    parser.add_argument(
-        "--out", type=Path, required=True, help="folder for metrics.json"
-    )
     args = parser.parse_args(argv)
-    if args.out.exists() and not args.out.is_dir():
-        parser.error(f"--out {args.out} is a file, not a folder")
     metrics = evaluate(args.seeds)
-    args.out.mkdir(parents=True, exist_ok=True)
-    tmp = args.out / ".metrics.json.tmp"
-    tmp.write_text(
-        json.dumps(metrics, indent=2, sort_keys=True) + "\n", encoding="utf-8"
-    )
-    os.replace(tmp, args.out / "metrics.json")  # never a half-written file
-    print(
+    return write_metrics(
+        args.out,
+        metrics,
         f"expert: {metrics['successes']}/{metrics['eval_episodes']} succeeded "
-        f"(success rate {metrics['success_rate']:.3f}), median {metrics['episode_length_median']:.0f} steps, "
-        f"p95 {metrics['episode_length_p95']:.0f}; wrote {args.out}/metrics.json"
+        f"(success rate {metrics['success_rate']:.3f}), median "
+        f"{metrics['episode_length_median']:.0f} steps, "
+        f"p95 {metrics['episode_length_p95']:.0f}",
     )
-    return 0
 
 
 if __name__ == "__main__":
