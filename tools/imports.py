@@ -32,7 +32,7 @@ def local_modules(root: Path, script: str, memo: dict | None = None) -> list[str
         if rel in found:
             continue
         found.add(rel)
-        for name in _facts(read_text(root / rel, rel), rel)[0]:
+        for name in module_facts(read_text(root / rel, rel), rel)[0]:
             if (script_dir, name) not in memo:
                 memo[script_dir, name] = [
                     path.relative_to(root).as_posix()
@@ -49,7 +49,7 @@ def data_files(root: Path, modules: list[str]) -> list[str]:
     found = set()
     for rel in modules:
         folder = (root / rel).parent
-        for name in _facts(read_text(root / rel, rel), rel)[1]:
+        for name in module_facts(read_text(root / rel, rel), rel)[1]:
             if (
                 not name
                 or len(name) > 200
@@ -129,7 +129,7 @@ def module_files(root: Path, script_dir: Path, name: str) -> list[Path]:
 
 
 @functools.lru_cache(maxsize=512)
-def _facts(source: str, rel: str) -> tuple[list[str], list[str]]:
+def module_facts(source: str, rel: str) -> tuple[list[str], list[str]]:
     """(names its imports may load, its string literals) of one module's source; remembered per
     source text, since every run of a chapter walks the same modules. Raises SyntaxError."""
     try:

@@ -71,7 +71,7 @@ class Transaction:
         staged = {}
         try:
             for target, files in self.folders.items():
-                staged[target] = _stage(target, files)
+                staged[target] = stage(target, files)
         except BaseException as error:
             for staging in staged.values():
                 staging.abandon()
@@ -117,7 +117,7 @@ def _write_file(target: Path, content: str) -> None:
     )
 
 
-def _stage(target: Path, files: dict[str, bytes]):
+def stage(target: Path, files: dict[str, bytes]):
     """TARGET's new version holding FILES, staged next to it (outputs.Staging)."""
     staging = _outputs().Staging(target, KIND)
     try:

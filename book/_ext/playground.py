@@ -221,7 +221,7 @@ def render(
             None,
             "has no `polygon` of at least 3 points; fix: make results",
         )
-    contract = _check_layout(policy, dev_policy or policy_rel)
+    contract = check_layout(policy, dev_policy or policy_rel)
     inputs = [
         policy,
         root / metrics_rel,
@@ -347,7 +347,7 @@ replaces this poster when you start it (it needs JavaScript).</p>
 </div>"""
 
 
-def _check_layout(policy: Path, rel: str) -> dict:
+def check_layout(policy: Path, rel: str) -> dict:
     """The ONNX file says which tensor contract (v1 or v2, with v2's chunk metadata) and which
     observation layout it was exported for: PushTEnv's. Returns the contract; one line naming
     the file and what is wrong otherwise."""

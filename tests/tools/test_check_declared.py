@@ -353,7 +353,7 @@ def test_the_shared_parse_is_left_as_parsed_and_gives_fresh_answers():
 
     source = '"""Reads data.csv."""\nimport os\n\n\ndef f():\n    """Doc."""\n    return "m.xml"\n'
     first = fingerprint.semantic_fingerprint(source)
-    names, constants = imports._facts(source, "pkg/mod.py")
+    names, constants = imports.module_facts(source, "pkg/mod.py")
     assert names == ["os"] and {"Reads data.csv.", "Doc.", "m.xml"} <= set(constants)
     # docstrings back
     assert ast.dump(fingerprint.parsed(source)) == ast.dump(ast.parse(source))
@@ -361,7 +361,7 @@ def test_the_shared_parse_is_left_as_parsed_and_gives_fresh_answers():
     assert fingerprint.semantic_fingerprint(source.replace("Doc.", "Other.")) == first
     assert fingerprint.semantic_fingerprint(source.replace("m.xml", "n.xml")) != first
     with pytest.raises(SyntaxError) as error:
-        imports._facts("def (:\n", "pkg/broken.py")
+        imports.module_facts("def (:\n", "pkg/broken.py")
     assert error.value.filename == "pkg/broken.py"
 
 

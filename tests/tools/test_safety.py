@@ -241,7 +241,7 @@ def test_sigterm_to_results_stops_its_runs_like_ctrl_c(probe, tmp_path):
 def test_a_staging_folder_this_process_holds_is_never_cleaned_as_a_leftover(tmp_path):
     # writer's old rule skipped only other live pids, so a commit in this same process lost
     # its staging folder to a clean-up; the lock says it is in use
-    staging = writer._stage(tmp_path / "run", {"metrics.json": b"{}"})
+    staging = writer.stage(tmp_path / "run", {"metrics.json": b"{}"})
     folder = staging.folder
     removed, kept = writer.clean_leftovers(tmp_path)
     assert (removed, kept) == ([], []) and (staging.path / "metrics.json").is_file()
@@ -253,7 +253,7 @@ def test_a_staging_folder_this_process_holds_is_never_cleaned_as_a_leftover(tmp_
 def test_a_killed_writers_staging_folder_is_cleaned(tmp_path):
     script = (
         "import sys, time; from pathlib import Path; from tools import writer\n"
-        "print(writer._stage(Path(sys.argv[1]) / 'run', {'a': b'1'}).folder, flush=True)\n"
+        "print(writer.stage(Path(sys.argv[1]) / 'run', {'a': b'1'}).folder, flush=True)\n"
         "time.sleep(600)"
     )
     holder = subprocess.Popen(

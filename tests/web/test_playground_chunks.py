@@ -1,7 +1,7 @@
 """The playground runs chapter 1.2's chunk policies (tensor contract v2) as chunking.py does.
 
 Real chunk policies come from `chunking.py --smoke` (one open-loop, one temporally ensembled
-export). Python: the build's contract check (playground.py's `_check_layout`) accepts v1 and
+export). Python: the build's contract check (playground.py's `check_layout`) accepts v1 and
 v2 and refuses each broken v2 file with one line naming it; the poster's rollout runs chunks by
 chunking.py's own `rollout` region, executed from the file, on the same start. Chromium (the
 built chapter page, each policy offered as the reader's own file): onnxruntime-web's chunks
@@ -220,14 +220,14 @@ def test_the_build_accepts_v1_and_both_v2_exports_and_reads_their_rule(
 ):
     import playground
 
-    assert playground._check_layout(playground_policy, "v1.onnx") == {"version": "v1"}
-    assert playground._check_layout(exports["open-loop"], "a.onnx") == {
+    assert playground.check_layout(playground_policy, "v1.onnx") == {"version": "v1"}
+    assert playground.check_layout(exports["open-loop"], "a.onnx") == {
         "version": "v2",
         "chunk_size": 6,
         "n_action_steps": 4,
         "ensemble": None,
     }
-    assert playground._check_layout(exports["ensemble"], "b.onnx") == {
+    assert playground.check_layout(exports["ensemble"], "b.onnx") == {
         "version": "v2",
         "chunk_size": 4,
         "n_action_steps": 1,  # ensembling plans every step, and the export says so
@@ -244,7 +244,7 @@ def test_the_build_refuses_a_broken_v2_file_in_one_line_naming_it(
     import playground
 
     with pytest.raises(UserError) as error:
-        playground._check_layout(broken[name], f"results/x/default/{name}.onnx")
+        playground.check_layout(broken[name], f"results/x/default/{name}.onnx")
     text = str(error.value)
     assert text.startswith(f"results/x/default/{name}.onnx: ") and message in text, text
     assert "\n" not in text
@@ -258,7 +258,7 @@ def test_the_build_refuses_a_chunk_size_the_output_does_not_have(broken):
         match=r"k5\.onnx: its output 'action' is \[batch, 6, 2\], not the "
         r"\[batch, 5, 2\] of tensor contract v2",
     ):
-        playground._check_layout(broken["chunk-size-5"], "k5.onnx")
+        playground.check_layout(broken["chunk-size-5"], "k5.onnx")
 
 
 def test_the_build_refuses_a_file_that_is_not_onnx_in_one_line(tmp_path):
@@ -267,7 +267,7 @@ def test_the_build_refuses_a_file_that_is_not_onnx_in_one_line(tmp_path):
     bad = tmp_path / "bad.onnx"
     bad.write_bytes(b"\x08\x07not an onnx file at all")
     with pytest.raises(UserError, match=r"^bad\.onnx: "):
-        playground._check_layout(bad, "bad.onnx")
+        playground.check_layout(bad, "bad.onnx")
 
 
 def test_a_book_build_with_a_broken_v2_policy_fails_in_one_line_naming_it(

@@ -517,7 +517,7 @@ def _check_float32(value, finite):
     from curriculum.common.envs.pusht import import_demos
 
     try:
-        import_demos._numbers([value], 1, "where")
+        import_demos.finite_numbers([value], 1, "where")
     except import_demos.BadDemos as error:
         assert not finite and "is not a finite number" in str(error)
     else:

@@ -19,7 +19,7 @@ DEAD_PID = 2**22 + 12345  # above Linux's pid_max default: no process has it
 # what a script (bc.py, gen_demos) and a tools commit each stage, then wait, as mid-run
 HOLDERS = {
     "script": "print(outputs.make_staging(out, 'bc-run'), flush=True)",
-    "tools": "staged = writer._stage(out, {'metrics.json': b'{}'})\n"
+    "tools": "staged = writer.stage(out, {'metrics.json': b'{}'})\n"
     "print(getattr(staged, 'folder', staged), flush=True)",
 }
 # a staging folder's layout (outputs.py): the version being built, the previous one

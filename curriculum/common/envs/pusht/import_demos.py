@@ -75,7 +75,7 @@ def _finite_as_float32(item) -> bool:
         return bool(np.isfinite(np.float32(value)))
 
 
-def _numbers(value, width, where):
+def finite_numbers(value, width, where):
     """A list of `width` numbers that are finite as float32 (the dataset's type), or BadDemos."""
     if not isinstance(value, list) or len(value) != width:
         raise BadDemos(f"{where}: expected {width} numbers, got {_short(value)}")
@@ -152,7 +152,7 @@ def _episode(episode, where):
         raise BadDemos(
             f"{where}: seed: {json.dumps(seed)} is not a reset seed (an integer >= 0)"
         )
-    start = _numbers(episode.get("start"), 5, f"{where}: start")
+    start = finite_numbers(episode.get("start"), 5, f"{where}: start")
     _on_table(
         start,
         ("block_x", "block_y", "block_yaw", "pusher_x", "pusher_y"),
@@ -167,13 +167,13 @@ def _episode(episode, where):
             f"{where}: {len(observations)} observations but {len(actions)} actions (one each per step)"
         )
     obs = [
-        _numbers(o, PushTEnv.OBS_DIM, f"{where}: observations[{t}]")
+        finite_numbers(o, PushTEnv.OBS_DIM, f"{where}: observations[{t}]")
         for t, o in enumerate(observations)
     ]
     for t, o in enumerate(obs):
         _on_table(o, PushTEnv.OBS_LAYOUT, f"{where}: observations[{t}]")
     act = [
-        _numbers(a, PushTEnv.ACT_DIM, f"{where}: actions[{t}]")
+        finite_numbers(a, PushTEnv.ACT_DIM, f"{where}: actions[{t}]")
         for t, a in enumerate(actions)
     ]
     for t, a in enumerate(act):

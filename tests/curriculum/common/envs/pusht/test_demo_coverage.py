@@ -74,3 +74,15 @@ def test_the_chapter_declares_the_coverage_run_with_its_repo_script():
         == "curriculum/common/envs/pusht/demo_coverage.py"
     )
     assert chapter.runs["default"]["keep"] == ["bc_policy.onnx"]
+
+
+def test_an_out_that_is_a_file_is_refused_before_anything_is_read(tmp_path, capsys):
+    from curriculum.common.envs.pusht import demo_coverage
+
+    afile = tmp_path / "metrics-here"
+    afile.write_text("not a folder")
+    with pytest.raises(SystemExit) as caught:
+        demo_coverage.main(["--data", str(tmp_path / "none"), "--out", str(afile)])
+    assert caught.value.code == 2
+    assert "is a file, not a folder" in capsys.readouterr().err
+    assert afile.read_text() == "not a folder"

@@ -13,14 +13,16 @@ from helpers import REPO_ROOT
 
 
 def put(env, block_pose, pusher_xy=(0.33, 0.33)):
-    """Place block and pusher by hand (pusher far away by default), then recompute the state."""
+    """Place block and pusher by hand (pusher far away by default), then recompute the
+    state, through MuJoCo's own API on the env's public model and data."""
     import mujoco
 
-    q = env.data.qpos
-    q[env._qpos["block_x"]], q[env._qpos["block_y"]], q[env._qpos["block_yaw"]] = (
-        block_pose
-    )
-    q[env._qpos["pusher_x"]], q[env._qpos["pusher_y"]] = pusher_xy
+    for name, value in zip(
+        ("block_x", "block_y", "block_yaw", "pusher_x", "pusher_y"),
+        (*block_pose, *pusher_xy),
+        strict=True,
+    ):
+        env.data.qpos[env.model.joint(name).qposadr[0]] = value
     env.data.qvel[:] = 0.0
     mujoco.mj_forward(env.model, env.data)
 
