@@ -5,6 +5,7 @@ and conftest for a bare ``pytest FILE``); fixtures live in conftest.py.
 """
 
 import json
+import os
 import shutil
 import subprocess
 from pathlib import Path
@@ -18,6 +19,17 @@ from tools.errors import UserError
 REPO_ROOT = Path(__file__).resolve().parents[1]
 # A complete miniature repo: chapter, tangled files, results (conftest's `repo` copies it).
 MINIREPO = REPO_ROOT / "tests" / "fixtures" / "minirepo"
+
+# What every chapter source opens with, before its `zero2robot:` block.
+CHAPTER_HEAD = """---
+jupytext:
+  text_representation:
+    format_name: myst
+kernelspec:
+  name: python3
+  display_name: Python 3
+  language: python
+"""
 
 # The one hidden name a staged output leaves while it is written, for curriculum and tools
 # alike (curriculum/common/outputs.py: `.NAME.partial-*`).
@@ -130,3 +142,37 @@ def one_line_per_playground_page(lines: list[str]) -> bool:
         page for line in lines for page in playground_pages() if f"{page}:" in line
     ]
     return len(named) == len(lines) and sorted(named) == playground_pages()
+
+
+# --- a built site, edited one thing at a time (check --html must notice) -----------------
+
+
+def linked_copy(html_dir: Path, target: Path) -> Path:
+    """The site as hard links (fast; the vendor builds are large). Edit only through `replace`."""
+    shutil.copytree(html_dir, target, copy_function=os.link)
+    return target
+
+
+def replace(path: Path, text: str | bytes) -> None:
+    path.unlink()  # never write through a link into the original build
+    (path.write_bytes if isinstance(text, bytes) else path.write_text)(text)
+
+
+def page_failures(root: Path, chapter, html_dir: Path) -> list[str]:
+    """What `check --html` finds wrong with CHAPTER's page and the site's static files."""
+    from tools import built_page, site_files
+
+    return built_page.check_page(root, chapter, html_dir) + site_files.check_static(
+        root, html_dir
+    )
+
+
+def new_failures(root: Path, chapter, clean: Path, edited: Path) -> list[str]:
+    """The failures of the EDITED site that the CLEAN one does not have."""
+    before = {
+        f.replace(str(clean), "SITE") for f in page_failures(root, chapter, clean)
+    }
+    after = [
+        f.replace(str(edited), "SITE") for f in page_failures(root, chapter, edited)
+    ]
+    return [f for f in after if f not in before]

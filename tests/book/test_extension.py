@@ -5,15 +5,22 @@ the repo's own book/_config.yml, book/_ext and book/_static, from the (copied) r
 """
 
 import html
-import os
 import re
-import shutil
 from pathlib import Path
 
 import pytest
-from helpers import MINIREPO, build, make_site, publish
+from helpers import (
+    MINIREPO,
+    build,
+    linked_copy,
+    make_site,
+    new_failures,
+    page_failures,
+    publish,
+    replace,
+)
 
-from tools import built_page, site_files
+from tools import built_page
 from tools.chapter import parse_chapter
 from tools.check import check, page_path, read_page
 from tools.fingerprint import fingerprint, short
@@ -360,33 +367,6 @@ def test_a_wallclock_time_edited_in_the_built_page_is_caught(
 # --- check --html: everything derived that the site serves is what the build makes now -------
 # Each test edits one thing in a hard-linked copy of the session's build and requires a failure,
 # naming it, that the untouched build does not have: none depends on the committed numbers.
-
-
-def linked_copy(html_dir: Path, target: Path) -> Path:
-    """The site as hard links (fast; the vendor builds are large). Edit only through `replace`."""
-    shutil.copytree(html_dir, target, copy_function=os.link)
-    return target
-
-
-def replace(path: Path, text: str | bytes) -> None:
-    path.unlink()  # never write through a link into the original build
-    (path.write_bytes if isinstance(text, bytes) else path.write_text)(text)
-
-
-def page_failures(root: Path, chapter, html_dir: Path) -> list[str]:
-    return built_page.check_page(root, chapter, html_dir) + site_files.check_static(
-        root, html_dir
-    )
-
-
-def new_failures(root: Path, chapter, clean: Path, edited: Path) -> list[str]:
-    before = {
-        f.replace(str(clean), "SITE") for f in page_failures(root, chapter, clean)
-    }
-    after = [
-        f.replace(str(edited), "SITE") for f in page_failures(root, chapter, edited)
-    ]
-    return [f for f in after if f not in before]
 
 
 def edit_page(site, chapter, tmp_path, change) -> list[str]:

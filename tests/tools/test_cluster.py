@@ -25,7 +25,7 @@ from pathlib import Path
 
 import psutil
 import pytest
-from helpers import snapshot
+from helpers import CHAPTER_HEAD, snapshot
 
 from tools.check import check
 from tools.cli import main
@@ -44,15 +44,9 @@ COMMON = {
     "    return WEIGHT * seed\n",
     "curriculum/common/weights.py": "WEIGHT = 7\n",
 }
-CHAPTER = f"""---
-jupytext:
-  text_representation:
-    format_name: myst
-kernelspec:
-  name: python3
-  display_name: Python 3
-  language: python
-zero2robot:
+CHAPTER = (
+    CHAPTER_HEAD
+    + f"""zero2robot:
   slug: {SLUG}
   files:
     probe.py: {SCRIPT}
@@ -87,6 +81,7 @@ time.sleep(args.hold)
 (args.out / "metrics.json").write_text(json.dumps({{"seed": args.seed, "total": tally(args.seed)}}))
 ```
 """
+)
 
 
 @pytest.fixture(scope="module")

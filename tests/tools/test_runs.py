@@ -12,7 +12,7 @@ import json
 from pathlib import Path
 
 import pytest
-from helpers import snapshot
+from helpers import CHAPTER_HEAD, snapshot
 
 from tools import results as results_reader
 from tools.chapter import parse_chapter
@@ -29,15 +29,9 @@ COMMON = {
     "    return WEIGHT * seed  # scaled\n",
     "curriculum/common/weights.py": "WEIGHT = 7\n",
 }
-PROBE_CHAPTER = """---
-jupytext:
-  text_representation:
-    format_name: myst
-kernelspec:
-  name: python3
-  display_name: Python 3
-  language: python
-zero2robot:
+PROBE_CHAPTER = (
+    CHAPTER_HEAD
+    + """zero2robot:
   slug: ch0-probe
   files:
     probe.py: curriculum/demo/probe.py
@@ -80,6 +74,7 @@ if not args.no_metrics:
 (args.out / "scratch.bin").write_bytes(bytes(64))
 ```
 """
+)
 
 
 @pytest.fixture

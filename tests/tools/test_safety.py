@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 
 import pytest
-from helpers import REPO_ROOT
+from helpers import CHAPTER_HEAD, REPO_ROOT
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -130,15 +130,9 @@ def test_check_on_a_committed_nan_is_one_line_not_a_crash(repo, value):
 
 # ---- tools results: NaN in a run's output, SIGTERM ----------------------------------------------
 
-PROBE_CHAPTER = """---
-jupytext:
-  text_representation:
-    format_name: myst
-kernelspec:
-  name: python3
-  display_name: Python 3
-  language: python
-zero2robot:
+PROBE_CHAPTER = (
+    CHAPTER_HEAD
+    + """zero2robot:
   slug: ch0-probe
   files:
     probe.py: curriculum/demo/probe.py
@@ -170,6 +164,7 @@ loss = float("nan") if args.nan else 0.5
 (args.out / "metrics.json").write_text(json.dumps({"curve": [1.0, {"val": loss}]}))
 ```
 """
+)
 
 
 @pytest.fixture

@@ -130,7 +130,9 @@ def test_same_seed_writes_identical_data(dataset_dir, tmp_path):
         ).read_bytes(), relative
 
 
-def snapshot(folder):
+def everything_in(folder):
+    """Every path under FOLDER, .git and empty folders included (helpers.snapshot skips
+    both), with its bytes, None for a folder: a victim must keep all of it."""
     return {
         str(p.relative_to(folder)): p.read_bytes() if p.is_file() else None
         for p in sorted(folder.rglob("*"))
@@ -176,7 +178,7 @@ def test_force_never_replaces_a_folder_that_is_not_our_dataset(
     from curriculum.common.envs.pusht import gen_demos
 
     folder = not_our_dataset(tmp_path, what)
-    before = snapshot(folder)
+    before = everything_in(folder)
     with pytest.raises(SystemExit) as exit_info:
         gen_demos.main(
             ["--episodes", "1", "--out", str(folder), "--no-video"]
@@ -185,7 +187,7 @@ def test_force_never_replaces_a_folder_that_is_not_our_dataset(
     assert exit_info.value.code == 2
     [line] = capsys.readouterr().err.strip().splitlines()[-1:]
     assert f"{folder} holds" in line and "refusing to replace it" in line
-    assert snapshot(folder) == before and leftovers(tmp_path) == []
+    assert everything_in(folder) == before and leftovers(tmp_path) == []
 
 
 def test_force_refuses_the_current_directory(tmp_path, capsys, monkeypatch):
