@@ -171,7 +171,7 @@ def check_page_values(
 
 def expected_wallclock(root: Path, chapter: Chapter, found) -> list[str] | None:
     """Each top-level wallclock directive's tier lines as the page renders them ("t4: ~3.1 min
-    (measured)"), in page order; None when results/wallclock.csv does not read (reported elsewhere)."""
+    (measured on MACHINE)"), in page order; None when results/wallclock.csv does not read (reported elsewhere)."""
     from tools import book_config
 
     try:

@@ -170,8 +170,13 @@ def machine() -> dict:
 
 
 def short_machine() -> str:
-    """The machine in one line, for wallclock.csv's `machine` column."""
-    return f"{platform.machine()}, {available_cores()} cpus"
+    """The machine in one line, for wallclock.csv's `machine` column and the page beside
+    each measured time: architecture, cores and the processor's model (two 2-core machines
+    can differ by a factor of two or more in how fast they train)."""
+    cpu = processor()
+    return ", ".join(
+        [platform.machine(), f"{available_cores()} cpus", *([cpu] if cpu else [])]
+    )
 
 
 def processor() -> str:

@@ -287,7 +287,8 @@ def _a_past_date(text: str) -> bool:
 def wallclock_entry(
     rows: list[dict], slug: str, run: str, tier: str
 ) -> tuple[str, str]:
-    """(text, status) for one tier: '~3.1 min (measured)' or 'not yet measured — pending'.
+    """(text, status) for one tier: '~3.1 min (measured on MACHINE)', the row's machine,
+    or 'not yet measured — pending'.
 
     RUN may be `SLUG/RUN`, a run of another chapter (a page that is no chapter names its slug)."""
     if "/" in run:
@@ -296,7 +297,8 @@ def wallclock_entry(
         if (row["chapter"], row["run"], row["tier"]) == (slug, run, tier) and row[
             "status"
         ] == "measured":
-            return f"~{float(row['minutes']):.1f} min (measured)", "measured"
+            minutes, machine = float(row["minutes"]), row["machine"]
+            return f"~{minutes:.1f} min (measured on {machine})", "measured"
     return "not yet measured — pending", "pending"
 
 

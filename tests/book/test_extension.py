@@ -93,7 +93,7 @@ def test_results_render_from_metrics_json(page_html):
 
 def test_wallclock_shows_measured_and_pending_tiers(page_html):
     text = html.unescape(re.sub(r"<[^>]+>", "", page_html))
-    assert "cpu-laptop: ~0.1 min (measured)" in text
+    assert "cpu-laptop: ~0.1 min (measured on fixture runner (2-core x86_64))" in text
     assert "t4: not yet measured — pending" in text
 
 
@@ -356,12 +356,18 @@ def test_a_built_page_that_is_not_utf8_is_one_drift_line(
 def test_a_wallclock_time_edited_in_the_built_page_is_caught(
     site, chapter, tmp_path, page_html
 ):
-    edited = page_html.replace("~0.1 min (measured)", "~9.9 min (measured)", 1)
+    edited = page_html.replace(
+        "~0.1 min (measured on fixture runner (2-core x86_64))",
+        "~9.9 min (measured on fixture runner (2-core x86_64))",
+        1,
+    )
     assert edited != page_html
     failures = checked_with(site, chapter, tmp_path, edited)
-    assert len(failures) == 1 and "'cpu-laptop: ~9.9 min (measured)'" in failures[0], (
-        failures
-    )
+    assert (
+        len(failures) == 1
+        and "'cpu-laptop: ~9.9 min (measured on fixture runner (2-core x86_64))'"
+        in failures[0]
+    ), failures
 
 
 # --- check --html: everything derived that the site serves is what the build makes now -------

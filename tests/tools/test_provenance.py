@@ -91,3 +91,13 @@ def test_the_run_folder_is_spelled_only_by_run_folder():
         if spelled.search(line)
     ]
     assert found == []
+
+
+def test_the_wallclock_machine_names_the_processor_beside_arch_and_cores():
+    from tools import provenance
+
+    line = provenance.short_machine()
+    assert line.startswith(f"{provenance.platform.machine()}, ")
+    assert f"{provenance.available_cores()} cpus" in line
+    cpu = provenance.processor()
+    assert line.endswith(f", {cpu}") if cpu else line.endswith(" cpus"), line
