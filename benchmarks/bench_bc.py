@@ -5,14 +5,16 @@
 
 Targets (issue 5, on the 2-core CPU machine):
 - `bc.py --smoke`, end to end with imports: <= 30 s
-- the default run: <= 10 min; its training step against plain torch GEMMs of the same shapes
+- the default run: <= 10 min; its training step against plain torch GEMMs of the same
+  shapes
 - rerun logging: < 10 % of training time (same run with and without --rerun)
 - peak RSS: <= 2 GB
 
 Every bc.py run is a subprocess started the way a learner starts it; its wall time and
-peak RSS come from os.wait4 on that very process. Training time per step is the figure bc.py
-itself prints (`train: N steps in S s (M ms/step)`). Other work on the machine skews all of
-it: the script prints the load average before and after, so a reader can judge.
+peak RSS come from os.wait4 on that very process. Training time per step is the figure
+bc.py itself prints (`train: N steps in S s (M ms/step)`). Other work on the machine
+skews all of it: the script prints the load average before and after, so a reader can
+judge.
 """
 
 import argparse
@@ -42,7 +44,8 @@ def run_measured(cmd, log: Path) -> dict:
     output = log.read_text()
     if process.returncode != 0:
         sys.exit(
-            f"error: {' '.join(map(str, cmd))} failed (exit {process.returncode}); see {log}:\n{output[-2000:]}"
+            f"error: {' '.join(map(str, cmd))} failed (exit {process.returncode}); see"
+            f" {log}:\n{output[-2000:]}"
         )
     rss_mb = (
         usage.ru_maxrss / 1024 if sys.platform != "darwin" else usage.ru_maxrss / 2**20
@@ -59,7 +62,8 @@ def run_measured(cmd, log: Path) -> dict:
 
 
 def big_gemm_gflops(threads: int) -> float:
-    """Throughput of a 1024^3 float32 GEMM on `threads` threads: the machine's matmul ceiling."""
+    """Throughput of a 1024^3 float32 GEMM on `threads` threads: the machine's matmul
+    ceiling."""
     import torch
 
     torch.set_num_threads(threads)
@@ -74,7 +78,8 @@ def big_gemm_gflops(threads: int) -> float:
 def gemm_figures(
     batch: int, hidden: int, obs_dim: int = 10, act_dim: int = 2, repeats: int = 300
 ):
-    """Time the 8 matmuls of one MLP training step (forward + backward) on one thread, as bc.py runs."""
+    """Time the 8 matmuls of one MLP training step (forward + backward) on one thread,
+    as bc.py runs."""
     import torch
 
     torch.manual_seed(0)
@@ -139,17 +144,20 @@ def main(argv=None):
         [python, BC, "--smoke", "--out", work / "smoke"], work / "smoke.log"
     )
     print(
-        f"smoke (with rerun): {smoke['wall_s']:.1f} s wall (target <= 30 s), peak RSS {smoke['rss_mb']:.0f} MB"
+        f"smoke (with rerun): {smoke['wall_s']:.1f} s wall (target <= 30 s), peak RSS"
+        f" {smoke['rss_mb']:.0f} MB"
     )
     smoke_quiet = run_measured(
         [python, BC, "--smoke", "--no-rerun", "--out", work / "smoke-quiet"],
         work / "smoke2.log",
     )
     print(
-        f"smoke (--no-rerun): {smoke_quiet['wall_s']:.1f} s wall, peak RSS {smoke_quiet['rss_mb']:.0f} MB"
+        f"smoke (--no-rerun): {smoke_quiet['wall_s']:.1f} s wall, peak RSS"
+        f" {smoke_quiet['rss_mb']:.0f} MB"
     )
 
-    # 2. rerun overhead on a real-size dataset: same run with and without the recording, twice each.
+    # 2. rerun overhead on a real-size dataset: same run with and without the recording,
+    #    twice each.
     data = REPO_ROOT / args.data  # an absolute --data stays as it is
     if not (data / "meta" / "info.json").is_file():
         data = work / "demos"
@@ -193,31 +201,40 @@ def main(argv=None):
                 work / f"rr{repeat}.log",
             )
         )
-    best = lambda runs: min(r["train_s"] for r in runs)  # noqa: E731  least-disturbed of the two
+
+    def best(runs):  # the least-disturbed of the two
+        return min(r["train_s"] for r in runs)
+
     overhead = best(with_rr) / best(without_rr) - 1
     print(
-        f"rerun overhead: training {best(with_rr):.2f} s with vs {best(without_rr):.2f} s without "
-        f"({with_rr[0]['steps']} steps, best of 2 each): {100 * overhead:+.1f} % (target < 10 %)"
+        f"rerun overhead: training {best(with_rr):.2f} s with vs {best(without_rr):.2f}"
+        f" s without ({with_rr[0]['steps']} steps, best of 2 each):"
+        f" {100 * overhead:+.1f} % (target < 10 %)"
     )
     print(
         f"  all runs, train s: with {[round(r['train_s'], 2) for r in with_rr]}, "
         f"without {[round(r['train_s'], 2) for r in without_rr]}"
     )
 
-    # 3. training step vs plain GEMMs of the same shapes (batch 128, hidden 512, bc.py's defaults).
+    # 3. training step vs plain GEMMs of the same shapes (batch 128, hidden 512, bc.py's
+    #    defaults).
     step_ms = min(r["ms_per_step"] for r in without_rr)
     gemm = gemm_figures(batch=128, hidden=512)
     achieved = gemm["flops"] / (step_ms / 1e3) / 1e9
     big_1, big_all = big_gemm_gflops(1), big_gemm_gflops(os.cpu_count())
     print(
-        f"train step: {step_ms:.2f} ms (bc.py, --no-rerun, 1 thread) vs {gemm['step_gemm_ms']:.2f} ms for its "
-        f"8 GEMMs alone ({gemm['flops'] / 1e6:.0f} MFLOP): GEMMs are {100 * gemm['step_gemm_ms'] / step_ms:.0f} % of the step"
+        f"train step: {step_ms:.2f} ms (bc.py, --no-rerun, 1 thread) vs"
+        f" {gemm['step_gemm_ms']:.2f} ms for its 8 GEMMs alone"
+        f" ({gemm['flops'] / 1e6:.0f} MFLOP): GEMMs are"
+        f" {100 * gemm['step_gemm_ms'] / step_ms:.0f} % of the step"
     )
     print(
-        f"  step achieves {achieved:.1f} GFLOP/s = {100 * achieved / gemm['shape_gflops']:.0f} % of same-shape "
-        f"GEMM throughput ({gemm['shape_gflops']:.1f} GFLOP/s), {100 * achieved / big_1:.0f} % of a 1024^3 GEMM "
-        f"on 1 thread ({big_1:.1f} GFLOP/s), {100 * achieved / big_all:.0f} % of one on {os.cpu_count()} "
-        f"threads ({big_all:.1f} GFLOP/s)"
+        f"  step achieves {achieved:.1f} GFLOP/s ="
+        f" {100 * achieved / gemm['shape_gflops']:.0f} % of same-shape GEMM throughput"
+        f" ({gemm['shape_gflops']:.1f} GFLOP/s), {100 * achieved / big_1:.0f} % of a"
+        f" 1024^3 GEMM on 1 thread ({big_1:.1f} GFLOP/s),"
+        f" {100 * achieved / big_all:.0f} % of one on {os.cpu_count()} threads"
+        f" ({big_all:.1f} GFLOP/s)"
     )
 
     peak = max(r["rss_mb"] for r in [smoke, smoke_quiet, *with_rr, *without_rr])
@@ -234,8 +251,8 @@ def main(argv=None):
             if line.startswith(("data:", "train:", "eval:"))
         ]
         print(
-            f"default run: {default['wall_s'] / 60:.2f} min wall (target <= 10 min), peak RSS "
-            f"{default['rss_mb']:.0f} MB; " + " | ".join(summary)
+            f"default run: {default['wall_s'] / 60:.2f} min wall (target <= 10 min),"
+            f" peak RSS {default['rss_mb']:.0f} MB; " + " | ".join(summary)
         )
     print(f"bench_bc done, {load()}")
 

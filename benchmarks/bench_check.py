@@ -1,11 +1,13 @@
-"""Speed of `python -m tools check` on the committed tree against its target (issue 18): < 1 s.
+"""Speed of `python -m tools check` on the committed tree against its target (issue 18):
+< 1 s.
 
     python benchmarks/bench_check.py
 
-The real command line (interpreter start-up included), median of 3 runs, with every check it
-makes: tangled files, results against code, data, declarations and import closures, every
-reference and claim, plots (compared by their seals, not drawn), notebooks, wallclock.csv and
-orphans. A check that finds drift is still timed, and says so next to the figure.
+The real command line (interpreter start-up included), median of 3 runs, with every
+check it makes: tangled files, results against code, data, declarations and import
+closures, every reference and claim, plots (compared by their seals, not drawn),
+notebooks, wallclock.csv and orphans. A check that finds drift is still timed, and says
+so next to the figure.
 """
 
 import statistics

@@ -11,8 +11,8 @@ Targets (2-core CPU machine):
   (a Rollout(nthread=2) pool, states handed over, 50 substeps a control step), which is
   about 0.10 ms an env-step on a quiet machine. The ratio says what the observation,
   coverage, success bookkeeping, the policy and Python cost on top of MuJoCo.
-- the old path for comparison: the same policy, one PushTEnv episode after another with a
-  batch-1 policy call per step, on the first 50 starts, scaled to 500.
+- the old path for comparison: the same policy, one PushTEnv episode after another with
+  a batch-1 policy call per step, on the first 50 starts, scaled to 500.
 
 Other work on the machine skews all of it: the load average is printed before and after.
 """
@@ -68,9 +68,9 @@ def main():
     env_steps = sum(e["steps"] for e in episodes)
     solved = sum(e["success"] for e in episodes)
     print(
-        f"batched eval, {EVAL_STARTS} starts: {batched_s:.2f} s ({solved} solved, {env_steps} "
-        f"env-steps, {1e3 * batched_s / env_steps:.3f} ms each); target {TARGET_S:.0f} s: "
-        f"ratio {batched_s / TARGET_S:.2f}"
+        f"batched eval, {EVAL_STARTS} starts: {batched_s:.2f} s ({solved} solved,"
+        f" {env_steps} env-steps, {1e3 * batched_s / env_steps:.3f} ms each); target"
+        f" {TARGET_S:.0f} s: ratio {batched_s / TARGET_S:.2f}"
     )
 
     # The physics floor: the same env-steps, mujoco.rollout alone, 500 states at a time.
@@ -112,9 +112,10 @@ def main():
     one_by_one_s = time.perf_counter() - started
     per_step = one_by_one_s / steps
     print(
-        f"sequential PushTEnv, 50 starts: {one_by_one_s:.2f} s ({1e3 * per_step:.3f} ms an "
-        f"env-step); at that rate the 500 starts above would take {per_step * env_steps:.1f} s,"
-        f" {per_step * env_steps / batched_s:.1f}x the batched time"
+        f"sequential PushTEnv, 50 starts: {one_by_one_s:.2f} s ({1e3 * per_step:.3f} ms"
+        " an env-step); at that rate the 500 starts above would take"
+        f" {per_step * env_steps:.1f} s, {per_step * env_steps / batched_s:.1f}x the"
+        " batched time"
     )
     print(f"load average after: {os.getloadavg()}")
 

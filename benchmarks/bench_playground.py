@@ -1,18 +1,21 @@
-"""Benchmark of the chapters' playgrounds in headless Chromium: printed figures, never assertions.
+"""Benchmark of the chapters' playgrounds in headless Chromium: printed figures, never
+assertions.
 
     python benchmarks/bench_playground.py [--loads 3] [--ticks 300]
 
-Builds the real book into a temp dir (`tools book`'s command), serves it on 127.0.0.1 and drives
-each chapter page with a playground (PAGES) with web/bench/bench.mjs. Targets, for each page (on
-this machine, cold cache):
-- <= 3.5 MB transferred before the reader interacts, theme included (as the local server sends
-  it, uncompressed; the same files gzipped, as a compressing host would send them, beside it);
+Builds the real book into a temp dir (`tools book`'s command), serves it on 127.0.0.1
+and drives each chapter page with a playground (PAGES) with web/bench/bench.mjs.
+Targets, for each page (on this machine, cold cache):
+- <= 3.5 MB transferred before the reader interacts, theme included (as the local server
+  sends it, uncompressed; the same files gzipped, as a compressing host would send them,
+  beside it);
 - the poster painted <= 1 s after navigation starts;
 - the first frame of the live simulation <= 3 s after the reader presses Start;
 - one control tick (policy + 50 physics steps + draw) <= 5 ms at the median;
 - the playground's own files (_static/playground), reported in MB, raw and gzipped.
 
-Other work on the machine skews every figure: the load average is printed before and after.
+Other work on the machine skews every figure: the load average is printed before and
+after.
 """
 
 import argparse
@@ -59,7 +62,8 @@ def site_weight(static: Path) -> tuple[float, float]:
 
 
 def transferred(responses: list[dict], html: Path) -> tuple[float, float]:
-    """MB of RESPONSES as sent, and the same files gzipped (what a compressing host sends)."""
+    """MB of RESPONSES as sent, and the same files gzipped (what a compressing host
+    sends)."""
     raw = sum(r["bytes"] for r in responses)
     zipped = 0
     for response in responses:
@@ -70,7 +74,8 @@ def transferred(responses: list[dict], html: Path) -> tuple[float, float]:
 
 
 def browse(url: str, args) -> dict:
-    """bench.mjs's measurements of one page: cold loads, posters, first frames, ticks."""
+    """bench.mjs's measurements of one page: cold loads, posters, first frames,
+    ticks."""
     run = subprocess.run(
         ["node", str(REPO_ROOT / "web" / "bench" / "bench.mjs"), url]
         + [str(args.loads), str(args.ticks)],
@@ -91,23 +96,26 @@ def report(result: dict, before_mb: float, before_gzip_mb: float) -> None:
     posters = np.array(result["posters"])
     median_poster = float(np.median(posters))
     print(
-        f"transferred before the reader interacts: {before_mb:.2f} MB as served "
-        f"({before_gzip_mb:.2f} MB gzipped); {before_mb / BEFORE_INTERACTION_TARGET_MB:.2f}x the "
-        f"{BEFORE_INTERACTION_TARGET_MB} MB target"
+        f"transferred before the reader interacts: {before_mb:.2f} MB as served"
+        f" ({before_gzip_mb:.2f} MB gzipped);"
+        f" {before_mb / BEFORE_INTERACTION_TARGET_MB:.2f}x the"
+        f" {BEFORE_INTERACTION_TARGET_MB} MB target"
     )
     print(
-        f"poster painted after navigation start: median {median_poster:.0f} ms over {len(posters)} "
-        f"cold loads; {median_poster / POSTER_TARGET_MS:.2f}x the {POSTER_TARGET_MS / 1000:.0f} s target"
+        f"poster painted after navigation start: median {median_poster:.0f} ms over"
+        f" {len(posters)} cold loads; {median_poster / POSTER_TARGET_MS:.2f}x the"
+        f" {POSTER_TARGET_MS / 1000:.0f} s target"
     )
     print(
-        f"first live frame after Start: median {median_first:.0f} ms over {len(first)} cold loads "
-        f"(each: {', '.join(f'{f:.0f}' for f in first)}); {median_first / FIRST_FRAME_TARGET_MS:.2f}x the "
-        f"{FIRST_FRAME_TARGET_MS / 1000:.0f} s target"
+        f"first live frame after Start: median {median_first:.0f} ms over {len(first)}"
+        f" cold loads (each: {', '.join(f'{f:.0f}' for f in first)});"
+        f" {median_first / FIRST_FRAME_TARGET_MS:.2f}x the"
+        f" {FIRST_FRAME_TARGET_MS / 1000:.0f} s target"
     )
     print(
-        f"control tick (policy + 50 physics steps + draw): median {median_tick:.2f} ms, p95 "
-        f"{np.percentile(ticks, 95):.2f} ms over {len(ticks)} ticks; {median_tick / TICK_TARGET_MS:.2f}x the "
-        f"{TICK_TARGET_MS:.0f} ms target"
+        f"control tick (policy + 50 physics steps + draw): median {median_tick:.2f} ms,"
+        f" p95 {np.percentile(ticks, 95):.2f} ms over {len(ticks)} ticks;"
+        f" {median_tick / TICK_TARGET_MS:.2f}x the {TICK_TARGET_MS:.0f} ms target"
     )
 
 
@@ -120,7 +128,8 @@ def main():
     args = parser.parse_args()
     if shutil.which("node") is None or shutil.which("chromium") is None:
         sys.exit(
-            "error: the playground benchmark needs node and chromium (make bench installs chromium)"
+            "error: the playground benchmark needs node and chromium (make bench"
+            " installs chromium)"
         )
     print(f"load average before: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     with tempfile.TemporaryDirectory() as scratch:
@@ -132,7 +141,8 @@ def main():
         )
         if done.returncode != 0:
             sys.exit(
-                f"error: the book did not build:\n{done.stdout[-2000:]}{done.stderr[-2000:]}"
+                "error: the book did not"
+                f" build:\n{done.stdout[-2000:]}{done.stderr[-2000:]}"
             )
         html = Path(scratch) / "_build" / "html"
         raw_mb, gzip_mb = site_weight(html / "_static" / "playground")
@@ -153,7 +163,8 @@ def main():
             print(f"-- {page}")
             report(result, *transferred(result["before"], html))
     print(
-        f"added site weight (_static/playground): {raw_mb:.1f} MB raw, {gzip_mb:.1f} MB gzipped"
+        f"added site weight (_static/playground): {raw_mb:.1f} MB raw, {gzip_mb:.1f} MB"
+        " gzipped"
     )
     print(f"load average after: {os.getloadavg()[0]:.2f}")
 

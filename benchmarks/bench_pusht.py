@@ -1,4 +1,5 @@
-"""Benchmarks for the PushT env, its scripted expert and gen_demos: printed figures, never assertions.
+"""Benchmarks for the PushT env, its scripted expert and gen_demos: printed figures,
+never assertions.
 
     python benchmarks/bench_pusht.py              # step and expert cost, gen_demos 500 episodes --no-video
     python benchmarks/bench_pusht.py --quick      # step and expert cost only
@@ -8,7 +9,8 @@ Targets (issue 3, on the 2-core CPU machine):
 - one control step of the env (50 physics steps + observation + info): well under 1 ms
 - gen_demos --episodes 500 --no-video, end to end as a learner runs it: <= 90 s
 
-Other work on the machine skews every figure: the load average is printed before and after.
+Other work on the machine skews every figure: the load average is printed before and
+after.
 """
 
 import argparse
@@ -56,8 +58,9 @@ def bench_step(steps=3000):
         lambda: mujoco.mj_step(env.model, env.data, nstep=env.substeps), steps
     )
     print(
-        f"env.step: {step_ms:.3f} ms/step ({step_ms / STEP_TARGET_MS:.2f}x the {STEP_TARGET_MS:.0f} ms target); "
-        f"of which physics (50 mj_step) {physics_ms:.3f} ms, observation + info {step_ms - physics_ms:.3f} ms"
+        f"env.step: {step_ms:.3f} ms/step ({step_ms / STEP_TARGET_MS:.2f}x the"
+        f" {STEP_TARGET_MS:.0f} ms target); of which physics (50 mj_step)"
+        f" {physics_ms:.3f} ms, observation + info {step_ms - physics_ms:.3f} ms"
     )
 
 
@@ -75,7 +78,8 @@ def bench_expert(episodes=20):
         observations
     )
     print(
-        f"expert.act: {act_ms:.3f} ms/call over {len(observations)} observations of {episodes} episodes"
+        f"expert.act: {act_ms:.3f} ms/call over {len(observations)} observations of"
+        f" {episodes} episodes"
     )
 
 
@@ -87,13 +91,15 @@ def bench_render(frames=50):
         env.render()
     except Exception as error:  # no display and no MUJOCO_GL backend
         print(
-            f"env.render: skipped, no GL backend ({error}); try MUJOCO_GL=osmesa PYOPENGL_PLATFORM=osmesa"
+            f"env.render: skipped, no GL backend ({error}); try MUJOCO_GL=osmesa"
+            " PYOPENGL_PLATFORM=osmesa"
         )
         return
     first_s = time.perf_counter() - started
     frame_ms = per_call_ms(env.render, frames)
     print(
-        f"env.render 96x96: first frame {first_s:.2f} s (GL context), then {frame_ms:.1f} ms/frame"
+        f"env.render 96x96: first frame {first_s:.2f} s (GL context), then"
+        f" {frame_ms:.1f} ms/frame"
     )
 
 
@@ -118,8 +124,9 @@ def bench_gen_demos(episodes=500):
         return
     summary = re.search(r"wrote .*", result.stdout)
     print(
-        f"gen_demos --episodes {episodes} --no-video: {wall:.1f} s end to end, imports included "
-        f"({wall / GEN_DEMOS_TARGET_S:.2f}x the {GEN_DEMOS_TARGET_S:.0f} s target)"
+        f"gen_demos --episodes {episodes} --no-video: {wall:.1f} s end to end, imports"
+        f" included ({wall / GEN_DEMOS_TARGET_S:.2f}x the {GEN_DEMOS_TARGET_S:.0f} s"
+        " target)"
     )
     print(f"  its own report: {summary.group(0) if summary else result.stdout.strip()}")
 

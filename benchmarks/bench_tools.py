@@ -1,11 +1,13 @@
-"""Speed of the literate toolchain against its targets (issue 4), measured here and printed.
+"""Speed of the literate toolchain against its targets (issue 4), measured here and
+printed.
 
     python benchmarks/bench_tools.py
 
-Targets: `tangle --check` + the drift checker over the whole book < 1 s; a cold book build
-< 60 s; a rebuild with no change < 10 s; `notebooks --check` (jupytext, every chapter) < 2 s. Each figure is the median of several runs of the real
-command line (interpreter start-up included), next to its target as a ratio. The book builds
-go to a temp dir, so the checkout's own _build is left alone.
+Targets: `tangle --check` + the drift checker over the whole book < 1 s; a cold book
+build < 60 s; a rebuild with no change < 10 s; `notebooks --check` (jupytext, every
+chapter) < 2 s. Each figure is the median of several runs of the real command line
+(interpreter start-up included), next to its target as a ratio. The book builds go to a
+temp dir, so the checkout's own _build is left alone.
 """
 
 import statistics
@@ -38,7 +40,8 @@ def median_of(runs: int, command_list: list[list[str]]) -> float:
 
 def report(name: str, seconds: float, target: float) -> None:
     print(
-        f"{name:<56} {seconds:8.2f} s   target < {target:>4.0f} s   ratio {seconds / target:5.2f}"
+        f"{name:<56} {seconds:8.2f} s   target < {target:>4.0f} s   ratio"
+        f" {seconds / target:5.2f}"
     )
 
 

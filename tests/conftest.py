@@ -1,7 +1,7 @@
 """Test hygiene: everything a test (or a library it calls) writes goes to a temp dir.
 
-Set at import time, before any test module imports lerobot, torch or mujoco, because those
-read HF_HOME, TMPDIR and MUJOCO_GL once, on import.
+Set at import time, before any test module imports lerobot, torch or mujoco, because
+those read HF_HOME, TMPDIR and MUJOCO_GL once, on import.
 """
 
 import os
@@ -18,14 +18,15 @@ _SESSION_TMP = Path(tempfile.mkdtemp(prefix="zero2robot-tests-"))
 os.environ["TMPDIR"] = str(_SESSION_TMP)  # torchinductor and tempfile write here
 os.environ["HF_HOME"] = str(_SESSION_TMP / "hf-home")  # datasets' Arrow cache
 os.environ["HF_HUB_OFFLINE"] = "1"  # a local dataset must never fall back to the Hub
-# `import mujoco` loads no GL library, with or without libOSMesa on the machine; a test that
-# renders gets OSMesa from PushTEnv.render() (curriculum/common/envs/pusht/offscreen_gl.py).
+# `import mujoco` loads no GL library, with or without libOSMesa on the machine; a test
+# that renders gets OSMesa from PushTEnv.render()
+# (curriculum/common/envs/pusht/offscreen_gl.py).
 os.environ["MUJOCO_GL"] = "disable"
 tempfile.tempdir = str(_SESSION_TMP)
 
-# Tests import project code as `curriculum...` and `tools...` from the repo root, and the
-# shared test code as `helpers` from tests/ (pyproject's pytest `pythonpath` does the same;
-# this keeps a bare `pytest FILE` working).
+# Tests import project code as `curriculum...` and `tools...` from the repo root, and
+# the shared test code as `helpers` from tests/ (pyproject's pytest `pythonpath` does
+# the same; this keeps a bare `pytest FILE` working).
 for path in (REPO_ROOT / "tests", REPO_ROOT):
     if str(path) not in sys.path:
         sys.path.insert(0, str(path))
@@ -50,7 +51,8 @@ def repo(tmp_path) -> Path:
 
 @pytest.fixture(scope="session")
 def repo_root() -> Path:
-    """The checkout's root (conftest is not importable under --import-mode=importlib)."""
+    """The checkout's root (conftest is not importable under
+    --import-mode=importlib)."""
     return REPO_ROOT
 
 
@@ -60,9 +62,11 @@ def pytest_sessionfinish(session, exitstatus):
 
 @pytest.fixture(scope="session")
 def playground_policy() -> Path:
-    """The ONNX policy the chapter's playground runs: chapter 1.1's default run keeps it in
-    results/ (`keep: [bc_policy.onnx]`). ZERO2ROBOT_PLAYGROUND_POLICY points elsewhere for a
-    development build made before the reference runs exist (the book build reads it too)."""
+    """The ONNX policy the chapter's playground runs: chapter 1.1's default run keeps it
+    in results/ (`keep: [bc_policy.onnx]`). ZERO2ROBOT_PLAYGROUND_POLICY points
+    elsewhere for a development build made before the reference runs exist (the book
+    build reads it too).
+    """
     override = os.environ.get("ZERO2ROBOT_PLAYGROUND_POLICY")
     path = (
         Path(override)
@@ -71,15 +75,17 @@ def playground_policy() -> Path:
     )
     if not path.is_file():
         pytest.fail(
-            f"{path} does not exist: the playground's policy comes from the default run "
-            "(fix: make results, or set ZERO2ROBOT_PLAYGROUND_POLICY to an ONNX export)"
+            f"{path} does not exist: the playground's policy comes from the default run"
+            " (fix: make results, or set ZERO2ROBOT_PLAYGROUND_POLICY to an ONNX"
+            " export)"
         )
     return path
 
 
 @pytest.fixture(scope="session")
 def built_site(tmp_path_factory, playground_policy) -> Path:
-    """The real book, built once per session with `tools book`'s command into a temp dir; its html folder."""
+    """The real book, built once per session with `tools book`'s command into a temp
+    dir; its html folder."""
     import subprocess
 
     from tools.book_build import book_command
@@ -99,8 +105,8 @@ def built_site(tmp_path_factory, playground_policy) -> Path:
 
 @pytest.fixture(scope="session")
 def expert_demos(tmp_path_factory) -> Path:
-    """Three real expert episodes (seed 0), as `make demos` writes them (smaller), made once:
-    tests read them, or copy them to change them."""
+    """Three real expert episodes (seed 0), as `make demos` writes them (smaller), made
+    once: tests read them, or copy them to change them."""
     from curriculum.common.envs.pusht import gen_demos
 
     root = tmp_path_factory.mktemp("demos") / "demos"
@@ -111,7 +117,8 @@ def expert_demos(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="session")
 def site_url(built_site):
-    """The built site served over HTTP on 127.0.0.1 (a free port) for the browser tests."""
+    """The built site served over HTTP on 127.0.0.1 (a free port) for the browser
+    tests."""
     import functools
     import http.server
     import threading
@@ -147,10 +154,12 @@ def _can_mount() -> bool:
 
 @pytest.fixture(scope="session")
 def small_disk():
-    """``small_disk(folder, size="256k", fill=False, read_only=False)``: a command prefix that
-    runs a command in a private mount namespace where ``folder`` is a real tmpfs of ``size``
-    (filled to the last byte with ``fill``), or a read-only bind mount of itself. Needs root
-    (or a user namespace) and unshare(1); skips the test otherwise."""
+    """``small_disk(folder, size="256k", fill=False, read_only=False)``: a command
+    prefix that runs a command in a private mount namespace where ``folder`` is a real
+    tmpfs of
+    ``size`` (filled to the last byte with ``fill``), or a read-only bind mount of
+    itself. Needs root (or a user namespace) and unshare(1); skips the test
+    otherwise."""
     if not _can_mount():
         pytest.skip("needs root and unshare(1) to mount a small file system")
 

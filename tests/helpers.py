@@ -1,7 +1,7 @@
 """What several test files share, in one place.
 
-Test files import it as ``helpers`` (tests/ is on sys.path: pyproject's pytest ``pythonpath``,
-and conftest for a bare ``pytest FILE``); fixtures live in conftest.py.
+Test files import it as ``helpers`` (tests/ is on sys.path: pyproject's pytest
+``pythonpath``, and conftest for a bare ``pytest FILE``); fixtures live in conftest.py.
 """
 
 import json
@@ -17,7 +17,8 @@ from tools.chapter import parse_chapter
 from tools.errors import UserError
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
-# A complete miniature repo: chapter, tangled files, results (conftest's `repo` copies it).
+# A complete miniature repo: chapter, tangled files, results (conftest's `repo` copies
+# it).
 MINIREPO = REPO_ROOT / "tests" / "fixtures" / "minirepo"
 
 # What every chapter source opens with, before its `zero2robot:` block.
@@ -31,13 +32,14 @@ kernelspec:
   language: python
 """
 
-# The one hidden name a staged output leaves while it is written, for curriculum and tools
-# alike (curriculum/common/outputs.py: `.NAME.partial-*`).
+# The one hidden name a staged output leaves while it is written, for curriculum and
+# tools alike (curriculum/common/outputs.py: `.NAME.partial-*`).
 STAGED = (".partial-",)
 
 
 def metrics(folder: Path) -> dict:
-    """The run's metrics.json in FOLDER; fails the test in one line if the run left none."""
+    """The run's metrics.json in FOLDER; fails the test in one line if the run left
+    none."""
     path = folder / "metrics.json"
     if not path.is_file():
         pytest.fail(
@@ -47,8 +49,8 @@ def metrics(folder: Path) -> dict:
 
 
 def snapshot(root: Path) -> dict[Path, bytes]:
-    """Every file under ROOT (git's own files aside) and its bytes: equal snapshots, nothing
-    written, moved or lost."""
+    """Every file under ROOT (git's own files aside) and its bytes: equal snapshots,
+    nothing written, moved or lost."""
     return {
         p.relative_to(root): p.read_bytes()
         for p in root.rglob("*")
@@ -72,17 +74,20 @@ def write_chapter(root: Path, text: str) -> Path:
 
 
 def error_of(root: Path, text: str) -> UserError:
-    """The error parse_chapter raises for TEXT as chapters/t.md of ROOT (the test fails if none)."""
+    """The error parse_chapter raises for TEXT as chapters/t.md of ROOT (the test fails
+    if none)."""
     with pytest.raises(UserError) as caught:
         parse_chapter(write_chapter(root, text), root)
     return caught.value
 
 
-# ---- a book site built from the fixture repo ------------------------------------------------
+# ---- a book site built from the fixture repo
+# ------------------------------------------------
 
 
 def make_site(tmp: Path) -> Path:
-    """Copy the fixture repo next to the real book config and toolchain; return its root."""
+    """Copy the fixture repo next to the real book config and toolchain; return its
+    root."""
     root = tmp / "repo"
     shutil.copytree(MINIREPO, root)
     for part in ("_config.yml", "_ext", "_static"):
@@ -99,7 +104,8 @@ def make_site(tmp: Path) -> Path:
 
 
 def build(root: Path) -> subprocess.CompletedProcess:
-    """The book of the repo at ROOT (a make_site copy), built as `make book` builds it."""
+    """The book of the repo at ROOT (a make_site copy), built as `make book` builds
+    it."""
     return subprocess.run(
         book_command(root),
         cwd=root,
@@ -110,7 +116,8 @@ def build(root: Path) -> subprocess.CompletedProcess:
 
 
 def publish(root: Path, repo: str, branch: str = "main") -> None:
-    """The book at ROOT published at REPO (owner/name) and BRANCH, as book/_config.yml sets it."""
+    """The book at ROOT published at REPO (owner/name) and BRANCH, as book/_config.yml
+    sets it."""
     config = root / "book" / "_config.yml"
     text = config.read_text()
     assert "zero2robot_published_repo: null" in text
@@ -134,21 +141,24 @@ def playground_pages() -> list[str]:
 
 
 def one_line_per_playground_page(lines: list[str]) -> bool:
-    """Each page with a playground is named by exactly one of `lines`, and no line is other.
+    """Each page with a playground is named by exactly one of `lines`, and no line is
+    other.
 
-    A development policy override (ZERO2ROBOT_PLAYGROUND_POLICY) replaces every page's policy,
-    so a bad override is reported once per playground page."""
+    A development policy override (ZERO2ROBOT_PLAYGROUND_POLICY) replaces every page's
+    policy, so a bad override is reported once per playground page."""
     named = [
         page for line in lines for page in playground_pages() if f"{page}:" in line
     ]
     return len(named) == len(lines) and sorted(named) == playground_pages()
 
 
-# --- a built site, edited one thing at a time (check --html must notice) -----------------
+# --- a built site, edited one thing at a time (check --html must notice)
+# -----------------
 
 
 def linked_copy(html_dir: Path, target: Path) -> Path:
-    """The site as hard links (fast; the vendor builds are large). Edit only through `replace`."""
+    """The site as hard links (fast; the vendor builds are large). Edit only through
+    `replace`."""
     shutil.copytree(html_dir, target, copy_function=os.link)
     return target
 
@@ -159,7 +169,8 @@ def replace(path: Path, text: str | bytes) -> None:
 
 
 def page_failures(root: Path, chapter, html_dir: Path) -> list[str]:
-    """What `check --html` finds wrong with CHAPTER's page and the site's static files."""
+    """What `check --html` finds wrong with CHAPTER's page and the site's static
+    files."""
     from tools import built_page, site_files
 
     return built_page.check_page(root, chapter, html_dir) + site_files.check_static(

@@ -1,8 +1,8 @@
 """Collecting the suite imports no heavy library: the edit loop starts in seconds.
 
-torch, onnx, MuJoCo and the rest cost seconds each on import; a test file imports them in
-the tests or fixtures that use them, never at module level (where `pytest --collect-only`,
-and so every run, pays for them).
+torch, onnx, MuJoCo and the rest cost seconds each on import; a test file imports them
+in the tests or fixtures that use them, never at module level (where `pytest
+--collect-only`, and so every run, pays for them).
 """
 
 import subprocess

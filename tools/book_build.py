@@ -1,9 +1,11 @@
-"""Building the book: `python -m tools book` (what `make book` runs) and its one command line.
+"""Building the book: `python -m tools book` (what `make book` runs) and its one command
+line.
 
-The site is built from the repo root, so the chapters need no copy: Sphinx reads only `book/**`
-and `chapters/**` (`include_patterns` in book/_config.yml). Warnings are errors (`-W -n
---keep-going`: every warning is reported, then the build fails). Tests and benchmarks build
-with the same `book_command`, pointed at a temp folder, so their builds never touch `_build/`.
+The site is built from the repo root, so the chapters need no copy: Sphinx reads only
+`book/**` and `chapters/**` (`include_patterns` in book/_config.yml). Warnings are
+errors (`-W -n --keep-going`: every warning is reported, then the build fails). Tests
+and benchmarks build with the same `book_command`, pointed at a temp folder, so their
+builds never touch `_build/`.
 """
 
 import subprocess
@@ -15,8 +17,8 @@ from tools.errors import UserError
 
 def book_command(output: Path) -> list[str]:
     """The jupyter-book command line, to run from the repo root, that writes the site to
-    OUTPUT/_build/html (doctrees and jupyter_execute/ under OUTPUT too), with this Python's
-    jupyter-book."""
+    OUTPUT/_build/html (doctrees and jupyter_execute/ under OUTPUT too), with this
+    Python's jupyter-book."""
     return [
         str(Path(sys.executable).parent / "jupyter-book"),
         "build",
@@ -34,8 +36,8 @@ def book_command(output: Path) -> list[str]:
 
 
 def build(root: Path, output: Path) -> int:
-    """Build the site of ROOT into OUTPUT/_build/html; the build's exit status (its own output
-    goes to this process's)."""
+    """Build the site of ROOT into OUTPUT/_build/html; the build's exit status (its own
+    output goes to this process's)."""
     if output.exists() and not output.is_dir():
         raise UserError(
             output, None, "is a file; give --output a folder (the site goes under it)"

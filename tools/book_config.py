@@ -1,12 +1,15 @@
-"""The few book settings the toolchain shares with the Sphinx extension (book/_config.yml).
+"""The few book settings the toolchain shares with the Sphinx extension
+(book/_config.yml).
 
-They sit under `sphinx: config:` in book/_config.yml, so Sphinx hands them to the extension
-as ordinary config values; `python -m tools notebooks` reads the same file with PyYAML, so the
-page and its notebook can never disagree about them. DEFAULTS is the one list of defaults.
+They sit under `sphinx: config:` in book/_config.yml, so Sphinx hands them to the
+extension as ordinary config values; `python -m tools notebooks` reads the same file
+with PyYAML, so the page and its notebook can never disagree about them. DEFAULTS is the
+one list of defaults.
 
 - zero2robot_published_repo: `OWNER/NAME` of the published GitHub repository, or unset
-  (null) until then. It turns the chapter's "Open in Colab" button into a link, gives the
-  "Run it yourself" page its clone command and the notebooks' first cell what to clone.
+  (null) until then. It turns the chapter's "Open in Colab" button into a link, gives
+  the "Run it yourself" page its clone command and the notebooks' first cell what to
+  clone.
 - zero2robot_published_branch: the branch Colab opens (default `main`).
 - zero2robot_tiers: the wall-clock tiers a `{wallclock}` shows when it names none.
 """
@@ -38,11 +41,15 @@ class Published:
 
 
 def published_problem(repo, branch) -> tuple[str, str] | None:
-    """(setting, why) when these two settings are unusable; None when fine (repo None = unpublished)."""
+    """(setting, why) when these two settings are unusable; None when fine (repo None =
+    unpublished)."""
     if repo is not None and not (isinstance(repo, str) and _REPO.match(repo)):
         return (
             "zero2robot_published_repo",
-            f"zero2robot_published_repo must be OWNER/NAME (a GitHub repository) or null, not {repo!r}",
+            (
+                "zero2robot_published_repo must be OWNER/NAME (a GitHub repository) or"
+                f" null, not {repo!r}"
+            ),
         )
     if not (isinstance(branch, str) and _BRANCH.match(branch)) or ".." in branch:
         return (
@@ -53,22 +60,26 @@ def published_problem(repo, branch) -> tuple[str, str] | None:
 
 
 def colab_url(published: Published, slug: str) -> str | None:
-    """Where "Open in Colab" points for a chapter, or None while the repository is unpublished."""
+    """Where "Open in Colab" points for a chapter, or None while the repository is
+    unpublished."""
     if published.repo is None:
         return None
     return COLAB.format(repo=published.repo, branch=published.branch, slug=slug)
 
 
 def repo_url(published: Published) -> str | None:
-    """The clone URL of the published repository, or None while unpublished: the one place the
-    "Run it yourself" page, the Colab button and the notebooks' bootstrap take it from."""
+    """The clone URL of the published repository, or None while unpublished: the one
+    place the "Run it yourself" page, the Colab button and the notebooks' bootstrap take
+    it from.
+    """
     return (
         None if published.repo is None else f"https://github.com/{published.repo}.git"
     )
 
 
 def read(root: Path) -> dict:
-    """The zero2robot_* settings of ROOT/book/_config.yml, defaults filled in (all defaults if absent)."""
+    """The zero2robot_* settings of ROOT/book/_config.yml, defaults filled in (all
+    defaults if absent)."""
     path = root / CONFIG
     settings = dict(DEFAULTS)
     if not path.is_file():

@@ -1,6 +1,7 @@
-"""The checker's reader of built pages: what a page built by `make book` shows, read back from its
-HTML and compared with what the build would render now (region panels, colophon, every value from
-results/). Used by `check --html`; never builds, never writes.
+"""The checker's reader of built pages: what a page built by `make book` shows, read
+back from its HTML and compared with what the build would render now (region panels,
+colophon, every value from results/). Used by `check --html`; never builds, never
+writes.
 """
 
 from dataclasses import dataclass
@@ -23,7 +24,8 @@ def page_path(html_dir: Path, chapter: Chapter) -> Path:
 def check_page(
     root: Path, chapter: Chapter, html_dir: Path, stale_cache: dict | None = None
 ) -> list[str]:
-    """2. rendered page <-> source: code read back from the HTML hashes to what the panel and source say."""
+    """2. rendered page <-> source: code read back from the HTML hashes to what the
+    panel and source say."""
     if not chapter.regions and not _shows_results(chapter):
         return []
     page = page_path(html_dir, chapter)
@@ -50,24 +52,26 @@ def check_page(
         source = chapter.regions.get(panel.region)
         if source is None:
             failures.append(
-                f"{page}: panel {panel.region!r} is not a region of {chapter.rel}; {fix}"
+                f"{page}: panel {panel.region!r} is not a region of {chapter.rel};"
+                f" {fix}"
             )
             continue
         seen.add(panel.region)
         if panel.shown != short(digest):
             failures.append(
-                f"{page}: {panel.region}: panel code hashes to {short(digest)} but the panel shows "
-                f"{panel.shown}; {fix}"
+                f"{page}: {panel.region}: panel code hashes to {short(digest)} but the"
+                f" panel shows {panel.shown}; {fix}"
             )
         if digest != source.digest:
             failures.append(
-                f"{page}: {panel.region}: page code {short(digest)} != source {short(source.digest)} "
-                f"({chapter.rel}:{source.fence_line}); {fix}"
+                f"{page}: {panel.region}: page code {short(digest)} != source"
+                f" {short(source.digest)} ({chapter.rel}:{source.fence_line}); {fix}"
             )
     for region_id, region in chapter.regions.items():
         if region_id not in seen:
             failures.append(
-                f"{page}: {region_id} ({chapter.rel}:{region.fence_line}) is not shown on the page; {fix}"
+                f"{page}: {region_id} ({chapter.rel}:{region.fence_line}) is not shown"
+                f" on the page; {fix}"
             )
     listed = dict(colophon)
     if colophon and len(listed) != len(colophon):
@@ -75,8 +79,8 @@ def check_page(
     for region_id, region in chapter.regions.items():
         if region_id not in listed:
             failures.append(
-                f"{page}: colophon does not list {region_id}; add ```{{colophon}}``` to "
-                f"{chapter.rel} and `{BUILD}`"
+                f"{page}: colophon does not list {region_id}; add ```{{colophon}}``` to"
+                f" {chapter.rel} and `{BUILD}`"
             )
         elif listed[region_id] != short(region.digest):
             failures.append(
@@ -85,7 +89,8 @@ def check_page(
             )
     for region_id in set(listed) - set(chapter.regions):
         failures.append(
-            f"{page}: colophon lists {region_id}, which is not a region of {chapter.rel}; {fix}"
+            f"{page}: colophon lists {region_id}, which is not a region of"
+            f" {chapter.rel}; {fix}"
         )
     return failures
 
@@ -104,9 +109,11 @@ def check_page_values(
     html_text: str,
     stale_cache: dict | None = None,
 ) -> list[str]:
-    """2b. rendered page <-> results: every value the page shows from results/ ({result} roles and
-    results-table cells, in page order, with their stale marks; predict answers) is what the
-    references render to now. A value edited in the HTML, or a page built from other results, fails."""
+    """2b. rendered page <-> results: every value the page shows from results/ ({result}
+    roles and results-table cells, in page order, with their stale marks; predict
+    answers) is what the references render to now. A value edited in the HTML, or a page
+    built from other results, fails.
+    """
     fix = f"fix: `{BUILD}`"
     text = "".join(chapter.lines)
     try:
@@ -145,33 +152,37 @@ def check_page_values(
     failures = []
     if tiers is not None and shown_tiers != tiers:
         failures.append(
-            f"{page}: the wall-clock tiers show {shown_tiers} but results/wallclock.csv renders "
-            f"{tiers}; {fix}"
+            f"{page}: the wall-clock tiers show {shown_tiers} but results/wallclock.csv"
+            f" renders {tiers}; {fix}"
         )
     for (line, ref_text, value, stale), (page_value, page_stale) in zip(
         expected, shown, strict=False
     ):
         if page_value != value or page_stale != stale:
             failures.append(
-                f"{page}: {ref_text} ({chapter.rel}:{line}) shows {_shown(page_value, page_stale)} "
-                f"but renders to {_shown(value, stale)} now; {fix}"
+                f"{page}: {ref_text} ({chapter.rel}:{line}) shows"
+                f" {_shown(page_value, page_stale)} but renders to"
+                f" {_shown(value, stale)} now; {fix}"
             )
     if len(shown) != len(expected):
         failures.append(
-            f"{page}: shows {len(shown)} value(s) from results/ but {chapter.rel} references "
-            f"{len(expected)}; {fix}"
+            f"{page}: shows {len(shown)} value(s) from results/ but {chapter.rel}"
+            f" references {len(expected)}; {fix}"
         )
     wanted = [answers[line] for line in sorted(answers)]
     if shown_answers != wanted:
         failures.append(
-            f"{page}: predict answers shown {shown_answers} != {wanted} from {chapter.rel}; {fix}"
+            f"{page}: predict answers shown {shown_answers} != {wanted} from"
+            f" {chapter.rel}; {fix}"
         )
     return failures
 
 
 def expected_wallclock(root: Path, chapter: Chapter, found) -> list[str] | None:
-    """Each top-level wallclock directive's tier lines as the page renders them ("t4: ~3.1 min
-    (measured on MACHINE)"), in page order; None when results/wallclock.csv does not read (reported elsewhere)."""
+    """Each top-level wallclock directive's tier lines as the page renders them ("t4:
+    ~3.1 min (measured on MACHINE)"), in page order; None when results/wallclock.csv
+    does not read (reported elsewhere).
+    """
     from tools import book_config
 
     try:
@@ -185,7 +196,8 @@ def expected_wallclock(root: Path, chapter: Chapter, found) -> list[str] | None:
             parsed = _read(block, chapter)
             run, tiers = directives.wallclock_plan(parsed.options, default_tiers)
             lines += [
-                f"{tier}: {results.wallclock_entry(rows, chapter.slug or '', run, tier)[0]}"
+                f"{tier}:"
+                f" {results.wallclock_entry(rows, chapter.slug or '', run, tier)[0]}"
                 for tier in tiers
             ]
     return lines
@@ -196,8 +208,8 @@ def _shown(value: str, stale: bool) -> str:
 
 
 class _ValueReader(HTMLParser):
-    """The values a page renders from results/: `z2r-result` spans (a `z2r-stale` span after one marks it
-    stale) and each predict box's `data-answer`."""
+    """The values a page renders from results/: `z2r-result` spans (a `z2r-stale` span
+    after one marks it stale) and each predict box's `data-answer`."""
 
     def __init__(self):
         super().__init__(convert_charrefs=True)
@@ -239,7 +251,8 @@ class _ValueReader(HTMLParser):
 
 
 def read_values(html: str) -> tuple[list[tuple[str, bool]], list[str], list[str]]:
-    """([(value text, marked stale)] in page order, [predict answers], [wall-clock tier lines]) of a page."""
+    """([(value text, marked stale)] in page order, [predict answers], [wall-clock tier
+    lines]) of a page."""
     reader = _ValueReader()
     reader.feed(html)
     reader.close()
@@ -291,7 +304,8 @@ class _PageReader(HTMLParser):
             return
         self._stack.append((tag, classes))
         if self._field:
-            # inside a field being collected: nested markup (highlight spans) adds only text
+            # inside a field being collected: nested markup (highlight spans) adds only
+            # text
             return
         if page.REGION in classes:
             self._panel = {
@@ -346,7 +360,8 @@ class _PageReader(HTMLParser):
 
 
 def read_page(html: str) -> tuple[list[Panel], list[tuple[str, str]]]:
-    """(region panels, colophon entries as (region id, fingerprint text)) of one page."""
+    """(region panels, colophon entries as (region id, fingerprint text)) of one
+    page."""
     reader = _PageReader()
     reader.feed(html)
     reader.close()

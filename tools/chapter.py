@@ -1,7 +1,9 @@
-"""The one region parser: a MyST chapter -> its declared files and its named code regions.
+"""The one region parser: a MyST chapter -> its declared files and its named code
+regions.
 
-Syntax: tools/README.md. Fences are found with markdown-it-py (the parser myst-parser and
-jupytext use), so nesting and fence lengths follow CommonMark exactly; the option block of a
+Syntax: tools/README.md. Fences are found with markdown-it-py (the parser myst-parser
+and jupytext use), so nesting and fence lengths follow CommonMark exactly; the option
+block of a
 `{code-cell}` is YAML, parsed the way jupytext parses it.
 """
 
@@ -25,8 +27,8 @@ from tools.front_matter import (
 )
 
 REGION_ID = re.compile(r"^(?P<file>[A-Za-z0-9_.\-]+)#(?P<name>[A-Za-z0-9_\-]+)$")
-# Line ends exactly as markdown-it counts them (\r\n, \r or \n). str.splitlines() would also
-# split at form feeds and U+2028, and every line number after one would be off.
+# Line ends exactly as markdown-it counts them (\r\n, \r or \n). str.splitlines() would
+# also split at form feeds and U+2028, and every line number after one would be off.
 _LINE = re.compile(r"[^\r\n]*(?:\r\n|\r|\n)|[^\r\n]+\Z")
 
 
@@ -68,7 +70,8 @@ class Chapter:
         return [r for r in self.regions.values() if r.file == file]
 
     def file_plan(self, file: str) -> list[Region]:
-        """The regions a tangled file is made of, in file order (noweb-style reuse resolved)."""
+        """The regions a tangled file is made of, in file order (noweb-style reuse
+        resolved)."""
         return _resolve_plan(self, self.files[file])
 
 
@@ -78,13 +81,15 @@ def find_chapters(root: Path) -> list[Path]:
 
 
 def parse_chapter(path: Path, root: Path, text: str | None = None) -> Chapter:
-    """Parse one chapter (from disk, or `text` for it). Raises UserError (`file:LINE: message`)."""
+    """Parse one chapter (from disk, or `text` for it). Raises UserError (`file:LINE:
+    message`)."""
     # a link out of the repo: its files name no repo path
     if not path.resolve().is_relative_to(root.resolve()):
         raise UserError(
             _unresolved_rel(path, root),
             None,
-            "is a link to a file outside the repo; a chapter must live in the repo (copy it in)",
+            "is a link to a file outside the repo; a chapter must live in the repo"
+            " (copy it in)",
         )
     path = path.resolve()
     rel = _rel(path, root)
@@ -143,7 +148,8 @@ def parse_chapter(path: Path, root: Path, text: str | None = None) -> Chapter:
 
 
 def split_lines(text: str) -> list[str]:
-    """The text's lines with their line ends kept, numbered the way the markdown parser numbers them."""
+    """The text's lines with their line ends kept, numbered the way the markdown parser
+    numbers them."""
     return _LINE.findall(text)
 
 
@@ -204,7 +210,8 @@ def _parse_region_cell(
         raise UserError(
             rel,
             token.map[0] + 1,
-            f"region {region_id}: `:lead:` must be a sentence (quote it if it contains ': ')",
+            f"region {region_id}: `:lead:` must be a sentence (quote it if it contains"
+            " ': ')",
         )
     _refuse_fence_lines(lines, body_start, end, rel, region_id, token.markup)
     text = normalize("".join(lines[body_start:end]))
@@ -218,23 +225,26 @@ def _parse_region_cell(
 def _refuse_fence_lines(
     lines: list[str], start: int, end: int, rel: str, region_id: str, marker: str
 ) -> None:
-    """A region never holds a line that could be its own fence (MARKER's character, at least as many):
-    one there means its closing fence went missing (deleted, or indented with a tab so it no longer
-    closes), and the prose and fences after it became code. A longer fence may hold a shorter one."""
+    """A region never holds a line that could be its own fence (MARKER's character, at
+    least as many): one there means its closing fence went missing (deleted, or indented
+    with a tab so it no longer closes), and the prose and fences after it became code. A
+    longer fence may hold a shorter one.
+    """
     fence_line = re.compile(rf"^[ \t]*{re.escape(marker[0])}{{{len(marker)},}}")
     for index in range(start, end):
         if fence_line.match(lines[index]):
             raise UserError(
                 rel,
                 index + 1,
-                f"region {region_id} contains a fence line ({lines[index].strip()!r}): "
-                "is the fence that should close it above missing, or indented? (code that needs such "
-                "a line cannot be a region)",
+                f"region {region_id} contains a fence line ({lines[index].strip()!r}):"
+                " is the fence that should close it above missing, or indented? (code"
+                " that needs such a line cannot be a region)",
             )
 
 
 def _cell_options(lines: list[str], start: int, end: int, rel: str) -> tuple[dict, int]:
-    """The cell's option block (`:key: value` lines or a `---` YAML block) and where the body starts."""
+    """The cell's option block (`:key: value` lines or a `---` YAML block) and where the
+    body starts."""
     index = start
     if index < end and lines[index].strip() == "---":
         close = next(
@@ -261,7 +271,8 @@ def _cell_options(lines: list[str], start: int, end: int, rel: str) -> tuple[dic
         raise UserError(
             rel,
             line,
-            f"cell options are YAML and this is not ({problem}); quote a value that contains ': '",
+            f"cell options are YAML and this is not ({problem}); quote a value that"
+            " contains ': '",
         ) from None
     if not isinstance(options, dict):
         raise UserError(rel, start + 1, "cell options must be `:key: value` lines")

@@ -8,7 +8,7 @@ import os
 from pathlib import Path
 
 from tools import directives, provenance, results, writer
-from tools.built_page import check_page, page_path, read_page  # noqa: F401 (the page reader's API)
+from tools.built_page import check_page, page_path, read_page  # noqa: F401 (re-export)
 from tools.chapter import Chapter, load_chapters, run_script, run_uses
 from tools.errors import UserError, UserErrors
 from tools.tangle import HEADER_PREFIX, check_tangled
@@ -19,8 +19,8 @@ LINKED = "{rel}: a link; results are plain folders and files inside the repo"
 def check(root: Path, html_dir: Path | None = None) -> tuple[list[str], list[str]]:
     """(failures, notes). The tree agrees when failures is empty.
 
-    A root that is not a repo of chapters is an error (UserError), never "agree": with nothing to
-    check, agreement would mean nothing.
+    A root that is not a repo of chapters is an error (UserError), never "agree": with
+    nothing to check, agreement would mean nothing.
     """
     root = root.resolve()
     if not root.is_dir():
@@ -64,15 +64,16 @@ def check(root: Path, html_dir: Path | None = None) -> tuple[list[str], list[str
 
 
 def check_wallclock(root: Path, chapters: list[Chapter]) -> list[str]:
-    """results/wallclock.csv reads (a plain file, valid rows) and every row names a declared run."""
+    """results/wallclock.csv reads (a plain file, valid rows) and every row names a
+    declared run."""
     try:
         rows = results.read_wallclock(root)
     except UserError as error:
         return [str(error)]
     declared = {(c.slug, run) for c in chapters if c.slug for run in c.runs}
     return [
-        f"results/wallclock.csv:{line}: {row['chapter']}/{row['run']} is not a run any chapter "
-        "declares (zero2robot.runs); fix: remove the row, or declare the run"
+        f"results/wallclock.csv:{line}: {row['chapter']}/{row['run']} is not a run any"
+        " chapter declares (zero2robot.runs); fix: remove the row, or declare the run"
         for line, row in enumerate(rows, start=2)
         if (row["chapter"], row["run"]) not in declared
     ]
@@ -81,8 +82,9 @@ def check_wallclock(root: Path, chapters: list[Chapter]) -> list[str]:
 def check_plots(
     root: Path, chapter: Chapter, stale_cache: dict | None = None
 ) -> list[str]:
-    """Every plot's options read (kind, runs, labels, finite increasing `:bins:`) and its data
-    resolves to the shape it needs; compared by its inputs, so nothing is drawn here."""
+    """Every plot's options read (kind, runs, labels, finite increasing `:bins:`) and
+    its data resolves to the shape it needs; compared by its inputs, so nothing is drawn
+    here."""
     from tools import plots
 
     failures = []
@@ -103,8 +105,11 @@ def check_plots(
 def check_results(
     root: Path, chapter: Chapter, stale_cache: dict | None = None
 ) -> tuple[list[str], list[str]]:
-    """3. results <-> code: every results folder is a declared run whose provenance reads, records its
-    script's code and data, still matches them, and binds every file in the folder by its sha256."""
+    """3. results <-> code: every results folder is a declared run whose provenance
+       reads, records its
+    script's code and data, still matches them, and binds every file in the folder by
+    its sha256.
+    """
     if not chapter.slug:
         return [], []
     folder = root / provenance.slug_folder(chapter.slug)
@@ -119,8 +124,8 @@ def check_results(
         for script in [run_script(chapter, run), *run_uses(chapter, run)]:
             if not (root / script).is_file():
                 failures.append(
-                    f"{chapter.rel}: run {run!r} names {script}, which does not exist; fix: the "
-                    "chapter's zero2robot.runs"
+                    f"{chapter.rel}: run {run!r} names {script}, which does not exist;"
+                    " fix: the chapter's zero2robot.runs"
                 )
         run_folder = provenance.run_folder(chapter.slug, run)
         if not (root / run_folder).exists():
@@ -137,15 +142,15 @@ def check_results(
             continue
         if writer.leftover(entry):
             failures.append(
-                f"{rel}: left by an interrupted `python -m tools results` (staged or previous "
-                "results); fix: the next `python -m tools results` removes a staged one; restore or "
-                "remove it"
+                f"{rel}: left by an interrupted `python -m tools results` (staged or"
+                " previous results); fix: the next `python -m tools results` removes a"
+                " staged one; restore or remove it"
             )
             continue
         if run not in chapter.runs or not entry.is_dir():
             failures.append(
-                f"{rel}: not a run that {chapter.rel} declares (zero2robot.runs); fix: declare it, "
-                "or remove it"
+                f"{rel}: not a run that {chapter.rel} declares (zero2robot.runs); fix:"
+                " declare it, or remove it"
             )
             continue
         fix = f"fix: `make results` (reruns {run})"
@@ -156,19 +161,20 @@ def check_results(
             continue
         problems = provenance.problems(root, entry, record)
         if stale_cache is not None:  # what provenance.stale would compute again
-            stale_cache[(chapter.slug, run)] = bool(problems)
+            stale_cache[chapter.slug, run] = bool(problems)
         failures += [
             f"{rel}/provenance.json: {problem}; {fix}"
-            for problem in provenance.declaration_problems(
-                root, chapter, run, record, closures
+            for problem in (
+                provenance.declaration_problems(root, chapter, run, record, closures)
+                + problems
             )
-            + problems
         ]
     return failures, notes
 
 
 def check_orphans(root: Path, chapters: list[Chapter]) -> list[str]:
-    """Nothing generated outlives its chapter: every results/ set and every tangled file belongs to one."""
+    """Nothing generated outlives its chapter: every results/ set and every tangled file
+    belongs to one."""
     failures = []
     slugs = {c.slug for c in chapters if c.slug}
     results_dir = root / provenance.RESULTS
@@ -181,8 +187,9 @@ def check_orphans(root: Path, chapters: list[Chapter]) -> list[str]:
             entry.is_dir() and entry.name in slugs
         ):
             failures.append(
-                f"{entry.relative_to(root).as_posix()}: no chapter has slug {entry.name!r}, so nothing "
-                "declares these results; fix: remove it, or declare its runs in a chapter"
+                f"{entry.relative_to(root).as_posix()}: no chapter has slug"
+                f" {entry.name!r}, so nothing declares these results; fix: remove it,"
+                " or declare its runs in a chapter"
             )
     declared = {
         d.path for c in chapters for d in c.files.values() if d.path is not None
@@ -191,17 +198,18 @@ def check_orphans(root: Path, chapters: list[Chapter]) -> list[str]:
         rel = path.relative_to(root).as_posix()
         if rel not in declared:
             failures.append(
-                f"{rel}: a tangled file no chapter declares any more (zero2robot.files); fix: remove "
-                "it, or declare it again"
+                f"{rel}: a tangled file no chapter declares any more"
+                " (zero2robot.files); fix: remove it, or declare it again"
             )
     return failures
 
 
 def tangled_files(root: Path) -> list[Path]:
-    """Every .py file under the repo (hidden folders and virtualenvs aside) that starts with tangle's header.
+    """Every .py file under the repo (hidden folders and virtualenvs aside) that starts
+    with tangle's header.
 
-    One walk that prunes what it skips (a virtualenv holds tens of thousands of files), so the cost
-    is the repo's own files, not everything under it.
+    One walk that prunes what it skips (a virtualenv holds tens of thousands of files),
+    so the cost is the repo's own files, not everything under it.
     """
     found = []
     for folder, subfolders, files in os.walk(root):
@@ -230,7 +238,8 @@ def tangled_files(root: Path) -> list[Path]:
 def check_notebooks(
     root: Path, stale_cache: dict | None = None, chapters: list[Chapter] | None = None
 ) -> list[str]:
-    """5. notebooks <-> chapters: each notebook is exactly what `python -m tools notebooks` writes
+    """5. notebooks <-> chapters: each notebook is exactly what `python -m tools
+       notebooks` writes
     (a hand edit to one of its cells is drift), and none outlives its chapter."""
     from tools import notebooks, plots  # jupytext and nbformat load only here
 
@@ -253,11 +262,12 @@ def check_notebooks(
         if not path.is_file() or plots.unsealed(_text_or_empty(path)) != content
     ]
     return [
-        f"{path.relative_to(root).as_posix()}: differs from what its chapter makes (edited by hand, or "
-        f"the chapter or results changed); {fix}"
+        f"{path.relative_to(root).as_posix()}: differs from what its chapter makes"
+        f" (edited by hand, or the chapter or results changed); {fix}"
         for path in changed
     ] + [
-        f"{path.relative_to(root).as_posix()}: a generated notebook no chapter makes any more; {fix}"
+        f"{path.relative_to(root).as_posix()}: a generated notebook no chapter makes"
+        f" any more; {fix}"
         for path in orphans
     ]
 
@@ -291,8 +301,9 @@ def check_claims(
         if not holds:
             shown = ", ".join(f"{ref} = {value}" for ref, value in values.items())
             failures.append(
-                f"{chapter.rel}:{line}: claim does not hold: {sentence!r} needs {condition}, "
-                f"but {shown}; fix: change the sentence to what the runs measured"
+                f"{chapter.rel}:{line}: claim does not hold: {sentence!r} needs"
+                f" {condition}, but {shown}; fix: change the sentence to what the runs"
+                " measured"
             )
     return failures
 

@@ -1,4 +1,5 @@
-"""The drift checker as a script: `python tools/check_prose_code_drift.py [--html _build/html]`.
+"""The drift checker as a script: `python tools/check_prose_code_drift.py [--html
+_build/html]`.
 
 Same check as `python -m tools check`; exit 0 only when chapters, tangled
 files, built pages and results agree.

@@ -1,13 +1,17 @@
 """Claims: a sentence of the chapter bound to a condition over the committed results.
 
-A chapter writes a qualitative claim as a claim block: the sentence, plus a condition such as
-``{break-narrow/lost.far} > {break-narrow/lost.near}``. Each ``{RUN/KEY}`` is a result reference
-(resolved like a ``{result}`` role); the rest is a small arithmetic-and-comparison language,
-evaluated here without ``eval``: numbers, ``+ - * /``, comparisons, ``and``/``or``/``not``,
-and the functions below. The book marks the sentence as checked; the checker fails when the
-condition is false, naming the sentence and the values it saw.
+A chapter writes a qualitative claim as a claim block: the sentence, plus a condition
+such as
+``{break-narrow/lost.far} > {break-narrow/lost.near}``. Each ``{RUN/KEY}`` is a result
+reference (resolved like a ``{result}`` role); the rest is a small
+arithmetic-and-comparison language, evaluated here without ``eval``: numbers, ``+ - *
+/``, comparisons,
+``and``/``or``/``not``, and the functions below. The book marks the sentence as checked;
+the checker fails when the condition is false, naming the sentence and the values it
+saw.
 
-Hand-written because the language is tiny and must never run arbitrary code; Python's own
+Hand-written because the language is tiny and must never run arbitrary code; Python's
+own
 ``ast`` parses it.
 """
 
@@ -35,7 +39,8 @@ FUNCTIONS: dict[str, Callable] = {
     "max": max,
     "wilson_low": lambda k, n: wilson_interval(k, n)[0],
     "wilson_high": lambda k, n: wilson_interval(k, n)[1],
-    "intervals_overlap": _overlap,  # (k1, n1, k2, n2): do the two 95 % Wilson intervals overlap?
+    # (k1, n1, k2, n2): do the two 95 % Wilson intervals overlap?
+    "intervals_overlap": _overlap,
 }
 # Functions over two runs' per-start episode lists, {RUN/episodes}: tools/paired.py's.
 PAIRED_FUNCTIONS = tuple(paired.CLAIM_FUNCTIONS)
@@ -69,7 +74,8 @@ def references(condition: str) -> list[str]:
 def evaluate(
     condition: str, resolve: Callable[[str], object]
 ) -> tuple[bool, dict[str, object]]:
-    """(does the condition hold, the value of each reference) with ``resolve(ref) -> value``."""
+    """(does the condition hold, the value of each reference) with ``resolve(ref) ->
+    value``."""
     refs = references(condition)
     values = {ref: resolve(ref) for ref in refs}
     names = {f"_ref{i}": values[ref] for i, ref in enumerate(refs)}
@@ -87,7 +93,8 @@ def evaluate(
     except ClaimError:
         raise
     except (ZeroDivisionError, OverflowError, ValueError, TypeError) as error:
-        # a committed 0 divided by, wilson_low(k, 0), min(): one line, with the values read
+        # a committed 0 divided by, wilson_low(k, 0), min(): one line, with the values
+        # read
         shown = ", ".join(f"{ref} = {value!r}" for ref, value in values.items())
         what = "divides by zero" if isinstance(error, ZeroDivisionError) else str(error)
         raise ClaimError(
@@ -145,7 +152,8 @@ def _eval(node: ast.AST, names: dict, condition: str, episodes: bool = False):
         runs = [_eval(a, names, condition, episodes=True) for a in node.args]
         if not all(isinstance(run, list) for run in runs):
             raise ClaimError(
-                f"condition {condition!r}: {node.func.id}() takes two runs' {{RUN/episodes}} lists"
+                f"condition {condition!r}: {node.func.id}() takes two runs'"
+                " {RUN/episodes} lists"
             )
         try:
             return paired.CLAIM_FUNCTIONS[node.func.id](*runs)
@@ -162,14 +170,14 @@ def _eval(node: ast.AST, names: dict, condition: str, episodes: bool = False):
         return FUNCTIONS[node.func.id](*(_eval(a, names, condition) for a in node.args))
     raise ClaimError(
         f"condition {condition!r}: {ast.unparse(node)!r} is not allowed "
-        f"(numbers, {{RUN/KEY}}, + - * /, comparisons, and/or/not, "
+        "(numbers, {RUN/KEY}, + - * /, comparisons, and/or/not, "
         f"{', '.join([*FUNCTIONS, *PAIRED_FUNCTIONS])})"
     )
 
 
 # What depends_on tries for a value v: v moved by v times each relative step and by each
-# absolute step, both ways, plus 0 and -v. Two steps a decade, from 1e-6 to 1e3 (relative) and
-# from 1e-9 to 1e12 (absolute).
+# absolute step, both ways, plus 0 and -v. Two steps a decade, from 1e-6 to 1e3
+# (relative) and from 1e-9 to 1e12 (absolute).
 _RELATIVE_STEPS = tuple(m * 10.0**e for e in range(-6, 4) for m in (1, 3))
 _ABSOLUTE_STEPS = tuple(m * 10.0**e for e in range(-9, 13) for m in (1, 3))
 
@@ -177,11 +185,12 @@ _ABSOLUTE_STEPS = tuple(m * 10.0**e for e in range(-9, 13) for m in (1, 3))
 def depends_on(condition: str, values: dict[str, object]) -> list[str]:
     """The references whose value can change the condition's outcome, in order.
 
-    A condition *depends* on a reference when some other value of that one result, every other
-    reference held at its committed value, gives the opposite outcome. The values tried are
-    listed above (_RELATIVE_STEPS, _ABSOLUTE_STEPS); one the condition cannot be evaluated at
-    (a Wilson interval of more successes than trials) is skipped. A claim that depends on no
-    reference cannot fail: `1 < 2`, `{a} == {a}`, `... or 1`, a bound far outside any value.
+    A condition *depends* on a reference when some other value of that one result, every
+    other reference held at its committed value, gives the opposite outcome. The values
+    tried are listed above (_RELATIVE_STEPS, _ABSOLUTE_STEPS); one the condition cannot
+    be evaluated at (a Wilson interval of more successes than trials) is skipped. A
+    claim that depends on no reference cannot fail: `1 < 2`, `{a} == {a}`, `... or 1`, a
+    bound far outside any value.
     """
     holds, _ = evaluate(condition, values.__getitem__)
     found = []

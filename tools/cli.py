@@ -1,4 +1,5 @@
-"""One command line: `python -m tools {tangle,stitch,check,notebooks,results,book}` (see tools/README.md)."""
+"""One command line: `python -m tools {tangle,stitch,check,notebooks,results,book}` (see
+tools/README.md)."""
 
 import argparse
 import functools
@@ -18,8 +19,8 @@ def main(argv: list[str] | None = None) -> int:
         default=REPO_ROOT,
         help="repo root (default: the one holding tools/)",
     )
-    # Every subcommand takes --root too (`python -m tools check --root X`); SUPPRESS keeps the value
-    # given before the subcommand when none is given after it.
+    # Every subcommand takes --root too (`python -m tools check --root X`); SUPPRESS
+    # keeps the value given before the subcommand when none is given after it.
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument(
         "--root",
@@ -67,9 +68,12 @@ def main(argv: list[str] | None = None) -> int:
     results = command(
         "results",
         help="rerun the chapters' reference runs into results/ (make results)",
-        description="Run each declared run (zero2robot.runs) as `python SCRIPT FLAGS --out TEMP` from the repo "
-        "root; when all succeed, replace results/<slug>/<run>/ (metrics.json, provenance.json, `keep:` files). "
-        "A failure writes nothing; a results folder this command did not write is never replaced.",
+        description=(
+            "Run each declared run (zero2robot.runs) as `python SCRIPT FLAGS --out"
+            " TEMP` from the repo root; when all succeed, replace results/<slug>/<run>/"
+            " (metrics.json, provenance.json, `keep:` files). A failure writes nothing;"
+            " a results folder this command did not write is never replaced."
+        ),
     )
     results.add_argument(
         "--chapter",
@@ -88,15 +92,19 @@ def main(argv: list[str] | None = None) -> int:
     results.add_argument(
         "--tier",
         metavar="TIER",
-        help="also record each run's wall-clock time in "
-        "results/wallclock.csv as measured on TIER (e.g. cpu-laptop): give it only on that "
-        "hardware; without it wallclock.csv is left as it is",
+        help=(
+            "also record each run's wall-clock time in results/wallclock.csv as"
+            " measured on TIER (e.g. cpu-laptop): give it only on that hardware;"
+            " without it wallclock.csv is left as it is"
+        ),
     )
     results.add_argument(
         "--cluster",
         metavar="ADDRESS",
-        help="run them as tasks on an existing Ray cluster (its head's HOST:PORT, or auto for one "
-        "started on this machine); needs `pip install -e .[cluster]`",
+        help=(
+            "run them as tasks on an existing Ray cluster (its head's HOST:PORT, or"
+            " auto for one started on this machine); needs `pip install -e .[cluster]`"
+        ),
     )
     book = command("book", help="build the site into OUTPUT/_build/html (make book)")
     book.add_argument(
@@ -119,7 +127,8 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def require_repo(root: Path) -> None:
-    """A root with no chapters is an error for every command: `--check` passing over nothing proves nothing."""
+    """A root with no chapters is an error for every command: `--check` passing over
+    nothing proves nothing."""
     from tools.chapter import find_chapters
 
     if not root.is_dir():
@@ -144,7 +153,8 @@ def run_tangle(root: Path, args) -> int:
             print(f"would change: {rel(root, path)}", file=sys.stderr)
         if changed:
             print(
-                f"tangle --check: {len(changed)} file(s) out of date; fix: python -m tools tangle",
+                f"tangle --check: {len(changed)} file(s) out of date; fix: python -m"
+                " tools tangle",
                 file=sys.stderr,
             )
             return 1
@@ -207,7 +217,8 @@ def run_notebooks(root: Path, args) -> int:
             print(line, file=sys.stderr)
         if stale:
             print(
-                f"notebooks --check: {len(stale)} notebook(s) stale; fix: python -m tools notebooks",
+                f"notebooks --check: {len(stale)} notebook(s) stale; fix: python -m"
+                " tools notebooks",
                 file=sys.stderr,
             )
             return 1

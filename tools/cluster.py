@@ -1,18 +1,21 @@
-"""`python -m tools results --cluster ADDRESS`: the declared runs as tasks on an existing Ray cluster.
+"""`python -m tools results --cluster ADDRESS`: the declared runs as tasks on an
+existing Ray cluster.
 
-Each run is one Ray task asking for its declaration's `cpus:` (default 1). The task runs the same
-command line as a local run, `python SCRIPT FLAGS --out TEMP`, in a copy of the caller's checkout
-that Ray ships to the worker (a working_dir made of the repo's tracked files, as they are on disk;
-outputs/, .venv and _build left out, except the demo dataset the runs train on), so a worker never
-runs code of its own and trains on the caller's demos. The task sends the
-run's --out back as a tar; the caller unpacks it where a local run would have left it and lands it
-through the same commit (tools/runs.py: the same checks, the same Transaction, the same provenance
-writer). Provenance gets the worker's packages and machine, and `ran_on`, which no check reads.
+Each run is one Ray task asking for its declaration's `cpus:` (default 1). The task runs
+the same command line as a local run, `python SCRIPT FLAGS --out TEMP`, in a copy of the
+caller's checkout that Ray ships to the worker (a working_dir made of the repo's tracked
+files, as they are on disk; outputs/, .venv and _build left out, except the demo dataset
+the runs train on), so a worker never runs code of its own and trains on the caller's
+demos. The task sends the run's --out back as a tar; the caller unpacks it where a local
+run would have left it and lands it through the same commit (tools/runs.py: the same
+checks, the same Transaction, the same provenance writer). Provenance gets the worker's
+packages and machine, and `ran_on`, which no check reads.
 
-Unlike a local run, a failed run does not stop the others: a cluster's runs are long and were
-paid for, so every run that succeeded lands and each failed one is one error line.
+Unlike a local run, a failed run does not stop the others: a cluster's runs are long and
+were paid for, so every run that succeeded lands and each failed one is one error line.
 
-This is the only module that imports ray (the optional extra `cluster`), and only when called.
+This is the only module that imports ray (the optional extra `cluster`), and only when
+called.
 """
 
 import io
@@ -36,14 +39,17 @@ from tools.landing import Run, commit
 from tools.runs import print_log_tail, say
 
 INSTALL = "pip install -e .[cluster]"
-# Never shipped: made by runs, installs and builds, and large (tracked files there are rare).
+# Never shipped: made by runs, installs and builds, and large (tracked files there are
+# rare).
 NOT_SHIPPED = ("outputs", ".venv", "_build")
-# Except the one output the reference runs read: `make demos`'s dataset, which every chapter's
-# runs train on (a few MB). Shipped when it exists, so a worker trains on the caller's demos.
+# Except the one output the reference runs read: `make demos`'s dataset, which every
+# chapter's runs train on (a few MB). Shipped when it exists, so a worker trains on the
+# caller's demos.
 SHIPPED_INPUTS = ("outputs/pusht-demos",)
 # to open the head's port; Ray itself retries a dead address for minutes
 CONNECT_TIMEOUT_S = 10
-# For Ray to join a cluster at an address that answers: ray.init has no time limit of its own.
+# For Ray to join a cluster at an address that answers: ray.init has no time limit of
+# its own.
 INIT_DEADLINE_S = 20
 # a cancelled run gets this long to stop before its worker is killed
 CANCEL_GRACE_S = 10
@@ -78,8 +84,9 @@ def rerun_on_cluster(
 def import_ray(address: str):
     host = address.rsplit(":", 1)[0].strip("[]")
     if host == "localhost" or is_loopback(host):
-        # Ray replaces a loopback address by the machine's network address, where a head bound
-        # to 127.0.0.1 does not listen; this setting keeps it (it must be set before the import).
+        # Ray replaces a loopback address by the machine's network address, where a head
+        # bound to 127.0.0.1 does not listen; this setting keeps it (it must be set
+        # before the import).
         os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
     try:
         import ray
@@ -98,7 +105,8 @@ def is_loopback(host: str) -> bool:
 
 
 def tracked_files(root: Path) -> list[str]:
-    """The repo's files git tracks, as repo paths, less NOT_SHIPPED and files deleted on disk."""
+    """The repo's files git tracks, as repo paths, less NOT_SHIPPED and files deleted on
+    disk."""
     try:
         listed = subprocess.run(
             ["git", "ls-files", "-z", "--cached"],
@@ -111,8 +119,9 @@ def tracked_files(root: Path) -> list[str]:
         raise UserError(
             root,
             None,
-            "--cluster ships the repo's tracked files, but `git ls-files` failed here "
-            f"({detail.decode(errors='replace').strip().splitlines()[0]}); nothing was run",
+            "--cluster ships the repo's tracked files, but `git ls-files` failed here"
+            f" ({detail.decode(errors='replace').strip().splitlines()[0]}); nothing"
+            " was run",
         ) from None
     names = sorted({name.decode() for name in listed.split(b"\0") if name})
     return [
@@ -123,8 +132,9 @@ def tracked_files(root: Path) -> list[str]:
 
 
 def ship(root: Path, runs: list[Run], zip_path: Path) -> Path:
-    """A zip of the tracked files for Ray's working_dir. Every file a run's provenance will name
-    must be in it, or the cluster would run something else than what is recorded."""
+    """A zip of the tracked files for Ray's working_dir. Every file a run's provenance
+    will name must be in it, or the cluster would run something else than what is
+    recorded."""
     files = tracked_files(root)
     shipped = set(files)
     for run in runs:
@@ -133,9 +143,9 @@ def ship(root: Path, runs: list[Run], zip_path: Path) -> Path:
                 raise UserError(
                     name,
                     None,
-                    f"run {run.label} needs it, but git does not track it, so the cluster would "
-                    "not get it (--cluster ships the tracked files); fix: git add it; nothing "
-                    "was run",
+                    f"run {run.label} needs it, but git does not track it, so the"
+                    " cluster would not get it (--cluster ships the tracked files);"
+                    " fix: git add it; nothing was run",
                 )
     inputs = sorted(
         path.relative_to(root).as_posix()
@@ -143,7 +153,8 @@ def ship(root: Path, runs: list[Run], zip_path: Path) -> Path:
         for path in (root / folder).rglob("*")
         if path.is_file()
     )
-    # Fixed dates and sorted names: the same checkout makes the same zip, which Ray caches.
+    # Fixed dates and sorted names: the same checkout makes the same zip, which Ray
+    # caches.
     with zipfile.ZipFile(zip_path, "w", zipfile.ZIP_DEFLATED) as archive:
         for name in [*files, *inputs]:
             info = zipfile.ZipInfo(name, date_time=(1980, 1, 1, 0, 0, 0))
@@ -154,7 +165,8 @@ def ship(root: Path, runs: list[Run], zip_path: Path) -> Path:
 
 
 def connect(ray, address: str, checkout: Path) -> None:
-    """Join the cluster at ADDRESS with the shipped checkout; one line if it cannot be reached."""
+    """Join the cluster at ADDRESS with the shipped checkout; one line if it cannot be
+    reached."""
     if address != "auto":
         host, _, port = address.rpartition(":")
         if not (host and port.isdigit()):
@@ -170,12 +182,13 @@ def connect(ray, address: str, checkout: Path) -> None:
             raise UserError(
                 "--cluster",
                 None,
-                f"no Ray cluster answers at {address} ({error.strerror or error}); start one "
-                "with `ray start --head`, or check the address; nothing was run",
+                f"no Ray cluster answers at {address} ({error.strerror or error});"
+                " start one with `ray start --head`, or check the address; nothing"
+                " was run",
             ) from None
 
-    # Ray's C++ side logs every retry of a connection to stderr, and the outcome reaches us as an
-    # exception (or as the deadline): stderr is set aside while Ray connects.
+    # Ray's C++ side logs every retry of a connection to stderr, and the outcome reaches
+    # us as an exception (or as the deadline): stderr is set aside while Ray connects.
     stderr = os.dup(2)
 
     # ray.init blocks in C++, where neither an exception nor Ctrl-C reaches
@@ -208,7 +221,8 @@ def connect(ray, address: str, checkout: Path) -> None:
         raise UserError(
             "--cluster",
             None,
-            f"cannot use the Ray cluster at {address}: {first_line(error)}; nothing was run",
+            f"cannot use the Ray cluster at {address}: {first_line(error)}; nothing"
+            " was run",
         ) from None
     finally:
         watchdog.cancel()
@@ -218,7 +232,8 @@ def connect(ray, address: str, checkout: Path) -> None:
 
 
 def refuse_too_big(ray, runs: list[Run]) -> None:
-    """A run asking more CPUs than any node has would wait for ever: refused before anything runs."""
+    """A run asking more CPUs than any node has would wait for ever: refused before
+    anything runs."""
     largest = max(
         (node["Resources"].get("CPU", 0) for node in ray.nodes() if node.get("Alive")),
         default=0,
@@ -228,13 +243,14 @@ def refuse_too_big(ray, runs: list[Run]) -> None:
             raise UserError(
                 run.chapter.rel,
                 None,
-                f"run {run.name} asks for cpus: {run.cpus}, but the largest node of the cluster "
-                f"has {largest:g}; nothing was run",
+                f"run {run.name} asks for cpus: {run.cpus}, but the largest node of the"
+                f" cluster has {largest:g}; nothing was run",
             )
 
 
 def execute(ray, runs: list[Run], workdir: Path, address: str) -> list[tuple[Run, str]]:
-    """Submit every run, then collect each as it finishes. Ctrl-C cancels the runs still going."""
+    """Submit every run, then collect each as it finishes. Ctrl-C cancels the runs still
+    going."""
     # a run that died is reported, not run twice
     task = ray.remote(max_retries=0)(run_here)
     going = {}
@@ -244,7 +260,8 @@ def execute(ray, runs: list[Run], workdir: Path, address: str) -> list[tuple[Run
         base.mkdir(parents=True)
         going[task.options(num_cpus=run.cpus).remote(run.script, run.flags)] = run
     say(
-        f"results: {len(runs)} run(s) on the Ray cluster at {address}; logs under {workdir}"
+        f"results: {len(runs)} run(s) on the Ray cluster at {address}; logs under"
+        f" {workdir}"
     )
     for run in runs:
         say(f"[submitted] {run.label}: {command(run)} (cpus: {run.cpus})")
@@ -272,7 +289,8 @@ def execute(ray, runs: list[Run], workdir: Path, address: str) -> list[tuple[Run
 
 
 def collect(ray, ref, run: Run) -> str | None:
-    """Unpack a finished task's log and --out where a local run leaves them; what failed, if any."""
+    """Unpack a finished task's log and --out where a local run leaves them; what
+    failed, if any."""
     try:
         result = ray.get(ref)
     except ray.exceptions.RayError as error:
@@ -295,7 +313,10 @@ def collect(ray, ref, run: Run) -> str | None:
             # nothing outside run.out, no odd files
             archive.extractall(run.out, filter="data")
     except (tarfile.TarError, OSError) as error:
-        return f"`{command(run)}` left an --out that cannot be brought back ({first_line(error)})"
+        return (
+            f"`{command(run)}` left an --out that cannot be brought back"
+            f" ({first_line(error)})"
+        )
     if not (run.out / "metrics.json").is_file():
         return f"`{command(run)}` wrote no metrics.json to its --out"
     run.remote = {
@@ -311,7 +332,8 @@ def collect(ray, ref, run: Run) -> str | None:
 
 
 def cancel(ray, going: dict) -> None:
-    """Cancel the runs (a KeyboardInterrupt in each task, which stops its run); kill what lingers."""
+    """Cancel the runs (a KeyboardInterrupt in each task, which stops its run); kill
+    what lingers."""
     for ref in going:
         ray.cancel(ref)
     _, lingering = ray.wait(list(going), num_returns=len(going), timeout=CANCEL_GRACE_S)
@@ -330,13 +352,14 @@ def first_line(error: BaseException) -> str:
     return lines[0] if lines else type(error).__name__
 
 
-# --- on the worker ------------------------------------------------------------------------------
+# --- on the worker
+# ------------------------------------------------------------------------------
 
 
 def run_here(script: str, flags: list[str]) -> dict:
-    """The Ray task: the run's command line in the shipped checkout (the task's working directory),
-    its --out in a temp folder; returns the exit status, the log, the --out as a tar, and what it
-    ran on."""
+    """The Ray task: the run's command line in the shipped checkout (the task's working
+    directory), its --out in a temp folder; returns the exit status, the log, the --out
+    as a tar, and what it ran on."""
     import ray
 
     from tools.provenance import machine, package_versions
@@ -352,12 +375,13 @@ def run_here(script: str, flags: list[str]) -> dict:
                 stdin=subprocess.DEVNULL,
                 stdout=handle,
                 stderr=subprocess.STDOUT,
-                start_new_session=True,  # its own process group, so a cancel reaches its children
+                # its own process group, so a cancel reaches its children
+                start_new_session=True,
                 preexec_fn=die_with_parent,
             )
         try:
-            # Short waits: ray.cancel raises KeyboardInterrupt between two steps of Python, which
-            # one long wait would never reach.
+            # Short waits: ray.cancel raises KeyboardInterrupt between two steps of
+            # Python, which one long wait would never reach.
             while (returncode := process.poll()) is None:
                 time.sleep(0.1)
         except BaseException:
@@ -378,8 +402,8 @@ def run_here(script: str, flags: list[str]) -> dict:
 
 
 def die_with_parent() -> None:
-    """In the run's process before it starts: SIGTERM when the worker dies (Linux), so a killed
-    worker leaves no run behind."""
+    """In the run's process before it starts: SIGTERM when the worker dies (Linux), so a
+    killed worker leaves no run behind."""
     if sys.platform.startswith("linux"):
         import ctypes
 

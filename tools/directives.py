@@ -1,9 +1,10 @@
 """What each zero2robot directive takes, in one place (no Sphinx import here).
 
 Two renderers read these: the Sphinx extension (book/_ext), which turns a directive into
-HTML, and `python -m tools notebooks`, which turns it into notebook Markdown. Both parse a
-directive's text with myst-parser's own directive parser and these option specs, so a page and
-its notebook cannot read the same directive differently. Syntax: tools/README.md.
+HTML, and `python -m tools notebooks`, which turns it into notebook Markdown. Both parse
+a directive's text with myst-parser's own directive parser and these option specs, so a
+page and its notebook cannot read the same directive differently. Syntax:
+tools/README.md.
 """
 
 import functools
@@ -74,7 +75,8 @@ SPECS = {
 
 
 def directive_class(name: str) -> type[Directive]:
-    """A bare docutils Directive with NAME's option spec: what myst-parser needs to parse NAME's text."""
+    """A bare docutils Directive with NAME's option spec: what myst-parser needs to
+    parse NAME's text."""
     option_spec, has_content, *arguments = SPECS[name]
     return type(
         f"Spec_{name.replace('-', '_')}",
@@ -88,7 +90,8 @@ def directive_class(name: str) -> type[Directive]:
 
 
 class DirectiveProblem(Exception):
-    """A directive used wrongly; `offset` is the content line (0-based) it is about, or None."""
+    """A directive used wrongly; `offset` is the content line (0-based) it is about, or
+    None."""
 
     def __init__(self, message: str, offset: int | None = None):
         self.message, self.offset = message, offset
@@ -98,7 +101,8 @@ class DirectiveProblem(Exception):
 def table_plan(
     options: dict, content: list[str]
 ) -> tuple[list[str], list[str], list[tuple[int, str, str]]]:
-    """results-table: (runs, column labels, [(content offset, row label, KEY[:FORMAT])]).
+    """results-table: (runs, column labels, [(content offset, row label,
+    KEY[:FORMAT])]).
 
     Raises DirectiveProblem for the first mistake.
     """
@@ -127,7 +131,8 @@ def table_plan(
 
 
 def claim_plan(options: dict, content: list[str]) -> tuple[str, str]:
-    """claim: (condition, sentence). The sentence is the content; the condition `:holds:`."""
+    """claim: (condition, sentence). The sentence is the content; the condition
+    `:holds:`."""
     sentence = " ".join(line.strip() for line in content if line.strip())
     if not options.get("holds") or not sentence:
         raise DirectiveProblem(
@@ -147,7 +152,8 @@ class PlotPlan:
 
 
 def plot_plan(arguments: list[str], options: dict) -> PlotPlan:
-    """plot: which kind, which runs (one series each), their labels; raises DirectiveProblem."""
+    """plot: which kind, which runs (one series each), their labels; raises
+    DirectiveProblem."""
     kind = arguments[0] if arguments else ""
     if kind not in PLOT_KINDS:
         raise DirectiveProblem(
@@ -185,7 +191,8 @@ DEFAULT_BINS = "0 0.06 0.12 0.18 0.3"
 
 
 def _bins(text: str) -> list[float]:
-    """`:bins:` as edges: at least two finite numbers, strictly increasing (else DirectiveProblem)."""
+    """`:bins:` as edges: at least two finite numbers, strictly increasing (else
+    DirectiveProblem)."""
     try:
         edges = [float(edge) for edge in text.split()]
     except ValueError:
@@ -196,7 +203,8 @@ def _bins(text: str) -> list[float]:
         or any(b <= a for a, b in zip(edges, edges[1:], strict=False))
     ):
         raise DirectiveProblem(
-            f"plot: `:bins:` must be two or more finite numbers in increasing order, not {text!r}"
+            "plot: `:bins:` must be two or more finite numbers in increasing order,"
+            f" not {text!r}"
         )
     return edges
 
@@ -204,8 +212,8 @@ def _bins(text: str) -> list[float]:
 def walk(
     text: str, rel: str, first_line: int = 1
 ) -> Iterator[tuple["Found", object, int]]:
-    """(block, its parsed text, its body's first chapter line) for every directive of a MyST text,
-    nested ones too (a plot in a dropdown), in page order."""
+    """(block, its parsed text, its body's first chapter line) for every directive of a
+    MyST text, nested ones too (a plot in a dropdown), in page order."""
     found, _ = blocks(text, first_line)
     for block in found:
         parsed, body_line = read(
@@ -222,8 +230,8 @@ def walk(
 
 
 def claims(text: str, rel: str, first_line: int = 1) -> Iterator[tuple[int, str, str]]:
-    """(chapter line, condition, sentence) of every claim block of a MyST text, nested ones too
-    (a claim in a predict reveal)."""
+    """(chapter line, condition, sentence) of every claim block of a MyST text, nested
+    ones too (a claim in a predict reveal)."""
     found, _ = blocks(text, first_line)
     for block in found:
         strict = block.name in SPECS
@@ -252,9 +260,11 @@ COMMAND_COLUMNS = 88  # what a code panel shows at 1280 px (book/_static/zero2ro
 
 
 def shell_lines(command: str, width: int = COMMAND_COLUMNS) -> str:
-    """A one-line shell command as continuation lines of at most WIDTH columns: breaks between
-    arguments (`\\`, then 4 spaces), never between a flag and its value; a path longer than a
-    line breaks after a `/`, going on at column 0 (the shell joins `\\` + newline to nothing)."""
+    """A one-line shell command as continuation lines of at most WIDTH columns: breaks
+    between arguments (`\\`, then 4 spaces), never between a flag and its value; a path
+    longer than a line breaks after a `/`, going on at column 0 (the shell joins `\\` +
+    newline to nothing).
+    """
     groups = []
     for word in command.split():  # `--seed 0` is one unit: `--` and `seed 0` never part
         if groups and groups[-1][0] == "-" and " " not in groups[-1] and word[0] != "-":
@@ -287,7 +297,8 @@ def exercise_missing(options: dict) -> list[str]:
 
 
 def predict_split(content: list[str]) -> int:
-    """Index of the `+++` line that separates the options from the reveal (len(content) if none)."""
+    """Index of the `+++` line that separates the options from the reveal (len(content)
+    if none)."""
     return next(
         (i for i, line in enumerate(content) if line.strip() == PREDICT_SEPARATOR),
         len(content),
@@ -318,10 +329,12 @@ class Found:
 
 
 def read(name: str, argument: str, content: str, rel: str, number: int, strict: bool):
-    """myst-parser's reading of a directive's text: (parsed, chapter line of its first body line).
+    """myst-parser's reading of a directive's text: (parsed, chapter line of its first
+    body line).
 
-    strict: NAME is one of ours (SPECS), so its options are checked; otherwise any option passes.
-    The one directive reader of the toolchain (the book's Sphinx build uses myst-parser too).
+    strict: NAME is one of ours (SPECS), so its options are checked; otherwise any
+    option passes. The one directive reader of the toolchain (the book's Sphinx build
+    uses myst-parser too).
     """
     spec = directive_class(name) if strict else TestDirective
     try:
@@ -339,13 +352,14 @@ def read(name: str, argument: str, content: str, rel: str, number: int, strict: 
 
 @functools.lru_cache(maxsize=64)
 def _tokens(text: str) -> tuple:
-    """markdown-it's tokens of a text, remembered: every check reads the chapter's blocks again.
-    Read-only to callers (no one changes a token)."""
+    """markdown-it's tokens of a text, remembered: every check reads the chapter's
+    blocks again. Read-only to callers (no one changes a token)."""
     return tuple(MARKDOWN.parse(text))
 
 
 def blocks(text: str, first_line: int = 1) -> tuple[list[Found], list[tuple[int, int]]]:
-    """(top-level directives other than code cells, [start, end) line spans of code and front matter)."""
+    """(top-level directives other than code cells, [start, end) line spans of code and
+    front matter)."""
     found, verbatim = [], []
     for token in _tokens(text):
         if token.map is None or token.type not in (
@@ -374,8 +388,11 @@ def blocks(text: str, first_line: int = 1) -> tuple[list[Found], list[tuple[int,
 def result_references(
     text: str, rel: str, first_line: int = 1
 ) -> Iterator[tuple[int, str]]:
-    """(chapter line, RUN/KEY[:FORMAT] text) for every value a MyST text renders from results/:
-    `{result}` roles in prose, results-table cells, and predict's `:answer-from:`; nested directives too."""
+    """(chapter line, RUN/KEY[:FORMAT] text) for every value a MyST text renders from
+    results/:
+    `{result}` roles in prose, results-table cells, and predict's `:answer-from:`;
+    nested directives too.
+    """
     found, verbatim = blocks(text, first_line)
     inside = set()
     for block in found:

@@ -1,10 +1,12 @@
-"""User errors (bad input, reported plainly as `file:LINE: message`) versus bugs (tracebacks)."""
+"""User errors (bad input, reported plainly as `file:LINE: message`) versus bugs
+(tracebacks)."""
 
 from pathlib import Path
 
 
 class UserError(Exception):
-    """Bad input. The CLI prints it as one line and exits 1; it never shows a traceback."""
+    """Bad input. The CLI prints it as one line and exits 1; it never shows a
+    traceback."""
 
     def __init__(self, path: Path | str, line: int | None, message: str):
         self.path, self.line, self.message = str(path), line, message
@@ -24,7 +26,8 @@ class UserErrors(Exception):
 
 
 def read_text(path: Path, rel: str) -> str:
-    """A user's file as text; bytes that are not UTF-8 are a user error naming their line."""
+    """A user's file as text; bytes that are not UTF-8 are a user error naming their
+    line."""
     data = path.read_bytes()
     try:
         return data.decode("utf-8")

@@ -12,7 +12,8 @@ SHORT_HEX = 10  # digits shown on the page and in tangled-file markers
 
 
 def normalize(text: str) -> str:
-    """LF line ends, trailing whitespace stripped, no leading/trailing blank lines, one final newline."""
+    """LF line ends, trailing whitespace stripped, no leading/trailing blank lines, one
+    final newline."""
     lines = [
         line.rstrip()
         for line in text.replace("\r\n", "\n").replace("\r", "\n").split("\n")
@@ -35,7 +36,8 @@ def short(digest: str) -> str:
 
 
 def semantic_fingerprint(source: str) -> str:
-    """sha256 of a Python module's AST with docstrings (and, by parsing, comments) removed.
+    """sha256 of a Python module's AST with docstrings (and, by parsing, comments)
+    removed.
 
     Results record this for the code that produced them: editing a comment or a
     docstring leaves a result fresh, changing logic makes it stale. Raises SyntaxError.
@@ -73,13 +75,14 @@ def _semantic_fingerprint(source: str) -> str:
 
 @functools.lru_cache(maxsize=512)
 def parsed(source: str) -> ast.Module:
-    """A module's AST, remembered per source text and shared by the code fingerprint and the import
-    walk (tools/imports.py), which only read it. Raises SyntaxError."""
+    """A module's AST, remembered per source text and shared by the code fingerprint and
+    the import walk (tools/imports.py), which only read it. Raises SyntaxError."""
     return ast.parse(source)
 
 
 def code_fingerprints(root: Path, files: list[str]) -> dict[str, str]:
-    """What a results runner records in provenance.json["code"] (repo-relative path -> fingerprint)."""
+    """What a results runner records in provenance.json["code"] (repo-relative path ->
+    fingerprint)."""
     return {
         rel: semantic_fingerprint((root / rel).read_text(encoding="utf-8"))
         for rel in sorted(files)
@@ -87,8 +90,10 @@ def code_fingerprints(root: Path, files: list[str]) -> dict[str, str]:
 
 
 def file_fingerprint(path: Path) -> str:
-    """What provenance records for a data file (e.g. pusht.xml): its normalized text's sha256
-    (line ends and trailing blanks do not count); a file that is not UTF-8 text: its bytes' sha256."""
+    """What provenance records for a data file (e.g. pusht.xml): its normalized text's
+    sha256 (line ends and trailing blanks do not count); a file that is not UTF-8 text:
+    its bytes' sha256.
+    """
     data = path.read_bytes()
     try:
         return "sha256:" + fingerprint(data.decode("utf-8"))
@@ -97,13 +102,15 @@ def file_fingerprint(path: Path) -> str:
 
 
 def data_fingerprints(root: Path, files: list[str]) -> dict[str, str]:
-    """What provenance.json["data_files"] records (repo-relative path -> file_fingerprint)."""
+    """What provenance.json["data_files"] records (repo-relative path ->
+    file_fingerprint)."""
     return {rel: file_fingerprint(root / rel) for rel in sorted(files)}
 
 
 def bytes_fingerprint(data: bytes) -> str:
-    """What provenance.json["artifacts"] records for each file of a results folder: sha256 of its exact
-    bytes, so any edit (a hand-changed value, even whitespace) is caught."""
+    """What provenance.json["artifacts"] records for each file of a results folder:
+    sha256 of its exact bytes, so any edit (a hand-changed value, even whitespace) is
+    caught."""
     return "sha256:" + hashlib.sha256(data).hexdigest()
 
 

@@ -1,7 +1,8 @@
-"""A chapter's front matter: the notebook keys, and the `zero2robot` declarations (slug, files,
-runs) with the line of each key, for `file:LINE` errors.
+"""A chapter's front matter: the notebook keys, and the `zero2robot` declarations (slug,
+files, runs) with the line of each key, for `file:LINE` errors.
 
-tools/chapter.py parses the page and calls these; the syntax is tools/README.md's "Front matter".
+tools/chapter.py parses the page and calls these; the syntax is tools/README.md's "Front
+matter".
 """
 
 import re
@@ -20,8 +21,9 @@ SLUG = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._\-]*$")
 @dataclass
 class FileDecl:
     name: str  # short name, e.g. "ex1.py"
-    # repo-relative POSIX path; None for a view (`from:` and no `path:`): a file shown and
-    # fingerprinted on the page, never written (a solution a line away from its exercise)
+    # repo-relative POSIX path; None for a view (`from:` and no `path:`): a file shown
+    # and fingerprinted on the page, never written (a solution a line away from its
+    # exercise)
     path: str | None
     line: int  # front-matter line of the declaration
     base: str | None = None  # `from:` for a derived file
@@ -30,7 +32,8 @@ class FileDecl:
 
 
 def read_front_matter(tokens, rel: str) -> tuple[dict, object]:
-    """(the front matter as a dict, its YAML nodes for line numbers); ({}, None) without one."""
+    """(the front matter as a dict, its YAML nodes for line numbers); ({}, None) without
+    one."""
     for token in tokens:
         if token.type != "front_matter":
             continue
@@ -51,7 +54,8 @@ def read_front_matter(tokens, rel: str) -> tuple[dict, object]:
 
 
 def zero2robot_meta(front: dict, nodes, rel: str) -> dict:
-    """The `zero2robot` mapping (empty when absent), after the notebook keys are checked."""
+    """The `zero2robot` mapping (empty when absent), after the notebook keys are
+    checked."""
     _check_notebook_keys(front, nodes, rel)
     meta = front.get("zero2robot") or {}
     if not isinstance(meta, dict):
@@ -91,7 +95,8 @@ def _check_notebook_keys(front: dict, nodes, rel: str) -> None:
 
 
 def _key_line(nodes, keys: list) -> int:
-    """1-based chapter line of a front-matter key (the front matter's YAML starts on line 2)."""
+    """1-based chapter line of a front-matter key (the front matter's YAML starts on
+    line 2)."""
     node, line = nodes, 1
     for key in keys:
         if not isinstance(node, yaml.MappingNode):
@@ -154,7 +159,8 @@ def parse_files(raw, nodes, rel: str, root: Path) -> dict[str, FileDecl]:
             raise UserError(
                 rel,
                 line,
-                f"file name {name!r}: use letters, digits, '.', '_' and '-' (e.g. bc.py)",
+                f"file name {name!r}: use letters, digits, '.', '_' and '-' (e.g."
+                " bc.py)",
             )
         if spec.get("from") is not None and not isinstance(spec["from"], str):
             raise UserError(
@@ -209,7 +215,8 @@ def parse_files(raw, nodes, rel: str, root: Path) -> dict[str, FileDecl]:
             raise UserError(
                 rel,
                 line,
-                f"file {name}: path {path} is already the target of {seen_paths[posix]}",
+                f"file {name}: path {path} is already the target of"
+                f" {seen_paths[posix]}",
             )
         seen_paths[posix] = name
         files[name] = FileDecl(
@@ -245,12 +252,14 @@ def parse_files(raw, nodes, rel: str, root: Path) -> dict[str, FileDecl]:
 
 
 def parse_runs(raw, nodes, rel: str, files: dict[str, FileDecl], root: Path) -> dict:
-    """`runs: {NAME: {script: FILE, flags: "...", keep: [FILE, ...], uses: [FILE, ...], cpus: N}}`.
+    """`runs: {NAME: {script: FILE, flags: "...", keep: [FILE, ...], uses: [FILE, ...],
+    cpus: N}}`.
 
-    script: a short name declared under `files`, or the repo path of a Python file (a module the
-    chapter does not tangle, e.g. curriculum/common/envs/pusht/evaluate_expert.py); flags: one
-    string; keep: the run's own output files to commit next to metrics.json; uses: scripts the
-    run starts as subprocesses (short names or repo paths), recorded and checked like the script;
+    script: a short name declared under `files`, or the repo path of a Python file (a
+    module the chapter does not tangle, e.g.
+    curriculum/common/envs/pusht/evaluate_expert.py); flags: one string; keep: the run's
+    own output files to commit next to metrics.json; uses: scripts the run starts as
+    subprocesses (short names or repo paths), recorded and checked like the script;
     cpus: the CPUs the run asks a cluster for (`tools results --cluster`; default 1).
     """
     if not isinstance(raw, dict):
@@ -265,7 +274,8 @@ def parse_runs(raw, nodes, rel: str, files: dict[str, FileDecl], root: Path) -> 
             raise UserError(
                 rel,
                 line,
-                f"run name {name!r}: use letters, digits, '.', '_' and '-' (it names a folder)",
+                f"run name {name!r}: use letters, digits, '.', '_' and '-' (it names a"
+                " folder)",
             )
         if not isinstance(spec, dict) or set(spec) - {
             "script",
@@ -314,7 +324,8 @@ def parse_runs(raw, nodes, rel: str, files: dict[str, FileDecl], root: Path) -> 
 def run_file(
     ref, files: dict[str, FileDecl], root: Path, rel: str, line: int, what: str
 ) -> str:
-    """The repo path a run's `script`/`uses` entry names: a declared short name, or a repo .py path."""
+    """The repo path a run's `script`/`uses` entry names: a declared short name, or a
+    repo .py path."""
     if isinstance(ref, str) and ref in files:
         if files[ref].path is None:
             raise UserError(
@@ -336,13 +347,14 @@ def run_file(
     raise UserError(
         rel,
         line,
-        f"{what} {ref!r} is not a file declared under zero2robot.files, nor a "
-        "repo path of a Python file (e.g. curriculum/common/envs/pusht/evaluate_expert.py)",
+        f"{what} {ref!r} is not a file declared under zero2robot.files, nor a repo path"
+        " of a Python file (e.g. curriculum/common/envs/pusht/evaluate_expert.py)",
     )
 
 
 def _check_keep(keep, line: int, rel: str, run: str) -> None:
-    """`keep:` lists files the run writes under its --out, as relative paths that stay inside it."""
+    """`keep:` lists files the run writes under its --out, as relative paths that stay
+    inside it."""
     if not (isinstance(keep, list) and all(isinstance(k, str) for k in keep)):
         raise UserError(
             rel,
@@ -362,8 +374,8 @@ def _check_keep(keep, line: int, rel: str, run: str) -> None:
             raise UserError(
                 rel,
                 line,
-                f"run {run}: keep entry {item!r} must be a plain relative path inside the "
-                "run's --out (no '..', no leading '/')",
+                f"run {run}: keep entry {item!r} must be a plain relative path inside"
+                " the run's --out (no '..', no leading '/')",
             )
         if item in ("metrics.json", "provenance.json"):
             raise UserError(

@@ -1,7 +1,7 @@
 """Which repo code and data a script uses: its import closure, found by static analysis.
 
-`python -m tools results` records it in provenance.json (`code`, `data_files`); `check` compares
-each run's record with the closure of its script now. One walk, used by both.
+`python -m tools results` records it in provenance.json (`code`, `data_files`); `check`
+compares each run's record with the closure of its script now. One walk, used by both.
 """
 
 import ast
@@ -16,12 +16,14 @@ REPO_PACKAGE = "curriculum"
 
 
 def local_modules(root: Path, script: str, memo: dict | None = None) -> list[str]:
-    """The script and every repo module it imports, directly or not (repo-relative POSIX paths, sorted).
+    """The script and every repo module it imports, directly or not (repo-relative POSIX
+    paths, sorted).
 
-    Package `__init__.py` files count: importing `a.b.c` runs `a/__init__.py` and `a/b/__init__.py`.
-    A plain `import helper` of a file next to the script counts too (the script's folder is sys.path[0]).
-    memo (optional, a dict the caller keeps for one look at an unchanging tree, as the checker
-    does for every run) remembers where each imported name was found.
+    Package `__init__.py` files count: importing `a.b.c` runs `a/__init__.py` and
+    `a/b/__init__.py`. A plain `import helper` of a file next to the script counts too
+    (the script's folder is sys.path[0]). memo (optional, a dict the caller keeps for
+    one look at an unchanging tree, as the checker does for every run) remembers where
+    each imported name was found.
     """
     root = root.resolve()
     script_dir = (root / script).parent
@@ -43,9 +45,10 @@ def local_modules(root: Path, script: str, memo: dict | None = None) -> list[str
 
 
 def data_files(root: Path, modules: list[str]) -> list[str]:
-    """Data files the modules read: a string literal in a module that names a file next to it
-    (`Path(__file__).with_name("pusht.xml")`), other than Python and Markdown. Over-approximates
-    like the import walk: a named file that is never opened still counts."""
+    """Data files the modules read: a string literal in a module that names a file next
+    to it (`Path(__file__).with_name("pusht.xml")`), other than Python and Markdown.
+    Over-approximates like the import walk: a named file that is never opened still
+    counts."""
     found = set()
     for rel in modules:
         folder = (root / rel).parent
@@ -69,8 +72,10 @@ def data_files(root: Path, modules: list[str]) -> list[str]:
 
 
 def imported_names(tree, package: str) -> list[str]:
-    """Dotted names an import statement may load: `from a.b import c` may load a.b and a.b.c.
-    TREE is a module's AST, or the list of its nodes (ast.walk's, walked once by the caller)."""
+    """Dotted names an import statement may load: `from a.b import c` may load a.b and
+    a.b.c. TREE is a module's AST, or the list of its nodes (ast.walk's, walked once by
+    the caller).
+    """
     names = []
     for node in ast.walk(tree) if isinstance(tree, ast.AST) else tree:
         if isinstance(node, ast.Import):
@@ -106,7 +111,8 @@ def package_of(rel: str) -> str:
 
 
 def module_files(root: Path, script_dir: Path, name: str) -> list[Path]:
-    """The repo files importing `name` runs: each package's __init__.py on the way, then the module."""
+    """The repo files importing `name` runs: each package's __init__.py on the way, then
+    the module."""
     parts = name.split(".")
     bases = [root] if parts[0] == REPO_PACKAGE else []
     if (script_dir / f"{parts[0]}.py").is_file() or (script_dir / parts[0]).is_dir():
@@ -130,8 +136,10 @@ def module_files(root: Path, script_dir: Path, name: str) -> list[Path]:
 
 @functools.lru_cache(maxsize=512)
 def module_facts(source: str, rel: str) -> tuple[list[str], list[str]]:
-    """(names its imports may load, its string literals) of one module's source; remembered per
-    source text, since every run of a chapter walks the same modules. Raises SyntaxError."""
+    """(names its imports may load, its string literals) of one module's source;
+    remembered per source text, since every run of a chapter walks the same modules.
+    Raises SyntaxError.
+    """
     try:
         # the same tree the code fingerprint reads
         nodes = list(ast.walk(parsed(source)))

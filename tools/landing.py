@@ -1,9 +1,10 @@
-"""Landing a results run: check every run's output, then replace its folder results/<slug>/<run>/
-(and, with --tier, its rows of results/wallclock.csv) in one Transaction.
+"""Landing a results run: check every run's output, then replace its folder
+results/<slug>/<run>/ (and, with --tier, its rows of results/wallclock.csv) in one
+Transaction.
 
-The one landing for both pools: the local one (tools/runs.py) and the cluster (tools/cluster.py)
-fill in a `Run`, leave its --out on this machine and call `commit`. The provenance it writes is
-tools/provenance.py's.
+The one landing for both pools: the local one (tools/runs.py) and the cluster
+(tools/cluster.py) fill in a `Run`, leave its --out on this machine and call `commit`.
+The provenance it writes is tools/provenance.py's.
 """
 
 import csv
@@ -23,7 +24,8 @@ from tools.writer import Transaction, clean_leftovers, leftover
 
 @dataclass
 class Run:
-    """One declared run as a pool does it (tools/runs.py locally, tools/cluster.py on Ray) and
+    """One declared run as a pool does it (tools/runs.py locally, tools/cluster.py on
+    Ray) and
     `commit` lands it."""
 
     chapter: Chapter
@@ -42,7 +44,8 @@ class Run:
     expected_s: float = 0.0  # last recorded wall time, for the progress estimate
     wall_s: float = 0.0
     cpus: int = 1  # what the run asks a cluster for (its declaration's `cpus:`)
-    # A run made on a cluster (tools/cluster.py): the worker's packages and machine, and ran_on.
+    # A run made on a cluster (tools/cluster.py): the worker's packages and machine, and
+    # ran_on.
     remote: dict | None = None
 
     @property
@@ -57,12 +60,14 @@ class Run:
         return ["python", self.script, *self.flags, "--out", str(self.out)]
 
     def fingerprints(self, root: Path) -> tuple[dict, dict]:
-        """(code, data files) fingerprints of the run's script, `uses:` and what they import."""
+        """(code, data files) fingerprints of the run's script, `uses:` and what they
+        import."""
         return provenance.run_fingerprints(root, [self.script, *self.uses], self.label)
 
 
 def commit(root: Path, runs: list[Run], tier: str | None) -> None:
-    """Check every run's output, then replace every run's folder (and wallclock.csv) in one Transaction."""
+    """Check every run's output, then replace every run's folder (and wallclock.csv) in
+    one Transaction."""
     report_leftovers(root, runs)
     transaction = Transaction(root)
     for run in runs:
@@ -75,33 +80,38 @@ def commit(root: Path, runs: list[Run], tier: str | None) -> None:
     transaction.commit()
     for run in runs:
         print(
-            f"wrote: {run.folder}/ ({', '.join(sorted(transaction.folders[(root / run.folder).resolve()]))})"
+            f"wrote: {run.folder}/"
+            f" ({', '.join(sorted(transaction.folders[(root / run.folder).resolve()]))})"
         )
     if tier:
         print(
-            f"wrote: {provenance.WALLCLOCK} ({len(runs)} measured row(s) for tier {tier})"
+            f"wrote: {provenance.WALLCLOCK} ({len(runs)} measured row(s) for tier"
+            f" {tier})"
         )
 
 
 def report_leftovers(root: Path, runs: list[Run]) -> None:
-    """Remove the staging folders an earlier, killed `tools results` left in the runs' results/<slug>/."""
+    """Remove the staging folders an earlier, killed `tools results` left in the runs'
+    results/<slug>/."""
     for parent in sorted({(root / run.folder).parent for run in runs}):
         removed, kept = clean_leftovers(parent)
         for path in removed:
             print(
-                f"removed: {path.relative_to(root).as_posix()}/ (left by an interrupted `tools results`)"
+                f"removed: {path.relative_to(root).as_posix()}/ (left by an interrupted"
+                " `tools results`)"
             )
         for path in kept:
             print(
-                f"note: {path.relative_to(root).as_posix()}/ holds the previous results of {leftover(path)['target']!r} "
-                "in its `old` folder (an interrupted `tools results` left it); move it back, "
-                "or remove it",
+                f"note: {path.relative_to(root).as_posix()}/ holds the previous results"
+                f" of {leftover(path)['target']!r} in its `old` folder (an interrupted"
+                " `tools results` left it); move it back, or remove it",
                 file=sys.stderr,
             )
 
 
 def folder_files(root: Path, run: Run) -> dict[str, bytes]:
-    """What results/<slug>/<run>/ will hold: metrics.json, the `keep:` files and provenance.json."""
+    """What results/<slug>/<run>/ will hold: metrics.json, the `keep:` files and
+    provenance.json."""
     metrics = (run.out / "metrics.json").read_bytes()
     try:
         if not isinstance(json.loads(metrics), dict):
@@ -121,7 +131,8 @@ def folder_files(root: Path, run: Run) -> dict[str, bytes]:
         raise UserError(
             run.label,
             None,
-            f"metrics.json: {bad[0]} is {bad[1]} (not a finite number); nothing written",
+            f"metrics.json: {bad[0]} is {bad[1]} (not a finite number); nothing"
+            " written",
         )
     for kept in run.keep:
         if not (run.out / kept).is_file():
@@ -165,7 +176,8 @@ def folder_files(root: Path, run: Run) -> dict[str, bytes]:
 
 
 def updated_wallclock(root: Path, runs: list[Run], tier: str) -> str:
-    """wallclock.csv's text with one measured row per run for `tier`; every other row kept as it is."""
+    """wallclock.csv's text with one measured row per run for `tier`; every other row
+    kept as it is."""
     rows = results.read_wallclock(root)  # validates the file as it is
     date = datetime.now(UTC).strftime("%Y-%m-%d")
     for run in runs:

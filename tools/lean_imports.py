@@ -1,9 +1,9 @@
 """jupytext without its Jupyter server contents managers.
 
-`import jupytext` also imports its contents managers (jupyter_server, tornado): a third of the
-checker's start-up, for classes no tool uses. jupytext imports them in `try: ... except
-ImportError`, so hiding the two modules while it loads leaves placeholders that raise only if
-called; the modules themselves stay importable afterwards.
+`import jupytext` also imports its contents managers (jupyter_server, tornado): a third
+of the checker's start-up, for classes no tool uses. jupytext imports them in `try: ...
+except ImportError`, so hiding the two modules while it loads leaves placeholders that
+raise only if called; the modules themselves stay importable afterwards.
 """
 
 import importlib

@@ -1,9 +1,9 @@
 """MyST -> notebook Markdown: a chapter's prose as a notebook can show it.
 
-tools/notebooks.py calls `convert` for step 1 of making a notebook: every `{result}` role is
-resolved (a stale value marked with provenance.STALE_NOTE), MyST-only lines dropped, and each
-of the page's own directives rendered in Markdown (tables, claims, cards, predict, plots as
-images, admonitions as quotes).
+tools/notebooks.py calls `convert` for step 1 of making a notebook: every `{result}`
+role is resolved (a stale value marked with provenance.STALE_NOTE), MyST-only lines
+dropped, and each of the page's own directives rendered in Markdown (tables, claims,
+cards, predict, plots as images, admonitions as quotes).
 """
 
 import re
@@ -146,9 +146,13 @@ def _directive(name: str, argument: str, token, context: Context, number: int) -
     if name == "math":
         return "$$\n" + "\n".join(parsed.body).strip() + "\n$$"
     context.notes.append(
-        f"{context.chapter.rel}:{number}: {{{name}}} has no notebook form; the notebook says so"
+        f"{context.chapter.rel}:{number}: {{{name}}} has no notebook form; the notebook"
+        " says so"
     )
-    return f"*(On the book's web page a `{name}` element stands here; it has no notebook form.)*"
+    return (
+        f"*(On the book's web page a `{name}` element stands here; it has no notebook"
+        " form.)*"
+    )
 
 
 def _quote(markdown: str) -> str:
@@ -188,7 +192,8 @@ def _wallclock(options, body, context, number, body_line) -> str:
     except UserError as error:
         raise UserError(context.chapter.rel, number, str(error)) from None
     entries = [
-        f"- **{tier}**: {results.wallclock_entry(rows, context.chapter.slug or '', run, tier)[0]}"
+        f"- **{tier}**:"
+        f" {results.wallclock_entry(rows, context.chapter.slug or '', run, tier)[0]}"
         for tier in tiers
     ]
     return "Wall-clock (from `results/wallclock.csv`):\n\n" + "\n".join(entries)
@@ -244,14 +249,15 @@ def _predict(options, body, context, number, body_line) -> str:
         "\n".join(body[split + 1 :]) + "\n", context, body_line + split + 1
     ).strip()
     return (
-        "**Predict, then commit:** pick the outcome you expect, then open the measured answer.\n\n"
-        f"{choices}\n\n<details><summary>Reveal the measured answer</summary>\n\n"
-        f"**Measured answer: {answer}**\n\n{reveal}\n\n</details>"
+        "**Predict, then commit:** pick the outcome you expect, then open the measured"
+        f" answer.\n\n{choices}\n\n<details><summary>Reveal the measured"
+        f" answer</summary>\n\n**Measured answer: {answer}**\n\n{reveal}\n\n</details>"
     )
 
 
 def _first_bullet_list_items(text: str) -> list:
-    """The item tokens of the first top-level bullet list (what the page takes as the options)."""
+    """The item tokens of the first top-level bullet list (what the page takes as the
+    options)."""
     tokens = MARKDOWN.parse(text)
     start = next(
         (
@@ -277,8 +283,9 @@ def _colophon(options, body, context, number, body_line) -> str:
         for region in context.chapter.regions.values()
     )
     return (
-        "**Colophon** · each code cell that starts with a region id is that region of a tangled file; "
-        "these are their sha256 fingerprints, as on the page:\n\n" + entries
+        "**Colophon** · each code cell that starts with a region id is that region of a"
+        " tangled file; these are their sha256 fingerprints, as on the page:\n\n"
+        + entries
     )
 
 
@@ -334,7 +341,8 @@ RENDERERS = {
     "predict": _predict,
     "colophon": _colophon,
     "colab": _colab,
-    "repository": _colab,  # the notebook's first cell has fetched the repository already
+    # the notebook's first cell has fetched the repository already
+    "repository": _colab,
     "claim": _claim,
     "plot": _plot,
 }

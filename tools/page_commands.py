@@ -1,9 +1,11 @@
-"""The shell commands the book's pages show a reader: every ```bash block and every exercise
-card's Run and Check, from the chapters and from the book's own pages (book/*.md).
+"""The shell commands the book's pages show a reader: every ```bash block and every
+exercise card's Run and Check, from the chapters and from the book's own pages
+(book/*.md).
 
-Used by tests/chapters/test_commands.py (each command runs) and tests/chapters/test_panel_width.py (each
-line fits a code panel). A command is returned as the page shows it (`lines`, continuation
-lines included) and as the shell reads it (`argv`, comments dropped).
+Used by tests/chapters/test_commands.py (each command runs) and
+tests/chapters/test_panel_width.py (each line fits a code panel). A command is returned
+as the page shows it (`lines`, continuation lines included) and as the shell reads it
+(`argv`, comments dropped).
 """
 
 import shlex
@@ -72,8 +74,8 @@ def _shell(content: str, rel: str, first_line: int):
         pending.append(line)
         if line.rstrip().endswith("\\"):
             continue
-        # As bash reads it: `\\` + newline is removed, so indentation separates arguments
-        # and a line that starts at column 0 goes on with the same word.
+        # As bash reads it: `\\` + newline is removed, so indentation separates
+        # arguments and a line that starts at column 0 goes on with the same word.
         argv = shlex.split(
             "\n".join(p.rstrip() for p in pending).replace("\\\n", ""), comments=True
         )

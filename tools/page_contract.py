@@ -1,10 +1,10 @@
-"""The page's HTML contract: the classes and attributes a built page carries that the checker
-reads back.
+"""The page's HTML contract: the classes and attributes a built page carries that the
+checker reads back.
 
-book/_ext/zero2robot_book.py writes them and tools/built_page.py and tools/page_prose.py read
-them, both from here, so a renamed class cannot make the checker read nothing. Classes the
-extension writes only for book/_static's CSS (z2r-exercise, z2r-colab, ...) are not part of it;
-the plot's seal comment is tools/plots.py's (SEAL_START).
+book/_ext/zero2robot_book.py writes them and tools/built_page.py and tools/page_prose.py
+read them, both from here, so a renamed class cannot make the checker read nothing.
+Classes the extension writes only for book/_static's CSS (z2r-exercise, z2r-colab, ...)
+are not part of it; the plot's seal comment is tools/plots.py's (SEAL_START).
 """
 
 # A region panel: its header's region id and fingerprint, then the code in a <pre>.

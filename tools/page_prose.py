@@ -1,9 +1,11 @@
-"""What a built page shows besides code and values, read back and compared with the chapter:
-every prose paragraph whole (claim sentences, captions and predict reveals included), every
-results-table's header and row labels, and every plot's SVG as drawn from results now.
+"""What a built page shows besides code and values, read back and compared with the
+chapter: every prose paragraph whole (claim sentences, captions and predict reveals
+included), every results-table's header and row labels, and every plot's SVG as drawn
+from results now.
 
-Prose is compared as words (runs of letters, digits and `_`): markup, punctuation and the values
-that `{result}` roles render do not count, the words between them do, in order. Used by
+Prose is compared as words (runs of letters, digits and `_`): markup, punctuation and
+the values that `{result}` roles render do not count, the words between them do, in
+order. Used by
 `check --html`; reads the chapter with the same parser as every other tool.
 """
 
@@ -32,8 +34,10 @@ BUILD = "make book"
 
 
 def paragraphs(text: str, rel: str, first_line: int = 1):
-    """(chapter line, [word runs]) for every paragraph and heading of a MyST text, the bodies of
-    directives that hold prose too. A word run is the words between two pieces of markup."""
+    """(chapter line, [word runs]) for every paragraph and heading of a MyST text, the
+    bodies of directives that hold prose too. A word run is the words between two pieces
+    of markup.
+    """
     # `(label)=` targets and `% comments` show nothing
     text = "".join(
         "\n" if MYST_ONLY_LINE.match(line) else line
@@ -114,7 +118,8 @@ def page_words(html: str) -> str:
 
 
 def check_prose(chapter: Chapter, page, html: str) -> list[str]:
-    """Every paragraph of the chapter appears whole on its page: each run of its words, in order."""
+    """Every paragraph of the chapter appears whole on its page: each run of its words,
+    in order."""
     shown = page_words(html)
     failures = []
     try:
@@ -138,7 +143,8 @@ def check_prose(chapter: Chapter, page, html: str) -> list[str]:
 
 
 class _Tables(HTMLParser):
-    """Each z2r-results-table's header cells and first cells of its body rows, as text."""
+    """Each z2r-results-table's header cells and first cells of its body rows, as
+    text."""
 
     def __init__(self):
         super().__init__(convert_charrefs=True)
@@ -177,7 +183,8 @@ class _Tables(HTMLParser):
 
 
 def check_tables(chapter: Chapter, page, html: str) -> list[str]:
-    """Each results-table's header and row labels on the page are the chapter's, in page order."""
+    """Each results-table's header and row labels on the page are the chapter's, in page
+    order."""
     wanted = []
     for block, parsed, _ in directives.walk("".join(chapter.lines), chapter.rel):
         if block.name != "results-table":
@@ -200,16 +207,16 @@ def check_tables(chapter: Chapter, page, html: str) -> list[str]:
     failures = []
     if len(reader.tables) != len(wanted):
         failures.append(
-            f"{page}: shows {len(reader.tables)} results table(s), {chapter.rel} has {len(wanted)}; "
-            f"fix: `{BUILD}`"
+            f"{page}: shows {len(reader.tables)} results table(s), {chapter.rel} has"
+            f" {len(wanted)}; fix: `{BUILD}`"
         )
     for (line, header, labels), shown in zip(wanted, reader.tables, strict=False):
         squash = [" ".join(h.split()) for h in header]
         if shown["header"] not in (squash, squash[1:]) or shown["labels"] != labels:
             failures.append(
-                f"{page}: the results table at {chapter.rel}:{line} shows header {shown['header']} "
-                f"and rows {shown['labels']}, but the chapter gives {squash[1:]} and {labels}; "
-                f"fix: `{BUILD}`"
+                f"{page}: the results table at {chapter.rel}:{line} shows header"
+                f" {shown['header']} and rows {shown['labels']}, but the chapter gives"
+                f" {squash[1:]} and {labels}; fix: `{BUILD}`"
             )
     return failures
 
@@ -217,8 +224,8 @@ def check_tables(chapter: Chapter, page, html: str) -> list[str]:
 def check_plots(
     root, chapter: Chapter, page, html: str, stale_cache: dict | None
 ) -> list[str]:
-    """Each plot's inline SVG on the page is what drawing its results gives now, byte for byte
-    (its labels, ticks and bar counts included)."""
+    """Each plot's inline SVG on the page is what drawing its results gives now, byte
+    for byte (its labels, ticks and bar counts included)."""
     from tools import plots
 
     wanted = []
@@ -235,12 +242,14 @@ def check_plots(
     failures = []
     if len(shown) != len(wanted):
         failures.append(
-            f"{page}: shows {len(shown)} plot(s), {chapter.rel} draws {len(wanted)}; fix: `{BUILD}`"
+            f"{page}: shows {len(shown)} plot(s), {chapter.rel} draws {len(wanted)};"
+            f" fix: `{BUILD}`"
         )
     for (line, svg), page_svg in zip(wanted, shown, strict=False):
         if page_svg != svg:
             failures.append(
-                f"{page}: the plot at {chapter.rel}:{line} differs from what its results draw now "
-                f"(edited, or drawn from other results); fix: `{BUILD}`"
+                f"{page}: the plot at {chapter.rel}:{line} differs from what its"
+                " results draw now (edited, or drawn from other results); fix:"
+                f" `{BUILD}`"
             )
     return failures

@@ -1,19 +1,20 @@
 """Paired comparisons: two policies graded on the same starts, compared start by start.
 
-Every chapter grades its runs on one fixed set of held-out starts, so two runs are not two
-independent samples: the same start, two policies. Most starts are solved by both or by
-neither, and only the discordant ones (solved by one run and not the other) carry
+Every chapter grades its runs on one fixed set of held-out starts, so two runs are not
+two independent samples: the same start, two policies. Most starts are solved by both or
+by neither, and only the discordant ones (solved by one run and not the other) carry
 evidence about which is better. Two tools read them:
 
 - the exact McNemar test: under "the runs are equally good", each discordant start is a
-  fair coin, so the two-sided p-value is a binomial tail (exact; no normal approximation);
+  fair coin, so the two-sided p-value is a binomial tail (exact; no normal
+  approximation);
 - an interval for the difference in success rates, Newcombe's hybrid score interval for
-  paired proportions (method 10 in Newcombe 1998, Statistics in Medicine 17:2635): the two
-  rates' Wilson intervals, joined with the correlation between the runs.
+  paired proportions (method 10 in Newcombe 1998, Statistics in Medicine 17:2635): the
+  two rates' Wilson intervals, joined with the correlation between the runs.
 
 Hand-written (two short formulas) rather than adding scipy or statsmodels to the pinned
-stack; tests/tools/test_paired.py checks the test against the exact binomial tail and the
-interval's coverage in simulation.
+stack; tests/tools/test_paired.py checks the test against the exact binomial tail and
+the interval's coverage in simulation.
 """
 
 import math
@@ -30,7 +31,8 @@ _LAST: list = []
 
 
 def paired_counts(a_episodes, b_episodes) -> tuple[int, int, int, int]:
-    """(both solved, only A, only B, neither), remembered for the very same two lists."""
+    """(both solved, only A, only B, neither), remembered for the very same two
+    lists."""
     if _LAST and _LAST[0] is a_episodes and _LAST[1] is b_episodes:
         return _LAST[2]
     counts = _paired_counts(a_episodes, b_episodes)
@@ -39,17 +41,19 @@ def paired_counts(a_episodes, b_episodes) -> tuple[int, int, int, int]:
 
 
 def _paired_counts(a_episodes, b_episodes) -> tuple[int, int, int, int]:
-    """(both solved, only A, only B, neither) over the starts of two runs, matched by seed.
+    """(both solved, only A, only B, neither) over the starts of two runs, matched by
+    seed.
 
-    Each argument is a run's ``episodes`` list (dicts with ``seed`` and ``success``). The
-    runs must hold the same starts: a comparison on different starts is not paired.
+    Each argument is a run's ``episodes`` list (dicts with ``seed`` and ``success``).
+    The runs must hold the same starts: a comparison on different starts is not paired.
     """
     a, b = _by_seed(a_episodes, "first"), _by_seed(b_episodes, "second")
     if set(a) != set(b):
         only = sorted(set(a) ^ set(b))
         raise PairingError(
-            f"the runs were graded on different starts ({len(a)} and {len(b)} episodes; "
-            f"seed {only[0]} is in one only), so they cannot be compared start by start"
+            f"the runs were graded on different starts ({len(a)} and {len(b)} episodes;"
+            f" seed {only[0]} is in one only), so they cannot be compared start by"
+            " start"
         )
     counts = [0, 0, 0, 0]
     for seed, solved in a.items():
@@ -69,7 +73,8 @@ def _by_seed(episodes, which: str) -> dict:
             and isinstance(episode.get("success"), bool)
         ):
             raise PairingError(
-                f"an episode of the {which} run lacks an integer seed or a true/false success"
+                f"an episode of the {which} run lacks an integer seed or a true/false"
+                " success"
             )
         if episode["seed"] in table:
             raise PairingError(f"the {which} run holds start {episode['seed']} twice")
@@ -78,7 +83,8 @@ def _by_seed(episodes, which: str) -> dict:
 
 
 def mcnemar_p(only_a: int, only_b: int) -> float:
-    """Exact two-sided McNemar p-value from the two discordant counts (1.0 when none)."""
+    """Exact two-sided McNemar p-value from the two discordant counts (1.0 when
+    none)."""
     n, k = only_a + only_b, min(only_a, only_b)
     if n == 0:
         return 1.0
@@ -94,7 +100,8 @@ def _log_choose(n: int, k: int) -> float:
 def difference_interval(
     both: int, only_a: int, only_b: int, neither: int, z: float = 1.959964
 ):
-    """(low, high): 95 % interval for rate(A) - rate(B) on paired starts (Newcombe 10)."""
+    """(low, high): 95 % interval for rate(A) - rate(B) on paired starts (Newcombe
+    10)."""
     n = both + only_a + only_b + neither
     if n == 0:
         raise PairingError("no paired starts")
@@ -139,7 +146,6 @@ CLAIM_FUNCTIONS = {
     "mcnemar_p": lambda a, b: mcnemar_p(*paired_counts(a, b)[1:3]),
     "paired_low": _interval_bound(0),  # rate(A) - rate(B), lower 95 % bound
     "paired_high": _interval_bound(1),
-    "discordant": lambda a, b: sum(
-        paired_counts(a, b)[1:3]
-    ),  # starts only one run solved
+    # the starts only one run solved
+    "discordant": lambda a, b: sum(paired_counts(a, b)[1:3]),
 }

@@ -1,7 +1,8 @@
-"""Plots drawn from results at build time: matplotlib, SVG text, the same bytes every build.
+"""Plots drawn from results at build time: matplotlib, SVG text, the same bytes every
+build.
 
-Each function takes plain data (the book's `{plot}` directive reads it from results/) and
-returns an SVG document as a string. Nothing here knows about Sphinx or files.
+Each function takes plain data (the book's `{plot}` directive reads it from results/)
+and returns an SVG document as a string. Nothing here knows about Sphinx or files.
 """
 
 import io
@@ -14,7 +15,8 @@ from tools.rates import wilson_interval
 
 COLORS = ["#0969da", "#cf222e", "#1a7f37", "#8250df"]
 STYLE = {
-    "font.size": 9,  # 12 px at the SVG's own size; no text smaller (a phone scrolls the plot instead)
+    # 12 px at the SVG's own size; no text smaller (a phone scrolls the plot instead)
+    "font.size": 9,
     "axes.spines.top": False,
     "axes.spines.right": False,
     "svg.hashsalt": "zero2robot",  # fixed ids: the same data gives the same SVG
@@ -55,7 +57,8 @@ def _svg(figure) -> str:
 def loss_curves(
     series: list[tuple[str, list[float], list[float]]], stale: bool = False
 ) -> str:
-    """Train (solid) and validation (dashed) loss by epoch, one colour per (label, train, val)."""
+    """Train (solid) and validation (dashed) loss by epoch, one colour per (label,
+    train, val)."""
     figure, axes = _figure(stale)
     for color, (label, train, val) in zip(COLORS, series, strict=False):
         epochs = range(1, len(train) + 1)
@@ -78,9 +81,11 @@ def loss_curves(
 def success_by_distance(
     series: list[tuple[str, list[dict]]], bin_edges: list[float], stale: bool = False
 ) -> str:
-    """Success rate per start-distance bin with 95 % Wilson intervals, one colour per series.
+    """Success rate per start-distance bin with 95 % Wilson intervals, one colour per
+    series.
 
-    Each series is (label, episodes), each episode a dict with `start_distance` and `success`.
+    Each series is (label, episodes), each episode a dict with `start_distance` and
+    `success`.
     """
     figure, axes = _figure(stale)
     bins = list(zip(bin_edges[:-1], bin_edges[1:], strict=True))
@@ -121,7 +126,8 @@ def success_by_distance(
             )
     axes.set_xticks(range(len(bins)), [f"{low:.2f}–{high:.2f}" for low, high in bins])
     axes.set_xlabel(
-        "block's start distance from the target (m); the number above a bar counts its episodes"
+        "block's start distance from the target (m); the number above a bar counts its"
+        " episodes"
     )
     axes.set_ylabel("success rate")
     axes.set_ylim(0, 1)
@@ -167,16 +173,17 @@ def success_by_shove(
 def from_results(
     root, slug: str | None, plan, stale_cache: dict | None = None, draw: bool = True
 ) -> tuple[str, bool]:
-    """(SVG, is any of its runs stale) for a `{plot}` directive's plan (directives.PlotPlan).
+    """(SVG, is any of its runs stale) for a `{plot}` directive's plan
+    (directives.PlotPlan).
 
-    The SVG ends with its seal (`seal_of` reads it back): the fingerprint of everything it is drawn
-    from (kind, data, labels, bins, stale mark, this module's code, matplotlib's version) and of
-    the drawn text itself. draw=False returns the inputs' fingerprint alone, without drawing: how
-    the checker compares a committed figure with its data in milliseconds instead of laying out
-    text with matplotlib.
+    The SVG ends with its seal (`seal_of` reads it back): the fingerprint of everything
+    it is drawn from (kind, data, labels, bins, stale mark, this module's code,
+    matplotlib's version) and of the drawn text itself. draw=False returns the inputs'
+    fingerprint alone, without drawing: how the checker compares a committed figure with
+    its data in milliseconds instead of laying out text with matplotlib.
 
-    Raises results.MissingResult naming the first value that does not resolve or does not
-    have the shape the plot needs.
+    Raises results.MissingResult naming the first value that does not resolve or does
+    not have the shape the plot needs.
     """
     from tools import results
 
@@ -191,13 +198,15 @@ def from_results(
             f"{plan.kind} over {' '.join(plan.runs)}: results of the wrong shape "
             f"({type(error).__name__}: {error})"
         ) from None
-    return svg + SEAL.format(
-        inputs=inputs, drawn=bytes_fingerprint(svg.encode())
-    ), stale
+    return (
+        svg + SEAL.format(inputs=inputs, drawn=bytes_fingerprint(svg.encode())),
+        stale,
+    )
 
 
 def inline(svg: str, alt: str) -> str:
-    """The SVG as the page inlines it: no XML prolog or doctype, `alt` as its accessible name."""
+    """The SVG as the page inlines it: no XML prolog or doctype, `alt` as its accessible
+    name."""
     import html
 
     svg = svg[svg.index("<svg") :]
@@ -215,14 +224,14 @@ _SHOWN = re.compile(r'<svg role="img".*?</svg>\n?(?:<!-- z2r-plot [^>]*-->\n?)?'
 
 
 def sealed_svgs(html: str) -> list[str]:
-    """Every plot on a built page, in page order: each inline SVG that carries a seal (the
-    playground's poster is an SVG but no plot)."""
+    """Every plot on a built page, in page order: each inline SVG that carries a seal
+    (the playground's poster is an SVG but no plot)."""
     return [svg for svg in _SHOWN.findall(html) if "<!-- z2r-plot " in svg]
 
 
 def seal_of(svg: str) -> str | None:
-    """The inputs fingerprint of an SVG from_results drew, or None if it has no seal or its text was
-    changed after drawing (its `drawn` fingerprint no longer matches)."""
+    """The inputs fingerprint of an SVG from_results drew, or None if it has no seal or
+    its text was changed after drawing (its `drawn` fingerprint no longer matches)."""
     match = _SEAL.search(svg)
     if not match or bytes_fingerprint(svg[: match.start()].encode()) != match[2]:
         return None
@@ -281,9 +290,11 @@ SVG_IMAGE = re.compile(r"data:image/svg\+xml;base64,([A-Za-z0-9+/=]+)")
 
 
 def unsealed(text: str) -> str:
-    """A notebook's text with every plot image whose seal holds (plots.seal_of) replaced by that seal,
-    as plan(draw=False) writes it: the figure is then compared by what it was drawn from. Any other
-    image (one edited after drawing, or a bare seal) is marked, so it never equals a planned one."""
+    """A notebook's text with every plot image whose seal holds (plots.seal_of) replaced
+    by that seal, as plan(draw=False) writes it: the figure is then compared by what it
+    was drawn from. Any other image (one edited after drawing, or a bare seal) is
+    marked, so it never equals a planned one.
+    """
     import base64
 
     def replace(match):

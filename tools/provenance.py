@@ -1,14 +1,16 @@
-"""Provenance: what produced a results folder, written once and judged against the code now.
+"""Provenance: what produced a results folder, written once and judged against the code
+now.
 
 The one home of:
 - where a run's files live: `run_folder(slug, run)` is results/<slug>/<run>;
-- what a run used: `closure` and `run_fingerprints` (the import walk of tools/imports.py over
-  the run's scripts, and the fingerprints of tools/fingerprint.py);
-- the writer: `provenance_of` (the record) and `provenance_file` (its bytes, checked fresh);
+- what a run used: `closure` and `run_fingerprints` (the import walk of tools/imports.py
+  over the run's scripts, and the fingerprints of tools/fingerprint.py);
+- the writer: `provenance_of` (the record) and `provenance_file` (its bytes, checked
+  fresh);
 - the reader and the judge: `read_provenance`, `problems` (code, data and artifacts) and
   `declaration_problems` (the record against the chapter's declaration now);
-- staleness: `stale(root, slug, run)`, the files behind it (`stale_files`) and the mark the
-  page and the notebook put after a stale value (`STALE_NOTE`).
+- staleness: `stale(root, slug, run)`, the files behind it (`stale_files`) and the mark
+  the page and the notebook put after a stale value (`STALE_NOTE`).
 
 The format of provenance.json is tools/README.md's "Results provenance".
 """
@@ -46,24 +48,28 @@ def slug_folder(slug: str) -> str:
 
 
 def run_folder(slug: str, run: str) -> str:
-    """results/<slug>/<run>: one run's metrics.json, provenance.json and kept files, repo-relative."""
+    """results/<slug>/<run>: one run's metrics.json, provenance.json and kept files,
+    repo-relative."""
     return f"{slug_folder(slug)}/{run}"
 
 
 def learner_command(script: str, flags: list[str], slug: str, run: str) -> str:
-    """A run's command as a learner types it from the repo root, as provenance.json records it
-    (its --out names the run's folder, so it reproduces the folder)."""
+    """A run's command as a learner types it from the repo root, as provenance.json
+    records it (its --out names the run's folder, so it reproduces the folder)."""
     return shlex.join(["python", script, *flags, "--out", run_folder(slug, run)])
 
 
-# --- what a run used -----------------------------------------------------------------------
+# --- what a run used
+# -----------------------------------------------------------------------
 
 
 def closure(
     root: Path, scripts: list[str], memo: dict | None = None
 ) -> tuple[list, list]:
-    """(code files, data files) of scripts run together: each script, every repo module it
-    imports, and the data files those modules name (tools/imports.py). Raises SyntaxError."""
+    """(code files, data files) of scripts run together: each script, every repo module
+    it imports, and the data files those modules name (tools/imports.py). Raises
+    SyntaxError.
+    """
     modules = sorted(
         {m for script in scripts for m in local_modules(root, script, memo)}
     )
@@ -71,7 +77,8 @@ def closure(
 
 
 def run_fingerprints(root: Path, scripts: list[str], label: str) -> tuple[dict, dict]:
-    """(code, data files) fingerprints of a run's closure, as provenance.json records them."""
+    """(code, data files) fingerprints of a run's closure, as provenance.json records
+    them."""
     for script in scripts:
         if not (root / script).is_file():
             raise UserError(
@@ -91,7 +98,8 @@ def run_fingerprints(root: Path, scripts: list[str], label: str) -> tuple[dict, 
         ) from None
 
 
-# --- the writer ----------------------------------------------------------------------------
+# --- the writer
+# ----------------------------------------------------------------------------
 
 
 def provenance_of(
@@ -108,9 +116,9 @@ def provenance_of(
     wall_s: float,
     remote: dict | None = None,
 ) -> dict:
-    """The one provenance record: what produced a results folder, and the sha256 of each file
-    in it. REMOTE: a cluster run's worker `packages`, `machine` and `ran_on` (no check reads
-    ran_on); without it, this process's."""
+    """The one provenance record: what produced a results folder, and the sha256 of each
+    file in it. REMOTE: a cluster run's worker `packages`, `machine` and `ran_on` (no
+    check reads ran_on); without it, this process's."""
     return {
         "command": learner_command(script, flags, slug, run),
         "flags": flags,
@@ -126,16 +134,17 @@ def provenance_of(
 
 
 def provenance_file(root: Path, provenance: dict) -> bytes:
-    """provenance.json's bytes, refused (UserError, nothing written) unless every code and data
-    file it records is as it is on disk now, so the checker reads it as fresh."""
+    """provenance.json's bytes, refused (UserError, nothing written) unless every code
+    and data file it records is as it is on disk now, so the checker reads it as
+    fresh."""
     changed = stale_files(root, provenance)
     if changed:
         rel, recorded, now = changed[0]
         raise UserError(
             rel,
             None,
-            f"recorded as {recorded[:22]} but it is now {now[:22]} (changed while the results "
-            "were being written?); rerun; nothing written",
+            f"recorded as {recorded[:22]} but it is now {now[:22]} (changed while the"
+            " results were being written?); rerun; nothing written",
         )
     return (json.dumps(provenance, indent=2, sort_keys=True) + "\n").encode("utf-8")
 
@@ -171,8 +180,8 @@ def machine() -> dict:
 
 def short_machine() -> str:
     """The machine in one line, for wallclock.csv's `machine` column and the page beside
-    each measured time: architecture, cores and the processor's model (two 2-core machines
-    can differ by a factor of two or more in how fast they train)."""
+    each measured time: architecture, cores and the processor's model (two 2-core
+    machines can differ by a factor of two or more in how fast they train)."""
     cpu = processor()
     return ", ".join(
         [platform.machine(), f"{available_cores()} cpus", *([cpu] if cpu else [])]
@@ -194,7 +203,8 @@ def processor() -> str:
 
 
 def torch_threads() -> int | None:
-    """torch's default intra-op thread count here (a script that sets its own is not seen)."""
+    """torch's default intra-op thread count here (a script that sets its own is not
+    seen)."""
     try:
         import torch
     except ImportError:
@@ -202,11 +212,13 @@ def torch_threads() -> int | None:
     return torch.get_num_threads()
 
 
-# --- the reader ----------------------------------------------------------------------------
+# --- the reader
+# ----------------------------------------------------------------------------
 
 
 def read_provenance(folder: Path, rel: str) -> dict:
-    """A results folder's provenance.json as a dict; raises UserError naming what is wrong."""
+    """A results folder's provenance.json as a dict; raises UserError naming what is
+    wrong."""
     path = folder / "provenance.json"
     if not path.is_file():
         raise UserError(
@@ -226,7 +238,8 @@ def read_provenance(folder: Path, rel: str) -> dict:
 
 
 def written_by_us(folder: Path) -> bool:
-    """A results folder `tools results` wrote: its provenance.json names a command and code."""
+    """A results folder `tools results` wrote: its provenance.json names a command and
+    code."""
     try:
         provenance = json.loads(
             (folder / "provenance.json").read_text(encoding="utf-8")
@@ -251,8 +264,8 @@ def recorded_wall_time(root: Path, slug: str, run: str) -> float:
 
 
 def folder_entries(folder: Path) -> dict[str, str]:
-    """Everything under FOLDER, without following links: {relative path: "file" | "link" | "special
-    file"} (folders themselves are walked, not listed). A link is listed and never entered, so a
+    """Everything under FOLDER, without following links: {relative path: "file" | "link"
+    | "special file"} (folders themselves are walked, not listed). A link is listed and never entered, so a
     linked folder cannot hide files from the artifact check."""
     found = {}
     for here, subfolders, files in os.walk(folder):
@@ -269,7 +282,8 @@ def folder_entries(folder: Path) -> dict[str, str]:
     return found
 
 
-# --- the judge -----------------------------------------------------------------------------
+# --- the judge
+# -----------------------------------------------------------------------------
 
 
 def stale_files(root: Path, provenance: dict) -> list[tuple[str, str, str]]:
@@ -312,12 +326,15 @@ def stale_files(root: Path, provenance: dict) -> list[tuple[str, str, str]]:
 
 
 def artifact_problems(folder: Path, provenance: dict) -> list[str]:
-    """What does not match provenance["artifacts"] (file name -> sha256 of its bytes) in a results
-    folder: a recorded file changed or missing, or a file in the folder that nothing recorded."""
+    """What does not match provenance["artifacts"] (file name -> sha256 of its bytes) in
+    a results folder: a recorded file changed or missing, or a file in the folder that
+    nothing recorded.
+    """
     artifacts = provenance.get("artifacts")
     if not isinstance(artifacts, dict) or "metrics.json" not in artifacts:
         return [
-            "records no artifact fingerprints (artifacts: {FILE: sha256}, metrics.json included)"
+            "records no artifact fingerprints (artifacts: {FILE: sha256}, metrics.json"
+            " included)"
         ]
     problems = []
     for name, recorded in sorted(artifacts.items()):
@@ -326,8 +343,8 @@ def artifact_problems(folder: Path, provenance: dict) -> list[str]:
             problems.append(f"{name} is recorded but missing")
         elif artifact_fingerprint(path) != recorded:
             problems.append(
-                f"{name} is {artifact_fingerprint(path)[:17]}…, not the {str(recorded)[:17]}… "
-                "the run wrote (edited after the run?)"
+                f"{name} is {artifact_fingerprint(path)[:17]}…, not the"
+                f" {str(recorded)[:17]}… the run wrote (edited after the run?)"
             )
     for name, kind in sorted(folder_entries(folder).items()):
         if kind != "file":
@@ -336,14 +353,15 @@ def artifact_problems(folder: Path, provenance: dict) -> list[str]:
             )
         elif name != "provenance.json" and name not in artifacts:
             problems.append(
-                f"{name} is not an artifact of the run (not in provenance.json's artifacts)"
+                f"{name} is not an artifact of the run (not in provenance.json's"
+                " artifacts)"
             )
     return problems
 
 
 def problems(root: Path, folder: Path, provenance: dict) -> list[str]:
-    """Every reason the results in FOLDER are not what its provenance says: stale code or data,
-    edited files."""
+    """Every reason the results in FOLDER are not what its provenance says: stale code
+    or data, edited files."""
     return [
         f"stale: {file} recorded {recorded[:22]} but it is now {now[:22]}"
         for file, recorded, now in stale_files(root, provenance)
@@ -351,42 +369,46 @@ def problems(root: Path, folder: Path, provenance: dict) -> list[str]:
 
 
 def stale(root: Path, slug: str | None, run: str, cache: dict | None = None) -> bool:
-    """True unless the run's provenance.json reads, all the code and data it records is unchanged,
-    and its files are the ones the run wrote (`python -m tools check` says why). CACHE
-    ({(slug, run): bool}, kept by the caller for one look at an unchanging tree) remembers it."""
+    """True unless the run's provenance.json reads, all the code and data it records is
+    unchanged, and its files are the ones the run wrote (`python -m tools check` says
+    why). CACHE ({(slug, run): bool}, kept by the caller for one look at an unchanging
+    tree) remembers it.
+    """
     cache = {} if cache is None else cache
     if (slug, run) not in cache:
         folder = root / run_folder(slug, run)
         try:
             provenance = read_provenance(folder, run_folder(slug, run))
         except UserError:
-            cache[(slug, run)] = True
+            cache[slug, run] = True
         else:
-            cache[(slug, run)] = bool(problems(root, folder, provenance))
-    return cache[(slug, run)]
+            cache[slug, run] = bool(problems(root, folder, provenance))
+    return cache[slug, run]
 
 
 def declaration_problems(
     root: Path, chapter: Chapter, run: str, provenance: dict, closures: dict
 ) -> list[str]:
-    """How a run's provenance differs from what the chapter declares now and what its code uses:
-    the command and flags, `uses:`, the files `keep:` lists, and the code and data files of the
-    script's import closure (tools/imports.py), each in both directions. CLOSURES is a dict the
-    caller keeps for one look at an unchanging tree (many runs share a script)."""
+    """How a run's provenance differs from what the chapter declares now and what its
+    code uses: the command and flags, `uses:`, the files `keep:` lists, and the code and
+    data files of the script's import closure (tools/imports.py), each in both
+    directions. CLOSURES is a dict the caller keeps for one look at an unchanging tree
+    (many runs share a script)."""
     script, uses = run_script(chapter, run), run_uses(chapter, run)
     spec = chapter.runs[run]
     try:
         flags = shlex.split(spec.get("flags", ""))
     except ValueError as error:  # an unbalanced quote: `tools results` refuses it too
         return [
-            f"{chapter.rel} declares flags {spec.get('flags')!r} that do not parse ({error})"
+            f"{chapter.rel} declares flags {spec.get('flags')!r} that do not parse"
+            f" ({error})"
         ]
     command = learner_command(script, flags, chapter.slug, run)
     found = []
     if provenance.get("flags") != flags or provenance.get("command") != command:
         found.append(
-            f"records the command {provenance.get('command')!r}, but {chapter.rel} declares "
-            f"{command!r} (flags {spec.get('flags', '')!r})"
+            f"records the command {provenance.get('command')!r}, but {chapter.rel}"
+            f" declares {command!r} (flags {spec.get('flags', '')!r})"
         )
     if provenance.get("uses", []) != uses:
         found.append(
@@ -424,12 +446,14 @@ def declaration_problems(
             recorded = provenance.get(field)
             recorded = set(recorded) if isinstance(recorded, dict) else set()
             found += [
-                f"{field} does not record {rel}, which the run's script imports or reads"
+                f"{field} does not record {rel}, which the run's script imports or"
+                " reads"
                 for rel in wanted
                 if rel not in recorded
             ]
             found += [
-                f"{field} records {rel}, which the run's script no longer imports or reads"
+                f"{field} records {rel}, which the run's script no longer imports or"
+                " reads"
                 for rel in sorted(recorded - set(wanted))
             ]
     return found

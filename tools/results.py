@@ -18,17 +18,20 @@ from tools.errors import UserError, read_text
 from tools.provenance import WALLCLOCK, run_folder
 from tools.rates import wilson_interval
 
-# [SLUG/]RUN/KEY[:FORMAT]: SLUG names another chapter's (or result set's) results/<slug>/.
-# RUN may be RUN+RUN+...: the value is then `mean ± sd (n runs)` over those runs.
-# RUN@NAME is another evaluation of RUN's network, kept in its metrics.json under also.NAME
-# (chunking.py --also_n_action_steps): its KEY is read there, its provenance is RUN's.
+# [SLUG/]RUN/KEY[:FORMAT]: SLUG names another chapter's (or result set's)
+# results/<slug>/. RUN may be RUN+RUN+...: the value is then `mean ± sd (n runs)` over
+# those runs. RUN@NAME is another evaluation of RUN's network, kept in its metrics.json
+# under also.NAME (chunking.py --also_n_action_steps): its KEY is read there, its
+# provenance is RUN's.
 REF = re.compile(
     r"^(?:(?P<slug>[A-Za-z0-9_.\-]+)/)?(?P<run>[A-Za-z0-9_.\-+@]+)/(?P<key>[A-Za-z0-9_.\-]+)"
     r"(?::(?P<fmt>[^:]*))?$"
 )
-# FORMAT `wilson(N_KEY)`: the value is a success count out of the run's N_KEY independent trials.
+# FORMAT `wilson(N_KEY)`: the value is a success count out of the run's N_KEY
+# independent trials.
 WILSON = re.compile(r"^wilson\((?P<trials>[A-Za-z0-9_.\-]+)\)$")
-# FORMAT `paired([SLUG/]OTHER)` on an `episodes` key: this run against OTHER, start by start.
+# FORMAT `paired([SLUG/]OTHER)` on an `episodes` key: this run against OTHER, start by
+# start.
 PAIRED = re.compile(
     r"^paired\((?:(?P<slug>[A-Za-z0-9_.\-]+)/)?(?P<run>[A-Za-z0-9_.\-@]+)\)$"
 )
@@ -37,7 +40,8 @@ WALLCLOCK_COLUMNS = ["chapter", "run", "tier", "status", "minutes", "machine", "
 
 
 class MissingResult(Exception):
-    """A reference that does not resolve; the message says what is missing and how to fix it."""
+    """A reference that does not resolve; the message says what is missing and how to
+    fix it."""
 
 
 @dataclass
@@ -110,18 +114,20 @@ def lookup(root: Path, slug: str | None, ref: Ref):
 
 @functools.lru_cache(maxsize=64)
 def _parsed(text: str):
-    """metrics.json parsed once per content (a page reads one run's file for every value it
-    shows); keyed by the text itself, so it cannot go stale. Callers only read it."""
+    """metrics.json parsed once per content (a page reads one run's file for every value
+    it shows); keyed by the text itself, so it cannot go stale. Callers only read it."""
     return json.loads(text)
 
 
 def resolve(
     root: Path, slug: str | None, ref_text: str, stale_cache: dict | None = None
 ) -> tuple[str, bool]:
-    """(rendered value, whether its run is stale) for a RUN/KEY[:FORMAT] reference; raises MissingResult.
+    """(rendered value, whether its run is stale) for a RUN/KEY[:FORMAT] reference;
+    raises MissingResult.
 
-    The one way the book extension, the notebooks and the checker turn a reference into text.
-    stale_cache (optional, {(slug, run): bool}) saves re-hashing a run's code for each of its values.
+    The one way the book extension, the notebooks and the checker turn a reference into
+    text. stale_cache (optional, {(slug, run): bool}) saves re-hashing a run's code for
+    each of its values.
     """
     ref = Ref.parse(ref_text)
     wilson = WILSON.match(ref.fmt or "")
@@ -165,7 +171,8 @@ def render_interval(successes, trials, ref_text: str) -> str:
         isinstance(v, int) and not isinstance(v, bool) for v in (successes, trials)
     ):
         raise MissingResult(
-            f"{ref_text}: wilson(...) needs whole counts, got {successes!r} of {trials!r}"
+            f"{ref_text}: wilson(...) needs whole counts, got {successes!r} of"
+            f" {trials!r}"
         )
     try:
         low, high = wilson_interval(successes, trials)
@@ -176,8 +183,9 @@ def render_interval(successes, trials, ref_text: str) -> str:
     )
 
 
-# A format spec's width and precision (Python's mini-language), bounded: `>99999999999999`
-# would exhaust memory and `.999999999f` take minutes; no page needs more than these.
+# A format spec's width and precision (Python's mini-language), bounded:
+# `>99999999999999` would exhaust memory and `.999999999f` take minutes; no page needs
+# more than these.
 SPEC = re.compile(
     r"^(?:.?[<>=^])?[-+ ]?z?#?0?(?P<width>\d*)[,_]?(?:\.(?P<precision>\d+))?[a-zA-Z%]?$"
 )
@@ -192,7 +200,8 @@ def render(value, fmt: str | None) -> str:
             or int(spec["precision"] or 0) > MAX_PRECISION
         ):
             raise MissingResult(
-                f"format {fmt!r}: width and precision are at most {MAX_WIDTH} and {MAX_PRECISION}"
+                f"format {fmt!r}: width and precision are at most {MAX_WIDTH} and"
+                f" {MAX_PRECISION}"
             )
         try:
             return format(value, fmt)
@@ -235,7 +244,8 @@ def read_wallclock(root: Path) -> list[dict]:
                     raise UserError(
                         rel,
                         number,
-                        f"date {row['date']!r} is not a day in YYYY-MM-DD form, up to today (UTC)",
+                        f"date {row['date']!r} is not a day in YYYY-MM-DD form, up to"
+                        " today (UTC)",
                     )
                 if not finite or not row["machine"] or not row["date"]:
                     raise UserError(
@@ -245,7 +255,10 @@ def read_wallclock(root: Path) -> list[dict]:
                         + (
                             ""
                             if finite
-                            else f" (minutes is {row['minutes']!r}, not a finite number > 0)"
+                            else (
+                                f" (minutes is {row['minutes']!r}, not a finite number"
+                                " > 0)"
+                            )
                         ),
                     )
             elif row["status"] != "pending":
@@ -267,7 +280,8 @@ def read_wallclock(root: Path) -> list[dict]:
                 raise UserError(
                     rel,
                     number,
-                    f"a second row for {'/'.join(key)} (the first is line {first}); keep one",
+                    f"a second row for {'/'.join(key)} (the first is line {first});"
+                    " keep one",
                 )
             rows.append(row)
     return rows
@@ -290,7 +304,9 @@ def wallclock_entry(
     """(text, status) for one tier: '~3.1 min (measured on MACHINE)', the row's machine,
     or 'not yet measured — pending'.
 
-    RUN may be `SLUG/RUN`, a run of another chapter (a page that is no chapter names its slug)."""
+    RUN may be `SLUG/RUN`, a run of another chapter (a page that is no chapter names its
+    slug).
+    """
     if "/" in run:
         slug, run = run.split("/", 1)
     for row in rows:
@@ -327,8 +343,9 @@ def claim_holds(
         )
     if not claims.depends_on(condition, values):
         raise claims.ClaimError(
-            f"condition {condition!r} cannot fail: no other value of any result it reads "
-            "changes its outcome (what `depends` means: tools/README.md, claims)"
+            f"condition {condition!r} cannot fail: no other value of any result it"
+            " reads changes its outcome (what `depends` means: tools/README.md,"
+            " claims)"
         )
     return holds, values, stale
 

@@ -1,14 +1,15 @@
 """`python -m tools results`: rerun the chapters' reference runs into results/.
 
-Each declared run is the learner's own command, `python SCRIPT FLAGS --out TEMP`, started from
-the repo root. Only when every selected run succeeded are their folders
-results/<slug>/<run>/ replaced (metrics.json, provenance.json and the files the run's `keep:`
-lists) and, with --tier, their rows of results/wallclock.csv (tools/landing.py). A failure
-writes nothing.
+Each declared run is the learner's own command, `python SCRIPT FLAGS --out TEMP`,
+started from the repo root. Only when every selected run succeeded are their folders
+results/<slug>/<run>/ replaced (metrics.json, provenance.json and the files the run's
+`keep:` lists) and, with --tier, their rows of results/wallclock.csv (tools/landing.py).
+A failure writes nothing.
 
-This module selects the runs and runs them in the local pool (`--cluster`: tools/cluster.py).
-Which code a run used is its closure (tools/provenance.py): static import analysis of the
-script, followed through every repo module it reaches, and the data files those modules name.
+This module selects the runs and runs them in the local pool (`--cluster`:
+tools/cluster.py). Which code a run used is its closure (tools/provenance.py): static
+import analysis of the script, followed through every repo module it reaches, and the
+data files those modules name.
 """
 
 import os
@@ -32,9 +33,9 @@ from tools.landing import Run, commit
 from tools.tangle import check_tangled
 
 LOG_TAIL_LINES = 20
-# One run per core. A run may itself use several threads (torch starts one per core), so runs in
-# parallel compete for the CPU: fine for regenerating metrics, wrong for timing. Hence --tier
-# (which records wall-clock) runs one at a time.
+# One run per core. A run may itself use several threads (torch starts one per core), so
+# runs in parallel compete for the CPU: fine for regenerating metrics, wrong for timing.
+# Hence --tier (which records wall-clock) runs one at a time.
 THREADS_PER_RUN = 1
 
 
@@ -56,8 +57,9 @@ def rerun(
         raise UserError(
             "--tier" if tier is not None else "--jobs",
             None,
-            "not with --cluster: the cluster runs as many at once as its CPUs allow (each run "
-            "asks for its `cpus:`), and its wall-clock times are not this machine's",
+            "not with --cluster: the cluster runs as many at once as its CPUs allow"
+            " (each run asks for its `cpus:`), and its wall-clock times are not this"
+            " machine's",
         )
     if tier is not None and not SLUG.match(tier):
         raise UserError(
@@ -110,7 +112,8 @@ def rerun(
 def select_runs(
     root: Path, chapter_slug: str | None, run_names: list[str] | None
 ) -> list[Run]:
-    """The declared runs to do; an unknown slug or run name, or a tangled script out of date, is an error."""
+    """The declared runs to do; an unknown slug or run name, or a tangled script out of
+    date, is an error."""
     every = load_chapters(root)
     chapters = [c for c in every if c.slug and c.runs]
     if chapter_slug is not None:
@@ -155,7 +158,8 @@ def select_runs(
                 raise UserError(
                     chapter.rel,
                     None,
-                    f"run {name}: flags must not give --out (the results command sets it)",
+                    f"run {name}: flags must not give --out (the results command"
+                    " sets it)",
                 )
             runs.append(
                 Run(
@@ -173,7 +177,7 @@ def select_runs(
                 UserError(
                     chapter.rel,
                     None,
-                    f"its code and its tangled files differ, so a run would not "
+                    "its code and its tangled files differ, so a run would not "
                     f"use the chapter's code: {failure}",
                 )
                 for failure in check_tangled(root, chapter)
@@ -184,7 +188,8 @@ def select_runs(
 
 
 def refuse_foreign(root: Path, runs: list[Run]) -> None:
-    """Replace only what we made: an existing results folder without our provenance.json is refused."""
+    """Replace only what we made: an existing results folder without our provenance.json
+    is refused."""
     for run in runs:
         target = root / run.folder
         if target.exists() and not (
@@ -201,11 +206,12 @@ def refuse_foreign(root: Path, runs: list[Run]) -> None:
 def execute(
     root: Path, runs: list[Run], workdir: Path, jobs: int
 ) -> list[tuple[Run, str]]:
-    """Run up to `jobs` at once, one line per start and finish (with an estimate of the time left),
-    and a progress bar on a terminal. After a failure nothing new starts and the runs still going
-    are stopped. Returns (run, message) for each failed run."""
+    """Run up to `jobs` at once, one line per start and finish (with an estimate of the
+    time left), and a progress bar on a terminal. After a failure nothing new starts and
+    the runs still going are stopped. Returns (run, message) for each failed run."""
     say(
-        f"results: {len(runs)} run(s), {min(jobs, len(runs))} at a time; logs under {workdir}"
+        f"results: {len(runs)} run(s), {min(jobs, len(runs))} at a time; logs under"
+        f" {workdir}"
     )
     waiting, going, failed, done = list(runs), {}, [], 0
     # disable=None: a bar only on a terminal; logs and tests get the lines alone
@@ -236,18 +242,25 @@ def execute(
                         failed.append(
                             (
                                 run,
-                                f"`{shlex.join(run.argv())}` exited with status {process.returncode}",
+                                (
+                                    f"`{shlex.join(run.argv())}` exited with status"
+                                    f" {process.returncode}"
+                                ),
                             )
                         )
                         say(
-                            f"[FAILED {done}/{len(runs)}] {run.label} after {run.wall_s:.1f} s",
+                            f"[FAILED {done}/{len(runs)}] {run.label} after"
+                            f" {run.wall_s:.1f} s",
                             bar,
                         )
                     elif not (run.out / "metrics.json").is_file():
                         failed.append(
                             (
                                 run,
-                                f"`{shlex.join(run.argv())}` wrote no metrics.json to its --out",
+                                (
+                                    f"`{shlex.join(run.argv())}` wrote no metrics.json to"
+                                    " its --out"
+                                ),
                             )
                         )
                         say(
@@ -261,7 +274,8 @@ def execute(
                             else None
                         )
                         say(
-                            f"[done {done}/{len(runs)}] {run.label} in {run.wall_s:.1f} s"
+                            f"[done {done}/{len(runs)}] {run.label} in"
+                            f" {run.wall_s:.1f} s"
                             + (f"; about {left} left" if left else ""),
                             bar,
                         )
@@ -289,8 +303,9 @@ def say(line: str, bar=None) -> None:
 def time_left(
     runs: list[Run], waiting: list[Run], going: dict, jobs: int
 ) -> str | None:
-    """About how long the remaining runs take: each run's last recorded wall time (or, for a run never
-    timed, the mean of those known and of the runs done now), spread over the jobs."""
+    """About how long the remaining runs take: each run's last recorded wall time (or,
+    for a run never timed, the mean of those known and of the runs done now), spread
+    over the jobs."""
     known = [r.wall_s for r in runs if r.wall_s] + [
         r.expected_s for r in runs if r.expected_s and not r.wall_s
     ]

@@ -1,10 +1,12 @@
-"""The files a built site serves that are derived from the repo, compared with what a build makes now.
+"""The files a built site serves that are derived from the repo, compared with what a
+build makes now.
 
 - `_static/<name>` for every file of book/_static/ (the book's own CSS and JS);
-- the playground's page code (`_static/playground/*.js|css`, from web/src/), its vendor builds
-  (from web/node_modules/) and `pusht.xml` (the very model Python loads);
-- per playground, `policy.onnx` (the run's kept file) and `config.json`, and the playground's
-  HTML on the page: the poster, its caption and the status line with the run's success rate.
+- the playground's page code (`_static/playground/*.js|css`, from web/src/), its vendor
+  builds (from web/node_modules/) and `pusht.xml` (the very model Python loads);
+- per playground, `policy.onnx` (the run's kept file) and `config.json`, and the
+  playground's HTML on the page: the poster, its caption and the status line with the
+  run's success rate.
 
 The playground's HTML and config are recomputed by the extension's own `render`
 (book/_ext/playground.py: the poster is a Python rollout of the policy), so nothing here
@@ -25,7 +27,8 @@ EXTENSION = Path("book/_ext/playground.py")
 
 
 def _extension(root: Path):
-    """The book's playground extension, loaded from ROOT (it imports the repo's PushTEnv)."""
+    """The book's playground extension, loaded from ROOT (it imports the repo's
+    PushTEnv)."""
     name = "zero2robot_playground_ext"
     if name in sys.modules and Path(sys.modules[name].__file__) == root / EXTENSION:
         return sys.modules[name]
@@ -39,11 +42,14 @@ def _extension(root: Path):
 def _same_bytes(source: Path, served: Path, html_dir: Path) -> str | None:
     rel = served.relative_to(html_dir).as_posix()
     if not served.is_file():
-        return f"{html_dir}/{rel}: not in the built site, but the build copies it; fix: `{BUILD}`"
+        return (
+            f"{html_dir}/{rel}: not in the built site, but the build copies it; fix:"
+            f" `{BUILD}`"
+        )
     if not source.is_file() or served.read_bytes() != source.read_bytes():
         return (
-            f"{html_dir}/{rel}: differs from {source} it is copied from (edited in the site, or "
-            f"built from another version); fix: `{BUILD}`"
+            f"{html_dir}/{rel}: differs from {source} it is copied from (edited in the"
+            f" site, or built from another version); fix: `{BUILD}`"
         )
     return None
 
@@ -62,8 +68,8 @@ def check_static(root: Path, html_dir: Path) -> list[str]:
 def check_playgrounds(
     root: Path, chapter: Chapter, html_dir: Path, page: Path, html: str
 ):
-    """Each playground of the chapter: its HTML on the page, config.json, policy.onnx, and the
-    page code, vendor builds and model it loads."""
+    """Each playground of the chapter: its HTML on the page, config.json, policy.onnx,
+    and the page code, vendor builds and model it loads."""
     found = [
         (block, parsed)
         for block, parsed, _ in directives.walk("".join(chapter.lines), chapter.rel)
@@ -96,16 +102,17 @@ def check_playgrounds(
         where = f"the playground at {chapter.rel}:{block.line}"
         if shown["html"] not in html:
             failures.append(
-                f"{page}: {where} is not what the build renders now (its poster, caption or "
-                f"status line, with the run's success rate, differ); fix: `{BUILD}`"
+                f"{page}: {where} is not what the build renders now (its poster,"
+                " caption or status line, with the run's success rate, differ); fix:"
+                f" `{BUILD}`"
             )
         copies.append((Path(shown["policy"]), out / chapter.slug / "policy.onnx"))
         config = out / chapter.slug / "config.json"
         wanted = json.dumps(shown["config"], indent=1)
         if not config.is_file() or config.read_text(encoding="utf-8") != wanted:
             failures.append(
-                f"{config}: not the config.json the build writes now for {where} (edited, or from "
-                f"other results or another PushTEnv); fix: `{BUILD}`"
+                f"{config}: not the config.json the build writes now for {where}"
+                f" (edited, or from other results or another PushTEnv); fix: `{BUILD}`"
             )
     failures += [p for p in (_same_bytes(s, d, html_dir) for s, d in copies) if p]
     return failures

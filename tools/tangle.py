@@ -1,10 +1,12 @@
-"""Tangled files: their format (a header line, then a `# %% FILE#NAME sha256:XXXXXXXXXX` marker per
-region), `tangle` (chapters -> tangled files) and `stitch` (edits in a tangled file -> back into its chapter).
+"""Tangled files: their format (a header line, then a `# %% FILE#NAME sha256:XXXXXXXXXX`
+marker per region), `tangle` (chapters -> tangled files) and `stitch` (edits in a
+tangled file -> back into its chapter).
 
-The markers carry everything stitch needs (which region, and its fingerprint as last tangled),
-so there is no side database. Who changed what is read from the marker: the file changed if its
-text no longer matches the marker, the chapter changed if its region no longer matches it. Both
-changed, differently: refused, never merged. Tangle refuses to clobber unstitched edits.
+The markers carry everything stitch needs (which region, and its fingerprint as last
+tangled), so there is no side database. Who changed what is read from the marker: the
+file changed if its text no longer matches the marker, the chapter changed if its region
+no longer matches it. Both changed, differently: refused, never merged. Tangle refuses
+to clobber unstitched edits.
 """
 
 import ast
@@ -69,7 +71,8 @@ def parse_tangled(text: str, file_rel: str) -> TangledFile:
         raise UserError(
             file_rel,
             1,
-            "not a tangled file: the `# Generated from ...` header line is missing or damaged",
+            "not a tangled file: the `# Generated from ...` header line is missing or"
+            " damaged",
         )
     regions: list[TangledRegion] = []
     body: list[str] = []
@@ -113,9 +116,12 @@ def parse_tangled(text: str, file_rel: str) -> TangledFile:
 
 
 def planned_files(chapter: Chapter) -> dict[str, str]:
-    """repo-relative path -> the tangled file's full text (every .py file compiles, or UserError).
+    """repo-relative path -> the tangled file's full text (every .py file compiles, or
+    UserError).
 
-    A view (a declared file without a path) is not written; `render_view` gives its text."""
+    A view (a declared file without a path) is not written; `render_view` gives its
+    text.
+    """
     planned = {}
     for name, decl in chapter.files.items():
         if decl.path is None:
@@ -128,8 +134,10 @@ def planned_files(chapter: Chapter) -> dict[str, str]:
 
 
 def _refuse_syntax_errors(chapter: Chapter, file_rel: str, regions, text: str) -> None:
-    """A tangled .py file must parse as Python before anything is written; a syntax error is
-    reported at its chapter line (prose swept into a region by a lost fence lands here too)."""
+    """A tangled .py file must parse as Python before anything is written; a syntax
+    error is reported at its chapter line (prose swept into a region by a lost fence
+    lands here too).
+    """
     try:
         with warnings.catch_warnings():
             # SyntaxWarnings are Python's to show when the file runs
@@ -140,7 +148,8 @@ def _refuse_syntax_errors(chapter: Chapter, file_rel: str, regions, text: str) -
         problem, lineno = error.msg, error.lineno or 1
     except ValueError as error:  # a NUL byte in the source
         problem, lineno = str(error), 1
-    # Map the tangled line back: line 1 is the header; each region is a marker, its lines, two blanks.
+    # Map the tangled line back: line 1 is the header; each region is a marker, its
+    # lines, two blanks.
     start = 2
     for region in regions:
         count = region.text.count("\n")
@@ -158,7 +167,8 @@ def _refuse_syntax_errors(chapter: Chapter, file_rel: str, regions, text: str) -
     raise UserError(
         chapter.rel,
         regions[-1].fence_line if regions else None,
-        f"{file_rel} would not parse as Python ({problem}, its line {lineno}); nothing was written",
+        f"{file_rel} would not parse as Python ({problem}, its line {lineno}); nothing"
+        " was written",
     )
 
 
@@ -166,23 +176,30 @@ TANGLE = "python -m tools tangle"
 
 
 def render_view(chapter: Chapter, name: str, as_path: str) -> str:
-    """The text declared file NAME has when tangled to AS_PATH: what tangle writes for a file
-    with a path, and how a test runs a view (a solution shown on the page, never written)."""
+    """The text declared file NAME has when tangled to AS_PATH: what tangle writes for a
+    file with a path, and how a test runs a view (a solution shown on the page, never
+    written).
+    """
     return render_tangled(chapter.rel, as_path, chapter.file_plan(name))
 
 
 def check_tangled(root: Path, chapter: Chapter) -> list[str]:
-    """What differs between a chapter and its tangled files, one line each (the checker's first check,
-    and the runner's guard that a run uses the chapter's code)."""
+    """What differs between a chapter and its tangled files, one line each (the
+    checker's first check, and the runner's guard that a run uses the chapter's
+    code)."""
     failures = []
     for name, decl in chapter.files.items():
         if decl.path is None:  # a view: nothing on disk to compare
             continue
-        fix = f"fix: `{TANGLE}` (the chapter wins) or `python -m tools stitch {decl.path}` (the file wins)"
+        fix = (
+            f"fix: `{TANGLE}` (the chapter wins) or `python -m tools stitch"
+            f" {decl.path}` (the file wins)"
+        )
         target = root / decl.path
         if not target.is_file():
             failures.append(
-                f"{decl.path}: missing (declared as {name} in {chapter.rel}:{decl.line}); fix: `{TANGLE}`"
+                f"{decl.path}: missing (declared as {name} in"
+                f" {chapter.rel}:{decl.line}); fix: `{TANGLE}`"
             )
             continue
         try:
@@ -198,24 +215,27 @@ def check_tangled(root: Path, chapter: Chapter) -> list[str]:
             there = in_file.get(region.id)
             if there is None:
                 failures.append(
-                    f"{decl.path}: {region.id} missing (chapter {short(region.digest)} at "
-                    f"{chapter.rel}:{region.fence_line}); fix: `{TANGLE}`"
+                    f"{decl.path}: {region.id} missing (chapter {short(region.digest)}"
+                    f" at {chapter.rel}:{region.fence_line}); fix: `{TANGLE}`"
                 )
             elif fingerprint(there.text) != region.digest:
                 failures.append(
-                    f"{decl.path}:{there.line}: {region.id}: tangled {short(fingerprint(there.text))} "
-                    f"!= chapter {short(region.digest)} ({chapter.rel}:{region.fence_line}); {fix}"
+                    f"{decl.path}:{there.line}: {region.id}: tangled"
+                    f" {short(fingerprint(there.text))} != chapter"
+                    f" {short(region.digest)} ({chapter.rel}:{region.fence_line});"
+                    f" {fix}"
                 )
         for extra in set(in_file) - {r.id for r in plan}:
             failures.append(
-                f"{decl.path}:{in_file[extra].line}: {extra} is not a region of this file in "
-                f"{chapter.rel}; fix: `{TANGLE}`"
+                f"{decl.path}:{in_file[extra].line}: {extra} is not a region of this"
+                f" file in {chapter.rel}; fix: `{TANGLE}`"
             )
         if len(failures) == before and current != render_tangled(
             chapter.rel, decl.path, plan
         ):
             failures.append(
-                f"{decl.path}: header or markers differ from what tangle writes; fix: `{TANGLE}`"
+                f"{decl.path}: header or markers differ from what tangle writes; fix:"
+                f" `{TANGLE}`"
             )
         if decl.path.endswith(".py"):
             try:
@@ -231,7 +251,8 @@ def check_tangled(root: Path, chapter: Chapter) -> list[str]:
 
 
 def guard_existing(root: Path, file_rel: str, chapter_rel: str, content: str) -> None:
-    """Refuse to overwrite what tangle did not write, or edits that were never stitched."""
+    """Refuse to overwrite what tangle did not write, or edits that were never
+    stitched."""
     target = root / file_rel
     if not target.is_file():
         return
@@ -252,16 +273,19 @@ def guard_existing(root: Path, file_rel: str, chapter_rel: str, content: str) ->
             raise UserError(
                 file_rel,
                 region.line,
-                f"{region.id} was edited here and never stitched "
-                f"(now {short(fingerprint(region.text))}, tangled as sha256:{region.marker_hex}…); "
-                f"run `python -m tools stitch {file_rel}`, or `python -m tools tangle --force` to discard the edit",
+                f"{region.id} was edited here and never stitched (now"
+                f" {short(fingerprint(region.text))}, tangled as"
+                f" sha256:{region.marker_hex}…); run `python -m tools stitch"
+                f" {file_rel}`, or `python -m tools tangle --force` to discard the"
+                " edit",
             )
 
 
 def plan(
     root: Path, force: bool = False, chapters: list[Chapter] | None = None
 ) -> Transaction:
-    """A transaction holding every tangled file; raises UserErrors listing every refusal."""
+    """A transaction holding every tangled file; raises UserErrors listing every
+    refusal."""
     root = root.resolve()
     transaction, errors = Transaction(root), []
     for chapter in chapters if chapters is not None else load_chapters(root):
@@ -288,7 +312,8 @@ def _line_end(lines: list[str]) -> str:
 
 
 def _edits(root: Path, file_path: Path):
-    """(chapter, file's repo path, parsed file, {region id: edited text}) of one tangled file."""
+    """(chapter, file's repo path, parsed file, {region id: edited text}) of one tangled
+    file."""
     target = (
         file_path if file_path.is_absolute() else Path.cwd() / file_path
     ).resolve()
@@ -333,9 +358,9 @@ def _edits(root: Path, file_path: Path):
         raise UserError(
             file_rel,
             line,
-            f"damaged markers: the file has regions {', '.join(found)} but "
-            f"{chapter.rel} makes it from {', '.join(expected)}; repair the markers, or "
-            "`python -m tools tangle --force` to discard the file's edits",
+            f"damaged markers: the file has regions {', '.join(found)} but"
+            f" {chapter.rel} makes it from {', '.join(expected)}; repair the markers,"
+            " or `python -m tools tangle --force` to discard the file's edits",
         )
 
     taken: dict[str, str] = {}  # region id -> new text
@@ -349,10 +374,10 @@ def _edits(root: Path, file_path: Path):
             raise UserError(
                 file_rel,
                 region.line,
-                f"conflict in {region.id}: edited both here (now "
-                f"{short(file_digest)}) and in {chapter.rel}:{source.fence_line} (now "
-                f"{short(source.digest)}) since it was tangled as sha256:{region.marker_hex}…; "
-                "keep one side by hand, then re-run",
+                f"conflict in {region.id}: edited both here (now {short(file_digest)})"
+                f" and in {chapter.rel}:{source.fence_line} (now"
+                f" {short(source.digest)}) since it was tangled as"
+                f" sha256:{region.marker_hex}…; keep one side by hand, then re-run",
             )
         if region.id in taken and taken[region.id] != region.text:
             raise UserError(
@@ -367,10 +392,12 @@ def _edits(root: Path, file_path: Path):
 
 
 def stitch(root: Path, *file_paths: Path) -> list[str]:
-    """Carry the files' edits into their chapter and re-tangle; returns the ids of the regions taken.
+    """Carry the files' edits into their chapter and re-tangle; returns the ids of the
+    regions taken.
 
-    Several files of one chapter are stitched together (each file's unstitched edits would
-    otherwise block the other's re-tangle); two files that edit one region differently conflict.
+    Several files of one chapter are stitched together (each file's unstitched edits
+    would otherwise block the other's re-tangle); two files that edit one region
+    differently conflict.
     """
     root = root.resolve()
     chapter, stitched, taken, where = None, set(), {}, {}
@@ -390,14 +417,16 @@ def stitch(root: Path, *file_paths: Path) -> list[str]:
                 raise UserError(
                     file_rel,
                     next(r.line for r in parsed.regions if r.id == region_id),
-                    f"conflict in {region_id}: edited differently in {where[region_id][0]}",
+                    f"conflict in {region_id}: edited differently in"
+                    f" {where[region_id][0]}",
                 )
             taken[region_id] = text
             where[region_id] = (file_rel, parsed)
     chapter_path = root / chapter.rel
     lines = list(chapter.lines)
     newline = _line_end(lines)  # the chapter keeps its own line ends (CRLF stays CRLF)
-    # Replace bottom-up so earlier line numbers stay valid; keep a blank line after the options.
+    # Replace bottom-up so earlier line numbers stay valid; keep a blank line after the
+    # options.
     for region_id in sorted(
         taken, key=lambda i: chapter.regions[i].body_start, reverse=True
     ):
@@ -415,14 +444,16 @@ def stitch(root: Path, *file_paths: Path) -> list[str]:
     transaction = Transaction(root)
     new_chapter_text = "".join(lines)
     transaction.write(Path(chapter.rel), new_chapter_text)
-    # Re-tangle this chapter from the new text (in memory first), so every marker is fresh.
+    # Re-tangle this chapter from the new text (in memory first), so every marker is
+    # fresh.
     try:
         restitched = parse_chapter(chapter_path, root, text=new_chapter_text)
     except UserError as error:
         restitched, broken_by = None, error
     for region_id, text in taken.items():
-        # Code can change how the chapter parses (a line of ``` closes the fence early, a first
-        # line starting with ':' reads as an option): refuse rather than write a different chapter.
+        # Code can change how the chapter parses (a line of ``` closes the fence early,
+        # a first line starting with ':' reads as an option): refuse rather than write a
+        # different chapter.
         if (
             restitched is None
             or list(restitched.regions) != list(chapter.regions)
@@ -432,8 +463,9 @@ def stitch(root: Path, *file_paths: Path) -> list[str]:
             raise UserError(
                 file_rel,
                 next(r.line for r in parsed.regions if r.id == region_id),
-                f"{region_id}: this code cannot be stored in {chapter.rel} as is (it would end the "
-                "fence or read as cell options); use a longer fence there, or change the first line"
+                f"{region_id}: this code cannot be stored in {chapter.rel} as is (it"
+                " would end the fence or read as cell options); use a longer fence"
+                " there, or change the first line"
                 + (f" ({broken_by})" if restitched is None else ""),
             )
     for other_rel, content in planned_files(restitched).items():

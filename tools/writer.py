@@ -1,10 +1,12 @@
-"""All file writes of the tools go through one Transaction: plan every write, check, then write.
+"""All file writes of the tools go through one Transaction: plan every write, check,
+then write.
 
-Files are written atomically and folders replaced whole by the project's one primitive for both
-(curriculum/common/atomic.py, curriculum/common/outputs.py's ``Staging``): a results folder is
-at any moment either the old one or the new one, and a killed commit leaves only staging
-folders that ``clean_leftovers`` (outputs' one rule) removes once their process is gone. Nothing
-is written until every check of every planned write passed.
+Files are written atomically and folders replaced whole by the project's one primitive
+for both (curriculum/common/atomic.py, curriculum/common/outputs.py's ``Staging``): a
+results folder is at any moment either the old one or the new one, and a killed commit
+leaves only staging folders that ``clean_leftovers`` (outputs' one rule) removes once
+their process is gone. Nothing is written until every check of every planned write
+passed.
 """
 
 from pathlib import Path
@@ -13,14 +15,17 @@ from tools.errors import UserError
 
 
 def _outputs():
-    """The staged-output rules (curriculum/common/outputs.py), imported when first used: a
-    cluster worker imports tools inside a shipped checkout whose curriculum/ may not be ours."""
+    """The staged-output rules (curriculum/common/outputs.py), imported when first used:
+    a cluster worker imports tools inside a shipped checkout whose curriculum/ may not
+    be ours.
+    """
     from curriculum.common import outputs
 
     return outputs
 
 
-# the marker kind of a folder the tools replace (a results folder), in its staging folder
+# the marker kind of a folder the tools replace (a results folder), in its staging
+# folder
 KIND = "tools-folder"
 
 
@@ -51,14 +56,16 @@ class Transaction:
         self.planned[self._target(path)] = content
 
     def replace_folder(self, path: Path, files: dict[str, bytes]) -> None:
-        """Plan FOLDER to hold exactly FILES (the caller has checked the folder is ours to replace)."""
+        """Plan FOLDER to hold exactly FILES (the caller has checked the folder is ours
+        to replace)."""
         self.folders[self._target(path)] = files
 
     def remove(self, path: Path) -> None:
         self.removals.append(self._target(path))
 
     def changes(self) -> list[Path]:
-        """Planned files whose content differs from what is on disk now (sorted, absolute)."""
+        """Planned files whose content differs from what is on disk now (sorted,
+        absolute)."""
         return sorted(
             p
             for p, content in self.planned.items()
@@ -66,8 +73,8 @@ class Transaction:
         )
 
     def commit(self) -> list[Path]:
-        """Stage every folder, write every changed file, swap the folders in, remove what is planned.
-        Returns the files written and the folders replaced."""
+        """Stage every folder, write every changed file, swap the folders in, remove
+        what is planned. Returns the files written and the folders replaced."""
         staged = {}
         try:
             for target, files in self.folders.items():
@@ -87,7 +94,8 @@ class Transaction:
         for target in changed:
             try:
                 _write_file(target, self.planned[target])
-            except OSError as error:  # each file is whole or untouched; the ones before it are written
+            # each file is whole or untouched; the ones before it are written
+            except OSError as error:
                 written = [
                     p.relative_to(self.root).as_posix()
                     for p in changed[: changed.index(target)]
@@ -139,6 +147,6 @@ def leftover(path: Path):
 
 def clean_leftovers(parent: Path) -> tuple[list[Path], list[Path]]:
     """(removed, kept): PARENT's staging folders of killed commits, by outputs' one rule
-    (``outputs.clean_leftovers``): a kept one holds the last copy of its target's previous
-    content, for the user to move back."""
+    (``outputs.clean_leftovers``): a kept one holds the last copy of its target's
+    previous content, for the user to move back."""
     return _outputs().clean_leftovers(parent)

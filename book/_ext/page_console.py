@@ -2,13 +2,13 @@
 
 Two errors come with jupyter-book 1.x's theme stack on every page served over HTTP:
 
-- `SyntaxError: Identifier 'THEBE_JS_URL' has already been declared`: sphinx-thebe adds its
-  inline configuration script once per build it sees, so a page can carry it twice. This book
-  never runs code in the page (chapters show committed results), so the thebe scripts are
-  dropped altogether; that also removes the page's only reference to a CDN.
-- `Got invalid theme mode: undefined`: pydata-sphinx-theme reads `<html data-mode>`, which the
-  book theme's layout never sets. A first inline script sets it from the reader's saved choice
-  (light, dark or auto), as pydata-sphinx-theme's own layout does.
+- `SyntaxError: Identifier 'THEBE_JS_URL' has already been declared`: sphinx-thebe adds
+  its inline configuration script once per build it sees, so a page can carry it twice.
+  This book never runs code in the page (chapters show committed results), so the thebe
+  scripts are dropped altogether; that also removes the page's only reference to a CDN.
+- `Got invalid theme mode: undefined`: pydata-sphinx-theme reads `<html data-mode>`,
+  which the book theme's layout never sets. A first inline script sets it from the
+  reader's saved choice (light, dark or auto), as pydata-sphinx-theme's own layout does.
 """
 
 THEME_MODE = """(() => {

@@ -1,27 +1,30 @@
-"""Sphinx extension: the ```{playground}``` directive, the chapter's policy live in the page.
+"""Sphinx extension: the ```{playground}``` directive, the chapter's policy live in the
+page.
 
     ```{playground}
     :policy: default/bc_policy.onnx
     :coverage: demo-coverage
     ```
 
-`:policy:` is RUN/FILE, a file the chapter's run keeps (`keep:` in its front matter), here the
-ONNX export of the default run, under tensor contract v1 (one action per observation) or v2 (a
-chunk of K actions, run as its metadata says, with the plan drawn ahead of the pusher; see
-playground_contract.py); `:coverage:` is the run whose metrics.json holds the demonstrated
-region (curriculum/common/envs/pusht/demo_coverage.py): RUN, or SLUG/RUN for another chapter's
+`:policy:` is RUN/FILE, a file the chapter's run keeps (`keep:` in its front matter),
+here the ONNX export of the default run, under tensor contract v1 (one action per
+observation) or v2 (a chunk of K actions, run as its metadata says, with the plan drawn
+ahead of the pusher; see playground_contract.py); `:coverage:` is the run whose
+metrics.json holds the demonstrated region
+(curriculum/common/envs/pusht/demo_coverage.py): RUN, or SLUG/RUN for another chapter's
 (chapter 1.2 shows 1.1's `ch1.1-bc/demo-coverage`). Missing results are a build error.
 
-The page gets the poster (an SVG from a Python rollout of the policy, see playground_poster.py),
-which is all a reader with JS off sees, and the live playground over it once the wasm has loaded:
-web/src/*.js on @mujoco/mujoco (loading curriculum/common/envs/pusht/pusht.xml) and
-onnxruntime-web, from web/node_modules (`npm ci` in web/, which `make book` runs). The build
-copies those files, the model, the policy and a config.json (every PushTEnv constant the
-JavaScript needs, written from PushTEnv itself) into _static/playground/. Nothing is fetched
-from another host.
+The page gets the poster (an SVG from a Python rollout of the policy, see
+playground_poster.py), which is all a reader with JS off sees, and the live playground
+over it once the wasm has loaded: web/src/*.js on @mujoco/mujoco (loading
+curriculum/common/envs/pusht/pusht.xml) and onnxruntime-web, from web/node_modules (`npm
+ci` in web/, which `make book` runs). The build copies those files, the model, the
+policy and a config.json (every PushTEnv constant the JavaScript needs, written from
+PushTEnv itself) into _static/playground/. Nothing is fetched from another host.
 
-For a development build before the reference runs exist, ZERO2ROBOT_PLAYGROUND_POLICY=PATH
-points the page at another ONNX file; the page then says so in a visible note.
+For a development build before the reference runs exist,
+ZERO2ROBOT_PLAYGROUND_POLICY=PATH points the page at another ONNX file; the page then
+says so in a visible note.
 """
 
 import html
@@ -71,7 +74,8 @@ VENDOR = {  # what the page loads from web/node_modules: the single-threaded bui
     "ort-wasm-simd-threaded.wasm": "onnxruntime-web/dist/ort-wasm-simd-threaded.wasm",
 }
 STATIC_DIR = "_static/playground"
-# What pressing "Start" downloads, with a progress bar over their bytes (the policy comes on top).
+# What pressing "Start" downloads, with a progress bar over their bytes (the policy
+# comes on top).
 LIVE_FILES = ("mujoco.wasm", "ort-wasm-simd-threaded.wasm")
 
 
@@ -80,7 +84,8 @@ def _root(env) -> Path:
 
 
 def env_config(model=None) -> dict:
-    """Every number of the task the JavaScript needs, read from PushTEnv and the model."""
+    """Every number of the task the JavaScript needs, read from PushTEnv and the
+    model."""
     env = PushTEnv() if model is None else None
     model = env.model if model is None else model
     return {
@@ -105,18 +110,19 @@ COAST_M = 0.02  # pusht.xml: the block coasts a centimetre or two after the last
 
 
 def view_half(model) -> float:
-    """Half the side of the square the page draws as the table: everywhere the physics can put the
-    block's centre. The block has no joint limits; only the pusher moves it, and the pusher's centre
-    stays within its joint range, so the block's centre stays within that range plus the pusher's
-    radius, the T's reach from its centre and its coast (the table geom is only drawn; nothing
-    collides with it). The page clamps a drag to the pusher's reach, so the policy can always get
-    behind the block."""
+    """Half the side of the square the page draws as the table: everywhere the physics
+    can put the block's centre. The block has no joint limits; only the pusher moves it,
+    and the pusher's centre stays within its joint range, so the block's centre stays
+    within that range plus the pusher's radius, the T's reach from its centre and its
+    coast (the table geom is only drawn; nothing collides with it). The page clamps a
+    drag to the pusher's reach, so the policy can always get behind the block."""
     pusher = max(abs(float(v)) for v in model.joint("pusher_x").range)
     return round(pusher + pusht_env.PUSHER_RADIUS + pusht_env.T_REACH + COAST_M, 4)
 
 
 def pusher_reach(model) -> float:
-    """How far from the centre the pusher's edge can go: where a drag may put the block's centre."""
+    """How far from the centre the pusher's edge can go: where a drag may put the
+    block's centre."""
     return (
         float(max(abs(float(v)) for v in model.joint("pusher_x").range))
         + pusht_env.PUSHER_RADIUS
@@ -124,7 +130,8 @@ def pusher_reach(model) -> float:
 
 
 def start_pose(env: PushTEnv, seed: int) -> list[float]:
-    """The start PushTEnv.reset(seed) draws, as [block x, y, yaw, pusher x, y] (seeding stays in Python)."""
+    """The start PushTEnv.reset(seed) draws, as [block x, y, yaw, pusher x, y] (seeding
+    stays in Python)."""
     env.reset(seed)
     return [*env.block_pose(), *env.pusher_xy()]
 
@@ -175,9 +182,11 @@ class Playground(SphinxDirective):
 def render(
     root: Path, chapter, options: dict, lineno: int, dev_policy: str | None = None
 ) -> dict:
-    """What the page shows and the site serves for one playground: {"html", "config" (config.json),
-    "policy" (the ONNX file copied to policy.onnx), "inputs" (files it is made from)}. The
-    directive and `check --html` both call it, so the check compares with what a build makes now."""
+    """What the page shows and the site serves for one playground: {"html", "config"
+    (config.json), "policy" (the ONNX file copied to policy.onnx), "inputs" (files it is
+    made from)}. The directive and `check --html` both call it, so the check compares
+    with what a build makes now.
+    """
     if not chapter.slug:
         raise UserError(
             chapter.rel, lineno, "playground: the chapter declares no zero2robot.slug"
@@ -187,11 +196,13 @@ def render(
         raise UserError(
             chapter.rel,
             lineno,
-            f"playground: :policy: {policy_ref!r} must be RUN/FILE, e.g. default/bc_policy.onnx",
+            f"playground: :policy: {policy_ref!r} must be RUN/FILE, e.g."
+            " default/bc_policy.onnx",
         )
     run, policy_file = policy_ref.split("/")
     coverage_run = options.get("coverage", "")
-    # RUN, or SLUG/RUN for another chapter's run: the demos are the book's, not one chapter's
+    # RUN, or SLUG/RUN for another chapter's run: the demos are the book's, not one
+    # chapter's
     coverage_slug, _, coverage_name = coverage_run.rpartition("/")
     metrics_rel = f"{run_folder(chapter.slug, run)}/metrics.json"
     coverage_rel = (
@@ -249,7 +260,8 @@ def render(
             None,
             "has no `episodes` (the evaluation starts); fix: make results",
         )
-    # The poster's start: the one farthest from the target that the chapter's run solved.
+    # The poster's start: the one farthest from the target that the chapter's run
+    # solved.
     solved = [e for e in episodes if e["success"]] or episodes
     poster_seed = max(solved, key=lambda e: e["start_distance"])["seed"]
     rollout = playground_poster.rollout(policy, poster_seed)
@@ -291,22 +303,25 @@ def _html(root, slug, run, metrics, caption, svg, dev_policy, live_bytes, contra
     rate_text = f"{rate:.0%}" if isinstance(rate, (int, float)) else "?"
     n = len(metrics.get("episodes") or [])
     live = (
-        f"Live: the policy of this chapter's {run} run (it solved {rate_text} of its {n} held-out "
-        "evaluation starts) drives PushT on MuJoCo in your browser, 10 times a second. Drag the block with "
-        "the mouse or a finger; with the table focused, the arrow keys move it 1 cm and Q / E turn it. "
-        "The dashed outline is where the block ever was in the demonstrations."
+        f"Live: the policy of this chapter's {run} run (it solved {rate_text} of its"
+        f" {n} held-out evaluation starts) drives PushT on MuJoCo in your browser, 10"
+        " times a second. Drag the block with the mouse or a finger; with the table"
+        " focused, the arrow keys move it 1 cm and Q / E turn it. The dashed outline"
+        " is where the block ever was in the demonstrations."
     )
     if contract["version"] == "v2":
         live += (
-            f" The policy predicts {contract['chunk_size']} actions at a time; the orange dotted "
-            "line ahead of the pusher is the plan it committed to (the note under the table says more)."
+            f" The policy predicts {contract['chunk_size']} actions at a time; the"
+            " orange dotted line ahead of the pusher is the plan it committed to (the"
+            " note under the table says more)."
         )
     reference = f"Running the chapter's policy (the {run} run)."
     shown = Path(dev_policy).resolve() if dev_policy else None
     if shown is not None and shown.is_relative_to(root):
         shown = shown.relative_to(root)
     note = (
-        f'<p class="z2r-pg-dev">Development build: the policy is {html.escape(str(shown))}, not the '
+        '<p class="z2r-pg-dev">Development build: the policy is'
+        f" {html.escape(str(shown))}, not the "
         f"committed run's.</p>"
         if dev_policy
         else ""
@@ -348,9 +363,9 @@ replaces this poster when you start it (it needs JavaScript).</p>
 
 
 def check_layout(policy: Path, rel: str) -> dict:
-    """The ONNX file says which tensor contract (v1 or v2, with v2's chunk metadata) and which
-    observation layout it was exported for: PushTEnv's. Returns the contract; one line naming
-    the file and what is wrong otherwise."""
+    """The ONNX file says which tensor contract (v1 or v2, with v2's chunk metadata) and
+    which observation layout it was exported for: PushTEnv's. Returns the contract; one
+    line naming the file and what is wrong otherwise."""
     try:
         return playground_contract.policy_contract(policy)
     except ValueError as error:
@@ -376,7 +391,8 @@ def _page_context(app, pagename, templatename, context, doctree):
 
 
 def _copy_assets(app, exception):
-    """Copy the page's code, the wasm builds, the model, each policy and its config into the site."""
+    """Copy the page's code, the wasm builds, the model, each policy and its config into
+    the site."""
     if exception is not None or app.builder.format != "html":
         return
     playgrounds = app.env.__dict__.get("z2r_playgrounds", {})
@@ -387,8 +403,8 @@ def _copy_assets(app, exception):
     missing = [rel for rel in VENDOR.values() if not (modules / rel).is_file()]
     if missing:
         logger.error(
-            f"{WEB}/node_modules lacks {', '.join(missing)}; fix: `make book` (it runs npm ci in {WEB}/), "
-            f"or `cd {WEB} && npm ci`"
+            f"{WEB}/node_modules lacks {', '.join(missing)}; fix: `make book` (it runs"
+            f" npm ci in {WEB}/), or `cd {WEB} && npm ci`"
         )
         app.statuscode = 1
         return

@@ -1,12 +1,14 @@
-"""The playground's poster: an SVG drawn at build time from a real Python rollout of the policy.
+"""The playground's poster: an SVG drawn at build time from a real Python rollout of the
+policy.
 
-The rollout is PushTEnv driven by the exported ONNX policy in onnxruntime (one thread), from one
-of the chapter's evaluation starts. The SVG shows what the live canvas shows (table, dashed
-demonstrated region, target outline, T-block, pusher, with the same labels) plus the paths the
-block's centre and the pusher took, so a reader with JS off still sees the policy at work.
+The rollout is PushTEnv driven by the exported ONNX policy in onnxruntime (one thread),
+from one of the chapter's evaluation starts. The SVG shows what the live canvas shows
+(table, dashed demonstrated region, target outline, T-block, pusher, with the same
+labels) plus the paths the block's centre and the pusher took, so a reader with JS off
+still sees the policy at work.
 
-A chunk policy (tensor contract v2, playground_contract.py) runs by chunking.py's rule, as in
-the page, and the poster draws some of the plans it committed to.
+A chunk policy (tensor contract v2, playground_contract.py) runs by chunking.py's rule,
+as in the page, and the poster draws some of the plans it committed to.
 """
 
 import html
@@ -30,9 +32,9 @@ COLORS = {
 def rollout(policy_path, seed):
     """Run the ONNX policy from reset seed `seed` until PushTEnv says done.
 
-    Returns the block poses and pusher positions at every control step (start included), the
-    actions sent, the last step's info, the policy's contract and, for a chunk policy (v2), its
-    plans as [(step, the path plan_path draws)]."""
+    Returns the block poses and pusher positions at every control step (start included),
+    the actions sent, the last step's info, the policy's contract and, for a chunk
+    policy (v2), its plans as [(step, the path plan_path draws)]."""
     import onnxruntime  # imported here: only pages with a playground pay for it
 
     contract = policy_contract(policy_path)
@@ -41,7 +43,10 @@ def rollout(policy_path, seed):
     session = onnxruntime.InferenceSession(
         str(policy_path), options, providers=["CPUExecutionProvider"]
     )
-    policy = lambda obs: session.run(["action"], {"obs": obs[None, :]})[0][0]  # noqa: E731
+
+    def policy(obs):
+        return session.run(["action"], {"obs": obs[None, :]})[0][0]
+
     chunks = Chunks(policy, contract) if contract["version"] == "v2" else None
     env = PushTEnv()
     obs, done, info = env.reset(seed), False, None
@@ -79,7 +84,10 @@ def _polygon(points, **attrs):
 
 def _polyline(points, **attrs):
     extra = " ".join(f'{k.replace("_", "-")}="{v}"' for k, v in attrs.items())
-    return f'<polyline points="{" ".join(_pt(x, y) for x, y in points)}" fill="none" {extra}/>'
+    return (
+        f'<polyline points="{" ".join(_pt(x, y) for x, y in points)}" fill="none"'
+        f" {extra}/>"
+    )
 
 
 PHONE_WIDTH_PX = 350  # the poster's width in a 390 px phone's content column
@@ -89,25 +97,32 @@ LABEL_PX = 12
 
 def _label(text, x, y, color, size):
     return (
-        f'<text x="{x * MM:.1f}" y="{-y * MM:.1f}" fill="{color}" font-size="{size:.0f}" '
-        f'text-anchor="middle" font-family="sans-serif" stroke="{COLORS["table"]}" '
-        f'stroke-width="{size / 4:.0f}" paint-order="stroke">'
-        f"{html.escape(text)}</text>"
+        f'<text x="{x * MM:.1f}" y="{-y * MM:.1f}" fill="{color}"'
+        f' font-size="{size:.0f}" text-anchor="middle" font-family="sans-serif"'
+        f' stroke="{COLORS["table"]}" stroke-width="{size / 4:.0f}"'
+        f' paint-order="stroke">{html.escape(text)}</text>'
     )
 
 
 def poster_svg(run, region, table_half, title):
-    """The SVG markup for rollout `run` over the demonstrated `region` (list of [x, y])."""
+    """The SVG markup for rollout `run` over the demonstrated `region` (list of [x,
+    y])."""
     half = table_half * MM
     # viewBox units that scale to LABEL_PX on a phone
     size = 2 * half * LABEL_PX / PHONE_WIDTH_PX
     start, end = run["blocks"][0], run["blocks"][-1]
     target = PushTEnv.TARGET_POSE
     parts = [
-        f'<svg xmlns="http://www.w3.org/2000/svg" viewBox="{-half:.0f} {-half:.0f} {2 * half:.0f} {2 * half:.0f}" '
-        f'role="img" aria-labelledby="z2r-poster-title" class="z2r-pg-poster-svg">',
+        (
+            f'<svg xmlns="http://www.w3.org/2000/svg" viewBox="{-half:.0f} {-half:.0f}'
+            f' {2 * half:.0f} {2 * half:.0f}" role="img"'
+            ' aria-labelledby="z2r-poster-title" class="z2r-pg-poster-svg">'
+        ),
         f'<title id="z2r-poster-title">{html.escape(title)}</title>',
-        f'<rect x="{-half:.0f}" y="{-half:.0f}" width="{2 * half:.0f}" height="{2 * half:.0f}" fill="{COLORS["table"]}"/>',
+        (
+            f'<rect x="{-half:.0f}" y="{-half:.0f}" width="{2 * half:.0f}"'
+            f' height="{2 * half:.0f}" fill="{COLORS["table"]}"/>'
+        ),
         _polygon(
             region,
             fill="none",
@@ -141,7 +156,8 @@ def poster_svg(run, region, table_half, title):
             )
         )
         parts += [
-            f'<circle cx="{x * MM:.1f}" cy="{-y * MM:.1f}" r="5" fill="{COLORS["plan"]}"/>'
+            f'<circle cx="{x * MM:.1f}" cy="{-y * MM:.1f}" r="5"'
+            f' fill="{COLORS["plan"]}"/>'
             for x, y in path[1:]
         ]
     parts.append(
@@ -157,13 +173,15 @@ def poster_svg(run, region, table_half, title):
     parts += [_polygon(rect.tolist(), fill=COLORS["block"]) for rect in t_corners(*end)]
     px, py = run["pushers"][-1]
     parts.append(
-        f'<circle cx="{px * MM:.1f}" cy="{-py * MM:.1f}" r="{PUSHER_RADIUS * MM:.1f}" fill="{COLORS["pusher"]}"/>'
+        f'<circle cx="{px * MM:.1f}" cy="{-py * MM:.1f}" r="{PUSHER_RADIUS * MM:.1f}"'
+        f' fill="{COLORS["pusher"]}"/>'
     )
     region_top = max(y for _, y in region)
     parts += [
         _label("target", target[0], target[1] - 0.16, COLORS["target"], size),
         _label("T-block at the start", start[0], start[1] + 0.1, COLORS["block"], size),
-        # Below the target the "target" label sits; an end near it is labelled above instead.
+        # Below the target the "target" label sits; an end near it is labelled above
+        # instead.
         _label(
             "T-block at the end",
             end[0],
@@ -189,8 +207,8 @@ POSTER_PLANS = 6
 
 
 def drawn_plans(run):
-    """The plans the poster draws, [(step, path)]: at most POSTER_PLANS of those a chunk policy
-    committed to, evenly spaced over the episode (none for a v1 policy)."""
+    """The plans the poster draws, [(step, path)]: at most POSTER_PLANS of those a chunk
+    policy committed to, evenly spaced over the episode (none for a v1 policy)."""
     if run.get("contract", {}).get("version") != "v2":
         return []
     plans = run["plans"]
@@ -211,11 +229,11 @@ def describe(run, seed):
         else f"it had not succeeded when the episode ended after {seconds:.0f} s"
     )
     return (
-        f"The poster is a rollout of this policy in Python (onnxruntime, on PushTEnv) from evaluation "
-        f"seed {seed}, with the block's centre {start * 100:.0f} cm from the target: {outcome}, "
-        f"{info['pos_err'] * 100:.1f} cm and {info['yaw_err']:.2f} rad from the target. The lines are the "
-        f"paths of the block's centre (red) and of the pusher (blue)."
-        + _plans_sentence(run)
+        "The poster is a rollout of this policy in Python (onnxruntime, on PushTEnv)"
+        f" from evaluation seed {seed}, with the block's centre {start * 100:.0f} cm"
+        f" from the target: {outcome}, {info['pos_err'] * 100:.1f} cm and"
+        f" {info['yaw_err']:.2f} rad from the target. The lines are the paths of the"
+        " block's centre (red) and of the pusher (blue)." + _plans_sentence(run)
     )
 
 
@@ -234,10 +252,11 @@ def _plans_sentence(run):
         rule = f"it ran {n} of each chunk's {k} actions, then planned again"
     else:
         rule = (
-            f"it planned every step and ran the temporal ensemble of the last {k} chunks, "
-            f"rate m = {contract['ensemble']:g}"
+            f"it planned every step and ran the temporal ensemble of the last {k}"
+            f" chunks, rate m = {contract['ensemble']:g}"
         )
     return (
-        f" The orange dotted lines are {which} ({rule}): where the chunk of {k} actions would "
-        "take the pusher from where it stood when it planned, one dot per control step."
+        f" The orange dotted lines are {which} ({rule}): where the chunk of {k} actions"
+        " would take the pusher from where it stood when it planned, one dot per"
+        " control step."
     )

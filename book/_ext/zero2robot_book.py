@@ -1,14 +1,18 @@
 """Sphinx extension for zero2robot pages. Loaded by book/_config.yml.
 
-- region panels: every myst-nb `{code-cell}` with `:region: FILE#NAME` becomes a panel with
-  the header `FILE#NAME`, its fingerprint, the optional `:lead:` sentence, highlighted code;
+- region panels: every myst-nb `{code-cell}` with `:region: FILE#NAME` becomes a panel
+  with the header `FILE#NAME`, its fingerprint, the optional `:lead:` sentence,
+  highlighted code;
   `:fold: SUMMARY` starts it folded in a <details> (solutions, spoilers);
 - ```{colophon}```: every region of the page with its fingerprint;
-- {result}`RUN/KEY[:FORMAT]` and :::{results-table}: values from results/ (missing = build error);
+- {result}`RUN/KEY[:FORMAT]` and :::{results-table}: values from results/ (missing =
+  build error);
 - :::{wallclock}: per tier, measured minutes or "not yet measured — pending";
 - :::{exercise-card} and ::::{predict} (predict-then-commit; a <details> with JS off);
-- ```{colab}```: "Open in Colab" for notebooks/<slug>.ipynb (or "soon" while unpublished);
-- ```{repository}```: the clone command of the published repository (or "not published yet").
+- ```{colab}```: "Open in Colab" for notebooks/<slug>.ipynb (or "soon" while
+  unpublished);
+- ```{repository}```: the clone command of the published repository (or "not published
+  yet").
 
 What each directive takes (options, content) is in tools/directives.py, shared with
 `python -m tools notebooks`, which renders the same directives as notebook Markdown.
@@ -53,7 +57,8 @@ def _root(env) -> Path:
 
 
 def _chapter(env, docname: str):
-    """The page parsed with the toolchain's own parser (cached per build); None if it does not parse."""
+    """The page parsed with the toolchain's own parser (cached per build); None if it
+    does not parse."""
     cache = env.app.__dict__.setdefault("_z2r_chapters", {})
     if docname not in cache:
         try:
@@ -71,7 +76,8 @@ def _slug(env, docname: str) -> str | None:
 
 
 def _build_error(env, message: str, lineno: int | None = None) -> None:
-    """A problem the page cannot hide: logged as an error, and the build exits non-zero."""
+    """A problem the page cannot hide: logged as an error, and the build exits
+    non-zero."""
     env.app.__dict__["_z2r_failed"] = True
     logger.error(message, location=(env.docname, lineno))
 
@@ -135,8 +141,10 @@ class RegionPanels(SphinxTransform):
 
 
 def _folded(panel: nodes.Node, summary: str) -> nodes.Node:
-    """The panel inside a closed <details> whose <summary> is SUMMARY. A region cell must stay at
-    the page's top level (myst-nb only sees top-level cells), so it cannot sit in a dropdown."""
+    """The panel inside a closed <details> whose <summary> is SUMMARY. A region cell
+    must stay at the page's top level (myst-nb only sees top-level cells), so it cannot
+    sit in a dropdown.
+    """
     box = nodes.container(classes=["z2r-fold"])
     box += nodes.raw(
         "",
@@ -217,7 +225,8 @@ def result_role(name, rawtext, text, lineno, inliner, options=None, content=None
 
 
 def _role_line(env, lineno: int, source: str) -> int:
-    """myst-parser gives a role the line its paragraph starts on; find the line SOURCE is on."""
+    """myst-parser gives a role the line its paragraph starts on; find the line SOURCE
+    is on."""
     chapter = _chapter(env, env.docname)
     if chapter is None or not lineno:
         return lineno
@@ -287,7 +296,8 @@ class ResultsTable(SphinxDirective):
         return [_table([""] + header + ([summary] if summary else []), cells)]
 
     def _line(self, offset: int) -> int:
-        """The page line of content line OFFSET (myst-parser's content_offset counts from the directive)."""
+        """The page line of content line OFFSET (myst-parser's content_offset counts
+        from the directive)."""
         return self.lineno + 1 + self.content_offset + offset
 
 
@@ -366,7 +376,8 @@ class ExerciseCard(SphinxDirective):
 
 
 class Predict(SphinxDirective):
-    """Options (a bullet list) `+++` the reveal. The answer is a label or comes from results."""
+    """Options (a bullet list) `+++` the reveal. The answer is a label or comes from
+    results."""
 
     has_content = True
     option_spec = directives.PREDICT
@@ -416,8 +427,9 @@ class Predict(SphinxDirective):
         box += listing
         box += nodes.raw(
             "",
-            f'<details class="{page.PREDICT_REVEAL}" {page.ANSWER}="{html.escape(answer)}">'
-            "<summary>Reveal the measured answer</summary>",
+            f'<details class="{page.PREDICT_REVEAL}"'
+            f' {page.ANSWER}="{html.escape(answer)}"><summary>Reveal the measured'
+            " answer</summary>",
             format="html",
         )
         box += nodes.paragraph(
@@ -435,8 +447,9 @@ class Predict(SphinxDirective):
 
 
 class Claim(SphinxDirective):
-    """A sentence the results must bear out: rendered with a mark saying it is checked, and a
-    build error when its `:holds:` condition is false over the committed results."""
+    """A sentence the results must bear out: rendered with a mark saying it is checked,
+    and a build error when its `:holds:` condition is false over the committed
+    results."""
 
     has_content = True
     option_spec = directives.CLAIM
@@ -493,7 +506,8 @@ class Claim(SphinxDirective):
 
 
 class Plot(SphinxDirective):
-    """A figure drawn from results/ at build time (matplotlib SVG, inline), with its caption."""
+    """A figure drawn from results/ at build time (matplotlib SVG, inline), with its
+    caption."""
 
     has_content = True
     required_arguments = 1
@@ -536,8 +550,10 @@ class Plot(SphinxDirective):
 
 
 class Colab(SphinxDirective):
-    """ "Open in Colab" for this chapter's notebooks/<slug>.ipynb: a link once the repository is
-    published (book config `zero2robot_published_repo`), a "soon" badge with no link until then."""
+    """ "Open in Colab" for this chapter's notebooks/<slug>.ipynb: a link once the
+    repository is published (book config `zero2robot_published_repo`), a "soon" badge
+    with no link until then.
+    """
 
     def run(self):
         env = self.env
@@ -571,8 +587,8 @@ class Colab(SphinxDirective):
             )
             button += nodes.inline("soon", "soon", classes=["z2r-soon"])
             caption = (
-                "This page as a notebook: the button goes live once the course repository is "
-                f"published ({notebook}, generated from this page)."
+                "This page as a notebook: the button goes live once the course"
+                f" repository is published ({notebook}, generated from this page)."
             )
         else:
             if not (_root(env) / notebook).is_file():
@@ -586,15 +602,19 @@ class Colab(SphinxDirective):
             link = nodes.reference("", "", refuri=url, classes=["z2r-colab-button"])
             link += nodes.Text("Open in Colab")
             button += link
-            caption = f"This page as a notebook ({notebook} in {published.repo}, branch {published.branch})."
+            caption = (
+                f"This page as a notebook ({notebook} in {published.repo}, branch"
+                f" {published.branch})."
+            )
         box += button
         box += nodes.paragraph("", caption, classes=["z2r-caption"])
         return [box]
 
 
 class Repository(SphinxDirective):
-    """The clone command of the published repository (book config `zero2robot_published_repo`),
-    or, while it is unset, one sentence saying the repository is not published yet."""
+    """The clone command of the published repository (book config
+    `zero2robot_published_repo`), or, while it is unset, one sentence saying the
+    repository is not published yet."""
 
     def run(self):
         config = self.config
@@ -612,9 +632,9 @@ class Repository(SphinxDirective):
         if url is None:
             box += nodes.paragraph(
                 "",
-                "The repository is not published yet, so there is no public address to clone "
-                "from; once it is, its clone command stands here. The commands below run in any "
-                "copy of it.",
+                "The repository is not published yet, so there is no public address to"
+                " clone from; once it is, its clone command stands here. The commands"
+                " below run in any copy of it.",
                 classes=["z2r-unpublished"],
             )
             return [box]

@@ -1,19 +1,22 @@
 """Prove that torch and onnxruntime compute the same actions before an ONNX file ships.
 
 In process:  `assert_parity(policy, onnx_path, obs_dim)` returns the largest absolute
-difference between the two on `n` random observations and raises ParityError above `tol`.
+difference between the two on `n` random observations and raises ParityError above
+`tol`.
 
 From a shell, in a fresh interpreter that has never seen the policy's class:
 
     python curriculum/common/assert_parity.py MODEL.onnx MODEL.pt2
 
-reloads the torch.export program (it carries its own graph, so no class is needed) and the ONNX file, runs the same
-check, prints one line and exits 0, or prints one `error:` line and exits 1.
+reloads the torch.export program (it carries its own graph, so no class is needed) and
+the ONNX file, runs the same check, prints one line and exits 0, or prints one `error:`
+line and exits 1.
 
 The observations are drawn from the check's own seeded Generator (never the global RNG,
 so calling it does not change a script's later random draws). A third of them lie on the
 table (|x| <= 0.35 m), a third within the sin/cos range, a third far outside anything a
-policy saw in training, which is where the clamp and normalization in the graph must agree.
+policy saw in training, which is where the clamp and normalization in the graph must
+agree.
 """
 
 import argparse
@@ -54,7 +57,8 @@ def _onnx_session(onnx_path):
 def assert_parity(
     policy, onnx_path, obs_dim: int, n: int = 1000, tol: float = 1e-4, seed: int = 0
 ) -> float:
-    """Max |torch - onnxruntime| over `n` random observations; raise ParityError if >= tol."""
+    """Max |torch - onnxruntime| over `n` random observations; raise ParityError if >=
+    tol."""
     obs = random_observations(obs_dim, n, seed)
     session = _onnx_session(onnx_path)
     onnx_actions = session.run(["action"], {"obs": obs})[0]
@@ -121,14 +125,15 @@ def main(argv=None) -> int:
     if [i.name for i in inputs] != ["obs"] or not isinstance(inputs[0].shape[-1], int):
         return fail(
             f"{args.onnx_path} does not follow tensor contract v1 "
-            f"(expected one input `obs` of shape [batch, obs_dim])"
+            "(expected one input `obs` of shape [batch, obs_dim])"
         )
     obs_dim = inputs[0].shape[-1]
     try:
         policy = load_program(args.program_path)
     except Exception as err:  # torch.export.load raises several types for a bad file
         return fail(
-            f"{args.program_path} is not a loadable torch.export program ({type(err).__name__})"
+            f"{args.program_path} is not a loadable torch.export program"
+            f" ({type(err).__name__})"
         )
     try:
         delta = assert_parity(policy, args.onnx_path, obs_dim, n=args.n, tol=args.tol)

@@ -3,9 +3,10 @@
     write_atomically(path, lambda tmp: torch.save(state, tmp))
 
 The writer gets a temporary path in the same folder (so the final rename stays on one
-filesystem, where it is atomic), and the file is renamed over ``path`` only once the writer
-returns. A crash or Ctrl-C leaves ``path`` as it was and removes the temporary file. It is
-the project's one atomic file write: the tools' writes (tools/writer.py) go through it too.
+filesystem, where it is atomic), and the file is renamed over ``path`` only once the
+writer returns. A crash or Ctrl-C leaves ``path`` as it was and removes the temporary
+file. It is the project's one atomic file write: the tools' writes (tools/writer.py) go
+through it too.
 """
 
 import os
@@ -14,7 +15,8 @@ from pathlib import Path
 
 
 def write_atomically(path, write, mode: int = 0o644) -> Path:
-    """Call ``write(tmp)``, then rename ``tmp`` to ``path`` with ``mode``; return ``path``."""
+    """Call ``write(tmp)``, then rename ``tmp`` to ``path`` with ``mode``; return
+    ``path``."""
     path = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     os.close(fd)

@@ -1,14 +1,15 @@
-"""Open a local PushT demo dataset (LeRobot v3.0) offline, or stop with one line saying why.
+"""Open a local PushT demo dataset (LeRobot v3.0) offline, or stop with one line saying
+why.
 
     columns = load_demos(Path("outputs/pusht-demos"))
     columns["observation.state"], columns["observation.environment_state"], columns["action"]
 
 The features follow LeRobot's conventions (``observation.state`` is the robot's own
-state, ``observation.environment_state`` the scene's), in ``PushTEnv``'s layouts. A local
-dataset never reaches for the network: importing this module sets ``HF_HUB_OFFLINE=1``
-before huggingface_hub reads it, so a dataset missing a file fails here instead of asking
-the Hub for it. The cheap checks (info.json, feature shapes) run before LeRobot, whose
-import costs seconds.
+state, ``observation.environment_state`` the scene's), in ``PushTEnv``'s layouts. A
+local dataset never reaches for the network: importing this module sets
+``HF_HUB_OFFLINE=1`` before huggingface_hub reads it, so a dataset missing a file fails
+here instead of asking the Hub for it. The cheap checks (info.json, feature shapes) run
+before LeRobot, whose import costs seconds.
 """
 
 import os
@@ -65,9 +66,9 @@ def check_info(root: Path) -> dict:
     for key, (width, _) in FEATURES.items():
         if shapes[key] != (width,):
             fail(
-                f"{info_file}: feature {key!r} has shape {shapes[key] or 'missing'}, but PushT "
-                f"demos need ({width},) (an older 10-d observation.state? regenerate them: "
-                f"{MAKE_SOME.format(root=root)})"
+                f"{info_file}: feature {key!r} has shape {shapes[key] or 'missing'},"
+                f" but PushT demos need ({width},) (an older 10-d observation.state?"
+                f" regenerate them: {MAKE_SOME.format(root=root)})"
             )
     return features
 
@@ -98,8 +99,8 @@ def load_demos(root: Path) -> dict[str, np.ndarray]:
         err = err.__cause__ or err
         first = str(err).strip().splitlines()[0] if str(err).strip() else ""
         fail(
-            f"{root} is a damaged LeRobot dataset ({type(err).__name__}: {first[:200]}); "
-            "regenerate it with gen_demos.py --force"
+            f"{root} is a damaged LeRobot dataset ({type(err).__name__}:"
+            f" {first[:200]}); regenerate it with gen_demos.py --force"
         )
     check_finite(root, columns)
     return columns
@@ -107,7 +108,8 @@ def load_demos(root: Path) -> dict[str, np.ndarray]:
 
 def check_finite(root: Path, columns: dict[str, np.ndarray]) -> None:
     """Stop with one line naming the first episode and feature holding a NaN or infinity
-    (after the float32 conversion, so a value too large for float32 counts as infinite)."""
+    (after the float32 conversion, so a value too large for float32 counts as infinite).
+    """
     for key in FEATURES:
         bad = np.flatnonzero(~np.isfinite(columns[key]).all(axis=1))
         if len(bad):
@@ -115,7 +117,7 @@ def check_finite(root: Path, columns: dict[str, np.ndarray]) -> None:
             episode = int(columns["episode_index"][frame])
             first = int(np.flatnonzero(columns["episode_index"] == episode)[0])
             fail(
-                f"{root}: episode {episode}, feature {key!r}, frame {frame - first} holds "
-                f"{columns[key][frame].tolist()} (not finite; {len(bad)} such frame(s) in "
-                "all); the data is damaged: regenerate or fix it"
+                f"{root}: episode {episode}, feature {key!r}, frame {frame - first}"
+                f" holds {columns[key][frame].tolist()} (not finite; {len(bad)} such"
+                " frame(s) in all); the data is damaged: regenerate or fix it"
             )

@@ -26,7 +26,8 @@ def detect_device() -> str:
 
 
 def banner(run_name: str, device: str) -> str:
-    """Print (and return) a one-line banner; exit with a clear message if `device` is absent."""
+    """Print (and return) a one-line banner; exit with a clear message if `device` is
+    absent."""
     if device not in DEVICES:
         raise SystemExit(
             f"error: unknown device {device!r}; choose one of {', '.join(DEVICES)}"
@@ -46,11 +47,11 @@ def tune_cpu(device: str) -> None:
     """On CPU: one torch thread, and denormal floats flushed to zero; elsewhere nothing.
 
     One thread: a small MLP's step is too little work to split across threads (measured
-    in benchmarks/bench_bc.py), and one thread is the most reproducible choice. Denormals:
-    late in training Adam's second moments shrink into denormal floats, which x86 CPUs
-    compute far slower (flushing took a 60-epoch run from 4.2 to 2.9 ms a step). Call it
-    after the data is loaded: under the flush numpy reads its smallest floats as zero,
-    and the dataset readers warn about it.
+    in benchmarks/bench_bc.py), and one thread is the most reproducible choice.
+    Denormals: late in training Adam's second moments shrink into denormal floats, which
+    x86 CPUs compute far slower (flushing took a 60-epoch run from 4.2 to 2.9 ms a
+    step). Call it after the data is loaded: under the flush numpy reads its smallest
+    floats as zero, and the dataset readers warn about it.
     """
     if torch.device(device).type == "cpu":
         torch.set_num_threads(1)

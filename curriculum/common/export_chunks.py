@@ -1,16 +1,20 @@
-"""Export a chunk policy to ONNX under tensor contract v2, the file the playground plans with.
+"""Export a chunk policy to ONNX under tensor contract v2, the file the playground plans
+with.
 
-Tensor contract v2 (chapter 1.2 onwards; v1, one action per observation, is export_onnx.py):
+Tensor contract v2 (chapter 1.2 onwards; v1, one action per observation, is
+export_onnx.py):
 - input  `obs`    float32[batch, 10], the raw observation in PushTEnv.OBS_LAYOUT order;
-- output `action` float32[batch, K, 2], the next K raw pusher velocity commands, the first
-  for the step the observation was taken at, in PushTEnv.ACT_LAYOUT order;
+- output `action` float32[batch, K, 2], the next K raw pusher velocity commands, the
+  first for the step the observation was taken at, in PushTEnv.ACT_LAYOUT order;
 - normalization inside the graph and one self-contained file, as in v1;
-- metadata_props name the contract, both layouts, K (`zero2robot.chunk_size`) and how the
-  policy was evaluated: `zero2robot.n_action_steps` (actions run before replanning) and
+- metadata_props name the contract, both layouts, K (`zero2robot.chunk_size`) and how
+  the policy was evaluated: `zero2robot.n_action_steps` (actions run before replanning)
+  and
   `zero2robot.ensemble` (ACT's temporal-ensembling rate m, or "off"), so a consumer runs
   the chunks the way the committed success rate was measured.
 
-The output keeps v1's name, so the parity check (assert_parity.py) reads either contract.
+The output keeps v1's name, so the parity check (assert_parity.py) reads either
+contract.
 """
 
 from pathlib import Path
@@ -31,7 +35,8 @@ def export_chunk_policy(
     ensemble,
     program=None,
 ) -> Path:
-    """Write `policy` (raw obs[B, 10] -> raw actions[B, K, 2]) to `path` under contract v2.
+    """Write `policy` (raw obs[B, 10] -> raw actions[B, K, 2]) to `path` under contract
+    v2.
 
     `ensemble` is the temporal-ensembling rate or None; with `program`, also save the
     torch.export program (see export_onnx.export_policy). Returns the ONNX path.

@@ -1,16 +1,17 @@
-"""Export a policy to ONNX under tensor contract v1, the file the browser playground runs.
+"""Export a policy to ONNX under tensor contract v1, the file the browser playground
+runs.
 
 Tensor contract v1 (the playground and every other consumer rely on it):
 - input  `obs`    float32[batch, 10], the raw observation in PushTEnv.OBS_LAYOUT order;
-- output `action` float32[batch, 2], the raw pusher velocity command in PushTEnv.ACT_LAYOUT
-  order;
+- output `action` float32[batch, 2], the raw pusher velocity command in
+  PushTEnv.ACT_LAYOUT order;
 - normalization happens inside the graph, so a consumer feeds observations straight
   from the simulator and there is no stats file to lose;
 - one self-contained .onnx file (no external .onnx.data);
 - metadata_props name the contract version and both layouts.
 
-The file is written atomically (curriculum/common/atomic.py): a reader sees the old file or
-the new one, never half of one.
+The file is written atomically (curriculum/common/atomic.py): a reader sees the old file
+or the new one, never half of one.
 """
 
 import copy
@@ -37,11 +38,13 @@ CONTRACT_METADATA = {
 def export_policy(
     policy: torch.nn.Module, obs_dim: int, act_dim: int, path, program=None
 ) -> Path:
-    """Write `policy` (raw obs -> raw action) to `path` as a contract-v1 ONNX file; return the path.
+    """Write `policy` (raw obs -> raw action) to `path` as a contract-v1 ONNX file;
+    return the path.
 
-    With `program` (a path), also save the ``torch.export`` program the ONNX file is made
-    from (torch's successor to TorchScript): ``torch.export.load(program).module()`` runs
-    the policy in any process, without the source of its class.
+    With `program` (a path), also save the ``torch.export`` program the ONNX file is
+    made from (torch's successor to TorchScript):
+    ``torch.export.load(program).module()`` runs the policy in any process, without the
+    source of its class.
     """
     if (obs_dim, act_dim) != (len(OBS_LAYOUT), len(ACT_LAYOUT)):
         raise ValueError(
@@ -55,8 +58,10 @@ def export_graph(
     policy: torch.nn.Module, action_shape: tuple, path, metadata: dict, program=None
 ) -> Path:
     """The export every tensor contract shares: obs float32[B, 10] -> `action`
-    float32[B, *action_shape], checked, stripped of this machine's paths, with `metadata`
-    as the file's metadata_props, written atomically (and the torch.export `program`)."""
+    float32[B, *action_shape], checked, stripped of this machine's paths, with
+    `metadata` as the file's metadata_props, written atomically (and the torch.export
+    `program`).
+    """
     path = Path(path)
     # Export a CPU copy so the caller's policy keeps its device and train/eval mode.
     cpu_policy = copy.deepcopy(policy).cpu().eval()
@@ -105,7 +110,8 @@ def _save_program(exported, path) -> None:
 
 
 def load_program(path) -> torch.nn.Module:
-    """The policy saved by ``export_policy(..., program=path)``, as a callable module."""
+    """The policy saved by ``export_policy(..., program=path)``, as a callable
+    module."""
     with open(path, "rb") as handle, warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)  # read-only buffer note from torch
         return torch.export.load(handle).module()

@@ -5,8 +5,10 @@ import math
 
 
 def positive(kind, most=None):
-    """An argparse ``type`` that parses with ``kind`` (int, float) and refuses values <= 0,
-    and values above ``most`` when given (a size that could only exhaust memory, say)."""
+    """An argparse ``type`` that parses with ``kind`` (int, float) and refuses values <=
+    0, and values above ``most`` when given (a size that could only exhaust memory,
+    say).
+    """
 
     def parse(text):
         value = kind(text)
@@ -31,7 +33,8 @@ def seed(text):
 
 
 def finite(text):
-    """An argparse ``type`` for a float that must be a finite number (no nan, no inf)."""
+    """An argparse ``type`` for a float that must be a finite number (no nan, no
+    inf)."""
     value = float(text)
     if not math.isfinite(value):
         raise argparse.ArgumentTypeError(f"must be a finite number, got {text}")

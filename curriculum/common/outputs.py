@@ -2,25 +2,25 @@
 
 A folder a command writes (a demo dataset, a bc.py run) carries a marker file,
 ``MARKER`` = ``zero2robot-output.json``, naming what wrote it. A command replaces an
-existing folder only if it is empty or carries the marker of the same kind; anything else
-(a git checkout, ``.``, someone's notes) is refused with one line saying what is there.
-Nor is an output made inside another one (a dataset inside a bc.py run, say): replacing
-the outer one would delete it.
+existing folder only if it is empty or carries the marker of the same kind; anything
+else (a git checkout, ``.``, someone's notes) is refused with one line saying what is
+there. Nor is an output made inside another one (a dataset inside a bc.py run, say):
+replacing the outer one would delete it.
 
-``Staging`` is the one way to replace a folder NAME, for the scripts (``StagedOutput``) and
-for the tools (tools/writer.py) alike. The new version is built in a hidden sibling, the
-staging folder ``.NAME.partial-PID-*``, which holds the marker from its first moment and is
-locked (``fcntl.flock`` on the folder) for as long as its process lives. It holds ``new``
-(the folder being built) and, during the swap, ``old`` (NAME's previous content), so a run
-leaves no other name. Only a finished version is swapped in (two renames): NAME always holds
-all of the old version or all of the new one.
+``Staging`` is the one way to replace a folder NAME, for the scripts (``StagedOutput``)
+and for the tools (tools/writer.py) alike. The new version is built in a hidden sibling,
+the staging folder ``.NAME.partial-PID-*``, which holds the marker from its first moment
+and is locked (``fcntl.flock`` on the folder) for as long as its process lives. It holds
+``new`` (the folder being built) and, during the swap, ``old`` (NAME's previous
+content), so a run leaves no other name. Only a finished version is swapped in (two
+renames): NAME always holds all of the old version or all of the new one.
 
 The one rule for leftovers (``clean_leftovers``): a staging folder is removed only if it
-carries the marker (the project made it) and its process is gone (its lock is free and the
-pid in its name is no live process); one that holds ``old`` while NAME is missing is the
-last copy of NAME (a kill between the two renames) and is kept, named, and never removed. A
-live run's staging folder is never removed, and a second run into the same place is
-refused.
+carries the marker (the project made it) and its process is gone (its lock is free and
+the pid in its name is no live process); one that holds ``old`` while NAME is missing is
+the last copy of NAME (a kill between the two renames) and is kept, named, and never
+removed. A live run's staging folder is never removed, and a second run into the same
+place is refused.
 """
 
 import atexit
@@ -51,7 +51,8 @@ def write_marker(folder: Path, kind: str) -> None:
 
 
 def is_ours(folder: Path, kind: str | None = None) -> bool:
-    """True if ``folder`` carries this project's marker for ``kind`` (None: any kind)."""
+    """True if ``folder`` carries this project's marker for ``kind`` (None: any
+    kind)."""
     try:
         mark = json.loads((Path(folder) / MARKER).read_text(encoding="utf-8"))
     except (OSError, ValueError):
@@ -83,9 +84,10 @@ def release(folder: Path) -> None:
 def in_use(folder: Path) -> bool:
     """True while a live process (this one included) holds ``folder``'s lock.
 
-    The one rule for every leftover-cleaning in the project: a folder in use is never removed.
-    The kernel drops a lock when its process dies, however it dies, so a free lock means the
-    writer is gone (a pid could have been reused; a lock cannot outlive its process).
+    The one rule for every leftover-cleaning in the project: a folder in use is never
+    removed. The kernel drops a lock when its process dies, however it dies, so a free
+    lock means the writer is gone (a pid could have been reused; a lock cannot outlive
+    its process).
     """
     try:
         fd = os.open(folder, os.O_RDONLY)
@@ -102,7 +104,8 @@ def in_use(folder: Path) -> bool:
 
 def remove_staging(staging: Path) -> None:
     """Remove and release a staging folder of this process. The marker goes last, so a
-    kill half-way leaves a folder that the next run still knows for a leftover of ours."""
+    kill half-way leaves a folder that the next run still knows for a leftover of ours.
+    """
     staging = Path(staging)
     for entry in staging.iterdir() if staging.is_dir() else ():
         if entry.name != MARKER:
@@ -124,9 +127,11 @@ def describe(folder: Path) -> str:
 
 
 def enclosing_output(path: Path, marked: bool = True) -> Path | None:
-    """The output folder that ``path`` is or lies inside, if any: one a StagedOutput of this
-    process will replace, or (``marked``) one with this project's marker, other than this
-    process's own staging folders. Whatever lies inside it is deleted when it is replaced."""
+    """The output folder that ``path`` is or lies inside, if any: one a StagedOutput of
+    this process will replace, or (``marked``) one with this project's marker, other
+    than this process's own staging folders. Whatever lies inside it is deleted when it
+    is replaced.
+    """
     path = Path(path).absolute().resolve()
     for folder in _REPLACED:
         if path == folder or folder in path.parents:
@@ -142,12 +147,13 @@ def enclosing_output(path: Path, marked: bool = True) -> Path | None:
 
 
 def refuse_input_inside_output(path: Path, what: str) -> None:
-    """Exit with one line if the input ``path`` lies inside an output this run replaces."""
+    """Exit with one line if the input ``path`` lies inside an output this run
+    replaces."""
     outer = enclosing_output(path, marked=False)
     if outer is not None:
         sys.exit(
-            f"error: {what} {path} lies inside {outer}, which this run replaces when it "
-            "finishes (deleting it): move it out or choose another --out"
+            f"error: {what} {path} lies inside {outer}, which this run replaces when it"
+            " finishes (deleting it): move it out or choose another --out"
         )
 
 
@@ -203,9 +209,9 @@ def staging_folders(out: Path) -> list[Path]:
 
 
 def owner_alive(folder: Path) -> bool:
-    """True while the process that made ``folder`` may still be writing it: its lock is held
-    (this process's own included), or the pid in its name is another live process. A
-    reused pid only keeps a leftover longer; it never lets a live one go."""
+    """True while the process that made ``folder`` may still be writing it: its lock is
+    held (this process's own included), or the pid in its name is another live process.
+    A reused pid only keeps a leftover longer; it never lets a live one go."""
     if in_use(folder):
         return True
     match = LEFTOVER.fullmatch(Path(folder).name)
@@ -228,12 +234,12 @@ def _alive(pid: int) -> bool:
 def clean_leftovers(
     parent: Path, target: str | None = None, kind: str | None = None
 ) -> tuple[list[Path], list[Path]]:
-    """(removed, kept): the one rule for the staging folders in ``parent`` (of ``target``
-    and ``kind`` only, if given) that killed runs left.
+    """(removed, kept): the one rule for the staging folders in ``parent`` (of
+    ``target`` and ``kind`` only, if given) that killed runs left.
 
     Removed: those the project made (named so and carrying the marker) whose process is
-    gone (``owner_alive``). Kept: those holding ``old`` while their target is missing, the
-    last copy of the target's previous content. Anything else is never touched.
+    gone (``owner_alive``). Kept: those holding ``old`` while their target is missing,
+    the last copy of the target's previous content. Anything else is never touched.
     """
     removed, kept = [], []
     parent = Path(parent)
@@ -258,15 +264,16 @@ def clean_stale_staging(out: Path, kind: str | None = None) -> None:
 
 
 class Busy(OSError):
-    """The output cannot be staged now: another live process is writing it, or a killed one
-    left the last copy of its previous content."""
+    """The output cannot be staged now: another live process is writing it, or a killed
+    one left the last copy of its previous content."""
 
 
 def make_staging(out: Path, kind: str) -> Path:
     """A new, locked staging folder for ``out``, carrying the marker (``kind``).
 
-    Removes the leftovers of killed runs into ``out`` first. Raises ``Busy`` if another live
-    run is writing ``out`` or a last copy is in the way, OSError if it cannot be made.
+    Removes the leftovers of killed runs into ``out`` first. Raises ``Busy`` if another
+    live run is writing ``out`` or a last copy is in the way, OSError if it cannot be
+    made.
     """
     out = Path(out).absolute()
     parent = out.parent
@@ -276,8 +283,8 @@ def make_staging(out: Path, kind: str) -> Path:
     _, kept = clean_leftovers(parent, out.name)
     if kept:
         raise Busy(
-            f"{kept[0] / OLD} holds the previous {out.name}, left by a run killed while "
-            f"swapping it in: move it back to {out}, or remove it"
+            f"{kept[0] / OLD} holds the previous {out.name}, left by a run killed while"
+            f" swapping it in: move it back to {out}, or remove it"
         )
     prefix = f".{out.name}.partial-{os.getpid()}-"
     staging = Path(tempfile.mkdtemp(prefix=prefix, dir=parent))
@@ -299,11 +306,12 @@ def make_staging(out: Path, kind: str) -> Path:
 
 
 def swap_in(new: Path, out: Path) -> None:
-    """Replace ``out`` by the folder ``new`` with two renames; on failure ``out`` is restored.
+    """Replace ``out`` by the folder ``new`` with two renames; on failure ``out`` is
+    restored.
 
-    The previous ``out`` waits beside ``new`` (as ``old``, in its staging folder) until the
-    second rename is done. Hand-written: the standard library has no atomic exchange of two
-    folders.
+    The previous ``out`` waits beside ``new`` (as ``old``, in its staging folder) until
+    the second rename is done. Hand-written: the standard library has no atomic exchange
+    of two folders.
     """
     new, out = Path(new).absolute(), Path(out).absolute()
     old = new.with_name(OLD)
@@ -353,10 +361,12 @@ ENVIRONMENT_ERRNOS = {
 
 
 def environment_error(error: BaseException, where: Path | None = None) -> str | None:
-    """One line for a full disk, a read-only or forbidden path, or too little memory, naming
-    the path (the error's own, else ``where``) or the size; None for any other error (a bug:
-    its traceback is wanted).
-    Libraries wrap such errors in their own (datasets, pyarrow): the causes are read too."""
+    """One line for a full disk, a read-only or forbidden path, or too little memory,
+    naming the path (the error's own, else ``where``) or the size; None for any other
+    error (a bug: its traceback is wanted).
+    Libraries wrap such errors in their own (datasets, pyarrow): the causes are read
+    too.
+    """
     seen = []
     while error is not None and error not in seen and len(seen) < 10:
         seen.append(error)
@@ -395,8 +405,8 @@ def _environment_error(error: BaseException, where: Path | None) -> str | None:
 
 
 def disk_full(folder: Path) -> str | None:
-    """One line if ``folder``'s file system is (nearly) full: some writers (torch.save's C++
-    stream) fail on a full disk with an error that carries no errno."""
+    """One line if ``folder``'s file system is (nearly) full: some writers (torch.save's
+    C++ stream) fail on a full disk with an error that carries no errno."""
     try:
         free = shutil.disk_usage(folder).free
     except OSError:
@@ -407,7 +417,8 @@ def disk_full(folder: Path) -> str | None:
 
 
 def nonfinite(value, where: str = ""):
-    """The first ``(key path, value)`` in parsed JSON that is NaN or infinite, or None."""
+    """The first ``(key path, value)`` in parsed JSON that is NaN or infinite, or
+    None."""
     if isinstance(value, float) and not math.isfinite(value):
         return where or "(top level)", value
     if isinstance(value, (dict, list)):
@@ -422,17 +433,20 @@ class StagedOutput(Staging):
     """A script's output folder, written in staging and swapped in by ``commit()``.
 
     Created before any expensive work, so a bad ``--out`` fails at once, with one line.
-    Until ``commit()``, Ctrl-C or SIGTERM exits with one line and nothing at ``out`` changes;
-    so does a full disk, a read-only path or too little memory, anywhere in the script (its
-    ``sys.excepthook`` says which in one line; other errors keep their traceback). Inputs
-    inside ``out`` are refused where they are read (``enclosing_output``), since the swap
-    would delete them. ``commit()`` refuses a JSON file holding NaN or infinity, and marks
-    the folder as ``kind``'s.
+    Until ``commit()``, Ctrl-C or SIGTERM exits with one line and nothing at ``out``
+    changes; so does a full disk, a read-only path or too little memory, anywhere in the
+    script (its
+    ``sys.excepthook`` says which in one line; other errors keep their traceback).
+    Inputs inside ``out`` are refused where they are read (``enclosing_output``), since
+    the swap would delete them. ``commit()`` refuses a JSON file holding NaN or
+    infinity, and marks the folder as ``kind``'s.
 
-    ``path`` is made at once, unless ``create`` is False (a writer that makes it itself).
+    ``path`` is made at once, unless ``create`` is False (a writer that makes it
+    itself).
     ``untouched`` ends each of those lines (default: "OUT left as it was"). Used in a
-    ``with`` block, a failure drops the staging folder there, and the handlers set here go
-    back to what they were (as after ``commit()``): a script can run another one in process.
+    ``with`` block, a failure drops the staging folder there, and the handlers set here
+    go back to what they were (as after ``commit()``): a script can run another one in
+    process.
     """
 
     def __init__(
@@ -520,8 +534,8 @@ class StagedOutput(Staging):
                 continue  # not ours to judge here; its writer reads it back
             if found:
                 sys.exit(
-                    f"{self.program}: error: {name}: {found[0]} is {found[1]} (not a finite "
-                    f"number); {self.untouched}"
+                    f"{self.program}: error: {name}: {found[0]} is {found[1]} (not a"
+                    f" finite number); {self.untouched}"
                 )
         write_marker(self.path, self.kind)
         # the swap itself is not interrupted

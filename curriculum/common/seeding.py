@@ -19,7 +19,8 @@ import torch
 
 
 def set_seed(seed: int) -> np.random.Generator:
-    """Seed python, numpy and torch with `seed`; return a numpy Generator seeded the same way."""
+    """Seed python, numpy and torch with `seed`; return a numpy Generator seeded the
+    same way."""
     if not isinstance(seed, (int, np.integer)) or isinstance(seed, bool):
         raise TypeError(f"seed must be an int, got {type(seed).__name__}: {seed!r}")
     if seed < 0:
@@ -28,12 +29,14 @@ def set_seed(seed: int) -> np.random.Generator:
     random.seed(seed)
     np.random.seed(seed % 2**32)  # the legacy global state only takes 32 bits
     torch.manual_seed(seed)  # also seeds every cuda device
-    # cuBLAS is only deterministic with a fixed workspace; it reads this before cuda starts.
+    # cuBLAS is only deterministic with a fixed workspace; it reads this before cuda
+    # starts.
     os.environ.setdefault("CUBLAS_WORKSPACE_CONFIG", ":4096:8")
     # autotuning may pick a different kernel each run
     torch.backends.cudnn.benchmark = False
     torch.backends.cudnn.deterministic = True
-    # warn_only: GPU ops without a deterministic version still run (with a warning) instead
-    # of stopping a learner's run; on CPU, every op this book uses is deterministic.
+    # warn_only: GPU ops without a deterministic version still run (with a warning)
+    # instead of stopping a learner's run; on CPU, every op this book uses is
+    # deterministic.
     torch.use_deterministic_algorithms(True, warn_only=True)
     return np.random.default_rng(seed)

@@ -1,7 +1,8 @@
 """A real jupyter-book build of the fixture chapter, read back from its HTML.
 
 One build per session (a few seconds), made exactly as `make book` builds the real site:
-the repo's own book/_config.yml, book/_ext and book/_static, from the (copied) repo root.
+the repo's own book/_config.yml, book/_ext and book/_static, from the (copied) repo
+root.
 """
 
 import html
@@ -128,7 +129,8 @@ def test_the_clean_site_passes_the_drift_checker(site):
 
 
 def flip_in_panel(page: str, region_id: str) -> str:
-    """Flip one letter of the region's code as the HTML holds it (outside tags and entities)."""
+    """Flip one letter of the region's code as the HTML holds it (outside tags and
+    entities)."""
     anchor = "region-" + re.sub(r"[^a-z0-9]+", "-", region_id.lower()).strip("-")
     start = page.index("<pre>", page.index(f'id="{anchor}"'))
     end = page.index("</pre>", start)
@@ -272,7 +274,8 @@ def test_published_a_chapter_whose_notebook_is_missing_fails_the_build(tmp_path)
     )
 
 
-# --- the values the page shows from results/ are compared too --------------------------------------
+# --- the values the page shows from results/ are compared too
+# --------------------------------------
 
 VALUE_SPAN = re.compile(r'<span class="z2r-result">([^<]*)</span>')
 
@@ -370,9 +373,10 @@ def test_a_wallclock_time_edited_in_the_built_page_is_caught(
     ), failures
 
 
-# --- check --html: everything derived that the site serves is what the build makes now -------
-# Each test edits one thing in a hard-linked copy of the session's build and requires a failure,
-# naming it, that the untouched build does not have: none depends on the committed numbers.
+# --- check --html: everything derived that the site serves is what the build makes now
+# ------- Each test edits one thing in a hard-linked copy of the session's build and
+# requires a failure, naming it, that the untouched build does not have: none depends on
+# the committed numbers.
 
 
 def edit_page(site, chapter, tmp_path, change) -> list[str]:

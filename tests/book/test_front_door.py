@@ -1,9 +1,10 @@
 """The site as a front door: the landing page and "Run it yourself", in real builds.
 
 The repository's address comes from one setting, `zero2robot_published_repo` in
-book/_config.yml: "Run it yourself" shows its clone command, the Colab button links to the
-notebook in it, and the notebook's first cell clones it. Unset, the page says the repository is
-not published yet and the build stays green. Built with the fixture book (a few seconds each).
+book/_config.yml: "Run it yourself" shows its clone command, the Colab button links to
+the notebook in it, and the notebook's first cell clones it. Unset, the page says the
+repository is not published yet and the build stays green. Built with the fixture book
+(a few seconds each).
 """
 
 import html
@@ -16,7 +17,8 @@ from helpers import REPO_ROOT, build, make_site, publish
 
 
 def with_front_door(tmp_path: Path, repo: str | None) -> Path:
-    """The fixture book with the real "Run it yourself" page in its toc, published as REPO."""
+    """The fixture book with the real "Run it yourself" page in its toc, published as
+    REPO."""
     root = make_site(tmp_path)
     shutil.copy(
         REPO_ROOT / "book" / "run-it-yourself.md", root / "book" / "run-it-yourself.md"

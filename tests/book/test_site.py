@@ -1,9 +1,10 @@
 """The gate over the real repo: tangled files and notebooks up to date, a fresh build of
 the real book with warnings as errors, and the drift checker over that build.
 
-One build per session, made with `tools book`'s own command line (what `make book` runs), except that
-`--path-output` points into a temp dir: the developer's _build is never touched, and the test
-proves the build writes nothing into the checkout.
+One build per session, made with `tools book`'s own command line (what `make book`
+runs), except that
+`--path-output` points into a temp dir: the developer's _build is never touched, and the
+test proves the build writes nothing into the checkout.
 """
 
 import json
@@ -37,7 +38,8 @@ def tools(*args: str) -> subprocess.CompletedProcess:
 
 
 def book_command(output: Path) -> list[str]:
-    """`tools book`'s (so `make book`'s) jupyter-book command, writing to OUTPUT instead of the checkout."""
+    """`tools book`'s (so `make book`'s) jupyter-book command, writing to OUTPUT instead
+    of the checkout."""
     command = book_build.book_command(output)
     assert {"-W", "-n", "--keep-going"} <= set(command), (
         "make book must treat warnings as errors"
@@ -46,7 +48,8 @@ def book_command(output: Path) -> list[str]:
 
 
 def git_status() -> set[str] | None:
-    """Every path git reports as changed, untracked or ignored (None outside a git checkout)."""
+    """Every path git reports as changed, untracked or ignored (None outside a git
+    checkout)."""
     done = subprocess.run(
         ["git", "status", "--porcelain", "--ignored"],
         cwd=REPO_ROOT,
@@ -60,8 +63,9 @@ def git_status() -> set[str] | None:
 def build(tmp_path_factory):
     output = tmp_path_factory.mktemp("real-book")
     before = git_status()
-    # No bytecode from the build's imports of tools/ and book/_ext (a git-ignored cache anyway),
-    # so that anything new in `git status --ignored` is something the build itself wrote.
+    # No bytecode from the build's imports of tools/ and book/_ext (a git-ignored cache
+    # anyway), so that anything new in `git status --ignored` is something the build
+    # itself wrote.
     env = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}
     done = subprocess.run(
         book_command(output),
@@ -132,7 +136,8 @@ def test_every_chapter_page_shows_every_region_of_its_tangled_files_with_its_fin
 
 def test_the_sites_own_files_hold_no_absolute_path(html):
     # What the build derives from this repo (pages, the playground's policy, config and
-    # model); vendored builds (onnxruntime-web, MuJoCo) are npm's files, served as published.
+    # model); vendored builds (onnxruntime-web, MuJoCo) are npm's files, served as
+    # published.
     needles = (str(REPO_ROOT.resolve()).encode(), sys.prefix.encode(), b"site-packages")
     ours = [p for p in html.rglob("*") if p.is_file() and "vendor" not in p.parts]
     ours = [p for p in ours if p.suffix in {".html", ".onnx", ".json", ".xml", ".svg"}]
@@ -153,9 +158,10 @@ def test_the_build_writes_nothing_into_the_checkout(build):
     assert not new, f"the book build wrote into the checkout: {sorted(new)}"
 
 
-# --- check --html: everything derived that the site serves is what the build makes now -------
-# Each test edits one thing in a hard-linked copy of the session's build and requires a failure,
-# naming it, that the untouched build does not have: none depends on the committed numbers.
+# --- check --html: everything derived that the site serves is what the build makes now
+# ------- Each test edits one thing in a hard-linked copy of the session's build and
+# requires a failure, naming it, that the untouched build does not have: none depends on
+# the committed numbers.
 
 
 def swap_headers(text: str) -> str:

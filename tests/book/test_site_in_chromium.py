@@ -1,12 +1,14 @@
 """The built site as a reader meets it, in headless Chromium at 390 and 1280 px.
 
 web/test/front_door.mjs drives every page of the real book (built once per session with
-`tools book`'s command line, served on 127.0.0.1) and reports; each test asserts one promise of it:
+`tools book`'s command line, served on 127.0.0.1) and reports; each test asserts one
+promise of it:
 - light first: the chapter page transfers <= 3.5 MB before the reader interacts (theme
-  included), the poster is painted <= 1 s after navigation starts, and the live playground
-  (the wasm builds and the policy) loads only on Start, its first frame <= 3 s after it;
-- phones: at 390 px no text of a plot or of the poster is under 11 px, wide code blocks and
-  tables scroll in their own box, and nothing widens the page;
+  included), the poster is painted <= 1 s after navigation starts, and the live
+  playground (the wasm builds and the policy) loads only on Start, its first frame <= 3
+  s after it;
+- phones: at 390 px no text of a plot or of the poster is under 11 px, wide code blocks
+  and tables scroll in their own box, and nothing widens the page;
 - every page: one search control, a favicon, no response >= 400, no console error;
 - the learner's gate: a solution folded after a predict box opens only after the commit.
 The figures go to _build/test-artifacts/front-door.json.
@@ -28,7 +30,8 @@ pytestmark = pytest.mark.slow  # headless Chromium over every page of a built si
 ARTIFACTS = REPO_ROOT / "_build" / "test-artifacts"
 CHAPTER = "chapters/phase1_imitation/ch1.1_bc.html"
 TOC = yaml.safe_load((REPO_ROOT / "book" / "_toc.yml").read_text(encoding="utf-8"))
-# Every page of the toc (a new chapter is checked as soon as it is listed), the redirect and search.
+# Every page of the toc (a new chapter is checked as soon as it is listed), the redirect
+# and search.
 PAGES = [
     "index.html",
     f"{TOC['root']}.html",
@@ -67,7 +70,8 @@ def front_door(site_url: str) -> dict:
 
 
 def weight(responses: list[dict], site: Path) -> tuple[int, int]:
-    """(bytes as the local server sent them, the same files gzipped as a compressing host would)."""
+    """(bytes as the local server sent them, the same files gzipped as a compressing
+    host would)."""
     raw = sum(r["bytes"] for r in responses)
     zipped = 0
     for response in responses:

@@ -57,7 +57,8 @@ def bc(*args, **kwargs):
 
 @pytest.fixture(scope="session")
 def smoke(tmp_path_factory):
-    """name -> output folder of a finished `bc.py --smoke` run (all four run concurrently)."""
+    """name -> output folder of a finished `bc.py --smoke` run (all four run
+    concurrently)."""
     root = tmp_path_factory.mktemp("bc-smoke")
     # An earlier run of ours with a stale dataset: --smoke must rebuild its own, and the
     # new run replaces the old folder whole.
@@ -84,7 +85,8 @@ def smoke(tmp_path_factory):
     return {name: root / name for name in SMOKE_RUNS}
 
 
-# ---- determinism -------------------------------------------------------------------------
+# ---- determinism
+# -------------------------------------------------------------------------
 
 
 def test_two_smoke_runs_write_byte_identical_metrics(smoke):
@@ -117,7 +119,8 @@ def test_a_run_replaces_an_earlier_run_whole(smoke):
     assert not [p for p in smoke["seed0"].parent.iterdir() if p.name.startswith(".")]
 
 
-# ---- outputs -----------------------------------------------------------------------------
+# ---- outputs
+# -----------------------------------------------------------------------------
 
 
 def test_smoke_writes_the_model_files_metrics_and_recording(smoke):
@@ -217,7 +220,10 @@ def test_onnx_export_follows_tensor_contract_v1(smoke):
     model = onnx.load(str(smoke["seed0"] / "bc_policy.onnx"))
     onnx.checker.check_model(model, full_check=True)
     [obs], [action] = model.graph.input, model.graph.output
-    dims = lambda v: [d.dim_param or d.dim_value for d in v.type.tensor_type.shape.dim]  # noqa: E731
+
+    def dims(v):
+        return [d.dim_param or d.dim_value for d in v.type.tensor_type.shape.dim]
+
     assert (
         obs.name == "obs" and obs.type.tensor_type.elem_type == onnx.TensorProto.FLOAT
     )
@@ -298,7 +304,8 @@ def test_onnx_of_another_run_fails_the_parity_cli(smoke):
 
 
 def rrd_entities_by_timeline(rrd: Path) -> dict:
-    """entity path -> set of timelines, as rerun's own reader (`rerun rrd print -vv`) reports them."""
+    """entity path -> set of timelines, as rerun's own reader (`rerun rrd print -vv`)
+    reports them."""
     rerun_cli = Path(sys.executable).with_name("rerun")
     verified = subprocess.run(
         [rerun_cli, "rrd", "verify", rrd], capture_output=True, text=True
@@ -335,7 +342,8 @@ def test_recording_opens_with_rerun_and_holds_the_spec_entities(smoke):
         )
 
 
-# ---- normalization -----------------------------------------------------------------------
+# ---- normalization
+# -----------------------------------------------------------------------
 
 
 def read_demos(folder: Path):
@@ -406,7 +414,8 @@ def test_narrow_stats_differ_from_full_stats(smoke):
     assert not np.array_equal(narrow_min, full_min)
 
 
-# ---- bad input ---------------------------------------------------------------------------
+# ---- bad input
+# ---------------------------------------------------------------------------
 
 
 def test_no_dataset_exits_nonzero_with_a_message_and_no_traceback(tmp_path):
@@ -422,7 +431,8 @@ def test_no_dataset_exits_nonzero_with_a_message_and_no_traceback(tmp_path):
 
 @pytest.fixture(scope="module")
 def wrong_shape_dataset(tmp_path_factory):
-    """A tiny real LeRobot v3.0 dataset whose observation.state is float32[7], not [10]."""
+    """A tiny real LeRobot v3.0 dataset whose observation.state is float32[7], not
+    [10]."""
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     root = tmp_path_factory.mktemp("wrong-shape") / "demos"

@@ -1,11 +1,11 @@
 """Chapter 1.1's exercise checks prove something in both directions.
 
 Every check in exercises/suggested/checks.py must pass on its solution and fail,
-with its one-line verdict, on the exercise as shipped. ex3 and ex4 are checked against real
-(--smoke) runs of their solutions; the committed reference runs are checked against the rule
-the page states. The solved files are built from the page (`solutions` below): exercise 1's is
-bc.py itself, exercise 2's is tangled to solutions/, and exercises 3 and 4's are views the
-chapter shows but never writes (a prediction away from the exercise).
+with its one-line verdict, on the exercise as shipped. ex3 and ex4 are checked against
+real (--smoke) runs of their solutions; the committed reference runs are checked against
+the rule the page states. The solved files are built from the page (`solutions` below):
+exercise 1's is bc.py itself, exercise 2's is tangled to solutions/, and exercises 3 and
+4's are views the chapter shows but never writes (a prediction away from the exercise).
 """
 
 import ast
@@ -37,7 +37,8 @@ RESULTS = REPO_ROOT / "results" / "ch1.1-bc"
 
 @pytest.fixture(scope="module")
 def solutions(tmp_path_factory) -> Path:
-    """A folder of solved exercises, named as the shipped ones, made from the chapter."""
+    """A folder of solved exercises, named as the shipped ones, made from the
+    chapter."""
     from tools.chapter import parse_chapter
     from tools.tangle import render_view
 
@@ -117,7 +118,8 @@ def smoke_run(script: Path, out: Path) -> None:
     assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-2000:]
 
 
-# ---- ex1: the bug hunt ---------------------------------------------------------------------
+# ---- ex1: the bug hunt
+# ---------------------------------------------------------------------
 
 
 def test_ex1_check_passes_on_the_solution(solutions):
@@ -157,7 +159,8 @@ def test_ex1_is_bc_py_but_for_what_its_rollout_hands_the_policy():
     assert [m for m in markers if not m.startswith("bc.py#")] == ["ex1.py#rollout"]
 
 
-# ---- ex2: the rollout loop -----------------------------------------------------------------
+# ---- ex2: the rollout loop
+# -----------------------------------------------------------------
 
 
 def test_ex2_check_passes_on_the_solution(solutions):
@@ -186,7 +189,8 @@ def test_ex2_check_fails_on_a_loop_that_drops_the_last_reward(tmp_path, solution
     assert failed_with(result, "the return is"), result.stdout[-3000:]
 
 
-# ---- ex3 and ex4: predict, run, check ------------------------------------------------------
+# ---- ex3 and ex4: predict, run, check
+# ------------------------------------------------------
 
 INVESTIGATIONS = {
     "ex3": ("ex3_data_vs_epochs.py", "ch1.1-bc-ex3"),
@@ -196,7 +200,8 @@ INVESTIGATIONS = {
 
 @pytest.fixture(scope="module")
 def solution_runs(tmp_path_factory, solutions):
-    """--smoke runs of both solutions, as their checks expect to find them under outputs/."""
+    """--smoke runs of both solutions, as their checks expect to find them under
+    outputs/."""
     outputs = tmp_path_factory.mktemp("outputs")
     for script, folder in INVESTIGATIONS.values():
         smoke_run(solutions / script, outputs / folder)
@@ -259,7 +264,8 @@ def test_investigation_check_fails_when_the_run_was_made_before_the_prediction(
     assert failed_with(result, "predict first, then rerun"), result.stdout[-3000:]
 
 
-# ---- the reference runs, against what the page says -----------------------------------------
+# ---- the reference runs, against what the page says
+# -----------------------------------------
 
 
 def reference(run: str) -> dict:
@@ -312,7 +318,7 @@ def test_ex3_reference_answer_names_the_winner_and_the_losers_val_loss():
         ("epochs", True): "C",
         ("epochs", False): "D",
     }
-    assert reference("ex3")["answer"] == letter[(winner, higher)]
+    assert reference("ex3")["answer"] == letter[winner, higher]
 
 
 def literal_prediction(path: Path):
@@ -343,12 +349,14 @@ def test_the_reference_runs_are_the_exercises_as_shipped():
         assert not metrics["smoke"] and metrics["eval_episodes"] == 500
 
 
-# ---- what the page's reveals say about the reference runs ---------------------------------
+# ---- what the page's reveals say about the reference runs
+# ---------------------------------
 
 
 def test_ex3_reveal_ten_times_the_epochs_overfits_and_ten_times_the_data_wins():
     # "the lowest training loss of the three runs and the highest validation loss";
-    # "Ten times the demos ... brought the validation loss down with it, and solved the most"
+    # "Ten times the demos ... brought the validation loss down with it, and solved the
+    # most"
     metrics = reference("ex3")
     arms = metrics["arms"]
     assert min(arms, key=lambda a: arms[a]["final_train_loss"]) == "epochs"

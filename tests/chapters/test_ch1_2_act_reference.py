@@ -1,9 +1,9 @@
 """act_reference.py (chapter 1.2's LeRobot ACT reference), run as a learner runs it.
 
-The smoke runs are real: gen_demos makes 6 demos, `lerobot-train --policy.type=act` trains
-a few CPU steps offline, and the saved policy is rolled out through LeRobot's own pre- and
-post-processors on the first held-out starts. Bad input is refused in one line before any
-training, and leaves nothing behind.
+The smoke runs are real: gen_demos makes 6 demos, `lerobot-train --policy.type=act`
+trains a few CPU steps offline, and the saved policy is rolled out through LeRobot's own
+pre- and post-processors on the first held-out starts. Bad input is refused in one line
+before any training, and leaves nothing behind.
 """
 
 import json
@@ -80,7 +80,8 @@ def test_smoke_trains_lerobot_act_and_writes_the_chapter_schema(smoke_runs):
         assert 1 <= episode["steps"] <= 200 and 0 <= episode["stall_share"] <= 1
     assert metrics["successes"] == sum(e["success"] for e in metrics["episodes"])
     assert metrics["success_rate"] == metrics["successes"] / 5
-    # the saved policy is LeRobot's own, with its processors, and the trainer's scratch is gone
+    # the saved policy is LeRobot's own, with its processors, and the trainer's scratch
+    # is gone
     config = json.loads((out / "policy" / "config.json").read_text())
     assert config["type"] == "act" and config["chunk_size"] == 8
     assert config["n_action_steps"] == 4 and config["use_vae"] is True
@@ -140,9 +141,10 @@ BAD_FLAGS = [
     (["--num_workers", "-1"], "argument --num_workers: must be >= 0"),
 ]
 
-# Runs the script as __main__ once per argv in one fresh interpreter, and writes each run's
-# (exit status, stderr) as JSON: the script's imports (torch, MuJoCo) load once, not per run.
-# Only for runs the script's argparse refuses, which exit before the script does anything.
+# Runs the script as __main__ once per argv in one fresh interpreter, and writes each
+# run's (exit status, stderr) as JSON: the script's imports (torch, MuJoCo) load once,
+# not per run. Only for runs the script's argparse refuses, which exit before the script
+# does anything.
 RUN_EACH = """
 import contextlib, io, json, runpy, sys
 script, runs, report = sys.argv[1], json.loads(sys.argv[2]), sys.argv[3]
@@ -165,10 +167,12 @@ with open(report, "w") as file:
 
 @pytest.fixture(scope="module")
 def refused(tmp_path_factory):
-    """{flags: (exit status, stderr, out)}: act_reference.py run with each of BAD_FLAGS."""
+    """{flags: (exit status, stderr, out)}: act_reference.py run with each of
+    BAD_FLAGS."""
     base = tmp_path_factory.mktemp("flags")
-    # --data names no dataset: a flag the script wrongly accepted fails in a second at the
-    # data, instead of training in this interpreter (the flags are refused before it)
+    # --data names no dataset: a flag the script wrongly accepted fails in a second at
+    # the data, instead of training in this interpreter (the flags are refused before
+    # it)
     runs = [
         [*flags, "--out", str(base / str(i) / "run"), "--data", str(base / "none")]
         for i, (flags, _) in enumerate(BAD_FLAGS)

@@ -1,4 +1,5 @@
-"""chunking.py (chapter 1.2), run as a learner runs it: `python .../chunking.py --smoke`.
+"""chunking.py (chapter 1.2), run as a learner runs it: `python .../chunking.py
+--smoke`.
 
 The smoke runs train, roll out and export for real; the session starts them together and
 the tests share them. K = 1 with mse must be chapter 1.1's bc.py, bit for bit.

@@ -107,16 +107,21 @@ def test_ex1_as_shipped_fails_in_one_line(solved):
         ("return recent[-1][:, 0]", "that is the newest chunk's first action"),
         # weights the wrong way round: the newest plan weighs most for m > 0
         (
-            "predictions = np.stack([chunk[:, len(recent) - 1 - j] for j, chunk in "
-            "enumerate(recent)])\n    weights = np.exp(m * np.arange(len(recent)))[:, None, None]"
-            "\n    return (weights * predictions).sum(axis=0) / weights.sum()",
+            (
+                "predictions = np.stack([chunk[:, len(recent) - 1 - j] for j, chunk in"
+                " enumerate(recent)])\n    weights = np.exp(m *"
+                " np.arange(len(recent)))[:, None, None]\n    return (weights *"
+                " predictions).sum(axis=0) / weights.sum()"
+            ),
             "differs from ACT's rule",
         ),
         # every chunk's first entry instead of its entry for this step
         (
-            "predictions = np.stack([chunk[:, 0] for chunk in recent])\n    weights = "
-            "np.exp(-m * np.arange(len(recent)))[:, None, None]\n    return (weights * "
-            "predictions).sum(axis=0) / weights.sum()",
+            (
+                "predictions = np.stack([chunk[:, 0] for chunk in recent])\n    weights"
+                " = np.exp(-m * np.arange(len(recent)))[:, None, None]\n    return"
+                " (weights * predictions).sum(axis=0) / weights.sum()"
+            ),
             "differs from ACT's rule",
         ),
     ],

@@ -1,9 +1,10 @@
 """Chapter 1.1's claims and reference runs, checked against the committed results.
 
 The prose's claims are claim blocks in the chapter (sentence plus condition); if `make
-results` produces numbers that flip one, the claim test fails naming the sentence, and the
-prose must be rewritten to say what was measured. The other tests check that each run ran
-with the flags the chapter declares, so a comparison is the one the prose describes.
+results` produces numbers that flip one, the claim test fails naming the sentence, and
+the prose must be rewritten to say what was measured. The other tests check that each
+run ran with the flags the chapter declares, so a comparison is the one the prose
+describes.
 """
 
 import shlex
@@ -19,7 +20,8 @@ CHAPTER = parse_chapter(REPO_ROOT / "chapters/phase1_imitation/ch1.1_bc.md", REP
 
 
 def declared_flags(run: str) -> dict[str, str]:
-    """The run's flags as the chapter declares them (zero2robot.runs): {"seed": "0", ...}."""
+    """The run's flags as the chapter declares them (zero2robot.runs): {"seed": "0",
+    ...}."""
     words = shlex.split(CHAPTER.runs[run].get("flags", ""))
     return {
         flag.removeprefix("--"): value
@@ -28,7 +30,8 @@ def declared_flags(run: str) -> dict[str, str]:
 
 
 def assert_ran_as_declared(run: str) -> None:
-    """Each flag the chapter gives the run is what its metrics.json says the run used."""
+    """Each flag the chapter gives the run is what its metrics.json says the run
+    used."""
     m = metrics(RUNS / run)
     for key, value in declared_flags(run).items():
         assert str(m[key]) == value, (
@@ -37,15 +40,17 @@ def assert_ran_as_declared(run: str) -> None:
 
 
 def test_every_claim_block_of_the_chapter_holds():
-    # The prose's qualitative claims are claim blocks in the chapter, each with its condition
-    # over results/; this runs the checker's own claim check, with no numbers of its own.
+    # The prose's qualitative claims are claim blocks in the chapter, each with its
+    # condition over results/; this runs the checker's own claim check, with no numbers
+    # of its own.
     claims = list(directives.claims("".join(CHAPTER.lines), CHAPTER.rel))
     assert len(claims) >= 8, "the chapter's claims went missing"
     assert check_claims(REPO_ROOT, CHAPTER) == []
 
 
 def test_the_default_run_is_the_chapter_default():
-    # "the default run": only the seed is given, so every other setting is bc.py's own default.
+    # "the default run": only the seed is given, so every other setting is bc.py's own
+    # default.
     assert set(declared_flags("default")) == {"seed"}
     assert_ran_as_declared("default")
     assert not metrics(RUNS / "default")["smoke"]

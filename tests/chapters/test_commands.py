@@ -1,12 +1,14 @@
-"""Every command the book shows a reader runs as shown: from the repo root, with the venv
-activated (PATH starts with the venv's bin/, as `source .venv/bin/activate` leaves it).
+"""Every command the book shows a reader runs as shown: from the repo root, with the
+venv activated (PATH starts with the venv's bin/, as `source .venv/bin/activate` leaves
+it).
 
-Each command is run the cheapest way that still proves it: a `make` target as `make -n`, a
-script with `--smoke` as the command shown plus `--smoke` (and `--no-rerun`, and `--out` in a
-temp dir), a script whose real run takes seconds as shown, any other script with `--help`, and
-a pytest check with `--collect-only` (it must select a test). An exercise as shipped is meant
-to fail until the reader solves it, so its command runs on its solution, which takes the same
-flags. A command this test has no rule for fails: a new kind of command needs one here.
+Each command is run the cheapest way that still proves it: a `make` target as `make -n`,
+a script with `--smoke` as the command shown plus `--smoke` (and `--no-rerun`, and
+`--out` in a temp dir), a script whose real run takes seconds as shown, any other script
+with `--help`, and a pytest check with `--collect-only` (it must select a test). An
+exercise as shipped is meant to fail until the reader solves it, so its command runs on
+its solution, which takes the same flags. A command this test has no rule for fails: a
+new kind of command needs one here.
 
 Slow: the smoke runs of bc.py and of the exercises take about 4 min on 2 busy CPU cores.
 """
@@ -27,16 +29,20 @@ pytestmark = pytest.mark.slow  # runs every command the pages show
 
 VENV_BIN = Path(sys.executable).parent
 EXERCISES = "curriculum/phase1_imitation/ch1.1_bc/exercises/suggested/"
-# A shown exercise runs as its solution: 1.1's exercise 2 has one in solutions/; exercise 1's
-# solution is bc.py itself, and 1.2's exercise 1's is chunking.py's own region, so the script
-# it was made from, which takes the same flags, stands in. 1.1's exercises 3 and 4 differ from
-# their solutions only in a prediction and run as shipped.
+# A shown exercise runs as its solution: 1.1's exercise 2 has one in solutions/;
+# exercise 1's solution is bc.py itself, and 1.2's exercise 1's is chunking.py's own
+# region, so the script it was made from, which takes the same flags, stands in. 1.1's
+# exercises 3 and 4 differ from their solutions only in a prediction and run as shipped.
 SOLVED_BY = {
-    EXERCISES
-    + "ex1_bughunt_normalize_twice.py": "curriculum/phase1_imitation/ch1.1_bc/bc.py",
-    EXERCISES + "ex2_completion_rollout.py": EXERCISES
-    + "solutions/ex2_completion_rollout.py",
-    "curriculum/phase1_imitation/ch1.2_chunking/exercises/suggested/ex1_completion_ensemble.py": "curriculum/phase1_imitation/ch1.2_chunking/chunking.py",
+    EXERCISES + "ex1_bughunt_normalize_twice.py": (
+        "curriculum/phase1_imitation/ch1.1_bc/bc.py"
+    ),
+    EXERCISES + "ex2_completion_rollout.py": (
+        EXERCISES + "solutions/ex2_completion_rollout.py"
+    ),
+    "curriculum/phase1_imitation/ch1.2_chunking/exercises/suggested/ex1_completion_ensemble.py": (
+        "curriculum/phase1_imitation/ch1.2_chunking/chunking.py"
+    ),
 }
 # Scripts without --smoke whose real run takes seconds: these run exactly as shown.
 REAL_IS_CHEAP = {EXERCISES + "solutions/ex2_completion_rollout.py"}
@@ -130,8 +136,8 @@ def run(argv: list[str], tmp: Path) -> tuple[subprocess.CompletedProcess, str]:
 def test_every_command_on_every_page_runs_as_shown(command, tmp_path):
     done, proves = run(command.argv, tmp_path)
     assert done.returncode == 0, (
-        f"{command.where}: `{' '.join(command.argv)}` ({proves}) exited {done.returncode}: "
-        f"{(done.stderr or done.stdout).strip()[-600:]}"
+        f"{command.where}: `{' '.join(command.argv)}` ({proves}) exited"
+        f" {done.returncode}: {(done.stderr or done.stdout).strip()[-600:]}"
     )
     if command.argv[0] == "source":  # after it, `python` is the venv's
         assert done.stdout.strip().endswith(".venv/bin/python"), done.stdout

@@ -1,7 +1,7 @@
-"""Each chapter's own notebook, notebooks/<slug>.ipynb, runs top to bottom in a fresh kernel, as
-papermill would run it: `--smoke` flags injected after its parameters cell. Its output is clean
-(no error, no warning) and its metrics.json is byte for byte what its script's `--smoke` writes
-(bc.py for chapter 1.1, chunking.py for 1.2)."""
+"""Each chapter's own notebook, notebooks/<slug>.ipynb, runs top to bottom in a fresh
+kernel, as papermill would run it: `--smoke` flags injected after its parameters cell.
+Its output is clean (no error, no warning) and its metrics.json is byte for byte what
+its script's `--smoke` writes (bc.py for chapter 1.1, chunking.py for 1.2)."""
 
 import json
 import subprocess
@@ -21,7 +21,8 @@ FLAGS = ["--smoke", "--no-rerun"]
 
 
 def with_flags(notebook, argv: list[str]):
-    """The notebook with a cell setting ARGV right after its parameters cell (what papermill injects)."""
+    """The notebook with a cell setting ARGV right after its parameters cell (what
+    papermill injects)."""
     import nbformat
 
     at = (

@@ -1,10 +1,10 @@
 """Every line of every code block fits its panel: at a 1280 px window a code panel shows
-88 columns (book/_static/zero2robot.css sizes it so), so no region line, and no line of a
-command a page shows (```bash blocks, exercise cards as rendered), may be longer. A long
-command uses continuation lines (`\\`).
+88 columns (book/_static/zero2robot.css sizes it so), so no region line, and no line of
+a command a page shows (```bash blocks, exercise cards as rendered), may be longer. A
+long command uses continuation lines (`\\`).
 
-The browser check of the rendered page lives with the playground's Chromium tests; this one
-reads the chapters, so it names the chapter line to shorten.
+The browser check of the rendered page lives with the playground's Chromium tests; this
+one reads the chapters, so it names the chapter line to shorten.
 """
 
 from pathlib import Path
@@ -45,12 +45,14 @@ def test_a_long_line_is_found_and_named():
     finally:
         chapter.lines[region.body_start] = kept
     assert problems == [
-        f"{chapter.rel}:{region.body_start + 1}: {region.id} line is {PANEL_COLUMNS + 4} columns"
+        f"{chapter.rel}:{region.body_start + 1}: {region.id} line is"
+        f" {PANEL_COLUMNS + 4} columns"
     ]
 
 
 def long_command_lines(root: Path) -> list[str]:
-    """`page.md:LINE: command line is N columns` for each line of a shown command too wide."""
+    """`page.md:LINE: command line is N columns` for each line of a shown command too
+    wide."""
     return [
         f"{command.where}: command line is {len(line)} columns: {line[:40]}..."
         for page in page_commands.pages(root)

@@ -1,13 +1,15 @@
-"""The chapter's notebook bootstraps a bare Python, as Colab gives it: a fresh venv holding only
-the notebook runner (nbclient, ipykernel), a working folder with no checkout in it, and
-`repo_url` pointing at a local clone of this repository. The setup cell must clone it, install
-what the venv lacks from requirements.lock, and then the notebook's smoke run must write the
-metrics.json `bc.py --smoke` writes, byte for byte.
+"""The chapter's notebook bootstraps a bare Python, as Colab gives it: a fresh venv
+holding only the notebook runner (nbclient, ipykernel), a working folder with no
+checkout in it, and
+`repo_url` pointing at a local clone of this repository. The setup cell must clone it,
+install what the venv lacks from requirements.lock, and then the notebook's smoke run
+must write the metrics.json `bc.py --smoke` writes, byte for byte.
 
-Slow: the fresh venv installs the whole runtime stack (torch, lerobot, mujoco, ...) from pip's
-local cache. Measured on the 2-core development machine, busy with other work: 7 min to
-install and run the notebook, 11 min for the whole module (the fresh venv is 6 GB). The
-figure is printed. Nothing is downloaded when the cache holds the lock's wheels.
+Slow: the fresh venv installs the whole runtime stack (torch, lerobot, mujoco, ...) from
+pip's local cache. Measured on the 2-core development machine, busy with other work: 7
+min to install and run the notebook, 11 min for the whole module (the fresh venv is 6
+GB). The figure is printed. Nothing is downloaded when the cache holds the lock's
+wheels.
 """
 
 import json
@@ -44,10 +46,15 @@ def lock_pin(name: str) -> str:
 
 
 def injected(notebook, **values):
-    """NOTEBOOK with a cell setting VALUES after its parameters cell, as papermill injects it."""
+    """NOTEBOOK with a cell setting VALUES after its parameters cell, as papermill
+    injects it."""
     import nbformat
 
-    at = next(i for i, c in enumerate(notebook.cells) if "parameters" in c.metadata.get("tags", []))
+    at = next(
+        i
+        for i, c in enumerate(notebook.cells)
+        if "parameters" in c.metadata.get("tags", [])
+    )
     source = "\n".join(f"{key} = {json.dumps(value)}" for key, value in values.items())
     notebook.cells.insert(at + 1, nbformat.v4.new_code_cell(source))
     return notebook
@@ -67,7 +74,9 @@ def bootstrapped(tmp_path_factory):
     # "the published repository": a local clone of this checkout
     origin = tmp / "origin.git"
     run(["git", "clone", "--quiet", "--bare", str(REPO_ROOT), str(origin)])
-    branch = run(["git", "branch", "--show-current"], cwd=REPO_ROOT).stdout.strip() or "main"
+    branch = (
+        run(["git", "branch", "--show-current"], cwd=REPO_ROOT).stdout.strip() or "main"
+    )
     venv = tmp / "venv"
     run([sys.executable, "-m", "venv", str(venv)])
     python = venv / "bin" / "python"
@@ -81,15 +90,26 @@ def bootstrapped(tmp_path_factory):
     work = tmp / "colab"  # the notebook's working folder: no checkout in it
     work.mkdir()
     notebook = injected(
-        notebook, repo_url=origin.as_uri(), branch=branch, argv=[*FLAGS, "--out", str(out)]
+        notebook,
+        repo_url=origin.as_uri(),
+        branch=branch,
+        argv=[*FLAGS, "--out", str(out)],
     )
     path = tmp / "ch1.1-bc.ipynb"
     nbformat.write(notebook, path)
     (tmp / "runner.py").write_text(RUNNER)
-    env = {**os.environ, "JUPYTER_DATA_DIR": str(tmp / "jupyter"), "VIRTUAL_ENV": str(venv)}
+    env = {
+        **os.environ,
+        "JUPYTER_DATA_DIR": str(tmp / "jupyter"),
+        "VIRTUAL_ENV": str(venv),
+    }
     env["PATH"] = f"{venv / 'bin'}{os.pathsep}{env['PATH']}"
     started = time.monotonic()
-    run([str(python), str(tmp / "runner.py"), str(path), str(work)], env=env, timeout=3600)
+    run(
+        [str(python), str(tmp / "runner.py"), str(path), str(work)],
+        env=env,
+        timeout=3600,
+    )
     minutes = (time.monotonic() - started) / 60
     print(f"the notebook bootstrapped a bare venv and ran in {minutes:.1f} min")
     return nbformat.read(path, as_version=4), out, work, venv
@@ -121,7 +141,11 @@ def test_the_setup_cell_installs_the_runtime_stack_from_the_lock(bootstrapped):
 
 def test_the_bootstrapped_notebooks_metrics_are_bc_py_smokes(bootstrapped, tmp_path):
     _, out, _, _ = bootstrapped
-    run([sys.executable, SCRIPT, *FLAGS, "--out", str(tmp_path / "script")], cwd=REPO_ROOT, timeout=900)
+    run(
+        [sys.executable, SCRIPT, *FLAGS, "--out", str(tmp_path / "script")],
+        cwd=REPO_ROOT,
+        timeout=900,
+    )
     assert (out / "metrics.json").read_bytes() == (
         tmp_path / "script" / "metrics.json"
     ).read_bytes()

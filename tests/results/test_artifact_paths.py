@@ -1,8 +1,8 @@
 """No committed artifact carries a path of the machine that made it.
 
-torch's ONNX exporter writes per-node stack traces (site-packages, the script's own path)
-unless export_onnx strips them; provenance and metrics must name repo-relative paths only.
-The built site gets the same scan in tests/book/test_site.py.
+torch's ONNX exporter writes per-node stack traces (site-packages, the script's own
+path) unless export_onnx strips them; provenance and metrics must name repo-relative
+paths only. The built site gets the same scan in tests/book/test_site.py.
 """
 
 import sys

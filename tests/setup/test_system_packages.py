@@ -1,8 +1,8 @@
 """The set-up step's system-package check (setup/system-packages.sh), run for real.
 
-Nothing is uninstalled: a package name that cannot exist stands in for a missing package, a
-fake apt-get records what would be installed, and an unprivileged user shows the message a
-learner without root sees.
+Nothing is uninstalled: a package name that cannot exist stands in for a missing
+package, a fake apt-get records what would be installed, and an unprivileged user shows
+the message a learner without root sees.
 """
 
 import os
@@ -64,8 +64,9 @@ def test_an_install_that_fails_is_one_line_and_exit_2(tmp_path):
     fake = fake_apt_get(tmp_path, exit_code=100)
     result = run(MISSING, env={"APT_GET": str(fake)})
     assert result.returncode == 2
-    assert result.stderr.splitlines()[-1] == (
-        f"error: could not install {MISSING} with apt-get; install them and rerun"
+    assert (
+        result.stderr.splitlines()[-1]
+        == f"error: could not install {MISSING} with apt-get; install them and rerun"
     )
     # it retried once after refreshing the package lists, as a fresh machine needs
     assert (tmp_path / "apt-get.log").read_text().splitlines() == [
@@ -86,7 +87,8 @@ def test_without_root_or_sudo_it_prints_the_command_and_exits_2_before_anything_
     result = run("bash", MISSING, "coreutils", env={"APT_GET": str(fake)}, user=65534)
     assert result.returncode == 2
     assert result.stderr.splitlines() == [
-        f"error: missing system packages: {MISSING}; run: sudo apt-get install -y {MISSING}"
+        f"error: missing system packages: {MISSING}; run: sudo apt-get install -y"
+        f" {MISSING}"
     ]
     assert not (tmp_path / "apt-get.log").exists()
 

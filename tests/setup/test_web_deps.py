@@ -1,5 +1,5 @@
-"""The web step (setup/web-deps.sh): `npm ci` in web/ before `make book` and `make test`, or one line
-saying npm is missing."""
+"""The web step (setup/web-deps.sh): `npm ci` in web/ before `make book` and `make
+test`, or one line saying npm is missing."""
 
 import shutil
 import subprocess
@@ -9,7 +9,8 @@ from helpers import REPO_ROOT
 
 def test_without_npm_the_web_step_prints_one_line_and_exits_2(tmp_path):
     bash = shutil.which("bash")
-    # A PATH with a shell's basics but no npm: links to the few commands the script may call.
+    # A PATH with a shell's basics but no npm: links to the few commands the script may
+    # call.
     for tool in ("dirname", "touch"):
         (tmp_path / tool).symlink_to(shutil.which(tool))
     done = subprocess.run(

@@ -1,4 +1,5 @@
-"""Bad input never shows a traceback: whatever a chapter holds, the tools either work or report
+"""Bad input never shows a traceback: whatever a chapter holds, the tools either work or
+report
 `chapters/...md:LINE: message`. Checked on the real chapter 1.1 and on the fixture."""
 
 import re
@@ -90,7 +91,8 @@ def mutate(text: str, operations) -> str:
 def run_every_reader(
     root: Path, rel: str, text: str, stale_cache: dict | None = None
 ) -> None:
-    """What tangle, the checker and notebooks do with a chapter, in memory (nothing is written)."""
+    """What tangle, the checker and notebooks do with a chapter, in memory (nothing is
+    written)."""
     chapter = parse_chapter(root / rel, root, text=text)
     planned_files(chapter)
     if chapter.slug and chapter.regions:
@@ -99,11 +101,12 @@ def run_every_reader(
 
 @pytest.fixture(scope="module")
 def draw_each_figure_once():
-    """plots.DRAW, each figure drawn once per distinct input: a drawing is a pure function of
-    its inputs (the SVG's seal relies on that), so an example whose damage leaves a plot's
-    inputs as an earlier example had them gets the very SVG that drawing would give again.
-    A figure whose inputs the damage changed is drawn for real. Most of a real-chapter
-    example's time is otherwise matplotlib laying out the same figures again."""
+    """plots.DRAW, each figure drawn once per distinct input: a drawing is a pure
+    function of its inputs (the SVG's seal relies on that), so an example whose damage
+    leaves a plot's inputs as an earlier example had them gets the very SVG that drawing
+    would give again. A figure whose inputs the damage changed is drawn for real. Most
+    of a real-chapter example's time is otherwise matplotlib laying out the same figures
+    again."""
     import json
 
     from tools import plots
@@ -125,8 +128,8 @@ def draw_each_figure_once():
         yield
 
 
-# {(slug, run): stale?}: the results do not change while the examples run, so every example
-# shares one, as `tools check` shares one across its checks
+# {(slug, run): stale?}: the results do not change while the examples run, so every
+# example shares one, as `tools check` shares one across its checks
 STALE_CACHE: dict = {}
 
 
@@ -150,12 +153,14 @@ def test_any_damage_to_a_chapter_is_a_file_line_error_or_nothing(
         assert re.match(rf"^{re.escape(rel)}:\d+: \S", str(error)), str(error)
 
 
-# --- the command line, on the real chapter's path ------------------------------------------------
+# --- the command line, on the real chapter's path
+# ------------------------------------------------
 
 
 @pytest.fixture
 def repo(repo) -> Path:
-    """The fixture repo with the real chapter 1.1 next to its own chapter, at the real path."""
+    """The fixture repo with the real chapter 1.1 next to its own chapter, at the real
+    path."""
     root = repo
     (root / REAL).parent.mkdir(parents=True)
     shutil.copy(REPO_ROOT / REAL, root / REAL)
@@ -252,7 +257,8 @@ def test_lines_are_counted_as_the_markdown_parser_counts_them(tmp_path, separato
     )
 
 
-# --- front matter the tools used to trip over -----------------------------------------------------
+# --- front matter the tools used to trip over
+# -----------------------------------------------------
 
 FRONT = """\
 ---

@@ -1,5 +1,5 @@
-"""`python -m tools book`: the one place the jupyter-book command line is written; `make book`
-runs it (the Makefile is not parsed)."""
+"""`python -m tools book`: the one place the jupyter-book command line is written; `make
+book` runs it (the Makefile is not parsed)."""
 
 import subprocess
 import sys

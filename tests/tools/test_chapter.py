@@ -1,4 +1,5 @@
-"""The region parser and the fingerprint: what a chapter declares, and every bad input."""
+"""The region parser and the fingerprint: what a chapter declares, and every bad
+input."""
 
 import hashlib
 import textwrap
@@ -33,7 +34,8 @@ def cell(region: str, code: str = "x = 1", extra: str = "") -> str:
     return f"```{{code-cell}} python\n:region: {region}\n{extra}{code}\n```\n\n"
 
 
-# --- fingerprint ---------------------------------------------------------------------------
+# --- fingerprint
+# ---------------------------------------------------------------------------
 
 
 def test_fingerprint_is_sha256_of_the_normalized_text():
@@ -62,7 +64,8 @@ def test_semantic_fingerprint_ignores_comments_and_docstrings_but_not_logic():
     assert semantic_fingerprint("def f(x):\n    return x + 2\n") != base
 
 
-# --- parsing good input --------------------------------------------------------------------
+# --- parsing good input
+# --------------------------------------------------------------------
 
 
 def test_fixture_chapter_declares_files_and_regions_in_chapter_order(minirepo):
@@ -122,12 +125,16 @@ def test_longer_fence_may_contain_a_shorter_one(tmp_path):
 
 
 def test_yaml_block_options_are_accepted(tmp_path):
-    body = "```{code-cell} python\n---\nregion: a.py#one\nlead: 'Look: here.'\n---\nx = 1\n```\n"
+    body = (
+        "```{code-cell} python\n---\nregion: a.py#one\nlead: 'Look: here.'\n---\nx ="
+        " 1\n```\n"
+    )
     chapter = parse_chapter(write_chapter(tmp_path, body), tmp_path)
     assert chapter.regions["a.py#one"].lead == "Look: here."
 
 
-# --- every bad input: file:LINE: message ---------------------------------------------------
+# --- every bad input: file:LINE: message
+# ---------------------------------------------------
 
 
 def error_of(tmp_path, body: str, front: str = FRONT) -> UserError:

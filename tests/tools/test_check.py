@@ -23,14 +23,15 @@ REGIONS = [r.id for r in parse_chapter(MINIREPO / CHAPTER, MINIREPO).regions.val
 
 
 def check_but_notebooks(root: Path) -> tuple[list[str], list[str]]:
-    """The checker's verdict less its notebook lines: a chapter or results edit also makes the notebook
-    stale, which the notebook tests below check on their own."""
+    """The checker's verdict less its notebook lines: a chapter or results edit also
+    makes the notebook stale, which the notebook tests below check on their own."""
     failures, notes = check(root)
     return [f for f in failures if not f.startswith("notebooks/")], notes
 
 
 def flip(text: str, start: int, end: int) -> str:
-    """Change one letter or digit in text[start:end] (first one found) to a different one."""
+    """Change one letter or digit in text[start:end] (first one found) to a different
+    one."""
     for i in range(start, end):
         if text[i].isalnum():
             return text[:i] + ("b" if text[i] == "a" else "a") + text[i + 1 :]
@@ -92,7 +93,8 @@ def test_a_missing_tangled_file_is_caught(repo):
     (repo / TANGLED[1]).unlink()
     failures, _ = check_but_notebooks(repo)
     assert failures == [
-        f"{TANGLED[1]}: missing (declared as ex1.py in {CHAPTER}:13); fix: `python -m tools tangle`"
+        f"{TANGLED[1]}: missing (declared as ex1.py in {CHAPTER}:13); fix: `python -m"
+        " tools tangle`"
     ]
 
 
@@ -103,12 +105,14 @@ def test_a_damaged_header_is_caught(repo):
     assert failures and failures[0].startswith(f"{TANGLED[0]}:1: not a tangled file")
 
 
-# --- results <-> code ------------------------------------------------------------------------
+# --- results <-> code
+# ------------------------------------------------------------------------
 
 
 def test_a_comment_edit_leaves_the_result_fresh(repo):
     path = repo / TANGLED[0]
-    # Edit the chapter and the tangled file alike (as tangle would), adding only a comment.
+    # Edit the chapter and the tangled file alike (as tangle would), adding only a
+    # comment.
     for rel in (CHAPTER, TANGLED[0]):
         p = repo / rel
         p.write_text(
@@ -170,7 +174,8 @@ def test_a_chapter_without_results_says_so(repo):
     assert failures == [] and f"{CHAPTER}: no results declared" in notes
 
 
-# --- page <-> results ------------------------------------------------------------------------
+# --- page <-> results
+# ------------------------------------------------------------------------
 
 
 @pytest.mark.parametrize(
@@ -201,11 +206,13 @@ def test_a_measured_wallclock_row_without_its_machine_is_refused(repo):
     path.write_text(path.read_text().replace("fixture runner (2-core x86_64)", ""))
     failures, _ = check_but_notebooks(repo)
     assert failures == [
-        "results/wallclock.csv:2: a measured row needs minutes > 0, the machine and the date"
+        "results/wallclock.csv:2: a measured row needs minutes > 0, the machine and the"
+        " date"
     ]
 
 
-# --- results bind their files; nothing outlives its chapter; nothing to check is an error ------
+# --- results bind their files; nothing outlives its chapter; nothing to check is an
+# error ------
 
 RUN = "results/ch0-demo/default"
 
@@ -285,8 +292,8 @@ def test_a_hand_edit_to_a_notebook_code_cell_fails_the_check(repo):
     path.write_text(json.dumps(notebook, indent=1) + "\n")
     failures, _ = check(repo)
     assert failures == [
-        "notebooks/ch0-demo.ipynb: differs from what its chapter makes (edited by hand, or the "
-        "chapter or results changed); fix: `python -m tools notebooks`"
+        "notebooks/ch0-demo.ipynb: differs from what its chapter makes (edited by hand,"
+        " or the chapter or results changed); fix: `python -m tools notebooks`"
     ]
 
 
@@ -307,7 +314,8 @@ def test_a_repo_without_chapters_is_an_error_not_agreement(repo, capsys):
 
 
 def test_every_committed_run_of_the_real_chapter_records_the_pusht_model():
-    # Editing pusht.xml must mark chapter 1.1's results stale: the model is a recorded data file of each run.
+    # Editing pusht.xml must mark chapter 1.1's results stale: the model is a recorded
+    # data file of each run.
     root = REPO_ROOT
     for path in sorted((root / "results" / "ch1.1-bc").glob("*/provenance.json")):
         assert (

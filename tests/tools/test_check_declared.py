@@ -1,9 +1,10 @@
-"""False greens of `check` that once passed: results that do not match what the chapter declares
-now (flags, `keep:`, the script's import closure), results that are links, wall-clock rows and
-plot bins that mean nothing, claims that cannot fail.
+"""False greens of `check` that once passed: results that do not match what the chapter
+declares now (flags, `keep:`, the script's import closure), results that are links,
+wall-clock rows and plot bins that mean nothing, claims that cannot fail.
 
-Every test changes a temp copy (of the fixture repo, or of the real chapter and its results) and
-compares the checker's verdict with the untouched copy's, so none depends on committed numbers.
+Every test changes a temp copy (of the fixture repo, or of the real chapter and its
+results) and compares the checker's verdict with the untouched copy's, so none depends
+on committed numbers.
 """
 
 import json
@@ -26,7 +27,8 @@ REAL = "chapters/phase1_imitation/ch1.1_bc.md"
 
 
 def verdict(root: Path) -> list[str]:
-    """The checker's failures less its notebook lines (a chapter edit also stales the notebook)."""
+    """The checker's failures less its notebook lines (a chapter edit also stales the
+    notebook)."""
     failures, _ = check(root)
     return [f for f in failures if not f.startswith("notebooks/")]
 
@@ -39,7 +41,8 @@ def write_provenance(root: Path, data: dict, run: str = RUN) -> None:
     (root / run / "provenance.json").write_text(json.dumps(data, indent=2))
 
 
-# --- 1. the run as declared ---------------------------------------------------------------------
+# --- 1. the run as declared
+# ---------------------------------------------------------------------
 
 
 @pytest.mark.parametrize(
@@ -69,7 +72,8 @@ def test_flags_or_command_edited_in_provenance_are_not_green(repo):
     assert verdict(repo) == []
 
 
-# --- 4. results are plain files inside the repo -------------------------------------------------
+# --- 4. results are plain files inside the repo
+# -------------------------------------------------
 
 
 def test_a_run_folder_that_links_out_of_the_repo_is_not_green(repo, tmp_path):
@@ -113,7 +117,8 @@ def test_a_results_folder_that_is_a_link_is_not_green(repo, tmp_path):
     assert failures and failures[0].startswith("results: a link")
 
 
-# --- 6. provenance lists the script's whole import closure --------------------------------------
+# --- 6. provenance lists the script's whole import closure
+# --------------------------------------
 
 
 @pytest.fixture(scope="module")
@@ -180,7 +185,8 @@ def test_a_removed_data_file_fails_the_whole_check(real, tmp_path):
     )
 
 
-# --- 7. keep:, wallclock.csv -------------------------------------------------------------------
+# --- 7. keep:, wallclock.csv
+# -------------------------------------------------------------------
 
 
 def test_a_keep_entry_removed_while_results_hold_the_file_is_not_green(repo):
@@ -209,7 +215,10 @@ def test_a_keep_entry_removed_while_results_hold_the_file_is_not_green(repo):
     )
 
 
-WALLCLOCK_ROW = "ch0-demo,default,cpu-laptop,measured,0.05,fixture runner (2-core x86_64),2026-12-14"
+WALLCLOCK_ROW = (
+    "ch0-demo,default,cpu-laptop,measured,0.05,fixture runner (2-core"
+    " x86_64),2026-12-14"
+)
 
 
 @pytest.mark.parametrize(
@@ -262,7 +271,8 @@ def test_a_folder_or_link_where_wallclock_csv_belongs_is_not_green(
     )
 
 
-# --- 7. plot bins ------------------------------------------------------------------------------
+# --- 7. plot bins
+# ------------------------------------------------------------------------------
 
 PLOT = """
 :::{{plot}} success-by-distance
@@ -288,7 +298,8 @@ def test_unsorted_or_non_finite_plot_bins_are_not_green(repo, bins):
     )
 
 
-# --- 5. claims that cannot fail -----------------------------------------------------------------
+# --- 5. claims that cannot fail
+# -----------------------------------------------------------------
 
 CLAIM = ":::{{claim}}\n:holds: {holds}\nThe demo run solves most starts.\n:::\n"
 
@@ -301,7 +312,10 @@ CLAIM = ":::{{claim}}\n:holds: {holds}\nThe demo run solves most starts.\n:::\n"
         "{default/success_rate} > 0.5 or 1",
         "{default/success_rate} - {default/success_rate} < 1",
         "{default/success_rate} < 1e15",
-        "abs({default/success_rate}) >= 0 or {default/eval_episodes} == {default/eval_episodes}",
+        (
+            "abs({default/success_rate}) >= 0 or {default/eval_episodes} =="
+            " {default/eval_episodes}"
+        ),
         "{default/success_rate} * 0 == 0",
         "not ({default/final_loss} != {default/final_loss})",
     ],
@@ -319,7 +333,8 @@ def test_a_claim_that_cannot_fail_is_refused(repo, holds):
     [
         "{default/success_rate} > 0.5",
         "{default/success_rate} > 0.5 and 1 < 2",
-        "{default/success_rate} >= 0",  # true for every rate, but a negative value would flip it
+        # true for every rate, but a negative value would flip it
+        "{default/success_rate} >= 0",
         "{default/final_loss} < 1e6",
         "wilson_low({default/eval_episodes}, 10) > 0.2",
         "intervals_overlap(3, {default/eval_episodes}, 4, 5)",
@@ -343,7 +358,8 @@ def test_depends_on_names_exactly_the_results_that_can_change_the_outcome():
     assert claims.depends_on("{c} < 0.0100001", values) == ["c"]
 
 
-# --- what check remembers within one run changes nothing ---------------------------------------
+# --- what check remembers within one run changes nothing
+# ---------------------------------------
 
 
 def test_the_shared_parse_is_left_as_parsed_and_gives_fresh_answers():
@@ -351,7 +367,10 @@ def test_the_shared_parse_is_left_as_parsed_and_gives_fresh_answers():
 
     from tools import fingerprint, imports
 
-    source = '"""Reads data.csv."""\nimport os\n\n\ndef f():\n    """Doc."""\n    return "m.xml"\n'
+    source = (
+        '"""Reads data.csv."""\nimport os\n\n\ndef f():\n    """Doc."""\n    return'
+        ' "m.xml"\n'
+    )
     first = fingerprint.semantic_fingerprint(source)
     names, constants = imports.module_facts(source, "pkg/mod.py")
     assert names == ["os"] and {"Reads data.csv.", "Doc.", "m.xml"} <= set(constants)

@@ -1,14 +1,15 @@
-"""`python -m tools results --cluster ADDRESS`: declared runs as tasks on a real Ray cluster.
+"""`python -m tools results --cluster ADDRESS`: declared runs as tasks on a real Ray
+cluster.
 
-COST: about 90 s on 2 (busy) cores. The module starts one real Ray head (`ray start --head
---block`, bound to 127.0.0.1, 2 CPUs, fixed port HEAD_PORT: about 6 s) shared by the tests
-that need one, and each `--cluster` call is a real `python -m tools` process that joins it
-(about 5-8 s: Ray starts a worker for the shipped checkout, which imports torch to record the
-machine). No mocks: the runs are the fixture book's cheap probe runs, really run by Ray
-workers from the shipped checkout; the faults are real (a worker process killed with SIGKILL,
-SIGINT to the command, a port nobody listens on, and one where a plain socket listens: 20 s,
-the command's own deadline for Ray to connect). The head is stopped at the end and no process
-of it may be left.
+COST: about 90 s on 2 (busy) cores. The module starts one real Ray head (`ray start
+--head --block`, bound to 127.0.0.1, 2 CPUs, fixed port HEAD_PORT: about 6 s) shared by
+the tests that need one, and each `--cluster` call is a real `python -m tools` process
+that joins it (about 5-8 s: Ray starts a worker for the shipped checkout, which imports
+torch to record the machine). No mocks: the runs are the fixture book's cheap probe
+runs, really run by Ray workers from the shipped checkout; the faults are real (a worker
+process killed with SIGKILL, SIGINT to the command, a port nobody listens on, and one
+where a plain socket listens: 20 s, the command's own deadline for Ray to connect). The
+head is stopped at the end and no process of it may be left.
 """
 
 import json
@@ -33,15 +34,17 @@ from tools.provenance import stale
 
 HEAD_PORT = 26390
 # One head per module: under pytest-xdist (--dist loadgroup) its tests share one worker.
-# Every test that runs `python -m tools` or a Ray head is slow; the edit loop keeps the one
-# that calls the cluster module in process (what it ships).
+# Every test that runs `python -m tools` or a Ray head is slow; the edit loop keeps the
+# one that calls the cluster module in process (what it ships).
 pytestmark = pytest.mark.xdist_group("ray-head")
 SLUG = "ch0-cluster"
 SCRIPT = "curriculum/demo/cluster_probe.py"
 COMMON = {
     "curriculum/common/__init__.py": "",
-    "curriculum/common/tally.py": "from .weights import WEIGHT\n\n\ndef tally(seed: int) -> int:\n"
-    "    return WEIGHT * seed\n",
+    "curriculum/common/tally.py": (
+        "from .weights import WEIGHT\n\n\ndef tally(seed: int) -> int:\n"
+        "    return WEIGHT * seed\n"
+    ),
     "curriculum/common/weights.py": "WEIGHT = 7\n",
 }
 CHAPTER = (
@@ -86,7 +89,8 @@ time.sleep(args.hold)
 
 @pytest.fixture(scope="module")
 def head():
-    """A real Ray head on 127.0.0.1:HEAD_PORT with 2 CPUs; stopped afterwards, nothing left."""
+    """A real Ray head on 127.0.0.1:HEAD_PORT with 2 CPUs; stopped afterwards, nothing
+    left."""
     # under the tests' TMPDIR; short (socket paths)
     temp = Path(tempfile.mkdtemp(prefix="ray-"))
     env = {
@@ -109,7 +113,8 @@ def head():
         env=env,
         stdout=log,
         stderr=subprocess.STDOUT,
-        start_new_session=True,  # the head and every process it starts share this session
+        # the head and every process it starts share this session
+        start_new_session=True,
     )
     deadline = time.monotonic() + 60
     while "Ray runtime started" not in (temp / "head.log").read_text():
@@ -147,8 +152,8 @@ def wait_gone(find, seconds: float) -> list:
 
 @pytest.fixture
 def repo(repo) -> Path:
-    """The fixture book plus the chapter above, tangled, as a git checkout (files added, not
-    committed: --cluster ships what git tracks, as it is on disk)."""
+    """The fixture book plus the chapter above, tangled, as a git checkout (files added,
+    not committed: --cluster ships what git tracks, as it is on disk)."""
     for rel, text in COMMON.items():
         (repo / rel).parent.mkdir(parents=True, exist_ok=True)
         (repo / rel).write_text(text)
@@ -161,7 +166,8 @@ def repo(repo) -> Path:
 
 
 def tools(repo: Path, *args: str, **options) -> subprocess.CompletedProcess:
-    """`python -m tools results --chapter SLUG ARGS` as its own process, as a user runs it."""
+    """`python -m tools results --chapter SLUG ARGS` as its own process, as a user runs
+    it."""
     return subprocess.run(
         [
             sys.executable,
@@ -223,7 +229,8 @@ def the_hold_run(timeout: float = 60) -> psutil.Process:
     pytest.fail("the hold run never started on the cluster")
 
 
-# --- good input: the same bytes as a local run, and a green check --------------------------------
+# --- good input: the same bytes as a local run, and a green check
+# --------------------------------
 
 
 @pytest.mark.slow
@@ -272,7 +279,8 @@ def provenance(repo: Path, run: str) -> dict:
     return json.loads((folder(repo, run) / "provenance.json").read_text())
 
 
-# --- faults ---------------------------------------------------------------------------------------
+# --- faults
+# ---------------------------------------------------------------------------------------
 
 
 @pytest.mark.slow
@@ -354,7 +362,8 @@ def test_an_unreachable_address_is_one_line_within_30_s(repo, listening):
     assert not (repo / "results" / SLUG).exists()
 
 
-# --- bad input, no cluster needed -----------------------------------------------------------------
+# --- bad input, no cluster needed
+# -----------------------------------------------------------------
 
 
 @pytest.mark.slow
@@ -435,8 +444,10 @@ def test_without_ray_cluster_is_one_line_that_says_what_to_install(repo):
         [sys.executable, "-c", program], capture_output=True, text=True
     )
     assert done.returncode == 1
-    assert done.stderr.strip() == (
-        "error: --cluster: needs Ray, which is not installed; fix: pip install -e .[cluster]"
+    assert (
+        done.stderr.strip()
+        == "error: --cluster: needs Ray, which is not installed; fix: pip install -e"
+        " .[cluster]"
     )
 
 
@@ -455,9 +466,9 @@ def test_only_the_cluster_module_imports_ray_and_a_local_run_never_does(
     ]
     assert importers == ["tools/cluster.py"]
     program = (
-        "import sys\nfrom tools.cli import main\n"
-        f"code = main(['--root', {str(repo)!r}, 'results', '--chapter', {SLUG!r}, '--run', 'a'])\n"
-        "assert code == 0 and 'ray' not in sys.modules, sorted(sys.modules)\n"
+        f"import sys\nfrom tools.cli import main\ncode = main(['--root', {str(repo)!r},"
+        f" 'results', '--chapter', {SLUG!r}, '--run', 'a'])\nassert code == 0 and 'ray'"
+        " not in sys.modules, sorted(sys.modules)\n"
     )
     done = subprocess.run(
         [sys.executable, "-c", program], capture_output=True, text=True

@@ -1,7 +1,7 @@
 """Evidence on the page: claim blocks, Wilson intervals, other result sets, and plots.
 
-Run against the real chapter and its committed results, and against a copy of the fixture
-repo built with jupyter-book for the page side.
+Run against the real chapter and its committed results, and against a copy of the
+fixture repo built with jupyter-book for the page side.
 """
 
 import pytest
@@ -49,9 +49,9 @@ def test_a_wilson_format_renders_the_count_the_rate_and_its_interval():
     text, stale = results.resolve(
         REPO_ROOT, "ch1.1-bc", "break-full/successes:wilson(eval_episodes)"
     )
-    assert text == (
-        f"{m['successes']}/{m['eval_episodes']} = {m['successes'] / m['eval_episodes']:.0%} "
-        f"(95% CI {low:.0%}–{high:.0%})"
+    assert (
+        text == f"{m['successes']}/{m['eval_episodes']} ="
+        f" {m['successes'] / m['eval_episodes']:.0%} (95% CI {low:.0%}–{high:.0%})"
     )
     assert stale == provenance.stale(REPO_ROOT, "ch1.1-bc", "break-full")
 
@@ -151,7 +151,10 @@ def test_on_the_page_a_claim_is_marked_checked_and_a_false_one_fails_the_build(
     root = make_site(tmp_path)
     chapter = root / "chapters" / "demo.md"
     text = chapter.read_text()
-    claim = ":::{claim}\n:holds: {default/success_rate} > 0.5\nThe demo run solves most starts.\n:::\n"
+    claim = (
+        ":::{claim}\n:holds: {default/success_rate} > 0.5\nThe demo run solves most"
+        " starts.\n:::\n"
+    )
     chapter.write_text(text + "\n" + claim)
     done = build(root)
     assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
@@ -184,8 +187,9 @@ def test_a_summary_over_runs_is_the_mean_and_sample_sd_of_their_values():
         text == f"{statistics.mean(rates):.0%} ± {statistics.stdev(rates):.0%} (2 runs)"
     )
     losses = [metrics(RUNS / r)["final_val_loss"] for r in runs]
-    assert results.across_runs(REPO_ROOT, "ch1.1-bc", runs, "final_val_loss:.4f") == (
-        f"{statistics.mean(losses):.4f} ± {statistics.stdev(losses):.4f} (2 runs)"
+    assert (
+        results.across_runs(REPO_ROOT, "ch1.1-bc", runs, "final_val_loss:.4f")
+        == f"{statistics.mean(losses):.4f} ± {statistics.stdev(losses):.4f} (2 runs)"
     )
 
 
@@ -223,8 +227,8 @@ def test_a_plot_over_results_without_its_data_is_a_missing_result_not_a_tracebac
 
 def test_a_claim_inside_a_predict_reveal_is_found_by_the_checker():
     text = (
-        "::::{predict}\n:answer: A\n- one\n- two\n+++\n"
-        ":::{claim}\n:holds: {default/successes} > 0\nThe run solved some starts.\n:::\n::::\n"
+        "::::{predict}\n:answer: A\n- one\n- two\n+++\n:::{claim}\n:holds:"
+        " {default/successes} > 0\nThe run solved some starts.\n:::\n::::\n"
     )
     assert [(c, s) for _, c, s in directives.claims(text, "page.md")] == [
         ("{default/successes} > 0", "The run solved some starts.")

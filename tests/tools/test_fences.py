@@ -1,6 +1,7 @@
-"""A colon fence or directive line the book does not mean is a `chapter:LINE` error for every
-tool that reads the chapter (tangle, check, notebooks; the build reads it with the same parser),
-wherever it sits: at the top level, or nested in a directive whose body is MyST."""
+"""A colon fence or directive line the book does not mean is a `chapter:LINE` error for
+every tool that reads the chapter (tangle, check, notebooks; the build reads it with the
+same parser), wherever it sits: at the top level, or nested in a directive whose body is
+MyST."""
 
 import pytest
 
@@ -22,8 +23,8 @@ BAD_LINES = [
 
 
 def insert(text: str, line: str, where: str) -> tuple[str, int]:
-    """TEXT with LINE (and prose after it) put at the top level or inside the chapter's note;
-    returns the new text and LINE's 1-based number."""
+    """TEXT with LINE (and prose after it) put at the top level or inside the chapter's
+    note; returns the new text and LINE's 1-based number."""
     anchor = (
         text.index("## Exercises") if where == "top" else text.index(":::{note}") + 10
     )

@@ -1,6 +1,6 @@
-"""Bad input that used to pass or lose data (issue classes: a lost closing fence, nan wall-clock rows,
-CRLF chapters, --root after the subcommand, leftovers of a killed results run): each is one line,
-a non-zero exit and nothing written."""
+"""Bad input that used to pass or lose data (issue classes: a lost closing fence, nan
+wall-clock rows, CRLF chapters, --root after the subcommand, leftovers of a killed
+results run): each is one line, a non-zero exit and nothing written."""
 
 import os
 import re
@@ -23,7 +23,8 @@ HELLO = "curriculum/demo/hello.py"
 
 @pytest.fixture
 def both(repo) -> Path:
-    """The fixture repo with the real chapter 1.1 at its real path next to the fixture's chapter."""
+    """The fixture repo with the real chapter 1.1 at its real path next to the fixture's
+    chapter."""
     (repo / REAL).parent.mkdir(parents=True)
     shutil.copy(REPO_ROOT / REAL, repo / REAL)
     return repo
@@ -42,7 +43,8 @@ CASES = [
 ]
 
 
-# --- a missing closing fence never puts prose into code --------------------------------------------
+# --- a missing closing fence never puts prose into code
+# --------------------------------------------
 
 
 @pytest.mark.parametrize("damage", ["deleted", "tab-indented", "space-indented"])
@@ -99,7 +101,8 @@ def test_good_chapters_still_tangle_and_every_tangled_file_compiles(minirepo):
     assert main(["--root", str(minirepo), "tangle", "--check"]) == 0
 
 
-# --- wall-clock rows are numbers that can be a wall-clock time -------------------------------------
+# --- wall-clock rows are numbers that can be a wall-clock time
+# -------------------------------------
 
 
 @pytest.mark.parametrize("minutes", ["nan", "NaN", "inf", "-inf", "-1", "0", "", "abc"])
@@ -138,7 +141,8 @@ def test_a_good_wallclock_file_passes(repo):
     assert main(["--root", str(repo), "check"]) == 0
 
 
-# --- stitch keeps the chapter's own line ends -------------------------------------------------------
+# --- stitch keeps the chapter's own line ends
+# -------------------------------------------------------
 
 
 @pytest.mark.parametrize("newline", ["\r\n", "\n"])
@@ -162,7 +166,8 @@ def test_stitching_into_a_chapter_keeps_its_line_ends(repo, newline):
     assert main(["--root", str(repo), "tangle", "--check"]) == 0
 
 
-# --- every command takes --root before or after its name --------------------------------------------
+# --- every command takes --root before or after its name
+# --------------------------------------------
 
 
 @pytest.mark.parametrize(
@@ -181,14 +186,15 @@ def test_root_works_before_and_after_the_subcommand(
     assert "Traceback" not in capsys.readouterr().err
 
 
-# --- a killed `tools results` leaves nothing that the next one does not clean or name ---------------
+# --- a killed `tools results` leaves nothing that the next one does not clean or name
+# ---------------
 
 DEAD_PID = 2**22 + 12345  # above Linux's pid_max default: no process has it
 
 
 def plant_leftover(slug: Path, name: str, inside: str = "new") -> Path:
-    """A staging folder as a killed commit leaves it: the marker, and the new results folder
-    (or, killed mid-swap, the previous one as `old`)."""
+    """A staging folder as a killed commit leaves it: the marker, and the new results
+    folder (or, killed mid-swap, the previous one as `old`)."""
     folder = slug / name
     folder.mkdir()
     outputs.write_marker(folder, writer.KIND)
@@ -210,8 +216,8 @@ def test_the_checker_names_a_leftover_of_an_interrupted_results_run(repo, capsys
     assert main(["--root", str(repo), "check"]) == 1
     err = capsys.readouterr().err
     assert (
-        f"DRIFT: results/ch0-demo/{staging.name}: left by an interrupted `python -m tools results`"
-        in err
+        f"DRIFT: results/ch0-demo/{staging.name}: left by an interrupted `python -m"
+        " tools results`" in err
     )
 
 
@@ -244,7 +250,8 @@ def test_the_next_results_run_removes_staged_leftovers_and_keeps_a_last_copy(
     assert f"removed: results/ch0-demo/{staging.name}/" in out.out
 
 
-# --- found by a sweep of bad inputs -----------------------------------------------------------------
+# --- found by a sweep of bad inputs
+# -----------------------------------------------------------------
 
 
 def test_a_folder_named_like_a_chapter_is_no_chapter(repo):
@@ -314,8 +321,8 @@ def test_two_wallclock_rows_for_one_tier_are_refused(repo, capsys):
     )
     assert main(["--root", str(repo), "check"]) == 1
     assert (
-        "DRIFT: results/wallclock.csv:4: a second row for ch0-demo/default/cpu-laptop (the first is line 2)"
-        in (capsys.readouterr().err)
+        "DRIFT: results/wallclock.csv:4: a second row for ch0-demo/default/cpu-laptop"
+        " (the first is line 2)" in capsys.readouterr().err
     )
 
 
@@ -355,8 +362,8 @@ def test_a_run_whose_script_does_not_exist_fails_the_check_and_is_refused_before
     )
     assert main(["--root", str(repo), "check"]) == 1
     assert (
-        "DRIFT: chapters/demo.md: run 'other' names curriculum/nope.py, which does not exist"
-        in capsys.readouterr().err
+        "DRIFT: chapters/demo.md: run 'other' names curriculum/nope.py, which does not"
+        " exist" in capsys.readouterr().err
     )
     before = snapshot(repo)
     assert main(["--root", str(repo), "results", "--run", "other"]) == 1

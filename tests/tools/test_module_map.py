@@ -1,5 +1,6 @@
-"""tools/README.md's module map is the code's: every module listed once, its imports inside
-tools/ as listed, calls running down the table only, and no module over 500 lines."""
+"""tools/README.md's module map is the code's: every module listed once, its imports
+inside tools/ as listed, calls running down the table only, and no module over 500
+lines."""
 
 import ast
 import re
@@ -22,8 +23,9 @@ def module_map() -> dict[str, set[str]]:
 
 
 def imports_of(path: Path) -> set[str]:
-    """The tools modules PATH imports, at the top or in a function; not `errors` (every module
-    may raise UserError) and not those imported for annotations only (TYPE_CHECKING)."""
+    """The tools modules PATH imports, at the top or in a function; not `errors` (every
+    module may raise UserError) and not those imported for annotations only
+    (TYPE_CHECKING)."""
     tree = ast.parse(path.read_text(encoding="utf-8"))
     annotations_only = {
         id(node)
@@ -63,7 +65,8 @@ def test_the_module_map_lists_every_module_with_its_imports():
 
 def test_calls_run_down_the_table():
     order = list(module_map())
-    # claims -> paired -> claims is the one circle: claims imports paired lazily, for paired(...)
+    # claims -> paired -> claims is the one circle: claims imports paired lazily, for
+    # paired(...)
     upward = [
         f"{name} imports {other}"
         for name in order

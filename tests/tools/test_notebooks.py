@@ -1,5 +1,6 @@
-"""notebooks: the chapter as a Colab notebook: exactly the chapter's code, readable prose,
-results resolved, fixed bytes so `--check` can name each stale notebook, and it runs."""
+"""notebooks: the chapter as a Colab notebook: exactly the chapter's code, readable
+prose, results resolved, fixed bytes so `--check` can name each stale notebook, and it
+runs."""
 
 import json
 import shutil
@@ -84,8 +85,8 @@ def test_page_directives_become_readable_markdown_with_the_results_resolved(repo
     assert "| success rate | 60% |\n| final loss | 0.0123 |" in text  # results-table
     # wallclock
     assert (
-        "- **cpu-laptop**: ~0.1 min (measured on fixture runner (2-core x86_64))\n- **t4**: not yet measured — pending"
-        in text
+        "- **cpu-laptop**: ~0.1 min (measured on fixture runner (2-core x86_64))\n-"
+        " **t4**: not yet measured — pending" in text
     )
     assert "> **Objective:** notice that the model was changed" in text  # exercise-card
     assert "> pytest curriculum/demo/exercises/checks.py -k ex1" in text
@@ -209,7 +210,8 @@ def test_a_misused_page_directive_is_a_chapter_line_error(repo, capsys):
     line = text.splitlines().index("::::{predict}") + 1
     assert (
         capsys.readouterr().err
-        == f"error: chapters/demo.md:{line}: predict: give `:answer:` or `:answer-from: RUN/KEY`\n"
+        == f"error: chapters/demo.md:{line}: predict: give `:answer:` or `:answer-from:"
+        " RUN/KEY`\n"
     )
 
 
@@ -267,7 +269,8 @@ def test_unpublished_the_setup_cell_explains_that_there_is_nothing_to_clone(repo
 def test_published_the_parameters_name_the_repo_and_branch_the_setup_cell_clones(repo):
     (repo / "book").mkdir(exist_ok=True)
     (repo / "book" / "_config.yml").write_text(
-        "sphinx:\n  config:\n    zero2robot_published_repo: octo/zero2robot\n    zero2robot_published_branch: v1\n"
+        "sphinx:\n  config:\n    zero2robot_published_repo: octo/zero2robot\n   "
+        " zero2robot_published_branch: v1\n"
     )
     (repo / "pyproject.toml").write_text(
         '[project]\nname = "x"\ndependencies = ["mujoco==3.14.0", "pytest==9.2.0"]\n'

@@ -1,5 +1,5 @@
-"""tools/page_contract.py: the classes and attributes the extension writes and the checker
-reads are typed once, and the readers read what the contract names."""
+"""tools/page_contract.py: the classes and attributes the extension writes and the
+checker reads are typed once, and the readers read what the contract names."""
 
 import re
 
@@ -9,8 +9,8 @@ from tools import page_contract as page
 from tools.built_page import read_page, read_values
 
 NAMES = {name: value for name, value in vars(page).items() if name.isupper()}
-# A name typed as code: a string literal, an attribute being written, or a class in a class="..."
-# (prose in docstrings may name a class).
+# A name typed as code: a string literal, an attribute being written, or a class in a
+# class="..." (prose in docstrings may name a class).
 LITERAL = r"""["']{0}["']|[\s"']{0}=|class=["'][^"']*(?<![\w-]){0}(?![\w-])"""
 
 
@@ -30,17 +30,18 @@ def test_every_contract_name_is_written_by_the_extension_and_typed_nowhere_else(
 
 def test_the_readers_read_what_the_contract_names():
     html = (
-        f'<div class="{page.REGION}"><div class="{page.REGION_HEADER}">'
-        f'<span class="{page.REGION_NAME}">bc.py#setup</span>'
-        f'<span class="{page.FINGERPRINT}">sha256:0123456789…</span></div>'
-        "<pre>import torch\n</pre></div>"
-        f'<div class="{page.COLOPHON}"><ul><li class="{page.COLOPHON_ENTRY}">'
-        f'<span class="{page.REGION_NAME}">bc.py#setup</span> '
-        f'<span class="{page.FINGERPRINT}">sha256:0123456789…</span></li></ul></div>'
-        f'<p><span class="{page.RESULT}">62%</span><span class="{page.STALE}"> (stale)</span> and '
-        f'<span class="{page.RESULT}">0.5</span></p>'
-        f'<details class="{page.PREDICT_REVEAL}" {page.ANSWER}="B) 31/50"></details>'
-        f'<ul><li class="{page.WALLCLOCK_TIER}"><p><strong>cpu</strong>: ~3.1 min</p></li></ul>'
+        f'<div class="{page.REGION}"><div class="{page.REGION_HEADER}"><span'
+        f' class="{page.REGION_NAME}">bc.py#setup</span><span'
+        f' class="{page.FINGERPRINT}">sha256:0123456789…</span></div><pre>import'
+        f' torch\n</pre></div><div class="{page.COLOPHON}"><ul><li'
+        f' class="{page.COLOPHON_ENTRY}"><span'
+        f' class="{page.REGION_NAME}">bc.py#setup</span> <span'
+        f' class="{page.FINGERPRINT}">sha256:0123456789…</span></li></ul></div><p><span'
+        f' class="{page.RESULT}">62%</span><span class="{page.STALE}"> (stale)</span>'
+        f' and <span class="{page.RESULT}">0.5</span></p><details'
+        f' class="{page.PREDICT_REVEAL}" {page.ANSWER}="B) 31/50"></details><ul><li'
+        f' class="{page.WALLCLOCK_TIER}"><p><strong>cpu</strong>: ~3.1'
+        " min</p></li></ul>"
     )
     panels, colophon = read_page(html)
     assert [(p.region, p.shown, p.code) for p in panels] == [
@@ -52,7 +53,8 @@ def test_the_readers_read_what_the_contract_names():
         ["B) 31/50"],
         ["cpu: ~3.1 min"],
     )
-    # A page written with other names shows the checker nothing: the names are the contract.
+    # A page written with other names shows the checker nothing: the names are the
+    # contract.
     assert read_values(html.replace(page.RESULT, "z2r-value")) == (
         [],
         ["B) 31/50"],

@@ -1,4 +1,5 @@
-"""Paired comparisons (tools/paired.py), in the claim language and as a {result} format."""
+"""Paired comparisons (tools/paired.py), in the claim language and as a {result}
+format."""
 
 import json
 import math
@@ -119,9 +120,10 @@ def test_the_paired_format_renders_difference_interval_and_p(tmp_path):
     write_run(tmp_path, "old", [1] * 25 + [0] * 25)
     text, stale = results.resolve(tmp_path, "ch", "new/episodes:paired(old)")
     low, high = paired.difference_interval(25, 10, 0, 15)
-    assert text == (
-        f"+20.0 points (95% CI {100 * low:+.1f} to {100 * high:+.1f}; discordant starts "
-        f"10 vs 0, exact McNemar p = {paired.mcnemar_p(10, 0):.2g})"
+    assert (
+        text
+        == f"+20.0 points (95% CI {100 * low:+.1f} to {100 * high:+.1f}; discordant"
+        f" starts 10 vs 0, exact McNemar p = {paired.mcnemar_p(10, 0):.2g})"
     )
     assert stale  # no provenance: neither run is known to be fresh
     with pytest.raises(results.MissingResult, match="does not exist"):

@@ -1,4 +1,5 @@
-"""Build-time plots (tools/plots.py): real matplotlib SVG, deterministic, marked when stale."""
+"""Build-time plots (tools/plots.py): real matplotlib SVG, deterministic, marked when
+stale."""
 
 import xml.etree.ElementTree as ET
 

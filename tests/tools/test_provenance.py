@@ -1,5 +1,5 @@
-"""tools/provenance.py: the writer refuses a record that would read as stale, and the run
-folder's path is spelled in one place."""
+"""tools/provenance.py: the writer refuses a record that would read as stale, and the
+run folder's path is spelled in one place."""
 
 import json
 import re
@@ -78,7 +78,8 @@ def test_stale_is_true_for_a_missing_or_edited_run_and_cached(tmp_path):
 
 
 def test_the_run_folder_is_spelled_only_by_run_folder():
-    # results/<slug>/<run> comes from provenance.run_folder everywhere in tools/ and book/_ext.
+    # results/<slug>/<run> comes from provenance.run_folder everywhere in tools/ and
+    # book/_ext.
     spelled = re.compile(r"""f["']results/\{|["']results["']\s*\)?\s*/""")
     sources = [*REPO_ROOT.glob("tools/*.py"), *REPO_ROOT.glob("book/_ext/*.py")]
     found = [

@@ -86,9 +86,8 @@ def test_a_bad_or_missing_evaluation_is_named(root, ref, message):
 def test_paired_and_wilson_formats_take_run_at_name(root, monkeypatch):
     from tools import provenance, results
 
-    monkeypatch.setattr(
-        provenance, "stale", lambda *args: False
-    )  # no code here to hash
+    # no code here to hash
+    monkeypatch.setattr(provenance, "stale", lambda *args: False)
     # the same starts: default solved 1 of 2, default@n1 none of them
     paired, _ = results.resolve(root, "ch-x", "default/episodes:paired(default@n1)")
     assert paired.startswith("+50")

@@ -1,9 +1,9 @@
 """`python -m tools results`: reference runs rerun into results/, with provenance the
 checker accepts; a failure of any kind writes nothing.
 
-The fixture repo gets a second, tiny chapter (written here, then really tangled) whose script
-imports a curriculum/common module that itself imports another, and writes metrics.json to --out.
-Its runs are real subprocesses.
+The fixture repo gets a second, tiny chapter (written here, then really tangled) whose
+script imports a curriculum/common module that itself imports another, and writes
+metrics.json to --out. Its runs are real subprocesses.
 """
 
 import csv
@@ -25,8 +25,10 @@ CHAPTER = "chapters/probe.md"
 SCRIPT = "curriculum/demo/probe.py"
 COMMON = {
     "curriculum/common/__init__.py": "",
-    "curriculum/common/tally.py": "from .weights import WEIGHT\n\n\ndef tally(seed: int) -> int:\n"
-    "    return WEIGHT * seed  # scaled\n",
+    "curriculum/common/tally.py": (
+        "from .weights import WEIGHT\n\n\ndef tally(seed: int) -> int:\n"
+        "    return WEIGHT * seed  # scaled\n"
+    ),
     "curriculum/common/weights.py": "WEIGHT = 7\n",
 }
 PROBE_CHAPTER = (
@@ -90,7 +92,8 @@ def repo(repo) -> Path:
 
 
 def results(repo: Path, *args: str) -> int:
-    """The command on the probe chapter (the fixture's own run, hello.py, takes no --out)."""
+    """The command on the probe chapter (the fixture's own run, hello.py, takes no
+    --out)."""
     chapter = [] if "--chapter" in args else ["--chapter", "ch0-probe"]
     return main(["--root", str(repo), "results", *chapter, *args])
 
@@ -293,14 +296,24 @@ def test_a_comment_edit_afterwards_leaves_the_result_fresh(repo, path, old, new)
     assert check_results(repo, parse_chapter(repo / CHAPTER, repo)) == (
         [],
         [
-            "chapters/probe.md: run 'other' declared but not yet run (results/ch0-probe/other/)",
-            "chapters/probe.md: run 'broken' declared but not yet run (results/ch0-probe/broken/)",
-            "chapters/probe.md: run 'silent' declared but not yet run (results/ch0-probe/silent/)",
+            (
+                "chapters/probe.md: run 'other' declared but not yet run"
+                " (results/ch0-probe/other/)"
+            ),
+            (
+                "chapters/probe.md: run 'broken' declared but not yet run"
+                " (results/ch0-probe/broken/)"
+            ),
+            (
+                "chapters/probe.md: run 'silent' declared but not yet run"
+                " (results/ch0-probe/silent/)"
+            ),
         ],
     )
 
 
-# --- bad input: one error line, non-zero exit, nothing written -----------------------------------
+# --- bad input: one error line, non-zero exit, nothing written
+# -----------------------------------
 
 
 def edit_chapter(repo: Path, old: str, new: str) -> None:
@@ -371,7 +384,8 @@ def test_bad_input_is_one_error_line_and_writes_nothing(
 
 
 def test_stale_files_flags_a_changed_model_file_but_not_an_unchanged_one(tmp_path):
-    # Data files a run loads (provenance "data_files", e.g. pusht.xml) go stale like code.
+    # Data files a run loads (provenance "data_files", e.g. pusht.xml) go stale like
+    # code.
     from tools.fingerprint import file_fingerprint
     from tools.provenance import stale_files
 
@@ -386,7 +400,8 @@ def test_stale_files_flags_a_changed_model_file_but_not_an_unchanged_one(tmp_pat
     )
 
 
-# --- what provenance binds: uses, data files, artifacts; what the command may replace ----------
+# --- what provenance binds: uses, data files, artifacts; what the command may replace
+# ----------
 
 
 def add_run(repo: Path, line: str) -> None:
@@ -404,7 +419,8 @@ def test_a_script_named_in_uses_is_recorded_with_its_imports_and_its_edit_makes_
     )
     add_run(
         repo,
-        'driver: {script: probe.py, flags: "--seed 2", uses: [curriculum/demo/child.py]}',
+        'driver: {script: probe.py, flags: "--seed 2", uses:'
+        " [curriculum/demo/child.py]}",
     )
     assert results(repo, "--run", "driver") == 0
     recorded = provenance(repo, "driver")
@@ -428,7 +444,8 @@ def test_a_data_file_a_module_names_is_recorded_and_its_edit_makes_the_run_stale
     (repo / "curriculum/common/scene.xml").write_text("<mujoco/>\n")
     weights = repo / "curriculum/common/weights.py"
     weights.write_text(
-        'from pathlib import Path\n\nSCENE = Path(__file__).with_name("scene.xml")\nWEIGHT = 7\n'
+        "from pathlib import Path\n\nSCENE ="
+        ' Path(__file__).with_name("scene.xml")\nWEIGHT = 7\n'
     )
     assert results(repo, "--run", "default") == 0
     assert list(provenance(repo, "default")["data_files"]) == [
@@ -446,9 +463,10 @@ def test_a_data_file_a_module_names_is_recorded_and_its_edit_makes_the_run_stale
 
 def test_a_run_whose_script_is_a_repo_path_runs_like_a_declared_one(repo):
     (repo / "curriculum/demo/plain.py").write_text(
-        "import argparse, json\nfrom pathlib import Path\np = argparse.ArgumentParser()\n"
-        "p.add_argument('--out', type=Path)\nout = p.parse_args().out\nout.mkdir(parents=True, exist_ok=True)\n"
-        "(out / 'metrics.json').write_text(json.dumps({'ok': 1}))\n"
+        "import argparse, json\nfrom pathlib import Path\np ="
+        " argparse.ArgumentParser()\np.add_argument('--out', type=Path)\nout ="
+        " p.parse_args().out\nout.mkdir(parents=True, exist_ok=True)\n(out /"
+        " 'metrics.json').write_text(json.dumps({'ok': 1}))\n"
     )
     add_run(repo, "plain: {script: curriculum/demo/plain.py}")
     assert results(repo, "--run", "plain") == 0
@@ -466,8 +484,8 @@ def test_results_never_replaces_a_folder_it_did_not_write(repo, capsys):
     assert results(repo, "--run", "default") == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert err == [
-        "error: results/ch0-probe/default: exists and was not written by `python -m tools results` "
-        "(no provenance.json of ours); move it away, nothing was run"
+        "error: results/ch0-probe/default: exists and was not written by `python -m"
+        " tools results` (no provenance.json of ours); move it away, nothing was run"
     ]
     assert snapshot(repo) == before
 

@@ -1,8 +1,9 @@
-"""The tools on damaged numbers and signals: one line each, never a traceback, nothing orphaned.
+"""The tools on damaged numbers and signals: one line each, never a traceback, nothing
+orphaned.
 
-A claim dividing by a committed zero, a `{result}` format spec too wide to render, a NaN in a
-committed metrics.json or in a run's output, SIGTERM to `tools results`, and the one leftover
-rule that tools/writer.py shares with curriculum/common/outputs.py.
+A claim dividing by a committed zero, a `{result}` format spec too wide to render, a NaN
+in a committed metrics.json or in a run's output, SIGTERM to `tools results`, and the
+one leftover rule that tools/writer.py shares with curriculum/common/outputs.py.
 """
 
 import json
@@ -29,7 +30,8 @@ CHAPTER = "chapters/demo.md"
 RUN = "results/ch0-demo/default"
 
 
-# ---- claims: a committed zero ----------------------------------------------------------------
+# ---- claims: a committed zero
+# ----------------------------------------------------------------
 
 
 @given(st.integers(-(10**6), 10**6) | st.floats(allow_nan=False, allow_infinity=False))
@@ -58,8 +60,8 @@ def test_a_function_refusing_a_zero_result_is_a_claim_error(condition):
 def test_check_reports_a_claim_over_a_committed_zero_in_one_line(repo):
     chapter = repo / CHAPTER
     claim = (
-        ":::{claim}\n:holds: {default/success_rate} / ({default/eval_episodes} - 5) > 1\n"
-        "The demo run is better than itself.\n:::\n"
+        ":::{claim}\n:holds: {default/success_rate} / ({default/eval_episodes} - 5) >"
+        " 1\nThe demo run is better than itself.\n:::\n"
     )
     chapter.write_text(chapter.read_text() + "\n" + claim)
     failures, _ = check(repo)
@@ -68,7 +70,8 @@ def test_check_reports_a_claim_over_a_committed_zero_in_one_line(repo):
     assert "default/eval_episodes = 5" in line
 
 
-# ---- {result} format specs --------------------------------------------------------------------
+# ---- {result} format specs
+# --------------------------------------------------------------------
 
 
 @pytest.mark.parametrize(
@@ -109,7 +112,8 @@ def test_check_reports_a_huge_format_spec_in_one_line(repo):
     assert line.startswith(f"{CHAPTER}:") and "at most 100 and 30" in line, line
 
 
-# ---- NaN in committed results ---------------------------------------------------------------
+# ---- NaN in committed results
+# ---------------------------------------------------------------
 
 
 @pytest.mark.parametrize("value", ["NaN", "Infinity", "-Infinity"])
@@ -128,7 +132,8 @@ def test_check_on_a_committed_nan_is_one_line_not_a_crash(repo, value):
     assert lines and all("success_rate is " in line for line in lines), failures
 
 
-# ---- tools results: NaN in a run's output, SIGTERM ----------------------------------------------
+# ---- tools results: NaN in a run's output, SIGTERM
+# ----------------------------------------------
 
 PROBE_CHAPTER = (
     CHAPTER_HEAD
@@ -230,12 +235,13 @@ def test_sigterm_to_results_stops_its_runs_like_ctrl_c(probe, tmp_path):
     assert "Traceback" not in err
 
 
-# ---- the one leftover rule -----------------------------------------------------------------
+# ---- the one leftover rule
+# -----------------------------------------------------------------
 
 
 def test_a_staging_folder_this_process_holds_is_never_cleaned_as_a_leftover(tmp_path):
-    # writer's old rule skipped only other live pids, so a commit in this same process lost
-    # its staging folder to a clean-up; the lock says it is in use
+    # writer's old rule skipped only other live pids, so a commit in this same process
+    # lost its staging folder to a clean-up; the lock says it is in use
     staging = writer.stage(tmp_path / "run", {"metrics.json": b"{}"})
     folder = staging.folder
     removed, kept = writer.clean_leftovers(tmp_path)
@@ -247,9 +253,9 @@ def test_a_staging_folder_this_process_holds_is_never_cleaned_as_a_leftover(tmp_
 
 def test_a_killed_writers_staging_folder_is_cleaned(tmp_path):
     script = (
-        "import sys, time; from pathlib import Path; from tools import writer\n"
-        "print(writer.stage(Path(sys.argv[1]) / 'run', {'a': b'1'}).folder, flush=True)\n"
-        "time.sleep(600)"
+        "import sys, time; from pathlib import Path; from tools import"
+        " writer\nprint(writer.stage(Path(sys.argv[1]) / 'run', {'a': b'1'}).folder,"
+        " flush=True)\ntime.sleep(600)"
     )
     holder = subprocess.Popen(
         [sys.executable, "-c", script, str(tmp_path)],

@@ -1,4 +1,5 @@
-"""tangle and stitch: atomic, only changed files, --check, round trips, conflicts refused."""
+"""tangle and stitch: atomic, only changed files, --check, round trips, conflicts
+refused."""
 
 import shutil
 import subprocess
@@ -34,7 +35,8 @@ def edit(path: Path, old: str, new: str) -> None:
     path.write_text(text.replace(old, new, 1))
 
 
-# --- tangle ----------------------------------------------------------------------------------
+# --- tangle
+# ----------------------------------------------------------------------------------
 
 
 def test_committed_fixture_is_up_to_date(repo, capsys):
@@ -135,12 +137,14 @@ def test_user_error_from_the_command_line_has_no_traceback(repo):
     assert done.returncode == 1
     assert (
         done.stderr.strip()
-        == "error: chapters/demo.md:12: file hello.py: target path ../escape.py is outside the repo"
+        == "error: chapters/demo.md:12: file hello.py: target path ../escape.py is"
+        " outside the repo"
     )
     assert not (repo.parent / "escape.py").exists()
 
 
-# --- damaged markers -------------------------------------------------------------------------
+# --- damaged markers
+# -------------------------------------------------------------------------
 
 
 @pytest.mark.parametrize(
@@ -176,7 +180,8 @@ def test_code_above_the_first_marker_is_refused(repo, capsys):
     assert f"{HELLO}:2: code above the first region marker" in capsys.readouterr().err
 
 
-# --- stitch ----------------------------------------------------------------------------------
+# --- stitch
+# ----------------------------------------------------------------------------------
 
 
 def test_stitch_carries_an_edit_back_and_leaves_the_prose_untouched(repo):
@@ -241,7 +246,8 @@ def test_stitch_refuses_a_file_outside_the_repo(repo, tmp_path, capsys):
     assert "outside the repo" in capsys.readouterr().err
 
 
-# --- round trips, property-based -------------------------------------------------------------
+# --- round trips, property-based
+# -------------------------------------------------------------
 
 code_line = st.one_of(
     st.text(
@@ -271,7 +277,8 @@ region_text = st.lists(code_line, min_size=1, max_size=6).map(lambda ls: "\n".jo
 def test_tangle_of_stitch_reproduces_the_edited_file(
     repo, new_model, new_main, minirepo
 ):
-    """Edit two regions of a tangled file arbitrarily; stitch; tangling again gives the same code."""
+    """Edit two regions of a tangled file arbitrarily; stitch; tangling again gives the
+    same code."""
     from tools.fingerprint import normalize
 
     if not normalize(new_model) or not normalize(new_main):
@@ -287,7 +294,8 @@ def test_tangle_of_stitch_reproduces_the_edited_file(
     (repo / HELLO).write_text("\n".join(lines))
     try:
         stitch(repo, repo / HELLO)
-    except UserError as error:  # text that would break the chapter's fence, or is not Python, is refused
+    # text that would break the chapter's fence, or is not Python, is refused
+    except UserError as error:
         assert any(
             words in error.message
             for words in ("cannot be stored", "marker", "does not parse as Python")
@@ -327,7 +335,8 @@ def test_stitch_refuses_two_files_that_edit_one_region_differently(repo, capsys)
     assert {p: (repo / p).read_text() for p in snapshot} == snapshot
 
 
-# --- views: declared files shown on the page, never written ----------------------------------
+# --- views: declared files shown on the page, never written
+# ----------------------------------
 
 VIEW = """    ex1-solution.py:  # a view
       from: hello.py

@@ -1,8 +1,9 @@
 """The built chapter page in headless Chromium (Debian chromium + npm playwright-core).
 
-One fresh build of the real book (`tools book`'s command, output in a temp dir), served over
-HTTP on 127.0.0.1, then web/test/browser.mjs drives the page once and reports; each test below
-asserts one behaviour of that report. Screenshots go to _build/test-artifacts/.
+One fresh build of the real book (`tools book`'s command, output in a temp dir), served
+over HTTP on 127.0.0.1, then web/test/browser.mjs drives the page once and reports; each
+test below asserts one behaviour of that report. Screenshots go to
+_build/test-artifacts/.
 """
 
 import json
@@ -34,7 +35,8 @@ def report(site_url, playground_policy):
         pytest.fail("node is not installed; the browser test needs Node 20")
     if shutil.which("chromium") is None:
         pytest.fail(
-            "chromium is not installed; run: apt-get install -y chromium (make test does)"
+            "chromium is not installed; run: apt-get install -y chromium (make test"
+            " does)"
         )
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
     run = subprocess.run(

@@ -1,13 +1,15 @@
-"""The playground runs chapter 1.2's chunk policies (tensor contract v2) as chunking.py does.
+"""The playground runs chapter 1.2's chunk policies (tensor contract v2) as chunking.py
+does.
 
-Real chunk policies come from `chunking.py --smoke` (one open-loop, one temporally ensembled
-export). Python: the build's contract check (playground.py's `check_layout`) accepts v1 and
-v2 and refuses each broken v2 file with one line naming it; the poster's rollout runs chunks by
-chunking.py's own `rollout` region, executed from the file, on the same start. Chromium (the
-built chapter page, each policy offered as the reader's own file): onnxruntime-web's chunks
-equal Python onnxruntime's, the page's chunk rule (web/src/chunks.js) runs the actions
-chunking.py's rule runs on the same observations, the plan line is drawn from the pusher as
-chunking.py draws it, and every broken file is refused with its reason on the page.
+Real chunk policies come from `chunking.py --smoke` (one open-loop, one temporally
+ensembled export). Python: the build's contract check (playground.py's `check_layout`)
+accepts v1 and v2 and refuses each broken v2 file with one line naming it; the poster's
+rollout runs chunks by chunking.py's own `rollout` region, executed from the file, on
+the same start. Chromium (the built chapter page, each policy offered as the reader's
+own file): onnxruntime-web's chunks equal Python onnxruntime's, the page's chunk rule
+(web/src/chunks.js) runs the actions chunking.py's rule runs on the same observations,
+the plan line is drawn from the pusher as chunking.py draws it, and every broken file is
+refused with its reason on the page.
 """
 
 import html
@@ -39,7 +41,8 @@ CHAPTER = REPO_ROOT / "chapters" / "phase1_imitation" / "ch1.1_bc.md"
 SEED = 100_000  # a start no smoke run trained on
 TOL = 1e-5  # onnxruntime-web against onnxruntime, as for chapter 1.1's policy
 # Two real exports: K = 6 run 4 at a time (4 does not divide 6, so t % n is tested), and
-# K = 4 ensembled at m = 0.5 (weights far from equal, so the oldest-first order is tested).
+# K = 4 ensembled at m = 0.5 (weights far from equal, so the oldest-first order is
+# tested).
 EXPORTS = {
     "open-loop": ["--chunk_size", "6", "--n_action_steps", "4"],
     "ensemble": ["--chunk_size", "4", "--ensemble", "0.5"],
@@ -75,7 +78,8 @@ def exports(tmp_path_factory):
 
 
 def _rollout_rule():
-    """chunking.py's `ensembled` and `rollout`, compiled from the program's own regions."""
+    """chunking.py's `ensembled` and `rollout`, compiled from the program's own
+    regions."""
     lines = CHUNKING.read_text(encoding="utf-8").splitlines()
     start = next(
         i
@@ -91,7 +95,8 @@ def _rollout_rule():
 
 
 def _chunking_rollout(policy_file, seed):
-    """chunking.py's rollout of one start, with the observation at every step recorded."""
+    """chunking.py's rollout of one start, with the observation at every step
+    recorded."""
     import onnxruntime
     import playground_contract
 
@@ -156,7 +161,8 @@ def _drop(key):
     return lambda props: props.pop(key)
 
 
-# name, the change to the open-loop export (K = 6, n = 4), what the page and the build say.
+# name, the change to the open-loop export (K = 6, n = 4), what the page and the build
+# say.
 BROKEN = [
     ("contract-v3", _set("zero2robot.tensor_contract", "v3"), 'tensor contract "v3"'),
     ("no-contract", _drop("zero2robot.tensor_contract"), "declares no tensor contract"),
@@ -199,7 +205,8 @@ BROKEN = [
         "observation layout",
     ),
 ]
-# The build reads the output's shape from the graph; the page from what the policy answers.
+# The build reads the output's shape from the graph; the page from what the policy
+# answers.
 WRONG_K = ("chunk-size-5", _set("zero2robot.chunk_size", "5"))
 
 
@@ -214,7 +221,8 @@ def broken(exports, tmp_path_factory):
     return made
 
 
-# ---- the build's check -----------------------------------------------------------------------
+# ---- the build's check
+# -----------------------------------------------------------------------
 def test_the_build_accepts_v1_and_both_v2_exports_and_reads_their_rule(
     exports, playground_policy
 ):
@@ -273,7 +281,8 @@ def test_the_build_refuses_a_file_that_is_not_onnx_in_one_line(tmp_path):
 def test_a_book_build_with_a_broken_v2_policy_fails_in_one_line_naming_it(
     broken, tmp_path
 ):
-    """The real build, its policy a v2 file without n_action_steps (the development override)."""
+    """The real build, its policy a v2 file without n_action_steps (the development
+    override)."""
     import playground
 
     bad = broken["no-n-steps"]
@@ -300,7 +309,8 @@ def test_a_book_build_with_a_broken_v2_policy_fails_in_one_line_naming_it(
     assert "Traceback" not in done.stdout + done.stderr
 
 
-# ---- the poster's rollout --------------------------------------------------------------------
+# ---- the poster's rollout
+# --------------------------------------------------------------------
 @pytest.mark.parametrize("name", list(EXPORTS))
 def test_the_poster_runs_chunks_by_chunking_py_s_own_rule(exports, name):
     import playground_poster
@@ -323,8 +333,9 @@ def test_the_poster_runs_chunks_by_chunking_py_s_own_rule(exports, name):
 
 
 def test_the_ensemble_check_can_tell_the_weights_order(exports):
-    """Weighting the newest chunk most (the wrong order for m > 0) changes the actions by far
-    more than TOL, so the rule's comparisons above and in the browser can fail."""
+    """Weighting the newest chunk most (the wrong order for m > 0) changes the actions
+    by far more than TOL, so the rule's comparisons above and in the browser can
+    fail."""
     import onnxruntime
 
     reference = _chunking_rollout(exports["ensemble"], SEED)
@@ -365,7 +376,8 @@ def test_a_v2_page_draws_the_plans_on_the_poster_and_says_what_they_are(exports)
     assert 1 <= len(drawn) <= playground_poster.POSTER_PLANS
     assert page.count('fill="#c05800"') == 6 * len(drawn)  # a dot per action of each
     said = re.search(
-        r"The orange dotted lines are (its (\d+) plans|(\d) of its (\d+) plans, evenly spaced) "
+        r"The orange dotted lines are (its (\d+) plans|(\d) of its (\d+) plans, evenly"
+        r" spaced) "
         r"\(it ran 4 of each chunk's 6 actions, then planned again\)",
         page,
     )
@@ -393,7 +405,8 @@ def test_a_v1_page_draws_no_plan_and_its_caption_is_as_before(playground_policy)
     )
 
 
-# ---- in Chromium -----------------------------------------------------------------------------
+# ---- in Chromium
+# -----------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def page_report(site_url, exports, broken, tmp_path_factory):
     from curriculum.common.envs.pusht import PushTEnv

@@ -1,8 +1,10 @@
-"""The reader's own loop: record demos in the page, import them into LeRobot, train bc.py on them,
-and run the exported policy back in the page. Plus the importer's bad-input table.
+"""The reader's own loop: record demos in the page, import them into LeRobot, train
+bc.py on them, and run the exported policy back in the page. Plus the importer's
+bad-input table.
 
-The browser part drives the built chapter page in headless Chromium with real keyboard events
-(web/test/own_demos.mjs); the import and the training are the learner's own commands.
+The browser part drives the built chapter page in headless Chromium with real keyboard
+events (web/test/own_demos.mjs); the import and the training are the learner's own
+commands.
 """
 
 import json
@@ -202,7 +204,8 @@ def test_a_wrong_file_gets_a_message_and_the_running_policy_keeps_running(loaded
     assert loaded["consoleErrors"] == []
 
 
-# ---- the importer's bad input ------------------------------------------------------------------
+# ---- the importer's bad input
+# ------------------------------------------------------------------
 
 
 @pytest.fixture(scope="module")

@@ -2,14 +2,14 @@
 
 Python hands MuJoCo integration states from scripted-expert rollouts (mj_getState with
 mjSTATE_INTEGRATION: qpos, qvel, warm-start, ctrl...) to Node, which runs the page's own
-modules on @mujoco/mujoco 3.14 (wasm). The two engines are one MuJoCo version built twice, so
-a contact-free control step (50 substeps) is bit-identical in the whole state, and a step with
-a pusher-block contact may differ, because contact amplifies last-bit differences of the two
-builds' math. The tests therefore assert the distribution of the positions (qpos, what the
-policy observes and the reader sees) after one control step; velocities and the solver's
-warm-start are reported too. Observations and policy outputs are plain functions of the state
-and must agree to 1e-5 everywhere. The measured figures go to
-_build/test-artifacts/playground-parity.json.
+modules on @mujoco/mujoco 3.14 (wasm). The two engines are one MuJoCo version built
+twice, so a contact-free control step (50 substeps) is bit-identical in the whole state,
+and a step with a pusher-block contact may differ, because contact amplifies last-bit
+differences of the two builds' math. The tests therefore assert the distribution of the
+positions (qpos, what the policy observes and the reader sees) after one control step;
+velocities and the solver's warm-start are reported too. Observations and policy outputs
+are plain functions of the state and must agree to 1e-5 everywhere. The measured figures
+go to _build/test-artifacts/playground-parity.json.
 """
 
 import json
@@ -50,7 +50,8 @@ def _get_state(env):
 
 
 def _expert_cases():
-    """States along expert rollouts (seeds 0, 1, ...), each with the expert's action there."""
+    """States along expert rollouts (seeds 0, 1, ...), each with the expert's action
+    there."""
     from curriculum.common.envs.pusht.pusht_env import PushTEnv
     from curriculum.common.envs.pusht.scripted_expert import ScriptedExpert
 
@@ -61,7 +62,8 @@ def _expert_cases():
         expert.reset()
         while not done and len(cases) < N_STATES:
             action = expert.act(obs)
-            # Every 10th case sends the action tripled: beyond [-1, 1], so both sides must clip it.
+            # Every 10th case sends the action tripled: beyond [-1, 1], so both sides
+            # must clip it.
             sent = action * 3 if len(cases) % 10 == 0 else action
             cases.append(
                 {"state": _get_state(env).tolist(), "action": [float(a) for a in sent]}
@@ -72,8 +74,8 @@ def _expert_cases():
 
 
 def _python_step(env, state, action):
-    """setState, then one control step substep by substep: the state after, and whether any
-    substep had a pusher-block contact."""
+    """setState, then one control step substep by substep: the state after, and whether
+    any substep had a pusher-block contact."""
     import mujoco
 
     mujoco.mj_setState(
@@ -99,7 +101,8 @@ def parity(playground_policy, tmp_path_factory):
     node = shutil.which("node")
     if node is None:
         pytest.fail(
-            "node is not installed; the playground's parity test needs Node 20 (apt-get install -y nodejs)"
+            "node is not installed; the playground's parity test needs Node 20 (apt-get"
+            " install -y nodejs)"
         )
     if not (REPO_ROOT / "web" / "node_modules" / "@mujoco" / "mujoco").is_dir():
         pytest.fail(
@@ -129,7 +132,8 @@ def parity(playground_policy, tmp_path_factory):
     )
     actions_py = session.run(["action"], {"obs": obs_inputs})[0]
 
-    # Free running: each of FREE_RUNS expert episodes replayed open loop from its start, in both engines.
+    # Free running: each of FREE_RUNS expert episodes replayed open loop from its start,
+    # in both engines.
     free_runs, free_py = [], []
     for seed in range(FREE_RUNS):
         actions = [c["action"] for c in _expert_cases_for_seed(seed)]
@@ -175,7 +179,8 @@ def parity(playground_policy, tmp_path_factory):
     assert done.returncode == 0, done.stderr[-2000:]
     js = json.loads((work / "out.json").read_text())
 
-    # The state vector: time, qpos, qvel, (act: none), warm-start accelerations, ctrl, applied forces.
+    # The state vector: time, qpos, qvel, (act: none), warm-start accelerations, ctrl,
+    # applied forces.
     nq, nv = env.model.nq, env.model.nv
     diff = np.abs(np.array(js["after"]) - np.array(expected))
     # step_err: positions (qpos)
@@ -298,8 +303,8 @@ def test_the_policy_in_onnxruntime_web_matches_python_onnxruntime(parity):
 
 def test_an_observation_layout_the_javascript_does_not_know_is_refused():
     script = (
-        "import('./web/src/obs.js').then(m => { try { m.compileLayout(['pusher_x', 'pusher_z']); "
-        "process.exit(3) } catch (e) { console.log(e.message) } })"
+        "import('./web/src/obs.js').then(m => { try { m.compileLayout(['pusher_x',"
+        " 'pusher_z']); process.exit(3) } catch (e) { console.log(e.message) } })"
     )
     done = subprocess.run(
         ["node", "-e", script],

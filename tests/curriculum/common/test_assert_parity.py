@@ -1,5 +1,5 @@
-"""assert_parity: torch vs onnxruntime in process, and a CLI that reloads both in a fresh
-interpreter (its refusals of bad files are checked on main() in process)."""
+"""assert_parity: torch vs onnxruntime in process, and a CLI that reloads both in a
+fresh interpreter (its refusals of bad files are checked on main() in process)."""
 
 import subprocess
 import sys
@@ -11,8 +11,10 @@ CLI = "curriculum/common/assert_parity.py"
 
 
 def normalized_mlp(seed=0):
-    """Raw obs in, min/max stats as buffers, clamp, raw action out (the book's policy shape).
-    The class is built here so that torch is imported by the tests that use it, not on collection."""
+    """Raw obs in, min/max stats as buffers, clamp, raw action out (the book's policy
+    shape). The class is built here so that torch is imported by the tests that use it,
+    not on collection.
+    """
     import torch
     from torch import nn
 
@@ -125,7 +127,8 @@ def one_line_error(result, *fragments):
 
 
 def test_cli_fails_on_a_mismatch(files):
-    # In a fresh interpreter: stderr holds the one line and nothing else (no import noise).
+    # In a fresh interpreter: stderr holds the one line and nothing else (no import
+    # noise).
     one_line_error(
         run_cli(files["onnx"], files["other_ts"]), "parity failed", "disagree by"
     )
@@ -133,8 +136,10 @@ def test_cli_fails_on_a_mismatch(files):
 
 @pytest.fixture
 def main_cli(capsys):
-    """The CLI's main() in this process, as run_cli's result: a refusal before any parity
-    check needs no fresh interpreter (test_cli_fails_on_a_mismatch runs the script itself)."""
+    """The CLI's main() in this process, as run_cli's result: a refusal before any
+    parity check needs no fresh interpreter (test_cli_fails_on_a_mismatch runs the
+    script itself).
+    """
     from curriculum.common.assert_parity import main
 
     def call(*args):

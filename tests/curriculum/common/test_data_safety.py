@@ -1,7 +1,9 @@
-"""Nothing lost, nothing damaged: concurrent runs, inputs inside outputs, non-finite numbers,
-a full disk, a read-only folder and too little memory, tried on the real scripts.
+"""Nothing lost, nothing damaged: concurrent runs, inputs inside outputs, non-finite
+numbers, a full disk, a read-only folder and too little memory, tried on the real
+scripts.
 
-Each is one line on stderr, a non-zero exit, and no leftover (no output, no staging folder).
+Each is one line on stderr, a non-zero exit, and no leftover (no output, no staging
+folder).
 """
 
 import ast
@@ -49,8 +51,9 @@ def one_line(done, code=1) -> str:
 
 
 def run_and_list(prefix, folder, *argv):
-    """Run argv where `prefix` mounts `folder`, and list the folder there (the mount is gone
-    after): (CompletedProcess, sorted names in `folder`, the filler file left out)."""
+    """Run argv where `prefix` mounts `folder`, and list the folder there (the mount is
+    gone after): (CompletedProcess, sorted names in `folder`, the filler file left
+    out)."""
     lister = "import os, sys; print(sorted(set(os.listdir(sys.argv[1])) - {'filler'}))"
     script = f'"$@"; rc=$?; "{sys.executable}" -c "{lister}" "{folder}"; exit $rc'
     done = run(*argv, prefix=[*prefix, "sh", "-c", script, "sh"])
@@ -67,7 +70,8 @@ time.sleep(600)
 
 @pytest.fixture
 def live_run():
-    """live_run(out, kind): another process that is writing `out` now; its staging folder."""
+    """live_run(out, kind): another process that is writing `out` now; its staging
+    folder."""
     holders = []
 
     def start(out, kind):
@@ -89,7 +93,8 @@ def live_run():
 
 @pytest.fixture(scope="module")
 def dataset(expert_demos):
-    """Three real expert episodes, as `make demos` writes them (smaller); copy to change."""
+    """Three real expert episodes, as `make demos` writes them (smaller); copy to
+    change."""
     return expert_demos
 
 
@@ -100,7 +105,8 @@ def a_bc_run(folder: Path) -> Path:
     return folder
 
 
-# ---- two runs into one --out -------------------------------------------------------------
+# ---- two runs into one --out
+# -------------------------------------------------------------
 
 
 # a fresh bc.py run (seconds of imports); the edit loop has gen_demos' twin below
@@ -143,11 +149,12 @@ def test_a_second_gen_demos_into_a_live_runs_out_is_refused_and_the_first_keeps_
     assert sorted(p.name for p in tmp_path.iterdir()) == [staging.name]
 
 
-# ---- inputs inside the output a run replaces ----------------------------------------------
+# ---- inputs inside the output a run replaces
+# ----------------------------------------------
 
 
-# Each is a bc.py run (seconds of imports): the edit loop tries the link, which bc.py must
-# resolve to see it lies inside; `make test` tries all three.
+# Each is a bc.py run (seconds of imports): the edit loop tries the link, which bc.py
+# must resolve to see it lies inside; `make test` tries all three.
 @pytest.mark.parametrize(
     "where",
     [
@@ -187,12 +194,13 @@ def test_gen_demos_refuses_a_dataset_inside_another_output(tmp_path, kind):
     assert sorted(p.name for p in outer.iterdir()) == [outputs.MARKER]
 
 
-# ---- non-finite numbers in a dataset ---------------------------------------------------------
+# ---- non-finite numbers in a dataset
+# ---------------------------------------------------------
 
 
 def demo_features() -> list[str]:
-    """demos.FEATURES' names, read from demos.py's source: importing demos imports MuJoCo,
-    which collecting the tests must not."""
+    """demos.FEATURES' names, read from demos.py's source: importing demos imports
+    MuJoCo, which collecting the tests must not."""
     tree = ast.parse((REPO_ROOT / "curriculum" / "common" / "demos.py").read_text())
     [features] = [
         node.value
@@ -250,11 +258,12 @@ def test_bc_on_a_dataset_with_nan_is_one_line_and_writes_nothing(dataset, tmp_pa
     assert not (tmp_path / "out").exists() and not list(tmp_path.glob(".out.*"))
 
 
-# ---- full disk, read-only, too little memory ------------------------------------------------
+# ---- full disk, read-only, too little memory
+# ------------------------------------------------
 
 
-# "fills up" writes two real datasets until the disk is full: slow; "already full" fails at
-# the first write, in the edit loop
+# "fills up" writes two real datasets until the disk is full: slow; "already full" fails
+# at the first write, in the edit loop
 @pytest.mark.parametrize(
     "fill",
     [pytest.param(False, marks=pytest.mark.slow), True],
@@ -339,8 +348,9 @@ def test_a_read_only_out_is_one_line(tmp_path, small_disk, script, valid_file):
 def test_bc_hidden_dim_that_could_only_exhaust_memory_is_refused_in_one_line(
     tmp_path, dataset
 ):
-    # 300000 wide: 335 GiB of weights. The flag is bounded; past the bound, bc.py's staged
-    # output still turns a MemoryError into one line naming the size (outputs.py).
+    # 300000 wide: 335 GiB of weights. The flag is bounded; past the bound, bc.py's
+    # staged output still turns a MemoryError into one line naming the size
+    # (outputs.py).
     done = run(
         sys.executable,
         BC,
@@ -360,7 +370,8 @@ def test_bc_hidden_dim_that_could_only_exhaust_memory_is_refused_in_one_line(
     assert sorted(p.name for p in tmp_path.iterdir()) == []
 
 
-# ---- flags that could only exhaust the machine -------------------------------------------------
+# ---- flags that could only exhaust the machine
+# -------------------------------------------------
 
 
 @given(st.integers(min_value=-(2**70), max_value=2**70))
@@ -400,7 +411,8 @@ def test_gen_demos_huge_image_size_is_one_line(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
-# ---- import_demos ----------------------------------------------------------------------------
+# ---- import_demos
+# ----------------------------------------------------------------------------
 
 
 @pytest.fixture(scope="module")

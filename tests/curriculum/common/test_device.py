@@ -37,8 +37,8 @@ def test_tune_cpu_gives_one_thread_and_flushes_denormals_only_on_cpu():
     import subprocess
     import sys
 
-    # A fresh interpreter: both settings are process-wide. Another device first, which must
-    # leave the process as it was, then cpu in the same process.
+    # A fresh interpreter: both settings are process-wide. Another device first, which
+    # must leave the process as it was, then cpu in the same process.
     probe = (
         "import torch\n"
         "from curriculum.common.device import tune_cpu\n"

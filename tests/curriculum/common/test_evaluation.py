@@ -1,4 +1,5 @@
-"""evaluation.py: the stall rule, the per-episode record and its summary, on known motion."""
+"""evaluation.py: the stall rule, the per-episode record and its summary, on known
+motion."""
 
 import numpy as np
 import pytest

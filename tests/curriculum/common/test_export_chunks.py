@@ -8,7 +8,8 @@ K = 4
 
 
 def chunk_policy():
-    """Raw obs[B, 10] -> raw actions[B, K, 2]; torch is imported here, not on collection."""
+    """Raw obs[B, 10] -> raw actions[B, K, 2]; torch is imported here, not on
+    collection."""
     import torch
     from torch import nn
 

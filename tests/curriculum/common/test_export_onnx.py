@@ -1,12 +1,15 @@
-"""export_policy writes tensor contract v1: obs float32[batch,10] -> action float32[batch,2]."""
+"""export_policy writes tensor contract v1: obs float32[batch,10] -> action
+float32[batch,2]."""
 
 import numpy as np
 import pytest
 
 
 def normalized_mlp(seed=0):
-    """A small policy shaped like the book's: raw obs in, stats as buffers, clamp, raw action
-    out. The class is built here so that torch is imported by the tests that use it, not on collection."""
+    """A small policy shaped like the book's: raw obs in, stats as buffers, clamp, raw
+    action out. The class is built here so that torch is imported by the tests that use
+    it, not on collection.
+    """
     import torch
     from torch import nn
 

@@ -100,7 +100,8 @@ def test_staging_under_a_file_raises_oserror(tmp_path):
         outputs.make_staging(tmp_path / "file" / "run", "bc-run")
 
 
-# ---- a live run's staging folder, and the one rule for leftovers ------------------------------
+# ---- a live run's staging folder, and the one rule for leftovers
+# ------------------------------
 
 HOLDER = """
 import sys, time
@@ -112,7 +113,8 @@ time.sleep(600)
 
 @pytest.fixture
 def live_staging(tmp_path):
-    """A real other process holding a staging folder for tmp_path/run, as a running bc.py would."""
+    """A real other process holding a staging folder for tmp_path/run, as a running
+    bc.py would."""
     holders = []
 
     def start(out, kind="bc-run"):
@@ -178,7 +180,8 @@ def test_staged_output_refuses_a_second_run_in_one_line(tmp_path, live_staging):
     assert staging.is_dir() and not (tmp_path / "run").exists()
 
 
-# ---- outputs inside outputs ----------------------------------------------------------------
+# ---- outputs inside outputs
+# ----------------------------------------------------------------
 
 
 def test_an_output_inside_another_output_of_ours_is_refused(tmp_path):
@@ -198,7 +201,8 @@ def test_an_output_inside_this_processs_own_staging_folder_is_allowed(tmp_path):
     outputs.remove_staging(staging)
 
 
-# ---- non-finite numbers ---------------------------------------------------------------------
+# ---- non-finite numbers
+# ---------------------------------------------------------------------
 
 finite_json = st.recursive(
     st.none()
@@ -229,14 +233,16 @@ def test_a_nonfinite_number_anywhere_is_found_with_its_key_path(value, bad, key)
 def test_commit_refuses_a_json_file_holding_nan_and_leaves_out_as_it_was(tmp_path):
     done = _staged_script(
         tmp_path,
-        "(out.path / 'metrics.json').write_text('{\"final_val_loss\": NaN}')\nout.commit()",
+        "(out.path / 'metrics.json').write_text('{\"final_val_loss\":"
+        " NaN}')\nout.commit()",
     )
     [line] = done.stderr.strip().splitlines()
     assert done.returncode == 1 and "metrics.json: final_val_loss is nan" in line, line
     assert sorted(p.name for p in tmp_path.iterdir()) == []
 
 
-# ---- the machine's state: full disk, read-only, too little memory ----------------------------
+# ---- the machine's state: full disk, read-only, too little memory
+# ----------------------------
 
 
 @pytest.mark.parametrize(
@@ -253,14 +259,16 @@ def test_commit_refuses_a_json_file_holding_nan_and_leaves_out_as_it_was(tmp_pat
         (OSError(errno.EACCES, "Permission denied", "/d"), "permission denied (at /d)"),
         (
             OSError(
-                "Error writing bytes to file. Detail: [errno 28] No space left on device"
+                "Error writing bytes to file. Detail: [errno 28] No space left on"
+                " device"
             ),
             "the disk is full (at /where)",
         ),
         (MemoryError(), "out of memory"),
         (
             RuntimeError(
-                "DefaultCPUAllocator: can't allocate memory: you tried to allocate 360000000000 bytes."
+                "DefaultCPUAllocator: can't allocate memory: you tried to allocate"
+                " 360000000000 bytes."
             ),
             "out of memory (tried to allocate 335.3 GiB)",
         ),
@@ -293,8 +301,9 @@ def test_any_other_error_keeps_its_traceback(error):
 def _staged_script(tmp_path, body, wrap=None, timeout=120):
     """Run a script that stages tmp_path/run (as bc.py does), then runs `body`."""
     script = (
-        "from curriculum.common.outputs import StagedOutput\n"
-        f"out = StagedOutput({str(tmp_path / 'run')!r}, kind='bc-run', program='prog')\n{body}\n"
+        "from curriculum.common.outputs import StagedOutput\nout ="
+        f" StagedOutput({str(tmp_path / 'run')!r}, kind='bc-run',"
+        f" program='prog')\n{body}\n"
     )
     command = [*(wrap or []), sys.executable, "-c", script]
     env = {**os.environ, "PYTHONPATH": str(REPO_ROOT)}
@@ -315,7 +324,10 @@ def test_a_full_disk_is_one_line_and_leaves_no_staging_folder(
         "(out.path / 'big.bin').write_bytes(bytes(1 << 20))\nout.commit()\n"
     )
     # the listing is printed in the namespace, where the small disk is mounted
-    lister = f"import os, sys; print(sorted(p for p in os.listdir({str(disk)!r}) if p != 'filler'))"
+    lister = (
+        f"import os, sys; print(sorted(p for p in os.listdir({str(disk)!r}) if p !="
+        " 'filler'))"
+    )
     command = [
         *small_disk(disk, fill=fill),
         "sh",

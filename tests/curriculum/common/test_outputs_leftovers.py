@@ -1,7 +1,7 @@
 """The one staged-output primitive (outputs.Staging) and its one leftover rule, for the
 scripts (StagedOutput, gen_demos) and the tools (tools/writer.py) alike: a live run's
-staging folder is never removed, a dead one's is, whoever made it, and a folder the project
-did not make is never touched."""
+staging folder is never removed, a dead one's is, whoever made it, and a folder the
+project did not make is never touched."""
 
 import os
 import subprocess
@@ -19,8 +19,10 @@ DEAD_PID = 2**22 + 12345  # above Linux's pid_max default: no process has it
 # what a script (bc.py, gen_demos) and a tools commit each stage, then wait, as mid-run
 HOLDERS = {
     "script": "print(outputs.make_staging(out, 'bc-run'), flush=True)",
-    "tools": "staged = writer.stage(out, {'metrics.json': b'{}'})\n"
-    "print(getattr(staged, 'folder', staged), flush=True)",
+    "tools": (
+        "staged = writer.stage(out, {'metrics.json': b'{}'})\n"
+        "print(getattr(staged, 'folder', staged), flush=True)"
+    ),
 }
 # a staging folder's layout (outputs.py): the version being built, the previous one
 NEW, OLD = "new", "old"
@@ -38,8 +40,8 @@ def python(code: str, *args, **kwargs) -> subprocess.Popen:
 
 @pytest.fixture
 def holder():
-    """holder(side, out): another process staging `out` as `side` does, still running; its
-    staging folder."""
+    """holder(side, out): another process staging `out` as `side` does, still running;
+    its staging folder."""
     started = []
 
     def start(side, out):

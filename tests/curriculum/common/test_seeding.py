@@ -1,4 +1,5 @@
-"""set_seed: one seed drives python, numpy and torch, and hands back a numpy Generator."""
+"""set_seed: one seed drives python, numpy and torch, and hands back a numpy
+Generator."""
 
 import random
 

@@ -1,20 +1,22 @@
 """N PushT episodes stepped together: the evaluator's environment.
 
-``PushTBatch`` is ``PushTEnv`` over a batch: ``reset(seeds)`` starts one episode per seed
-and returns float32[N, 10]; ``step(actions)`` takes float32[N, 2] and returns
-``(obs[N, 10], reward[N], done[N], info)`` whose info fields are arrays of N. Each episode
-follows ``PushTEnv``'s rules exactly: it starts from ``PushTEnv.reset(seed)``'s state, ends
-(``done``) on success or after ``MAX_STEPS`` control steps, and then stops: a finished
-episode is not stepped again, its observation and info stay as they were when it ended, and
-its reward is 0, so summing rewards never counts an episode twice. ``done`` stays True.
+``PushTBatch`` is ``PushTEnv`` over a batch: ``reset(seeds)`` starts one episode per
+seed and returns float32[N, 10]; ``step(actions)`` takes float32[N, 2] and returns
+``(obs[N, 10], reward[N], done[N], info)`` whose info fields are arrays of N. Each
+episode follows ``PushTEnv``'s rules exactly: it starts from ``PushTEnv.reset(seed)``'s
+state, ends (``done``) on success or after ``MAX_STEPS`` control steps, and then stops:
+a finished episode is not stepped again, its observation and info stay as they were when
+it ended, and its reward is 0, so summing rewards never counts an episode twice.
+``done`` stays True.
 
-Bit for bit the same as ``PushTEnv`` (tests/curriculum/common/envs/pusht/test_batch.py holds it): the physics is
-MuJoCo's own ``mj_step`` on one ``MjData`` per episode, with the solver's warm start carried
-from step to step as ``PushTEnv`` carries it, fanned out over a thread pool (``mj_step``
-releases the GIL). ``mujoco.rollout`` also steps states in C threads, but it starts the
-solver cold on every call, which changes the trajectories after contact (17 of 20 expert
-episodes diverged when we tried). The observation, coverage and success are the
-vectorized twins of ``PushTEnv``'s, with the same float operations in the same order.
+Bit for bit the same as ``PushTEnv`` (tests/curriculum/common/envs/pusht/test_batch.py
+holds it): the physics is MuJoCo's own ``mj_step`` on one ``MjData`` per episode, with
+the solver's warm start carried from step to step as ``PushTEnv`` carries it, fanned out
+over a thread pool (``mj_step`` releases the GIL). ``mujoco.rollout`` also steps states
+in C threads, but it starts the solver cold on every call, which changes the
+trajectories after contact (17 of 20 expert episodes diverged when we tried). The
+observation, coverage and success are the vectorized twins of ``PushTEnv``'s, with the
+same float operations in the same order.
 """
 
 from concurrent.futures import ThreadPoolExecutor
@@ -45,9 +47,11 @@ class PushTBatch:
     def __len__(self):
         return len(self._data)
 
-    # ---- episodes ---------------------------------------------------------------------
+    # ---- episodes
+    # ---------------------------------------------------------------------
     def reset(self, seeds) -> np.ndarray:
-        """Start one episode per seed, as ``PushTEnv().reset(seed)`` would; float32[N, 10]."""
+        """Start one episode per seed, as ``PushTEnv().reset(seed)`` would; float32[N,
+        10]."""
         self.seeds = np.asarray(seeds, dtype=np.int64).reshape(-1)
         self._data = []
         for seed in self.seeds.tolist():
@@ -65,10 +69,10 @@ class PushTBatch:
     def step(self, actions):
         """One control step (0.1 s) for every episode still running.
 
-        ``actions``: float[N, 2], one row per episode; rows of finished episodes are ignored.
-        Raises ValueError for a wrong shape, or naming the seed of the first running
-        episode whose action is NaN or inf; RuntimeError before ``reset`` or when every
-        episode is over.
+        ``actions``: float[N, 2], one row per episode; rows of finished episodes are
+        ignored. Raises ValueError for a wrong shape, or naming the seed of the first
+        running episode whose action is NaN or inf; RuntimeError before ``reset`` or
+        when every episode is over.
         """
         if not self._data:
             raise RuntimeError("PushTBatch.step: call reset(seeds) first")
@@ -79,8 +83,8 @@ class PushTBatch:
         actions = np.asarray(actions, dtype=np.float64)
         if actions.shape != (len(self), PushTEnv.ACT_DIM):
             raise ValueError(
-                f"PushTBatch.step: actions must have shape ({len(self)}, {PushTEnv.ACT_DIM}),"
-                f" got {actions.shape}"
+                f"PushTBatch.step: actions must have shape ({len(self)},"
+                f" {PushTEnv.ACT_DIM}), got {actions.shape}"
             )
         running = np.flatnonzero(~self.done)
         bad = running[~np.isfinite(actions[running]).all(axis=1)]
@@ -92,7 +96,8 @@ class PushTBatch:
         controls = np.clip(actions, -1.0, 1.0) * PushTEnv.MAX_SPEED
         self._physics(running, controls)
         self.steps[running] += 1
-        # Only the episodes that ran are measured again: a finished one stays as it ended.
+        # Only the episodes that ran are measured again: a finished one stays as it
+        # ended.
         q = self.qpos(running)
         self._obs[running] = self._observe(q)
         info = self._measure(q)
@@ -111,7 +116,8 @@ class PushTBatch:
         )
 
     def displace_block(self, rows, dx, dy) -> np.ndarray:
-        """``PushTEnv.displace_block`` for the episodes in `rows`, each by its (dx, dy) m.
+        """``PushTEnv.displace_block`` for the episodes in `rows`, each by its (dx, dy)
+        m.
 
         Returns the new observations float32[N, 10] (rows not displaced are unchanged).
         """
@@ -142,9 +148,11 @@ class PushTBatch:
             self._threads.shutdown()
         self._env.close()
 
-    # ---- what PushTEnv._obs and PushTEnv._info compute, over the batch -----------------
+    # ---- what PushTEnv._obs and PushTEnv._info compute, over the batch
+    # -----------------
     def qpos(self, rows) -> np.ndarray:
-        """float64[len(rows), 5]: pusher x, y, block x, y, yaw of the episodes in rows."""
+        """float64[len(rows), 5]: pusher x, y, block x, y, yaw of the episodes in
+        rows."""
         columns = [*self._columns, self._yaw]
         return np.array([self._data[i].qpos[columns] for i in rows]).reshape(-1, 5)
 
@@ -170,7 +178,8 @@ class PushTBatch:
 
 
 def corners_batch(poses: np.ndarray) -> np.ndarray:
-    """float64[N, 2, 4, 2]: ``t_corners`` for N poses (x, y, yaw), the same arithmetic."""
+    """float64[N, 2, 4, 2]: ``t_corners`` for N poses (x, y, yaw), the same
+    arithmetic."""
     x, y, yaw = (poses[:, k, None] for k in range(3))
     c, s = np.cos(yaw), np.sin(yaw)
     out = np.empty((len(poses), len(T_RECTS), 4, 2))
@@ -193,9 +202,9 @@ def coverage_batch(block_poses: np.ndarray, target_pose=(0.0, 0.0, 0.0)) -> np.n
     """float64[N]: ``coverage`` of N block poses, bit for bit.
 
     Sutherland-Hodgman as in ``pusht_env._clip_convex``, run in lockstep over every
-    (block rectangle, target rectangle) pair of every pose: a polygon is a padded array of
-    up to 8 vertices plus its vertex count, and each operation is the scalar one, in the
-    same order, on a column of floats.
+    (block rectangle, target rectangle) pair of every pose: a polygon is a padded array
+    of up to 8 vertices plus its vertex count, and each operation is the scalar one, in
+    the same order, on a column of floats.
     """
     poses = np.asarray(block_poses, dtype=np.float64).reshape(-1, 3)
     n, pairs = len(poses), len(T_RECTS) ** 2
@@ -223,7 +232,8 @@ def coverage_batch(block_poses: np.ndarray, target_pose=(0.0, 0.0, 0.0)) -> np.n
 
 
 def _clip_batch(subject: np.ndarray, clip: np.ndarray):
-    """Clip convex quads subject[N, 4, 2] by convex CCW quads clip[N, 4, 2], row by row."""
+    """Clip convex quads subject[N, 4, 2] by convex CCW quads clip[N, 4, 2], row by
+    row."""
     n, rows = len(subject), np.arange(len(subject))
     points = np.zeros((n, 8, 2))
     points[:, :4] = subject
@@ -260,7 +270,8 @@ def _clip_batch(subject: np.ndarray, clip: np.ndarray):
 
 
 def _area_batch(points: np.ndarray, count: np.ndarray) -> np.ndarray:
-    """``_polygon_area`` of N padded polygons: the shoelace sum, term by term in order."""
+    """``_polygon_area`` of N padded polygons: the shoelace sum, term by term in
+    order."""
     rows, total = np.arange(len(points)), np.zeros(len(points))
     for j in range(points.shape[1]):
         live = j < count

@@ -2,11 +2,11 @@
 
     python curriculum/common/envs/pusht/demo_coverage.py --data outputs/pusht-demos --out DIR
 
-Reads every frame of the demo dataset (LeRobot v3.0, as gen_demos.py writes it; the block's
-x, y are in ``observation.environment_state``, PushTEnv.ENV_STATE_LAYOUT) and writes
-DIR/metrics.json: the convex hull of the block centre's positions, the dashed outline the
-chapter's playground draws, with the counts it rests on. A block outside that outline is in a
-situation no demonstration showed.
+Reads every frame of the demo dataset (LeRobot v3.0, as gen_demos.py writes it; the
+block's x, y are in ``observation.environment_state``, PushTEnv.ENV_STATE_LAYOUT) and
+writes DIR/metrics.json: the convex hull of the block centre's positions, the dashed
+outline the chapter's playground draws, with the counts it rests on. A block outside
+that outline is in a situation no demonstration showed.
 """
 
 import sys
@@ -20,9 +20,12 @@ from curriculum.common.envs.pusht.pusht_env import PushTEnv
 
 
 def convex_hull(points):
-    """Counter-clockwise convex hull of (n, 2) points (Andrew's monotone chain), as a list of [x, y].
+    """Counter-clockwise convex hull of (n, 2) points (Andrew's monotone chain), as a
+    list of [x, y].
 
-    Hand-written: twenty lines, against adding scipy or shapely to the pinned stack for one hull."""
+    Hand-written: twenty lines, against adding scipy or shapely to the pinned stack for
+    one hull.
+    """
     pts = sorted(set(map(tuple, np.asarray(points, dtype=float).tolist())))
     if len(pts) < 3:
         return [list(p) for p in pts]

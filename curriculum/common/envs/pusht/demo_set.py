@@ -1,11 +1,13 @@
-"""The demo set as a reference run: `make demos`'s generator and flags, timed and summarized.
+"""The demo set as a reference run: `make demos`'s generator and flags, timed and
+summarized.
 
     python curriculum/common/envs/pusht/demo_set.py --episodes 500 --seed 0 --out DIR
 
 Writes the dataset to DIR/pusht-demos exactly as `make demos` writes outputs/pusht-demos
-(gen_demos.py, the same flags, no video), then DIR/metrics.json: what it holds (episodes,
-frames, the shortest and longest demo), the same bytes on every run. Declared as chapter
-1.1's run `demos`, so `tools results --tier` records what `make demos` costs a reader.
+(gen_demos.py, the same flags, no video), then DIR/metrics.json: what it holds
+(episodes, frames, the shortest and longest demo), the same bytes on every run. Declared
+as chapter 1.1's run `demos`, so `tools results --tier` records what `make demos` costs
+a reader.
 """
 
 import argparse
@@ -34,6 +36,7 @@ def main(argv=None) -> int:
     seconds = time.perf_counter() - started
     episodes = load_demos(data)["episode_index"]
     lengths = np.unique(episodes, return_counts=True)[1]
+    # no wall clock: it differs from run to run; --tier puts it in wallclock.csv
     metrics = {
         "episodes": int(len(lengths)),
         "frames": int(len(episodes)),
@@ -41,7 +44,7 @@ def main(argv=None) -> int:
         "shortest_episode": int(lengths.min()),
         "longest_episode": int(lengths.max()),
         "median_episode": float(np.median(lengths)),
-    }  # no wall clock: it differs from run to run; --tier puts it in wallclock.csv
+    }
     write_text_atomically(
         args.out / "metrics.json", json.dumps(metrics, indent=2) + "\n"
     )

@@ -1,15 +1,18 @@
-"""Measure the scripted expert's success over a range of reset seeds; write metrics.json to --out.
+"""Measure the scripted expert's success over a range of reset seeds; write metrics.json
+to --out.
 
     python curriculum/common/envs/pusht/evaluate_expert.py --seeds 100000:100500 --out OUT
 
-Demonstrations use reset seeds 0.. (gen_demos --seed 0), so 100000.. are starts the demos never
-saw; every chapter grades its policies on the fixed held-out starts 10000..10499
-(curriculum/common/evaluation.py), so `--seeds 10000:10500` runs the expert on exactly those
-starts, start by start, and a comparison with any policy is paired.
+Demonstrations use reset seeds 0.. (gen_demos --seed 0), so 100000.. are starts the
+demos never saw; every chapter grades its policies on the fixed held-out starts
+10000..10499 (curriculum/common/evaluation.py), so `--seeds 10000:10500` runs the expert
+on exactly those starts, start by start, and a comparison with any policy is paired.
 
-metrics.json holds only what the rollouts determine (identical on every rerun): one entry per
-episode and the aggregates. It is a reference run of chapter 1.1 (`make results`), so
-`python -m tools results` writes its provenance; this script writes no provenance of its own.
+metrics.json holds only what the rollouts determine (identical on every rerun): one
+entry per episode and the aggregates. It is a reference run of chapter 1.1 (`make
+results`), so
+`python -m tools results` writes its provenance; this script writes no provenance of its
+own.
 """
 
 import argparse

@@ -4,17 +4,19 @@
 
 Episode i starts from reset seed (--seed + i). Each frame follows LeRobot's conventions:
 ``observation.state`` (float32[2], the pusher's x, y: the robot's own state),
-``observation.environment_state`` (float32[8], the block's x, y, sin and cos of yaw, then
-the target's four), ``action`` (float32[2]) and, unless --no-video, ``observation.image``
-(a 96x96 top-down render, stored as video); the names are in meta/info.json. Only episodes
-the expert finished successfully are kept; the number discarded is printed.
+``observation.environment_state`` (float32[8], the block's x, y, sin and cos of yaw,
+then the target's four), ``action`` (float32[2]) and, unless --no-video,
+``observation.image`` (a 96x96 top-down render, stored as video); the names are in
+meta/info.json. Only episodes the expert finished successfully are kept; the number
+discarded is printed.
 
 Nothing half-written is ever left at --out: the dataset is written into a hidden staging
 sibling and renamed into place only once complete (curriculum/common/outputs.py). An
 existing non-empty --out is refused unless --force, and --force replaces only a dataset
 this project wrote (one with meta/info.json and outputs.MARKER), and only after the new
-one is complete. A full disk, a read-only --out or too little memory is one line, and leaves
-no staging folder; a second run into the same --out while one is running is refused.
+one is complete. A full disk, a read-only --out or too little memory is one line, and
+leaves no staging folder; a second run into the same --out while one is running is
+refused.
 """
 
 import argparse
@@ -59,8 +61,10 @@ def parse_args(argv):
     parser.add_argument(
         "--force",
         action="store_true",
-        help="replace an existing dataset this project wrote at --out "
-        "(only once the new one is complete)",
+        help=(
+            "replace an existing dataset this project wrote at --out "
+            "(only once the new one is complete)"
+        ),
     )
     parser.add_argument(
         "--image-size",
@@ -84,8 +88,8 @@ def parse_args(argv):
 
 
 def out_problem(out: Path, force: bool) -> str | None:
-    """Why a demo dataset may not be written to ``out`` (with ``--force`` or not), or None;
-    for every script that writes one (this one, import_demos)."""
+    """Why a demo dataset may not be written to ``out`` (with ``--force`` or not), or
+    None; for every script that writes one (this one, import_demos)."""
     problem = outputs.refusal(out, KIND, HOLDS)
     if problem:
         return f"--out {problem}"
@@ -95,7 +99,8 @@ def out_problem(out: Path, force: bool) -> str | None:
 
 
 def rollout(env, expert, seed, video):
-    """One expert episode: its frames (obs before each action, the action[, the image]) and success."""
+    """One expert episode: its frames (obs before each action, the action[, the image])
+    and success."""
     obs = env.reset(seed=seed)
     expert.reset()
     frames, done, info = [], False, {}
@@ -156,8 +161,9 @@ def write_dataset(args, root):
             dataset.save_episode()
             kept, num_frames = kept + 1, num_frames + len(frames)
     finally:
-        # Flush lerobot's buffered writers now, even on failure: left to the garbage collector,
-        # they would write into the staging folder after main() has removed it.
+        # Flush lerobot's buffered writers now, even on failure: left to the garbage
+        # collector, they would write into the staging folder after main() has removed
+        # it.
         dataset.finalize()
         env.close()
     return kept, discarded, num_frames
@@ -196,15 +202,16 @@ def main(argv=None):
         staged.commit()
     seconds = time.perf_counter() - start
     print(
-        f"wrote {kept} episodes / {num_frames} frames to {args.out} "
-        f"(discarded {discarded} unsuccessful) in {seconds:.1f} s, {num_frames / seconds:.0f} frames/s"
+        f"wrote {kept} episodes / {num_frames} frames to {args.out} (discarded"
+        f" {discarded} unsuccessful) in {seconds:.1f} s, {num_frames / seconds:.0f}"
+        " frames/s"
     )
     return 0
 
 
 def smoke_demos(folder, seed: int) -> Path:
-    """6 fresh demos drawn from `seed` in `folder`/smoke-demos: a --smoke run's own data,
-    made inside its own output folder so that it depends on nothing outside it."""
+    """6 fresh demos drawn from `seed` in `folder`/smoke-demos: a --smoke run's own
+    data, made inside its own output folder so that it depends on nothing outside it."""
     data = Path(folder) / "smoke-demos"
     main(["--episodes", "6", "--seed", str(seed), "--out", str(data), "--no-video"])
     return data

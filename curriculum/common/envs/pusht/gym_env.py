@@ -1,7 +1,8 @@
 """The gymnasium face of PushTEnv: ``gymnasium.make("zero2robot/PushT-v0")``.
 
 A thin adapter: same dynamics, same seeds; it only translates to gymnasium's
-(obs, info) / (obs, reward, terminated, truncated, info) conventions and declares the spaces.
+(obs, info) / (obs, reward, terminated, truncated, info) conventions and declares the
+spaces.
 """
 
 import gymnasium
@@ -18,7 +19,8 @@ class PushTGymEnv(gymnasium.Env):
     def __init__(self, render_mode=None, render_size=96):
         self.env = PushTEnv(render_size=render_size)
         self.render_mode = render_mode
-        # Positions stay within the table (+-0.35 m, with room for a block pushed off it); sin/cos in [-1, 1].
+        # Positions stay within the table (+-0.35 m, with room for a block pushed off
+        # it); sin/cos in [-1, 1].
         self.observation_space = gymnasium.spaces.Box(
             -1.0, 1.0, shape=(PushTEnv.OBS_DIM,), dtype=np.float32
         )

@@ -1,16 +1,19 @@
-"""Turn demonstrations recorded in the chapter's playground into a LeRobot (v3.0) dataset.
+"""Turn demonstrations recorded in the chapter's playground into a LeRobot (v3.0)
+dataset.
 
     python curriculum/common/envs/pusht/import_demos.py my-demos.json --out outputs/my-demos
     python curriculum/phase1_imitation/ch1.1_bc/bc.py --data outputs/my-demos --out outputs/my-bc
 
-The dataset has gen_demos.py's features (``observation.state``, ``observation.environment_state``,
-``action``; no video) and holds the observations the demonstrator saw and reacted to. Each
-episode is also replayed in Python from its start with its actions; the report says how far
-the replay drifts from the recording. The two engines are one MuJoCo version built twice: they
-agree bit for bit until a contact amplifies a last-bit difference, so drift is information,
-not an error.
+The dataset has gen_demos.py's features (``observation.state``,
+``observation.environment_state``,
+``action``; no video) and holds the observations the demonstrator saw and reacted to.
+Each episode is also replayed in Python from its start with its actions; the report says
+how far the replay drifts from the recording. The two engines are one MuJoCo version
+built twice: they agree bit for bit until a contact amplifies a last-bit difference, so
+drift is information, not an error.
 
-The file (what the playground's "Download" saves), schema ``SCHEMA`` version ``VERSION``::
+The file (what the playground's "Download" saves), schema ``SCHEMA`` version
+``VERSION``::
 
     {"schema": "zero2robot/pusht-demos", "version": 1, "control_hz": 10,
      "obs_layout": [...PushTEnv.OBS_LAYOUT], "act_layout": [...PushTEnv.ACT_LAYOUT],
@@ -20,11 +23,12 @@ The file (what the playground's "Download" saves), schema ``SCHEMA`` version ``V
                    "actions": [[2 numbers], ...],       # what they sent, each in [-1, 1]
                    "success": true, "final_coverage": 0.93, "final_pos_err": 0.012}, ...]}
 
-A malformed file, another schema or version, an observation or action of the wrong width, a
-number that is not finite as float32 (``1e39`` is), a position off the table, an action out of
-[-1, 1], or an empty episode list is one line naming the episode and the field, and nothing is
-written; so is a full disk or a read-only ``--out``. An existing ``--out`` is refused unless ``--force``,
-with gen_demos' rule: only a dataset this project wrote is replaced, once the new one is complete.
+A malformed file, another schema or version, an observation or action of the wrong
+width, a number that is not finite as float32 (``1e39`` is), a position off the table,
+an action out of [-1, 1], or an empty episode list is one line naming the episode and
+the field, and nothing is written; so is a full disk or a read-only ``--out``. An
+existing ``--out`` is refused unless ``--force``, with gen_demos' rule: only a dataset
+this project wrote is replaced, once the new one is complete.
 """
 
 import argparse
@@ -49,8 +53,9 @@ class BadDemos(Exception):
     """One line: what is wrong, and where in the file."""
 
 
-# Where a recorded position may lie: the pusher stays on the table (its joints stop at 0.34 m);
-# the block's centre can be pushed past the edge by about the T's half-length (0.1 m).
+# Where a recorded position may lie: the pusher stays on the table (its joints stop at
+# 0.34 m); the block's centre can be pushed past the edge by about the T's half-length
+# (0.1 m).
 TABLE_HALF = 0.35  # m, pusht.xml's table is [-0.35, 0.35]^2
 BLOCK_REACH = TABLE_HALF + 0.15  # m
 
@@ -76,7 +81,8 @@ def _finite_as_float32(item) -> bool:
 
 
 def finite_numbers(value, width, where):
-    """A list of `width` numbers that are finite as float32 (the dataset's type), or BadDemos."""
+    """A list of `width` numbers that are finite as float32 (the dataset's type), or
+    BadDemos."""
     if not isinstance(value, list) or len(value) != width:
         raise BadDemos(f"{where}: expected {width} numbers, got {_short(value)}")
     for item in value:
@@ -84,13 +90,15 @@ def finite_numbers(value, width, where):
             raise BadDemos(f"{where}: {_short(item)} is not a number")
         if not _finite_as_float32(item):
             raise BadDemos(
-                f"{where}: {_short(item)} is not a finite number (as float32, the dataset's type)"
+                f"{where}: {_short(item)} is not a finite number (as float32, the"
+                " dataset's type)"
             )
     return [float(item) for item in value]
 
 
 def _on_table(values, names, where):
-    """BadDemos if a recorded position in ``values`` (by layout ``names``) is off the table."""
+    """BadDemos if a recorded position in ``values`` (by layout ``names``) is off the
+    table."""
     for name, value in zip(names, values, strict=True):
         limit = TABLE_HALF if name.startswith("pusher") else BLOCK_REACH
         if (
@@ -98,14 +106,16 @@ def _on_table(values, names, where):
             and abs(value) > limit
         ):
             raise BadDemos(
-                f"{where}: {name} {value:g} is off the table (|{name[-1]}| <= {limit:g} m)"
+                f"{where}: {name} {value:g} is off the table (|{name[-1]}| <="
+                f" {limit:g} m)"
             )
         if name.endswith(("sin_yaw", "cos_yaw")) and abs(value) > 1:
             raise BadDemos(f"{where}: {name} {value:g} is not a sine or cosine")
 
 
 def parse(text: str, name: str) -> list[dict]:
-    """The file's episodes, checked field by field; BadDemos (one line) on the first problem."""
+    """The file's episodes, checked field by field; BadDemos (one line) on the first
+    problem."""
     try:
         data = json.loads(text)
     except json.JSONDecodeError as error:
@@ -118,11 +128,13 @@ def parse(text: str, name: str) -> list[dict]:
         ) from None
     if not isinstance(data, dict) or data.get("schema") != SCHEMA:
         raise BadDemos(
-            f"{name}: not a {SCHEMA} file (schema {json.dumps(data.get('schema') if isinstance(data, dict) else None)})"
+            f"{name}: not a {SCHEMA} file (schema"
+            f" {json.dumps(data.get('schema') if isinstance(data, dict) else None)})"
         )
     if data.get("version") != VERSION:
         raise BadDemos(
-            f"{name}: schema version {json.dumps(data.get('version'))}; this importer reads version {VERSION}"
+            f"{name}: schema version {json.dumps(data.get('version'))}; this importer"
+            f" reads version {VERSION}"
         )
     for key, expected in (
         ("obs_layout", PushTEnv.OBS_LAYOUT),
@@ -134,7 +146,8 @@ def parse(text: str, name: str) -> list[dict]:
             list(expected) if isinstance(expected, tuple) else expected
         ):
             raise BadDemos(
-                f"{name}: {key} is {json.dumps(got)}, but PushTEnv's is {json.dumps(expected)}"
+                f"{name}: {key} is {json.dumps(got)}, but PushTEnv's is"
+                f" {json.dumps(expected)}"
             )
     episodes = data.get("episodes")
     if not isinstance(episodes, list) or not episodes:
@@ -164,7 +177,8 @@ def _episode(episode, where):
             raise BadDemos(f"{where}: {key}: expected a non-empty list")
     if len(observations) != len(actions):
         raise BadDemos(
-            f"{where}: {len(observations)} observations but {len(actions)} actions (one each per step)"
+            f"{where}: {len(observations)} observations but {len(actions)} actions (one"
+            " each per step)"
         )
     obs = [
         finite_numbers(o, PushTEnv.OBS_DIM, f"{where}: observations[{t}]")
@@ -179,7 +193,8 @@ def _episode(episode, where):
     for t, a in enumerate(act):
         if max(abs(v) for v in a) > 1.0:
             raise BadDemos(
-                f"{where}: actions[{t}]: {a} is outside [-1, 1] (the playground clips as PushTEnv does)"
+                f"{where}: actions[{t}]: {a} is outside [-1, 1] (the playground clips"
+                " as PushTEnv does)"
             )
     return {
         "seed": seed,
@@ -191,7 +206,8 @@ def _episode(episode, where):
 
 
 def replay(episode, env=None):
-    """Python's replay of one episode: the start check and how far the observations drift."""
+    """Python's replay of one episode: the start check and how far the observations
+    drift."""
     env = env or PushTEnv()
     obs = env.reset(episode["seed"])
     start = np.array([*env.block_pose(), *env.pusher_xy()])
@@ -216,7 +232,8 @@ def replay(episode, env=None):
 
 
 def write_dataset(episodes, root):
-    """The episodes as a LeRobot dataset at `root` (which must not exist yet), with lerobot's writer."""
+    """The episodes as a LeRobot dataset at `root` (which must not exist yet), with
+    lerobot's writer."""
     import datasets  # heavy imports after the cheap checks
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
@@ -260,7 +277,10 @@ def main(argv=None):
     parser.add_argument(
         "--force",
         action="store_true",
-        help="replace an existing dataset this project wrote at --out (once the new one is complete)",
+        help=(
+            "replace an existing dataset this project wrote at --out (once the new one"
+            " is complete)"
+        ),
     )
     args = parser.parse_args(argv)
     problem = gen_demos.out_problem(args.out, args.force)
@@ -270,7 +290,8 @@ def main(argv=None):
         text = args.file.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as error:
         sys.exit(
-            f"import_demos: error: cannot read {args.file} ({getattr(error, 'strerror', None) or error})"
+            f"import_demos: error: cannot read {args.file}"
+            f" ({getattr(error, 'strerror', None) or error})"
         )
     try:
         episodes = parse(text, str(args.file))
@@ -282,8 +303,9 @@ def main(argv=None):
         report = replay(episode, env)
         if report["start_err"] > 1e-9:
             sys.exit(
-                f"import_demos: error: {args.file}: episode {i}: start: it is not the start reset seed "
-                f"{episode['seed']} draws (off by {report['start_err']:.2e}); nothing written"
+                f"import_demos: error: {args.file}: episode {i}: start: it is not the"
+                f" start reset seed {episode['seed']} draws (off by"
+                f" {report['start_err']:.2e}); nothing written"
             )
         beyond = report["first_step_beyond_1e-6"]
         where = (
@@ -292,9 +314,10 @@ def main(argv=None):
             else f"first beyond 1e-6 at step {beyond}"
         )
         print(
-            f"episode {i} (seed {episode['seed']}, {len(episode['actions'])} steps, "
-            f"{'success' if episode['success'] else 'no success'}): Python's replay drifts at most "
-            f"{report['max_drift']:.2e} from the recorded observations ({where})"
+            f"episode {i} (seed {episode['seed']}, {len(episode['actions'])} steps,"
+            f" {'success' if episode['success'] else 'no success'}): Python's replay"
+            f" drifts at most {report['max_drift']:.2e} from the recorded observations"
+            f" ({where})"
         )
 
     # Ctrl-C, a full disk, a read-only --out: one line, nothing written (outputs.py)
@@ -309,8 +332,8 @@ def main(argv=None):
         staged.commit()
     frames = sum(len(e["actions"]) for e in episodes)
     print(
-        f"wrote {len(episodes)} episodes / {frames} frames to {args.out}; train on them with "
-        f"bc.py --data {args.out}"
+        f"wrote {len(episodes)} episodes / {frames} frames to {args.out}; train on them"
+        f" with bc.py --data {args.out}"
     )
     return 0
 

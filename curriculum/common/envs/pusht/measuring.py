@@ -1,8 +1,8 @@
 """The two ends of a script that measures one thing into OUT/metrics.json.
 
 evaluate_expert.py (the expert's success) and demo_coverage.py (where the demos' block
-went) are chapter 1.1's reference runs of that kind: `metrics_parser` is their parser with
---out declared, and `write_metrics` their last step.
+went) are chapter 1.1's reference runs of that kind: `metrics_parser` is their parser
+with --out declared, and `write_metrics` their last step.
 """
 
 import argparse
@@ -31,9 +31,10 @@ def metrics_parser(prog: str, doc: str) -> argparse.ArgumentParser:
 
 
 def write_metrics(out: Path, metrics: dict, summary: str) -> int:
-    """OUT/metrics.json written atomically (OUT made if need be), as every metrics.json is
-    kept so that reruns compare byte for byte: indented by 2, keys sorted, one final
-    newline. Then ``summary`` is printed with where it went. Returns 0, the exit status."""
+    """OUT/metrics.json written atomically (OUT made if need be), as every metrics.json
+    is kept so that reruns compare byte for byte: indented by 2, keys sorted, one final
+    newline. Then ``summary`` is printed with where it went. Returns 0, the exit status.
+    """
     out.mkdir(parents=True, exist_ok=True)
     text = json.dumps(metrics, indent=2, sort_keys=True) + "\n"
     path = write_text_atomically(out / "metrics.json", text)

@@ -7,7 +7,8 @@ stepping it and training free of any GL library. The first ``render()`` then cal
 ``ensure_gl_context()``: a backend the user chose (``MUJOCO_GL=egl`` on a GPU machine,
 say) is used as mujoco loaded it; otherwise OSMesa, software GL that runs anywhere
 libosmesa6 is installed. Without it, rendering fails with one line naming the package,
-and so it does when the user set ``MUJOCO_GL=osmesa`` on a machine without libOSMesa (where
+and so it does when the user set ``MUJOCO_GL=osmesa`` on a machine without libOSMesa
+(where
 ``import mujoco`` itself would die in PyOpenGL): mujoco is then imported without GL.
 """
 
@@ -35,12 +36,14 @@ def _osmesa_loads() -> bool:
 
 def mujoco_gl_for_import(chosen: str) -> str:
     """The MUJOCO_GL value to import mujoco with: ``chosen``, unless it is osmesa and
-    libOSMesa cannot load (then "disable", and the first render says what to install)."""
+    libOSMesa cannot load (then "disable", and the first render says what to install).
+    """
     return "disable" if chosen.lower() == "osmesa" and not _osmesa_loads() else chosen
 
 
 def ensure_gl_context() -> None:
-    """Make ``mujoco.Renderer`` able to open an offscreen context, or raise NoGLError."""
+    """Make ``mujoco.Renderer`` able to open an offscreen context, or raise
+    NoGLError."""
     from mujoco.rendering.classic import gl_context
 
     if getattr(gl_context, "GLContext", None) is not None:

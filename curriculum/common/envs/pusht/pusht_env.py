@@ -31,10 +31,10 @@ diffusion_policy's PushT reports (there from shapely polygons; here computed exa
 see ``_t_overlap_area``).
 
 Start poses (``reset(seed)``): block centre uniform in [-0.16, 0.16]^2 m and yaw uniform
-in [-pi, pi); pusher uniform over the table, at least 1 cm clear of the block; starts that
-are already (nearly) solved are redrawn. Everything comes from ``numpy.random.default_rng(seed)``,
-so a seed gives the same start, and the same actions the same trajectory, bit for bit, in
-any process.
+in [-pi, pi); pusher uniform over the table, at least 1 cm clear of the block; starts
+that are already (nearly) solved are redrawn. Everything comes from
+``numpy.random.default_rng(seed)``, so a seed gives the same start, and the same actions
+the same trajectory, bit for bit, in any process.
 """
 
 import os
@@ -42,8 +42,8 @@ from pathlib import Path
 
 from .offscreen_gl import ensure_gl_context, mujoco_gl_for_import
 
-# Physics needs no GL: unless the user chose a backend, `import mujoco` loads none, and the
-# first render() picks one (offscreen_gl.py says how).
+# Physics needs no GL: unless the user chose a backend, `import mujoco` loads none, and
+# the first render() picks one (offscreen_gl.py says how).
 os.environ.setdefault("MUJOCO_GL", "disable")
 _chosen_gl = os.environ["MUJOCO_GL"]
 os.environ["MUJOCO_GL"] = mujoco_gl_for_import(_chosen_gl)
@@ -70,7 +70,8 @@ def wrap_angle(angle):
 
 
 def t_corners(x, y, yaw):
-    """World corners of the T's two rectangles (each 4x2, counter-clockwise) at pose (x, y, yaw)."""
+    """World corners of the T's two rectangles (each 4x2, counter-clockwise) at pose (x,
+    y, yaw)."""
     c, s = np.cos(yaw), np.sin(yaw)
     rects = []
     for cx, cy, hw, hh in T_RECTS:
@@ -82,8 +83,8 @@ def t_corners(x, y, yaw):
                 [cx - hw, cy + hh],
             ]
         )
-        # Term by term, not with `@` (a matrix product may fuse multiply-adds): the batch
-        # evaluator and the playground's tgeom.js repeat this arithmetic exactly.
+        # Term by term, not with `@` (a matrix product may fuse multiply-adds): the
+        # batch evaluator and the playground's tgeom.js repeat this arithmetic exactly.
         lx, ly = local[:, 0], local[:, 1]
         rects.append(np.stack([lx * c + ly * -s + x, lx * s + ly * c + y], axis=1))
     return rects
@@ -102,10 +103,11 @@ def _polygon_area(points):
 
 
 def _clip_convex(subject, clip):
-    """Sutherland-Hodgman: the part of convex polygon `subject` inside convex CCW polygon `clip`.
+    """Sutherland-Hodgman: the part of convex polygon `subject` inside convex CCW
+    polygon `clip`.
 
-    Both are lists of (x, y) tuples. Hand-written (and on plain floats, which beat numpy on
-    4-point polygons) rather than adding shapely to the pinned stack for one area.
+    Both are lists of (x, y) tuples. Hand-written (and on plain floats, which beat numpy
+    on 4-point polygons) rather than adding shapely to the pinned stack for one area.
     """
     output = subject
     for (ax, ay), (bx, by) in zip(clip, clip[1:] + clip[:1], strict=True):
@@ -127,8 +129,9 @@ def _clip_convex(subject, clip):
 
 
 def _t_overlap_area(pose_a, pose_b):
-    """Exact overlap area of two T's. Each T is two disjoint rectangles, so the overlap is the
-    sum of four convex-convex intersections: exact, and cheaper than a fine raster."""
+    """Exact overlap area of two T's. Each T is two disjoint rectangles, so the overlap
+    is the sum of four convex-convex intersections: exact, and cheaper than a fine
+    raster."""
     if np.hypot(pose_a[0] - pose_b[0], pose_a[1] - pose_b[1]) >= 2 * T_REACH:
         return 0.0  # too far apart to touch
     area = 0.0
@@ -161,7 +164,8 @@ def distance_to_t(point, block_pose):
 
 
 class PushTEnv:
-    """PushT as one episode: reset(seed) -> obs; step(action) -> (obs, reward, done, info)."""
+    """PushT as one episode: reset(seed) -> obs; step(action) -> (obs, reward, done,
+    info)."""
 
     OBS_DIM = 10
     ACT_DIM = 2
@@ -205,7 +209,8 @@ class PushTEnv:
             for name in ("pusher_x", "pusher_y", "block_x", "block_y", "block_yaw")
         }
 
-    # ---- state --------------------------------------------------------------------------
+    # ---- state
+    # --------------------------------------------------------------------------
     def block_pose(self):
         q = self.data.qpos
         return (
@@ -252,7 +257,8 @@ class PushTEnv:
 
     @classmethod
     def split_obs(cls, obs):
-        """(state, environment_state) of observation(s) float[..., 10]: LeRobot's two features."""
+        """(state, environment_state) of observation(s) float[..., 10]: LeRobot's two
+        features."""
         obs = np.asarray(obs)
         return obs[..., : len(cls.STATE_LAYOUT)], obs[..., len(cls.STATE_LAYOUT) :]
 
@@ -261,14 +267,17 @@ class PushTEnv:
         """Block centre to target centre (m), read from observations float[..., 10].
 
         Works on one observation or an array of them (the last axis is OBS_LAYOUT), and
-        keeps their dtype. The one place outside ``_obs`` that knows the layout's indices.
+        keeps their dtype. The one place outside ``_obs`` that knows the layout's
+        indices.
         """
         obs = np.asarray(obs)
         return np.hypot(obs[..., 2] - obs[..., 6], obs[..., 3] - obs[..., 7])
 
-    # ---- episode ------------------------------------------------------------------------
+    # ---- episode
+    # ------------------------------------------------------------------------
     def sample_start(self, rng):
-        """A start (block x, y, yaw, pusher x, y): not overlapping, not already near-solved."""
+        """A start (block x, y, yaw, pusher x, y): not overlapping, not already
+        near-solved."""
         while True:
             bx, by = rng.uniform(
                 -self.BLOCK_START_HALF_RANGE, self.BLOCK_START_HALF_RANGE, size=2
@@ -277,7 +286,8 @@ class PushTEnv:
             px, py = rng.uniform(
                 -self.PUSHER_START_HALF_RANGE, self.PUSHER_START_HALF_RANGE, size=2
             )
-            # "Nearly solved" = inside twice the success tolerances: such a start teaches nothing.
+            # "Nearly solved" = inside twice the success tolerances: such a start
+            # teaches nothing.
             near_solved = (
                 np.hypot(bx, by) < 2 * self.POS_TOL
                 and abs(wrap_angle(yaw)) < 2 * self.YAW_TOL
@@ -290,7 +300,8 @@ class PushTEnv:
                 return float(bx), float(by), float(yaw), float(px), float(py)
 
     def reset(self, seed=None):
-        """Start a new episode from the start pose drawn with `seed`; returns the observation."""
+        """Start a new episode from the start pose drawn with `seed`; returns the
+        observation."""
         rng = np.random.default_rng(seed)
         bx, by, yaw, px, py = self.sample_start(rng)
         # also clears warm-starts: no state leaks across episodes
@@ -300,7 +311,11 @@ class PushTEnv:
             q[self._qpos["block_x"]],
             q[self._qpos["block_y"]],
             q[self._qpos["block_yaw"]],
-        ) = bx, by, yaw
+        ) = (
+            bx,
+            by,
+            yaw,
+        )
         q[self._qpos["pusher_x"]], q[self._qpos["pusher_y"]] = px, py
         mujoco.mj_forward(self.model, self.data)
         self._steps = 0
@@ -324,7 +339,8 @@ class PushTEnv:
         action = np.asarray(action, dtype=np.float64)
         if action.shape != (self.ACT_DIM,):
             raise ValueError(
-                f"PushTEnv.step: action must have shape ({self.ACT_DIM},), got shape {action.shape}"
+                f"PushTEnv.step: action must have shape ({self.ACT_DIM},), got shape"
+                f" {action.shape}"
             )
         if not np.all(np.isfinite(action)):
             raise ValueError(
@@ -345,9 +361,9 @@ class PushTEnv:
 
         What a reader dragging the block does: its yaw stays, its velocities become zero
         and the derived state (contacts, positions of geoms) is recomputed, so the next
-        observation and ``step`` see the block where it was put. The episode and its step
-        count go on; nothing checks that the new place is on the table. Returns the new
-        observation, the one the policy should see next.
+        observation and ``step`` see the block where it was put. The episode and its
+        step count go on; nothing checks that the new place is on the table. Returns the
+        new observation, the one the policy should see next.
         """
         if self._episode == "not started":
             raise RuntimeError("PushTEnv.displace_block: call reset(seed) first")
@@ -359,7 +375,8 @@ class PushTEnv:
         mujoco.mj_forward(self.model, self.data)
         return self._obs()
 
-    # ---- drawing ------------------------------------------------------------------------
+    # ---- drawing
+    # ------------------------------------------------------------------------
     def render(self):
         """Top-down RGB frame, uint8[render_size, render_size, 3].
 

@@ -2,24 +2,26 @@
 
 Two phases, and the phase is the only memory it keeps:
 
-- approach: drive the pusher to the funnel entry, where the push line leaves a detour circle
-  (radius ``DETOUR_RADIUS``) around the block, orbiting that circle counter-clockwise whenever
-  the straight path would cut through it;
+- approach: drive the pusher to the funnel entry, where the push line leaves a detour
+  circle (radius ``DETOUR_RADIUS``) around the block, orbiting that circle
+  counter-clockwise whenever the straight path would cut through it;
 - push: move along the push line into the block, by an amount that shrinks as the block
   nears its goal.
 
-Everything else is recomputed from the observation every step, so the action is (almost) a
-function of the observation: the phase itself is what the geometry says (push when the
+Everything else is recomputed from the observation every step, so the action is (almost)
+a function of the observation: the phase itself is what the geometry says (push when the
 pusher sits in the funnel behind the contact), with a little hysteresis so it does not
-chatter on the funnel's edge. That keeps the demonstrations learnable by a memoryless policy.
+chatter on the funnel's edge. That keeps the demonstrations learnable by a memoryless
+policy.
 
 The contact is chosen in the block's body frame:
 
-- translate (yaw error small): push through the centre of mass toward the target, shifted
-  sideways by a steering offset proportional to the yaw error, so the push also turns the T;
+- translate (yaw error small): push through the centre of mass toward the target,
+  shifted sideways by a steering offset proportional to the yaw error, so the push also
+  turns the T;
 - rotate (yaw error large, or still too large once the block is near the target): push a
-  lever point (a bar tip or the stem's end) at right angles, picking the one whose push also
-  moves the block most toward the target.
+  lever point (a bar tip or the stem's end) at right angles, picking the one whose push
+  also moves the block most toward the target.
 """
 
 import numpy as np
@@ -31,7 +33,8 @@ DT = 1.0 / PushTEnv.CONTROL_HZ
 STEP_REACH = PushTEnv.MAX_SPEED * DT
 
 PUSHER_REACH = 0.335  # m: the pusher's joints stop its centre at +-0.34
-# m, circle around the block the approach never enters: T reach 0.1345 + pusher 0.015 + 7.5 mm
+# m, circle around the block the approach never enters: T reach 0.1345 + pusher 0.015 +
+# 7.5 mm
 DETOUR_RADIUS = 0.157
 # rad of yaw error: above this, rotate at a lever point instead of steering
 ROTATE_ABOVE = 0.55
@@ -70,7 +73,8 @@ _LEVERS = {
 
 
 def _distance_to_t_local(points):
-    """Distances from block-frame points (N x 2) to the T (0 inside). Vectorised for the sweep."""
+    """Distances from block-frame points (N x 2) to the T (0 inside). Vectorised for the
+    sweep."""
     gaps = []
     for cx, cy, hw, hh in T_RECTS:
         outside = np.maximum(np.abs(points - (cx, cy)) - (hw, hh), 0.0)
@@ -82,7 +86,8 @@ _SWEEP = np.linspace(-DETOUR_RADIUS, DETOUR_RADIUS, 301)
 
 
 def first_touch(line_point, line_dir):
-    """Where the pusher disk, slid along a block-frame line from far behind, first touches the T.
+    """Where the pusher disk, slid along a block-frame line from far behind, first
+    touches the T.
 
     Sweeping the disk (not casting a ray) gives a contact the disk can really reach.
     Returns the disk centre, or None if the line misses the T.
@@ -109,7 +114,8 @@ class ScriptedExpert:
         self.pushing = False
 
     def plan(self, obs):
-        """The push for this observation: (contact, direction, depth), all in world frame."""
+        """The push for this observation: (contact, direction, depth), all in world
+        frame."""
         block = obs[2:4].astype(np.float64)
         yaw = float(np.arctan2(obs[4], obs[5]))
         target = obs[6:8].astype(np.float64)
@@ -123,7 +129,8 @@ class ScriptedExpert:
         if abs(turn) > ROTATE_ABOVE or (
             distance < ROTATE_NEAR and abs(turn) > ROTATE_NEAR_ABOVE
         ):
-            # Rotate: of the lever pushes that turn the right way, take the one that also helps most.
+            # Rotate: of the lever pushes that turn the right way, take the one that
+            # also helps most.
             levers = _LEVERS[1 if turn > 0 else -1]
             contact_local, dir_local = max(
                 levers, key=lambda lever: np.dot(to_world @ lever[1], to_target)
@@ -132,8 +139,9 @@ class ScriptedExpert:
             direction = to_world @ np.array(dir_local)
             depth = abs(turn) * ROTATE_DEPTH_PER_RAD
         else:
-            # Translate toward the target; a sideways offset of the push line makes a torque
-            # -offset * force, so offset = -gain * turn turns the block toward target yaw.
+            # Translate toward the target; a sideways offset of the push line makes a
+            # torque -offset * force, so offset = -gain * turn turns the block toward
+            # target yaw.
             direction_world = to_target / distance
             sideways_world = np.array([-direction_world[1], direction_world[0]])
             offset = np.clip(-STEER_GAIN * turn, -STEER_MAX, STEER_MAX)
@@ -171,7 +179,8 @@ class ScriptedExpert:
 
     @staticmethod
     def _approach_waypoint(pusher, block, contact, direction):
-        """Next point on the way to the funnel entry, the point where the push line leaves the detour circle."""
+        """Next point on the way to the funnel entry, the point where the push line
+        leaves the detour circle."""
         rel = contact - block
         lateral = np.dot(rel, [-direction[1], direction[0]])
         along = np.dot(rel, direction)
@@ -182,16 +191,17 @@ class ScriptedExpert:
         entry_rel = funnel_entry - block
         if not _segment_cuts_circle(pusher_rel, entry_rel, DETOUR_RADIUS - 0.002):
             return funnel_entry
-        # Detour: orbit the circle toward the entry (the waypoint lies on the circle, so the pusher
-        # also steers back onto it), but never along an arc that leaves the table: the pusher
-        # would pin itself against its joint limit.
+        # Detour: orbit the circle toward the entry (the waypoint lies on the circle, so
+        # the pusher also steers back onto it), but never along an arc that leaves the
+        # table: the pusher would pin itself against its joint limit.
         angle_now = np.arctan2(pusher_rel[1], pusher_rel[0])
         counter_clockwise = (np.arctan2(entry_rel[1], entry_rel[0]) - angle_now) % (
             2 * np.pi
         )
         clockwise = counter_clockwise - 2 * np.pi
-        # One sense of rotation (counter-clockwise) everywhere except just past the goal: a choice of
-        # "the shorter way" would flip at the far side of the circle, and a clone averaging both there stalls.
+        # One sense of rotation (counter-clockwise) everywhere except just past the
+        # goal: a choice of "the shorter way" would flip at the far side of the circle,
+        # and a clone averaging both there stalls.
         ways = (
             [clockwise, counter_clockwise]
             if clockwise > -BACK_UP
@@ -209,7 +219,8 @@ class ScriptedExpert:
 
     @staticmethod
     def _velocity_toward(pusher, waypoint):
-        """Action that would reach `waypoint` in one control step, scaled into the unit disk."""
+        """Action that would reach `waypoint` in one control step, scaled into the unit
+        disk."""
         action = (waypoint - pusher) / STEP_REACH
         norm = float(np.hypot(*action))
         if norm > 1.0:
@@ -218,14 +229,16 @@ class ScriptedExpert:
 
 
 def _arc_on_table(block, start_angle, sweep):
-    """Does the detour arc from start_angle through sweep (rad) stay where the pusher can go?"""
+    """Does the detour arc from start_angle through sweep (rad) stay where the pusher
+    can go?"""
     angles = start_angle + np.linspace(0.0, sweep, 24)
     points = block + DETOUR_RADIUS * np.stack([np.cos(angles), np.sin(angles)], axis=1)
     return bool(np.all(np.abs(points) <= PUSHER_REACH))
 
 
 def _segment_cuts_circle(a, b, radius):
-    """Does the segment a->b (relative to the circle's centre) pass inside the circle?"""
+    """Does the segment a->b (relative to the circle's centre) pass inside the
+    circle?"""
     ab = b - a
     t = np.clip(-np.dot(a, ab) / max(np.dot(ab, ab), 1e-12), 0.0, 1.0)
     closest = a + t * ab

@@ -3,12 +3,14 @@
 import numpy as np
 import pytest
 
-# Seeds far from every range the chapters use (demos 0.., evaluation 10_000.., expert 100_000..).
+# Seeds far from every range the chapters use (demos 0.., evaluation 10_000.., expert
+# 100_000..).
 SEEDS = list(range(7_000_000, 7_000_012))
 
 
 def _sequential(seed, policy):
-    """One PushTEnv episode: its actions, and after each step obs, reward, done and info."""
+    """One PushTEnv episode: its actions, and after each step obs, reward, done and
+    info."""
     from curriculum.common.envs.pusht import PushTEnv, ScriptedExpert
 
     env, expert = PushTEnv(), ScriptedExpert()
@@ -97,7 +99,8 @@ def test_batched_coverage_is_the_scalar_coverage_bit_for_bit():
     from curriculum.common.envs.pusht.pusht_env import coverage
 
     rng = np.random.default_rng(123)
-    # Mostly near the target (where the T's overlap and the clipper works), some exact hits.
+    # Mostly near the target (where the T's overlap and the clipper works), some exact
+    # hits.
     poses = np.concatenate(
         [
             rng.normal(0, 0.05, (3000, 3)) * (1, 1, 20),

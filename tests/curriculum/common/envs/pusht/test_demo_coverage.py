@@ -1,4 +1,5 @@
-"""demo_coverage.py: the demonstrated region (the playground's dashed outline) from real demos."""
+"""demo_coverage.py: the demonstrated region (the playground's dashed outline) from real
+demos."""
 
 import json
 

@@ -1,4 +1,5 @@
-"""demo_set.py: `make demos` as a reference run, a dataset plus a metrics.json that agrees."""
+"""demo_set.py: `make demos` as a reference run, a dataset plus a metrics.json that
+agrees."""
 
 import json
 import subprocess

@@ -1,4 +1,5 @@
-"""PushTEnv: the observation and action contract (see the env README), on real MuJoCo."""
+"""PushTEnv: the observation and action contract (see the env README), on real
+MuJoCo."""
 
 import hashlib
 import os
@@ -141,7 +142,8 @@ def test_start_poses_cover_the_table_never_overlap_and_are_never_solved():
         blocks.append(block)
         pushers.append(pusher)
     blocks, pushers = np.array(blocks), np.array(pushers)
-    # Spread: block centres reach into every quadrant's far corner, yaw spans the circle, pusher the table.
+    # Spread: block centres reach into every quadrant's far corner, yaw spans the
+    # circle, pusher the table.
     for sign_x in (-1, 1):
         for sign_y in (-1, 1):
             assert np.any(
@@ -156,7 +158,8 @@ def test_coverage_is_exact_for_a_shifted_t():
 
     assert coverage((0.0, 0.0, 0.0)) == pytest.approx(1.0)
     assert coverage((0.5, 0.0, 0.3)) == 0.0
-    # sliding the T sideways by d uncovers a strip d wide of the bar (0.05 high) and of the stem (0.15)
+    # sliding the T sideways by d uncovers a strip d wide of the bar (0.05 high) and of
+    # the stem (0.15)
     shift = 0.01
     assert coverage((shift, 0.0, 0.0)) == pytest.approx(
         1.0 - shift * (0.05 + 0.15) / T_AREA, abs=1e-9
@@ -268,7 +271,8 @@ def test_model_is_plain_mjcf_for_the_wasm_build():
 
 
 def test_a_solved_first_draw_is_redrawn():
-    # Find seeds whose first draw (same order as sample_start) lands inside the success region.
+    # Find seeds whose first draw (same order as sample_start) lands inside the success
+    # region.
     from curriculum.common.envs.pusht import PushTEnv
 
     solved_first = []
@@ -286,9 +290,10 @@ def test_a_solved_first_draw_is_redrawn():
     env = PushTEnv()
     for seed, bx, by in solved_first:
         env.reset(seed=seed)
-        assert env.block_pose()[:2] != (bx, by), (
-            f"seed {seed}: the solved draw was kept"
-        )
+        assert env.block_pose()[:2] != (
+            bx,
+            by,
+        ), f"seed {seed}: the solved draw was kept"
         assert not env.step(np.zeros(2))[3]["success"]
 
 
@@ -447,7 +452,8 @@ def test_mujoco_gl_osmesa_set_by_the_user_without_libosmesa_is_one_line(
     repo_root, tmp_path, program
 ):
     # The user's own MUJOCO_GL=osmesa, in a mount namespace where libOSMesa cannot load:
-    # `import mujoco` would die in PyOpenGL (glGetError on None); it must read as when unset.
+    # `import mujoco` would die in PyOpenGL (glGetError on None); it must read as when
+    # unset.
     probe = subprocess.run(
         ["unshare", "-m", "--propagation", "private", "true"], capture_output=True
     )

@@ -1,4 +1,5 @@
-"""gen_demos: real LeRobot datasets from real expert rollouts, written all-or-nothing."""
+"""gen_demos: real LeRobot datasets from real expert rollouts, written
+all-or-nothing."""
 
 import os
 import signal
@@ -273,8 +274,9 @@ def test_bad_flags_exit_with_a_usage_error(tmp_path, bad_flags):
     assert not (tmp_path / "x").exists()
 
 
-# Both signals reach one handler (outputs.StagedOutput installs it for each): the edit loop
-# sends SIGINT, `make test` both. Each run is a fresh gen_demos (seconds of imports).
+# Both signals reach one handler (outputs.StagedOutput installs it for each): the edit
+# loop sends SIGINT, `make test` both. Each run is a fresh gen_demos (seconds of
+# imports).
 @pytest.mark.parametrize(
     "signum", [signal.SIGINT, pytest.param(signal.SIGTERM, marks=pytest.mark.slow)]
 )
@@ -295,7 +297,8 @@ def test_interrupted_run_leaves_no_dataset_and_no_staging_folder(tmp_path, signu
         stderr=subprocess.PIPE,
         text=True,
     )
-    # Wait until the run is really writing episodes into its staging folder, then interrupt it.
+    # Wait until the run is really writing episodes into its staging folder, then
+    # interrupt it.
     deadline = time.monotonic() + 120
     while not list(tmp_path.glob(".demos.partial-*/*/meta/info.json")):
         assert process.poll() is None and time.monotonic() < deadline, (

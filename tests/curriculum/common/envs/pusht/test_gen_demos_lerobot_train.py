@@ -1,7 +1,8 @@
-"""Our demos train LeRobot's own policies: `lerobot-train` runs Diffusion Policy on them.
+"""Our demos train LeRobot's own policies: `lerobot-train` runs Diffusion Policy on
+them.
 
-The real client, offline: a tiny gen_demos set, a few CPU steps of `lerobot-train` with the
-Hub and wandb off, then the saved policy is loaded back and asked for an action on a
+The real client, offline: a tiny gen_demos set, a few CPU steps of `lerobot-train` with
+the Hub and wandb off, then the saved policy is loaded back and asked for an action on a
 PushTEnv observation. A small network (not the published config) keeps it to seconds.
 """
 

@@ -1,4 +1,5 @@
-"""measuring.py: a measuring script's parser and its metrics.json, good input and bad."""
+"""measuring.py: a measuring script's parser and its metrics.json, good input and
+bad."""
 
 import json
 

@@ -1,8 +1,10 @@
-"""The env README quotes the expert's measured figures; they must equal the committed run's.
+"""The env README quotes the expert's measured figures; they must equal the committed
+run's.
 
-README.md is read on GitHub, not rendered by the book, so this test is what keeps its numbers
-tied to results/ch1.1-bc/expert-heldout/metrics.json, a reference run of chapter 1.1 (its
-freshness is the drift checker's job; rerun: `python -m tools results --run expert-heldout`).
+README.md is read on GitHub, not rendered by the book, so this test is what keeps its
+numbers tied to results/ch1.1-bc/expert-heldout/metrics.json, a reference run of chapter
+1.1 (its freshness is the drift checker's job; rerun: `python -m tools results --run
+expert-heldout`).
 """
 
 import json

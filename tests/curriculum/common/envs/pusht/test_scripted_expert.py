@@ -26,7 +26,8 @@ def test_expert_solves_fixed_seed(seed):
     expert.reset()
     info, steps = run_episode(env, expert.act, seed)
     assert info["success"], (
-        f"seed {seed}: pos_err {info['pos_err']:.3f} m, yaw_err {info['yaw_err']:.2f} rad"
+        f"seed {seed}: pos_err {info['pos_err']:.3f} m, yaw_err"
+        f" {info['yaw_err']:.2f} rad"
     )
     assert steps < PushTEnv.MAX_STEPS
 
