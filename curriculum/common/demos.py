@@ -2,7 +2,8 @@
 why.
 
     columns = load_demos(Path("outputs/pusht-demos"))
-    columns["observation.state"], columns["observation.environment_state"], columns["action"]
+    columns["observation.state"], columns["observation.environment_state"]
+    columns["action"], columns["episode_index"]
 
 The features follow LeRobot's conventions (``observation.state`` is the robot's own
 state, ``observation.environment_state`` the scene's), in ``PushTEnv``'s layouts. A

@@ -1,6 +1,7 @@
 """PushT in MuJoCo: the environment, its scripted expert and the demo generator.
 
-    from curriculum.common.envs.pusht import PushTEnv, PushTBatch, ScriptedExpert, gen_demos
+    from curriculum.common.envs.pusht import (
+        PushTBatch, PushTEnv, ScriptedExpert, gen_demos)
 
 Importing this package also registers the gymnasium id ``zero2robot/PushT-v0``.
 """

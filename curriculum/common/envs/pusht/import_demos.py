@@ -17,11 +17,13 @@ The file (what the playground's "Download" saves), schema ``SCHEMA`` version
 
     {"schema": "zero2robot/pusht-demos", "version": 1, "control_hz": 10,
      "obs_layout": [...PushTEnv.OBS_LAYOUT], "act_layout": [...PushTEnv.ACT_LAYOUT],
-     "episodes": [{"seed": 30000,                  # PushTEnv.reset seed of the start
-                   "start": [bx, by, yaw, px, py], # the start that seed draws
-                   "observations": [[10 numbers], ...],  # what the reader saw before each action
-                   "actions": [[2 numbers], ...],       # what they sent, each in [-1, 1]
-                   "success": true, "final_coverage": 0.93, "final_pos_err": 0.012}, ...]}
+     "episodes": [
+       {"seed": 30000,                        # PushTEnv.reset seed of the start
+        "start": [bx, by, yaw, px, py],       # the start that seed draws
+        "observations": [[10 numbers], ...],  # what the reader saw before each action
+        "actions": [[2 numbers], ...],        # what they sent, each in [-1, 1]
+        "success": true, "final_coverage": 0.93, "final_pos_err": 0.012},
+       ...]}
 
 A malformed file, another schema or version, an observation or action of the wrong
 width, a number that is not finite as float32 (``1e39`` is), a position off the table,
