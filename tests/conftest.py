@@ -156,9 +156,8 @@ def _can_mount() -> bool:
 def small_disk():
     """``small_disk(folder, size="256k", fill=False, read_only=False)``: a command
     prefix that runs a command in a private mount namespace where ``folder`` is a real
-    tmpfs of
-    ``size`` (filled to the last byte with ``fill``), or a read-only bind mount of
-    itself. Needs root (or a user namespace) and unshare(1); skips the test
+    tmpfs of ``size`` (filled to the last byte with ``fill``), or a read-only bind mount
+    of itself. Needs root (or a user namespace) and unshare(1); skips the test
     otherwise."""
     if not _can_mount():
         pytest.skip("needs root and unshare(1) to mount a small file system")

@@ -81,8 +81,7 @@ def error_of(root: Path, text: str) -> UserError:
     return caught.value
 
 
-# ---- a book site built from the fixture repo
-# ------------------------------------------------
+# ---- a book site built from the fixture repo -----------------------------------------
 
 
 def make_site(tmp: Path) -> Path:
@@ -152,8 +151,7 @@ def one_line_per_playground_page(lines: list[str]) -> bool:
     return len(named) == len(lines) and sorted(named) == playground_pages()
 
 
-# --- a built site, edited one thing at a time (check --html must notice)
-# -----------------
+# --- a built site, edited one thing at a time (check --html must notice) --------------
 
 
 def linked_copy(html_dir: Path, target: Path) -> Path:

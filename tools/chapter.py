@@ -3,8 +3,7 @@ regions.
 
 Syntax: tools/README.md. Fences are found with markdown-it-py (the parser myst-parser
 and jupytext use), so nesting and fence lengths follow CommonMark exactly; the option
-block of a
-`{code-cell}` is YAML, parsed the way jupytext parses it.
+block of a `{code-cell}` is YAML, parsed the way jupytext parses it.
 """
 
 import re

@@ -1,18 +1,15 @@
 """Claims: a sentence of the chapter bound to a condition over the committed results.
 
 A chapter writes a qualitative claim as a claim block: the sentence, plus a condition
-such as
-``{break-narrow/lost.far} > {break-narrow/lost.near}``. Each ``{RUN/KEY}`` is a result
-reference (resolved like a ``{result}`` role); the rest is a small
+such as ``{break-narrow/lost.far} > {break-narrow/lost.near}``. Each ``{RUN/KEY}`` is a
+result reference (resolved like a ``{result}`` role); the rest is a small
 arithmetic-and-comparison language, evaluated here without ``eval``: numbers, ``+ - *
-/``, comparisons,
-``and``/``or``/``not``, and the functions below. The book marks the sentence as checked;
-the checker fails when the condition is false, naming the sentence and the values it
-saw.
+/``, comparisons, ``and``/``or``/``not``, and the functions below. The book marks the
+sentence as checked; the checker fails when the condition is false, naming the sentence
+and the values it saw.
 
 Hand-written because the language is tiny and must never run arbitrary code; Python's
-own
-``ast`` parses it.
+own ``ast`` parses it.
 """
 
 import ast

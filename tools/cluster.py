@@ -352,8 +352,7 @@ def first_line(error: BaseException) -> str:
     return lines[0] if lines else type(error).__name__
 
 
-# --- on the worker
-# ------------------------------------------------------------------------------
+# --- on the worker --------------------------------------------------------------------
 
 
 def run_here(script: str, flags: list[str]) -> dict:

@@ -389,9 +389,8 @@ def result_references(
     text: str, rel: str, first_line: int = 1
 ) -> Iterator[tuple[int, str]]:
     """(chapter line, RUN/KEY[:FORMAT] text) for every value a MyST text renders from
-    results/:
-    `{result}` roles in prose, results-table cells, and predict's `:answer-from:`;
-    nested directives too.
+    results/: `{result}` roles in prose, results-table cells, and predict's
+    `:answer-from:`; nested directives too.
     """
     found, verbatim = blocks(text, first_line)
     inside = set()

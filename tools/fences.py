@@ -1,11 +1,10 @@
 """The chapter's Markdown parser, and which fences a chapter may hold.
 
 myst-parser turns a colon fence it cannot read as a directive (`::: Two cautions about`)
-into a
-`<div>` whose class is the fence's first word, and the words on that line vanish from
-the page; a directive name no extension registers fails only the Sphinx build. So the
-chapter reader refuses both, with `chapter:LINE`, and tangle, check, notebooks and the
-build all stop at the same line.
+into a `<div>` whose class is the fence's first word, and the words on that line vanish
+from the page; a directive name no extension registers fails only the Sphinx build. So
+the chapter reader refuses both, with `chapter:LINE`, and tangle, check, notebooks and
+the build all stop at the same line.
 """
 
 import re

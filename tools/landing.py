@@ -25,8 +25,7 @@ from tools.writer import Transaction, clean_leftovers, leftover
 @dataclass
 class Run:
     """One declared run as a pool does it (tools/runs.py locally, tools/cluster.py on
-    Ray) and
-    `commit` lands it."""
+    Ray) and `commit` lands it."""
 
     chapter: Chapter
     name: str

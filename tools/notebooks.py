@@ -20,8 +20,7 @@ The notebook is a build artifact: regenerate it, never edit it. It is made like 
    script's argparse.
 
 Cell ids are fixed (cell-0, cell-1, ...) so the same chapter always gives the same
-bytes, and
-`--check` can say exactly which notebooks are stale.
+bytes, and `--check` can say exactly which notebooks are stale.
 """
 
 import json

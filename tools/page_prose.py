@@ -5,8 +5,8 @@ from results now.
 
 Prose is compared as words (runs of letters, digits and `_`): markup, punctuation and
 the values that `{result}` roles render do not count, the words between them do, in
-order. Used by
-`check --html`; reads the chapter with the same parser as every other tool.
+order. Used by `check --html`; reads the chapter with the same parser as every other
+tool.
 """
 
 import re

@@ -59,8 +59,7 @@ def learner_command(script: str, flags: list[str], slug: str, run: str) -> str:
     return shlex.join(["python", script, *flags, "--out", run_folder(slug, run)])
 
 
-# --- what a run used
-# -----------------------------------------------------------------------
+# --- what a run used ------------------------------------------------------------------
 
 
 def closure(
@@ -98,8 +97,7 @@ def run_fingerprints(root: Path, scripts: list[str], label: str) -> tuple[dict, 
         ) from None
 
 
-# --- the writer
-# ----------------------------------------------------------------------------
+# --- the writer -----------------------------------------------------------------------
 
 
 def provenance_of(
@@ -212,8 +210,7 @@ def torch_threads() -> int | None:
     return torch.get_num_threads()
 
 
-# --- the reader
-# ----------------------------------------------------------------------------
+# --- the reader -----------------------------------------------------------------------
 
 
 def read_provenance(folder: Path, rel: str) -> dict:
@@ -282,8 +279,7 @@ def folder_entries(folder: Path) -> dict[str, str]:
     return found
 
 
-# --- the judge
-# -----------------------------------------------------------------------------
+# --- the judge ------------------------------------------------------------------------
 
 
 def stale_files(root: Path, provenance: dict) -> list[tuple[str, str, str]]:

@@ -2,8 +2,8 @@
 
 - region panels: every myst-nb `{code-cell}` with `:region: FILE#NAME` becomes a panel
   with the header `FILE#NAME`, its fingerprint, the optional `:lead:` sentence,
-  highlighted code;
-  `:fold: SUMMARY` starts it folded in a <details> (solutions, spoilers);
+  highlighted code; `:fold: SUMMARY` starts it folded in a <details> (solutions,
+  spoilers);
 - ```{colophon}```: every region of the page with its fingerprint;
 - {result}`RUN/KEY[:FORMAT]` and :::{results-table}: values from results/ (missing =
   build error);

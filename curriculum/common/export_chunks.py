@@ -9,9 +9,8 @@ export_onnx.py):
 - normalization inside the graph and one self-contained file, as in v1;
 - metadata_props name the contract, both layouts, K (`zero2robot.chunk_size`) and how
   the policy was evaluated: `zero2robot.n_action_steps` (actions run before replanning)
-  and
-  `zero2robot.ensemble` (ACT's temporal-ensembling rate m, or "off"), so a consumer runs
-  the chunks the way the committed success rate was measured.
+  and `zero2robot.ensemble` (ACT's temporal-ensembling rate m, or "off"), so a consumer
+  runs the chunks the way the committed success rate was measured.
 
 The output keeps v1's name, so the parity check (assert_parity.py) reads either
 contract.

@@ -363,9 +363,8 @@ ENVIRONMENT_ERRNOS = {
 def environment_error(error: BaseException, where: Path | None = None) -> str | None:
     """One line for a full disk, a read-only or forbidden path, or too little memory,
     naming the path (the error's own, else ``where``) or the size; None for any other
-    error (a bug: its traceback is wanted).
-    Libraries wrap such errors in their own (datasets, pyarrow): the causes are read
-    too.
+    error (a bug: its traceback is wanted). Libraries wrap such errors in their own
+    (datasets, pyarrow): the causes are read too.
     """
     seen = []
     while error is not None and error not in seen and len(seen) < 10:
@@ -435,18 +434,16 @@ class StagedOutput(Staging):
     Created before any expensive work, so a bad ``--out`` fails at once, with one line.
     Until ``commit()``, Ctrl-C or SIGTERM exits with one line and nothing at ``out``
     changes; so does a full disk, a read-only path or too little memory, anywhere in the
-    script (its
-    ``sys.excepthook`` says which in one line; other errors keep their traceback).
-    Inputs inside ``out`` are refused where they are read (``enclosing_output``), since
-    the swap would delete them. ``commit()`` refuses a JSON file holding NaN or
-    infinity, and marks the folder as ``kind``'s.
+    script (its ``sys.excepthook`` says which in one line; other errors keep their
+    traceback). Inputs inside ``out`` are refused where they are read
+    (``enclosing_output``), since the swap would delete them. ``commit()`` refuses a
+    JSON file holding NaN or infinity, and marks the folder as ``kind``'s.
 
     ``path`` is made at once, unless ``create`` is False (a writer that makes it
-    itself).
-    ``untouched`` ends each of those lines (default: "OUT left as it was"). Used in a
-    ``with`` block, a failure drops the staging folder there, and the handlers set here
-    go back to what they were (as after ``commit()``): a script can run another one in
-    process.
+    itself). ``untouched`` ends each of those lines (default: "OUT left as it was").
+    Used in a ``with`` block, a failure drops the staging folder there, and the handlers
+    set here go back to what they were (as after ``commit()``): a script can run another
+    one in process.
     """
 
     def __init__(

@@ -274,8 +274,7 @@ def test_published_a_chapter_whose_notebook_is_missing_fails_the_build(tmp_path)
     )
 
 
-# --- the values the page shows from results/ are compared too
-# --------------------------------------
+# --- the values the page shows from results/ are compared too -------------------------
 
 VALUE_SPAN = re.compile(r'<span class="z2r-result">([^<]*)</span>')
 

@@ -2,9 +2,8 @@
 the real book with warnings as errors, and the drift checker over that build.
 
 One build per session, made with `tools book`'s own command line (what `make book`
-runs), except that
-`--path-output` points into a temp dir: the developer's _build is never touched, and the
-test proves the build writes nothing into the checkout.
+runs), except that `--path-output` points into a temp dir: the developer's _build is
+never touched, and the test proves the build writes nothing into the checkout.
 """
 
 import json

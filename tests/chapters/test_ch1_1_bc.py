@@ -85,8 +85,7 @@ def smoke(tmp_path_factory):
     return {name: root / name for name in SMOKE_RUNS}
 
 
-# ---- determinism
-# -------------------------------------------------------------------------
+# ---- determinism ---------------------------------------------------------------------
 
 
 def test_two_smoke_runs_write_byte_identical_metrics(smoke):
@@ -119,8 +118,7 @@ def test_a_run_replaces_an_earlier_run_whole(smoke):
     assert not [p for p in smoke["seed0"].parent.iterdir() if p.name.startswith(".")]
 
 
-# ---- outputs
-# -----------------------------------------------------------------------------
+# ---- outputs -------------------------------------------------------------------------
 
 
 def test_smoke_writes_the_model_files_metrics_and_recording(smoke):
@@ -342,8 +340,7 @@ def test_recording_opens_with_rerun_and_holds_the_spec_entities(smoke):
         )
 
 
-# ---- normalization
-# -----------------------------------------------------------------------
+# ---- normalization -------------------------------------------------------------------
 
 
 def read_demos(folder: Path):
@@ -414,8 +411,7 @@ def test_narrow_stats_differ_from_full_stats(smoke):
     assert not np.array_equal(narrow_min, full_min)
 
 
-# ---- bad input
-# ---------------------------------------------------------------------------
+# ---- bad input -----------------------------------------------------------------------
 
 
 def test_no_dataset_exits_nonzero_with_a_message_and_no_traceback(tmp_path):

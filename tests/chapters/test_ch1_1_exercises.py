@@ -118,8 +118,7 @@ def smoke_run(script: Path, out: Path) -> None:
     assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-2000:]
 
 
-# ---- ex1: the bug hunt
-# ---------------------------------------------------------------------
+# ---- ex1: the bug hunt ---------------------------------------------------------------
 
 
 def test_ex1_check_passes_on_the_solution(solutions):
@@ -159,8 +158,7 @@ def test_ex1_is_bc_py_but_for_what_its_rollout_hands_the_policy():
     assert [m for m in markers if not m.startswith("bc.py#")] == ["ex1.py#rollout"]
 
 
-# ---- ex2: the rollout loop
-# -----------------------------------------------------------------
+# ---- ex2: the rollout loop -----------------------------------------------------------
 
 
 def test_ex2_check_passes_on_the_solution(solutions):
@@ -189,8 +187,7 @@ def test_ex2_check_fails_on_a_loop_that_drops_the_last_reward(tmp_path, solution
     assert failed_with(result, "the return is"), result.stdout[-3000:]
 
 
-# ---- ex3 and ex4: predict, run, check
-# ------------------------------------------------------
+# ---- ex3 and ex4: predict, run, check ------------------------------------------------
 
 INVESTIGATIONS = {
     "ex3": ("ex3_data_vs_epochs.py", "ch1.1-bc-ex3"),
@@ -264,8 +261,7 @@ def test_investigation_check_fails_when_the_run_was_made_before_the_prediction(
     assert failed_with(result, "predict first, then rerun"), result.stdout[-3000:]
 
 
-# ---- the reference runs, against what the page says
-# -----------------------------------------
+# ---- the reference runs, against what the page says ----------------------------------
 
 
 def reference(run: str) -> dict:
@@ -349,8 +345,7 @@ def test_the_reference_runs_are_the_exercises_as_shipped():
         assert not metrics["smoke"] and metrics["eval_episodes"] == 500
 
 
-# ---- what the page's reveals say about the reference runs
-# ---------------------------------
+# ---- what the page's reveals say about the reference runs ----------------------------
 
 
 def test_ex3_reveal_ten_times_the_epochs_overfits_and_ten_times_the_data_wins():

@@ -1,9 +1,8 @@
 """The chapter's notebook bootstraps a bare Python, as Colab gives it: a fresh venv
 holding only the notebook runner (nbclient, ipykernel), a working folder with no
-checkout in it, and
-`repo_url` pointing at a local clone of this repository. The setup cell must clone it,
-install what the venv lacks from requirements.lock, and then the notebook's smoke run
-must write the metrics.json `bc.py --smoke` writes, byte for byte.
+checkout in it, and `repo_url` pointing at a local clone of this repository. The setup
+cell must clone it, install what the venv lacks from requirements.lock, and then the
+notebook's smoke run must write the metrics.json `bc.py --smoke` writes, byte for byte.
 
 Slow: the fresh venv installs the whole runtime stack (torch, lerobot, mujoco, ...) from
 pip's local cache. Measured on the 2-core development machine, busy with other work: 7

@@ -1,6 +1,6 @@
 """Bad input never shows a traceback: whatever a chapter holds, the tools either work or
-report
-`chapters/...md:LINE: message`. Checked on the real chapter 1.1 and on the fixture."""
+report `chapters/...md:LINE: message`. Checked on the real chapter 1.1 and on the
+fixture."""
 
 import re
 import shutil
@@ -153,8 +153,7 @@ def test_any_damage_to_a_chapter_is_a_file_line_error_or_nothing(
         assert re.match(rf"^{re.escape(rel)}:\d+: \S", str(error)), str(error)
 
 
-# --- the command line, on the real chapter's path
-# ------------------------------------------------
+# --- the command line, on the real chapter's path -------------------------------------
 
 
 @pytest.fixture
@@ -257,8 +256,7 @@ def test_lines_are_counted_as_the_markdown_parser_counts_them(tmp_path, separato
     )
 
 
-# --- front matter the tools used to trip over
-# -----------------------------------------------------
+# --- front matter the tools used to trip over -----------------------------------------
 
 FRONT = """\
 ---

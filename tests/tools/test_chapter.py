@@ -34,8 +34,7 @@ def cell(region: str, code: str = "x = 1", extra: str = "") -> str:
     return f"```{{code-cell}} python\n:region: {region}\n{extra}{code}\n```\n\n"
 
 
-# --- fingerprint
-# ---------------------------------------------------------------------------
+# --- fingerprint ----------------------------------------------------------------------
 
 
 def test_fingerprint_is_sha256_of_the_normalized_text():
@@ -64,8 +63,7 @@ def test_semantic_fingerprint_ignores_comments_and_docstrings_but_not_logic():
     assert semantic_fingerprint("def f(x):\n    return x + 2\n") != base
 
 
-# --- parsing good input
-# --------------------------------------------------------------------
+# --- parsing good input ---------------------------------------------------------------
 
 
 def test_fixture_chapter_declares_files_and_regions_in_chapter_order(minirepo):
@@ -133,8 +131,7 @@ def test_yaml_block_options_are_accepted(tmp_path):
     assert chapter.regions["a.py#one"].lead == "Look: here."
 
 
-# --- every bad input: file:LINE: message
-# ---------------------------------------------------
+# --- every bad input: file:LINE: message ----------------------------------------------
 
 
 def error_of(tmp_path, body: str, front: str = FRONT) -> UserError:

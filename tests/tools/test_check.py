@@ -105,8 +105,7 @@ def test_a_damaged_header_is_caught(repo):
     assert failures and failures[0].startswith(f"{TANGLED[0]}:1: not a tangled file")
 
 
-# --- results <-> code
-# ------------------------------------------------------------------------
+# --- results <-> code -----------------------------------------------------------------
 
 
 def test_a_comment_edit_leaves_the_result_fresh(repo):
@@ -174,8 +173,7 @@ def test_a_chapter_without_results_says_so(repo):
     assert failures == [] and f"{CHAPTER}: no results declared" in notes
 
 
-# --- page <-> results
-# ------------------------------------------------------------------------
+# --- page <-> results -----------------------------------------------------------------
 
 
 @pytest.mark.parametrize(
@@ -211,8 +209,7 @@ def test_a_measured_wallclock_row_without_its_machine_is_refused(repo):
     ]
 
 
-# --- results bind their files; nothing outlives its chapter; nothing to check is an
-# error ------
+# --- results bind files; nothing outlives its chapter; nothing to check is an error ---
 
 RUN = "results/ch0-demo/default"
 

@@ -41,8 +41,7 @@ def write_provenance(root: Path, data: dict, run: str = RUN) -> None:
     (root / run / "provenance.json").write_text(json.dumps(data, indent=2))
 
 
-# --- 1. the run as declared
-# ---------------------------------------------------------------------
+# --- 1. the run as declared -----------------------------------------------------------
 
 
 @pytest.mark.parametrize(
@@ -72,8 +71,7 @@ def test_flags_or_command_edited_in_provenance_are_not_green(repo):
     assert verdict(repo) == []
 
 
-# --- 4. results are plain files inside the repo
-# -------------------------------------------------
+# --- 4. results are plain files inside the repo ---------------------------------------
 
 
 def test_a_run_folder_that_links_out_of_the_repo_is_not_green(repo, tmp_path):
@@ -117,8 +115,7 @@ def test_a_results_folder_that_is_a_link_is_not_green(repo, tmp_path):
     assert failures and failures[0].startswith("results: a link")
 
 
-# --- 6. provenance lists the script's whole import closure
-# --------------------------------------
+# --- 6. provenance lists the script's whole import closure ----------------------------
 
 
 @pytest.fixture(scope="module")
@@ -185,8 +182,7 @@ def test_a_removed_data_file_fails_the_whole_check(real, tmp_path):
     )
 
 
-# --- 7. keep:, wallclock.csv
-# -------------------------------------------------------------------
+# --- 7. keep:, wallclock.csv ----------------------------------------------------------
 
 
 def test_a_keep_entry_removed_while_results_hold_the_file_is_not_green(repo):
@@ -271,8 +267,7 @@ def test_a_folder_or_link_where_wallclock_csv_belongs_is_not_green(
     )
 
 
-# --- 7. plot bins
-# ------------------------------------------------------------------------------
+# --- 7. plot bins ---------------------------------------------------------------------
 
 PLOT = """
 :::{{plot}} success-by-distance
@@ -298,8 +293,7 @@ def test_unsorted_or_non_finite_plot_bins_are_not_green(repo, bins):
     )
 
 
-# --- 5. claims that cannot fail
-# -----------------------------------------------------------------
+# --- 5. claims that cannot fail -------------------------------------------------------
 
 CLAIM = ":::{{claim}}\n:holds: {holds}\nThe demo run solves most starts.\n:::\n"
 
@@ -358,8 +352,7 @@ def test_depends_on_names_exactly_the_results_that_can_change_the_outcome():
     assert claims.depends_on("{c} < 0.0100001", values) == ["c"]
 
 
-# --- what check remembers within one run changes nothing
-# ---------------------------------------
+# --- what check remembers within one run changes nothing ------------------------------
 
 
 def test_the_shared_parse_is_left_as_parsed_and_gives_fresh_answers():

@@ -229,8 +229,7 @@ def the_hold_run(timeout: float = 60) -> psutil.Process:
     pytest.fail("the hold run never started on the cluster")
 
 
-# --- good input: the same bytes as a local run, and a green check
-# --------------------------------
+# --- good input: the same bytes as a local run, and a green check ---------------------
 
 
 @pytest.mark.slow
@@ -279,8 +278,7 @@ def provenance(repo: Path, run: str) -> dict:
     return json.loads((folder(repo, run) / "provenance.json").read_text())
 
 
-# --- faults
-# --------------------------------------------------------------------------------------
+# --- faults ---------------------------------------------------------------------------
 
 
 @pytest.mark.slow
@@ -362,8 +360,7 @@ def test_an_unreachable_address_is_one_line_within_30_s(repo, listening):
     assert not (repo / "results" / SLUG).exists()
 
 
-# --- bad input, no cluster needed
-# -----------------------------------------------------------------
+# --- bad input, no cluster needed -----------------------------------------------------
 
 
 @pytest.mark.slow

@@ -43,8 +43,7 @@ CASES = [
 ]
 
 
-# --- a missing closing fence never puts prose into code
-# --------------------------------------------
+# --- a missing closing fence never puts prose into code -------------------------------
 
 
 @pytest.mark.parametrize("damage", ["deleted", "tab-indented", "space-indented"])
@@ -101,8 +100,7 @@ def test_good_chapters_still_tangle_and_every_tangled_file_compiles(minirepo):
     assert main(["--root", str(minirepo), "tangle", "--check"]) == 0
 
 
-# --- wall-clock rows are numbers that can be a wall-clock time
-# -------------------------------------
+# --- wall-clock rows are numbers that can be a wall-clock time ------------------------
 
 
 @pytest.mark.parametrize("minutes", ["nan", "NaN", "inf", "-inf", "-1", "0", "", "abc"])
@@ -141,8 +139,7 @@ def test_a_good_wallclock_file_passes(repo):
     assert main(["--root", str(repo), "check"]) == 0
 
 
-# --- stitch keeps the chapter's own line ends
-# -------------------------------------------------------
+# --- stitch keeps the chapter's own line ends -----------------------------------------
 
 
 @pytest.mark.parametrize("newline", ["\r\n", "\n"])
@@ -166,8 +163,7 @@ def test_stitching_into_a_chapter_keeps_its_line_ends(repo, newline):
     assert main(["--root", str(repo), "tangle", "--check"]) == 0
 
 
-# --- every command takes --root before or after its name
-# --------------------------------------------
+# --- every command takes --root before or after its name ------------------------------
 
 
 @pytest.mark.parametrize(
@@ -187,7 +183,6 @@ def test_root_works_before_and_after_the_subcommand(
 
 
 # --- a killed `tools results` leaves nothing that the next one does not clean or name
-# ---------------
 
 DEAD_PID = 2**22 + 12345  # above Linux's pid_max default: no process has it
 
@@ -250,8 +245,7 @@ def test_the_next_results_run_removes_staged_leftovers_and_keeps_a_last_copy(
     assert f"removed: results/ch0-demo/{staging.name}/" in out.out
 
 
-# --- found by a sweep of bad inputs
-# -----------------------------------------------------------------
+# --- found by a sweep of bad inputs ---------------------------------------------------
 
 
 def test_a_folder_named_like_a_chapter_is_no_chapter(repo):

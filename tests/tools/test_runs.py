@@ -312,8 +312,7 @@ def test_a_comment_edit_afterwards_leaves_the_result_fresh(repo, path, old, new)
     )
 
 
-# --- bad input: one error line, non-zero exit, nothing written
-# -----------------------------------
+# --- bad input: one error line, non-zero exit, nothing written ------------------------
 
 
 def edit_chapter(repo: Path, old: str, new: str) -> None:
@@ -401,7 +400,6 @@ def test_stale_files_flags_a_changed_model_file_but_not_an_unchanged_one(tmp_pat
 
 
 # --- what provenance binds: uses, data files, artifacts; what the command may replace
-# ----------
 
 
 def add_run(repo: Path, line: str) -> None:

@@ -30,8 +30,7 @@ CHAPTER = "chapters/demo.md"
 RUN = "results/ch0-demo/default"
 
 
-# ---- claims: a committed zero
-# ----------------------------------------------------------------
+# ---- claims: a committed zero --------------------------------------------------------
 
 
 @given(st.integers(-(10**6), 10**6) | st.floats(allow_nan=False, allow_infinity=False))
@@ -70,8 +69,7 @@ def test_check_reports_a_claim_over_a_committed_zero_in_one_line(repo):
     assert "default/eval_episodes = 5" in line
 
 
-# ---- {result} format specs
-# --------------------------------------------------------------------
+# ---- {result} format specs -----------------------------------------------------------
 
 
 @pytest.mark.parametrize(
@@ -112,8 +110,7 @@ def test_check_reports_a_huge_format_spec_in_one_line(repo):
     assert line.startswith(f"{CHAPTER}:") and "at most 100 and 30" in line, line
 
 
-# ---- NaN in committed results
-# ---------------------------------------------------------------
+# ---- NaN in committed results --------------------------------------------------------
 
 
 @pytest.mark.parametrize("value", ["NaN", "Infinity", "-Infinity"])
@@ -132,8 +129,7 @@ def test_check_on_a_committed_nan_is_one_line_not_a_crash(repo, value):
     assert lines and all("success_rate is " in line for line in lines), failures
 
 
-# ---- tools results: NaN in a run's output, SIGTERM
-# ----------------------------------------------
+# ---- tools results: NaN in a run's output, SIGTERM -----------------------------------
 
 PROBE_CHAPTER = (
     CHAPTER_HEAD
@@ -235,8 +231,7 @@ def test_sigterm_to_results_stops_its_runs_like_ctrl_c(probe, tmp_path):
     assert "Traceback" not in err
 
 
-# ---- the one leftover rule
-# -----------------------------------------------------------------
+# ---- the one leftover rule -----------------------------------------------------------
 
 
 def test_a_staging_folder_this_process_holds_is_never_cleaned_as_a_leftover(tmp_path):

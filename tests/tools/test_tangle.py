@@ -35,8 +35,7 @@ def edit(path: Path, old: str, new: str) -> None:
     path.write_text(text.replace(old, new, 1))
 
 
-# --- tangle
-# ----------------------------------------------------------------------------------
+# --- tangle ---------------------------------------------------------------------------
 
 
 def test_committed_fixture_is_up_to_date(repo, capsys):
@@ -143,8 +142,7 @@ def test_user_error_from_the_command_line_has_no_traceback(repo):
     assert not (repo.parent / "escape.py").exists()
 
 
-# --- damaged markers
-# -------------------------------------------------------------------------
+# --- damaged markers ------------------------------------------------------------------
 
 
 @pytest.mark.parametrize(
@@ -180,8 +178,7 @@ def test_code_above_the_first_marker_is_refused(repo, capsys):
     assert f"{HELLO}:2: code above the first region marker" in capsys.readouterr().err
 
 
-# --- stitch
-# ----------------------------------------------------------------------------------
+# --- stitch ---------------------------------------------------------------------------
 
 
 def test_stitch_carries_an_edit_back_and_leaves_the_prose_untouched(repo):
@@ -246,8 +243,7 @@ def test_stitch_refuses_a_file_outside_the_repo(repo, tmp_path, capsys):
     assert "outside the repo" in capsys.readouterr().err
 
 
-# --- round trips, property-based
-# -------------------------------------------------------------
+# --- round trips, property-based ------------------------------------------------------
 
 code_line = st.one_of(
     st.text(
@@ -335,8 +331,7 @@ def test_stitch_refuses_two_files_that_edit_one_region_differently(repo, capsys)
     assert {p: (repo / p).read_text() for p in snapshot} == snapshot
 
 
-# --- views: declared files shown on the page, never written
-# ----------------------------------
+# --- views: declared files shown on the page, never written ---------------------------
 
 VIEW = """    ex1-solution.py:  # a view
       from: hello.py

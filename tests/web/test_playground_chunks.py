@@ -221,8 +221,7 @@ def broken(exports, tmp_path_factory):
     return made
 
 
-# ---- the build's check
-# -----------------------------------------------------------------------
+# ---- the build's check ---------------------------------------------------------------
 def test_the_build_accepts_v1_and_both_v2_exports_and_reads_their_rule(
     exports, playground_policy
 ):
@@ -309,8 +308,7 @@ def test_a_book_build_with_a_broken_v2_policy_fails_in_one_line_naming_it(
     assert "Traceback" not in done.stdout + done.stderr
 
 
-# ---- the poster's rollout
-# --------------------------------------------------------------------
+# ---- the poster's rollout ------------------------------------------------------------
 @pytest.mark.parametrize("name", list(EXPORTS))
 def test_the_poster_runs_chunks_by_chunking_py_s_own_rule(exports, name):
     import playground_poster
@@ -405,8 +403,7 @@ def test_a_v1_page_draws_no_plan_and_its_caption_is_as_before(playground_policy)
     )
 
 
-# ---- in Chromium
-# -----------------------------------------------------------------------------
+# ---- in Chromium ---------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def page_report(site_url, exports, broken, tmp_path_factory):
     from curriculum.common.envs.pusht import PushTEnv

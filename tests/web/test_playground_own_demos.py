@@ -204,8 +204,7 @@ def test_a_wrong_file_gets_a_message_and_the_running_policy_keeps_running(loaded
     assert loaded["consoleErrors"] == []
 
 
-# ---- the importer's bad input
-# ------------------------------------------------------------------
+# ---- the importer's bad input --------------------------------------------------------
 
 
 @pytest.fixture(scope="module")

@@ -105,8 +105,7 @@ def a_bc_run(folder: Path) -> Path:
     return folder
 
 
-# ---- two runs into one --out
-# -------------------------------------------------------------
+# ---- two runs into one --out ---------------------------------------------------------
 
 
 # a fresh bc.py run (seconds of imports); the edit loop has gen_demos' twin below
@@ -149,8 +148,7 @@ def test_a_second_gen_demos_into_a_live_runs_out_is_refused_and_the_first_keeps_
     assert sorted(p.name for p in tmp_path.iterdir()) == [staging.name]
 
 
-# ---- inputs inside the output a run replaces
-# ----------------------------------------------
+# ---- inputs inside the output a run replaces -----------------------------------------
 
 
 # Each is a bc.py run (seconds of imports): the edit loop tries the link, which bc.py
@@ -194,8 +192,7 @@ def test_gen_demos_refuses_a_dataset_inside_another_output(tmp_path, kind):
     assert sorted(p.name for p in outer.iterdir()) == [outputs.MARKER]
 
 
-# ---- non-finite numbers in a dataset
-# ---------------------------------------------------------
+# ---- non-finite numbers in a dataset -------------------------------------------------
 
 
 def demo_features() -> list[str]:
@@ -258,8 +255,7 @@ def test_bc_on_a_dataset_with_nan_is_one_line_and_writes_nothing(dataset, tmp_pa
     assert not (tmp_path / "out").exists() and not list(tmp_path.glob(".out.*"))
 
 
-# ---- full disk, read-only, too little memory
-# ------------------------------------------------
+# ---- full disk, read-only, too little memory -----------------------------------------
 
 
 # "fills up" writes two real datasets until the disk is full: slow; "already full" fails
@@ -370,8 +366,7 @@ def test_bc_hidden_dim_that_could_only_exhaust_memory_is_refused_in_one_line(
     assert sorted(p.name for p in tmp_path.iterdir()) == []
 
 
-# ---- flags that could only exhaust the machine
-# -------------------------------------------------
+# ---- flags that could only exhaust the machine ---------------------------------------
 
 
 @given(st.integers(min_value=-(2**70), max_value=2**70))
@@ -411,8 +406,7 @@ def test_gen_demos_huge_image_size_is_one_line(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
-# ---- import_demos
-# ----------------------------------------------------------------------------
+# ---- import_demos --------------------------------------------------------------------
 
 
 @pytest.fixture(scope="module")

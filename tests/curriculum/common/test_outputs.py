@@ -100,8 +100,7 @@ def test_staging_under_a_file_raises_oserror(tmp_path):
         outputs.make_staging(tmp_path / "file" / "run", "bc-run")
 
 
-# ---- a live run's staging folder, and the one rule for leftovers
-# ------------------------------
+# ---- a live run's staging folder, and the one rule for leftovers ---------------------
 
 HOLDER = """
 import sys, time
@@ -180,8 +179,7 @@ def test_staged_output_refuses_a_second_run_in_one_line(tmp_path, live_staging):
     assert staging.is_dir() and not (tmp_path / "run").exists()
 
 
-# ---- outputs inside outputs
-# ----------------------------------------------------------------
+# ---- outputs inside outputs ----------------------------------------------------------
 
 
 def test_an_output_inside_another_output_of_ours_is_refused(tmp_path):
@@ -201,8 +199,7 @@ def test_an_output_inside_this_processs_own_staging_folder_is_allowed(tmp_path):
     outputs.remove_staging(staging)
 
 
-# ---- non-finite numbers
-# ---------------------------------------------------------------------
+# ---- non-finite numbers --------------------------------------------------------------
 
 finite_json = st.recursive(
     st.none()
@@ -241,8 +238,7 @@ def test_commit_refuses_a_json_file_holding_nan_and_leaves_out_as_it_was(tmp_pat
     assert sorted(p.name for p in tmp_path.iterdir()) == []
 
 
-# ---- the machine's state: full disk, read-only, too little memory
-# ----------------------------
+# ---- the machine's state: full disk, read-only, too little memory --------------------
 
 
 @pytest.mark.parametrize(

@@ -47,8 +47,7 @@ class PushTBatch:
     def __len__(self):
         return len(self._data)
 
-    # ---- episodes
-    # ---------------------------------------------------------------------
+    # ---- episodes --------------------------------------------------------------------
     def reset(self, seeds) -> np.ndarray:
         """Start one episode per seed, as ``PushTEnv().reset(seed)`` would; float32[N,
         10]."""
@@ -148,8 +147,7 @@ class PushTBatch:
             self._threads.shutdown()
         self._env.close()
 
-    # ---- what PushTEnv._obs and PushTEnv._info compute, over the batch
-    # -----------------
+    # ---- what PushTEnv._obs and PushTEnv._info compute, over the batch ---------------
     def qpos(self, rows) -> np.ndarray:
         """float64[len(rows), 5]: pusher x, y, block x, y, yaw of the episodes in
         rows."""

@@ -10,9 +10,8 @@ on exactly those starts, start by start, and a comparison with any policy is pai
 
 metrics.json holds only what the rollouts determine (identical on every rerun): one
 entry per episode and the aggregates. It is a reference run of chapter 1.1 (`make
-results`), so
-`python -m tools results` writes its provenance; this script writes no provenance of its
-own.
+results`), so `python -m tools results` writes its provenance; this script writes no
+provenance of its own.
 """
 
 import argparse

@@ -1,8 +1,7 @@
 """The gymnasium face of PushTEnv: ``gymnasium.make("zero2robot/PushT-v0")``.
 
-A thin adapter: same dynamics, same seeds; it only translates to gymnasium's
-(obs, info) / (obs, reward, terminated, truncated, info) conventions and declares the
-spaces.
+A thin adapter: same dynamics, same seeds; it only translates to gymnasium's (obs, info)
+/ (obs, reward, terminated, truncated, info) conventions and declares the spaces.
 """
 
 import gymnasium

@@ -5,12 +5,11 @@ dataset.
     python curriculum/phase1_imitation/ch1.1_bc/bc.py --data outputs/my-demos --out outputs/my-bc
 
 The dataset has gen_demos.py's features (``observation.state``,
-``observation.environment_state``,
-``action``; no video) and holds the observations the demonstrator saw and reacted to.
-Each episode is also replayed in Python from its start with its actions; the report says
-how far the replay drifts from the recording. The two engines are one MuJoCo version
-built twice: they agree bit for bit until a contact amplifies a last-bit difference, so
-drift is information, not an error.
+``observation.environment_state``, ``action``; no video) and holds the observations the
+demonstrator saw and reacted to. Each episode is also replayed in Python from its start
+with its actions; the report says how far the replay drifts from the recording. The two
+engines are one MuJoCo version built twice: they agree bit for bit until a contact
+amplifies a last-bit difference, so drift is information, not an error.
 
 The file (what the playground's "Download" saves), schema ``SCHEMA`` version
 ``VERSION``::

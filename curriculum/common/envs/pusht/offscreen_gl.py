@@ -8,8 +8,8 @@ stepping it and training free of any GL library. The first ``render()`` then cal
 say) is used as mujoco loaded it; otherwise OSMesa, software GL that runs anywhere
 libosmesa6 is installed. Without it, rendering fails with one line naming the package,
 and so it does when the user set ``MUJOCO_GL=osmesa`` on a machine without libOSMesa
-(where
-``import mujoco`` itself would die in PyOpenGL): mujoco is then imported without GL.
+(where ``import mujoco`` itself would die in PyOpenGL): mujoco is then imported without
+GL.
 """
 
 import ctypes

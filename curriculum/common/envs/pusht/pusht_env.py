@@ -209,8 +209,7 @@ class PushTEnv:
             for name in ("pusher_x", "pusher_y", "block_x", "block_y", "block_yaw")
         }
 
-    # ---- state
-    # --------------------------------------------------------------------------
+    # ---- state -----------------------------------------------------------------------
     def block_pose(self):
         q = self.data.qpos
         return (
@@ -273,8 +272,7 @@ class PushTEnv:
         obs = np.asarray(obs)
         return np.hypot(obs[..., 2] - obs[..., 6], obs[..., 3] - obs[..., 7])
 
-    # ---- episode
-    # ------------------------------------------------------------------------
+    # ---- episode ---------------------------------------------------------------------
     def sample_start(self, rng):
         """A start (block x, y, yaw, pusher x, y): not overlapping, not already
         near-solved."""
@@ -375,8 +373,7 @@ class PushTEnv:
         mujoco.mj_forward(self.model, self.data)
         return self._obs()
 
-    # ---- drawing
-    # ------------------------------------------------------------------------
+    # ---- drawing ---------------------------------------------------------------------
     def render(self):
         """Top-down RGB frame, uint8[render_size, render_size, 3].
 
