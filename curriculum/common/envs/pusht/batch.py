@@ -24,7 +24,7 @@ from concurrent.futures import ThreadPoolExecutor
 import mujoco
 import numpy as np
 
-from .pusht_env import T_AREA, T_REACH, T_RECTS, PushTEnv, wrap_angle
+from .pusht_env import T_AREA, T_LOCAL_CORNERS, T_REACH, T_RECTS, PushTEnv, wrap_angle
 
 
 class PushTBatch:
@@ -181,15 +181,7 @@ def corners_batch(poses: np.ndarray) -> np.ndarray:
     x, y, yaw = (poses[:, k, None] for k in range(3))
     c, s = np.cos(yaw), np.sin(yaw)
     out = np.empty((len(poses), len(T_RECTS), 4, 2))
-    for r, (cx, cy, hw, hh) in enumerate(T_RECTS):
-        local = np.array(
-            [
-                [cx - hw, cy - hh],
-                [cx + hw, cy - hh],
-                [cx + hw, cy + hh],
-                [cx - hw, cy + hh],
-            ]
-        )
+    for r, local in enumerate(T_LOCAL_CORNERS):
         lx, ly = local[:, 0], local[:, 1]
         out[:, r, :, 0] = lx * c + ly * -s + x
         out[:, r, :, 1] = lx * s + ly * c + y

@@ -10,23 +10,19 @@ as chapter 1.1's run `demos`, so `tools results --tier` records what `make demos
 a reader.
 """
 
-import argparse
-import json
 import time
-from pathlib import Path
 
 import numpy as np
 
-from curriculum.common.atomic import write_text_atomically
 from curriculum.common.demos import load_demos
 from curriculum.common.envs.pusht import gen_demos
+from curriculum.common.envs.pusht.measuring import metrics_parser, write_metrics
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser = metrics_parser("demo_set.py", __doc__)
     parser.add_argument("--episodes", type=int, default=500)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--out", type=Path, required=True, help="a new or empty folder")
     args = parser.parse_args(argv)
     data = args.out / "pusht-demos"
     started = time.perf_counter()
@@ -45,14 +41,12 @@ def main(argv=None) -> int:
         "longest_episode": int(lengths.max()),
         "median_episode": float(np.median(lengths)),
     }
-    write_text_atomically(
-        args.out / "metrics.json", json.dumps(metrics, indent=2) + "\n"
-    )
-    print(
+    return write_metrics(
+        args.out,
+        metrics,
         f"demo set: {metrics['episodes']} episodes, {metrics['frames']} frames in "
-        f"{seconds:.1f} s"
+        f"{seconds:.1f} s",
     )
-    return 0
 
 
 if __name__ == "__main__":

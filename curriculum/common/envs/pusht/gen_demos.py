@@ -49,22 +49,12 @@ def parse_args(argv):
     parser.add_argument(
         "--seed", type=int, default=0, help="episode i uses reset seed SEED + i"
     )
-    parser.add_argument(
-        "--out", type=Path, required=True, help="dataset folder to create"
-    )
+    add_out_flags(parser)
     parser.add_argument(
         "--no-video",
         dest="video",
         action="store_false",
         help="skip rendering (fast); otherwise add an observation.image video stream",
-    )
-    parser.add_argument(
-        "--force",
-        action="store_true",
-        help=(
-            "replace an existing dataset this project wrote at --out "
-            "(only once the new one is complete)"
-        ),
     )
     parser.add_argument(
         "--image-size",
@@ -85,6 +75,20 @@ def parse_args(argv):
     if problem:
         parser.error(problem)
     return args
+
+
+def add_out_flags(parser) -> None:
+    """--out and --force, for every script that writes a demo dataset (this one,
+    import_demos); `out_problem` judges what they were given."""
+    parser.add_argument(
+        "--out", type=Path, required=True, help="dataset folder to create"
+    )
+    parser.add_argument(
+        "--force",
+        action="store_true",
+        help="replace an existing dataset this project wrote at --out "
+        "(only once the new one is complete)",
+    )
 
 
 def out_problem(out: Path, force: bool) -> str | None:

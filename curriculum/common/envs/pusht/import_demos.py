@@ -272,17 +272,7 @@ def main(argv=None):
     parser.add_argument(
         "file", type=Path, help="the JSON file the playground's Download saved"
     )
-    parser.add_argument(
-        "--out", type=Path, required=True, help="dataset folder to create"
-    )
-    parser.add_argument(
-        "--force",
-        action="store_true",
-        help=(
-            "replace an existing dataset this project wrote at --out (once the new one"
-            " is complete)"
-        ),
-    )
+    gen_demos.add_out_flags(parser)
     args = parser.parse_args(argv)
     problem = gen_demos.out_problem(args.out, args.force)
     if problem:

@@ -1,8 +1,9 @@
 """The two ends of a script that measures one thing into OUT/metrics.json.
 
-evaluate_expert.py (the expert's success) and demo_coverage.py (where the demos' block
-went) are chapter 1.1's reference runs of that kind: `metrics_parser` is their parser
-with --out declared, and `write_metrics` their last step.
+evaluate_expert.py (the expert's success), demo_coverage.py (where the demos' block
+went) and demo_set.py (what `make demos` writes) are chapter 1.1's reference runs of
+that kind: `metrics_parser` is their parser with --out declared, and `write_metrics`
+their last step.
 """
 
 import argparse

@@ -59,6 +59,14 @@ XML_PATH = Path(__file__).with_name("pusht.xml")
 # (centre x, centre y, half width, half height) of the bar and of the stem.
 T_RECTS = ((0.0, 0.042857, 0.100, 0.025), (0.0, -0.057143, 0.025, 0.075))
 T_AREA = sum(4 * hw * hh for _, _, hw, hh in T_RECTS)
+# Each rectangle's corners in the body frame, counter-clockwise from the lower left:
+# float64[4, 2] per rectangle, the one copy t_corners and batch.corners_batch rotate.
+T_LOCAL_CORNERS = tuple(
+    np.array(
+        [[cx - hw, cy - hh], [cx + hw, cy - hh], [cx + hw, cy + hh], [cx - hw, cy + hh]]
+    )
+    for cx, cy, hw, hh in T_RECTS
+)
 # 0.1345 m: the stem-end corners
 T_REACH = max(np.hypot(abs(cx) + hw, abs(cy) + hh) for cx, cy, hw, hh in T_RECTS)
 PUSHER_RADIUS = 0.015
@@ -74,17 +82,9 @@ def t_corners(x, y, yaw):
     y, yaw)."""
     c, s = np.cos(yaw), np.sin(yaw)
     rects = []
-    for cx, cy, hw, hh in T_RECTS:
-        local = np.array(
-            [
-                [cx - hw, cy - hh],
-                [cx + hw, cy - hh],
-                [cx + hw, cy + hh],
-                [cx - hw, cy + hh],
-            ]
-        )
-        # Term by term, not with `@` (a matrix product may fuse multiply-adds): the
-        # batch evaluator and the playground's tgeom.js repeat this arithmetic exactly.
+    for local in T_LOCAL_CORNERS:
+        # Term by term, not with `@` (a matrix product may fuse multiply-adds): the batch
+        # evaluator and the playground's tgeom.js repeat this arithmetic exactly.
         lx, ly = local[:, 0], local[:, 1]
         rects.append(np.stack([lx * c + ly * -s + x, lx * s + ly * c + y], axis=1))
     return rects

@@ -1,5 +1,5 @@
 # Generated from chapters/phase1_imitation/ch1.2_chunking.md by `python -m tools tangle`; edit the chapter, or edit here and run `python -m tools stitch curriculum/phase1_imitation/ch1.2_chunking/exercises/suggested/ex1_completion_ensemble.py`.
-# %% chunking.py#setup sha256:41e147c170
+# %% chunking.py#setup sha256:94042d22ec
 """Chapter 1.2, action chunking: predict the next K actions at once, run some, replan.
 
 The policy is chapter 1.1's MLP with a wider head: from one observation it predicts a
@@ -15,7 +15,6 @@ Bimanual Manipulation with Low-Cost Hardware").
 
 import argparse
 import json
-import math
 import sys
 import time
 from pathlib import Path
@@ -24,22 +23,17 @@ import numpy as np
 import torch
 from torch import nn
 
+from curriculum.common import evaluation, plans
 from curriculum.common.assert_parity import assert_parity
 from curriculum.common.demos import load_demos
 from curriculum.common.device import banner, detect_device, tune_cpu
 from curriculum.common.envs.pusht import PushTBatch, PushTEnv, gen_demos
-from curriculum.common.evaluation import (
-    EVAL_STARTS,
-    episode_records,
-    held_out_seeds,
-    stalled,
-    summary,
-)
 from curriculum.common.export_chunks import export_chunk_policy
 from curriculum.common.flags import finite, positive, seed
 from curriculum.common.outputs import StagedOutput
 from curriculum.common.recording import log_episodes, recorded_episodes
 from curriculum.common.seeding import set_seed
+from curriculum.common.training import fit
 
 parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
 parser.add_argument("--data", type=Path, default=Path("outputs/pusht-demos"),
@@ -61,18 +55,15 @@ parser.add_argument("--lr", type=positive(float), default=1e-3, help="Adam's fir
 parser.add_argument("--hidden_dim", type=positive(int, most=8192), default=512,
                     help="MLP width")
 parser.add_argument("--seed", type=seed, default=0, help="for every random draw below")
-parser.add_argument("--eval_episodes", type=positive(int, most=EVAL_STARTS),
-                    default=EVAL_STARTS, help="of chapter 1.1's fixed held-out starts, "
-                    "how many to roll out")
+parser.add_argument("--eval_episodes", default=evaluation.EVAL_STARTS,  # all 500
+                    type=positive(int, most=evaluation.EVAL_STARTS),
+                    help="how many of chapter 1.1's fixed held-out starts to roll out")
 parser.add_argument("--also_n_action_steps", type=positive(int), nargs="+", default=[],
-                    metavar="N", help="evaluate the same network again, running N of "
-                    "each chunk (metrics: also.nN)")
+                    metavar="N", help="re-evaluate the network, N per plan (also.nN)")
 parser.add_argument("--also_ensemble", type=finite, default=None, metavar="M",
-                    help="evaluate it again, temporally ensembled "
-                    "(metrics: also.ensemble)")
+                    help="re-evaluate it, ensembled with M (also.ensemble)")
 parser.add_argument("--shove", type=positive(float), default=None, metavar="METERS",
-                    help="Break it: repeat each evaluation, moving every block still "
-                         "in play this far at step --shove_at")
+                    help="Break it: each evaluation again, blocks moved at --shove_at")
 parser.add_argument("--shove_at", type=positive(int), default=17,
                     help="17: one step after every plan of K <= 16 began")
 parser.add_argument("--device", choices=("cuda", "mps", "cpu"), default=detect_device(),
@@ -175,7 +166,7 @@ policy = ChunkPolicy(args.hidden_dim, K, obs_min, obs_range, act_min, act_range)
 policy = policy.to(device)
 
 
-# %% chunking.py#train sha256:768caabfb2
+# %% chunking.py#train sha256:a27254a84d
 def chunk_loss(predicted, target, valid):
     """Mean error per action entry over each chunk's real actions, padding left out.
 
@@ -191,45 +182,11 @@ if args.rerun:
     rr.init("zero2robot_ch1_2_chunking", spawn=False)
     rr.save(str(out.path / "chunking.rrd"))
 tune_cpu(args.device)  # as in 1.1: one thread, denormal floats flushed to zero
-train_obs, train_chunks, train_valid = split["train"]
-optimizer = torch.optim.Adam(policy.parameters(), args.lr, fused=device.type != "mps")
-total_steps = args.epochs * math.ceil(len(train_obs) / args.batch_size)
-scheduler = torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, T_max=total_steps)
-batch_order = torch.Generator().manual_seed(int(rng.integers(2**62)))  # from --seed
-step, train_started, loss_curve = 0, time.perf_counter(), {"train": [], "val": []}
-for epoch in range(args.epochs):
-    policy.train()
-    step_losses = []
-    shuffled_rows = torch.randperm(len(train_obs), generator=batch_order)
-    for batch in shuffled_rows.split(args.batch_size):
-        loss = chunk_loss(policy(train_obs[batch]), train_chunks[batch],
-                          train_valid[batch])
-        optimizer.zero_grad(set_to_none=True)
-        loss.backward()
-        optimizer.step()
-        scheduler.step()
-        step_losses.append(loss.detach())
-    step_losses = torch.stack(step_losses).cpu().numpy()  # one device sync per epoch
-    if not np.isfinite(step_losses).all():  # diverged: every later number is noise
-        bad = int(np.argmin(np.isfinite(step_losses)))
-        sys.exit(f"error: the loss became {step_losses[bad]} at epoch {epoch}, step "
-                 f"{step + bad} (try a smaller --lr); nothing saved")
-    policy.eval()
-    with torch.no_grad():
-        val_loss = chunk_loss(policy(split["val"][0]), *split["val"][1:]).item()
-    train_loss = float(step_losses.mean())
-    loss_curve["train"].append(float(f"{train_loss:.6g}"))  # 6 significant digits
-    loss_curve["val"].append(float(f"{val_loss:.6g}"))
-    if args.rerun:
-        rr.set_time("step", sequence=step + len(step_losses))
-        rr.log("policy/loss/train", rr.Scalars([train_loss]))
-        rr.log("policy/loss/val", rr.Scalars([val_loss]))
-    step += len(step_losses)
-    if epoch % 50 == 0 or epoch == args.epochs - 1:
-        print(f"epoch {epoch:4d}  train_loss {train_loss:.5f}  val_loss {val_loss:.5f}")
-train_seconds = time.perf_counter() - train_started
-print(f"train: {step} steps in {train_seconds:.1f} s "
-      f"({1e3 * train_seconds / step:.2f} ms/step, {torch.get_num_threads()} threads)")
+# Chapter 1.1's loop, Adam on shuffled minibatches with a cosine decay, as one call:
+# only the loss is new here (curriculum/common/training.py).
+fitted = fit(policy, chunk_loss, split["train"], split["val"], epochs=args.epochs,
+             batch_size=args.batch_size, lr=args.lr, rng=rng,
+             rr=rr if args.rerun else None)
 
 
 # %% ex1.py#ensemble sha256:64936ff19e
@@ -244,7 +201,7 @@ def ensembled(recent, m):
     raise NotImplementedError("ex1: write ensembled(); see the exercise card")
 
 
-# %% chunking.py#rollout sha256:b011b171b6
+# %% chunking.py#rollout sha256:b91a8d5e30
 def rollout(plan, envs, seeds, n_action_steps, ensemble=None, shove=None, shove_at=0):
     """Play one episode per start seed, all at once, with chunks from `plan`.
 
@@ -278,11 +235,13 @@ def rollout(plan, envs, seeds, n_action_steps, ensemble=None, shove=None, shove_
         trace["pusher_xy"].append(obs[:, :2])
         trace["action"].append(action)
         trace["pos_err"].append(info["pos_err"])
-    return episode_records(seeds, start_distance, np.stack(trace["pusher_xy"]), returns,
-                           info, envs.steps), trace
+    records = evaluation.episode_records(seeds, start_distance,
+                                         np.stack(trace["pusher_xy"]), returns, info,
+                                         envs.steps)
+    return records, trace
 
 
-# %% chunking.py#eval sha256:fa67671eca
+# %% chunking.py#eval sha256:9f0ec4ece5
 def plan(obs_now):  # the policy as rollout() wants it: raw obs[N, 10] in, chunks out
     with torch.no_grad():
         return policy(torch.from_numpy(obs_now).to(device)).cpu().numpy()
@@ -292,16 +251,10 @@ def evaluate(n_action_steps, ensemble):
     """The policy on chapter 1.1's held-out starts, run one way (and shoved, with
     --shove): its metrics, and the trace of the unshoved rollout for the recording."""
     rollouts, trace = rollout(plan, PushTBatch(), seeds, n_action_steps, ensemble)
-    # At each stall that began with a plan: the speed of each of the plan's K entries,
-    # as a share of top speed, averaged over those stalls.
-    stalls = stalled(np.stack(trace["pusher_xy"]), [r["steps"] for r in rollouts])
-    at_stalls = np.concatenate([np.linalg.norm(np.clip(c, -1, 1), axis=2)[stalls[t]]
-                                for t, c in trace["plan"]])
-    result = summary(rollouts) | {
+    result = evaluation.summary(rollouts) | {
         "n_action_steps": n_action_steps, "ensemble": ensemble, "episodes": rollouts,
-        "plan_at_stalls": {"plans": len(at_stalls), "speed": [
-            round(float(v), 4) for v in at_stalls.mean(axis=0)]
-            if len(at_stalls) else None}}
+        # at each stall that began with a plan, the speed it asked of each of K entries
+        "plan_at_stalls": plans.speeds_at_stalls(trace, rollouts)}
     if args.shove:  # the same policy on the same starts, once more with a shove
         shoved, _ = rollout(plan, PushTBatch(), seeds, n_action_steps, ensemble,
                             args.shove, args.shove_at)
@@ -313,8 +266,9 @@ def evaluate(n_action_steps, ensemble):
     return result, trace
 
 
-eval_started, seeds = time.perf_counter(), held_out_seeds(args.eval_episodes)
-try:  # chapter 1.1's 500 fixed held-out starts, whatever the --seed
+seeds = evaluation.held_out_seeds(args.eval_episodes)  # the same, whatever the --seed
+eval_started = time.perf_counter()
+try:
     headline, trace = evaluate(args.n_action_steps, args.ensemble)
     also = {f"n{n}": evaluate(n, None)[0] for n in args.also_n_action_steps}
     if args.also_ensemble is not None:
@@ -323,19 +277,12 @@ except ValueError as error:  # a NaN action names its start; nothing is saved
     sys.exit(f"error: {error}; nothing saved")
 print(f"eval: {time.perf_counter() - eval_started:.1f} s")
 recorded = recorded_episodes(headline["episodes"])  # first 10, then up to 10 failures
-if args.rerun:  # and each plan, drawn where it would take the pusher (velocity x 0.1 s)
-    reach, plans = PushTEnv.MAX_SPEED / PushTEnv.CONTROL_HZ, dict(trace["plan"])
-
-    def draw_plan(t, n):
-        if t in plans:
-            here = trace["pusher_xy"][t][n]
-            path = here + reach * np.cumsum(np.clip(plans[t][n], -1, 1), axis=0)
-            rr.log("eval/plan", rr.LineStrips2D([np.vstack([here, path])]))
-
+if args.rerun:  # and each plan, drawn where it would take the pusher
+    draw_plan = plans.plan_drawer(rr, trace)
     log_episodes(rr, headline["episodes"], trace, recorded, per_step=draw_plan)
 
 
-# %% chunking.py#export sha256:66bafa4a58
+# %% chunking.py#export sha256:334d845cf7
 # As in chapter 1.1: the state dict, the torch.export program, and ONNX checked against
 # torch before anything is called done. The ONNX file also says how it was run.
 torch.save(policy.state_dict(), out.path / "chunk_policy.pt")
@@ -348,8 +295,9 @@ print(f"onnx: max |torch - onnxruntime| = {parity_delta:.1e}")
 flags = ("chunk_size", "loss", "epochs", "eval_episodes", "hidden_dim", "seed", "shove",
          "shove_at", "smoke")
 metrics = {name: getattr(args, name) for name in flags} | headline | {
-    "final_train_loss": round(train_loss, 6), "final_val_loss": round(val_loss, 6),
-    "loss_curve": loss_curve,  # per epoch: mean train step loss, val loss
+    "final_train_loss": round(fitted["train_loss"], 6),
+    "final_val_loss": round(fitted["val_loss"], 6),
+    "loss_curve": fitted["loss_curve"],  # per epoch: mean train step loss, val loss
     "parity_delta": float(f"{parity_delta:.2e}"),  # two significant digits; gate 1e-4
     "val_episodes": val_episodes.tolist(), "recorded_episodes": recorded,
 } | ({"also": also} if also else {})  # other ways of running the same network
