@@ -118,8 +118,8 @@ def parity(playground_policy, tmp_path_factory):
             np.asarray(case["state"]),
             mujoco.mjtState.mjSTATE_INTEGRATION,
         )
-        obs_py.append(env._obs())
-        info_py.append(env._info())
+        obs_py.append(env.observation())
+        info_py.append(env.info())
         after, contact = _python_step(env, case["state"], case["action"])
         expected.append(after)
         contacts.append(contact)

@@ -222,7 +222,8 @@ class PushTEnv:
         q = self.data.qpos
         return float(q[self._qpos["pusher_x"]]), float(q[self._qpos["pusher_y"]])
 
-    def _obs(self):
+    def observation(self):
+        """float32[10]: the observation of the state the simulation is in now."""
         px, py = self.pusher_xy()
         bx, by, yaw = self.block_pose()
         tx, ty, tyaw = self.TARGET_POSE
@@ -242,7 +243,8 @@ class PushTEnv:
             dtype=np.float32,
         )
 
-    def _info(self):
+    def info(self):
+        """``step``'s info for the state now: pos_err, yaw_err, success and coverage."""
         bx, by, yaw = self.block_pose()
         tx, ty, tyaw = self.TARGET_POSE
         pos_err = float(np.hypot(bx - tx, by - ty))
@@ -318,7 +320,7 @@ class PushTEnv:
         mujoco.mj_forward(self.model, self.data)
         self._steps = 0
         self._episode = "running"
-        return self._obs()
+        return self.observation()
 
     def step(self, action):
         """Apply a velocity command for 0.1 s; returns (obs, reward, done, info).
@@ -347,12 +349,12 @@ class PushTEnv:
         self.data.ctrl[:] = np.clip(action, -1.0, 1.0) * self.MAX_SPEED
         mujoco.mj_step(self.model, self.data, nstep=self.substeps)
         self._steps += 1
-        info = self._info()
+        info = self.info()
         reward = info["coverage"] - 1.0
         done = info["success"] or self._steps >= self.MAX_STEPS
         if done:
             self._episode = "over"
-        return self._obs(), reward, done, info
+        return self.observation(), reward, done, info
 
     def displace_block(self, dx, dy):
         """Move the block by (dx, dy) m in world coordinates and leave it at rest.
@@ -371,7 +373,26 @@ class PushTEnv:
         for name in ("block_x", "block_y", "block_yaw"):
             v[self.model.joint(name).dofadr[0]] = 0.0
         mujoco.mj_forward(self.model, self.data)
-        return self._obs()
+        return self.observation()
+
+    def place(self, block_pose, pusher_xy):
+        """Put the block at ``block_pose`` (x, y, yaw) and the pusher at ``pusher_xy``, both
+        at rest, and recompute the derived state; return the new observation.
+
+        For setting up a situation by hand (a test, an exercise, a figure) after
+        ``reset``; like ``displace_block``, nothing checks that the place is free or on
+        the table, and the episode and its step count go on.
+        """
+        if self._episode == "not started":
+            raise RuntimeError("PushTEnv.place: call reset(seed) first")
+        (bx, by, yaw), (px, py) = block_pose, pusher_xy  # a wrong shape changes nothing
+        q = self.data.qpos
+        q[self._qpos["block_x"]], q[self._qpos["block_y"]] = bx, by
+        q[self._qpos["block_yaw"]] = yaw
+        q[self._qpos["pusher_x"]], q[self._qpos["pusher_y"]] = px, py
+        self.data.qvel[:] = 0.0
+        mujoco.mj_forward(self.model, self.data)
+        return self.observation()
 
     # ---- drawing ---------------------------------------------------------------------
     def render(self):

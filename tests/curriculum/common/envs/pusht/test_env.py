@@ -14,18 +14,8 @@ from helpers import REPO_ROOT
 
 
 def put(env, block_pose, pusher_xy=(0.33, 0.33)):
-    """Place block and pusher by hand (pusher far away by default), then recompute the
-    state, through MuJoCo's own API on the env's public model and data."""
-    import mujoco
-
-    for name, value in zip(
-        ("block_x", "block_y", "block_yaw", "pusher_x", "pusher_y"),
-        (*block_pose, *pusher_xy),
-        strict=True,
-    ):
-        env.data.qpos[env.model.joint(name).qposadr[0]] = value
-    env.data.qvel[:] = 0.0
-    mujoco.mj_forward(env.model, env.data)
+    """Place block and pusher by hand (pusher far away by default), at rest."""
+    return env.place(block_pose, pusher_xy)
 
 
 def test_observation_layout_and_dtype():
@@ -495,3 +485,19 @@ def test_mujoco_gl_osmesa_set_by_the_user_without_libosmesa_is_one_line(
     assert "libosmesa6" in lines[0] and "cannot render" in lines[0], lines[0]
     assert out.returncode == (0 if program == "import and render" else 1)
     assert not (tmp_path / "d").exists()
+
+
+def test_place_sets_both_poses_at_rest_and_refuses_before_reset():
+    from curriculum.common.envs.pusht import PushTEnv
+
+    env = PushTEnv()
+    with pytest.raises(RuntimeError, match="call reset"):
+        env.place((0.0, 0.0, 0.0), (0.2, 0.2))
+    env.reset(seed=4)
+    env.data.qvel[:] = 0.5
+    obs = env.place((0.1, -0.05, 0.3), (-0.2, 0.25))
+    np.testing.assert_array_equal(obs, env.observation())
+    assert env.block_pose() == pytest.approx((0.1, -0.05, 0.3))
+    assert env.pusher_xy() == pytest.approx((-0.2, 0.25))
+    assert not env.data.qvel.any()
+    assert env.info()["pos_err"] == pytest.approx(np.hypot(0.1, 0.05))
