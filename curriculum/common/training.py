@@ -1,10 +1,10 @@
 """Chapter 1.1's training loop as one call, for the chapters after it.
 
-bc.py spells the loop out line by line, because there it is the lesson. The chapters after
-it change what is fitted and how it is scored, not how it is fitted, so they call `fit`
-with their own loss and show that instead. It is bc.py's loop with the cosine schedule
-(bc.py's default; its --lr_schedule constant is not offered here) and one rerun point per
-epoch for the train loss, where bc.py logs every step.
+bc.py spells the loop out line by line, because there it is the lesson. The chapters
+after it change what is fitted and how it is scored, not how it is fitted, so they call
+`fit` with their own loss and show that instead. It is bc.py's loop with the cosine
+schedule (bc.py's default; its --lr_schedule constant is not offered here) and one
+rerun point per epoch for the train loss, where bc.py logs every step.
 """
 
 import math
@@ -19,11 +19,12 @@ def fit(policy, loss_fn, train, val, *, epochs, batch_size, lr, rng, rr=None):
     """Fit ``policy`` by minibatch Adam, the learning rate decayed to 0 on a cosine.
 
     ``train`` and ``val`` are tuples of tensors on the policy's device, inputs first. A
-    batch is the same rows of each, scored ``loss_fn(policy(inputs), *the_rest)``; the rows
-    are shuffled every epoch by a torch Generator seeded from one draw of ``rng``, the
-    run's Generator, so one --seed fixes them too. A loss that stops being finite ends the
-    run with one line naming its epoch and step, before anything is saved. With ``rr``
-    (the rerun module, recording) each epoch's mean train loss and val loss are logged.
+    batch is the same rows of each, scored ``loss_fn(policy(inputs), *the_rest)``; the
+    rows are shuffled every epoch by a torch Generator seeded from one draw of ``rng``,
+    the run's Generator, so one --seed fixes them too. A loss that stops being finite
+    ends the run with one line naming its epoch and step, before anything is saved.
+    With ``rr`` (the rerun module, recording) each epoch's mean train loss and val loss
+    are logged.
 
     Returns {"loss_curve": {"train": [...], "val": [...]} (per epoch, 6 significant
     digits), "train_loss", "val_loss" (the last epoch's), "steps", "seconds"}.

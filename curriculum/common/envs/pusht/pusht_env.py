@@ -83,8 +83,8 @@ def t_corners(x, y, yaw):
     c, s = np.cos(yaw), np.sin(yaw)
     rects = []
     for local in T_LOCAL_CORNERS:
-        # Term by term, not with `@` (a matrix product may fuse multiply-adds): the batch
-        # evaluator and the playground's tgeom.js repeat this arithmetic exactly.
+        # Term by term, not with `@` (a matrix product may fuse multiply-adds): the
+        # batch evaluator and the playground's tgeom.js repeat this arithmetic exactly.
         lx, ly = local[:, 0], local[:, 1]
         rects.append(np.stack([lx * c + ly * -s + x, lx * s + ly * c + y], axis=1))
     return rects
@@ -376,8 +376,8 @@ class PushTEnv:
         return self.observation()
 
     def place(self, block_pose, pusher_xy):
-        """Put the block at ``block_pose`` (x, y, yaw) and the pusher at ``pusher_xy``, both
-        at rest, and recompute the derived state; return the new observation.
+        """Put the block at ``block_pose`` (x, y, yaw) and the pusher at ``pusher_xy``,
+        both at rest, and recompute the derived state; return the new observation.
 
         For setting up a situation by hand (a test, an exercise, a figure) after
         ``reset``; like ``displace_block``, nothing checks that the place is free or on
