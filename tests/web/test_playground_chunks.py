@@ -100,8 +100,8 @@ def _chunking_rollout(policy_file, seed):
     import onnxruntime
     import playground_contract
 
+    from curriculum.common import evaluation
     from curriculum.common.envs.pusht import PushTBatch, PushTEnv
-    from curriculum.common.evaluation import episode_records
 
     session = onnxruntime.InferenceSession(
         str(policy_file), providers=["CPUExecutionProvider"]
@@ -121,7 +121,7 @@ def _chunking_rollout(policy_file, seed):
     scope = {
         "np": np,
         "PushTEnv": PushTEnv,
-        "episode_records": episode_records,
+        "evaluation": evaluation,
         "K": contract["chunk_size"],
     }
     exec(_rollout_rule(), scope)
