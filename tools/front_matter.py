@@ -68,14 +68,20 @@ def zero2robot_meta(front: dict, nodes, rel: str) -> dict:
 def parse_slug(meta: dict, nodes, rel: str) -> str | None:
     """`slug`: the chapter's name in results/<slug>/ and notebooks/<slug>.ipynb."""
     slug = meta.get("slug")
-    if slug is not None and not (isinstance(slug, str) and SLUG.match(slug)):
-        raise UserError(
-            rel,
-            _key_line(nodes, ["zero2robot", "slug"]),
-            f"slug {slug!r} must be a name made of letters, digits, '.', '_' and '-' "
-            "(it names results/<slug>/ and notebooks/<slug>.ipynb)",
-        )
+    if slug is not None:
+        line = _key_line(nodes, ["zero2robot", "slug"])
+        why = "it names results/<slug>/ and notebooks/<slug>.ipynb"
+        _check_name(slug, SLUG, rel, line, "slug", why)
     return slug
+
+
+def _check_name(name, pattern, rel: str, line: int, what: str, why: str) -> None:
+    """Refuse a declared name (slug, file or run) that is not a string ``pattern``
+    matches, with why the name is held to it."""
+    if not (isinstance(name, str) and pattern.match(name)):
+        raise UserError(
+            rel, line, f"{what} {name!r}: use letters, digits, '.', '_' and '-' ({why})"
+        )
 
 
 def _check_notebook_keys(front: dict, nodes, rel: str) -> None:
@@ -155,13 +161,7 @@ def parse_files(raw, nodes, rel: str, root: Path) -> dict[str, FileDecl]:
                 line,
                 f"file {name}: unknown key(s) {', '.join(sorted(map(str, unknown)))}",
             )
-        if not (isinstance(name, str) and SHORT_NAME.match(name)):
-            raise UserError(
-                rel,
-                line,
-                f"file name {name!r}: use letters, digits, '.', '_' and '-' (e.g."
-                " bc.py)",
-            )
+        _check_name(name, SHORT_NAME, rel, line, "file name", "e.g. bc.py")
         if spec.get("from") is not None and not isinstance(spec["from"], str):
             raise UserError(
                 rel,
@@ -270,13 +270,7 @@ def parse_runs(raw, nodes, rel: str, files: dict[str, FileDecl], root: Path) -> 
         )
     for name, spec in raw.items():
         line = _key_line(nodes, ["zero2robot", "runs", name])
-        if not (isinstance(name, str) and SLUG.match(name)):
-            raise UserError(
-                rel,
-                line,
-                f"run name {name!r}: use letters, digits, '.', '_' and '-' (it names a"
-                " folder)",
-            )
+        _check_name(name, SLUG, rel, line, "run name", "it names a folder")
         if not isinstance(spec, dict) or set(spec) - {
             "script",
             "flags",

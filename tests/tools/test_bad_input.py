@@ -275,8 +275,8 @@ x = 1
 @pytest.mark.parametrize(
     "old, new, line, message",
     [
-        ("slug: t", "slug: ../escape", 3, "slug '../escape' must be a name"),
-        ("slug: t", "slug: 1.1", 3, "slug 1.1 must be a name"),
+        ("slug: t", "slug: ../escape", 3, "slug '../escape': use letters"),
+        ("slug: t", "slug: 1.1", 3, "slug 1.1: use letters"),
         ("a.py: out/a.py", "a.py: .", 5, "must name a file of the repo (not a folder"),
         (
             "a.py: out/a.py",
