@@ -99,6 +99,15 @@ def main(argv: list[str] | None = None) -> int:
         ),
     )
     results.add_argument(
+        "--stale",
+        action="store_true",
+        help=(
+            "only the selected runs whose results are missing or that the drift check"
+            " finds out of date, each named with why: an interrupted `make results`"
+            " resumes with `make results RESULTS_FLAGS=--stale`"
+        ),
+    )
+    results.add_argument(
         "--cluster",
         metavar="ADDRESS",
         help=(
@@ -246,7 +255,9 @@ def run_results(root: Path, args) -> int:
         from tools.cluster import rerun_on_cluster  # the one module that imports ray
 
         cluster = functools.partial(rerun_on_cluster, address=args.cluster)
-    return rerun(root, args.chapter, args.run, args.jobs, args.tier, cluster)
+    return rerun(
+        root, args.chapter, args.run, args.jobs, args.tier, cluster, args.stale
+    )
 
 
 def run_book(root: Path, args) -> int:

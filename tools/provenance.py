@@ -10,7 +10,9 @@ The one home of:
 - the reader and the judge: `read_provenance`, `problems` (code, data and artifacts) and
   `declaration_problems` (the record against the chapter's declaration now);
 - staleness: `stale(root, slug, run)`, the files behind it (`stale_files`) and the mark
-  the page and the notebook put after a stale value (`STALE_NOTE`).
+  the page and the notebook put after a stale value (`STALE_NOTE`);
+- what must run again: `rerun_reason`, the first thing the drift check would hold
+  against a run's results (or that there are none yet), for `tools results --stale`.
 
 The format of provenance.json is tools/README.md's "Results provenance".
 """
@@ -380,6 +382,25 @@ def stale(root: Path, slug: str | None, run: str, cache: dict | None = None) -> 
         else:
             cache[slug, run] = bool(problems(root, folder, provenance))
     return cache[slug, run]
+
+
+def rerun_reason(root: Path, chapter: Chapter, run: str, closures: dict) -> str | None:
+    """Why CHAPTER's run RUN must run again before its results can be used (none yet,
+    a provenance.json that does not read, or the first problem the drift check finds
+    with them: `declaration_problems`, then `problems`), or None when they are fresh.
+    CLOSURES as for `declaration_problems`."""
+    rel = run_folder(chapter.slug, run)
+    folder = root / rel
+    if not folder.exists():
+        return "not yet run"
+    try:
+        record = read_provenance(folder, rel)
+    except UserError as error:
+        return str(error)
+    found = declaration_problems(root, chapter, run, record, closures) + problems(
+        root, folder, record
+    )
+    return found[0] if found else None
 
 
 def declaration_problems(

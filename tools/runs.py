@@ -50,9 +50,13 @@ def rerun(
     jobs: int | None = None,
     tier: str | None = None,
     cluster: Callable[[Path, list[Run], Path], int] | None = None,
+    stale_only: bool = False,
 ) -> int:
     """CLUSTER, when given, runs and lands the selected runs instead of the local pool
-    (tools/cluster.py's rerun_on_cluster, bound to its address by the command line)."""
+    (tools/cluster.py's rerun_on_cluster, bound to its address by the command line).
+    STALE_ONLY keeps only the selected runs whose results are missing or out of date
+    (`provenance.rerun_reason`), so an interrupted `make results` resumes where it
+    stopped."""
     if cluster is not None and (tier is not None or jobs is not None):
         raise UserError(
             "--tier" if tier is not None else "--jobs",
@@ -79,6 +83,10 @@ def rerun(
     if not runs:
         print("results: no chapter declares a run (zero2robot.runs)")
         return 0
+    if stale_only:
+        runs = only_stale(root, runs)
+        if not runs:
+            return 0
     refuse_foreign(root, runs)
     if tier is not None:
         # a damaged wallclock.csv is refused now, not after the runs
@@ -185,6 +193,23 @@ def select_runs(
     if errors:
         raise UserErrors(errors)
     return runs
+
+
+def only_stale(root: Path, runs: list[Run]) -> list[Run]:
+    """The runs among RUNS that must run again, each said with why; the fresh ones
+    counted in one line."""
+    closures, stale = {}, []
+    for run in runs:
+        reason = provenance.rerun_reason(root, run.chapter, run.name, closures)
+        if reason is not None:
+            print(f"results: {run.label}: {reason}")
+            stale.append(run)
+    fresh = len(runs) - len(stale)
+    print(
+        f"results: {fresh} of {len(runs)} selected run(s) fresh, skipped; "
+        + (f"{len(stale)} to rerun" if stale else "nothing to rerun")
+    )
+    return stale
 
 
 def refuse_foreign(root: Path, runs: list[Run]) -> None:

@@ -179,6 +179,59 @@ def test_a_rerun_replaces_the_folder_and_leaves_no_staging_behind(repo):
     ]
 
 
+def test_stale_skips_a_fresh_run_and_runs_a_missing_one(repo, capsys):
+    assert results(repo, "--run", "default") == 0
+    kept = snapshot(run_folder(repo, "default"))
+    capsys.readouterr()
+    assert results(repo, "--stale", "--run", "default", "other") == 0
+    out = capsys.readouterr().out
+    assert "ch0-probe/other: not yet run" in out
+    assert "1 of 2 selected run(s) fresh, skipped; 1 to rerun" in out
+    assert "[start] ch0-probe/default" not in out
+    assert snapshot(run_folder(repo, "default")) == kept
+    assert provenance(repo, "other")["flags"] == ["--seed", "5"]
+    assert check_results(repo, parse_chapter(repo / CHAPTER, repo))[0] == []
+
+
+@pytest.mark.parametrize(
+    "edit, reason",
+    [
+        (("curriculum/common/weights.py", "WEIGHT = 7", "WEIGHT = 8"), "stale:"),
+        (
+            ("results/ch0-probe/default/notes.txt", "small", "edited"),
+            "edited after the run",
+        ),
+        ((CHAPTER, 'flags: "--seed 3"', 'flags: "--seed 4"'), "records the command"),
+    ],
+)
+def test_stale_reruns_a_run_the_checker_would_flag_saying_why(
+    repo, capsys, edit, reason
+):
+    assert results(repo, "--run", "default") == 0
+    path, old, new = edit
+    (repo / path).write_text((repo / path).read_text().replace(old, new, 1))
+    capsys.readouterr()
+    assert results(repo, "--stale", "--run", "default") == 0
+    line = next(
+        line
+        for line in capsys.readouterr().out.splitlines()
+        if line.startswith("results: ch0-probe/default:")
+    )
+    assert reason in line
+    assert check_results(repo, parse_chapter(repo / CHAPTER, repo))[0] == []
+
+
+def test_stale_with_every_run_fresh_runs_nothing_and_writes_nothing(repo, capsys):
+    assert results(repo, "--run", "default", "other") == 0
+    before = snapshot(repo)
+    capsys.readouterr()
+    assert results(repo, "--stale", "--run", "default", "other") == 0
+    out = capsys.readouterr().out
+    assert "2 of 2 selected run(s) fresh, skipped; nothing to rerun" in out
+    assert "[start]" not in out
+    assert snapshot(repo) == before
+
+
 def test_a_failing_run_leaves_its_committed_results_untouched(repo, capsys):
     assert results(repo, "--run", "default") == 0
     before = snapshot(repo)
