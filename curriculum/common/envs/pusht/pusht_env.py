@@ -59,6 +59,14 @@ XML_PATH = Path(__file__).with_name("pusht.xml")
 # (centre x, centre y, half width, half height) of the bar and of the stem.
 T_RECTS = ((0.0, 0.042857, 0.100, 0.025), (0.0, -0.057143, 0.025, 0.075))
 T_AREA = sum(4 * hw * hh for _, _, hw, hh in T_RECTS)
+# Each rectangle's corners in the body frame, counter-clockwise from the lower left:
+# float64[4, 2] per rectangle, the one copy t_corners and batch.corners_batch rotate.
+T_LOCAL_CORNERS = tuple(
+    np.array(
+        [[cx - hw, cy - hh], [cx + hw, cy - hh], [cx + hw, cy + hh], [cx - hw, cy + hh]]
+    )
+    for cx, cy, hw, hh in T_RECTS
+)
 # 0.1345 m: the stem-end corners
 T_REACH = max(np.hypot(abs(cx) + hw, abs(cy) + hh) for cx, cy, hw, hh in T_RECTS)
 PUSHER_RADIUS = 0.015
@@ -74,15 +82,7 @@ def t_corners(x, y, yaw):
     y, yaw)."""
     c, s = np.cos(yaw), np.sin(yaw)
     rects = []
-    for cx, cy, hw, hh in T_RECTS:
-        local = np.array(
-            [
-                [cx - hw, cy - hh],
-                [cx + hw, cy - hh],
-                [cx + hw, cy + hh],
-                [cx - hw, cy + hh],
-            ]
-        )
+    for local in T_LOCAL_CORNERS:
         # Term by term, not with `@` (a matrix product may fuse multiply-adds): the
         # batch evaluator and the playground's tgeom.js repeat this arithmetic exactly.
         lx, ly = local[:, 0], local[:, 1]
@@ -222,7 +222,8 @@ class PushTEnv:
         q = self.data.qpos
         return float(q[self._qpos["pusher_x"]]), float(q[self._qpos["pusher_y"]])
 
-    def _obs(self):
+    def observation(self):
+        """float32[10]: the observation of the state the simulation is in now."""
         px, py = self.pusher_xy()
         bx, by, yaw = self.block_pose()
         tx, ty, tyaw = self.TARGET_POSE
@@ -242,7 +243,8 @@ class PushTEnv:
             dtype=np.float32,
         )
 
-    def _info(self):
+    def info(self):
+        """``step``'s info for the state now: pos_err, yaw_err, success and coverage."""
         bx, by, yaw = self.block_pose()
         tx, ty, tyaw = self.TARGET_POSE
         pos_err = float(np.hypot(bx - tx, by - ty))
@@ -318,7 +320,7 @@ class PushTEnv:
         mujoco.mj_forward(self.model, self.data)
         self._steps = 0
         self._episode = "running"
-        return self._obs()
+        return self.observation()
 
     def step(self, action):
         """Apply a velocity command for 0.1 s; returns (obs, reward, done, info).
@@ -347,12 +349,12 @@ class PushTEnv:
         self.data.ctrl[:] = np.clip(action, -1.0, 1.0) * self.MAX_SPEED
         mujoco.mj_step(self.model, self.data, nstep=self.substeps)
         self._steps += 1
-        info = self._info()
+        info = self.info()
         reward = info["coverage"] - 1.0
         done = info["success"] or self._steps >= self.MAX_STEPS
         if done:
             self._episode = "over"
-        return self._obs(), reward, done, info
+        return self.observation(), reward, done, info
 
     def displace_block(self, dx, dy):
         """Move the block by (dx, dy) m in world coordinates and leave it at rest.
@@ -371,7 +373,26 @@ class PushTEnv:
         for name in ("block_x", "block_y", "block_yaw"):
             v[self.model.joint(name).dofadr[0]] = 0.0
         mujoco.mj_forward(self.model, self.data)
-        return self._obs()
+        return self.observation()
+
+    def place(self, block_pose, pusher_xy):
+        """Put the block at ``block_pose`` (x, y, yaw) and the pusher at ``pusher_xy``,
+        both at rest, and recompute the derived state; return the new observation.
+
+        For setting up a situation by hand (a test, an exercise, a figure) after
+        ``reset``; like ``displace_block``, nothing checks that the place is free or on
+        the table, and the episode and its step count go on.
+        """
+        if self._episode == "not started":
+            raise RuntimeError("PushTEnv.place: call reset(seed) first")
+        (bx, by, yaw), (px, py) = block_pose, pusher_xy  # a wrong shape changes nothing
+        q = self.data.qpos
+        q[self._qpos["block_x"]], q[self._qpos["block_y"]] = bx, by
+        q[self._qpos["block_yaw"]] = yaw
+        q[self._qpos["pusher_x"]], q[self._qpos["pusher_y"]] = px, py
+        self.data.qvel[:] = 0.0
+        mujoco.mj_forward(self.model, self.data)
+        return self.observation()
 
     # ---- drawing ---------------------------------------------------------------------
     def render(self):
