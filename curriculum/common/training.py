@@ -48,9 +48,8 @@ def fit(policy, loss_fn, train, val, *, epochs, batch_size, lr, rng, rr=None):
             optimizer.step()
             scheduler.step()
             step_losses.append(loss.detach())
-        step_losses = (
-            torch.stack(step_losses).cpu().numpy()
-        )  # one device sync per epoch
+        # one device sync per epoch
+        step_losses = torch.stack(step_losses).cpu().numpy()
         if not np.isfinite(step_losses).all():  # diverged: every later number is noise
             bad = int(np.argmin(np.isfinite(step_losses)))
             sys.exit(
