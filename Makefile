@@ -63,12 +63,12 @@ $(WEB_STAMP): web/package.json web/package-lock.json
 book: system $(STAMP) $(WEB_STAMP)
 	$(PY) -m tools book
 
+# Both run one worker per core (pytest-xdist); a test file stays on one worker, so its module
+# fixtures are built once. `make test` runs everything; CI runs `make test`.
 test: system $(STAMP) $(WEB_STAMP) lint
-	$(PY) -m pytest
+	$(PY) -m pytest -n auto --dist loadfile
 
-# The edit loop: every test not marked slow (training, book builds, browsers), one worker per
-# core (pytest-xdist; a test file stays on one worker, so its module fixtures are built once).
-# `make test` runs all, in one process.
+# The edit loop: every test not marked slow (training, book builds, browsers).
 test-fast: system $(STAMP) $(WEB_STAMP) lint
 	$(PY) -m pytest -m "not slow" -n auto --dist loadfile
 
