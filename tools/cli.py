@@ -70,9 +70,10 @@ def main(argv: list[str] | None = None) -> int:
         help="rerun the chapters' reference runs into results/ (make results)",
         description=(
             "Run each declared run (zero2robot.runs) as `python SCRIPT FLAGS --out"
-            " TEMP` from the repo root; when all succeed, replace results/<slug>/<run>/"
-            " (metrics.json, provenance.json, `keep:` files). A failure writes nothing;"
-            " a results folder this command did not write is never replaced."
+            " TEMP` from the repo root; as each one succeeds, replace its"
+            " results/<slug>/<run>/ (metrics.json, provenance.json, `keep:` files). A"
+            " failed run writes nothing and starts no other; a results folder this"
+            " command did not write is never replaced."
         ),
     )
     results.add_argument(

@@ -1,10 +1,11 @@
 """`python -m tools results`: rerun the chapters' reference runs into results/.
 
 Each declared run is the learner's own command, `python SCRIPT FLAGS --out TEMP`,
-started from the repo root. Only when every selected run succeeded are their folders
-results/<slug>/<run>/ replaced (metrics.json, provenance.json and the files the run's
-`keep:` lists) and, with --tier, their rows of results/wallclock.csv (tools/landing.py).
-A failure writes nothing.
+started from the repo root. Each run that succeeds lands as soon as it ends: its folder
+results/<slug>/<run>/ is replaced (metrics.json, provenance.json and the files the run's
+`keep:` lists) and, with --tier, its row of results/wallclock.csv (tools/landing.py). A
+failed run writes nothing, and nothing new starts after it; the runs that landed before
+it stay, so `--stale` resumes a regeneration that failed or was interrupted.
 
 This module selects the runs and runs them in the local pool (`--cluster`:
 tools/cluster.py). Which code a run used is its closure (tools/provenance.py): static
@@ -100,19 +101,20 @@ def rerun(
     try:
         if cluster is not None:
             return cluster(root, runs, workdir)
-        failed = execute(root, runs, workdir, jobs)
+        failed, landed = execute(root, runs, workdir, jobs, tier)
     finally:
         signal.signal(signal.SIGTERM, previous)
     if failed:
-        for run, message in failed:
-            print_log_tail(run)
+        for run, message, crashed in failed:
+            if crashed:  # its log says why; an unusable output is said in one line
+                print_log_tail(run)
             print(
-                f"error: {run.label}: {message} (full log: {run.log}); nothing written",
+                f"error: {run.label}: {message} (full log: {run.log}); not written",
                 file=sys.stderr,
             )
+        if landed:
+            print(resume_line(runs, landed), file=sys.stderr)
         return 1
-    # raises UserError (nothing written) if a run's output is unusable
-    commit(root, runs, tier)
     shutil.rmtree(workdir, ignore_errors=True)
     return 0
 
@@ -229,16 +231,18 @@ def refuse_foreign(root: Path, runs: list[Run]) -> None:
 
 
 def execute(
-    root: Path, runs: list[Run], workdir: Path, jobs: int
-) -> list[tuple[Run, str]]:
+    root: Path, runs: list[Run], workdir: Path, jobs: int, tier: str | None = None
+) -> tuple[list[tuple[Run, str, bool]], int]:
     """Run up to `jobs` at once, one line per start and finish (with an estimate of the
-    time left), and a progress bar on a terminal. After a failure nothing new starts and
-    the runs still going are stopped. Returns (run, message) for each failed run."""
+    time left), and a progress bar on a terminal. Each run that succeeds lands at once
+    (`commit`), so an interruption loses only the runs still going. After a failure
+    nothing new starts and the runs still going are stopped. Returns (run, message,
+    whether it crashed) for each failed run, and how many landed."""
     say(
         f"results: {len(runs)} run(s), {min(jobs, len(runs))} at a time; logs under"
         f" {workdir}"
     )
-    waiting, going, failed, done = list(runs), {}, [], 0
+    waiting, going, failed, done, landed = list(runs), {}, [], 0, 0
     # disable=None: a bar only on a terminal; logs and tests get the lines alone
     with tqdm(
         total=len(runs), unit="run", file=sys.stdout, disable=None, dynamic_ncols=True
@@ -271,6 +275,7 @@ def execute(
                                     f"`{shlex.join(run.argv())}` exited with status"
                                     f" {process.returncode}"
                                 ),
+                                True,
                             )
                         )
                         say(
@@ -286,6 +291,7 @@ def execute(
                                     f"`{shlex.join(run.argv())}` wrote no metrics.json to"
                                     " its --out"
                                 ),
+                                True,
                             )
                         )
                         say(
@@ -293,6 +299,14 @@ def execute(
                             bar,
                         )
                     else:
+                        try:
+                            with tqdm.external_write_mode(file=sys.stdout):
+                                commit(root, [run], tier)
+                        except UserError as error:  # an unusable output: not written
+                            failed.append((run, unusable(run, error), False))
+                            say(f"[FAILED {done}/{len(runs)}] {run.label}", bar)
+                            continue
+                        landed += 1
                         left = (
                             time_left(runs, waiting, going, jobs)
                             if waiting or going
@@ -313,8 +327,27 @@ def execute(
                     stop(going)
         except KeyboardInterrupt:
             stop(going)
-            raise UserError("results", None, "interrupted; nothing written") from None
-    return failed
+            raise UserError(
+                "results", None, f"interrupted; {resume_line(runs, landed)}"
+            ) from None
+    return failed, landed
+
+
+def unusable(run: Run, error: UserError) -> str:
+    """The landing's refusal, said once: without the run's label, or the "nothing
+    written" the caller says itself."""
+    message = error.message if error.path == run.label else str(error)
+    return message.removesuffix("; nothing written")
+
+
+def resume_line(runs: list[Run], landed: int) -> str:
+    """What an unfinished regeneration left, and how to finish it."""
+    if not landed:
+        return "nothing written"
+    return (
+        f"{landed} of {len(runs)} run(s) landed; `python -m tools results --stale` (with"
+        " the same selection) runs the rest"
+    )
 
 
 def say(line: str, bar=None) -> None:

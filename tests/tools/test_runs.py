@@ -1,5 +1,6 @@
 """`python -m tools results`: reference runs rerun into results/, with provenance the
-checker accepts; a failure of any kind writes nothing.
+checker accepts; each run lands when it succeeds, and a failed run of any kind writes
+nothing.
 
 The fixture repo gets a second, tiny chapter (written here, then really tangled) whose
 script imports a curriculum/common module that itself imports another, and writes
@@ -253,10 +254,30 @@ def test_a_failing_run_leaves_its_committed_results_untouched(repo, capsys):
     )
 
 
-def test_one_failing_run_means_no_run_is_written(repo):
-    before = snapshot(repo)
+def test_a_failing_run_stops_the_rest_and_what_landed_before_it_stays(repo, capsys):
+    # one at a time, in declaration order: default, other, broken, silent
+    assert results(repo, "--run", "default", "broken", "silent", "--jobs", "1") == 1
+    err = capsys.readouterr().err
+    assert (run_folder(repo, "default") / "metrics.json").is_file()
+    assert not run_folder(repo, "broken").exists()
+    assert not run_folder(repo, "silent").exists()  # never started after the failure
+    errors = [line for line in err.splitlines() if line.startswith("error:")]
+    assert len(errors) == 1 and "ch0-probe/broken" in errors[0], err
+    assert "1 of 3 run(s) landed" in err and "--stale" in err, err
+    failures, _ = check_results(repo, parse_chapter(repo / CHAPTER, repo))
+    assert not [f for f in failures if "/default" in f], failures
+
+
+def test_stale_after_a_failure_reruns_only_what_did_not_land(repo, capsys):
     assert results(repo, "--run", "default", "broken", "--jobs", "1") == 1
-    assert snapshot(repo) == before
+    landed = snapshot(run_folder(repo, "default"))
+    edit_chapter(repo, 'flags: "--seed 1 --fail"', 'flags: "--seed 1"')  # the fix
+    capsys.readouterr()
+    assert results(repo, "--run", "default", "broken", "--stale") == 0
+    out = capsys.readouterr().out
+    assert "ch0-probe/broken" in out and "[start] ch0-probe/default" not in out, out
+    assert snapshot(run_folder(repo, "default")) == landed
+    assert provenance(repo, "broken")["flags"] == ["--seed", "1"]
 
 
 def test_a_run_that_writes_no_metrics_is_an_error_and_writes_nothing(repo, capsys):

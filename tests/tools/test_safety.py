@@ -139,6 +139,7 @@ PROBE_CHAPTER = (
     probe.py: curriculum/demo/probe.py
   runs:
     nan: {script: probe.py, flags: "--nan"}
+    ok: {script: probe.py, flags: ""}
     hang: {script: probe.py, flags: "--hang"}
 ---
 
@@ -197,10 +198,13 @@ def _gone(pid: int) -> bool:
     return Path(f"/proc/{pid}/stat").read_text().split()[2] == "Z"
 
 
-def test_sigterm_to_results_stops_its_runs_like_ctrl_c(probe, tmp_path):
+def test_sigterm_to_results_stops_its_runs_like_ctrl_c_keeping_what_landed(
+    probe, tmp_path
+):
     pidfile = tmp_path / "pid"
     command = [sys.executable, "-m", "tools", "--root", str(probe), "results"]
-    command += ["--chapter", "ch0-probe", "--run", "hang"]
+    # one at a time: `ok` has ended and landed when `hang` starts
+    command += ["--chapter", "ch0-probe", "--run", "ok", "hang", "--jobs", "1"]
     env = {**os.environ, "PROBE_PIDFILE": str(pidfile), "PYTHONPATH": str(REPO_ROOT)}
     results_process = subprocess.Popen(
         command,
@@ -225,10 +229,11 @@ def test_sigterm_to_results_stops_its_runs_like_ctrl_c(probe, tmp_path):
     finally:
         if not _gone(child):
             os.kill(child, signal.SIGKILL)
-    assert results_process.returncode != 0 and "interrupted; nothing written" in err, (
-        err
-    )
+    assert results_process.returncode != 0, err
+    assert "interrupted; 1 of 2 run(s) landed" in err and "--stale" in err, err
     assert "Traceback" not in err
+    landed = probe / "results" / "ch0-probe"
+    assert (landed / "ok" / "metrics.json").is_file() and not (landed / "hang").exists()
 
 
 # ---- the one leftover rule -----------------------------------------------------------
