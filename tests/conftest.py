@@ -13,7 +13,11 @@ from pathlib import Path
 import pytest
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
-_SESSION_TMP = Path(tempfile.mkdtemp(prefix="zero2robot-tests-"))
+# The temp dir the suite was started with. pytest-xdist's workers inherit the TMPDIR set
+# below, so each would nest its own session dir inside the controller's; beside it, the
+# paths stay short (Ray's AF_UNIX sockets must fit in 107 bytes: tests/tools/test_cluster.py).
+_BASE_TMP = os.environ.setdefault("ZERO2ROBOT_TESTS_BASE_TMP", tempfile.gettempdir())
+_SESSION_TMP = Path(tempfile.mkdtemp(prefix="zero2robot-tests-", dir=_BASE_TMP))
 
 os.environ["TMPDIR"] = str(_SESSION_TMP)  # torchinductor and tempfile write here
 os.environ["HF_HOME"] = str(_SESSION_TMP / "hf-home")  # datasets' Arrow cache
