@@ -15,7 +15,8 @@ import pytest
 REPO_ROOT = Path(__file__).resolve().parents[1]
 # The temp dir the suite was started with. pytest-xdist's workers inherit the TMPDIR set
 # below, so each would nest its own session dir inside the controller's; beside it, the
-# paths stay short (Ray's AF_UNIX sockets must fit in 107 bytes: tests/tools/test_cluster.py).
+# paths stay short (Ray's AF_UNIX sockets must fit in 107 bytes:
+# tests/tools/test_cluster.py).
 _BASE_TMP = os.environ.setdefault("ZERO2ROBOT_TESTS_BASE_TMP", tempfile.gettempdir())
 _SESSION_TMP = Path(tempfile.mkdtemp(prefix="zero2robot-tests-", dir=_BASE_TMP))
 
