@@ -63,12 +63,14 @@ $(WEB_STAMP): web/package.json web/package-lock.json
 book: system $(STAMP) $(WEB_STAMP)
 	$(PY) -m tools book
 
-# Both run one worker per core (pytest-xdist); a test file stays on one worker, so its module
-# fixtures are built once. `make test` runs everything; CI runs `make test`.
+# Everything, in one process: what CI runs. (`pytest -n auto --dist loadfile` runs it all in
+# about 18 min on 2 cores instead of about 30, but in one of six such runs the Chromium
+# front-door fixture failed under the other worker's load, cause not yet found.)
 test: system $(STAMP) $(WEB_STAMP) lint
-	$(PY) -m pytest -n auto --dist loadfile
+	$(PY) -m pytest
 
-# The edit loop: every test not marked slow (training, book builds, browsers).
+# The edit loop: every test not marked slow (training, book builds, browsers), one worker per
+# core (pytest-xdist; a test file stays on one worker, so its module fixtures are built once).
 test-fast: system $(STAMP) $(WEB_STAMP) lint
 	$(PY) -m pytest -m "not slow" -n auto --dist loadfile
 
