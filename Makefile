@@ -65,7 +65,7 @@ book: system $(STAMP) $(WEB_STAMP)
 
 # Everything, in one process: what CI runs. (`pytest -n auto --dist loadfile` runs it all in
 # about 18 min on 2 cores instead of about 30, but in one of six such runs the Chromium
-# front-door fixture failed under the other worker's load, cause not yet found.)
+# front-door fixture failed, cause not yet found.)
 test: system $(STAMP) $(WEB_STAMP) lint
 	$(PY) -m pytest
 
