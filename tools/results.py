@@ -301,8 +301,8 @@ def _a_past_date(text: str) -> bool:
 def wallclock_entry(
     rows: list[dict], slug: str, run: str, tier: str
 ) -> tuple[str, str]:
-    """(text, status) for one tier: '~3.1 min (measured on MACHINE)', the row's machine,
-    or 'not yet measured — pending'.
+    """(text, status) for one tier: '~3.1 min (measured on MACHINE)', or '~10 s (...)'
+    under a minute, the row's machine; or 'not yet measured — pending'.
 
     RUN may be `SLUG/RUN`, a run of another chapter (a page that is no chapter names its
     slug).
@@ -314,7 +314,9 @@ def wallclock_entry(
             "status"
         ] == "measured":
             minutes, machine = float(row["minutes"]), row["machine"]
-            return f"~{minutes:.1f} min (measured on {machine})", "measured"
+            # under a minute, seconds: "~0.2 min" would hide a 10 s run's real size
+            size = f"{minutes * 60:.0f} s" if minutes < 1 else f"{minutes:.1f} min"
+            return f"~{size} (measured on {machine})", "measured"
     return "not yet measured — pending", "pending"
 
 

@@ -94,7 +94,7 @@ def test_results_render_from_metrics_json(page_html):
 
 def test_wallclock_shows_measured_and_pending_tiers(page_html):
     text = html.unescape(re.sub(r"<[^>]+>", "", page_html))
-    assert "cpu-laptop: ~0.1 min (measured on fixture runner (2-core x86_64))" in text
+    assert "cpu-laptop: ~3 s (measured on fixture runner (2-core x86_64))" in text
     assert "t4: not yet measured — pending" in text
 
 
@@ -359,7 +359,7 @@ def test_a_wallclock_time_edited_in_the_built_page_is_caught(
     site, chapter, tmp_path, page_html
 ):
     edited = page_html.replace(
-        "~0.1 min (measured on fixture runner (2-core x86_64))",
+        "~3 s (measured on fixture runner (2-core x86_64))",
         "~9.9 min (measured on fixture runner (2-core x86_64))",
         1,
     )

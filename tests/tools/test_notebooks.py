@@ -85,7 +85,7 @@ def test_page_directives_become_readable_markdown_with_the_results_resolved(repo
     assert "| success rate | 60% |\n| final loss | 0.0123 |" in text  # results-table
     # wallclock
     assert (
-        "- **cpu-laptop**: ~0.1 min (measured on fixture runner (2-core x86_64))\n-"
+        "- **cpu-laptop**: ~3 s (measured on fixture runner (2-core x86_64))\n-"
         " **t4**: not yet measured — pending" in text
     )
     assert "> **Objective:** notice that the model was changed" in text  # exercise-card

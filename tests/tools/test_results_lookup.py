@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from tools.results import MissingResult, Ref, lookup
+from tools.results import MissingResult, Ref, lookup, wallclock_entry
 
 
 @pytest.fixture
@@ -95,3 +95,30 @@ def test_paired_and_wilson_formats_take_run_at_name(root, monkeypatch):
         root, "ch-x", "default@n1/successes:wilson(eval_episodes)"
     )
     assert interval.startswith("4/10")
+
+
+@pytest.mark.parametrize(
+    "minutes, text",
+    [
+        ("0.17", "~10 s"),
+        ("0.01", "~1 s"),
+        ("0.99", "~59 s"),
+        ("1.00", "~1.0 min"),
+        ("20.89", "~20.9 min"),
+    ],
+)
+def test_a_wallclock_figure_under_a_minute_is_given_in_seconds(minutes, text):
+    row = {
+        "chapter": "ch-x",
+        "run": "smoke",
+        "tier": "cpu-2core",
+        "status": "measured",
+        "minutes": minutes,
+        "machine": "m",
+        "date": "2026-12-24",
+    }
+    assert wallclock_entry([row], "ch-x", "smoke", "cpu-2core") == (
+        f"{text} (measured on m)",
+        "measured",
+    )
+    assert wallclock_entry([row], "ch-x", "smoke", "t4")[1] == "pending"
