@@ -255,7 +255,7 @@ def test_a_failing_run_leaves_its_committed_results_untouched(repo, capsys):
 
 
 def test_a_failing_run_stops_the_rest_and_what_landed_before_it_stays(repo, capsys):
-    # one at a time, in declaration order: default, other, broken, silent
+    # one at a time, none timed yet so in declaration order: default, broken, silent
     assert results(repo, "--run", "default", "broken", "silent", "--jobs", "1") == 1
     err = capsys.readouterr().err
     assert (run_folder(repo, "default") / "metrics.json").is_file()
@@ -581,3 +581,38 @@ def test_jobs_default_to_the_cores_this_process_may_use():
     from tools.runs import default_jobs
 
     assert default_jobs() == available_cores() >= 1
+
+
+def test_runs_start_longest_first_by_their_last_wall_time_the_untimed_first():
+    from tools.landing import Run
+    from tools.runs import longest_first
+
+    runs = [
+        Run(None, name, "s.py", [], [], expected_s=seconds)
+        for name, seconds in (
+            ("short", 60),
+            ("long", 900),
+            ("new", 0.0),
+            ("mid", 300),
+            ("also-mid", 300),
+        )
+    ]
+    assert [r.name for r in longest_first(runs)] == [
+        "new",
+        "long",
+        "mid",
+        "also-mid",
+        "short",
+    ]
+
+
+def test_a_run_never_timed_starts_before_one_already_timed(repo, capsys):
+    assert results(repo, "--run", "default") == 0
+    capsys.readouterr()
+    assert results(repo, "--run", "default", "other", "--jobs", "1") == 0
+    starts = [
+        line.split()[1]
+        for line in capsys.readouterr().out.splitlines()
+        if line.startswith("[start]")
+    ]
+    assert starts == ["ch0-probe/other:", "ch0-probe/default:"], starts
