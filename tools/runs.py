@@ -234,11 +234,12 @@ def refuse_foreign(root: Path, runs: list[Run]) -> None:
 def execute(
     root: Path, runs: list[Run], workdir: Path, jobs: int, tier: str | None = None
 ) -> tuple[list[tuple[Run, str, bool]], int]:
-    """Run up to `jobs` at once, longest first, one line per start and finish (with an estimate of the
-    time left), and a progress bar on a terminal. Each run that succeeds lands at once
-    (`commit`), so an interruption loses only the runs still going. After a failure
-    nothing new starts and the runs still going are stopped. Returns (run, message,
-    whether it crashed) for each failed run, and how many landed."""
+    """Run up to `jobs` at once, longest first (`longest_first`), one line per start and
+    finish (with an estimate of the time left), and a progress bar on a terminal. Each
+    run that succeeds lands at once (`commit`), so an interruption loses only the runs
+    still going. After a failure nothing new starts and the runs still going are
+    stopped. Returns (run, message, whether it crashed) for each failed run, and how
+    many landed."""
     say(
         f"results: {len(runs)} run(s), {min(jobs, len(runs))} at a time; logs under"
         f" {workdir}"
