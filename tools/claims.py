@@ -40,7 +40,9 @@ FUNCTIONS: dict[str, Callable] = {
     "intervals_overlap": _overlap,
 }
 # Functions over two runs' per-start episode lists, {RUN/episodes}: tools/paired.py's.
-PAIRED_FUNCTIONS = tuple(paired.CLAIM_FUNCTIONS)
+# Over training seeds: two {RUN+RUN+RUN/episodes} groups, one run per seed (paired.py).
+PAIRED_FUNCTIONS = tuple(paired.CLAIM_FUNCTIONS) + tuple(paired.SEED_FUNCTIONS)
+_RUN_FUNCTIONS = paired.CLAIM_FUNCTIONS | paired.SEED_FUNCTIONS
 _BINARY = {
     ast.Add: operator.add,
     ast.Sub: operator.sub,
@@ -153,7 +155,7 @@ def _eval(node: ast.AST, names: dict, condition: str, episodes: bool = False):
                 " {RUN/episodes} lists"
             )
         try:
-            return paired.CLAIM_FUNCTIONS[node.func.id](*runs)
+            return _RUN_FUNCTIONS[node.func.id](*runs)
         except paired.PairingError as error:
             raise ClaimError(
                 f"condition {condition!r}: {node.func.id}(): {error}"
@@ -194,10 +196,14 @@ def depends_on(condition: str, values: dict[str, object]) -> list[str]:
     for ref, value in values.items():
         if isinstance(value, list):  # a run's episodes (paired functions): every start
             # solved, or none, are the two ends any other list of outcomes lies between
-            candidates = [
-                [{**e, "success": solved} if isinstance(e, dict) else e for e in value]
-                for solved in (True, False)
-            ]
+            candidates = [_all_solved(value, solved) for solved in (True, False)]
+            if value and all(isinstance(run, list) for run in value):
+                # a group of runs (functions over seeds): each run moved alone
+                candidates = [
+                    [*value[:i], _all_solved(run, solved), *value[i + 1 :]]
+                    for i, run in enumerate(value)
+                    for solved in (True, False)
+                ]
         elif isinstance(value, bool) or not isinstance(value, int | float):
             continue  # evaluate refuses it anyway
         else:
@@ -215,3 +221,7 @@ def depends_on(condition: str, values: dict[str, object]) -> list[str]:
             except (ArithmeticError, ValueError):
                 continue
     return found
+
+
+def _all_solved(episodes: list, solved: bool) -> list:
+    return [{**e, "success": solved} if isinstance(e, dict) else e for e in episodes]

@@ -109,6 +109,15 @@ def main(argv: list[str] | None = None) -> int:
         ),
     )
     results.add_argument(
+        "--cost",
+        action="store_true",
+        help=(
+            "run nothing; print what the declared runs cost, per chapter and for the"
+            " book: lane-minutes from each run's recorded wall time, and the wall time"
+            " at --jobs 1, 2 (and N)"
+        ),
+    )
+    results.add_argument(
         "--cluster",
         metavar="ADDRESS",
         help=(
@@ -249,6 +258,13 @@ def rel(root: Path, path: Path) -> str:
 
 
 def run_results(root: Path, args) -> int:
+    if args.cost:
+        from tools.costs import report
+
+        if args.jobs is not None and args.jobs < 1:
+            raise UserError("--jobs", None, f"must be at least 1, not {args.jobs}")
+        print(report(root, args.jobs))
+        return 0
     from tools.runs import rerun
 
     cluster = None

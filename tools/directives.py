@@ -48,11 +48,17 @@ PLOT = {
     "labels": directives.unchanged,
     "bins": directives.unchanged,
     "x": directives.unchanged,
+    "xlabel": directives.unchanged,
     "series": directives.unchanged,
     "trials": directives.unchanged,
     "alt": directives.unchanged_required,
 }
-PLOT_KINDS = ("loss-curves", "success-by-distance", "success-by-shove")
+PLOT_KINDS = (
+    "loss-curves",
+    "success-by-distance",
+    "success-by-shove",
+    "learning-curve",
+)
 # The playground's (book/_ext/playground.py). Not in SPECS: it holds no prose or results
 # reference to read, and it has no notebook form (the notebook says so).
 PLAYGROUND = {
@@ -68,6 +74,7 @@ SPECS = {
     "wallclock": (WALLCLOCK, False),
     "exercise-card": (EXERCISE_CARD, True),
     "predict": (PREDICT, True),
+    "run-costs": ({}, False),  # tools/costs.py's table of what the runs cost
     "colophon": ({}, False),
     "colab": ({}, False),
     "repository": ({}, False),
@@ -149,6 +156,8 @@ class PlotPlan:
     options: dict
     # success-by-distance: the bin edges, finite and increasing
     bins: list[float] | None = None
+    # learning-curve: the runs of each series (`:runs: A B C | D E F`), in order
+    groups: list[list[str]] | None = None
 
 
 def plot_plan(arguments: list[str], options: dict) -> PlotPlan:
@@ -159,14 +168,22 @@ def plot_plan(arguments: list[str], options: dict) -> PlotPlan:
         raise DirectiveProblem(
             f"plot: kind {kind!r} is not one of {', '.join(PLOT_KINDS)}"
         )
-    runs = (options.get("runs") or "").split()
-    series = (options.get("series") or "").split()
+    tokens = (options.get("runs") or "").split()
+    runs = [token for token in tokens if token != "|"]
+    groups = None
+    if kind == "learning-curve":  # one series per `|`-separated group of runs
+        groups = [group.split() for group in " ".join(tokens).split("|")]
+        if not all(groups):
+            raise DirectiveProblem("plot: an empty group of runs between `|`s")
+    elif "|" in tokens:
+        raise DirectiveProblem("plot: `|` separates series only in learning-curve")
+    series = groups or (options.get("series") or "").split()
     labels = (
         [label.strip() for label in options["labels"].split(",")]
         if options.get("labels")
         else None
     )
-    wanted = series if kind == "success-by-shove" else runs
+    wanted = series if kind in ("success-by-shove", "learning-curve") else runs
     if not wanted or (kind == "success-by-shove" and len(runs) != 1):
         raise DirectiveProblem(
             "plot: give `:runs:` (success-by-shove: one run and its `:series:` keys)"
@@ -184,7 +201,8 @@ def plot_plan(arguments: list[str], options: dict) -> PlotPlan:
         if kind == "success-by-distance"
         else None
     )
-    return PlotPlan(kind, runs, labels or wanted, options, bins)
+    labels = labels or ([" ".join(group) for group in groups] if groups else wanted)
+    return PlotPlan(kind, runs, labels, options, bins, groups)
 
 
 DEFAULT_BINS = "0 0.06 0.12 0.18 0.3"

@@ -330,6 +330,15 @@ def _plot(options, body, context, number, body_line) -> str:
     )
 
 
+def _run_costs(options, body, context, number, body_line) -> str:
+    from tools import costs
+
+    header, rows = costs.table(costs.book_costs(context.root))
+    lines = ["| " + " | ".join(header) + " |", "|---" * len(header) + "|"]
+    lines += ["| " + " | ".join(map(_cell, row)) + " |" for row in rows]
+    return "\n".join(lines)
+
+
 def _colab(options, body, context, number, body_line) -> str:
     return ""  # the reader is in the notebook already
 
@@ -337,6 +346,7 @@ def _colab(options, body, context, number, body_line) -> str:
 RENDERERS = {
     "results-table": _results_table,
     "wallclock": _wallclock,
+    "run-costs": _run_costs,
     "exercise-card": _exercise_card,
     "predict": _predict,
     "colophon": _colophon,

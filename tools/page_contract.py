@@ -21,6 +21,8 @@ STALE = "z2r-stale"
 MISSING = "z2r-missing"
 # A results table: its header cells and each body row's first cell are read back.
 RESULTS_TABLE = "z2r-results-table"
+# The table of what the declared runs cost (tools/costs.py), read back whole.
+RUN_COSTS = "z2r-run-costs"
 # One wall-clock tier line.
 WALLCLOCK_TIER = "z2r-wallclock-tier"
 # A predict box's reveal, whose ANSWER attribute holds the measured answer.

@@ -149,3 +149,87 @@ CLAIM_FUNCTIONS = {
     # the starts only one run solved
     "discordant": lambda a, b: sum(paired_counts(a, b)[1:3]),
 }
+
+
+# Over training seeds. Two seeds of one configuration can differ by more than a paired
+# test's interval on 500 starts: that test separates two trained networks, not two
+# configurations. A claim about a configuration therefore takes the training seed as
+# its unit: per seed s, the paired difference d_s = rate(A_s) - rate(B_s) on the same
+# starts; their mean, and a Student t interval over the seeds. Each d_s already carries
+# its start-to-start noise, so the spread of the d_s holds both kinds of chance. (A
+# bootstrap over 3 seeds has 10 distinct resamples and undercovers; the t interval is
+# wide at 3 seeds, honestly.) Quantiles hand-written: scipy is not in the pinned stack.
+MIN_SEEDS = 3
+_T975 = {2: 4.302653, 3: 3.182446, 4: 2.776445, 5: 2.570582, 6: 2.446912,
+         7: 2.364624, 8: 2.306004, 9: 2.262157, 10: 2.228139}  # fmt: skip
+
+
+def seed_differences(a_runs, b_runs) -> list[float]:
+    """Per training seed, rate(A) - rate(B) on paired starts: A's and B's runs matched
+    by position (the i-th run of each arm shares its --seed)."""
+    if not all(
+        isinstance(arm, list) and all(isinstance(run, list) for run in arm)
+        for arm in (a_runs, b_runs)
+    ):
+        raise PairingError("a comparison over seeds takes two lists of runs")
+    if len(a_runs) != len(b_runs):
+        raise PairingError(
+            f"the arms have {len(a_runs)} and {len(b_runs)} seeds; each seed needs"
+            " its run in both"
+        )
+    if len(a_runs) < MIN_SEEDS:
+        raise PairingError(
+            f"{len(a_runs)} seed(s) per arm: a comparison of configurations needs at"
+            f" least {MIN_SEEDS} training seeds per arm"
+        )
+    differences = []
+    for a, b in zip(a_runs, b_runs, strict=True):
+        both, only_a, only_b, neither = paired_counts(a, b)
+        differences.append((only_a - only_b) / (both + only_a + only_b + neither))
+    return differences
+
+
+def seed_interval(differences: list[float]) -> tuple[float, float, float]:
+    """(mean, low, high): the mean of per-seed differences and its 95 % t interval."""
+    n = len(differences)
+    mean = sum(differences) / n
+    sd = math.sqrt(sum((d - mean) ** 2 for d in differences) / (n - 1))
+    half = _t975(n - 1) * sd / math.sqrt(n)
+    return mean, mean - half, mean + half
+
+
+def _t975(df: int) -> float:
+    # the table to 10 degrees of freedom; past it the Cornish-Fisher expansion, within
+    # 2e-3 of the exact quantile at 11 and closer after
+    if df in _T975:
+        return _T975[df]
+    z = 1.959964
+    return z + (z**3 + z) / (4 * df) + (5 * z**5 + 16 * z**3 + 3 * z) / (96 * df**2)
+
+
+def render_seeds(a_runs, b_runs) -> str:
+    """`-0.4 points (95% interval over 3 seeds -6.1 to +5.3; per seed +2.2, -3.0,
+    -0.4)`: the mean per-seed paired difference, A minus B."""
+    differences = seed_differences(a_runs, b_runs)
+    mean, low, high = seed_interval(differences)
+    per_seed = ", ".join(f"{100 * d:+.1f}" for d in differences)
+    return (
+        f"{100 * mean:+.1f} points (95% interval over {len(differences)} seeds"
+        f" {100 * low:+.1f} to {100 * high:+.1f}; per seed {per_seed})"
+    )
+
+
+def _seed_bound(index: int):
+    def bound(a_runs, b_runs) -> float:
+        return seed_interval(seed_differences(a_runs, b_runs))[index]
+
+    return bound
+
+
+# The claim language's functions over seeds: each takes two `{RUN+RUN+RUN/episodes}`
+# groups, the arms' runs in --seed order.
+SEED_FUNCTIONS = {
+    "seeds_mean": _seed_bound(0),
+    "seeds_low": _seed_bound(1),
+    "seeds_high": _seed_bound(2),
+}

@@ -170,6 +170,62 @@ def success_by_shove(
     return _svg(figure)
 
 
+def learning_curve(
+    series: list[tuple[str, list[tuple[float, float]]]],
+    x_label: str,
+    stale: bool = False,
+) -> str:
+    """Success rate against a training budget, one colour per series: each run a dot,
+    each budget's mean over its runs (its training seeds) a line, with the 95 % t
+    interval over those seeds (tools/paired.py, over seeds) where there are 3 or more.
+
+    Each series is (label, [(budget, success rate) per run]).
+    """
+    from tools.paired import MIN_SEEDS, seed_interval
+
+    figure, axes = _figure(stale)
+    for color, (label, points) in zip(COLORS, series, strict=False):
+        budgets = sorted({x for x, _ in points})
+        means, lows, highs = [], [], []
+        for budget in budgets:
+            rates = [rate for x, rate in points if x == budget]
+            if len(rates) >= MIN_SEEDS:
+                mean, low, high = seed_interval(rates)
+            else:
+                mean = low = high = sum(rates) / len(rates)
+            means.append(mean)
+            lows.append(mean - low)
+            highs.append(high - mean)
+        axes.scatter(
+            [x for x, _ in points],
+            [rate for _, rate in points],
+            s=9,
+            color=color,
+            alpha=0.45,
+            linewidths=0,
+        )
+        axes.errorbar(
+            budgets,
+            means,
+            yerr=[lows, highs],
+            color=color,
+            marker="o",
+            markersize=3,
+            capsize=2,
+            linewidth=1.2,
+            label=label,
+        )
+    axes.set_xscale("log")
+    ticks = sorted({x for _, points in series for x, _ in points})
+    axes.set_xticks(ticks, [f"{x:g}" for x in ticks])
+    axes.minorticks_off()
+    axes.set_xlabel(x_label)
+    axes.set_ylabel("success rate")
+    axes.set_ylim(0, 1)
+    axes.legend(frameon=False, fontsize=9)
+    return _svg(figure)
+
+
 def from_results(
     root, slug: str | None, plan, stale_cache: dict | None = None, draw: bool = True
 ) -> tuple[str, bool]:
@@ -269,6 +325,20 @@ def _inputs(root, slug: str | None, plan, stale_cache: dict | None):
     if plan.kind == "success-by-distance":
         series = [(label, get(run, "episodes")) for label, run in pairs]
         return plan.kind, series, (plan.bins,), stale
+    if plan.kind == "learning-curve":
+        x_key = plan.options.get("x") or "epochs"
+        series = [
+            (
+                label,
+                [
+                    (get(run, x_key), get(run, "successes") / get(run, "eval_episodes"))
+                    for run in group
+                ],
+            )
+            for label, group in zip(plan.labels, plan.groups, strict=True)
+        ]
+        x_label = plan.options.get("xlabel") or x_key
+        return plan.kind, series, (x_label,), stale
     run = plan.runs[0]  # success-by-shove: one run, one series per key under it
     deltas = get(run, plan.options.get("x") or "deltas")
     trials = get(run, plan.options.get("trials") or "eval_episodes")
@@ -283,6 +353,7 @@ DRAW = {
     "loss-curves": loss_curves,
     "success-by-distance": success_by_distance,
     "success-by-shove": success_by_shove,
+    "learning-curve": learning_curve,
 }
 
 

@@ -35,6 +35,12 @@ WILSON = re.compile(r"^wilson\((?P<trials>[A-Za-z0-9_.\-]+)\)$")
 PAIRED = re.compile(
     r"^paired\((?:(?P<slug>[A-Za-z0-9_.\-]+)/)?(?P<run>[A-Za-z0-9_.\-@]+)\)$"
 )
+# FORMAT `paired(OTHER+OTHER+...)` on a RUN+RUN+... `episodes` key: two arms over
+# training seeds, the i-th run of each sharing a --seed (tools/paired.py, over seeds).
+SEEDS_PAIRED = re.compile(
+    r"^paired\((?:(?P<slug>[A-Za-z0-9_.\-]+)/)?"
+    r"(?P<runs>[A-Za-z0-9_.\-@]+(?:\+[A-Za-z0-9_.\-@]+)+)\)$"
+)
 ALSO = "also"  # the metrics.json key that holds a run's other evaluations (RUN@NAME)
 WALLCLOCK_COLUMNS = ["chapter", "run", "tier", "status", "minutes", "machine", "date"]
 
@@ -131,6 +137,28 @@ def resolve(
     """
     ref = Ref.parse(ref_text)
     wilson = WILSON.match(ref.fmt or "")
+    over_seeds = SEEDS_PAIRED.match(ref.fmt or "")
+    if "+" in ref.run and over_seeds:  # two arms over training seeds, seed by seed
+        from tools import paired
+
+        arms = [ref.run.split("+"), over_seeds["runs"].split("+")]
+        slugs = [ref.slug, over_seeds["slug"] or ref.slug]
+        try:
+            text = paired.render_seeds(
+                *(
+                    [lookup(root, slug, Ref(run, ref.key, None, s)) for run in runs]
+                    for runs, s in zip(arms, slugs, strict=True)
+                )
+            )
+        except paired.PairingError as error:
+            raise MissingResult(f"{ref_text}: {error}") from None
+        return text, any(
+            [
+                provenance.stale(root, s or slug, run, stale_cache)
+                for runs, s in zip(arms, slugs, strict=True)
+                for run in runs
+            ]
+        )
     if "+" in ref.run:  # a summary over runs
         runs = ref.run.split("+")
         text = across_runs(
@@ -335,8 +363,14 @@ def claim_holds(
     def value(ref_text: str):
         nonlocal stale
         ref = Ref.parse(ref_text)
-        stale = provenance.stale(root, ref.slug or slug, ref.run, stale_cache) or stale
-        return lookup(root, slug, ref)
+        runs = ref.run.split("+")  # RUN+RUN+...: the list of their values, in order
+        for run in runs:
+            stale = provenance.stale(root, ref.slug or slug, run, stale_cache) or stale
+        if len(runs) == 1:
+            return lookup(root, slug, ref)
+        return [
+            lookup(root, slug, Ref.of(run, ref.key, None, ref.slug)) for run in runs
+        ]
 
     holds, values = claims.evaluate(condition, value)
     if not values:

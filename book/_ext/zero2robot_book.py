@@ -36,7 +36,7 @@ if str(REPO_ROOT) not in sys.path:
 
 from tools import book_config, directives, provenance, results  # noqa: E402
 from tools import page_contract as page  # noqa: E402
-from tools.chapter import parse_chapter  # noqa: E402
+from tools.chapter import load_chapters, parse_chapter  # noqa: E402
 from tools.errors import UserError  # noqa: E402
 from tools.fingerprint import fingerprint, normalize, short  # noqa: E402
 
@@ -332,6 +332,29 @@ class Wallclock(SphinxDirective):
             entries += item
         box += entries
         return [box]
+
+
+class RunCosts(SphinxDirective):
+    """What the declared runs cost (tools/costs.py): lane-minutes per chapter and the
+    book, and the wall time at one and two lanes, from each run's recorded wall time."""
+
+    option_spec = {}
+
+    def run(self):
+        from tools import costs
+
+        root = _root(self.env)
+        every = costs.book_costs(root)
+        for chapter in load_chapters(root):  # rebuilt when a run's provenance changes
+            for run in chapter.runs if chapter.slug else ():
+                path = (
+                    root / provenance.run_folder(chapter.slug, run) / "provenance.json"
+                )
+                self.env.note_dependency(str(path))
+        header, rows = costs.table(every)
+        table = _table(header, [[[nodes.Text(cell)] for cell in row] for row in rows])
+        table["classes"] = [page.RUN_COSTS]
+        return [table]
 
 
 class ExerciseCard(SphinxDirective):
@@ -674,6 +697,7 @@ def setup(app):
     app.add_directive("colophon", Colophon)
     app.add_directive("results-table", ResultsTable)
     app.add_directive("wallclock", Wallclock)
+    app.add_directive("run-costs", RunCosts)
     app.add_directive("exercise-card", ExerciseCard)
     app.add_directive("predict", Predict)
     app.add_directive("colab", Colab)

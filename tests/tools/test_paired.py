@@ -145,3 +145,85 @@ def test_discordant_counts_the_starts_only_one_run_solved():
     assert holds
     holds, _ = claims.evaluate("discordant({a/episodes}, {c/episodes}) == 0", runs.get)
     assert not holds
+
+
+# Over training seeds: the seed is the unit of a claim about a configuration.
+
+
+def arm(*rates, n=100):
+    """One run per seed, each solving the first round(rate * n) of the same n starts."""
+    return [episodes([1] * round(r * n) + [0] * (n - round(r * n))) for r in rates]
+
+
+def test_over_seeds_the_interval_is_students_t_over_the_per_seed_differences():
+    a, b = arm(0.60, 0.55, 0.70), arm(0.50, 0.58, 0.62)
+    differences = paired.seed_differences(a, b)
+    assert differences == pytest.approx([0.10, -0.03, 0.08])
+    mean, low, high = paired.seed_interval(differences)
+    sd = float(np.std(differences, ddof=1))
+    assert mean == pytest.approx(0.05)
+    # t(0.975, 2 degrees of freedom) = 4.302653
+    assert (low, high) == pytest.approx(
+        (0.05 - 4.302653 * sd / 3**0.5, 0.05 + 4.302653 * sd / 3**0.5)
+    )
+    assert low < 0 < high  # two seeds of three favour A, and that is not enough
+
+
+def test_the_t_quantile_past_the_table_is_within_its_stated_error():
+    exact = {11: 2.200985, 15: 2.131450, 20: 2.085963, 30: 2.042272, 120: 1.979930}
+    for df, quantile in exact.items():
+        assert abs(paired._t975(df) - quantile) < 2.1e-3
+
+
+@pytest.mark.parametrize(
+    "a, b, problem",
+    [
+        (arm(0.5, 0.6), arm(0.5, 0.6), "at least 3 training seeds"),
+        (arm(0.5, 0.6, 0.7), arm(0.5, 0.6), "3 and 2 seeds"),
+        (arm(0.5, 0.6, 0.7)[0], arm(0.5, 0.6, 0.7), "two lists of runs"),
+    ],
+)
+def test_a_comparison_over_too_few_or_unmatched_seeds_is_refused(a, b, problem):
+    with pytest.raises(paired.PairingError, match=problem):
+        paired.seed_differences(a, b)
+
+
+def test_claims_over_seeds_take_two_groups_and_depend_on_every_run():
+    values = {
+        "a+b+c/episodes": arm(0.7, 0.72, 0.69),
+        "d+e+f/episodes": arm(0.5, 0.52, 0.5),
+    }
+    condition = "seeds_low({a+b+c/episodes}, {d+e+f/episodes}) > 0.1"
+    holds, _ = claims.evaluate(condition, values.get)
+    assert holds
+    assert claims.depends_on(condition, values) == list(values)
+    with pytest.raises(claims.ClaimError, match="at least 3 training seeds"):
+        claims.evaluate(
+            "seeds_mean({a+b/episodes}, {d+e/episodes}) > 0",
+            {"a+b/episodes": arm(0.7, 0.7), "d+e/episodes": arm(0.5, 0.5)}.get,
+        )
+
+
+def test_the_seeds_format_renders_mean_interval_and_each_seed(tmp_path):
+    for run, rate in {
+        "n0": 0.6,
+        "n1": 0.55,
+        "n2": 0.7,
+        "o0": 0.5,
+        "o1": 0.58,
+        "o2": 0.62,
+    }.items():
+        write_run(
+            tmp_path, run, [1] * round(100 * rate) + [0] * (100 - round(100 * rate))
+        )
+    text, stale = results.resolve(tmp_path, "ch", "n0+n1+n2/episodes:paired(o0+o1+o2)")
+    mean, low, high = paired.seed_interval([0.10, -0.03, 0.08])
+    assert text == (
+        f"+5.0 points (95% interval over 3 seeds {100 * low:+.1f} to {100 * high:+.1f};"
+        " per seed +10.0, -3.0, +8.0)"
+    )
+    assert stale
+    with pytest.raises(results.MissingResult, match="at least 3 training seeds"):
+        results.resolve(tmp_path, "ch", "n0+n1/episodes:paired(o0+o1)")
+    with pytest.raises(results.MissingResult, match="does not exist"):
+        results.resolve(tmp_path, "ch", "n0+n1+n2/episodes:paired(o0+o1+nope)")

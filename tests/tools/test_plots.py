@@ -22,6 +22,14 @@ DRAWINGS = {
     "shove": lambda stale: plots.success_by_shove(
         [("50 demos", [0, 0.02, 0.04], [30, 20, 5], [50, 50, 50])], stale=stale
     ),
+    "curve": lambda stale: plots.learning_curve(
+        [
+            ("bc.py", [(50, 0.2), (50, 0.3), (50, 0.25), (600, 0.6), (600, 0.62)]),
+            ("chunking.py", [(50, 0.1), (50, 0.12), (50, 0.2)]),
+        ],
+        "epochs (data passes)",
+        stale=stale,
+    ),
 }
 
 
@@ -29,6 +37,7 @@ LABELS = {
     "loss": ["full, train", "narrow, val", "epoch"],
     "distance": ["full", "narrow", "success rate", "0.10–0.20"],
     "shove": ["50 demos", "success rate", "shove"],
+    "curve": ["bc.py", "chunking.py", "epochs (data passes)", "600"],
 }
 
 
@@ -62,3 +71,31 @@ def test_episodes_outside_every_bin_are_left_out_not_misfiled():
     inside = plots.success_by_distance([("full", EPISODES)], [0, 0.1])
     extra = EPISODES + [{"start_distance": 0.5, "success": True}]
     assert plots.success_by_distance([("full", extra)], [0, 0.1]) == inside
+
+
+def test_a_learning_curve_reads_its_groups_and_each_runs_budget(tmp_path):
+    import json
+
+    from tools import directives
+
+    rates = {"a": (50, 30), "b": (50, 20), "c": (600, 60), "d": (50, 10)}
+    for run, (epochs, successes) in rates.items():
+        folder = tmp_path / "results" / "ch" / run
+        folder.mkdir(parents=True)
+        metrics = {"epochs": epochs, "successes": successes, "eval_episodes": 100}
+        (folder / "metrics.json").write_text(json.dumps(metrics))
+    plan = directives.plot_plan(
+        ["learning-curve"], {"runs": "a b c | d", "labels": "one, two", "alt": "x"}
+    )
+    assert plan.runs == ["a", "b", "c", "d"] and plan.groups == [["a", "b", "c"], ["d"]]
+    kind, series, extra, _ = plots._inputs(tmp_path, "ch", plan, None)
+    assert series == [("one", [(50, 0.3), (50, 0.2), (600, 0.6)]), ("two", [(50, 0.1)])]
+    assert extra == ("epochs",)
+    for bad, problem in [
+        ({"runs": "a | | d"}, "empty group"),
+        ({"runs": "a b | d", "labels": "one"}, "2 series but 1"),
+    ]:
+        with pytest.raises(directives.DirectiveProblem, match=problem):
+            directives.plot_plan(["learning-curve"], {"alt": "x", **bad})
+    with pytest.raises(directives.DirectiveProblem, match="only in learning-curve"):
+        directives.plot_plan(["loss-curves"], {"runs": "a | d", "alt": "x"})
