@@ -125,6 +125,26 @@ def main(argv: list[str] | None = None) -> int:
             " auto for one started on this machine); needs `pip install -e .[cluster]`"
         ),
     )
+    new = command(
+        "new-chapter",
+        help="start a chapter that tangles, builds, checks and runs its smoke as it is",
+        description=(
+            "Write chapters/PHASE/chNUMBER_NAME.md (the book's sections, a three-region"
+            " program, a declared `smoke` run), its book/_toc.yml entry, the tangled"
+            " program and the notebook, in one transaction; then run its smoke with"
+            " `python -m tools results --chapter SLUG --run smoke`."
+        ),
+    )
+    new.add_argument("--number", required=True, help="PHASE.INDEX, e.g. 0.4")
+    new.add_argument("--name", required=True, help="a file stem, e.g. teleop")
+    new.add_argument("--title", required=True, help='e.g. "Teleoperation"')
+    new.add_argument(
+        "--phase", required=True, help="its folder under chapters/ (phase0_foundations)"
+    )
+    new.add_argument(
+        "--part",
+        help="the caption of a new part in the toc, when no chapter of PHASE is listed",
+    )
     book = command("book", help="build the site into OUTPUT/_build/html (make book)")
     book.add_argument(
         "--output",
@@ -277,6 +297,15 @@ def run_results(root: Path, args) -> int:
     )
 
 
+def run_new_chapter(root: Path, args) -> int:
+    from tools.scaffold import plan
+
+    transaction = plan(root, args.number, args.name, args.title, args.phase, args.part)
+    for path in transaction.commit():
+        print(f"wrote: {rel(root, path)}")
+    return 0
+
+
 def run_book(root: Path, args) -> int:
     from tools.book_build import build
 
@@ -294,4 +323,5 @@ COMMANDS = {
     "notebooks": run_notebooks,
     "results": run_results,
     "book": run_book,
+    "new-chapter": run_new_chapter,
 }
