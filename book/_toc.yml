@@ -5,6 +5,7 @@ parts:
   - caption: "Start here"
     chapters:
       - file: book/run-it-yourself
+      - file: book/plan
   - caption: "Phase 1 · Imitation"
     chapters:
       - file: chapters/phase1_imitation/ch1.1_bc

@@ -53,6 +53,9 @@ def check(root: Path, html_dir: Path | None = None) -> tuple[list[str], list[str
         from tools import site_files
 
         failures += site_files.check_static(root, html_dir)
+    from tools import chapter_refs
+
+    failures += chapter_refs.problems(root, chapters)
     failures += check_orphans(root, chapters)
     failures += check_notebooks(root, stale_cache, chapters)
     if html_dir is None:

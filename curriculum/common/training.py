@@ -1,8 +1,8 @@
-"""Chapter 1.1's training loop as one call, for the chapters after it.
+"""Chapter 1.1's training loop as one call, for any program that reuses it.
 
-bc.py spells the loop out line by line, because there it is the lesson. The chapters
-after it change what is fitted and how it is scored, not how it is fitted, so they call
-`fit` with their own loss and show that instead. It is bc.py's loop with the cosine
+bc.py spells the loop out line by line, because there it is the lesson. Chapter 1.2's
+chunking.py changes what is fitted and how it is scored, not how it is fitted, so it
+calls `fit` with its own loss and shows that instead. It is bc.py's loop with the cosine
 schedule (bc.py's default; its --lr_schedule constant is not offered here) and one
 rerun point per epoch for the train loss, where bc.py logs every step.
 """
