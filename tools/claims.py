@@ -198,10 +198,15 @@ def depends_on(condition: str, values: dict[str, object]) -> list[str]:
             # solved, or none, are the two ends any other list of outcomes lies between
             candidates = [_all_solved(value, solved) for solved in (True, False)]
             if value and all(isinstance(run, list) for run in value):
-                # a group of runs (functions over seeds): each run moved alone
+                # a group of runs (functions over seeds): each run moved alone, then
+                # all together (an interval over seeds can span zero whatever one
+                # seed does, and still move when every seed does)
                 candidates = [
                     [*value[:i], _all_solved(run, solved), *value[i + 1 :]]
                     for i, run in enumerate(value)
+                    for solved in (True, False)
+                ] + [
+                    [_all_solved(run, solved) for run in value]
                     for solved in (True, False)
                 ]
         elif isinstance(value, bool) or not isinstance(value, int | float):

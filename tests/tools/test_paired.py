@@ -204,6 +204,21 @@ def test_claims_over_seeds_take_two_groups_and_depend_on_every_run():
         )
 
 
+def test_an_interval_over_seeds_that_spans_zero_can_still_fail():
+    """No single seed moved alone takes zero out of a wide interval over three seeds,
+    but every seed moved together does: the claim depends on both groups."""
+    values = {
+        "a+b+c/episodes": arm(0.62, 0.58, 0.52),
+        "d+e+f/episodes": arm(0.6, 0.6, 0.6),
+    }
+    condition = (
+        "seeds_low({a+b+c/episodes}, {d+e+f/episodes}) < 0"
+        " < seeds_high({a+b+c/episodes}, {d+e+f/episodes})"
+    )
+    assert claims.evaluate(condition, values.get)[0]
+    assert claims.depends_on(condition, values) == list(values)
+
+
 def test_the_seeds_format_renders_mean_interval_and_each_seed(tmp_path):
     for run, rate in {
         "n0": 0.6,
