@@ -83,12 +83,19 @@ class Ref:
         return f"{ALSO}.{self.evaluation}.{self.key}" if self.evaluation else self.key
 
 
+# KEY `provenance.FIELD` reads the run's provenance.json instead (wall_time_s: what the
+# run cost, recorded by `tools results`)
+PROVENANCE = "provenance."
+
+
 def lookup(root: Path, slug: str | None, ref: Ref):
     slug = ref.slug or slug
     if not slug:
         raise MissingResult(
             "the chapter declares no zero2robot.slug, so it has no results/"
         )
+    if ref.key.startswith(PROVENANCE) and not ref.evaluation:
+        return _provenance_value(root, slug, ref)
     rel = f"{run_folder(slug, ref.run)}/metrics.json"
     path = root / rel
     if not path.is_file():
@@ -114,6 +121,27 @@ def lookup(root: Path, slug: str | None, ref: Ref):
     if isinstance(value, float) and not math.isfinite(value):
         raise MissingResult(
             f"{rel}: {ref.path} is {value} (not a finite number); fix: make results"
+        )
+    return value
+
+
+def _provenance_value(root: Path, slug: str, ref: Ref):
+    """A number from RUN's provenance.json (see PROVENANCE); raises MissingResult."""
+    rel = run_folder(slug, ref.run)
+    field = ref.key[len(PROVENANCE) :]
+    try:
+        recorded = provenance.read_provenance(root / rel, rel)
+    except UserError as error:
+        raise MissingResult(str(error)) from None
+    value = recorded.get(field)
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise MissingResult(
+            f"{rel}/provenance.json has no number {field!r} (fix: correct the key, or"
+            " make results)"
+        )
+    if not math.isfinite(value):
+        raise MissingResult(
+            f"{rel}/provenance.json: {field} is {value}; fix: make results"
         )
     return value
 

@@ -122,3 +122,16 @@ def test_a_wallclock_figure_under_a_minute_is_given_in_seconds(minutes, text):
         "measured",
     )
     assert wallclock_entry([row], "ch-x", "smoke", "t4")[1] == "pending"
+
+
+def test_a_provenance_key_reads_the_runs_recorded_numbers(root):
+    folder = root / "results" / "ch-x" / "default"
+    record = {"wall_time_s": 61.5, "command": "python a.py", "machine": "x", "ok": True}
+    (folder / "provenance.json").write_text(json.dumps(record))
+    assert lookup(root, "ch-x", Ref.parse("default/provenance.wall_time_s")) == 61.5
+    for field in ("command", "nope", "ok"):  # a string, a missing field, a bool
+        with pytest.raises(MissingResult, match=f"has no number '{field}'"):
+            lookup(root, "ch-x", Ref.parse(f"default/provenance.{field}"))
+    (folder / "provenance.json").unlink()
+    with pytest.raises(MissingResult, match="provenance.json: missing"):
+        lookup(root, "ch-x", Ref.parse("default/provenance.wall_time_s"))
