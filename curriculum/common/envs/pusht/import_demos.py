@@ -26,14 +26,21 @@ The file (what the playground's "Download" saves), schema ``SCHEMA`` version
 
 A malformed file, another schema or version, an observation or action of the wrong
 width, a number that is not finite as float32 (``1e39`` is), a position off the table,
-an action out of [-1, 1], or an empty episode list is one line naming the episode and
-the field, and nothing is written; so is a full disk or a read-only ``--out``. An
-existing ``--out`` is refused unless ``--force``, with gen_demos' rule: only a dataset
-this project wrote is replaced, once the new one is complete.
+an action out of [-1, 1], a value of the wrong JSON type (``"success": "false"``, a
+string or ``NaN`` for a number), an episode longer than ``PushTEnv.MAX_STEPS`` steps,
+a seed that is a demo seed (gen_demos draws demos from seed 0 up, below 10_000) or a
+held-out evaluation start (curriculum/common/evaluation.py), or an empty episode list
+is one line naming the episode and the field, and nothing is written; so is a full disk
+or a read-only ``--out``. An existing ``--out`` is refused unless ``--force``, with
+gen_demos' rule: only a dataset this project wrote is replaced, once the new one is
+complete. A recording inside that ``--out`` (which the replacement would delete) and an
+``--out`` whose name is not UTF-8 (which the dataset's writer cannot store) are refused
+before any work.
 """
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -42,11 +49,18 @@ import numpy as np
 from curriculum.common import outputs
 from curriculum.common.envs.pusht import gen_demos
 from curriculum.common.envs.pusht.pusht_env import PushTEnv
+from curriculum.common.evaluation import EVAL_SEED_BASE, EVAL_STARTS
 
 SCHEMA = "zero2robot/pusht-demos"
 VERSION = 1
 # the playground's recording starts: neither demo (0..) nor eval (10_000..) seeds
 RECORD_SEEDS = range(30_000, 30_050)
+# Seeds a recording may not use: demos are drawn from seed 0 up (gen_demos --seed 0,
+# episode i is seed i), below the held-out evaluation starts, which every chapter grades
+# on (curriculum/common/evaluation.py). A policy trained on a recording from either
+# would be trained twice on a demo's start, or graded on a start it trained on.
+HELD_OUT = range(EVAL_SEED_BASE, EVAL_SEED_BASE + EVAL_STARTS)
+DEMO_SEEDS = range(0, EVAL_SEED_BASE)
 TASK = gen_demos.TASK
 
 
@@ -132,7 +146,7 @@ def parse(text: str, name: str) -> list[dict]:
             f"{name}: not a {SCHEMA} file (schema"
             f" {json.dumps(data.get('schema') if isinstance(data, dict) else None)})"
         )
-    if data.get("version") != VERSION:
+    if type(data.get("version")) is not int or data.get("version") != VERSION:
         raise BadDemos(
             f"{name}: schema version {json.dumps(data.get('version'))}; this importer"
             f" reads version {VERSION}"
@@ -143,9 +157,9 @@ def parse(text: str, name: str) -> list[dict]:
         ("control_hz", PushTEnv.CONTROL_HZ),
     ):
         got = data.get(key)
-        if (list(got) if isinstance(got, list) else got) != (
-            list(expected) if isinstance(expected, tuple) else expected
-        ):
+        if isinstance(got, bool | float) or (
+            list(got) if isinstance(got, list) else got
+        ) != (list(expected) if isinstance(expected, tuple) else expected):
             raise BadDemos(
                 f"{name}: {key} is {json.dumps(got)}, but PushTEnv's is"
                 f" {json.dumps(expected)}"
@@ -166,6 +180,20 @@ def _episode(episode, where):
         raise BadDemos(
             f"{where}: seed: {json.dumps(seed)} is not a reset seed (an integer >= 0)"
         )
+    if seed in HELD_OUT:
+        raise BadDemos(
+            f"{where}: seed: {seed} is a held-out evaluation start (seeds"
+            f" {HELD_OUT.start}..{HELD_OUT.stop - 1}, curriculum/common/evaluation.py):"
+            " bc.py would be graded on a start it trained on; record on the"
+            f" playground's starts ({RECORD_SEEDS.start}..{RECORD_SEEDS.stop - 1})"
+        )
+    if seed in DEMO_SEEDS:
+        raise BadDemos(
+            f"{where}: seed: {seed} is a demo seed (gen_demos draws demos from seed 0"
+            f" up, below {EVAL_SEED_BASE}): the dataset would repeat a demo's start;"
+            " record on the playground's starts"
+            f" ({RECORD_SEEDS.start}..{RECORD_SEEDS.stop - 1})"
+        )
     start = finite_numbers(episode.get("start"), 5, f"{where}: start")
     _on_table(
         start,
@@ -181,6 +209,32 @@ def _episode(episode, where):
             f"{where}: {len(observations)} observations but {len(actions)} actions (one"
             " each per step)"
         )
+    if len(actions) > PushTEnv.MAX_STEPS:
+        raise BadDemos(
+            f"{where}: actions: {len(actions)} steps, but an episode ends after at most"
+            f" {PushTEnv.MAX_STEPS} (PushTEnv.MAX_STEPS); a session of several episodes"
+            " is one episode each"
+        )
+    success = episode.get("success")
+    if not isinstance(success, bool):
+        raise BadDemos(
+            f"{where}: success: {_short(success)} is not true or false (a JSON boolean)"
+        )
+    for key, low, high in (("final_coverage", 0.0, 1.0), ("final_pos_err", 0.0, None)):
+        if key not in episode:
+            continue
+        value = episode[key]
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, int | float)
+            or not _finite_as_float32(value)
+            or value < low
+            or (high is not None and value > high)
+        ):
+            bounds = f"in [{low:g}, {high:g}]" if high is not None else f">= {low:g}"
+            raise BadDemos(
+                f"{where}: {key}: {_short(value)} is not a finite number {bounds}"
+            )
     obs = [
         finite_numbers(o, PushTEnv.OBS_DIM, f"{where}: observations[{t}]")
         for t, o in enumerate(observations)
@@ -202,7 +256,7 @@ def _episode(episode, where):
         "start": start,
         "observations": np.array(obs, dtype=np.float32),
         "actions": np.array(act, dtype=np.float32),
-        "success": bool(episode.get("success")),
+        "success": success,
     }
 
 
@@ -265,6 +319,21 @@ def write_dataset(episodes, root):
         dataset.finalize()
 
 
+def utf8(path: Path) -> bool:
+    """Whether PATH's name is UTF-8 text (a name with a stray byte reaches Python as a
+    surrogate, which pyarrow cannot encode)."""
+    try:
+        os.fsencode(path).decode("utf-8")
+    except UnicodeDecodeError:
+        return False
+    return True
+
+
+def shown(path: Path) -> str:
+    """PATH as one printable line, a byte that is not UTF-8 as \\xNN."""
+    return os.fsencode(path).decode("utf-8", "backslashreplace")
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(
         prog="import_demos.py", description=__doc__.split("\n\n")[0]
@@ -274,9 +343,20 @@ def main(argv=None):
     )
     gen_demos.add_out_flags(parser)
     args = parser.parse_args(argv)
+    if not utf8(args.out):
+        parser.error(
+            f"--out {shown(args.out)}: the path is not UTF-8 text, which the dataset's"
+            " writer cannot store; choose another name; nothing written"
+        )
     problem = gen_demos.out_problem(args.out, args.force)
     if problem:
         parser.error(problem)
+    if args.out.exists() and args.file.resolve().is_relative_to(args.out.resolve()):
+        parser.error(
+            f"the recording {args.file} lies inside --out {args.out}, which this import"
+            " replaces (deleting it): move it out or choose another --out; nothing"
+            " written"
+        )
     try:
         text = args.file.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as error:
