@@ -36,7 +36,7 @@ from pathlib import Path
 
 from tools.errors import UserError
 from tools.landing import Run, commit
-from tools.runs import print_log_tail, say
+from tools.runs import print_log_tail, run_environment, say
 
 INSTALL = "pip install -e .[cluster]"
 # Never shipped: made by runs, installs and builds, and large (tracked files there are
@@ -319,6 +319,11 @@ def collect(ray, ref, run: Run) -> str | None:
         )
     if not (run.out / "metrics.json").is_file():
         return f"`{command(run)}` wrote no metrics.json to its --out"
+    run.imports = run.out.parent / "imports"
+    run.imports.mkdir()
+    for name, report in result["imports"].items():
+        (run.imports / Path(name).name).write_bytes(report)
+    run.ran_in = result["checkout"]
     run.remote = {
         "packages": result["packages"],
         "machine": result["machine"],
@@ -365,18 +370,32 @@ def run_here(script: str, flags: list[str]) -> dict:
 
     base = Path(tempfile.mkdtemp(prefix="zero2robot-run-"))
     try:
-        out, log = base / "out", base / "run.log"
+        out, log, imports = base / "out", base / "run.log", base / "imports"
         out.mkdir()
+        imports.mkdir()
         started = time.monotonic()
         with log.open("wb") as handle:
+            # Under its keeper, as a local run (tools/supervise.py): nothing the run
+            # starts outlives it, a cancel or this worker (whose death the keeper sees
+            # as the end of its stdin, and by PR_SET_PDEATHSIG).
             process = subprocess.Popen(
-                [sys.executable, script, *flags, "--out", str(out)],
-                stdin=subprocess.DEVNULL,
+                [
+                    sys.executable,
+                    "-I",
+                    str(Path(__file__).with_name("supervise.py")),
+                    sys.executable,
+                    script,
+                    *flags,
+                    "--out",
+                    str(out),
+                ],
+                stdin=subprocess.PIPE,
                 stdout=handle,
                 stderr=subprocess.STDOUT,
-                # its own process group, so a cancel reaches its children
                 start_new_session=True,
                 preexec_fn=die_with_parent,
+                # the shipped checkout's code, whatever this worker's venv installs
+                env=run_environment(Path.cwd(), imports),
             )
         try:
             # Short waits: ray.cancel raises KeyboardInterrupt between two steps of
@@ -384,14 +403,19 @@ def run_here(script: str, flags: list[str]) -> dict:
             while (returncode := process.poll()) is None:
                 time.sleep(0.1)
         except BaseException:
-            os.killpg(process.pid, signal.SIGTERM)
+            process.send_signal(signal.SIGTERM)
             process.wait()
             raise
+        finally:
+            process.stdin.close()
         return {
             "returncode": returncode,
             "wall_s": time.monotonic() - started,
             "log": log.read_bytes(),
             "out": tar(out) if returncode == 0 else b"",
+            # which file each module came from, and the checkout they should be in
+            "imports": {p.name: p.read_bytes() for p in imports.glob("*.json")},
+            "checkout": str(Path.cwd().resolve()),
             "packages": package_versions(),
             "machine": machine(),
             "node": ray.get_runtime_context().get_node_id(),
@@ -401,8 +425,8 @@ def run_here(script: str, flags: list[str]) -> dict:
 
 
 def die_with_parent() -> None:
-    """In the run's process before it starts: SIGTERM when the worker dies (Linux), so a
-    killed worker leaves no run behind."""
+    """In the run's keeper before it starts: SIGTERM when the worker dies (Linux), so a
+    killed worker leaves no run behind (its stdin's end says so too)."""
     if sys.platform.startswith("linux"):
         import ctypes
 

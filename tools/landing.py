@@ -10,10 +10,11 @@ The provenance it writes is tools/provenance.py's.
 import csv
 import io
 import json
+import os
 import sys
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
-from pathlib import Path
+from pathlib import Path, PurePath
 
 from tools import provenance, results
 from tools.chapter import Chapter
@@ -37,6 +38,12 @@ class Run:
     uses: list[str] = field(default_factory=list)
     out: Path = None  # the run's --out (a temp dir)
     log: Path = None
+    # where each of the run's processes reported the files of its modules
+    # (tools/run_site); `foreign_imports` judges them
+    imports: Path = None
+    # the checkout the run ran in, if not this one (a cluster's shipped copy), as the
+    # reports name it
+    ran_in: str | None = None
     # fingerprints taken before the run started
     code: dict = field(default_factory=dict)
     data: dict = field(default_factory=dict)  # data files the code reads, likewise
@@ -111,7 +118,7 @@ def report_leftovers(root: Path, runs: list[Run]) -> None:
 def folder_files(root: Path, run: Run) -> dict[str, bytes]:
     """What results/<slug>/<run>/ will hold: metrics.json, the `keep:` files and
     provenance.json."""
-    metrics = (run.out / "metrics.json").read_bytes()
+    metrics = output_file(run, "metrics.json")
     try:
         if not isinstance(json.loads(metrics), dict):
             raise ValueError("not a JSON object")
@@ -133,14 +140,18 @@ def folder_files(root: Path, run: Run) -> dict[str, bytes]:
             f"metrics.json: {bad[0]} is {bad[1]} (not a finite number); nothing"
             " written",
         )
-    for kept in run.keep:
-        if not (run.out / kept).is_file():
-            raise UserError(
-                run.chapter.rel,
-                None,
-                f"run {run.name} declares keep: {kept}, but the run wrote no "
-                "such file to its --out; nothing written",
-            )
+    kept_files = {kept: output_file(run, kept) for kept in run.keep}
+    foreign = foreign_imports(run, root)
+    if foreign:
+        module, path = foreign[0]
+        raise UserError(
+            run.label,
+            None,
+            f"imported {module} from {path}, which is not in this checkout"
+            f" ({run.ran_in or root.resolve()}): its results would be another"
+            " checkout's code under this one's fingerprints (a sys.path edit, a .pth"
+            " or editable install that goes first?); nothing written",
+        )
     code, data = run.fingerprints(root)
     if (code, data) != (run.code, run.data):
         changed = sorted(
@@ -154,7 +165,7 @@ def folder_files(root: Path, run: Run) -> dict[str, bytes]:
         )
     files = {
         "metrics.json": metrics,
-        **{kept: (run.out / kept).read_bytes() for kept in run.keep},
+        **kept_files,
     }
     record = provenance.provenance_of(
         script=run.script,
@@ -172,6 +183,76 @@ def folder_files(root: Path, run: Run) -> dict[str, bytes]:
     # what the checker will read: refused unless it reads as fresh
     files["provenance.json"] = provenance.provenance_file(root, record)
     return files
+
+
+def foreign_imports(run: Run, root: Path) -> list[tuple[str, str]]:
+    """(module, file) for each module of the checkout's packages (the top folders of
+    the run's code: curriculum/, ...) that a process of the run imported from outside
+    the checkout it ran in, from the reports of tools/run_site. A run whose own process
+    reported nothing (it ended by os._exit or a signal) is refused: what it ran is not
+    known."""
+    if run.imports is None:
+        raise UserError(
+            run.label,
+            None,
+            "the run was started without its import"
+            " report (tools/run_site); nothing written",
+        )
+    main = run.imports / "main.json"
+    if not main.is_file():
+        raise UserError(
+            run.label,
+            None,
+            "the run's Python reported no imports (tools/run_site), as when it ends"
+            " by os._exit, so which code it ran is not known; nothing written",
+        )
+    checkout = PurePath(run.ran_in or root.resolve())
+    packages = {path.split("/")[0] for path in run.code if "/" in path}
+    foreign = []
+    for report in sorted(run.imports.glob("*.json")):
+        try:
+            modules = json.loads(report.read_text(encoding="utf-8"))["modules"]
+        except (OSError, ValueError, KeyError, TypeError):
+            raise UserError(
+                run.label,
+                None,
+                f"a process of the run left a damaged import report ({report.name});"
+                " nothing written",
+            ) from None
+        for module, file in sorted(modules.items()):
+            if module.split(".")[0] in packages and not PurePath(file).is_relative_to(
+                checkout
+            ):
+                foreign.append((module, file))
+    return foreign
+
+
+def output_file(run: Run, name: str) -> bytes:
+    """The bytes of NAME (metrics.json or a `keep:` file) in the run's --out, a file the
+    run wrote there. A symbolic link, the file itself or a folder on the way, is refused
+    in one line: its bytes would be another file's, copied into committed results. (The
+    run has ended whole, its keeper saw to that, so nothing swaps a file in meanwhile.)
+    """
+    kind = "metrics.json" if name == "metrics.json" else f"keep file {name}"
+    path = run.out
+    for part in Path(name).parts:
+        path = path / part
+        if path.is_symlink():
+            raise UserError(
+                run.label,
+                None,
+                f"{kind}: {path.relative_to(run.out).as_posix()} in its --out is a"
+                f" symbolic link (to {os.readlink(path)}), not a file the run wrote;"
+                " nothing written",
+            )
+    if not path.is_file():
+        raise UserError(
+            run.chapter.rel,
+            None,
+            f"run {run.name} declares keep: {name}, but the run wrote no such file to"
+            " its --out; nothing written",
+        )
+    return path.read_bytes()
 
 
 def updated_wallclock(root: Path, runs: list[Run], tier: str) -> str:

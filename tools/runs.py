@@ -35,6 +35,14 @@ from tools.landing import Run, commit
 from tools.tangle import check_tangled
 
 LOG_TAIL_LINES = 20
+# Each run is started by its keeper, which ends everything the run started when the run
+# ends, when it is told to stop, and when this process dies (however it dies).
+SUPERVISE = Path(__file__).with_name("supervise.py")
+# On every run's PYTHONPATH: its sitecustomize reports which file each module came from.
+RUN_SITE = Path(__file__).with_name("run_site")
+# What stops `tools results` as Ctrl-C does (its runs stopped, what landed kept): a
+# closed terminal (SIGHUP) and SIGTERM would otherwise end it at once.
+STOP_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
 # One run per core. A run may itself use several threads (torch starts one per core), so
 # runs in parallel compete for the CPU: fine for regenerating metrics, wrong for timing.
 # Hence --tier (which records wall-clock) runs one at a time.
@@ -97,14 +105,16 @@ def rerun(
         run.code, run.data = run.fingerprints(root)
         run.expected_s = provenance.recorded_wall_time(root, run.chapter.slug, run.name)
     workdir = Path(tempfile.mkdtemp(prefix="zero2robot-results-"))
-    # SIGTERM stops the runs as Ctrl-C does: left at its default, it would orphan them
-    previous = signal.signal(signal.SIGTERM, signal.default_int_handler)
+    # SIGTERM and SIGHUP stop the runs as Ctrl-C does; a SIGKILL, which nothing can
+    # catch, is seen by each run's keeper (tools/supervise.py), which ends the run
+    previous = {s: signal.signal(s, signal.default_int_handler) for s in STOP_SIGNALS}
     try:
         if cluster is not None:
             return cluster(root, runs, workdir)
         failed, landed = execute(root, runs, workdir, jobs, tier)
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
     if failed:
         for run, message, crashed in failed:
             if crashed:  # its log says why; an unusable output is said in one line
@@ -265,6 +275,7 @@ def execute(
                 for label, (run, process, started) in list(going.items()):
                     if process.poll() is None:
                         continue
+                    process.stdin.close()
                     del going[label]
                     run.wall_s = time.monotonic() - started
                     done += 1
@@ -392,30 +403,57 @@ def time_left(
 
 
 def start(root: Path, run: Run, workdir: Path) -> subprocess.Popen:
+    """The run's command under its keeper (tools/supervise.py), which exits as the run
+    does once nothing the run started is left. The keeper's stdin is a pipe this
+    process holds open: when this process dies, the keeper reads its end and ends the
+    run."""
     base = workdir / run.chapter.slug / run.name
-    run.out, run.log = base / "out", base / "run.log"
+    run.out, run.log, run.imports = base / "out", base / "run.log", base / "imports"
     run.out.mkdir(parents=True)
+    run.imports.mkdir()
     # the child keeps its own copy of the file descriptor
     with run.log.open("wb") as log:
-        # its own process group, so stop() reaches its children
+        # its own session, so a signal to this process's group (Ctrl-C) reaches the
+        # run only through stop()
         return subprocess.Popen(
-            [sys.executable, *run.argv()[1:]],
+            [sys.executable, "-I", str(SUPERVISE), sys.executable, *run.argv()[1:]],
             cwd=root,  # `python` is this venv's
-            stdin=subprocess.DEVNULL,
+            stdin=subprocess.PIPE,
             stdout=log,
             stderr=subprocess.STDOUT,
             start_new_session=True,
+            env=run_environment(root, run.imports),
         )
 
 
+def run_environment(root: Path, imports: Path) -> dict[str, str]:
+    """The environment of a run started from checkout ROOT: this one's, but PYTHONPATH
+    is ROOT (and RUN_SITE, whose sitecustomize reports each process's modules into
+    IMPORTS). So `import curriculum` is ROOT's even where an editable install, or a
+    PYTHONPATH of the caller's, points at another checkout; a caller's PYTHONPATH is
+    not the run's."""
+    environment = {
+        name: value
+        for name, value in os.environ.items()
+        # which process is the run's own is the run's to say (tools/run_site), not a
+        # caller's that is itself a run
+        if name != "ZERO2ROBOT_IMPORTS_MAIN"
+    }
+    environment["PYTHONPATH"] = os.pathsep.join([str(root.resolve()), str(RUN_SITE)])
+    environment["ZERO2ROBOT_IMPORTS"] = str(imports)
+    return environment
+
+
 def stop(going: dict) -> None:
+    """SIGTERM to each run's keeper, which ends the run and whatever it started."""
     for _run, process, _ in going.values():
         try:
-            os.killpg(process.pid, 15)  # SIGTERM to the run and whatever it started
-        except (ProcessLookupError, PermissionError):
+            os.kill(process.pid, signal.SIGTERM)
+        except ProcessLookupError:
             pass
     for run, process, _ in going.values():
         process.wait()
+        process.stdin.close()
         print(f"[stopped] {run.label}", flush=True)
     going.clear()
 
