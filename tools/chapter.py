@@ -22,6 +22,7 @@ from tools.front_matter import (
     parse_slug,
     read_front_matter,
     run_file,
+    slug_line,
     zero2robot_meta,
 )
 
@@ -59,6 +60,7 @@ class Chapter:
     regions: dict[str, Region]  # by id, in chapter order
     runs: dict
     lines: list[str]  # the source, split with line ends kept
+    slug_line: int = 1  # the front-matter line of `zero2robot.slug`
 
     @property
     def root(self) -> Path:
@@ -72,6 +74,14 @@ class Chapter:
         """The regions a tangled file is made of, in file order (noweb-style reuse
         resolved)."""
         return _resolve_plan(self, self.files[file])
+
+
+BOM = "\ufeff"
+
+
+def _is_chapter(rel: str) -> bool:
+    """A chapter (under chapters/), as opposed to a book page (book/*.md)."""
+    return rel.startswith("chapters/")
 
 
 def find_chapters(root: Path) -> list[Path]:
@@ -94,11 +104,20 @@ def parse_chapter(path: Path, root: Path, text: str | None = None) -> Chapter:
     rel = _rel(path, root)
     if text is None:
         text = read_text(path, rel)
+    if text.startswith(BOM):
+        # markdown-it, jupytext and the tangler would all miss the front matter behind
+        # it (and report its regions as belonging to undeclared files)
+        raise UserError(
+            rel,
+            1,
+            "starts with a UTF-8 byte-order mark (BOM), which hides the front matter;"
+            " save the file as UTF-8 without a BOM",
+        )
     lines = split_lines(text)
     tokens = MARKDOWN.parse(text)
 
     front, front_nodes = read_front_matter(tokens, rel)
-    meta = zero2robot_meta(front, front_nodes, rel)
+    meta = zero2robot_meta(front, front_nodes, rel, chapter=_is_chapter(rel))
     files = parse_files(meta.get("files") or {}, front_nodes, rel, root)
 
     regions: dict[str, Region] = {}
@@ -139,7 +158,9 @@ def parse_chapter(path: Path, root: Path, text: str | None = None) -> Chapter:
 
     runs = parse_runs(meta.get("runs") or {}, front_nodes, rel, files, root)
     slug = parse_slug(meta, front_nodes, rel)
-    chapter = Chapter(path, rel, slug, files, regions, runs, lines)
+    chapter = Chapter(
+        path, rel, slug, files, regions, runs, lines, slug_line(front_nodes)
+    )
     for decl in files.values():
         # validates every reference now, before anything is written
         _resolve_plan(chapter, decl)
@@ -358,6 +379,23 @@ def load_chapters(root: Path) -> list[Chapter]:
             chapters.append(parse_chapter(path, root))
         except UserError as error:
             errors.append(error)
+    first = {}  # slug -> the chapter that declares it first
+    for chapter in chapters:
+        if chapter.slug is None:
+            continue
+        if chapter.slug in first:
+            other = first[chapter.slug]
+            errors.append(
+                UserError(
+                    chapter.rel,
+                    chapter.slug_line,
+                    f"duplicate slug {chapter.slug!r}: {other.rel}:{other.slug_line}"
+                    " declares it too, and a slug names one chapter's results/<slug>/"
+                    " and notebooks/<slug>.ipynb; give each chapter its own",
+                )
+            )
+        else:
+            first[chapter.slug] = chapter
     if errors:
         raise UserErrors(errors)
     return chapters

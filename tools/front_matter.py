@@ -53,10 +53,10 @@ def read_front_matter(tokens, rel: str) -> tuple[dict, object]:
     return {}, None
 
 
-def zero2robot_meta(front: dict, nodes, rel: str) -> dict:
+def zero2robot_meta(front: dict, nodes, rel: str, chapter: bool = False) -> dict:
     """The `zero2robot` mapping (empty when absent), after the notebook keys are
-    checked."""
-    _check_notebook_keys(front, nodes, rel)
+    checked (a CHAPTER must have its kernelspec; a book page need not)."""
+    _check_notebook_keys(front, nodes, rel, chapter)
     meta = front.get("zero2robot") or {}
     if not isinstance(meta, dict):
         raise UserError(
@@ -84,8 +84,22 @@ def _check_name(name, pattern, rel: str, line: int, what: str, why: str) -> None
         )
 
 
-def _check_notebook_keys(front: dict, nodes, rel: str) -> None:
+def slug_line(nodes) -> int:
+    """The line of `zero2robot.slug` (1 without one)."""
+    return _key_line(nodes, ["zero2robot", "slug"])
+
+
+def _check_notebook_keys(front: dict, nodes, rel: str, chapter: bool) -> None:
     """The front matter's notebook keys, as jupytext, myst-nb and nbformat need them."""
+    if chapter and "kernelspec" not in front:
+        # without it myst-nb reads the page as plain Markdown, whose code cells are no
+        # cells (no region panels), and jupytext writes a notebook with no kernel
+        raise UserError(
+            rel,
+            1,
+            "the front matter has no `kernelspec`, so the chapter is no notebook; add"
+            " kernelspec: {name: python3, display_name: Python 3, language: python}",
+        )
     for key in ("jupytext", "kernelspec"):
         if key in front and not isinstance(front[key], dict):
             raise UserError(rel, _key_line(nodes, [key]), f"`{key}` must be a mapping")

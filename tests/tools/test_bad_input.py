@@ -252,24 +252,31 @@ def test_lines_are_counted_as_the_markdown_parser_counts_them(tmp_path, separato
     chapter = parse_chapter(path, tmp_path)
     assert (
         chapter.regions["a.py#one"].text == "x = 1\n"
-        and chapter.regions["a.py#one"].fence_line == 9
+        and chapter.regions["a.py#one"].fence_line == 10
     )
 
 
 # --- front matter the tools used to trip over -----------------------------------------
 
-FRONT = """\
+# the notebook keys a chapter needs, on one line after `zero2robot:`
+KERNELSPEC = "kernelspec: {name: python3, display_name: Python 3, language: python}"
+FRONT = (
+    """\
 ---
 zero2robot:
   slug: t
   files:
     a.py: out/a.py
+"""
+    + KERNELSPEC
+    + """
 ---
 ```{code-cell} python
 :region: a.py#one
 x = 1
 ```
 """
+)
 
 
 @pytest.mark.parametrize(
@@ -322,16 +329,11 @@ x = 1
             4,
             "run name '../x'",
         ),
+        (KERNELSPEC, "kernelspec: python3", 6, "`kernelspec` must be a mapping"),
         (
-            "zero2robot:",
-            "kernelspec: python3\nzero2robot:",
-            2,
-            "`kernelspec` must be a mapping",
-        ),
-        (
-            "zero2robot:",
-            "kernelspec: {name: python3}\nzero2robot:",
-            2,
+            KERNELSPEC,
+            "kernelspec: {name: python3}",
+            6,
             "`kernelspec` needs `name` and `display_name`",
         ),
         (
