@@ -89,6 +89,25 @@ def find_chapters(root: Path) -> list[Path]:
     return sorted(p for p in (root / "chapters").rglob("*.md") if p.is_file())
 
 
+def find_book_pages(root: Path) -> list[Path]:
+    """The book's own pages (book/*.md: the intro, "Run it yourself", ...): read with
+    the chapter parser, they hold results references and directives but no regions."""
+    return sorted(p for p in (root / "book").glob("*.md") if p.is_file())
+
+
+def load_book_pages(root: Path) -> list[Chapter]:
+    """Parse every book page; report the errors of all pages at once."""
+    pages, errors = [], []
+    for path in find_book_pages(root):
+        try:
+            pages.append(parse_chapter(path, root))
+        except UserError as error:
+            errors.append(error)
+    if errors:
+        raise UserErrors(errors)
+    return pages
+
+
 def parse_chapter(path: Path, root: Path, text: str | None = None) -> Chapter:
     """Parse one chapter (from disk, or `text` for it). Raises UserError (`file:LINE:
     message`)."""

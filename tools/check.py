@@ -7,9 +7,15 @@ Regenerates in memory and compares; never trusts a cache, never writes.
 import os
 from pathlib import Path
 
-from tools import directives, provenance, results, writer
+from tools import consistency, directives, provenance, results, writer
 from tools.built_page import check_page, page_path, read_page  # noqa: F401 (re-export)
-from tools.chapter import Chapter, load_chapters, run_script, run_uses
+from tools.chapter import (
+    Chapter,
+    load_book_pages,
+    load_chapters,
+    run_script,
+    run_uses,
+)
 from tools.errors import UserError, UserErrors
 from tools.tangle import HEADER_PREFIX, check_tangled
 
@@ -38,6 +44,12 @@ def check(root: Path, html_dir: Path | None = None) -> tuple[list[str], list[str
             None,
             "no chapters here (chapters/**/*.md), so there is nothing to check",
         )
+    try:
+        pages = load_book_pages(root)
+    except UserErrors as errors:
+        failures += [str(e) for e in errors.errors]
+        pages = []
+    declared = {(c.slug, run) for c in chapters if c.slug for run in c.runs}
     stale_cache = {}  # {(slug, run): stale?}, filled once per run for every check below
     for chapter in chapters:
         failures += check_tangled(root, chapter)
@@ -46,9 +58,12 @@ def check(root: Path, html_dir: Path | None = None) -> tuple[list[str], list[str
         stale, chapter_notes = check_results(root, chapter, stale_cache)
         failures += stale
         notes += chapter_notes
+    # what every page says (a book page's references name their chapter's slug)
+    for chapter in chapters + pages:
         failures += check_references(root, chapter, stale_cache)
         failures += check_claims(root, chapter, stale_cache)
         failures += check_plots(root, chapter, stale_cache)
+        failures += check_wallclock_runs(chapter, declared)
     if html_dir is not None:
         from tools import site_files
 
@@ -59,24 +74,78 @@ def check(root: Path, html_dir: Path | None = None) -> tuple[list[str], list[str
         notes.append(
             "rendered pages not checked (give --html _build/html after `make book`)"
         )
-    failures += check_wallclock(root, chapters)
+    failures += check_wallclock(root, chapters, notes)
     return failures, notes
 
 
-def check_wallclock(root: Path, chapters: list[Chapter]) -> list[str]:
-    """results/wallclock.csv reads (a plain file, valid rows) and every row names a
-    declared run."""
+def check_wallclock(
+    root: Path, chapters: list[Chapter], notes: list[str] | None = None
+) -> list[str]:
+    """results/wallclock.csv reads (a plain file, valid rows), every row names a
+    declared run, and a measured row agrees with the provenance of the run it timed
+    (NOTES names the rows an earlier run measured, which no record binds)."""
     try:
         rows = results.read_wallclock(root)
     except UserError as error:
         return [str(error)]
     declared = {(c.slug, run) for c in chapters if c.slug for run in c.runs}
-    return [
-        f"results/wallclock.csv:{line}: {row['chapter']}/{row['run']} is not a run any"
-        " chapter declares (zero2robot.runs); fix: remove the row, or declare the run"
-        for line, row in enumerate(rows, start=2)
-        if (row["chapter"], row["run"]) not in declared
-    ]
+    failures, earlier = [], []
+    for line, row in enumerate(rows, start=2):
+        where = f"results/wallclock.csv:{line}"
+        name = f"{row['chapter']}/{row['run']}"
+        if (row["chapter"], row["run"]) not in declared:
+            failures.append(
+                f"{where}: {name} is not a run any chapter declares"
+                " (zero2robot.runs); fix: remove the row, or declare the run"
+            )
+            continue
+        if row["status"] != "measured":
+            continue
+        folder = provenance.run_folder(row["chapter"], row["run"])
+        try:
+            record = provenance.read_provenance(root / folder, folder)
+        except UserError:
+            continue  # check_results reports it
+        problem = consistency.wallclock_problem(row, record)
+        if problem:
+            failures.append(
+                f"{where}: {name} {row['tier']} {problem}; fix: `python -m tools"
+                f" results --chapter {row['chapter']} --run {row['run']} --tier"
+                f" {row['tier']}`"
+            )
+        elif not consistency.wallclock_measured_by(row, record):
+            earlier.append(f"{line} ({name} {row['tier']})")
+    if earlier and notes is not None:
+        notes.append(
+            "results/wallclock.csv: rows measured by an earlier run than the committed"
+            " one, so no provenance binds their minutes: line " + ", ".join(earlier)
+        )
+    return failures
+
+
+def check_wallclock_runs(chapter: Chapter, declared: set) -> list[str]:
+    """Every wallclock directive of the page names a declared run (`:run: RUN` of the
+    chapter, or `SLUG/RUN` of any): an undeclared one would show "pending" forever."""
+    failures = []
+    try:
+        for block, parsed, _ in directives.walk("".join(chapter.lines), chapter.rel):
+            if block.name != "wallclock":
+                continue
+            run, _ = directives.wallclock_plan(parsed.options, [])
+            slug, name = run.split("/", 1) if "/" in run else (chapter.slug, run)
+            if slug is None:
+                failures.append(
+                    f"{chapter.rel}:{block.line}: wallclock: run {run!r} names no"
+                    " chapter, and this page declares no slug; fix: `:run: SLUG/RUN`"
+                )
+            elif (slug, name) not in declared:
+                failures.append(
+                    f"{chapter.rel}:{block.line}: wallclock: {slug}/{name} is not a run"
+                    " any chapter declares (zero2robot.runs); fix: name a declared run"
+                )
+    except UserError as error:
+        failures.append(str(error))
+    return failures
 
 
 def check_plots(
@@ -166,10 +235,26 @@ def check_results(
             f"{rel}/provenance.json: {problem}; {fix}"
             for problem in (
                 provenance.declaration_problems(root, chapter, run, record, closures)
+                + consistency.record_problems(record)
                 + problems
             )
         ]
+        failures += metrics_problems(root, chapter.slug, run, fix)
     return failures, notes
+
+
+def metrics_problems(root: Path, slug: str, run: str, fix: str) -> list[str]:
+    """A run's metrics.json consistent in itself (consistency.metric_problems)."""
+    rel = f"{provenance.run_folder(slug, run)}/metrics.json"
+    if not (root / rel).is_file():
+        return []  # the artifact check says so
+    try:
+        _, document = results.document(root, slug, run)
+    except results.MissingResult as error:
+        return [f"{error}"]
+    return [
+        f"{rel}: {problem}; {fix}" for problem in consistency.metric_problems(document)
+    ]
 
 
 def check_orphans(root: Path, chapters: list[Chapter]) -> list[str]:

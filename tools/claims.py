@@ -14,9 +14,11 @@ own ``ast`` parses it.
 
 import ast
 import functools
+import math
 import operator
 import re
 from collections.abc import Callable
+from dataclasses import dataclass
 
 from tools import paired
 from tools.rates import wilson_interval
@@ -177,21 +179,76 @@ def _eval(node: ast.AST, names: dict, condition: str, episodes: bool = False):
 # (relative) and from 1e-9 to 1e12 (absolute).
 _RELATIVE_STEPS = tuple(m * 10.0**e for e in range(-6, 4) for m in (1, 3))
 _ABSOLUTE_STEPS = tuple(m * 10.0**e for e in range(-9, 13) for m in (1, 3))
+# What a result can be (tools/results.py's `kind`): a count is a whole number >= 0, a
+# rate (a success rate, a share, a coverage) lies in [0, 1]; any other number is real.
+COUNT, RATE = "count", "rate"
 
 
-def depends_on(condition: str, values: dict[str, object]) -> list[str]:
+@dataclass(frozen=True)
+class Tie:
+    """Three references a run's metrics bind together (tools/results.py's `ties`): a
+    success count out of its trials, 0 <= successes <= trials, and the rate they make
+    (None when the condition does not read it), successes / trials."""
+
+    successes: str
+    trials: str
+    rate: str | None = None
+
+
+def _candidates(value, kind: str | None) -> list:
+    """The other values depends_on tries for a result holding VALUE, of its KIND."""
+    steps = [abs(value) * s for s in _RELATIVE_STEPS if value] + list(_ABSOLUTE_STEPS)
+    moved = [0, -value] + [value + d for d in steps] + [value - d for d in steps]
+    if kind == COUNT:
+        whole = {round(m) for m in moved if m >= 0 and math.isfinite(m)}
+        return sorted(whole - {value})
+    if kind == RATE:
+        return [0.0, 1.0] + [m for m in moved if 0 <= m <= 1 and m != value]
+    return moved
+
+
+def _possible(values: dict, ties: tuple) -> dict | None:
+    """VALUES with every tied rate made successes / trials, or None when a tie does not
+    hold (more successes than trials, no trials)."""
+    for tie in ties:
+        successes, trials = values[tie.successes], values[tie.trials]
+        if not (0 <= successes <= trials and trials > 0):
+            return None
+        if tie.rate is not None:
+            values = {**values, tie.rate: successes / trials}
+    return values
+
+
+def depends_on(
+    condition: str,
+    values: dict[str, object],
+    kinds: dict[str, str] | None = None,
+    ties: tuple = (),
+) -> list[str]:
     """The references whose value can change the condition's outcome, in order.
 
-    A condition *depends* on a reference when some other value of that one result, every
-    other reference held at its committed value, gives the opposite outcome. The values
-    tried are listed above (_RELATIVE_STEPS, _ABSOLUTE_STEPS); one the condition cannot
-    be evaluated at (a Wilson interval of more successes than trials) is skipped. A
-    claim that depends on no reference cannot fail: `1 < 2`, `{a} == {a}`, `... or 1`, a
-    bound far outside any value.
+    A condition *depends* on a reference when some other possible value of that one
+    result, every other reference held at its committed value, gives the opposite
+    outcome. The values tried are listed above (_RELATIVE_STEPS, _ABSOLUTE_STEPS), kept
+    to what a result of the reference's kind can be (KINDS: a count is a whole number
+    >= 0, a rate lies in [0, 1]) and to what its run's other metrics allow (TIES: a
+    count of successes lies between 0 and its trials, and the rate they give moves
+    with them); one the condition cannot be evaluated at (a Wilson interval of more
+    successes than trials) is skipped. A claim that depends on no reference cannot
+    fail: `1 < 2`, `{a} == {a}`, `... or 1`, a bound far outside any value, a bound of
+    the result's own kind (`{a/successes} >= 0`, `{a/success_rate} <= 1`), or one the
+    metrics keep themselves (`wilson_low({a/successes}, {a/eval_episodes}) <=
+    {a/success_rate}`).
     """
+    kinds = kinds or {}
+    # the committed values as the ties make them (a rate written to 6 decimals)
+    values = _possible(values, ties) or values
     holds, _ = evaluate(condition, values.__getitem__)
+    derived = {tie.rate for tie in ties if tie.rate is not None}
     found = []
     for ref, value in values.items():
+        if ref in derived:
+            continue  # it moves with its counts
         if isinstance(value, list):  # a run's episodes (paired functions): every start
             # solved, or none, are the two ends any other list of outcomes lies between
             candidates = [
@@ -201,15 +258,20 @@ def depends_on(condition: str, values: dict[str, object]) -> list[str]:
         elif isinstance(value, bool) or not isinstance(value, int | float):
             continue  # evaluate refuses it anyway
         else:
-            steps = [abs(value) * s for s in _RELATIVE_STEPS if value] + list(
-                _ABSOLUTE_STEPS
-            )
-            candidates = (
-                [0, -value] + [value + d for d in steps] + [value - d for d in steps]
-            )
+            # a tied count's other end too: as many successes as trials, or as few
+            # trials as successes
+            ends = [values[t.trials] for t in ties if t.successes == ref] + [
+                values[t.successes] for t in ties if t.trials == ref
+            ]
+            candidates = _candidates(value, kinds.get(ref)) + [
+                end for end in ends if end != value
+            ]
         for moved in candidates:
+            trial = _possible({**values, ref: moved}, ties)
+            if trial is None:
+                continue
             try:
-                if evaluate(condition, {**values, ref: moved}.__getitem__)[0] != holds:
+                if evaluate(condition, trial.__getitem__)[0] != holds:
                     found.append(ref)
                     break
             except (ArithmeticError, ValueError):

@@ -337,6 +337,16 @@ def read(name: str, argument: str, content: str, rel: str, number: int, strict: 
     uses myst-parser too).
     """
     spec = directive_class(name) if strict else TestDirective
+    repeated = _repeated_option(content)
+    if repeated is not None:
+        option, offset, first = repeated
+        raise UserError(
+            rel,
+            number + 1 + offset,
+            f"{{{name}}}: option `:{option}:` is given twice (first on line"
+            f" {number + 1 + first}); myst-parser would keep only the last, so give it"
+            " once",
+        )
     try:
         parsed = parse_directive_text(spec, argument, content, line=number)
     except MarkupError as error:
@@ -348,6 +358,36 @@ def read(name: str, argument: str, content: str, rel: str, number: int, strict: 
             f"{{{name}}}: {parsed.warnings[0].msg}",
         )
     return parsed, number + 1 + parsed.body_offset
+
+
+def _repeated_option(content: str) -> tuple[str, int, int] | None:
+    """(option, its content line, the line it was first given on) for the first option a
+    directive's option block gives twice, or None. myst-parser reads the `:key: value`
+    lines (and a `---` YAML block) into a dict, so the last would silently win."""
+    lines = content.splitlines()
+    if content.startswith("---"):
+        end = next(
+            (i for i in range(1, len(lines)) if lines[i].startswith("---")), len(lines)
+        )
+        keys = []
+        for offset in range(1, end):  # top-level YAML keys: `key:` at column 0
+            match = re.match(r"^([A-Za-z0-9_\-]+)\s*:", lines[offset])
+            if match:
+                keys.append((match[1], offset))
+    else:
+        keys = []
+        for offset, line in enumerate(lines):
+            if not line.lstrip().startswith(":"):
+                break
+            match = re.match(r"^:([^:\s][^:]*):(\s|$)", line.lstrip())
+            if match:
+                keys.append((match[1].strip(), offset))
+    seen = {}
+    for key, offset in keys:
+        if key in seen:
+            return key, offset, seen[key]
+        seen[key] = offset
+    return None
 
 
 @functools.lru_cache(maxsize=64)

@@ -26,6 +26,7 @@ from datetime import UTC, datetime
 from importlib import metadata
 from pathlib import Path
 
+from tools import consistency
 from tools.chapter import Chapter, run_script, run_uses
 from tools.errors import UserError, read_text
 from tools.fingerprint import (
@@ -182,9 +183,12 @@ def short_machine() -> str:
     """The machine in one line, for wallclock.csv's `machine` column and the page beside
     each measured time: architecture, cores and the processor's model (two 2-core
     machines can differ by a factor of two or more in how fast they train)."""
-    cpu = processor()
-    return ", ".join(
-        [platform.machine(), f"{available_cores()} cpus", *([cpu] if cpu else [])]
+    return consistency.machine_line(
+        {
+            "arch": platform.machine(),
+            "cpus": available_cores(),
+            "processor": processor(),
+        }
     )
 
 
@@ -230,6 +234,10 @@ def read_provenance(folder: Path, rel: str) -> dict:
     except json.JSONDecodeError as error:
         raise UserError(
             f"{rel}/provenance.json", error.lineno, f"not valid JSON ({error.msg})"
+        ) from None
+    except ValueError as error:  # an integer of more than 4300 digits
+        raise UserError(
+            f"{rel}/provenance.json", None, f"not readable ({error})"
         ) from None
     if not isinstance(provenance, dict):
         raise UserError(f"{rel}/provenance.json", 1, "must be a JSON object")
@@ -397,8 +405,10 @@ def rerun_reason(root: Path, chapter: Chapter, run: str, closures: dict) -> str 
         record = read_provenance(folder, rel)
     except UserError as error:
         return str(error)
-    found = declaration_problems(root, chapter, run, record, closures) + problems(
-        root, folder, record
+    found = (
+        declaration_problems(root, chapter, run, record, closures)
+        + consistency.record_problems(record)
+        + problems(root, folder, record)
     )
     return found[0] if found else None
 

@@ -13,7 +13,7 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from tools import provenance
+from tools import consistency, provenance
 from tools.errors import UserError, read_text
 from tools.provenance import WALLCLOCK, run_folder
 from tools.rates import wilson_interval
@@ -78,23 +78,7 @@ class Ref:
 
 
 def lookup(root: Path, slug: str | None, ref: Ref):
-    slug = ref.slug or slug
-    if not slug:
-        raise MissingResult(
-            "the chapter declares no zero2robot.slug, so it has no results/"
-        )
-    rel = f"{run_folder(slug, ref.run)}/metrics.json"
-    path = root / rel
-    if not path.is_file():
-        raise MissingResult(f"{rel} does not exist (fix: make results)")
-    try:
-        value = _parsed(read_text(path, rel))
-    except UserError as error:
-        raise MissingResult(str(error)) from None
-    except json.JSONDecodeError as error:
-        raise MissingResult(
-            f"{rel}:{error.lineno}: not valid JSON ({error.msg}); fix: make results"
-        ) from None
+    rel, value = document(root, ref.slug or slug, ref.run)
     for part in ref.path.split("."):
         if isinstance(value, list) and part.isdigit() and int(part) < len(value):
             value = value[int(part)]  # a list entry by its index: speed.0
@@ -105,11 +89,85 @@ def lookup(root: Path, slug: str | None, ref: Ref):
             )
         value = value[part]
     # tools results refuses these
-    if isinstance(value, float) and not math.isfinite(value):
-        raise MissingResult(
-            f"{rel}: {ref.path} is {value} (not a finite number); fix: make results"
-        )
+    problem = consistency.number_problem(value)
+    if problem:
+        raise MissingResult(f"{rel}: {ref.path} is {problem}; fix: make results")
     return value
+
+
+def document(root: Path, slug: str | None, run: str) -> tuple[str, object]:
+    """(repo path, parsed content) of RUN's metrics.json; raises MissingResult."""
+    rel, text = document_text(root, slug, run)
+    try:
+        return rel, _parsed(text)
+    except json.JSONDecodeError as error:
+        raise MissingResult(
+            f"{rel}:{error.lineno}: not valid JSON ({error.msg}); fix: make results"
+        ) from None
+    except ValueError as error:  # an integer of more than 4300 digits
+        raise MissingResult(
+            f"{rel}: not readable ({error}); fix: make results"
+        ) from None
+
+
+def document_text(root: Path, slug: str | None, run: str) -> tuple[str, str]:
+    """(repo path, text) of RUN's metrics.json; raises MissingResult."""
+    if not slug:
+        raise MissingResult(
+            "the chapter declares no zero2robot.slug, so it has no results/"
+        )
+    rel = f"{run_folder(slug, run)}/metrics.json"
+    path = root / rel
+    if not path.is_file():
+        raise MissingResult(f"{rel} does not exist (fix: make results)")
+    try:
+        return rel, read_text(path, rel)
+    except UserError as error:
+        raise MissingResult(str(error)) from None
+
+
+def claim_kinds(
+    root: Path, slug: str | None, values: dict
+) -> tuple[dict[str, str], tuple]:
+    """(each reference's kind, the claims.Tie the references of one condition make):
+    what depends_on may try for them, as the metrics they come from allow."""
+    from tools import claims
+
+    ids, kinds = {}, {}
+    for ref_text, value in values.items():
+        ref = Ref.parse(ref_text)
+        ids[ref.slug or slug, ref.run, ref.path] = ref_text
+        kinds[ref_text] = consistency.kind(ref.path, value)
+    ties, seen = [], set()
+    for ref_slug, run, path in list(ids):
+        parent, _, last = path.rpartition(".")
+        if last not in ("successes", "success_rate") or (ref_slug, run, parent) in seen:
+            continue
+        seen.add((ref_slug, run, parent))
+        chain = _chain(document(root, ref_slug, run)[1], parent)
+        if chain is None:
+            continue
+        successes = ids.get((ref_slug, run, consistency.join(parent, "successes")))
+        trials = ids.get((ref_slug, run, consistency.trials_of(chain)[0]))
+        if successes and trials:
+            rate = ids.get((ref_slug, run, consistency.join(parent, "success_rate")))
+            ties.append(claims.Tie(successes, trials, rate))
+    return kinds, tuple(ties)
+
+
+def _chain(document, key: str) -> list[tuple[str, dict]] | None:
+    """The mappings from the document down to the one at dotted KEY, as (key, mapping);
+    None if one of them is no mapping."""
+    if not isinstance(document, dict):
+        return None
+    chain, here = [("", document)], ""
+    for part in key.split(".") if key else []:
+        value = chain[-1][1].get(part)
+        if not isinstance(value, dict):
+            return None
+        here = consistency.join(here, part)
+        chain.append((here, value))
+    return chain
 
 
 @functools.lru_cache(maxsize=64)
@@ -343,11 +401,12 @@ def claim_holds(
         raise claims.ClaimError(
             f"condition {condition!r} reads no result ({{RUN/KEY}}), so it cannot fail"
         )
-    if not claims.depends_on(condition, values):
+    kinds, ties = claim_kinds(root, slug, values)
+    if not claims.depends_on(condition, values, kinds, ties):
         raise claims.ClaimError(
-            f"condition {condition!r} cannot fail: no other value of any result it"
-            " reads changes its outcome (what `depends` means: tools/README.md,"
-            " claims)"
+            f"condition {condition!r} cannot fail: no other possible value of any"
+            " result it reads changes its outcome (a count is a whole number >= 0, a"
+            " rate lies in [0, 1] and moves with its counts; tools/README.md, claims)"
         )
     return holds, values, stale
 

@@ -312,6 +312,9 @@ CLAIM = ":::{{claim}}\n:holds: {holds}\nThe demo run solves most starts.\n:::\n"
         ),
         "{default/success_rate} * 0 == 0",
         "not ({default/final_loss} != {default/final_loss})",
+        # true for every rate: a rate lies in [0, 1] (tools/results.py's `kind`)
+        "{default/success_rate} >= 0",
+        "{default/eval_episodes} >= 0",
     ],
 )
 def test_a_claim_that_cannot_fail_is_refused(repo, holds):
@@ -327,10 +330,9 @@ def test_a_claim_that_cannot_fail_is_refused(repo, holds):
     [
         "{default/success_rate} > 0.5",
         "{default/success_rate} > 0.5 and 1 < 2",
-        # true for every rate, but a negative value would flip it
-        "{default/success_rate} >= 0",
         "{default/final_loss} < 1e6",
         "wilson_low({default/eval_episodes}, 10) > 0.2",
+        "{default/final_loss} >= 0",
         "intervals_overlap(3, {default/eval_episodes}, 4, 5)",
     ],
 )
