@@ -9,6 +9,10 @@ from helpers import REPO_ROOT
 from tools.chapter import find_chapters, parse_chapter
 from tools.chapter_refs import problems
 
+FRONT = (
+    "---\nkernelspec: {name: python3, display_name: Python 3, language: python}\n"
+    "zero2robot:\n  slug: one\n---\n"
+)
 PLAN = """\
 # The plan
 
@@ -22,7 +26,7 @@ def book(root: Path, prose: str, plan: str = PLAN, page: str = "") -> list:
     one more book page; returns its chapters."""
     path = root / "chapters" / "p" / "ch1.1_one.md"
     path.parent.mkdir(parents=True)
-    path.write_text(f"---\nzero2robot:\n  slug: one\n---\n# One\n\n{prose}\n", "utf-8")
+    path.write_text(f"{FRONT}# One\n\n{prose}\n", "utf-8")
     (root / "book").mkdir()
     (root / "book" / "plan.md").write_text(plan, "utf-8")
     if page:
@@ -46,10 +50,10 @@ def test_held_chapters_and_planned_ones_that_link_the_plan_pass(tmp_path, prose)
 @pytest.mark.parametrize(
     ("prose", "line", "number"),
     [
-        ("Chapter 1.3 samples plans.", 7, "1.3"),
-        ("As chapters 1.1 and 1.2 show.", 7, "1.2"),
-        ("One line.\nA second, naming chapter 2.1 at last.", 8, "2.1"),
-        ("See the plan.\n\nChapter 1.2 comes next.", 9, "1.2"),  # a plan-less paragraph
+        ("Chapter 1.3 samples plans.", 8, "1.3"),
+        ("As chapters 1.1 and 1.2 show.", 8, "1.2"),
+        ("One line.\nA second, naming chapter 2.1 at last.", 9, "2.1"),
+        ("See the plan.\n\nChapter 1.2 comes next.", 10, "1.2"),  # a plan-less paragraph
     ],
 )
 def test_a_chapter_the_book_does_not_hold_is_named_by_file_and_line(
