@@ -48,6 +48,9 @@ def check(root: Path, html_dir: Path | None = None) -> tuple[list[str], list[str
         notes += chapter_notes
         failures += check_references(root, chapter, stale_cache)
         failures += check_claims(root, chapter, stale_cache)
+        refused, chapter_notes = check_comparisons(root, chapter, chapters)
+        failures += refused
+        notes += chapter_notes
         failures += check_plots(root, chapter, stale_cache)
     if html_dir is not None:
         from tools import site_files
@@ -306,6 +309,23 @@ def check_claims(
                 " measured"
             )
     return failures
+
+
+def check_comparisons(
+    root: Path, chapter: Chapter, chapters: list[Chapter]
+) -> tuple[list[str], list[str]]:
+    """7. comparisons: every paired comparison declares what its runs differ in
+    (tools/comparisons.py)."""
+    from tools import comparisons
+
+    text = "".join(chapter.lines)
+    try:
+        roles = list(directives.result_references(text, chapter.rel))
+        found = directives.walk(text, chapter.rel)
+        claims = [(b.line, p.options) for b, p, _ in found if b.name == "claim"]
+    except UserError:
+        return [], []  # check_references and check_claims report it
+    return comparisons.problems(root, chapter, chapters, roles, claims)
 
 
 def check_references(

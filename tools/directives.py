@@ -42,7 +42,7 @@ EXERCISE_CARD = {
 EXERCISE_REQUIRED = ("kind", "objective", "run", "check", "time")
 PREDICT = {"answer": directives.unchanged, "answer-from": directives.unchanged}
 PREDICT_SEPARATOR = "+++"  # options above it, the revealed answer below
-CLAIM = {"holds": directives.unchanged_required}
+CLAIM = {"holds": directives.unchanged_required, "differs": directives.unchanged}
 PLOT = {
     "runs": directives.unchanged,
     "labels": directives.unchanged,

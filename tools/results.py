@@ -60,7 +60,9 @@ class Ref:
 
     @classmethod
     def parse(cls, text: str) -> "Ref":
-        match = REF.match(text.strip())
+        from tools import comparisons  # a paired(...)'s `; differs: ...` is its own
+
+        match = REF.match(comparisons.bare(text.strip()))
         if not match:
             raise MissingResult(
                 f"bad result reference {text!r}: expected [SLUG/]RUN/KEY[:FORMAT]"
@@ -139,7 +141,7 @@ def resolve(
     wilson = WILSON.match(ref.fmt or "")
     over_seeds = SEEDS_PAIRED.match(ref.fmt or "")
     if "+" in ref.run and over_seeds:  # two arms over training seeds, seed by seed
-        from tools import paired
+        from tools import comparisons, paired
 
         arms = [ref.run.split("+"), over_seeds["runs"].split("+")]
         slugs = [ref.slug, over_seeds["slug"] or ref.slug]
@@ -152,6 +154,7 @@ def resolve(
             )
         except paired.PairingError as error:
             raise MissingResult(f"{ref_text}: {error}") from None
+        text = comparisons.noted(ref_text, text)
         return text, any(
             [
                 provenance.stale(root, s or slug, run, stale_cache)
@@ -172,7 +175,7 @@ def resolve(
         )
     paired_with = PAIRED.match(ref.fmt or "")
     if paired_with:
-        from tools import paired
+        from tools import comparisons, paired
 
         other = Ref.of(
             paired_with["run"], ref.key, None, paired_with["slug"] or ref.slug
@@ -181,6 +184,7 @@ def resolve(
             text = paired.render(lookup(root, slug, ref), lookup(root, slug, other))
         except paired.PairingError as error:
             raise MissingResult(f"{ref_text}: {error}") from None
+        text = comparisons.noted(ref_text, text)
         stale = provenance.stale(root, other.slug or slug, other.run, stale_cache)
         return text, stale or provenance.stale(
             root, ref.slug or slug, ref.run, stale_cache
