@@ -62,6 +62,9 @@ def check(root: Path, html_dir: Path | None = None) -> tuple[list[str], list[str
     for chapter in chapters + pages:
         failures += check_references(root, chapter, stale_cache)
         failures += check_claims(root, chapter, stale_cache)
+        refused, chapter_notes = check_comparisons(root, chapter, chapters)
+        failures += refused
+        notes += chapter_notes
         failures += check_plots(root, chapter, stale_cache)
         failures += check_wallclock_runs(chapter, declared)
     if html_dir is not None:
@@ -394,6 +397,23 @@ def check_claims(
                 " measured"
             )
     return failures
+
+
+def check_comparisons(
+    root: Path, chapter: Chapter, chapters: list[Chapter]
+) -> tuple[list[str], list[str]]:
+    """7. comparisons: every paired comparison declares what its runs differ in
+    (tools/comparisons.py)."""
+    from tools import comparisons
+
+    text = "".join(chapter.lines)
+    try:
+        roles = list(directives.result_references(text, chapter.rel))
+        found = directives.walk(text, chapter.rel)
+        claims = [(b.line, p.options) for b, p, _ in found if b.name == "claim"]
+    except UserError:
+        return [], []  # check_references and check_claims report it
+    return comparisons.problems(root, chapter, chapters, roles, claims)
 
 
 def check_references(
