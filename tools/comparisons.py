@@ -100,7 +100,7 @@ class Comparison:
     arms: tuple[list[Side], list[Side]]
     factors: list[str] | None  # declared
     declare: str  # how to declare FACTORS here: a format with one {}
-    self_key: bool = False  # the same key on both sides (the paired(...) formats)
+    self_key: bool = False  # the same key on both sides (paired(...) on `episodes`)
 
 
 def role_comparison(line: int, text: str, slug: str | None) -> Comparison | None:
@@ -120,7 +120,8 @@ def role_comparison(line: int, text: str, slug: str | None) -> Comparison | None
         (first, _arm(other, slug)),
         declared(text.strip()),
         f"paired({inside['other']}; differs: {{}})",
-        True,
+        # KEY:paired(OTHER) reads OTHER's `episodes`: the same key only for `episodes`
+        ref.rpartition("/")[2] == "episodes",
     )
 
 
@@ -478,7 +479,7 @@ def problems(
         if comparison.self_key and len(_pair_key(comparison.arms)) == 1:
             notes.append(
                 f"{chapter.rel}:{line}: {comparison.what} compares a run's key with"
-                " the same key of the same run (paired(...) reads one key in both),"
+                " the same key of the same run (paired(...) reads OTHER's episodes),"
                 " so it shows no difference at all"
             )
         found.append(comparison)

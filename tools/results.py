@@ -30,8 +30,7 @@ REF = re.compile(
 # FORMAT `wilson(N_KEY)`: the value is a success count out of the run's N_KEY
 # independent trials.
 WILSON = re.compile(r"^wilson\((?P<trials>[A-Za-z0-9_.\-]+)\)$")
-# FORMAT `paired([SLUG/]OTHER)` on an `episodes` key: this run against OTHER, start by
-# start.
+# FORMAT `paired([SLUG/]OTHER)` on a key of episodes: those against OTHER's `episodes`.
 PAIRED = re.compile(
     r"^paired\((?:(?P<slug>[A-Za-z0-9_.\-]+)/)?(?P<run>[A-Za-z0-9_.\-@]+)\)$"
 )
@@ -85,8 +84,7 @@ class Ref:
         return f"{ALSO}.{self.evaluation}.{self.key}" if self.evaluation else self.key
 
 
-# KEY `provenance.FIELD` reads the run's provenance.json instead (wall_time_s: what the
-# run cost, recorded by `tools results`)
+# KEY `provenance.FIELD`: a number of the run's provenance.json (wall_time_s: its cost)
 PROVENANCE = "provenance."
 
 
@@ -259,7 +257,7 @@ def resolve(
         from tools import comparisons, paired
 
         other = Ref.of(
-            paired_with["run"], ref.key, None, paired_with["slug"] or ref.slug
+            paired_with["run"], "episodes", None, paired_with["slug"] or ref.slug
         )
         try:
             text = paired.render(lookup(root, slug, ref), lookup(root, slug, other))

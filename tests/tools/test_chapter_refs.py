@@ -53,7 +53,11 @@ def test_held_chapters_and_planned_ones_that_link_the_plan_pass(tmp_path, prose)
         ("Chapter 1.3 samples plans.", 8, "1.3"),
         ("As chapters 1.1 and 1.2 show.", 8, "1.2"),
         ("One line.\nA second, naming chapter 2.1 at last.", 9, "2.1"),
-        ("See the plan.\n\nChapter 1.2 comes next.", 10, "1.2"),  # a plan-less paragraph
+        (
+            "See the plan.\n\nChapter 1.2 comes next.",
+            10,
+            "1.2",
+        ),  # a plan-less paragraph
     ],
 )
 def test_a_chapter_the_book_does_not_hold_is_named_by_file_and_line(

@@ -251,12 +251,16 @@ def test_the_page_shows_the_declared_factors_beside_the_number(tmp_path):
     assert (ref.run, ref.key, ref.fmt) == ("k1", "episodes", "paired(default)")
 
 
-def test_a_run_compared_with_its_own_key_is_noted(tmp_path):
+def test_a_run_compared_with_its_own_episodes_is_noted_another_key_is_not(tmp_path):
     chapter, chapters = make_book(
-        tmp_path, "{result}`default/shoved.episodes:paired(default)`\n"
+        tmp_path,
+        "{result}`default/episodes:paired(default)`\n\n"
+        "{result}`default/shoved.episodes:paired(default)`\n",
     )
     failures, notes = check.check_comparisons(tmp_path, chapter, chapters)
+    # the second is shoved minus as is: two keys of one run, nothing to declare
     assert failures == [] and len(notes) == 1 and "with the same key" in notes[0]
+    assert "default/episodes:paired(default)" in notes[0]
 
 
 def test_check_refuses_a_confounded_comparison(repo):

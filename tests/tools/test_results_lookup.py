@@ -135,3 +135,19 @@ def test_a_provenance_key_reads_the_runs_recorded_numbers(root):
     (folder / "provenance.json").unlink()
     with pytest.raises(MissingResult, match="provenance.json: missing"):
         lookup(root, "ch-x", Ref.parse("default/provenance.wall_time_s"))
+
+
+def test_paired_on_another_key_pairs_it_with_the_other_runs_own_episodes(root):
+    """`RUN/shoved.episodes:paired(RUN)`: the shoved evaluation minus the run as is,
+    not the shoved episodes against themselves."""
+    from tools.results import resolve
+
+    folder = root / "results" / "ch-x" / "default"
+    metrics = json.loads((folder / "metrics.json").read_text())
+    metrics["shoved"] = {
+        "episodes": [{"seed": 1, "success": False}] * 1
+        + [{"seed": 2, "success": False}]
+    }
+    (folder / "metrics.json").write_text(json.dumps(metrics))
+    text, _ = resolve(root, "ch-x", "default/shoved.episodes:paired(default)")
+    assert text.startswith("-50.0 points"), text  # seed 1 lost to the shove
