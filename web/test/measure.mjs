@@ -1,17 +1,28 @@
 // Measurements the front-door test and the benchmark share.
 
 /** Record every response of PAGE; the returned function resolves to [{url, status, bytes}], the
- * bytes being the response body as sent (compressed, where the server compresses). */
+ * bytes being the response body as sent (compressed, where the server compresses), for the
+ * requests finished so far.
+ *
+ * A request can finish while its context closes (under load, a page's late requests still do
+ * after the last snapshot): looking it up then fails with a TargetClosedError, which in an event
+ * handler nobody awaits would crash the whole script. Such a request is in no snapshot, so it is
+ * dropped; any other failure fails the snapshot that includes it. */
 export function recordResponses(page) {
   const responses = [];
   page.on("requestfinished", (request) => {
-    responses.push((async () => {
+    const entry = (async () => {
       const response = await request.response();
       const sizes = await request.sizes();
       return { url: request.url(), status: response ? response.status() : 0, bytes: sizes.responseBodySize };
-    })());
+    })().catch((error) => {
+      if (error.name === "TargetClosedError") return null;
+      throw error;
+    });
+    entry.catch(() => {}); // handled when a snapshot awaits it, not as an unhandled rejection
+    responses.push(entry);
   });
-  return async () => Promise.all(responses);
+  return async () => (await Promise.all(responses)).filter((r) => r !== null);
 }
 
 /** Milliseconds from navigation start until the poster has been painted: the first frame after
