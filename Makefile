@@ -29,12 +29,13 @@ for c in "$$PYTHON312" python3.12 $$(ls -d $${PYENV_ROOT:-$$HOME/.pyenv}/version
 done; exit 1
 endef
 
-.PHONY: help system venv web book test test-fast lint tangle check demos results bench clean
+.PHONY: help system venv web book test test-fast test-cost lint tangle check demos results bench clean
 
 help:
 	@echo "make book     build the site into _build/html (offline)"
 	@echo "make test     run the whole test suite"
 	@echo "make test-fast  everything but the tests marked slow (the edit loop)"
+	@echo "make test-cost  the last make test's time by area and chapter, its slowest tests"
 	@echo "make demos    the scripted expert on 500 starts -> outputs/pusht-demos"
 	@echo "make tangle   regenerate the tangled files from the chapters"
 	@echo "make check    drift checker: chapters, tangled files, built pages, results agree"
@@ -63,16 +64,23 @@ $(WEB_STAMP): web/package.json web/package-lock.json
 book: system $(STAMP) $(WEB_STAMP)
 	$(PY) -m tools book
 
-# Everything, in one process: what CI runs. (`pytest -n auto --dist loadfile` runs it all in
-# about 18 min on 2 cores instead of about 30, but in one of six such runs the Chromium
-# front-door fixture failed, cause not yet found.)
+# Everything, one worker per core (pytest-xdist): what CI runs. `--dist loadgroup` keeps a
+# file on one worker, so its module fixtures are built once, and the files that share a heavy
+# session fixture (the built book) on one worker, so it is built once (tests/conftest.py).
+# The cost of each test goes to _build/test-artifacts/test-cost.json: `make test-cost`.
 test: system $(STAMP) $(WEB_STAMP) lint
-	$(PY) -m pytest
+	$(PY) -m pytest -n auto --dist loadgroup --cost-report $(TEST_COST)
 
-# The edit loop: every test not marked slow (training, book builds, browsers), one worker per
-# core (pytest-xdist; a test file stays on one worker, so its module fixtures are built once).
+# The edit loop: every test not marked slow (training, book builds, browsers), grouped as
+# `make test` groups them.
 test-fast: system $(STAMP) $(WEB_STAMP) lint
-	$(PY) -m pytest -m "not slow" -n auto --dist loadfile
+	$(PY) -m pytest -m "not slow" -n auto --dist loadgroup
+
+# The last `make test`'s time by area (tests/tools, tests/web, ...) and by chapter, and its
+# 10 slowest tests (tests/cost_report.py; any `pytest --cost-report PATH` writes one too).
+TEST_COST := _build/test-artifacts/test-cost.json
+test-cost: $(STAMP)
+	$(PY) tests/cost_report.py $(TEST_COST)
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .

@@ -186,3 +186,77 @@ def small_disk():
         ]
 
     return prefix
+
+
+# ---- pytest-xdist: heavy fixtures built once -----------------------------------------
+
+# Session fixtures too costly to build on both workers (a book build; an expert run).
+# Under `--dist loadgroup` (make test, make test-fast) every file that uses one runs on
+# the worker of that fixture's group; every other file is a group of its own, so its
+# module fixtures are built once too (what --dist loadfile does). A test's own
+# xdist_group mark (tests/tools/test_cluster.py: one Ray head) wins.
+HEAVY_SESSION_FIXTURES = ("built_site", "expert_demos")
+
+
+def pytest_collection_modifyitems(config, items):
+    # a worker's own `dist` is "no"; pytest-xdist tells it `loadgroup` (group names are
+    # read on the workers, after this hook)
+    if not getattr(config.option, "loadgroup", False):
+        return
+    heavy: dict[str, str] = {}
+    for item in items:
+        path = item.nodeid.split("::", 1)[0]
+        for name in HEAVY_SESSION_FIXTURES:
+            if name in item.fixturenames and path not in heavy:
+                heavy[path] = name.replace("_", "-")
+    for item in items:
+        if item.get_closest_marker("xdist_group") is None:
+            path = item.nodeid.split("::", 1)[0]
+            item.add_marker(pytest.mark.xdist_group(heavy.get(path, path)))
+
+
+# ---- the suite's cost (tests/cost_report.py) -----------------------------------------
+
+
+def pytest_addoption(parser):
+    parser.addoption(
+        "--cost-report",
+        metavar="PATH",
+        help="write each test's setup, call and teardown seconds to PATH (JSON) and"
+        " print the suite's time by area and chapter and its slowest tests",
+    )
+
+
+_DURATIONS: dict[str, dict] = {}
+_STARTED: list[float] = []
+
+
+def pytest_sessionstart(session):
+    import time
+
+    _STARTED.append(time.monotonic())
+
+
+def pytest_runtest_logreport(report):
+    # under xdist the controller gets every worker's reports here too
+    _DURATIONS.setdefault(report.nodeid, {})[report.when] = report.duration
+
+
+def pytest_terminal_summary(terminalreporter, config):
+    path = config.getoption("--cost-report")
+    if not path or hasattr(config, "workerinput"):
+        return
+    import json
+    import time
+
+    from cost_report import summary
+
+    data = {
+        "wall_s": time.monotonic() - _STARTED[0],
+        "workers": getattr(config.option, "numprocesses", None) or 1,
+        "tests": _DURATIONS,
+    }
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    Path(path).write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
+    terminalreporter.write_sep("=", f"test cost (written to {path})")
+    terminalreporter.write_line(summary(data))
