@@ -2,7 +2,7 @@
 cluster.
 
 COST: about 90 s on 2 (busy) cores. The module starts one real Ray head (`ray start
---head --block`, bound to 127.0.0.1, 2 CPUs, fixed port HEAD_PORT: about 6 s) shared by
+--head --block`, bound to 127.0.0.1, 2 CPUs, a free port: about 6 s) shared by
 the tests that need one, and each `--cluster` call is a real `python -m tools` process
 that joins it (about 5-8 s: Ray starts a worker for the shipped checkout, which imports
 torch to record the machine). No mocks: the runs are the fixture book's cheap probe
@@ -32,14 +32,23 @@ from tools.check import check
 from tools.cli import main
 from tools.provenance import stale
 
-HEAD_PORT = 26390
+# How long a test waits for Ray (the head to start, a run to start, a command to exit):
+# generous, since on a loaded machine (two trainings on two cores) a niced head gets
+# little CPU; a wait that runs out says where the command was (finish).
+WAIT_S = 300
+# 107 bytes less "/session_YYYY-MM-DD_HH-MM-SS_ffffff_PID/sockets/plasma_store"
+RAY_TEMP_MAX = 43
 # One head per module: under pytest-xdist (--dist loadgroup) its tests share one worker.
 # Every test that runs `python -m tools` or a Ray head is slow; the edit loop keeps the
 # one that calls the cluster module in process (what it ships).
 pytestmark = pytest.mark.xdist_group("ray-head")
 SLUG = "ch0-cluster"
 SCRIPT = "curriculum/demo/cluster_probe.py"
+# `curriculum` a regular package, as in the real repo: the probe's `sys.path.insert`
+# then finds it in the shipped checkout, where a namespace package would lose to any
+# regular `curriculum` on the path (PYTHONPATH, an editable install).
 COMMON = {
+    "curriculum/__init__.py": "",
     "curriculum/common/__init__.py": "",
     "curriculum/common/tally.py": (
         "from .weights import WEIGHT\n\n\ndef tally(seed: int) -> int:\n"
@@ -89,16 +98,27 @@ time.sleep(args.hold)
 
 @pytest.fixture(scope="module")
 def head():
-    """A real Ray head on 127.0.0.1:HEAD_PORT with 2 CPUs; stopped afterwards, nothing
+    """A real Ray head on 127.0.0.1 (a free port, not a fixed one: another checkout's
+    suite may run its own head on this machine) with 2 CPUs; stopped afterwards, nothing
     left."""
-    # under the tests' TMPDIR; short (socket paths)
-    temp = Path(tempfile.mkdtemp(prefix="ray-"))
+    # Ray's AF_UNIX socket paths (TEMP/session_<time>_<pid>/sockets/plasma_store) must
+    # fit in 107 bytes: the head's temp dir goes straight into the suite's base temp
+    # dir, not nested in a session's, and a base too long for it is said so.
+    temp = Path(
+        tempfile.mkdtemp(prefix="ray-", dir=os.environ["ZERO2ROBOT_TESTS_BASE_TMP"])
+    )
+    if len(str(temp)) > RAY_TEMP_MAX:
+        shutil.rmtree(temp)
+        pytest.fail(f"{temp} is too long for Ray's socket paths: set a shorter TMPDIR")
     env = {
         **os.environ,
         "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0",
         "RAY_USAGE_STATS_ENABLED": "0",
     }
     ray = Path(sys.executable).with_name("ray")
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
     log = (temp / "head.log").open("w")
     process = subprocess.Popen(
         [
@@ -107,7 +127,7 @@ def head():
             "--head",
             "--block",
             "--node-ip-address=127.0.0.1",
-            f"--port={HEAD_PORT}",
+            f"--port={port}",
         ]
         + ["--num-cpus=2", "--include-dashboard=false", f"--temp-dir={temp}"],
         env=env,
@@ -116,20 +136,28 @@ def head():
         # the head and every process it starts share this session
         start_new_session=True,
     )
-    deadline = time.monotonic() + 60
-    while "Ray runtime started" not in (temp / "head.log").read_text():
-        assert process.poll() is None, (temp / "head.log").read_text()
-        assert time.monotonic() < deadline, (temp / "head.log").read_text()
-        time.sleep(0.2)
-    yield f"127.0.0.1:{HEAD_PORT}"
-    process.send_signal(signal.SIGTERM)  # `ray start --block` stops what it started
-    process.wait(timeout=60)
-    log.close()
-    left = wait_gone(lambda: session_processes(process.pid), 20)
-    for leftover in left:  # ours (the head's session): end them, then fail
-        leftover.kill()
+    try:
+        # generous: on a loaded machine the head's processes get little CPU
+        deadline = time.monotonic() + WAIT_S
+        while "Ray runtime started" not in (temp / "head.log").read_text():
+            assert process.poll() is None, (temp / "head.log").read_text()
+            assert time.monotonic() < deadline, (temp / "head.log").read_text()
+            time.sleep(0.2)
+        HEAD["sid"] = process.pid
+        yield f"127.0.0.1:{port}"
+    finally:  # a head that never came up is stopped too
+        process.send_signal(signal.SIGTERM)  # `ray start --block` stops what it started
+        process.wait(timeout=WAIT_S)
+        log.close()
+        left = wait_gone(lambda: session_processes(process.pid), 20)
+        for leftover in left:  # ours (the head's session): end them, then fail
+            leftover.kill()
+        shutil.rmtree(temp, ignore_errors=True)
     assert not left, f"the Ray head left processes running: {[p.pid for p in left]}"
-    shutil.rmtree(temp, ignore_errors=True)
+
+
+# the session of this module's head: its Ray workers, and so the runs they start
+HEAD: dict[str, int] = {}
 
 
 def session_processes(sid: int) -> list[psutil.Process]:
@@ -182,7 +210,7 @@ def tools(repo: Path, *args: str, **options) -> subprocess.CompletedProcess:
         ],
         capture_output=True,
         text=True,
-        timeout=120,
+        timeout=WAIT_S,
         **options,
     )
 
@@ -200,10 +228,28 @@ def start_tools(repo: Path, *args: str) -> subprocess.Popen:
             SLUG,
             *args,
         ],
+        # a command that hangs says where (finish)
+        env={**os.environ, "PYTHONFAULTHANDLER": "1"},
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
     )
+
+
+def finish(command: subprocess.Popen, timeout: float) -> tuple[str, str]:
+    """The command's stdout and stderr once it has exited. One still running after
+    TIMEOUT seconds gets SIGABRT, on which its faulthandler (start_tools sets
+    PYTHONFAULTHANDLER) prints where each of its threads is: the test fails with that,
+    and leaves no process behind."""
+    try:
+        return command.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        command.send_signal(signal.SIGABRT)
+        out, err = command.communicate(timeout=60)
+        pytest.fail(
+            f"`python -m tools` did not exit within {timeout} s; where its threads"
+            f" were:\n{err[-10000:]}\nstdout:\n{out[-3000:]}"
+        )
 
 
 def errors(stderr: str) -> list[str]:
@@ -214,15 +260,21 @@ def folder(repo: Path, run: str) -> Path:
     return repo / "results" / SLUG / run
 
 
-def the_hold_run(timeout: float = 60) -> psutil.Process:
-    """The hold run's process, once a Ray worker has started it."""
+def the_hold_run(timeout: float = WAIT_S) -> psutil.Process:
+    """The hold run's process, once a Ray worker of this module's head has started it
+    (not another checkout's, whose suite may hold a run on this machine too)."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         for process in psutil.process_iter(["cmdline"]):
             cmdline = process.info["cmdline"] or []
+            try:
+                ours = os.getsid(process.ppid()) == HEAD["sid"]
+            except (ProcessLookupError, PermissionError, psutil.Error):
+                continue
             if (
                 any(part.endswith("cluster_probe.py") for part in cmdline)
                 and "--hold" in cmdline
+                and ours
             ):
                 return process
         time.sleep(0.2)
@@ -289,8 +341,9 @@ def test_a_killed_worker_fails_its_run_in_one_line_and_the_other_run_lands(repo,
     # the Ray worker, not the run
     assert worker.name().startswith("ray::"), worker.cmdline()
     worker.kill()
-    out, err = command.communicate(timeout=120)
+    out, err = finish(command, WAIT_S)
     assert command.returncode == 1, out + err
+    assert len(errors(err)) == 1, err
     (line,) = errors(err)
     assert (
         line.startswith(f"error: {SLUG}/hold: the Ray worker running")
@@ -311,7 +364,7 @@ def test_ctrl_c_cancels_the_runs_on_the_cluster_and_writes_nothing(repo, head):
     command = start_tools(repo, "--run", "hold", "--cluster", head)
     run = the_hold_run()
     command.send_signal(signal.SIGINT)
-    out, err = command.communicate(timeout=60)
+    out, err = finish(command, WAIT_S)
     assert command.returncode == 1, out + err
     (line,) = errors(err)
     assert "interrupted; the cluster's runs were cancelled" in line, err
