@@ -2,6 +2,7 @@
 
     python benchmarks/bench_bc.py                       # smoke, step vs GEMM, rerun overhead, RSS
     python benchmarks/bench_bc.py --full                # ... plus the default run (500 demos, 600 epochs)
+    python benchmarks/bench_bc.py --tiny                # the same code path, small: one run an arm
 
 Targets (issue 5, on the 2-core CPU machine):
 - `bc.py --smoke`, end to end with imports: <= 30 s
@@ -12,27 +13,30 @@ Targets (issue 5, on the 2-core CPU machine):
 
 Every bc.py run is a subprocess started the way a learner starts it; its wall time and
 peak RSS come from os.wait4 on that very process. Training time per step is the figure
-bc.py itself prints (`train: N steps in S s (M ms/step)`). Other work on the machine
-skews all of it: the script prints the load average before and after, so a reader can
-judge.
+bc.py itself prints (`train: N steps in S s (M ms/step, T threads)`), read by
+chapter_code.train_figures, which fails at once if bc.py stops printing it. Other work
+on the machine skews all of it: the script prints the machine and its load average
+before and after, so a reader can judge. bench_floors.py sets the step against its
+GEMM floor for both chapters, in process.
 """
 
 import argparse
 import os
-import re
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-REPO_ROOT = Path(__file__).resolve().parents[1]
+from chapter_code import REPO_ROOT, machine_line, ratio_line, train_figures
+
 BC = "curriculum/phase1_imitation/ch1.1_bc/bc.py"
 GEN_DEMOS = "curriculum/common/envs/pusht/gen_demos.py"
 
 
-def run_measured(cmd, log: Path) -> dict:
-    """Run `cmd` from the repo root; its wall time, peak RSS (MB) and output."""
+def run_measured(cmd, log: Path, trains: bool = True) -> dict:
+    """Run `cmd` from the repo root; its wall time, peak RSS (MB), output and, where it
+    `trains`, bc.py's train line (steps, seconds, ms_per_step)."""
     started = time.perf_counter()
     with open(log, "w") as out:
         process = subprocess.Popen(
@@ -50,15 +54,12 @@ def run_measured(cmd, log: Path) -> dict:
     rss_mb = (
         usage.ru_maxrss / 1024 if sys.platform != "darwin" else usage.ru_maxrss / 2**20
     )
-    train = re.search(r"train: (\d+) steps in ([\d.]+) s \(([\d.]+) ms/step\)", output)
-    return {
-        "wall_s": wall,
-        "rss_mb": rss_mb,
-        "output": output,
-        "steps": int(train.group(1)) if train else None,
-        "train_s": float(train.group(2)) if train else None,
-        "ms_per_step": float(train.group(3)) if train else None,
-    }
+    figures = {"wall_s": wall, "rss_mb": rss_mb, "output": output}
+    if trains:
+        train = train_figures(output)
+        figures |= {"steps": train["steps"], "train_s": train["seconds"]}
+        figures["ms_per_step"] = train["ms_per_step"]
+    return figures
 
 
 def big_gemm_gflops(threads: int) -> float:
@@ -113,10 +114,6 @@ def gemm_figures(
     }
 
 
-def load() -> str:
-    return "load average " + " ".join(f"{x:.2f}" for x in os.getloadavg())
-
-
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument(
@@ -134,18 +131,32 @@ def main(argv=None):
     parser.add_argument(
         "--full", action="store_true", help="also time the default run (minutes)"
     )
+    parser.add_argument(
+        "--tiny",
+        action="store_true",
+        help="seconds: 6 demos, 2-epoch overhead runs, one of each (ratios are noise)",
+    )
     args = parser.parse_args(argv)
+    if args.tiny:
+        args.overhead_epochs, args.full = 2, False
+    repeats, demo_count = (1, 6) if args.tiny else (2, 100)
     work = Path(tempfile.mkdtemp(prefix="bench-bc-"))
     python = sys.executable
-    print(f"bench_bc: {os.cpu_count()} cpus, {load()}; scratch {work}")
+    print(machine_line())
+    print(f"bench_bc: scratch {work}")
 
     # 1. --smoke end to end, imports included.
     smoke = run_measured(
         [python, BC, "--smoke", "--out", work / "smoke"], work / "smoke.log"
     )
     print(
-        f"smoke (with rerun): {smoke['wall_s']:.1f} s wall (target <= 30 s), peak RSS"
-        f" {smoke['rss_mb']:.0f} MB"
+        ratio_line(
+            "smoke (with rerun) wall",
+            smoke["wall_s"],
+            30,
+            "s",
+            f"peak RSS {smoke['rss_mb']:.0f} MB",
+        )
     )
     smoke_quiet = run_measured(
         [python, BC, "--smoke", "--no-rerun", "--out", work / "smoke-quiet"],
@@ -159,14 +170,14 @@ def main(argv=None):
     # 2. rerun overhead on a real-size dataset: same run with and without the recording,
     #    twice each.
     data = REPO_ROOT / args.data  # an absolute --data stays as it is
-    if not (data / "meta" / "info.json").is_file():
+    if args.tiny or not (data / "meta" / "info.json").is_file():
         data = work / "demos"
         made = run_measured(
             [
                 python,
                 GEN_DEMOS,
                 "--episodes",
-                "100",
+                str(demo_count),
                 "--seed",
                 "0",
                 "--out",
@@ -174,8 +185,11 @@ def main(argv=None):
                 "--no-video",
             ],
             work / "demos.log",
+            trains=False,
         )
-        print(f"made 100 demos for the overhead runs in {made['wall_s']:.1f} s")
+        print(
+            f"made {demo_count} demos for the overhead runs in {made['wall_s']:.1f} s"
+        )
     common = [
         "--data",
         data,
@@ -188,7 +202,7 @@ def main(argv=None):
     ]
     with_rr, without_rr = [], []
     # interleaved, so drifting machine load hits both arms alike
-    for repeat in range(2):
+    for repeat in range(repeats):
         without_rr.append(
             run_measured(
                 [python, BC, *common, "--no-rerun", "--out", work / f"quiet{repeat}"],
@@ -202,14 +216,15 @@ def main(argv=None):
             )
         )
 
-    def best(runs):  # the least-disturbed of the two
+    def best(runs):  # the least-disturbed of the repeats
         return min(r["train_s"] for r in runs)
 
     overhead = best(with_rr) / best(without_rr) - 1
     print(
         f"rerun overhead: training {best(with_rr):.2f} s with vs {best(without_rr):.2f}"
-        f" s without ({with_rr[0]['steps']} steps, best of 2 each):"
-        f" {100 * overhead:+.1f} % (target < 10 %)"
+        f" s without ({with_rr[0]['steps']} steps, best of {repeats} each):"
+        f" {100 * overhead:+.1f} % (target < 10 %), with / without ratio"
+        f" {best(with_rr) / best(without_rr):.2f}"
     )
     print(
         f"  all runs, train s: with {[round(r['train_s'], 2) for r in with_rr]}, "
@@ -219,14 +234,15 @@ def main(argv=None):
     # 3. training step vs plain GEMMs of the same shapes (batch 128, hidden 512, bc.py's
     #    defaults).
     step_ms = min(r["ms_per_step"] for r in without_rr)
-    gemm = gemm_figures(batch=128, hidden=512)
+    gemm = gemm_figures(batch=128, hidden=512, repeats=30 if args.tiny else 300)
     achieved = gemm["flops"] / (step_ms / 1e3) / 1e9
     big_1, big_all = big_gemm_gflops(1), big_gemm_gflops(os.cpu_count())
     print(
         f"train step: {step_ms:.2f} ms (bc.py, --no-rerun, 1 thread) vs"
         f" {gemm['step_gemm_ms']:.2f} ms for its 8 GEMMs alone"
         f" ({gemm['flops'] / 1e6:.0f} MFLOP): GEMMs are"
-        f" {100 * gemm['step_gemm_ms'] / step_ms:.0f} % of the step"
+        f" {100 * gemm['step_gemm_ms'] / step_ms:.0f} % of the step, step / GEMMs ratio"
+        f" {step_ms / gemm['step_gemm_ms']:.2f}"
     )
     print(
         f"  step achieves {achieved:.1f} GFLOP/s ="
@@ -238,7 +254,7 @@ def main(argv=None):
     )
 
     peak = max(r["rss_mb"] for r in [smoke, smoke_quiet, *with_rr, *without_rr])
-    print(f"peak RSS over all runs above: {peak:.0f} MB (target <= 2048 MB)")
+    print(ratio_line("peak RSS over all runs above", peak, 2048, "MB"))
 
     # 4. the default run, as the chapter tells a learner to start it.
     if args.full:
@@ -251,10 +267,15 @@ def main(argv=None):
             if line.startswith(("data:", "train:", "eval:"))
         ]
         print(
-            f"default run: {default['wall_s'] / 60:.2f} min wall (target <= 10 min),"
-            f" peak RSS {default['rss_mb']:.0f} MB; " + " | ".join(summary)
+            ratio_line(
+                "default run wall",
+                default["wall_s"] / 60,
+                10,
+                "min",
+                f"peak RSS {default['rss_mb']:.0f} MB; " + " | ".join(summary),
+            )
         )
-    print(f"bench_bc done, {load()}")
+    print(machine_line())
 
 
 if __name__ == "__main__":

@@ -2,6 +2,7 @@
 < 1 s.
 
     python benchmarks/bench_check.py
+    python benchmarks/bench_check.py --tiny    # once, over tests/fixtures/minirepo
 
 The real command line (interpreter start-up included), median of 3 runs, with every
 check it makes: tangled files, results against code, data, declarations and import
@@ -10,13 +11,15 @@ notebooks, wallclock.csv and orphans. A check that finds drift is still timed, a
 so next to the figure.
 """
 
+import argparse
 import statistics
 import subprocess
 import sys
 import time
-from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+from chapter_code import REPO_ROOT, machine_line, ratio_line
+
+ROOT = REPO_ROOT
 TARGET_S = 1.0
 RUNS = 3
 
@@ -32,15 +35,27 @@ def timed(command: list[str]) -> tuple[float, int]:
     return elapsed, done.returncode
 
 
-def main() -> None:
-    runs = [timed([sys.executable, "-m", "tools", "check"]) for _ in range(RUNS)]
-    seconds = statistics.median(t for t, _ in runs)
-    verdict = (
-        "" if all(rc == 0 for _, rc in runs) else "   (check found drift in this tree)"
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument(
+        "--tiny", action="store_true", help="one run over the test fixture: seconds"
     )
+    args = parser.parse_args(argv)
+    runs, command = RUNS, [sys.executable, "-m", "tools"]
+    if args.tiny:
+        runs, command = 1, [*command, "--root", "tests/fixtures/minirepo"]
+    print(machine_line())
+    timings = [timed([*command, "check"]) for _ in range(runs)]
+    seconds = statistics.median(t for t, _ in timings)
+    drift = not all(rc == 0 for _, rc in timings)
     print(
-        f"{'python -m tools check, median of ' + str(RUNS):<56} {seconds:8.2f} s   "
-        f"target < {TARGET_S:>4.0f} s   ratio {seconds / TARGET_S:5.2f}{verdict}"
+        ratio_line(
+            f"python -m tools check{' (fixture)' * args.tiny}, median of {runs}",
+            seconds,
+            TARGET_S,
+            "s",
+            "check found drift in this tree" if drift else "",
+        )
     )
 
 

@@ -1,10 +1,15 @@
 """Benchmark of the chapters' playgrounds in headless Chromium: printed figures, never
 assertions.
 
-    python benchmarks/bench_playground.py [--loads 3] [--ticks 300]
+    python benchmarks/bench_playground.py [--loads 3] [--ticks 300] [--site HTML]
+    python benchmarks/bench_playground.py --tiny [--site HTML]   # one load, 20 ticks
 
-Builds the real book into a temp dir (`tools book`'s command), serves it on 127.0.0.1
-and drives each chapter page with a playground (PAGES) with web/bench/bench.mjs.
+Builds the real book into a temp dir (`tools book`'s command), or takes one built
+already (--site, the html folder), serves it on 127.0.0.1 and drives each chapter page
+with a playground (PAGES) with web/bench/bench.mjs. The times here are the ones the
+browser tests (tests/book/test_site_in_chromium.py) no longer assert: a test asserts the
+order of things (the poster before the live table, the live table only after Start),
+this prints how long they took against their targets.
 Targets, for each page (on this machine, cold cache):
 - <= 3.5 MB transferred before the reader interacts, theme included (as the local server
   sends it, uncompressed; the same files gzipped, as a compressing host would send them,
@@ -14,16 +19,16 @@ Targets, for each page (on this machine, cold cache):
 - one control tick (policy + 50 physics steps + draw) <= 5 ms at the median;
 - the playground's own files (_static/playground), reported in MB, raw and gzipped.
 
-Other work on the machine skews every figure: the load average is printed before and
-after.
+Other work on the machine skews every figure: the machine and its load average are
+printed before and after.
 """
 
 import argparse
+import contextlib
 import functools
 import gzip
 import http.server
 import json
-import os
 import shutil
 import subprocess
 import sys
@@ -33,11 +38,9 @@ from pathlib import Path
 from urllib.parse import urlparse
 
 import numpy as np
+from chapter_code import REPO_ROOT, machine_line, ratio_line
 
-REPO_ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO_ROOT))
-
-from tools.book_build import book_command  # noqa: E402
+from tools.book_build import book_command
 
 PAGES = (  # every chapter page with a playground: each must meet the same targets
     "chapters/phase1_imitation/ch1.1_bc.html",
@@ -89,49 +92,58 @@ def browse(url: str, args) -> dict:
     return json.loads(run.stdout)
 
 
-def report(result: dict, before_mb: float, before_gzip_mb: float) -> None:
+def report(page: str, result: dict, before_mb: float, before_gzip_mb: float) -> None:
     first = np.array(result["firstFrames"])
     ticks = np.array(result["tickTimes"])
     median_first, median_tick = float(np.median(first)), float(np.median(ticks))
     posters = np.array(result["posters"])
     median_poster = float(np.median(posters))
+    name = Path(page).stem
     print(
-        f"transferred before the reader interacts: {before_mb:.2f} MB as served"
-        f" ({before_gzip_mb:.2f} MB gzipped);"
-        f" {before_mb / BEFORE_INTERACTION_TARGET_MB:.2f}x the"
-        f" {BEFORE_INTERACTION_TARGET_MB} MB target"
-    )
-    print(
-        f"poster painted after navigation start: median {median_poster:.0f} ms over"
-        f" {len(posters)} cold loads; {median_poster / POSTER_TARGET_MS:.2f}x the"
-        f" {POSTER_TARGET_MS / 1000:.0f} s target"
-    )
-    print(
-        f"first live frame after Start: median {median_first:.0f} ms over {len(first)}"
-        f" cold loads (each: {', '.join(f'{f:.0f}' for f in first)});"
-        f" {median_first / FIRST_FRAME_TARGET_MS:.2f}x the"
-        f" {FIRST_FRAME_TARGET_MS / 1000:.0f} s target"
-    )
-    print(
-        f"control tick (policy + 50 physics steps + draw): median {median_tick:.2f} ms,"
-        f" p95 {np.percentile(ticks, 95):.2f} ms over {len(ticks)} ticks;"
-        f" {median_tick / TICK_TARGET_MS:.2f}x the {TICK_TARGET_MS:.0f} ms target"
-    )
-
-
-def main():
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument(
-        "--loads", type=int, default=3, help="fresh page loads timed to the first frame"
-    )
-    parser.add_argument("--ticks", type=int, default=300, help="control ticks timed")
-    args = parser.parse_args()
-    if shutil.which("node") is None or shutil.which("chromium") is None:
-        sys.exit(
-            "error: the playground benchmark needs node and chromium (make bench"
-            " installs chromium)"
+        ratio_line(
+            f"{name} transferred before the reader interacts",
+            before_mb,
+            BEFORE_INTERACTION_TARGET_MB,
+            "MB",
+            f"as served ({before_gzip_mb:.2f} MB gzipped)",
         )
-    print(f"load average before: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
+    )
+    print(
+        ratio_line(
+            f"{name} poster painted after navigation start, median",
+            median_poster,
+            POSTER_TARGET_MS,
+            "ms",
+            f"over {len(posters)} cold loads",
+        )
+    )
+    print(
+        ratio_line(
+            f"{name} first live frame after Start, median",
+            median_first,
+            FIRST_FRAME_TARGET_MS,
+            "ms",
+            f"over {len(first)} cold loads (each: {', '.join(f'{f:.0f}' for f in first)})",
+        )
+    )
+    print(
+        ratio_line(
+            f"{name} control tick (policy + 50 physics steps + draw), median",
+            median_tick,
+            TICK_TARGET_MS,
+            "ms",
+            f"p95 {np.percentile(ticks, 95):.2f} ms over {len(ticks)} ticks",
+        )
+    )
+
+
+@contextlib.contextmanager
+def built_site(site: Path | None):
+    """The html folder of a site: SITE as given, or the real book built into a temp dir
+    with `tools book`'s own command line (removed afterwards)."""
+    if site is not None:
+        yield site
+        return
     with tempfile.TemporaryDirectory() as scratch:
         done = subprocess.run(
             book_command(Path(scratch)),
@@ -144,7 +156,31 @@ def main():
                 "error: the book did not"
                 f" build:\n{done.stdout[-2000:]}{done.stderr[-2000:]}"
             )
-        html = Path(scratch) / "_build" / "html"
+        yield Path(scratch) / "_build" / "html"
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument(
+        "--loads", type=int, default=3, help="fresh page loads timed to the first frame"
+    )
+    parser.add_argument("--ticks", type=int, default=300, help="control ticks timed")
+    parser.add_argument(
+        "--site", type=Path, help="a built site's html folder (default: build one)"
+    )
+    parser.add_argument(
+        "--tiny", action="store_true", help="one load, 20 ticks: the same code path"
+    )
+    args = parser.parse_args(argv)
+    if args.tiny:
+        args.loads, args.ticks = 1, 20
+    if shutil.which("node") is None or shutil.which("chromium") is None:
+        sys.exit(
+            "error: the playground benchmark needs node and chromium (make bench"
+            " installs chromium)"
+        )
+    print(machine_line())
+    with built_site(args.site) as html:
         raw_mb, gzip_mb = site_weight(html / "_static" / "playground")
         server = http.server.ThreadingHTTPServer(
             ("127.0.0.1", 0), functools.partial(QuietHandler, directory=str(html))
@@ -160,13 +196,12 @@ def main():
         finally:
             server.shutdown()
         for page, result in measured.items():
-            print(f"-- {page}")
-            report(result, *transferred(result["before"], html))
+            report(page, result, *transferred(result["before"], html))
     print(
         f"added site weight (_static/playground): {raw_mb:.1f} MB raw, {gzip_mb:.1f} MB"
         " gzipped"
     )
-    print(f"load average after: {os.getloadavg()[0]:.2f}")
+    print(machine_line())
 
 
 if __name__ == "__main__":

@@ -4,17 +4,17 @@ never assertions.
     python benchmarks/bench_pusht.py              # step and expert cost, gen_demos 500 episodes --no-video
     python benchmarks/bench_pusht.py --quick      # step and expert cost only
     python benchmarks/bench_pusht.py --render     # ... plus the cost of one 96x96 frame (needs a GL backend)
+    python benchmarks/bench_pusht.py --tiny       # the same, small: 100 steps, gen_demos of 3
 
 Targets (issue 3, on the 2-core CPU machine):
 - one control step of the env (50 physics steps + observation + info): well under 1 ms
 - gen_demos --episodes 500 --no-video, end to end as a learner runs it: <= 90 s
 
-Other work on the machine skews every figure: the load average is printed before and
-after.
+Other work on the machine skews every figure: the machine and its load average are
+printed before and after.
 """
 
 import argparse
-import os
 import re
 import subprocess
 import sys
@@ -23,11 +23,9 @@ import time
 from pathlib import Path
 
 import numpy as np
+from chapter_code import REPO_ROOT, machine_line, ratio_line
 
-REPO_ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO_ROOT))
-
-from curriculum.common.envs.pusht import PushTEnv, ScriptedExpert  # noqa: E402
+from curriculum.common.envs.pusht import PushTEnv, ScriptedExpert
 
 STEP_TARGET_MS = 1.0
 GEN_DEMOS_TARGET_S = 90.0
@@ -58,9 +56,14 @@ def bench_step(steps=3000):
         lambda: mujoco.mj_step(env.model, env.data, nstep=env.substeps), steps
     )
     print(
-        f"env.step: {step_ms:.3f} ms/step ({step_ms / STEP_TARGET_MS:.2f}x the"
-        f" {STEP_TARGET_MS:.0f} ms target); of which physics (50 mj_step)"
-        f" {physics_ms:.3f} ms, observation + info {step_ms - physics_ms:.3f} ms"
+        ratio_line(
+            "env.step",
+            step_ms,
+            STEP_TARGET_MS,
+            "ms",
+            f"of which physics (50 mj_step) {physics_ms:.3f} ms, observation + info"
+            f" {step_ms - physics_ms:.3f} ms",
+        )
     )
 
 
@@ -120,18 +123,24 @@ def bench_gen_demos(episodes=500):
         result = subprocess.run(cmd, cwd=REPO_ROOT, capture_output=True, text=True)
         wall = time.perf_counter() - started
     if result.returncode != 0:
-        print(f"gen_demos failed (exit {result.returncode}):\n{result.stderr[-2000:]}")
-        return
+        sys.exit(
+            f"error: gen_demos failed (exit {result.returncode}):"
+            f"\n{result.stderr[-2000:]}"
+        )
     summary = re.search(r"wrote .*", result.stdout)
     print(
-        f"gen_demos --episodes {episodes} --no-video: {wall:.1f} s end to end, imports"
-        f" included ({wall / GEN_DEMOS_TARGET_S:.2f}x the {GEN_DEMOS_TARGET_S:.0f} s"
-        " target)"
+        ratio_line(
+            f"gen_demos --episodes {episodes} --no-video",
+            wall,
+            GEN_DEMOS_TARGET_S,
+            "s",
+            "end to end, imports included; the target is for 500 episodes",
+        )
     )
     print(f"  its own report: {summary.group(0) if summary else result.stdout.strip()}")
 
 
-def main():
+def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument(
         "--quick", action="store_true", help="skip the 500-episode gen_demos run"
@@ -139,15 +148,20 @@ def main():
     parser.add_argument(
         "--render", action="store_true", help="also time offscreen rendering"
     )
-    args = parser.parse_args()
-    print(f"load average before: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
-    bench_step()
-    bench_expert()
+    parser.add_argument(
+        "--tiny", action="store_true", help="100 steps, 2 expert episodes, 3 demos"
+    )
+    args = parser.parse_args(argv)
+    print(machine_line())
+    bench_step(100 if args.tiny else 3000)
+    bench_expert(2 if args.tiny else 20)
     if args.render:
         bench_render()
-    if not args.quick:
+    if args.tiny:  # against the 500-episode target: only that the line is printed
+        bench_gen_demos(3)
+    elif not args.quick:
         bench_gen_demos()
-    print(f"load average after: {os.getloadavg()[0]:.2f}")
+    print(machine_line())
 
 
 if __name__ == "__main__":

@@ -2,6 +2,7 @@
 printed.
 
     python benchmarks/bench_tools.py
+    python benchmarks/bench_tools.py --tiny    # each figure once (one cold build, one rebuild)
 
 Targets: `tangle --check` + the drift checker over the whole book < 1 s; a cold book
 build < 60 s; a rebuild with no change < 10 s; `notebooks --check` (jupytext, every
@@ -10,6 +11,7 @@ chapter) < 2 s. Each figure is the median of several runs of the real command li
 temp dir, so the checkout's own _build is left alone.
 """
 
+import argparse
 import statistics
 import subprocess
 import sys
@@ -17,9 +19,11 @@ import tempfile
 import time
 from pathlib import Path
 
+from chapter_code import REPO_ROOT, machine_line, ratio_line
+
 from tools.book_build import book_command
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = REPO_ROOT
 PY = sys.executable
 
 
@@ -39,25 +43,27 @@ def median_of(runs: int, command_list: list[list[str]]) -> float:
 
 
 def report(name: str, seconds: float, target: float) -> None:
-    print(
-        f"{name:<56} {seconds:8.2f} s   target < {target:>4.0f} s   ratio"
-        f" {seconds / target:5.2f}"
-    )
+    print(ratio_line(name, seconds, target, "s"), flush=True)
 
 
-def main() -> None:
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--tiny", action="store_true", help="each figure from one run")
+    args = parser.parse_args(argv)
+    five, three = (1, 1) if args.tiny else (5, 3)
+    print(machine_line())
     tangle_check = [PY, "-m", "tools", "tangle", "--check"]
     check = [PY, "-m", "tools", "check"]
     report(
-        "tangle --check + check (no build), median of 5",
-        median_of(5, [tangle_check, check]),
+        f"tangle --check + check (no build), median of {five}",
+        median_of(five, [tangle_check, check]),
         1,
     )
     fixture = ["--root", str(ROOT / "tests" / "fixtures" / "minirepo")]
     report(
-        "same over the test fixture (5 regions, results)",
+        f"same over the test fixture (5 regions, results), median of {five}",
         median_of(
-            5,
+            five,
             [
                 [PY, "-m", "tools", *fixture, "tangle", "--check"],
                 [PY, "-m", "tools", *fixture, "check"],
@@ -66,23 +72,23 @@ def main() -> None:
         1,
     )
     report(
-        "notebooks --check over the test fixture, median of 5",
-        median_of(5, [[PY, "-m", "tools", *fixture, "notebooks", "--check"]]),
+        f"notebooks --check over the test fixture, median of {five}",
+        median_of(five, [[PY, "-m", "tools", *fixture, "notebooks", "--check"]]),
         2,
     )
     report(
-        "notebooks --check over the repo, median of 5",
-        median_of(5, [[PY, "-m", "tools", "notebooks", "--check"]]),
+        f"notebooks --check over the repo, median of {five}",
+        median_of(five, [[PY, "-m", "tools", "notebooks", "--check"]]),
         2,
     )
     with tempfile.TemporaryDirectory(prefix="bench-book-") as out:
         build = book_command(Path(out))  # `tools book`'s own command line
         report("cold book build", timed(build), 60)
-        report("no-change rebuild, median of 3", median_of(3, [build]), 10)
+        report(f"no-change rebuild, median of {three}", median_of(three, [build]), 10)
         html = str(Path(out) / "_build" / "html")
         report(
-            "tangle --check + check --html, median of 5",
-            median_of(5, [tangle_check, check + ["--html", html]]),
+            f"tangle --check + check --html, median of {five}",
+            median_of(five, [tangle_check, check + ["--html", html]]),
             1,
         )
 
