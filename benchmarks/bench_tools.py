@@ -6,12 +6,18 @@ printed.
 
 Targets: `tangle --check` + the drift checker over the whole book < 1 s; a cold book
 build < 60 s; a rebuild with no change < 10 s; `notebooks --check` (jupytext, every
-chapter) < 2 s. Each figure is the median of several runs of the real command line
-(interpreter start-up included), next to its target as a ratio. The book builds go to a
-temp dir, so the checkout's own _build is left alone.
+chapter) < 2 s; `results --cluster` at an address where no Ray cluster answers (a port
+nobody listens on, and one that answers but is not Ray) refused in its one line < 30 s,
+where Ray alone would retry for minutes (tools/cluster.py's CONNECT_TIMEOUT_S and
+INIT_DEADLINE_S; tests/tools/test_cluster.py asserts the line, not how soon). Each
+figure is the median of several runs of the real command line (interpreter start-up
+included; the refusals: one run each), next to its target as a ratio. The book builds
+go to a temp dir, so the checkout's own _build is left alone.
 """
 
 import argparse
+import shutil
+import socket
 import statistics
 import subprocess
 import sys
@@ -36,6 +42,35 @@ def timed(command: list[str], cwd: Path = ROOT) -> float:
             f"failed: {' '.join(command)}\n{done.stdout[-2000:]}{done.stderr[-2000:]}"
         )
     return elapsed
+
+
+def refused(command: list[str], cwd: Path) -> float:
+    """Seconds for COMMAND to fail as it should: exit 1 with one `error:` line."""
+    start = time.perf_counter()
+    done = subprocess.run(command, cwd=cwd, capture_output=True, text=True)
+    elapsed = time.perf_counter() - start
+    lines = [x for x in done.stderr.splitlines() if x.startswith("error:")]
+    if done.returncode != 1 or len(lines) != 1:
+        sys.exit(
+            f"not one refusal line (exit {done.returncode}): {' '.join(command)}\n"
+            f"{done.stdout[-2000:]}{done.stderr[-2000:]}"
+        )
+    return elapsed
+
+
+def unreachable_cluster(repo: Path, listening: bool) -> float:
+    """Seconds for `results --cluster` to refuse a port on 127.0.0.1 where nobody
+    listens (LISTENING false) or where something that is not Ray does."""
+    with socket.socket() as server:
+        server.bind(("127.0.0.1", 0))
+        port = server.getsockname()[1]
+        if listening:
+            server.listen()
+        else:
+            server.close()
+        command = [PY, "-m", "tools", "--root", str(repo), "results"]
+        command += ["--chapter", "ch0-demo", "--run", "default"]
+        return refused([*command, "--cluster", f"127.0.0.1:{port}"], ROOT)
 
 
 def median_of(runs: int, command_list: list[list[str]]) -> float:
@@ -81,6 +116,15 @@ def main(argv=None) -> None:
         median_of(five, [[PY, "-m", "tools", "notebooks", "--check"]]),
         2,
     )
+    with tempfile.TemporaryDirectory(prefix="bench-cluster-") as scratch:
+        repo = Path(scratch) / "repo"  # a copy: a run must never land in the fixture
+        shutil.copytree(ROOT / "tests" / "fixtures" / "minirepo", repo)
+        for listening, who in ((False, "nobody listens"), (True, "not Ray listens")):
+            report(
+                f"results --cluster refused where {who}",
+                unreachable_cluster(repo, listening),
+                30,
+            )
     with tempfile.TemporaryDirectory(prefix="bench-book-") as out:
         build = book_command(Path(out))  # `tools book`'s own command line
         report("cold book build", timed(build), 60)

@@ -4,9 +4,11 @@ web/test/front_door.mjs drives every page of the real book (built once per sessi
 `tools book`'s command line, served on 127.0.0.1) and reports; each test asserts one
 promise of it:
 - light first: the chapter page transfers <= 3.5 MB before the reader interacts (theme
-  included), the poster is painted <= 1 s after navigation starts, and the live
-  playground (the wasm builds and the policy) loads only on Start, its first frame <= 3
-  s after it;
+  included), the poster is painted while the live playground is still hidden and none
+  of it fetched, and the live playground (the wasm builds and the policy) loads only on
+  Start, then draws its first frame. How long each took is not asserted here (a
+  machine's load would make that a coin toss): benchmarks/bench_playground.py prints
+  the poster's and the first frame's times against their targets;
 - phones: at 390 px no text of a plot or of the poster is under 11 px, wide code blocks
   and tables scroll in their own box, and nothing widens the page;
 - every page: one search control, a favicon, no response >= 400, no console error;
@@ -44,9 +46,9 @@ PAGES = [
     "search.html",
 ]
 BEFORE_INTERACTION_MB = 3.5
-POSTER_MS = 1000
-FIRST_LIVE_FRAME_MS = 3000
 MIN_TEXT_PX = 11
+# what only Start may fetch: the physics, the policy runtime and the policy
+LIVE_FILES = (".wasm", ".onnx")
 
 
 def front_door(site_url: str) -> dict:
@@ -102,18 +104,23 @@ def views(report):
 def test_the_chapter_page_weighs_at_most_3_5_mb_before_the_reader_interacts(report):
     assert report["weight"]["raw_mb"] <= BEFORE_INTERACTION_MB, report["weight"]
     fetched = [r["url"] for r in report["chapter"]["before"]]
-    assert not [u for u in fetched if u.endswith((".wasm", ".onnx"))], fetched
+    assert not [u for u in fetched if u.endswith(LIVE_FILES)], fetched
 
 
-def test_the_poster_is_painted_within_a_second_and_the_live_table_waits_for_start(
+def test_the_poster_is_painted_before_the_live_table_and_the_table_waits_for_start(
     report,
 ):
     chapter = report["chapter"]
-    assert chapter["posterMs"] <= POSTER_MS, chapter["posterMs"]
+    poster = chapter["poster"]
+    # at the poster's first paint: the live table hidden, its Start shown, none of it
+    # fetched
+    assert poster["liveHidden"] and poster["starterVisible"], poster
+    assert not [u for u in poster["fetched"] if u.endswith(LIVE_FILES)], poster
+    # and still so once the page has loaded and gone quiet, until the reader presses
     assert chapter["timing"]["liveHidden"] and chapter["timing"]["starterVisible"]
 
 
-def test_start_loads_the_wasm_and_the_policy_with_progress_and_the_first_frame_comes_quickly(
+def test_start_loads_the_wasm_and_the_policy_with_progress_then_draws_a_first_frame(
     report,
 ):
     chapter = report["chapter"]
@@ -128,9 +135,8 @@ def test_start_loads_the_wasm_and_the_policy_with_progress_and_the_first_frame_c
     assert chapter["progressCount"] >= 2 and " MB" in chapter["progress"][-1], chapter[
         "progress"
     ]
-    assert chapter["live"]["firstFrameAfterStartMs"] <= FIRST_LIVE_FRAME_MS, chapter[
-        "live"
-    ]
+    # a frame was drawn, after the press (how soon: benchmarks/bench_playground.py)
+    assert chapter["live"].get("firstFrameAfterStartMs", -1) >= 0, chapter["live"]
 
 
 def test_every_page_has_one_search_control_and_a_favicon(report):

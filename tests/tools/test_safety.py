@@ -13,6 +13,7 @@ import signal
 import subprocess
 import sys
 import time
+import tracemalloc
 from pathlib import Path
 
 import pytest
@@ -75,13 +76,19 @@ def test_check_reports_a_claim_over_a_committed_zero_in_one_line(repo):
 @pytest.mark.parametrize(
     "fmt", [">99999999999999", ".999999999f", "0>1000", "x^101", ".31e"]
 )
-def test_a_format_spec_too_wide_or_too_precise_is_refused_at_once(fmt):
-    started = time.monotonic()
-    with pytest.raises(
-        results.MissingResult, match="width and precision are at most 100 and 30"
-    ):
-        results.render(0.6, fmt)
-    assert time.monotonic() - started < 1
+def test_a_format_spec_too_wide_or_too_precise_is_refused_before_formatting(fmt):
+    # refused before format() builds anything: `>99999999999999` would exhaust memory,
+    # `.999999999f` build a gigabyte; what was allocated says so, on any machine
+    tracemalloc.start()
+    try:
+        with pytest.raises(
+            results.MissingResult, match="width and precision are at most 100 and 30"
+        ):
+            results.render(0.6, fmt)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert peak < 1_000_000, f"{peak} bytes allocated while refusing {fmt!r}"
 
 
 @given(

@@ -4,12 +4,13 @@
 //   node web/test/front_door.mjs SITE_URL CHAPTER_PATH PAGE_PATH... > report.json
 //
 // For the chapter page: every byte transferred before the reader interacts (the response bodies
-// as sent, so a gzip-serving host sends less), when the poster is painted, and the first live
-// frame after Start. For every page, at 390 and 1280 px: console errors, responses >= 400, the
-// search controls a reader sees, the favicon, code blocks and tables wider than their box,
-// anything wider than the page, and the smallest text of plots and of the poster.
+// as sent, so a gzip-serving host sends less), when the poster is painted and what the page held
+// then (the live table hidden, nothing of it fetched), and the first live frame after Start.
+// For every page, at 390 and 1280 px: console errors, responses >= 400, the search controls a
+// reader sees, the favicon, code blocks and tables wider than their box, anything wider than
+// the page, and the smallest text of plots and of the poster.
 import { launch, openPage } from "./chromium.mjs";
-import { firstLiveFrameMs, posterPaintMs, recordResponses } from "./measure.mjs";
+import { firstLiveFrameMs, posterPaint, recordResponses } from "./measure.mjs";
 
 const [site, chapter, ...pages] = process.argv.slice(2);
 const VIEWPORTS = { 390: { width: 390, height: 844 }, 1280: { width: 1280, height: 900 } };
@@ -77,7 +78,7 @@ try {
     const { page, context } = await openPage(browser);
     const responses = recordResponses(page);
     await page.goto(`${site}/${chapter}`, { waitUntil: "commit" });
-    const posterMs = await posterPaintMs(page);
+    const poster = await posterPaint(page);
     await page.waitForLoadState("load");
     await page.waitForLoadState("networkidle");
     const before = await responses();
@@ -100,7 +101,7 @@ try {
       live = { error: String(error).split("\n")[0] };
     }
     const after = await responses();
-    report.chapter = { before, timing, posterMs, live, progress: progress.slice(-3), progressCount: progress.length,
+    report.chapter = { before, timing, poster, posterMs: poster.ms, live, progress: progress.slice(-3), progressCount: progress.length,
       afterStart: after.slice(before.length).map((r) => ({ url: r.url, bytes: r.bytes })) };
     await context.close();
   }

@@ -14,18 +14,30 @@ export function recordResponses(page) {
   return async () => Promise.all(responses);
 }
 
-/** Milliseconds from navigation start until the poster has been painted: the first frame after
- * the poster's SVG is in the document with a size. Call right after goto(..., "commit"). */
-export async function posterPaintMs(page) {
+/** When the poster has been painted (the first frame after the poster's SVG is in the document
+ * with a size), and what the page held at that moment: {ms} from navigation start, whether the
+ * live table was still hidden and its Start button shown, and every resource fetched by then.
+ * Call right after goto(..., "commit"). */
+export async function posterPaint(page) {
   return page.evaluate(() => new Promise((resolve) => {
     const look = () => {
       const svg = document.querySelector(".z2r-pg-poster svg");
       if (svg && svg.getBoundingClientRect().width > 0) {
-        requestAnimationFrame(() => requestAnimationFrame(() => resolve(performance.now())));
+        requestAnimationFrame(() => requestAnimationFrame(() => resolve({
+          ms: performance.now(),
+          liveHidden: Boolean(document.querySelector(".z2r-pg-live[hidden]")),
+          starterVisible: Boolean(document.querySelector(".z2r-pg-starter:not([hidden])")),
+          fetched: performance.getEntriesByType("resource").map((e) => e.name),
+        })));
       } else requestAnimationFrame(look);
     };
     look();
   }));
+}
+
+/** Milliseconds from navigation start until the poster has been painted (see posterPaint). */
+export async function posterPaintMs(page) {
+  return (await posterPaint(page)).ms;
 }
 
 /** Press Start; milliseconds from the press to the first live frame. */
