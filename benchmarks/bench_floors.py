@@ -1,7 +1,7 @@
 """Per-step cost against its floor, for both chapters' default configurations (issue
 33): printed figures and ratios, never assertions.
 
-    python benchmarks/bench_floors.py            # minutes (2 quiet cores: about 3)
+    python benchmarks/bench_floors.py            # minutes
     python benchmarks/bench_floors.py --tiny     # the same code path in seconds
 
 For chapter 1.1 (bc.py: 10 -> 512 -> 512 -> 2 MLP, batch 128, MSE, fused Adam, cosine)
@@ -23,13 +23,14 @@ through curriculum/common/training.py's fit), in one process:
   actions, 50 substeps a control step, only the rows still running, one call a control
   step (the policy must see each step's observation). Target <= 1.5x.
 
-Where the gap is (profiled on the 2-core AMD EPYC, see the bench commit's message):
-- training: the step is the matmuls plus about 30 small ops, each paying torch's
+Where the gap may be (a reading of the two steps, not something this benchmark
+measures; profile before acting on it):
+- training: the step is the matmuls plus a few dozen small ops, each paying torch's
   dispatch (autograd nodes, the scaling and clamp in forward, mse_loss, fused Adam's
   one kernel, zero_grad, the scheduler's Python). The per-op overhead, not the
-  arithmetic, is the gap; the levers are fewer ops (the scaling folded into the first
-  layer while training), torch.compile of the step, or a larger batch per step.
-- evaluation: mujoco's physics is the same in both; the gap is Python per control step
+  arithmetic, would be the gap; the levers are fewer ops (the scaling folded into the
+  first layer while training), torch.compile of the step, or a larger batch per step.
+- evaluation: mujoco's physics is the same in both; the rest is Python per control step
   (PushTBatch's per-episode loop over 500 MjData and its ThreadPoolExecutor hand-off,
   the qpos gather, the vectorized coverage) and the policy call on 500 rows. The
   levers are a batched qpos read and stepping with mujoco.rollout itself (which changes
@@ -59,6 +60,8 @@ from chapter_code import (
 )
 
 TRAIN_TARGET, EVAL_TARGET = 1.3, 1.5
+# --tiny's figures come from a smoke run (a few steps, 10 starts): said on each line
+TINY_NOTE = "; --tiny: a smoke run's figures, not the default configuration's"
 POLICIES = {
     BC_PY: REPO_ROOT / "results" / "ch1.1-bc" / "default" / "bc_policy.onnx",
     CHUNKING_PY: REPO_ROOT
@@ -167,7 +170,9 @@ def rollout_floor_s(seeds, episodes, actions, threads: int) -> float:
         return time.perf_counter() - started
 
 
-def measure(script: Path, argv: list[str], eval_starts: int, rounds: int) -> None:
+def measure(
+    script: Path, argv: list[str], eval_starts: int, rounds: int, tiny: bool = False
+) -> None:
     """Both figures of one chapter: its training step and its evaluation, each beside
     its floor, measured in ROUNDS that alternate the two arms (so a change in the
     machine's load hits both), the best round of each arm kept."""
@@ -201,7 +206,7 @@ def measure(script: Path, argv: list[str], eval_starts: int, rounds: int) -> Non
             min(floor_ms),
             TRAIN_TARGET,
             "ms",
-            f"floor: its 8 GEMMs alone; best of {rounds}",
+            f"floor: its 8 GEMMs alone; best of {rounds}" + TINY_NOTE * tiny,
         ),
         flush=True,
     )
@@ -243,7 +248,7 @@ def measure(script: Path, argv: list[str], eval_starts: int, rounds: int) -> Non
             1e3 * min(floor_s) / env_steps,
             EVAL_TARGET,
             "ms",
-            f"floor: mujoco.rollout, nthread=2; best of {rounds}",
+            f"floor: mujoco.rollout, nthread=2; best of {rounds}" + TINY_NOTE * tiny,
         ),
         flush=True,
     )
@@ -290,7 +295,7 @@ def main(argv=None) -> None:
         for script in (BC_PY, CHUNKING_PY):
             out = work / script.stem
             argv = [*common, "--no-rerun", "--device", "cpu", "--out", str(out)]
-            measure(script, argv, starts, rounds)
+            measure(script, argv, starts, rounds, tiny=args.tiny)
     finally:
         shutil.rmtree(work, ignore_errors=True)
     print(machine_line())
