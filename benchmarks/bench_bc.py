@@ -57,8 +57,10 @@ def run_measured(cmd, log: Path, trains: bool = True) -> dict:
     figures = {"wall_s": wall, "rss_mb": rss_mb, "output": output}
     if trains:
         train = train_figures(output)
-        figures |= {"steps": train["steps"], "train_s": train["seconds"]}
-        figures["ms_per_step"] = train["ms_per_step"]
+        # seconds from steps x ms/step: the printed seconds have one decimal, which a
+        # short (--tiny) run rounds to 0.0
+        figures |= {"steps": train["steps"], "ms_per_step": train["ms_per_step"]}
+        figures["train_s"] = train["steps"] * train["ms_per_step"] / 1e3
     return figures
 
 
