@@ -32,6 +32,7 @@ OURS = {
     "colab",
     "playground",
     "repository",
+    "run-costs",
     "code-cell",
 }
 # ... and the standard ones a chapter may use (docutils, Sphinx, sphinx-design, myst):
