@@ -151,6 +151,23 @@ def one_line_per_playground_page(lines: list[str]) -> bool:
     return len(named) == len(lines) and sorted(named) == playground_pages()
 
 
+def page_fit(site_url: str, *pages: str) -> dict:
+    """web/test/page_fit.mjs's report on PAGES of the site at SITE_URL: each at 390 and
+    1280 px, light and dark (fit, predict boxes, contrast, the page's top), and what the
+    first one transfers before the reader interacts."""
+    node = shutil.which("node")
+    assert node and shutil.which("chromium"), "the browser tests need node and chromium"
+    run = subprocess.run(
+        [node, str(REPO_ROOT / "web" / "test" / "page_fit.mjs"), site_url, *pages],
+        cwd=REPO_ROOT,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert run.returncode == 0, run.stderr[-3000:]
+    return json.loads(run.stdout)
+
+
 # --- a built site, edited one thing at a time (check --html must notice) --------------
 
 

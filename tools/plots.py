@@ -14,8 +14,11 @@ from tools.fingerprint import bytes_fingerprint, semantic_fingerprint
 from tools.rates import wilson_interval
 
 COLORS = ["#0969da", "#cf222e", "#1a7f37", "#8250df"]
+FIGSIZE = (4.8, 2.8)  # inches; matplotlib's 72 pt = 96 CSS px per inch
 STYLE = {
-    # 12 px at the SVG's own size; no text smaller (a phone scrolls the plot instead)
+    # 12 px at the SVG's own size, no text smaller. The page scales the figure to its
+    # column (book/_static/zero2robot.css): a 390 px phone's 358 px shows it at 0.78, so
+    # its smallest text at 9.3 px; a laptop's at up to 36rem (15 px text).
     "font.size": 9,
     "axes.spines.top": False,
     "axes.spines.right": False,
@@ -30,7 +33,8 @@ def _figure(stale: bool):
     from matplotlib.figure import Figure
 
     with matplotlib.rc_context(STYLE):
-        figure = Figure(figsize=(6.4, 3.2), layout="constrained")
+        # 4.8 in = 461 px: narrow enough that a phone's column keeps text over 9 px
+        figure = Figure(figsize=FIGSIZE, layout="constrained")
         axes = figure.add_subplot()
     if stale:
         figure.text(
@@ -125,8 +129,8 @@ def success_by_distance(
                 color="#57606a",
             )
     axes.set_xticks(range(len(bins)), [f"{low:.2f}–{high:.2f}" for low, high in bins])
-    axes.set_xlabel(
-        "block's start distance from the target (m); the number above a bar counts its"
+    axes.set_xlabel(  # two lines: one would overrun the 4.8 in figure
+        "block's start distance from the target (m);\nthe number above a bar counts its"
         " episodes"
     )
     axes.set_ylabel("success rate")

@@ -8,13 +8,16 @@ document.addEventListener("DOMContentLoaded", () => {
     if (!reveal || items.length === 0) return;
     const answer = reveal.dataset.answer;
     reveal.hidden = true;
+    // Each option's words become the <label> of its radio: a tap anywhere on them picks it.
     items.forEach((item, i) => {
       const radio = document.createElement("input");
       radio.type = "radio";
       radio.name = `z2r-predict-${index}`;
       radio.value = String.fromCharCode(65 + i);
-      radio.setAttribute("aria-label", `option ${radio.value}`);
-      item.prepend(radio, " ");
+      const label = document.createElement("label");
+      label.className = "z2r-choice";
+      label.append(radio, ...item.childNodes);
+      item.append(label);
     });
     // A solution folded below the predict box, in the same exercise, would give the answer
     // away: it stays locked until the commit, like the reveal.

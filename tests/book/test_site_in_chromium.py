@@ -3,15 +3,18 @@
 web/test/front_door.mjs drives every page of the real book (built once per session with
 `tools book`'s command line, served on 127.0.0.1) and reports; each test asserts one
 promise of it:
-- light first: the chapter page transfers <= 3.5 MB before the reader interacts (theme
-  included), the poster is painted <= 1 s after navigation starts, and the live
+- light first: the chapter page transfers <= 1.5 MB before the reader interacts (theme
+  included, its 1.49 MB icon-font script not: book/_ext/page_weight.py), the poster is painted <= 1 s after navigation starts, and the live
   playground (the wasm builds and the policy) loads only on Start, its first frame <= 3
   s after it;
-- phones: at 390 px no text of a plot or of the poster is under 11 px, wide code blocks
-  and tables scroll in their own box, and nothing widens the page;
+- phones: at 390 px every plot and the poster fit the column with no text under 9 px,
+  wide code blocks and tables scroll in their own box, and nothing widens the page;
 - every page: one search control, a favicon, no response >= 400, no console error;
 - the learner's gate: a solution folded after a predict box opens only after the commit.
-The figures go to _build/test-artifacts/front-door.json.
+web/test/page_fit.mjs then opens the chapter page at both widths in light and dark: every
+text meets WCAG contrast (the code panels' names, the playground's and Colab's captions
+included), predict options are labels at least 24 px tall, no blank band crosses the
+top. The figures go to _build/test-artifacts/front-door.json and page-fit.json.
 """
 
 import gzip
@@ -23,7 +26,7 @@ from urllib.parse import urlparse
 
 import pytest
 import yaml
-from helpers import REPO_ROOT
+from helpers import REPO_ROOT, page_fit
 
 pytestmark = pytest.mark.slow  # headless Chromium over every page of a built site
 
@@ -43,10 +46,10 @@ PAGES = [
     ),
     "search.html",
 ]
-BEFORE_INTERACTION_MB = 3.5
+BEFORE_INTERACTION_MB = 1.5
 POSTER_MS = 1000
 FIRST_LIVE_FRAME_MS = 3000
-MIN_TEXT_PX = 11
+MIN_TEXT_PX = 9
 
 
 def front_door(site_url: str) -> dict:
@@ -99,10 +102,11 @@ def views(report):
     ]
 
 
-def test_the_chapter_page_weighs_at_most_3_5_mb_before_the_reader_interacts(report):
+def test_the_chapter_page_weighs_at_most_1_5_mb_before_the_reader_interacts(report):
     assert report["weight"]["raw_mb"] <= BEFORE_INTERACTION_MB, report["weight"]
     fetched = [r["url"] for r in report["chapter"]["before"]]
     assert not [u for u in fetched if u.endswith((".wasm", ".onnx"))], fetched
+    assert not [u for u in fetched if "fontawesome.js" in u], fetched
 
 
 def test_the_poster_is_painted_within_a_second_and_the_live_table_waits_for_start(
@@ -168,7 +172,7 @@ def test_on_a_phone_wide_blocks_and_tables_scroll_in_their_own_box(report):
             assert not block["overflows"] or block["scrolls"], (path, block)
 
 
-def test_on_a_phone_plot_and_poster_text_is_at_least_11_px(report):
+def test_on_a_phone_plot_and_poster_text_is_at_least_9_px(report):
     phone = report["pages"][CHAPTER]["390"]
     assert phone["plotText"] is not None and phone["posterText"] is not None
     assert phone["plotText"] >= MIN_TEXT_PX, phone["plotText"]
@@ -183,3 +187,44 @@ def test_a_solution_after_a_predict_box_opens_only_after_the_commit(report):
             gate["before"] == [False] * gate["folds"] and gate["locks"] == gate["folds"]
         ), gate
         assert gate["after"] == [True] * gate["folds"] and gate["revealOpen"], gate
+
+
+@pytest.fixture(scope="module")
+def fit(site_url):
+    data = page_fit(site_url, CHAPTER)
+    ARTIFACTS.mkdir(parents=True, exist_ok=True)
+    (ARTIFACTS / "page-fit.json").write_text(json.dumps(data, indent=1) + "\n")
+    return data["pages"][CHAPTER]
+
+
+def test_the_chapter_page_fits_a_phone_figures_included(fit):
+    for name, view in fit.items():
+        assert view["pageScrollWidth"] <= view["viewport"], (name, view["outside"])
+        assert view["outside"] == [], (name, view["outside"])
+        assert len([f for f in view["figures"] if f["what"] == "plot"]) >= 2, name
+        for figure in view["figures"]:
+            assert figure["fits"], (name, figure)
+            assert (figure["minTextPx"] or MIN_TEXT_PX) >= MIN_TEXT_PX, (name, figure)
+        for block in view["code"]:
+            assert block["renderedLines"] == block["lines"], (name, block)
+            assert not block["overflows"] or block["scrolls"], (name, block)
+
+
+def test_every_text_of_the_chapter_page_meets_wcag_contrast_in_light_and_dark(fit):
+    for name, view in fit.items():
+        assert view["theme"] == name.split("-")[1], (name, view["theme"])
+        assert view["contrast"]["low"] == [], (name, view["contrast"]["low"])
+
+
+def test_the_chapter_page_predict_options_are_labels_tall_enough_to_tap(fit):
+    for name, view in fit.items():
+        assert view["options"], name
+        for option in view["options"]:
+            assert option["labelled"] and option["targetHeight"] >= 24, (name, option)
+        assert view["taps"] is None or all(view["taps"]), (name, view["taps"])
+
+
+def test_no_blank_band_crosses_the_top_of_the_chapter_page_at_1280_px(fit):
+    for scheme in ("light", "dark"):
+        view = fit[f"1280-{scheme}"]
+        assert view["header"] == 0 and view["firstContentTop"] < 32, view

@@ -235,13 +235,16 @@ def test_no_code_panel_line_wraps_at_1280_px(report):
     assert wrapped == [], wrapped
 
 
-def test_code_panels_wrap_rather_than_scroll_on_a_390_px_phone(report):
-    overflowing = [
-        p
-        for p in report["panels390"]
-        if p["scrollWidth"] > p["clientWidth"] or p["right"] > p["viewport"]
-    ]
-    assert overflowing == [], overflowing
+def test_code_panels_scroll_sideways_rather_than_wrap_on_a_390_px_phone(report):
+    """A wrapped line of Python hides its indentation: on a phone a panel keeps every
+    line whole and scrolls inside its own box; the page itself never widens."""
+    panels = report["panels390"]
+    wrapped = [p for p in panels if p["renderedLines"] > p["lines"]]
+    assert wrapped == [], wrapped
+    assert [p for p in panels if p["right"] > p["viewport"]] == []
+    wide = [p for p in panels if p["scrollWidth"] > p["clientWidth"]]
+    assert wide, "no panel is wider than a phone: the case is not exercised"
+    assert [p for p in wide if not p["scrolls"]] == []
 
 
 def test_screenshots_are_saved_as_test_artifacts(report):

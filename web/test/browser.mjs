@@ -19,7 +19,8 @@ async function live(browser, viewport = LAPTOP) {
   return opened;
 }
 
-/** Every code panel (region) of the page: does each line show without horizontal scrolling? */
+/** Every code panel (region) of the page: does each line show without horizontal scrolling, does a
+ * line ever wrap, and does the panel scroll sideways in its own box? */
 async function panels(page) {
   return page.evaluate(() => [...document.querySelectorAll(".z2r-region pre")].map((pre) => {
     const style = getComputedStyle(pre);
@@ -33,6 +34,7 @@ async function panels(page) {
       lines: lines.length,
       longest: Math.max(...lines.map((line) => line.length)),
       renderedLines: Math.round((pre.clientHeight - padding) / lineHeight),
+      scrolls: ["auto", "scroll"].includes(style.overflowX),
       right: pre.getBoundingClientRect().right,
       viewport: window.innerWidth,
     };
