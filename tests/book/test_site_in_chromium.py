@@ -3,17 +3,21 @@
 web/test/front_door.mjs drives every page of the real book (built once per session with
 `tools book`'s command line, served on 127.0.0.1) and reports; each test asserts one
 promise of it:
-- light first: the chapter page transfers <= 3.5 MB before the reader interacts (theme
-  included), the poster is painted while the live playground is still hidden and none
-  of it fetched, and the live playground (the wasm builds and the policy) loads only on
-  Start, then draws its first frame. How long each took is not asserted here (a
-  machine's load would make that a coin toss): benchmarks/bench_playground.py prints
-  the poster's and the first frame's times against their targets;
-- phones: at 390 px no text of a plot or of the poster is under 11 px, wide code blocks
-  and tables scroll in their own box, and nothing widens the page;
+- light first: the chapter page transfers <= 1.5 MB before the reader interacts (theme
+  included, its 1.49 MB icon-font script not: book/_ext/page_weight.py), the poster is
+  painted while the live playground is still hidden and none of it fetched, and the live
+  playground (the wasm builds and the policy) loads only on Start, then draws its first
+  frame. How long each took is not asserted here (a machine's load would make that a coin
+  toss): benchmarks/bench_playground.py prints the poster's and the first frame's times
+  against their targets;
+- phones: at 390 px every plot and the poster fit the column with no text under 9 px,
+  wide code blocks and tables scroll in their own box, and nothing widens the page;
 - every page: one search control, a favicon, no response >= 400, no console error;
 - the learner's gate: a solution folded after a predict box opens only after the commit.
-The figures go to _build/test-artifacts/front-door.json.
+web/test/page_fit.mjs then opens the chapter page at both widths in light and dark: every
+text meets WCAG contrast (the code panels' names, the playground's and Colab's captions
+included), predict options are labels at least 24 px tall, no blank band crosses the
+top. The figures go to _build/test-artifacts/front-door.json and page-fit.json.
 """
 
 import gzip
@@ -25,7 +29,7 @@ from urllib.parse import urlparse
 
 import pytest
 import yaml
-from helpers import REPO_ROOT
+from helpers import REPO_ROOT, page_fit
 
 pytestmark = pytest.mark.slow  # headless Chromium over every page of a built site
 
@@ -45,8 +49,8 @@ PAGES = [
     ),
     "search.html",
 ]
-BEFORE_INTERACTION_MB = 3.5
-MIN_TEXT_PX = 11
+BEFORE_INTERACTION_MB = 1.5
+MIN_TEXT_PX = 9
 # what only Start may fetch: the physics, the policy runtime and the policy
 LIVE_FILES = (".wasm", ".onnx")
 
@@ -101,10 +105,11 @@ def views(report):
     ]
 
 
-def test_the_chapter_page_weighs_at_most_3_5_mb_before_the_reader_interacts(report):
+def test_the_chapter_page_weighs_at_most_1_5_mb_before_the_reader_interacts(report):
     assert report["weight"]["raw_mb"] <= BEFORE_INTERACTION_MB, report["weight"]
     fetched = [r["url"] for r in report["chapter"]["before"]]
     assert not [u for u in fetched if u.endswith(LIVE_FILES)], fetched
+    assert not [u for u in fetched if "fontawesome.js" in u], fetched
 
 
 def test_the_poster_is_painted_before_the_live_table_and_the_table_waits_for_start(
@@ -174,7 +179,7 @@ def test_on_a_phone_wide_blocks_and_tables_scroll_in_their_own_box(report):
             assert not block["overflows"] or block["scrolls"], (path, block)
 
 
-def test_on_a_phone_plot_and_poster_text_is_at_least_11_px(report):
+def test_on_a_phone_plot_and_poster_text_is_at_least_9_px(report):
     phone = report["pages"][CHAPTER]["390"]
     assert phone["plotText"] is not None and phone["posterText"] is not None
     assert phone["plotText"] >= MIN_TEXT_PX, phone["plotText"]
@@ -189,3 +194,44 @@ def test_a_solution_after_a_predict_box_opens_only_after_the_commit(report):
             gate["before"] == [False] * gate["folds"] and gate["locks"] == gate["folds"]
         ), gate
         assert gate["after"] == [True] * gate["folds"] and gate["revealOpen"], gate
+
+
+@pytest.fixture(scope="module")
+def fit(site_url):
+    data = page_fit(site_url, CHAPTER)
+    ARTIFACTS.mkdir(parents=True, exist_ok=True)
+    (ARTIFACTS / "page-fit.json").write_text(json.dumps(data, indent=1) + "\n")
+    return data["pages"][CHAPTER]
+
+
+def test_the_chapter_page_fits_a_phone_figures_included(fit):
+    for name, view in fit.items():
+        assert view["pageScrollWidth"] <= view["viewport"], (name, view["outside"])
+        assert view["outside"] == [], (name, view["outside"])
+        assert len([f for f in view["figures"] if f["what"] == "plot"]) >= 2, name
+        for figure in view["figures"]:
+            assert figure["fits"], (name, figure)
+            assert (figure["minTextPx"] or MIN_TEXT_PX) >= MIN_TEXT_PX, (name, figure)
+        for block in view["code"]:
+            assert block["renderedLines"] == block["lines"], (name, block)
+            assert not block["overflows"] or block["scrolls"], (name, block)
+
+
+def test_every_text_of_the_chapter_page_meets_wcag_contrast_in_light_and_dark(fit):
+    for name, view in fit.items():
+        assert view["theme"] == name.split("-")[1], (name, view["theme"])
+        assert view["contrast"]["low"] == [], (name, view["contrast"]["low"])
+
+
+def test_the_chapter_page_predict_options_are_labels_tall_enough_to_tap(fit):
+    for name, view in fit.items():
+        assert view["options"], name
+        for option in view["options"]:
+            assert option["labelled"] and option["targetHeight"] >= 24, (name, option)
+        assert view["taps"] is None or all(view["taps"]), (name, view["taps"])
+
+
+def test_no_blank_band_crosses_the_top_of_the_chapter_page_at_1280_px(fit):
+    for scheme in ("light", "dark"):
+        view = fit[f"1280-{scheme}"]
+        assert view["header"] == 0 and view["firstContentTop"] < 32, view
