@@ -1,10 +1,10 @@
 """Chapter numbers named on the pages, against the chapters the book holds.
 
 A page that says "chapter 1.3" promises the reader a chapter. Every number named on a
-chapter or a book page (book/*.md) must be a chapter the book holds (chapters/**/chN.M_*.md,
-which the table of contents lists), or be named in a paragraph that links the plan of the
-book (book/plan.md), which says what is written and what is planned. The plan page itself
-lists every chapter, and must link each written one.
+chapter or a book page (book/*.md) must be a chapter the book holds (a file
+chapters/**/chN.M_*.md, which the table of contents lists), or be named in a paragraph
+that links the plan of the book (book/plan.md), which says what is written and what is
+planned. The plan page itself lists every chapter, and must link each written one.
 """
 
 import re

@@ -3,9 +3,10 @@
 A paired comparison (tools/paired.py) reads as "the effect of what the runs differ in"
 only when their declared commands (zero2robot.runs) differ in the factors the page names
 and in nothing else. So each says what they differ in: the `{result}` formats as
-`A/episodes:paired(B; differs: chunk_size loss)` (over seeds `A0+A1+A2/...:paired(B0+B1+B2;
-differs: loss)`), a claim's paired functions with its `:differs:` option, one
-`A vs B: FACTOR ...` entry per pair of runs its condition compares, `;` between them.
+`A/episodes:paired(B; differs: chunk_size loss)` (over seeds
+`A0+A1+A2/...:paired(B0+B1+B2; differs: loss)`), a claim's paired functions with its
+`:differs:` option, one `A vs B: FACTOR ...` entry per pair of runs its condition
+compares, `;` between them.
 A factor is a flag as argparse names it (`chunk_size`), `script` (different scripts:
 different methods) or `evaluation` (RUN@NAME against RUN or RUN@OTHER). `tools check`
 refuses an undeclared factor, a declared one the runs do not differ in, and a run no

@@ -78,8 +78,9 @@ def metric_problems(document) -> list[str]:
     is not successes / trials (to the 6 decimals runs write), or an `episodes` list
     whose solved starts are not `successes`; in each mapping holding an `episodes` list
     of starts, a `mean_FIELD` that is not the mean of their FIELD, an `eval_episodes`
-    that is not how many there are (`_episode_problems`). The walk that names a bad number's key
-    runs only when a quick look finds one (a run's file holds tens of thousands)."""
+    that is not how many there are (`_episode_problems`). The walk that names a bad
+    number's key runs only when a quick look finds one (a run's file holds tens of
+    thousands)."""
     problems = []
     numbers = _odd_numbers(document)
 

@@ -156,22 +156,28 @@ def success_by_shove(
         ]
         lower = [r - low for r, (low, _) in zip(rates, bounds, strict=True)]
         upper = [high - r for r, (_, high) in zip(rates, bounds, strict=True)]
-        axes.errorbar(
-            deltas,
-            rates,
-            yerr=[lower, upper],
-            color=color,
-            marker="o",
-            markersize=3,
-            capsize=2,
-            linewidth=1.2,
-            label=label,
-        )
+        _interval_line(axes, deltas, rates, lower, upper, color, label)
     axes.set_xlabel("shove at control step 25 (m)")
     axes.set_ylabel("success rate")
     axes.set_ylim(0, 1)
     axes.legend(frameon=False, fontsize=9)
     return _svg(figure)
+
+
+def _interval_line(axes, x, y, below, above, color, label) -> None:
+    """One series: points joined by a line, each with its interval (BELOW and ABOVE
+    are distances from the point)."""
+    axes.errorbar(
+        x,
+        y,
+        yerr=[below, above],
+        color=color,
+        marker="o",
+        markersize=3,
+        capsize=2,
+        linewidth=1.2,
+        label=label,
+    )
 
 
 def learning_curve(
@@ -208,17 +214,7 @@ def learning_curve(
             alpha=0.45,
             linewidths=0,
         )
-        axes.errorbar(
-            budgets,
-            means,
-            yerr=[lows, highs],
-            color=color,
-            marker="o",
-            markersize=3,
-            capsize=2,
-            linewidth=1.2,
-            label=label,
-        )
+        _interval_line(axes, budgets, means, lows, highs, color, label)
     axes.set_xscale("log")
     ticks = sorted({x for _, points in series for x, _ in points})
     axes.set_xticks(ticks, [f"{x:g}" for x in ticks])

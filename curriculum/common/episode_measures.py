@@ -15,13 +15,13 @@ the two disagree; a run reports both, and neither is comparable to published num
 
 HESITATION. A stall (`evaluation.stalled`) is a step in which the pusher barely moves. A
 policy can hesitate while moving too: pushing nothing, or going back and forth. Per
-episode: ``no_progress_share``, the share of steps in which the pusher moves (not a stall)
-and the block does not (under BLOCK_STILL_M); ``reversal_share``, the share of moving
-steps whose direction turns by more than 90 degrees from the step before;
-``pusher_path_m`` and ``pusher_net_m``, the pusher's path length and the distance between
-where it started and ended. The stall share splits by outcome as well (`stall_split`):
-nearly all stalls fall in failed episodes, so a mean over all episodes mostly counts
-failures.
+episode: ``no_progress_share``, the share of steps in which the pusher moves (not a
+stall) and the block does not (under BLOCK_STILL_M); ``reversal_share``, the share of
+moving steps whose direction turns by more than 90 degrees from the step before;
+``pusher_path_m`` and ``pusher_net_m``, the pusher's path length and the distance
+between where it started and ended. The stall share splits by outcome as well
+(`stall_split`): nearly all stalls fall in failed episodes, so a mean over all episodes
+mostly counts failures.
 """
 
 import numpy as np
@@ -29,8 +29,8 @@ import numpy as np
 from curriculum.common.evaluation import stalled
 
 SUCCESS_COVERAGE = 0.95  # gym-pusht's success_threshold
-# A block that moves under 1 mm in a 0.1 s step is not being pushed: the expert pushes it
-# at centimetres a step, and contact noise moves a resting block by far less.
+# A block that moves under 1 mm in a 0.1 s step is not being pushed: the expert pushes
+# it at centimetres a step, and contact noise moves a resting block by far less.
 BLOCK_STILL_M = 0.001
 
 

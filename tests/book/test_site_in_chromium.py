@@ -7,17 +7,18 @@ promise of it:
   included, its 1.49 MB icon-font script not: book/_ext/page_weight.py), the poster is
   painted while the live playground is still hidden and none of it fetched, and the live
   playground (the wasm builds and the policy) loads only on Start, then draws its first
-  frame. How long each took is not asserted here (a machine's load would make that a coin
-  toss): benchmarks/bench_playground.py prints the poster's and the first frame's times
-  against their targets;
+  frame. How long each took is not asserted here (a machine's load would make that a
+  coin toss): benchmarks/bench_playground.py prints the poster's and the first frame's
+  times against their targets;
 - phones: at 390 px every plot and the poster fit the column with no text under 9 px,
   wide code blocks and tables scroll in their own box, and nothing widens the page;
 - every page: one search control, a favicon, no response >= 400, no console error;
 - the learner's gate: a solution folded after a predict box opens only after the commit.
-web/test/page_fit.mjs then opens the chapter page at both widths in light and dark: every
-text meets WCAG contrast (the code panels' names, the playground's and Colab's captions
-included), predict options are labels at least 24 px tall, no blank band crosses the
-top. The figures go to _build/test-artifacts/front-door.json and page-fit.json.
+web/test/page_fit.mjs then opens the chapter page at both widths in light and dark:
+every text meets WCAG contrast (the code panels' names, the playground's and Colab's
+captions included), predict options are labels at least 24 px tall, no blank band
+crosses the top. The figures go to _build/test-artifacts/front-door.json and
+page-fit.json.
 """
 
 import gzip
@@ -117,9 +118,9 @@ def test_the_poster_is_painted_before_the_live_table_and_the_table_waits_for_sta
 ):
     chapter = report["chapter"]
     poster = chapter["poster"]
-    # at the poster's first paint: the live table hidden, its Start shown, none of it
-    # fetched
-    assert poster["liveHidden"] and poster["starterVisible"], poster
+    # at the poster's first paint: the live table hidden, none of it fetched (Start is
+    # shown by the page's script, which may run after that first paint)
+    assert poster["liveHidden"], poster
     assert not [u for u in poster["fetched"] if u.endswith(LIVE_FILES)], poster
     # and still so once the page has loaded and gone quiet, until the reader presses
     assert chapter["timing"]["liveHidden"] and chapter["timing"]["starterVisible"]

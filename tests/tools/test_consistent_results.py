@@ -219,7 +219,7 @@ def test_a_row_dated_after_the_run_it_times_is_not_green(repo):
     ]
 
 
-# --- book pages outside chapters -------------------------------------------------------
+# --- book pages outside chapters -----------------------------------------------------
 
 PAGE = """# Run it yourself
 

@@ -151,8 +151,8 @@ def end(pids: list[int]) -> None:
 def test_a_run_imports_this_checkouts_code_whatever_the_callers_pythonpath(
     probe, foreign, monkeypatch
 ):
-    # the caller's PYTHONPATH names the other checkout; the venv's editable install names
-    # a third (or none): the run gets neither
+    # the caller's PYTHONPATH names the other checkout; the venv's editable install
+    # names a third (or none): the run gets neither
     monkeypatch.setenv("PYTHONPATH", str(foreign))
     assert results(probe, "plain") == 0
     metrics = probe / "results" / "ch0-probe" / "plain" / "metrics.json"

@@ -1,14 +1,15 @@
-"""When MuJoCo gives up on a step: its warnings, read from the data, and its log kept out
-of the working tree.
+"""When MuJoCo gives up on a step: its warnings, read from the data, and its log kept
+out of the working tree.
 
 A step that drives the simulation unstable (a NaN or huge value in qpos, qvel or qacc)
-makes MuJoCo warn and reset the state to the model's qpos0, which for PushT puts the block
-on the target: ``PushTEnv`` would grade that as a success. Written for the next
+makes MuJoCo warn and reset the state to the model's qpos0, which for PushT puts the
+block on the target: ``PushTEnv`` would grade that as a success. Written for the next
 regeneration of the book's results, which makes such a step end the episode as a failure
-named "unstable"; until then no run imports this module, and its tests hold what it does.
+named "unstable"; until then no run imports this module, and its tests hold what it
+does.
 
-MuJoCo also appends every warning to MUJOCO_LOG.TXT in the current directory, which for a
-learner is the repo root. `keep_log_out_of_cwd` routes warnings to Python's `warnings`
+MuJoCo also appends every warning to MUJOCO_LOG.TXT in the current directory, which for
+a learner is the repo root. `keep_log_out_of_cwd` routes warnings to Python's `warnings`
 instead, which the program can count, show or silence.
 """
 

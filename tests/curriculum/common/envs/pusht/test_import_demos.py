@@ -1,6 +1,6 @@
-"""import_demos on hostile recordings: demo and evaluation seeds, a session longer than an
-episode can be, values of the wrong JSON type, the recording inside the --out it would
-replace, and an --out whose name is not UTF-8.
+"""import_demos on hostile recordings: demo and evaluation seeds, a session longer than
+an episode can be, values of the wrong JSON type, the recording inside the --out it
+would replace, and an --out whose name is not UTF-8.
 
 Each is one line naming the file and where in it, a non-zero exit, nothing written, and
 the dataset already at --out (a real one, written by the importer itself) byte for byte
@@ -23,8 +23,8 @@ ENV = {**os.environ, "PYTHONPATH": str(REPO_ROOT), "TQDM_DISABLE": "1"}
 
 
 def recording(seed: int, steps: int = 6, zeros: bool = False) -> dict:
-    """A file as the playground's Download writes it: one episode from SEED, the expert's
-    actions (or none, ZEROS) for STEPS steps or until the episode ends."""
+    """A file as the playground's Download writes it: one episode from SEED, the
+    expert's actions (or none, ZEROS) for STEPS steps or until the episode ends."""
     from curriculum.common.envs.pusht import PushTEnv, ScriptedExpert, import_demos
 
     env, expert = PushTEnv(), ScriptedExpert()
