@@ -23,6 +23,7 @@ from tools.writer import Transaction
 NUMBER = re.compile(r"^(?P<phase>\d+)\.(?P<index>\d+)$")
 NAME = re.compile(r"^[a-z][a-z0-9_]*$")
 TOC = Path("book/_toc.yml")
+PLAN = Path("book/plan.md")  # the plan of the book: planned and written chapters
 
 CHAPTER = """\
 ---
@@ -219,6 +220,8 @@ def plan(
     transaction = Transaction(root)
     transaction.write(path.relative_to(root), text)
     transaction.write(TOC, toc_with(root, toc_rel, phase, part))
+    if (root / PLAN).is_file():
+        transaction.write(PLAN, plan_with(root, number, title.strip(), f"{toc_rel}.md"))
     from tools import notebooks, tangle
 
     for file_rel, content in tangle.planned_files(chapter).items():
@@ -231,6 +234,20 @@ def plan(
             raise UserError(target.relative_to(root).as_posix(), None, "already exists")
         transaction.write(target.relative_to(root), content)
     return transaction
+
+
+def plan_with(root: Path, number: str, title: str, chapter_rel: str) -> str:
+    """book/plan.md with the chapter marked written and linked (tools/chapter_refs.py
+    holds the plan to it): its planned line replaced, or a line appended."""
+    lines = (root / PLAN).read_text(encoding="utf-8").split("\n")
+    entry = f"- {number} [{title}](../{chapter_rel}) (**written**)."
+    for index, line in enumerate(lines):
+        if line.startswith(f"- {number} "):
+            end = index + 1  # the entry's continuation lines go with it
+            while end < len(lines) and lines[end].startswith("  "):
+                end += 1
+            return "\n".join(lines[:index] + [entry] + lines[end:])
+    return "\n".join(lines).rstrip("\n") + f"\n{entry}\n"
 
 
 def toc_with(root: Path, chapter_rel: str, phase: str, part: str | None) -> str:
