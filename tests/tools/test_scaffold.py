@@ -52,7 +52,9 @@ def test_a_new_chapter_tangles_checks_and_lands_its_smoke_run(repo):
     assert toc.index("Phase 0 · Foundations") < toc.index("Phase 1 · Imitation")
     # the plan of the book marks it written, linked, in place of its planned line
     plan = (repo / "book" / "plan.md").read_text()
-    assert "- 0.4 [Teleoperation](../chapters/phase0_foundations/ch0.4_teleop.md)" in plan
+    assert (
+        "- 0.4 [Teleoperation](../chapters/phase0_foundations/ch0.4_teleop.md)" in plan
+    )
     assert "0.4 Teleoperation (**planned**)" not in plan
     chapter = parse_chapter(repo / "chapters/phase0_foundations/ch0.4_teleop.md", repo)
     # every line of the program is on the page, within a code panel's width
