@@ -69,7 +69,7 @@ book: system $(STAMP) $(WEB_STAMP)
 # session fixture (the built book) on one worker, so it is built once (tests/conftest.py).
 # The cost of each test goes to _build/test-artifacts/test-cost.json: `make test-cost`.
 test: system $(STAMP) $(WEB_STAMP) lint
-	$(PY) -m pytest -n auto --dist loadgroup --cost-report $(TEST_COST)
+	$(PY) -m pytest -n auto --dist loadgroup --cost-report=$(TEST_COST)
 
 # The edit loop: every test not marked slow (training, book builds, browsers), grouped as
 # `make test` groups them.
@@ -77,7 +77,8 @@ test-fast: system $(STAMP) $(WEB_STAMP) lint
 	$(PY) -m pytest -m "not slow" -n auto --dist loadgroup
 
 # The last `make test`'s time by area (tests/tools, tests/web, ...) and by chapter, and its
-# 10 slowest tests (tests/cost_report.py; any `pytest --cost-report PATH` writes one too).
+# 10 slowest tests (tests/cost_report.py; any `pytest --cost-report=PATH` writes one too:
+# with `=`, since pytest would read a separate PATH that exists as a test path).
 TEST_COST := _build/test-artifacts/test-cost.json
 test-cost: $(STAMP)
 	$(PY) tests/cost_report.py $(TEST_COST)

@@ -3,7 +3,7 @@
 test whose node id names one, as `ch1.1`, `ch1_2` or `ch1.2_chunking`), and the slowest
 tests.
 
-`pytest --cost-report PATH` (tests/conftest.py) writes PATH, a JSON of each test's
+`pytest --cost-report=PATH` (tests/conftest.py) writes PATH, a JSON of each test's
 setup, call and teardown seconds, and prints the summary; `make test` writes
 _build/test-artifacts/test-cost.json and `make test-cost` prints it again:
 
@@ -80,7 +80,7 @@ def main(argv: list[str] | None = None) -> int:
     if not args.path.is_file():
         print(
             f"error: {args.path}: no such file; fix: make test (or pytest"
-            f" --cost-report {args.path} ...) writes it",
+            f" --cost-report={args.path} ...) writes it",
             file=sys.stderr,
         )
         return 1
