@@ -10,6 +10,7 @@ parts:
     chapters:
       - file: chapters/phase1_imitation/ch1.1_bc
       - file: chapters/phase1_imitation/ch1.2_chunking
+      - file: chapters/phase1_imitation/ch1.4_dagger
   - caption: "Appendix"
     chapters:
       - file: book/how-this-book-is-built
