@@ -161,6 +161,9 @@ def test_metrics_hold_the_summary_and_the_shift_figures(smoke):
         assert 0 <= entry["off_demos"] <= 1
         assert entry["distance_p50"] <= entry["distance_p90"]
         assert entry["disagreement"] >= 0 and entry["disagreement_on_demos"] >= 0
+    last = m["iterations_run"][-1]
+    assert m["shift"] == {key: last[key] for key in m["shift"]}
+    assert {"off_demos", "distance_p50", "disagreement"} <= set(m["shift"])
     assert m["parity_delta"] < 1e-4
 
 

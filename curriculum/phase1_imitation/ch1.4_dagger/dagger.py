@@ -294,7 +294,7 @@ def shift(act, steps):
             "disagreement_on_demos": round(float(demo_gap.mean()), 6)}
 
 
-# %% dagger.py#loop sha256:534b3f5fd9
+# %% dagger.py#loop sha256:97c51f5da8
 if args.extra_demo_labels:  # the baseline: the same labels spent on more demos instead
     frames, extra = collect(None, 1.0, EXTRA_DEMO_SEEDS, args.extra_demo_labels,
                             evaluation.EVAL_SEED_BASE, successes_only=True)
@@ -315,20 +315,20 @@ for iteration in range(args.iterations):
         rollouts, steps = play(act, eval_seeds, 0.0)
     except ValueError as error:  # a NaN action names its start; nothing is saved
         sys.exit(f"error: {error}; nothing saved")
-    headline = evaluation.summary(rollouts)
+    headline, measured = evaluation.summary(rollouts), shift(act, steps)
     also[f"it{iteration}"] = headline | {"eval_episodes": args.eval_episodes,
                                          "episodes": rollouts}
     history.append({"iteration": iteration, "beta": beta, "labels": len(data["obs"]),
                     "train_frames": int((~data["val"]).sum()), "collected": report,
                     "final_train_loss": round(fitted["train_loss"], 6),
                     "final_val_loss": round(fitted["val_loss"], 6),
-                    "loss_curve": fitted["loss_curve"]} | shift(act, steps) | headline)
+                    "loss_curve": fitted["loss_curve"]} | measured | headline)
     print(f"iteration {iteration}: beta {beta:.3f}, {len(data['obs'])} labels, "
           f"{headline['successes']}/{args.eval_episodes} solved, off the demos "
           f"{history[-1]['off_demos']:.1%}, {time.perf_counter() - started:.0f} s")
 
 
-# %% dagger.py#export sha256:a3f08869ab
+# %% dagger.py#export sha256:54a60b1a24
 # As in chapter 1.1: the last iteration's network as a state dict, a torch.export
 # program and ONNX, and nothing called done until onnxruntime agrees with torch.
 torch.save(policy.state_dict(), out.path / "dagger_policy.pt")
@@ -344,6 +344,7 @@ metrics = {name: getattr(args, name) for name in flags} | {
     "labels": len(data["obs"]),  # every expert-labelled frame, demos included
     "iterations_run": history,  # per iteration: labels, losses, shift, success
     "demo_spread": demo_spread,  # the demos' own distance to the other demos
+    "shift": measured,  # the last iteration's, as every run has one
     "also": also,  # each iteration's evaluation: RUN@itN on the page
     "final_train_loss": history[-1]["final_train_loss"],
     "final_val_loss": history[-1]["final_val_loss"],
