@@ -8,6 +8,7 @@ import json
 import os
 import shutil
 import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -35,6 +36,16 @@ kernelspec:
 # The one hidden name a staged output leaves while it is written, for curriculum and
 # tools alike (curriculum/common/outputs.py: `.NAME.partial-*`).
 STAGED = (".partial-",)
+
+
+def run_script(script, *args) -> subprocess.CompletedProcess:
+    """A chapter's program run from the repo root with this Python, its output kept."""
+    return subprocess.run(
+        [sys.executable, script, *map(str, args)],
+        capture_output=True,
+        text=True,
+        cwd=REPO_ROOT,
+    )
 
 
 def metrics(folder: Path) -> dict:

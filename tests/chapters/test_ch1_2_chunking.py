@@ -6,14 +6,13 @@ the tests share them. K = 1 with mse must be chapter 1.1's bc.py, bit for bit.
 """
 
 import json
-import subprocess
-import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import REPO_ROOT, metrics
+from helpers import metrics
+from helpers import run_script as run
 
 pytestmark = pytest.mark.slow  # each smoke run trains, rolls out and exports for real
 
@@ -40,15 +39,6 @@ SMOKE_RUNS = {  # name -> (script, extra flags)
         ["--chunk_size", "6", "--n_action_steps", "1", "--shove", "0.05"],
     ),
 }
-
-
-def run(script, *args):
-    return subprocess.run(
-        [sys.executable, script, *map(str, args)],
-        capture_output=True,
-        text=True,
-        cwd=REPO_ROOT,
-    )
 
 
 @pytest.fixture(scope="session")

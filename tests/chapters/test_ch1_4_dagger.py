@@ -16,6 +16,7 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 import pytest
 from helpers import REPO_ROOT, metrics
+from helpers import run_script as run
 
 from curriculum.common import outputs
 
@@ -31,15 +32,6 @@ SMOKE_RUNS = {  # name -> (script, extra flags)
     "more_demos": (DAGGER, ["--iterations", "1", "--extra_demo_labels", "300"]),
     "beta0": (DAGGER, ["--beta_decay", "0"]),
 }
-
-
-def run(script, *args):
-    return subprocess.run(
-        [sys.executable, script, *map(str, args)],
-        capture_output=True,
-        text=True,
-        cwd=REPO_ROOT,
-    )
 
 
 @pytest.fixture(scope="session")
