@@ -6,6 +6,9 @@ parts:
     chapters:
       - file: book/run-it-yourself
       - file: book/plan
+  - caption: "Phase 0 · Foundations"
+    chapters:
+      - file: chapters/phase0_foundations/ch0.4_teleop
   - caption: "Phase 1 · Imitation"
     chapters:
       - file: chapters/phase1_imitation/ch1.1_bc
