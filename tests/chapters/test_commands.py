@@ -31,7 +31,7 @@ VENV_BIN = Path(sys.executable).parent
 EXERCISES = "curriculum/phase1_imitation/ch1.1_bc/exercises/suggested/"
 # A shown exercise runs as its solution: 1.1's exercise 2 has one in solutions/;
 # exercise 1's solution is bc.py itself, and 1.2's exercise 1's is chunking.py's own
-# region, so the script it was made from, which takes the same flags, stands in. 1.1's
+# region (and 0.4's exercise 1's, habits.py's), so the script it was made from, which takes the same flags, stands in. 1.1's
 # exercises 3 and 4 differ from their solutions only in a prediction and run as shipped.
 SOLVED_BY = {
     EXERCISES + "ex1_bughunt_normalize_twice.py": (
@@ -42,6 +42,9 @@ SOLVED_BY = {
     ),
     "curriculum/phase1_imitation/ch1.2_chunking/exercises/suggested/ex1_completion_ensemble.py": (
         "curriculum/phase1_imitation/ch1.2_chunking/chunking.py"
+    ),
+    "curriculum/phase0_foundations/ch0.4_teleop/exercises/suggested/ex1_completion_lag.py": (
+        "curriculum/phase0_foundations/ch0.4_teleop/habits.py"
     ),
 }
 # Scripts without --smoke whose real run takes seconds: these run exactly as shown.
