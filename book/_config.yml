@@ -35,6 +35,7 @@ sphinx:
     playground: _ext  # the chapter's policy live in the page (web/)
     page_console: _ext  # no console errors from the theme stack
     page_weight: _ext  # no 1.49 MB icon-font script on every page
+    downloads: _ext  # the code archive and each chapter's notebook from the site
   config:
     include_patterns: ["book/**", "chapters/**"]  # Sphinx reads nothing else in the repo
     html_show_copyright: false

@@ -10,9 +10,9 @@
 - :::{wallclock}: per tier, measured minutes or "not yet measured — pending";
 - :::{exercise-card} and ::::{predict} (predict-then-commit; a <details> with JS off);
 - ```{colab}```: "Open in Colab" for notebooks/<slug>.ipynb (or "soon" while
-  unpublished);
-- ```{repository}```: the clone command of the published repository (or "not published
-  yet").
+  unpublished), and beside it the notebook and the code as downloads (downloads.py);
+- ```{repository}```: the site's own code archive (downloads.py) and the clone command of
+  the published repository (or "not published yet").
 
 What each directive takes (options, content) is in tools/directives.py, shared with
 `python -m tools notebooks`, which renders the same directives as notebook Markdown.
@@ -33,6 +33,10 @@ from sphinx.util.docutils import SphinxDirective
 REPO_ROOT = Path(__file__).resolve().parents[2]
 if str(REPO_ROOT) not in sys.path:
     sys.path.insert(0, str(REPO_ROOT))  # the toolchain lives in tools/, next to book/
+
+if str(Path(__file__).parent) not in sys.path:  # when loaded by path, not as extension
+    sys.path.insert(0, str(Path(__file__).parent))
+import downloads  # noqa: E402  (book/_ext/downloads.py)
 
 from tools import book_config, directives, provenance, results  # noqa: E402
 from tools import page_contract as page  # noqa: E402
@@ -631,6 +635,7 @@ class Colab(SphinxDirective):
             )
         box += button
         box += nodes.paragraph("", caption, classes=["z2r-caption"])
+        box += downloads.download_links(env, slug)
         return [box]
 
 
@@ -652,6 +657,10 @@ class Repository(SphinxDirective):
         )
         url = book_config.repo_url(published)
         box = nodes.container(classes=["z2r-repository"])
+        if downloads.has_archive(downloads._root(self.env)):
+            box += downloads.archive_paragraph(self.env)
+            command = "tar xzf zero2robot-code.tar.gz\ncd zero2robot"
+            box += nodes.literal_block(command, command, language="bash")
         if url is None:
             box += nodes.paragraph(
                 "",

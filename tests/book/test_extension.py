@@ -241,7 +241,13 @@ def test_unpublished_the_colab_button_says_soon_and_links_nowhere(page_html):
     box = colab_box(page_html)
     assert '<span class="z2r-colab-button z2r-colab-off">Open in Colab</span>' in box
     assert '<span class="z2r-soon">soon</span>' in box
-    assert "<a " not in box and COLAB_PREFIX not in page_html
+    assert ">Open in Colab</a>" not in box and COLAB_PREFIX not in page_html
+    # the notebook itself is a download from the site, published or not
+    assert re.search(
+        r'<a class="reference download internal" download="" '
+        r'href="[^"]*/ch0-demo\.ipynb">',
+        box,
+    )
 
 
 def test_published_the_colab_button_links_to_the_chapters_notebook(tmp_path):

@@ -11,6 +11,7 @@ import os
 import re
 import subprocess
 import sys
+import tarfile
 from pathlib import Path
 
 import pytest
@@ -155,6 +156,48 @@ def test_the_build_writes_nothing_into_the_checkout(build):
         pytest.skip("not a git checkout")
     new = build["after"] - build["before"]
     assert not new, f"the book build wrote into the checkout: {sorted(new)}"
+
+
+def test_the_site_serves_its_commit_as_an_archive_and_each_chapter_s_notebook(html):
+    if git_status() is None:
+        pytest.skip("not a git checkout: the build makes no archive")
+    archive = html / "_downloads" / "zero2robot-code.tar.gz"
+    with tarfile.open(archive) as tar:
+        served = {m.name for m in tar.getmembers() if m.isfile()}
+    tracked = subprocess.run(
+        ["git", "-C", str(REPO_ROOT), "ls-tree", "-r", "--name-only", "HEAD"],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout.split()
+    assert served == {f"zero2robot/{name}" for name in tracked}
+    assert "zero2robot/results/ch1.1-bc/default/metrics.json" in served
+    assert not any("/.venv/" in name or "/outputs/" in name for name in served)
+    getting = (html / "book" / "run-it-yourself.html").read_text()
+    assert 'href="../_downloads/zero2robot-code.tar.gz"' in getting
+    for chapter in load_chapters(REPO_ROOT):
+        page = page_path(html, chapter)
+        text = page.read_text()
+        links = re.findall(r'href="([^"]+)"', text)
+        notebook = [link for link in links if link.endswith(f"/{chapter.slug}.ipynb")]
+        assert len(notebook) == 1, f"{page}: no download of its notebook"
+        target = (page.parent / notebook[0]).resolve()
+        assert (
+            target.read_bytes()
+            == (REPO_ROOT / "notebooks" / f"{chapter.slug}.ipynb").read_bytes()
+        )
+        code = [link for link in links if link.endswith("zero2robot-code.tar.gz")]
+        assert code and (page.parent / code[0]).resolve() == archive.resolve()
+
+
+def test_the_unpacked_archive_passes_the_drift_checker(html, tmp_path):
+    if git_status() is None:
+        pytest.skip("not a git checkout: the build makes no archive")
+    with tarfile.open(html / "_downloads" / "zero2robot-code.tar.gz") as tar:
+        tar.extractall(tmp_path, filter="data")
+    proc = tools("--root", str(tmp_path / "zero2robot"), "check")
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    assert "agree" in proc.stdout
 
 
 # --- check --html: everything derived that the site serves is what the build makes now
