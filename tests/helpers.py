@@ -213,3 +213,53 @@ def new_failures(root: Path, chapter, clean: Path, edited: Path) -> list[str]:
         f.replace(str(edited), "SITE") for f in page_failures(root, chapter, edited)
     ]
     return [f for f in after if f not in before]
+
+
+# ---- a teleoperation session, recorded by Python -------------------------------------
+
+
+def teleop_session(seeds, steps=None, input_="keys") -> dict:
+    """A version 2 session as chapter 0.4's page writes it, recorded in Python: one
+    episode per seed, the scripted expert's clipped actions from PushTEnv.reset(seed)
+    until the episode ends (or for STEPS steps), this checkout's model_sha256. Until
+    the page's own fixture lands, the tests' stand-in for a real recording; its replay
+    drift is 0, since recording and replay are one engine."""
+    import numpy as np
+
+    from curriculum.common.envs.pusht import PushTEnv, ScriptedExpert, import_demos
+
+    env, expert, episodes = PushTEnv(), ScriptedExpert(), []
+    for seed in seeds:
+        obs, done = env.reset(seed), False
+        expert.reset()
+        start, observations, actions = [*env.block_pose(), *env.pusher_xy()], [], []
+        info = env.info()
+        while not done and (steps is None or len(actions) < steps):
+            action = np.clip(expert.act(obs), -1, 1)
+            observations.append([float(v) for v in obs])
+            actions.append([float(v) for v in action])
+            obs, _, done, info = env.step(action)
+        episodes.append(
+            {
+                "seed": seed,
+                "start": start,
+                "observations": observations,
+                "actions": actions,
+                "success": bool(info["success"]),
+                "final_coverage": float(info["coverage"]),
+                "final_pos_err": float(info["pos_err"]),
+                "paused_s": 0.0,
+                "duration_s": len(actions) / PushTEnv.CONTROL_HZ,
+                "input": input_,
+            }
+        )
+    return {
+        "schema": import_demos.SCHEMA,
+        "version": 2,
+        "control_hz": PushTEnv.CONTROL_HZ,
+        "obs_layout": list(PushTEnv.OBS_LAYOUT),
+        "act_layout": list(PushTEnv.ACT_LAYOUT),
+        "model_sha256": import_demos.model_sha256(),
+        "discarded": 0,
+        "episodes": episodes,
+    }
