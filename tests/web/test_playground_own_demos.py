@@ -256,7 +256,7 @@ def _set(data, path, value):
 
 _DELETE = object()
 BAD = [
-    (("version",), 2, "schema version 2"),
+    (("version",), 3, "schema version 3; this importer reads versions 1, 2"),
     (("schema",), "something/else", "not a zero2robot/pusht-demos file"),
     (("episodes",), [], "episodes: the file holds no episodes"),
     (("obs_layout",), ["pusher_x"], "obs_layout is"),
