@@ -113,12 +113,10 @@ RECORD_SEEDS = range(30_000, 30_050)
 HELD_OUT = range(EVAL_SEED_BASE, EVAL_SEED_BASE + EVAL_STARTS)
 DEMO_SEEDS = range(0, EVAL_SEED_BASE)
 TASK = gen_demos.TASK
-# what a JSON document cut short ends in, after its last complete token: part of a
-# number or of true, false or null
-_PARTIAL_TOKEN = re.compile(
-    r"-?\d*\.?\d*(?:[eE][-+]?\d*)?"
-    r"|t(?:r(?:ue?)?)?|f(?:a(?:l(?:se?)?)?)?|n(?:u(?:ll?)?)?"
-)
+# what a JSON document cut short can end in after its last whole token: part of a
+# number, or of true, false or null
+_PARTIAL_NUMBER = re.compile(r"-?\d*\.?\d*(?:[eE][-+]?\d*)?")
+_LITERALS = ("true", "false", "null")
 
 
 class BadDemos(Exception):
@@ -227,10 +225,7 @@ def _json(text: str, name: str):
         return json.loads(text)
     except json.JSONDecodeError as error:
         offset = len(text[: error.pos].encode("utf-8"))
-        rest = text[error.pos :].rstrip()
-        if error.msg.startswith("Unterminated string") or _PARTIAL_TOKEN.fullmatch(
-            rest
-        ):
+        if _truncated(text, error):
             size = len(text.encode("utf-8"))
             raise BadDemos(
                 f"{name}: truncated: the JSON stops at byte {size} (the end of the"
@@ -246,6 +241,31 @@ def _json(text: str, name: str):
         raise BadDemos(
             f"{name}: not valid JSON ({str(error).split(':')[0][:120]})"
         ) from None
+
+
+def _truncated(text: str, error: json.JSONDecodeError) -> bool:
+    """Whether TEXT, which does not parse (ERROR), is the start of a JSON document that
+    would: it breaks off at its end, in a string or in a token that can still be
+    completed (``tr``, ``-``, ``1e``); completing the token must move the error to the
+    end. ``[1 2`` is not truncated: its ``2`` is whole and still wrong there."""
+    for _ in range(3):
+        rest = text[error.pos :].rstrip()
+        if not rest or error.msg.startswith("Unterminated string"):
+            return True
+        literal = next((w for w in _LITERALS if w.startswith(rest)), None)
+        if literal is None and not _PARTIAL_NUMBER.fullmatch(rest):
+            return False
+        whole = literal or (rest + "0" if rest[-1] in "-+.eE" else rest)
+        if whole == rest:
+            return False
+        text = text[: error.pos] + whole
+        try:
+            json.loads(text)
+        except json.JSONDecodeError as again:
+            error = again
+        else:
+            return True
+    return False
 
 
 def _number(value, low, high, where):

@@ -422,7 +422,7 @@ def test_a_nan_action_in_a_version_2_session_is_refused(session, dataset, tmp_pa
         session, lambda d: d["episodes"][1]["actions"][2].__setitem__(0, "@@")
     )
     text = json.dumps(data).replace('"@@"', "NaN")
-    line = refused(tmp_path, dataset, data, text=text, runner=call)
+    line = refused(tmp_path, dataset, data, text=text, where="episode 1: ", runner=call)
     assert "episode 1: actions[2]: NaN is not a finite number" in line, line
 
 
@@ -463,14 +463,34 @@ def test_a_truncated_session_says_so_with_the_byte_offset(
     assert "download it again" in line, line
 
 
-def test_json_broken_mid_file_is_not_called_truncated(session, dataset, tmp_path):
+@pytest.mark.parametrize(
+    "broken, offset",
+    [
+        # a brace too many before "discarded"
+        (lambda t, at: t[:at] + "}" + t[at:], lambda t, at: at),
+        # the last comma of the start dropped: `[..., 0.1 0.2]`, each number whole
+        (
+            lambda t, at: (
+                t[: t.index("]", t.index('"start"'))].rsplit(",", 1)[0]
+                + t[t.index("]", t.index('"start"')) :].replace("]", " 0.2]", 1)
+            ),
+            None,
+        ),
+    ],
+    ids=["a brace too many", "a comma missing"],
+)
+def test_json_broken_mid_file_is_not_called_truncated(
+    session, dataset, tmp_path, broken, offset
+):
     text = json.dumps(session)
     at = text.index('"discarded"')
-    text = text[:at] + "}" + text[at:]
+    text = broken(text, at)
     line = refused(
         tmp_path, dataset, None, text=text, where=":1: not valid JSON", runner=call
     )
-    assert f"at byte {at}" in line and "truncated" not in line, line
+    assert "truncated" not in line, line
+    if offset is not None:
+        assert f"at byte {offset(text, at)})" in line, line
 
 
 def test_fifty_megabytes_of_garbage_are_refused_on_their_size_before_parsing(
