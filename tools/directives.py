@@ -64,6 +64,7 @@ PLOT_KINDS = (
 PLAYGROUND = {
     "policy": directives.unchanged_required,
     "coverage": directives.unchanged_required,
+    "mode": directives.unchanged_required,  # policy (the default) or teleop
 }
 
 # name -> (option spec, takes content[, required arguments])

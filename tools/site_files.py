@@ -106,7 +106,8 @@ def check_playgrounds(
                 " caption or status line, with the run's success rate, differ); fix:"
                 f" `{BUILD}`"
             )
-        copies.append((Path(shown["policy"]), out / chapter.slug / "policy.onnx"))
+        if shown["policy"] is not None:  # a teleop playground runs none
+            copies.append((Path(shown["policy"]), out / chapter.slug / "policy.onnx"))
         config = out / chapter.slug / "config.json"
         wanted = json.dumps(shown["config"], indent=1)
         if not config.is_file() or config.read_text(encoding="utf-8") != wanted:

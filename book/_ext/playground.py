@@ -22,11 +22,20 @@ ci` in web/, which `make book` runs). The build copies those files, the model, t
 policy and a config.json (every PushTEnv constant the JavaScript needs, written from
 PushTEnv itself) into _static/playground/. Nothing is fetched from another host.
 
+`:mode: teleop` (chapter 0.4) is the reader at the controls and no policy: the page
+records teleoperated episodes from import_demos.RECORD_SEEDS and measures the session
+as it grows (web/src/recorder.js, session.js); it takes `:coverage:` only, its poster is
+the scripted expert from the first record start, and its live part loads MuJoCo alone.
+Its session file is the pusht-demos schema's version TELEOP_VERSION, which adds the
+sha256 of pusht.xml (in config.json as `record.model_sha256`), the discarded count and
+each episode's pause, duration and input device.
+
 For a development build before the reference runs exist,
 ZERO2ROBOT_PLAYGROUND_POLICY=PATH points the page at another ONNX file; the page then
 says so in a visible note.
 """
 
+import hashlib
 import html
 import json
 import os
@@ -44,6 +53,8 @@ if str(REPO_ROOT) not in sys.path:
 
 from curriculum.common.envs.pusht import import_demos, pusht_env  # noqa: E402
 from curriculum.common.envs.pusht.pusht_env import PushTEnv  # noqa: E402
+from curriculum.common.episode_measures import BLOCK_STILL_M  # noqa: E402
+from curriculum.common.evaluation import STALL_FRACTION  # noqa: E402
 from tools.chapter import parse_chapter  # noqa: E402
 from tools.directives import PLAYGROUND  # noqa: E402
 from tools.errors import UserError  # noqa: E402
@@ -58,6 +69,9 @@ DEV_POLICY_VAR = "ZERO2ROBOT_PLAYGROUND_POLICY"
 WEB = "web"
 SOURCES = [
     "playground.js",
+    "recorder.js",
+    "session.js",
+    "session_panel.js",
     "pusht.js",
     "obs.js",
     "tgeom.js",
@@ -77,6 +91,10 @@ STATIC_DIR = "_static/playground"
 # What pressing "Start" downloads, with a progress bar over their bytes (the policy
 # comes on top).
 LIVE_FILES = ("mujoco.wasm", "ort-wasm-simd-threaded.wasm")
+MODES = ("policy", "teleop")
+# The session file a teleop page writes: pusht-demos version 1 plus the fields the
+# module docstring names (the importer learns to read them).
+TELEOP_VERSION = 2
 
 
 def _root(env) -> Path:
@@ -174,7 +192,7 @@ class Playground(SphinxDirective):
         store[env.docname] = {
             "slug": chapter.slug,
             "config": shown["config"],
-            "policy": str(shown["policy"]),
+            "policy": str(shown["policy"]) if shown["policy"] else None,
         }
         return [nodes.raw("", shown["html"], format="html")]
 
@@ -191,6 +209,15 @@ def render(
         raise UserError(
             chapter.rel, lineno, "playground: the chapter declares no zero2robot.slug"
         )
+    mode = options.get("mode", "policy")
+    if mode not in MODES:
+        raise UserError(
+            chapter.rel,
+            lineno,
+            f"playground: :mode: {mode!r} is not one of {', '.join(MODES)}",
+        )
+    if mode == "teleop":
+        return render_teleop(root, chapter, options, lineno)
     policy_ref = options.get("policy", "")
     if policy_ref.count("/") != 1:
         raise UserError(
@@ -296,6 +323,115 @@ def render(
         root, chapter.slug, run, metrics, caption, svg, dev_policy, live_bytes, contract
     )
     return {"html": page, "config": config, "policy": policy, "inputs": inputs}
+
+
+def _coverage(root, chapter, options, lineno) -> tuple[str, list, str]:
+    """The `:coverage:` run's (RUN or SLUG/RUN) metrics.json and its polygon."""
+    coverage_run = options.get("coverage", "")
+    coverage_slug, _, coverage_name = coverage_run.rpartition("/")
+    rel = f"{run_folder(coverage_slug or chapter.slug, coverage_name)}/metrics.json"
+    if not coverage_name or not (root / rel).is_file():
+        raise UserError(
+            chapter.rel, lineno, f"playground: {rel} does not exist (fix: make results)"
+        )
+    region = _read_json(root / rel, rel).get("polygon")
+    if not (isinstance(region, list) and len(region) >= 3):
+        raise UserError(
+            rel, None, "has no `polygon` of at least 3 points; fix: make results"
+        )
+    return coverage_run, region, rel
+
+
+def model_sha256() -> str:
+    """The sha256 of pusht.xml's bytes, the very file the page loads."""
+    return hashlib.sha256(Path(pusht_env.XML_PATH).read_bytes()).hexdigest()
+
+
+def render_teleop(root: Path, chapter, options: dict, lineno: int) -> dict:
+    """render() for `:mode: teleop`: the reader drives, no policy runs."""
+    if options.get("policy"):
+        raise UserError(
+            chapter.rel,
+            lineno,
+            "playground: :mode: teleop runs no policy; drop :policy:",
+        )
+    coverage_run, region, coverage_rel = _coverage(root, chapter, options, lineno)
+    sim = PushTEnv()
+    config_env = env_config(sim.model)
+    seed = import_demos.RECORD_SEEDS[0]
+    rollout = playground_poster.expert_rollout(seed)
+    caption = playground_poster.describe_expert(rollout, seed)
+    svg = playground_poster.poster_svg(
+        rollout, region, config_env["view_half"], caption
+    )
+    config = {
+        "mode": "teleop",
+        "env": config_env,
+        "model": "../pusht.xml",
+        "coverage": {"polygon": region, "run": coverage_run},
+        # evaluation.stalled and episode_measures.hesitation, which the page computes
+        "measures": {"stall_fraction": STALL_FRACTION, "block_still_m": BLOCK_STILL_M},
+        "record": {
+            "schema": import_demos.SCHEMA,
+            "version": TELEOP_VERSION,
+            "model_sha256": model_sha256(),
+            "starts": [
+                {"seed": s, "start": start_pose(sim, s)}
+                for s in import_demos.RECORD_SEEDS
+            ],
+        },
+    }
+    modules = root / WEB / "node_modules"
+    wasm = modules / VENDOR["mujoco.wasm"]
+    live_bytes = wasm.stat().st_size if wasm.is_file() else 0
+    inputs = [
+        root / coverage_rel,
+        Path(pusht_env.XML_PATH),
+        Path(pusht_env.__file__),
+        Path(playground_poster.__file__),
+    ]
+    page = _teleop_html(chapter.slug, caption, svg, live_bytes, config_env)
+    return {"html": page, "config": config, "policy": None, "inputs": inputs}
+
+
+def _teleop_html(slug, caption, svg, live_bytes, env):
+    seconds = env["max_steps"] / env["control_hz"]
+    live = (
+        "Live: you drive the pusher on MuJoCo in your browser,"
+        f" {env['control_hz']} commands a second, and no policy runs. Each episode ends"
+        f" on success or after {seconds:g} s. The dashed outline is where the block"
+        " ever was in the expert's demonstrations."
+    )
+    megabytes = f"{live_bytes / 1e6:.0f} MB"
+    return f"""<div class="z2r-playground z2r-pg-teleop" data-slug="{html.escape(slug)}" data-bytes="{live_bytes}">
+<div class="z2r-pg-poster">{svg}</div>
+<div class="z2r-pg-starter" hidden><button type="button" data-action="start">Start the recorder ({megabytes})</button>
+<progress max="{live_bytes}" value="0" hidden></progress> <span class="z2r-pg-progress" aria-live="polite"></span>
+<p class="z2r-pg-why">It loads only when you press Start: the simulator weighs {megabytes}, too much to send
+every reader of this page unasked, on a phone above all.</p></div>
+<div class="z2r-pg-live" hidden>
+<canvas tabindex="0" aria-label="PushT table seen from above: drive the pusher with the arrow keys or WASD, the pointer, a finger or a gamepad"></canvas>
+<div class="z2r-pg-controls"><button type="button" data-action="pause" aria-pressed="false">Pause</button>
+<button type="button" data-action="retry">Retry (R)</button>
+<button type="button" data-action="keep">Keep (Enter)</button>
+<button type="button" data-action="discard">Discard (Backspace)</button>
+<label><input type="checkbox" class="z2r-pg-random"> random start</label>
+<span class="z2r-pg-start"></span></div>
+<p class="z2r-pg-readout" aria-live="off"></p>
+<p class="z2r-pg-episode" aria-live="polite"></p>
+<p class="z2r-pg-record-status" aria-live="polite"></p>
+<div class="z2r-pg-session">
+<p class="z2r-pg-session-summary" aria-live="polite"></p>
+<canvas class="z2r-pg-map" aria-label="Where the kept episodes took the block, over the expert demonstrations' region"></canvas>
+<table class="z2r-pg-episodes"><thead><tr><th>#</th><th>seed</th><th>steps</th><th>outcome</th><th>time s</th><th>paused s</th>
+<th>path m</th><th>net m</th><th>stall share</th><th>no-progress share</th><th>input</th></tr></thead><tbody></tbody></table>
+<div class="z2r-pg-controls"><button type="button" data-action="download" disabled>Download session</button>
+<button type="button" data-action="clear" disabled>Discard session</button></div>
+</div>
+</div>
+<p class="z2r-pg-status" data-live="{html.escape(live)}">{html.escape(caption)} The live recorder replaces
+this poster when you start it (it needs JavaScript).</p>
+</div>"""
 
 
 def _html(root, slug, run, metrics, caption, svg, dev_policy, live_bytes, contract):
@@ -418,7 +554,8 @@ def _copy_assets(app, exception):
     for info in playgrounds.values():
         folder = out / info["slug"]
         folder.mkdir(exist_ok=True)
-        shutil.copyfile(info["policy"], folder / "policy.onnx")
+        if info["policy"] is not None:  # a teleop playground runs no policy
+            shutil.copyfile(info["policy"], folder / "policy.onnx")
         (folder / "config.json").write_text(
             json.dumps(info["config"], indent=1), encoding="utf-8"
         )

@@ -73,6 +73,48 @@ def rollout(policy_path, seed):
     }
 
 
+def expert_rollout(seed):
+    """The scripted expert from reset seed `seed` until PushTEnv says done, in
+    rollout()'s form: what a teleoperation page's poster shows before the reader drives
+    (the expert's command clipped to [-1, 1], as PushTEnv.step clips it)."""
+    from curriculum.common.envs.pusht.scripted_expert import ScriptedExpert
+
+    env, expert = PushTEnv(), ScriptedExpert()
+    obs, done, info = env.reset(seed), False, None
+    blocks, pushers, actions = [env.block_pose()], [env.pusher_xy()], []
+    while not done:
+        action = np.clip(expert.act(obs), -1.0, 1.0)
+        actions.append(action)
+        obs, _, done, info = env.step(action)
+        blocks.append(env.block_pose())
+        pushers.append(env.pusher_xy())
+    return {
+        "blocks": blocks,
+        "pushers": pushers,
+        "actions": actions,
+        "info": info,
+        "steps": len(blocks) - 1,
+        "contract": {},
+        "plans": [],
+    }
+
+
+def describe_expert(run, seed):
+    """One sentence saying what a teleoperation poster shows, from the rollout."""
+    info, steps = run["info"], run["steps"]
+    outcome = (
+        f"it succeeded after {steps} control steps ({steps / PushTEnv.CONTROL_HZ:.1f} s)"
+        if info["success"]
+        else f"it had not succeeded after {steps} control steps"
+    )
+    return (
+        "The poster is the book's scripted expert in Python (PushTEnv) from record"
+        f" start seed {seed}, the first start the recorder offers: {outcome}. The lines"
+        " are the paths of the block's centre (red) and of the pusher (blue); live, you"
+        " drive the pusher yourself."
+    )
+
+
 def _pt(x, y):
     return f"{x * MM:.1f},{-y * MM:.1f}"  # SVG's y grows downwards
 

@@ -5,18 +5,22 @@
 // a progress bar over its bytes. An episode is PushTEnv's: it ends on success or after
 // MAX_STEPS control steps, says how it ended and offers the next start. A chunk policy (tensor
 // contract v2) runs its chunks as the chapter's evaluation did (chunks.js), and the canvas draws
-// the plan it committed to ahead of the pusher.
+// the plan it committed to ahead of the pusher. In record mode, and on a teleop page (config
+// mode "teleop": no policy at all, MuJoCo alone is loaded), the reader drives the pusher
+// through recorder.js, and a teleop page measures the session as it grows (session_panel.js).
 
 import { controller, planPath } from "./chunks.js";
 import { loadPolicy } from "./policy.js";
 import { PushT } from "./pusht.js";
+import { Recorder } from "./recorder.js";
+import { SessionPanel, currentFigures } from "./session_panel.js";
 import { insidePolygon, insideT, tCorners } from "./tgeom.js";
 
 const here = (path) => new URL(path, import.meta.url).href;
 let ort = null; // onnxruntime-web, imported when the reader starts the playground
 const NUDGE_M = 0.01; // arrow keys move the block 1 cm
 const TURN_RAD = 0.1; // Q / E turn it 0.1 rad
-const COMMAND_REACH_M = 0.05; // recording: the pointer this far from the pusher asks for full speed
+const TICK_LOG = 5000; // control-step times kept for the loop's measurement (measure_loop.py)
 const COLORS = { table: "#f4f3ee", target: "#3c9a48", block: "#d65a4a", pusher: "#3f66d6", region: "#6b6b6b", trail: "#3f66d6",
   plan: "#c05800" };
 
@@ -32,7 +36,8 @@ class Playground {
     this.config = config;
     this.sim = sim;
     this.policy = policy;
-    this.control = controller(policy); // how the running policy's actions are executed
+    this.teleop = config.mode === "teleop"; // the reader drives; no policy is loaded
+    this.control = policy ? controller(policy) : null; // how the running policy's actions are executed
     this.planLine = null; // v2: where the newest chunk would take the pusher, from where it was planned
     this.canvas = root.querySelector("canvas");
     this.ctx = this.canvas.getContext("2d");
@@ -48,12 +53,10 @@ class Playground {
     this.ended = null; // the policy's episode, once over: {success, steps}
     this.policyName = null; // the file name of the reader's own policy, while it runs
     this.referencePolicy = policy;
-    this.mode = "policy"; // or "record": the reader drives the pusher
-    this.pointerTarget = null; // recording: where the held pointer asks the pusher to go
-    this.keysDown = new Set();
-    this.episode = null; // recording: the episode under way, or finished and awaiting keep/discard
-    this.kept = [];
-    this.recordIndex = 0;
+    this.mode = this.teleop ? "record" : "policy"; // "record": the reader drives the pusher
+    this.recorder = null; // recording: recorder.js, made when recording starts
+    this.panel = this.teleop ? new SessionPanel(root, config) : null;
+    this.tickStamps = []; // performance.now() at each control step (the loop's jitter)
     this.paused = false;
     this.busy = false;
     this.grab = null;
@@ -61,12 +64,12 @@ class Playground {
     this.tickTimes = [];
     this.startIndex = 0;
     this.firstFrameMs = null;
-    this.lastTick = null;
     this.bindInput();
     this.updateLegend();
     this.resize();
     window.addEventListener("resize", () => this.resize());
-    this.reset(config.first_start);
+    if (this.teleop) this.startRecording();
+    else this.reset(config.first_start);
     this.updateStatus();
   }
 
@@ -92,7 +95,8 @@ class Playground {
     try {
       const t0 = performance.now();
       if (this.mode === "record") {
-        this.recordStep();
+        this.recorder.step();
+        this.draw();
         return true;
       }
       if (this.ended) return false; // the episode is over: the reader picks the next start
@@ -115,16 +119,23 @@ class Playground {
     }
   }
 
+  /** The control loop: one step every 1 / CONTROL_HZ s on a timer aimed at fixed times, so a late
+   * step does not delay the ones after it (a step more than a period late starts the count anew). */
   run() {
     const period = 1000 / this.config.env.control_hz;
-    const frame = (now) => {
-      if (!this.paused && (this.lastTick === null || now - this.lastTick >= period)) {
-        this.lastTick = now;
+    let due = performance.now() + period;
+    const loop = () => {
+      const now = performance.now();
+      if (!this.paused) {
+        this.tickStamps.push(now);
+        if (this.tickStamps.length > TICK_LOG) this.tickStamps.shift();
         this.tick().catch((error) => this.fail(error));
       }
-      requestAnimationFrame(frame);
+      due += period;
+      if (due < now) due = now + period;
+      setTimeout(loop, Math.max(0, due - performance.now()));
     };
-    requestAnimationFrame(frame);
+    setTimeout(loop, period);
   }
 
   /** PushTEnv's episode is over (success, or MAX_STEPS): stop, say how it ended, offer the next start. */
@@ -142,7 +153,10 @@ class Playground {
   /** The status line says what is running: the chapter's policy, the reader's own, or the reader. */
   updateStatus() {
     const rate = this.status.dataset.live;
-    if (this.mode === "record") {
+    if (this.teleop) {
+      this.status.textContent = this.status.dataset.live;
+      this.status.dataset.running = "recording";
+    } else if (this.mode === "record") {
       this.status.textContent = "Recording: you drive the pusher, and no policy is running. Each episode ends on " +
         `success or after ${this.config.env.max_steps / this.config.env.control_hz} s, as in PushTEnv.`;
       this.status.dataset.running = "recording";
@@ -160,7 +174,8 @@ class Playground {
     this.paused = !this.paused;
     this.pauseButton.textContent = this.paused ? "Resume" : "Pause";
     this.pauseButton.setAttribute("aria-pressed", String(this.paused));
-    this.lastTick = null;
+    if (this.recorder) this.recorder.setPaused(this.paused);
+    this.updateRecordStatus();
   }
 
   fail(error) {
@@ -171,100 +186,53 @@ class Playground {
   // ---- recording the reader's own demonstrations ------------------------------------------
   setMode(mode) {
     this.mode = mode;
-    this.pointerTarget = null;
     this.recordPanel.hidden = mode !== "record";
     this.root.querySelector("[data-action=record]").textContent = mode === "record" ? "Stop recording" : "Record demos";
-    if (mode === "record") this.startEpisode();
-    else this.reset(this.startIndex);
+    if (mode === "record") this.startRecording();
+    else {
+      this.recorder.releaseAll();
+      this.reset(this.startIndex);
+    }
     this.updateRecordStatus();
     this.updateStatus();
     this.updateLegend();
   }
 
-  startEpisode() {
-    const starts = this.config.record.starts;
-    const start = starts[this.recordIndex % starts.length];
-    this.sim.reset(start.start);
+  /** The recorder (recorder.js) takes the table: its episode starts, a kept session is restored. */
+  startRecording() {
+    let storage = null;
+    try { storage = window.localStorage; } catch { /* storage refused: the recorder says so */ }
+    const host = { config: this.config, sim: this.sim, slug: this.root.dataset.slug,
+      onChange: () => this.updateRecordStatus(), onTrail: (point) => this.trail.push(point) };
+    if (this.recorder) this.recorder.startEpisode(this.recorder.startIndex);
+    else this.recorder = new Recorder(host, storage);
     this.trail = [this.sim.pusherXY()];
-    this.episode = { seed: start.seed, start: start.start, observations: [], actions: [], done: false };
-    this.startLabel.textContent = `Recording from start seed ${start.seed}`;
     this.draw();
-  }
-
-  /** The command as PushTEnv applies it: each component clipped to [-1, 1]. */
-  currentAction() {
-    const keys = this.keysDown;
-    const fromKeys = [(keys.has("ArrowRight") ? 1 : 0) - (keys.has("ArrowLeft") ? 1 : 0),
-      (keys.has("ArrowUp") ? 1 : 0) - (keys.has("ArrowDown") ? 1 : 0)];
-    let raw = [0, 0];
-    if (keys.size) raw = fromKeys;
-    else if (this.pointerTarget) {
-      const [x, y] = this.pointerTarget, [px, py] = this.sim.pusherXY();
-      raw = [(x - px) / COMMAND_REACH_M, (y - py) / COMMAND_REACH_M];
-    }
-    return raw.map((a) => Math.min(1, Math.max(-1, a)));
-  }
-
-  recordStep() {
-    const episode = this.episode;
-    if (!episode || episode.done) return;
-    const action = this.currentAction();
-    episode.observations.push(Array.from(this.sim.obs()));
-    episode.actions.push(action);
-    const { done, info } = this.sim.step(action);
-    this.trail.push(this.sim.pusherXY());
-    if (done) this.endEpisode(info);
-    this.draw();
-    this.updateRecordStatus();
-  }
-
-  endEpisode(info = this.sim.info()) {
-    const episode = this.episode;
-    if (!episode || episode.done) return;
-    episode.done = true;
-    episode.success = info.success;
-    episode.final_coverage = info.coverage;
-    episode.final_pos_err = info.pos_err;
-    this.updateRecordStatus();
-  }
-
-  keepOrDiscard(keep) {
-    const episode = this.episode;
-    if (!episode) return;
-    if (!episode.done) this.endEpisode();
-    if (keep && episode.actions.length > 0) {
-      const { done, ...kept } = episode;
-      this.kept.push(kept);
-    }
-    this.recordIndex += 1;
-    this.startEpisode();
-    this.updateRecordStatus();
-  }
-
-  demosFile() {
-    const { schema, version } = this.config.record;
-    return { schema, version, control_hz: this.config.env.control_hz, obs_layout: this.config.env.obs_layout,
-      act_layout: this.config.env.act_layout, episodes: this.kept };
-  }
-
-  download() {
-    const blob = new Blob([JSON.stringify(this.demosFile())], { type: "application/json" });
-    const link = document.createElement("a");
-    link.href = URL.createObjectURL(blob);
-    link.download = "zero2robot-pusht-demos.json";
-    document.body.appendChild(link);
-    link.click();
-    link.remove();
-    setTimeout(() => URL.revokeObjectURL(link.href), 1000);
   }
 
   updateRecordStatus() {
-    if (this.mode !== "record" || !this.episode) return;
-    const e = this.episode;
-    const state = e.done ? `finished (${e.success ? "success" : "no success"}): keep it or discard it` : "recording";
-    this.recordStatus.textContent = `Episode from seed ${e.seed}: ${e.actions.length} steps, ${state}. ` +
-      `Kept so far: ${this.kept.length} episode(s), ${this.kept.reduce((n, k) => n + k.actions.length, 0)} steps.`;
-    this.root.querySelector("[data-action=download]").disabled = this.kept.length === 0;
+    const recorder = this.recorder;
+    if (this.mode !== "record" || !recorder || !recorder.episode) return;
+    const e = recorder.episode, env = this.config.env;
+    if (e.actions.length === 0) this.trail = [this.sim.pusherXY()];
+    this.startLabel.textContent = `Recording from start seed ${e.seed}`;
+    const state = e.done ? `finished (${e.success ? "success" : "no success"}): keep it or discard it`
+      : e.startedAt === null ? "waiting for your first command" : this.paused ? "paused" : "recording";
+    const kept = recorder.session.episodes;
+    let text = `Episode from seed ${e.seed}: ${e.actions.length} steps (${(e.actions.length / env.control_hz).toFixed(1)} ` +
+      `of ${env.max_steps / env.control_hz} s), ${state}. `;
+    if (this.teleop) {
+      const m = currentFigures(recorder, this.config);
+      text += `This episode so far: stall share ${m.stall_share.toFixed(3)}, pusher path ${m.pusher_path_m.toFixed(2)} m ` +
+        `for a net ${m.pusher_net_m.toFixed(2)} m.`;
+      this.panel.update(recorder);
+    } else {
+      text += `Kept so far: ${kept.length} episode(s), ${kept.reduce((n, k) => n + k.actions.length, 0)} steps.`;
+      if (recorder.message) text += ` ${recorder.message}`;
+      this.root.querySelector("[data-action=download]").disabled = kept.length === 0;
+    }
+    this.recordStatus.textContent = text;
+    this.recordStatus.dataset.state = e.done ? "done" : e.startedAt === null ? "waiting" : "recording";
   }
 
   // ---- a policy file of the reader's ------------------------------------------------------
@@ -306,12 +274,14 @@ class Playground {
 
   /** A new episode (a reset, the reader's hand): a chunk policy plans again at its step 0. */
   newPolicyEpisode() {
+    if (!this.control) return;
     this.control.reset();
     this.planLine = null;
   }
 
   /** Under the canvas, for a chunk policy: what the dotted line ahead of the pusher is. */
   updateLegend() {
+    if (!this.legend || !this.policy) return;
     const contract = this.policy.contract;
     this.legend.hidden = contract.version !== "v2" || this.mode === "record";
     if (this.legend.hidden) return;
@@ -328,12 +298,13 @@ class Playground {
   // ---- the reader's hand -----------------------------------------------------------------
   bindInput() {
     const c = this.canvas;
-    const steer = (event) => { this.pointerTarget = this.toWorld(event); }; // read again at every step
+    const recording = () => this.mode === "record" && this.recorder;
     c.addEventListener("pointerdown", (event) => {
-      if (this.mode === "record") {
+      if (recording()) {
         this.grab = { steer: true, id: event.pointerId };
         c.setPointerCapture(event.pointerId);
-        steer(event);
+        c.focus({ preventScroll: true }); // the keys go on working after a click on the table
+        this.recorder.pointerDown(event, this.toWorld(event));
         event.preventDefault();
         return;
       }
@@ -347,25 +318,22 @@ class Playground {
     });
     c.addEventListener("pointermove", (event) => {
       if (!this.grab || event.pointerId !== this.grab.id) return;
-      if (this.grab.steer) { steer(event); return; }
+      if (this.grab.steer) { if (recording()) this.recorder.pointerMove(event, this.toWorld(event)); return; }
       const [x, y] = this.toWorld(event);
       this.sim.placeBlock(x + this.grab.dx, y + this.grab.dy, this.sim.blockPose()[2]);
       this.draw();
     });
     const release = (event) => {
       if (this.grab && event.pointerId === this.grab.id) this.grab = null;
-      this.pointerTarget = null;
+      if (recording()) this.recorder.pointerUp(event);
     };
     c.addEventListener("pointerup", release);
     c.addEventListener("pointercancel", release);
-    c.addEventListener("keyup", (event) => this.keysDown.delete(event.key));
-    c.addEventListener("blur", () => this.keysDown.clear());
+    c.addEventListener("keyup", (event) => { if (recording()) this.recorder.keyUp(event); });
+    c.addEventListener("blur", () => { if (recording()) this.recorder.releaseAll(); });
     c.addEventListener("keydown", (event) => {
-      if (this.mode === "record") {
-        if (event.key.startsWith("Arrow")) {
-          this.keysDown.add(event.key);
-          event.preventDefault();
-        }
+      if (recording()) {
+        if (this.recorder.keyDown(event, this)) event.preventDefault(); // Space and the arrows would scroll
         return;
       }
       const moves = { ArrowLeft: [-NUDGE_M, 0, 0], ArrowRight: [NUDGE_M, 0, 0], ArrowUp: [0, NUDGE_M, 0],
@@ -378,22 +346,43 @@ class Playground {
       this.sim.placeBlock(x + move[0], y + move[1], yaw + move[2]);
       this.draw();
     });
-    this.root.querySelector("[data-action=reset]").addEventListener("click", () =>
-      (this.mode === "record" ? this.startEpisode() : this.reset(this.startIndex)));
-    this.root.querySelector("[data-action=next]").addEventListener("click", () =>
-      (this.mode === "record" ? this.keepOrDiscard(false) : this.reset(this.startIndex + 1)));
-    this.pauseButton.addEventListener("click", () => this.togglePause());
-    const on = (action, handler) => this.root.querySelector(`[data-action=${action}]`).addEventListener("click", handler);
+    // A button the page lacks (a teleop page has no policy controls) is skipped; after a
+    // recorder button the table takes the keys back.
+    const on = (action, handler) => {
+      const button = this.root.querySelector(`[data-action=${action}]`);
+      if (button) button.addEventListener("click", handler);
+    };
+    const back = (handler) => () => { handler(); if (this.teleop) c.focus({ preventScroll: true }); };
+    on("reset", () => (recording() ? this.recorder.retry() : this.reset(this.startIndex)));
+    on("next", () => (recording() ? this.recorder.discard() : this.reset(this.startIndex + 1)));
+    on("pause", back(() => this.togglePause()));
     on("record", () => this.setMode(this.mode === "record" ? "policy" : "record"));
-    on("end", () => this.endEpisode());
-    on("keep", () => this.keepOrDiscard(true));
-    on("discard", () => this.keepOrDiscard(false));
-    on("download", () => this.download());
-    on("reference", () => this.useReferencePolicy());
-    this.root.querySelector(".z2r-pg-file").addEventListener("change", (event) => {
-      const [file] = event.target.files;
-      if (file) this.usePolicyFile(file);
+    on("end", () => this.recorder.endEpisode());
+    on("keep", back(() => this.recorder.keep()));
+    on("discard", back(() => this.recorder.discard()));
+    on("retry", back(() => this.recorder.retry()));
+    on("download", () => this.recorder.download(document));
+    on("clear", () => {
+      const button = this.root.querySelector("[data-action=clear]");
+      if (button.dataset.armed !== "true") { // a second press within the same view discards
+        button.dataset.armed = "true";
+        button.textContent = `Press again to discard ${this.recorder.session.episodes.length} episode(s)`;
+        return;
+      }
+      button.dataset.armed = "false";
+      button.textContent = "Discard session";
+      this.recorder.clear();
     });
+    const random = this.root.querySelector(".z2r-pg-random");
+    if (random) random.addEventListener("change", () => { this.recorder.random = random.checked; });
+    on("reference", () => this.useReferencePolicy());
+    const file = this.root.querySelector(".z2r-pg-file");
+    if (file) {
+      file.addEventListener("change", (event) => {
+        const [chosen] = event.target.files;
+        if (chosen) this.usePolicyFile(chosen);
+      });
+    }
   }
 
   /** The reader's hand moved the block: a new episode starts from where it lies, as after a reset. */
@@ -521,12 +510,16 @@ class Playground {
 
   /** What a test or benchmark reads. */
   snapshot() {
-    const pose = this.sim.blockPose();
+    const pose = this.sim.blockPose(), recorder = this.recorder;
     return { block: pose, pusher: this.sim.pusherXY(), time: this.sim.data.time, paused: this.paused,
       info: this.sim.info(), firstFrameMs: this.firstFrameMs, tickTimes: [...this.tickTimes], mode: this.mode,
-      kept: this.kept.length, policy: this.policy === this.referencePolicy ? "reference" : "reader",
+      kept: recorder ? recorder.session.episodes.length : 0, discarded: recorder ? recorder.session.discarded : 0,
+      policy: this.policy === null ? "none" : this.policy === this.referencePolicy ? "reference" : "reader",
       steps: this.sim.steps, ended: this.ended, running: this.status.dataset.running,
-      contract: this.policy.contract, planLine: this.planLine, plannedAt: this.control.plannedAt };
+      contract: this.policy ? this.policy.contract : null, planLine: this.planLine,
+      plannedAt: this.control ? this.control.plannedAt : null,
+      episode: recorder && recorder.episode ? { seed: recorder.episode.seed, steps: recorder.episode.actions.length,
+        done: recorder.episode.done, started: recorder.episode.startedAt !== null } : null };
   }
 }
 
@@ -569,12 +562,19 @@ async function start(root) {
   };
   try {
     const configUrl = here(`./${root.dataset.slug}/config.json`);
+    const teleop = root.classList.contains("z2r-pg-teleop"); // no policy: onnxruntime is not loaded
     const [{ default: loadMujoco }, ortModule, config] = await Promise.all([
-      import("./vendor/mujoco.js"), import("./vendor/ort.wasm.min.mjs"), fetchOk(configUrl, "json")]);
+      import("./vendor/mujoco.js"), teleop ? null : import("./vendor/ort.wasm.min.mjs"), fetchOk(configUrl, "json")]);
+    const near = (path) => new URL(path, configUrl).href;
+    if (teleop) {
+      const mujocoReady = fetchCounted(here("./vendor/mujoco.wasm"), count).then((bytes) => loadMujoco({ wasmBinary: bytes }));
+      const [mujoco, xmlBytes] = await Promise.all([mujocoReady, fetchCounted(near(config.model), () => {})]);
+      await checkModel(xmlBytes, config.record.model_sha256);
+      return show(root, config, new PushT(mujoco, new TextDecoder().decode(xmlBytes), config.env), null, startedAt);
+    }
     ort = ortModule;
     ort.env.wasm.numThreads = 1; // single thread: no cross-origin isolation needed
     ort.env.wasm.wasmPaths = here("./vendor/");
-    const near = (path) => new URL(path, configUrl).href;
     // Each engine compiles as soon as its own bytes are in, while the other's still arrive; the
     // loaders get the bytes (wasmBinary), so nothing is fetched twice.
     const mujocoReady = fetchCounted(here("./vendor/mujoco.wasm"), count)
@@ -587,19 +587,31 @@ async function start(root) {
       });
     });
     const [mujoco, xml, policy] = await Promise.all([mujocoReady, fetchOk(near(config.model), "text"), policyReady]);
-    const sim = new PushT(mujoco, xml, config.env);
-    root.querySelector(".z2r-pg-live").hidden = false;
-    root.querySelector(".z2r-pg-poster").hidden = true;
-    starter.hidden = true;
-    const playground = new Playground(root, config, sim, policy);
-    playground.startedAt = startedAt;
-    window.z2rPlayground = playground;
-    playground.run();
-    return playground;
+    return show(root, config, new PushT(mujoco, xml, config.env), policy, startedAt);
   } catch (error) {
     status.textContent = `The live playground could not start (${error.message}); the poster above is a recorded rollout.`;
     throw error;
   }
+}
+
+/** The live playground replaces the poster and its loop starts. */
+function show(root, config, sim, policy, startedAt) {
+  root.querySelector(".z2r-pg-live").hidden = false;
+  root.querySelector(".z2r-pg-poster").hidden = true;
+  root.querySelector(".z2r-pg-starter").hidden = true;
+  const playground = new Playground(root, config, sim, policy);
+  playground.startedAt = startedAt;
+  window.z2rPlayground = playground;
+  playground.run();
+  return playground;
+}
+
+/** The session file names the model it was recorded on: the bytes loaded must be the build's. */
+async function checkModel(bytes, expected) {
+  if (!expected || !globalThis.crypto || !crypto.subtle) return; // no SubtleCrypto outside a secure context
+  const digest = new Uint8Array(await crypto.subtle.digest("SHA-256", bytes));
+  const hex = Array.from(digest, (b) => b.toString(16).padStart(2, "0")).join("");
+  if (hex !== expected) throw new Error(`pusht.xml is not the model this page was built with (sha256 ${hex.slice(0, 12)}...)`);
 }
 
 function main() {
