@@ -142,12 +142,46 @@ def publish(root: Path, repo: str, branch: str = "main") -> None:
 
 
 def playground_pages() -> list[str]:
-    """The chapters (file names) whose page has a live playground, sorted."""
+    """The chapters (file names) whose page has a live playground running a policy,
+    sorted (a `:mode: teleop` playground runs none)."""
     return sorted(
         path.name
         for path in (REPO_ROOT / "chapters").rglob("*.md")
-        if "```{playground}" in path.read_text(encoding="utf-8")
+        if "```{playground}\n:policy:" in path.read_text(encoding="utf-8")
     )
+
+
+def teleop_page(out: Path) -> Path:
+    """Chapter 0.4's teleop playground as the site serves it, without a book build: the
+    page (its HTML from the extension's own `render`, the page code and CSS the
+    extension adds) and _static/playground/ (the extension's `write_assets`), under
+    OUT at the built page's path. Returns that page."""
+    from tools import directives
+    from tools.site_files import _extension
+
+    extension = _extension(REPO_ROOT)
+    source = REPO_ROOT / "chapters" / "phase0_foundations" / "ch0.4_teleop.md"
+    chapter = parse_chapter(source, REPO_ROOT)
+    (block, parsed), *_ = [
+        (block, parsed)
+        for block, parsed, _ in directives.walk("".join(chapter.lines), chapter.rel)
+        if block.name == "playground"
+    ]
+    shown = extension.render(REPO_ROOT, chapter, parsed.options, block.line)
+    info = {"slug": chapter.slug, "config": shown["config"], "policy": None}
+    assert extension.write_assets(REPO_ROOT, out, [info]) == [], "web/ needs npm ci"
+    page = out / "chapters" / "phase0_foundations" / "ch0.4_teleop.html"
+    page.parent.mkdir(parents=True, exist_ok=True)
+    static = "../../_static/playground"
+    page.write_text(
+        "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>"
+        "<meta name='viewport' content='width=device-width, initial-scale=1'>"
+        f"<title>Teleoperation</title><link rel='stylesheet' href='{static}/playground.css'>"
+        f"<script type='module' src='{static}/playground.js'></script></head>"
+        f"<body><main>{shown['html']}</main></body></html>",
+        encoding="utf-8",
+    )
+    return page
 
 
 def one_line_per_playground_page(lines: list[str]) -> bool:

@@ -534,24 +534,32 @@ def _copy_assets(app, exception):
     playgrounds = app.env.__dict__.get("z2r_playgrounds", {})
     if not playgrounds:
         return
-    root = _root(app.env)
-    modules = root / WEB / "node_modules"
-    missing = [rel for rel in VENDOR.values() if not (modules / rel).is_file()]
+    missing = write_assets(_root(app.env), Path(app.outdir), playgrounds.values())
     if missing:
         logger.error(
             f"{WEB}/node_modules lacks {', '.join(missing)}; fix: `make book` (it runs"
             f" npm ci in {WEB}/), or `cd {WEB} && npm ci`"
         )
         app.statuscode = 1
-        return
-    out = Path(app.outdir) / STATIC_DIR
+
+
+def write_assets(root: Path, outdir: Path, playgrounds) -> list[str]:
+    """Write _static/playground/ under OUTDIR for PLAYGROUNDS ({"slug", "config",
+    "policy"} each): the page code, the vendor builds, pusht.xml, each config.json and
+    policy. Returns the vendor files node_modules lacks (then nothing is written).
+    tests/web's teleop page is assembled with it too."""
+    modules = root / WEB / "node_modules"
+    missing = [rel for rel in VENDOR.values() if not (modules / rel).is_file()]
+    if missing:
+        return missing
+    out = outdir / STATIC_DIR
     (out / "vendor").mkdir(parents=True, exist_ok=True)
     for name in SOURCES:
         shutil.copyfile(root / WEB / "src" / name, out / name)
     for name, rel in VENDOR.items():
         shutil.copyfile(modules / rel, out / "vendor" / name)
     shutil.copyfile(pusht_env.XML_PATH, out / "pusht.xml")  # the very file Python loads
-    for info in playgrounds.values():
+    for info in playgrounds:
         folder = out / info["slug"]
         folder.mkdir(exist_ok=True)
         if info["policy"] is not None:  # a teleop playground runs no policy
@@ -559,6 +567,7 @@ def _copy_assets(app, exception):
         (folder / "config.json").write_text(
             json.dumps(info["config"], indent=1), encoding="utf-8"
         )
+    return []
 
 
 def setup(app):

@@ -133,9 +133,15 @@ class Playground {
       }
       due += period;
       if (due < now) due = now + period;
-      setTimeout(loop, Math.max(0, due - performance.now()));
+      this.timer = setTimeout(loop, Math.max(0, due - performance.now()));
     };
-    setTimeout(loop, period);
+    this.timer = setTimeout(loop, period);
+  }
+
+  /** Stop the loop for good: a test then steps the table itself, one tick() at a time. */
+  halt() {
+    clearTimeout(this.timer);
+    this.timer = null;
   }
 
   /** PushTEnv's episode is over (success, or MAX_STEPS): stop, say how it ended, offer the next start. */
@@ -207,6 +213,7 @@ class Playground {
     if (this.recorder) this.recorder.startEpisode(this.recorder.startIndex);
     else this.recorder = new Recorder(host, storage);
     this.trail = [this.sim.pusherXY()];
+    this.updateRecordStatus();
     this.draw();
   }
 

@@ -21,8 +21,8 @@ export async function launch() {
 
 /** A page whose every request is recorded; any request not to 127.0.0.1 is aborted and listed. */
 export async function openPage(browser, { javaScriptEnabled = true, viewport = { width: 1280, height: 900 },
-  hasTouch = false } = {}) {
-  const context = await browser.newContext({ javaScriptEnabled, viewport, hasTouch, isMobile: hasTouch });
+  hasTouch = false, isMobile = hasTouch } = {}) {
+  const context = await browser.newContext({ javaScriptEnabled, viewport, hasTouch, isMobile });
   const page = await context.newPage();
   const log = { console: [], pageErrors: [], offHost: [], failed: [] };
   page.on("console", (message) => log.console.push({ type: message.type(), text: message.text() }));
