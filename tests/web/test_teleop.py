@@ -199,7 +199,9 @@ def test_an_episode_runs_to_the_step_limit_and_is_kept_with_its_pause(session):
         e["paused_s"] == 0 for e in session["data"]["episodes"][1:]
     )
     # arrows first (full speed along x), then W (along y)
-    assert first["actions"][:6] == [[1, 0]] * 6 and first["actions"][6:12] == [[0, 1]] * 6
+    assert (
+        first["actions"][:6] == [[1, 0]] * 6 and first["actions"][6:12] == [[0, 1]] * 6
+    )
 
 
 def test_the_gamepad_stick_commands_with_y_up_and_its_dead_zone_is_no_command(session):
@@ -291,9 +293,7 @@ def test_session_js_agrees_with_python_on_random_and_edge_trajectories(config):
             "episodes": [{**e, "steps": len(e["pusher"]) - 1} for e in episodes],
         }
     }
-    done = _node(
-        REPO_ROOT / "web" / "test" / "session.mjs", stdin=json.dumps(request)
-    )
+    done = _node(REPO_ROOT / "web" / "test" / "session.mjs", stdin=json.dumps(request))
     assert done.returncode == 0, done.stderr
     answers = json.loads(done.stdout)["measures"]
     for episode, page in zip(episodes, answers, strict=True):
@@ -308,9 +308,7 @@ def test_session_js_refuses_positions_that_do_not_match_the_steps(config):
             "episodes": [{"pusher": [[0, 0]], "block": [[0, 0], [1, 1]], "steps": 1}],
         }
     }
-    done = _node(
-        REPO_ROOT / "web" / "test" / "session.mjs", stdin=json.dumps(request)
-    )
+    done = _node(REPO_ROOT / "web" / "test" / "session.mjs", stdin=json.dumps(request))
     assert "need 2 positions" in json.loads(done.stdout)["measures"][0]["error"]
 
 
@@ -357,9 +355,7 @@ def test_a_stored_session_that_is_damaged_or_from_another_model_is_not_restored(
         None,
     ]
     request = {"stored": {"config": {**config, "record": record}, "texts": texts}}
-    done = _node(
-        REPO_ROOT / "web" / "test" / "session.mjs", stdin=json.dumps(request)
-    )
+    done = _node(REPO_ROOT / "web" / "test" / "session.mjs", stdin=json.dumps(request))
     assert done.returncode == 0, done.stderr
     ok, other, damaged, garbled, empty = json.loads(done.stdout)["stored"]
     assert len(ok["session"]["episodes"]) == 4 and ok["session"]["discarded"] == 1

@@ -1,30 +1,34 @@
-// The reader at the controls: records teleoperated episodes of PushT at the control rate, for
-// chapter 1.1's "Record demos" and chapter 0.4's teleop playground alike. Each control step
-// reads one command, PushTEnv's action (a velocity command in [-1, 1]^2, clipped per axis as
-// PushTEnv.step clips it), from the first device that gives one: held keys (arrows or WASD,
-// full speed along an axis), a gamepad's left stick (Gamepad API), or a held pointer or
-// finger (toward it, full speed from COMMAND_REACH_M away). Keys as in Diffusion Policy's
-// recorder: R retry (the same start again, the episode dropped), Space pause and resume,
-// Backspace or Delete discard, Enter keep. An episode's clock starts at its first command;
-// it ends on success or at MAX_STEPS and then waits for keep or discard.
+// The reader at the controls: records teleoperated episodes of PushT at the control
+// rate, for chapter 1.1's "Record demos" and chapter 0.4's teleop playground alike.
+// Each control step reads one command, PushTEnv's action (a velocity command in [-1,
+// 1]^2, clipped per axis as PushTEnv.step clips it), from the first device that gives
+// one: held keys (arrows or WASD, full speed along an axis), a gamepad's left stick
+// (Gamepad API), or a held pointer or finger (toward it, full speed from
+// COMMAND_REACH_M away). Keys as in Diffusion Policy's recorder: R retry (the same
+// start again, the episode dropped), Space pause and resume, Backspace or Delete
+// discard, Enter keep. An episode's clock starts at its first command; it ends on
+// success or at MAX_STEPS and then waits for keep or discard.
 //
-// The kept episodes are the session; it is kept in localStorage until it is downloaded or
-// discarded, so a reload does not lose it. session.js measures it and writes the file.
+// The kept episodes are the session; it is kept in localStorage until it is downloaded
+// or discarded, so a reload does not lose it. session.js measures it and writes the
+// file.
 
 import { inputOf, readStored, sessionFile, storedText } from "./session.js";
 
-export const COMMAND_REACH_M = 0.05; // the pointer this far from the pusher asks for full speed
+// the pointer this far from the pusher asks for full speed
+export const COMMAND_REACH_M = 0.05;
 export const STICK_DEADZONE = 0.15; // a resting stick reads a few hundredths off zero
 const MOVES = { arrowright: [1, 0], arrowleft: [-1, 0], arrowup: [0, 1], arrowdown: [0, -1],
   d: [1, 0], a: [-1, 0], w: [0, 1], s: [0, -1] };
-const LOG_LIMIT = 5000; // latencies and control-step times kept for the measurement script
+// latencies and control-step times kept for the measurement script
+const LOG_LIMIT = 5000;
 
 const clip = (v) => Math.min(1, Math.max(-1, v));
 
 export class Recorder {
   /**
-   * `host`: {config, sim, slug, onChange(), onTrail(point)}; `storage`: window.localStorage,
-   * or null where the browser refuses it.
+   * `host`: {config, sim, slug, onChange(), onTrail(point)}; `storage`:
+   * window.localStorage, or null where the browser refuses it.
    */
   constructor(host, storage) {
     this.host = host;
@@ -36,12 +40,16 @@ export class Recorder {
     this.keysDown = new Set();
     this.pointer = null; // {target: [x, y], kind: "pointer" | "touch", id}
     this.lastKind = "keys"; // the device of the reader's last input of any kind
-    this.pendingInputAt = null; // the oldest input event not yet applied by a control step
+    // the oldest input event not yet applied by a control step
+    this.pendingInputAt = null;
     this.latencies = []; // ms from an input event to the control step that applied it
+    this.latencyKinds = []; // the device of each: "keys", "pointer" or "touch"
+    this.pendingKind = null;
     this.paused = false;
     this.startIndex = 0; // which of config.record.starts the episode started from
     this.random = false;
-    this.message = ""; // one sentence about the stored session (restored, not restored, ...)
+    // one sentence about the stored session (restored, not restored, ...)
+    this.message = "";
     this.downloaded = false;
     this.episode = null;
     this.restore();
@@ -50,7 +58,8 @@ export class Recorder {
 
   now() { return performance.now(); }
 
-  // ---- episodes --------------------------------------------------------------------------
+  // ---- episodes
+  // --------------------------------------------------------------------------
   startEpisode(index = this.startIndex) {
     const starts = this.config.record.starts;
     this.startIndex = ((index % starts.length) + starts.length) % starts.length;
@@ -83,7 +92,10 @@ export class Recorder {
     return { action: [0, 0], kind: null };
   }
 
-  /** The first gamepad's left stick as a command (stick up is +y), or null inside the dead zone. */
+  /**
+   * The first gamepad's left stick as a command (stick up is +y), or null inside the
+   * dead zone.
+   */
   gamepad() {
     const pads = typeof navigator !== "undefined" && navigator.getGamepads ? navigator.getGamepads() : [];
     for (const pad of pads || []) {
@@ -96,7 +108,10 @@ export class Recorder {
     return null;
   }
 
-  /** One control step: the command, recorded with the observation it answered, then PushTEnv.step. */
+  /**
+   * One control step: the command, recorded with the observation it answered, then
+   * PushTEnv.step.
+   */
   step() {
     const episode = this.episode;
     if (!episode || episode.done || this.paused) return;
@@ -104,7 +119,8 @@ export class Recorder {
     const now = this.now();
     if (this.pendingInputAt !== null) {
       this.latencies.push(now - this.pendingInputAt);
-      if (this.latencies.length > LOG_LIMIT) this.latencies.shift();
+      this.latencyKinds.push(this.pendingKind);
+      if (this.latencies.length > LOG_LIMIT) { this.latencies.shift(); this.latencyKinds.shift(); }
       this.pendingInputAt = null;
     }
     if (episode.startedAt === null) {
@@ -136,7 +152,9 @@ export class Recorder {
     this.host.onChange();
   }
 
-  /** Enter: keep the episode (ended here if still running) and go on to the next start. */
+  /**
+   * Enter: keep the episode (ended here if still running) and go on to the next start.
+   */
   keep() {
     const episode = this.episode;
     if (!episode || episode.actions.length === 0) {
@@ -158,7 +176,10 @@ export class Recorder {
     this.startEpisode(this.nextIndex());
   }
 
-  /** Backspace or Delete: drop the episode (counted as discarded) and go on to the next start. */
+  /**
+   * Backspace or Delete: drop the episode (counted as discarded) and go on to the next
+   * start.
+   */
   discard() {
     if (this.episode && this.episode.actions.length > 0) {
       this.session.discarded += 1;
@@ -178,7 +199,9 @@ export class Recorder {
     this.startEpisode(this.startIndex);
   }
 
-  /** Space (through the page's Pause button): the time paused is counted, not recorded. */
+  /**
+   * Space (through the page's Pause button): the time paused is counted, not recorded.
+   */
   setPaused(paused) {
     const episode = this.episode, now = this.now();
     this.paused = paused;
@@ -190,10 +213,14 @@ export class Recorder {
     }
   }
 
-  // ---- input events (the page forwards them while recording) ----------------------------
-  /** A keydown on the table: true if it was the recorder's (the page then prevents the default). */
+  // ---- input events (the page forwards them while recording)
+  // ----------------------------
+  /**
+   * A keydown on the table: true if it was the recorder's (the page then prevents the
+   * default).
+   */
   keyDown(event, actions) {
-    const key = event.key.length === 1 ? event.key.toLowerCase() : event.key.toLowerCase();
+    const key = event.key.toLowerCase();
     this.lastKind = "keys";
     if (key in MOVES) {
       if (!this.keysDown.has(key) && !event.repeat) this.noteInput(event);
@@ -238,14 +265,19 @@ export class Recorder {
     }
   }
 
-  /** The input-to-actuation clock starts at the event's own time stamp (performance.now's clock). */
+  /**
+   * The input-to-actuation clock starts at the event's own time stamp
+   * (performance.now's clock).
+   */
   noteInput(event) {
     if (this.pendingInputAt !== null) return;
+    this.pendingKind = event.pointerType ? (event.pointerType === "touch" ? "touch" : "pointer") : "keys";
     const stamp = event && Number.isFinite(event.timeStamp) && event.timeStamp > 0 ? event.timeStamp : this.now();
     this.pendingInputAt = Math.min(stamp, this.now());
   }
 
-  // ---- the session in the browser and as a file ------------------------------------------
+  // ---- the session in the browser and as a file
+  // ------------------------------------------
   save() {
     this.downloaded = false;
     if (!this.storage) return;
@@ -297,7 +329,10 @@ export class Recorder {
     this.host.onChange();
   }
 
-  /** "Discard session": every kept episode and the counts go, in the page and in the browser. */
+  /**
+   * "Discard session": every kept episode and the counts go, in the page and in the
+   * browser.
+   */
   clear() {
     this.session = { episodes: [], discarded: 0, retries: 0 };
     this.save();

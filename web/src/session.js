@@ -1,13 +1,15 @@
-// A teleoperation session, measured as it is recorded: pure functions, no DOM, so Node and
-// the page run the same code. Each figure is the Python definition, operation by operation:
-// a stall is curriculum/common/evaluation.py's `stalled` (a step in which the pusher moves
-// under STALL_FRACTION * MAX_SPEED / CONTROL_HZ), the no-progress share, the pusher's path
-// and its net displacement are curriculum/common/episode_measures.py's `hesitation`. The
-// constants come from the build's config (read from those modules), never restated here.
+// A teleoperation session, measured as it is recorded: pure functions, no DOM, so Node
+// and the page run the same code. Each figure is the Python definition, operation by
+// operation: a stall is curriculum/common/evaluation.py's `stalled` (a step in which
+// the pusher moves under STALL_FRACTION * MAX_SPEED / CONTROL_HZ), the no-progress
+// share, the pusher's path and its net displacement are
+// curriculum/common/episode_measures.py's `hesitation`. The constants come from the
+// build's config (read from those modules), never restated here.
 //
-// An episode here holds `pusher` and `block`: the positions before the first step and after
-// every step (T + 1 points of [x, y], float64 from MuJoCo's qpos), as the Python functions
-// take them. They stay in the browser; the session file carries the schema's fields only.
+// An episode here holds `pusher` and `block`: the positions before the first step and
+// after every step (T + 1 points of [x, y], float64 from MuJoCo's qpos), as the Python
+// functions take them. They stay in the browser; the session file carries the schema's
+// fields only.
 
 /** numpy's norm of a 2-vector: sqrt(x * x + y * y), in that order (not Math.hypot). */
 function norm(dx, dy) {
@@ -22,7 +24,10 @@ function stepLengths(points) {
   return out;
 }
 
-/** The stall threshold, evaluated as Python does: STALL_FRACTION * MAX_SPEED / CONTROL_HZ. */
+/**
+ * The stall threshold, evaluated as Python does: STALL_FRACTION * MAX_SPEED /
+ * CONTROL_HZ.
+ */
 export function stallThreshold(env, measures) {
   return (measures.stall_fraction * env.max_speed) / env.control_hz;
 }
@@ -40,7 +45,8 @@ export function episodeMeasures(pusher, block, steps, env, measures) {
   let stalls = 0, noProgress = 0, path = 0;
   for (let t = 0; t < steps; t++) {
     if (moved[t] < threshold) stalls += 1;
-    else if (blockMoved[t] < measures.block_still_m) noProgress += 1; // moving, pushing nothing
+    // moving, pushing nothing
+    else if (blockMoved[t] < measures.block_still_m) noProgress += 1;
     path += moved[t];
   }
   const end = pusher[steps], start = pusher[0];
@@ -56,7 +62,10 @@ export function episodeMeasures(pusher, block, steps, env, measures) {
   };
 }
 
-/** The session's totals over its kept episodes: counts, times, and the shares pooled over steps. */
+/**
+ * The session's totals over its kept episodes: counts, times, and the shares pooled
+ * over steps.
+ */
 export function sessionTotals(session, env, measures) {
   const per = session.episodes.map((e) => episodeMeasures(e.pusher, e.block, e.actions.length, env, measures));
   const sum = (values) => values.reduce((a, b) => a + b, 0);
@@ -92,9 +101,9 @@ const FILE_FIELDS = ["seed", "start", "observations", "actions", "success", "fin
 const V2_FIELDS = ["paused_s", "duration_s", "input"];
 
 /**
- * The session file (import_demos.py's schema): version 1 as chapter 1.1 writes it, or the
- * teleop page's version 2, which adds model_sha256, discarded and each episode's paused_s,
- * duration_s and input.
+ * The session file (import_demos.py's schema): version 1 as chapter 1.1 writes it, or
+ * the teleop page's version 2, which adds model_sha256, discarded and each episode's
+ * paused_s, duration_s and input.
  */
 export function sessionFile(session, config) {
   const { schema, version } = config.record;
@@ -111,13 +120,19 @@ export function sessionFile(session, config) {
 
 export const STORED_FORMAT = "zero2robot/teleop-session-in-browser";
 
-/** The session as the browser keeps it (localStorage), with the positions the measures need. */
+/**
+ * The session as the browser keeps it (localStorage), with the positions the measures
+ * need.
+ */
 export function storedText(session, config) {
   return JSON.stringify({ format: STORED_FORMAT, model_sha256: config.record.model_sha256 ?? null,
     discarded: session.discarded, retries: session.retries || 0, episodes: session.episodes });
 }
 
-/** A stored session read back: {session} or {problem}, one sentence on why it was not restored. */
+/**
+ * A stored session read back: {session} or {problem}, one sentence on why it was not
+ * restored.
+ */
 export function readStored(text, config) {
   if (text === null || text === undefined) return { session: null };
   let data;

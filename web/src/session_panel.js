@@ -1,7 +1,8 @@
-// The teleop page's session panel, redrawn after every control step and every keep, discard
-// or retry: the totals, one row per kept episode, and a small map of where the kept episodes
-// took the block, drawn over the expert demonstrations' region (the dashed outline, chapter
-// 1.1's demo-coverage result). Every figure is session.js's, the Python definitions.
+// The teleop page's session panel, redrawn after every control step and every keep,
+// discard or retry: the totals, one row per kept episode, and a small map of where the
+// kept episodes took the block, drawn over the expert demonstrations' region (the
+// dashed outline, chapter 1.1's demo-coverage result). Every figure is session.js's,
+// the Python definitions.
 
 import { episodeMeasures, sessionTotals } from "./session.js";
 import { tCorners } from "./tgeom.js";

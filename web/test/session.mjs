@@ -1,9 +1,10 @@
-// session.js in Node, for tests/web/test_teleop.py: reads one JSON request on stdin and prints
-// the answer.
+// session.js in Node, for tests/web/test_teleop.py: reads one JSON request on stdin and
+// prints the answer.
 //
-//   {"measures": {"env": ..., "measures": ..., "episodes": [{"pusher", "block", "steps"}]}}
+//   {"measures": {"env", "measures", "episodes": [{"pusher", "block", "steps"}]}}
 //       -> each episode's episodeMeasures
-//   {"stored": {"config": ..., "texts": [TEXT or null, ...]}} -> readStored of each text
+//   {"stored": {"config": ..., "texts": [TEXT or null, ...]}}
+//       -> readStored of each text
 //   {"file": {"config": ..., "session": ...}} -> sessionFile
 import { episodeMeasures, readStored, sessionFile } from "../src/session.js";
 

@@ -1,15 +1,17 @@
 // Chapter 0.4's teleop recorder in headless Chromium, for tests/web/test_teleop.py and
 // tests/fixtures/record_teleop_session.py.
 //
-//   node web/test/teleop.mjs session URL OUT.json   records a session with keys, pointer, touch and a
-//                                                  gamepad, with a discard, a retry, a pause and a
-//                                                  reload; downloads it to OUT.json
-//   node web/test/teleop.mjs clear URL             keeps an episode, then "Discard session" twice
+//   node web/test/teleop.mjs session URL OUT.json
+//       records a session with keys, pointer, touch and a gamepad, with a discard, a
+//       retry, a pause and a reload; downloads it to OUT.json
+//   node web/test/teleop.mjs clear URL
+//       keeps an episode, then presses "Discard session" twice
 //
-// The page's own loop is halted (Playground.halt) and the script steps the table one control
-// step at a time (tick()), so every episode has the same number of steps on any machine; the
-// commands come from real input events (the keyboard, the mouse, CDP touch events) and a
-// synthetic gamepad (navigator.getGamepads overridden in the page). Prints one JSON report.
+// The page's own loop is halted (Playground.halt) and the script steps the table one
+// control step at a time (tick()), so every episode has the same number of steps on any
+// machine; the commands come from real input events (the keyboard, the mouse, CDP touch
+// events) and a synthetic gamepad (navigator.getGamepads overridden in the page).
+// Prints one JSON report.
 import { launch, openPage } from "./chromium.mjs";
 
 const [mode, url, out] = process.argv.slice(2);
@@ -50,7 +52,8 @@ try {
   const { page, log, context } = await openPage(browser, { hasTouch: true, isMobile: false });
   await live(page);
   if (mode === "session") {
-    // 1. Keys: right, then W (up), a pause, then no command to the step limit; Enter keeps it.
+    // 1. Keys: right, then W (up), a pause, then no command to the step limit; Enter
+    // keeps it.
     await page.keyboard.down("ArrowRight");
     await ticks(page, 6);
     await page.keyboard.up("ArrowRight");
@@ -66,7 +69,8 @@ try {
     report.firstEnded = ended.episode;
     await page.keyboard.press("Enter");
     await note(page, "keys episode kept");
-    // 2. The pointer: held 6 cm right of the pusher and then above it; Enter keeps it mid-way.
+    // 2. The pointer: held 6 cm right of the pusher and then above it; Enter keeps it
+    // mid-way.
     const pusher = (await page.evaluate(() => window.z2rPlayground.snapshot())).pusher;
     await page.mouse.move(...(await screenAt(page, [pusher[0] + 0.06, pusher[1]])));
     await page.mouse.down();
@@ -90,7 +94,8 @@ try {
     await page.keyboard.press("r");
     report.afterRetry = (await page.evaluate(() => window.z2rPlayground.snapshot())).episode;
     await note(page, "retried");
-    // 5. The stick inside its dead zone gives no command (the clock has not started), then a push.
+    // 5. The stick inside its dead zone gives no command (the clock has not started),
+    // then a push.
     await page.evaluate(() => { window.z2rStick = [0.05, -0.05]; });
     report.deadZone = (await ticks(page, 3)).episode;
     await page.evaluate(() => { window.z2rStick = [-0.6, 0.9]; });
