@@ -363,3 +363,25 @@ def test_a_stored_session_that_is_damaged_or_from_another_model_is_not_restored(
     assert "episode 1" in damaged["problem"] and "damaged" in damaged["problem"]
     assert "not readable JSON" in garbled["problem"]
     assert empty == {"session": None}
+
+
+# ---- the committed recording (tests/fixtures/record_teleop_session.py made it) -------
+
+
+def test_the_committed_session_is_a_small_version_2_file_of_every_input():
+    from curriculum.common.envs.pusht import import_demos, pusht_env
+
+    path = REPO_ROOT / "tests" / "fixtures" / "teleop-session.json"
+    assert path.stat().st_size < 200_000
+    data = json.loads(path.read_text())
+    assert set(data) == TOP and data["version"] == 2
+    model = hashlib.sha256(open(pusht_env.XML_PATH, "rb").read()).hexdigest()
+    assert data["model_sha256"] == model, "pusht.xml changed: record the session again"
+    assert all(set(e) == V2_FIELDS for e in data["episodes"])
+    assert {e["input"] for e in data["episodes"]} == {
+        "keys",
+        "pointer",
+        "gamepad",
+        "mixed",
+    }
+    assert all(e["seed"] in import_demos.RECORD_SEEDS for e in data["episodes"])
