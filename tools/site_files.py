@@ -4,9 +4,9 @@ build makes now.
 - `_static/<name>` for every file of book/_static/ (the book's own CSS and JS);
 - the playground's page code (`_static/playground/*.js|css`, from web/src/), its vendor
   builds (from web/node_modules/) and `pusht.xml` (the very model Python loads);
-- per playground, `policy.onnx` (the run's kept file) and `config.json`, and the
-  playground's HTML on the page: the poster, its caption and the status line with the
-  run's success rate.
+- per playground, `policy.onnx` (the run's kept file; a teleop playground has none) and
+  `config.json`, and the playground's HTML on the page: the poster, its caption and the
+  status line with the run's success rate.
 
 The playground's HTML and config are recomputed by the extension's own `render`
 (book/_ext/playground.py: the poster is a Python rollout of the policy), so nothing here

@@ -58,7 +58,7 @@ try {
     await cdp.send("Input.dispatchTouchEvent", { type: "touchEnd", touchPoints: [] });
     await page.tap("[data-action=end]");
     const after = await snapshot(page);
-    const steps = await page.evaluate(() => window.z2rPlayground.episode.actions.length);
+    const steps = await page.evaluate(() => window.z2rPlayground.recorder.episode.actions.length);
     report.touch = { before: before.pusher, after: after.pusher, targetX, steps };
   } else if (mode === "load") {
     await page.evaluate(() => { if (!window.z2rPlayground.paused) window.z2rPlayground.togglePause(); });
