@@ -302,7 +302,7 @@ export class Recorder {
       return;
     }
     const { session, problem } = readStored(text, this.config);
-    if (problem) this.message = `Not restored: ${problem}; it stays in the browser until you keep an episode.`;
+    if (problem) this.message = `Not restored: ${problem}; it stays in the browser until you keep or discard an episode.`;
     else if (session) {
       this.session = session;
       this.message = `Restored the session this browser kept: ${session.episodes.length} episode(s).`;
