@@ -176,7 +176,8 @@ def teleop_page(out: Path) -> Path:
     page.write_text(
         "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>"
         "<meta name='viewport' content='width=device-width, initial-scale=1'>"
-        f"<title>Teleoperation</title><link rel='stylesheet' href='{static}/playground.css'>"
+        "<title>Teleoperation</title>"
+        f"<link rel='stylesheet' href='{static}/playground.css'>"
         f"<script type='module' src='{static}/playground.js'></script></head>"
         f"<body><main>{shown['html']}</main></body></html>",
         encoding="utf-8",

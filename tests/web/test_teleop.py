@@ -1,8 +1,8 @@
-"""Chapter 0.4's teleop recorder: a session driven in headless Chromium with the keyboard,
-the mouse, a finger and a synthetic gamepad (web/test/teleop.mjs), its session file
-(pusht-demos version 2), the page's session figures against the Python definitions
-(evaluation.stalled, episode_measures.hesitation) on the same positions, and the
-session kept in localStorage across a reload.
+"""Chapter 0.4's teleop recorder: a session driven in headless Chromium with the
+keyboard, the mouse, a finger and a synthetic gamepad (web/test/teleop.mjs), its session
+file (pusht-demos version 2), the page's session figures against the Python definitions
+(evaluation.stalled, episode_measures.hesitation) on the same positions, and the session
+kept in localStorage across a reload.
 
 The page is chapter 0.4's playground as the site serves it, assembled from the
 extension's own `render` and `write_assets` (helpers.teleop_page), so no book build is
@@ -228,7 +228,7 @@ def test_retry_starts_the_same_start_again_and_discards_nothing(session):
     assert retried["discarded"] == 1 and retried["kept"] == 2
 
 
-# ---- the figures: the page against Python ---------------------------------------------
+# ---- the figures: the page against Python --------------------------------------------
 
 
 def test_the_panels_figures_are_the_python_definitions_on_the_same_session(session):
@@ -312,7 +312,7 @@ def test_session_js_refuses_positions_that_do_not_match_the_steps(config):
     assert "need 2 positions" in json.loads(done.stdout)["measures"][0]["error"]
 
 
-# ---- the session in the browser ---------------------------------------------------------
+# ---- the session in the browser ------------------------------------------------------
 
 
 def test_a_reload_restores_the_session_and_a_download_releases_it(session):
