@@ -6,6 +6,7 @@ own fixture lands; one of them is then edited to drift, so the figures can be se
 move.
 """
 
+import hashlib
 import json
 
 import pytest
@@ -76,3 +77,15 @@ def test_a_session_the_import_refuses_is_refused_in_one_line_nothing_written(
     assert done.returncode != 0 and len(lines) == 1, done.stderr[-3000:]
     assert "model_sha256: recorded on another model version" in lines[0], lines[0]
     assert lines[0].endswith("nothing written") and not (tmp_path / "run").exists()
+
+
+def test_the_committed_replay_is_of_the_committed_session():
+    # provenance fingerprints the script, not a file named in its flags: this does
+    committed = json.loads(
+        (REPO_ROOT / "results" / "ch0.4-teleop" / "replay" / "metrics.json").read_text()
+    )
+    fixture = (REPO_ROOT / "tests" / "fixtures" / "teleop-session.json").read_bytes()
+    assert committed["session_sha256"] == hashlib.sha256(fixture).hexdigest(), (
+        "tests/fixtures/teleop-session.json changed: rerun "
+        "`python -m tools results --chapter ch0.4-teleop --run replay`"
+    )
