@@ -13,6 +13,7 @@ parts:
     chapters:
       - file: chapters/phase1_imitation/ch1.1_bc
       - file: chapters/phase1_imitation/ch1.2_chunking
+      - file: chapters/phase1_imitation/ch1.3_diffusion
       - file: chapters/phase1_imitation/ch1.4_dagger
   - caption: "Appendix"
     chapters:

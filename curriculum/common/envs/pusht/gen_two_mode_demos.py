@@ -22,7 +22,11 @@ from pathlib import Path
 from curriculum.common import demos, outputs
 from curriculum.common.envs.pusht import gen_demos
 from curriculum.common.envs.pusht.pusht_env import PushTEnv
-from curriculum.common.envs.pusht.two_mode_expert import MODES, TwoModeExpert, draw_modes
+from curriculum.common.envs.pusht.two_mode_expert import (
+    MODES,
+    TwoModeExpert,
+    draw_modes,
+)
 
 MODES_FILE = "modes.json"
 
@@ -36,7 +40,9 @@ def parse_args(argv):
         "--seed", type=int, default=0, help="episode i: reset seed SEED + i; the modes"
     )
     parser.add_argument(
-        "--modes", choices=("both", *MODES), default="both",
+        "--modes",
+        choices=("both", *MODES),
+        default="both",
         help="both: each episode's mode drawn from --seed; otherwise that one mode",
     )
     gen_demos.add_out_flags(parser)
@@ -65,8 +71,12 @@ def write_dataset(args, root: Path):
 
     datasets.disable_progress_bars()
     dataset = LeRobotDataset.create(
-        repo_id=demos.REPO_ID, fps=PushTEnv.CONTROL_HZ, root=root,
-        features=gen_demos.features(False, 0), use_videos=False, video_backend="pyav",
+        repo_id=demos.REPO_ID,
+        fps=PushTEnv.CONTROL_HZ,
+        root=root,
+        features=gen_demos.features(False, 0),
+        use_videos=False,
+        video_backend="pyav",
     )
     env, expert = PushTEnv(), TwoModeExpert()
     kept, discarded = [], 0

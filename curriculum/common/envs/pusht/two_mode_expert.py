@@ -48,7 +48,9 @@ class TwoModeExpert(ScriptedExpert):
 
     def __init__(self, mode: int = 0):
         if mode not in range(len(MODES)):
-            raise ValueError(f"mode must be 0 ({MODES[0]}) or 1 ({MODES[1]}), got {mode}")
+            raise ValueError(
+                f"mode must be 0 ({MODES[0]}) or 1 ({MODES[1]}), got {mode}"
+            )
         self.mode = mode
         super().__init__()
 
@@ -82,6 +84,10 @@ def _mirrored_waypoint(pusher, block, contact, direction):
     )
     open_ways = [way for way in ways if _arc_on_table(block, angle_now, way)]
     sweep = (open_ways or ways)[0]
-    next_angle = angle_now + np.sign(sweep) * min(abs(sweep), STEP_REACH / DETOUR_RADIUS)
-    waypoint = block + DETOUR_RADIUS * np.array([np.cos(next_angle), np.sin(next_angle)])
+    next_angle = angle_now + np.sign(sweep) * min(
+        abs(sweep), STEP_REACH / DETOUR_RADIUS
+    )
+    waypoint = block + DETOUR_RADIUS * np.array(
+        [np.cos(next_angle), np.sin(next_angle)]
+    )
     return np.clip(waypoint, -PUSHER_REACH, PUSHER_REACH)

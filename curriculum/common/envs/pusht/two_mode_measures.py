@@ -35,9 +35,12 @@ from curriculum.common.evaluation import held_out_seeds
 def play(env, expert, seed):
     """One episode: obs float64[T, 10], actions float32[T, 2], success."""
     frames, success = gen_demos.rollout(env, expert, seed, False)
-    obs = np.array([np.concatenate([f["observation.state"],
-                                    f["observation.environment_state"]])
-                    for f in frames])
+    obs = np.array(
+        [
+            np.concatenate([f["observation.state"], f["observation.environment_state"]])
+            for f in frames
+        ]
+    )
     return obs, np.array([f["action"] for f in frames]), success
 
 
@@ -53,9 +56,12 @@ def each_mode(seeds) -> dict:
     for name, episodes in runs.items():
         successes = sum(success for _, _, success in episodes)
         result[name] = {
-            "eval_episodes": len(seeds), "successes": successes,
+            "eval_episodes": len(seeds),
+            "successes": successes,
             "success_rate": round(successes / len(seeds), 6),
-            "failed_seeds": [s for s, e in zip(seeds, episodes) if not e[2]],
+            "failed_seeds": [
+                s for s, e in zip(seeds, episodes, strict=True) if not e[2]
+            ],
             "mean_steps": round(float(np.mean([len(e[1]) for e in episodes])), 6),
         }
     return result
@@ -100,29 +106,40 @@ def disagreement(episodes: int, seed: int, radius: float) -> dict:
         gap = np.empty(len(obs))
         for mode in range(len(MODES)):
             mine = np.flatnonzero(mode_of == mode)
-            pool = np.flatnonzero(mode_of != mode if kind == "cross_mode" else
-                                  mode_of == mode)
+            pool = np.flatnonzero(
+                mode_of != mode if kind == "cross_mode" else mode_of == mode
+            )
             exclude = None
             if kind == "within_mode":  # never a frame of the query's own episode
+
                 def exclude(rows, mine=mine, pool=pool):
                     return episode_of[mine[rows]][:, None] == episode_of[pool][None, :]
+
             found, gap[mine] = nearest(scaled[mine], scaled[pool], exclude)
             partner[mine] = pool[found]
         pairs[kind] = (partner, gap)
     close = (pairs["cross_mode"][1] < radius) & (pairs["within_mode"][1] < radius)
-    result = {"frames": len(obs), "radius": radius, "frames_compared": int(close.sum()),
-              "frames_per_mode": [int((mode_of == m).sum()) for m in range(len(MODES))]}
+    result = {
+        "frames": len(obs),
+        "radius": radius,
+        "frames_compared": int(close.sum()),
+        "frames_per_mode": [int((mode_of == m).sum()) for m in range(len(MODES))],
+    }
     for kind, (partner, gap) in pairs.items():
         a, b = actions[close], actions[partner[close]]
         dot = (a * b).sum(axis=1)
         result[kind] = {
-            "mean_action_distance": round(float(np.linalg.norm(a - b, axis=1).mean()), 6),
+            "mean_action_distance": round(
+                float(np.linalg.norm(a - b, axis=1).mean()), 6
+            ),
             "opposed_share": round(float((dot < 0).mean()), 6),
             "mean_obs_distance": round(float(gap[close].mean()), 6),
         }
     result["distance_ratio"] = round(
         result["cross_mode"]["mean_action_distance"]
-        / result["within_mode"]["mean_action_distance"], 6)
+        / result["within_mode"]["mean_action_distance"],
+        6,
+    )
     return result
 
 
@@ -133,14 +150,30 @@ class _Args:  # what episode_modes reads of gen_two_mode_demos' arguments
 
 def main(argv=None):
     parser = metrics_parser("two_mode_measures", __doc__)
-    parser.add_argument("--eval_starts", type=int, default=100,
-                        help="how many held-out starts each mode plays")
-    parser.add_argument("--episodes", type=int, default=500,
-                        help="the demos measured: gen_two_mode_demos --episodes")
-    parser.add_argument("--seed", type=int, default=0,
-                        help="the demos measured: gen_two_mode_demos --seed")
-    parser.add_argument("--radius", type=float, default=0.05,
-                        help="largest scaled observation distance of a neighbour")
+    parser.add_argument(
+        "--eval_starts",
+        type=int,
+        default=100,
+        help="how many held-out starts each mode plays",
+    )
+    parser.add_argument(
+        "--episodes",
+        type=int,
+        default=500,
+        help="the demos measured: gen_two_mode_demos --episodes",
+    )
+    parser.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        help="the demos measured: gen_two_mode_demos --seed",
+    )
+    parser.add_argument(
+        "--radius",
+        type=float,
+        default=0.05,
+        help="largest scaled observation distance of a neighbour",
+    )
     args = parser.parse_args(argv)
     if args.episodes < 2 or not 0 <= args.seed < 2**62:
         parser.error("--episodes must be >= 2 and --seed in [0, 2**62)")
@@ -150,16 +183,20 @@ def main(argv=None):
         seeds = held_out_seeds(args.eval_starts)
     except ValueError as error:
         parser.error(str(error).replace("--eval_episodes", "--eval_starts"))
-    metrics = {"modes": each_mode(seeds),
-               "disagreement": disagreement(args.episodes, args.seed, args.radius)}
+    metrics = {
+        "modes": each_mode(seeds),
+        "disagreement": disagreement(args.episodes, args.seed, args.radius),
+    }
     m, d = metrics["modes"], metrics["disagreement"]
     return write_metrics(
-        args.out, metrics,
+        args.out,
+        metrics,
         f"ccw {m['ccw']['successes']}/{len(seeds)}, cw {m['cw']['successes']}/"
         f"{len(seeds)}; action distance across modes "
         f"{d['cross_mode']['mean_action_distance']:.3f}, within "
         f"{d['within_mode']['mean_action_distance']:.3f} "
-        f"({d['frames_compared']} frames)")
+        f"({d['frames_compared']} frames)",
+    )
 
 
 if __name__ == "__main__":
