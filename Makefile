@@ -101,6 +101,7 @@ check: $(STAMP)
 # Reference runs train on freshly generated demos, so a result never rests on a stale dataset.
 results: $(STAMP)
 	$(PY) curriculum/common/envs/pusht/gen_demos.py --episodes 500 --seed 0 --out outputs/pusht-demos --no-video --force
+	$(PY) curriculum/common/envs/pusht/gen_two_mode_demos.py --episodes 500 --seed 0 --out outputs/pusht-two-mode-demos --force
 	$(PY) -m tools results $(RESULTS_FLAGS)
 	$(PY) -m tools notebooks  # notebooks show result values too
 

@@ -1,5 +1,5 @@
 # Generated from chapters/phase1_imitation/ch1.3_diffusion.md by `python -m tools tangle`; edit the chapter, or edit here and run `python -m tools stitch curriculum/phase1_imitation/ch1.3_diffusion/diffusion.py`.
-# %% diffusion.py#setup sha256:9504e62e19
+# %% diffusion.py#setup sha256:4053b840eb
 """Chapter 1.3, diffusion policy: sample a chunk of actions instead of regressing one.
 
 The policy is a denoiser: given the observation, a noisy chunk of K future pusher
@@ -40,7 +40,8 @@ from curriculum.common.training import fit
 
 parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
 parser.add_argument("--data", type=Path, default=Path("outputs/pusht-two-mode-demos"),
-                    help="LeRobot v3.0 demos (gen_two_mode_demos.py; --smoke makes its own)")
+                    help="LeRobot v3.0 demos (gen_two_mode_demos.py; "
+                         "--smoke makes its own)")
 parser.add_argument("--out", type=Path, default=Path("outputs/ch1.3-diffusion"),
                     help="this run's folder: new, empty or an earlier run's")
 parser.add_argument("--chunk_size", type=positive(int, most=64), default=8,
@@ -223,7 +224,7 @@ def sample(obs, steps, generator):
         return ((x.clamp(-1.0, 1.0) + 1.0) / 2.0 * act_scale + act_low).cpu().numpy()
 
 
-# %% diffusion.py#rollout sha256:ec61556c00
+# %% diffusion.py#rollout sha256:8c92091e50
 def rollout(plan, envs, seeds, n_action_steps):
     """Play one episode per start seed, all at once, with chunks from `plan`.
 
@@ -244,7 +245,8 @@ def rollout(plan, envs, seeds, n_action_steps):
         returns += reward
         t += 1
         for key, value in (("pusher_xy", obs[:, :2]), ("action", action),
-                           ("pos_err", info["pos_err"]), ("coverage", info["coverage"])):
+                           ("pos_err", info["pos_err"]),
+                           ("coverage", info["coverage"])):
             trace[key].append(value)
     records = evaluation.episode_records(seeds, start_distance,
                                          np.stack(trace["pusher_xy"]), returns, info,
@@ -255,7 +257,7 @@ def rollout(plan, envs, seeds, n_action_steps):
     return records, trace, plans
 
 
-# %% diffusion.py#eval sha256:8e15c80754
+# %% diffusion.py#eval sha256:1d5db1e081
 def evaluate(steps):
     """The policy on chapter 1.1's held-out starts with `steps` Euler steps per plan:
     its metrics and the rollout's trace. The noise comes from its own Generator, seeded
@@ -270,7 +272,8 @@ def evaluate(steps):
         "stall_split": episode_measures.stall_split(episodes),
     } | episode_measures.gym_pusht_summary([e["max_coverage"] for e in episodes])
     print(f"eval, {steps} steps: {result['successes']}/{len(seeds)} solved, gym-pusht "
-          f"{result['gym_pusht_successes']}, stall share {result['mean_stall_share']:.3f}"
+          f"{result['gym_pusht_successes']}, stall share "
+          f"{result['mean_stall_share']:.3f}"
           f"; {plans} plans of {len(seeds)} in {seconds:.1f} s")
     return result, trace
 

@@ -1,4 +1,4 @@
-"""Write two-mode expert PushT demonstrations: gen_demos.py's dataset, two demonstrators.
+"""Write two-mode expert PushT demos: gen_demos.py's dataset, two demonstrators.
 
     python curriculum/common/envs/pusht/gen_two_mode_demos.py --episodes 500 --seed 0 \
         --out outputs/pusht-two-mode-demos

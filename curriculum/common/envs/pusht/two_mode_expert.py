@@ -1,10 +1,10 @@
 """The scripted expert with a second strategy: which way it circles the block.
 
-`ScriptedExpert`'s approach orbits a detour circle around the block whenever the straight
-path to the funnel entry would cut through it, and it orbits counter-clockwise everywhere
-except just past the entry (scripted_expert.py says why: one sense everywhere keeps the
-action a function of the observation). `TwoModeExpert` keeps that rule in one of two
-mirrored senses, fixed for a whole episode:
+`ScriptedExpert`'s approach orbits a detour circle around the block whenever the
+straight path to the funnel entry would cut through it, and it orbits counter-clockwise
+everywhere except just past the entry (scripted_expert.py says why: one sense everywhere
+keeps the action a function of the observation). `TwoModeExpert` keeps that rule in one
+of two mirrored senses, fixed for a whole episode:
 
 - mode 0, ``"ccw"``: exactly `ScriptedExpert` (the same action on every observation);
 - mode 1, ``"cw"``: the mirror rule, clockwise everywhere except just past the entry.
