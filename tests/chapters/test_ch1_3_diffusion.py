@@ -241,3 +241,23 @@ def test_the_two_modes_each_solve_and_circle_the_other_way():
     assert np.array_equal(modes, draw_modes(200, 0)) and 60 < modes.sum() < 140
     with pytest.raises(ValueError):
         TwoModeExpert(2)
+
+
+def test_chunk_targets_pad_each_episodes_tail_with_its_last_action():
+    from curriculum.common.chunks import chunk_targets
+
+    actions = np.arange(10, dtype=np.float32).reshape(
+        5, 2
+    )  # episodes [0, 0, 0], [1, 1]
+    chunks, is_pad = chunk_targets(actions, np.array([0, 0, 0, 1, 1]), 3)
+    assert chunks.shape == (5, 3, 2)
+    assert chunks[1].tolist() == [[2, 3], [4, 5], [4, 5]]  # never the next episode's
+    assert is_pad.tolist() == [
+        [False, False, False],
+        [False, False, True],
+        [False, True, True],
+        [False, False, True],
+        [False, True, True],
+    ]
+    with pytest.raises(ValueError, match="episode by episode"):
+        chunk_targets(actions, np.array([1, 1, 0, 0, 0]), 3)
