@@ -6,6 +6,7 @@ Test files import it as ``helpers`` (tests/ is on sys.path: pyproject's pytest
 
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -298,3 +299,40 @@ def teleop_session(seeds, steps=None, input_="keys") -> dict:
         "discarded": 0,
         "episodes": episodes,
     }
+
+
+def region_span(text: str, name: str) -> tuple[int, int]:
+    """Span of the body of region NAME (any file's) in a tangled file."""
+    start = re.search(rf"^# %% [\w.-]+#{name}\b.*\n", text, re.M).end()
+    end = text.find("\n# %% ", start)
+    return start, (end + 1 if end > 0 else len(text))
+
+
+def with_region_of(text: str, source: str, name: str) -> str:
+    """TEXT with its region NAME's body replaced by SOURCE's: an exercise solved by the
+    region it was made from."""
+    a, b = region_span(source, name)
+    c, d = region_span(text, name)
+    return text[:c] + source[a:b] + text[d:]
+
+
+def run_checks(exercises: Path, *keywords, env=None) -> subprocess.CompletedProcess:
+    """An exercise folder's checks.py, selected by -k KEYWORD or ..., as a reader runs
+    it from the repo root."""
+    return subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pytest",
+            "-q",
+            "-p",
+            "no:cacheprovider",
+            str(exercises / "checks.py"),
+            "-k",
+            " or ".join(keywords),
+        ],
+        capture_output=True,
+        text=True,
+        cwd=REPO_ROOT,
+        env={**os.environ, **(env or {})},
+    )

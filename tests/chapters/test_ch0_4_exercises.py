@@ -4,14 +4,13 @@ The solved files are derived here, not committed: exercise 1's solution is habit
 own `operator` region, and exercise 2's is its PREDICTION filled in.
 """
 
-import os
 import re
 import shutil
 import subprocess
 import sys
 
 import pytest
-from helpers import REPO_ROOT
+from helpers import REPO_ROOT, run_checks, with_region_of
 
 pytestmark = pytest.mark.slow  # exercise 2 runs habits.py four times (smoke)
 
@@ -20,37 +19,8 @@ EXERCISES = CHAPTER / "exercises" / "suggested"
 EX1, EX2 = "ex1_completion_lag.py", "ex2_predict_habits.py"
 
 
-def region(text: str, name: str) -> tuple[int, int]:
-    """Span of the body of region NAME (any file's) in a tangled file."""
-    start = re.search(rf"^# %% [\w.-]+#{name}\b.*\n", text, re.M).end()
-    end = text.find("\n# %% ", start)
-    return start, (end + 1 if end > 0 else len(text))
-
-
-def with_region_of(text: str, source: str, name: str) -> str:
-    a, b = region(source, name)
-    c, d = region(text, name)
-    return text[:c] + source[a:b] + text[d:]
-
-
 def checks(*keywords, env=None):
-    return subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "pytest",
-            "-q",
-            "-p",
-            "no:cacheprovider",
-            str(EXERCISES / "checks.py"),
-            "-k",
-            " or ".join(keywords),
-        ],
-        capture_output=True,
-        text=True,
-        cwd=REPO_ROOT,
-        env={**os.environ, **(env or {})},
-    )
+    return run_checks(EXERCISES, *keywords, env=env)
 
 
 @pytest.fixture(scope="module")

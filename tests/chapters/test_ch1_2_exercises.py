@@ -4,14 +4,12 @@ The solved files are derived here, not committed: exercise 1's solution is chunk
 own `ensemble` region, and exercise 2's is its PREDICTION filled in.
 """
 
-import os
-import re
 import shutil
 import subprocess
 import sys
 
 import pytest
-from helpers import REPO_ROOT
+from helpers import REPO_ROOT, region_span, run_checks, with_region_of
 
 pytestmark = pytest.mark.slow  # exercise 2 runs chunking.py three times (smoke)
 
@@ -21,37 +19,15 @@ EX1, EX2 = "ex1_completion_ensemble.py", "ex2_predict_chunk_sweep.py"
 
 
 def region(text: str, name: str) -> tuple[int, int]:
-    """Span of the body of region NAME (any file's) in a tangled file."""
-    start = re.search(rf"^# %% [\w.-]+#{name}\b.*\n", text, re.M).end()
-    end = text.find("\n# %% ", start)
-    return start, (end + 1 if end > 0 else len(text))
+    return region_span(text, name)
 
 
 def solved_ex1(text: str) -> str:
-    reference = (CHAPTER / "chunking.py").read_text()
-    a, b = region(reference, "ensemble")
-    c, d = region(text, "ensemble")
-    return text[:c] + reference[a:b] + text[d:]
+    return with_region_of(text, (CHAPTER / "chunking.py").read_text(), "ensemble")
 
 
 def checks(*keywords, env=None):
-    return subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "pytest",
-            "-q",
-            "-p",
-            "no:cacheprovider",
-            str(EXERCISES / "checks.py"),
-            "-k",
-            " or ".join(keywords),
-        ],
-        capture_output=True,
-        text=True,
-        cwd=REPO_ROOT,
-        env={**os.environ, **(env or {})},
-    )
+    return run_checks(EXERCISES, *keywords, env=env)
 
 
 @pytest.fixture(scope="module")
