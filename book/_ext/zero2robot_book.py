@@ -10,9 +10,10 @@
 - :::{wallclock}: per tier, measured minutes or "not yet measured — pending";
 - :::{exercise-card} and ::::{predict} (predict-then-commit; a <details> with JS off);
 - ```{colab}```: "Open in Colab" for notebooks/<slug>.ipynb (or "soon" while
-  unpublished), and beside it the notebook and the code as downloads (downloads.py);
-- ```{repository}```: the site's own code archive (downloads.py) and the clone command of
-  the published repository (or "not published yet").
+  unpublished), and beside it the notebook and the code as downloads
+  (downloads.py);
+- ```{repository}```: the site's own code archive (downloads.py) and the clone
+  command of the published repository (or "not published yet").
 
 What each directive takes (options, content) is in tools/directives.py, shared with
 `python -m tools notebooks`, which renders the same directives as notebook Markdown.

@@ -89,3 +89,36 @@ def test_the_committed_replay_is_of_the_committed_session():
         "tests/fixtures/teleop-session.json changed: rerun "
         "`python -m tools results --chapter ch0.4-teleop --run replay`"
     )
+
+
+@pytest.mark.slow
+def test_the_session_recorded_in_chromium_becomes_a_dataset_bc_py_trains_on(tmp_path):
+    fixture = REPO_ROOT / "tests" / "fixtures" / "teleop-session.json"
+    data, run = tmp_path / "my-demos", tmp_path / "my-bc"
+    imported = run_script(
+        "curriculum/common/envs/pusht/import_demos.py", fixture, "--out", data
+    )
+    assert imported.returncode == 0, imported.stderr[-2000:]
+    session = json.loads(fixture.read_text())
+    info = json.loads((data / "meta" / "info.json").read_text())
+    assert info["total_episodes"] == len(session["episodes"])
+    assert info["total_frames"] == sum(len(e["actions"]) for e in session["episodes"])
+    trained = run_script(
+        "curriculum/phase1_imitation/ch1.1_bc/bc.py",
+        "--data",
+        data,
+        "--out",
+        run,
+        "--epochs",
+        "2",
+        "--eval_episodes",
+        "2",
+        "--device",
+        "cpu",
+        "--no-rerun",
+    )
+    assert trained.returncode == 0, trained.stderr[-2000:]
+    assert (
+        run / "bc_policy.onnx"
+    ).is_file()  # what the page's "Run your own policy" loads
+    assert json.loads((run / "metrics.json").read_text())["eval_episodes"] == 2

@@ -1,4 +1,5 @@
-"""habits.py (chapter 0.4), run as a learner runs it, and its simulated operator's habits.
+"""habits.py (chapter 0.4), run as a learner runs it, and its simulated operator's
+habits.
 
 The smoke runs are real (demos recorded through the habit, bc.py trained on them, the
 policy regraded on the held-out starts); the habits are checked on real PushTEnv
@@ -14,14 +15,13 @@ import pytest
 from helpers import REPO_ROOT, metrics
 from helpers import run_script as run
 
-from curriculum.common.envs.pusht import PushTEnv, ScriptedExpert
-from curriculum.common.evaluation import EVAL_SEED_BASE
-
 HABITS = "curriculum/phase0_foundations/ch0.4_teleop/habits.py"
 
 
 def operator_class():
     """habits.py's Operator, from its own region (the script runs on import)."""
+    from curriculum.common.envs.pusht import ScriptedExpert  # MuJoCo: not at collection
+
     text = (REPO_ROOT / HABITS).read_text()
     start = re.search(r"^# %% habits\.py#operator\b.*\n", text, re.M).end()
     end = text.find("\n# %% ", start)
@@ -33,6 +33,8 @@ def operator_class():
 def episode(habit, strength, seed=0, draws=0):
     """(what the expert wanted, what the operator sent, whether it was pushing) per
     step of one episode from reset seed `seed`."""
+    from curriculum.common.envs.pusht import PushTEnv, ScriptedExpert
+
     operator = operator_class()(habit, strength, np.random.default_rng(draws))
     env, done, rows = PushTEnv(), False, []
     obs = env.reset(seed=seed)
@@ -114,6 +116,8 @@ def test_two_smoke_runs_write_byte_identical_metrics(smoke):
 
 @pytest.mark.slow
 def test_the_regraded_episodes_are_bc_py_s_own_with_gym_pusht_s_figures(smoke):
+    from curriculum.common.evaluation import EVAL_SEED_BASE
+
     ours, bc = metrics(smoke / "pause"), metrics(smoke / "pause" / "bc")
     assert [e["seed"] for e in ours["episodes"]] == list(
         range(EVAL_SEED_BASE, EVAL_SEED_BASE + 5)

@@ -31,8 +31,9 @@ VENV_BIN = Path(sys.executable).parent
 EXERCISES = "curriculum/phase1_imitation/ch1.1_bc/exercises/suggested/"
 # A shown exercise runs as its solution: 1.1's exercise 2 has one in solutions/;
 # exercise 1's solution is bc.py itself, and 1.2's exercise 1's is chunking.py's own
-# region (and 0.4's exercise 1's, habits.py's), so the script it was made from, which takes the same flags, stands in. 1.1's
-# exercises 3 and 4 differ from their solutions only in a prediction and run as shipped.
+# region (0.4's exercise 1's is habits.py's), so the script it was made from, which
+# takes the same flags, stands in. 1.1's exercises 3 and 4 (and 0.4's exercise 2)
+# differ from their solutions only in a prediction and run as shipped.
 SOLVED_BY = {
     EXERCISES + "ex1_bughunt_normalize_twice.py": (
         "curriculum/phase1_imitation/ch1.1_bc/bc.py"

@@ -14,6 +14,20 @@ from tools.chapter import parse_chapter
 NEW = ["--number", "0.4", "--name", "teleop", "--title", "Teleoperation"]
 PHASE = ["--phase", "phase0_foundations", "--part", "Phase 0 · Foundations"]
 SLUG, PROGRAM = "ch0.4-teleop", "curriculum/phase0_foundations/ch0.4_teleop/teleop.py"
+# The real book holds chapter 0.4: its scaffold test writes the next planned chapter.
+REAL_NEW = [
+    "--number",
+    "1.5",
+    "--name",
+    "memory",
+    "--title",
+    "Memory",
+    "--phase",
+    "phase1_imitation",
+]
+REAL_PAGE = "chapters/phase1_imitation/ch1.5_memory.md"
+REAL_PROGRAM = "curriculum/phase1_imitation/ch1.5_memory/memory.py"
+REAL_SLUG = "ch1.5-memory"
 
 
 def tools(root: Path, *args: str, cwd: Path = REPO_ROOT):
@@ -28,7 +42,7 @@ def tools(root: Path, *args: str, cwd: Path = REPO_ROOT):
 
 @pytest.fixture(scope="module")
 def repo(tmp_path_factory) -> Path:
-    """A copy of this repository's tracked files, with an empty phase 0 folder."""
+    """A copy of this repository's tracked files."""
     root = tmp_path_factory.mktemp("scaffold") / "repo"
     listed = subprocess.run(
         ["git", "ls-files", "-z"], cwd=REPO_ROOT, capture_output=True, check=True
@@ -38,25 +52,23 @@ def repo(tmp_path_factory) -> Path:
         if source.is_file():
             (root / name.decode()).parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(source, root / name.decode())
-    (root / "chapters" / "phase0_foundations").mkdir()
     return root
 
 
 @pytest.mark.slow
 def test_a_new_chapter_tangles_checks_and_lands_its_smoke_run(repo):
-    made = tools(repo, "new-chapter", *NEW, *PHASE)
+    # the next planned chapter of the real book, into its existing phase and part
+    made = tools(repo, "new-chapter", *REAL_NEW)
     assert made.returncode == 0, made.stderr
-    for rel in ("chapters/phase0_foundations/ch0.4_teleop.md", PROGRAM):
+    for rel in (REAL_PAGE, REAL_PROGRAM):
         assert f"wrote: {rel}" in made.stdout
     toc = (repo / "book" / "_toc.yml").read_text()
-    assert toc.index("Phase 0 · Foundations") < toc.index("Phase 1 · Imitation")
+    assert toc.index("ch1.4_dagger") < toc.index("ch1.5_memory")
     # the plan of the book marks it written, linked, in place of its planned line
     plan = (repo / "book" / "plan.md").read_text()
-    assert (
-        "- 0.4 [Teleoperation](../chapters/phase0_foundations/ch0.4_teleop.md)" in plan
-    )
-    assert "0.4 Teleoperation (**planned**)" not in plan
-    chapter = parse_chapter(repo / "chapters/phase0_foundations/ch0.4_teleop.md", repo)
+    assert "- 1.5 [Memory](../chapters/phase1_imitation/ch1.5_memory.md)" in plan
+    assert "1.5 Memory (**planned**)" not in plan
+    chapter = parse_chapter(repo / REAL_PAGE, repo)
     # every line of the program is on the page, within a code panel's width
     widths = [
         len(line) for r in chapter.regions.values() for line in r.text.split("\n")
@@ -66,14 +78,15 @@ def test_a_new_chapter_tangles_checks_and_lands_its_smoke_run(repo):
         done = tools(repo, *command)
         assert done.returncode == 0, done.stdout + done.stderr
     assert (
-        f"run 'smoke' declared but not yet run (results/{SLUG}/smoke/)" in done.stdout
+        f"run 'smoke' declared but not yet run (results/{REAL_SLUG}/smoke/)"
+        in done.stdout
     )
-    ran = tools(repo, "results", "--chapter", SLUG, "--run", "smoke", cwd=repo)
+    ran = tools(repo, "results", "--chapter", REAL_SLUG, "--run", "smoke", cwd=repo)
     assert ran.returncode == 0, ran.stdout[-2000:] + ran.stderr[-2000:]
-    assert (repo / "results" / SLUG / "smoke" / "metrics.json").is_file()
+    assert (repo / "results" / REAL_SLUG / "smoke" / "metrics.json").is_file()
     checked = tools(repo, "check")
     assert checked.returncode == 0, checked.stderr
-    assert f"results/{SLUG}/smoke/" not in checked.stdout  # it has run now
+    assert f"results/{REAL_SLUG}/smoke/" not in checked.stdout  # it has run now
 
 
 @pytest.mark.parametrize(

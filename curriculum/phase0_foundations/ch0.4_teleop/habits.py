@@ -1,5 +1,5 @@
 # Generated from chapters/phase0_foundations/ch0.4_teleop.md by `python -m tools tangle`; edit the chapter, or edit here and run `python -m tools stitch curriculum/phase0_foundations/ch0.4_teleop/habits.py`.
-# %% habits.py#setup sha256:58af3ff980
+# %% habits.py#setup sha256:84043b6313
 """Chapter 0.4, teleoperation: what a demonstrator's habits cost the policy that copies
 them.
 
@@ -8,7 +8,8 @@ declared human habit) records --demos demonstrations as a LeRobot dataset; chapt
 bc.py, unchanged, trains on them; the trained policy is graded on the book's fixed
 held-out starts, with the book's success and gym-pusht's score side by side.
 
-    python curriculum/phase0_foundations/ch0.4_teleop/habits.py --habit pause --strength 8
+    python curriculum/phase0_foundations/ch0.4_teleop/habits.py \
+        --habit pause --strength 8
     python curriculum/phase0_foundations/ch0.4_teleop/habits.py --smoke  # tiny, for CI
 """
 
@@ -50,7 +51,8 @@ HABITS = {
     "pause": "hold still for STRENGTH control steps each time a push is about to begin",
     "noise": "add Gaussian noise of standard deviation STRENGTH to every command",
     "lag": "a heavy hand: send STRENGTH x the last command + (1 - STRENGTH) x the new",
-    "hold": "update the command only every STRENGTH steps (recording at 10/STRENGTH Hz)",
+    "hold": "update the command only every STRENGTH steps "
+            "(recording at 10/STRENGTH Hz)",
 }
 BC_PY = Path(curriculum.__file__).parent / "phase1_imitation" / "ch1.1_bc" / "bc.py"
 
@@ -61,9 +63,11 @@ parser.add_argument("--strength", type=float, default=0.0, help="see --habit")
 parser.add_argument("--demos", type=positive(int, most=2000), default=200,
                     help="successful demonstrations to record, an afternoon's session")
 parser.add_argument("--demo_seed", type=seed, default=0,
-                    help="demo i starts from reset seed DEMO_SEED + i; the habit's draws")
+                    help="demo i starts from reset seed DEMO_SEED + i; "
+                    "the habit's draws")
 parser.add_argument("--seed", type=seed, default=0, help="bc.py's training seed")
-parser.add_argument("--epochs", type=positive(int), default=600, help="bc.py's --epochs")
+parser.add_argument("--epochs", type=positive(int), default=600,
+                    help="bc.py's --epochs")
 parser.add_argument("--eval_episodes", type=positive(int, most=EVAL_STARTS),
                     default=EVAL_STARTS, help="how many of the fixed held-out starts")
 parser.add_argument("--out", type=Path, default=Path("outputs/ch0.4-teleop"),

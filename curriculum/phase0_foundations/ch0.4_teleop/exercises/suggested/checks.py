@@ -57,7 +57,7 @@ def region(path: Path, name: str) -> dict:
     return namespace
 
 
-# %% checks.py#ex1 sha256:ede8863820
+# %% checks.py#ex1 sha256:ee517af53c
 def commands(operator_class, habit, strength, seed):
     """Every command an operator sends in one episode from reset seed `seed`."""
     operator = operator_class(habit, strength, np.random.default_rng(0))
@@ -84,7 +84,8 @@ def test_ex1_lag_sends_what_the_chapter_sends():
                       f"raised {problem}")
             want = commands(reference, habit, strength, seed)
             steps = min(len(got), len(want))
-            apart = np.flatnonzero(np.abs(got[:steps] - want[:steps]).max(axis=1) > 1e-6)
+            gaps = np.abs(got[:steps] - want[:steps]).max(axis=1)
+            apart = np.flatnonzero(gaps > 1e-6)
             if len(got) != len(want) or len(apart):
                 first = int(apart[0]) if len(apart) else steps
                 wrong(f"ex1: --habit {habit} --strength {strength} from seed {seed}: "

@@ -38,17 +38,18 @@ HABITS_PY = (Path(curriculum.__file__).parent / "phase0_foundations" / "ch0.4_te
              / "habits.py")
 
 
-# %% ex2.py#prediction sha256:9f4c13ec3d
+# %% ex2.py#prediction sha256:07f84a49f3
 # ---- PREDICTION: fill in both before you run; the run records them -------------
 PREDICTION = {
     # "pause", "noise" or "lag": whose policy solves the fewest held-out starts?
     "costs_most": None,
-    # "more" or "fewer": the pausing operator's policy stalls in ... steps than the clean
+    # "more" or "fewer": the pausing operator's policy stalls in ... steps than
+    # the clean one's
     "pause_stalls": None,
 }
 
 
-# %% ex2.py#sweep sha256:c71d337d18
+# %% ex2.py#sweep sha256:b39e484c81
 ARMS = {"none": 0.0, "pause": 8, "noise": 0.5, "lag": 0.8}  # habit -> strength
 # The page's predict options, by (costs_most, pause_stalls); metrics.json names one.
 ANSWERS = {("pause", "more"): "A", ("noise", "more"): "B", ("lag", "more"): "C",
@@ -74,8 +75,9 @@ def summary(metrics: dict) -> str:
         lines.append(f"{habit:<6} {arm['strength']:>8} {arm['frames']:>6} "
                      f"{arm['successes']:>4}/{arm['eval_episodes']:<3} "
                      f"{arm['mean_stall_share']:>11.3f} {arm['gym_pusht_score']:>9.3f}")
-    lines.append(f"measured: {metrics['costs_most']} costs most; the pausing operator's "
-                 f"policy stalls {metrics['pause_stalls']} (answer {metrics['answer']})")
+    lines.append(f"measured: {metrics['costs_most']} costs most; the pausing "
+                 f"operator's policy stalls {metrics['pause_stalls']} "
+                 f"(answer {metrics['answer']})")
     guess = metrics["prediction"]
     lines.append(f"you predicted: {guess['costs_most']} costs most; it stalls "
                  f"{guess['pause_stalls']}")
