@@ -14,6 +14,7 @@
 (zero2robot_book.py) puts them beside "Open in Colab".
 """
 
+import functools
 import subprocess
 from pathlib import Path
 
@@ -39,6 +40,7 @@ def _git(root: Path, *args: str) -> subprocess.CompletedProcess | None:
         return None
 
 
+@functools.cache  # asked once per page: one git call per root and process
 def has_archive(root: Path) -> bool:
     """Whether a build of ROOT makes the code archive: ROOT is a git checkout with a
     commit."""
