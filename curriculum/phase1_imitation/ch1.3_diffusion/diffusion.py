@@ -1,5 +1,5 @@
 # Generated from chapters/phase1_imitation/ch1.3_diffusion.md by `python -m tools tangle`; edit the chapter, or edit here and run `python -m tools stitch curriculum/phase1_imitation/ch1.3_diffusion/diffusion.py`.
-# %% diffusion.py#setup sha256:4053b840eb
+# %% diffusion.py#setup sha256:49faab9018
 """Chapter 1.3, diffusion policy: sample a chunk of actions instead of regressing one.
 
 The policy is a denoiser: given the observation, a noisy chunk of K future pusher
@@ -25,8 +25,8 @@ import numpy as np
 import torch
 from torch import nn
 
-from curriculum.common import episode_measures, evaluation
-from curriculum.common.chunks import chunk_targets
+from curriculum.common import evaluation
+from curriculum.common.chunks import chunk_targets, graded, receding_rollout
 from curriculum.common.demos import load_demos
 from curriculum.common.device import banner, detect_device, tune_cpu
 from curriculum.common.envs.pusht import PushTBatch, PushTEnv
@@ -62,6 +62,8 @@ parser.add_argument("--eval_episodes", default=evaluation.EVAL_STARTS,  # all 50
 parser.add_argument("--also_steps", type=positive(int, most=1000), nargs="+",
                     default=[], metavar="S",
                     help="re-evaluate the network with S Euler steps (also.sS)")
+parser.add_argument("--also_n_action_steps", type=positive(int), nargs="+", default=[],
+                    metavar="N", help="re-evaluate it, N actions run a plan (also.nN)")
 parser.add_argument("--device", choices=("cuda", "mps", "cpu"), default=detect_device(),
                     help="default: the fastest here; only cpu runs repeat bit for bit")
 parser.add_argument("--smoke", action="store_true",
@@ -72,9 +74,10 @@ args = parser.parse_args()
 K = args.chunk_size
 if args.n_action_steps is None:
     args.n_action_steps = max(1, K // 2)
-if args.n_action_steps > K:  # a chunk holds only K actions
-    parser.error(f"argument --n_action_steps: at most --chunk_size ({K}), "
-                 f"got {args.n_action_steps}")
+for flag in ("n_action_steps", "also_n_action_steps"):  # a chunk holds only K actions
+    if max(np.atleast_1d(getattr(args, flag)), default=0) > K:
+        parser.error(f"argument --{flag}: at most --chunk_size ({K}), "
+                     f"got {getattr(args, flag)}")
 if args.smoke:  # everything the byte-identical metrics.json depends on is pinned here
     args.epochs, args.eval_episodes, args.device = 3, 5, "cpu"
 rng = set_seed(args.seed)  # the one Generator every draw below comes from
@@ -224,64 +227,50 @@ def sample(obs, steps, generator):
         return ((x.clamp(-1.0, 1.0) + 1.0) / 2.0 * act_scale + act_low).cpu().numpy()
 
 
-# %% diffusion.py#rollout sha256:8c92091e50
-def rollout(plan, envs, seeds, n_action_steps):
-    """Play one episode per start seed, all at once, with chunks from `plan`.
-
-    Chapter 1.2's receding horizon: the first n_action_steps actions of each chunk run
-    open loop, then it plans again. Also kept: each step's coverage of the target, for
-    gym-pusht's figures.
-    """
-    obs = envs.reset(seeds)
-    start_distance = PushTEnv.block_target_distance(obs)
-    returns, done = np.zeros(len(seeds)), np.zeros(len(seeds), dtype=bool)
-    trace = {"pusher_xy": [obs[:, :2]], "action": [], "pos_err": [], "coverage": []}
-    t, plans = 0, 0
-    while not done.all():
-        if t % n_action_steps == 0:
-            chunk, plans = plan(obs), plans + 1  # obs -> K actions, for every episode
-        action = chunk[:, t % n_action_steps]  # open loop until the next plan
-        obs, reward, done, info = envs.step(action)  # rows already done stay put
-        returns += reward
-        t += 1
-        for key, value in (("pusher_xy", obs[:, :2]), ("action", action),
-                           ("pos_err", info["pos_err"]),
-                           ("coverage", info["coverage"])):
-            trace[key].append(value)
-    records = evaluation.episode_records(seeds, start_distance,
-                                         np.stack(trace["pusher_xy"]), returns, info,
-                                         envs.steps)
-    best = episode_measures.max_coverage(np.stack(trace["coverage"]), envs.steps)
-    for record, coverage in zip(records, best, strict=True):
-        record["max_coverage"] = round(float(coverage), 6)
-    return records, trace, plans
-
-
-# %% diffusion.py#eval sha256:1d5db1e081
-def evaluate(steps):
-    """The policy on chapter 1.1's held-out starts with `steps` Euler steps per plan:
-    its metrics and the rollout's trace. The noise comes from its own Generator, seeded
-    by one draw of --seed's: rerun, the same starts see the same plans."""
+# %% diffusion.py#eval sha256:aeeff6a4bf
+def evaluate(steps, n_action_steps):
+    """The policy on chapter 1.1's held-out starts, `steps` Euler steps a plan and
+    n_action_steps actions run from each: its metrics and the rollout's trace. The noise
+    comes from its own Generator, seeded by one draw of --seed's: rerun, the same starts
+    see the same plans. The plans' seconds go to `timing`, not to the metrics."""
     draws = torch.Generator(device).manual_seed(int(rng.integers(2**62)))
-    started = time.perf_counter()
-    episodes, trace, plans = rollout(lambda o: sample(o, steps, draws), PushTBatch(),
-                                     seeds, args.n_action_steps)
-    seconds = time.perf_counter() - started
-    result = evaluation.summary(episodes) | {
-        "denoising_steps": steps, "episodes": episodes,
-        "stall_split": episode_measures.stall_split(episodes),
-    } | episode_measures.gym_pusht_summary([e["max_coverage"] for e in episodes])
-    print(f"eval, {steps} steps: {result['successes']}/{len(seeds)} solved, gym-pusht "
-          f"{result['gym_pusht_successes']}, stall share "
-          f"{result['mean_stall_share']:.3f}"
-          f"; {plans} plans of {len(seeds)} in {seconds:.1f} s")
+    spent = []
+
+    def plan(obs):  # one plan for every episode at once, timed
+        started = time.perf_counter()
+        chunks = sample(obs, steps, draws)
+        spent.append(time.perf_counter() - started)
+        return chunks
+
+    episodes, trace, plans = receding_rollout(plan, PushTBatch(), seeds, n_action_steps)
+    result = graded(episodes) | {"denoising_steps": steps, "episodes": episodes,
+                                 "n_action_steps": n_action_steps}
+    one = [timed_plan(steps) for _ in range(50)]  # one observation: what a robot waits
+    key = f"s{steps}.n{n_action_steps}"
+    timing[key] = {"batch": len(seeds),
+                   "batch_plan_ms": round(1e3 * float(np.median(spent)), 3),
+                   "one_plan_ms": round(1e3 * float(np.median(one)), 3)}
+    print(f"eval {key}: {result['successes']}/{len(seeds)} solved, gym-pusht "
+          f"{result['gym_pusht_successes']} (score {result['gym_pusht_score']:.3f}), "
+          f"stall share {result['mean_stall_share']:.3f}; {plans} plans, one "
+          f"observation's takes {timing[key]['one_plan_ms']} ms")
     return result, trace
 
 
+def timed_plan(steps):
+    """Seconds for one plan of one observation, with noise that touches no run draw."""
+    started = time.perf_counter()
+    sample(obs[:1].astype(np.float32), steps, torch.Generator(device).manual_seed(0))
+    return time.perf_counter() - started
+
+
 seeds = evaluation.held_out_seeds(args.eval_episodes)  # the same, whatever the --seed
+timing = {}  # plan times, machine-dependent: timing.json, beside the metrics
 try:
-    headline, trace = evaluate(args.steps)
-    also = {f"s{steps}": evaluate(steps)[0] for steps in args.also_steps}
+    headline, trace = evaluate(args.steps, args.n_action_steps)
+    also = {f"s{steps}": evaluate(steps, args.n_action_steps)[0]
+            for steps in args.also_steps}
+    also |= {f"n{n}": evaluate(args.steps, n)[0] for n in args.also_n_action_steps}
 except ValueError as error:  # a NaN action names its start; nothing is saved
     sys.exit(f"error: {error}; nothing saved")
 recorded = recorded_episodes(headline["episodes"])  # first 10, then up to 10 failures
@@ -289,7 +278,7 @@ if args.rerun:
     log_episodes(rr, headline["episodes"], trace, recorded)
 
 
-# %% diffusion.py#export sha256:15848ae9a9
+# %% diffusion.py#export sha256:8f997cf929
 # What ships is one denoising step, checked against torch before anything is called
 # done; the ONNX file's metadata says how many steps, and how to unscale the chunk.
 torch.save(denoiser.state_dict(), out.path / "denoiser.pt")
@@ -308,9 +297,11 @@ metrics = {name: getattr(args, name) for name in flags} | headline | {
     "parity_delta": float(f"{parity_delta:.2e}"),  # two significant digits; gate 1e-4
     "val_episodes": val_episodes.tolist(), "recorded_episodes": recorded,
     "demos": {"episodes": len(episodes), "frames": len(obs)},
-} | ({"also": also} if also else {})  # the same network, other step counts
+} | ({"also": also} if also else {})  # the same network, sampled or run other ways
 metrics_text = json.dumps(metrics, indent=2, sort_keys=True) + "\n"
 (out.path / "metrics.json").write_text(metrics_text, encoding="utf-8")
+(out.path / "timing.json").write_text(json.dumps(timing, indent=2, sort_keys=True)
+                                      + "\n", encoding="utf-8")
 if args.rerun:
     rr.disconnect()  # flush the recording before the folder moves into place
 out.commit()  # the swap: --out now holds this run, all of it
