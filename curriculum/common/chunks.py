@@ -66,8 +66,13 @@ def receding_rollout(plan, envs, seeds, n_action_steps: int):
     obs = envs.reset(seeds)
     start_distance = PushTEnv.block_target_distance(obs)
     returns, done = np.zeros(len(seeds)), np.zeros(len(seeds), dtype=bool)
-    trace = {"pusher_xy": [obs[:, :2]], "block_xy": [obs[:, 2:4]], "action": [],
-             "pos_err": [], "coverage": []}
+    trace = {
+        "pusher_xy": [obs[:, :2]],
+        "block_xy": [obs[:, 2:4]],
+        "action": [],
+        "pos_err": [],
+        "coverage": [],
+    }
     t, plans = 0, 0
     while not done.all():
         if t % n_action_steps == 0:
@@ -76,20 +81,28 @@ def receding_rollout(plan, envs, seeds, n_action_steps: int):
         obs, reward, done, info = envs.step(action)  # rows already done stay put
         returns += reward
         t += 1
-        for key, value in (("pusher_xy", obs[:, :2]), ("block_xy", obs[:, 2:4]),
-                           ("action", action), ("pos_err", info["pos_err"]),
-                           ("coverage", info["coverage"])):
+        for key, value in (
+            ("pusher_xy", obs[:, :2]),
+            ("block_xy", obs[:, 2:4]),
+            ("action", action),
+            ("pos_err", info["pos_err"]),
+            ("coverage", info["coverage"]),
+        ):
             trace[key].append(value)
     pusher, block = np.stack(trace["pusher_xy"]), np.stack(trace["block_xy"])
-    records = evaluation.episode_records(seeds, start_distance, pusher, returns, info,
-                                         envs.steps)
+    records = evaluation.episode_records(
+        seeds, start_distance, pusher, returns, info, envs.steps
+    )
     measures = episode_measures.hesitation(pusher, block, envs.steps) | {
-        "max_coverage": episode_measures.max_coverage(np.stack(trace["coverage"]),
-                                                      envs.steps),
-        "winding_turns": winding_turns(pusher, block, envs.steps)}
+        "max_coverage": episode_measures.max_coverage(
+            np.stack(trace["coverage"]), envs.steps
+        ),
+        "winding_turns": winding_turns(pusher, block, envs.steps),
+    }
     for n, record in enumerate(records):
-        record.update({key: round(float(values[n]), 6)
-                       for key, values in measures.items()})
+        record.update(
+            {key: round(float(values[n]), 6) for key, values in measures.items()}
+        )
     return records, trace, plans
 
 
@@ -99,17 +112,27 @@ def graded(episodes: list) -> dict:
     and the sides taken round the block (ccw, cw, neither: SIDE_TURNS) with how many of
     each were solved."""
     sides = {}
-    for side, picked in (("ccw", lambda w: w >= SIDE_TURNS),
-                         ("cw", lambda w: w <= -SIDE_TURNS),
-                         ("neither", lambda w: abs(w) < SIDE_TURNS)):
+    for side, picked in (
+        ("ccw", lambda w: w >= SIDE_TURNS),
+        ("cw", lambda w: w <= -SIDE_TURNS),
+        ("neither", lambda w: abs(w) < SIDE_TURNS),
+    ):
         group = [e for e in episodes if picked(e["winding_turns"])]
-        sides[side] = {"episodes": len(group),
-                       "solved": sum(bool(e["success"]) for e in group)}
-    return evaluation.summary(episodes) | {
-        "stall_split": episode_measures.stall_split(episodes),
-        "mean_no_progress_share": round(float(np.mean(
-            [e["no_progress_share"] for e in episodes])), 6),
-        "mean_reversal_share": round(float(np.mean(
-            [e["reversal_share"] for e in episodes])), 6),
-        "sides": sides,
-    } | episode_measures.gym_pusht_summary([e["max_coverage"] for e in episodes])
+        sides[side] = {
+            "episodes": len(group),
+            "solved": sum(bool(e["success"]) for e in group),
+        }
+    return (
+        evaluation.summary(episodes)
+        | {
+            "stall_split": episode_measures.stall_split(episodes),
+            "mean_no_progress_share": round(
+                float(np.mean([e["no_progress_share"] for e in episodes])), 6
+            ),
+            "mean_reversal_share": round(
+                float(np.mean([e["reversal_share"] for e in episodes])), 6
+            ),
+            "sides": sides,
+        }
+        | episode_measures.gym_pusht_summary([e["max_coverage"] for e in episodes])
+    )

@@ -21,15 +21,18 @@ DIFFUSION = "curriculum/phase1_imitation/ch1.3_diffusion/diffusion.py"
 
 @pytest.fixture(scope="module")
 def smoke(tmp_path_factory):
-    """name -> (completed process, out folder): two identical smoke runs."""
+    """name -> (completed process, out folder): two identical smoke runs, and one that
+    also samples with 1 step and replans every step."""
     base = tmp_path_factory.mktemp("diffusion-smoke")
 
     def one(name):
         out = base / name
-        return name, (run(DIFFUSION, "--smoke", "--no-rerun", "--out", out), out)
+        more = ["--also_steps", "1", "--also_n_action_steps", "1"]
+        more = more if name == "also" else []
+        return name, (run(DIFFUSION, "--smoke", "--no-rerun", "--out", out, *more), out)
 
     with ThreadPoolExecutor(2) as pool:
-        done = dict(pool.map(one, ("first", "again")))
+        done = dict(pool.map(one, ("first", "again", "also")))
     for name, (proc, _) in done.items():
         assert proc.returncode == 0, f"{name}: {proc.stderr[-2000:]}"
     return done
@@ -56,6 +59,34 @@ def test_metrics_hold_every_chapters_records_and_gym_pushts_figures(smoke):
     assert split["solved"]["episodes"] + split["failed"]["episodes"] == 5
     assert m["demos"]["episodes"] == 8 and m["parity_delta"] < 1e-4
     assert "also" not in m
+    # graded as the regression arms are (chunks.graded): hesitation, sides per episode
+    sides = m["sides"]
+    assert sum(side["episodes"] for side in sides.values()) == 5
+    assert sum(side["solved"] for side in sides.values()) == m["successes"]
+    for e in m["episodes"]:
+        assert 0 <= e["no_progress_share"] <= 1 and 0 <= e["reversal_share"] <= 1
+        assert e["pusher_path_m"] >= e["pusher_net_m"] - 1e-6
+
+
+@pytest.mark.slow
+def test_other_samplings_reuse_the_weights_and_leave_the_headline_as_it_was(smoke):
+    plain, also = metrics(smoke["first"][1]), metrics(smoke["also"][1])
+    assert set(also["also"]) == {"s1", "n1"}
+    assert {k: v for k, v in also.items() if k != "also"} == plain
+    one_step, replanning = also["also"]["s1"], also["also"]["n1"]
+    assert (one_step["denoising_steps"], one_step["n_action_steps"]) == (1, 4)
+    assert (replanning["denoising_steps"], replanning["n_action_steps"]) == (10, 1)
+    timing = json.loads((smoke["also"][1] / "timing.json").read_text())
+    assert set(timing) == {"s10.n4", "s1.n4", "s10.n1"}
+
+
+@pytest.mark.slow
+def test_plan_times_go_beside_the_metrics_not_into_them(smoke):
+    timing = json.loads((smoke["first"][1] / "timing.json").read_text())
+    assert list(timing) == ["s10.n4"]
+    assert timing["s10.n4"]["batch"] == 5
+    assert 0 < timing["s10.n4"]["one_plan_ms"] and 0 < timing["s10.n4"]["batch_plan_ms"]
+    assert "plan_ms" not in (smoke["first"][1] / "metrics.json").read_text()
 
 
 @pytest.mark.slow
@@ -86,6 +117,11 @@ BAD_FLAGS = [
     (["--n_action_steps", "9"], "argument --n_action_steps: at most --chunk_size (8)"),
     (["--chunk_size", "2", "--n_action_steps", "3"], "at most --chunk_size (2)"),
     (["--also_steps", "0"], "argument --also_steps: must be > 0"),
+    (["--also_n_action_steps", "0"], "argument --also_n_action_steps: must be > 0"),
+    (
+        ["--also_n_action_steps", "2", "9"],
+        "argument --also_n_action_steps: at most --chunk_size (8), got [2, 9]",
+    ),
 ]
 
 # Runs the script as __main__ once per argv in one fresh interpreter (torch loads once),
