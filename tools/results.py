@@ -86,25 +86,60 @@ class Ref:
 
 # KEY `provenance.FIELD`: a number of the run's provenance.json (wall_time_s: its cost)
 PROVENANCE = "provenance."
+# KEY `timing.PATH`: a number of the run's timing.json, times its program measured on the
+# machine it ran on, kept beside metrics.json (which stays identical from rerun to
+# rerun) as a declared `keep:` file, so provenance binds it as it binds metrics.json
+TIMING = "timing."
 
 
 def lookup(root: Path, slug: str | None, ref: Ref):
     if ref.key.startswith(PROVENANCE) and not ref.evaluation and (ref.slug or slug):
         return _provenance_value(root, ref.slug or slug, ref)
-    rel, value = document(root, ref.slug or slug, ref.run)
-    for part in ref.path.split("."):
-        if isinstance(value, list) and part.isdigit() and int(part) < len(value):
-            value = value[int(part)]  # a list entry by its index: speed.0
-            continue
-        if not isinstance(value, dict) or part not in value:
+    if ref.key.startswith(TIMING) and not ref.evaluation and (ref.slug or slug):
+        rel = f"{run_folder(ref.slug or slug, ref.run)}/timing.json"
+        if not (root / rel).is_file():
             raise MissingResult(
-                f"{rel} has no key {ref.path!r} (fix: correct the key, or make results)"
+                f"{rel} is missing (fix: keep it in the run's `keep:` list, then make "
+                "results)"
             )
-        value = value[part]
+        try:
+            value = json.loads(read_text(root / rel, rel))
+        except (UserError, ValueError) as error:
+            raise MissingResult(f"{rel}: {error}; fix: make results") from None
+        return _walk(value, ref.key[len(TIMING) :], rel)
+    rel, value = document(root, ref.slug or slug, ref.run)
+    return _walk(value, ref.path, rel)
+
+
+def _walk(value, path: str, rel: str):
+    """The number at dotted PATH in a parsed JSON file REL. A key may hold dots itself
+    (timing.json's `s10.n4`): the longest key that matches is taken first."""
+    parts = path.split(".")
+    while parts:
+        if (
+            isinstance(value, list)
+            and parts[0].isdigit()
+            and int(parts[0]) < len(value)
+        ):
+            value, parts = value[int(parts[0])], parts[1:]  # a list entry by its index
+            continue
+        taken = next(
+            (
+                n
+                for n in range(len(parts), 0, -1)
+                if isinstance(value, dict) and ".".join(parts[:n]) in value
+            ),
+            None,
+        )
+        if taken is None:
+            raise MissingResult(
+                f"{rel} has no key {path!r} (fix: correct the key, or make results)"
+            )
+        value, parts = value[".".join(parts[:taken])], parts[taken:]
     # tools results refuses these
     problem = consistency.number_problem(value)
     if problem:
-        raise MissingResult(f"{rel}: {ref.path} is {problem}; fix: make results")
+        raise MissingResult(f"{rel}: {path} is {problem}; fix: make results")
     return value
 
 

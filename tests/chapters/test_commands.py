@@ -14,6 +14,7 @@ Slow: the smoke runs of bc.py and of the exercises take about 4 min on 2 busy CP
 """
 
 import os
+import re
 import shlex
 import shutil
 import subprocess
@@ -48,8 +49,13 @@ SOLVED_BY = {
         "curriculum/phase0_foundations/ch0.4_teleop/habits.py"
     ),
 }
-# Scripts without --smoke whose real run takes seconds: these run exactly as shown.
-REAL_IS_CHEAP = {EXERCISES + "solutions/ex2_completion_rollout.py"}
+# Scripts without --smoke whose real run takes seconds: these run exactly as shown, and
+# print what the page says they print.
+REAL_IS_CHEAP = {
+    EXERCISES + "solutions/ex2_completion_rollout.py": (
+        r"scripted expert through your rollout\(\): \d+/20 solved"
+    ),
+}
 COMMANDS = [
     c
     for page in page_commands.pages(REPO_ROOT)
@@ -143,6 +149,12 @@ def test_every_command_on_every_page_runs_as_shown(command, tmp_path):
         f"{command.where}: `{' '.join(command.argv)}` ({proves}) exited"
         f" {done.returncode}: {(done.stderr or done.stdout).strip()[-600:]}"
     )
+    shown = command.argv[1] if len(command.argv) > 1 else ""
+    script = SOLVED_BY.get(shown, shown)
+    if proves == "as shown" and script in REAL_IS_CHEAP:
+        assert re.search(REAL_IS_CHEAP[script], done.stdout), (
+            f"{command.where}: `{' '.join(command.argv)}` printed {done.stdout[-400:]!r}"
+        )
     if command.argv[0] == "source":  # after it, `python` is the venv's
         assert done.stdout.strip().endswith(".venv/bin/python"), done.stdout
     if command.argv[0] == "pytest":

@@ -137,6 +137,26 @@ def test_a_provenance_key_reads_the_runs_recorded_numbers(root):
         lookup(root, "ch-x", Ref.parse("default/provenance.wall_time_s"))
 
 
+def test_a_timing_key_reads_the_runs_timing_file_keys_with_dots_included(root):
+    folder = root / "results" / "ch-x" / "default"
+    timing = {"s10.n4": {"one_plan_ms": 1.81, "batch": 500}, "s1.n4": {"x": [3, 4]}}
+    (folder / "timing.json").write_text(json.dumps(timing))
+    assert lookup(root, "ch-x", Ref.parse("default/timing.s10.n4.one_plan_ms")) == 1.81
+    assert lookup(root, "ch-x", Ref.parse("default/timing.s1.n4.x.1")) == 4
+    with pytest.raises(MissingResult, match="has no key 's10.n2.one_plan_ms'"):
+        lookup(root, "ch-x", Ref.parse("default/timing.s10.n2.one_plan_ms"))
+    (folder / "timing.json").write_text("{ not json")
+    with pytest.raises(MissingResult, match="timing.json: Expecting"):
+        lookup(root, "ch-x", Ref.parse("default/timing.s10.n4.one_plan_ms"))
+    (folder / "timing.json").unlink()
+    with pytest.raises(MissingResult, match="timing.json is missing"):
+        lookup(root, "ch-x", Ref.parse("default/timing.s10.n4.one_plan_ms"))
+    # a metrics.json key that is itself dotted still resolves there
+    (folder / "metrics.json").write_text(json.dumps({"a.b": {"c": 2}, "a": {"d": 5}}))
+    assert lookup(root, "ch-x", Ref.parse("default/a.b.c")) == 2
+    assert lookup(root, "ch-x", Ref.parse("default/a.d")) == 5
+
+
 def test_paired_on_another_key_pairs_it_with_the_other_runs_own_episodes(root):
     """`RUN/shoved.episodes:paired(RUN)`: the shoved evaluation minus the run as is,
     not the shoved episodes against themselves."""

@@ -46,7 +46,7 @@ def rollout(act, envs, seeds):
                            info, envs.steps), trace
 
 
-# %% ex2.py#main sha256:a4bb55f171
+# %% ex2.py#main sha256:3b0eac2f38
 def experts_act(n: int):
     """`act` for n episodes: a scripted expert each (its phase is all it remembers)."""
     experts = [ScriptedExpert() for _ in range(n)]
@@ -65,3 +65,7 @@ def main():
     solved = sum(r["success"] for r in episodes)
     print(f"scripted expert through your rollout(): {solved}/{len(seeds)} solved "
           f"(an episode ends on success or after {PushTEnv.MAX_STEPS} steps)")
+
+
+if __name__ == "__main__":  # checks.py imports rollout() without running this
+    main()
