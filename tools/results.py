@@ -259,11 +259,12 @@ def resolve(
 
         arms = [ref.run.split("+"), over_seeds["runs"].split("+")]
         slugs = [ref.slug, over_seeds["slug"] or ref.slug]
+        keys = [ref.key, "episodes"]  # each OTHER is paired through its own episodes
         try:
             text = paired.render_seeds(
                 *(
-                    [lookup(root, slug, Ref(run, ref.key, None, s)) for run in runs]
-                    for runs, s in zip(arms, slugs, strict=True)
+                    [lookup(root, slug, Ref.of(run, key, None, s)) for run in runs]
+                    for runs, s, key in zip(arms, slugs, keys, strict=True)
                 )
             )
         except paired.PairingError as error:
@@ -271,7 +272,7 @@ def resolve(
         text = comparisons.noted(ref_text, text)
         return text, any(
             [
-                provenance.stale(root, s or slug, run, stale_cache)
+                provenance.stale(root, s or slug, run.split("@")[0], stale_cache)
                 for runs, s in zip(arms, slugs, strict=True)
                 for run in runs
             ]
@@ -285,7 +286,10 @@ def resolve(
             f"{ref.key}:{ref.fmt}" if ref.fmt else ref.key,
         )
         return text, any(
-            [provenance.stale(root, ref.slug or slug, run, stale_cache) for run in runs]
+            [
+                provenance.stale(root, ref.slug or slug, run.split("@")[0], stale_cache)
+                for run in runs
+            ]
         )
     paired_with = PAIRED.match(ref.fmt or "")
     if paired_with:

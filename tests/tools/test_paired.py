@@ -242,3 +242,34 @@ def test_the_seeds_format_renders_mean_interval_and_each_seed(tmp_path):
         results.resolve(tmp_path, "ch", "n0+n1/episodes:paired(o0+o1)")
     with pytest.raises(results.MissingResult, match="does not exist"):
         results.resolve(tmp_path, "ch", "n0+n1+n2/episodes:paired(o0+o1+nope)")
+
+
+def test_over_seeds_either_arm_may_be_other_evaluations_of_the_same_networks(tmp_path):
+    """`A@n1+B@n1+C@n1/episodes:paired(A+B+C)`: each run's also.n1 against its own
+    headline; and an OTHER arm of RUN@NAME reads those evaluations' episodes. Before,
+    the @ was read as part of a folder name and the reference did not resolve."""
+    rates = {"a": (0.6, 0.5), "b": (0.55, 0.58), "c": (0.7, 0.62)}
+    for run, (rate, other) in rates.items():
+        folder = tmp_path / "results" / "ch" / run
+        folder.mkdir(parents=True)
+        head = [1] * round(100 * rate) + [0] * (100 - round(100 * rate))
+        also = [1] * round(100 * other) + [0] * (100 - round(100 * other))
+        (folder / "metrics.json").write_text(
+            json.dumps(
+                {
+                    "episodes": episodes(head),
+                    "also": {"n1": {"episodes": episodes(also)}},
+                }
+            )
+        )
+    mean, low, high = paired.seed_interval([0.10, -0.03, 0.08])
+    expected = (
+        f"+5.0 points (95% interval over 3 seeds {100 * low:+.1f} to {100 * high:+.1f};"
+        " per seed +10.0, -3.0, +8.0)"
+    )
+    text, _ = results.resolve(tmp_path, "ch", "a+b+c/episodes:paired(a@n1+b@n1+c@n1)")
+    assert text == expected
+    text, _ = results.resolve(tmp_path, "ch", "a@n1+b@n1+c@n1/episodes:paired(a+b+c)")
+    assert text.startswith("-5.0 points")
+    with pytest.raises(results.MissingResult, match="has no key 'also.n2.episodes'"):
+        results.resolve(tmp_path, "ch", "a+b+c/episodes:paired(a@n2+b@n2+c@n2)")
