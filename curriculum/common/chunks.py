@@ -43,8 +43,9 @@ def winding_turns(pusher_xy, block_xy, steps) -> np.ndarray:
 
     pusher_xy, block_xy: float[T + 1, N, 2], positions before the first step and after
     every step; steps: int[N]. Each step adds the angle the block-to-pusher vector
-    turned through, wrapped to (-pi, pi]. A policy that detours round the block in one sense
-    winds a fraction of a turn that way; one that drives into the block winds little.
+    turned through, wrapped to (-pi, pi]. A policy that detours round the block in one
+    sense winds a fraction of a turn that way; one that drives into the block winds
+    little.
     """
     offset = np.asarray(pusher_xy, dtype=np.float64) - np.asarray(block_xy, np.float64)
     angle = np.arctan2(offset[..., 1], offset[..., 0])  # (T + 1, N)
