@@ -58,7 +58,14 @@ class QuietHandler(http.server.SimpleHTTPRequestHandler):
 
 
 def site_weight(static: Path) -> tuple[float, float]:
-    files = [f for f in static.rglob("*") if f.is_file()]
+    # the build's pre-compressed copies (FILE.gz beside FILE) are not more weight: a
+    # host sends one or the other
+    files = [
+        f
+        for f in static.rglob("*")
+        if f.is_file()
+        and not (f.suffix in {".gz", ".br"} and f.with_name(f.stem).is_file())
+    ]
     raw = sum(f.stat().st_size for f in files)
     zipped = sum(len(gzip.compress(f.read_bytes(), compresslevel=6)) for f in files)
     return raw / 1e6, zipped / 1e6

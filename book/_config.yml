@@ -36,6 +36,7 @@ sphinx:
     page_console: _ext  # no console errors from the theme stack
     page_weight: _ext  # no 1.49 MB icon-font script on every page
     downloads: _ext  # the code archive and each chapter's notebook from the site
+    precompress: _ext  # .gz copies of the largest files, beside them, for hosts that send them
   config:
     include_patterns: ["book/**", "chapters/**"]  # Sphinx reads nothing else in the repo
     html_show_copyright: false

@@ -23,6 +23,8 @@ _SESSION_TMP = Path(tempfile.mkdtemp(prefix="zero2robot-tests-", dir=_BASE_TMP))
 os.environ["TMPDIR"] = str(_SESSION_TMP)  # torchinductor and tempfile write here
 os.environ["HF_HOME"] = str(_SESSION_TMP / "hf-home")  # datasets' Arrow cache
 os.environ["HF_HUB_OFFLINE"] = "1"  # a local dataset must never fall back to the Hub
+# book/_ext/precompress.py's sizes of compressed copies (the build's and the checker's)
+os.environ["ZERO2ROBOT_CACHE"] = str(_SESSION_TMP / "zero2robot-cache")
 # `import mujoco` loads no GL library, with or without libOSMesa on the machine; a test
 # that renders gets OSMesa from PushTEnv.render()
 # (curriculum/common/envs/pusht/offscreen_gl.py).

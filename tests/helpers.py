@@ -235,8 +235,10 @@ def page_failures(root: Path, chapter, html_dir: Path) -> list[str]:
     files."""
     from tools import built_page, site_files
 
-    return built_page.check_page(root, chapter, html_dir) + site_files.check_static(
-        root, html_dir
+    return (
+        built_page.check_page(root, chapter, html_dir)
+        + site_files.check_static(root, html_dir)
+        + site_files.check_copies(root, html_dir)
     )
 
 

@@ -71,6 +71,7 @@ def check(root: Path, html_dir: Path | None = None) -> tuple[list[str], list[str
         from tools import site_files
 
         failures += site_files.check_static(root, html_dir)
+        failures += site_files.check_copies(root, html_dir)
     from tools import chapter_refs
 
     failures += chapter_refs.problems(root, chapters)

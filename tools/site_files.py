@@ -8,6 +8,9 @@ build makes now.
   `config.json`, and the playground's HTML on the page: the poster, its caption and the
   status line with the run's success rate.
 
+- every pre-compressed copy (`X.gz`, `X.br`: book/_ext/precompress.py) unpacks to the
+  file `X` beside it, since a host serving them sends the copy in its place.
+
 The playground's HTML and config are recomputed by the extension's own `render`
 (book/_ext/playground.py: the poster is a Python rollout of the policy), so nothing here
 describes them a second time. Used by `check --html`.
@@ -24,6 +27,7 @@ from tools.errors import UserError
 
 BUILD = "make book"
 EXTENSION = Path("book/_ext/playground.py")
+PRECOMPRESS = Path("book/_ext/precompress.py")
 
 
 def _extension(root: Path):
@@ -63,6 +67,37 @@ def check_static(root: Path, html_dir: Path) -> list[str]:
         if path.is_file()
     ]
     return [problem for problem in found if problem]
+
+
+def check_copies(root: Path, html_dir: Path) -> list[str]:
+    """Each `X.gz` (and `X.br`) that book/_ext/precompress.py writes is X's bytes,
+    packed (a copy left from another build, or X edited after it, would be what readers
+    get). A repo without that extension ships no copies to check."""
+    if not (root / PRECOMPRESS).is_file():
+        return []
+    spec = importlib.util.spec_from_file_location(
+        "zero2robot_precompress_ext", root / PRECOMPRESS
+    )
+    precompress = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(precompress)
+    failures = []
+    for suffix in precompress.ENCODINGS:
+        for copy in sorted(html_dir.rglob(f"*{suffix}")):
+            served = copy.with_name(copy.name[: -len(suffix)])
+            if served.suffix.lower() not in precompress.COMPRESSIBLE:
+                continue  # a file of its own (the code archive), not a copy
+            rel = copy.relative_to(html_dir).as_posix()
+            if not served.is_file():
+                failures.append(
+                    f"{html_dir}/{rel}: a pre-compressed copy of a file the site does"
+                    f" not have; fix: `{BUILD}` into a fresh folder"
+                )
+            elif precompress.unpacked(copy) != served.read_bytes():
+                failures.append(
+                    f"{html_dir}/{rel}: does not unpack to {served.name} beside it (a"
+                    f" host serving copies would send other bytes); fix: `{BUILD}`"
+                )
+    return failures
 
 
 def check_playgrounds(

@@ -63,6 +63,7 @@ from tools.provenance import run_folder  # noqa: E402
 sys.path.insert(0, str(Path(__file__).parent))
 import playground_contract  # noqa: E402
 import playground_poster  # noqa: E402
+import precompress  # noqa: E402
 
 logger = logging.getLogger(__name__)
 DEV_POLICY_VAR = "ZERO2ROBOT_PLAYGROUND_POLICY"
@@ -91,6 +92,9 @@ STATIC_DIR = "_static/playground"
 # What pressing "Start" downloads, with a progress bar over their bytes (the policy
 # comes on top).
 LIVE_FILES = ("mujoco.wasm", "ort-wasm-simd-threaded.wasm")
+# Everything Start fetches besides (the engines' loaders; pusht.xml, config.json and the
+# policy come on top), counted in the button's size: a teleop page loads no onnxruntime.
+START_FILES = {"policy": tuple(VENDOR), "teleop": ("mujoco.js", "mujoco.wasm")}
 MODES = ("policy", "teleop")
 # The session file a teleop page writes: pusht-demos version 1 plus the fields the
 # module docstring names (the importer learns to read them).
@@ -319,8 +323,19 @@ def render(
         for name in LIVE_FILES
         if (modules / VENDOR[name]).is_file()
     )
+    weight = start_weight(root, "policy", config, policy)
+    starter = _starter(live_bytes, weight, "live playground")
     page = _html(
-        root, chapter.slug, run, metrics, caption, svg, dev_policy, live_bytes, contract
+        root,
+        chapter.slug,
+        run,
+        metrics,
+        caption,
+        svg,
+        dev_policy,
+        live_bytes,
+        contract,
+        starter,
     )
     return {"html": page, "config": config, "policy": policy, "inputs": inputs}
 
@@ -340,6 +355,52 @@ def _coverage(root, chapter, options, lineno) -> tuple[str, list, str]:
             rel, None, "has no `polygon` of at least 3 points; fix: make results"
         )
     return coverage_run, region, rel
+
+
+def start_weight(root: Path, mode: str, config: dict, policy: Path | None) -> dict:
+    """{"sent", "raw"}: the bytes Start fetches (the vendor files of START_FILES,
+    pusht.xml, config.json and the policy) as a host serving the site's pre-compressed
+    copies sends them (precompress.sent_bytes: the `.gz` beside each file it ships one
+    for, else the file), and unpacked. Missing vendor files count nothing (the build
+    fails on them anyway)."""
+    modules = root / WEB / "node_modules"
+    files = [modules / VENDOR[name] for name in START_FILES[mode]]
+    files = [p for p in files if p.is_file()] + [Path(pusht_env.XML_PATH)]
+    files += [policy] if policy is not None else []
+    written = json.dumps(config, indent=1).encode()  # as write_assets writes it
+    return {
+        "sent": precompress.sent_size("config.json", written)
+        + sum(precompress.sent_bytes(p) for p in files),
+        "raw": len(written) + sum(p.stat().st_size for p in files),
+    }
+
+
+def megabytes(n: int) -> str:
+    return f"{n / 1e6:.1f} MB" if n < 10e6 else f"{n / 1e6:.0f} MB"
+
+
+def _starter(live_bytes: int, weight: dict, what: str) -> str:
+    """The Start button, labelled with what the reader downloads (weight["sent"]), with
+    the unpacked size in its title and data-raw-bytes, the progress bar over LIVE_BYTES
+    (the decoded bytes the page's script counts) and why it waits."""
+    sent, raw = megabytes(weight["sent"]), megabytes(weight["raw"])
+    title = (
+        f"{sent}: what a host serving this site's pre-compressed copies"
+        f" ({precompress.best_encoding()}) sends."
+        f" Unpacked, the files are {raw}, which a host that does not compress sends."
+    )
+    loads = "the simulator is" if what == "recorder" else "the simulator and policy are"
+    return (
+        f'<div class="z2r-pg-starter" hidden data-sent-bytes="{weight["sent"]}"'
+        f' data-raw-bytes="{weight["raw"]}">'
+        f'<button type="button" data-action="start" title="{html.escape(title)}">'
+        f"Start the {what} ({sent})</button>\n"
+        f'<progress max="{live_bytes}" value="0" hidden></progress>'
+        ' <span class="z2r-pg-progress" aria-live="polite"></span>\n'
+        f'<p class="z2r-pg-why">It loads only when you press Start: {loads} {sent} to'
+        f" download ({raw} unpacked), too much to send every reader of this page"
+        " unasked, on a phone above all.</p></div>"
+    )
 
 
 def model_sha256() -> str:
@@ -390,11 +451,13 @@ def render_teleop(root: Path, chapter, options: dict, lineno: int) -> dict:
         Path(pusht_env.__file__),
         Path(playground_poster.__file__),
     ]
-    page = _teleop_html(chapter.slug, caption, svg, live_bytes, config_env)
+    weight = start_weight(root, "teleop", config, None)
+    starter = _starter(live_bytes, weight, "recorder")
+    page = _teleop_html(chapter.slug, caption, svg, live_bytes, starter, config_env)
     return {"html": page, "config": config, "policy": None, "inputs": inputs}
 
 
-def _teleop_html(slug, caption, svg, live_bytes, env):
+def _teleop_html(slug, caption, svg, live_bytes, starter, env):
     seconds = env["max_steps"] / env["control_hz"]
     live = (
         "Live: you drive the pusher on MuJoCo in your browser,"
@@ -402,13 +465,9 @@ def _teleop_html(slug, caption, svg, live_bytes, env):
         f" on success or after {seconds:g} s. The dashed outline is where the block"
         " ever was in the expert's demonstrations."
     )
-    megabytes = f"{live_bytes / 1e6:.0f} MB"
     return f"""<div class="z2r-playground z2r-pg-teleop" data-slug="{html.escape(slug)}" data-bytes="{live_bytes}">
 <div class="z2r-pg-poster">{svg}</div>
-<div class="z2r-pg-starter" hidden><button type="button" data-action="start">Start the recorder ({megabytes})</button>
-<progress max="{live_bytes}" value="0" hidden></progress> <span class="z2r-pg-progress" aria-live="polite"></span>
-<p class="z2r-pg-why">It loads only when you press Start: the simulator weighs {megabytes}, too much to send
-every reader of this page unasked, on a phone above all.</p></div>
+{starter}
 <div class="z2r-pg-live" hidden>
 <canvas tabindex="0" aria-label="PushT table seen from above: drive the pusher with the arrow keys or WASD, the pointer, a finger or a gamepad"></canvas>
 <div class="z2r-pg-controls"><button type="button" data-action="pause" aria-pressed="false">Pause</button>
@@ -434,7 +493,9 @@ this poster when you start it (it needs JavaScript).</p>
 </div>"""
 
 
-def _html(root, slug, run, metrics, caption, svg, dev_policy, live_bytes, contract):
+def _html(
+    root, slug, run, metrics, caption, svg, dev_policy, live_bytes, contract, starter
+):
     rate = metrics.get("success_rate")
     rate_text = f"{rate:.0%}" if isinstance(rate, (int, float)) else "?"
     n = len(metrics.get("episodes") or [])
@@ -462,13 +523,9 @@ def _html(root, slug, run, metrics, caption, svg, dev_policy, live_bytes, contra
         if dev_policy
         else ""
     )
-    megabytes = f"{live_bytes / 1e6:.0f} MB"
     return f"""<div class="z2r-playground" data-slug="{html.escape(slug)}" data-bytes="{live_bytes}">
 {note}<div class="z2r-pg-poster">{svg}</div>
-<div class="z2r-pg-starter" hidden><button type="button" data-action="start">Start the live playground ({megabytes})</button>
-<progress max="{live_bytes}" value="0" hidden></progress> <span class="z2r-pg-progress" aria-live="polite"></span>
-<p class="z2r-pg-why">It loads only when you press Start: the simulator and the policy weigh {megabytes}, too much to
-send every reader of this page unasked, on a phone above all.</p></div>
+{starter}
 <div class="z2r-pg-live" hidden>
 <canvas tabindex="0" aria-label="PushT table seen from above: drag the T-block, or use the arrow keys and Q / E"></canvas>
 <p class="z2r-pg-legend" hidden></p>

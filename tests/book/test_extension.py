@@ -5,6 +5,7 @@ the repo's own book/_config.yml, book/_ext and book/_static, from the (copied) r
 root.
 """
 
+import gzip
 import html
 import re
 from pathlib import Path
@@ -21,7 +22,7 @@ from helpers import (
     replace,
 )
 
-from tools import built_page
+from tools import built_page, site_files
 from tools.chapter import parse_chapter
 from tools.check import check, page_path, read_page
 from tools.fingerprint import fingerprint, short
@@ -440,3 +441,42 @@ def test_a_results_table_header_or_row_label_changed_is_caught(
 ):
     failures = edit_page(site, chapter, tmp_path, change)
     assert any("the results table at" in f for f in failures), failures
+
+
+# ---- pre-compressed copies (book/_ext/precompress.py) --------------------------------
+
+
+def large_files(html_dir: Path) -> list[Path]:
+    """The built site's files over 100 kB of a type that compresses, largest first."""
+    found = [
+        p
+        for p in html_dir.rglob("*")
+        if p.is_file()
+        and p.suffix in {".html", ".js", ".mjs", ".css", ".json", ".wasm", ".onnx"}
+        and p.stat().st_size > 100_000
+    ]
+    return sorted(found, key=lambda p: p.stat().st_size, reverse=True)
+
+
+def test_the_build_leaves_a_gz_beside_each_large_file_that_unpacks_to_it(site):
+    html_dir = site / "_build" / "html"
+    large = large_files(html_dir)
+    assert large, "the theme alone ships scripts over 100 kB"
+    for path in large:
+        copy = path.with_name(path.name + ".gz")
+        assert copy.is_file(), path.relative_to(html_dir)
+        assert gzip.decompress(copy.read_bytes()) == path.read_bytes(), path
+        assert copy.stat().st_size < path.stat().st_size
+    small = [p for p in html_dir.rglob("*.css") if p.stat().st_size < 100_000]
+    assert small and not any(p.with_name(p.name + ".gz").exists() for p in small)
+
+
+def test_a_copy_that_is_not_its_file_packed_is_caught(site, tmp_path):
+    html_dir = site / "_build" / "html"
+    victim = large_files(html_dir)[0]
+    edited = linked_copy(html_dir, tmp_path / "html")
+    rel = victim.relative_to(html_dir).as_posix()
+    replace(edited / f"{rel}.gz", gzip.compress(b"another build", 9, mtime=0))
+    failures = site_files.check_copies(site, edited)
+    assert len(failures) == 1 and f"{rel}.gz: does not unpack to" in failures[0]
+    assert site_files.check_copies(site, html_dir) == []

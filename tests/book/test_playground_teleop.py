@@ -2,7 +2,10 @@
 and serves for chapter 0.4, and the options it refuses, each as one line."""
 
 import hashlib
+import json
+import re
 import sys
+from pathlib import Path
 
 import pytest
 from helpers import REPO_ROOT
@@ -61,6 +64,28 @@ def test_its_poster_is_the_scripted_expert_from_the_first_record_start(shown):
         in (shown["html"])
     )
     assert shown["html"].count("<svg") == 1
+
+
+def test_its_start_button_says_the_compressed_download_not_the_raw_bytes(
+    shown, playground
+):
+    from curriculum.common.envs.pusht import pusht_env
+
+    modules = REPO_ROOT / "web" / "node_modules"
+    files = [modules / playground.VENDOR[n] for n in ("mujoco.js", "mujoco.wasm")]
+    files.append(Path(pusht_env.XML_PATH))
+    config = json.dumps(shown["config"], indent=1).encode()
+    raw = len(config) + sum(p.stat().st_size for p in files)
+    sent = playground.precompress.sent_size("config.json", config) + sum(
+        playground.precompress.sent_bytes(p) for p in files
+    )
+    page = shown["html"]
+    assert f'data-sent-bytes="{sent}" data-raw-bytes="{raw}"' in page
+    label = re.search(r"Start the recorder \(([\d.]+) MB\)</button>", page)[1]
+    assert label == f"{sent / 1e6:.1f}" and sent < raw / 2  # mujoco.wasm packs well
+    assert (
+        "pre-compressed" in re.search(r'data-action="start" title="([^"]*)"', page)[1]
+    )
 
 
 @pytest.mark.parametrize(

@@ -6,6 +6,7 @@ runs), except that `--path-output` points into a temp dir: the developer's _buil
 never touched, and the test proves the build writes nothing into the checkout.
 """
 
+import gzip
 import json
 import os
 import re
@@ -17,7 +18,7 @@ from pathlib import Path
 import pytest
 from helpers import REPO_ROOT, linked_copy, new_failures, replace
 
-from tools import book_build, built_page
+from tools import book_build, built_page, site_files
 from tools.chapter import load_chapters, parse_chapter
 from tools.check import page_path, read_page
 from tools.fingerprint import fingerprint, short
@@ -149,6 +150,53 @@ def test_the_sites_own_files_hold_no_absolute_path(html):
         if n in p.read_bytes()
     ]
     assert found == []
+
+
+def test_the_largest_assets_have_their_gz_beside_them(html):
+    """book/_ext/precompress.py over the real site: the ten largest files of a type
+    that compresses (the wasm builds, the chapter pages, the theme's scripts) each have
+    a level-9 `.gz` beside them that unpacks to them; check_copies agrees."""
+    files = [
+        p
+        for p in html.rglob("*")
+        if p.is_file() and p.suffix in {".wasm", ".js", ".mjs", ".css", ".html"}
+    ]
+    largest = sorted(files, key=lambda p: p.stat().st_size, reverse=True)[:10]
+    names = [p.name for p in largest]
+    assert {"mujoco.wasm", "ort-wasm-simd-threaded.wasm"} <= set(names), names
+    for path in largest:
+        copy = path.with_name(path.name + ".gz")
+        assert copy.is_file(), path.relative_to(html)
+        assert gzip.decompress(copy.read_bytes()) == path.read_bytes(), path
+        assert copy.stat().st_size <= 0.9 * path.stat().st_size, path
+    wasm = html / "_static" / "playground" / "vendor" / "mujoco.wasm.gz"
+    assert wasm.stat().st_size < wasm.with_suffix("").stat().st_size / 2
+    assert site_files.check_copies(REPO_ROOT, html) == []
+
+
+def test_the_playground_button_says_what_a_host_serving_the_copies_sends(
+    html, real_chapter
+):
+    """Chapter 1.1's Start label is the sum of what Start fetches, each file as its
+    smallest shipped copy (or whole where it has none); the raw sum is kept too."""
+    page = built_page.page_path(html, real_chapter).read_text(encoding="utf-8")
+    found = re.search(r'data-sent-bytes="(\d+)" data-raw-bytes="(\d+)"', page)
+    sent, raw = int(found[1]), int(found[2])
+    static = html / "_static" / "playground"
+    vendor = site_files._extension(REPO_ROOT).VENDOR
+    fetched = [static / "vendor" / name for name in vendor] + [
+        static / "pusht.xml",
+        static / real_chapter.slug / "config.json",
+        static / real_chapter.slug / "policy.onnx",
+    ]
+
+    def shipped(path: Path) -> int:
+        copies = [path.with_name(path.name + s) for s in (".gz", ".br")]
+        return min(p.stat().st_size for p in [path, *copies] if p.is_file())
+
+    assert raw == sum(p.stat().st_size for p in fetched)
+    assert sent == sum(shipped(p) for p in fetched) and sent < raw / 3
+    assert f"Start the live playground ({sent / 1e6:.1f} MB)</button>" in page
 
 
 def test_the_build_writes_nothing_into_the_checkout(build):

@@ -565,7 +565,10 @@ async function start(root) {
     loaded += n;
     bar.value = loaded;
     bar.max = Math.max(total, loaded);
-    words.textContent = `Loading the live playground: ${(loaded / 1e6).toFixed(1)} of ${(bar.max / 1e6).toFixed(1)} MB`;
+    // The bytes counted are the decoded ones (fetch unpacks what a compressing host sends), so
+    // the words say "unpacked": the button's label is the compressed download.
+    words.textContent = `Loading the live playground: ${Math.floor((100 * loaded) / bar.max)}%`
+      + ` (${(loaded / 1e6).toFixed(1)} of ${(bar.max / 1e6).toFixed(1)} MB unpacked)`;
   };
   try {
     const configUrl = here(`./${root.dataset.slug}/config.json`);
