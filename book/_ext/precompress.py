@@ -16,9 +16,9 @@ The playground's Start button says what such a host sends: `sent_bytes` of each 
 it loads (book/_ext/playground.py), decided by the same rule as the copies here. Level 9
 takes seconds on the wasm builds, and both the build and `check --html` need those
 sizes, so each size is also kept on disk, one small file per content hash and zlib
-version, under $ZERO2ROBOT_CACHE (the tests point it into their temp dir), else
-$XDG_CACHE_HOME/zero2robot/precompress, else ~/.cache/zero2robot/precompress: a size is
-only ever of the bytes it is named by, so nothing there can go stale.
+version, under $ZERO2ROBOT_CACHE (the tests point it into their temp dir), else the
+checkout's own _build/.cache/precompress (git-ignored, like the site): a size is only
+ever of the bytes it is named by, so nothing there can go stale.
 """
 
 import functools
@@ -28,6 +28,9 @@ import importlib.util
 import os
 import zlib
 from pathlib import Path
+
+# the checkout's build folder (book/_ext/ is two levels below the root)
+REPO_BUILD = Path(__file__).resolve().parents[2] / "_build"
 
 MIN_BYTES = 100_000
 MIN_SAVING = 0.10  # a copy at most 90% of its file's bytes, or none
@@ -114,8 +117,7 @@ def compress(data: bytes) -> dict[str, bytes]:
 def _cache_dir() -> Path:
     if os.environ.get(CACHE_VAR):
         return Path(os.environ[CACHE_VAR])
-    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
-    return Path(base) / "zero2robot" / "precompress"
+    return REPO_BUILD / ".cache" / "precompress"  # beside the site, git-ignored
 
 
 def _version(suffix: str) -> str:
