@@ -86,8 +86,8 @@ class Ref:
 
 # KEY `provenance.FIELD`: a number of the run's provenance.json (wall_time_s: its cost)
 PROVENANCE = "provenance."
-# KEY `timing.PATH`: a number of the run's timing.json, times its program measured on the
-# machine it ran on, kept beside metrics.json (which stays identical from rerun to
+# KEY `timing.PATH`: a number of the run's timing.json, times its program measured on
+# the machine it ran on, kept beside metrics.json (which stays identical from rerun to
 # rerun) as a declared `keep:` file, so provenance binds it as it binds metrics.json
 TIMING = "timing."
 
