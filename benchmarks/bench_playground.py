@@ -17,6 +17,11 @@ Targets, for each page (on this machine, cold cache):
 - the poster painted <= 1 s after navigation starts;
 - the first frame of the live simulation <= 3 s after the reader presses Start;
 - one control tick (policy + 50 physics steps + draw) <= 5 ms at the median;
+- for a denoiser (chapter 1.3), one plan <= 50 ms at the median: the page's batch of
+  plans for one observation (sampler.js, one batched call of the exported step per
+  Euler step), half the control period, so the tick that plans still keeps the 10 Hz
+  loop; a single plan's time beside it (what the program's timing.json times in
+  torch, one_plan_ms);
 - the playground's own files (_static/playground), reported in MB, raw and gzipped.
 
 Other work on the machine skews every figure: the machine and its load average are
@@ -45,11 +50,13 @@ from tools.book_build import book_command
 PAGES = (  # every chapter page with a playground: each must meet the same targets
     "chapters/phase1_imitation/ch1.1_bc.html",
     "chapters/phase1_imitation/ch1.2_chunking.html",
+    "chapters/phase1_imitation/ch1.3_diffusion.html",
 )
 FIRST_FRAME_TARGET_MS = 3000.0
 POSTER_TARGET_MS = 1000.0
 BEFORE_INTERACTION_TARGET_MB = 3.5
 TICK_TARGET_MS = 5.0
+PLAN_TARGET_MS = 50.0
 
 
 class QuietHandler(http.server.SimpleHTTPRequestHandler):
@@ -135,6 +142,20 @@ def report(page: str, result: dict, before_mb: float, before_gzip_mb: float) -> 
             f"p95 {np.percentile(ticks, 95):.2f} ms over {len(ticks)} ticks",
         )
     )
+    plans = result.get("planTimes")
+    if plans:
+        batched, single = np.array(plans["batched"]), np.array(plans["single"])
+        print(
+            ratio_line(
+                f"{name} one plan ({plans['batch']} samples of K = {plans['chunkSize']},"
+                f" {plans['steps']} Euler steps), median",
+                float(np.median(batched)),
+                PLAN_TARGET_MS,
+                "ms",
+                f"p95 {np.percentile(batched, 95):.1f} ms over {len(batched)} plans;"
+                f" a single sample {np.median(single):.1f} ms",
+            )
+        )
 
 
 @contextlib.contextmanager

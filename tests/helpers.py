@@ -157,27 +157,41 @@ def teleop_page(out: Path) -> Path:
     page (its HTML from the extension's own `render`, the page code and CSS the
     extension adds) and _static/playground/ (the extension's `write_assets`), under
     OUT at the built page's path. Returns that page."""
+    return playground_page(
+        out, "phase0_foundations/ch0.4_teleop", title="Teleoperation"
+    )
+
+
+def playground_page(
+    out: Path, chapter_name: str, options=None, dev_policy=None, title="Playground"
+) -> Path:
+    """A chapter's playground (chapters/CHAPTER_NAME.md) as the site serves it, without
+    a book build, as teleop_page; OPTIONS replace its block's (as a fixture may, before
+    the results its block names exist), DEV_POLICY is the development override
+    (ZERO2ROBOT_PLAYGROUND_POLICY). Returns that page."""
     from tools import directives
     from tools.site_files import _extension
 
     extension = _extension(REPO_ROOT)
-    source = REPO_ROOT / "chapters" / "phase0_foundations" / "ch0.4_teleop.md"
+    source = REPO_ROOT / "chapters" / f"{chapter_name}.md"
     chapter = parse_chapter(source, REPO_ROOT)
     (block, parsed), *_ = [
         (block, parsed)
         for block, parsed, _ in directives.walk("".join(chapter.lines), chapter.rel)
         if block.name == "playground"
     ]
-    shown = extension.render(REPO_ROOT, chapter, parsed.options, block.line)
-    info = {"slug": chapter.slug, "config": shown["config"], "policy": None}
+    shown = extension.render(
+        REPO_ROOT, chapter, options or parsed.options, block.line, dev_policy
+    )
+    info = {"slug": chapter.slug, "config": shown["config"], "policy": shown["policy"]}
     assert extension.write_assets(REPO_ROOT, out, [info]) == [], "web/ needs npm ci"
-    page = out / "chapters" / "phase0_foundations" / "ch0.4_teleop.html"
+    page = out / "chapters" / f"{chapter_name}.html"
     page.parent.mkdir(parents=True, exist_ok=True)
     static = "../../_static/playground"
     page.write_text(
         "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>"
         "<meta name='viewport' content='width=device-width, initial-scale=1'>"
-        "<title>Teleoperation</title>"
+        f"<title>{title}</title>"
         f"<link rel='stylesheet' href='{static}/playground.css'>"
         f"<script type='module' src='{static}/playground.js'></script></head>"
         f"<body><main>{shown['html']}</main></body></html>",

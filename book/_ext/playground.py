@@ -9,7 +9,9 @@ page.
 `:policy:` is RUN/FILE, a file the chapter's run keeps (`keep:` in its front matter),
 here the ONNX export of the default run, under tensor contract v1 (one action per
 observation) or v2 (a chunk of K actions, run as its metadata says, with the plan drawn
-ahead of the pusher; see playground_contract.py); `:coverage:` is the run whose
+ahead of the pusher; see playground_contract.py) or denoiser-v1 (chapter 1.3's one
+denoising step: the page samples several plans each time it plans, web/src/sampler.js,
+draws them faint and the one it runs bold); `:coverage:` is the run whose
 metrics.json holds the demonstrated region
 (curriculum/common/envs/pusht/demo_coverage.py): RUN, or SLUG/RUN for another chapter's
 (chapter 1.2 shows 1.1's `ch1.1-bc/demo-coverage`). Missing results are a build error.
@@ -77,6 +79,7 @@ SOURCES = [
     "tgeom.js",
     "policy.js",
     "chunks.js",
+    "sampler.js",
     "onnx_meta.js",
     "playground.css",
 ]
@@ -304,6 +307,11 @@ def render(
         "starts": starts,
         "first_start": [s["seed"] for s in starts].index(poster_seed),
         "run": {"name": run, "success_rate": metrics.get("success_rate")},
+        # a denoiser's plans: how many each time it plans, and the noise stream's seed
+        "sampler": {
+            "plans": playground_contract.PLANS,
+            "seed": playground_contract.NOISE_SEED,
+        },
         "record": {
             "schema": import_demos.SCHEMA,
             "version": import_demos.VERSION,
@@ -445,7 +453,15 @@ def _html(root, slug, run, metrics, caption, svg, dev_policy, live_bytes, contra
         " focused, the arrow keys move it 1 cm and Q / E turn it. The dashed outline"
         " is where the block ever was in the demonstrations."
     )
-    if contract["version"] == "v2":
+    if contract["version"] == playground_contract.DENOISER:
+        live += (
+            f" The policy is a denoiser: each time it plans it samples"
+            f" {playground_contract.PLANS} plans of {contract['chunk_size']} actions"
+            f" from noise in {contract['steps']} Euler steps; the faint orange lines"
+            " ahead of the pusher are the plans it sampled, the bold dotted one the"
+            " plan it runs (the note under the table says more)."
+        )
+    elif contract["version"] == "v2":
         live += (
             f" The policy predicts {contract['chunk_size']} actions at a time; the"
             " orange dotted line ahead of the pusher is the plan it committed to (the"
@@ -499,9 +515,10 @@ replaces this poster when you start it (it needs JavaScript).</p>
 
 
 def check_layout(policy: Path, rel: str) -> dict:
-    """The ONNX file says which tensor contract (v1 or v2, with v2's chunk metadata) and
-    which observation layout it was exported for: PushTEnv's. Returns the contract; one
-    line naming the file and what is wrong otherwise."""
+    """The ONNX file says which tensor contract (v1, v2 with its chunk metadata, or
+    denoiser-v1 with its sampling metadata) and which observation layout it was
+    exported for: PushTEnv's. Returns the contract; one line naming the file and what
+    is wrong otherwise."""
     try:
         return playground_contract.policy_contract(policy)
     except ValueError as error:

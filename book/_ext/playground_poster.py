@@ -8,13 +8,25 @@ labels) plus the paths the block's centre and the pusher took, so a reader with 
 still sees the policy at work.
 
 A chunk policy (tensor contract v2, playground_contract.py) runs by chunking.py's rule,
-as in the page, and the poster draws some of the plans it committed to.
+as in the page, and the poster draws some of the plans it committed to. A denoiser
+(denoiser-v1) samples PLANS plans each time it plans, from the page's own noise stream
+(playground_contract.Gaussian, seeded as the page seeds it), and runs the first; the
+poster also draws, faint, every plan sampled at the step where they spread the most.
 """
 
 import html
 
 import numpy as np
-from playground_contract import Chunks, plan_path, policy_contract
+from playground_contract import (
+    DENOISER,
+    NOISE_SEED,
+    PLANS,
+    Chunks,
+    Gaussian,
+    plan_path,
+    policy_contract,
+    sample_plans,
+)
 
 from curriculum.common.envs.pusht.pusht_env import PUSHER_RADIUS, PushTEnv, t_corners
 
@@ -34,7 +46,9 @@ def rollout(policy_path, seed):
 
     Returns the block poses and pusher positions at every control step (start included),
     the actions sent, the last step's info, the policy's contract and, for a chunk
-    policy (v2), its plans as [(step, the path plan_path draws)]."""
+    policy (v2 or a denoiser), its plans as [(step, the path plan_path draws)]; for a
+    denoiser, also "samples": {step: [the path of each plan sampled there, the one run
+    first]}."""
     import onnxruntime  # imported here: only pages with a playground pay for it
 
     contract = policy_contract(policy_path)
@@ -44,10 +58,24 @@ def rollout(policy_path, seed):
         str(policy_path), options, providers=["CPUExecutionProvider"]
     )
 
-    def policy(obs):
-        return session.run(["action"], {"obs": obs[None, :]})[0][0]
+    samples, sampled = {}, []
+    if contract["version"] == DENOISER:  # a plan is sampled, PLANS at a time
+        noise, k = Gaussian(NOISE_SEED), contract["chunk_size"]
 
-    chunks = Chunks(policy, contract) if contract["version"] == "v2" else None
+        def velocity(obs, x, t):
+            return session.run(["velocity"], {"obs": obs, "x": x, "t": t})[0]
+
+        def policy(obs):
+            chunks = sample_plans(velocity, contract, obs, noise.draw((PLANS, k, 2)))
+            sampled.append(chunks)
+            return chunks[0]
+
+    else:
+
+        def policy(obs):
+            return session.run(["action"], {"obs": obs[None, :]})[0][0]
+
+    chunks = Chunks(policy, contract) if contract["version"] != "v1" else None
     env = PushTEnv()
     obs, done, info = env.reset(seed), False, None
     blocks, pushers, actions, plans = [env.block_pose()], [env.pusher_xy()], [], []
@@ -58,6 +86,10 @@ def rollout(policy_path, seed):
             action, planned = chunks.act(obs)
             if planned is not None:
                 plans.append((len(actions), plan_path(env.pusher_xy(), planned)))
+                if sampled:
+                    samples[len(actions)] = [
+                        plan_path(env.pusher_xy(), c) for c in sampled.pop()
+                    ]
         actions.append(action)
         obs, _, done, info = env.step(action)
         blocks.append(env.block_pose())
@@ -70,6 +102,7 @@ def rollout(policy_path, seed):
         "steps": len(blocks) - 1,
         "contract": contract,
         "plans": plans,
+        "samples": samples,
     }
 
 
@@ -187,6 +220,11 @@ def poster_svg(run, region, table_half, title):
         )
         for rect in t_corners(*start)
     ]
+    spread = widest_samples(run)
+    for path in spread[1][1:] if spread else []:  # the plans it did not run, faint
+        parts.append(
+            _polyline(path, stroke=COLORS["plan"], stroke_width=2, stroke_opacity=0.35)
+        )
     for _, path in drawn_plans(run):  # under the paths taken, so those stay readable
         parts.append(
             _polyline(
@@ -250,14 +288,36 @@ POSTER_PLANS = 6
 
 def drawn_plans(run):
     """The plans the poster draws, [(step, path)]: at most POSTER_PLANS of those a chunk
-    policy committed to, evenly spaced over the episode (none for a v1 policy)."""
-    if run.get("contract", {}).get("version") != "v2":
+    policy committed to, evenly spaced over the episode (none for a v1 policy); for a
+    denoiser, the plan of widest_samples's step among them."""
+    if run.get("contract", {}).get("version") not in ("v2", DENOISER):
         return []
     plans = run["plans"]
     if len(plans) <= POSTER_PLANS:
         return plans
     picked = np.unique(np.linspace(0, len(plans) - 1, POSTER_PLANS).round().astype(int))
+    spread = widest_samples(run)
+    if spread:
+        at = [t for t, _ in plans].index(spread[0])
+        if at not in picked:  # it takes the place of the nearest even pick
+            picked[np.argmin(np.abs(picked - at))] = at
+            picked = np.unique(picked)
     return [plans[i] for i in picked]
+
+
+def widest_samples(run):
+    """A denoiser's (step, [path of each plan sampled there]) at the step where the
+    plans' ends lie farthest apart; None for any other policy."""
+    samples = run.get("samples") or {}
+    if not samples:
+        return None
+
+    def width(paths):
+        ends = np.array([p[-1] for p in paths])
+        return float(np.max(np.linalg.norm(ends[:, None] - ends[None, :], axis=-1)))
+
+    step = max(samples, key=lambda t: (width(samples[t]), -t))
+    return step, samples[step]
 
 
 def describe(run, seed):
@@ -281,6 +341,8 @@ def describe(run, seed):
 
 def _plans_sentence(run):
     contract = run.get("contract", {})
+    if contract.get("version") == DENOISER:
+        return _samples_sentence(run, contract)
     if contract.get("version") != "v2":
         return ""
     k, n, made = contract["chunk_size"], contract["n_action_steps"], len(run["plans"])
@@ -301,4 +363,24 @@ def _plans_sentence(run):
         f" The orange dotted lines are {which} ({rule}): where the chunk of {k} actions"
         " would take the pusher from where it stood when it planned, one dot per"
         " control step."
+    )
+
+
+def _samples_sentence(run, contract):
+    k, n, made = contract["chunk_size"], contract["n_action_steps"], len(run["plans"])
+    step, paths = widest_samples(run)
+    drawn = len(drawn_plans(run))
+    which = (
+        f"its {made} plans"
+        if drawn == made
+        else f"{drawn} of the {made} plans it ran, evenly spaced"
+    )
+    return (
+        f" Each time it planned, it sampled {len(paths)} plans of {k} actions from"
+        f" noise in {contract['steps']} Euler steps, ran {n} actions of the first, then"
+        f" planned again. The orange dotted lines are {which}: where the chunk would"
+        " take the pusher from where it stood when it planned, one dot per control"
+        f" step. The faint lines are the {len(paths) - 1} other plans it sampled at step"
+        f" {step}, where the samples spread the most; the page's first episode draws"
+        " the same noise."
     )

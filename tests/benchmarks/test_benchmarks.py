@@ -56,14 +56,14 @@ EXPECTED = {
 }
 PLAYGROUND = [
     f"{page} {what}"
-    for page in ("ch1.1_bc", "ch1.2_chunking")
+    for page in ("ch1.1_bc", "ch1.2_chunking", "ch1.3_diffusion")
     for what in (
         "transferred before the reader interacts",
         "poster painted after navigation start",
         "first live frame after Start",
         "control tick",
     )
-]
+] + ["ch1.3_diffusion one plan"]  # the denoiser's sampling, in the page
 
 
 def run_tiny(name: str, *argv: str) -> str:

@@ -5,14 +5,18 @@
 // For each of LOADS fresh page loads (browser cache off): every response before the reader
 // interacts (url and bytes as sent), when the poster is painted after navigation start, and the
 // first frame of the live simulation after Start is pressed. Then TICKS control ticks (policy +
-// 50 physics steps + draw) with the real-time loop paused, each timed in the page.
+// 50 physics steps + draw) with the real-time loop paused, each timed in the page. For a
+// denoiser (chapter 1.3), also PLANS timed plans of one observation: each the page's sampler
+// (sampler.js) from fresh noise, the page's batch of plans and a single plan, after one
+// untimed warm-up of each.
 import { launch, openPage } from "../test/chromium.mjs";
 import { firstLiveFrameMs, posterPaintMs, recordResponses } from "../test/measure.mjs";
 
 const [url, loads = "3", ticks = "300"] = process.argv.slice(2);
 const browser = await launch();
 const firstFrames = [], posters = [], before = [];
-let tickTimes = [];
+let tickTimes = [], planTimes = null;
+const PLANS = 30;
 try {
   for (let i = 0; i < Number(loads); i++) {
     const { page, context } = await openPage(browser); // its routing also bypasses the HTTP cache
@@ -36,10 +40,28 @@ try {
         }
         return [...pg.tickTimes];
       }, Number(ticks));
+      planTimes = await page.evaluate(async ({ n, samplerUrl }) => {
+        const pg = window.z2rPlayground, contract = pg.policy.contract;
+        if (contract.version !== "denoiser-v1") return null;
+        const { gaussian } = await import(samplerUrl); // the very module the page runs
+        const noise = gaussian(1), obs = pg.sim.obs(), batch = pg.config.sampler.plans;
+        const timed = async (count) => {
+          await pg.policy.sample(obs, noise.draw(count * contract.chunkSize * 2), count); // warm-up
+          const times = [];
+          for (let k = 0; k < n; k++) {
+            const drawn = noise.draw(count * contract.chunkSize * 2), t0 = performance.now();
+            await pg.policy.sample(obs, drawn, count);
+            times.push(performance.now() - t0);
+          }
+          return times;
+        };
+        return { batch, steps: contract.steps, chunkSize: contract.chunkSize, batched: await timed(batch),
+          single: await timed(1) };
+      }, { n: PLANS, samplerUrl: new URL("../../_static/playground/sampler.js", url).href });
     }
     await context.close();
   }
 } finally {
   await browser.close();
 }
-console.log(JSON.stringify({ firstFrames, posters, before: before[before.length - 1], tickTimes }));
+console.log(JSON.stringify({ firstFrames, posters, before: before[before.length - 1], tickTimes, planTimes }));

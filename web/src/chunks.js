@@ -5,22 +5,38 @@
 // ensembling rate m, plan every step, keep the last K chunks, and run the weighted mean of each
 // chunk's entry for step t, chunk j (0 the oldest) weighted exp(-m * j). t counts the control
 // steps of the episode, from 0; reset() starts a new one.
+// A denoiser (denoiser-v1, diffusion.py's receding horizon): plan when t % n == 0 as above, but
+// a plan is sampled (sampler.js): `plans` chunks at once from the controller's noise stream
+// (gaussian(seed), drawn from for the whole page session, so the same presses give the same
+// plans), the first of them run and the others kept to be drawn beside it.
 
-/** A controller for `policy` (policy.js): act(obs) -> the action to send this step. */
-export function controller(policy) {
+import { gaussian } from "./sampler.js";
+
+/** A controller for `policy` (policy.js): act(obs) -> the action to send this step. A denoiser
+ * samples `plans` plans each time it plans, its noise from gaussian(`seed`). */
+export function controller(policy, { plans = 8, seed = 0 } = {}) {
   const { contract } = policy;
+  const sampled = contract.version === "denoiser-v1";
+  const noise = sampled ? gaussian(seed) : null;
   let t = 0, recent = [];
   const self = {
     contract,
-    plan: null, // v2: the newest chunk, as [[a0, a1] x K]
+    plan: null, // v2 and denoiser: the newest chunk (the one run), as [[a0, a1] x K]
+    plans: null, // denoiser: every chunk sampled at that step, the one run first
     plannedAt: null, // the step it was planned at
-    reset() { t = 0; recent = []; self.plan = null; self.plannedAt = null; },
+    reset() { t = 0; recent = []; self.plan = null; self.plans = null; self.plannedAt = null; },
     async act(obs) {
       if (contract.version === "v1") { t += 1; return Array.from(await policy.run(obs)); }
       const { chunkSize: K, nActionSteps: n, ensemble: m } = contract;
       if (m !== null || t % n === 0) {
-        const flat = await policy.run(obs);
-        const chunk = Array.from({ length: K }, (_, k) => [flat[2 * k], flat[2 * k + 1]]);
+        let chunk;
+        if (sampled) {
+          self.plans = await policy.sample(obs, noise.draw(plans * K * 2), plans);
+          chunk = self.plans[0];
+        } else {
+          const flat = await policy.run(obs);
+          chunk = Array.from({ length: K }, (_, k) => [flat[2 * k], flat[2 * k + 1]]);
+        }
         recent = [...recent, chunk].slice(-K);
         self.plan = chunk;
         self.plannedAt = t;

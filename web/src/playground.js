@@ -5,7 +5,9 @@
 // a progress bar over its bytes. An episode is PushTEnv's: it ends on success or after
 // MAX_STEPS control steps, says how it ended and offers the next start. A chunk policy (tensor
 // contract v2) runs its chunks as the chapter's evaluation did (chunks.js), and the canvas draws
-// the plan it committed to ahead of the pusher. In record mode, and on a teleop page (config
+// the plan it committed to ahead of the pusher. A denoiser (denoiser-v1, chapter 1.3) samples
+// several plans each time it plans (sampler.js): the canvas draws them all ahead of the pusher,
+// faint, and the one it runs bold over them. In record mode, and on a teleop page (config
 // mode "teleop": no policy at all, MuJoCo alone is loaded), the reader drives the pusher
 // through recorder.js, and a teleop page measures the session as it grows (session_panel.js).
 
@@ -37,8 +39,10 @@ class Playground {
     this.sim = sim;
     this.policy = policy;
     this.teleop = config.mode === "teleop"; // the reader drives; no policy is loaded
-    this.control = policy ? controller(policy) : null; // how the running policy's actions are executed
+    this.control = policy ? controller(policy, config.sampler) : null; // how the running policy's actions are executed
     this.planLine = null; // v2: where the newest chunk would take the pusher, from where it was planned
+    this.planLines = null; // denoiser: where each chunk sampled with it would, the one run first
+    this.drawnPlans = null; // what the last frame drew of them: {faint, bold}
     this.canvas = root.querySelector("canvas");
     this.ctx = this.canvas.getContext("2d");
     this.readout = root.querySelector(".z2r-pg-readout");
@@ -105,6 +109,8 @@ class Playground {
       if (this.control.plannedAt !== planned) {
         const env = this.config.env;
         this.planLine = planPath(from, this.control.plan, env.max_speed, env.control_hz);
+        this.planLines = this.control.plans
+          ? this.control.plans.map((chunk) => planPath(from, chunk, env.max_speed, env.control_hz)) : null;
       }
       const { done, info } = this.sim.step(action);
       this.trail.push(this.sim.pusherXY());
@@ -253,7 +259,8 @@ class Playground {
       }
       this.setPolicy(policy);
       this.policyName = file.name;
-      label.textContent = `Running your policy: ${file.name}${policy.contract.version === "v2" ? ` (${chunkWords(policy.contract)})` : ""}.`;
+      const words = policy.contract.version === "v1" ? "" : ` (${chunkWords(policy.contract, this.config.sampler)})`;
+      label.textContent = `Running your policy: ${file.name}${words}.`;
       label.dataset.policy = "reader";
     } catch (error) {
       label.textContent = `${file.name} is not a policy this page can run: ${error.message}. ` +
@@ -273,8 +280,9 @@ class Playground {
   /** Another policy takes over: its chunks start afresh from this step. */
   setPolicy(policy) {
     this.policy = policy;
-    this.control = controller(policy);
+    this.control = controller(policy, this.config.sampler);
     this.planLine = null;
+    this.planLines = null;
     this.updateLegend();
     this.draw();
   }
@@ -284,15 +292,27 @@ class Playground {
     if (!this.control) return;
     this.control.reset();
     this.planLine = null;
+    this.planLines = null;
   }
 
   /** Under the canvas, for a chunk policy: what the dotted line ahead of the pusher is. */
   updateLegend() {
     if (!this.legend || !this.policy) return;
     const contract = this.policy.contract;
-    this.legend.hidden = contract.version !== "v2" || this.mode === "record";
+    this.legend.hidden = contract.version === "v1" || this.mode === "record";
     if (this.legend.hidden) return;
     const hz = this.config.env.control_hz;
+    if (contract.version === "denoiser-v1") {
+      const { plans, seed } = samplerOptions(this.config.sampler);
+      this.legend.textContent = `Each time it plans, the policy samples ${plans} plans of ${contract.chunkSize} actions, ` +
+        `each from its own Gaussian noise in ${contract.steps} Euler steps of the denoiser (one batched call per step). ` +
+        `The faint orange lines are ${plans - 1} of them, drawn where they would take the pusher; the bold dotted one, a ` +
+        `dot per control step (${1000 / hz} ms), is the one it runs: its first ${contract.nActionSteps} actions, then it ` +
+        "plans again. Where the faint lines part around the block, the same observation drew plans that go both ways, as " +
+        `the demonstrations did. The noise comes from a generator seeded with ${seed}: reload the page, make the same ` +
+        "moves, and the same plans come back.";
+      return;
+    }
     const rule = contract.ensemble === null
       ? `It runs the first ${contract.nActionSteps} of them open loop, then plans again; the line changes when it does.`
       : `It plans again every step and runs the average of the last ${contract.chunkSize} chunks' entries for that step ` +
@@ -462,6 +482,7 @@ class Playground {
     this.path(this.trail, false);
     ctx.stroke();
     ctx.globalAlpha = 1;
+    this.drawnPlans = null;
     if (this.planLine && this.mode !== "record") this.drawPlan(s);
     const pose = this.sim.blockPose();
     ctx.fillStyle = COLORS.block;
@@ -485,11 +506,25 @@ class Playground {
     if (this.firstFrameMs === null) this.firstFrameMs = performance.now();
   }
 
-  /** The plan: a line from where the pusher was when it planned, a dot at each step's end. */
+  /** The plan: a line from where the pusher was when it planned, a dot at each step's end; a
+   * denoiser's other samples under it, faint, and the one it runs bold. */
   drawPlan(s) {
-    const ctx = this.ctx;
+    const ctx = this.ctx, bold = this.planLines !== null;
+    this.drawnPlans = { faint: 0, bold: 0 };
+    if (bold) {
+      ctx.strokeStyle = COLORS.plan;
+      ctx.lineWidth = Math.max(1, s * 0.002);
+      ctx.globalAlpha = 0.3;
+      for (const line of this.planLines.slice(1)) {
+        this.path(line, false);
+        ctx.stroke();
+        this.drawnPlans.faint += 1;
+      }
+      ctx.globalAlpha = 1;
+    }
+    this.drawnPlans.bold = 1;
     ctx.strokeStyle = COLORS.plan;
-    ctx.lineWidth = Math.max(1.5, s * 0.003);
+    ctx.lineWidth = Math.max(bold ? 2.5 : 1.5, s * (bold ? 0.005 : 0.003));
     ctx.setLineDash([s * 0.006, s * 0.004]);
     this.path(this.planLine, false);
     ctx.stroke();
@@ -523,15 +558,26 @@ class Playground {
       kept: recorder ? recorder.session.episodes.length : 0, discarded: recorder ? recorder.session.discarded : 0,
       policy: this.policy === null ? "none" : this.policy === this.referencePolicy ? "reference" : "reader",
       steps: this.sim.steps, ended: this.ended, running: this.status.dataset.running,
-      contract: this.policy ? this.policy.contract : null, planLine: this.planLine,
+      contract: this.policy ? this.policy.contract : null, planLine: this.planLine, planLines: this.planLines,
+      drawnPlans: this.drawnPlans,
       plannedAt: this.control ? this.control.plannedAt : null,
       episode: recorder && recorder.episode ? { seed: recorder.episode.seed, steps: recorder.episode.actions.length,
         done: recorder.episode.done, started: recorder.episode.startedAt !== null } : null };
   }
 }
 
-/** "K actions at a time, n run before replanning" or "... temporal ensembling" (contract v2). */
-function chunkWords(contract) {
+/** The sampler's options (config.sampler) with controller()'s defaults. */
+function samplerOptions(options) {
+  return { plans: 8, seed: 0, ...options };
+}
+
+/** "K actions at a time, n run before replanning" or "... temporal ensembling" (contract v2), or
+ * how a denoiser plans (denoiser-v1). */
+function chunkWords(contract, sampler) {
+  if (contract.version === "denoiser-v1") {
+    return `a denoiser: ${samplerOptions(sampler).plans} plans of ${contract.chunkSize} actions sampled in ` +
+      `${contract.steps} Euler steps, ${contract.nActionSteps} actions of the first run before it plans again`;
+  }
   return contract.ensemble === null
     ? `a chunk of ${contract.chunkSize} actions, ${contract.nActionSteps} run before it plans again`
     : `a chunk of ${contract.chunkSize} actions every step, temporally ensembled with m = ${contract.ensemble}`;
