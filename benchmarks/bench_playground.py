@@ -147,8 +147,8 @@ def report(page: str, result: dict, before_mb: float, before_gzip_mb: float) -> 
         batched, single = np.array(plans["batched"]), np.array(plans["single"])
         print(
             ratio_line(
-                f"{name} one plan ({plans['batch']} samples of K = {plans['chunkSize']},"
-                f" {plans['steps']} Euler steps), median",
+                f"{name} one plan ({plans['batch']} samples of K ="
+                f" {plans['chunkSize']}, {plans['steps']} Euler steps), median",
                 float(np.median(batched)),
                 PLAN_TARGET_MS,
                 "ms",

@@ -44,9 +44,9 @@ def policy_contract(path) -> dict:
     """How to run the ONNX policy at `path`, from its metadata and output shape:
     {"version": "v1"}, {"version": "v2", "chunk_size": K, "n_action_steps": n,
     "ensemble": m or None} or {"version": "denoiser-v1", "chunk_size", "steps",
-    "n_action_steps", "ensemble": None, "act_min", "act_range"}. Raises ValueError with one sentence on anything the page
-    could not run (the same rules and words as web/src/onnx_meta.js's policyContract;
-    quoted values as JSON, as there).
+    "n_action_steps", "ensemble": None, "act_min", "act_range"}. Raises ValueError
+    with one sentence on anything the page could not run (the same rules and words
+    as web/src/onnx_meta.js's policyContract; quoted values as JSON, as there).
     """
     import onnx  # noqa: PLC0415 (only pages with a playground need it)
 

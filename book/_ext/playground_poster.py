@@ -380,7 +380,7 @@ def _samples_sentence(run, contract):
         f" noise in {contract['steps']} Euler steps, ran {n} actions of the first, then"
         f" planned again. The orange dotted lines are {which}: where the chunk would"
         " take the pusher from where it stood when it planned, one dot per control"
-        f" step. The faint lines are the {len(paths) - 1} other plans it sampled at step"
-        f" {step}, where the samples spread the most; the page's first episode draws"
-        " the same noise."
+        f" step. The faint lines are the {len(paths) - 1} other plans it sampled at"
+        f" step {step}, where the samples spread the most; the page's first episode"
+        " draws the same noise."
     )

@@ -44,6 +44,7 @@ TOL = 1e-4  # the chunks of the page against torch's: onnxruntime-web against to
 SEED = 100_000  # a start no smoke run trained on
 SEQUENCE = 13  # observations the page's controller is run on: plans at 0, 4, 8, 12
 TICKS = 9  # ticks compared across a reload
+FIGURES = ARTIFACTS / "playground-diffusion.json"  # the largest differences measured
 
 sys.path.insert(0, str(REPO_ROOT / "book" / "_ext"))
 
@@ -175,7 +176,7 @@ def _reference_sequence(onnx_path, contract, seed, steps):
     return {"obs": np.array(seen), "plans": plans, "actions": np.array(actions)}
 
 
-# ---- the chapter and the build ---------------------------------------------------------
+# ---- the chapter and the build -------------------------------------------------------
 def test_the_chapter_declares_the_default_run_s_denoiser_and_the_run_keeps_it():
     text = CHAPTER.read_text(encoding="utf-8")
     assert "```{playground}\n:policy: default/denoiser.onnx\n" in text
@@ -267,7 +268,14 @@ def test_the_poster_samples_plans_and_draws_the_widest_spread_faint(smoke, contr
     assert "the bold dotted one the plan it runs" in page
 
 
-# ---- in Chromium -----------------------------------------------------------------------
+def _figure(name, value):
+    """Keep a measured difference in FIGURES, to read after the run."""
+    ARTIFACTS.mkdir(parents=True, exist_ok=True)
+    figures = json.loads(FIGURES.read_text()) if FIGURES.is_file() else {}
+    FIGURES.write_text(json.dumps(figures | {name: value}, indent=1) + "\n")
+
+
+# ---- in Chromium ---------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def page_url(smoke, tmp_path_factory):
     import functools
@@ -347,6 +355,7 @@ def test_the_page_s_sampler_gives_torch_s_chunks_on_the_same_noise(
         got = np.array(shown)
         assert got.shape == expected.shape == (case["count"], contract["chunk_size"], 2)
         worst = max(worst, float(np.abs(got - expected).max()))
+    _figure("max |page - torch| over the chunks of fixed noise", worst)
     assert worst <= TOL, worst
     # the check can fail: other noise gives other chunks, by far more than TOL
     case = page["cases"][0]
@@ -386,7 +395,9 @@ def test_the_page_samples_plans_every_n_steps_and_runs_the_first(page, contract)
         got = np.array(sampled)
         assert got.shape == (plans, contract["chunk_size"], 2)
         # the same noise stream, drawn in the same order: the same plans as Python's
-        assert np.abs(got - reference["plans"][int(t)]).max() <= TOL
+        worst = float(np.abs(got - reference["plans"][int(t)]).max())
+        _figure(f"max |page - python onnxruntime| over the plans of step {t}", worst)
+        assert worst <= TOL
     for t, action in enumerate(shown["actions"]):
         planned = t - t % n
         assert action == shown["plans"][str(planned)][0][t - planned]  # the first plan

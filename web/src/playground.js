@@ -513,8 +513,8 @@ class Playground {
     this.drawnPlans = { faint: 0, bold: 0 };
     if (bold) {
       ctx.strokeStyle = COLORS.plan;
-      ctx.lineWidth = Math.max(1, s * 0.002);
-      ctx.globalAlpha = 0.3;
+      ctx.lineWidth = Math.max(1.5, s * 0.0025);
+      ctx.globalAlpha = 0.4;
       for (const line of this.planLines.slice(1)) {
         this.path(line, false);
         ctx.stroke();
