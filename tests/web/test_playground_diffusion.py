@@ -458,3 +458,12 @@ def test_the_legend_and_status_say_what_the_faint_and_bold_lines_are(page):
 
 def test_the_page_logs_no_errors_and_stays_on_127_0_0_1_with_a_denoiser(page):
     assert page["report"]["console"] == [] and page["report"]["offHost"] == []
+
+
+def test_without_js_the_poster_is_the_playground_and_nothing_live_loads_unasked(page):
+    off = page["report"]["noScript"]
+    assert off["poster"] > 0 and off["liveHidden"] and off["starterHidden"]
+    assert "The faint lines are the" in off["title"]
+    assert "The live playground replaces this poster" in " ".join(off["status"].split())
+    fetched = page["report"]["beforeStart"]
+    assert not [url for url in fetched if url.endswith((".onnx", ".wasm"))], fetched

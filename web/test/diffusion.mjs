@@ -10,7 +10,8 @@
 // page's sampler options) run on `sequence` (its actions, the step each plan was made at and
 // every plan sampled), one whole episode of the live table from the first start (every planning
 // step's lines and what was drawn of them), `ticks` ticks of the same start after a reload (the
-// session's noise stream starts again), the legend and status, and console errors.
+// session's noise stream starts again), the legend and status, console errors, and the page
+// with JS off (the poster alone) and what it fetched before Start.
 import { launch, openPage } from "./chromium.mjs";
 import fs from "node:fs";
 
@@ -95,6 +96,21 @@ try {
   report.first = await episode(page, input.ticks);
   await started(page);
   report.again = await episode(page, input.ticks);
+  {
+    const off = await openPage(browser, { javaScriptEnabled: false });
+    await off.page.goto(url, { waitUntil: "load" });
+    report.noScript = await off.page.evaluate(() => ({
+      poster: document.querySelector(".z2r-pg-poster svg").getBoundingClientRect().width,
+      liveHidden: document.querySelector(".z2r-pg-live").hidden,
+      starterHidden: document.querySelector(".z2r-pg-starter").hidden,
+      status: document.querySelector(".z2r-pg-status").textContent,
+      title: document.querySelector(".z2r-pg-poster svg title").textContent }));
+    await off.context.close();
+    const before = await openPage(browser);
+    await before.page.goto(url, { waitUntil: "load" });
+    report.beforeStart = await before.page.evaluate(() => performance.getEntriesByType("resource").map((e) => e.name));
+    await before.context.close();
+  }
   report.console = log.console.filter((m) => m.type === "error").map((m) => m.text).concat(log.pageErrors);
   report.offHost = log.offHost;
   await context.close();
