@@ -352,3 +352,26 @@ def run_checks(exercises: Path, *keywords, env=None) -> subprocess.CompletedProc
         cwd=REPO_ROOT,
         env={**os.environ, **(env or {})},
     )
+
+
+def predicted(script: Path, folder: Path, answers: dict[str, str]) -> Path:
+    """A predict-then-run exercise copied into FOLDER with its PREDICTION filled in
+    (`"key": None` becomes `"key": "value"`), then run with --smoke into
+    FOLDER/outputs/<its output folder name>, as a reader would; returns the outputs
+    folder. Fails the test with the run's output if the run fails."""
+    text = script.read_text()
+    for key, value in answers.items():
+        text = text.replace(f'"{key}": None', f'"{key}": {json.dumps(value)}')
+    (folder / script.name).write_text(text)
+    return folder / "outputs"
+
+
+def smoke_run_into(script: Path, out: Path) -> None:
+    """SCRIPT --smoke --out OUT from the repo root; fails the test with its output."""
+    proc = subprocess.run(
+        [sys.executable, str(script), "--smoke", "--out", str(out)],
+        capture_output=True,
+        text=True,
+        cwd=REPO_ROOT,
+    )
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]

@@ -10,7 +10,13 @@ import subprocess
 import sys
 
 import pytest
-from helpers import REPO_ROOT, run_checks, with_region_of
+from helpers import (
+    REPO_ROOT,
+    predicted,
+    run_checks,
+    smoke_run_into,
+    with_region_of,
+)
 
 pytestmark = pytest.mark.slow  # exercise 2 runs habits.py four times (smoke)
 
@@ -33,25 +39,10 @@ def solved(tmp_path_factory):
     (folder / EX1).write_text(
         with_region_of((EXERCISES / EX1).read_text(), reference, "operator")
     )
-    ex2 = (EXERCISES / EX2).read_text()
-    ex2 = ex2.replace('"costs_most": None', '"costs_most": "lag"').replace(
-        '"pause_stalls": None', '"pause_stalls": "more"'
+    outputs = predicted(
+        EXERCISES / EX2, folder, {"costs_most": "lag", "pause_stalls": "more"}
     )
-    (folder / EX2).write_text(ex2)
-    outputs = folder / "outputs"
-    proc = subprocess.run(
-        [
-            sys.executable,
-            str(folder / EX2),
-            "--smoke",
-            "--out",
-            str(outputs / "ch0.4-teleop-ex2"),
-        ],
-        capture_output=True,
-        text=True,
-        cwd=REPO_ROOT,
-    )
-    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    smoke_run_into(folder / EX2, outputs / "ch0.4-teleop-ex2")
     return folder, outputs
 
 

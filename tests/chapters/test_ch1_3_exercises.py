@@ -14,7 +14,13 @@ import subprocess
 import sys
 
 import pytest
-from helpers import REPO_ROOT, run_checks, with_region_of
+from helpers import (
+    REPO_ROOT,
+    predicted,
+    run_checks,
+    smoke_run_into,
+    with_region_of,
+)
 
 CHAPTER = REPO_ROOT / "curriculum" / "phase1_imitation" / "ch1.3_diffusion"
 EXERCISES = CHAPTER / "exercises" / "suggested"
@@ -53,25 +59,10 @@ def solved(tmp_path_factory):
     for path in EXERCISES.glob("*.py"):
         shutil.copy(path, folder / path.name)
     solved_ex1(folder)
-    ex2 = (EXERCISES / EX2).read_text()
-    ex2 = ex2.replace('"fewest_steps": None', '"fewest_steps": 5').replace(
-        '"one_step_stalls": None', '"one_step_stalls": "more"'
+    outputs = predicted(
+        EXERCISES / EX2, folder, {"fewest_steps": 5, "one_step_stalls": "more"}
     )
-    (folder / EX2).write_text(ex2)
-    outputs = folder / "outputs"
-    proc = subprocess.run(
-        [
-            sys.executable,
-            str(folder / EX2),
-            "--smoke",
-            "--out",
-            str(outputs / "ch1.3-diffusion-ex2"),
-        ],
-        capture_output=True,
-        text=True,
-        cwd=REPO_ROOT,
-    )
-    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    smoke_run_into(folder / EX2, outputs / "ch1.3-diffusion-ex2")
     return folder, outputs
 
 
