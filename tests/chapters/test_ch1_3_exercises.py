@@ -1,9 +1,9 @@
 """Chapter 1.3's exercise checks fail on the exercises as shipped and pass once solved.
 
-The solved files are derived here, not committed: exercise 1's solution is diffusion.py's
-own `sample` region, and exercise 2's is its PREDICTION filled in. Exercise 1's check
-trains nothing; exercise 2's needs a run of ex2_predict_steps.py (--smoke here), so the
-tests that make one are marked slow.
+The solved files are derived here, not committed: exercise 1's solution is
+diffusion.py's own `sample` region, and exercise 2's is its PREDICTION filled in.
+Exercise 1's check trains nothing; exercise 2's needs a run of ex2_predict_steps.py
+(--smoke here), so the tests that make one are marked slow.
 """
 
 import importlib.util

@@ -273,3 +273,29 @@ def test_over_seeds_either_arm_may_be_other_evaluations_of_the_same_networks(tmp
     assert text.startswith("-5.0 points")
     with pytest.raises(results.MissingResult, match="has no key 'also.n2.episodes'"):
         results.resolve(tmp_path, "ch", "a+b+c/episodes:paired(a@n2+b@n2+c@n2)")
+
+
+def test_a_claim_over_run_at_name_seeds_is_as_fresh_as_its_runs(tmp_path):
+    """A claim reading `A@n1+B@n1+C@n1` is stale only if A, B or C is: RUN@NAME is
+    RUN's evaluation, with RUN's provenance (it was marked stale whatever the runs)."""
+    from tools import provenance
+
+    for run, rate in {"a": 0.6, "b": 0.55, "c": 0.7}.items():
+        folder = tmp_path / "results" / "ch" / run
+        folder.mkdir(parents=True)
+        head = [1] * round(100 * rate) + [0] * (100 - round(100 * rate))
+        (folder / "metrics.json").write_text(
+            json.dumps(
+                {
+                    "episodes": episodes(head),
+                    "also": {"n1": {"episodes": episodes(head)}},
+                }
+            )
+        )
+    condition = "seeds_mean({a@n1+b@n1+c@n1/episodes}, {a+b+c/episodes}) == 0"
+    cache = {("ch", run): False for run in "abc"}  # each run fresh
+    holds, _, stale = results.claim_holds(tmp_path, "ch", condition, cache)
+    assert holds and not stale
+    cache[("ch", "b")] = True  # one run stale: the claim is
+    assert results.claim_holds(tmp_path, "ch", condition, cache)[2]
+    assert provenance.stale(tmp_path, "ch", "a")  # without the cache: no provenance

@@ -1,10 +1,17 @@
 """curriculum/common/chunks.py: winding round the block, the receding-horizon rollout
 every chapter 1.3 arm is graded by, and what `graded` reads off its records."""
 
+import importlib
+
 import numpy as np
 import pytest
 
-from curriculum.common import chunks
+
+@pytest.fixture(scope="module")
+def chunks():
+    """curriculum.common.chunks, imported when a test runs: it imports mujoco, which
+    collection must not."""
+    return importlib.import_module("curriculum.common.chunks")
 
 
 def circle(turns: float, rows: int = 101, radius: float = 0.1):
@@ -15,13 +22,13 @@ def circle(turns: float, rows: int = 101, radius: float = 0.1):
 
 
 @pytest.mark.parametrize("turns", [1.0, -0.5, 2.25, 0.0])
-def test_winding_counts_signed_turns_round_the_block(turns):
+def test_winding_counts_signed_turns_round_the_block(chunks, turns):
     pusher, block = circle(turns)
     wound = chunks.winding_turns(pusher, block, [len(pusher) - 1])
     assert wound[0] == pytest.approx(turns, abs=1e-9)
 
 
-def test_winding_stops_at_each_episodes_own_end_and_follows_a_moving_block():
+def test_winding_stops_at_each_episodes_own_end_and_follows_a_moving_block(chunks):
     pusher, block = circle(1.0)
     both = np.concatenate([pusher, pusher], axis=1)
     wound = chunks.winding_turns(both, np.zeros_like(both), [100, 50])
@@ -33,7 +40,7 @@ def test_winding_stops_at_each_episodes_own_end_and_follows_a_moving_block():
     )
 
 
-def test_a_pusher_driving_straight_past_the_block_winds_under_a_side():
+def test_a_pusher_driving_straight_past_the_block_winds_under_a_side(chunks):
     pusher = np.stack([np.linspace(-0.2, 0.2, 50), np.full(50, 0.01)], -1)[:, None]
     wound = chunks.winding_turns(pusher, np.zeros_like(pusher), [49])[0]
     assert abs(wound) == pytest.approx(0.5, abs=0.05)  # passing by is half a turn...
@@ -41,7 +48,7 @@ def test_a_pusher_driving_straight_past_the_block_winds_under_a_side():
     assert abs(short) < chunks.SIDE_TURNS  # ... and heading at it, almost none
 
 
-def test_the_rollout_plays_chunks_open_loop_for_n_action_steps():
+def test_the_rollout_plays_chunks_open_loop_for_n_action_steps(chunks):
     from curriculum.common.envs.pusht import PushTBatch
     from curriculum.common.evaluation import held_out_seeds
 
@@ -69,7 +76,7 @@ def test_the_rollout_plays_chunks_open_loop_for_n_action_steps():
         assert record["final_coverage"] <= record["max_coverage"] <= 1.0
 
 
-def test_graded_counts_sides_and_solved_per_side_and_gym_pushts_figures():
+def test_graded_counts_sides_and_solved_per_side_and_gym_pushts_figures(chunks):
     def episode(winding, success, best):
         return {
             "winding_turns": winding,
@@ -106,7 +113,7 @@ def test_graded_counts_sides_and_solved_per_side_and_gym_pushts_figures():
     assert g["mean_no_progress_share"] == pytest.approx(0.2)
 
 
-def test_each_demonstrator_of_the_two_mode_set_winds_its_own_way_round():
+def test_each_demonstrator_of_the_two_mode_set_winds_its_own_way_round(chunks):
     """SIDE_TURNS is read off the demonstrators: the two-mode expert's episodes, scored
     by winding alone, land on their own mode's side and never on the other's."""
     from curriculum.common.envs.pusht import gen_demos
