@@ -243,6 +243,12 @@ def _parsed(text: str):
     return json.loads(text)
 
 
+def _stale(root: Path, slug: str | None, run: str, cache: dict | None) -> bool:
+    """provenance.stale for RUN, or for RUN@NAME: another evaluation of RUN's network,
+    whose provenance is RUN's."""
+    return provenance.stale(root, slug, run.split("@", 1)[0], cache)
+
+
 def resolve(
     root: Path, slug: str | None, ref_text: str, stale_cache: dict | None = None
 ) -> tuple[str, bool]:
@@ -274,7 +280,7 @@ def resolve(
         text = comparisons.noted(ref_text, text)
         return text, any(
             [
-                provenance.stale(root, s or slug, run.split("@")[0], stale_cache)
+                _stale(root, s or slug, run, stale_cache)
                 for runs, s in zip(arms, slugs, strict=True)
                 for run in runs
             ]
@@ -288,10 +294,7 @@ def resolve(
             f"{ref.key}:{ref.fmt}" if ref.fmt else ref.key,
         )
         return text, any(
-            [
-                provenance.stale(root, ref.slug or slug, run.split("@")[0], stale_cache)
-                for run in runs
-            ]
+            [_stale(root, ref.slug or slug, run, stale_cache) for run in runs]
         )
     paired_with = PAIRED.match(ref.fmt or "")
     if paired_with:
@@ -380,9 +383,8 @@ def claim_holds(
         nonlocal stale
         ref = Ref.parse(ref_text)
         runs = ref.run.split("+")  # RUN+RUN+...: the list of their values, in order
-        for run in runs:  # RUN@NAME is RUN's evaluation: RUN's provenance
-            run = run.split("@")[0]
-            stale = provenance.stale(root, ref.slug or slug, run, stale_cache) or stale
+        for run in runs:
+            stale = _stale(root, ref.slug or slug, run, stale_cache) or stale
         if len(runs) == 1:
             return lookup(root, slug, ref)
         return [

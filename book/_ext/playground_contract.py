@@ -77,16 +77,9 @@ def policy_contract(path) -> dict:
                 f"tensor contract v2 needs metadata {', '.join(missing)}, which it"
                 " lacks"
             )
-        k, n, rate = (meta[key] for key in V2_KEYS)
-        if not (k.isdigit() and int(k) >= 1):
-            raise ValueError(
-                f"its zero2robot.chunk_size {json.dumps(k)} is not a whole number >= 1"
-            )
-        if not (n.isdigit() and 1 <= int(n) <= int(k)):
-            raise ValueError(
-                f"its zero2robot.n_action_steps {json.dumps(n)} is not a whole number"
-                f" from 1 to its chunk size {k}"
-            )
+        k = _whole(meta, "zero2robot.chunk_size", 1)
+        n = _whole(meta, "zero2robot.n_action_steps", 1, k)
+        rate = meta["zero2robot.ensemble"]
         if rate != "off" and not (
             DECIMAL.fullmatch(rate) and math.isfinite(float(rate))
         ):
@@ -95,8 +88,8 @@ def policy_contract(path) -> dict:
                 " finite number"
             )
         contract |= {
-            "chunk_size": int(k),
-            "n_action_steps": int(n),
+            "chunk_size": k,
+            "n_action_steps": n,
             "ensemble": None if rate == "off" else float(rate),
         }
     outputs = {o.name: o for o in model.graph.output}

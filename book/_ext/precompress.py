@@ -97,8 +97,9 @@ def candidate(path: Path, size: int) -> bool:
     return path.suffix.lower() in COMPRESSIBLE and size > MIN_BYTES
 
 
-def saves(body: bytes, data: bytes) -> bool:
-    return len(body) <= len(data) * (1 - MIN_SAVING)
+def saves(copy_size: int, size: int) -> bool:
+    """Whether a copy of COPY_SIZE bytes of a file of SIZE is worth shipping."""
+    return copy_size <= size * (1 - MIN_SAVING)
 
 
 def compress(data: bytes) -> dict[str, bytes]:
@@ -109,7 +110,7 @@ def compress(data: bytes) -> dict[str, bytes]:
     for suffix in encodings():
         if (digest, suffix) not in _CACHE:
             _CACHE[digest, suffix] = _encode(suffix, data)
-        if saves(_CACHE[digest, suffix], data):
+        if saves(len(_CACHE[digest, suffix]), len(data)):
             found[suffix] = _CACHE[digest, suffix]
     return found
 
@@ -156,7 +157,7 @@ def sent_size(name: str, data: bytes) -> int:
         return len(data)
     digest = hashlib.sha256(data).hexdigest()
     sizes = [_copy_size(data, digest, suffix) for suffix in encodings()]
-    return min([len(data), *(n for n in sizes if n <= len(data) * (1 - MIN_SAVING))])
+    return min([len(data), *(n for n in sizes if saves(n, len(data)))])
 
 
 @functools.lru_cache(maxsize=256)
@@ -177,7 +178,7 @@ def _current(target: Path, data: bytes) -> bool:
     if not target.is_file():
         return False
     body = target.read_bytes()
-    return saves(body, data) and _decode(target.suffix, body) == data
+    return saves(len(body), len(data)) and _decode(target.suffix, body) == data
 
 
 def precompress(folder: Path) -> list[Path]:
