@@ -26,18 +26,31 @@ class PairingError(ValueError):
     """Two runs whose episodes cannot be paired start by start; the message says why."""
 
 
-# (a, b, counts) of the latest call: a claim's checks pair the same lists
-_LAST: list = []
+# Results read from JSON are never mutated, and a claim's checks pair the same lists
+# hundreds of times (depends_on moves one value at a time): remember by identity, holding
+# each list so that its id cannot be reused while it is remembered.
+_REMEMBERED: dict = {}
+
+
+def _remember(key: tuple, held: tuple, compute):
+    hit = _REMEMBERED.get(key)
+    if hit is not None and all(a is b for a, b in zip(hit[0], held)):
+        return hit[1]
+    value = compute()
+    if len(_REMEMBERED) > 256:  # bounded: the moved lists of depends_on come and go
+        _REMEMBERED.clear()
+    _REMEMBERED[key] = (held, value)
+    return value
 
 
 def paired_counts(a_episodes, b_episodes) -> tuple[int, int, int, int]:
     """(both solved, only A, only B, neither), remembered for the very same two
     lists."""
-    if _LAST and _LAST[0] is a_episodes and _LAST[1] is b_episodes:
-        return _LAST[2]
-    counts = _paired_counts(a_episodes, b_episodes)
-    _LAST[:] = [a_episodes, b_episodes, counts]
-    return counts
+    return _remember(
+        ("counts", id(a_episodes), id(b_episodes)),
+        (a_episodes, b_episodes),
+        lambda: _paired_counts(a_episodes, b_episodes),
+    )
 
 
 def _paired_counts(a_episodes, b_episodes) -> tuple[int, int, int, int]:
@@ -63,6 +76,13 @@ def _paired_counts(a_episodes, b_episodes) -> tuple[int, int, int, int]:
 
 
 def _by_seed(episodes, which: str) -> dict:
+    """{seed: success} of one run's episodes (callers only read it)."""
+    return _remember(
+        ("by seed", id(episodes)), (episodes,), lambda: _seed_table(episodes, which)
+    )
+
+
+def _seed_table(episodes, which: str) -> dict:
     if not isinstance(episodes, list) or not episodes:
         raise PairingError(f"the {which} run's episodes must be a non-empty list")
     table = {}

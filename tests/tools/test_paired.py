@@ -23,6 +23,21 @@ def test_counts_pair_starts_by_seed_not_by_position():
     assert paired.paired_counts(a, b) == (1, 1, 1, 1)
 
 
+def test_remembered_counts_belong_to_the_very_lists_they_were_counted_on():
+    a, b = episodes([1, 1, 0, 0]), episodes([1, 0, 1, 0])
+    assert paired.paired_counts(a, b) == (1, 1, 1, 1)
+    assert paired.paired_counts(a, b) == (1, 1, 1, 1)  # remembered
+    assert paired.paired_counts(b, a) == (1, 1, 1, 1)
+    # an equal but other list, and a list whose id is reused once the first is gone
+    assert paired.paired_counts(a, episodes([0, 0, 0, 0])) == (0, 2, 0, 2)
+    for _ in range(300):  # more lists than the memory holds: it forgets, never lies
+        other = episodes([1, 1, 1, 1])
+        assert paired.paired_counts(other, a) == (2, 2, 0, 0)
+    # a refused pair is never remembered as counted
+    with pytest.raises(paired.PairingError, match="twice"):
+        paired.paired_counts(a, a + a)
+
+
 @pytest.mark.parametrize(
     "b, problem",
     [
