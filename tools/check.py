@@ -50,7 +50,8 @@ def check(root: Path, html_dir: Path | None = None) -> tuple[list[str], list[str
         failures += [str(e) for e in errors.errors]
         pages = []
     declared = {(c.slug, run) for c in chapters if c.slug for run in c.runs}
-    stale_cache = {}  # {(slug, run): stale?}, filled once per run for every check below
+    # {(slug, run): stale?} and each claim judged, once for every check below
+    stale_cache = {}
     for chapter in chapters:
         failures += check_tangled(root, chapter)
         if html_dir is not None:

@@ -34,7 +34,7 @@ _REMEMBERED: dict = {}
 
 def _remember(key: tuple, held: tuple, compute):
     hit = _REMEMBERED.get(key)
-    if hit is not None and all(a is b for a, b in zip(hit[0], held)):
+    if hit is not None and all(a is b for a, b in zip(hit[0], held, strict=True)):
         return hit[1]
     value = compute()
     if len(_REMEMBERED) > 256:  # bounded: the moved lists of depends_on come and go

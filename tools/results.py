@@ -236,7 +236,7 @@ def _chain(document, key: str) -> list[tuple[str, dict]] | None:
     return chain
 
 
-@functools.lru_cache(maxsize=64)
+@functools.lru_cache(maxsize=256)  # the book's runs, with room to grow
 def _parsed(text: str):
     """metrics.json parsed once per content (a page reads one run's file for every value
     it shows); keyed by the text itself, so it cannot go stale. Callers only read it."""
@@ -373,8 +373,33 @@ def claim_holds(
     """(does a claim's condition hold, the values it read, is any of their runs stale).
 
     Raises MissingResult for a reference that does not resolve, claims.ClaimError for a
-    condition outside the claim language.
+    condition outside the claim language. With a stale_cache (one check's), each
+    condition is judged once: the page, the notebook and the claim check all ask.
     """
+    memo = ("claim", slug, condition)
+    if stale_cache is not None and memo in stale_cache:
+        outcome = stale_cache[memo]
+        if isinstance(outcome, Exception):
+            raise outcome
+        holds, values = outcome  # staleness is asked again: the cache may have changed
+        stale = False
+        for ref_text in values:
+            ref = Ref.parse(ref_text)
+            for run in ref.run.split("+"):
+                stale = _stale(root, ref.slug or slug, run, stale_cache) or stale
+        return holds, values, stale
+    try:
+        holds, values, stale = _claim_holds(root, slug, condition, stale_cache)
+    except (MissingResult, ValueError) as error:  # ClaimError is a ValueError
+        if stale_cache is not None:
+            stale_cache[memo] = error
+        raise
+    if stale_cache is not None:
+        stale_cache[memo] = (holds, values)
+    return holds, values, stale
+
+
+def _claim_holds(root: Path, slug: str | None, condition: str, stale_cache):
     from tools import claims
 
     stale = False

@@ -314,3 +314,33 @@ def test_a_claim_over_run_at_name_seeds_is_as_fresh_as_its_runs(tmp_path):
     cache[("ch", "b")] = True  # one run stale: the claim is
     assert results.claim_holds(tmp_path, "ch", condition, cache)[2]
     assert provenance.stale(tmp_path, "ch", "a")  # without the cache: no provenance
+
+
+def test_one_check_judges_each_claim_once_and_a_refused_one_stays_refused(
+    tmp_path, monkeypatch
+):
+    """claim_holds remembers a condition's verdict in the check's cache (the page, the
+    notebook and the claim check all ask), and its error too; without a cache it
+    judges again."""
+    for run, solved in {"a": 60, "b": 40}.items():
+        folder = tmp_path / "results" / "ch" / run
+        folder.mkdir(parents=True)
+        outcomes = [1] * solved + [0] * (100 - solved)
+        (folder / "metrics.json").write_text(
+            json.dumps({"episodes": episodes(outcomes)})
+        )
+    judged = []
+    real = claims.depends_on
+    monkeypatch.setattr(
+        claims, "depends_on", lambda *a, **k: judged.append(1) or real(*a, **k)
+    )
+    condition = "paired_low({a/episodes}, {b/episodes}) > 0"
+    cache = {("ch", "a"): False, ("ch", "b"): False}
+    first = results.claim_holds(tmp_path, "ch", condition, cache)
+    assert first[0] and results.claim_holds(tmp_path, "ch", condition, cache) == first
+    assert len(judged) == 1
+    results.claim_holds(tmp_path, "ch", condition)  # no cache: judged again
+    assert len(judged) == 2
+    for _ in range(2):  # a reference that does not resolve, every time it is asked
+        with pytest.raises(results.MissingResult, match="does not exist"):
+            results.claim_holds(tmp_path, "ch", "{c/successes} > 1", cache)
