@@ -195,9 +195,8 @@ def test_an_episode_runs_to_the_step_limit_and_is_kept_with_its_pause(session):
     }
     assert len(first["actions"]) == PushTEnv.MAX_STEPS and first["success"] is False
     assert "paused" in report["pausedLabel"]
-    assert first["paused_s"] > 0 and all(
-        e["paused_s"] == 0 for e in session["data"]["episodes"][1:]
-    )
+    paused = [e["paused_s"] > 0 for e in session["data"]["episodes"]]
+    assert paused == [True, False, True, False]  # Space, then the gamepad's Start
     # arrows first (full speed along x), then W (along y)
     assert (
         first["actions"][:6] == [[1, 0]] * 6 and first["actions"][6:12] == [[0, 1]] * 6
@@ -208,7 +207,18 @@ def test_the_gamepad_stick_commands_with_y_up_and_its_dead_zone_is_no_command(se
     report = session["report"]
     assert report["deadZone"]["started"] is False and report["deadZone"]["steps"] == 0
     gamepad = session["data"]["episodes"][2]
-    assert gamepad["actions"] == [[-0.6, -0.9]] * 12
+    # 12 steps of the stick; then, after the pad's Start resumed it, 2 steps at rest
+    assert gamepad["actions"] == [[-0.6, -0.9]] * 12 + [[0, 0]] * 2
+
+
+def test_the_gamepad_buttons_pause_resume_and_keep_once_per_press(session):
+    report = session["report"]
+    paused = report["padPaused"]
+    assert "paused" in report["padPausedLabel"] and report["padResumed"] is False
+    assert paused["steps"] == 12 and not paused["done"]  # the paused ticks recorded none
+    steps = {s["what"]: s for s in report["steps"]}
+    kept = steps["gamepad episode kept"]
+    assert kept["kept"] == 3 and kept["discarded"] == 1  # A held over two polls: once
 
 
 def test_discard_drops_the_episode_and_counts_it(session):

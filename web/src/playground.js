@@ -99,6 +99,7 @@ class Playground {
     try {
       const t0 = performance.now();
       if (this.mode === "record") {
+        this.recorder.pollButtons(this);
         this.recorder.step();
         this.draw();
         return true;
@@ -132,6 +133,7 @@ class Playground {
     let due = performance.now() + period;
     const loop = () => {
       const now = performance.now();
+      if (this.paused && this.mode === "record") this.recorder.pollButtons(this); // Start resumes
       if (!this.paused) {
         this.tickStamps.push(now);
         if (this.tickStamps.length > TICK_LOG) this.tickStamps.shift();

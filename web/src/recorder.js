@@ -6,8 +6,9 @@
 // (Gamepad API), or a held pointer or finger (toward it, full speed from
 // COMMAND_REACH_M away). Keys as in Diffusion Policy's recorder: R retry (the same
 // start again, the episode dropped), Space pause and resume, Backspace or Delete
-// discard, Enter keep. An episode's clock starts at its first command; it ends on
-// success or at MAX_STEPS and then waits for keep or discard.
+// discard, Enter keep; on a gamepad (the Gamepad API's standard layout) A keeps, B
+// discards, X retries and Start pauses. An episode's clock starts at its first command;
+// it ends on success or at MAX_STEPS and then waits for keep or discard.
 //
 // The kept episodes are the session; it is kept in localStorage until it is downloaded
 // or discarded, so a reload does not lose it. session.js measures it and writes the
@@ -22,6 +23,9 @@ const MOVES = { arrowright: [1, 0], arrowleft: [-1, 0], arrowup: [0, 1], arrowdo
   d: [1, 0], a: [-1, 0], w: [0, 1], s: [0, -1] };
 // latencies and control-step times kept for the measurement script
 const LOG_LIMIT = 5000;
+// the standard layout's buttons: 0 bottom (A, cross), 1 right (B, circle), 2 left (X,
+// square), 9 Start; each acts once per press, as a key does
+export const PAD_BUTTONS = { 0: "keep", 1: "discard", 2: "retry", 9: "pause" };
 
 const clip = (v) => Math.min(1, Math.max(-1, v));
 
@@ -38,6 +42,7 @@ export class Recorder {
     this.storageKey = `zero2robot:teleop-session:${host.slug}`;
     this.session = { episodes: [], discarded: 0, retries: 0 };
     this.keysDown = new Set();
+    this.buttonsDown = new Set(); // gamepad buttons held at the last poll
     this.pointer = null; // {target: [x, y], kind: "pointer" | "touch", id}
     this.lastKind = "keys"; // the device of the reader's last input of any kind
     // the oldest input event not yet applied by a control step
@@ -106,6 +111,28 @@ export class Recorder {
       return [clip(x), clip(y)];
     }
     return null;
+  }
+
+  /**
+   * The first gamepad's buttons, acted on as they go down (PAD_BUTTONS); the page polls
+   * them every control period, paused or not, since Start must also resume.
+   */
+  pollButtons(actions) {
+    const pads = typeof navigator !== "undefined" && navigator.getGamepads ? navigator.getGamepads() : [];
+    const pad = [...(pads || [])].find((p) => p && p.connected !== false && p.buttons);
+    const down = new Set();
+    for (const [index, button] of Array.from(pad ? pad.buttons : []).entries()) {
+      if (button && (button.pressed === true || button === 1)) down.add(index);
+    }
+    const pressed = [...down].filter((index) => !this.buttonsDown.has(index));
+    this.buttonsDown = down;
+    for (const index of pressed) {
+      const name = PAD_BUTTONS[index];
+      if (!name) continue;
+      this.lastKind = "gamepad";
+      if (name === "pause") actions.togglePause();
+      else this[name]();
+    }
   }
 
   /**

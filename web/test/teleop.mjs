@@ -100,7 +100,27 @@ try {
     report.deadZone = (await ticks(page, 3)).episode;
     await page.evaluate(() => { window.z2rStick = [-0.6, 0.9]; });
     await ticks(page, 12);
-    await page.keyboard.press("Enter");
+    // ... then the pad's own buttons: Start pauses (a tick records nothing), Start
+    // resumes, the stick rests, and A keeps the episode. A button acts once per press.
+    const pad = (pressed) => page.evaluate((down) => {
+      navigator.getGamepads = () => [{ connected: true, axes: [...window.z2rStick],
+        buttons: Array.from({ length: 17 }, (_, i) => ({ pressed: down.includes(i), value: 0 })) }];
+    }, pressed);
+    await pad([9]);
+    report.padPaused = (await ticks(page, 3)).episode;
+    report.padPausedLabel = await page.textContent(".z2r-pg-record-status");
+    await page.waitForTimeout(200);
+    await page.evaluate(() => { window.z2rStick = [0, 0]; });
+    await pad([]);
+    await ticks(page, 1);
+    await pad([9]);
+    await ticks(page, 1);
+    report.padResumed = (await page.evaluate(() => window.z2rPlayground.snapshot())).paused;
+    await pad([]);
+    await ticks(page, 1);
+    await pad([0]);
+    await ticks(page, 2); // held over two polls: kept once
+    await pad([]);
     await note(page, "gamepad episode kept");
     await page.evaluate(() => { navigator.getGamepads = () => []; });
     // 6. A finger (CDP touch events), then the arrow keys: a "mixed" episode, kept.
