@@ -32,10 +32,10 @@ VENV_BIN = Path(sys.executable).parent
 EXERCISES = "curriculum/phase1_imitation/ch1.1_bc/exercises/suggested/"
 # A shown exercise runs as its solution: 1.1's exercise 2 has one in solutions/;
 # exercise 1's solution is bc.py itself, and 1.2's exercise 1's is chunking.py's own
-# region (0.4's exercise 1's is habits.py's, 1.3's diffusion.py's), so the script it
-# was made from, which takes the same flags, stands in. 1.1's exercises 3 and 4 (and
-# 0.4's and 1.3's exercise 2) differ from their solutions only in a prediction and run
-# as shipped.
+# region (0.4's exercise 1's is habits.py's, 1.3's diffusion.py's, 1.4's dagger.py's),
+# so the script it was made from, which takes the same flags, stands in. 1.1's exercises
+# 3 and 4 (and 0.4's, 1.3's and 1.4's exercise 2) differ from their solutions only in a
+# prediction and run as shipped.
 SOLVED_BY = {
     EXERCISES + "ex1_bughunt_normalize_twice.py": (
         "curriculum/phase1_imitation/ch1.1_bc/bc.py"
@@ -51,6 +51,9 @@ SOLVED_BY = {
     ),
     "curriculum/phase1_imitation/ch1.3_diffusion/exercises/suggested/ex1_completion_sampler.py": (
         "curriculum/phase1_imitation/ch1.3_diffusion/diffusion.py"
+    ),
+    "curriculum/phase1_imitation/ch1.4_dagger/exercises/suggested/ex1_completion_aggregation.py": (
+        "curriculum/phase1_imitation/ch1.4_dagger/dagger.py"
     ),
 }
 # Scripts without --smoke whose real run takes seconds: these run exactly as shown, and
