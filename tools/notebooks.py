@@ -393,7 +393,7 @@ def plan(
         try:
             transaction.write(
                 FOLDER / f"{chapter.slug}.ipynb",
-                notebook_text(root, chapter, notes, draw),
+                notebook_text(root, chapter, notes, draw, stale_cache),
             )
         except UserError as error:
             errors.append(error)

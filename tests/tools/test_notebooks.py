@@ -316,3 +316,21 @@ def test_the_notebook_records_which_chapter_made_it(repo):
         "slug": "ch0-demo",
     }
     assert "jupytext" not in metadata and metadata["kernelspec"]["name"] == "python3"
+
+
+def test_planning_the_notebooks_shares_the_checks_cache(monkeypatch):
+    """tools check hands its cache to notebooks.plan, so each claim and each run's
+    staleness is judged once for the page, the notebook and the claim check (the
+    notebooks judged every claim again)."""
+    from tools import notebooks
+
+    seen = []
+
+    def fake(root, chapter, notes=None, draw=True, stale_cache=None):
+        seen.append(stale_cache)
+        return "{}"
+
+    monkeypatch.setattr(notebooks, "notebook_text", fake)
+    cache = {}
+    notebooks.plan(REPO_ROOT, False, cache)
+    assert seen and all(passed is cache for passed in seen)
