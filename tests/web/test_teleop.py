@@ -215,7 +215,8 @@ def test_the_gamepad_buttons_pause_resume_and_keep_once_per_press(session):
     report = session["report"]
     paused = report["padPaused"]
     assert "paused" in report["padPausedLabel"] and report["padResumed"] is False
-    assert paused["steps"] == 12 and not paused["done"]  # the paused ticks recorded none
+    # the paused ticks recorded none
+    assert paused["steps"] == 12 and not paused["done"]
     steps = {s["what"]: s for s in report["steps"]}
     kept = steps["gamepad episode kept"]
     assert kept["kept"] == 3 and kept["discarded"] == 1  # A held over two polls: once
