@@ -64,6 +64,7 @@ from tools.provenance import run_folder  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).parent))
 import playground_contract  # noqa: E402
+import playground_expert  # noqa: E402
 import playground_poster  # noqa: E402
 import precompress  # noqa: E402
 
@@ -82,6 +83,8 @@ SOURCES = [
     "chunks.js",
     "sampler.js",
     "onnx_meta.js",
+    "expert.js",
+    "dagger.js",
     "playground.css",
 ]
 VENDOR = {  # what the page loads from web/node_modules: the single-threaded builds only
@@ -98,7 +101,7 @@ LIVE_FILES = ("mujoco.wasm", "ort-wasm-simd-threaded.wasm")
 # Everything Start fetches besides (the engines' loaders; pusht.xml, config.json and the
 # policy come on top), counted in the button's size: a teleop page loads no onnxruntime.
 START_FILES = {"policy": tuple(VENDOR), "teleop": ("mujoco.js", "mujoco.wasm")}
-MODES = ("policy", "teleop")
+MODES = ("policy", "teleop", "dagger")  # dagger: playground_expert.py
 # The session file a teleop page writes: pusht-demos version 1 plus the fields the
 # module docstring names (the importer learns to read them).
 TELEOP_VERSION = 2
@@ -226,19 +229,22 @@ def render(
     if mode == "teleop":
         return render_teleop(root, chapter, options, lineno)
     policy_ref = options.get("policy", "")
-    if policy_ref.count("/") != 1:
+    if policy_ref.count("/") not in (1, 2):
         raise UserError(
             chapter.rel,
             lineno,
             f"playground: :policy: {policy_ref!r} must be RUN/FILE, e.g."
-            " default/bc_policy.onnx",
+            " default/bc_policy.onnx, or SLUG/RUN/FILE for another chapter's run",
         )
-    run, policy_file = policy_ref.split("/")
+    # SLUG/RUN/FILE: another chapter's run, whose evaluation starts come with it
+    policy_slug, run, policy_file = (["", *policy_ref.split("/")])[-3:]
+    policy_slug = policy_slug or chapter.slug
+    whose = "this chapter's" if policy_slug == chapter.slug else f"the {policy_slug}"
     coverage_run = options.get("coverage", "")
     # RUN, or SLUG/RUN for another chapter's run: the demos are the book's, not one
     # chapter's
     coverage_slug, _, coverage_name = coverage_run.rpartition("/")
-    metrics_rel = f"{run_folder(chapter.slug, run)}/metrics.json"
+    metrics_rel = f"{run_folder(policy_slug, run)}/metrics.json"
     coverage_rel = (
         f"{run_folder(coverage_slug or chapter.slug, coverage_name)}/metrics.json"
     )
@@ -249,7 +255,7 @@ def render(
                 lineno,
                 f"playground: {rel} does not exist (fix: make results)",
             )
-    policy_rel = f"{run_folder(chapter.slug, run)}/{policy_file}"
+    policy_rel = f"{run_folder(policy_slug, run)}/{policy_file}"
     policy = Path(dev_policy).resolve() if dev_policy else root / policy_rel
     if not policy.is_file():
         raise UserError(
@@ -276,6 +282,12 @@ def render(
         Path(playground_poster.__file__),
         Path(playground_contract.__file__),
     ]
+    if mode == "dagger":
+        inputs += [
+            Path(playground_expert.__file__),
+            Path(playground_expert.scripted_expert.__file__),
+            playground_expert.AGGREGATE,
+        ]
 
     sim = PushTEnv()
     config_env = env_config(sim.model)
@@ -325,6 +337,13 @@ def render(
             ],
         },
     }
+    if mode == "dagger":  # the reader's corrections: from starts no evaluation plays
+        config |= playground_expert.dagger_config(model_sha256())
+        config["starts"] = [
+            {"seed": seed, "start": start_pose(sim, seed), "python_success": None}
+            for seed in import_demos.RECORD_SEEDS
+        ]
+        config["first_start"] = 0
     modules = root / WEB / "node_modules"
     live_bytes = policy.stat().st_size + sum(
         (modules / VENDOR[name]).stat().st_size
@@ -344,6 +363,8 @@ def render(
         live_bytes,
         contract,
         starter,
+        whose,
+        mode,
     )
     return {"html": page, "config": config, "policy": policy, "inputs": inputs}
 
@@ -502,13 +523,24 @@ this poster when you start it (it needs JavaScript).</p>
 
 
 def _html(
-    root, slug, run, metrics, caption, svg, dev_policy, live_bytes, contract, starter
+    root,
+    slug,
+    run,
+    metrics,
+    caption,
+    svg,
+    dev_policy,
+    live_bytes,
+    contract,
+    starter,
+    whose="this chapter's",
+    mode="policy",
 ):
     rate = metrics.get("success_rate")
     rate_text = f"{rate:.0%}" if isinstance(rate, (int, float)) else "?"
     n = len(metrics.get("episodes") or [])
     live = (
-        f"Live: the policy of this chapter's {run} run (it solved {rate_text} of its"
+        f"Live: the policy of {whose} {run} run (it solved {rate_text} of its"
         f" {n} held-out evaluation starts) drives PushT on MuJoCo in your browser, 10"
         " times a second. Drag the block with the mouse or a finger; with the table"
         " focused, the arrow keys move it 1 cm and Q / E turn it. The dashed outline"
@@ -528,7 +560,15 @@ def _html(
             " orange dotted line ahead of the pusher is the plan it committed to (the"
             " note under the table says more)."
         )
-    reference = f"Running the chapter's policy (the {run} run)."
+    reference = (
+        f"Running the chapter's policy (the {run} run)."
+        if whose == "this chapter's"
+        else f"Running {whose} {run} run's policy."
+    )
+    extra = ""
+    if mode == "dagger":
+        live += playground_expert.LIVE
+        extra = playground_expert.panel() + "\n"
     shown = Path(dev_policy).resolve() if dev_policy else None
     if shown is not None and shown.is_relative_to(root):
         shown = shown.relative_to(root)
@@ -545,7 +585,7 @@ def _html(
 <div class="z2r-pg-live" hidden>
 <canvas tabindex="0" aria-label="PushT table seen from above: drag the T-block, or use the arrow keys and Q / E"></canvas>
 <p class="z2r-pg-legend" hidden></p>
-<div class="z2r-pg-controls"><button type="button" data-action="reset">Reset</button>
+{extra}<div class="z2r-pg-controls"><button type="button" data-action="reset">Reset</button>
 <button type="button" data-action="pause" aria-pressed="false">Pause</button>
 <button type="button" data-action="next">Next start</button>
 <button type="button" data-action="record">Record demos</button>
@@ -565,7 +605,7 @@ the arrow keys with the table focused. Each episode ends on success, after 20 s,
 <button type="button" data-action="reference">Back to the chapter's policy</button></div>
 <p class="z2r-pg-policy" data-policy="reference" data-reference="{html.escape(reference)}">{html.escape(reference)}</p>
 </div>
-<p class="z2r-pg-status" data-live="{html.escape(live)}">{html.escape(caption)} The policy is this chapter's
+<p class="z2r-pg-status" data-live="{html.escape(live)}">{html.escape(caption)} The policy is {html.escape(whose)}
 {html.escape(run)} run, which solved {rate_text} of its {n} held-out evaluation starts. The live playground
 replaces this poster when you start it (it needs JavaScript).</p>
 </div>"""

@@ -91,10 +91,11 @@ LIVE = (
 def panel() -> str:
     """The dagger page's legend, disagreement readout and take-over controls."""
     legend = (
-        '<p class="z2r-pg-dagger-legend"><span class="z2r-pg-key"'
-        ' style="color:#2e8b57">&#8594; policy</span> <span class="z2r-pg-key"'
-        ' style="color:#8a3ab9">&#8594; expert</span>: each arrow is the action it'
-        " would send at this state (full length: full speed for one control step)."
+        '<p class="z2r-pg-dagger-legend"><span class="z2r-pg-key-policy">&#8594;'
+        ' policy</span> <span class="z2r-pg-key-expert">&#8594; expert</span>'
+        ' <span class="z2r-pg-key-reader">&#8594; you</span>: each arrow starts where'
+        " the pusher was at the last control step and goes as far as that action would"
+        " take it in two steps (0.2 s)."
         " T (or the pointer held on the pusher) takes over; while you drive, the arrow"
         " keys or WASD or the pointer steer the pusher, as in the recorder.</p>"
     )

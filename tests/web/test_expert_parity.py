@@ -8,8 +8,9 @@ policy's would be), so the states leave the expert's own paths and the phase swi
 both ways. Node runs expert.js over the same observations in the same order, and
 every action must match to ACTION_TOL, the phase at every step exactly, and the plan
 (contact, direction, depth). Two negative controls: the check fails when the JS expert
-forgets its phase (reset before every step, a memoryless expert), and when one constant is off by a millimetre. The
-figures go to _build/test-artifacts/expert-parity.json.
+forgets its phase (reset before every step, a memoryless expert), and when one
+constant is off by a millimetre. The figures go to
+_build/test-artifacts/expert-parity.json.
 """
 
 import json

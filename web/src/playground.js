@@ -10,8 +10,12 @@
 // faint, and the one it runs bold over them. In record mode, and on a teleop page (config
 // mode "teleop": no policy at all, MuJoCo alone is loaded), the reader drives the pusher
 // through recorder.js, and a teleop page measures the session as it grows (session_panel.js).
+// On a dagger page (config mode "dagger", chapter 1.4) the scripted expert rides along the
+// policy (dagger.js, expert.js): both actions are drawn as arrows from the pusher, their
+// distance is read out, and the reader can take over and record corrections.
 
 import { controller, planPath } from "./chunks.js";
+import { DaggerMode } from "./dagger.js";
 import { loadPolicy } from "./policy.js";
 import { PushT } from "./pusht.js";
 import { Recorder } from "./recorder.js";
@@ -22,9 +26,10 @@ const here = (path) => new URL(path, import.meta.url).href;
 let ort = null; // onnxruntime-web, imported when the reader starts the playground
 const NUDGE_M = 0.01; // arrow keys move the block 1 cm
 const TURN_RAD = 0.1; // Q / E turn it 0.1 rad
-const TICK_LOG = 5000; // control-step times kept for the loop's measurement (measure_loop.py)
+const TICK_LOG = 5000;
+const ARROW_STEPS = 2; // a dagger page's action arrows: as far as the action takes the pusher in 2 steps // control-step times kept for the loop's measurement (measure_loop.py)
 const COLORS = { table: "#f4f3ee", target: "#3c9a48", block: "#d65a4a", pusher: "#3f66d6", region: "#6b6b6b", trail: "#3f66d6",
-  plan: "#c05800" };
+  plan: "#c05800", policyArrow: "#2e8b57", expertArrow: "#8a3ab9" };
 
 async function fetchOk(url, as) {
   const response = await fetch(url);
@@ -39,6 +44,9 @@ class Playground {
     this.sim = sim;
     this.policy = policy;
     this.teleop = config.mode === "teleop"; // the reader drives; no policy is loaded
+    this.dagger = config.mode === "dagger" && policy ? new DaggerMode(this) : null; // the expert rides along
+    this.disagreement = root.querySelector(".z2r-pg-disagreement");
+    this.correctionsLabel = root.querySelector(".z2r-pg-corrections");
     this.control = policy ? controller(policy, config.sampler) : null; // how the running policy's actions are executed
     this.planLine = null; // v2: where the newest chunk would take the pusher, from where it was planned
     this.planLines = null; // denoiser: where each chunk sampled with it would, the one run first
@@ -88,7 +96,10 @@ class Playground {
     this.ended = null;
     this.episodeLabel.textContent = "";
     const outcome = start.python_success ? "solved" : "not solved";
-    this.startLabel.textContent = `Start ${this.startIndex + 1} of ${starts.length}: evaluation seed ${start.seed} (${outcome} in the chapter's run)`;
+    this.startLabel.textContent = this.dagger
+      ? `Start ${this.startIndex + 1} of ${starts.length}: reset seed ${start.seed} (a recording start, which no ` +
+        "evaluation plays)"
+      : `Start ${this.startIndex + 1} of ${starts.length}: evaluation seed ${start.seed} (${outcome} in the chapter's run)`;
     this.draw();
   }
 
@@ -104,8 +115,9 @@ class Playground {
         return true;
       }
       if (this.ended) return false; // the episode is over: the reader picks the next start
-      const from = this.sim.pusherXY(), planned = this.control.plannedAt;
-      const action = await this.control.act(this.sim.obs());
+      const from = this.sim.pusherXY(), planned = this.control.plannedAt, obs = this.sim.obs();
+      let action = await this.control.act(obs);
+      if (this.dagger) action = this.dagger.step(obs, action); // the reader's, while taken over
       if (this.control.plannedAt !== planned) {
         const env = this.config.env;
         this.planLine = planPath(from, this.control.plan, env.max_speed, env.control_hz);
@@ -154,6 +166,7 @@ class Playground {
   endPolicyEpisode(info) {
     const steps = this.sim.steps, seconds = (steps / this.config.env.control_hz).toFixed(1);
     this.ended = { success: info.success, steps };
+    if (this.dagger) this.dagger.handBack(); // a take-over ends with its episode
     this.episodeLabel.textContent = info.success
       ? `Episode over: success after ${steps} control steps (${seconds} s), the block is on the target.`
       : `Episode over: the time limit, ${steps} control steps (${seconds} s), without success; ` +
@@ -288,8 +301,9 @@ class Playground {
   }
 
   /** A new episode (a reset, the reader's hand): a chunk policy plans again at its step 0. */
-  newPolicyEpisode() {
+  newPolicyEpisode(placed = false) {
     if (!this.control) return;
+    if (this.dagger) this.dagger.newEpisode(this.config.starts[this.startIndex].seed, placed);
     this.control.reset();
     this.planLine = null;
     this.planLines = null;
@@ -335,6 +349,14 @@ class Playground {
         event.preventDefault();
         return;
       }
+      if (this.dagger && this.mode === "policy" && this.dagger.pointerDown(event, this.toWorld(event))) {
+        this.grab = { steer: true, dagger: true, id: event.pointerId }; // the reader drives the pusher
+        c.setPointerCapture(event.pointerId);
+        c.focus({ preventScroll: true });
+        event.preventDefault();
+        this.updateCorrections();
+        return;
+      }
       const [x, y] = this.toWorld(event);
       const pose = this.sim.blockPose();
       if (!insideT(this.config.env.t_rects, pose, x, y, 0.01)) return;
@@ -345,6 +367,7 @@ class Playground {
     });
     c.addEventListener("pointermove", (event) => {
       if (!this.grab || event.pointerId !== this.grab.id) return;
+      if (this.grab.dagger) { this.dagger.pointerMove(event, this.toWorld(event)); return; }
       if (this.grab.steer) { if (recording()) this.recorder.pointerMove(event, this.toWorld(event)); return; }
       const [x, y] = this.toWorld(event);
       this.sim.placeBlock(x + this.grab.dx, y + this.grab.dy, this.sim.blockPose()[2]);
@@ -353,14 +376,23 @@ class Playground {
     const release = (event) => {
       if (this.grab && event.pointerId === this.grab.id) this.grab = null;
       if (recording()) this.recorder.pointerUp(event);
+      else if (this.dagger) { this.dagger.pointerUp(event); this.updateCorrections(); }
     };
     c.addEventListener("pointerup", release);
     c.addEventListener("pointercancel", release);
-    c.addEventListener("keyup", (event) => { if (recording()) this.recorder.keyUp(event); });
+    c.addEventListener("keyup", (event) => {
+      if (recording()) this.recorder.keyUp(event);
+      else if (this.dagger) this.dagger.keyUp(event);
+    });
     c.addEventListener("blur", () => { if (recording()) this.recorder.releaseAll(); });
     c.addEventListener("keydown", (event) => {
       if (recording()) {
         if (this.recorder.keyDown(event, this)) event.preventDefault(); // Space and the arrows would scroll
+        return;
+      }
+      if (this.dagger && this.dagger.keyDown(event)) { // T, and while taken over the pusher's keys
+        event.preventDefault();
+        this.updateCorrections();
         return;
       }
       const moves = { ArrowLeft: [-NUDGE_M, 0, 0], ArrowRight: [NUDGE_M, 0, 0], ArrowUp: [0, NUDGE_M, 0],
@@ -403,6 +435,17 @@ class Playground {
     const random = this.root.querySelector(".z2r-pg-random");
     if (random) random.addEventListener("change", () => { this.recorder.random = random.checked; });
     on("reference", () => this.useReferencePolicy());
+    on("takeover", () => {
+      if (this.dagger.taken) this.dagger.handBack();
+      else this.dagger.takeOver("key");
+      c.focus({ preventScroll: true }); // the keys drive the pusher now
+      this.updateCorrections();
+    });
+    on("corrections", () => {
+      this.dagger.download(document, this.policyName || `the chapter's policy (${this.config.run.name} run)`);
+      this.updateCorrections();
+    });
+    on("clear-corrections", () => { this.dagger.clear(); this.updateCorrections(); });
     const file = this.root.querySelector(".z2r-pg-file");
     if (file) {
       file.addEventListener("change", (event) => {
@@ -415,7 +458,7 @@ class Playground {
   /** The reader's hand moved the block: a new episode starts from where it lies, as after a reset. */
   handPlaced() {
     this.sim.steps = 0;
-    this.newPolicyEpisode();
+    this.newPolicyEpisode(true);
     this.ended = null;
     this.episodeLabel.textContent = "";
   }
@@ -483,6 +526,7 @@ class Playground {
     ctx.stroke();
     ctx.globalAlpha = 1;
     this.drawnPlans = null;
+    this.drawnArrows = 0;
     if (this.planLine && this.mode !== "record") this.drawPlan(s);
     const pose = this.sim.blockPose();
     ctx.fillStyle = COLORS.block;
@@ -496,6 +540,7 @@ class Playground {
     this.label("target", [env.target_pose[0], env.target_pose[1] - 0.16], COLORS.target);
     this.label("T-block", [pose[0], pose[1] + 0.1], COLORS.block);
     this.label("pusher", [px, py + 0.03], COLORS.pusher);
+    if (this.dagger && this.dagger.last && this.mode === "policy") this.drawActions(s);
     if (this.planLine && this.mode !== "record") {
       const [ex, ey] = this.planLine[this.planLine.length - 1];
       this.label("plan", [ex, ey - 0.035], COLORS.plan);
@@ -503,6 +548,7 @@ class Playground {
     const regionTop = Math.max(...this.config.coverage.polygon.map(([, y]) => y));
     this.label("demonstrated region", [0, Math.min(regionTop + 0.02, env.view_half - 0.01)], COLORS.region);
     this.updateReadout(pose);
+    this.updateCorrections();
     if (this.firstFrameMs === null) this.firstFrameMs = performance.now();
   }
 
@@ -538,6 +584,54 @@ class Playground {
     }
   }
 
+  /** The policy's and the expert's action at the last state (and the reader's, taken over):
+   * arrows from where the pusher was, each as far as that action takes it in ARROW_STEPS steps. */
+  drawActions(s) {
+    const { from, policy, expert, reader } = this.dagger.last, env = this.config.env;
+    const reach = (ARROW_STEPS * env.max_speed) / env.control_hz, clip = (v) => Math.min(1, Math.max(-1, v));
+    const arrows = [[policy, COLORS.policyArrow], [expert, COLORS.expertArrow]];
+    if (reader) arrows.push([reader, COLORS.pusher]);
+    const ctx = this.ctx;
+    for (const [action, color] of arrows) {
+      const to = [from[0] + reach * clip(action[0]), from[1] + reach * clip(action[1])];
+      const [u0, v0] = this.toCanvas(from), [u1, v1] = this.toCanvas(to);
+      ctx.strokeStyle = color;
+      ctx.fillStyle = color;
+      ctx.lineWidth = Math.max(2, s * 0.004);
+      ctx.beginPath();
+      ctx.moveTo(u0, v0);
+      ctx.lineTo(u1, v1);
+      ctx.stroke();
+      const angle = Math.atan2(v1 - v0, u1 - u0), head = Math.max(6, s * 0.012);
+      ctx.beginPath();
+      ctx.moveTo(u1, v1);
+      ctx.lineTo(u1 - head * Math.cos(angle - 0.45), v1 - head * Math.sin(angle - 0.45));
+      ctx.lineTo(u1 - head * Math.cos(angle + 0.45), v1 - head * Math.sin(angle + 0.45));
+      ctx.closePath();
+      ctx.fill();
+    }
+    this.drawnArrows = arrows.length;
+  }
+
+  /** The dagger page's lines: the disagreement, what is recorded, the buttons' states. */
+  updateCorrections() {
+    if (!this.dagger) return;
+    const d = this.dagger;
+    if (this.disagreement) this.disagreement.textContent = d.describe();
+    if (this.correctionsLabel) this.correctionsLabel.textContent = d.summary();
+    const button = this.root.querySelector("[data-action=takeover]");
+    if (button) {
+      button.textContent = d.taken ? "Hand back (T)" : "Take over (T)";
+      button.setAttribute("aria-pressed", String(Boolean(d.taken)));
+    }
+    const has = d.segments.length > 0 || (d.segment !== null && d.segment.actions.length > 0);
+    for (const action of ["corrections", "clear-corrections"]) {
+      const b = this.root.querySelector(`[data-action=${action}]`);
+      if (b) b.disabled = !has;
+    }
+    this.status.dataset.taken = d.taken ? "reader" : "policy";
+  }
+
   updateReadout(pose) {
     const info = this.sim.info();
     const inside = insidePolygon(this.config.coverage.polygon, pose[0], pose[1]);
@@ -560,6 +654,8 @@ class Playground {
       steps: this.sim.steps, ended: this.ended, running: this.status.dataset.running,
       contract: this.policy ? this.policy.contract : null, planLine: this.planLine, planLines: this.planLines,
       drawnPlans: this.drawnPlans,
+      dagger: this.dagger ? { taken: this.dagger.taken, last: this.dagger.last, segments: this.dagger.segments.length,
+        steps: this.dagger.steps(), pushing: this.dagger.expert.pushing, arrows: this.drawnArrows ?? 0 } : null,
       plannedAt: this.control ? this.control.plannedAt : null,
       episode: recorder && recorder.episode ? { seed: recorder.episode.seed, steps: recorder.episode.actions.length,
         done: recorder.episode.done, started: recorder.episode.startedAt !== null } : null };

@@ -18,7 +18,7 @@ import { inputOf, readStored, sessionFile, storedText } from "./session.js";
 // the pointer this far from the pusher asks for full speed
 export const COMMAND_REACH_M = 0.05;
 export const STICK_DEADZONE = 0.15; // a resting stick reads a few hundredths off zero
-const MOVES = { arrowright: [1, 0], arrowleft: [-1, 0], arrowup: [0, 1], arrowdown: [0, -1],
+export const MOVES = { arrowright: [1, 0], arrowleft: [-1, 0], arrowup: [0, 1], arrowdown: [0, -1],
   d: [1, 0], a: [-1, 0], w: [0, 1], s: [0, -1] };
 // latencies and control-step times kept for the measurement script
 const LOG_LIMIT = 5000;
