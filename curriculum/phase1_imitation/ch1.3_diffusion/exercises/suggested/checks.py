@@ -1,5 +1,5 @@
 # Generated from chapters/phase1_imitation/ch1.3_diffusion.md by `python -m tools tangle`; edit the chapter, or edit here and run `python -m tools stitch curriculum/phase1_imitation/ch1.3_diffusion/exercises/suggested/checks.py`.
-# %% checks.py#common sha256:72f37fe350
+# %% checks.py#common sha256:731cb2373f
 """Checks for chapter 1.3's exercises, one per exercise:
 
     EX=curriculum/phase1_imitation/ch1.3_diffusion/exercises/suggested
@@ -11,29 +11,22 @@ outputs/ (EXERCISE_OUTPUTS names another folder). A failing check says in one li
 is still wrong.
 """
 
-import importlib.util
-import json
 import os
 from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
-import pytest
 import torch
 
 import curriculum
 from curriculum.common.envs.pusht import PushTEnv
+from curriculum.common.exercise_checks import check_predicted_run, wrong
 
 HERE = Path(__file__).resolve().parent
 EXERCISES = Path(os.environ.get("EXERCISE_DIR", HERE))
 OUTPUTS = Path(os.environ.get("EXERCISE_OUTPUTS", "outputs"))
 DIFFUSION_PY = (Path(curriculum.__file__).parent / "phase1_imitation"
                 / "ch1.3_diffusion" / "diffusion.py")
-
-
-def wrong(message: str):
-    """Fail with one line, no traceback: the line is the whole report."""
-    pytest.fail(message, pytrace=False)
 
 
 def region(path: Path, name: str, namespace: dict | None = None) -> dict:
@@ -140,7 +133,7 @@ def test_ex1_sampler_plans_what_the_chapters_plans():
               "velocity at t = i/steps and moves x by it times 1/steps"))
 
 
-# %% checks.py#ex2 sha256:7d4197fc4d
+# %% checks.py#ex2 sha256:c36564629c
 def ex2_problem(prediction) -> str | None:
     if not isinstance(prediction, dict):
         return "it must be a dict with fewest_steps and one_step_stalls"
@@ -153,47 +146,6 @@ def ex2_problem(prediction) -> str | None:
     return None
 
 
-def load(path: Path):
-    """Import an exercise file as a module; its main() stays unrun."""
-    if not path.is_file():
-        wrong(f"{path.name}: no such file in {path.parent}")
-    spec = importlib.util.spec_from_file_location(path.stem, path)
-    module = importlib.util.module_from_spec(spec)
-    problem = None
-    try:
-        spec.loader.exec_module(module)
-    except Exception as error:
-        problem = f"{path.name} does not import: {type(error).__name__}: {error}"
-    if problem:
-        wrong(problem)
-    return module
-
-
 def test_ex2_prediction_is_made_and_the_run_agrees_with_what_it_printed():
-    module = load(EXERCISES / "ex2_predict_steps.py")
-    problem = ex2_problem(module.PREDICTION)
-    if problem:
-        wrong(f"ex2: PREDICTION is not filled in: {problem}")
-    out = OUTPUTS / "ch1.3-diffusion-ex2"
-    for path in (out / "metrics.json", out / "summary.txt"):
-        if not path.is_file():
-            wrong(f"ex2: no {path}: run ex2_predict_steps.py first (its card)")
-    try:
-        metrics = json.loads((out / "metrics.json").read_text())
-    except json.JSONDecodeError as error:
-        metrics, problem = None, f"ex2: {out}/metrics.json is not JSON ({error})"
-    if problem:
-        wrong(problem)
-    if metrics.get("prediction") != module.PREDICTION:
-        wrong(f"ex2: the run in {out} recorded PREDICTION = "
-              f"{metrics.get('prediction')!r}, the file says {module.PREDICTION!r}: "
-              "predict first, then rerun")
-    try:
-        expected = module.summary(metrics)
-    except (KeyError, TypeError, IndexError) as error:
-        expected, problem = None, f"ex2: {out}/metrics.json lacks {error!r}: rerun"
-    if problem:
-        wrong(problem)
-    if (out / "summary.txt").read_text() != expected:
-        wrong(f"ex2: {out}/summary.txt (what the run printed) does not agree with its "
-              "metrics.json: rerun")
+    check_predicted_run("ex2", EXERCISES / "ex2_predict_steps.py", OUTPUTS / "ch1.3-diffusion-ex2",
+                        ex2_problem)

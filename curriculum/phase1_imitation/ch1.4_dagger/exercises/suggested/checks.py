@@ -1,5 +1,5 @@
 # Generated from chapters/phase1_imitation/ch1.4_dagger.md by `python -m tools tangle`; edit the chapter, or edit here and run `python -m tools stitch curriculum/phase1_imitation/ch1.4_dagger/exercises/suggested/checks.py`.
-# %% checks.py#common sha256:e86d37ad37
+# %% checks.py#common sha256:79433f702c
 """Checks for chapter 1.4's exercises, one per exercise:
 
     EX=curriculum/phase1_imitation/ch1.4_dagger/exercises/suggested
@@ -12,26 +12,19 @@ is still wrong.
 """
 
 import ast
-import importlib.util
-import json
 import os
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 import curriculum
+from curriculum.common.exercise_checks import check_predicted_run, wrong
 
 HERE = Path(__file__).resolve().parent
 EXERCISES = Path(os.environ.get("EXERCISE_DIR", HERE))
 OUTPUTS = Path(os.environ.get("EXERCISE_OUTPUTS", "outputs"))
 DAGGER_PY = (Path(curriculum.__file__).parent / "phase1_imitation" / "ch1.4_dagger"
              / "dagger.py")
-
-
-def wrong(message: str):
-    """Fail with one line, no traceback: the line is the whole report."""
-    pytest.fail(message, pytrace=False)
 
 
 def function(path: Path, name: str, namespace: dict) -> dict:
@@ -52,22 +45,6 @@ def function(path: Path, name: str, namespace: dict) -> dict:
         wrong(f"{path.name}: it defines no function {name} (`python -m tools tangle`)")
     exec(compile(ast.Module([node], type_ignores=[]), str(path), "exec"), namespace)
     return namespace
-
-
-def load(path: Path):
-    """Import an exercise file as a module; its main() stays unrun."""
-    if not path.is_file():
-        wrong(f"{path.name}: no such file in {path.parent}")
-    spec = importlib.util.spec_from_file_location(path.stem, path)
-    module = importlib.util.module_from_spec(spec)
-    problem = None
-    try:
-        spec.loader.exec_module(module)
-    except Exception as error:
-        problem = f"{path.name} does not import: {type(error).__name__}: {error}"
-    if problem:
-        wrong(problem)
-    return module
 
 
 # %% checks.py#ex1 sha256:3b74504768
@@ -165,7 +142,7 @@ def test_ex1_add_aggregates_what_the_chapters_aggregates():
                   "needs: every later draw of the run would change")
 
 
-# %% checks.py#ex2 sha256:65940e869f
+# %% checks.py#ex2 sha256:b5ed98b841
 def ex2_problem(prediction) -> str | None:
     if not isinstance(prediction, dict):
         return "it must be a dict with disagreement and best_iteration"
@@ -179,30 +156,5 @@ def ex2_problem(prediction) -> str | None:
 
 
 def test_ex2_prediction_is_made_and_the_run_agrees_with_what_it_printed():
-    module = load(EXERCISES / "ex2_predict_iterations.py")
-    problem = ex2_problem(module.PREDICTION)
-    if problem:
-        wrong(f"ex2: PREDICTION is not filled in: {problem}")
-    out = OUTPUTS / "ch1.4-dagger-ex2"
-    for path in (out / "metrics.json", out / "summary.txt"):
-        if not path.is_file():
-            wrong(f"ex2: no {path}: run ex2_predict_iterations.py first (its card)")
-    try:
-        metrics = json.loads((out / "metrics.json").read_text())
-    except json.JSONDecodeError as error:
-        metrics, problem = None, f"ex2: {out}/metrics.json is not JSON ({error})"
-    if problem:
-        wrong(problem)
-    if metrics.get("prediction") != module.PREDICTION:
-        wrong(f"ex2: the run in {out} recorded PREDICTION = "
-              f"{metrics.get('prediction')!r}, the file says {module.PREDICTION!r}: "
-              "predict first, then rerun")
-    try:
-        expected = module.summary(metrics)
-    except (KeyError, TypeError, IndexError) as error:
-        expected, problem = None, f"ex2: {out}/metrics.json lacks {error!r}: rerun"
-    if problem:
-        wrong(problem)
-    if (out / "summary.txt").read_text() != expected:
-        wrong(f"ex2: {out}/summary.txt (what the run printed) does not agree with its "
-              "metrics.json: rerun")
+    check_predicted_run("ex2", EXERCISES / "ex2_predict_iterations.py", OUTPUTS / "ch1.4-dagger-ex2",
+                        ex2_problem)
