@@ -396,8 +396,7 @@ def test_the_dataset_is_the_demos_then_one_episode_per_segment(
                 columns["action"][ids == n_demos], np.float32(labels)
             )
         assert (
-            "retrain with dagger.py --iterations 1 --data"
-            in aggregated[name]["stdout"]
+            "retrain with dagger.py --iterations 1 --data" in aggregated[name]["stdout"]
         )
 
 
