@@ -27,8 +27,8 @@ class PairingError(ValueError):
 
 
 # Results read from JSON are never mutated, and a claim's checks pair the same lists
-# hundreds of times (depends_on moves one value at a time): remember by identity, holding
-# each list so that its id cannot be reused while it is remembered.
+# hundreds of times (depends_on moves one value at a time): remember by identity,
+# holding each list so that its id cannot be reused while it is remembered.
 _REMEMBERED: dict = {}
 
 

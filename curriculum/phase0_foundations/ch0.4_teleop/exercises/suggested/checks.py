@@ -87,7 +87,7 @@ def test_ex1_lag_sends_what_the_chapter_sends():
                       "new one")
 
 
-# %% checks.py#ex2 sha256:649fed7118
+# %% checks.py#ex2 sha256:fe743d69d7
 def ex2_problem(prediction) -> str | None:
     if not isinstance(prediction, dict):
         return "it must be a dict with costs_most and pause_stalls"
@@ -101,5 +101,5 @@ def ex2_problem(prediction) -> str | None:
 
 
 def test_ex2_prediction_is_made_and_the_run_agrees_with_what_it_printed():
-    check_predicted_run("ex2", EXERCISES / "ex2_predict_habits.py", OUTPUTS / "ch0.4-teleop-ex2",
-                        ex2_problem)
+    check_predicted_run("ex2", EXERCISES / "ex2_predict_habits.py",
+                        OUTPUTS / "ch0.4-teleop-ex2", ex2_problem)

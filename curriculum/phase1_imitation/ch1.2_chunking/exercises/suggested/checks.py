@@ -77,7 +77,7 @@ def test_ex1_ensembled_matches_act_rule():
                   f"rule by {np.abs(got - want).max():.3g}: {hint}")
 
 
-# %% checks.py#ex2 sha256:9713f5d218
+# %% checks.py#ex2 sha256:c04927009b
 def ex2_problem(prediction) -> str | None:
     if not isinstance(prediction, dict):
         return "it must be a dict with most_solved and stalls"
@@ -89,5 +89,5 @@ def ex2_problem(prediction) -> str | None:
 
 
 def test_ex2_prediction_is_made_and_the_run_agrees_with_what_it_printed():
-    check_predicted_run("ex2", EXERCISES / "ex2_predict_chunk_sweep.py", OUTPUTS / "ch1.2-chunking-ex2",
-                        ex2_problem)
+    check_predicted_run("ex2", EXERCISES / "ex2_predict_chunk_sweep.py",
+                        OUTPUTS / "ch1.2-chunking-ex2", ex2_problem)

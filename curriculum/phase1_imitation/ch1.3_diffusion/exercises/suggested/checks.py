@@ -133,7 +133,7 @@ def test_ex1_sampler_plans_what_the_chapters_plans():
               "velocity at t = i/steps and moves x by it times 1/steps"))
 
 
-# %% checks.py#ex2 sha256:c36564629c
+# %% checks.py#ex2 sha256:c77a3b47ec
 def ex2_problem(prediction) -> str | None:
     if not isinstance(prediction, dict):
         return "it must be a dict with fewest_steps and one_step_stalls"
@@ -147,5 +147,5 @@ def ex2_problem(prediction) -> str | None:
 
 
 def test_ex2_prediction_is_made_and_the_run_agrees_with_what_it_printed():
-    check_predicted_run("ex2", EXERCISES / "ex2_predict_steps.py", OUTPUTS / "ch1.3-diffusion-ex2",
-                        ex2_problem)
+    check_predicted_run("ex2", EXERCISES / "ex2_predict_steps.py",
+                        OUTPUTS / "ch1.3-diffusion-ex2", ex2_problem)

@@ -142,7 +142,7 @@ def test_ex1_add_aggregates_what_the_chapters_aggregates():
                   "needs: every later draw of the run would change")
 
 
-# %% checks.py#ex2 sha256:b5ed98b841
+# %% checks.py#ex2 sha256:a52d358d1d
 def ex2_problem(prediction) -> str | None:
     if not isinstance(prediction, dict):
         return "it must be a dict with disagreement and best_iteration"
@@ -156,5 +156,5 @@ def ex2_problem(prediction) -> str | None:
 
 
 def test_ex2_prediction_is_made_and_the_run_agrees_with_what_it_printed():
-    check_predicted_run("ex2", EXERCISES / "ex2_predict_iterations.py", OUTPUTS / "ch1.4-dagger-ex2",
-                        ex2_problem)
+    check_predicted_run("ex2", EXERCISES / "ex2_predict_iterations.py",
+                        OUTPUTS / "ch1.4-dagger-ex2", ex2_problem)
