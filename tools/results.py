@@ -381,35 +381,32 @@ def claim_holds(
         outcome = stale_cache[memo]
         if isinstance(outcome, Exception):
             raise outcome
-        holds, values = outcome  # staleness is asked again: the cache may have changed
-        stale = False
-        for ref_text in values:
-            ref = Ref.parse(ref_text)
-            for run in ref.run.split("+"):
-                stale = _stale(root, ref.slug or slug, run, stale_cache) or stale
-        return holds, values, stale
-    try:
-        holds, values, stale = _claim_holds(root, slug, condition, stale_cache)
-    except (MissingResult, ValueError) as error:  # ClaimError is a ValueError
+    else:
+        try:
+            outcome = _judged(root, slug, condition)
+        except (MissingResult, ValueError) as error:  # ClaimError is a ValueError
+            if stale_cache is not None:
+                stale_cache[memo] = error
+            raise
         if stale_cache is not None:
-            stale_cache[memo] = error
-        raise
-    if stale_cache is not None:
-        stale_cache[memo] = (holds, values)
+            stale_cache[memo] = outcome
+    holds, values = outcome
+    # asked every time, not remembered: a caller may mark a run stale in between
+    stale = any(
+        _stale(root, Ref.parse(ref_text).slug or slug, run, stale_cache)
+        for ref_text in values
+        for run in Ref.parse(ref_text).run.split("+")
+    )
     return holds, values, stale
 
 
-def _claim_holds(root: Path, slug: str | None, condition: str, stale_cache):
+def _judged(root: Path, slug: str | None, condition: str) -> tuple:
+    """(does CONDITION hold, the values it read), refusing one that cannot fail."""
     from tools import claims
 
-    stale = False
-
     def value(ref_text: str):
-        nonlocal stale
         ref = Ref.parse(ref_text)
         runs = ref.run.split("+")  # RUN+RUN+...: the list of their values, in order
-        for run in runs:
-            stale = _stale(root, ref.slug or slug, run, stale_cache) or stale
         if len(runs) == 1:
             return lookup(root, slug, ref)
         return [
@@ -428,7 +425,7 @@ def _claim_holds(root: Path, slug: str | None, condition: str, stale_cache):
             " result it reads changes its outcome (a count is a whole number >= 0, a"
             " rate lies in [0, 1] and moves with its counts; tools/README.md, claims)"
         )
-    return holds, values, stale
+    return holds, values
 
 
 def across_runs(root: Path, slug: str | None, runs: list[str], key_fmt: str) -> str:
