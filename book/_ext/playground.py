@@ -229,22 +229,19 @@ def render(
     if mode == "teleop":
         return render_teleop(root, chapter, options, lineno)
     policy_ref = options.get("policy", "")
-    if policy_ref.count("/") not in (1, 2):
+    if policy_ref.count("/") != 1:
         raise UserError(
             chapter.rel,
             lineno,
             f"playground: :policy: {policy_ref!r} must be RUN/FILE, e.g."
-            " default/bc_policy.onnx, or SLUG/RUN/FILE for another chapter's run",
+            " default/bc_policy.onnx",
         )
-    # SLUG/RUN/FILE: another chapter's run, whose evaluation starts come with it
-    policy_slug, run, policy_file = (["", *policy_ref.split("/")])[-3:]
-    policy_slug = policy_slug or chapter.slug
-    whose = "this chapter's" if policy_slug == chapter.slug else f"the {policy_slug}"
+    run, policy_file = policy_ref.split("/")
     coverage_run = options.get("coverage", "")
     # RUN, or SLUG/RUN for another chapter's run: the demos are the book's, not one
     # chapter's
     coverage_slug, _, coverage_name = coverage_run.rpartition("/")
-    metrics_rel = f"{run_folder(policy_slug, run)}/metrics.json"
+    metrics_rel = f"{run_folder(chapter.slug, run)}/metrics.json"
     coverage_rel = (
         f"{run_folder(coverage_slug or chapter.slug, coverage_name)}/metrics.json"
     )
@@ -255,7 +252,7 @@ def render(
                 lineno,
                 f"playground: {rel} does not exist (fix: make results)",
             )
-    policy_rel = f"{run_folder(policy_slug, run)}/{policy_file}"
+    policy_rel = f"{run_folder(chapter.slug, run)}/{policy_file}"
     policy = Path(dev_policy).resolve() if dev_policy else root / policy_rel
     if not policy.is_file():
         raise UserError(
@@ -363,7 +360,6 @@ def render(
         live_bytes,
         contract,
         starter,
-        whose,
         mode,
     )
     return {"html": page, "config": config, "policy": policy, "inputs": inputs}
@@ -533,14 +529,13 @@ def _html(
     live_bytes,
     contract,
     starter,
-    whose="this chapter's",
     mode="policy",
 ):
     rate = metrics.get("success_rate")
     rate_text = f"{rate:.0%}" if isinstance(rate, (int, float)) else "?"
     n = len(metrics.get("episodes") or [])
     live = (
-        f"Live: the policy of {whose} {run} run (it solved {rate_text} of its"
+        f"Live: the policy of this chapter's {run} run (it solved {rate_text} of its"
         f" {n} held-out evaluation starts) drives PushT on MuJoCo in your browser, 10"
         " times a second. Drag the block with the mouse or a finger; with the table"
         " focused, the arrow keys move it 1 cm and Q / E turn it. The dashed outline"
@@ -560,11 +555,7 @@ def _html(
             " orange dotted line ahead of the pusher is the plan it committed to (the"
             " note under the table says more)."
         )
-    reference = (
-        f"Running the chapter's policy (the {run} run)."
-        if whose == "this chapter's"
-        else f"Running {whose} {run} run's policy."
-    )
+    reference = f"Running the chapter's policy (the {run} run)."
     extra = ""
     if mode == "dagger":
         live += playground_expert.LIVE
@@ -605,7 +596,7 @@ the arrow keys with the table focused. Each episode ends on success, after 20 s,
 <button type="button" data-action="reference">Back to the chapter's policy</button></div>
 <p class="z2r-pg-policy" data-policy="reference" data-reference="{html.escape(reference)}">{html.escape(reference)}</p>
 </div>
-<p class="z2r-pg-status" data-live="{html.escape(live)}">{html.escape(caption)} The policy is {html.escape(whose)}
+<p class="z2r-pg-status" data-live="{html.escape(live)}">{html.escape(caption)} The policy is this chapter's
 {html.escape(run)} run, which solved {rate_text} of its {n} held-out evaluation starts. The live playground
 replaces this poster when you start it (it needs JavaScript).</p>
 </div>"""

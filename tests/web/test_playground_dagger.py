@@ -90,9 +90,8 @@ def test_the_chapter_s_playground_is_a_dagger_page_with_the_expert_s_constants()
 def test_the_build_refuses_a_missing_policy_file_in_one_line():
     playground, _ = _ext()
     chapter, options = _options()
-    # RUN/FILE or SLUG/RUN/FILE: the same folder, a file that is not there
-    folder = options["policy"].rsplit("/", 1)[0]
-    options["policy"] = f"{folder}/missing_policy.onnx"
+    run, _ = options["policy"].split("/")
+    options["policy"] = f"{run}/missing_policy.onnx"
     with pytest.raises(UserError) as error:
         playground.render(REPO_ROOT, chapter, options, 7)
     text = str(error.value)
