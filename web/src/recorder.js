@@ -28,6 +28,11 @@ const LOG_LIMIT = 5000;
 export const PAD_BUTTONS = { 0: "keep", 1: "discard", 2: "retry", 9: "pause" };
 
 const clip = (v) => Math.min(1, Math.max(-1, v));
+// the Gamepad API's pads that are there (its list holds nulls for unplugged slots)
+const connectedPads = () => {
+  const pads = typeof navigator !== "undefined" && navigator.getGamepads ? navigator.getGamepads() : [];
+  return [...(pads || [])].filter((pad) => pad && pad.connected !== false);
+};
 
 export class Recorder {
   /**
@@ -102,9 +107,8 @@ export class Recorder {
    * dead zone.
    */
   gamepad() {
-    const pads = typeof navigator !== "undefined" && navigator.getGamepads ? navigator.getGamepads() : [];
-    for (const pad of pads || []) {
-      if (!pad || pad.connected === false || !pad.axes || pad.axes.length < 2) continue;
+    for (const pad of connectedPads()) {
+      if (!pad.axes || pad.axes.length < 2) continue;
       const x = Number(pad.axes[0]), y = -Number(pad.axes[1]);
       if (!Number.isFinite(x) || !Number.isFinite(y) || Math.sqrt(x * x + y * y) < STICK_DEADZONE) return null;
       this.lastKind = "gamepad";
@@ -118,11 +122,10 @@ export class Recorder {
    * them every control period, paused or not, since Start must also resume.
    */
   pollButtons(actions) {
-    const pads = typeof navigator !== "undefined" && navigator.getGamepads ? navigator.getGamepads() : [];
-    const pad = [...(pads || [])].find((p) => p && p.connected !== false && p.buttons);
+    const pad = connectedPads().find((p) => p.buttons);
     const down = new Set();
     for (const [index, button] of Array.from(pad ? pad.buttons : []).entries()) {
-      if (button && (button.pressed === true || button === 1)) down.add(index);
+      if (button && button.pressed === true) down.add(index);
     }
     const pressed = [...down].filter((index) => !this.buttonsDown.has(index));
     this.buttonsDown = down;
