@@ -14,7 +14,7 @@
 // its schema and version, and the sha256 of the pusht.xml the page loaded).
 
 import { Expert } from "./expert.js";
-import { COMMAND_REACH_M, MOVES } from "./recorder.js";
+import { COMMAND_REACH_M, MOVES, saveJson } from "./recorder.js";
 import { inputOf } from "./session.js";
 
 export const GRAB_PUSHER_M = 0.035; // a pointer this close to the pusher's centre takes it over
@@ -152,14 +152,7 @@ export class DaggerMode {
 
   download(document, policyName) {
     this.endSegment();
-    const blob = new Blob([JSON.stringify(this.file(policyName))], { type: "application/json" });
-    const link = document.createElement("a");
-    link.href = URL.createObjectURL(blob);
-    link.download = "zero2robot-pusht-corrections.json";
-    document.body.appendChild(link);
-    link.click();
-    link.remove();
-    setTimeout(() => URL.revokeObjectURL(link.href), 1000);
+    saveJson(document, "zero2robot-pusht-corrections.json", this.file(policyName));
   }
 
   clear() {

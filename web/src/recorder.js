@@ -28,6 +28,18 @@ const LOG_LIMIT = 5000;
 export const PAD_BUTTONS = { 0: "keep", 1: "discard", 2: "retry", 9: "pause" };
 
 const clip = (v) => Math.min(1, Math.max(-1, v));
+/** Hand DATA to the browser as a JSON file named NAME (the reader's download). */
+export function saveJson(document, name, data) {
+  const blob = new Blob([JSON.stringify(data)], { type: "application/json" });
+  const link = document.createElement("a");
+  link.href = URL.createObjectURL(blob);
+  link.download = name;
+  document.body.appendChild(link);
+  link.click();
+  link.remove();
+  setTimeout(() => URL.revokeObjectURL(link.href), 1000);
+}
+
 // the Gamepad API's pads that are there (its list holds nulls for unplugged slots)
 const connectedPads = () => {
   const pads = typeof navigator !== "undefined" && navigator.getGamepads ? navigator.getGamepads() : [];
@@ -342,14 +354,7 @@ export class Recorder {
   file() { return sessionFile(this.session, this.config); }
 
   download(document) {
-    const blob = new Blob([JSON.stringify(this.file())], { type: "application/json" });
-    const link = document.createElement("a");
-    link.href = URL.createObjectURL(blob);
-    link.download = "zero2robot-pusht-demos.json";
-    document.body.appendChild(link);
-    link.click();
-    link.remove();
-    setTimeout(() => URL.revokeObjectURL(link.href), 1000);
+    saveJson(document, "zero2robot-pusht-demos.json", this.file());
     if (this.storage) {
       try { this.storage.removeItem(this.storageKey); } catch { /* nothing kept, nothing to drop */ }
     }
