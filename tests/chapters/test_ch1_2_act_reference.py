@@ -25,6 +25,12 @@ EPISODE_KEYS = {
     "final_coverage",
     "episode_return",
     "stall_share",
+    "max_coverage",  # the shared grader's (chunks.receding_rollout) measures
+    "no_progress_share",
+    "reversal_share",
+    "pusher_path_m",
+    "pusher_net_m",
+    "winding_turns",
 }
 TOP_KEYS = {
     "successes",
@@ -38,6 +44,11 @@ TOP_KEYS = {
     "n_action_steps",
     "dim_model",
     "parameters",
+    "gym_pusht_score",
+    "gym_pusht_successes",
+    "stall_split",
+    "normalization_mapping",
+    "samples_seen",
 }
 
 
@@ -85,9 +96,33 @@ def test_smoke_trains_lerobot_act_and_writes_the_chapter_schema(smoke_runs):
     config = json.loads((out / "policy" / "config.json").read_text())
     assert config["type"] == "act" and config["chunk_size"] == 8
     assert config["n_action_steps"] == 4 and config["use_vae"] is True
+    # the scene (ENV: 8 of the 10 inputs) is normalized like the rest
+    assert config["normalization_mapping"]["ENV"] == "MEAN_STD"
+    assert metrics["normalization_mapping"]["ENV"] == "MEAN_STD"
+    assert metrics["samples_seen"] == 4 * 8
     assert (out / "policy" / "model.safetensors").is_file()
     assert not (out / "train").exists()
     assert "train: 4 steps in" in result.stdout and "eval: " in result.stdout
+
+
+@pytest.mark.slow
+def test_the_planner_normalizes_the_scene_and_refuses_an_input_out_of_range(smoke_runs):
+    import numpy as np
+
+    from curriculum.common import lerobot_reference
+    from curriculum.common.envs.pusht import PushTBatch
+
+    out, _ = smoke_runs["first"]
+    plan = lerobot_reference.planner(*lerobot_reference.load(out / "policy", "cpu")[:3])
+    obs = PushTBatch().reset([10000, 10001])
+    assert plan(obs).shape == (2, 8, 2)
+    # the fixed target pose has zero spread and normalizes to exactly 0; nothing else
+    # is far from the demos' range
+    assert 0 < plan.largest < 10
+    far = obs.copy()
+    far[:, 2] = 1e6  # a block a thousand kilometres away
+    with pytest.raises(ValueError, match="a normalized observation reached"):
+        plan(far)
 
 
 @pytest.mark.slow

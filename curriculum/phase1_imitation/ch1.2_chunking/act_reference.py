@@ -1,14 +1,21 @@
 """Reference run for chapter 1.2: LeRobot's own ACT on our demos, graded on our starts.
 
 Not tangled from the chapter (like curriculum/common/envs/pusht/evaluate_expert.py): it
-trains with LeRobot's own training entry, ``lerobot-train --policy.type=act``, run as a
-subprocess offline (local dataset root, no Hub, no wandb; HF_HOME as set), then loads the
-saved policy the way ``lerobot-eval`` does and rolls it out on the fixed held-out starts
-(``held_out_seeds``) with ``PushTBatch``, every episode at once:
-``preprocess_observation`` -> LeRobot's preprocessor -> ``policy.select_action`` ->
-postprocessor, ``policy.reset()`` once (ACT's action queue is batched, and every episode
-starts at step 0). metrics.json has chunking.py's per-episode schema, so every comparison
-with chapters 1.1 and 1.2 is paired start by start.
+trains with LeRobot's own training entry, ``lerobot-train --policy.type=act``, offline,
+then loads the saved policy with its processors as ``lerobot-eval`` does and rolls it out
+on the fixed held-out starts with ``chunks.receding_rollout``, the rollout that grades
+every chunk policy of the book: each plan is LeRobot's preprocessor, ACT's
+``predict_action_chunk`` and its postprocessor, and its first n_action_steps actions run
+(what ACT's action queue does). curriculum/common/lerobot_reference.py holds the train,
+load and plan steps. metrics.json has the book's per-episode schema and chunks.graded's
+summary (gym-pusht's figures included), so every comparison is paired start by start.
+
+Every input is normalized, the scene too: LeRobot's ACT leaves ENV features
+(observation.environment_state, 8 of our 10 inputs) raw by default, so
+``normalization_mapping`` adds ENV as MEAN_STD (NORMALIZATION). The target pose is
+constant in our demos (std 0): the env's target equals the stats' mean bit for bit, so
+those inputs are exactly 0; the planner refuses a normalized input that is not finite or
+is above 1e3.
 
 The defaults are a small ACT (width 256, feed-forward 1024: 7.4 M parameters, CVAE on, as
 LeRobot's ACT) with chunking.py's chunk (K = 8, 4 run per chunk, so every chunk fits inside
@@ -23,30 +30,24 @@ not ACT's ceiling; a GPU reruns it with more steps by flags alone (``--steps 200
 
 import argparse
 import json
-import math
-import os
-import re
-import shutil
-import subprocess
 import sys
 import time
-from collections import deque
 from pathlib import Path
 
 import numpy as np
 import torch
 
-from curriculum.common.demos import REPO_ID, load_demos  # sets HF_HUB_OFFLINE
+from curriculum.common import lerobot_reference
+from curriculum.common.chunks import graded, receding_rollout
+from curriculum.common.demos import load_demos  # sets HF_HUB_OFFLINE
 from curriculum.common.device import banner, detect_device
-from curriculum.common.envs.pusht import PushTBatch, PushTEnv, gen_demos
-from curriculum.common.evaluation import (
-    EVAL_STARTS,
-    episode_records,
-    held_out_seeds,
-    summary,
-)
+from curriculum.common.envs.pusht import PushTBatch, gen_demos
+from curriculum.common.evaluation import EVAL_STARTS, held_out_seeds
 from curriculum.common.flags import positive
 from curriculum.common.outputs import StagedOutput
+
+NORMALIZATION = ('{"VISUAL": "MEAN_STD", "STATE": "MEAN_STD", "ENV": "MEAN_STD", '
+                 '"ACTION": "MEAN_STD"}')  # LeRobot's ACT default plus ENV
 
 parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
 parser.add_argument("--data", type=Path, default=Path("outputs/pusht-demos"),
@@ -115,107 +116,32 @@ del demos
 
 
 # ---- train: lerobot-train, offline, into the staging folder ------------------------------
-train_dir = out.path / "train"
-command = [
-    sys.executable, "-m", "lerobot.scripts.lerobot_train",  # = lerobot-train, this Python's
-    f"--dataset.repo_id={REPO_ID}", f"--dataset.root={args.data.absolute()}",
-    "--dataset.video_backend=pyav",  # torchcodec wants a system FFmpeg we do not need
-    "--policy.type=act", f"--policy.device={args.device}", "--policy.push_to_hub=false",
-    f"--policy.dim_model={args.dim_model}", f"--policy.dim_feedforward={args.dim_feedforward}",
-    f"--policy.chunk_size={args.chunk_size}", f"--policy.n_action_steps={args.n_action_steps}",
-    f"--policy.use_vae={str(args.vae).lower()}", f"--policy.optimizer_lr={args.lr}",
-    "--wandb.enable=false", f"--num_workers={args.num_workers}", f"--seed={args.seed}",
-    f"--steps={args.steps}", f"--batch_size={args.batch_size}",
-    f"--log_freq={max(1, args.steps // 50)}", f"--save_freq={args.steps}",
-    f"--output_dir={train_dir}",
-]
-env = {**os.environ, "HF_HUB_OFFLINE": "1", "HF_DATASETS_OFFLINE": "1", "WANDB_MODE": "disabled"}
-if args.device == "cpu":
-    env["OMP_NUM_THREADS"] = "1"  # lerobot-train leaves torch's thread count to OpenMP
-LOG_LINE = re.compile(r"step:\S+ .*\bloss:(\S+)")
-print("train: " + " ".join(["lerobot-train", *command[3:]]), flush=True)
-train_started, logged_loss, tail = time.perf_counter(), [], deque(maxlen=30)
-trainer = subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                           text=True, bufsize=1)
-try:
-    for line in trainer.stdout:  # tqdm's \r updates arrive as lines too: keep only the logs
-        tail.append(line.rstrip())
-        found = LOG_LINE.search(line)
-        if found:
-            print("  " + line[found.start():].rstrip(), flush=True)
-            logged_loss.append(float(found[1]))
-            if not math.isfinite(logged_loss[-1]):  # diverged: every later number is noise
-                trainer.terminate()
-                sys.exit(f"error: lerobot-train's loss became {found[1]} by step "
-                         f"{len(logged_loss) * max(1, args.steps // 50)} (try a smaller --lr);"
-                         " nothing saved")
-    trainer.wait()
-finally:
-    if trainer.poll() is None:  # we were interrupted: the trainer goes with us
-        trainer.terminate()
-        trainer.wait()
-train_seconds = time.perf_counter() - train_started
-saved = train_dir / "checkpoints" / "last" / "pretrained_model"
-if trainer.returncode != 0 or not (saved / "model.safetensors").is_file():
-    print("\n".join(tail), file=sys.stderr)
-    sys.exit(f"error: lerobot-train failed (exit {trainer.returncode}; its last lines are "
-             "above); nothing saved")
-print(f"train: {args.steps} steps in {train_seconds:.1f} s, lerobot-train's start-up "
-      f"included ({train_seconds / args.steps:.2f} s/step overall)", flush=True)
-policy_dir = out.path / "policy"
-shutil.move(saved, policy_dir)  # the policy and its processors; the optimizer state goes
-shutil.rmtree(train_dir)
+train_seconds, logged_loss, policy_dir = lerobot_reference.train(
+    ["--policy.type=act", f"--policy.normalization_mapping={NORMALIZATION}",
+     f"--policy.dim_model={args.dim_model}", f"--policy.dim_feedforward={args.dim_feedforward}",
+     f"--policy.chunk_size={args.chunk_size}", f"--policy.n_action_steps={args.n_action_steps}",
+     f"--policy.use_vae={str(args.vae).lower()}", f"--policy.optimizer_lr={args.lr}"],
+    data=args.data, out=out.path, steps=args.steps, batch_size=args.batch_size,
+    seed=args.seed, device=args.device, num_workers=args.num_workers)
 
 
-# ---- evaluate: lerobot-eval's wiring on PushTBatch -----------------------------------------
-from lerobot.configs.policies import PreTrainedConfig  # noqa: E402
-from lerobot.envs.utils import preprocess_observation  # noqa: E402
-from lerobot.policies.factory import get_policy_class, make_pre_post_processors  # noqa: E402
-
-config = PreTrainedConfig.from_pretrained(policy_dir)
-config.device = args.device
-policy = get_policy_class(config.type).from_pretrained(policy_dir, config=config)
-policy.eval()
-parameters = sum(p.numel() for p in policy.parameters())
-if not all(torch.isfinite(p).all() for p in policy.parameters()):
-    sys.exit("error: the trained ACT holds NaN or infinite weights (try a smaller --lr); "
-             "nothing saved")
-preprocessor, postprocessor = make_pre_post_processors(
-    policy.config, pretrained_path=policy_dir,
-    preprocessor_overrides={"device_processor": {"device": args.device}})
-
-
-def rollout(envs, seeds):
-    """One episode per start seed, all at once; chunking.py's per-episode schema."""
-    obs = envs.reset(seeds)
-    start_distance = PushTEnv.block_target_distance(obs)
-    returns, done = np.zeros(len(seeds)), np.zeros(len(seeds), dtype=bool)
-    pusher_xy = [obs[:, :2]]
-    policy.reset()
-    while not done.all():
-        state, scene = PushTEnv.split_obs(obs)  # what lerobot-eval gets from a gym PushT
-        batch = preprocess_observation({"agent_pos": np.ascontiguousarray(state),
-                                        "environment_state": np.ascontiguousarray(scene)})
-        batch["task"] = [""] * len(seeds)
-        with torch.inference_mode():
-            action = postprocessor(policy.select_action(preprocessor(batch)))
-        obs, reward, done, info = envs.step(action.to("cpu").numpy())
-        returns += reward
-        pusher_xy.append(obs[:, :2])
-    return episode_records(seeds, start_distance, np.stack(pusher_xy), returns, info,
-                           envs.steps)
-
-
+# ---- evaluate: LeRobot's processors around predict_action_chunk, the book's rollout -------
+policy, preprocessor, postprocessor, parameters = lerobot_reference.load(policy_dir,
+                                                                          args.device)
+plan = lerobot_reference.planner(policy, preprocessor, postprocessor)
 eval_started = time.perf_counter()
-try:
-    rollouts = rollout(PushTBatch(), held_out_seeds(args.eval_episodes))
-except ValueError as error:  # a NaN action names its start; nothing is saved
+try:  # ACT's queue: a chunk, its first n_action_steps run, then the next; so is ours
+    episodes, _, plans = receding_rollout(plan, PushTBatch(),
+                                          held_out_seeds(args.eval_episodes),
+                                          args.n_action_steps)
+except ValueError as error:  # a NaN action or input names its start; nothing is saved
     sys.exit(f"error: {error}; nothing saved")
-headline = summary(rollouts)
+headline = graded(episodes)
 print(f"eval: {headline['successes']}/{args.eval_episodes} held-out starts solved in "
-      f"{time.perf_counter() - eval_started:.1f} s, mean stall share "
-      f"{headline['mean_stall_share']:.3f}, mean final coverage "
-      f"{headline['mean_final_coverage']:.3f}")
+      f"{time.perf_counter() - eval_started:.1f} s ({plans} plans; gym-pusht "
+      f"{headline['gym_pusht_successes']} at 95 %, score {headline['gym_pusht_score']:.3f}),"
+      f" mean stall share {headline['mean_stall_share']:.3f}; largest normalized input "
+      f"{plan.largest:.3f}")
 
 import lerobot  # noqa: E402
 
@@ -223,8 +149,9 @@ flags = ("steps", "batch_size", "lr", "dim_model", "dim_feedforward", "chunk_siz
          "n_action_steps", "vae", "seed", "eval_episodes", "smoke")
 metrics = {name: getattr(args, name) for name in flags} | {
     "policy": "lerobot act", "lerobot_version": lerobot.__version__,
-    "parameters": parameters, "logged_loss": logged_loss,
-    "episodes": rollouts,
+    "normalization_mapping": json.loads(NORMALIZATION), "parameters": parameters,
+    "logged_loss": logged_loss,
+    "samples_seen": args.steps * args.batch_size, "episodes": episodes,
 } | headline
 (out.path / "metrics.json").write_text(json.dumps(metrics, indent=2, sort_keys=True) + "\n",
                                        encoding="utf-8")
