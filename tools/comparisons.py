@@ -23,8 +23,6 @@ pair up: every pair must differ in the same factors, an arm's runs in --seed alo
 """
 
 import ast
-import functools
-import math
 import re
 import shlex
 from dataclasses import dataclass
@@ -32,6 +30,7 @@ from pathlib import Path
 
 from tools import claims
 from tools.chapter import Chapter, run_script
+from tools.script_flags import UNREAD, Option, parser_options, value_of
 
 SCRIPT, EVALUATION = "script", "evaluation"
 # `; differs: F F ...` just inside the closing parenthesis of a paired(...) format
@@ -191,16 +190,7 @@ def _pair_key(arms) -> frozenset:
     return frozenset(tuple(side.key() for side in arm) for arm in arms)
 
 
-UNREAD = object()  # a default that is not a literal
 ABSENT = object()  # a flag the script does not declare, not given
-
-
-@dataclass(frozen=True)
-class Option:
-    dest: str
-    sets: object  # what the option alone sets (store_true: True); None: takes values
-    many: bool  # nargs +, * or N > 1: always a tuple
-    default: object
 
 
 @dataclass(frozen=True)
@@ -228,93 +218,8 @@ def command(root: Path, chapter: Chapter, run: str) -> Command:
     return Command(script, flags, given_flags(flags, options), defaults)
 
 
-@functools.lru_cache(maxsize=32)
-def parser_options(source: str) -> dict[str, Option]:
-    """Option string -> Option for every `add_argument("--name", ...)` call of a
-    script's source (positional arguments aside)."""
-    found = {}
-    for node in ast.walk(ast.parse(source)):
-        if not (
-            isinstance(node, ast.Call)
-            and isinstance(node.func, ast.Attribute)
-            and node.func.attr == "add_argument"
-        ):
-            continue
-        names = [
-            a.value
-            for a in node.args
-            if isinstance(a, ast.Constant) and isinstance(a.value, str)
-        ]
-        longs = [n for n in names if n.startswith("-")]
-        if not longs:
-            continue
-        keywords = {k.arg: k.value for k in node.keywords if k.arg}
-        first = next((n for n in longs if n.startswith("--")), longs[0])
-        dest = _literal(keywords.get("dest"))
-        if not isinstance(dest, str):
-            dest = first.lstrip("-").replace("-", "_")
-        action = _action_name(keywords.get("action"))
-        nargs = _literal(keywords.get("nargs"))
-        many = nargs in ("+", "*") or (isinstance(nargs, int) and nargs > 1)
-        default = _default(keywords.get("default"), action)
-        sets = {"store_true": True, "store_false": False}.get(action)
-        for name in longs:
-            found[name] = Option(
-                dest, True if action == "BooleanOptionalAction" else sets, many, default
-            )
-            if action == "BooleanOptionalAction" and name.startswith("--"):
-                found[f"--no-{name[2:]}"] = Option(dest, False, many, default)
-    return found
-
-
-def _action_name(node) -> str | None:
-    """ "store_true", or the last name of argparse.BooleanOptionalAction."""
-    if isinstance(node, ast.Constant):
-        return node.value
-    if isinstance(node, ast.Attribute):
-        return node.attr
-    return node.id if isinstance(node, ast.Name) else None
-
-
-def _literal(node):
-    try:
-        return ast.literal_eval(node) if node is not None else None
-    except ValueError:
-        return UNREAD
-
-
-def _default(node, action):
-    if node is None:
-        return {"store_true": False, "store_false": True}.get(action)
-    if (  # Path("outputs/x")
-        isinstance(node, ast.Call)
-        and getattr(node.func, "id", None) == "Path"
-        and len(node.args) == 1
-        and not node.keywords
-    ):
-        node = node.args[0]
-    value = _literal(node)
-    if isinstance(value, list | tuple):
-        return tuple(_value(v) for v in value)
-    return _value(value)
-
-
-def _value(value):
-    """A flag's value as compared: a number where the text reads as one."""
-    if not isinstance(value, str):
-        return value
-    for kind in (int, float):
-        try:
-            number = kind(value)
-        except ValueError:
-            continue
-        if math.isfinite(number):
-            return number
-    return value
-
-
 def _an_option(token: str) -> bool:
-    return token.startswith("-") and len(token) > 1 and _value(token) == token
+    return token.startswith("-") and len(token) > 1 and value_of(token) == token
 
 
 def given_flags(flags: str, options: dict[str, Option]) -> dict:
@@ -341,9 +246,9 @@ def given_flags(flags: str, options: dict[str, Option]) -> dict:
         if not values:
             given[dest] = option.sets if option and option.sets is not None else True
         elif len(values) == 1 and not (option and option.many):
-            given[dest] = _value(values[0])
+            given[dest] = value_of(values[0])
         else:
-            given[dest] = tuple(_value(v) for v in values)
+            given[dest] = tuple(value_of(v) for v in values)
     return given
 
 

@@ -6,6 +6,7 @@ No Sphinx import here: tangle, stitch and the checker must stay fast and standal
 import ast
 import functools
 import hashlib
+import json
 from pathlib import Path
 
 SHORT_HEX = 10  # digits shown on the page and in tangled-file markers
@@ -116,3 +117,32 @@ def bytes_fingerprint(data: bytes) -> str:
 
 def artifact_fingerprint(path: Path) -> str:
     return bytes_fingerprint(path.read_bytes())
+
+
+def dataset_fingerprint(folder: Path) -> str:
+    """What provenance.json["inputs"] records for a dataset folder a run reads
+    (outputs/pusht-demos): sha256 over each file's path inside the folder and its
+    content. A JSON file counts as the data it parses to, keys sorted: LeRobot writes
+    meta/stats.json's keys in an order that differs between two identical writes, so
+    its bytes do not pin the data. Every other file counts byte for byte. Remembered
+    while no file's size or mtime changes."""
+    files = sorted(p for p in Path(folder).rglob("*") if p.is_file())
+    signature = tuple(
+        (p.relative_to(folder).as_posix(), p.stat().st_size, p.stat().st_mtime_ns)
+        for p in files
+    )
+    return _dataset_fingerprint(str(Path(folder).resolve()), signature)
+
+
+@functools.lru_cache(maxsize=16)
+def _dataset_fingerprint(folder: str, signature: tuple) -> str:
+    digest = hashlib.sha256()
+    for rel, _, _ in signature:
+        data = (Path(folder) / rel).read_bytes()
+        if rel.endswith(".json"):
+            try:
+                data = json.dumps(json.loads(data), sort_keys=True).encode()
+            except ValueError:  # not JSON after all: its bytes, like any other file
+                pass
+        digest.update(f"{rel}\0{hashlib.sha256(data).hexdigest()}\0".encode())
+    return "dataset-sha256:" + digest.hexdigest()

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path, PurePath
 
-from tools import provenance, results
+from tools import inputs, provenance, results
 from tools.chapter import Chapter
 from tools.errors import UserError
 from tools.fingerprint import bytes_fingerprint
@@ -47,6 +47,7 @@ class Run:
     # fingerprints taken before the run started
     code: dict = field(default_factory=dict)
     data: dict = field(default_factory=dict)  # data files the code reads, likewise
+    inputs: dict = field(default_factory=dict)  # datasets it reads, likewise
     expected_s: float = 0.0  # last recorded wall time, for the progress estimate
     wall_s: float = 0.0
     cpus: int = 1  # what the run asks a cluster for (its declaration's `cpus:`)
@@ -69,6 +70,12 @@ class Run:
         """(code, data files) fingerprints of the run's script, `uses:` and what they
         import."""
         return provenance.run_fingerprints(root, [self.script, *self.uses], self.label)
+
+    def input_fingerprints(self, root: Path) -> dict:
+        """The fingerprints of the dataset folders the run reads (its --data)."""
+        return inputs.input_fingerprints(
+            root, inputs.run_inputs(root, self.script, self.flags)
+        )
 
 
 def commit(root: Path, runs: list[Run], tier: str | None) -> None:
@@ -163,6 +170,15 @@ def folder_files(root: Path, run: Run) -> dict[str, bytes]:
             f"changed while {run.label} was running, so its results would not "
             "match any one version of the code; rerun; nothing written",
         )
+    read = run.input_fingerprints(root)
+    if read != run.inputs:
+        changed = sorted(set(read.items()) ^ set(run.inputs.items()))
+        raise UserError(
+            changed[0][0],
+            None,
+            f"changed while {run.label} was running, so its results would not rest on"
+            " any one version of that data; rerun; nothing written",
+        )
     files = {
         "metrics.json": metrics,
         **kept_files,
@@ -179,6 +195,7 @@ def folder_files(root: Path, run: Run) -> dict[str, bytes]:
         keep=run.keep,
         wall_s=run.wall_s,
         remote=run.remote,
+        inputs=run.inputs,
     )
     # what the checker will read: refused unless it reads as fresh
     files["provenance.json"] = provenance.provenance_file(root, record)

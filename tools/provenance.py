@@ -4,7 +4,8 @@ now.
 The one home of:
 - where a run's files live: `run_folder(slug, run)` is results/<slug>/<run>;
 - what a run used: `closure` and `run_fingerprints` (the import walk of tools/imports.py
-  over the run's scripts, and the fingerprints of tools/fingerprint.py);
+  over the run's scripts, and the fingerprints of tools/fingerprint.py; the datasets it
+  reads are tools/inputs.py's);
 - the writer: `provenance_of` (the record) and `provenance_file` (its bytes, checked
   fresh);
 - the reader and the judge: `read_provenance`, `problems` (code, data and artifacts) and
@@ -33,6 +34,7 @@ from tools.fingerprint import (
     artifact_fingerprint,
     code_fingerprints,
     data_fingerprints,
+    dataset_fingerprint,
     file_fingerprint,
     semantic_fingerprint,
 )
@@ -116,6 +118,7 @@ def provenance_of(
     keep: list[str],
     wall_s: float,
     remote: dict | None = None,
+    inputs: dict | None = None,
 ) -> dict:
     """The one provenance record: what produced a results folder, and the sha256 of each
     file in it. REMOTE: a cluster run's worker `packages`, `machine` and `ran_on` (no
@@ -125,6 +128,7 @@ def provenance_of(
         "flags": flags,
         "code": code,
         "data_files": data,
+        **({"inputs": inputs} if inputs else {}),
         "artifacts": artifacts,
         **({"uses": uses} if uses else {}),
         **(remote or {"packages": package_versions(), "machine": machine()}),
@@ -296,12 +300,16 @@ def stale_files(root: Path, provenance: dict) -> list[tuple[str, str, str]]:
     """(file, recorded, now) for every recorded file that changed since the run.
 
     provenance["code"] holds Python files (semantic fingerprints: comments don't count);
-    provenance["data_files"] the data files the code reads (text fingerprints).
+    provenance["data_files"] the data files the code reads (text fingerprints);
+    provenance["inputs"] the dataset folders the run read (dataset fingerprints),
+    compared where the folder is here: a clone without outputs/ cannot say, and says
+    nothing.
     """
     changed, root = [], root.resolve()
     for key, fingerprint_of in (
         ("code", lambda p: semantic_fingerprint(p.read_text(encoding="utf-8"))),
         ("data_files", file_fingerprint),
+        ("inputs", None),
     ):
         recorded_files = provenance.get(key) or {}
         if not isinstance(recorded_files, dict):
@@ -317,6 +325,10 @@ def stale_files(root: Path, provenance: dict) -> list[tuple[str, str, str]]:
             path = (root / str(rel)).resolve()
             if not path.is_relative_to(root):
                 changed.append((str(rel), str(recorded), "outside the repo"))
+                continue
+            if fingerprint_of is None:  # a dataset: judged where one is here
+                if path.is_dir() and dataset_fingerprint(path) != recorded:
+                    changed.append((str(rel), str(recorded), dataset_fingerprint(path)))
                 continue
             try:
                 now = fingerprint_of(path) if path.is_file() else "missing"

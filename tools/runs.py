@@ -103,6 +103,7 @@ def rerun(
         results.read_wallclock(root)
     for run in runs:
         run.code, run.data = run.fingerprints(root)
+        run.inputs = run.input_fingerprints(root)
         run.expected_s = provenance.recorded_wall_time(root, run.chapter.slug, run.name)
     workdir = Path(tempfile.mkdtemp(prefix="zero2robot-results-"))
     # SIGTERM and SIGHUP stop the runs as Ctrl-C does; a SIGKILL, which nothing can

@@ -10,6 +10,7 @@ metrics.json to --out. Its runs are real subprocesses.
 import csv
 import hashlib
 import json
+import shutil
 from pathlib import Path
 
 import pytest
@@ -616,3 +617,86 @@ def test_a_run_never_timed_starts_before_one_already_timed(repo, capsys):
         if line.startswith("[start]")
     ]
     assert starts == ["ch0-probe/other:", "ch0-probe/default:"], starts
+
+
+# --- the datasets a run reads (provenance "inputs") ----------------------------------
+
+
+DATA_SCRIPT = (
+    "import argparse, json\nfrom pathlib import Path\np ="
+    " argparse.ArgumentParser()\np.add_argument('--data', type=Path,"
+    " default=Path('outputs/probe-demos'))\np.add_argument('--smoke',"
+    " action='store_true')\np.add_argument('--out', type=Path)\na ="
+    " p.parse_args()\na.out.mkdir(parents=True, exist_ok=True)\nn ="
+    " 0 if a.smoke else len(list(a.data.iterdir()))\n(a.out /"
+    " 'metrics.json').write_text(json.dumps({'files': n}))\n"
+)
+
+
+def probe_demos(repo: Path, name: str = "probe-demos") -> Path:
+    folder = repo / "outputs" / name
+    (folder / "meta").mkdir(parents=True, exist_ok=True)
+    (folder / "meta" / "stats.json").write_text('{"b": [1, 2], "a": {"y": 1, "x": 2}}')
+    (folder / "data.bin").write_bytes(bytes(range(16)))
+    return folder
+
+
+def test_a_run_records_the_dataset_it_reads_and_goes_stale_when_it_changes(repo):
+    from tools.fingerprint import dataset_fingerprint
+
+    demos = probe_demos(repo)
+    (repo / "curriculum/demo/reader.py").write_text(DATA_SCRIPT)
+    add_run(repo, "reader: {script: curriculum/demo/reader.py}")
+    assert results(repo, "--run", "reader") == 0
+    assert provenance(repo, "reader")["inputs"] == {
+        "outputs/probe-demos": dataset_fingerprint(demos)
+    }
+    assert main(["--root", str(repo), "notebooks"]) == 0
+    assert check(repo)[0] == []
+    # the same data, its JSON keys written in another order: still the same dataset
+    (demos / "meta" / "stats.json").write_text('{"a": {"x": 2, "y": 1}, "b": [1, 2]}')
+    assert check(repo)[0] == []
+    # one byte of it changed: the run no longer rests on the data here
+    (demos / "data.bin").write_bytes(bytes(range(1, 17)))
+    failures, _ = check(repo)
+    assert any(
+        "reader/provenance.json: stale: outputs/probe-demos" in f for f in failures
+    ), failures
+    # and --stale reruns it, recording the data as it is now
+    assert results(repo, "--run", "reader", "--stale") == 0
+    assert provenance(repo, "reader")["inputs"] == {
+        "outputs/probe-demos": dataset_fingerprint(demos)
+    }
+    # a clone without the dataset cannot compare, and says nothing
+    shutil.rmtree(repo / "outputs")
+    assert check(repo)[0] == []
+
+
+def test_inputs_follow_the_data_flag_and_none_with_smoke_or_without_one(repo):
+    from tools.inputs import run_inputs
+
+    (repo / "curriculum/demo/reader.py").write_text(DATA_SCRIPT)
+    script = "curriculum/demo/reader.py"
+    assert run_inputs(repo, script, []) == ["outputs/probe-demos"]
+    assert run_inputs(repo, script, ["--data", "outputs/other"]) == ["outputs/other"]
+    assert run_inputs(repo, script, ["--data=outputs/x/"]) == ["outputs/x"]
+    assert run_inputs(repo, script, ["--smoke"]) == []
+    assert run_inputs(repo, script, ["--data", "/elsewhere/demos"]) == []
+    assert run_inputs(repo, script, ["--data", "../demos"]) == []
+    assert run_inputs(repo, SCRIPT, ["--seed", "3"]) == []  # no --data: reads none
+
+
+def test_a_dataset_changed_while_its_run_runs_is_refused_and_nothing_lands(
+    repo, capsys
+):
+    demos = probe_demos(repo)
+    slow = DATA_SCRIPT.replace(
+        "a = p.parse_args()",
+        "a = p.parse_args()\n(a.data / 'data.bin').write_bytes(b'rewritten meanwhile')",
+    )
+    (repo / "curriculum/demo/reader.py").write_text(slow)
+    add_run(repo, "reader: {script: curriculum/demo/reader.py}")
+    assert results(repo, "--run", "reader") == 1
+    assert "outputs/probe-demos" in capsys.readouterr().err
+    assert not run_folder(repo, "reader").exists()
+    assert demos.is_dir()
