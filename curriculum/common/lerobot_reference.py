@@ -3,7 +3,10 @@ graded by the book's rollout.
 
 Chapter 1.2's ACT (act_reference.py) and chapter 1.3's DiffusionPolicy
 (diffusion_reference.py) are both "LeRobot's policy at this machine's budget, on our
-demos and starts". Each run does the same three things, kept here once:
+demos and starts". Each run does the same three things, kept here once. (ACT uses it;
+diffusion_reference.py still carries its own copy of the same steps, since moving it
+here makes its committed run stale: it moves with that run's next regeneration, with
+``planner(..., obs_axis=True)``.)
 
 - `train`: ``lerobot-train`` as a subprocess of this Python, offline (a local dataset
   root, no Hub, no wandb), its logged losses echoed and collected, a diverged loss or a

@@ -9,8 +9,6 @@ diffusion.py and regression.py: ``plan(obs)`` is LeRobot's preprocessor ->
 ``policy.predict_action_chunk`` (n_obs_steps = 1, queues empty, so the batch is used
 as given) -> postprocessor, the first n_action_steps of each chunk run open loop, then
 it plans again. metrics.json has the other arms' episodes and chunks.graded's summary.
-The train, load and plan steps are curriculum/common/lerobot_reference.py's, shared with
-chapter 1.2's ACT.
 
 Every input is normalized, the scene too: LeRobot's diffusion leaves ENV features
 (observation.environment_state) unnormalized by default, so ``normalization_mapping``
@@ -41,18 +39,23 @@ trains 200 k steps); a GPU reruns it by flags alone (``--steps 50000 --num_worke
 
 import argparse
 import json
+import math
+import os
+import re
+import shutil
+import subprocess
 import sys
 import time
+from collections import deque
 from pathlib import Path
 
 import numpy as np
 import torch
 
-from curriculum.common import lerobot_reference
 from curriculum.common.chunks import graded, receding_rollout
-from curriculum.common.demos import load_demos  # sets HF_HUB_OFFLINE
+from curriculum.common.demos import REPO_ID, load_demos  # sets HF_HUB_OFFLINE
 from curriculum.common.device import banner, detect_device
-from curriculum.common.envs.pusht import PushTBatch, gen_demos
+from curriculum.common.envs.pusht import PushTBatch, PushTEnv, gen_demos
 from curriculum.common.evaluation import EVAL_STARTS, held_out_seeds
 from curriculum.common.flags import positive
 from curriculum.common.outputs import StagedOutput
@@ -127,23 +130,106 @@ del demos
 
 
 # ---- train: lerobot-train, offline, into the staging folder --------------------------
-train_seconds, logged_loss, policy_dir = lerobot_reference.train(
-    ["--policy.type=diffusion", f"--policy.normalization_mapping={NORMALIZATION}",
-     "--policy.n_obs_steps=1", f"--policy.horizon={args.horizon}",
-     f"--policy.n_action_steps={args.n_action_steps}",
-     f"--policy.drop_n_last_frames={args.horizon - args.n_action_steps}",
-     f"--policy.down_dims=[{','.join(map(str, args.down_dims))}]",
-     "--policy.noise_scheduler_type=DDIM",
-     f"--policy.num_inference_steps={args.num_inference_steps}",
-     f"--policy.optimizer_lr={args.lr}"],
-    data=args.data, out=out.path, steps=args.steps, batch_size=args.batch_size,
-    seed=args.seed, device=args.device, num_workers=args.num_workers)
+train_dir = out.path / "train"
+command = [
+    sys.executable, "-m", "lerobot.scripts.lerobot_train",  # lerobot-train, this Python
+    f"--dataset.repo_id={REPO_ID}", f"--dataset.root={args.data.absolute()}",
+    "--dataset.video_backend=pyav",  # torchcodec wants a system FFmpeg we do not need
+    "--policy.type=diffusion", f"--policy.device={args.device}",
+    "--policy.push_to_hub=false", f"--policy.normalization_mapping={NORMALIZATION}",
+    "--policy.n_obs_steps=1", f"--policy.horizon={args.horizon}",
+    f"--policy.n_action_steps={args.n_action_steps}",
+    f"--policy.drop_n_last_frames={args.horizon - args.n_action_steps}",
+    f"--policy.down_dims=[{','.join(map(str, args.down_dims))}]",
+    "--policy.noise_scheduler_type=DDIM",
+    f"--policy.num_inference_steps={args.num_inference_steps}",
+    f"--policy.optimizer_lr={args.lr}",
+    "--wandb.enable=false", f"--num_workers={args.num_workers}", f"--seed={args.seed}",
+    f"--steps={args.steps}", f"--batch_size={args.batch_size}",
+    f"--log_freq={max(1, args.steps // 50)}", f"--save_freq={args.steps}",
+    f"--output_dir={train_dir}",
+]
+env = {**os.environ, "HF_HUB_OFFLINE": "1", "HF_DATASETS_OFFLINE": "1",
+       "WANDB_MODE": "disabled"}
+if args.device == "cpu":
+    env["OMP_NUM_THREADS"] = "1"  # lerobot-train leaves torch's thread count to OpenMP
+LOG_LINE = re.compile(r"step:\S+ .*\bloss:(\S+)")
+print("train: " + " ".join(["lerobot-train", *command[3:]]), flush=True)
+train_started, logged_loss, tail = time.perf_counter(), [], deque(maxlen=30)
+trainer = subprocess.Popen(command, env=env, stdout=subprocess.PIPE,
+                           stderr=subprocess.STDOUT, text=True, bufsize=1)
+try:
+    for line in trainer.stdout:  # tqdm's \r updates arrive as lines: keep only the logs
+        tail.append(line.rstrip())
+        found = LOG_LINE.search(line)
+        if found:
+            print("  " + line[found.start():].rstrip(), flush=True)
+            logged_loss.append(float(found[1]))
+            if not math.isfinite(logged_loss[-1]):  # diverged: the rest is noise
+                trainer.terminate()
+                step = len(logged_loss) * max(1, args.steps // 50)
+                sys.exit(f"error: lerobot-train's loss became {found[1]} by step "
+                         f"{step} (try a smaller --lr); nothing saved")
+    trainer.wait()
+finally:
+    if trainer.poll() is None:  # we were interrupted: the trainer goes with us
+        trainer.terminate()
+        trainer.wait()
+train_seconds = time.perf_counter() - train_started
+saved = train_dir / "checkpoints" / "last" / "pretrained_model"
+if trainer.returncode != 0 or not (saved / "model.safetensors").is_file():
+    print("\n".join(tail), file=sys.stderr)
+    sys.exit(f"error: lerobot-train failed (exit {trainer.returncode}; its last lines "
+             "are above); nothing saved")
+print(f"train: {args.steps} steps in {train_seconds:.1f} s, lerobot-train's start-up "
+      f"included ({train_seconds / args.steps:.2f} s/step overall)", flush=True)
+policy_dir = out.path / "policy"
+shutil.move(saved, policy_dir)  # the policy and its processors, not the optimizer
+shutil.rmtree(train_dir)
 
 
 # ---- evaluate: LeRobot's processors around predict_action_chunk, our rollout ---------
-policy, preprocessor, postprocessor, parameters = lerobot_reference.load(policy_dir,
-                                                                          args.device)
-plan = lerobot_reference.planner(policy, preprocessor, postprocessor, obs_axis=True)
+from lerobot.configs.policies import PreTrainedConfig  # noqa: E402
+from lerobot.envs.utils import preprocess_observation  # noqa: E402
+from lerobot.policies.factory import (  # noqa: E402
+    get_policy_class,
+    make_pre_post_processors,
+)
+
+config = PreTrainedConfig.from_pretrained(policy_dir)
+config.device = args.device
+policy = get_policy_class(config.type).from_pretrained(policy_dir, config=config)
+policy.eval()
+policy.reset()  # empty queues: predict_action_chunk takes the batch as given
+parameters = sum(p.numel() for p in policy.parameters())
+if not all(torch.isfinite(p).all() for p in policy.parameters()):
+    sys.exit("error: the trained policy holds NaN or infinite weights (try a smaller "
+             "--lr); nothing saved")
+preprocessor, postprocessor = make_pre_post_processors(
+    policy.config, pretrained_path=policy_dir,
+    preprocessor_overrides={"device_processor": {"device": args.device}})
+largest = 0.0  # the largest normalized input seen
+
+
+def plan(obs):
+    """Raw obs float32[N, 10] -> raw chunks float32[N, n_action_steps, 2]."""
+    global largest
+    state, scene = PushTEnv.split_obs(obs)  # what lerobot-eval gets from a gym PushT
+    batch = preprocess_observation({"agent_pos": np.ascontiguousarray(state),
+                                    "environment_state": np.ascontiguousarray(scene)})
+    batch["task"] = [""] * len(obs)
+    batch = preprocessor(batch)
+    inputs = {key: batch[key][:, None] for key in  # (N, n_obs_steps = 1, dim)
+              ("observation.state", "observation.environment_state")}
+    seen = max(float(v.abs().max()) for v in inputs.values())  # NaN propagates
+    if not seen <= 1e3:
+        raise ValueError(f"a normalized observation reached {seen}")
+    largest = max(largest, seen)
+    with torch.inference_mode():
+        chunk = postprocessor(policy.predict_action_chunk(inputs))
+    return chunk.to("cpu").numpy()
+
+
 eval_started = time.perf_counter()
 torch.manual_seed(args.seed)  # the denoiser's noise: torch's global generator
 try:
@@ -157,7 +243,7 @@ print(f"eval: {headline['successes']}/{args.eval_episodes} held-out starts solve
       f"{time.perf_counter() - eval_started:.1f} s ({plans} plans; gym-pusht "
       f"{headline['gym_pusht_successes']} at 95 %, score "
       f"{headline['gym_pusht_score']:.3f}), sides {headline['sides']}; largest "
-      f"normalized input {plan.largest:.3f}")
+      f"normalized input {largest:.3f}")
 
 import lerobot  # noqa: E402
 
