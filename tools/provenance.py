@@ -34,11 +34,11 @@ from tools.fingerprint import (
     artifact_fingerprint,
     code_fingerprints,
     data_fingerprints,
-    dataset_fingerprint,
     file_fingerprint,
     semantic_fingerprint,
 )
 from tools.imports import data_files, local_modules
+from tools.inputs import input_fingerprint
 
 RESULTS = "results"
 WALLCLOCK = f"{RESULTS}/wallclock.csv"
@@ -301,9 +301,8 @@ def stale_files(root: Path, provenance: dict) -> list[tuple[str, str, str]]:
 
     provenance["code"] holds Python files (semantic fingerprints: comments don't count);
     provenance["data_files"] the data files the code reads (text fingerprints);
-    provenance["inputs"] the dataset folders the run read (dataset fingerprints),
-    compared where the folder is here: a clone without outputs/ cannot say, and says
-    nothing.
+    provenance["inputs"] the datasets and files the run read (tools/inputs.py),
+    compared where each is here: a clone without outputs/ cannot say, and says nothing.
     """
     changed, root = [], root.resolve()
     for key, fingerprint_of in (
@@ -326,9 +325,9 @@ def stale_files(root: Path, provenance: dict) -> list[tuple[str, str, str]]:
             if not path.is_relative_to(root):
                 changed.append((str(rel), str(recorded), "outside the repo"))
                 continue
-            if fingerprint_of is None:  # a dataset: judged where one is here
-                if path.is_dir() and dataset_fingerprint(path) != recorded:
-                    changed.append((str(rel), str(recorded), dataset_fingerprint(path)))
+            if fingerprint_of is None:  # an input: judged where it is here
+                if path.exists() and input_fingerprint(path) != recorded:
+                    changed.append((str(rel), str(recorded), input_fingerprint(path)))
                 continue
             try:
                 now = fingerprint_of(path) if path.is_file() else "missing"

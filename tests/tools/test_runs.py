@@ -700,3 +700,37 @@ def test_a_dataset_changed_while_its_run_runs_is_refused_and_nothing_lands(
     assert "outputs/probe-demos" in capsys.readouterr().err
     assert not run_folder(repo, "reader").exists()
     assert demos.is_dir()
+
+
+def test_a_policy_file_a_run_grades_is_an_input_and_a_new_one_makes_it_stale(repo):
+    from tools.fingerprint import artifact_fingerprint
+    from tools.inputs import run_inputs
+
+    grader = DATA_SCRIPT.replace("'--data'", "'--policy'").replace(
+        "len(list(a.data.iterdir()))", "len(a.policy.read_bytes())"
+    )
+    (repo / "curriculum/demo/grader.py").write_text(grader)
+    script = "curriculum/demo/grader.py"
+    assert run_inputs(repo, script, ["--policy", "results/policy.onnx"]) == [
+        "results/policy.onnx"
+    ]
+    # (not under results/, where a file no run wrote fails the checker)
+    policy = repo / "curriculum/demo/policy.onnx"
+    policy.write_bytes(b"weights v1")
+    add_run(
+        repo,
+        'grade: {script: curriculum/demo/grader.py, flags: "--policy'
+        ' curriculum/demo/policy.onnx"}',
+    )
+    assert results(repo, "--run", "grade") == 0
+    assert provenance(repo, "grade")["inputs"] == {
+        "curriculum/demo/policy.onnx": artifact_fingerprint(policy)
+    }
+    assert main(["--root", str(repo), "notebooks"]) == 0
+    assert check(repo)[0] == []
+    policy.write_bytes(b"weights v2")
+    failures, _ = check(repo)
+    assert any(
+        "grade/provenance.json: stale: curriculum/demo/policy.onnx" in f
+        for f in failures
+    ), failures
