@@ -6,7 +6,8 @@ implementation of the same function, and in closed loop a difference of about 1e
 call can move an episode's outcome. So the exported file is graded on its own here,
 with the rollout that grades every chunk policy of the book (chunks.receding_rollout):
 the book's success, gym-pusht's figures (best coverage, success at 0.95, the clipped
-score), stalls split by outcome and the hesitation shares, start by start, so a page
+score), stalls split by outcome and the hesitation shares (each also for solved and
+for failed episodes apart: `by_outcome`), start by start, so a page
 can pair it with the torch policy's own episodes. A chunk policy's file says how many
 actions of each plan to run (its `zero2robot.n_action_steps`); a one-action policy runs
 one. `--expert` grades the scripted expert the same way, one per episode, so the demos'
@@ -63,6 +64,27 @@ def expert_planner(n: int):
     return plan, 1
 
 
+def by_outcome(episodes: list) -> dict:
+    """For solved and for failed episodes: how many, and their means of the per-episode
+    stall, no-progress and reversal shares, and the medians of the pusher's path and net
+    displacement (m): where a policy hesitates, dithers or wanders, told apart by how
+    the episode ended (None where no episode is in the group)."""
+    split = {}
+    for name, solved in (("solved", True), ("failed", False)):
+        group = [e for e in episodes if bool(e["success"]) == solved]
+        split[name] = {"episodes": len(group)} | {
+            key: (round(float(reduce([e[field] for e in group])), 6) if group else None)
+            for key, field, reduce in (
+                ("mean_stall_share", "stall_share", np.mean),
+                ("mean_no_progress_share", "no_progress_share", np.mean),
+                ("mean_reversal_share", "reversal_share", np.mean),
+                ("median_path_m", "pusher_path_m", np.median),
+                ("median_net_m", "pusher_net_m", np.median),
+            )
+        }
+    return split
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     source = parser.add_mutually_exclusive_group(required=True)
@@ -99,6 +121,7 @@ def main(argv=None):
         "n_action_steps": steps,
         "eval_episodes": len(seeds),
         "episodes": episodes,
+        "by_outcome": by_outcome(episodes),
     } | graded(episodes)
     (out.path / "metrics.json").write_text(
         json.dumps(metrics, indent=2, sort_keys=True) + "\n", encoding="utf-8"

@@ -39,6 +39,17 @@ def test_an_exported_policy_is_graded_with_gym_pushts_figures(tmp_path, policy, 
     clipped = [min(e["max_coverage"] / 0.95, 1) for e in metrics["episodes"]]
     assert metrics["gym_pusht_score"] == pytest.approx(sum(clipped) / 4, abs=1e-6)
     assert "solved" in result.stdout and "gym-pusht" in result.stdout
+    split = metrics["by_outcome"]
+    assert split["solved"]["episodes"] + split["failed"]["episodes"] == 4
+    for group, solved in (("solved", True), ("failed", False)):
+        shares = [
+            e["reversal_share"] for e in metrics["episodes"] if e["success"] == solved
+        ]
+        mean = split[group]["mean_reversal_share"]
+        expected = (
+            pytest.approx(sum(shares) / len(shares), abs=1e-6) if shares else None
+        )
+        assert mean == expected
 
 
 def test_the_expert_graded_here_is_the_expert_its_own_evaluation_measured(tmp_path):
