@@ -1,11 +1,11 @@
 # Generated from chapters/phase1_imitation/ch1.2_chunking.md by `python -m tools tangle`; edit the chapter, or edit here and run `python -m tools stitch curriculum/phase1_imitation/ch1.2_chunking/exercises/suggested/ex2_predict_chunk_sweep.py`.
-# %% ex2.py#doc sha256:37d102dc47
+# %% ex2.py#doc sha256:37f4bcc53e
 """Exercise 2, chapter 1.2: predict how the chunk size moves success and stalls; run.
 
 Three trainings of the chapter's own chunking.py on the same demos, one after another,
 each with the other flags at a short budget, and each executing half of every chunk:
 
-    K = 1    one action per observation: chapter 1.1's BC
+    K = 1    one action per observation: chapter 1.1's network, with the l1 loss
     K = 4    plans of 0.4 s, replanned every 2 steps
     K = 16   plans of 1.6 s, replanned every 8 steps
 
