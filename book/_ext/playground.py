@@ -74,6 +74,8 @@ WEB = "web"
 SOURCES = [
     "playground.js",
     "recorder.js",
+    "gamepad.js",
+    "kept.js",
     "session.js",
     "session_panel.js",
     "pusht.js",

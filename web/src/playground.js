@@ -16,6 +16,7 @@
 
 import { controller, planPath } from "./chunks.js";
 import { DaggerMode } from "./dagger.js";
+import { browserStorage } from "./kept.js";
 import { loadPolicy } from "./policy.js";
 import { PushT } from "./pusht.js";
 import { Recorder } from "./recorder.js";
@@ -227,12 +228,10 @@ class Playground {
 
   /** The recorder (recorder.js) takes the table: its episode starts, a kept session is restored. */
   startRecording() {
-    let storage = null;
-    try { storage = window.localStorage; } catch { /* storage refused: the recorder says so */ }
     const host = { config: this.config, sim: this.sim, slug: this.root.dataset.slug,
       onChange: () => this.updateRecordStatus(), onTrail: (point) => this.trail.push(point) };
     if (this.recorder) this.recorder.startEpisode(this.recorder.startIndex);
-    else this.recorder = new Recorder(host, storage);
+    else this.recorder = new Recorder(host, browserStorage()); // null where refused: the recorder says so
     this.trail = [this.sim.pusherXY()];
     this.updateRecordStatus();
     this.draw();

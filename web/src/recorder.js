@@ -10,15 +10,16 @@
 // discards, X retries and Start pauses. An episode's clock starts at its first command;
 // it ends on success or at MAX_STEPS and then waits for keep or discard.
 //
-// The kept episodes are the session; it is kept in localStorage until it is downloaded
-// or discarded, so a reload does not lose it. session.js measures it and writes the
-// file.
+// The kept episodes are the session; it is kept in localStorage (kept.js) until it is
+// downloaded or discarded, so a reload does not lose it. session.js measures it and
+// writes the file. The gamepad is read through gamepad.js.
 
+import { PadButtons, padStick } from "./gamepad.js";
+import { Kept } from "./kept.js";
 import { inputOf, readStored, sessionFile, storedText } from "./session.js";
 
 // the pointer this far from the pusher asks for full speed
 export const COMMAND_REACH_M = 0.05;
-export const STICK_DEADZONE = 0.15; // a resting stick reads a few hundredths off zero
 export const MOVES = { arrowright: [1, 0], arrowleft: [-1, 0], arrowup: [0, 1], arrowdown: [0, -1],
   d: [1, 0], a: [-1, 0], w: [0, 1], s: [0, -1] };
 // latencies and control-step times kept for the measurement script
@@ -40,12 +41,6 @@ export function saveJson(document, name, data) {
   setTimeout(() => URL.revokeObjectURL(link.href), 1000);
 }
 
-// the Gamepad API's pads that are there (its list holds nulls for unplugged slots)
-const connectedPads = () => {
-  const pads = typeof navigator !== "undefined" && navigator.getGamepads ? navigator.getGamepads() : [];
-  return [...(pads || [])].filter((pad) => pad && pad.connected !== false);
-};
-
 export class Recorder {
   /**
    * `host`: {config, sim, slug, onChange(), onTrail(point)}; `storage`:
@@ -55,11 +50,11 @@ export class Recorder {
     this.host = host;
     this.config = host.config;
     this.sim = host.sim;
-    this.storage = storage;
     this.storageKey = `zero2robot:teleop-session:${host.slug}`;
+    this.kept = new Kept(storage, this.storageKey);
     this.session = { episodes: [], discarded: 0, retries: 0 };
     this.keysDown = new Set();
-    this.buttonsDown = new Set(); // gamepad buttons held at the last poll
+    this.padButtons = new PadButtons();
     this.pointer = null; // {target: [x, y], kind: "pointer" | "touch", id}
     this.lastKind = "keys"; // the device of the reader's last input of any kind
     // the oldest input event not yet applied by a control step
@@ -119,14 +114,9 @@ export class Recorder {
    * dead zone.
    */
   gamepad() {
-    for (const pad of connectedPads()) {
-      if (!pad.axes || pad.axes.length < 2) continue;
-      const x = Number(pad.axes[0]), y = -Number(pad.axes[1]);
-      if (!Number.isFinite(x) || !Number.isFinite(y) || Math.sqrt(x * x + y * y) < STICK_DEADZONE) return null;
-      this.lastKind = "gamepad";
-      return [clip(x), clip(y)];
-    }
-    return null;
+    const stick = padStick();
+    if (stick) this.lastKind = "gamepad";
+    return stick;
   }
 
   /**
@@ -134,14 +124,7 @@ export class Recorder {
    * them every control period, paused or not, since Start must also resume.
    */
   pollButtons(actions) {
-    const pad = connectedPads().find((p) => p.buttons);
-    const down = new Set();
-    for (const [index, button] of Array.from(pad ? pad.buttons : []).entries()) {
-      if (button && button.pressed === true) down.add(index);
-    }
-    const pressed = [...down].filter((index) => !this.buttonsDown.has(index));
-    this.buttonsDown = down;
-    for (const index of pressed) {
+    for (const index of this.padButtons.poll()) {
       const name = PAD_BUTTONS[index];
       if (!name) continue;
       this.lastKind = "gamepad";
@@ -322,25 +305,19 @@ export class Recorder {
   // ------------------------------------------
   save() {
     this.downloaded = false;
-    if (!this.storage) return;
-    try {
-      if (this.session.episodes.length === 0 && this.session.discarded === 0) this.storage.removeItem(this.storageKey);
-      else this.storage.setItem(this.storageKey, storedText(this.session, this.config));
-    } catch (error) {
-      this.message = `This browser would not keep the session (${error.name}): download it before you leave the page.`;
-    }
+    const empty = this.session.episodes.length === 0 && this.session.discarded === 0;
+    const refused = this.kept.write(empty ? null : storedText(this.session, this.config));
+    if (refused) this.message = `This browser would not keep the session (${refused}): download it before you leave the page.`;
   }
 
   restore() {
-    if (!this.storage) {
+    if (!this.kept.available) {
       this.message = "This browser keeps no session for this page: download it before you leave the page.";
       return;
     }
-    let text = null;
-    try {
-      text = this.storage.getItem(this.storageKey);
-    } catch (error) {
-      this.message = `This browser would not give back a kept session (${error.name}).`;
+    const { text, refused } = this.kept.read();
+    if (refused) {
+      this.message = `This browser would not give back a kept session (${refused}).`;
       return;
     }
     const { session, problem } = readStored(text, this.config);
@@ -355,9 +332,7 @@ export class Recorder {
 
   download(document) {
     saveJson(document, "zero2robot-pusht-demos.json", this.file());
-    if (this.storage) {
-      try { this.storage.removeItem(this.storageKey); } catch { /* nothing kept, nothing to drop */ }
-    }
+    this.kept.write(null); // nothing kept, nothing to drop: either way the file has it
     this.downloaded = true;
     this.message = `Downloaded ${this.session.episodes.length} episode(s); this browser no longer keeps them ` +
       "(keep another episode and it keeps the whole session again).";

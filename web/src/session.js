@@ -11,6 +11,8 @@
 // functions take them. They stay in the browser; the session file carries the schema's
 // fields only.
 
+import { keptText, readKept } from "./kept.js";
+
 /** numpy's norm of a 2-vector: sqrt(x * x + y * y), in that order (not Math.hypot). */
 function norm(dx, dy) {
   return Math.sqrt(dx * dx + dy * dy);
@@ -125,8 +127,17 @@ export const STORED_FORMAT = "zero2robot/teleop-session-in-browser";
  * need.
  */
 export function storedText(session, config) {
-  return JSON.stringify({ format: STORED_FORMAT, model_sha256: config.record.model_sha256 ?? null,
-    discarded: session.discarded, retries: session.retries || 0, episodes: session.episodes });
+  return keptText(STORED_FORMAT, config.record.model_sha256,
+    { discarded: session.discarded, retries: session.retries || 0, episodes: session.episodes });
+}
+
+/** A kept episode is whole: its steps, observations, positions and timings agree. */
+function wholeEpisode(e, width) {
+  const steps = e && Array.isArray(e.actions) ? e.actions.length : -1;
+  return steps > 0 && Array.isArray(e.observations) && e.observations.length === steps &&
+    e.observations.every((o) => Array.isArray(o) && o.length === width) &&
+    Array.isArray(e.pusher) && e.pusher.length === steps + 1 && Array.isArray(e.block) && e.block.length === steps + 1 &&
+    typeof e.success === "boolean" && Number.isFinite(e.duration_s) && Number.isFinite(e.paused_s);
 }
 
 /**
@@ -134,28 +145,11 @@ export function storedText(session, config) {
  * restored.
  */
 export function readStored(text, config) {
-  if (text === null || text === undefined) return { session: null };
-  let data;
-  try {
-    data = JSON.parse(text);
-  } catch {
-    return { problem: "the session kept in this browser is not readable JSON" };
-  }
-  if (!data || data.format !== STORED_FORMAT || !Array.isArray(data.episodes)) {
-    return { problem: "the session kept in this browser is not one this page wrote" };
-  }
-  if ((data.model_sha256 ?? null) !== (config.record.model_sha256 ?? null)) {
-    return { problem: "the session kept in this browser was recorded on another version of pusht.xml" };
-  }
   const width = config.env.obs_layout.length;
-  for (const [i, e] of data.episodes.entries()) {
-    const steps = Array.isArray(e.actions) ? e.actions.length : -1;
-    const ok = steps > 0 && Array.isArray(e.observations) && e.observations.length === steps &&
-      e.observations.every((o) => Array.isArray(o) && o.length === width) &&
-      Array.isArray(e.pusher) && e.pusher.length === steps + 1 && Array.isArray(e.block) && e.block.length === steps + 1 &&
-      typeof e.success === "boolean" && Number.isFinite(e.duration_s) && Number.isFinite(e.paused_s);
-    if (!ok) return { problem: `episode ${i} of the session kept in this browser is damaged` };
-  }
+  const { data, problem } = readKept(text, { format: STORED_FORMAT, model: config.record.model_sha256,
+    what: "the session kept in this browser", list: "episodes", item: "episode", whole: (e) => wholeEpisode(e, width) });
+  if (problem) return { problem };
+  if (!data) return { session: null };
   const count = (n) => (Number.isInteger(n) && n >= 0 ? n : 0);
   return { session: { episodes: data.episodes, discarded: count(data.discarded), retries: count(data.retries) } };
 }
