@@ -12,10 +12,10 @@
 // through recorder.js, and a teleop page measures the session as it grows (session_panel.js).
 // On a dagger page (config mode "dagger", chapter 1.4) the scripted expert rides along the
 // policy (dagger.js, expert.js): both actions are drawn as arrows from the pusher, their
-// distance is read out, and the reader can take over and record corrections.
+// distance is read out, and the reader can take over and record corrections. Those
+// modules load with the live table, and only on a dagger page.
 
 import { controller, planPath } from "./chunks.js";
-import { DaggerMode } from "./dagger.js";
 import { browserStorage } from "./kept.js";
 import { loadPolicy } from "./policy.js";
 import { PushT } from "./pusht.js";
@@ -39,13 +39,14 @@ async function fetchOk(url, as) {
 }
 
 class Playground {
-  constructor(root, config, sim, policy) {
+  /** `Dagger`: dagger.js's DaggerMode on a dagger page, else null. */
+  constructor(root, config, sim, policy, Dagger = null) {
     this.root = root;
     this.config = config;
     this.sim = sim;
     this.policy = policy;
     this.teleop = config.mode === "teleop"; // the reader drives; no policy is loaded
-    this.dagger = config.mode === "dagger" && policy ? new DaggerMode(this) : null; // the expert rides along
+    this.dagger = Dagger && policy ? new Dagger(this) : null; // the expert rides along
     this.disagreement = root.querySelector(".z2r-pg-disagreement");
     this.correctionsLabel = root.querySelector(".z2r-pg-corrections");
     this.control = policy ? controller(policy, config.sampler) : null; // how the running policy's actions are executed
@@ -739,8 +740,10 @@ async function start(root) {
         throw new Error(`the chapter's policy file is not one this page can run: ${error.message}`);
       });
     });
-    const [mujoco, xml, policy] = await Promise.all([mujocoReady, fetchOk(near(config.model), "text"), policyReady]);
-    return show(root, config, new PushT(mujoco, xml, config.env), policy, startedAt);
+    const daggerReady = config.mode === "dagger" ? import("./dagger.js").then((m) => m.DaggerMode) : null;
+    const [mujoco, xml, policy, Dagger] = await Promise.all([mujocoReady, fetchOk(near(config.model), "text"), policyReady,
+      daggerReady]);
+    return show(root, config, new PushT(mujoco, xml, config.env), policy, startedAt, Dagger);
   } catch (error) {
     status.textContent = `The live playground could not start (${error.message}); the poster above is a recorded rollout.`;
     throw error;
@@ -748,11 +751,11 @@ async function start(root) {
 }
 
 /** The live playground replaces the poster and its loop starts. */
-function show(root, config, sim, policy, startedAt) {
+function show(root, config, sim, policy, startedAt, Dagger = null) {
   root.querySelector(".z2r-pg-live").hidden = false;
   root.querySelector(".z2r-pg-poster").hidden = true;
   root.querySelector(".z2r-pg-starter").hidden = true;
-  const playground = new Playground(root, config, sim, policy);
+  const playground = new Playground(root, config, sim, policy, Dagger);
   playground.startedAt = startedAt;
   window.z2rPlayground = playground;
   playground.run();
