@@ -87,6 +87,7 @@ SOURCES = [
     "onnx_meta.js",
     "expert.js",
     "dagger.js",
+    "corrections.js",
     "playground.css",
 ]
 VENDOR = {  # what the page loads from web/node_modules: the single-threaded builds only

@@ -83,8 +83,10 @@ LIVE = (
     " The green arrow from the pusher is the policy's action at this state, the purple"
     " one the scripted expert's (it rides along, as in dagger.py, shown every state in"
     " order); the number under the table is how far apart they are. Press T with the"
-    " table focused, or hold the pointer on the pusher, to take over: you drive the"
-    " pusher, each step is recorded as a correction, and releasing hands it back."
+    " table focused (or A on a gamepad), or hold the pointer on the pusher, to take"
+    " over: you drive the pusher, each step is recorded as a correction, and"
+    " releasing hands it back. This browser keeps your corrections across reloads"
+    " until you discard them."
 )
 
 
@@ -96,8 +98,9 @@ def panel() -> str:
         ' <span class="z2r-pg-key-reader">&#8594; you</span>: each arrow starts where'
         " the pusher was at the last control step and goes as far as that action would"
         " take it in two steps (0.2 s)."
-        " T (or the pointer held on the pusher) takes over; while you drive, the arrow"
-        " keys or WASD or the pointer steer the pusher, as in the recorder.</p>"
+        " T, a gamepad's A button or the pointer held on the pusher takes over; while"
+        " you drive, the arrow keys or WASD, the gamepad's left stick or the pointer"
+        " steer the pusher, as in the recorder.</p>"
     )
     return (
         f"{legend}\n"

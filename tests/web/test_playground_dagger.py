@@ -1,10 +1,11 @@
 """Chapter 1.4's playground (``:mode: dagger``): the policy live with the scripted
 expert riding along, the reader taking over (HG-DAgger), and the corrections loop: the
-file the page downloads, aggregate_corrections.py's dataset and its refusals, and
-dagger.py retraining on it.
+file the page downloads, the copy the browser keeps across reloads,
+aggregate_corrections.py's dataset and its refusals, and dagger.py retraining on it.
 
 The page is assembled from the extension's own render and write_assets (no book
-build) and driven in headless Chromium with real key and mouse events
+build) and driven in headless Chromium with real key and mouse events and a synthetic
+gamepad (navigator.getGamepads replaced in the page, as chapter 0.4's test does)
 (web/test/dagger.mjs). The expert the page ran is replayed in Python over the very
 observations the page showed it, in order, and must give scripted_expert.py's actions
 bit for bit. A corrections file is also made in Python from a real PushTEnv rollout, so
@@ -205,6 +206,59 @@ def test_the_downloaded_corrections_are_what_the_command_reads(page):
     assert first["observations"][0] == taken[0]["obs"]
     assert first["expert_actions"] == [s["expert"] for s in taken]
     assert first["policy_actions"] == [s["policy"] for s in taken]
+
+
+def test_a_reload_gives_the_corrections_back_and_says_how_many(page):
+    report, path = page["report"], page["corrections"]
+    assert report["beforeReload"]["stored"] is not None
+    reloaded = report["reloaded"]
+    # the two downloaded, and the take-over the reload cut short (3 steps)
+    assert reloaded["segments"][:2] == json.loads(path.read_text())["segments"]
+    assert len(reloaded["segments"]) == 3 and reloaded["steps"] == 17
+    assert len(reloaded["segments"][2]["actions"]) == 3
+    assert "Restored 3 segment(s), 17 steps" in reloaded["summary"]
+    assert reloaded["clearEnabled"]
+
+
+def test_a_gamepad_s_a_button_toggles_the_take_over_and_its_stick_steers(page):
+    report = page["report"]
+    assert all(s["taken"] is None and s["reader"] is None for s in report["padIdle"])
+    # A held over two polls takes over once
+    assert [s["taken"] for s in report["padPressed"]] == ["gamepad", "gamepad"]
+    steps = report["padSteps"]
+    assert all(s["taken"] == "gamepad" for s in steps)
+    assert all(s["reader"] == [0.5, 0.5] for s in steps)  # stick up is +y
+    moved = np.subtract(steps[-1]["pusher"], report["padPressed"][-1]["pusher"])
+    assert moved[0] > 0.08 and moved[1] > 0.08, moved
+    (back,) = report["padReleased"]
+    assert back["taken"] is None and back["reader"] is None
+    segment = report["afterPad"]["segments"][-1]
+    assert segment["input"] == "gamepad" and len(segment["actions"]) == 10
+    assert segment["actions"] == [[0, 0]] * 2 + [[0.5, 0.5]] * 8
+
+
+def test_discard_corrections_empties_the_page_and_the_browser(page):
+    report = page["report"]
+    assert report["afterPad"]["stored"] is not None
+    assert len(report["afterPad"]["segments"]) == 4
+    for state in (report["cleared"], report["clearedReloaded"]):
+        assert state["segments"] == [] and state["stored"] is None
+        assert not state["clearEnabled"]
+    assert "Restored" not in report["clearedReloaded"]["summary"]
+
+
+@pytest.mark.parametrize(
+    "name, words",
+    [("garbled", "is not readable JSON"), ("damaged", "segment 0 of the copy")],
+)
+def test_a_kept_copy_that_is_not_json_or_is_damaged_is_dropped_with_a_notice(
+    page, name, words
+):
+    state = page["report"][name]
+    assert state["segments"] == [] and state["stored"] is None, state["stored"]
+    notice = state["summary"]
+    assert words in notice and "was dropped" in notice and "\n" not in notice, notice
+    assert state["ticked"] == 2
 
 
 def test_the_page_logs_no_errors_and_stays_on_127_0_0_1(page):

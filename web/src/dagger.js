@@ -4,37 +4,54 @@
 // both actions are kept for the canvas (two arrows) and their distance, |a_expert -
 // a_policy| (dagger.py's `disagreement`), for the readout.
 //
-// The reader can take over (HG-DAgger): T toggles it, or the pointer held on the pusher
-// takes over until it is released. While taken over the reader's command drives the
-// pusher, with the recorder's semantics (recorder.js: the arrow keys or WASD give full
-// speed along an axis; a held pointer steers toward itself, full speed from
-// COMMAND_REACH_M away), and each step records the observation, the reader's action,
-// the policy's and the expert's. Each take-over is one segment; "Download corrections"
-// writes them all as the file aggregate_corrections.py reads (config.corrections names
-// its schema and version, and the sha256 of the pusht.xml the page loaded).
+// The reader can take over (HG-DAgger): T toggles it, and so does a gamepad's A button
+// (gamepad.js, polled at each control step), or the pointer held on the pusher takes
+// over until it is released. While taken over the reader's command drives the pusher,
+// with the recorder's semantics (recorder.js: the arrow keys or WASD give full speed
+// along an axis; else a gamepad's left stick is the command; else a held pointer steers
+// toward itself, full speed from COMMAND_REACH_M away), and each step records the
+// observation, the reader's action, the policy's and the expert's. Each take-over is one
+// segment; "Download corrections" writes them all as the file aggregate_corrections.py
+// reads (corrections.js). The finished segments are kept in localStorage (kept.js) as
+// each ends, and on leaving the page, so a reload gives them back; "Discard corrections"
+// drops them from the page and the browser.
 
+import { correctionsFile, keptCorrections, readKeptCorrections } from "./corrections.js";
 import { Expert } from "./expert.js";
+import { PadButtons, padStick } from "./gamepad.js";
+import { Kept, browserStorage } from "./kept.js";
 import { COMMAND_REACH_M, MOVES, saveJson } from "./recorder.js";
 import { inputOf } from "./session.js";
 
 export const GRAB_PUSHER_M = 0.035; // a pointer this close to the pusher's centre takes it over
+export const PAD_TAKEOVER = 0; // the standard layout's bottom button (A, cross) toggles the take-over
 const clip = (v) => Math.min(1, Math.max(-1, v));
 
 export class DaggerMode {
-  /** `host`: the playground ({config, sim}). */
-  constructor(host) {
+  /**
+   * `host`: the playground ({config, sim, root}); `storage`: window.localStorage, or null
+   * where the browser refuses it.
+   */
+  constructor(host, storage = browserStorage()) {
     this.host = host;
     this.config = host.config;
     this.expert = new Expert(this.config.expert, this.config.env);
     this.segments = []; // finished take-overs, each a segment of the file
     this.segment = null; // the one being recorded
-    this.taken = null; // null, "key" (T) or "pointer" (held on the pusher)
+    this.taken = null; // null, "key" (T), "gamepad" (A) or "pointer" (held on the pusher)
     this.keysDown = new Set();
+    this.padButtons = new PadButtons();
+    this.storageKey = `zero2robot:dagger-corrections:${host.root.dataset.slug}`;
+    this.kept = new Kept(storage, this.storageKey);
+    this.message = ""; // one sentence about the kept copy (restored, dropped, refused)
     this.pointer = null; // {target: [x, y], kind, id}
     this.last = null; // this step's {from, policy, expert, reader, gap, pushing}
     this.gaps = []; // this episode's |a_expert - a_policy| per step
     this.seed = null;
     this.placed = false;
+    this.restore();
+    // a take-over still running when the reader leaves (or reloads) is kept too
+    if (typeof window !== "undefined") window.addEventListener("pagehide", () => this.endSegment());
   }
 
   /** A new episode (a reset, the reader's hand): a fresh expert, as at PushTEnv.reset. */
@@ -51,6 +68,8 @@ export class DaggerMode {
   command() {
     const keys = [...this.keysDown].map((k) => MOVES[k]).filter(Boolean);
     if (keys.length) return { action: keys.reduce(([x, y], [u, v]) => [x + u, y + v], [0, 0]).map(clip), kind: "keys" };
+    const stick = padStick();
+    if (stick) return { action: stick, kind: "gamepad" };
     if (this.pointer) {
       const [x, y] = this.pointer.target, [px, py] = this.host.sim.pusherXY();
       return { action: [clip((x - px) / COMMAND_REACH_M), clip((y - py) / COMMAND_REACH_M)], kind: this.pointer.kind };
@@ -58,9 +77,11 @@ export class DaggerMode {
     return { action: [0, 0], kind: null };
   }
 
-  /** One control step at `obs`: the expert answers (its phase follows the state), and
-   * the action run is the policy's, or the reader's while taken over (then recorded). */
+  /** One control step at `obs`: the gamepad's A toggles the take-over, the expert answers
+   * (its phase follows the state), and the action run is the policy's, or the reader's
+   * while taken over (then recorded). */
   step(obs, policyAction) {
+    if (this.padButtons.poll().includes(PAD_TAKEOVER)) (this.taken ? this.handBack() : this.takeOver("gamepad"));
     const expertAction = this.expert.act(obs);
     const policy = Array.from(policyAction, Number);
     const gap = Math.sqrt((expertAction[0] - policy[0]) ** 2 + (expertAction[1] - policy[1]) ** 2);
@@ -103,6 +124,7 @@ export class DaggerMode {
     if (!s || s.actions.length === 0) return;
     const { kinds, ...fields } = s;
     this.segments.push({ ...fields, input: inputOf(kinds, "keys") });
+    this.save();
   }
 
   steps() { return this.segments.reduce((n, s) => n + s.actions.length, 0) + (this.segment ? this.segment.actions.length : 0); }
@@ -142,12 +164,30 @@ export class DaggerMode {
     if (this.taken === "pointer") this.handBack();
   }
 
-  // ---- the file -------------------------------------------------------------------------
-  file(policyName) {
-    const { corrections, env } = this.config;
-    return { schema: corrections.schema, version: corrections.version, model_sha256: corrections.model_sha256,
-      control_hz: env.control_hz, obs_layout: env.obs_layout, act_layout: env.act_layout, policy: policyName,
-      segments: this.segments };
+  // ---- the file, and the copy the browser keeps ----------------------------------------
+  file(policyName) { return correctionsFile(this.segments, this.config, policyName); }
+
+  save() {
+    const refused = this.kept.write(this.segments.length ? keptCorrections(this.segments, this.config) : null);
+    this.message = refused ? `This browser would not keep the corrections (${refused}): download them before you ` +
+      "leave the page." : "";
+  }
+
+  /** The segments this browser kept, back in the page; a copy it cannot read is dropped. */
+  restore() {
+    const { text, refused } = this.kept.read();
+    if (refused) {
+      this.message = `This browser would not give back the corrections it kept (${refused}).`;
+      return;
+    }
+    const { segments, problem } = readKeptCorrections(text, this.config);
+    if (problem) {
+      this.kept.write(null);
+      this.message = `Not restored: ${problem}, so it was dropped.`;
+    } else if (segments) {
+      this.segments = segments;
+      this.message = `Restored ${segments.length} segment(s), ${this.steps()} steps, that this browser kept.`;
+    }
   }
 
   download(document, policyName) {
@@ -155,18 +195,26 @@ export class DaggerMode {
     saveJson(document, "zero2robot-pusht-corrections.json", this.file(policyName));
   }
 
+  /** "Discard corrections": none in the page, none kept by the browser. */
   clear() {
     this.segments = [];
     this.segment = null;
+    this.save();
+    if (!this.message) this.message = "Corrections discarded, in this page and in this browser.";
   }
 
-  /** One sentence on what is recorded. */
+  /** What is recorded, and what the browser keeps of it. */
   summary() {
     const n = this.segments.length + (this.segment && this.segment.actions.length ? 1 : 0);
-    if (n === 0) return "No corrections recorded yet: take over (T, or hold the pointer on the pusher) to record some.";
+    const note = this.message ? ` ${this.message}` : "";
+    if (n === 0) {
+      return "No corrections recorded yet: take over (T, A on a gamepad, or hold the pointer on the pusher) to " +
+        `record some.${note}`;
+    }
+    const kept = this.kept.available ? "This browser keeps them across reloads until you discard them."
+      : "This browser keeps no copy of them: download them before you leave the page.";
     return `Corrections recorded: ${n} segment(s), ${this.steps()} steps of your actions` +
-      `${this.taken ? " (recording now: release or press T to hand back)" : ""}. They stay in this page until ` +
-      "you download them.";
+      `${this.taken ? " (recording now: release, or press T or A, to hand back)" : ""}. ${kept}${note}`;
   }
 
   /** The readout under the table: this step's disagreement and the episode's mean. */
