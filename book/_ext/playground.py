@@ -74,6 +74,8 @@ WEB = "web"
 SOURCES = [
     "playground.js",
     "recorder.js",
+    "gamepad.js",
+    "kept.js",
     "session.js",
     "session_panel.js",
     "pusht.js",
@@ -85,6 +87,7 @@ SOURCES = [
     "onnx_meta.js",
     "expert.js",
     "dagger.js",
+    "corrections.js",
     "playground.css",
 ]
 VENDOR = {  # what the page loads from web/node_modules: the single-threaded builds only
