@@ -155,7 +155,7 @@ def playground_pages() -> list[str]:
 def teleop_page(out: Path) -> Path:
     """Chapter 0.4's teleop playground as the site serves it, without a book build: the
     page (its HTML from the extension's own `render`, the page code and CSS the
-    extension adds) and _static/playground/ (the extension's `write_assets`), under
+    extension adds) and _static/playground/ (playground_assets.write_assets), under
     OUT at the built page's path. Returns that page."""
     return playground_page(
         out, "phase0_foundations/ch0.4_teleop", title="Teleoperation"
@@ -184,7 +184,8 @@ def playground_page(
         REPO_ROOT, chapter, options or parsed.options, block.line, dev_policy
     )
     info = {"slug": chapter.slug, "config": shown["config"], "policy": shown["policy"]}
-    assert extension.write_assets(REPO_ROOT, out, [info]) == [], "web/ needs npm ci"
+    written = extension.playground_assets.write_assets(REPO_ROOT, out, [info])
+    assert written == [], "web/ needs npm ci"
     page = out / "chapters" / f"{chapter_name}.html"
     page.parent.mkdir(parents=True, exist_ok=True)
     static = "../../_static/playground"

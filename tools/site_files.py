@@ -119,13 +119,13 @@ def check_playgrounds(
             f"{root / EXTENSION}: cannot load it to compare the playground: {error}"
         ]
     failures = []
-    out = html_dir / extension.STATIC_DIR
-    copies = [
-        (root / extension.WEB / "src" / name, out / name) for name in extension.SOURCES
-    ]
-    modules = root / extension.WEB / "node_modules"
+    # what the build copies into the site (book/_ext/playground_assets.py)
+    assets = extension.playground_assets
+    out = html_dir / assets.STATIC_DIR
+    copies = [(root / assets.WEB / "src" / name, out / name) for name in assets.SOURCES]
+    modules = root / assets.WEB / "node_modules"
     copies += [
-        (modules / rel, out / "vendor" / name) for name, rel in extension.VENDOR.items()
+        (modules / rel, out / "vendor" / name) for name, rel in assets.VENDOR.items()
     ]
     copies.append((Path(extension.pusht_env.XML_PATH), out / "pusht.xml"))
     for block, parsed in found:

@@ -18,11 +18,12 @@ metrics.json holds the demonstrated region
 
 The page gets the poster (an SVG from a Python rollout of the policy, see
 playground_poster.py), which is all a reader with JS off sees, and the live playground
-over it once the wasm has loaded: web/src/*.js on @mujoco/mujoco (loading
-curriculum/common/envs/pusht/pusht.xml) and onnxruntime-web, from web/node_modules (`npm
-ci` in web/, which `make book` runs). The build copies those files, the model, the
-policy and a config.json (every PushTEnv constant the JavaScript needs, written from
-PushTEnv itself) into _static/playground/. Nothing is fetched from another host.
+over it once the wasm has loaded (its markup: playground_html.py): web/src/*.js on
+@mujoco/mujoco (loading curriculum/common/envs/pusht/pusht.xml) and onnxruntime-web,
+from web/node_modules (`npm ci` in web/, which `make book` runs). The build copies
+those files, the model, the policy and a config.json (every PushTEnv constant the
+JavaScript needs, written from PushTEnv itself) into _static/playground/
+(playground_assets.py). Nothing is fetched from another host.
 
 `:mode: teleop` (chapter 0.4) is the reader at the controls and no policy: the page
 records teleoperated episodes from import_demos.RECORD_SEEDS and measures the session
@@ -38,10 +39,8 @@ says so in a visible note.
 """
 
 import hashlib
-import html
 import json
 import os
-import shutil
 import sys
 from pathlib import Path
 
@@ -63,44 +62,14 @@ from tools.errors import UserError  # noqa: E402
 from tools.provenance import run_folder  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).parent))
+import playground_assets  # noqa: E402
 import playground_contract  # noqa: E402
 import playground_expert  # noqa: E402
+import playground_html  # noqa: E402
 import playground_poster  # noqa: E402
-import precompress  # noqa: E402
 
 logger = logging.getLogger(__name__)
 DEV_POLICY_VAR = "ZERO2ROBOT_PLAYGROUND_POLICY"
-WEB = "web"
-SOURCES = [
-    "playground.js",
-    "recorder.js",
-    "session.js",
-    "session_panel.js",
-    "pusht.js",
-    "obs.js",
-    "tgeom.js",
-    "policy.js",
-    "chunks.js",
-    "sampler.js",
-    "onnx_meta.js",
-    "expert.js",
-    "dagger.js",
-    "playground.css",
-]
-VENDOR = {  # what the page loads from web/node_modules: the single-threaded builds only
-    "mujoco.js": "@mujoco/mujoco/mujoco.js",
-    "mujoco.wasm": "@mujoco/mujoco/mujoco.wasm",
-    "ort.wasm.min.mjs": "onnxruntime-web/dist/ort.wasm.min.mjs",
-    "ort-wasm-simd-threaded.mjs": "onnxruntime-web/dist/ort-wasm-simd-threaded.mjs",
-    "ort-wasm-simd-threaded.wasm": "onnxruntime-web/dist/ort-wasm-simd-threaded.wasm",
-}
-STATIC_DIR = "_static/playground"
-# What pressing "Start" downloads, with a progress bar over their bytes (the policy
-# comes on top).
-LIVE_FILES = ("mujoco.wasm", "ort-wasm-simd-threaded.wasm")
-# Everything Start fetches besides (the engines' loaders; pusht.xml, config.json and the
-# policy come on top), counted in the button's size: a teleop page loads no onnxruntime.
-START_FILES = {"policy": tuple(VENDOR), "teleop": ("mujoco.js", "mujoco.wasm")}
 MODES = ("policy", "teleop", "dagger")  # dagger: playground_expert.py
 # The session file a teleop page writes: pusht-demos version 1 plus the fields the
 # module docstring names (the importer learns to read them).
@@ -341,15 +310,15 @@ def render(
             for seed in import_demos.RECORD_SEEDS
         ]
         config["first_start"] = 0
-    modules = root / WEB / "node_modules"
+    modules = root / playground_assets.WEB / "node_modules"
     live_bytes = policy.stat().st_size + sum(
-        (modules / VENDOR[name]).stat().st_size
-        for name in LIVE_FILES
-        if (modules / VENDOR[name]).is_file()
+        (modules / playground_assets.VENDOR[name]).stat().st_size
+        for name in playground_assets.LIVE_FILES
+        if (modules / playground_assets.VENDOR[name]).is_file()
     )
-    weight = start_weight(root, "policy", config, policy)
-    starter = _starter(live_bytes, weight, "live playground")
-    page = _html(
+    weight = playground_assets.start_weight(root, "policy", config, policy)
+    starter = playground_html.start_button(live_bytes, weight, "live playground")
+    page = playground_html.policy_html(
         root,
         chapter.slug,
         run,
@@ -380,52 +349,6 @@ def _coverage(root, chapter, options, lineno) -> tuple[str, list, str]:
             rel, None, "has no `polygon` of at least 3 points; fix: make results"
         )
     return coverage_run, region, rel
-
-
-def start_weight(root: Path, mode: str, config: dict, policy: Path | None) -> dict:
-    """{"sent", "raw"}: the bytes Start fetches (the vendor files of START_FILES,
-    pusht.xml, config.json and the policy) as a host serving the site's pre-compressed
-    copies sends them (precompress.sent_bytes: the `.gz` beside each file it ships one
-    for, else the file), and unpacked. Missing vendor files count nothing (the build
-    fails on them anyway)."""
-    modules = root / WEB / "node_modules"
-    files = [modules / VENDOR[name] for name in START_FILES[mode]]
-    files = [p for p in files if p.is_file()] + [Path(pusht_env.XML_PATH)]
-    files += [policy] if policy is not None else []
-    written = json.dumps(config, indent=1).encode()  # as write_assets writes it
-    return {
-        "sent": precompress.sent_size("config.json", written)
-        + sum(precompress.sent_bytes(p) for p in files),
-        "raw": len(written) + sum(p.stat().st_size for p in files),
-    }
-
-
-def megabytes(n: int) -> str:
-    return f"{n / 1e6:.1f} MB" if n < 10e6 else f"{n / 1e6:.0f} MB"
-
-
-def _starter(live_bytes: int, weight: dict, what: str) -> str:
-    """The Start button, labelled with what the reader downloads (weight["sent"]), with
-    the unpacked size in its title and data-raw-bytes, the progress bar over LIVE_BYTES
-    (the decoded bytes the page's script counts) and why it waits."""
-    sent, raw = megabytes(weight["sent"]), megabytes(weight["raw"])
-    title = (
-        f"{sent}: what a host serving this site's pre-compressed copies"
-        f" ({precompress.best_encoding()}) sends."
-        f" Unpacked, the files are {raw}, which a host that does not compress sends."
-    )
-    loads = "the simulator is" if what == "recorder" else "the simulator and policy are"
-    return (
-        f'<div class="z2r-pg-starter" hidden data-sent-bytes="{weight["sent"]}"'
-        f' data-raw-bytes="{weight["raw"]}">'
-        f'<button type="button" data-action="start" title="{html.escape(title)}">'
-        f"Start the {what} ({sent})</button>\n"
-        f'<progress max="{live_bytes}" value="0" hidden></progress>'
-        ' <span class="z2r-pg-progress" aria-live="polite"></span>\n'
-        f'<p class="z2r-pg-why">It loads only when you press Start: {loads} {sent} to'
-        f" download ({raw} unpacked), too much to send every reader of this page"
-        " unasked, on a phone above all.</p></div>"
-    )
 
 
 def model_sha256() -> str:
@@ -467,8 +390,8 @@ def render_teleop(root: Path, chapter, options: dict, lineno: int) -> dict:
             ],
         },
     }
-    modules = root / WEB / "node_modules"
-    wasm = modules / VENDOR["mujoco.wasm"]
+    modules = root / playground_assets.WEB / "node_modules"
+    wasm = modules / playground_assets.VENDOR["mujoco.wasm"]
     live_bytes = wasm.stat().st_size if wasm.is_file() else 0
     inputs = [
         root / coverage_rel,
@@ -476,130 +399,12 @@ def render_teleop(root: Path, chapter, options: dict, lineno: int) -> dict:
         Path(pusht_env.__file__),
         Path(playground_poster.__file__),
     ]
-    weight = start_weight(root, "teleop", config, None)
-    starter = _starter(live_bytes, weight, "recorder")
-    page = _teleop_html(chapter.slug, caption, svg, live_bytes, starter, config_env)
+    weight = playground_assets.start_weight(root, "teleop", config, None)
+    starter = playground_html.start_button(live_bytes, weight, "recorder")
+    page = playground_html.teleop_html(
+        chapter.slug, caption, svg, live_bytes, starter, config_env
+    )
     return {"html": page, "config": config, "policy": None, "inputs": inputs}
-
-
-def _teleop_html(slug, caption, svg, live_bytes, starter, env):
-    seconds = env["max_steps"] / env["control_hz"]
-    live = (
-        "Live: you drive the pusher on MuJoCo in your browser,"
-        f" {env['control_hz']} commands a second, and no policy runs. Each episode ends"
-        f" on success or after {seconds:g} s. The dashed outline is where the block"
-        " ever was in the expert's demonstrations."
-    )
-    return f"""<div class="z2r-playground z2r-pg-teleop" data-slug="{html.escape(slug)}" data-bytes="{live_bytes}">
-<div class="z2r-pg-poster">{svg}</div>
-{starter}
-<div class="z2r-pg-live" hidden>
-<canvas tabindex="0" aria-label="PushT table seen from above: drive the pusher with the arrow keys or WASD, the pointer, a finger or a gamepad"></canvas>
-<div class="z2r-pg-controls"><button type="button" data-action="pause" aria-pressed="false">Pause</button>
-<button type="button" data-action="retry">Retry (R)</button>
-<button type="button" data-action="keep">Keep (Enter)</button>
-<button type="button" data-action="discard">Discard (Backspace)</button>
-<label><input type="checkbox" class="z2r-pg-random"> random start</label>
-<span class="z2r-pg-start"></span></div>
-<p class="z2r-pg-readout" aria-live="off"></p>
-<p class="z2r-pg-episode" aria-live="polite"></p>
-<p class="z2r-pg-record-status" aria-live="polite"></p>
-<div class="z2r-pg-session">
-<p class="z2r-pg-session-summary" aria-live="polite"></p>
-<canvas class="z2r-pg-map" aria-label="Where the kept episodes took the block, over the expert demonstrations' region"></canvas>
-<table class="z2r-pg-episodes"><thead><tr><th>#</th><th>seed</th><th>steps</th><th>outcome</th><th>time s</th><th>paused s</th>
-<th>path m</th><th>net m</th><th>stall share</th><th>no-progress share</th><th>input</th></tr></thead><tbody></tbody></table>
-<div class="z2r-pg-controls"><button type="button" data-action="download" disabled>Download session</button>
-<button type="button" data-action="clear" disabled>Discard session</button></div>
-</div>
-</div>
-<p class="z2r-pg-status" data-live="{html.escape(live)}">{html.escape(caption)} The live recorder replaces
-this poster when you start it (it needs JavaScript).</p>
-</div>"""
-
-
-def _html(
-    root,
-    slug,
-    run,
-    metrics,
-    caption,
-    svg,
-    dev_policy,
-    live_bytes,
-    contract,
-    starter,
-    mode="policy",
-):
-    rate = metrics.get("success_rate")
-    rate_text = f"{rate:.0%}" if isinstance(rate, (int, float)) else "?"
-    n = len(metrics.get("episodes") or [])
-    live = (
-        f"Live: the policy of this chapter's {run} run (it solved {rate_text} of its"
-        f" {n} held-out evaluation starts) drives PushT on MuJoCo in your browser, 10"
-        " times a second. Drag the block with the mouse or a finger; with the table"
-        " focused, the arrow keys move it 1 cm and Q / E turn it. The dashed outline"
-        " is where the block ever was in the demonstrations."
-    )
-    if contract["version"] == playground_contract.DENOISER:
-        live += (
-            f" The policy is a denoiser: each time it plans it samples"
-            f" {playground_contract.PLANS} plans of {contract['chunk_size']} actions"
-            f" from noise in {contract['steps']} Euler steps; the faint orange lines"
-            " ahead of the pusher are the plans it sampled, the bold dotted one the"
-            " plan it runs (the note under the table says more)."
-        )
-    elif contract["version"] == "v2":
-        live += (
-            f" The policy predicts {contract['chunk_size']} actions at a time; the"
-            " orange dotted line ahead of the pusher is the plan it committed to (the"
-            " note under the table says more)."
-        )
-    reference = f"Running the chapter's policy (the {run} run)."
-    extra = ""
-    if mode == "dagger":
-        live += playground_expert.LIVE
-        extra = playground_expert.panel() + "\n"
-    shown = Path(dev_policy).resolve() if dev_policy else None
-    if shown is not None and shown.is_relative_to(root):
-        shown = shown.relative_to(root)
-    note = (
-        '<p class="z2r-pg-dev">Development build: the policy is'
-        f" {html.escape(str(shown))}, not the "
-        f"committed run's.</p>"
-        if dev_policy
-        else ""
-    )
-    return f"""<div class="z2r-playground" data-slug="{html.escape(slug)}" data-bytes="{live_bytes}">
-{note}<div class="z2r-pg-poster">{svg}</div>
-{starter}
-<div class="z2r-pg-live" hidden>
-<canvas tabindex="0" aria-label="PushT table seen from above: drag the T-block, or use the arrow keys and Q / E"></canvas>
-<p class="z2r-pg-legend" hidden></p>
-{extra}<div class="z2r-pg-controls"><button type="button" data-action="reset">Reset</button>
-<button type="button" data-action="pause" aria-pressed="false">Pause</button>
-<button type="button" data-action="next">Next start</button>
-<button type="button" data-action="record">Record demos</button>
-<span class="z2r-pg-start"></span></div>
-<p class="z2r-pg-readout" aria-live="off"></p>
-<p class="z2r-pg-episode" aria-live="polite"></p>
-<div class="z2r-pg-record" hidden>
-<p class="z2r-pg-hint">Recording: you drive the pusher. Hold the pointer (or a finger) where it should go, or hold
-the arrow keys with the table focused. Each episode ends on success, after 20 s, or with "End episode".</p>
-<div class="z2r-pg-controls"><button type="button" data-action="end">End episode</button>
-<button type="button" data-action="keep">Keep</button><button type="button" data-action="discard">Discard</button>
-<button type="button" data-action="download" disabled>Download kept episodes</button></div>
-<p class="z2r-pg-record-status" aria-live="polite"></p>
-</div>
-<div class="z2r-pg-controls"><label class="z2r-pg-load">Run your own policy (.onnx):
-<input type="file" class="z2r-pg-file" accept=".onnx"></label>
-<button type="button" data-action="reference">Back to the chapter's policy</button></div>
-<p class="z2r-pg-policy" data-policy="reference" data-reference="{html.escape(reference)}">{html.escape(reference)}</p>
-</div>
-<p class="z2r-pg-status" data-live="{html.escape(live)}">{html.escape(caption)} The policy is this chapter's
-{html.escape(run)} run, which solved {rate_text} of its {n} held-out evaluation starts. The live playground
-replaces this poster when you start it (it needs JavaScript).</p>
-</div>"""
 
 
 def check_layout(policy: Path, rel: str) -> dict:
@@ -639,40 +444,16 @@ def _copy_assets(app, exception):
     playgrounds = app.env.__dict__.get("z2r_playgrounds", {})
     if not playgrounds:
         return
-    missing = write_assets(_root(app.env), Path(app.outdir), playgrounds.values())
+    web = playground_assets.WEB
+    missing = playground_assets.write_assets(
+        _root(app.env), Path(app.outdir), playgrounds.values()
+    )
     if missing:
         logger.error(
-            f"{WEB}/node_modules lacks {', '.join(missing)}; fix: `make book` (it runs"
-            f" npm ci in {WEB}/), or `cd {WEB} && npm ci`"
+            f"{web}/node_modules lacks {', '.join(missing)}; fix: `make book` (it runs"
+            f" npm ci in {web}/), or `cd {web} && npm ci`"
         )
         app.statuscode = 1
-
-
-def write_assets(root: Path, outdir: Path, playgrounds) -> list[str]:
-    """Write _static/playground/ under OUTDIR for PLAYGROUNDS ({"slug", "config",
-    "policy"} each): the page code, the vendor builds, pusht.xml, each config.json and
-    policy. Returns the vendor files node_modules lacks (then nothing is written).
-    tests/web's teleop page is assembled with it too."""
-    modules = root / WEB / "node_modules"
-    missing = [rel for rel in VENDOR.values() if not (modules / rel).is_file()]
-    if missing:
-        return missing
-    out = outdir / STATIC_DIR
-    (out / "vendor").mkdir(parents=True, exist_ok=True)
-    for name in SOURCES:
-        shutil.copyfile(root / WEB / "src" / name, out / name)
-    for name, rel in VENDOR.items():
-        shutil.copyfile(modules / rel, out / "vendor" / name)
-    shutil.copyfile(pusht_env.XML_PATH, out / "pusht.xml")  # the very file Python loads
-    for info in playgrounds:
-        folder = out / info["slug"]
-        folder.mkdir(exist_ok=True)
-        if info["policy"] is not None:  # a teleop playground runs no policy
-            shutil.copyfile(info["policy"], folder / "policy.onnx")
-        (folder / "config.json").write_text(
-            json.dumps(info["config"], indent=1), encoding="utf-8"
-        )
-    return []
 
 
 def setup(app):

@@ -31,8 +31,10 @@ def shown(playground):
 
 
 def test_a_teleop_playground_serves_no_policy_and_loads_mujoco_alone(shown, playground):
+    from playground_assets import VENDOR  # book/_ext/, on the path (the fixture)
+
     assert shown["policy"] is None
-    wasm = REPO_ROOT / "web" / "node_modules" / playground.VENDOR["mujoco.wasm"]
+    wasm = REPO_ROOT / "web" / "node_modules" / VENDOR["mujoco.wasm"]
     assert f'data-bytes="{wasm.stat().st_size}"' in shown["html"]
     assert 'class="z2r-playground z2r-pg-teleop"' in shown["html"]
     assert "onnx" not in shown["html"].lower() and "policy" not in shown["config"]
@@ -69,15 +71,18 @@ def test_its_poster_is_the_scripted_expert_from_the_first_record_start(shown):
 def test_its_start_button_says_the_compressed_download_not_the_raw_bytes(
     shown, playground
 ):
+    import precompress
+    from playground_assets import VENDOR
+
     from curriculum.common.envs.pusht import pusht_env
 
     modules = REPO_ROOT / "web" / "node_modules"
-    files = [modules / playground.VENDOR[n] for n in ("mujoco.js", "mujoco.wasm")]
+    files = [modules / VENDOR[n] for n in ("mujoco.js", "mujoco.wasm")]
     files.append(Path(pusht_env.XML_PATH))
     config = json.dumps(shown["config"], indent=1).encode()
     raw = len(config) + sum(p.stat().st_size for p in files)
-    sent = playground.precompress.sent_size("config.json", config) + sum(
-        playground.precompress.sent_bytes(p) for p in files
+    sent = precompress.sent_size("config.json", config) + sum(
+        precompress.sent_bytes(p) for p in files
     )
     page = shown["html"]
     assert f'data-sent-bytes="{sent}" data-raw-bytes="{raw}"' in page

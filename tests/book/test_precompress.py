@@ -4,6 +4,7 @@ same files) writes the same bytes, that stale copies go; and the playground's St
 label, which counts what a host serving those copies sends."""
 
 import gzip
+import json
 import os
 import random
 import re
@@ -183,25 +184,27 @@ def test_the_book_loads_it_and_it_runs_after_the_other_build_finished_hooks():
 
 
 @pytest.fixture(scope="module")
-def playground():
-    import playground
+def assets():
+    import playground_assets
 
-    return playground
+    return playground_assets
 
 
 def test_the_start_label_is_the_compressed_download_and_keeps_the_raw_size(
-    playground, tmp_path
+    assets, tmp_path
 ):
+    from playground_html import start_button
+
     modules = tmp_path / "web" / "node_modules"
-    for name in playground.START_FILES["teleop"]:
-        path = modules / playground.VENDOR[name]
+    for name in assets.START_FILES["teleop"]:
+        path = modules / assets.VENDOR[name]
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_bytes(mixed(2000 * KB, seed=len(name)))
     config = {"env": {"control_hz": 10}}
-    weight = playground.start_weight(tmp_path, "teleop", config, None)
-    files = [modules / playground.VENDOR[n] for n in playground.START_FILES["teleop"]]
-    xml = Path(playground.pusht_env.XML_PATH)
-    written = len(playground.json.dumps(config, indent=1).encode())
+    weight = assets.start_weight(tmp_path, "teleop", config, None)
+    files = [modules / assets.VENDOR[n] for n in assets.START_FILES["teleop"]]
+    xml = Path(assets.pusht_env.XML_PATH)
+    written = len(json.dumps(config, indent=1).encode())
     assert weight["raw"] == written + xml.stat().st_size + sum(
         p.stat().st_size for p in files
     )
@@ -209,7 +212,7 @@ def test_the_start_label_is_the_compressed_download_and_keeps_the_raw_size(
     assert weight["sent"] == written + xml.stat().st_size + gz  # pusht.xml is small
     assert weight["sent"] < 0.6 * weight["raw"]
 
-    shown = playground._starter(1234, weight, "recorder")
+    shown = start_button(1234, weight, "recorder")
     sent_mb = f"{weight['sent'] / 1e6:.1f} MB"
     assert f"Start the recorder ({sent_mb})</button>" in shown
     assert f'data-sent-bytes="{weight["sent"]}"' in shown

@@ -183,7 +183,7 @@ def test_the_playground_button_says_what_a_host_serving_the_copies_sends(
     found = re.search(r'data-sent-bytes="(\d+)" data-raw-bytes="(\d+)"', page)
     sent, raw = int(found[1]), int(found[2])
     static = html / "_static" / "playground"
-    vendor = site_files._extension(REPO_ROOT).VENDOR
+    vendor = site_files._extension(REPO_ROOT).playground_assets.VENDOR
     fetched = [static / "vendor" / name for name in vendor] + [
         static / "pusht.xml",
         static / real_chapter.slug / "config.json",
