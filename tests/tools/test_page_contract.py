@@ -9,13 +9,18 @@ from tools import page_contract as page
 from tools.built_page import read_page, read_values
 
 NAMES = {name: value for name, value in vars(page).items() if name.isupper()}
+# The extension that writes the page, and the module its results directives live in.
+EXTENSION = ("zero2robot_book.py", "result_directives.py")
 # A name typed as code: a string literal, an attribute being written, or a class in a
 # class="..." (prose in docstrings may name a class).
 LITERAL = r"""["']{0}["']|[\s"']{0}=|class=["'][^"']*(?<![\w-]){0}(?![\w-])"""
 
 
 def test_every_contract_name_is_written_by_the_extension_and_typed_nowhere_else():
-    extension = (REPO_ROOT / "book/_ext/zero2robot_book.py").read_text(encoding="utf-8")
+    extension = "".join(
+        (REPO_ROOT / "book/_ext" / name).read_text(encoding="utf-8")
+        for name in EXTENSION
+    )
     assert [name for name in NAMES if f"page.{name}" not in extension] == []
     sources = [*REPO_ROOT.glob("tools/*.py"), *REPO_ROOT.glob("book/_ext/*.py")]
     typed = [
