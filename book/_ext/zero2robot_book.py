@@ -44,9 +44,16 @@ import result_directives  # noqa: E402
 
 from tools import book_config, directives  # noqa: E402
 from tools import page_contract as page  # noqa: E402
-from tools.fingerprint import fingerprint, normalize, short  # noqa: E402
+from tools.fingerprint import (  # noqa: E402
+    bytes_fingerprint,
+    fingerprint,
+    normalize,
+    short,
+)
 
-STATIC = Path(__file__).resolve().parents[1] / "_static"
+EXT = Path(__file__).resolve().parent  # book/_ext: this extension and its siblings
+STATIC = EXT.parent / "_static"
+SOURCES_VERSION = "zero2robot_sources_version"  # the config value sources_version fills
 LANGUAGES = {
     ".py": "python",
     ".sh": "bash",
@@ -386,6 +393,19 @@ def _link(url: str) -> nodes.reference:
     return link
 
 
+def sources_version(folder: Path = EXT) -> str:
+    """A fingerprint of FOLDER's modules (this extension and its siblings): any edit of
+    one changes it. Sphinx re-reads a page when its source, a file it noted or an "env"
+    config value changes, not when the code that renders it does; this is such a value
+    (SOURCES_VERSION), so after an edit every page is re-read and none stays as older
+    code rendered it."""
+    marks = "".join(
+        f"{path.name} {bytes_fingerprint(path.read_bytes())}\n"
+        for path in sorted(folder.glob("*.py"))
+    )
+    return bytes_fingerprint(marks.encode())
+
+
 def _add_static(app):
     app.config.html_static_path.append(str(STATIC))
 
@@ -393,6 +413,9 @@ def _add_static(app):
 def setup(app):
     # default: the Sphinx source dir (the repo root)
     app.add_config_value("zero2robot_root", None, "env")
+    # Not the env_version Sphinx offers for this: that is written into searchindex.js,
+    # so every edit, a comment's too, would change the site's bytes.
+    app.add_config_value(SOURCES_VERSION, sources_version(), "env")
     # the settings tools/book_config.py documents
     for key, default in book_config.DEFAULTS.items():
         app.add_config_value(key, default, "env")

@@ -2,17 +2,22 @@
 
 One build per session (a few seconds), made exactly as `make book` builds the real site:
 the repo's own book/_config.yml, book/_ext and book/_static, from the (copied) repo
-root.
+root. And the fingerprint of the extension's own code, which makes an incremental build
+re-read every page once that code changed.
 """
 
 import gzip
 import html
 import re
+import shutil
+import sys
 from pathlib import Path
+from unittest import mock
 
 import pytest
 from helpers import (
     MINIREPO,
+    REPO_ROOT,
     build,
     linked_copy,
     make_site,
@@ -480,3 +485,41 @@ def test_a_copy_that_is_not_its_file_packed_is_caught(site, tmp_path):
     failures = site_files.check_copies(site, edited)
     assert len(failures) == 1 and f"{rel}.gz: does not unpack to" in failures[0]
     assert site_files.check_copies(site, html_dir) == []
+
+
+# ---- the extension's own code, a dependency of every page ------------------------
+
+
+@pytest.fixture(scope="module")
+def extension():
+    sys.path.insert(0, str(REPO_ROOT / "book" / "_ext"))
+    import zero2robot_book
+
+    return zero2robot_book
+
+
+def test_any_edit_of_an_extension_module_changes_its_sources_version(
+    extension, tmp_path
+):
+    folder = tmp_path / "_ext"
+    ignore = shutil.ignore_patterns("__pycache__")
+    shutil.copytree(REPO_ROOT / "book" / "_ext", folder, ignore=ignore)
+    before = extension.sources_version(folder)
+    assert before == extension.sources_version()  # the same code, wherever it lies
+    module = folder / "playground_html.py"
+    source = module.read_text(encoding="utf-8")
+    module.write_text(source + "# a comment\n", encoding="utf-8")
+    commented = extension.sources_version(folder)
+    assert commented != before
+    module.write_text(source, encoding="utf-8")
+    assert extension.sources_version(folder) == before
+    (folder / "another_module.py").write_text("", encoding="utf-8")
+    assert extension.sources_version(folder) not in (before, commented)
+
+
+def test_sphinx_compares_that_version_between_builds(extension):
+    app = mock.MagicMock()
+    extension.setup(app)
+    # an "env" config value: a change of it makes Sphinx re-read every page
+    version = mock.call(extension.SOURCES_VERSION, extension.sources_version(), "env")
+    assert version in app.add_config_value.call_args_list
