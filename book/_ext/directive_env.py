@@ -1,8 +1,9 @@
 """What the book's directives ask of Sphinx's environment: the repo root, the page's
 chapter as the toolchain parses it, its slug, and a build error that fails the build.
 
-Shared by zero2robot_book.py and result_directives.py, so a page is parsed once per
-build whichever directive asks first (tools.chapter, the parser `check` uses too).
+Shared by zero2robot_book.py, result_directives.py and playground.py, so a page is
+parsed once per build whichever directive asks first (tools.chapter, the parser `check`
+uses too), and a problem on any page fails the build the same way.
 """
 
 from pathlib import Path

@@ -38,7 +38,6 @@ ZERO2ROBOT_PLAYGROUND_POLICY=PATH points the page at another ONNX file; the page
 says so in a visible note.
 """
 
-import hashlib
 import json
 import os
 import sys
@@ -62,6 +61,7 @@ from tools.errors import UserError  # noqa: E402
 from tools.provenance import run_folder  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).parent))
+import directive_env  # noqa: E402
 import playground_assets  # noqa: E402
 import playground_contract  # noqa: E402
 import playground_expert  # noqa: E402
@@ -74,10 +74,6 @@ MODES = ("policy", "teleop", "dagger")  # dagger: playground_expert.py
 # The session file a teleop page writes: pusht-demos version 1 plus the fields the
 # module docstring names (the importer learns to read them).
 TELEOP_VERSION = 2
-
-
-def _root(env) -> Path:
-    return Path(getattr(env.config, "zero2robot_root", None) or env.srcdir).resolve()
 
 
 def env_config(model=None) -> dict:
@@ -147,19 +143,18 @@ class Playground(SphinxDirective):
     option_spec = PLAYGROUND
 
     def run(self):
-        env = self.env
         try:
             return self._run()
         except UserError as error:
-            env.app.__dict__["_z2r_failed"] = True
-            logger.error(str(error), location=(env.docname, self.lineno))
+            directive_env.build_error(self.env, str(error), self.lineno)
             return []
 
     def _run(self):
         env = self.env
-        chapter = parse_chapter(Path(env.doc2path(env.docname)), _root(env))
+        root = directive_env.root(env)
+        chapter = parse_chapter(Path(env.doc2path(env.docname)), root)
         shown = render(
-            _root(env),
+            root,
             chapter,
             self.options,
             self.lineno,
@@ -304,7 +299,7 @@ def render(
         },
     }
     if mode == "dagger":  # the reader's corrections: from starts no evaluation plays
-        config |= playground_expert.dagger_config(model_sha256())
+        config |= playground_expert.dagger_config(import_demos.model_sha256())
         config["starts"] = [
             {"seed": seed, "start": start_pose(sim, seed), "python_success": None}
             for seed in import_demos.RECORD_SEEDS
@@ -351,11 +346,6 @@ def _coverage(root, chapter, options, lineno) -> tuple[str, list, str]:
     return coverage_run, region, rel
 
 
-def model_sha256() -> str:
-    """The sha256 of pusht.xml's bytes, the very file the page loads."""
-    return hashlib.sha256(Path(pusht_env.XML_PATH).read_bytes()).hexdigest()
-
-
 def render_teleop(root: Path, chapter, options: dict, lineno: int) -> dict:
     """render() for `:mode: teleop`: the reader drives, no policy runs."""
     if options.get("policy"):
@@ -383,7 +373,7 @@ def render_teleop(root: Path, chapter, options: dict, lineno: int) -> dict:
         "record": {
             "schema": import_demos.SCHEMA,
             "version": TELEOP_VERSION,
-            "model_sha256": model_sha256(),
+            "model_sha256": import_demos.model_sha256(),
             "starts": [
                 {"seed": s, "start": start_pose(sim, s)}
                 for s in import_demos.RECORD_SEEDS
@@ -446,7 +436,7 @@ def _copy_assets(app, exception):
         return
     web = playground_assets.WEB
     missing = playground_assets.write_assets(
-        _root(app.env), Path(app.outdir), playgrounds.values()
+        directive_env.root(app.env), Path(app.outdir), playgrounds.values()
     )
     if missing:
         logger.error(

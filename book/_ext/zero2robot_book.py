@@ -364,7 +364,7 @@ class Repository(SphinxDirective):
         )
         url = book_config.repo_url(published)
         box = nodes.container(classes=["z2r-repository"])
-        if downloads.has_archive(downloads._root(self.env)):
+        if downloads.has_archive(directive_env.root(self.env)):
             box += downloads.archive_paragraph(self.env)
             command = "tar xzf zero2robot-code.tar.gz\ncd zero2robot"
             box += nodes.literal_block(command, command, language="bash")

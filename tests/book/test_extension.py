@@ -487,7 +487,7 @@ def test_a_copy_that_is_not_its_file_packed_is_caught(site, tmp_path):
     assert site_files.check_copies(site, html_dir) == []
 
 
-# ---- the extension's own code, a dependency of every page ------------------------
+# ---- the extension's own code (book/_ext/*.py) ---------------------------------------
 
 
 @pytest.fixture(scope="module")
@@ -523,3 +523,12 @@ def test_sphinx_compares_that_version_between_builds(extension):
     # an "env" config value: a change of it makes Sphinx re-read every page
     version = mock.call(extension.SOURCES_VERSION, extension.sources_version(), "env")
     assert version in app.add_config_value.call_args_list
+
+
+def test_no_extension_module_is_over_500_lines():
+    long = {
+        p.name: n
+        for p in (REPO_ROOT / "book" / "_ext").glob("*.py")
+        if (n := len(p.read_text(encoding="utf-8").splitlines())) > 500
+    }
+    assert long == {}
