@@ -107,7 +107,6 @@ def test_smoke_trains_lerobot_act_and_writes_the_chapter_schema(smoke_runs):
 
 @pytest.mark.slow
 def test_the_planner_normalizes_the_scene_and_refuses_an_input_out_of_range(smoke_runs):
-    import numpy as np
 
     from curriculum.common import lerobot_reference
     from curriculum.common.envs.pusht import PushTBatch
