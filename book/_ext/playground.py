@@ -212,8 +212,9 @@ def render(
 ) -> dict:
     """What the page shows and the site serves for one playground: {"html", "config"
     (config.json), "policy" (the ONNX file copied to policy.onnx), "inputs" (files it is
-    made from)}. The directive and `check --html` both call it, so the check compares
-    with what a build makes now.
+    made from), "poster" (the poster's rollout: its evaluation seed, start, steps,
+    success and the actions it sent)}. The directive and `check --html` both call it,
+    so the check compares with what a build makes now.
     """
     if not chapter.slug:
         raise UserError(
@@ -362,7 +363,20 @@ def render(
         starter,
         mode,
     )
-    return {"html": page, "config": config, "policy": policy, "inputs": inputs}
+    poster = {
+        "seed": poster_seed,
+        "start": start_pose(sim, poster_seed),
+        "steps": rollout["steps"],
+        "success": bool(rollout["info"]["success"]),
+        "actions": [[float(a) for a in action] for action in rollout["actions"]],
+    }
+    return {
+        "html": page,
+        "config": config,
+        "policy": policy,
+        "inputs": inputs,
+        "poster": poster,
+    }
 
 
 def _coverage(root, chapter, options, lineno) -> tuple[str, list, str]:

@@ -76,6 +76,7 @@ class Playground {
     this.tickTimes = [];
     this.startIndex = 0;
     this.firstFrameMs = null;
+    this.trace = null; // an array, while a test or measurement records each step's {obs, action}
     this.bindInput();
     this.updateLegend();
     this.resize();
@@ -119,6 +120,7 @@ class Playground {
       const from = this.sim.pusherXY(), planned = this.control.plannedAt, obs = this.sim.obs();
       let action = await this.control.act(obs);
       if (this.dagger) action = this.dagger.step(obs, action); // the reader's, while taken over
+      if (this.trace) this.trace.push({ obs: Array.from(obs), action: Array.from(action) });
       if (this.control.plannedAt !== planned) {
         const env = this.config.env;
         this.planLine = planPath(from, this.control.plan, env.max_speed, env.control_hz);
