@@ -53,7 +53,7 @@ def onnx_planner(path: Path):
 
 
 def expert_planner(n: int):
-    """(plan, 1): one ScriptedExpert per episode, each reset as at an episode's start."""
+    """(plan, 1): one ScriptedExpert per episode, each reset as at a start."""
     experts = [ScriptedExpert() for _ in range(n)]
     for expert in experts:
         expert.reset()
