@@ -68,7 +68,7 @@ def posters():
     """Each policy playground's poster as the build draws it now: {slug: (its rollout's
     figures, the page's HTML)}."""
     script = _script()
-    playground, _ = script.extension()
+    playground, _, _ = script.extension()
     shown = {}
     for chapter, options, line in script.policy_pages():
         page = playground.render(REPO_ROOT, chapter, options, line)

@@ -58,14 +58,16 @@ def problem() -> str | None:
 
 
 def extension():
-    """book/_ext/playground.py and playground_poster.py, as the book loads them."""
+    """book/_ext/playground.py, playground_assets.py and playground_poster.py, as the
+    book loads them."""
     folder = str(REPO / "book" / "_ext")
     if folder not in sys.path:
         sys.path.insert(0, folder)
     import playground  # noqa: PLC0415 (Sphinx's extension: only this script needs it)
+    import playground_assets  # noqa: PLC0415
     import playground_poster  # noqa: PLC0415
 
-    return playground, playground_poster
+    return playground, playground_assets, playground_poster
 
 
 def policy_pages() -> list:
@@ -88,10 +90,10 @@ def assemble(site: Path, chapter, options: dict, line: int) -> tuple[str, dict]:
     """The chapter's playground as the site serves it, under SITE at the built page's
     path (the extension's HTML in a bare page; its page code, engines, model, policy
     and config.json): (the page's path under SITE, what `render` returned)."""
-    playground, _ = extension()
+    playground, playground_assets, _ = extension()
     shown = playground.render(REPO, chapter, options, line)
     info = {"slug": chapter.slug, "config": shown["config"], "policy": shown["policy"]}
-    missing = playground.write_assets(REPO, site, [info])
+    missing = playground_assets.write_assets(REPO, site, [info])
     if missing:
         raise RuntimeError(f"web/node_modules lacks {', '.join(missing)} (npm ci)")
     rel = Path(chapter.rel).with_suffix(".html").as_posix()
@@ -155,7 +157,7 @@ def held_out_starts(run_metrics: Path, count: int, env) -> list[dict]:
     """The first COUNT of the run's evaluation starts: {seed, start}."""
     from curriculum.common.evaluation import held_out_seeds  # noqa: PLC0415
 
-    playground, _ = extension()
+    playground, _, _ = extension()
     seeds = held_out_seeds(count) if count else []
     graded = {e["seed"] for e in json.loads(run_metrics.read_text())["episodes"]}
     if not set(seeds) <= graded:
@@ -344,7 +346,7 @@ def main(argv=None) -> int:
     from curriculum.common.envs.pusht.pusht_env import PushTEnv  # noqa: PLC0415
     from tools.provenance import run_folder  # noqa: PLC0415
 
-    _, playground_poster = extension()
+    _, _, playground_poster = extension()
     env, pages = PushTEnv(), []
     with tempfile.TemporaryDirectory(prefix="poster-live-") as tmp:
         site = Path(tmp)
