@@ -20,18 +20,13 @@ or built page is one line and a non-zero exit.
 """
 
 import argparse
-import functools
-import http.server
 import json
-import os
-import shutil
-import signal
-import subprocess
 import sys
-import threading
 from pathlib import Path
 
 import numpy as np
+
+from curriculum.common.browser import missing, run_browser, serve
 
 REPO = Path(__file__).resolve().parents[3]
 PAGE = "chapters/phase0_foundations/ch0.4_teleop.html"
@@ -41,50 +36,13 @@ SCRIPT = REPO / "web" / "bench" / "teleop_loop.mjs"
 
 def problem(site: Path) -> str | None:
     """Why the measurement cannot run, in one line, or None."""
-    if not shutil.which("node"):
-        return "node is not on PATH (apt-get install -y nodejs)"
-    if not (shutil.which("chromium") or shutil.which("chromium-browser")):
-        return "no chromium on PATH (apt-get install -y chromium; make test does)"
-    if not (REPO / "web" / "node_modules" / "playwright-core").is_dir():
-        return "web/node_modules lacks playwright-core (cd web && npm ci)"
+    lacking = missing(REPO)
+    if lacking:
+        return lacking
     for rel in (PAGE, CONFIG):
         if not (site / rel).is_file():
             return f"{site / rel} does not exist: build the site first (make book)"
     return None
-
-
-def serve(folder: Path):
-    """FOLDER over HTTP on 127.0.0.1 (a free port), in a thread: (server, base URL)."""
-
-    class Quiet(http.server.SimpleHTTPRequestHandler):
-        def log_message(self, *args):
-            pass
-
-    server = http.server.ThreadingHTTPServer(
-        ("127.0.0.1", 0), functools.partial(Quiet, directory=str(folder))
-    )
-    threading.Thread(target=server.serve_forever, daemon=True).start()
-    return server, f"http://127.0.0.1:{server.server_address[1]}"
-
-
-def run_browser(command, timeout):
-    """COMMAND in its own process group, which is ended with it (the browser it starts
-    included) if it runs past TIMEOUT seconds: (stdout, stderr, exit code)."""
-    child = subprocess.Popen(
-        command,
-        cwd=REPO,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        start_new_session=True,
-    )
-    try:
-        stdout, stderr = child.communicate(timeout=timeout)
-    except subprocess.TimeoutExpired:
-        os.killpg(child.pid, signal.SIGKILL)
-        child.communicate()
-        return "", f"the browser ran past {timeout} s", 1
-    return stdout, stderr, child.returncode
 
 
 def summarize(report: dict, period_ms: float) -> dict:
@@ -144,6 +102,7 @@ def main(argv=None) -> int:
         stdout, stderr, code = run_browser(
             ["node", str(SCRIPT), f"{base}/{PAGE}", str(args.events)],
             timeout=120 + 2 * args.events,
+            cwd=REPO,
         )
     finally:
         server.shutdown()

@@ -26,19 +26,14 @@ web/node_modules is one line and a non-zero exit.
 """
 
 import argparse
-import functools
-import http.server
 import json
-import os
-import shutil
-import signal
-import subprocess
 import sys
 import tempfile
-import threading
 from pathlib import Path
 
 import numpy as np
+
+from curriculum.common.browser import missing, run_browser, serve
 
 REPO = Path(__file__).resolve().parents[3]
 SCRIPT = REPO / "web" / "bench" / "poster_live.mjs"
@@ -48,12 +43,9 @@ APART_M = 1e-3  # the live run's positions "part" from the poster's once 1 mm aw
 
 def problem() -> str | None:
     """Why the measurement cannot run, in one line, or None."""
-    if not shutil.which("node"):
-        return "node is not on PATH (apt-get install -y nodejs)"
-    if not (shutil.which("chromium") or shutil.which("chromium-browser")):
-        return "no chromium on PATH (apt-get install -y chromium; make test does)"
-    if not (REPO / "web" / "node_modules" / "playwright-core").is_dir():
-        return "web/node_modules lacks playwright-core (cd web && npm ci)"
+    lacking = missing(REPO)
+    if lacking:
+        return lacking
     return None
 
 
@@ -163,40 +155,6 @@ def held_out_starts(run_metrics: Path, count: int, env) -> list[dict]:
     if not set(seeds) <= graded:
         raise RuntimeError(f"{run_metrics} does not grade every held-out start asked")
     return [{"seed": s, "start": playground.start_pose(env, s)} for s in seeds]
-
-
-def serve(folder: Path):
-    """FOLDER over HTTP on 127.0.0.1 (a free port), in a thread: (server, base URL)."""
-
-    class Quiet(http.server.SimpleHTTPRequestHandler):
-        def log_message(self, *args):
-            pass
-
-    server = http.server.ThreadingHTTPServer(
-        ("127.0.0.1", 0), functools.partial(Quiet, directory=str(folder))
-    )
-    threading.Thread(target=server.serve_forever, daemon=True).start()
-    return server, f"http://127.0.0.1:{server.server_address[1]}"
-
-
-def run_browser(command, timeout):
-    """COMMAND in its own process group, ended with it (the browser included) if it
-    runs past TIMEOUT seconds: (stdout, stderr, exit code)."""
-    child = subprocess.Popen(
-        command,
-        cwd=REPO,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        start_new_session=True,
-    )
-    try:
-        stdout, stderr = child.communicate(timeout=timeout)
-    except subprocess.TimeoutExpired:
-        os.killpg(child.pid, signal.SIGKILL)
-        child.communicate()
-        return "", f"the browser ran past {timeout} s", 1
-    return stdout, stderr, child.returncode
 
 
 def first(flags) -> int | None:
@@ -401,6 +359,7 @@ def main(argv=None) -> int:
             stdout, stderr, code = run_browser(
                 ["node", str(SCRIPT), str(site / "input.json")],
                 timeout=300 + 20 * len(pages) * (args.starts + 2),
+                cwd=REPO,
             )
         finally:
             server.shutdown()
