@@ -97,7 +97,10 @@ def main(argv=None):
         help="how many of the fixed held-out starts to roll out (all 500)",
     )
     parser.add_argument(
-        "--out", type=Path, required=True, help="this run's folder (metrics.json)"
+        "--out",
+        type=Path,
+        default=Path("outputs/graded-policy"),
+        help="this run's folder (metrics.json): new, empty or an earlier grade's",
     )
     args = parser.parse_args(argv)
     if args.policy is not None and not args.policy.is_file():
