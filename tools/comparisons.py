@@ -24,13 +24,12 @@ pair up: every pair must differ in the same factors, an arm's runs in --seed alo
 
 import ast
 import re
-import shlex
 from dataclasses import dataclass
 from pathlib import Path
 
 from tools import claims
 from tools.chapter import Chapter, run_script
-from tools.script_flags import UNREAD, Option, parser_options, value_of
+from tools.script_flags import UNREAD, given_flags, parser_options
 
 SCRIPT, EVALUATION = "script", "evaluation"
 # `; differs: F F ...` just inside the closing parenthesis of a paired(...) format
@@ -216,40 +215,6 @@ def command(root: Path, chapter: Chapter, run: str) -> Command:
     flags = chapter.runs[run].get("flags", "")
     defaults = {o.dest: o.default for o in options.values()}
     return Command(script, flags, given_flags(flags, options), defaults)
-
-
-def _an_option(token: str) -> bool:
-    return token.startswith("-") and len(token) > 1 and value_of(token) == token
-
-
-def given_flags(flags: str, options: dict[str, Option]) -> dict:
-    """dest -> value for each flag a `flags:` string gives (later ones win, as in
-    argparse)."""
-    try:
-        tokens = shlex.split(flags)
-    except ValueError:
-        return {"(flags)": flags}  # compared as written; `tools results` refuses them
-    given, index = {}, 0
-    while index < len(tokens):
-        token, index = tokens[index], index + 1
-        if not _an_option(token):
-            given["(arguments)"] = (*given.get("(arguments)", ()), token)
-            continue
-        name, equals, inline = token.partition("=")
-        option = options.get(name)
-        values = [inline] if equals else []
-        if not equals and (option is None or option.sets is None):
-            while index < len(tokens) and not _an_option(tokens[index]):
-                values.append(tokens[index])
-                index += 1
-        dest = option.dest if option else name.lstrip("-").replace("-", "_")
-        if not values:
-            given[dest] = option.sets if option and option.sets is not None else True
-        elif len(values) == 1 and not (option and option.many):
-            given[dest] = value_of(values[0])
-        else:
-            given[dest] = tuple(value_of(v) for v in values)
-    return given
 
 
 def differences(a: Command, b: Command) -> dict[str, str]:

@@ -127,9 +127,10 @@ def dataset_fingerprint(folder: Path) -> str:
     its bytes do not pin the data. Every other file counts byte for byte. Remembered
     while no file's size or mtime changes."""
     files = sorted(p for p in Path(folder).rglob("*") if p.is_file())
+    stats = [p.stat() for p in files]
     signature = tuple(
-        (p.relative_to(folder).as_posix(), p.stat().st_size, p.stat().st_mtime_ns)
-        for p in files
+        (p.relative_to(folder).as_posix(), st.st_size, st.st_mtime_ns)
+        for p, st in zip(files, stats, strict=True)
     )
     return _dataset_fingerprint(str(Path(folder).resolve()), signature)
 

@@ -9,10 +9,11 @@ before the run and again at landing (a change meanwhile is an error), and the ch
 holds the run stale where that input is here and differs (provenance.stale_files).
 """
 
+import shlex
 from pathlib import Path
 
 from tools.fingerprint import artifact_fingerprint, dataset_fingerprint
-from tools.script_flags import parser_options
+from tools.script_flags import given_flags, parser_options
 
 # The flags that name what a run reads: demos (--data), an exported policy (--policy).
 INPUT_FLAGS = ("--data", "--policy")
@@ -20,28 +21,24 @@ INPUT_FLAGS = ("--data", "--policy")
 
 def run_inputs(root: Path, script: str, flags: list[str]) -> list[str]:
     """Repo paths of what a run reads: each INPUT_FLAGS flag as its flags give it, else
-    as its script's parser defaults it (read statically, as comparisons do); none with
-    --smoke (a smoke run makes its own demos) or for a flag the script does not
-    declare. A value outside the repo is left out: it is nothing a clone holds."""
-    if "--smoke" in flags:
-        return []
+    as its script's parser defaults it (both read statically, as comparisons read
+    them); none with --smoke (a smoke run makes its own demos) or for a flag the script
+    does not declare. A value outside the repo is left out: it is nothing a clone
+    holds."""
     try:
         options = parser_options((root / script).read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, SyntaxError, ValueError):
         return []
+    given = given_flags(shlex.join(flags), options)
+    if given.get("smoke") is True:
+        return []
     found = []
     for name in INPUT_FLAGS:
-        if name not in options:
-            continue
-        value = options[name].default
-        for index, flag in enumerate(flags):
-            if flag == name and index + 1 < len(flags):
-                value = flags[index + 1]
-            elif flag.startswith(name + "="):
-                value = flag.split("=", 1)[1]
-        if isinstance(value, str) and value and not Path(value).is_absolute():
-            if ".." not in Path(value).parts:
-                found.append(Path(value).as_posix())
+        if name in options:
+            value = given.get(options[name].dest, options[name].default)
+            if isinstance(value, str) and value and not Path(value).is_absolute():
+                if ".." not in Path(value).parts:
+                    found.append(Path(value).as_posix())
     return found
 
 

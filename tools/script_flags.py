@@ -2,14 +2,16 @@
 it sets alone, whether it takes several values, and its literal default.
 
 Nothing is imported or run: the source is parsed (ast) and its `add_argument` calls
-read. tools/comparisons.py completes a run's flags with these defaults to say what two
-runs differ in; tools/inputs.py reads a run's `--data` default to know which dataset it
-reads. A non-literal default (`detect_device()`) reads as UNREAD.
+read, and a run's `flags:` string is read against them (`given_flags`).
+tools/comparisons.py completes a run's flags with these defaults to say what two runs
+differ in; tools/inputs.py reads a run's `--data` and `--policy` to know what it reads.
+A non-literal default (`detect_device()`) reads as UNREAD.
 """
 
 import ast
 import functools
 import math
+import shlex
 from dataclasses import dataclass
 
 UNREAD = object()  # a default that is not a literal
@@ -106,3 +108,37 @@ def value_of(value):
         if math.isfinite(number):
             return number
     return value
+
+
+def _an_option(token: str) -> bool:
+    return token.startswith("-") and len(token) > 1 and value_of(token) == token
+
+
+def given_flags(flags: str, options: dict[str, Option]) -> dict:
+    """dest -> value for each flag a `flags:` string gives (later ones win, as in
+    argparse)."""
+    try:
+        tokens = shlex.split(flags)
+    except ValueError:
+        return {"(flags)": flags}  # compared as written; `tools results` refuses them
+    given, index = {}, 0
+    while index < len(tokens):
+        token, index = tokens[index], index + 1
+        if not _an_option(token):
+            given["(arguments)"] = (*given.get("(arguments)", ()), token)
+            continue
+        name, equals, inline = token.partition("=")
+        option = options.get(name)
+        values = [inline] if equals else []
+        if not equals and (option is None or option.sets is None):
+            while index < len(tokens) and not _an_option(tokens[index]):
+                values.append(tokens[index])
+                index += 1
+        dest = option.dest if option else name.lstrip("-").replace("-", "_")
+        if not values:
+            given[dest] = option.sets if option and option.sets is not None else True
+        elif len(values) == 1 and not (option and option.many):
+            given[dest] = value_of(values[0])
+        else:
+            given[dest] = tuple(value_of(v) for v in values)
+    return given
