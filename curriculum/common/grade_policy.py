@@ -65,17 +65,17 @@ def expert_planner(n: int):
 
 
 def by_outcome(episodes: list) -> dict:
-    """For solved and for failed episodes: how many, and their means of the per-episode
-    stall, no-progress and reversal shares, and the medians of the pusher's path and net
-    displacement (m): where a policy hesitates, dithers or wanders, told apart by how
-    the episode ended (None where no episode is in the group)."""
+    """For solved and for failed episodes: how many, their means of the per-episode
+    no-progress and reversal shares, and the medians of the pusher's path and net
+    displacement (m): where a policy dithers or wanders, told apart by how the episode
+    ended (None where no episode is in the group). The stall share split the same way
+    is graded's `stall_split`."""
     split = {}
     for name, solved in (("solved", True), ("failed", False)):
         group = [e for e in episodes if bool(e["success"]) == solved]
         split[name] = {"episodes": len(group)} | {
             key: (round(float(reduce([e[field] for e in group])), 6) if group else None)
             for key, field, reduce in (
-                ("mean_stall_share", "stall_share", np.mean),
                 ("mean_no_progress_share", "no_progress_share", np.mean),
                 ("mean_reversal_share", "reversal_share", np.mean),
                 ("median_path_m", "pusher_path_m", np.median),
